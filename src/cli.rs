@@ -1,0 +1,144 @@
+//! Command-line interface (clap derive). The names are a contract (spec/PRODUCT.md): scripts
+//! and checks rely on them.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// Vehicle energy consumption and CO2 reports from GPS routes, measured drives and cycles.
+///
+/// Without a subcommand, every INPUT (GPX route or measured drive) gets a report in --out.
+#[derive(Debug, Parser)]
+#[command(name = "routes2report", version, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+
+    #[command(flatten)]
+    pub report: ReportArgs,
+}
+
+/// Arguments of the main job (a report per input).
+#[derive(Debug, Clone, Args)]
+pub struct ReportArgs {
+    /// GPX routes or measured drives (CSV, XLSX).
+    pub inputs: Vec<PathBuf>,
+    /// Vehicles to run (built-in name or TOML file); default: all built-ins.
+    #[arg(long = "vehicle")]
+    pub vehicles: Vec<String>,
+    /// Modes to run (ice, electric, hybrid, plugin); default: all the vehicle can drive.
+    #[arg(long = "mode")]
+    pub modes: Vec<String>,
+    /// Speed profile preset (p1..p4, all) or a TOML file with street classes.
+    #[arg(long, default_value = "p1")]
+    pub profile: String,
+    /// Seed for random traffic stops.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output folder.
+    #[arg(long, default_value = "reports")]
+    pub out: PathBuf,
+    /// Grid mix for the selected CO2 figure (default: the route's region, else japan).
+    #[arg(long)]
+    pub grid: Option<String>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one vehicle in one mode on one cycle, route or measured drive.
+    Simulate(SimulateArgs),
+    /// List the built-in cycles with their key data.
+    Cycles,
+    /// List the built-in vehicles, or print one as editable TOML.
+    Vehicles {
+        #[command(subcommand)]
+        action: Option<VehiclesAction>,
+    },
+    /// Print a scenario preset (test-cycle, real-drive) as editable TOML.
+    Scenario {
+        /// Preset name.
+        #[arg(default_value = "real-drive")]
+        name: String,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub enum VehiclesAction {
+    /// Print a vehicle as TOML that can be edited and passed back with --vehicle FILE.toml.
+    Show { name: String },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OutputFormat {
+    Table,
+    Json,
+}
+
+/// Arguments of `simulate`.
+#[derive(Debug, Clone, Args)]
+pub struct SimulateArgs {
+    /// Cycle name (nedc, a name on the search path), a time_s,speed_kmh CSV, a GPX route or a
+    /// measured drive.
+    #[arg(long)]
+    pub cycle: String,
+    /// Vehicle: built-in name or TOML file.
+    #[arg(long)]
+    pub vehicle: String,
+    /// Mode: ice, electric, hybrid, plugin (default: electric).
+    #[arg(long, default_value = "electric")]
+    pub mode: String,
+    /// Model: avm (averaged value model) or ltm (look-up-table EV model).
+    #[arg(long, default_value = "avm")]
+    pub model: String,
+    /// Scenario preset (test-cycle, real-drive) or TOML file; default by drive kind.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Small auxiliary consumers, W.
+    #[arg(long = "aux-w")]
+    pub aux_w: Option<f64>,
+    /// Air conditioning, W (0-3000).
+    #[arg(long = "ac-w")]
+    pub ac_w: Option<f64>,
+    /// Other big consumers, W (0-1500).
+    #[arg(long = "big-w")]
+    pub big_w: Option<f64>,
+    /// Initial state of charge, %.
+    #[arg(long = "soc0")]
+    pub soc0_pct: Option<f64>,
+    /// Grid mix for the selected CO2 figure: japan or austria.
+    #[arg(long)]
+    pub grid: Option<String>,
+    /// Electric-path efficiency η_ep (fraction, e.g. 0.85).
+    #[arg(long = "eta-ep")]
+    pub eta_ep: Option<f64>,
+    /// Specific fuel consumption b_e, g/kWh.
+    #[arg(long = "be")]
+    pub be_g_per_kwh: Option<f64>,
+    /// Maximum recuperation power, kW.
+    #[arg(long = "rec-max-kw")]
+    pub rec_max_kw: Option<f64>,
+    /// Vehicle mass, kg.
+    #[arg(long = "mass-kg")]
+    pub mass_kg: Option<f64>,
+    /// PI driver proportional gain.
+    #[arg(long = "p-gain")]
+    pub p_gain: Option<f64>,
+    /// PI driver integral gain.
+    #[arg(long = "i-gain")]
+    pub i_gain: Option<f64>,
+    /// Simulation step, s.
+    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
+    pub step_s: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
+    pub format: OutputFormat,
+    /// Write the per-step trace to this CSV file.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    /// Speed profile preset for GPX routes (p1..p4) or TOML file.
+    #[arg(long, default_value = "p1")]
+    pub profile: String,
+    /// Seed for random traffic stops on GPX routes.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}

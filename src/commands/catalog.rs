@@ -1,0 +1,70 @@
+//! `cycles`, `vehicles`, `vehicles show NAME`, `scenario NAME`: what is built in.
+
+use std::process::ExitCode;
+
+use crate::cycle::Cycle;
+use crate::scenario::Scenario;
+use crate::vehicle::Vehicle;
+
+/// Lists the built-in cycles with key data (thesis Tables 7-8 layout).
+pub fn cycles() -> anyhow::Result<ExitCode> {
+    println!(
+        "{:<8} {:>10} {:>12} {:>14} {:>14} {:>8}  source",
+        "name", "duration_s", "distance_km", "max_speed_kmh", "avg_speed_kmh", "idle_%"
+    );
+    for name in Cycle::built_in_names() {
+        let Some(cycle) = Cycle::built_in(name) else { continue };
+        let key = cycle.key_data();
+        println!(
+            "{:<8} {:>10.0} {:>12.3} {:>14.1} {:>14.1} {:>8.1}  {}",
+            cycle.name,
+            key.duration_s,
+            key.distance_m / 1000.0,
+            key.max_speed_kmh,
+            key.avg_speed_kmh,
+            key.idle_share * 100.0,
+            cycle.source
+        );
+    }
+    let dirs: Vec<String> = Cycle::search_path().iter().map(|d| d.display().to_string()).collect();
+    println!();
+    println!("More cycles: any time_s,speed_kmh CSV by path, or <name>.csv in: {}", dirs.join(", "));
+    println!("(ROUTES2REPORT_CYCLES adds folders, separated like PATH)");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Lists the built-in vehicles.
+pub fn vehicles() -> anyhow::Result<ExitCode> {
+    println!("{:<10} {:>8} {:>9} {:>10} {:>11}  description", "name", "mass_kg", "motor_kw", "engine_kw", "battery_kwh");
+    for vehicle in Vehicle::built_ins() {
+        println!(
+            "{:<10} {:>8.0} {:>9.0} {:>10.0} {:>11.1}  {}",
+            vehicle.name,
+            vehicle.mass_kg,
+            vehicle.motor_power_kw,
+            vehicle.engine_power_kw,
+            vehicle.battery_capacity_kwh,
+            vehicle.description
+        );
+    }
+    println!();
+    println!("`routes2report vehicles show NAME > my.toml`, edit, then pass --vehicle my.toml");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Prints one vehicle as editable TOML.
+pub fn vehicle_show(name: &str) -> anyhow::Result<ExitCode> {
+    let vehicle = Vehicle::resolve(name)?;
+    match Vehicle::built_in_toml(name) {
+        Some(text) => print!("{text}"),
+        None => print!("{}", vehicle.to_toml()),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Prints a scenario preset as editable TOML.
+pub fn scenario_show(name: &str) -> anyhow::Result<ExitCode> {
+    let scenario = Scenario::resolve(name)?;
+    print!("{}", scenario.to_toml());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,39 @@
+//! Command implementations behind the CLI: each turns validated arguments into library calls
+//! and prints results on stdout (diagnostics go to stderr).
+
+mod catalog;
+pub mod simulate;
+
+use std::process::ExitCode;
+
+use crate::cli::{Cli, Command, VehiclesAction};
+use crate::error::Error;
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Some(Command::Simulate(args)) => simulate::run(&args),
+        Some(Command::Cycles) => catalog::cycles(),
+        Some(Command::Vehicles { action: None }) => catalog::vehicles(),
+        Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
+        Some(Command::Scenario { name }) => catalog::scenario_show(&name),
+        None => {
+            if cli.report.inputs.is_empty() {
+                return Err(Error::input(
+                    "routes2report",
+                    "",
+                    "an INPUT route or a subcommand (simulate, profile, cycles, vehicles); see --help",
+                )
+                .into());
+            }
+            Err(Error::input("routes2report", "", "reports are not available in this build: use simulate --cycle ROUTE").into())
+        }
+    }
+}
+
+/// Prints warnings collected while reading inputs, one line each, on stderr.
+pub fn print_warnings(warnings: &[String]) {
+    for warning in warnings {
+        eprintln!("warning: {warning}");
+    }
+}

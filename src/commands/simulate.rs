@@ -1,0 +1,135 @@
+//! `simulate`: one vehicle, one mode, one drive; a table or the JSON contract on stdout.
+
+use std::process::ExitCode;
+
+use crate::cli::{OutputFormat, SimulateArgs};
+use crate::cycle::Cycle;
+use crate::error::{Error, Result};
+use crate::model::{ModelKind, Mode, RunResult, SimOptions, avm};
+use crate::scenario::Scenario;
+use crate::vehicle::Vehicle;
+
+/// Resolves `--cycle`: built-in or search-path name, or a `time_s,speed_kmh` CSV.
+pub fn resolve_drive(arg: &str, _profile: &str, _seed: Option<u64>) -> Result<Cycle> {
+    Cycle::resolve(arg)
+}
+
+/// Applies the parameter flags to a vehicle (and re-validates it).
+pub fn apply_vehicle_overrides(vehicle: &mut Vehicle, args: &SimulateArgs) -> Result<()> {
+    if let Some(eta) = args.eta_ep {
+        vehicle.electric_path_efficiency = eta;
+    }
+    if let Some(be) = args.be_g_per_kwh {
+        vehicle.specific_fuel_consumption_g_per_kwh = be;
+    }
+    if let Some(rec) = args.rec_max_kw {
+        vehicle.max_recuperation_power_kw = rec;
+    }
+    if let Some(mass) = args.mass_kg {
+        vehicle.mass_kg = mass;
+    }
+    vehicle.validate("command line")
+}
+
+/// The scenario for a drive: the flag's preset or file, else by drive kind; then the flags.
+pub fn scenario_for(args: &SimulateArgs, cycle: &Cycle) -> Result<Scenario> {
+    let mut scenario = match &args.scenario {
+        Some(arg) => Scenario::resolve(arg)?,
+        None if cycle.kind.is_real_drive() => Scenario::real_drive(),
+        None => Scenario::test_cycle(),
+    };
+    if let Some(w) = args.aux_w {
+        scenario.small_consumers_w = w;
+    }
+    if let Some(w) = args.ac_w {
+        scenario.air_conditioning_w = w;
+    }
+    if let Some(w) = args.big_w {
+        scenario.big_consumers_w = w;
+    }
+    if let Some(pct) = args.soc0_pct {
+        scenario.initial_soc_pct = pct;
+    }
+    if let Some(grid) = &args.grid {
+        scenario.grid = grid.parse()?;
+    }
+    if let Some(p) = args.p_gain {
+        scenario.driver.p = p;
+    }
+    if let Some(i) = args.i_gain {
+        scenario.driver.i = i;
+    }
+    scenario.validate("command line")?;
+    Ok(scenario)
+}
+
+/// Runs `simulate`.
+pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
+    if !(args.step_s.is_finite() && args.step_s > 0.0 && args.step_s <= 1.0) {
+        return Err(Error::input("--step-s", args.step_s.to_string(), "a step in (0, 1] s").into());
+    }
+    let model: ModelKind = args.model.parse()?;
+    let mode: Mode = args.mode.parse()?;
+    let mut vehicle = Vehicle::resolve(&args.vehicle)?;
+    apply_vehicle_overrides(&mut vehicle, args)?;
+    let cycle = resolve_drive(&args.cycle, &args.profile, args.seed)?;
+    super::print_warnings(&cycle.warnings);
+    let scenario = scenario_for(args, &cycle)?;
+    let options = SimOptions {
+        dt_s: args.step_s,
+        keep_trace: args.trace.is_some(),
+        trace_every: 1,
+    };
+    let (result, trace) = match model {
+        ModelKind::Avm => avm::simulate(&vehicle, &scenario, mode, &cycle, &options)?,
+        ModelKind::Ltm => {
+            return Err(Error::input("--model", "ltm", "avm (the look-up-table model is not in this build)").into());
+        }
+    };
+    if let (Some(path), Some(trace)) = (&args.trace, &trace) {
+        crate::output::write_atomic(path, &crate::output::trace_csv(trace))?;
+    }
+    match args.format {
+        OutputFormat::Json => println!("{}", serde_json::to_string_pretty(&result)?),
+        OutputFormat::Table => print!("{}", result_table(&result)),
+    }
+    if !result.completed {
+        eprintln!(
+            "warning: battery empty after {:.2} km ({:.0} s): the drive was cut short",
+            result.distance_km, result.duration_s
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A readable two-column table of a result.
+pub fn result_table(r: &RunResult) -> String {
+    let rows: Vec<(&str, String)> = vec![
+        ("model", r.model.as_str().to_string()),
+        ("vehicle", r.vehicle.clone()),
+        ("mode", r.mode.to_string()),
+        ("cycle", r.cycle.clone()),
+        ("scenario", r.scenario.clone()),
+        ("completed", r.completed.to_string()),
+        ("distance", format!("{:.3} km", r.distance_km)),
+        ("duration", format!("{:.1} s", r.duration_s)),
+        ("battery energy", format!("{:.3} kWh", r.battery_kwh)),
+        ("fuel", format!("{:.3} l ({:.3} kg, {:.3} kWh)", r.fuel_l, r.fuel_kg, r.fuel_energy_kwh)),
+        ("energy", format!("{:.3} kWh", r.energy_kwh)),
+        ("EC rate", format!("{:.2} kWh/100 km", r.kwh_per_100km)),
+        ("", format!("{:.3} km/kWh", r.km_per_kwh)),
+        ("fuel rate", format!("{:.2} l/100 km", r.l_per_100km)),
+        ("CO2 (japan)", format!("{:.3} kg", r.co2_kg.japan)),
+        ("CO2 (austria)", format!("{:.3} kg", r.co2_kg.austria)),
+        ("SoC", format!("{:.1} % -> {:.1} %", r.soc_start_pct, r.soc_end_pct)),
+        ("control error", format!("{:.3} %", r.relative_control_error * 100.0)),
+    ];
+    let mut out = String::new();
+    for (label, value) in rows {
+        out.push_str(&format!("{label:<16} {value}\n"));
+    }
+    if let Some(t) = r.switched_to_hybrid_at_s {
+        out.push_str(&format!("{:<16} {t:.1} s\n", "hybrid from"));
+    }
+    out
+}

@@ -1,0 +1,499 @@
+//! Drive cycles: a target speed over time, optionally with grade over distance.
+//!
+//! A [`Cycle`] is what every model drives. Standard cycles come from `time_s,speed_kmh` CSV
+//! files or are built in (NEDC from its regulatory definition); routes and measured drives are
+//! turned into cycles by the `route` and `profile` stages. Models resample the trace to their
+//! uniform step (0.1 s, thesis section 3.1) by linear interpolation.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::units::{kmh_to_mps, mps_to_kmh};
+
+/// Speed below which a sample counts as standing still, km/h (as in the reference data's key
+/// figures: an interval is idle when both ends are below it).
+pub const IDLE_SPEED_KMH: f64 = 0.1;
+/// Measured traces carry small negative noise (about -0.16 km/h in the ANL JC08 dyno run);
+/// speeds down to this are clamped to zero with a warning, lower ones are refused.
+pub const NEGATIVE_NOISE_KMH: f64 = -1.0;
+
+/// Where a drive came from; decides the default scenario (test cycle or real drive).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DriveKind {
+    /// A standardised test cycle (NEDC, JC08, ...): test-cycle auxiliary loads.
+    StandardCycle,
+    /// A synthetic drive built from a GPS route and street classes.
+    SyntheticRoute,
+    /// A measured real-world drive.
+    MeasuredDrive,
+}
+
+impl DriveKind {
+    /// Real drives get real-drive auxiliary loads and the automatic switch to hybrid.
+    pub fn is_real_drive(self) -> bool {
+        !matches!(self, DriveKind::StandardCycle)
+    }
+}
+
+/// Road grade sin(α) as a function of travelled distance (input of thesis Eq. 8).
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct GradeProfile {
+    /// Distance from the start, m, strictly increasing.
+    pub distance_m: Vec<f64>,
+    /// sin(α) at each distance, dimensionless (positive uphill).
+    pub grade: Vec<f64>,
+}
+
+impl GradeProfile {
+    /// Linear interpolation at `distance_m`, clamped at both ends (a search; for the model's
+    /// hot loop use [`UniformGrade`]).
+    pub fn at(&self, distance_m: f64) -> f64 {
+        interpolate_clamped(&self.distance_m, &self.grade, distance_m)
+    }
+
+    /// Resamples onto a uniform distance grid so that a lookup is an index computation.
+    pub fn uniform(&self, step_m: f64) -> UniformGrade {
+        let Some(&end) = self.distance_m.last() else {
+            return UniformGrade::flat();
+        };
+        let n = (end / step_m).ceil() as usize + 2;
+        let mut values = Vec::with_capacity(n);
+        let mut cursor = 0;
+        for k in 0..n {
+            let d = k as f64 * step_m;
+            while cursor + 1 < self.distance_m.len() && self.distance_m[cursor + 1] < d {
+                cursor += 1;
+            }
+            values.push(interpolate_from(&self.distance_m, &self.grade, cursor, d));
+        }
+        UniformGrade {
+            inv_step_per_m: 1.0 / step_m,
+            values,
+        }
+    }
+}
+
+/// Grade on a uniform distance grid; constant beyond the last node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UniformGrade {
+    inv_step_per_m: f64,
+    values: Vec<f64>,
+}
+
+impl UniformGrade {
+    /// A flat road.
+    pub fn flat() -> Self {
+        UniformGrade {
+            inv_step_per_m: 1.0,
+            values: vec![0.0, 0.0],
+        }
+    }
+
+    /// sin(α) at `distance_m` (linear between nodes, no division, no search).
+    #[inline(always)]
+    pub fn at(&self, distance_m: f64) -> f64 {
+        let x = distance_m.max(0.0) * self.inv_step_per_m;
+        let last = self.values.len() - 2;
+        let idx = (x as usize).min(last);
+        let frac = (x - idx as f64).min(1.0);
+        let a = self.values[idx];
+        let b = self.values[idx + 1];
+        a + (b - a) * frac
+    }
+}
+
+/// Linear interpolation in a sorted table, clamped at the ends.
+pub fn interpolate_clamped(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    match xs.len() {
+        0 => 0.0,
+        1 => ys[0],
+        _ => {
+            let idx = xs.partition_point(|&v| v <= x).saturating_sub(1);
+            interpolate_from(xs, ys, idx, x)
+        }
+    }
+}
+
+fn interpolate_from(xs: &[f64], ys: &[f64], idx: usize, x: f64) -> f64 {
+    if xs.is_empty() {
+        return 0.0;
+    }
+    if x <= xs[0] {
+        return ys[0];
+    }
+    if idx + 1 >= xs.len() {
+        return ys[xs.len() - 1];
+    }
+    let (x0, x1) = (xs[idx], xs[idx + 1]);
+    let span = x1 - x0;
+    if span <= 0.0 {
+        return ys[idx + 1];
+    }
+    let frac = ((x - x0) / span).clamp(0.0, 1.0);
+    ys[idx] + (ys[idx + 1] - ys[idx]) * frac
+}
+
+/// Key data of a speed trace, thesis Tables 7-10 layout.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct KeyData {
+    pub duration_s: f64,
+    pub distance_m: f64,
+    pub max_speed_kmh: f64,
+    pub avg_speed_kmh: f64,
+    /// Share of time standing still, 0..1.
+    pub idle_share: f64,
+}
+
+/// A target speed over time, with optional grade over distance.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Cycle {
+    /// Short name (`nedc`, `jc08`, file stem).
+    pub name: String,
+    /// Where it came from (`built-in`, a path).
+    pub source: String,
+    pub kind: DriveKind,
+    /// Sample times, s, strictly increasing.
+    pub time_s: Vec<f64>,
+    /// Target speed at each sample, m/s, >= 0.
+    pub speed_mps: Vec<f64>,
+    /// Grade over travelled distance; `None` is a flat road.
+    pub grade: Option<GradeProfile>,
+    /// Things the user should know (clamped noise, skipped rows); printed on stderr.
+    pub warnings: Vec<String>,
+}
+
+impl Cycle {
+    /// Builds a cycle, checking that times increase strictly and speeds are finite and >= 0.
+    pub fn new(
+        name: impl Into<String>,
+        source: impl Into<String>,
+        kind: DriveKind,
+        time_s: Vec<f64>,
+        speed_mps: Vec<f64>,
+    ) -> Result<Cycle> {
+        let name = name.into();
+        let source = source.into();
+        if time_s.len() != speed_mps.len() {
+            return Err(Error::input(&source, "", "time and speed columns of equal length"));
+        }
+        if time_s.len() < 2 {
+            return Err(Error::input(&source, "", "at least two samples"));
+        }
+        for k in 0..time_s.len() {
+            if !time_s[k].is_finite() || !speed_mps[k].is_finite() || speed_mps[k] < 0.0 {
+                return Err(Error::input(&source, format!("sample {}", k + 1), "finite time and speed >= 0"));
+            }
+            if k > 0 && time_s[k] <= time_s[k - 1] {
+                return Err(Error::input(
+                    &source,
+                    format!("sample {}", k + 1),
+                    format!("time {} s after {} s: expected strictly increasing time", time_s[k], time_s[k - 1]),
+                ));
+            }
+        }
+        Ok(Cycle {
+            name,
+            source,
+            kind,
+            time_s,
+            speed_mps,
+            grade: None,
+            warnings: Vec::new(),
+        })
+    }
+
+    /// The same cycle with a grade profile.
+    pub fn with_grade(mut self, grade: GradeProfile) -> Cycle {
+        self.grade = Some(grade);
+        self
+    }
+
+    /// Duration, s.
+    pub fn duration_s(&self) -> f64 {
+        self.time_s[self.time_s.len() - 1] - self.time_s[0]
+    }
+
+    /// Key data (Tables 7-10): distance by the trapezoid rule, idle share as the time share of
+    /// intervals whose both end samples are below 0.1 km/h.
+    pub fn key_data(&self) -> KeyData {
+        key_data_of(&self.time_s, &self.speed_mps)
+    }
+
+    /// Target speed at a uniform step `dt_s` from the first sample to the last, m/s
+    /// (linear interpolation, thesis section 3.2.1).
+    pub fn resample(&self, dt_s: f64) -> Vec<f64> {
+        let t0 = self.time_s[0];
+        let n = (self.duration_s() / dt_s + 1e-9).floor() as usize + 1;
+        let mut out = Vec::with_capacity(n);
+        let mut cursor = 0;
+        for k in 0..n {
+            let t = t0 + k as f64 * dt_s;
+            while cursor + 1 < self.time_s.len() && self.time_s[cursor + 1] < t {
+                cursor += 1;
+            }
+            out.push(interpolate_from(&self.time_s, &self.speed_mps, cursor, t));
+        }
+        out
+    }
+
+    /// Reads a `time_s,speed_kmh` CSV (extra columns are ignored). Errors name the line.
+    pub fn from_csv_path(path: &Path, kind: DriveKind) -> Result<Cycle> {
+        let bytes = crate::error::read_input_file(path)?;
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        Cycle::from_csv_bytes(&bytes, &name, &path.display().to_string(), kind)
+    }
+
+    /// Parses `time_s,speed_kmh` CSV text; `source` names it in errors.
+    pub fn from_csv_bytes(bytes: &[u8], name: &str, source: &str, kind: DriveKind) -> Result<Cycle> {
+        let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+        let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes);
+        let headers = reader
+            .headers()
+            .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
+            .clone();
+        let column = |wanted: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(wanted));
+        let (Some(time_col), Some(speed_col)) = (column("time_s"), column("speed_kmh")) else {
+            return Err(Error::input(
+                source,
+                "line 1",
+                format!("header with columns time_s and speed_kmh, found: {}", headers.iter().collect::<Vec<_>>().join(",")),
+            ));
+        };
+        let mut time_s = Vec::new();
+        let mut speed_mps = Vec::new();
+        let mut clamped = 0usize;
+        let mut most_negative = 0.0f64;
+        let mut record = csv::StringRecord::new();
+        loop {
+            match reader.read_record(&mut record) {
+                Ok(false) => break,
+                Ok(true) => {}
+                Err(err) => {
+                    let line = err.position().map(|p| p.line()).unwrap_or(0);
+                    return Err(Error::input(source, format!("line {line}"), format!("a CSV row ({err})")));
+                }
+            }
+            let line = record.position().map(|p| p.line()).unwrap_or(0);
+            let field = |col: usize, what: &str| -> Result<f64> {
+                let text = record.get(col).unwrap_or("");
+                let value: f64 = text.parse().map_err(|_| {
+                    Error::input(source, format!("line {line}"), format!("{what} = {text:?}: expected a number"))
+                })?;
+                if !value.is_finite() {
+                    return Err(Error::input(source, format!("line {line}"), format!("{what} = {text}: expected a finite number")));
+                }
+                Ok(value)
+            };
+            let t = field(time_col, "time_s")?;
+            let mut v_kmh = field(speed_col, "speed_kmh")?;
+            if v_kmh < 0.0 {
+                if v_kmh < NEGATIVE_NOISE_KMH {
+                    return Err(Error::input(
+                        source,
+                        format!("line {line}"),
+                        format!("speed_kmh = {v_kmh}: expected a speed >= 0 (noise down to {NEGATIVE_NOISE_KMH} km/h is clamped)"),
+                    ));
+                }
+                clamped += 1;
+                most_negative = most_negative.min(v_kmh);
+                v_kmh = 0.0;
+            }
+            if let Some(&prev) = time_s.last()
+                && t <= prev
+            {
+                return Err(Error::input(
+                    source,
+                    format!("line {line}"),
+                    format!("time_s = {t} after {prev}: expected strictly increasing time"),
+                ));
+            }
+            time_s.push(t);
+            speed_mps.push(kmh_to_mps(v_kmh));
+        }
+        let mut cycle = Cycle::new(name, source, kind, time_s, speed_mps)?;
+        if clamped > 0 {
+            cycle.warnings.push(format!(
+                "{source}: {clamped} negative speed samples (down to {most_negative} km/h) clamped to 0"
+            ));
+        }
+        Ok(cycle)
+    }
+
+    /// NEDC (4 x ECE-15 + EUDC, 1180 s) built from its regulatory definition (UNECE R83
+    /// Annex 4a, elementary urban cycle and extra-urban cycle operation tables), 1 Hz.
+    pub fn nedc() -> Cycle {
+        // (duration s, speed at the end of the operation km/h); each operation ramps linearly
+        // from the previous end speed. Gear-change operations keep or lose speed as in R83.
+        const ECE15: &[(f64, f64)] = &[
+            (11.0, 0.0), (4.0, 15.0), (8.0, 15.0), (2.0, 10.0), (3.0, 0.0), (21.0, 0.0),
+            (5.0, 15.0), (2.0, 15.0), (5.0, 32.0), (24.0, 32.0), (8.0, 10.0), (3.0, 0.0),
+            (21.0, 0.0), (5.0, 15.0), (2.0, 15.0), (9.0, 35.0), (2.0, 35.0), (8.0, 50.0),
+            (12.0, 50.0), (8.0, 35.0), (13.0, 35.0), (2.0, 32.0), (7.0, 10.0), (3.0, 0.0),
+            (7.0, 0.0),
+        ];
+        const EUDC: &[(f64, f64)] = &[
+            (20.0, 0.0), (5.0, 15.0), (2.0, 15.0), (9.0, 35.0), (2.0, 35.0), (8.0, 50.0),
+            (2.0, 50.0), (13.0, 70.0), (50.0, 70.0), (8.0, 50.0), (69.0, 50.0), (13.0, 70.0),
+            (50.0, 70.0), (35.0, 100.0), (30.0, 100.0), (20.0, 120.0), (10.0, 120.0),
+            (16.0, 80.0), (8.0, 50.0), (10.0, 0.0), (20.0, 0.0),
+        ];
+        let mut breakpoints = vec![(0.0, 0.0)];
+        let mut t = 0.0;
+        for op in ECE15.iter().cycle().take(4 * ECE15.len()).chain(EUDC.iter()) {
+            t += op.0;
+            breakpoints.push((t, op.1));
+        }
+        let n = t as usize + 1;
+        let bp_t: Vec<f64> = breakpoints.iter().map(|b| b.0).collect();
+        let bp_v: Vec<f64> = breakpoints.iter().map(|b| b.1).collect();
+        let time_s: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        let speed_mps = time_s.iter().map(|&t| kmh_to_mps(interpolate_clamped(&bp_t, &bp_v, t))).collect();
+        // The breakpoints are constants checked by unit tests.
+        Cycle::new("nedc", "built-in (UNECE R83)", DriveKind::StandardCycle, time_s, speed_mps)
+            .expect("built-in NEDC is valid")
+    }
+
+    /// The built-in cycles by name.
+    pub fn built_in(name: &str) -> Option<Cycle> {
+        match name.to_ascii_lowercase().as_str() {
+            "nedc" => Some(Cycle::nedc()),
+            _ => None,
+        }
+    }
+
+    /// Names of the built-in cycles.
+    pub fn built_in_names() -> &'static [&'static str] {
+        &["nedc"]
+    }
+
+    /// Folders searched for `<name>.csv` after the built-ins: those in `ROUTES2REPORT_CYCLES`
+    /// (separated like `PATH`), then `./cycles/`.
+    pub fn search_path() -> Vec<PathBuf> {
+        let mut dirs: Vec<PathBuf> = std::env::var_os("ROUTES2REPORT_CYCLES")
+            .map(|value| std::env::split_paths(&value).collect())
+            .unwrap_or_default();
+        dirs.push(PathBuf::from("cycles"));
+        dirs
+    }
+
+    /// Resolves a cycle name or a CSV path: built-ins, then the search path, then the path itself.
+    pub fn resolve(arg: &str) -> Result<Cycle> {
+        if let Some(cycle) = Cycle::built_in(arg) {
+            return Ok(cycle);
+        }
+        let path = Path::new(arg);
+        if path.extension().is_none() {
+            for dir in Cycle::search_path() {
+                let candidate = dir.join(format!("{arg}.csv"));
+                if candidate.is_file() {
+                    let mut cycle = Cycle::from_csv_path(&candidate, DriveKind::StandardCycle)?;
+                    cycle.name = arg.to_string();
+                    return Ok(cycle);
+                }
+            }
+        }
+        if path.is_file() {
+            return Cycle::from_csv_path(path, DriveKind::StandardCycle);
+        }
+        let searched: Vec<String> = Cycle::search_path().iter().map(|d| d.display().to_string()).collect();
+        Err(Error::input(
+            "--cycle",
+            arg,
+            format!(
+                "a built-in cycle ({}), a <name>.csv in {} (set ROUTES2REPORT_CYCLES to add folders), or a file path",
+                Cycle::built_in_names().join(", "),
+                searched.join(", ")
+            ),
+        ))
+    }
+}
+
+/// Key data of any speed trace (times s, speeds m/s).
+pub fn key_data_of(time_s: &[f64], speed_mps: &[f64]) -> KeyData {
+    let mut distance_m = 0.0;
+    let mut idle_s = 0.0;
+    let mut max_mps = 0.0f64;
+    let idle_mps = kmh_to_mps(IDLE_SPEED_KMH);
+    for k in 0..speed_mps.len() {
+        max_mps = max_mps.max(speed_mps[k]);
+        if k > 0 {
+            let dt = time_s[k] - time_s[k - 1];
+            distance_m += 0.5 * (speed_mps[k] + speed_mps[k - 1]) * dt;
+            if speed_mps[k] < idle_mps && speed_mps[k - 1] < idle_mps {
+                idle_s += dt;
+            }
+        }
+    }
+    let duration_s = time_s.last().copied().unwrap_or(0.0) - time_s.first().copied().unwrap_or(0.0);
+    KeyData {
+        duration_s,
+        distance_m,
+        max_speed_kmh: mps_to_kmh(max_mps),
+        avg_speed_kmh: if duration_s > 0.0 { mps_to_kmh(distance_m / duration_s) } else { 0.0 },
+        idle_share: if duration_s > 0.0 { idle_s / duration_s } else { 0.0 },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nedc_matches_its_definition() {
+        let nedc = Cycle::nedc();
+        let key = nedc.key_data();
+        assert_eq!(key.duration_s, 1180.0);
+        assert!((key.max_speed_kmh - 120.0).abs() < 1e-9);
+        // R83 theoretical distance 11.007 km; 1 Hz renderings give 11.02 km.
+        assert!((key.distance_m - 11_010.0).abs() < 30.0, "{}", key.distance_m);
+        // Thesis Table 8: 23.7 % idle, 33.6 km/h average.
+        assert!((key.idle_share - 0.237).abs() < 0.01, "{}", key.idle_share);
+        assert!((key.avg_speed_kmh - 33.6).abs() < 0.2, "{}", key.avg_speed_kmh);
+    }
+
+    #[test]
+    fn resample_is_linear_and_keeps_ends() {
+        let cycle = Cycle::new("t", "t", DriveKind::StandardCycle, vec![0.0, 1.0, 3.0], vec![0.0, 2.0, 0.0]).unwrap();
+        let v = cycle.resample(0.5);
+        assert_eq!(v.len(), 7);
+        assert_eq!(v, vec![0.0, 1.0, 2.0, 1.5, 1.0, 0.5, 0.0]);
+    }
+
+    #[test]
+    fn csv_errors_name_the_line() {
+        let err = Cycle::from_csv_bytes(b"time_s,speed_kmh\n0,0\n1,abc\n", "x", "x.csv", DriveKind::StandardCycle)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("x.csv") && err.contains("line 3"), "{err}");
+        let err = Cycle::from_csv_bytes(b"time_s,speed_kmh\n0,0\n1,NaN\n", "x", "x.csv", DriveKind::StandardCycle)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("line 3"), "{err}");
+        let err = Cycle::from_csv_bytes(b"time_s,speed_kmh\n0,0\n1,-20\n", "x", "x.csv", DriveKind::StandardCycle)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("line 3") && err.contains(">= 0"), "{err}");
+        let err = Cycle::from_csv_bytes(b"t,v\n0,0\n", "x", "x.csv", DriveKind::StandardCycle).unwrap_err().to_string();
+        assert!(err.contains("line 1"), "{err}");
+    }
+
+    #[test]
+    fn small_negative_noise_is_clamped_with_a_warning() {
+        let cycle = Cycle::from_csv_bytes(b"time_s,speed_kmh\n0,-0.16\n1,5\n", "x", "x.csv", DriveKind::StandardCycle).unwrap();
+        assert_eq!(cycle.speed_mps[0], 0.0);
+        assert_eq!(cycle.warnings.len(), 1);
+    }
+
+    #[test]
+    fn uniform_grade_interpolates() {
+        let profile = GradeProfile { distance_m: vec![0.0, 100.0, 200.0], grade: vec![0.0, 0.02, 0.0] };
+        let uniform = profile.uniform(1.0);
+        assert!((uniform.at(50.0) - 0.01).abs() < 1e-12);
+        assert!((uniform.at(150.0) - 0.01).abs() < 1e-12);
+        assert!((uniform.at(1e6) - 0.0).abs() < 1e-12);
+        assert!((profile.at(100.0) - 0.02).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,23 @@
+//! routes2report: GPS routes and measured drives in, vehicle energy-consumption and CO2
+//! reports out.
+//!
+//! Pipeline (one module per stage, see ARCHITECTURE.md):
+//! `cycle` (standard cycles, CSV traces) -> `model::avm` (the thesis's averaged value model)
+//! -> results; `vehicle` and `scenario` hold the parameters (thesis Tables 1-6) as data.
+//!
+//! ```
+//! use routes2report::{cycle::Cycle, model::{Mode, SimOptions, avm}, scenario::Scenario, vehicle::Vehicle};
+//! let leaf = Vehicle::resolve("leaf-ze0").unwrap();
+//! let (result, _) = avm::simulate(&leaf, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+//! assert!(result.kwh_per_100km > 10.0 && result.kwh_per_100km < 20.0);
+//! ```
+
+pub mod cli;
+pub mod commands;
+pub mod cycle;
+pub mod error;
+pub mod model;
+pub mod output;
+pub mod scenario;
+pub mod units;
+pub mod vehicle;

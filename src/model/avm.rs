@@ -1,0 +1,535 @@
+//! The averaged value model (AVM) of the thesis, sections 3.1-3.2.
+//!
+//! One fixed-step loop (0.1 s): PI driver (Eq. 1) -> maximum drive force (Eqs. 2-3) ->
+//! equation of motion with drag, rolling and grade resistance (Eqs. 4-8) -> power split
+//! (section 3.2.4) -> fuel mass flow (Eq. 9) and battery power (Eq. 10) -> SoC, energy and
+//! well-to-wheel CO2 (section 3.2.7, Table 1) and the relative control error (Eq. 11).
+//!
+//! The loop works on a flat [`Prepared`] struct of SI coefficients and preallocated inputs; it
+//! allocates nothing per step and builds no error values. Traces are recorded through a
+//! generic [`Recorder`], so a run without a trace compiles to the bare arithmetic.
+//!
+//! Choices where the thesis is silent are parameters of [`Scenario`] and are listed in
+//! ARCHITECTURE.md: braking force limited by tyre friction only (not by Eq. 3), ICE-mode drive
+//! force limited by the engine power, engine off while braking in hybrid modes, ICE charging
+//! limited like recuperation by the maximum charging power, the drive ends when the battery is
+//! empty and no engine can take over.
+
+use crate::cycle::{Cycle, UniformGrade};
+use crate::error::{Error, Result};
+use crate::model::{EnergyBreakdown, ModelKind, Mode, RunResult, SimOptions, Trace};
+use crate::scenario::Scenario;
+use crate::units::{GRAVITY_MPS2, g_per_kwh_to_kg_per_j, j_to_kwh, kwh_to_j, l_per_h_to_kg_per_s};
+use crate::vehicle::Vehicle;
+
+/// Distance step of the grade lookup grid, m.
+const GRADE_STEP_M: f64 = 1.0;
+
+/// SI coefficients of one vehicle x scenario, computed once per run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prepared {
+    /// m λ, kg (Eq. 4).
+    pub mass_inertia_kg: f64,
+    pub inv_mass_inertia_per_kg: f64,
+    /// m g, N (Eq. 8 without sin α).
+    pub weight_n: f64,
+    /// Friction limit m g f_f, N (Eq. 2).
+    pub friction_force_n: f64,
+    /// Road load c0 + c1 v + c2 v²: rolling (Eq. 7) and drag (Eq. 6), or coast-down coefficients.
+    pub road_c0_n: f64,
+    pub road_c1_n_per_mps: f64,
+    pub road_c2_n_per_mps2: f64,
+    pub system_power_w: f64,
+    pub motor_power_w: f64,
+    pub engine_power_w: f64,
+    pub engine_min_power_w: f64,
+    pub max_recuperation_power_w: f64,
+    /// η_ep and 1/η_ep (Eq. 10).
+    pub eta: f64,
+    pub inv_eta: f64,
+    pub battery_capacity_j: f64,
+    pub inv_battery_capacity_per_j: f64,
+    /// b_e,spec, kg/J (Eq. 9).
+    pub sfc_kg_per_j: f64,
+    /// ṁ_0, kg/s (Eq. 9).
+    pub idle_fuel_kg_per_s: f64,
+    /// P_Bat,0, W (Eq. 10).
+    pub battery_base_w: f64,
+    /// Small consumers, W (Table 2).
+    pub small_aux_w: f64,
+    /// Air conditioning plus big consumers, W (Table 2).
+    pub big_aux_w: f64,
+    pub fuel_energy_j_per_kg: f64,
+    pub has_engine: bool,
+}
+
+impl Prepared {
+    /// Converts the user-unit parameters to SI once.
+    pub fn new(vehicle: &Vehicle, scenario: &Scenario) -> Prepared {
+        let mass = vehicle.mass_kg;
+        let mass_inertia = mass * vehicle.inertia_factor;
+        let (c0, c1, c2) = match vehicle.road_load {
+            Some(road) => (road.f0_n, road.f1_n_per_mps, road.f2_n_per_mps2),
+            None => (
+                mass * GRAVITY_MPS2 * vehicle.rolling_resistance_coefficient,
+                0.0,
+                0.5 * scenario.air_density_kg_per_m3 * vehicle.drag_coefficient * vehicle.frontal_area_m2,
+            ),
+        };
+        let battery_j = kwh_to_j(vehicle.battery_capacity_kwh);
+        Prepared {
+            mass_inertia_kg: mass_inertia,
+            inv_mass_inertia_per_kg: 1.0 / mass_inertia,
+            weight_n: mass * GRAVITY_MPS2,
+            friction_force_n: mass * GRAVITY_MPS2 * vehicle.friction_coefficient,
+            road_c0_n: c0,
+            road_c1_n_per_mps: c1,
+            road_c2_n_per_mps2: c2,
+            system_power_w: vehicle.system_power_kw * 1e3,
+            motor_power_w: vehicle.motor_power_kw * 1e3,
+            engine_power_w: vehicle.engine_power_kw * 1e3,
+            engine_min_power_w: vehicle.engine_min_power_kw * 1e3,
+            max_recuperation_power_w: vehicle.max_recuperation_power_kw * 1e3,
+            eta: vehicle.electric_path_efficiency,
+            inv_eta: 1.0 / vehicle.electric_path_efficiency,
+            battery_capacity_j: battery_j,
+            inv_battery_capacity_per_j: 1.0 / battery_j,
+            sfc_kg_per_j: g_per_kwh_to_kg_per_j(vehicle.specific_fuel_consumption_g_per_kwh),
+            idle_fuel_kg_per_s: l_per_h_to_kg_per_s(vehicle.engine_idle_fuel_l_per_h, vehicle.fuel_density_kg_per_l),
+            battery_base_w: vehicle.battery_base_load_w,
+            small_aux_w: scenario.small_consumers_w,
+            big_aux_w: scenario.air_conditioning_w + scenario.big_consumers_w,
+            fuel_energy_j_per_kg: kwh_to_j(vehicle.fuel_energy_density_kwh_per_l / vehicle.fuel_density_kg_per_l),
+            has_engine: vehicle.has_engine(),
+        }
+    }
+
+    /// Driving resistance at speed `v` (m/s) on grade `sin_alpha`: drag + rolling + grade,
+    /// N (Eqs. 6-8, or the coast-down polynomial plus Eq. 8).
+    #[inline(always)]
+    pub fn resistance_n(&self, speed_mps: f64, sin_alpha: f64) -> f64 {
+        self.road_c0_n + speed_mps * (self.road_c1_n_per_mps + self.road_c2_n_per_mps2 * speed_mps) + self.weight_n * sin_alpha
+    }
+
+    /// Power limit of Eq. 3 for a mode, W: motor power in electric mode, engine power in ICE
+    /// mode (our reading: the EM is not used there), system power in the hybrid modes.
+    pub fn power_limit_w(&self, mode: Mode) -> f64 {
+        match mode {
+            Mode::Electric => self.motor_power_w,
+            Mode::Ice => self.engine_power_w,
+            Mode::Hybrid | Mode::Plugin => self.system_power_w,
+        }
+    }
+}
+
+/// One step's signals, handed to the recorder.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepRecord {
+    pub time_s: f64,
+    pub target_speed_mps: f64,
+    pub speed_mps: f64,
+    pub distance_m: f64,
+    pub grade: f64,
+    pub controller_output: f64,
+    pub drive_force_n: f64,
+    pub wheel_power_w: f64,
+    pub engine_power_w: f64,
+    pub motor_power_w: f64,
+    pub recuperation_power_w: f64,
+    pub charging_power_w: f64,
+    pub aux_power_w: f64,
+    pub battery_power_w: f64,
+    pub fuel_rate_kg_per_s: f64,
+    pub soc: f64,
+    pub battery_energy_j: f64,
+    pub fuel_energy_j: f64,
+}
+
+/// Receives every step; `NoRecord` makes the untraced loop free of any recording cost.
+pub trait Recorder {
+    fn record(&mut self, step: &StepRecord);
+}
+
+/// A recorder that keeps nothing.
+pub struct NoRecord;
+
+impl Recorder for NoRecord {
+    #[inline(always)]
+    fn record(&mut self, _step: &StepRecord) {}
+}
+
+/// Keeps every `every`-th step in a [`Trace`].
+pub struct TraceRecorder {
+    pub trace: Trace,
+    every: usize,
+    count: usize,
+}
+
+impl TraceRecorder {
+    pub fn new(capacity: usize, every: usize) -> Self {
+        let every = every.max(1);
+        TraceRecorder {
+            trace: Trace::with_capacity(capacity / every + 2),
+            every,
+            count: 0,
+        }
+    }
+}
+
+impl Recorder for TraceRecorder {
+    #[inline]
+    fn record(&mut self, s: &StepRecord) {
+        let keep = self.count % self.every == 0;
+        self.count += 1;
+        if !keep {
+            return;
+        }
+        let t = &mut self.trace;
+        t.time_s.push(s.time_s);
+        t.target_speed_mps.push(s.target_speed_mps);
+        t.speed_mps.push(s.speed_mps);
+        t.distance_m.push(s.distance_m);
+        t.grade.push(s.grade);
+        t.controller_output.push(s.controller_output);
+        t.drive_force_n.push(s.drive_force_n);
+        t.wheel_power_w.push(s.wheel_power_w);
+        t.engine_power_w.push(s.engine_power_w);
+        t.motor_power_w.push(s.motor_power_w);
+        t.recuperation_power_w.push(s.recuperation_power_w);
+        t.charging_power_w.push(s.charging_power_w);
+        t.aux_power_w.push(s.aux_power_w);
+        t.battery_power_w.push(s.battery_power_w);
+        t.fuel_rate_kg_per_s.push(s.fuel_rate_kg_per_s);
+        t.soc.push(s.soc);
+        t.battery_energy_j.push(s.battery_energy_j);
+        t.fuel_energy_j.push(s.fuel_energy_j);
+    }
+}
+
+/// A drive ready for the loop: target speed on the uniform step and grade on a uniform grid.
+#[derive(Debug, Clone)]
+pub struct PreparedDrive {
+    pub name: String,
+    pub dt_s: f64,
+    pub target_mps: Vec<f64>,
+    pub grade: UniformGrade,
+    pub real_drive: bool,
+}
+
+impl PreparedDrive {
+    /// Resamples a cycle to the step (thesis section 3.2.1) and grids its grade.
+    pub fn new(cycle: &Cycle, dt_s: f64) -> PreparedDrive {
+        PreparedDrive {
+            name: cycle.name.clone(),
+            dt_s,
+            target_mps: cycle.resample(dt_s),
+            grade: cycle.grade.as_ref().map(|g| g.uniform(GRADE_STEP_M)).unwrap_or_else(UniformGrade::flat),
+            real_drive: cycle.kind.is_real_drive(),
+        }
+    }
+}
+
+/// Raw sums of one run (SI), before per-distance figures are derived.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Totals {
+    pub distance_m: f64,
+    pub duration_s: f64,
+    pub battery_j: f64,
+    pub fuel_kg: f64,
+    pub soc_end: f64,
+    pub error_integral_m: f64,
+    pub target_integral_m: f64,
+    pub completed: bool,
+    pub switched_at_s: Option<f64>,
+    pub wheel_traction_j: f64,
+    pub wheel_braking_j: f64,
+    pub recuperated_j: f64,
+    pub engine_j: f64,
+    pub motor_j: f64,
+    pub engine_charging_j: f64,
+    pub aux_j: f64,
+    pub battery_base_j: f64,
+    pub road_load_j: f64,
+    pub grade_j: f64,
+    /// Kinetic energy at the end incl. rotating masses (m λ v²/2), J.
+    pub final_kinetic_j: f64,
+    pub initial_kinetic_j: f64,
+}
+
+/// Runs the AVM and returns the result and, when `options.keep_trace`, the trace.
+pub fn simulate(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    mode: Mode,
+    cycle: &Cycle,
+    options: &SimOptions,
+) -> Result<(RunResult, Option<Trace>)> {
+    check_mode(vehicle, mode)?;
+    let drive = PreparedDrive::new(cycle, options.dt_s);
+    let prepared = Prepared::new(vehicle, scenario);
+    let (totals, trace) = if options.keep_trace {
+        let mut recorder = TraceRecorder::new(drive.target_mps.len(), options.trace_every);
+        let totals = run(&prepared, scenario, mode, &drive, &mut recorder);
+        (totals, Some(recorder.trace))
+    } else {
+        (run(&prepared, scenario, mode, &drive, &mut NoRecord), None)
+    };
+    Ok((result_from_totals(vehicle, scenario, mode, &cycle.name, &totals), trace))
+}
+
+/// Refuses modes the vehicle cannot drive (ICE and hybrid modes need an engine).
+pub fn check_mode(vehicle: &Vehicle, mode: Mode) -> Result<()> {
+    if mode.needs_engine() && !vehicle.has_engine() {
+        return Err(Error::input(
+            "--mode",
+            mode.as_str(),
+            format!("vehicle {} has no combustion engine: expected mode electric", vehicle.name),
+        ));
+    }
+    Ok(())
+}
+
+/// Turns raw sums into the reported figures.
+pub fn result_from_totals(vehicle: &Vehicle, scenario: &Scenario, mode: Mode, cycle: &str, totals: &Totals) -> RunResult {
+    let mut result = RunResult::from_totals(
+        ModelKind::Avm,
+        vehicle,
+        mode,
+        cycle,
+        scenario,
+        totals.distance_m,
+        totals.duration_s,
+        totals.battery_j,
+        totals.fuel_kg,
+    );
+    result.soc_end_pct = totals.soc_end * 100.0;
+    result.relative_control_error =
+        if totals.target_integral_m > 0.0 { totals.error_integral_m / totals.target_integral_m } else { 0.0 };
+    result.completed = totals.completed;
+    result.switched_to_hybrid_at_s = totals.switched_at_s;
+    result.energy = EnergyBreakdown {
+        wheel_traction_kwh: j_to_kwh(totals.wheel_traction_j),
+        wheel_braking_kwh: j_to_kwh(totals.wheel_braking_j),
+        recuperated_kwh: j_to_kwh(totals.recuperated_j),
+        friction_brake_kwh: j_to_kwh(totals.wheel_braking_j - totals.recuperated_j),
+        engine_kwh: j_to_kwh(totals.engine_j),
+        motor_kwh: j_to_kwh(totals.motor_j),
+        engine_charging_kwh: j_to_kwh(totals.engine_charging_j),
+        aux_kwh: j_to_kwh(totals.aux_j),
+        battery_base_kwh: j_to_kwh(totals.battery_base_j),
+        road_load_kwh: j_to_kwh(totals.road_load_j),
+        grade_kwh: j_to_kwh(totals.grade_j),
+    };
+    result
+}
+
+/// The fixed-step loop. Allocation-free; `recorder` sees every step.
+pub fn run<R: Recorder>(p: &Prepared, scenario: &Scenario, mode: Mode, drive: &PreparedDrive, recorder: &mut R) -> Totals {
+    let dt = drive.dt_s;
+    let target = drive.target_mps.as_slice();
+    let grade = &drive.grade;
+    let kp = scenario.driver.p;
+    let ki = scenario.driver.i;
+    let anti_windup = scenario.driver.anti_windup;
+    let strategy = scenario.hybrid;
+    let soc_start = scenario.initial_soc_pct / 100.0;
+    let mut auto_switch_soc = match scenario.auto_hybrid_below_soc_pct {
+        Some(pct) if drive.real_drive && p.has_engine && matches!(mode, Mode::Electric | Mode::Plugin) => pct / 100.0,
+        _ => f64::NEG_INFINITY,
+    };
+    let ice_idle_fuel = if scenario.ice_idles_at_standstill { p.idle_fuel_kg_per_s } else { 0.0 };
+    let ice_battery_base = if scenario.battery_base_load_in_ice_mode { p.battery_base_w } else { 0.0 };
+    let aux_w = p.small_aux_w + p.big_aux_w;
+    // Battery-side time-dependent term of Eq. 10 with everything fed electrically.
+    let electric_fixed_w = (p.battery_base_w + aux_w) * p.inv_eta;
+    // Same with the small consumers fed by the running engine (hybrid modes).
+    let hybrid_engine_on_fixed_w = (p.battery_base_w + p.big_aux_w) * p.inv_eta;
+
+    let mut active = mode;
+    let mut power_limit_w = p.power_limit_w(active);
+    let mut soc_ref = soc_start;
+    let mut speed = target.first().copied().unwrap_or(0.0);
+    let mut integral = 0.0;
+    let mut soc = soc_start;
+    let mut totals = Totals {
+        completed: true,
+        initial_kinetic_j: 0.5 * p.mass_inertia_kg * speed * speed,
+        ..Totals::default()
+    };
+    let mut distance = 0.0;
+    let steps = target.len().saturating_sub(1);
+    let mut k = 0;
+    while k < steps {
+        let target_now = target[k];
+        // PI driver, thesis Eq. 1: u = P e + I Ts Σ e (forward-Euler integrator), limited to [-1, 1].
+        let error = target_now - speed;
+        let raw = kp * error + ki * integral;
+        let u = raw.clamp(-1.0, 1.0);
+        if !anti_windup || raw == u || (raw > u && error < 0.0) || (raw < u && error > 0.0) {
+            integral += dt * error;
+        }
+        let sin_alpha = grade.at(distance);
+        // Maximum drive force, Eqs. 2-3: friction limit, power limit P_max / v at speed.
+        let max_force = if u > 0.0 && p.friction_force_n * speed > power_limit_w {
+            power_limit_w / speed
+        } else {
+            p.friction_force_n
+        };
+        let mut force = u * max_force;
+        let resistance = p.resistance_n(speed, sin_alpha);
+        // Equation of motion, Eq. 4 (explicit Euler).
+        let mut next_speed = speed + (force - resistance) * p.inv_mass_inertia_per_kg * dt;
+        if next_speed < 0.0 {
+            // The vehicle stops; it does not roll backwards. The force is what stops it exactly.
+            next_speed = 0.0;
+            force = resistance - p.mass_inertia_kg * speed / dt;
+        }
+        let mean_speed = 0.5 * (speed + next_speed);
+        // With the mean speed, Σ F v̄ dt equals ΔE_kin + Σ R v̄ dt exactly (energy closes).
+        let wheel_power = force * mean_speed;
+        let traction = wheel_power.max(0.0);
+        let braking = (-wheel_power).max(0.0);
+
+        // Power split, thesis section 3.2.4.
+        let mut recuperation = 0.0;
+        let mut charging = 0.0;
+        let mut engine_power = 0.0;
+        let mut motor_power = 0.0;
+        let mut engine_running = false;
+        let battery_power;
+        let fixed_battery_w;
+        match active {
+            Mode::Electric => {
+                motor_power = traction;
+                recuperation = braking.min(p.max_recuperation_power_w);
+                fixed_battery_w = electric_fixed_w;
+                battery_power = fixed_battery_w + motor_power * p.inv_eta - recuperation * p.eta;
+            }
+            Mode::Ice => {
+                // All traction and all auxiliaries from the engine (Eq. 9); no start/stop.
+                engine_power = traction + aux_w;
+                fixed_battery_w = ice_battery_base * p.inv_eta;
+                battery_power = fixed_battery_w;
+                engine_running = true;
+            }
+            Mode::Hybrid | Mode::Plugin => {
+                let deviation_pct = (soc - soc_ref) * 100.0;
+                let threshold = if active == Mode::Hybrid {
+                    (strategy.hybrid_base_speed_mps + strategy.gain_mps_per_pct * deviation_pct)
+                        .clamp(strategy.hybrid_min_speed_mps, strategy.max_speed_mps)
+                } else {
+                    (strategy.plugin_min_speed_mps + strategy.gain_mps_per_pct * deviation_pct.max(0.0))
+                        .min(strategy.max_speed_mps)
+                };
+                let engine_on = traction > 0.0 && (mean_speed > threshold || traction > p.motor_power_w);
+                if engine_on {
+                    // The engine drives and feeds the small consumers; the EM boosts above the
+                    // engine's power and charges when the demand is below its minimum power.
+                    let demand = traction + p.small_aux_w;
+                    if demand > p.engine_power_w {
+                        engine_power = p.engine_power_w;
+                        motor_power = demand - p.engine_power_w;
+                    } else {
+                        if demand < p.engine_min_power_w && soc < 1.0 {
+                            charging = (p.engine_min_power_w - demand).min(p.max_recuperation_power_w);
+                        }
+                        engine_power = demand + charging;
+                    }
+                    fixed_battery_w = hybrid_engine_on_fixed_w;
+                    battery_power = fixed_battery_w + motor_power * p.inv_eta - charging * p.eta;
+                    engine_running = true;
+                } else {
+                    motor_power = traction;
+                    recuperation = braking.min(p.max_recuperation_power_w);
+                    fixed_battery_w = electric_fixed_w;
+                    battery_power = fixed_battery_w + motor_power * p.inv_eta - recuperation * p.eta;
+                }
+            }
+        }
+        let mut battery_power = battery_power;
+        // SoC, Eq. 10 integrated; a full battery takes no more charge (brakes take the rest).
+        let mut next_soc = soc - battery_power * dt * p.inv_battery_capacity_per_j;
+        if next_soc > 1.0 && battery_power < 0.0 {
+            let excess_w = (next_soc - 1.0) * p.battery_capacity_j / dt;
+            battery_power += excess_w;
+            let mech_excess_w = excess_w * p.inv_eta;
+            if recuperation > 0.0 {
+                recuperation = (recuperation - mech_excess_w).max(0.0);
+            } else {
+                charging = (charging - mech_excess_w).max(0.0);
+                engine_power -= mech_excess_w.min(engine_power);
+            }
+            next_soc = 1.0;
+        }
+        if next_soc < 0.0 {
+            // Battery empty: the drive ends here (the engine, if any, was not asked to take over).
+            totals.completed = false;
+            break;
+        }
+        // Fuel mass flow, Eq. 9: ṁ_0 + b_e (P_aux + P_charge + F_D v), with P_aux and P_charge
+        // the part of the engine output that is not traction.
+        let fuel_rate = if !engine_running {
+            0.0
+        } else if active == Mode::Ice {
+            ice_idle_fuel + p.sfc_kg_per_j * engine_power
+        } else {
+            p.idle_fuel_kg_per_s + p.sfc_kg_per_j * engine_power
+        };
+
+        // Bookkeeping.
+        totals.battery_j += battery_power * dt;
+        totals.fuel_kg += fuel_rate * dt;
+        totals.wheel_traction_j += traction * dt;
+        totals.wheel_braking_j += braking * dt;
+        totals.recuperated_j += recuperation * dt;
+        totals.engine_j += engine_power * dt;
+        totals.motor_j += motor_power * dt;
+        totals.engine_charging_j += charging * dt;
+        totals.aux_j += aux_w * dt;
+        totals.battery_base_j += if fixed_battery_w > 0.0 { p.battery_base_w * dt } else { 0.0 };
+        totals.road_load_j += (resistance - p.weight_n * sin_alpha) * mean_speed * dt;
+        totals.grade_j += p.weight_n * sin_alpha * mean_speed * dt;
+        totals.error_integral_m += error.abs() * dt;
+        totals.target_integral_m += target_now.abs() * dt;
+
+        let time_s = k as f64 * dt;
+        recorder.record(&StepRecord {
+            time_s,
+            target_speed_mps: target_now,
+            speed_mps: speed,
+            distance_m: distance,
+            grade: sin_alpha,
+            controller_output: u,
+            drive_force_n: force,
+            wheel_power_w: wheel_power,
+            engine_power_w: engine_power,
+            motor_power_w: motor_power,
+            recuperation_power_w: recuperation,
+            charging_power_w: charging,
+            aux_power_w: aux_w,
+            battery_power_w: battery_power,
+            fuel_rate_kg_per_s: fuel_rate,
+            soc,
+            battery_energy_j: totals.battery_j,
+            fuel_energy_j: totals.fuel_kg * p.fuel_energy_j_per_kg,
+        });
+
+        distance += mean_speed * dt;
+        speed = next_speed;
+        soc = next_soc;
+        k += 1;
+        // Automatic switch to hybrid below 10 % SoC on real drives (section 3.2.4).
+        if soc < auto_switch_soc {
+            active = Mode::Hybrid;
+            power_limit_w = p.power_limit_w(active);
+            soc_ref = auto_switch_soc;
+            totals.switched_at_s = Some(k as f64 * dt);
+            auto_switch_soc = f64::NEG_INFINITY;
+        }
+    }
+    totals.distance_m = distance;
+    totals.duration_s = k as f64 * dt;
+    totals.soc_end = soc;
+    totals.final_kinetic_j = 0.5 * p.mass_inertia_kg * speed * speed;
+    totals
+}

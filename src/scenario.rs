@@ -1,0 +1,298 @@
+//! Scenario settings: auxiliary loads, grid mix, initial SoC, driver gains and the power-split
+//! strategy parameters the thesis describes in words but does not quantify.
+//!
+//! Two presets follow thesis section 4.1.2 and thesis-tables.md: `test-cycle` (small consumers
+//! 350 W, big consumers off, no automatic switch to hybrid) for standardised cycles, and
+//! `real-drive` (750 W small consumers plus 1000 W air conditioning, automatic switch to hybrid
+//! below 10 % SoC) for routes and measured drives.
+
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result, read_input_text};
+use crate::vehicle::toml_error;
+
+/// Electricity generation mix for the well-to-wheel CO2 of battery energy (Table 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "lowercase")]
+pub enum Grid {
+    /// 0.506 kg CO2-eq/kWh (Table 1).
+    Japan,
+    /// 0.219 kg CO2-eq/kWh (Table 1).
+    Austria,
+}
+
+impl Grid {
+    pub const ALL: [Grid; 2] = [Grid::Japan, Grid::Austria];
+
+    /// Well-to-wheel CO2 of electrical energy, kg CO2-eq per kWh (thesis Table 1).
+    pub fn co2_kg_per_kwh(self) -> f64 {
+        match self {
+            Grid::Japan => 0.506,
+            Grid::Austria => 0.219,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Grid::Japan => "japan",
+            Grid::Austria => "austria",
+        }
+    }
+}
+
+impl fmt::Display for Grid {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Grid {
+    type Err = Error;
+    fn from_str(text: &str) -> Result<Self> {
+        match text.to_ascii_lowercase().as_str() {
+            "japan" | "jp" => Ok(Grid::Japan),
+            "austria" | "at" => Ok(Grid::Austria),
+            _ => Err(Error::input("--grid", text, "one of: japan, austria")),
+        }
+    }
+}
+
+/// Rule for the speed above which the engine takes over in hybrid and plug-in mode
+/// (thesis section 3.2.4). The thesis says the threshold "depends on the SoC", is lowered below
+/// the initial SoC and lifted above it (hybrid), and for plug-in "is minimum at 10 m/s" with a
+/// controller that only raises it. Our reading: a proportional rule
+/// `v_th = base + gain * (SoC - SoC_ref)`, clamped to `[min, max]`, where plug-in mode uses only
+/// the positive part of the SoC deviation and a minimum of `plugin_min_speed_mps`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HybridStrategy {
+    /// Threshold at SoC = SoC_ref in hybrid mode, m/s.
+    pub hybrid_base_speed_mps: f64,
+    /// Lowest threshold in hybrid mode, m/s.
+    pub hybrid_min_speed_mps: f64,
+    /// Plug-in mode's minimum (and base) threshold, m/s (thesis: 10 m/s).
+    pub plugin_min_speed_mps: f64,
+    /// Highest threshold in either mode, m/s.
+    pub max_speed_mps: f64,
+    /// Threshold change per percentage point of SoC deviation, m/s per %.
+    pub gain_mps_per_pct: f64,
+}
+
+impl Default for HybridStrategy {
+    fn default() -> Self {
+        HybridStrategy {
+            hybrid_base_speed_mps: 10.0,
+            hybrid_min_speed_mps: 0.0,
+            plugin_min_speed_mps: 10.0,
+            max_speed_mps: 40.0,
+            gain_mps_per_pct: 2.0,
+        }
+    }
+}
+
+/// PI driver gains (thesis Eq. 1). Error in m/s, output a share of the maximum drive force.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriverGains {
+    /// Proportional gain P, 1 per m/s.
+    pub p: f64,
+    /// Integral gain I, 1 per m (thesis Table 22 varies P in {1, 1.5}, I in {0, 0.097334, 1}).
+    pub i: f64,
+    /// Stop integrating while the output is saturated and the error pushes further into it.
+    /// The thesis's Simulink block is silent on anti-windup; on by default.
+    pub anti_windup: bool,
+}
+
+impl Default for DriverGains {
+    fn default() -> Self {
+        DriverGains {
+            p: 1.0,
+            i: 0.097334,
+            anti_windup: true,
+        }
+    }
+}
+
+/// Everything about a run that is neither vehicle nor drive.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Preset name this scenario started from (for reports).
+    #[serde(default)]
+    pub name: String,
+    /// Small consumers (light, radio, power steering, brake assistant), W (Table 2: 750 W on
+    /// real drives, 350 W on test cycles).
+    pub small_consumers_w: f64,
+    /// Air conditioning, W (Table 2: 4 stages from 0 to 3000 W).
+    pub air_conditioning_w: f64,
+    /// Other big consumers (seat heating, defroster), W (Table 2: 4 stages from 0 to 1500 W).
+    pub big_consumers_w: f64,
+    /// Grid mix for the "selected" CO2 figure; both are always reported.
+    pub grid: Grid,
+    /// Initial state of charge, % of net capacity.
+    pub initial_soc_pct: f64,
+    /// Switch to hybrid mode automatically when the SoC falls below this (real drives only),
+    /// % (thesis section 3.2.4: 10 %). `None` switches the rule off.
+    pub auto_hybrid_below_soc_pct: Option<f64>,
+    /// PI driver gains.
+    pub driver: DriverGains,
+    /// Hybrid and plug-in threshold rule.
+    pub hybrid: HybridStrategy,
+    /// Air density, kg/m³ (Table 4).
+    pub air_density_kg_per_m3: f64,
+    /// Whether the engine idles (burns ṁ_0) at standstill in ICE mode. The thesis says ICE mode
+    /// has no start/stop function, so it does by default.
+    pub ice_idles_at_standstill: bool,
+    /// Whether the battery base load P_Bat,0 is drawn in ICE mode (battery unused). Off by
+    /// default: in ICE mode "the EM doesn't use any energy".
+    pub battery_base_load_in_ice_mode: bool,
+}
+
+impl Scenario {
+    /// Standardised test cycle conditions (Table 2, thesis-tables.md).
+    pub fn test_cycle() -> Scenario {
+        Scenario {
+            name: "test-cycle".into(),
+            small_consumers_w: 350.0,
+            air_conditioning_w: 0.0,
+            big_consumers_w: 0.0,
+            grid: Grid::Japan,
+            initial_soc_pct: 100.0,
+            auto_hybrid_below_soc_pct: None,
+            driver: DriverGains::default(),
+            hybrid: HybridStrategy::default(),
+            air_density_kg_per_m3: crate::units::AIR_DENSITY_KG_PER_M3,
+            ice_idles_at_standstill: true,
+            battery_base_load_in_ice_mode: false,
+        }
+    }
+
+    /// Real-drive conditions: 750 W small consumers plus 1000 W air conditioning, automatic
+    /// switch to hybrid below 10 % SoC (thesis-tables.md).
+    pub fn real_drive() -> Scenario {
+        Scenario {
+            name: "real-drive".into(),
+            small_consumers_w: 750.0,
+            air_conditioning_w: 1000.0,
+            auto_hybrid_below_soc_pct: Some(10.0),
+            ..Scenario::test_cycle()
+        }
+    }
+
+    /// Resolves a scenario argument: a preset name or a TOML file.
+    pub fn resolve(arg: &str) -> Result<Scenario> {
+        match arg {
+            "test-cycle" => Ok(Scenario::test_cycle()),
+            "real-drive" => Ok(Scenario::real_drive()),
+            _ => {
+                let path = Path::new(arg);
+                if path.exists() || path.extension().is_some_and(|ext| ext == "toml") {
+                    Scenario::from_file(path)
+                } else {
+                    Err(Error::input("--scenario", arg, "one of: test-cycle, real-drive, or a .toml file"))
+                }
+            }
+        }
+    }
+
+    /// Reads and validates a scenario TOML file.
+    pub fn from_file(path: &Path) -> Result<Scenario> {
+        let text = read_input_text(path)?;
+        let source = path.display().to_string();
+        let scenario: Scenario = toml::from_str(&text).map_err(|err| toml_error(&source, &text, &err))?;
+        scenario.validate(&source)?;
+        Ok(scenario)
+    }
+
+    pub fn to_toml(&self) -> String {
+        // Plain data always serialises.
+        toml::to_string(self).expect("scenario serialises to TOML")
+    }
+
+    /// Total auxiliary power, W.
+    pub fn aux_total_w(&self) -> f64 {
+        self.small_consumers_w + self.air_conditioning_w + self.big_consumers_w
+    }
+
+    /// Range checks; errors name the field.
+    pub fn validate(&self, source: &str) -> Result<()> {
+        for (field, value, max) in [
+            ("small_consumers_w", self.small_consumers_w, 10_000.0),
+            ("air_conditioning_w", self.air_conditioning_w, 10_000.0),
+            ("big_consumers_w", self.big_consumers_w, 10_000.0),
+        ] {
+            if !(value.is_finite() && (0.0..=max).contains(&value)) {
+                return Err(Error::input(source, field, format!("{field} = {value}: expected 0 to {max} W")));
+            }
+        }
+        if !(self.initial_soc_pct.is_finite() && (0.0..=100.0).contains(&self.initial_soc_pct)) {
+            return Err(Error::input(
+                source,
+                "initial_soc_pct",
+                format!("initial_soc_pct = {}: expected 0 to 100", self.initial_soc_pct),
+            ));
+        }
+        if let Some(pct) = self.auto_hybrid_below_soc_pct
+            && !(pct.is_finite() && (0.0..=100.0).contains(&pct))
+        {
+            return Err(Error::input(
+                source,
+                "auto_hybrid_below_soc_pct",
+                format!("auto_hybrid_below_soc_pct = {pct}: expected 0 to 100"),
+            ));
+        }
+        if !(self.driver.p.is_finite() && self.driver.p >= 0.0 && self.driver.i.is_finite() && self.driver.i >= 0.0) {
+            return Err(Error::input(source, "driver", "driver gains p and i: expected finite numbers >= 0"));
+        }
+        if !(self.air_density_kg_per_m3.is_finite() && self.air_density_kg_per_m3 > 0.0) {
+            return Err(Error::input(source, "air_density_kg_per_m3", "expected a number > 0"));
+        }
+        let h = &self.hybrid;
+        if !(h.hybrid_min_speed_mps <= h.hybrid_base_speed_mps
+            && h.plugin_min_speed_mps <= h.max_speed_mps
+            && h.hybrid_base_speed_mps <= h.max_speed_mps
+            && h.gain_mps_per_pct.is_finite())
+        {
+            return Err(Error::input(
+                source,
+                "hybrid",
+                "expected hybrid_min_speed_mps <= hybrid_base_speed_mps <= max_speed_mps and plugin_min_speed_mps <= max_speed_mps",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_follow_table_2() {
+        assert_eq!(Scenario::test_cycle().aux_total_w(), 350.0);
+        assert_eq!(Scenario::real_drive().aux_total_w(), 1750.0);
+        assert_eq!(Scenario::real_drive().auto_hybrid_below_soc_pct, Some(10.0));
+        assert_eq!(Scenario::test_cycle().auto_hybrid_below_soc_pct, None);
+    }
+
+    #[test]
+    fn toml_round_trip_and_validation() {
+        let scenario = Scenario::real_drive();
+        let again: Scenario = toml::from_str(&scenario.to_toml()).unwrap();
+        assert_eq!(scenario, again);
+        let mut bad = scenario;
+        bad.initial_soc_pct = 120.0;
+        assert!(bad.validate("x").unwrap_err().to_string().contains("initial_soc_pct"));
+    }
+
+    #[test]
+    fn grid_factors_from_table_1() {
+        assert_eq!(Grid::Japan.co2_kg_per_kwh(), 0.506);
+        assert_eq!(Grid::Austria.co2_kg_per_kwh(), 0.219);
+        assert!("mars".parse::<Grid>().is_err());
+    }
+}
