@@ -1,1 +1,4 @@
+//! One integration-test binary (ripgrep style): each area is a module.
 
+mod simulate;
+mod util;

@@ -533,3 +533,203 @@ pub fn run<R: Recorder>(p: &Prepared, scenario: &Scenario, mode: Mode, drive: &P
     totals.final_kinetic_j = 0.5 * p.mass_inertia_kg * speed * speed;
     totals
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cycle::{DriveKind, GradeProfile};
+    use crate::units::kmh_to_mps;
+
+    fn constant_cycle(speed_kmh: f64, duration_s: f64) -> Cycle {
+        let n = duration_s as usize + 1;
+        let time_s: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        Cycle::new("const", "test", DriveKind::StandardCycle, time_s, vec![kmh_to_mps(speed_kmh); n]).unwrap()
+    }
+
+    fn traced(vehicle: &Vehicle, scenario: &Scenario, mode: Mode, cycle: &Cycle) -> (RunResult, Trace) {
+        let options = SimOptions { keep_trace: true, ..SimOptions::default() };
+        let (result, trace) = simulate(vehicle, scenario, mode, cycle, &options).unwrap();
+        (result, trace.unwrap())
+    }
+
+    fn leaf() -> Vehicle {
+        Vehicle::resolve("leaf-ze0").unwrap()
+    }
+
+    fn x5() -> Vehicle {
+        Vehicle::resolve("x5-40e").unwrap()
+    }
+
+    #[test]
+    fn constant_speed_steady_state_is_resistance_power_over_efficiency() {
+        let vehicle = leaf();
+        let scenario = Scenario::test_cycle();
+        let cycle = constant_cycle(60.0, 600.0);
+        let (_, trace) = traced(&vehicle, &scenario, Mode::Electric, &cycle);
+        let p = Prepared::new(&vehicle, &scenario);
+        let v = kmh_to_mps(60.0);
+        let wheel_w = p.resistance_n(v, 0.0) * v;
+        let expected_w = (vehicle.battery_base_load_w + scenario.aux_total_w() + wheel_w) / vehicle.electric_path_efficiency;
+        let last = trace.len() - 1;
+        assert!((trace.speed_mps[last] - v).abs() < 1e-3, "speed {}", trace.speed_mps[last]);
+        let rel = (trace.battery_power_w[last] - expected_w).abs() / expected_w;
+        assert!(rel < 1e-3, "battery {} W vs {} W", trace.battery_power_w[last], expected_w);
+
+        // ICE mode: Eq. 9 at steady state.
+        let vehicle = x5();
+        let (_, trace) = traced(&vehicle, &scenario, Mode::Ice, &cycle);
+        let p = Prepared::new(&vehicle, &scenario);
+        let expected_kg_s = p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
+        let rel = (trace.fuel_rate_kg_per_s[last] - expected_kg_s).abs() / expected_kg_s;
+        assert!(rel < 1e-3, "fuel {} vs {}", trace.fuel_rate_kg_per_s[last], expected_kg_s);
+    }
+
+    #[test]
+    fn standstill_consumes_only_time_dependent_terms() {
+        let scenario = Scenario::real_drive();
+        let cycle = constant_cycle(0.0, 300.0);
+        let vehicle = leaf();
+        let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        let expected_j = (vehicle.battery_base_load_w + scenario.aux_total_w()) / vehicle.electric_path_efficiency * 300.0;
+        assert!((kwh_to_j(result.battery_kwh) - expected_j).abs() < 1e-6 * expected_j);
+        assert_eq!(result.distance_km, 0.0);
+        assert_eq!(result.fuel_kg, 0.0);
+
+        let vehicle = x5();
+        let (result, _) = simulate(&vehicle, &scenario, Mode::Ice, &cycle, &SimOptions::default()).unwrap();
+        let p = Prepared::new(&vehicle, &scenario);
+        let expected_kg = (p.idle_fuel_kg_per_s + p.sfc_kg_per_j * scenario.aux_total_w()) * 300.0;
+        assert!((result.fuel_kg - expected_kg).abs() < 1e-9, "{} vs {}", result.fuel_kg, expected_kg);
+        assert_eq!(result.battery_kwh, 0.0);
+    }
+
+    fn hard_braking_cycle() -> Cycle {
+        // 0 -> 100 km/h in 20 s, hold, then 100 -> 0 in 6 s (about 4.6 m/s²).
+        let time_s = vec![0.0, 20.0, 60.0, 66.0, 80.0];
+        let speed = [0.0, 100.0, 100.0, 0.0, 0.0].map(kmh_to_mps).to_vec();
+        Cycle::new("brake", "test", DriveKind::StandardCycle, time_s, speed).unwrap()
+    }
+
+    #[test]
+    fn recuperation_never_exceeds_its_limit() {
+        let vehicle = leaf();
+        let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
+        let (result, trace) = traced(&vehicle, &scenario, Mode::Electric, &hard_braking_cycle());
+        let limit_w = vehicle.max_recuperation_power_kw * 1e3;
+        let max_rec = trace.recuperation_power_w.iter().cloned().fold(0.0, f64::max);
+        assert!(max_rec <= limit_w + 1e-9, "{max_rec}");
+        assert!((max_rec - limit_w).abs() < 1.0, "hard braking should reach the limit: {max_rec}");
+        assert!(result.energy.friction_brake_kwh > 0.0);
+        // With the limit raised far above the braking power, nothing goes to the friction brakes.
+        let mut unlimited = vehicle.clone();
+        unlimited.max_recuperation_power_kw = 10_000.0;
+        let (result, _) = simulate(&unlimited, &scenario, Mode::Electric, &hard_braking_cycle(), &SimOptions::default()).unwrap();
+        assert!(result.energy.friction_brake_kwh.abs() < 1e-12);
+    }
+
+    #[test]
+    fn energy_bookkeeping_closes() {
+        let vehicle = leaf();
+        let scenario = Scenario::real_drive();
+        let grade = GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.03, -0.03, 0.0] };
+        let cycle = Cycle::nedc().with_grade(grade);
+        let options = SimOptions::default();
+        let drive = PreparedDrive::new(&cycle, options.dt_s);
+        let p = Prepared::new(&vehicle, &scenario);
+        let totals = run(&p, &scenario, Mode::Electric, &drive, &mut NoRecord);
+        // Mechanics: wheel energy = Δ kinetic energy + road load + grade.
+        let wheel_net = totals.wheel_traction_j - totals.wheel_braking_j;
+        let mech = totals.final_kinetic_j - totals.initial_kinetic_j + totals.road_load_j + totals.grade_j;
+        assert!((wheel_net - mech).abs() < 1e-9 * totals.wheel_traction_j, "{wheel_net} vs {mech}");
+        // Battery, Eq. 10 summed: fixed terms and traction over η minus recuperation times η.
+        let fixed = (totals.battery_base_j + totals.aux_j) / p.eta;
+        let battery = fixed + totals.motor_j / p.eta - totals.recuperated_j * p.eta;
+        assert!((totals.battery_j - battery).abs() < 1e-9 * totals.battery_j.abs());
+        // The ICE mode's fuel energy sums Eq. 9's terms.
+        let totals = run(&Prepared::new(&x5(), &scenario), &scenario, Mode::Ice, &drive, &mut NoRecord);
+        let p = Prepared::new(&x5(), &scenario);
+        let fuel = p.idle_fuel_kg_per_s * totals.duration_s + p.sfc_kg_per_j * totals.engine_j;
+        assert!((totals.fuel_kg - fuel).abs() < 1e-9 * fuel);
+    }
+
+    #[test]
+    fn soc_stays_within_bounds_and_empty_battery_ends_the_drive() {
+        let mut vehicle = leaf();
+        vehicle.battery_capacity_kwh = 0.5;
+        let scenario = Scenario::test_cycle();
+        let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        assert!(!result.completed);
+        assert!(result.soc_end_pct >= 0.0 && result.soc_end_pct < 5.0, "{}", result.soc_end_pct);
+        assert!(result.distance_km > 0.5 && result.distance_km < 11.0);
+
+        // A long descent with a full battery: SoC never exceeds 100 %.
+        let grade = GradeProfile { distance_m: vec![0.0, 20_000.0], grade: vec![-0.06, -0.06] };
+        let cycle = constant_cycle(50.0, 1200.0).with_grade(grade);
+        let (result, trace) = traced(&vehicle, &Scenario::test_cycle(), Mode::Electric, &cycle);
+        assert!(trace.soc.iter().all(|&s| (0.0..=1.0).contains(&s)));
+        assert!(result.soc_end_pct <= 100.0);
+        assert!(result.energy.friction_brake_kwh > 0.0, "a full battery cannot take the descent's energy");
+    }
+
+    #[test]
+    fn power_limits_hold() {
+        let vehicle = x5();
+        let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
+        let wltc_like = hard_braking_cycle();
+        for mode in Mode::ALL {
+            let (_, trace) = traced(&vehicle, &scenario, mode, &wltc_like);
+            let limit_w = Prepared::new(&vehicle, &scenario).power_limit_w(mode);
+            for k in 0..trace.len() {
+                let v = trace.speed_mps[k];
+                if v > 1.0 && trace.drive_force_n[k] > 0.0 {
+                    assert!(trace.drive_force_n[k] * v <= limit_w * (1.0 + 1e-9), "{mode}: {} W", trace.drive_force_n[k] * v);
+                }
+            }
+            assert!(trace.engine_power_w.iter().all(|&pw| pw <= vehicle.engine_power_kw * 1e3 + 1e-6));
+            assert!(trace.controller_output.iter().all(|u| (-1.0..=1.0).contains(u)));
+        }
+    }
+
+    #[test]
+    fn hybrid_engine_runs_at_least_at_minimum_power_and_charges() {
+        let vehicle = x5();
+        let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
+        let (result, trace) = traced(&vehicle, &scenario, Mode::Hybrid, &constant_cycle(80.0, 300.0));
+        let last = trace.len() - 1;
+        // 80 km/h needs about 15 kW: above the 10 m/s threshold the engine runs at its 30 kW
+        // minimum power and charges the battery with the difference (section 3.2.4).
+        assert!(trace.engine_power_w[last] >= vehicle.engine_min_power_kw * 1e3 - 1e-6 || trace.soc[last] >= 1.0);
+        assert!(result.energy.engine_charging_kwh > 0.0);
+        assert!(result.soc_end_pct > 50.0);
+        assert!(result.fuel_kg > 0.0);
+    }
+
+    #[test]
+    fn automatic_switch_to_hybrid_on_real_drives_only() {
+        let vehicle = x5();
+        let low = Scenario { initial_soc_pct: 11.0, ..Scenario::real_drive() };
+        let mut cycle = Cycle::nedc();
+        cycle.kind = DriveKind::MeasuredDrive;
+        let (result, _) = simulate(&vehicle, &low, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        assert!(result.completed);
+        assert!(result.switched_to_hybrid_at_s.is_some());
+        assert!(result.fuel_kg > 0.0);
+        cycle.kind = DriveKind::StandardCycle;
+        let (result, _) = simulate(&vehicle, &low, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        assert!(result.switched_to_hybrid_at_s.is_none());
+        assert!(!result.completed);
+    }
+
+    #[test]
+    fn relative_control_error_is_small_on_nedc() {
+        let (result, _) = simulate(&leaf(), &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        assert!(result.relative_control_error > 0.0 && result.relative_control_error < 0.01);
+        assert!((result.distance_km - 11.01).abs() < 0.1);
+    }
+
+    #[test]
+    fn bev_refuses_engine_modes() {
+        let err = simulate(&leaf(), &Scenario::test_cycle(), Mode::Ice, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
+        assert!(err.to_string().contains("electric"));
+    }
+}

@@ -1,0 +1,149 @@
+//! `simulate`, `cycles`, `vehicles`: the JSON contract, the thesis's Table 11 values and the
+//! bad-input messages.
+
+use crate::util::{assert_bad_input, jc08, run, stdout};
+
+fn simulate_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["simulate", "--format", "json"];
+    all.extend_from_slice(args);
+    let output = run(&all);
+    assert!(output.status.success(), "{}", crate::util::stderr(&output));
+    serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
+}
+
+#[test]
+fn json_contract_has_every_field() {
+    let json = simulate_json(&["--cycle", "nedc", "--vehicle", "x5-40e", "--mode", "hybrid", "--soc0", "50"]);
+    for field in [
+        "model", "vehicle", "mode", "cycle", "distance_km", "duration_s", "battery_kwh", "fuel_kg", "fuel_l",
+        "energy_kwh", "kwh_per_100km", "l_per_100km", "km_per_kwh", "co2_kg", "soc_start_pct", "soc_end_pct",
+        "relative_control_error", "completed",
+    ] {
+        assert!(json.get(field).is_some(), "missing {field}: {json}");
+    }
+    assert_eq!(json["model"], "avm");
+    assert_eq!(json["mode"], "hybrid");
+    assert!(json["co2_kg"]["japan"].as_f64().unwrap() > json["co2_kg"]["austria"].as_f64().unwrap() - 1.0);
+    assert_eq!(json["completed"], true);
+    let energy = json["battery_kwh"].as_f64().unwrap() + json["fuel_l"].as_f64().unwrap() * 9.2;
+    assert!((energy - json["energy_kwh"].as_f64().unwrap()).abs() < 1e-9);
+}
+
+/// Thesis Table 11: simulated values within 3 %.
+fn assert_near(value: f64, thesis: f64, what: &str) {
+    let deviation = (value - thesis) / thesis;
+    eprintln!("{what}: {value:.3} vs thesis {thesis} ({:+.2} %)", deviation * 100.0);
+    assert!(deviation.abs() < 0.03, "{what}: {value} vs {thesis}");
+}
+
+#[test]
+fn table_11_leaf_nedc() {
+    let json = simulate_json(&["--cycle", "nedc", "--vehicle", "leaf-ze0", "--mode", "electric"]);
+    assert_near(json["kwh_per_100km"].as_f64().unwrap(), 13.65, "Leaf NEDC kWh/100 km");
+}
+
+#[test]
+fn table_11_leaf_jc08() {
+    let Some(jc08) = jc08() else { return };
+    let json = simulate_json(&["--cycle", jc08.to_str().unwrap(), "--vehicle", "leaf-ze0", "--mode", "electric"]);
+    assert_near(json["kwh_per_100km"].as_f64().unwrap(), 12.37, "Leaf JC08 kWh/100 km");
+}
+
+#[test]
+fn table_11_x5_ice_jc08() {
+    let Some(jc08) = jc08() else { return };
+    let json = simulate_json(&["--cycle", jc08.to_str().unwrap(), "--vehicle", "x5-40e", "--mode", "ice"]);
+    assert_near(json["l_per_100km"].as_f64().unwrap(), 7.43, "X5 ICE JC08 l/100 km");
+}
+
+#[test]
+fn empty_battery_ends_cleanly() {
+    let json = simulate_json(&["--cycle", "nedc", "--vehicle", "x5-40e", "--mode", "electric", "--soc0", "5"]);
+    assert_eq!(json["completed"], false);
+    assert!(json["distance_km"].as_f64().unwrap() < 11.0);
+}
+
+#[test]
+fn parameter_flags_change_the_result() {
+    let base = simulate_json(&["--cycle", "nedc", "--vehicle", "leaf-ze0"]);
+    let heavy = simulate_json(&["--cycle", "nedc", "--vehicle", "leaf-ze0", "--mass-kg", "2000"]);
+    let lossy = simulate_json(&["--cycle", "nedc", "--vehicle", "leaf-ze0", "--eta-ep", "0.8"]);
+    let aux = simulate_json(&["--cycle", "nedc", "--vehicle", "leaf-ze0", "--aux-w", "750", "--ac-w", "1000"]);
+    let e = |j: &serde_json::Value| j["kwh_per_100km"].as_f64().unwrap();
+    assert!(e(&heavy) > e(&base));
+    assert!(e(&lossy) > e(&base));
+    assert!(e(&aux) > e(&base));
+    let file = simulate_json(&["--cycle", "nedc", "--vehicle", "fixtures/vehicles/leaf_light.toml"]);
+    assert!(e(&file) < e(&base));
+    assert_eq!(file["vehicle"], "leaf-light");
+}
+
+#[test]
+fn csv_cycle_and_trace_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("trace.csv");
+    let output = run(&[
+        "simulate", "--cycle", "fixtures/cycles/short_trip.csv", "--vehicle", "leaf-ze0", "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    assert!(output.status.success());
+    assert!(stdout(&output).contains("kWh/100 km"));
+    let text = std::fs::read_to_string(&trace).unwrap();
+    assert!(text.starts_with("time_s,target_speed_mps,speed_mps"));
+    assert_eq!(text.lines().count(), 501, "50 s at 0.1 s plus the header");
+}
+
+#[test]
+fn table_output_is_readable() {
+    let output = run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0"]);
+    let text = stdout(&output);
+    assert!(text.contains("EC rate") && text.contains("control error"), "{text}");
+}
+
+#[test]
+fn bad_inputs_exit_2_with_one_line() {
+    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "tesla"]), &["--vehicle", "x5-40e", "leaf-ze0"]);
+    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--mode", "warp"]), &["--mode", "hybrid"]);
+    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--mode", "ice"]), &["combustion engine"]);
+    assert_bad_input(&run(&["simulate", "--cycle", "moon", "--vehicle", "leaf-ze0"]), &["--cycle", "nedc"]);
+    assert_bad_input(&run(&["simulate", "--cycle", "fixtures/cycles/bad_row.csv", "--vehicle", "leaf-ze0"]), &["bad_row.csv", "line 4"]);
+    assert_bad_input(&run(&["simulate", "--cycle", "fixtures/cycles/nan_speed.csv", "--vehicle", "leaf-ze0"]), &["nan_speed.csv", "line 4"]);
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "fixtures/cycles/negative_speed.csv", "--vehicle", "leaf-ze0"]),
+        &["negative_speed.csv", "line 4", ">= 0"],
+    );
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "nedc", "--vehicle", "fixtures/vehicles/bad_mass_type.toml"]),
+        &["bad_mass_type.toml", "line"],
+    );
+    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--soc0", "150"]), &["initial_soc_pct"]);
+    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--eta-ep", "1.5"]), &["electric_path_efficiency"]);
+    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--grid", "mars"]), &["--grid"]);
+}
+
+#[test]
+fn measured_noise_is_clamped_with_a_warning() {
+    let Some(jc08) = jc08() else { return };
+    let output = run(&["simulate", "--cycle", jc08.to_str().unwrap(), "--vehicle", "leaf-ze0"]);
+    assert!(output.status.success());
+    assert!(crate::util::stderr(&output).contains("clamped to 0"));
+}
+
+#[test]
+fn catalog_commands() {
+    let output = run(&["cycles"]);
+    assert!(output.status.success());
+    assert!(stdout(&output).contains("nedc") && stdout(&output).contains("1180"));
+    let output = run(&["vehicles"]);
+    assert!(stdout(&output).contains("x5-40e") && stdout(&output).contains("leaf-ze0"));
+    let output = run(&["vehicles", "show", "x5-40e"]);
+    let text = stdout(&output);
+    assert!(text.contains("mass_kg = 2377.0"));
+    // What `vehicles show` prints can be passed back as --vehicle FILE.toml.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("x5.toml");
+    std::fs::write(&file, text).unwrap();
+    let json = simulate_json(&["--cycle", "nedc", "--vehicle", file.to_str().unwrap(), "--mode", "ice"]);
+    assert_eq!(json["vehicle"], "x5-40e");
+    assert_bad_input(&run(&["vehicles", "show", "tesla"]), &["tesla"]);
+}

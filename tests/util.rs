@@ -1,0 +1,55 @@
+//! Helpers shared by the integration tests.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root.
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A path under the shared reference data, or `None` (with a printed reason) when absent.
+pub fn reference(relative: &str) -> Option<PathBuf> {
+    let path = root().join("../shared/reference").join(relative);
+    if path.exists() {
+        Some(path)
+    } else {
+        eprintln!("skipped: reference data {relative} not found beside the repository");
+        None
+    }
+}
+
+/// The JC08 stand-in trace (Argonne's measured JC08 dyno run of a 2013 Leaf).
+pub fn jc08() -> Option<PathBuf> {
+    reference("measured/anl_d3/2013_nissan_leaf/61403100_jc08_time_speed_kmh.csv")
+}
+
+/// Runs the binary with `args` in the repository root.
+pub fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_routes2report"))
+        .args(args)
+        .current_dir(root())
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("the binary runs")
+}
+
+pub fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+pub fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// Asserts exit code 2 with exactly one line on stderr that contains every `needle`.
+pub fn assert_bad_input(output: &Output, needles: &[&str]) {
+    let err = stderr(output);
+    assert_eq!(output.status.code(), Some(2), "stderr: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.starts_with("warning:")).collect();
+    assert_eq!(lines.len(), 1, "one line expected: {err}");
+    for needle in needles {
+        assert!(lines[0].contains(needle), "{needle:?} not in {:?}", lines[0]);
+    }
+    assert!(!err.contains("panicked"), "{err}");
+}
