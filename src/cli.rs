@@ -54,6 +54,8 @@ pub enum Command {
         #[command(subcommand)]
         action: Option<VehiclesAction>,
     },
+    /// Run one of the thesis's parameter studies (or all) and write its tables, CSV and page.
+    Study(StudyArgs),
     /// Print a scenario preset (test-cycle, real-drive) as editable TOML.
     Scenario {
         /// Preset name.
@@ -141,4 +143,34 @@ pub struct SimulateArgs {
     /// Seed for random traffic stops on GPX routes.
     #[arg(long)]
     pub seed: Option<u64>,
+}
+
+/// Arguments of `study`.
+#[derive(Debug, Clone, Args)]
+pub struct StudyArgs {
+    /// Study: vehicles, modes, efficiency, mass, aux, traffic, height, driver, recuperation,
+    /// speed, or all.
+    pub name: String,
+    /// Route of the synthetic drive SDP1-4 (default: routes/nagoya.gpx).
+    #[arg(long)]
+    pub route: Option<String>,
+    /// JC08 trace (a time_s,speed_kmh CSV or a cycle name).
+    #[arg(long)]
+    pub cycle: Option<String>,
+    /// Measured real-world drive for the RWD column (time_s,speed_kmh CSV).
+    #[arg(long)]
+    pub measured: Option<PathBuf>,
+    /// Runs per synthetic-drive cell with random stops (seeds SEED, SEED+1, ...): median and
+    /// 5th/95th percentile.
+    #[arg(long, default_value_t = 1)]
+    pub samples: usize,
+    /// Seed for random stops (first seed with --samples).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Report CO2 per drive (kg) instead of per 100 km.
+    #[arg(long = "co2-per-drive")]
+    pub co2_per_drive: bool,
+    /// Output folder.
+    #[arg(long, default_value = "reports/studies")]
+    pub out: PathBuf,
 }

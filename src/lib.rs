@@ -19,5 +19,6 @@ pub mod error;
 pub mod model;
 pub mod output;
 pub mod scenario;
+pub mod study;
 pub mod units;
 pub mod vehicle;

@@ -3,6 +3,7 @@
 
 mod catalog;
 pub mod simulate;
+pub mod study;
 
 use std::process::ExitCode;
 
@@ -16,6 +17,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Cycles) => catalog::cycles(),
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
+        Some(Command::Study(args)) => study::run(&args),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
         None => {
             if cli.report.inputs.is_empty() {

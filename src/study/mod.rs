@@ -1,0 +1,834 @@
+//! Parameter studies: the thesis's Tables 12-23 and Figs. 3-4 and 17-29 as data run by one
+//! engine.
+//!
+//! A study is a [`StudyDef`]: tables whose every cell is a [`RunSpec`] (vehicle, mode, drive and
+//! the parameter changes against the base run), a cell format ([`Part`]s), optional percentage
+//! rows and an average column, and figures that read the tables. [`run_studies`] collects the
+//! runs of any number of studies, removes duplicates, resolves every drive once through one
+//! [`DriveSource`], runs everything in parallel (rayon, no per-step traces) and hands back
+//! [`StudyOutcome`]s that [`render`] turns into tables, CSV and HTML pages.
+//!
+//! Run conditions follow thesis-tables.md: the base scenario comes from the drive kind
+//! (standardised cycle: 350 W small consumers, no automatic switch to hybrid; real and synthetic
+//! drives: 750 W + 1000 W air conditioning, switch to hybrid below 10 % SoC), the grid from the
+//! drive ([`DriveId::grid`]), the initial SoC is 100 %.
+//!
+//! Monte Carlo: with `samples > 1` every cell on a synthetic drive (SDP1-4) runs once per seed
+//! (`seed, seed + 1, ...`, random stops drawn by the route stage) and reports the median and the
+//! 5th and 95th percentile ([`Spread`]).
+
+pub mod defs;
+pub mod figures;
+pub mod render;
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::cycle::{Cycle, DriveKind};
+use crate::error::{Error, Result};
+use crate::model::avm::{self, NoRecord, Prepared, PreparedDrive};
+use crate::model::{Mode, RunResult, SimOptions};
+use crate::scenario::{Grid, Scenario};
+use crate::units::kmh_to_mps;
+use crate::vehicle::Vehicle;
+
+/// The drives the thesis's studies use (section 4.3), plus constant-speed drives for the
+/// consumption-over-speed curves (Figs. 3, 4, 23).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum DriveId {
+    /// JC08 (Table 7): `--cycle`, a `jc08.csv` on the cycle search path, or the ANL dyno trace.
+    Jc08,
+    /// NEDC (Table 8), built in.
+    Nedc,
+    /// Real-world drive (Table 9): `--measured FILE`.
+    Rwd,
+    /// Synthetic Nagoya drive with speed profile 1..4 (Tables 9-10).
+    Sdp(u8),
+    /// Constant speed, km/h (steady state; the speed study).
+    ConstantKmh(u32),
+}
+
+impl DriveId {
+    /// Label as the thesis's tables write it.
+    pub fn label(self) -> String {
+        match self {
+            DriveId::Jc08 => "JC08".into(),
+            DriveId::Nedc => "NEDC".into(),
+            DriveId::Rwd => "RWD".into(),
+            DriveId::Sdp(p) => format!("SDP{p}"),
+            DriveId::ConstantKmh(v) => format!("{v} km/h constant"),
+        }
+    }
+
+    /// Grid mix of the drive (thesis-tables.md): Japanese for JC08 and the Nagoya drive,
+    /// Austrian for NEDC and the (Vienna) real-world drive.
+    pub fn grid(self) -> Grid {
+        match self {
+            DriveId::Jc08 | DriveId::Sdp(_) | DriveId::ConstantKmh(_) => Grid::Japan,
+            DriveId::Nedc | DriveId::Rwd => Grid::Austria,
+        }
+    }
+
+    /// Synthetic drives are the ones random stops (Monte Carlo seeds) apply to.
+    pub fn is_synthetic(self) -> bool {
+        matches!(self, DriveId::Sdp(_))
+    }
+}
+
+/// The study vehicles (thesis section 4.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VehicleId {
+    X5,
+    Leaf,
+}
+
+impl VehicleId {
+    pub fn built_in_name(self) -> &'static str {
+        match self {
+            VehicleId::X5 => "x5-40e",
+            VehicleId::Leaf => "leaf-ze0",
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            VehicleId::X5 => "BMW X5 40e",
+            VehicleId::Leaf => "Nissan Leaf",
+        }
+    }
+}
+
+/// One parameter change against the base run (vehicle field or scenario field).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Change {
+    MassKg(f64),
+    /// η_ep as a fraction (Eq. 10).
+    ElectricPathEfficiency(f64),
+    /// b_e,spec, g/kWh (Eq. 9).
+    SfcGPerKwh(f64),
+    /// P_rec,max, kW.
+    MaxRecuperationKw(f64),
+    SmallConsumersW(f64),
+    AirConditioningW(f64),
+    BigConsumersW(f64),
+    InitialSocPct(f64),
+    /// PI driver gains (Eq. 1).
+    DriverP(f64),
+    DriverI(f64),
+}
+
+impl Change {
+    fn apply(self, vehicle: &mut Vehicle, scenario: &mut Scenario) {
+        match self {
+            Change::MassKg(v) => vehicle.mass_kg = v,
+            Change::ElectricPathEfficiency(v) => vehicle.electric_path_efficiency = v,
+            Change::SfcGPerKwh(v) => vehicle.specific_fuel_consumption_g_per_kwh = v,
+            Change::MaxRecuperationKw(v) => vehicle.max_recuperation_power_kw = v,
+            Change::SmallConsumersW(v) => scenario.small_consumers_w = v,
+            Change::AirConditioningW(v) => scenario.air_conditioning_w = v,
+            Change::BigConsumersW(v) => scenario.big_consumers_w = v,
+            Change::InitialSocPct(v) => scenario.initial_soc_pct = v,
+            Change::DriverP(v) => scenario.driver.p = v,
+            Change::DriverI(v) => scenario.driver.i = v,
+        }
+    }
+}
+
+/// How one cell's run differs from the base: vehicle, mode, drive, flat road, changes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    pub vehicle: VehicleId,
+    pub mode: Mode,
+    pub drive: DriveId,
+    /// Drop the drive's height profile (Table 21's flat road).
+    pub flat: bool,
+    pub changes: Vec<Change>,
+}
+
+impl RunSpec {
+    pub fn new(vehicle: VehicleId, mode: Mode, drive: DriveId) -> RunSpec {
+        RunSpec { vehicle, mode, drive, flat: false, changes: Vec::new() }
+    }
+
+    /// The same run with one more change.
+    pub fn with(mut self, change: Change) -> RunSpec {
+        self.changes.push(change);
+        self
+    }
+
+    /// The same run on a flat road.
+    pub fn flat(mut self) -> RunSpec {
+        self.flat = true;
+        self
+    }
+
+    /// The vehicle and scenario of this run for a drive of `kind` (conditions of
+    /// thesis-tables.md, then the changes).
+    pub fn build(&self, base: &Vehicle, kind: DriveKind) -> Result<(Vehicle, Scenario)> {
+        let mut vehicle = base.clone();
+        let mut scenario = if kind.is_real_drive() { Scenario::real_drive() } else { Scenario::test_cycle() };
+        scenario.grid = self.drive.grid();
+        scenario.initial_soc_pct = 100.0;
+        for change in &self.changes {
+            change.apply(&mut vehicle, &mut scenario);
+        }
+        vehicle.validate("study")?;
+        scenario.validate("study")?;
+        Ok((vehicle, scenario))
+    }
+}
+
+/// What a cell shows of its run(s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Metric {
+    /// Energy consumption rate, kWh/100 km (battery + fuel energy over distance).
+    EcRate,
+    /// CO2 with the drive's grid (kg/100 km or kg per drive, [`StudyOptions::co2_per_drive`]).
+    Co2,
+    /// CO2 with a given grid.
+    Co2At(Grid),
+    /// CO2 in the thesis's convention (fuel litres x 3.908) with the drive's grid.
+    Co2Thesis,
+    /// CO2 in the thesis's convention with a given grid.
+    Co2ThesisAt(Grid),
+    /// Relative control error (Eq. 11), %.
+    ControlErrorPct,
+    /// Drive efficiency (Figs. 22, 24), %.
+    DriveEfficiencyPct,
+    /// Average speed, km/h.
+    AvgSpeedKmh,
+    /// Mean power drawn from the sources (time-related consumption), kW.
+    SourcePowerKw,
+}
+
+impl Metric {
+    /// Name and unit for column headers and axes.
+    pub fn label(self, options: &StudyOptions) -> String {
+        let co2_unit = if options.co2_per_drive { "kg" } else { "kg/100 km" };
+        match self {
+            Metric::EcRate => "EC rate, kWh/100 km".into(),
+            Metric::Co2 => format!("CO2, {co2_unit}"),
+            Metric::Co2At(grid) => format!("CO2 ({grid} mix), {co2_unit}"),
+            Metric::Co2Thesis => format!("CO2 in the thesis's convention, {co2_unit}"),
+            Metric::Co2ThesisAt(grid) => format!("CO2 ({grid} mix, thesis's convention), {co2_unit}"),
+            Metric::ControlErrorPct => "relative control error, %".into(),
+            Metric::DriveEfficiencyPct => "drive efficiency, %".into(),
+            Metric::AvgSpeedKmh => "average speed, km/h".into(),
+            Metric::SourcePowerKw => "mean source power, kW".into(),
+        }
+    }
+
+    /// The metric's value for one run.
+    pub fn value(self, run: &RunOut, options: &StudyOptions) -> f64 {
+        let r = &run.result;
+        let co2 = |kg: f64| {
+            if options.co2_per_drive {
+                kg
+            } else if r.distance_km > 0.0 {
+                kg / r.distance_km * 100.0
+            } else {
+                f64::NAN
+            }
+        };
+        match self {
+            Metric::EcRate => r.kwh_per_100km,
+            Metric::Co2 => co2(r.co2_kg.for_grid(run.grid)),
+            Metric::Co2At(grid) => co2(r.co2_kg.for_grid(grid)),
+            Metric::Co2Thesis => co2(run.thesis_co2_kg(run.grid)),
+            Metric::Co2ThesisAt(grid) => co2(run.thesis_co2_kg(grid)),
+            Metric::ControlErrorPct => r.relative_control_error * 100.0,
+            Metric::DriveEfficiencyPct => run.drive_efficiency() * 100.0,
+            Metric::AvgSpeedKmh => {
+                if r.duration_s > 0.0 {
+                    r.distance_km / r.duration_s * 3600.0
+                } else {
+                    0.0
+                }
+            }
+            Metric::SourcePowerKw => {
+                if r.duration_s > 0.0 {
+                    r.energy_kwh / r.duration_s * 3600.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
+/// One piece of a cell's text; parts are joined with " / " ("EC rate / CO2").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Part {
+    /// The metric with this many decimals.
+    Value(Metric, usize),
+    /// Percentage change of the metric against the cell (row, col) of the same table.
+    ChangeVs { metric: Metric, row: usize, col: usize },
+    /// The metric in parentheses after the other parts (consecutive ones share them): the
+    /// thesis's CO2 convention beside the correct figure.
+    Paren(Metric, usize),
+}
+
+/// A row or column heading; `value` is the numeric parameter for figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub label: String,
+    pub value: f64,
+}
+
+impl Axis {
+    pub fn new(label: impl Into<String>, value: f64) -> Axis {
+        Axis { label: label.into(), value }
+    }
+}
+
+/// A percentage row: (row - base) / base for every value part, column by column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PctRow {
+    pub label: String,
+    pub base: usize,
+    pub row: usize,
+}
+
+/// A table: rows x columns of runs plus the cell format.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableDef {
+    /// File-safe identifier (`table15-hybrid`).
+    pub id: String,
+    pub title: String,
+    /// Heading of the row-label column.
+    pub corner: String,
+    pub rows: Vec<Axis>,
+    pub cols: Vec<Axis>,
+    /// `cells[row][col]`.
+    pub cells: Vec<Vec<RunSpec>>,
+    pub format: Vec<Part>,
+    pub pct_rows: Vec<PctRow>,
+    /// Append the thesis's "average" column (mean over the available drives).
+    pub average_column: bool,
+    /// False for grids that only feed a figure (the 25 x 25 efficiency maps).
+    pub shown: bool,
+    pub note: Option<String>,
+}
+
+impl TableDef {
+    /// A table with the cells from `cell(row, col)`.
+    pub fn grid(
+        id: impl Into<String>,
+        title: impl Into<String>,
+        corner: impl Into<String>,
+        rows: Vec<Axis>,
+        cols: Vec<Axis>,
+        format: Vec<Part>,
+        cell: impl Fn(usize, usize) -> RunSpec,
+    ) -> TableDef {
+        let cells = (0..rows.len()).map(|r| (0..cols.len()).map(|c| cell(r, c)).collect()).collect();
+        TableDef {
+            id: id.into(),
+            title: title.into(),
+            corner: corner.into(),
+            rows,
+            cols,
+            cells,
+            format,
+            pct_rows: Vec::new(),
+            average_column: false,
+            shown: true,
+            note: None,
+        }
+    }
+
+    pub fn with_pct_row(mut self, label: impl Into<String>, base: usize, row: usize) -> TableDef {
+        self.pct_rows.push(PctRow { label: label.into(), base, row });
+        self
+    }
+
+    pub fn with_average(mut self) -> TableDef {
+        self.average_column = true;
+        self
+    }
+
+    pub fn hidden(mut self) -> TableDef {
+        self.shown = false;
+        self
+    }
+
+    pub fn with_note(mut self, note: impl Into<String>) -> TableDef {
+        self.note = Some(note.into());
+        self
+    }
+}
+
+/// A figure drawn from a table's results.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FigureDef {
+    /// Colour map of the % change of `metric` against the cell `reference` (rows = y, cols = x).
+    ColourMap { table: usize, metric: Metric, reference: (usize, usize), title: String, x_label: String, y_label: String },
+    /// One line per row over the numeric column values; `saving`: plot the % saving against
+    /// the first column instead of the metric.
+    Lines { table: usize, metric: Metric, title: String, x_label: String, saving: bool },
+    /// One line per column over the numeric row values.
+    LinesOverRows { table: usize, metric: Metric, title: String, x_label: String },
+    /// Saving of every row against `reference_row` in %, bars grouped by column.
+    SavingBars { table: usize, metrics: Vec<Metric>, reference_row: usize, title: String },
+    /// Points (x metric, y metric), one series per row.
+    Scatter { table: usize, x: Metric, y: Metric, title: String },
+}
+
+/// A study: what it compares, its conditions, its tables and figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyDef {
+    /// CLI name (`efficiency`).
+    pub name: &'static str,
+    pub title: String,
+    /// Which thesis tables and figures it reproduces.
+    pub thesis: String,
+    /// Run conditions in words (the engine adds the drives and their conditions).
+    pub conditions: Vec<String>,
+    pub tables: Vec<TableDef>,
+    pub figures: Vec<FigureDef>,
+}
+
+/// Engine options shared by all studies of one invocation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StudyOptions {
+    /// Runs per synthetic-drive cell (Monte Carlo over random stops); 1 = the drive as given.
+    pub samples: usize,
+    /// First seed; with `samples > 1` the seeds are `seed .. seed + samples` (default 1).
+    pub seed: Option<u64>,
+    /// Report CO2 per drive (kg) instead of per 100 km. The thesis writes "kg" next to an EC
+    /// rate in kWh/100 km; we read it as a rate by default (comparable across drives).
+    pub co2_per_drive: bool,
+}
+
+impl Default for StudyOptions {
+    fn default() -> Self {
+        StudyOptions { samples: 1, seed: None, co2_per_drive: false }
+    }
+}
+
+impl StudyOptions {
+    /// The seeds a drive is run with.
+    pub fn seeds_for(&self, drive: DriveId) -> Vec<Option<u64>> {
+        if drive.is_synthetic() && self.samples > 1 {
+            let first = self.seed.unwrap_or(1);
+            (0..self.samples as u64).map(|k| Some(first.wrapping_add(k))).collect()
+        } else if drive.is_synthetic() {
+            vec![self.seed]
+        } else {
+            vec![None]
+        }
+    }
+}
+
+/// A drive, or why it is not there.
+#[derive(Debug, Clone)]
+pub enum Availability {
+    Available(Cycle),
+    /// Not available, with the reason shown in the table.
+    Missing(String),
+}
+
+/// Where drives come from: the one resolver the engine asks (command line: [`CliDrives`]).
+pub trait DriveSource: Sync {
+    /// Resolves a drive for a seed (`None` = the drive as defined, no random stops). Bad user
+    /// input (a malformed `--measured` file) is an error; a drive that is simply not there is
+    /// [`Availability::Missing`].
+    fn resolve(&self, drive: DriveId, seed: Option<u64>) -> Result<Availability>;
+}
+
+/// Relative path of the JC08 stand-in (Argonne's measured JC08 dyno run of a 2013 Leaf), tried
+/// relative to the working directory when neither `--cycle` nor a `jc08` cycle on the search
+/// path is given.
+pub const JC08_STAND_IN: &str = "../shared/reference/measured/anl_d3/2013_nissan_leaf/61403100_jc08_time_speed_kmh.csv";
+
+/// Drives from the command line: `--cycle` (JC08), `--measured` (RWD), `--route` (SDP1-4).
+#[derive(Debug, Clone)]
+pub struct CliDrives {
+    pub jc08: Option<String>,
+    pub measured: Option<std::path::PathBuf>,
+    pub route: String,
+    /// Whether `--route` was given (then a failing route is an error, not "not available").
+    pub route_given: bool,
+}
+
+impl DriveSource for CliDrives {
+    fn resolve(&self, drive: DriveId, seed: Option<u64>) -> Result<Availability> {
+        match drive {
+            DriveId::Nedc => Ok(Availability::Available(Cycle::nedc())),
+            DriveId::Jc08 => {
+                if let Some(arg) = &self.jc08 {
+                    return Cycle::resolve(arg).map(Availability::Available);
+                }
+                if let Ok(mut cycle) = Cycle::resolve("jc08") {
+                    cycle.source = format!("jc08 on the cycle search path ({})", cycle.source);
+                    return Ok(Availability::Available(cycle));
+                }
+                let stand_in = std::path::Path::new(JC08_STAND_IN);
+                if stand_in.is_file() {
+                    let mut cycle = Cycle::from_csv_path(stand_in, DriveKind::StandardCycle)?;
+                    cycle.name = "jc08".into();
+                    cycle.source = format!(
+                        "stand-in: Argonne D3 measured JC08 dyno run of a 2013 Nissan Leaf ({JC08_STAND_IN}), not the official schedule"
+                    );
+                    return Ok(Availability::Available(cycle));
+                }
+                Ok(Availability::Missing("no JC08 trace: pass --cycle FILE.csv".into()))
+            }
+            DriveId::Rwd => match &self.measured {
+                Some(path) => {
+                    let mut cycle = Cycle::from_csv_path(path, DriveKind::MeasuredDrive)?;
+                    cycle.source = format!("measured drive {} (the thesis's Vienna drive is not available)", path.display());
+                    Ok(Availability::Available(cycle))
+                }
+                None => Ok(Availability::Missing("the Vienna drive is not available: pass --measured FILE".into())),
+            },
+            DriveId::Sdp(profile) => {
+                if !self.route_given && !std::path::Path::new(&self.route).is_file() {
+                    return Ok(Availability::Missing(format!("route {} not found", self.route)));
+                }
+                let profile_name = format!("p{profile}");
+                match crate::commands::simulate::resolve_drive(&self.route, &profile_name, seed) {
+                    Ok(cycle) if cycle.kind == DriveKind::SyntheticRoute => Ok(Availability::Available(cycle)),
+                    Ok(_) => Ok(Availability::Missing("the route/profile stage is not in this build".into())),
+                    Err(err) if self.route_given => Err(err),
+                    Err(err) => Ok(Availability::Missing(format!("route {}: {err}", self.route))),
+                }
+            }
+            DriveId::ConstantKmh(kmh) => Ok(Availability::Available(constant_speed_cycle(kmh)?)),
+        }
+    }
+}
+
+/// Duration of the constant-speed drives, s.
+pub const CONSTANT_SPEED_DURATION_S: f64 = 300.0;
+
+/// A constant-speed drive (starts at speed, so it measures the steady state).
+pub fn constant_speed_cycle(speed_kmh: u32) -> Result<Cycle> {
+    let n = CONSTANT_SPEED_DURATION_S as usize + 1;
+    let time_s = (0..n).map(|k| k as f64).collect();
+    let speed = vec![kmh_to_mps(speed_kmh as f64); n];
+    Cycle::new(format!("constant-{speed_kmh}kmh"), "built-in constant speed", DriveKind::StandardCycle, time_s, speed)
+}
+
+/// One finished run and what the tables need beside the [`RunResult`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOut {
+    pub result: RunResult,
+    pub seed: Option<u64>,
+    /// The drive's grid (the table's CO2 figure).
+    pub grid: Grid,
+    /// Fuel CO2 factor of the vehicle, kg CO2 per kg fuel.
+    pub fuel_co2_kg_per_kg: f64,
+}
+
+impl RunOut {
+    /// CO2 in the thesis's convention: the kg-based fuel factor applied to litres.
+    pub fn thesis_co2_kg(&self, grid: Grid) -> f64 {
+        self.result.battery_kwh * grid.co2_kg_per_kwh() + self.result.fuel_l * self.fuel_co2_kg_per_kg
+    }
+
+    /// Drive efficiency (thesis-tables.md, Figs. 22 and 24): energy that moves the vehicle with
+    /// full recuperation (net wheel energy: traction minus braking) over the energy taken from
+    /// the sources.
+    pub fn drive_efficiency(&self) -> f64 {
+        let e = &self.result.energy;
+        if self.result.energy_kwh > 0.0 {
+            (e.wheel_traction_kwh - e.wheel_braking_kwh) / self.result.energy_kwh
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// Median and 5th / 95th percentile of a cell's runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spread {
+    pub median: f64,
+    pub p5: f64,
+    pub p95: f64,
+    pub n: usize,
+}
+
+/// Percentile `q` (0..1) of sorted values, linear between order statistics (Hyndman-Fan type 7).
+pub fn percentile(sorted: &[f64], q: f64) -> f64 {
+    match sorted.len() {
+        0 => f64::NAN,
+        1 => sorted[0],
+        n => {
+            let h = q.clamp(0.0, 1.0) * (n - 1) as f64;
+            let lo = h.floor() as usize;
+            let hi = (lo + 1).min(n - 1);
+            sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+        }
+    }
+}
+
+impl Spread {
+    pub fn of(values: &[f64]) -> Spread {
+        let mut sorted: Vec<f64> = values.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        Spread {
+            median: percentile(&sorted, 0.5),
+            p5: percentile(&sorted, 0.05),
+            p95: percentile(&sorted, 0.95),
+            n: sorted.len(),
+        }
+    }
+}
+
+/// The result of one cell: its runs (one per seed), or why there are none.
+#[derive(Debug, Clone)]
+pub enum Cell {
+    Runs(Vec<Arc<RunOut>>),
+    Missing(String),
+}
+
+impl Cell {
+    /// The spread of a metric over the cell's runs.
+    pub fn spread(&self, metric: Metric, options: &StudyOptions) -> Option<Spread> {
+        match self {
+            Cell::Runs(runs) => {
+                let values: Vec<f64> = runs.iter().map(|r| metric.value(r, options)).collect();
+                Some(Spread::of(&values))
+            }
+            Cell::Missing(_) => None,
+        }
+    }
+
+    /// The median of a metric.
+    pub fn median(&self, metric: Metric, options: &StudyOptions) -> Option<f64> {
+        self.spread(metric, options).map(|s| s.median)
+    }
+
+    pub fn runs(&self) -> &[Arc<RunOut>] {
+        match self {
+            Cell::Runs(runs) => runs,
+            Cell::Missing(_) => &[],
+        }
+    }
+}
+
+/// A drive as the page reports it.
+#[derive(Debug, Clone)]
+pub struct DriveInfo {
+    pub id: DriveId,
+    /// Where it came from, or why it is missing.
+    pub source: String,
+    pub available: bool,
+    pub kind: Option<DriveKind>,
+    pub key: Option<crate::cycle::KeyData>,
+    pub has_grade: bool,
+    /// Seeds it was run with.
+    pub seeds: Vec<Option<u64>>,
+}
+
+/// A study's results: `cells[table][row][col]`.
+#[derive(Debug, Clone)]
+pub struct StudyOutcome {
+    pub def: StudyDef,
+    pub cells: Vec<Vec<Vec<Cell>>>,
+    pub drives: Vec<DriveInfo>,
+    pub options: StudyOptions,
+    /// Distinct runs behind this study.
+    pub run_count: usize,
+}
+
+/// Runs several studies in one parallel batch; shared runs are simulated once.
+pub fn run_studies(defs: Vec<StudyDef>, source: &dyn DriveSource, options: &StudyOptions) -> Result<Vec<StudyOutcome>> {
+    if options.samples == 0 {
+        return Err(Error::input("--samples", "0", "a number of samples >= 1"));
+    }
+    // 1. Every drive x seed the studies need, resolved once (in parallel: routes may be slow).
+    let mut drive_keys: Vec<(DriveId, Option<u64>)> = Vec::new();
+    for def in &defs {
+        for table in &def.tables {
+            for spec in table.cells.iter().flatten() {
+                for seed in options.seeds_for(spec.drive) {
+                    if !drive_keys.contains(&(spec.drive, seed)) {
+                        drive_keys.push((spec.drive, seed));
+                    }
+                }
+            }
+        }
+    }
+    let resolved: Vec<Availability> =
+        drive_keys.par_iter().map(|&(id, seed)| source.resolve(id, seed)).collect::<Result<Vec<_>>>()?;
+    let drives: HashMap<(DriveId, Option<u64>), Availability> = drive_keys.iter().copied().zip(resolved).collect();
+
+    // 2. Distinct runs (spec x seed) over all studies.
+    let mut run_index: HashMap<String, usize> = HashMap::new();
+    let mut runs: Vec<(RunSpec, Option<u64>)> = Vec::new();
+    for def in &defs {
+        for table in &def.tables {
+            for spec in table.cells.iter().flatten() {
+                for seed in options.seeds_for(spec.drive) {
+                    let key = format!("{spec:?}|{seed:?}");
+                    run_index.entry(key).or_insert_with(|| {
+                        runs.push((spec.clone(), seed));
+                        runs.len() - 1
+                    });
+                }
+            }
+        }
+    }
+    // Prepared drives (resampled to the step, grade gridded), shared by all runs on them.
+    let mut prepared: HashMap<(DriveId, Option<u64>, bool), Arc<PreparedDrive>> = HashMap::new();
+    let sim = SimOptions::default();
+    for (spec, seed) in &runs {
+        let key = (spec.drive, *seed, spec.flat);
+        if prepared.contains_key(&key) {
+            continue;
+        }
+        if let Some(Availability::Available(cycle)) = drives.get(&(spec.drive, *seed)) {
+            let drive = if spec.flat {
+                let mut flat = cycle.clone();
+                flat.grade = None;
+                PreparedDrive::new(&flat, sim.dt_s)
+            } else {
+                PreparedDrive::new(cycle, sim.dt_s)
+            };
+            prepared.insert(key, Arc::new(drive));
+        }
+    }
+    let x5 = Vehicle::resolve(VehicleId::X5.built_in_name())?;
+    let leaf = Vehicle::resolve(VehicleId::Leaf.built_in_name())?;
+
+    // 3. Run them all in parallel.
+    let outs: Vec<Option<Arc<RunOut>>> = runs
+        .par_iter()
+        .map(|(spec, seed)| -> Result<Option<Arc<RunOut>>> {
+            let Some(Availability::Available(cycle)) = drives.get(&(spec.drive, *seed)) else {
+                return Ok(None);
+            };
+            let Some(drive) = prepared.get(&(spec.drive, *seed, spec.flat)) else {
+                return Ok(None);
+            };
+            let base = match spec.vehicle {
+                VehicleId::X5 => &x5,
+                VehicleId::Leaf => &leaf,
+            };
+            let (vehicle, scenario) = spec.build(base, cycle.kind)?;
+            avm::check_mode(&vehicle, spec.mode)?;
+            let p = Prepared::new(&vehicle, &scenario);
+            let totals = avm::run(&p, &scenario, spec.mode, drive, &mut NoRecord);
+            let result = avm::result_from_totals(&vehicle, &scenario, spec.mode, &cycle.name, &totals);
+            Ok(Some(Arc::new(RunOut {
+                result,
+                seed: *seed,
+                grid: spec.drive.grid(),
+                fuel_co2_kg_per_kg: vehicle.fuel_co2_kg_per_kg,
+            })))
+        })
+        .collect::<Result<Vec<_>>>()?;
+
+    // 4. Assemble each study's cells.
+    let mut outcomes = Vec::with_capacity(defs.len());
+    for def in defs {
+        let mut used: Vec<(DriveId, Option<u64>)> = Vec::new();
+        let mut distinct = std::collections::HashSet::new();
+        let cells = def
+            .tables
+            .iter()
+            .map(|table| {
+                table
+                    .cells
+                    .iter()
+                    .map(|row| {
+                        row.iter()
+                            .map(|spec| {
+                                let seeds = options.seeds_for(spec.drive);
+                                let mut cell_runs = Vec::with_capacity(seeds.len());
+                                for seed in seeds {
+                                    if !used.contains(&(spec.drive, seed)) {
+                                        used.push((spec.drive, seed));
+                                    }
+                                    if let Availability::Missing(reason) = &drives[&(spec.drive, seed)] {
+                                        return Cell::Missing(reason.clone());
+                                    }
+                                    let idx = run_index[&format!("{spec:?}|{seed:?}")];
+                                    distinct.insert(idx);
+                                    if let Some(out) = &outs[idx] {
+                                        cell_runs.push(out.clone());
+                                    }
+                                }
+                                Cell::Runs(cell_runs)
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut ids: Vec<DriveId> = used.iter().map(|u| u.0).collect();
+        ids.sort();
+        ids.dedup();
+        let drive_infos = ids
+            .into_iter()
+            .map(|id| {
+                let seeds: Vec<Option<u64>> = used.iter().filter(|u| u.0 == id).map(|u| u.1).collect();
+                match &drives[&(id, seeds[0])] {
+                    Availability::Available(cycle) => DriveInfo {
+                        id,
+                        source: cycle.source.clone(),
+                        available: true,
+                        kind: Some(cycle.kind),
+                        key: Some(cycle.key_data()),
+                        has_grade: cycle.grade.is_some(),
+                        seeds,
+                    },
+                    Availability::Missing(reason) => DriveInfo {
+                        id,
+                        source: reason.clone(),
+                        available: false,
+                        kind: None,
+                        key: None,
+                        has_grade: false,
+                        seeds,
+                    },
+                }
+            })
+            .collect();
+        outcomes.push(StudyOutcome { def, cells, drives: drive_infos, options: *options, run_count: distinct.len() });
+    }
+    Ok(outcomes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_interpolate_between_order_statistics() {
+        let values: Vec<f64> = (1..=11).map(f64::from).collect();
+        let s = Spread::of(&values);
+        assert_eq!(s.median, 6.0);
+        assert!((s.p5 - 1.5).abs() < 1e-12, "{}", s.p5);
+        assert!((s.p95 - 10.5).abs() < 1e-12, "{}", s.p95);
+        let one = Spread::of(&[3.0]);
+        assert_eq!((one.median, one.p5, one.p95, one.n), (3.0, 3.0, 3.0, 1));
+        let unordered = Spread::of(&[4.0, 1.0, 3.0, 2.0]);
+        assert_eq!(unordered.median, 2.5);
+        assert!(Spread::of(&[]).median.is_nan());
+    }
+
+    #[test]
+    fn seeds_only_multiply_synthetic_drives() {
+        let options = StudyOptions { samples: 3, seed: Some(7), ..StudyOptions::default() };
+        assert_eq!(options.seeds_for(DriveId::Sdp(1)), vec![Some(7), Some(8), Some(9)]);
+        assert_eq!(options.seeds_for(DriveId::Nedc), vec![None]);
+        let single = StudyOptions::default();
+        assert_eq!(single.seeds_for(DriveId::Sdp(2)), vec![None]);
+    }
+
+    #[test]
+    fn thesis_convention_applies_the_kg_factor_to_litres() {
+        let vehicle = Vehicle::resolve("x5-40e").unwrap();
+        let (result, _) = avm::simulate(&vehicle, &Scenario::test_cycle(), Mode::Ice, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        let run = RunOut { result: result.clone(), seed: None, grid: Grid::Austria, fuel_co2_kg_per_kg: 3.908 };
+        let ratio = run.thesis_co2_kg(Grid::Austria) / result.co2_kg.austria;
+        // ICE mode: no battery energy, so the ratio is 1 / density (0.74 kg/l): about 35 % high.
+        assert!((ratio - 1.0 / 0.74).abs() < 1e-9, "{ratio}");
+        assert!(run.drive_efficiency() > 0.0 && run.drive_efficiency() < 0.5);
+    }
+}
