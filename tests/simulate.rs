@@ -147,3 +147,52 @@ fn catalog_commands() {
     assert_eq!(json["vehicle"], "x5-40e");
     assert_bad_input(&run(&["vehicles", "show", "tesla"]), &["tesla"]);
 }
+
+#[test]
+fn cycle_names_resolve_through_the_search_path() {
+    let Some(jc08) = jc08() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(&jc08, dir.path().join("jc08.csv")).unwrap();
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_routes2report"))
+        .args(["simulate", "--cycle", "jc08", "--vehicle", "leaf-ze0", "--format", "json"])
+        .env("ROUTES2REPORT_CYCLES", dir.path())
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", crate::util::stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["cycle"], "jc08");
+    let listing = std::process::Command::new(env!("CARGO_BIN_EXE_routes2report"))
+        .arg("cycles")
+        .env("ROUTES2REPORT_CYCLES", dir.path())
+        .output()
+        .unwrap();
+    let text = stdout(&listing);
+    assert!(text.contains("jc08") && text.contains("1208"), "{text}");
+}
+
+#[test]
+fn built_in_nedc_matches_the_reference_rendering() {
+    let Some(path) = crate::util::reference("cycles/nedc.csv") else { return };
+    let reference = routes2report::cycle::Cycle::from_csv_path(&path, routes2report::cycle::DriveKind::StandardCycle).unwrap();
+    let built_in = routes2report::cycle::Cycle::nedc();
+    assert_eq!(reference.time_s.len(), built_in.time_s.len());
+    let mut worst = 0.0f64;
+    let mut differing = 0;
+    for k in 0..built_in.time_s.len() {
+        let delta = (reference.speed_mps[k] - built_in.speed_mps[k]).abs() * 3.6;
+        worst = worst.max(delta);
+        if delta > 0.5 {
+            differing += 1;
+        }
+    }
+    let (d_ref, d_ours) = (reference.key_data().distance_m, built_in.key_data().distance_m);
+    eprintln!("NEDC vs reference: {differing} samples differ by > 0.5 km/h, worst {worst:.2} km/h; {d_ours:.1} m vs {d_ref:.1} m");
+    // The reference folds some two-stage decelerations and gear changes into single ramps; the
+    // built-in follows the R83 operation table literally, so compare the key data.
+    assert!((d_ref - d_ours).abs() / d_ref < 0.002);
+    let (k_ref, k_ours) = (reference.key_data(), built_in.key_data());
+    assert_eq!(k_ref.duration_s, k_ours.duration_s);
+    assert!((k_ref.max_speed_kmh - k_ours.max_speed_kmh).abs() < 1e-9);
+    assert!((k_ref.idle_share - k_ours.idle_share).abs() < 0.01);
+    assert!(worst <= 3.0 + 1e-9, "speeds differ by at most one ramp step: {worst}");
+}

@@ -12,8 +12,21 @@ pub fn cycles() -> anyhow::Result<ExitCode> {
         "{:<8} {:>10} {:>12} {:>14} {:>14} {:>8}  source",
         "name", "duration_s", "distance_km", "max_speed_kmh", "avg_speed_kmh", "idle_%"
     );
-    for name in Cycle::built_in_names() {
-        let Some(cycle) = Cycle::built_in(name) else { continue };
+    let mut cycles: Vec<Cycle> = Cycle::built_in_names().iter().filter_map(|name| Cycle::built_in(name)).collect();
+    // Cycles dropped into the search path, by name (a file that does not parse is reported).
+    for dir in Cycle::search_path() {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        let mut paths: Vec<_> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "csv")).collect();
+        paths.sort();
+        for path in paths {
+            match Cycle::from_csv_path(&path, crate::cycle::DriveKind::StandardCycle) {
+                Ok(cycle) if !cycles.iter().any(|c| c.name == cycle.name) => cycles.push(cycle),
+                Ok(_) => {}
+                Err(err) => eprintln!("warning: {err}"),
+            }
+        }
+    }
+    for cycle in cycles {
         let key = cycle.key_data();
         println!(
             "{:<8} {:>10.0} {:>12.3} {:>14.1} {:>14.1} {:>8.1}  {}",
