@@ -89,7 +89,7 @@ impl Default for HybridStrategy {
             hybrid_min_speed_mps: 0.0,
             plugin_min_speed_mps: 10.0,
             max_speed_mps: 40.0,
-            gain_mps_per_pct: 2.0,
+            gain_mps_per_pct: 10.0,
         }
     }
 }
