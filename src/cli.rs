@@ -47,6 +47,9 @@ pub struct ReportArgs {
 pub enum Command {
     /// Simulate one vehicle in one mode on one cycle, route or measured drive.
     Simulate(SimulateArgs),
+    /// Build the synthetic speed profile of a GPX route (or resample a measured drive) and
+    /// write it as CSV (time_s, speed_kmh, distance_m, grade, street_class); prints key data.
+    Profile(ProfileArgs),
     /// List the built-in cycles with their key data.
     Cycles,
     /// List the built-in vehicles, or print one as editable TOML.
@@ -141,4 +144,33 @@ pub struct SimulateArgs {
     /// Seed for random traffic stops on GPX routes.
     #[arg(long)]
     pub seed: Option<u64>,
+}
+
+/// Arguments of `profile`.
+#[derive(Debug, Clone, Args)]
+pub struct ProfileArgs {
+    /// GPX route (street classes from ROUTE.toml beside it, or GPX <type>), or a measured drive
+    /// (CSV, XLSX).
+    pub route: PathBuf,
+    /// Speed profile preset (p1..p4, p1-random..p4-random) or a profile TOML file.
+    #[arg(long, default_value = "p1")]
+    pub profile: String,
+    /// Seed for random traffic stops (default 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output CSV.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Measured drives: name of the time column (default: by header convention).
+    #[arg(long = "time-col")]
+    pub time_col: Option<String>,
+    /// Measured drives: unit of the time column (s, ms, timestamp).
+    #[arg(long = "time-unit")]
+    pub time_unit: Option<String>,
+    /// Measured drives: name of the speed column.
+    #[arg(long = "speed-col")]
+    pub speed_col: Option<String>,
+    /// Measured drives: unit of the speed column (kmh, mps, mph).
+    #[arg(long = "speed-unit")]
+    pub speed_unit: Option<String>,
 }

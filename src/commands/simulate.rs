@@ -9,9 +9,44 @@ use crate::model::{ModelKind, Mode, RunResult, SimOptions, avm};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
-/// Resolves `--cycle`: built-in or search-path name, or a `time_s,speed_kmh` CSV.
-pub fn resolve_drive(arg: &str, _profile: &str, _seed: Option<u64>) -> Result<Cycle> {
-    Cycle::resolve(arg)
+/// Resolves `--cycle`: a GPX route (synthetic profile `profile`, random stops from `seed`), a
+/// measured drive (`.xlsx`/`.xls`/`.ods`, or a `.csv` whose header is not the plain
+/// `time_s,speed_kmh` cycle layout), else a built-in or search-path cycle name or a
+/// `time_s,speed_kmh` CSV.
+pub fn resolve_drive(arg: &str, profile: &str, seed: Option<u64>) -> Result<Cycle> {
+    use crate::ingest::InputKind;
+    let path = std::path::Path::new(arg);
+    match InputKind::of(path) {
+        Some(InputKind::Gpx) => {
+            let (_, built) = super::profile::synthetic_profile(path, profile, seed)?;
+            Ok(built.cycle)
+        }
+        Some(InputKind::Spreadsheet) => measured(path),
+        Some(InputKind::Csv) if path.is_file() && !is_plain_cycle_csv(path)? => measured(path),
+        _ => Cycle::resolve(arg),
+    }
+}
+
+fn measured(path: &std::path::Path) -> Result<Cycle> {
+    match crate::ingest::load_input(path)? {
+        crate::ingest::Input::Drive(drive) => crate::route::measured_cycle(&drive, &crate::route::RouteOptions::default()),
+        crate::ingest::Input::Route(_) => Err(Error::input_file(path, "", "a measured drive")),
+    }
+}
+
+/// True when the CSV's header is a plain cycle: `time_s` and `speed_kmh` and no position or
+/// elevation column (those make it a measured drive with grade).
+fn is_plain_cycle_csv(path: &std::path::Path) -> Result<bool> {
+    let bytes = crate::error::read_input_file(path)?;
+    let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
+    let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
+    let headers: Vec<String> =
+        String::from_utf8_lossy(first).split(',').map(|h| h.trim().trim_matches('"').to_ascii_lowercase()).collect();
+    let has = |n: &str| headers.iter().any(|h| h == n);
+    let located = ["lat", "latitude", "lat_deg", "ele", "elevation", "elevation_m", "altitude", "altitude_m"]
+        .iter()
+        .any(|n| has(n));
+    Ok(has("time_s") && has("speed_kmh") && !located)
 }
 
 /// Applies the parameter flags to a vehicle (and re-validates it).

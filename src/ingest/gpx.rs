@@ -1,0 +1,808 @@
+//! GPX 1.0 / 1.1 ingestion: the `gpx` crate first, a tolerant streaming reader second.
+//!
+//! Every file is first streamed once with quick-xml ([`scan`]). That pass checks what must hold
+//! for any file we accept - well-formed XML, bound namespace prefixes, a `<gpx>` root in the GPX
+//! 1.0 / 1.1 namespace (or none), no DTD entity declarations and no unknown entity references
+//! (quick-xml never expands custom entities, so an entity bomb is an error, not a memory
+//! explosion), nesting below [`MAX_DEPTH`], lat/lon present, numeric and in range on every
+//! `trkpt`, `rtept` and `wpt`, numeric `<ele>` - and collects the points, skipping every
+//! element it does not know (counted, reported as a warning).
+//!
+//! If that pass accepts the file and nesting is shallow ([`CRATE_MAX_DEPTH`]), the `gpx` crate
+//! reads it; its result is used when it succeeds. The crate refuses some valid real files for
+//! schema strictness only (GPX 1.0 `course`/`speed`/`url` where it does not expect them, `time`
+//! or `color` on a track, `extensions` inside `trkseg`, a byte-order mark, a version such as
+//! "Unknown"); then the tolerant pass's points are used and a warning says so, with the crate's
+//! message and what was skipped. Deeply nested files never reach the crate (it is slow on
+//! them).
+//!
+//! Points: all tracks and all their segments joined in file order; if the file has no track
+//! with at least two points, all routes (`rte`/`rtept`) joined in order. Waypoints only is an
+//! error (a waypoint list is not a drive).
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+
+use quick_xml::events::{BytesStart, Event};
+use quick_xml::name::ResolveResult;
+
+use crate::error::{Error, Result};
+
+/// Elements nested deeper than this are refused (well-formed files from devices and apps stay
+/// below 20; the bound keeps the parser's name stack small for adversarial input).
+pub const MAX_DEPTH: usize = 262_144;
+/// Files nested deeper than this skip the `gpx` crate (it takes seconds on a 50,000-deep
+/// nesting) and are read by the tolerant reader alone.
+pub const CRATE_MAX_DEPTH: usize = 64;
+
+const GPX10_NS: &[u8] = b"http://www.topografix.com/GPX/1/0";
+const GPX11_NS: &[u8] = b"http://www.topografix.com/GPX/1/1";
+
+/// One point of a track or route.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpxPoint {
+    /// Latitude, degrees north (WGS 84), in [-90, 90].
+    pub lat_deg: f64,
+    /// Longitude, degrees east, in [-180, 180].
+    pub lon_deg: f64,
+    /// Elevation, m above sea level, when the file has one.
+    pub elevation_m: Option<f64>,
+    /// Timestamp, s since 1970-01-01 UTC, when the file has one.
+    pub unix_time_s: Option<f64>,
+    /// Index into [`GpxRoute::parts`]: the track or route the point belongs to.
+    pub part: u32,
+}
+
+/// A track or route of the file (the unit `<type>` and `<name>` belong to).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GpxPart {
+    pub name: Option<String>,
+    /// The `<type>` text (used for street classes when there is no sidecar).
+    pub type_: Option<String>,
+    /// Index of the part's first point in [`GpxRoute::points`].
+    pub first_point: usize,
+}
+
+/// Whether the points come from tracks or from routes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PointsFrom {
+    Track,
+    Route,
+}
+
+/// Which reader produced the points.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum GpxReader {
+    /// The `gpx` crate read the file.
+    Crate,
+    /// The tolerant streaming reader; `reason` says why the crate did not.
+    Tolerant { reason: String },
+}
+
+impl fmt::Display for GpxReader {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GpxReader::Crate => f.write_str("gpx crate"),
+            GpxReader::Tolerant { .. } => f.write_str("tolerant reader"),
+        }
+    }
+}
+
+/// A GPX file reduced to what the route stage needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpxRoute {
+    /// The file path as given.
+    pub source: String,
+    /// Metadata name, else the first track/route name, else the file stem.
+    pub name: String,
+    /// "1.0", "1.1" or whatever the file claims.
+    pub version: String,
+    pub reader: GpxReader,
+    pub from: PointsFrom,
+    /// Points in file order (tracks: all segments joined).
+    pub points: Vec<GpxPoint>,
+    /// The tracks or routes the points came from.
+    pub parts: Vec<GpxPart>,
+    /// Indices in `points` where a new track segment or route starts (always contains 0).
+    pub segment_starts: Vec<usize>,
+    /// Number of waypoints in the file (not used for the route).
+    pub waypoints: usize,
+    /// Elements the tolerant pass skipped, by qualified name, with counts.
+    pub skipped: BTreeMap<String, usize>,
+    pub warnings: Vec<String>,
+}
+
+impl GpxRoute {
+    /// True when every point has an elevation.
+    pub fn has_elevation(&self) -> bool {
+        self.points.iter().all(|p| p.elevation_m.is_some())
+    }
+
+    /// True when every point has a timestamp.
+    pub fn has_times(&self) -> bool {
+        self.points.iter().all(|p| p.unix_time_s.is_some())
+    }
+}
+
+/// Reads a GPX file (see the module documentation for the two readers).
+pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
+    let bytes = crate::error::read_input_file(path)?;
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    parse_gpx(&bytes, &path.display().to_string(), &name)
+}
+
+/// Parses GPX bytes; `source` names the file in messages, `stem` is the fallback route name.
+pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(Error::input(source, "", "a GPX document (the file is empty)"));
+    }
+    let scanned = scan(bytes, source)?;
+    let (reader, collected) = if scanned.max_depth > CRATE_MAX_DEPTH {
+        let reason = format!(
+            "elements nested {} deep (the gpx crate is only tried up to {CRATE_MAX_DEPTH})",
+            scanned.max_depth
+        );
+        (GpxReader::Tolerant { reason }, scanned.collected)
+    } else {
+        match ::gpx::read(bytes) {
+            Ok(doc) => (GpxReader::Crate, from_crate(&doc)),
+            Err(err) => (GpxReader::Tolerant { reason: format!("the gpx crate refused it ({err})") }, scanned.collected),
+        }
+    };
+    assemble(source, stem, scanned.version, scanned.has_namespace, reader, collected, scanned.skipped)
+}
+
+/// Points as collected by either reader, before tracks or routes are chosen.
+#[derive(Debug, Default)]
+struct Collected {
+    metadata_name: Option<String>,
+    tracks: Vec<CollectedPart>,
+    routes: Vec<CollectedPart>,
+    waypoints: usize,
+}
+
+#[derive(Debug, Default)]
+struct CollectedPart {
+    name: Option<String>,
+    type_: Option<String>,
+    /// Segments (one for a route).
+    segments: Vec<Vec<RawPoint>>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct RawPoint {
+    lat_deg: f64,
+    lon_deg: f64,
+    elevation_m: Option<f64>,
+    unix_time_s: Option<f64>,
+}
+
+fn from_crate(doc: &::gpx::Gpx) -> Collected {
+    let point = |w: &::gpx::Waypoint| {
+        let p = w.point();
+        RawPoint {
+            lat_deg: p.y(),
+            lon_deg: p.x(),
+            elevation_m: w.elevation.filter(|e| e.is_finite()),
+            unix_time_s: w.time.map(|t| {
+                let t: time::OffsetDateTime = t.into();
+                t.unix_timestamp_nanos() as f64 * 1e-9
+            }),
+        }
+    };
+    Collected {
+        metadata_name: doc.metadata.as_ref().and_then(|m| m.name.clone()),
+        tracks: doc
+            .tracks
+            .iter()
+            .map(|t| CollectedPart {
+                name: t.name.clone(),
+                type_: t.type_.clone(),
+                segments: t.segments.iter().map(|s| s.points.iter().map(point).collect()).collect(),
+            })
+            .collect(),
+        routes: doc
+            .routes
+            .iter()
+            .map(|r| CollectedPart {
+                name: r.name.clone(),
+                type_: r.type_.clone(),
+                segments: vec![r.points.iter().map(point).collect()],
+            })
+            .collect(),
+        waypoints: doc.waypoints.len(),
+    }
+}
+
+fn assemble(
+    source: &str,
+    stem: &str,
+    version: String,
+    has_namespace: bool,
+    reader: GpxReader,
+    collected: Collected,
+    skipped: BTreeMap<String, usize>,
+) -> Result<GpxRoute> {
+    let count = |parts: &[CollectedPart]| parts.iter().flat_map(|p| &p.segments).map(Vec::len).sum::<usize>();
+    let track_points = count(&collected.tracks);
+    let route_points = count(&collected.routes);
+    let mut warnings = Vec::new();
+    let (from, parts) = if track_points >= 2 {
+        if route_points > 0 {
+            warnings.push(format!("{source}: {route_points} route points (rte) ignored: the track is used"));
+        }
+        (PointsFrom::Track, collected.tracks)
+    } else if route_points >= 2 {
+        if track_points > 0 {
+            warnings.push(format!("{source}: {track_points} track point(s) ignored: the route (rte) is used"));
+        }
+        (PointsFrom::Route, collected.routes)
+    } else if collected.waypoints > 0 && track_points + route_points == 0 {
+        return Err(Error::input(
+            source,
+            "",
+            format!(
+                "waypoints only ({} wpt): expected a track (trk/trkseg/trkpt) or a route (rte/rtept)",
+                collected.waypoints
+            ),
+        ));
+    } else {
+        return Err(Error::input(
+            source,
+            "",
+            format!(
+                "a track or route with at least 2 points (found {track_points} track and {route_points} route points)"
+            ),
+        ));
+    };
+    let mut points = Vec::with_capacity(track_points.max(route_points));
+    let mut out_parts = Vec::with_capacity(parts.len());
+    let mut segment_starts = Vec::new();
+    let mut empty_segments = 0usize;
+    for (index, part) in parts.into_iter().enumerate() {
+        out_parts.push(GpxPart {
+            name: part.name,
+            type_: part.type_,
+            first_point: points.len(),
+        });
+        for segment in part.segments {
+            if segment.is_empty() {
+                empty_segments += 1;
+                continue;
+            }
+            segment_starts.push(points.len());
+            points.extend(segment.into_iter().map(|p| GpxPoint {
+                lat_deg: p.lat_deg,
+                lon_deg: p.lon_deg,
+                elevation_m: p.elevation_m,
+                unix_time_s: p.unix_time_s,
+                part: index as u32,
+            }));
+        }
+    }
+    if empty_segments > 0 {
+        warnings.push(format!("{source}: {empty_segments} empty track segment(s) or route(s) ignored"));
+    }
+    if segment_starts.len() > 1 {
+        warnings.push(format!(
+            "{source}: {} segments/parts joined in file order",
+            segment_starts.len()
+        ));
+    }
+    if !has_namespace {
+        warnings.push(format!("{source}: root <gpx> has no GPX namespace; read as GPX {version}"));
+    }
+    if let GpxReader::Tolerant { reason } = &reader {
+        let mut line = format!("{source}: read by the tolerant reader: {reason}");
+        if !skipped.is_empty() {
+            let list: Vec<String> = skipped.iter().map(|(name, n)| format!("{n} x <{name}>")).collect();
+            line.push_str(&format!("; skipped {}", list.join(", ")));
+        }
+        warnings.push(line);
+    }
+    let with_ele = points.iter().filter(|p| p.elevation_m.is_some()).count();
+    if with_ele == 0 {
+        warnings.push(format!("{source}: no elevation in the file: the route is treated as flat"));
+    } else if with_ele < points.len() {
+        warnings.push(format!(
+            "{source}: {} of {} points without elevation: filled by interpolation over distance",
+            points.len() - with_ele,
+            points.len()
+        ));
+    }
+    let name = collected
+        .metadata_name
+        .filter(|n| !n.trim().is_empty())
+        .or_else(|| out_parts.iter().find_map(|p| p.name.clone().filter(|n| !n.trim().is_empty())))
+        .unwrap_or_else(|| stem.to_string());
+    Ok(GpxRoute {
+        source: source.to_string(),
+        name: name.trim().to_string(),
+        version,
+        reader,
+        from,
+        points,
+        parts: out_parts,
+        segment_starts,
+        waypoints: collected.waypoints,
+        skipped,
+        warnings,
+    })
+}
+
+/// Result of the streaming pass.
+struct Scanned {
+    version: String,
+    has_namespace: bool,
+    max_depth: usize,
+    collected: Collected,
+    skipped: BTreeMap<String, usize>,
+}
+
+/// What an open element means to the streaming pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Tag {
+    Gpx,
+    Metadata,
+    MetadataName,
+    Trk,
+    Trkseg,
+    Rte,
+    PartName,
+    PartType,
+    Point,
+    Ele,
+    Time,
+    /// A known element whose content is not needed (kept for depth bookkeeping).
+    Other,
+}
+
+/// The namespace of an element, owned (so the reader can be used while it is held).
+enum Ns {
+    Gpx,
+    Unbound,
+    Other(Vec<u8>),
+    Unknown(Vec<u8>),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PointKind {
+    Trk,
+    Rte,
+    Wpt,
+}
+
+fn line_of(bytes: &[u8], pos: u64) -> usize {
+    let end = (pos as usize).min(bytes.len());
+    bytes[..end].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+/// The streaming pass: validation plus tolerant point collection (see the module docs).
+fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
+    let mut reader = quick_xml::NsReader::from_reader(bytes);
+    reader.config_mut().check_end_names = true;
+    reader.config_mut().expand_empty_elements = true;
+    let mut buf = Vec::new();
+    let mut stack: Vec<Tag> = Vec::new();
+    // Depth inside an unknown element being skipped (0 = not skipping).
+    let mut skip_depth = 0usize;
+    let mut depth = 0usize;
+    let mut max_depth = 0usize;
+    let mut collected = Collected::default();
+    let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
+    let mut version = String::new();
+    let mut has_namespace = false;
+    let mut seen_root = false;
+    let mut text = String::new();
+    let mut point_kind = PointKind::Trk;
+    let mut point = RawPoint::default();
+    let mut bad_times = 0usize;
+    let mut empty_ele = 0usize;
+    let err_at = |reader: &quick_xml::NsReader<&[u8]>, what: String| {
+        Error::input(source, format!("line {}", line_of(bytes, reader.buffer_position())), what)
+    };
+    loop {
+        buf.clear();
+        let event = match reader.read_event_into(&mut buf) {
+            Ok(event) => event,
+            Err(err) => {
+                let line = line_of(bytes, reader.error_position());
+                return Err(Error::input(source, format!("line {line}"), format!("well-formed XML ({err})")));
+            }
+        };
+        match event {
+            Event::Start(start) => {
+                let ns = match reader.resolve_element(start.name()).0 {
+                    ResolveResult::Bound(n) if n.as_ref() == GPX10_NS || n.as_ref() == GPX11_NS => Ns::Gpx,
+                    ResolveResult::Bound(n) => Ns::Other(n.as_ref().to_vec()),
+                    ResolveResult::Unbound => Ns::Unbound,
+                    ResolveResult::Unknown(prefix) => Ns::Unknown(prefix),
+                };
+                depth += 1;
+                max_depth = max_depth.max(depth);
+                if depth > MAX_DEPTH {
+                    return Err(err_at(&reader, format!("elements nested at most {MAX_DEPTH} deep")));
+                }
+                if let Ns::Unknown(prefix) = &ns {
+                    return Err(err_at(
+                        &reader,
+                        format!("a declared namespace prefix (\"{}\" is not bound)", String::from_utf8_lossy(prefix)),
+                    ));
+                }
+                // Attributes with unbound prefixes are namespace errors too.
+                check_attribute_prefixes(&reader, &start).map_err(|what| err_at(&reader, what))?;
+                if skip_depth > 0 {
+                    skip_depth += 1;
+                    continue;
+                }
+                let gpx_ns = matches!(ns, Ns::Gpx | Ns::Unbound);
+                let local = start.local_name();
+                let local = local.as_ref();
+                let parent = stack.last().copied();
+                let tag = if !seen_root {
+                    if local != b"gpx" {
+                        return Err(err_at(
+                            &reader,
+                            format!("a <gpx> root element, found <{}>", String::from_utf8_lossy(start.name().as_ref())),
+                        ));
+                    }
+                    match &ns {
+                        Ns::Gpx => has_namespace = true,
+                        Ns::Other(n) => {
+                            return Err(err_at(
+                                &reader,
+                                format!("the GPX 1.0 or 1.1 namespace on <gpx>, found {}", String::from_utf8_lossy(n)),
+                            ));
+                        }
+                        _ => has_namespace = false,
+                    }
+                    seen_root = true;
+                    version = attribute(&start, b"version").map_err(|what| err_at(&reader, what))?.unwrap_or_default();
+                    Some(Tag::Gpx)
+                } else if !gpx_ns {
+                    None
+                } else {
+                    match (parent, local) {
+                        (Some(Tag::Gpx), b"metadata") => Some(Tag::Metadata),
+                        (Some(Tag::Metadata), b"name") => Some(Tag::MetadataName),
+                        // GPX 1.0 has name directly under gpx.
+                        (Some(Tag::Gpx), b"name") => Some(Tag::MetadataName),
+                        (Some(Tag::Gpx), b"trk") => {
+                            collected.tracks.push(CollectedPart::default());
+                            Some(Tag::Trk)
+                        }
+                        (Some(Tag::Gpx), b"rte") => {
+                            collected.routes.push(CollectedPart { segments: vec![Vec::new()], ..Default::default() });
+                            Some(Tag::Rte)
+                        }
+                        (Some(Tag::Trk), b"trkseg") => {
+                            if let Some(track) = collected.tracks.last_mut() {
+                                track.segments.push(Vec::new());
+                            }
+                            Some(Tag::Trkseg)
+                        }
+                        (Some(Tag::Trk | Tag::Rte), b"name") => Some(Tag::PartName),
+                        (Some(Tag::Trk | Tag::Rte), b"type") => Some(Tag::PartType),
+                        (Some(Tag::Trkseg), b"trkpt") | (Some(Tag::Rte), b"rtept") | (Some(Tag::Gpx), b"wpt") => {
+                            point_kind = match local {
+                                b"trkpt" => PointKind::Trk,
+                                b"rtept" => PointKind::Rte,
+                                _ => PointKind::Wpt,
+                            };
+                            point = read_lat_lon(&start).map_err(|what| err_at(&reader, what))?;
+                            Some(Tag::Point)
+                        }
+                        (Some(Tag::Point), b"ele") => Some(Tag::Ele),
+                        (Some(Tag::Point), b"time") => Some(Tag::Time),
+                        (Some(Tag::Point | Tag::Trk | Tag::Rte | Tag::Metadata | Tag::Gpx), b"extensions") => None,
+                        (Some(Tag::Point | Tag::Trk | Tag::Rte | Tag::Metadata | Tag::Gpx | Tag::Trkseg), _) => {
+                            Some(Tag::Other)
+                        }
+                        _ => None,
+                    }
+                };
+                match tag {
+                    Some(tag) => {
+                        text.clear();
+                        stack.push(tag);
+                    }
+                    None => {
+                        *skipped.entry(String::from_utf8_lossy(start.name().as_ref()).into_owned()).or_insert(0) += 1;
+                        skip_depth = 1;
+                    }
+                }
+            }
+            Event::End(_) => {
+                depth = depth.saturating_sub(1);
+                if skip_depth > 0 {
+                    skip_depth -= 1;
+                    continue;
+                }
+                let Some(tag) = stack.pop() else { continue };
+                match tag {
+                    Tag::MetadataName => collected.metadata_name = Some(text.trim().to_string()),
+                    Tag::PartName | Tag::PartType => {
+                        let value = Some(text.trim().to_string());
+                        let part = match stack.last() {
+                            Some(Tag::Trk) => collected.tracks.last_mut(),
+                            _ => collected.routes.last_mut(),
+                        };
+                        if let Some(part) = part {
+                            if tag == Tag::PartName {
+                                part.name = value;
+                            } else {
+                                part.type_ = value;
+                            }
+                        }
+                    }
+                    Tag::Ele => {
+                        let value = text.trim();
+                        if value.is_empty() {
+                            empty_ele += 1;
+                        } else {
+                            match value.parse::<f64>() {
+                                Ok(e) if e.is_finite() && e.abs() < 20_000.0 => point.elevation_m = Some(e),
+                                _ => {
+                                    return Err(err_at(
+                                        &reader,
+                                        format!("<ele>{value}</ele>: expected an elevation in metres (a number)"),
+                                    ));
+                                }
+                            }
+                        }
+                    }
+                    Tag::Time => match parse_time(text.trim()) {
+                        Some(t) => point.unix_time_s = Some(t),
+                        None => bad_times += 1,
+                    },
+                    Tag::Point => match point_kind {
+                        PointKind::Wpt => collected.waypoints += 1,
+                        PointKind::Trk => {
+                            if let Some(segment) = collected.tracks.last_mut().and_then(|t| t.segments.last_mut()) {
+                                segment.push(point);
+                            }
+                        }
+                        PointKind::Rte => {
+                            if let Some(segment) = collected.routes.last_mut().and_then(|r| r.segments.last_mut()) {
+                                segment.push(point);
+                            }
+                        }
+                    },
+                    _ => {}
+                }
+                text.clear();
+            }
+            Event::Text(t) => {
+                if skip_depth == 0 && wants_text(stack.last()) {
+                    let s = t.xml_content().map_err(|err| err_at(&reader, format!("UTF-8 text ({err})")))?;
+                    text.push_str(&s);
+                }
+            }
+            Event::CData(t) => {
+                if skip_depth == 0 && wants_text(stack.last()) {
+                    let s = t.decode().map_err(|err| err_at(&reader, format!("UTF-8 text ({err})")))?;
+                    text.push_str(&s);
+                }
+            }
+            Event::GeneralRef(r) => {
+                let resolved = if r.is_char_ref() {
+                    match r.resolve_char_ref() {
+                        Ok(Some(c)) => c.to_string(),
+                        _ => return Err(err_at(&reader, "a valid character reference".to_string())),
+                    }
+                } else {
+                    let name = r.decode().map_err(|err| err_at(&reader, format!("UTF-8 text ({err})")))?;
+                    match quick_xml::escape::resolve_predefined_entity(&name) {
+                        Some(s) => s.to_string(),
+                        None => {
+                            return Err(err_at(
+                                &reader,
+                                format!("only the predefined XML entities (&{name}; is not one; custom entities are not expanded)"),
+                            ));
+                        }
+                    }
+                };
+                if skip_depth == 0 && wants_text(stack.last()) {
+                    text.push_str(&resolved);
+                }
+            }
+            Event::DocType(doctype) => {
+                let body = String::from_utf8_lossy(doctype.as_ref());
+                if body.contains("<!ENTITY") {
+                    return Err(err_at(
+                        &reader,
+                        "no DTD entity declarations (<!ENTITY ...> is not supported, entities are never expanded)".to_string(),
+                    ));
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    if !seen_root {
+        return Err(Error::input(source, "", "a <gpx> root element (no element found)"));
+    }
+    let mut scanned = Scanned {
+        version: if version.is_empty() { "1.1".to_string() } else { version },
+        has_namespace,
+        max_depth,
+        collected,
+        skipped,
+    };
+    if bad_times > 0 {
+        *scanned.skipped.entry("time (unparsable)".to_string()).or_insert(0) += bad_times;
+    }
+    if empty_ele > 0 {
+        *scanned.skipped.entry("ele (empty)".to_string()).or_insert(0) += empty_ele;
+    }
+    Ok(scanned)
+}
+
+fn wants_text(tag: Option<&Tag>) -> bool {
+    matches!(tag, Some(Tag::MetadataName | Tag::PartName | Tag::PartType | Tag::Ele | Tag::Time))
+}
+
+fn check_attribute_prefixes(reader: &quick_xml::NsReader<&[u8]>, start: &BytesStart) -> std::result::Result<(), String> {
+    for attr in start.attributes().with_checks(true) {
+        let attr = attr.map_err(|err| format!("well-formed attributes ({err})"))?;
+        let key = attr.key;
+        if key.as_namespace_binding().is_some() {
+            continue;
+        }
+        if let (ResolveResult::Unknown(prefix), _) = reader.resolve_attribute(key) {
+            return Err(format!("a declared namespace prefix (\"{}\" is not bound)", String::from_utf8_lossy(&prefix)));
+        }
+    }
+    Ok(())
+}
+
+/// An attribute's value, unescaped (unknown entities are an error).
+fn attribute(start: &BytesStart, name: &[u8]) -> std::result::Result<Option<String>, String> {
+    for attr in start.attributes().with_checks(true) {
+        let attr = attr.map_err(|err| format!("well-formed attributes ({err})"))?;
+        if attr.key.local_name().as_ref() == name && attr.key.prefix().is_none() {
+            let value = attr
+                .unescape_value()
+                .map_err(|err| format!("attribute {} without unknown entities ({err})", String::from_utf8_lossy(name)))?;
+            return Ok(Some(value.into_owned()));
+        }
+    }
+    Ok(None)
+}
+
+fn read_lat_lon(start: &BytesStart) -> std::result::Result<RawPoint, String> {
+    let element = String::from_utf8_lossy(start.name().as_ref()).into_owned();
+    let coordinate = |name: &str, limit: f64| -> std::result::Result<f64, String> {
+        let Some(text) = attribute(start, name.as_bytes())? else {
+            return Err(format!("<{element}> without a {name} attribute: expected lat and lon on every point"));
+        };
+        match text.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() && v.abs() <= limit => Ok(v),
+            _ => Err(format!("<{element}> {name}=\"{text}\": expected a number in [-{limit}, {limit}] degrees")),
+        }
+    };
+    Ok(RawPoint {
+        lat_deg: coordinate("lat", 90.0)?,
+        lon_deg: coordinate("lon", 180.0)?,
+        elevation_m: None,
+        unix_time_s: None,
+    })
+}
+
+/// xsd:dateTime (RFC 3339, or without an offset meaning UTC) -> s since the Unix epoch.
+fn parse_time(text: &str) -> Option<f64> {
+    use time::format_description::well_known::{Iso8601, Rfc3339};
+    if let Ok(t) = time::OffsetDateTime::parse(text, &Rfc3339) {
+        return Some(t.unix_timestamp_nanos() as f64 * 1e-9);
+    }
+    if let Ok(t) = time::OffsetDateTime::parse(text, &Iso8601::DEFAULT) {
+        return Some(t.unix_timestamp_nanos() as f64 * 1e-9);
+    }
+    time::PrimitiveDateTime::parse(text, &Iso8601::DEFAULT)
+        .ok()
+        .map(|t| t.assume_utc().unix_timestamp_nanos() as f64 * 1e-9)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TRACK: &str = r#"<?xml version="1.0"?>
+<gpx version="1.1" creator="t" xmlns="http://www.topografix.com/GPX/1/1">
+ <trk><name>A &amp; B</name><type>main</type>
+  <trkseg><trkpt lat="35.0" lon="136.0"><ele>10</ele><time>2020-01-01T00:00:00Z</time></trkpt>
+   <trkpt lat="35.001" lon="136.0"><ele>11</ele></trkpt></trkseg>
+  <trkseg><trkpt lat="35.002" lon="136.0"/></trkseg>
+ </trk></gpx>"#;
+
+    #[test]
+    fn reads_a_track_with_the_crate() {
+        let route = parse_gpx(TRACK.as_bytes(), "t.gpx", "t").unwrap();
+        assert_eq!(route.reader, GpxReader::Crate);
+        assert_eq!(route.points.len(), 3);
+        assert_eq!(route.segment_starts, vec![0, 2]);
+        assert_eq!(route.name, "A & B");
+        assert_eq!(route.parts[0].type_.as_deref(), Some("main"));
+        assert_eq!(route.points[0].elevation_m, Some(10.0));
+        assert_eq!(route.points[0].unix_time_s, Some(1_577_836_800.0));
+    }
+
+    #[test]
+    fn tolerant_reader_takes_gpx10_extras_and_says_so() {
+        let text = TRACK.replace("<ele>11</ele>", "<ele>11</ele><course>12</course><speed>3</speed>")
+            .replace("<trkseg>", "<trkseg><extensions><x>1</x></extensions>");
+        let route = parse_gpx(text.as_bytes(), "t.gpx", "t").unwrap();
+        assert!(matches!(route.reader, GpxReader::Tolerant { .. }), "{:?}", route.reader);
+        assert_eq!(route.points.len(), 3);
+        assert!(route.warnings.iter().any(|w| w.contains("tolerant") && w.contains("extensions")), "{:?}", route.warnings);
+    }
+
+    #[test]
+    fn refusals_name_the_problem() {
+        let cases: &[(&str, &str)] = &[
+            (&TRACK.replace("lat=\"35.001\"", "lat=\"abc\""), "lat=\"abc\""),
+            (&TRACK.replace("lat=\"35.001\" ", ""), "without a lat"),
+            (&TRACK.replace("lon=\"136.0\"><ele>10", "lon=\"-180.5\"><ele>10"), "lon=\"-180.5\""),
+            (&TRACK.replace("<ele>10</ele>", "<ele>high</ele>"), "<ele>high</ele>"),
+            (&TRACK.replace("</trk>", ""), "well-formed"),
+            (&TRACK.replace("A &amp; B", "A &bomb; B"), "&bomb;"),
+            (&TRACK.replace("/GPX/1/1", "/other"), "namespace"),
+            (&TRACK.replace("<trk>", "<trk><x:y/>"), "not bound"),
+        ];
+        for (text, needle) in cases {
+            let err = parse_gpx(text.as_bytes(), "bad.gpx", "bad").unwrap_err().to_string();
+            assert!(err.starts_with("bad.gpx: "), "{err}");
+            assert!(err.contains(needle), "{needle}: {err}");
+        }
+    }
+
+    #[test]
+    fn entity_bomb_is_refused_without_expansion() {
+        let bomb = format!(
+            "<?xml version=\"1.0\"?><!DOCTYPE gpx [<!ENTITY a \"aaaaaaaaaa\">{}]><gpx version=\"1.1\"><trk><name>&e;</name></trk></gpx>",
+            (b'b'..=b'e')
+                .map(|c| {
+                    let prev = (c - 1) as char;
+                    format!("<!ENTITY {} \"{}\">", c as char, format!("&{prev};").repeat(10))
+                })
+                .collect::<String>()
+        );
+        let err = parse_gpx(bomb.as_bytes(), "bomb.gpx", "bomb").unwrap_err().to_string();
+        assert!(err.contains("ENTITY"), "{err}");
+        // Without a DOCTYPE the reference is simply unknown.
+        let err = parse_gpx(b"<gpx><trk><name>&e;</name></trk></gpx>", "b.gpx", "b").unwrap_err().to_string();
+        assert!(err.contains("&e;"), "{err}");
+    }
+
+    #[test]
+    fn deep_nesting_skips_the_crate_and_loads() {
+        let depth = 50_000;
+        let mut text = String::from("<gpx version=\"1.1\"><trk><trkseg><trkpt lat=\"1\" lon=\"1\"><extensions>");
+        text.push_str(&"<a>".repeat(depth));
+        text.push_str(&"</a>".repeat(depth));
+        text.push_str("</extensions></trkpt><trkpt lat=\"1.001\" lon=\"1\"/></trkseg></trk></gpx>");
+        let route = parse_gpx(text.as_bytes(), "deep.gpx", "deep").unwrap();
+        assert!(matches!(route.reader, GpxReader::Tolerant { .. }));
+        assert_eq!(route.points.len(), 2);
+    }
+
+    #[test]
+    fn waypoints_only_and_empty_are_errors() {
+        let err = parse_gpx(b"<gpx version=\"1.1\"><wpt lat=\"1\" lon=\"2\"/></gpx>", "w.gpx", "w").unwrap_err().to_string();
+        assert!(err.contains("waypoints only"), "{err}");
+        let err = parse_gpx(b"", "e.gpx", "e").unwrap_err().to_string();
+        assert!(err.contains("empty"), "{err}");
+        let err = parse_gpx(b"<notgpx/>", "n.gpx", "n").unwrap_err().to_string();
+        assert!(err.contains("<gpx> root"), "{err}");
+    }
+
+    #[test]
+    fn routes_are_used_when_there_is_no_track() {
+        let text = r#"<gpx version="1.0" xmlns="http://www.topografix.com/GPX/1/0"><rte><rtept lat="1" lon="1"/><rtept lat="1.01" lon="1"/></rte><rte><rtept lat="1.02" lon="1"/></rte></gpx>"#;
+        let route = parse_gpx(text.as_bytes(), "r.gpx", "r").unwrap();
+        assert_eq!(route.from, PointsFrom::Route);
+        assert_eq!(route.points.len(), 3);
+        assert_eq!(route.parts.len(), 2);
+    }
+}

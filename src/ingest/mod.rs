@@ -1,0 +1,86 @@
+//! Stage 1, ingest: GPX routes and measured drives in, plain point and sample lists out.
+//!
+//! [`load_input`] decides by extension: `.gpx` (and `.xml`) is read as GPX ([`gpx`]), `.csv`
+//! and `.xlsx`/`.xls`/`.ods` as a measured drive ([`drive`]). Units are explicit at this
+//! boundary (degrees, metres, seconds, m/s inside); everything the reader had to skip, repair
+//! or guess is listed in the result's `warnings`, and every refusal is an
+//! [`Error::Input`](crate::error::Error) naming the file, the line or field, and what was
+//! expected (exit code 2).
+//!
+//! ```no_run
+//! use routes2report::ingest::{self, Input};
+//! match ingest::load_input(std::path::Path::new("routes/nagoya.gpx")).unwrap() {
+//!     Input::Route(gpx) => println!("{} points, read by {}", gpx.points.len(), gpx.reader),
+//!     Input::Drive(drive) => println!("{} samples", drive.time_s.len()),
+//! }
+//! ```
+
+pub mod drive;
+pub mod gpx;
+
+use std::path::Path;
+
+pub use drive::{DriveColumns, MeasuredDrive, SpeedUnit, TimeUnit};
+pub use gpx::{GpxPoint, GpxReader, GpxRoute, PointsFrom};
+
+use crate::error::{Error, Result};
+
+/// What a user file turned out to be.
+#[derive(Debug, Clone)]
+pub enum Input {
+    /// A GPS route or track (GPX): geometry, to be turned into a synthetic profile.
+    Route(GpxRoute),
+    /// A measured drive (CSV, XLSX): its own speed trace over time.
+    Drive(MeasuredDrive),
+}
+
+impl Input {
+    /// Things the user should know about how the file was read.
+    pub fn warnings(&self) -> &[String] {
+        match self {
+            Input::Route(route) => &route.warnings,
+            Input::Drive(drive) => &drive.warnings,
+        }
+    }
+}
+
+/// The kind of input a path names, by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputKind {
+    Gpx,
+    Csv,
+    Spreadsheet,
+}
+
+impl InputKind {
+    /// Classifies `path` by its extension (case-insensitive); `None` for anything else.
+    pub fn of(path: &Path) -> Option<InputKind> {
+        let ext = path.extension()?.to_string_lossy().to_ascii_lowercase();
+        match ext.as_str() {
+            "gpx" | "xml" => Some(InputKind::Gpx),
+            "csv" => Some(InputKind::Csv),
+            "xlsx" | "xlsm" | "xls" | "ods" => Some(InputKind::Spreadsheet),
+            _ => None,
+        }
+    }
+}
+
+/// Loads a GPX route or a measured drive, choosing the reader by extension; measured-drive
+/// columns are found by the header convention of [`DriveColumns::default`].
+pub fn load_input(path: &Path) -> Result<Input> {
+    load_input_with(path, &DriveColumns::default())
+}
+
+/// [`load_input`] with explicit measured-drive column names and units (flags).
+pub fn load_input_with(path: &Path, columns: &DriveColumns) -> Result<Input> {
+    match InputKind::of(path) {
+        Some(InputKind::Gpx) => Ok(Input::Route(gpx::load_gpx(path)?)),
+        Some(InputKind::Csv) => Ok(Input::Drive(drive::load_csv(path, columns)?)),
+        Some(InputKind::Spreadsheet) => Ok(Input::Drive(drive::load_spreadsheet(path, columns)?)),
+        None => Err(Error::input_file(
+            path,
+            "",
+            "a .gpx route or a measured drive (.csv, .xlsx, .xls, .ods)",
+        )),
+    }
+}

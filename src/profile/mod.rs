@@ -1,0 +1,613 @@
+//! Stage 3, profile: a synthetic speed profile over a route (thesis section 3.2.1).
+//!
+//! The thesis builds the synthetic drive from a GPS route whose stretches carry street classes
+//! with target velocities, adds "statistically distributed stops", converts the profile over
+//! distance into a profile over time on uniform steps, and optionally adjusts the speed ramps
+//! ("If the ramp is not adjusted, the acceleration depends on the controller and the available
+//! power of the simulated vehicle"). Here:
+//!
+//! 1. Target speed over distance: each [`ClassRange`](crate::route::ClassRange) of the route
+//!    gets its class's `speed_kmh`; the trace starts and ends at standstill.
+//! 2. Stops ([`StopMode`]): `fixed` - in each range of a class with a stop spacing s, the number
+//!    of stops is n = round(length / s) (the count the spacing implies; at least one when the
+//!    range is at least s/2 long), placed evenly at the centres of n equal sub-stretches, each
+//!    lasting the class's `stop_duration_s` (thesis Table 9: "stop frequency" and "stop time").
+//!    `random` - stop positions form a Poisson process along the road (spacing exponentially
+//!    distributed with mean s, i.e. traffic lights met at random), durations uniform in
+//!    [0, 2 x stop_duration_s] (arrival at a random moment of a red phase); both have the class
+//!    means, drawn from a ChaCha8 generator seeded with `seed` (reproducible).
+//! 3. Ramps ([`Ramps`]): `limited` - on a 1 m distance grid the speed is capped by
+//!    v^2 <= v_prev^2 + 2 a dx forwards (acceleration limit) and backwards (deceleration
+//!    limit), i.e. constant-acceleration ramps into every stop and speed change; `driver` - no
+//!    ramps: the target jumps, and the driver model's controller and the vehicle's power decide
+//!    the acceleration (the thesis's "not adjusted" case).
+//! 4. Distance -> time: with constant acceleration between grid nodes dt = 2 dx / (v0 + v1);
+//!    dwell times are inserted at the stops; the result is sampled on the uniform step
+//!    `step_s` (0.1 s default, thesis section 3.1) with speed linear in time and distance by
+//!    the constant-acceleration formula.
+//!
+//! Classes and their parameters are data: the presets `p1`..`p4` are thesis Table 9 (TOML
+//! files in `src/profiles/`), and any TOML file with the same layout can be passed instead.
+
+use serde::{Deserialize, Serialize};
+
+use crate::cycle::{Cycle, DriveKind, KeyData};
+use crate::error::{Error, Result};
+use crate::route::Route;
+use crate::units::kmh_to_mps;
+
+/// Seed used when none is given (random stops stay reproducible by default).
+pub const DEFAULT_SEED: u64 = 1;
+/// Distance grid of the ramp computation, m.
+pub const GRID_M: f64 = 1.0;
+
+/// A street class: target speed and traffic stops (thesis Table 9 columns).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StreetClass {
+    pub name: String,
+    /// Target speed, km/h.
+    pub speed_kmh: f64,
+    /// Mean distance between stops, m ("stop frequency" in Table 9); none = no stops.
+    #[serde(default)]
+    pub stop_spacing_m: Option<f64>,
+    /// Mean stop duration, s.
+    #[serde(default)]
+    pub stop_duration_s: f64,
+}
+
+impl StreetClass {
+    pub fn validate(&self, source: &str) -> Result<()> {
+        let field = format!("class {}", self.name);
+        if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0 && self.speed_kmh <= 300.0) {
+            return Err(Error::input(source, field, format!("speed_kmh = {}: expected a speed in (0, 300]", self.speed_kmh)));
+        }
+        if let Some(s) = self.stop_spacing_m
+            && !(s.is_finite() && s >= 10.0)
+        {
+            return Err(Error::input(source, field, format!("stop_spacing_m = {s}: expected at least 10 m")));
+        }
+        if !(self.stop_duration_s.is_finite() && (0.0..=3600.0).contains(&self.stop_duration_s)) {
+            return Err(Error::input(
+                source,
+                field,
+                format!("stop_duration_s = {}: expected 0..3600 s", self.stop_duration_s),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// How stops are placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopMode {
+    /// Evenly at the class spacing (the thesis's profiles).
+    Fixed,
+    /// Poisson-distributed positions, uniform durations (seeded).
+    Random,
+}
+
+/// How speed changes are shaped.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ramps {
+    pub mode: RampMode,
+    /// Acceleration limit, m/s^2 (`limited` only).
+    pub accel_mps2: f64,
+    /// Deceleration limit (positive), m/s^2 (`limited` only).
+    pub decel_mps2: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RampMode {
+    Limited,
+    Driver,
+}
+
+impl Default for Ramps {
+    /// 1.5 m/s^2 up, 2.0 m/s^2 down: a moderate city driver. The thesis gives no ramp values;
+    /// 1.5 m/s^2 is about the steepest acceleration of the WLTC class 3 (1.67 m/s^2) and 2.0
+    /// m/s^2 a comfortable service braking, well below the 3.4 m/s^2 road designers assume
+    /// for comfortable stops. Both are parameters of every profile file.
+    fn default() -> Self {
+        Ramps { mode: RampMode::Limited, accel_mps2: 1.5, decel_mps2: 2.0 }
+    }
+}
+
+/// A synthetic-profile recipe (a preset or a TOML file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileSpec {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    #[serde(default = "fixed")]
+    pub stops: StopMode,
+    #[serde(default)]
+    pub ramps: Ramps,
+    /// Output step, s.
+    #[serde(default = "default_step")]
+    pub step_s: f64,
+    #[serde(rename = "class")]
+    pub classes: Vec<StreetClass>,
+}
+
+fn fixed() -> StopMode {
+    StopMode::Fixed
+}
+fn default_step() -> f64 {
+    crate::model::DEFAULT_STEP_S
+}
+
+const PRESETS: [(&str, &str); 4] = [
+    ("p1", include_str!("../profiles/p1.toml")),
+    ("p2", include_str!("../profiles/p2.toml")),
+    ("p3", include_str!("../profiles/p3.toml")),
+    ("p4", include_str!("../profiles/p4.toml")),
+];
+
+impl ProfileSpec {
+    /// Names of the presets (thesis Table 9 Profiles 1-4); `<name>-random` gives the same
+    /// classes with random stops.
+    pub fn preset_names() -> [&'static str; 4] {
+        PRESETS.map(|(n, _)| n)
+    }
+
+    /// A built-in preset by name (`p1`..`p4`, optionally `-random`).
+    pub fn preset(name: &str) -> Option<ProfileSpec> {
+        let lower = name.to_ascii_lowercase();
+        let (base, random) = match lower.strip_suffix("-random") {
+            Some(base) => (base, true),
+            None => (lower.as_str(), false),
+        };
+        let (_, text) = PRESETS.iter().find(|(n, _)| *n == base)?;
+        let mut spec = ProfileSpec::parse(text, "built-in profile").ok()?;
+        if random {
+            spec.stops = StopMode::Random;
+            spec.name = format!("{}-random", spec.name);
+        }
+        Some(spec)
+    }
+
+    /// All presets with fixed stops.
+    pub fn presets() -> Vec<ProfileSpec> {
+        Self::preset_names().iter().filter_map(|n| ProfileSpec::preset(n)).collect()
+    }
+
+    /// A preset name or a TOML file path.
+    pub fn resolve(arg: &str) -> Result<ProfileSpec> {
+        if let Some(spec) = ProfileSpec::preset(arg) {
+            return Ok(spec);
+        }
+        let path = std::path::Path::new(arg);
+        if path.is_file() {
+            let text = crate::error::read_input_text(path)?;
+            return ProfileSpec::parse(&text, arg);
+        }
+        Err(Error::input(
+            "--profile",
+            arg,
+            "a preset (p1, p2, p3, p4, or p1-random .. p4-random) or a profile TOML file",
+        ))
+    }
+
+    /// Parses and validates profile TOML.
+    pub fn parse(text: &str, source: &str) -> Result<ProfileSpec> {
+        let spec: ProfileSpec = toml::from_str(text).map_err(|err| crate::vehicle::toml_error(source, text, &err))?;
+        spec.validate(source)?;
+        Ok(spec)
+    }
+
+    pub fn validate(&self, source: &str) -> Result<()> {
+        if self.classes.is_empty() {
+            return Err(Error::input(source, "class", "at least one [[class]]"));
+        }
+        for class in &self.classes {
+            class.validate(source)?;
+        }
+        if !(self.step_s.is_finite() && self.step_s > 0.0 && self.step_s <= 1.0) {
+            return Err(Error::input(source, "step_s", format!("{}: expected a step in (0, 1] s", self.step_s)));
+        }
+        if self.ramps.mode == RampMode::Limited {
+            for (name, v) in [("ramps.accel_mps2", self.ramps.accel_mps2), ("ramps.decel_mps2", self.ramps.decel_mps2)] {
+                if !(v.is_finite() && v > 0.05 && v <= 10.0) {
+                    return Err(Error::input(source, name, format!("{v}: expected 0.05..10 m/s^2")));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The class definition for `name`: the profile's, else the route sidecar's.
+    pub fn class<'a>(&'a self, name: &str, route: &'a Route) -> Option<&'a StreetClass> {
+        self.classes
+            .iter()
+            .find(|c| c.name.eq_ignore_ascii_case(name))
+            .or_else(|| route.class_definitions.iter().find(|c| c.name.eq_ignore_ascii_case(name)))
+    }
+}
+
+/// One traffic stop of a synthetic profile.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stop {
+    pub distance_m: f64,
+    pub duration_s: f64,
+    pub class: String,
+}
+
+/// A synthetic drive: the cycle the models drive plus what the report shows.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SyntheticProfile {
+    /// Kind `SyntheticRoute`, with the route's grade.
+    pub cycle: Cycle,
+    /// Travelled distance at each sample, m.
+    pub distance_m: Vec<f64>,
+    /// Street class index (into `class_names`) at each sample.
+    pub street_class: Vec<u16>,
+    pub class_names: Vec<String>,
+    /// Duration, distance, max/average speed, idle share (thesis Table 10 layout).
+    pub key_data: KeyData,
+    pub stops: Vec<Stop>,
+    /// The recipe used (its name, ramps and classes).
+    pub spec: ProfileSpec,
+    pub seed: u64,
+}
+
+impl SyntheticProfile {
+    /// The street class name at sample `k`.
+    pub fn class_at(&self, k: usize) -> &str {
+        self.street_class.get(k).and_then(|&i| self.class_names.get(i as usize)).map(String::as_str).unwrap_or("")
+    }
+
+    /// Total stop time, s.
+    pub fn stop_time_s(&self) -> f64 {
+        self.stops.iter().map(|s| s.duration_s).sum()
+    }
+
+    /// CSV with columns `time_s,speed_kmh,distance_m,grade,street_class`.
+    pub fn to_csv(&self) -> Vec<u8> {
+        use std::fmt::Write;
+        let grade = self.cycle.grade.as_ref();
+        let mut out = String::with_capacity(self.cycle.time_s.len() * 40);
+        out.push_str("time_s,speed_kmh,distance_m,grade,street_class\n");
+        for k in 0..self.cycle.time_s.len() {
+            let g = grade.map(|g| g.at(self.distance_m[k])).unwrap_or(0.0);
+            let _ = writeln!(
+                out,
+                "{:.1},{:.3},{:.2},{:.6},{}",
+                self.cycle.time_s[k],
+                self.cycle.speed_mps[k] * 3.6,
+                self.distance_m[k],
+                g,
+                self.class_at(k)
+            );
+        }
+        out.into_bytes()
+    }
+}
+
+/// Builds the synthetic profile of `route` with `spec` (see the module docs); `seed` drives
+/// random stops (ignored for fixed stops).
+pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticProfile> {
+    spec.validate(&spec.name)?;
+    let length = route.length_m();
+    if !(length >= 10.0) {
+        return Err(Error::input(
+            &route.source,
+            "",
+            format!("a route at least 10 m long to build a speed profile (this one is {length:.1} m)"),
+        ));
+    }
+    // Class table for this route.
+    let mut class_names: Vec<String> = Vec::new();
+    let mut range_class: Vec<(f64, f64, usize, StreetClass)> = Vec::new();
+    for range in &route.classes {
+        let Some(class) = spec.class(&range.class, route) else {
+            let known: Vec<&str> = spec.classes.iter().map(|c| c.name.as_str()).collect();
+            return Err(Error::input(
+                &route.source,
+                format!("class {:?}", range.class),
+                format!("a class defined by profile {} ({}) or the route's sidecar", spec.name, known.join(", ")),
+            ));
+        };
+        let index = match class_names.iter().position(|n| *n == class.name) {
+            Some(i) => i,
+            None => {
+                class_names.push(class.name.clone());
+                class_names.len() - 1
+            }
+        };
+        range_class.push((range.start_m, range.end_m, index, class.clone()));
+    }
+    let stops = place_stops(&range_class, spec.stops, seed);
+
+    // 1 m grid: speed caps.
+    let nodes = (length / GRID_M).ceil() as usize + 1;
+    let dx = length / (nodes - 1) as f64;
+    let mut cap = vec![0.0f64; nodes];
+    let mut node_class = vec![0u16; nodes];
+    let mut r = 0usize;
+    for i in 0..nodes {
+        let x = i as f64 * dx;
+        while r + 1 < range_class.len() && x >= range_class[r].1 {
+            r += 1;
+        }
+        cap[i] = kmh_to_mps(range_class[r].3.speed_kmh);
+        node_class[i] = range_class[r].2 as u16;
+    }
+    // At a class boundary the slower class's speed applies at the boundary node, so that the
+    // car has slowed down on entering a slower stretch.
+    for w in range_class.windows(2) {
+        let i = ((w[0].1 / dx).round() as usize).min(nodes - 1);
+        cap[i] = cap[i].min(kmh_to_mps(w[0].3.speed_kmh)).min(kmh_to_mps(w[1].3.speed_kmh));
+    }
+    cap[0] = 0.0;
+    cap[nodes - 1] = 0.0;
+    let mut dwell = vec![0.0f64; nodes];
+    for stop in &stops {
+        let i = ((stop.distance_m / dx).round() as usize).clamp(1, nodes - 2);
+        cap[i] = 0.0;
+        dwell[i] += stop.duration_s;
+    }
+    let v = match spec.ramps.mode {
+        RampMode::Limited => limit_ramps(&cap, dx, spec.ramps.accel_mps2, spec.ramps.decel_mps2),
+        RampMode::Driver => cap,
+    };
+    // Distance -> time at the nodes (dwell as a second node at the same distance).
+    let mut nt = Vec::with_capacity(nodes + stops.len());
+    let mut nv = Vec::with_capacity(nodes + stops.len());
+    let mut nd = Vec::with_capacity(nodes + stops.len());
+    let mut t = 0.0;
+    for i in 0..nodes {
+        if i > 0 {
+            let sum = v[i - 1] + v[i];
+            // Two consecutive standstill nodes (driver mode, adjacent stops): creep at 0.5 m/s.
+            t += 2.0 * dx / sum.max(1.0);
+        }
+        nt.push(t);
+        nv.push(v[i]);
+        nd.push(i as f64 * dx);
+        if dwell[i] > 0.0 {
+            t += dwell[i];
+            nt.push(t);
+            nv.push(v[i]);
+            nd.push(i as f64 * dx);
+        }
+    }
+    // Uniform time step.
+    let step = spec.step_s;
+    let samples = (t / step).floor() as usize + 1;
+    let mut time_s = Vec::with_capacity(samples + 1);
+    let mut speed_mps = Vec::with_capacity(samples + 1);
+    let mut distance_m = Vec::with_capacity(samples + 1);
+    let mut street_class = Vec::with_capacity(samples + 1);
+    let mut seg = 0usize;
+    for k in 0..samples {
+        let tk = k as f64 * step;
+        while seg + 2 < nt.len() && nt[seg + 1] <= tk {
+            seg += 1;
+        }
+        let (t0, t1) = (nt[seg], nt[seg + 1]);
+        let (v0, v1) = (nv[seg], nv[seg + 1]);
+        let tau = (tk - t0).clamp(0.0, (t1 - t0).max(0.0));
+        let (vk, dk) = if t1 > t0 {
+            let a = (v1 - v0) / (t1 - t0);
+            (v0 + a * tau, (nd[seg] + v0 * tau + 0.5 * a * tau * tau).min(nd[seg + 1]))
+        } else {
+            (v1, nd[seg + 1])
+        };
+        time_s.push(tk);
+        speed_mps.push(vk.max(0.0));
+        distance_m.push(dk);
+        street_class.push(node_class[((dk / dx).round() as usize).min(nodes - 1)]);
+    }
+    // End exactly at the finish, standing.
+    if time_s.last().is_some_and(|&last| t - last > 1e-9) {
+        time_s.push(time_s.len() as f64 * step);
+        speed_mps.push(0.0);
+        distance_m.push(length);
+        street_class.push(node_class[nodes - 1]);
+    }
+    let mut cycle = Cycle::new(
+        route.name.clone(),
+        route.source.clone(),
+        DriveKind::SyntheticRoute,
+        time_s,
+        speed_mps,
+    )?
+    .with_grade(route.grade.clone());
+    cycle.warnings = route.warnings.clone();
+    let key_data = cycle.key_data();
+    Ok(SyntheticProfile {
+        cycle,
+        distance_m,
+        street_class,
+        class_names,
+        key_data,
+        stops,
+        spec: spec.clone(),
+        seed,
+    })
+}
+
+/// Forward (acceleration) and backward (deceleration) passes over the speed caps:
+/// v_i^2 <= v_{i-1}^2 + 2 a dx and v_i^2 <= v_{i+1}^2 + 2 d dx.
+pub fn limit_ramps(cap: &[f64], dx: f64, accel_mps2: f64, decel_mps2: f64) -> Vec<f64> {
+    let mut v = cap.to_vec();
+    for i in 1..v.len() {
+        v[i] = v[i].min((v[i - 1] * v[i - 1] + 2.0 * accel_mps2 * dx).sqrt());
+    }
+    for i in (0..v.len().saturating_sub(1)).rev() {
+        v[i] = v[i].min((v[i + 1] * v[i + 1] + 2.0 * decel_mps2 * dx).sqrt());
+    }
+    v
+}
+
+fn place_stops(ranges: &[(f64, f64, usize, StreetClass)], mode: StopMode, seed: u64) -> Vec<Stop> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Exp, Uniform};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut stops = Vec::new();
+    for (start, end, _, class) in ranges {
+        let Some(spacing) = class.stop_spacing_m else { continue };
+        let len = end - start;
+        match mode {
+            StopMode::Fixed => {
+                let n = (len / spacing).round() as usize;
+                let sub = len / n.max(1) as f64;
+                for k in 0..n {
+                    stops.push(Stop {
+                        distance_m: start + (k as f64 + 0.5) * sub,
+                        duration_s: class.stop_duration_s,
+                        class: class.name.clone(),
+                    });
+                }
+            }
+            StopMode::Random => {
+                // Validated spacing >= 10 m, so the rate is finite and positive.
+                let Ok(gap) = Exp::new(1.0 / spacing) else { continue };
+                let duration = Uniform::new_inclusive(0.0, 2.0 * class.stop_duration_s).ok();
+                let mut x = *start + gap.sample(&mut rng);
+                while x < *end {
+                    stops.push(Stop {
+                        distance_m: x,
+                        duration_s: duration.map(|d| d.sample(&mut rng)).unwrap_or(0.0),
+                        class: class.name.clone(),
+                    });
+                    x += gap.sample(&mut rng);
+                }
+            }
+        }
+    }
+    stops
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cycle::GradeProfile;
+    use crate::route::{ClassRange, ClassSource, RouteTotals};
+
+    fn straight_route(ranges: &[(f64, f64, &str)]) -> Route {
+        let length = ranges.last().unwrap().1;
+        Route {
+            name: "test".into(),
+            source: "test.gpx".into(),
+            reader: "gpx crate".into(),
+            region: None,
+            note: None,
+            lat_deg: vec![0.0, 0.0],
+            lon_deg: vec![0.0, 1.0],
+            elevation_m: vec![0.0, 0.0],
+            distance_m: vec![0.0, length],
+            elevation_clean_m: vec![0.0, 0.0],
+            grade: GradeProfile { distance_m: vec![0.0, length], grade: vec![0.0, 0.0] },
+            has_elevation: false,
+            classes: ranges.iter().map(|&(a, b, c)| ClassRange { start_m: a, end_m: b, class: c.into() }).collect(),
+            class_source: ClassSource::Default,
+            class_definitions: Vec::new(),
+            totals: RouteTotals {
+                length_m: length,
+                ascent_m: 0.0,
+                descent_m: 0.0,
+                height_difference_m: 0.0,
+                min_elevation_m: 0.0,
+                max_elevation_m: 0.0,
+                start_elevation_m: 0.0,
+                end_elevation_m: 0.0,
+            },
+            warnings: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn presets_are_table_9() {
+        let p2 = ProfileSpec::preset("p2").unwrap();
+        let main = p2.classes.iter().find(|c| c.name == "main").unwrap();
+        assert_eq!((main.speed_kmh, main.stop_spacing_m, main.stop_duration_s), (50.0, Some(300.0), 40.0));
+        let p3 = ProfileSpec::preset("P3").unwrap();
+        let speeds: Vec<f64> = p3.classes.iter().map(|c| c.speed_kmh).collect();
+        assert_eq!(speeds, vec![50.0, 70.0, 110.0]);
+        assert_eq!(ProfileSpec::preset("p4-random").unwrap().stops, StopMode::Random);
+        assert!(ProfileSpec::resolve("p9").is_err());
+    }
+
+    #[test]
+    fn ramps_respect_the_limits_and_the_distance_is_kept() {
+        let route = straight_route(&[(0.0, 1000.0, "small"), (1000.0, 5000.0, "main"), (5000.0, 9000.0, "highway")]);
+        let spec = ProfileSpec::preset("p1").unwrap();
+        let profile = build(&route, &spec, 1).unwrap();
+        let (t, v) = (&profile.cycle.time_s, &profile.cycle.speed_mps);
+        let mut max_a = 0.0f64;
+        let mut max_d = 0.0f64;
+        for k in 1..t.len() {
+            let a = (v[k] - v[k - 1]) / (t[k] - t[k - 1]);
+            max_a = max_a.max(a);
+            max_d = max_d.max(-a);
+        }
+        assert!(max_a <= spec.ramps.accel_mps2 + 1e-6, "{max_a}");
+        assert!(max_d <= spec.ramps.decel_mps2 + 1e-6, "{max_d}");
+        assert!(max_a > 0.9 * spec.ramps.accel_mps2, "ramps are used: {max_a}");
+        assert!((profile.key_data.distance_m - 9000.0).abs() < 5.0, "{}", profile.key_data.distance_m);
+        assert!((profile.key_data.max_speed_kmh - 80.0).abs() < 1e-6);
+        assert_eq!(*profile.cycle.speed_mps.last().unwrap(), 0.0);
+        // Classes per sample follow the ranges.
+        let k = profile.distance_m.iter().position(|&d| d > 6000.0).unwrap();
+        assert_eq!(profile.class_at(k), "highway");
+    }
+
+    #[test]
+    fn stop_count_matches_the_spacing() {
+        let route = straight_route(&[(0.0, 1100.0, "small"), (1100.0, 5200.0, "main"), (5200.0, 10200.0, "highway")]);
+        for (name, main_stops) in [("p1", 6), ("p2", 14)] {
+            let spec = ProfileSpec::preset(name).unwrap();
+            let profile = build(&route, &spec, 1).unwrap();
+            let count = |c: &str| profile.stops.iter().filter(|s| s.class == c).count();
+            assert_eq!(count("small"), 11, "{name}");
+            assert_eq!(count("main"), main_stops, "{name}");
+            assert_eq!(count("highway"), 0, "{name}");
+            // Each stop is idle for its duration in the time trace.
+            let idle_s = profile.key_data.idle_share * profile.key_data.duration_s;
+            // (sampling at 0.1 s can cut up to one step per stop)
+            let slack = 0.1 * profile.stops.len() as f64;
+            assert!(idle_s >= profile.stop_time_s() - slack, "{idle_s} vs {}", profile.stop_time_s());
+            assert!(idle_s <= profile.stop_time_s() + slack, "{idle_s} vs {}", profile.stop_time_s());
+        }
+    }
+
+    #[test]
+    fn random_stops_are_reproducible_and_seed_dependent() {
+        let route = straight_route(&[(0.0, 2000.0, "small"), (2000.0, 9000.0, "main")]);
+        let spec = ProfileSpec::preset("p2-random").unwrap();
+        let a = build(&route, &spec, 42).unwrap();
+        let b = build(&route, &spec, 42).unwrap();
+        let c = build(&route, &spec, 43).unwrap();
+        assert_eq!(a.stops, b.stops);
+        assert_eq!(a.cycle.speed_mps, b.cycle.speed_mps);
+        assert_ne!(a.stops, c.stops);
+        // Mean spacing is near the class's: 7000 m / 300 m = 23 expected main stops.
+        let main = a.stops.iter().filter(|s| s.class == "main").count();
+        assert!((8..=45).contains(&main), "{main}");
+    }
+
+    #[test]
+    fn driver_mode_leaves_ramps_to_the_model() {
+        let route = straight_route(&[(0.0, 3000.0, "main")]);
+        let mut spec = ProfileSpec::preset("p1").unwrap();
+        spec.ramps.mode = RampMode::Driver;
+        let profile = build(&route, &spec, 1).unwrap();
+        let limited = build(&route, &ProfileSpec::preset("p1").unwrap(), 1).unwrap();
+        assert!(profile.key_data.duration_s < limited.key_data.duration_s);
+        let max_jump = profile.cycle.speed_mps.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+        assert!(max_jump / spec.step_s > 10.0, "{max_jump}");
+    }
+
+    #[test]
+    fn unknown_class_is_an_input_error() {
+        let route = straight_route(&[(0.0, 1000.0, "gravel")]);
+        let err = build(&route, &ProfileSpec::preset("p1").unwrap(), 1).unwrap_err().to_string();
+        assert!(err.contains("test.gpx") && err.contains("gravel"), "{err}");
+    }
+}

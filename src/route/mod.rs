@@ -1,0 +1,593 @@
+//! Stage 2, route: geometry, cleaned elevation, grade over distance and street classes.
+//!
+//! - Distance: geodesic (WGS 84, `geo::Geodesic`, points as x = lon, y = lat) between
+//!   consecutive points, summed; joined track segments are connected by a straight line.
+//! - Elevation cleaning ([`clean_elevation`]): spikes rejected (a Hampel filter over a distance
+//!   window), gaps filled by linear interpolation over distance, then the profile is resampled
+//!   onto a uniform distance grid and smoothed with a centred moving average over a fixed
+//!   DISTANCE window (not a number of points), so a dense 1 Hz log and a sparse router export of
+//!   the same road give the same grade.
+//! - Grade: sin(alpha) from the smoothed profile, alpha = atan(dh/dx) (thesis Eq. 8 input), as
+//!   a [`GradeProfile`] over distance; totals: ascent, descent, largest height difference.
+//! - Street classes per distance range ([`ClassRange`]): from a sidecar `<route>.toml` next to
+//!   the GPX ([`sidecar`]), else from the GPX `<type>` of each track/route, else the stated
+//!   default class [`DEFAULT_CLASS`] for the whole route.
+
+pub mod sidecar;
+
+use std::path::Path;
+
+use geo::{Distance, Geodesic, Point};
+use serde::Serialize;
+
+use crate::cycle::{Cycle, DriveKind, GradeProfile, interpolate_clamped};
+use crate::error::{Error, Result};
+use crate::ingest::{GpxRoute, MeasuredDrive};
+use crate::profile::StreetClass;
+use crate::scenario::Grid;
+
+/// The class used where neither a sidecar nor a GPX `<type>` says anything: a main city
+/// street (the thesis's middle class; a plausible reading for an unknown road).
+pub const DEFAULT_CLASS: &str = "main";
+
+/// Parameters of the elevation cleaning (documented defaults, all exposed).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RouteOptions {
+    /// Width of the centred moving-average window over distance, m.
+    pub smoothing_window_m: f64,
+    /// Spacing of the uniform distance grid the profile is resampled to, m.
+    pub grid_step_m: f64,
+    /// Half-width of the spike-detection window over distance, m.
+    pub spike_window_m: f64,
+    /// A point further than this from the window's median elevation (and more than 3 scaled
+    /// MADs) is a spike and dropped, m.
+    pub spike_threshold_m: f64,
+}
+
+impl Default for RouteOptions {
+    fn default() -> Self {
+        RouteOptions {
+            smoothing_window_m: 200.0,
+            grid_step_m: 5.0,
+            spike_window_m: 100.0,
+            spike_threshold_m: 10.0,
+        }
+    }
+}
+
+/// One stretch of road with one street class.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClassRange {
+    pub start_m: f64,
+    pub end_m: f64,
+    /// Class name, looked up in the profile's (or the sidecar's) class table.
+    pub class: String,
+}
+
+/// Where the street classes came from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClassSource {
+    /// A sidecar TOML (path).
+    Sidecar(String),
+    /// The GPX `<type>` tags.
+    GpxType,
+    /// Nothing said anything: [`DEFAULT_CLASS`] everywhere.
+    Default,
+}
+
+/// Route totals (report tables).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RouteTotals {
+    pub length_m: f64,
+    /// Sum of rises of the cleaned profile, m.
+    pub ascent_m: f64,
+    /// Sum of falls of the cleaned profile, m (positive).
+    pub descent_m: f64,
+    /// Highest minus lowest point of the cleaned profile, m.
+    pub height_difference_m: f64,
+    pub min_elevation_m: f64,
+    pub max_elevation_m: f64,
+    pub start_elevation_m: f64,
+    pub end_elevation_m: f64,
+}
+
+/// A route ready for the profile stage.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Route {
+    pub name: String,
+    /// File path as given.
+    pub source: String,
+    /// Which reader read the GPX ("gpx crate", "tolerant reader").
+    pub reader: String,
+    /// Region by location (Japan, Austria) for the default grid mix; `None` elsewhere.
+    pub region: Option<Grid>,
+    /// Free-text note, e.g. that the route is an approximation (from the sidecar).
+    pub note: Option<String>,
+    pub lat_deg: Vec<f64>,
+    pub lon_deg: Vec<f64>,
+    /// Elevation per point as read, m (NaN where missing).
+    pub elevation_m: Vec<f64>,
+    /// Cumulative geodesic distance per point, m (non-decreasing).
+    pub distance_m: Vec<f64>,
+    /// Cleaned elevation on the uniform grid of `grade.distance_m`, m.
+    pub elevation_clean_m: Vec<f64>,
+    /// sin(alpha) over distance (the uniform grid).
+    pub grade: GradeProfile,
+    /// False when the file had no elevation (flat profile).
+    pub has_elevation: bool,
+    pub classes: Vec<ClassRange>,
+    pub class_source: ClassSource,
+    /// Class definitions from the sidecar (used for names the profile does not define).
+    pub class_definitions: Vec<StreetClass>,
+    pub totals: RouteTotals,
+    pub warnings: Vec<String>,
+}
+
+impl Route {
+    /// Reads a GPX file and its sidecar `<stem>.toml` (when present) into a route.
+    pub fn load(path: &Path) -> Result<Route> {
+        let gpx = crate::ingest::gpx::load_gpx(path)?;
+        Route::from_gpx(&gpx, Some(path), &RouteOptions::default())
+    }
+
+    /// Builds a route from parsed GPX; `path` locates the sidecar (none when `None`).
+    pub fn from_gpx(gpx: &GpxRoute, path: Option<&Path>, options: &RouteOptions) -> Result<Route> {
+        validate_options(options, &gpx.source)?;
+        let lat_deg: Vec<f64> = gpx.points.iter().map(|p| p.lat_deg).collect();
+        let lon_deg: Vec<f64> = gpx.points.iter().map(|p| p.lon_deg).collect();
+        let elevation_m: Vec<f64> = gpx.points.iter().map(|p| p.elevation_m.unwrap_or(f64::NAN)).collect();
+        let distance_m = cumulative_distance(&lat_deg, &lon_deg);
+        let length_m = distance_m.last().copied().unwrap_or(0.0);
+        let mut warnings = gpx.warnings.clone();
+        for &start in gpx.segment_starts.iter().skip(1) {
+            let jump = distance_m[start] - distance_m[start - 1];
+            if jump > 1000.0 {
+                warnings.push(format!(
+                    "{}: {:.1} km straight line between joined segments at {:.1} km",
+                    gpx.source,
+                    jump / 1000.0,
+                    distance_m[start - 1] / 1000.0
+                ));
+            }
+        }
+        if length_m <= 0.0 {
+            warnings.push(format!("{}: the route has zero length", gpx.source));
+        }
+        let cleaned = clean_elevation(&distance_m, &elevation_m, options);
+        if cleaned.spikes > 0 {
+            warnings.push(format!("{}: {} elevation spikes rejected", gpx.source, cleaned.spikes));
+        }
+        // Street classes.
+        let sidecar_path = path.map(|p| p.with_extension("toml")).filter(|p| p.is_file());
+        let mut note = None;
+        let mut class_definitions = Vec::new();
+        let mut name = gpx.name.clone();
+        let mut region = region_of(lat_deg.first().copied().unwrap_or(0.0), lon_deg.first().copied().unwrap_or(0.0));
+        let (classes, class_source) = if let Some(sidecar_path) = &sidecar_path {
+            let car = sidecar::Sidecar::load(sidecar_path)?;
+            let ranges = car.ranges(length_m, sidecar_path, &mut warnings)?;
+            note = car.note.clone();
+            class_definitions = car.classes.clone();
+            if let Some(n) = &car.name {
+                name = n.clone();
+            }
+            if let Some(r) = car.region {
+                region = Some(r);
+            }
+            (ranges, ClassSource::Sidecar(sidecar_path.display().to_string()))
+        } else if let Some(ranges) = classes_from_types(gpx, &distance_m, &mut warnings) {
+            (ranges, ClassSource::GpxType)
+        } else {
+            (
+                vec![ClassRange { start_m: 0.0, end_m: length_m, class: DEFAULT_CLASS.to_string() }],
+                ClassSource::Default,
+            )
+        };
+        let totals = totals_of(length_m, &cleaned.elevation_m);
+        Ok(Route {
+            name,
+            source: gpx.source.clone(),
+            reader: gpx.reader.to_string(),
+            region,
+            note,
+            lat_deg,
+            lon_deg,
+            elevation_m,
+            distance_m,
+            elevation_clean_m: cleaned.elevation_m,
+            grade: cleaned.grade,
+            has_elevation: gpx.points.iter().any(|p| p.elevation_m.is_some()),
+            classes,
+            class_source,
+            class_definitions,
+            totals,
+            warnings,
+        })
+    }
+
+    /// Route length, m.
+    pub fn length_m(&self) -> f64 {
+        self.totals.length_m
+    }
+
+    /// Length per class name, m, in first-appearance order.
+    pub fn class_lengths(&self) -> Vec<(String, f64)> {
+        let mut out: Vec<(String, f64)> = Vec::new();
+        for range in &self.classes {
+            let len = range.end_m - range.start_m;
+            match out.iter_mut().find(|(n, _)| *n == range.class) {
+                Some(entry) => entry.1 += len,
+                None => out.push((range.class.clone(), len)),
+            }
+        }
+        out
+    }
+}
+
+fn validate_options(o: &RouteOptions, source: &str) -> Result<()> {
+    for (name, v) in [
+        ("smoothing_window_m", o.smoothing_window_m),
+        ("grid_step_m", o.grid_step_m),
+        ("spike_window_m", o.spike_window_m),
+        ("spike_threshold_m", o.spike_threshold_m),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::input(source, name, format!("{v}: expected a positive number of metres")));
+        }
+    }
+    Ok(())
+}
+
+/// Region (grid mix) by a rough bounding box: Japan, Austria; `None` elsewhere.
+pub fn region_of(lat_deg: f64, lon_deg: f64) -> Option<Grid> {
+    if (24.0..=46.0).contains(&lat_deg) && (122.0..=146.0).contains(&lon_deg) {
+        Some(Grid::Japan)
+    } else if (46.3..=49.1).contains(&lat_deg) && (9.5..=17.2).contains(&lon_deg) {
+        Some(Grid::Austria)
+    } else {
+        None
+    }
+}
+
+/// Geodesic distance between two points given in degrees, m.
+pub fn geodesic_m(lat1_deg: f64, lon1_deg: f64, lat2_deg: f64, lon2_deg: f64) -> f64 {
+    Geodesic.distance(Point::new(lon1_deg, lat1_deg), Point::new(lon2_deg, lat2_deg))
+}
+
+/// Cumulative geodesic distance along the points, m (first = 0).
+pub fn cumulative_distance(lat_deg: &[f64], lon_deg: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(lat_deg.len());
+    let mut total = 0.0;
+    for k in 0..lat_deg.len() {
+        if k > 0 {
+            let (a, b) = ((lat_deg[k - 1], lon_deg[k - 1]), (lat_deg[k], lon_deg[k]));
+            if a != b {
+                total += geodesic_m(a.0, a.1, b.0, b.1);
+            }
+        }
+        out.push(total);
+    }
+    out
+}
+
+/// A cleaned elevation profile on a uniform distance grid, with its grade.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CleanedElevation {
+    /// Smoothed elevation at `grade.distance_m`, m (0 everywhere when nothing was known).
+    pub elevation_m: Vec<f64>,
+    pub grade: GradeProfile,
+    /// Points dropped as spikes.
+    pub spikes: usize,
+}
+
+/// Cleans an elevation series given over (non-decreasing) distance: spikes out, gaps filled,
+/// resampled to `grid_step_m`, smoothed over `smoothing_window_m`; grade sin(alpha) from the
+/// smoothed profile by central differences over a baseline of `smoothing_window_m`. NaN marks a missing value; all missing gives a
+/// flat profile at 0 m.
+pub fn clean_elevation(distance_m: &[f64], elevation_m: &[f64], options: &RouteOptions) -> CleanedElevation {
+    let n = distance_m.len();
+    let length = distance_m.last().copied().unwrap_or(0.0);
+    let mut ele: Vec<f64> = elevation_m.to_vec();
+    let spikes = reject_spikes(distance_m, &mut ele, options);
+    // Known points only, for interpolation over distance (fills gaps, holds the ends).
+    let (mut xs, mut ys) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for k in 0..n {
+        if ele[k].is_finite() {
+            xs.push(distance_m[k]);
+            ys.push(ele[k]);
+        }
+    }
+    let step = options.grid_step_m;
+    let nodes = ((length / step).ceil() as usize).max(1) + 1;
+    let grid: Vec<f64> = (0..nodes).map(|i| (i as f64 * step).min(length)).collect();
+    // Linear resample in one forward sweep (xs is sorted).
+    let mut raw = Vec::with_capacity(nodes);
+    let mut cursor = 0usize;
+    for &x in &grid {
+        while cursor + 1 < xs.len() && xs[cursor + 1] < x {
+            cursor += 1;
+        }
+        raw.push(if xs.is_empty() { 0.0 } else { interpolate_window(&xs, &ys, cursor, x) });
+    }
+    let smooth = moving_average(&raw, step, options.smoothing_window_m);
+    // Slope over a baseline as long as the smoothing window (a second, difference-based
+    // smoothing: a 1-step difference of a box average still carries the noise of the points
+    // entering and leaving the window).
+    let half = ((options.smoothing_window_m / step / 2.0).round() as usize).max(1);
+    let mut grade = Vec::with_capacity(nodes);
+    for i in 0..nodes {
+        let (a, b) = (i.saturating_sub(half), (i + half).min(nodes - 1));
+        let dx = grid[b] - grid[a];
+        let tan = if dx > 0.0 { (smooth[b] - smooth[a]) / dx } else { 0.0 };
+        grade.push(tan / (1.0 + tan * tan).sqrt());
+    }
+    // GradeProfile needs strictly increasing distance: a zero-length route has two nodes at 0.
+    let mut distance = grid;
+    let mut smooth = smooth;
+    if nodes >= 2 && distance[nodes - 1] <= distance[nodes - 2] {
+        distance.pop();
+        grade.pop();
+        smooth.pop();
+    }
+    CleanedElevation { elevation_m: smooth, grade: GradeProfile { distance_m: distance, grade }, spikes }
+}
+
+fn interpolate_window(xs: &[f64], ys: &[f64], cursor: usize, x: f64) -> f64 {
+    let lo = cursor.min(xs.len() - 1);
+    let hi = (cursor + 2).min(xs.len());
+    interpolate_clamped(&xs[lo..hi], &ys[lo..hi], x)
+}
+
+/// Hampel filter over distance: a value further than `spike_threshold_m` and 3 scaled MADs
+/// from the median of its neighbours within +-`spike_window_m` (at most 32 each side) is set
+/// to NaN. Returns the number of spikes.
+fn reject_spikes(distance_m: &[f64], ele: &mut [f64], options: &RouteOptions) -> usize {
+    const MAX_SIDE: usize = 32;
+    let n = ele.len();
+    let original = ele.to_vec();
+    let mut window = Vec::with_capacity(2 * MAX_SIDE + 1);
+    let mut spikes = 0;
+    for i in 0..n {
+        if !original[i].is_finite() {
+            continue;
+        }
+        window.clear();
+        let lo = i.saturating_sub(MAX_SIDE);
+        let hi = (i + MAX_SIDE + 1).min(n);
+        for j in lo..hi {
+            if j != i && original[j].is_finite() && (distance_m[j] - distance_m[i]).abs() <= options.spike_window_m {
+                window.push(original[j]);
+            }
+        }
+        if window.len() < 2 {
+            continue;
+        }
+        let median = median_of(&mut window);
+        for v in window.iter_mut() {
+            *v = (*v - median).abs();
+        }
+        let mad = median_of(&mut window) * 1.4826;
+        let deviation = (original[i] - median).abs();
+        if deviation > options.spike_threshold_m && deviation > 3.0 * mad {
+            ele[i] = f64::NAN;
+            spikes += 1;
+        }
+    }
+    spikes
+}
+
+fn median_of(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let m = values.len() / 2;
+    if values.len() % 2 == 0 { 0.5 * (values[m - 1] + values[m]) } else { values[m] }
+}
+
+/// Centred moving average over a distance window on a uniform grid (prefix sums, O(n)); the
+/// window is cut symmetrically at the ends so that the ends keep their level.
+pub fn moving_average(values: &[f64], step_m: f64, window_m: f64) -> Vec<f64> {
+    let n = values.len();
+    let half = ((window_m / step_m) / 2.0).round() as usize;
+    let mut prefix = Vec::with_capacity(n + 1);
+    prefix.push(0.0);
+    for &v in values {
+        prefix.push(prefix[prefix.len() - 1] + v);
+    }
+    (0..n)
+        .map(|i| {
+            let h = half.min(i).min(n - 1 - i);
+            let (a, b) = (i - h, i + h + 1);
+            (prefix[b] - prefix[a]) / (b - a) as f64
+        })
+        .collect()
+}
+
+fn totals_of(length_m: f64, smooth: &[f64]) -> RouteTotals {
+    let (mut ascent, mut descent) = (0.0, 0.0);
+    for w in smooth.windows(2) {
+        let d = w[1] - w[0];
+        if d > 0.0 {
+            ascent += d;
+        } else {
+            descent -= d;
+        }
+    }
+    let min = smooth.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = smooth.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    RouteTotals {
+        length_m,
+        ascent_m: ascent,
+        descent_m: descent,
+        height_difference_m: if smooth.is_empty() { 0.0 } else { max - min },
+        min_elevation_m: if smooth.is_empty() { 0.0 } else { min },
+        max_elevation_m: if smooth.is_empty() { 0.0 } else { max },
+        start_elevation_m: smooth.first().copied().unwrap_or(0.0),
+        end_elevation_m: smooth.last().copied().unwrap_or(0.0),
+    }
+}
+
+/// Maps a GPX `<type>` (or OSM highway tag) to a built-in class name.
+pub fn class_for_type(tag: &str) -> Option<&'static str> {
+    let t = tag.trim().to_ascii_lowercase().replace(['-', '_'], " ");
+    match t.as_str() {
+        "small" | "small street" | "small city street" | "residential" | "living street" | "service" | "unclassified"
+        | "tertiary" => Some("small"),
+        "main" | "main street" | "main city street" | "primary" | "secondary" | "trunk" => Some("main"),
+        "highway" | "city highway" | "expressway" | "urban expressway" | "motorway" | "freeway" => Some("highway"),
+        _ => None,
+    }
+}
+
+fn classes_from_types(gpx: &GpxRoute, distance_m: &[f64], warnings: &mut Vec<String>) -> Option<Vec<ClassRange>> {
+    let mapped: Vec<Option<&'static str>> =
+        gpx.parts.iter().map(|p| p.type_.as_deref().and_then(class_for_type)).collect();
+    if mapped.iter().all(Option::is_none) {
+        let unknown: Vec<&str> = gpx.parts.iter().filter_map(|p| p.type_.as_deref()).collect();
+        if !unknown.is_empty() {
+            warnings.push(format!(
+                "{}: <type> {:?} is not a street class (small, main, highway): default class {DEFAULT_CLASS:?} used",
+                gpx.source,
+                unknown.first().copied().unwrap_or_default()
+            ));
+        }
+        return None;
+    }
+    let length = distance_m.last().copied().unwrap_or(0.0);
+    let mut ranges: Vec<ClassRange> = Vec::new();
+    for (k, part) in gpx.parts.iter().enumerate() {
+        let start = distance_m.get(part.first_point).copied().unwrap_or(length);
+        let end = gpx.parts.get(k + 1).and_then(|p| distance_m.get(p.first_point).copied()).unwrap_or(length);
+        if end <= start {
+            continue;
+        }
+        let class = mapped[k].unwrap_or(DEFAULT_CLASS).to_string();
+        match ranges.last_mut() {
+            Some(last) if last.class == class => last.end_m = end,
+            _ => ranges.push(ClassRange { start_m: start, end_m: end, class }),
+        }
+    }
+    if ranges.is_empty() { None } else { Some(ranges) }
+}
+
+/// A measured drive as a [`Cycle`] (kind `MeasuredDrive`): its own speed trace on its own
+/// time base (models resample it to their step); grade from its elevation over the travelled
+/// distance (trapezoid integral of speed), cleaned like a route's, when the file has elevation.
+pub fn measured_cycle(drive: &MeasuredDrive, options: &RouteOptions) -> Result<Cycle> {
+    validate_options(options, &drive.source)?;
+    let mut cycle = Cycle::new(
+        drive.name.clone(),
+        drive.source.clone(),
+        DriveKind::MeasuredDrive,
+        drive.time_s.clone(),
+        drive.speed_mps.clone(),
+    )?;
+    cycle.warnings = drive.warnings.clone();
+    if let Some(elevation) = &drive.elevation_m {
+        let mut travelled = Vec::with_capacity(drive.time_s.len());
+        let mut total = 0.0;
+        for k in 0..drive.time_s.len() {
+            if k > 0 {
+                total += 0.5 * (drive.speed_mps[k] + drive.speed_mps[k - 1]) * (drive.time_s[k] - drive.time_s[k - 1]);
+            }
+            travelled.push(total);
+        }
+        let cleaned = clean_elevation(&travelled, elevation, options);
+        if cleaned.spikes > 0 {
+            cycle.warnings.push(format!("{}: {} elevation spikes rejected", drive.source, cleaned.spikes));
+        }
+        cycle = cycle.with_grade(cleaned.grade);
+    } else {
+        cycle.warnings.push(format!("{}: no elevation column: the drive is treated as flat", drive.source));
+    }
+    Ok(cycle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn geodesic_distance_of_known_arcs() {
+        // One degree of latitude at the equator is 110,574 m on WGS 84.
+        assert!((geodesic_m(0.0, 0.0, 1.0, 0.0) - 110_574.4).abs() < 1.0);
+        // One degree of longitude at the equator is 111,319.5 m.
+        assert!((geodesic_m(0.0, 0.0, 0.0, 1.0) - 111_319.5).abs() < 1.0);
+        let d = cumulative_distance(&[35.0, 35.001, 35.001, 35.002], &[136.0; 4]);
+        assert_eq!(d.len(), 4);
+        assert_eq!(d[1], d[2]);
+        assert!((d[3] - 2.0 * d[1]).abs() < 0.01);
+    }
+
+    /// Smooth hill: 20 m high, 2 km long, on a 6 km road.
+    fn hill(x: f64) -> f64 {
+        if (2000.0..4000.0).contains(&x) { 10.0 * (1.0 - ((x - 2000.0) / 2000.0 * std::f64::consts::TAU).cos()) } else { 0.0 }
+    }
+
+    #[test]
+    fn noisy_dense_and_clean_sparse_profiles_give_the_same_grade() {
+        // Tolerance: grades agree within 0.004 (0.4 % grade) everywhere away from the ends.
+        const TOLERANCE: f64 = 0.004;
+        let options = RouteOptions::default();
+        let sparse_x: Vec<f64> = (0..=60).map(|k| k as f64 * 100.0).collect();
+        let sparse_e: Vec<f64> = sparse_x.iter().map(|&x| hill(x)).collect();
+        let clean = clean_elevation(&sparse_x, &sparse_e, &options);
+        // Dense 2 m spacing with +-1.5 m pseudo-random noise and a few 40 m spikes.
+        let dense_x: Vec<f64> = (0..=3000).map(|k| k as f64 * 2.0).collect();
+        let mut state = 12345u64;
+        let dense_e: Vec<f64> = dense_x
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let noise = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0;
+                hill(x) + noise + if k % 700 == 350 { 40.0 } else { 0.0 }
+            })
+            .collect();
+        let noisy = clean_elevation(&dense_x, &dense_e, &options);
+        assert!(noisy.spikes >= 4, "{}", noisy.spikes);
+        let mut worst = 0.0f64;
+        for x in (200..5800).step_by(10) {
+            let x = x as f64;
+            worst = worst.max((clean.grade.at(x) - noisy.grade.at(x)).abs());
+        }
+        assert!(worst < TOLERANCE, "worst grade difference {worst}");
+        // The hill's true maximum slope is pi*20/2000 = 0.0314; smoothing over 200 m keeps
+        // most of it.
+        let max = clean.grade.grade.iter().copied().fold(0.0f64, f64::max);
+        assert!((max - 0.0314).abs() < 0.004, "{max}");
+    }
+
+    #[test]
+    fn grade_is_sine_of_the_slope_and_totals_add_up() {
+        // 10 % ramp over 1 km, then flat.
+        let x: Vec<f64> = (0..=20).map(|k| k as f64 * 100.0).collect();
+        let e: Vec<f64> = x.iter().map(|&x| if x <= 1000.0 { 0.1 * x } else { 100.0 }).collect();
+        let cleaned = clean_elevation(&x, &e, &RouteOptions::default());
+        let expected = 0.1 / (1.0f64 + 0.01).sqrt();
+        assert!((cleaned.grade.at(500.0) - expected).abs() < 1e-9, "{}", cleaned.grade.at(500.0));
+        assert!(cleaned.grade.at(1800.0).abs() < 1e-9);
+        let totals = totals_of(2000.0, &cleaned.elevation_m);
+        assert!((totals.ascent_m - 100.0).abs() < 1e-6 && totals.descent_m < 1e-9, "{totals:?}");
+        assert!((totals.height_difference_m - 100.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn missing_elevation_is_filled_and_none_is_flat() {
+        let x = [0.0, 100.0, 200.0, 300.0];
+        let cleaned = clean_elevation(&x, &[0.0, f64::NAN, f64::NAN, 30.0], &RouteOptions::default());
+        let k = cleaned.grade.distance_m.iter().position(|&d| d >= 150.0).unwrap();
+        assert!(cleaned.elevation_m[k] > 5.0 && cleaned.elevation_m[k] < 25.0);
+        let flat = clean_elevation(&x, &[f64::NAN; 4], &RouteOptions::default());
+        assert!(flat.grade.grade.iter().all(|&g| g == 0.0));
+    }
+
+    #[test]
+    fn type_tags_map_to_classes() {
+        assert_eq!(class_for_type("Motorway"), Some("highway"));
+        assert_eq!(class_for_type("main_street"), Some("main"));
+        assert_eq!(class_for_type("hiking"), None);
+        assert_eq!(region_of(35.157, 136.926), Some(Grid::Japan));
+        assert_eq!(region_of(48.2, 16.37), Some(Grid::Austria));
+        assert_eq!(region_of(51.3, 12.4), None);
+    }
+}
