@@ -54,6 +54,8 @@ pub enum Command {
         #[command(subcommand)]
         action: Option<VehiclesAction>,
     },
+    /// Run the AVM and the look-up-table model (LTM) on the same drive; one table side by side.
+    Compare(CompareArgs),
     /// Print a scenario preset (test-cycle, real-drive) as editable TOML.
     Scenario {
         /// Preset name.
@@ -141,4 +143,63 @@ pub struct SimulateArgs {
     /// Seed for random traffic stops on GPX routes.
     #[arg(long)]
     pub seed: Option<u64>,
+    #[command(flatten)]
+    pub ltm: LtmArgs,
+}
+
+/// Options of the look-up-table model (`--model ltm`, `compare`).
+#[derive(Debug, Clone, Default, Args)]
+pub struct LtmArgs {
+    /// LTM: draw the auxiliary loads and the battery base load from the battery (the thesis's
+    /// LTM has none).
+    #[arg(long = "ltm-aux")]
+    pub ltm_aux: bool,
+    /// LTM: leave out the inverter losses (the thesis's older LTM version).
+    #[arg(long = "no-inverter-losses")]
+    pub no_inverter_losses: bool,
+    /// LTM: motor efficiency map CSV (motoring, also used for generating), replacing the
+    /// generated default.
+    #[arg(long = "motor-map")]
+    pub motor_map: Option<PathBuf>,
+    /// LTM: motor efficiency map CSV for generating.
+    #[arg(long = "motor-map-generating")]
+    pub motor_map_generating: Option<PathBuf>,
+    /// LTM: inverter efficiency map CSV (motoring, also used for generating), replacing the loss
+    /// model.
+    #[arg(long = "inverter-map")]
+    pub inverter_map: Option<PathBuf>,
+    /// LTM: inverter efficiency map CSV for generating.
+    #[arg(long = "inverter-map-generating")]
+    pub inverter_map_generating: Option<PathBuf>,
+}
+
+/// Arguments of `compare`.
+#[derive(Debug, Clone, Args)]
+pub struct CompareArgs {
+    /// Cycle name (nedc, ...) or a time_s,speed_kmh CSV.
+    #[arg(long)]
+    pub cycle: String,
+    /// Vehicle with an [ltm] section: built-in name (leaf-ze0) or TOML file.
+    #[arg(long, default_value = "leaf-ze0")]
+    pub vehicle: String,
+    /// Scenario preset (test-cycle, real-drive) or TOML file; default by drive kind.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Small auxiliary consumers, W.
+    #[arg(long = "aux-w")]
+    pub aux_w: Option<f64>,
+    /// Air conditioning, W (0-3000).
+    #[arg(long = "ac-w")]
+    pub ac_w: Option<f64>,
+    /// Initial state of charge, %.
+    #[arg(long = "soc0")]
+    pub soc0_pct: Option<f64>,
+    /// Simulation step, s.
+    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
+    pub step_s: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
+    pub format: OutputFormat,
+    #[command(flatten)]
+    pub ltm: LtmArgs,
 }

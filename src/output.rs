@@ -26,7 +26,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Formats a trace as CSV (one column per signal, SI units in the names).
 pub fn trace_csv(trace: &crate::model::Trace) -> Vec<u8> {
-    let columns: [(&str, &Vec<f64>); 18] = [
+    let mut columns: Vec<(&str, &Vec<f64>)> = vec![
         ("time_s", &trace.time_s),
         ("target_speed_mps", &trace.target_speed_mps),
         ("speed_mps", &trace.speed_mps),
@@ -46,6 +46,12 @@ pub fn trace_csv(trace: &crate::model::Trace) -> Vec<u8> {
         ("battery_energy_j", &trace.battery_energy_j),
         ("fuel_energy_j", &trace.fuel_energy_j),
     ];
+    // The LTM's operating points; the AVM leaves them empty.
+    for column in [("motor_speed_rpm", &trace.motor_speed_rpm), ("motor_torque_nm", &trace.motor_torque_nm)] {
+        if column.1.len() == trace.len() && !column.1.is_empty() {
+            columns.push(column);
+        }
+    }
     let mut out = String::with_capacity(trace.len() * 200 + 300);
     let header: Vec<&str> = columns.iter().map(|c| c.0).collect();
     out.push_str(&header.join(","));

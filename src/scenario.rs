@@ -150,6 +150,11 @@ pub struct Scenario {
     /// Whether the battery base load P_Bat,0 is drawn in ICE mode (battery unused). Off by
     /// default: in ICE mode "the EM doesn't use any energy".
     pub battery_base_load_in_ice_mode: bool,
+    /// Whether the look-up-table model draws the auxiliary loads and the battery base load from
+    /// the battery (as DC loads). Off by default: the thesis's LTM has none (section 3.3), which
+    /// is one reason it reads lower than the AVM; on makes the comparison like for like.
+    #[serde(default)]
+    pub ltm_aux_loads: bool,
 }
 
 impl Scenario {
@@ -168,6 +173,7 @@ impl Scenario {
             air_density_kg_per_m3: crate::units::AIR_DENSITY_KG_PER_M3,
             ice_idles_at_standstill: true,
             battery_base_load_in_ice_mode: false,
+            ltm_aux_loads: false,
         }
     }
 

@@ -77,6 +77,9 @@ pub struct Vehicle {
     /// Coast-down road load; when given it replaces c_d, A and f_r in the resistance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub road_load: Option<RoadLoad>,
+    /// Drivetrain data for the look-up-table model (`--model ltm`); the AVM ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ltm: Option<crate::model::ltm::Drivetrain>,
 }
 
 const BUILT_IN_TOML: &[(&str, &str)] = &[
@@ -123,7 +126,12 @@ impl Vehicle {
     /// Reads and validates a vehicle TOML file.
     pub fn from_file(path: &Path) -> Result<Vehicle> {
         let text = read_input_text(path)?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        let mut vehicle = Self::from_toml_str(&text, &path.display().to_string())?;
+        if let (Some(ltm), Some(folder)) = (&mut vehicle.ltm, path.parent()) {
+            // Map paths in the file are relative to the file.
+            ltm.maps.resolve_relative_to(folder);
+        }
+        Ok(vehicle)
     }
 
     /// Parses and validates vehicle TOML; `source` names it in errors.
@@ -200,6 +208,9 @@ impl Vehicle {
                     self.engine_min_power_kw, self.engine_power_kw
                 ),
             ));
+        }
+        if let Some(ltm) = &self.ltm {
+            ltm.validate(source)?;
         }
         if let Some(road_load) = &self.road_load {
             for (field, value) in [

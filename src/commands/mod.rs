@@ -2,6 +2,7 @@
 //! and prints results on stdout (diagnostics go to stderr).
 
 mod catalog;
+mod compare;
 pub mod simulate;
 
 use std::process::ExitCode;
@@ -13,6 +14,7 @@ use crate::error::Error;
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Simulate(args)) => simulate::run(&args),
+        Some(Command::Compare(args)) => compare::run(&args),
         Some(Command::Cycles) => catalog::cycles(),
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),

@@ -2,10 +2,10 @@
 
 use std::process::ExitCode;
 
-use crate::cli::{OutputFormat, SimulateArgs};
+use crate::cli::{LtmArgs, OutputFormat, SimulateArgs};
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
-use crate::model::{ModelKind, Mode, RunResult, SimOptions, avm};
+use crate::model::{ModelKind, Mode, RunResult, SimOptions, avm, ltm};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
@@ -29,6 +29,62 @@ pub fn apply_vehicle_overrides(vehicle: &mut Vehicle, args: &SimulateArgs) -> Re
         vehicle.mass_kg = mass;
     }
     vehicle.validate("command line")
+}
+
+/// Applies the LTM flags: map files, inverter losses, auxiliary loads. Map files given on the
+/// command line need a vehicle with an `[ltm]` section.
+pub fn apply_ltm_overrides(vehicle: &mut Vehicle, scenario: &mut Scenario, args: &LtmArgs) -> Result<()> {
+    if args.ltm_aux {
+        scenario.ltm_aux_loads = true;
+    }
+    let wants_drivetrain = args.no_inverter_losses
+        || args.motor_map.is_some()
+        || args.motor_map_generating.is_some()
+        || args.inverter_map.is_some()
+        || args.inverter_map_generating.is_some();
+    if !wants_drivetrain {
+        return Ok(());
+    }
+    let name = vehicle.name.clone();
+    let Some(drivetrain) = vehicle.ltm.as_mut() else {
+        return Err(Error::input(format!("vehicle {name}"), "ltm", "an [ltm] section for the LTM options"));
+    };
+    if args.no_inverter_losses {
+        drivetrain.inverter_losses = false;
+    }
+    let maps = &mut drivetrain.maps;
+    for (flag, slot) in [
+        (&args.motor_map, &mut maps.motor_motoring_csv),
+        (&args.motor_map_generating, &mut maps.motor_generating_csv),
+        (&args.inverter_map, &mut maps.inverter_motoring_csv),
+        (&args.inverter_map_generating, &mut maps.inverter_generating_csv),
+    ] {
+        if let Some(path) = flag {
+            *slot = Some(path.clone());
+        }
+    }
+    if maps.motor_motoring_csv.is_none() && maps.motor_generating_csv.is_some() {
+        return Err(Error::input("--motor-map-generating", "", "also a --motor-map (motoring) map"));
+    }
+    if maps.inverter_motoring_csv.is_none() && maps.inverter_generating_csv.is_some() {
+        return Err(Error::input("--inverter-map-generating", "", "also an --inverter-map (motoring) map"));
+    }
+    Ok(())
+}
+
+/// Runs the model `kind`.
+pub fn run_model(
+    kind: ModelKind,
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    mode: Mode,
+    cycle: &Cycle,
+    options: &SimOptions,
+) -> Result<(RunResult, Option<crate::model::Trace>)> {
+    match kind {
+        ModelKind::Avm => avm::simulate(vehicle, scenario, mode, cycle, options),
+        ModelKind::Ltm => ltm::simulate(vehicle, scenario, mode, cycle, options),
+    }
 }
 
 /// The scenario for a drive: the flag's preset or file, else by drive kind; then the flags.
@@ -74,18 +130,14 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     apply_vehicle_overrides(&mut vehicle, args)?;
     let cycle = resolve_drive(&args.cycle, &args.profile, args.seed)?;
     super::print_warnings(&cycle.warnings);
-    let scenario = scenario_for(args, &cycle)?;
+    let mut scenario = scenario_for(args, &cycle)?;
+    apply_ltm_overrides(&mut vehicle, &mut scenario, &args.ltm)?;
     let options = SimOptions {
         dt_s: args.step_s,
         keep_trace: args.trace.is_some(),
         trace_every: 1,
     };
-    let (result, trace) = match model {
-        ModelKind::Avm => avm::simulate(&vehicle, &scenario, mode, &cycle, &options)?,
-        ModelKind::Ltm => {
-            return Err(Error::input("--model", "ltm", "avm (the look-up-table model is not in this build)").into());
-        }
-    };
+    let (result, trace) = run_model(model, &vehicle, &scenario, mode, &cycle, &options)?;
     if let (Some(path), Some(trace)) = (&args.trace, &trace) {
         crate::output::write_atomic(path, &crate::output::trace_csv(trace))?;
     }

@@ -2,8 +2,10 @@
 //! [`Scenario`] and return a [`RunResult`] (and, when asked, a per-step [`Trace`]).
 //!
 //! - [`avm`]: the thesis's averaged value model (sections 3.1-3.2).
+//! - [`ltm`]: the simplified look-up-table EV model it is compared with (sections 3.3, 6).
 
 pub mod avm;
+pub mod ltm;
 
 use std::fmt;
 use std::str::FromStr;
@@ -213,6 +215,9 @@ pub struct RunResult {
     /// Time at which the automatic switch to hybrid happened, if it did.
     pub switched_to_hybrid_at_s: Option<f64>,
     pub energy: EnergyBreakdown,
+    /// LTM only: losses, map provenance and look-up statistics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ltm: Option<ltm::LtmDetails>,
 }
 
 impl RunResult {
@@ -261,6 +266,7 @@ impl RunResult {
             completed: true,
             switched_to_hybrid_at_s: None,
             energy: EnergyBreakdown::default(),
+            ltm: None,
         }
     }
 }
@@ -295,6 +301,12 @@ pub struct Trace {
     pub battery_energy_j: Vec<f64>,
     /// Cumulative fuel chemical energy, J.
     pub fuel_energy_j: Vec<f64>,
+    /// LTM operating point: motor speed, rpm (empty for the AVM).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub motor_speed_rpm: Vec<f64>,
+    /// LTM operating point: motor torque, N m, negative while generating (empty for the AVM).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub motor_torque_nm: Vec<f64>,
 }
 
 impl Trace {
@@ -320,6 +332,8 @@ impl Trace {
             soc: v(),
             battery_energy_j: v(),
             fuel_energy_j: v(),
+            motor_speed_rpm: Vec::new(),
+            motor_torque_nm: Vec::new(),
         }
     }
 
