@@ -526,7 +526,12 @@ pub fn run<S: StepSink>(p: &PreparedLtm, scenario: &Scenario, drive: &PreparedDr
 
         // Feed-forward (section 3.3): inertia and resistances at the target speed, as a share of
         // the available drive force (or, when negative, of the friction-limited brake force).
-        let feed_forward_n = b.mass_inertia_kg * (target_next - target_now) * inv_dt + b.resistance_n(target_now, sin_alpha);
+        // A standing target asks for nothing (the brakes hold the car).
+        let feed_forward_n = if target_now > 0.0 || target_next > 0.0 {
+            b.mass_inertia_kg * (target_next - target_now) * inv_dt + b.resistance_n(target_now, sin_alpha)
+        } else {
+            0.0
+        };
         let share_ff = if feed_forward_n >= 0.0 {
             if drive_force_max > 0.0 { feed_forward_n / drive_force_max } else { 1.0 }
         } else {
@@ -542,16 +547,21 @@ pub fn run<S: StepSink>(p: &PreparedLtm, scenario: &Scenario, drive: &PreparedDr
         let mut force = if u >= 0.0 { u * drive_force_max } else { u * b.friction_force_n };
         let resistance = b.resistance_n(speed, sin_alpha);
         let mut next_speed = speed + (force - resistance) * b.inv_mass_inertia_per_kg * dt;
-        if next_speed < 0.0 {
-            // The vehicle stops and does not roll back: the force that stops it exactly.
+        let mut stopping = false;
+        if next_speed <= 0.0 {
+            // The vehicle stops (or stands) and does not roll back: the force that stops it exactly.
             next_speed = 0.0;
             force = resistance - b.mass_inertia_kg * speed * inv_dt;
+            stopping = true;
         }
         let mut mean_speed = 0.5 * (speed + next_speed);
 
         // Split the wheel force between motor and friction brakes.
         let mut motor_force;
-        if force >= 0.0 {
+        if stopping && force >= 0.0 {
+            // The brakes hold the stopping or standing vehicle; the motor is off.
+            motor_force = 0.0;
+        } else if force >= 0.0 {
             motor_force = force.min(drive_force_max);
             // The N-T curve also holds at the step's mean speed (constant-power region).
             let limit = p.available_torque_nm(mean_speed * p.ratio_per_radius) * force_per_nm_motoring;
@@ -655,4 +665,293 @@ pub fn run<S: StepSink>(p: &PreparedLtm, scenario: &Scenario, drive: &PreparedDr
     totals.soc_end = soc;
     totals.final_kinetic_j = 0.5 * b.mass_inertia_kg * speed * speed;
     totals
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cycle::{DriveKind, GradeProfile};
+    use crate::units::kmh_to_mps;
+
+    fn leaf() -> Vehicle {
+        Vehicle::resolve("leaf-ze0").unwrap()
+    }
+
+    fn constant_cycle(speed_kmh: f64, duration_s: f64) -> Cycle {
+        let n = duration_s as usize + 1;
+        let time_s: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        Cycle::new("const", "test", DriveKind::StandardCycle, time_s, vec![kmh_to_mps(speed_kmh); n]).unwrap()
+    }
+
+    /// Full-power launch to 150 km/h, hold, hard stop: the N-T curve and the regeneration limit bind.
+    fn launch_cycle() -> Cycle {
+        let time_s = vec![0.0, 1.0, 2.0, 40.0, 60.0, 66.0, 80.0];
+        let speed = [0.0, 0.0, 150.0, 150.0, 100.0, 0.0, 0.0].map(kmh_to_mps).to_vec();
+        Cycle::new("launch", "test", DriveKind::StandardCycle, time_s, speed).unwrap()
+    }
+
+    fn traced(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle) -> (RunResult, Trace) {
+        let options = SimOptions { keep_trace: true, ..SimOptions::default() };
+        let (result, trace) = simulate(vehicle, scenario, Mode::Electric, cycle, &options).unwrap();
+        (result, trace.unwrap())
+    }
+
+    fn prepared(vehicle: &Vehicle, scenario: &Scenario) -> PreparedLtm {
+        PreparedLtm::new(vehicle, scenario, vehicle.ltm.as_ref().unwrap()).unwrap()
+    }
+
+    #[test]
+    fn n_t_limit_is_never_exceeded() {
+        let vehicle = leaf();
+        let scenario = Scenario { initial_soc_pct: 60.0, ..Scenario::test_cycle() };
+        let d = vehicle.ltm.as_ref().unwrap();
+        for cycle in [launch_cycle(), Cycle::nedc()] {
+            let (result, trace) = traced(&vehicle, &scenario, &cycle);
+            let mut at_limit = 0;
+            for k in 0..trace.len() {
+                let omega = trace.motor_speed_rpm[k] * RAD_PER_S_PER_RPM;
+                let limit = d.max_torque_nm(omega);
+                let torque = trace.motor_torque_nm[k];
+                assert!(torque.abs() <= limit * (1.0 + 1e-12) + 1e-12, "step {k}: {torque} N m > {limit} N m at {omega} rad/s");
+                assert!(torque * omega <= d.motor_max_power_kw * 1e3 * (1.0 + 1e-12));
+                if torque >= 0.999 * limit {
+                    at_limit += 1;
+                }
+            }
+            if cycle.name == "launch" {
+                assert!(at_limit > 100, "the launch should run on the N-T curve: {at_limit} steps");
+                let details = result.ltm.unwrap();
+                assert!((details.max_motor_torque_nm - d.motor_max_torque_nm).abs() < 1e-9);
+            }
+            assert!(trace.controller_output.iter().all(|u| (-1.0..=1.0).contains(u)));
+            // Regeneration stays within its wheel-power limit.
+            let max_rec = trace.recuperation_power_w.iter().cloned().fold(0.0, f64::max);
+            assert!(max_rec <= d.regen_max_power_kw * 1e3 * (1.0 + 1e-12), "{max_rec}");
+        }
+    }
+
+    #[test]
+    fn energy_bookkeeping_closes() {
+        let vehicle = leaf();
+        let mut scenario = Scenario { initial_soc_pct: 80.0, ..Scenario::real_drive() };
+        scenario.ltm_aux_loads = true;
+        let grade = GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.04, -0.05, 0.0] };
+        for cycle in [Cycle::nedc().with_grade(grade), launch_cycle()] {
+            let p = prepared(&vehicle, &scenario);
+            let drive = PreparedDrive::new(&cycle, 0.1);
+            let t = run(&p, &scenario, &drive, &mut NoTrace);
+            assert!(t.completed);
+            // Mechanics: net wheel work (motor + friction brakes) = Δ kinetic energy + road load + grade.
+            let wheel_net = t.wheel_traction_j - t.recuperated_j - t.friction_j;
+            let mech = t.final_kinetic_j - t.initial_kinetic_j + t.road_load_j + t.grade_j;
+            assert!((wheel_net - mech).abs() < 1e-9 * t.wheel_traction_j, "{}: {wheel_net} vs {mech}", cycle.name);
+            // Braking work is split between generator and friction brakes.
+            assert!((t.wheel_braking_j - t.recuperated_j - t.friction_j).abs() < 1e-6 * t.wheel_braking_j);
+            // Battery: motor wheel work + gear + motor + inverter losses + DC loads.
+            let battery = t.wheel_traction_j - t.recuperated_j + t.gear_loss_j + t.motor_loss_j + t.inverter_loss_j + t.aux_j;
+            assert!((t.battery_j - battery).abs() < 1e-9 * t.motoring_dc_j, "{} vs {battery}", t.battery_j);
+            assert!((t.battery_j - (t.motoring_dc_j - t.regenerated_dc_j + t.aux_j)).abs() < 1e-9 * t.motoring_dc_j);
+            assert!((t.aux_j - p.aux_w * t.duration_s).abs() < 1e-6 * t.aux_j);
+            assert!(t.regenerated_dc_j > 0.0 && t.motor_loss_j > 0.0 && t.inverter_loss_j > 0.0 && t.gear_loss_j > 0.0);
+            // SoC follows the battery energy.
+            let soc = scenario.initial_soc_pct / 100.0 - t.battery_j / p.battery_capacity_j;
+            assert!((t.soc_end - soc).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn constant_speed_equals_the_hand_calculation_from_the_map() {
+        let vehicle = leaf();
+        let scenario = Scenario::test_cycle();
+        let d = vehicle.ltm.as_ref().unwrap();
+        let p = prepared(&vehicle, &scenario);
+        for speed_kmh in [30.0, 50.0, 100.0] {
+            let cycle = constant_cycle(speed_kmh, 600.0);
+            let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+            let v = kmh_to_mps(speed_kmh);
+            // By hand: road load -> wheel torque -> motor torque and speed -> map losses.
+            let force = p.base.resistance_n(v, 0.0);
+            let torque = force * d.wheel_dynamic_radius_m / (d.gear_ratio * d.gear_efficiency);
+            let rpm = v / d.wheel_dynamic_radius_m * d.gear_ratio * 60.0 / (2.0 * std::f64::consts::PI);
+            let (motor_loss, clamped) = p.motor_motoring.at(rpm, torque);
+            assert!(!clamped);
+            let i = &d.inverter;
+            let current = torque * i.phase_current_a_per_nm;
+            let inverter_loss = i.standby_w + i.linear_w_per_a * current + i.resistance_ohm * current * current;
+            let dc_w = force * v / d.gear_efficiency + motor_loss + inverter_loss;
+            let expected_kwh = j_to_kwh(dc_w * 600.0);
+            assert!((result.battery_kwh - expected_kwh).abs() < 1e-9 * expected_kwh, "{speed_kmh} km/h: {} vs {expected_kwh}", result.battery_kwh);
+            assert!((result.distance_km - v * 0.6).abs() < 1e-9);
+            assert_eq!(result.relative_control_error, 0.0);
+            // The map reproduces the loss model it was generated from to within the interpolation error.
+            let s = result.ltm.as_ref().unwrap().loss_model_scale.unwrap();
+            let model_loss = s * d.motor_loss.shape_w(rpm / d.motor_max_speed_rpm, torque / d.motor_max_torque_nm);
+            assert!((motor_loss - model_loss).abs() < 0.02 * model_loss, "{motor_loss} vs {model_loss}");
+        }
+    }
+
+    #[test]
+    fn generated_map_peaks_at_the_calibrated_efficiency() {
+        let vehicle = leaf();
+        let d = vehicle.ltm.as_ref().unwrap();
+        let (grid, scale) = generated_motor_losses(d);
+        assert!(scale.unwrap() > 0.0);
+        let mut best: f64 = 0.0;
+        for (i, &rpm) in grid.speed.nodes().iter().enumerate() {
+            for (j, &torque) in grid.torque.nodes().iter().enumerate() {
+                if rpm > 0.0 && torque > 0.0 && torque <= d.max_torque_nm(rpm * RAD_PER_S_PER_RPM) {
+                    best = best.max(efficiency_from_loss(rpm, torque, grid.node(i, j)));
+                }
+            }
+        }
+        let peak = d.motor_loss.peak_efficiency.unwrap();
+        assert!(best <= peak + 1e-9 && best > peak - 0.005, "best node {best} vs calibrated peak {peak}");
+    }
+
+    #[test]
+    fn feed_forward_driver_follows_nedc_closer_than_the_avm() {
+        let vehicle = leaf();
+        let scenario = Scenario::test_cycle();
+        let cycle = Cycle::nedc();
+        let (ltm, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        let (avm, _) = crate::model::avm::simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        eprintln!("relative control error NEDC: LTM {:.5} %, AVM {:.5} %", ltm.relative_control_error * 100.0, avm.relative_control_error * 100.0);
+        assert!(ltm.relative_control_error < avm.relative_control_error);
+        assert!((ltm.distance_km - avm.distance_km).abs() < 0.05);
+        // Without the feed-forward share (PI only) the same loop lags like the AVM.
+        assert!(avm.relative_control_error > 1e-3);
+    }
+
+    #[test]
+    fn switches_change_the_result_the_right_way() {
+        let vehicle = leaf();
+        let scenario = Scenario::test_cycle();
+        let cycle = Cycle::nedc();
+        let base = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap().0;
+        let mut no_inverter = vehicle.clone();
+        no_inverter.ltm.as_mut().unwrap().inverter_losses = false;
+        let without = simulate(&no_inverter, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap().0;
+        assert!(without.km_per_kwh > base.km_per_kwh);
+        assert_eq!(without.ltm.as_ref().unwrap().inverter_loss_kwh, 0.0);
+        let with_aux = Scenario { ltm_aux_loads: true, ..scenario.clone() };
+        let aux = simulate(&vehicle, &with_aux, Mode::Electric, &cycle, &SimOptions::default()).unwrap().0;
+        let expected_aux_kwh = j_to_kwh((with_aux.aux_total_w() + vehicle.battery_base_load_w) * aux.duration_s);
+        assert!((aux.battery_kwh - base.battery_kwh - expected_aux_kwh).abs() < 1e-9);
+        assert_eq!(base.model, ModelKind::Ltm);
+        assert_eq!(base.fuel_kg, 0.0);
+    }
+
+    #[test]
+    fn standstill_draws_nothing_without_aux() {
+        let vehicle = leaf();
+        let (result, _) = simulate(&vehicle, &Scenario::test_cycle(), Mode::Electric, &constant_cycle(0.0, 100.0), &SimOptions::default()).unwrap();
+        assert_eq!(result.battery_kwh, 0.0);
+        assert!(result.km_per_kwh.is_nan());
+    }
+
+    #[test]
+    fn wrong_mode_or_missing_drivetrain_is_an_input_error() {
+        let vehicle = leaf();
+        let err = simulate(&vehicle, &Scenario::test_cycle(), Mode::Hybrid, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        assert!(err.to_string().contains("electric"), "{err}");
+        let x5 = Vehicle::resolve("x5-40e").unwrap();
+        let err = simulate(&x5, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        assert!(err.to_string().contains("[ltm]"), "{err}");
+    }
+
+    #[test]
+    fn full_battery_takes_no_regeneration() {
+        let vehicle = leaf();
+        let scenario = Scenario::test_cycle();
+        let grade = GradeProfile { distance_m: vec![0.0, 20_000.0], grade: vec![-0.06, -0.06] };
+        let cycle = constant_cycle(50.0, 600.0).with_grade(grade);
+        let (result, trace) = traced(&vehicle, &scenario, &cycle);
+        assert!(trace.soc.iter().all(|&s| (0.0..=1.0).contains(&s)));
+        assert!(result.energy.friction_brake_kwh > 0.0);
+        let half = Scenario { initial_soc_pct: 50.0, ..scenario };
+        let (charged, _) = traced(&vehicle, &half, &cycle);
+        assert!(charged.battery_kwh < 0.0 && charged.soc_end_pct > 50.0);
+    }
+
+    /// The digitised Leaf maps of the shared reference data load through the CSV path; their
+    /// efficiencies are compared with the generated default at the maps' own nodes inside the
+    /// N-T envelope.
+    #[test]
+    fn reference_leaf_maps_load_and_compare_with_the_generated_default() {
+        let folder = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/vehicles/nissan_leaf_maps"));
+        if !folder.exists() {
+            eprintln!("skipped: reference maps {} not found", folder.display());
+            return;
+        }
+        let vehicle = leaf();
+        let d = vehicle.ltm.as_ref().unwrap();
+        let (generated, _) = generated_motor_losses(d);
+        let motor = EfficiencyMap::from_csv_file(&folder.join("leaf_motor_efficiency_motoring.csv")).unwrap();
+        let regen = EfficiencyMap::from_csv_file(&folder.join("leaf_motor_efficiency_regen.csv")).unwrap();
+        let inverter = EfficiencyMap::from_csv_file(&folder.join("leaf_inverter_efficiency_motoring.csv")).unwrap();
+        assert_eq!((motor.grid.speed.len(), motor.grid.torque.len()), (15, 15));
+        assert!(motor.filled_cells > 50 && inverter.filled_cells > 50, "the maps mark the outside of the envelope with 0");
+        let inside = |rpm: f64, torque: f64| torque <= d.max_torque_nm(rpm * RAD_PER_S_PER_RPM);
+        let (mut sum, mut sum_abs, mut n) = (0.0, 0.0, 0);
+        let (mut interior_sum, mut interior_n) = (0.0, 0);
+        for (i, &rpm) in motor.grid.speed.nodes().iter().enumerate() {
+            for (j, &torque) in motor.grid.torque.nodes().iter().enumerate() {
+                if inside(rpm, torque) {
+                    let ours = efficiency_from_loss(rpm, torque, generated.at(rpm, torque).0);
+                    let diff = ours - motor.grid.node(i, j);
+                    sum += diff;
+                    sum_abs += diff.abs();
+                    n += 1;
+                    // Without the lowest speed row and torque column (flat, implausible values).
+                    if i > 0 && j > 0 {
+                        interior_sum += diff;
+                        interior_n += 1;
+                    }
+                    // The "regenerative" map is the motoring map minus 15 points (NOTES.md).
+                    assert!((motor.grid.node(i, j) - regen.grid.node(i, j) - 0.15).abs() < 1e-9);
+                }
+            }
+        }
+        let (mean, mean_abs) = (sum / n as f64 * 100.0, sum_abs / n as f64 * 100.0);
+        eprintln!(
+            "motor map: generated minus reference over {n} nodes: mean {mean:+.2} points, mean |diff| {mean_abs:.2} points; without the lowest speed row and torque column ({interior_n} nodes): mean {:+.2} points",
+            interior_sum / interior_n as f64 * 100.0
+        );
+        assert!(n > 100 && mean_abs < 10.0, "mean |diff| {mean_abs}");
+
+        // Inverter: the loss model's efficiency (AC out / DC in) at the reference map's nodes.
+        let p = prepared(&vehicle, &Scenario::test_cycle());
+        let (mut sum, mut sum_abs, mut n) = (0.0, 0.0, 0);
+        for (i, &rpm) in inverter.grid.speed.nodes().iter().enumerate() {
+            for (j, &torque) in inverter.grid.torque.nodes().iter().enumerate() {
+                if inside(rpm, torque) {
+                    let ac = rpm * RAD_PER_S_PER_RPM * torque + generated.at(rpm, torque).0;
+                    let ours = ac / (ac + p.inverter_loss_w(rpm, torque).0);
+                    let diff = ours - inverter.grid.node(i, j);
+                    sum += diff;
+                    sum_abs += diff.abs();
+                    n += 1;
+                }
+            }
+        }
+        let (mean, mean_abs) = (sum / n as f64 * 100.0, sum_abs / n as f64 * 100.0);
+        eprintln!("inverter map: loss model minus reference over {n} nodes: mean {mean:+.2} points, mean |diff| {mean_abs:.2} points");
+        assert!(n > 100 && mean_abs < 10.0, "mean |diff| {mean_abs}");
+
+        // The whole model runs on the reference maps.
+        let mut with_maps = vehicle.clone();
+        with_maps.ltm.as_mut().unwrap().maps = MapFiles {
+            motor_motoring_csv: Some(folder.join("leaf_motor_efficiency_motoring.csv")),
+            motor_generating_csv: Some(folder.join("leaf_motor_efficiency_regen.csv")),
+            inverter_motoring_csv: Some(folder.join("leaf_inverter_efficiency_motoring.csv")),
+            inverter_generating_csv: Some(folder.join("leaf_inverter_efficiency_regen.csv")),
+        };
+        let (result, _) = simulate(&with_maps, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        let details = result.ltm.as_ref().unwrap();
+        eprintln!("NEDC with the reference maps: {:.3} km/kWh, {} clamped look-ups", result.km_per_kwh, details.map_clamps);
+        assert!(details.map_clamps > 0, "the reference maps start at 203 rpm and 4.4 N m");
+        assert!(result.km_per_kwh > 5.0 && result.km_per_kwh < 12.0);
+    }
 }
