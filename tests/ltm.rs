@@ -1,0 +1,163 @@
+//! `simulate --model ltm` and `compare`: the JSON contract with the LTM's extra figures, the
+//! trace's operating-point columns, the side-by-side table and the bad-input messages.
+
+use crate::util::{assert_bad_input, jc08, reference, run, stderr, stdout};
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let output = run(args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
+}
+
+#[test]
+fn simulate_ltm_json_has_the_avm_fields_and_the_ltm_details() {
+    let v = json(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"]);
+    for field in [
+        "model", "vehicle", "mode", "cycle", "distance_km", "duration_s", "battery_kwh", "fuel_kg", "fuel_l", "energy_kwh",
+        "kwh_per_100km", "l_per_100km", "km_per_kwh", "co2_kg", "soc_start_pct", "soc_end_pct", "relative_control_error",
+        "completed",
+    ] {
+        assert!(v.get(field).is_some(), "missing {field}: {v}");
+    }
+    assert_eq!(v["model"], "ltm");
+    assert_eq!(v["mode"], "electric");
+    let km_per_kwh = v["km_per_kwh"].as_f64().unwrap();
+    let kwh_per_100km = v["kwh_per_100km"].as_f64().unwrap();
+    assert!((km_per_kwh * kwh_per_100km - 100.0).abs() < 1e-9);
+    assert!(kwh_per_100km > 8.0 && kwh_per_100km < 16.0, "{kwh_per_100km}");
+    let ltm = &v["ltm"];
+    assert!(ltm["motor_maps"].as_str().unwrap().contains("generated from the loss model"));
+    assert!(ltm["inverter_loss_kwh"].as_f64().unwrap() > 0.0);
+    assert_eq!(ltm["aux_loads_included"], false);
+    // The AVM's JSON has no LTM block.
+    let avm = json(&["simulate", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"]);
+    assert!(avm.get("ltm").is_none());
+}
+
+#[test]
+fn ltm_switches_move_the_result() {
+    let base = json(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"]);
+    let no_inv = json(&[
+        "simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json", "--no-inverter-losses",
+    ]);
+    let aux = json(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json", "--ltm-aux"]);
+    let km = |v: &serde_json::Value| v["km_per_kwh"].as_f64().unwrap();
+    assert!(km(&no_inv) > km(&base) && km(&aux) < km(&base));
+    assert_eq!(no_inv["ltm"]["inverter"], "off");
+    assert_eq!(aux["ltm"]["aux_loads_included"], true);
+}
+
+#[test]
+fn ltm_trace_has_operating_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("trace.csv");
+    let output = run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--trace", path.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let rpm = header.iter().position(|c| *c == "motor_speed_rpm").expect("motor_speed_rpm column");
+    let torque = header.iter().position(|c| *c == "motor_torque_nm").expect("motor_torque_nm column");
+    let rows: Vec<Vec<f64>> = text.lines().skip(1).map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 11_800);
+    assert!(rows.iter().any(|r| r[rpm] > 8000.0), "NEDC reaches 120 km/h");
+    assert!(rows.iter().any(|r| r[torque] < 0.0) && rows.iter().any(|r| r[torque] > 0.0));
+    // The AVM's trace has no operating-point columns.
+    let avm = dir.path().join("avm.csv");
+    let output = run(&["simulate", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--trace", avm.to_str().unwrap()]);
+    assert!(output.status.success());
+    assert!(!std::fs::read_to_string(&avm).unwrap().lines().next().unwrap().contains("motor_speed_rpm"));
+}
+
+#[test]
+fn compare_table_and_json_on_nedc() {
+    let output = run(&["compare", "--vehicle", "leaf-ze0", "--cycle", "nedc"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let table = stdout(&output);
+    for needle in ["AVM", "LTM", "LTM vs AVM", "catalogue", "km/kWh", "kWh/100 km", "15.00", "control error"] {
+        assert!(table.contains(needle), "{needle:?} not in\n{table}");
+    }
+    let v = json(&["compare", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"]);
+    assert_eq!(v["avm"]["model"], "avm");
+    assert_eq!(v["ltm"]["model"], "ltm");
+    let avm = v["avm"]["km_per_kwh"].as_f64().unwrap();
+    let ltm = v["ltm"]["km_per_kwh"].as_f64().unwrap();
+    let diff = v["ltm_vs_avm_pct"]["km_per_kwh"].as_f64().unwrap();
+    assert!((diff - (ltm - avm) / avm * 100.0).abs() < 1e-9);
+    assert_eq!(v["catalogue"]["kwh_per_100km"], 15.0);
+    // The feed-forward driver follows the cycle closer than the AVM's PI driver.
+    assert!(v["ltm"]["relative_control_error"].as_f64().unwrap() < v["avm"]["relative_control_error"].as_f64().unwrap());
+}
+
+/// The thesis's LTM: 9.49 km/kWh on JC08 (9.6 without inverter losses). Ours lands within 5 %.
+#[test]
+fn compare_on_jc08_lands_near_the_thesis_ltm() {
+    let Some(jc08) = jc08() else { return };
+    let path = jc08.to_str().unwrap();
+    let v = json(&["compare", "--cycle", path, "--format", "json"]);
+    let ltm = v["ltm"]["km_per_kwh"].as_f64().unwrap();
+    eprintln!("JC08 LTM {ltm:.3} km/kWh (thesis LTM 9.49)");
+    assert!((ltm - 9.49).abs() / 9.49 < 0.05, "{ltm}");
+    assert_eq!(v["catalogue"]["km_per_kwh"], 8.06);
+    let no_inv = json(&["compare", "--cycle", path, "--format", "json", "--no-inverter-losses"]);
+    assert!(no_inv["ltm"]["km_per_kwh"].as_f64().unwrap() > ltm);
+}
+
+#[test]
+fn reference_maps_load_from_the_command_line() {
+    let Some(motor) = reference("vehicles/nissan_leaf_maps/leaf_motor_efficiency_motoring.csv") else { return };
+    let Some(inverter) = reference("vehicles/nissan_leaf_maps/leaf_inverter_efficiency_motoring.csv") else { return };
+    let v = json(&[
+        "simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json", "--motor-map",
+        motor.to_str().unwrap(), "--inverter-map", inverter.to_str().unwrap(),
+    ]);
+    assert!(v["ltm"]["map_clamps"].as_u64().unwrap() > 0);
+    assert!(v["ltm"]["filled_map_cells"].as_u64().unwrap() > 0);
+    assert!(v["ltm"]["motor_maps"].as_str().unwrap().contains("leaf_motor_efficiency_motoring.csv"));
+}
+
+#[test]
+fn ltm_bad_input_is_one_line_exit_2() {
+    assert_bad_input(&run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--mode", "hybrid"]), &[
+        "--mode", "electric",
+    ]);
+    assert_bad_input(&run(&["simulate", "--model", "ltm", "--vehicle", "x5-40e", "--cycle", "nedc"]), &["x5-40e", "[ltm]"]);
+    assert_bad_input(&run(&["compare", "--vehicle", "x5-40e", "--cycle", "nedc"]), &["x5-40e", "ltm"]);
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("map.csv");
+    for (text, needle) in [
+        ("speed_rpm\\torque_nm,10,20\n2000,90,92\n1000,90,92\n", "line 3"),
+        ("speed_rpm,torque_nm,efficiency_pct\n1000,10,90\n1000,20,-5\n", "efficiency -5"),
+        ("speed_rpm,torque_nm,efficiency_pct\n1000,10,90\n1000,20,90\n2000,10,91\n", "hole"),
+    ] {
+        std::fs::write(&map, text).unwrap();
+        let output = run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--motor-map", map.to_str().unwrap()]);
+        assert_bad_input(&output, &["map.csv", needle]);
+    }
+    let missing = dir.path().join("missing.csv");
+    assert_bad_input(
+        &run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--inverter-map", missing.to_str().unwrap()]),
+        &["missing.csv"],
+    );
+    // A vehicle file with an unknown key in its [ltm] section.
+    let vehicle = dir.path().join("leaf.toml");
+    let text = run(&["vehicles", "show", "leaf-ze0"]);
+    let toml = stdout(&text).replace("gear_ratio =", "gear_ration =");
+    std::fs::write(&vehicle, toml).unwrap();
+    assert_bad_input(&run(&["simulate", "--model", "ltm", "--vehicle", vehicle.to_str().unwrap(), "--cycle", "nedc"]), &[
+        "leaf.toml", "line",
+    ]);
+}
+
+#[test]
+fn vehicle_file_maps_are_relative_to_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("motor.csv"), "speed_rpm\\torque_nm,10,300\n100,90,90\n12000,90,90\n").unwrap();
+    let shown = stdout(&run(&["vehicles", "show", "leaf-ze0"]));
+    let toml = format!("{shown}\n[ltm.maps]\nmotor_motoring_csv = \"motor.csv\"\n");
+    let vehicle = dir.path().join("flat.toml");
+    std::fs::write(&vehicle, toml).unwrap();
+    let v = json(&["simulate", "--model", "ltm", "--vehicle", vehicle.to_str().unwrap(), "--cycle", "nedc", "--format", "json"]);
+    assert!(v["ltm"]["motor_maps"].as_str().unwrap().contains("motor.csv"));
+    // A flat 90 % map: the motor losses are 1/0.9 - 1 of the motoring shaft energy (plus generating).
+    assert!(v["ltm"]["motor_loss_kwh"].as_f64().unwrap() > 0.0);
+}
