@@ -3,6 +3,7 @@
 
 mod catalog;
 pub mod profile;
+mod compare;
 pub mod simulate;
 
 use std::process::ExitCode;
@@ -15,6 +16,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Simulate(args)) => simulate::run(&args),
         Some(Command::Profile(args)) => profile::run(&args),
+        Some(Command::Compare(args)) => compare::run(&args),
         Some(Command::Cycles) => catalog::cycles(),
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
