@@ -47,6 +47,9 @@ pub struct ReportArgs {
 pub enum Command {
     /// Simulate one vehicle in one mode on one cycle, route or measured drive.
     Simulate(SimulateArgs),
+    /// Build the synthetic speed profile of a GPX route (or resample a measured drive) and
+    /// write it as CSV (time_s, speed_kmh, distance_m, grade, street_class); prints key data.
+    Profile(ProfileArgs),
     /// List the built-in cycles with their key data.
     Cycles,
     /// List the built-in vehicles, or print one as editable TOML.
@@ -54,6 +57,8 @@ pub enum Command {
         #[command(subcommand)]
         action: Option<VehiclesAction>,
     },
+    /// Run the AVM and the look-up-table model (LTM) on the same drive; one table side by side.
+    Compare(CompareArgs),
     /// Run one of the thesis's parameter studies (or all) and write its tables, CSV and page.
     Study(StudyArgs),
     /// Print a scenario preset (test-cycle, real-drive) as editable TOML.
@@ -143,6 +148,94 @@ pub struct SimulateArgs {
     /// Seed for random traffic stops on GPX routes.
     #[arg(long)]
     pub seed: Option<u64>,
+    #[command(flatten)]
+    pub ltm: LtmArgs,
+}
+
+/// Options of the look-up-table model (`--model ltm`, `compare`).
+#[derive(Debug, Clone, Default, Args)]
+pub struct LtmArgs {
+    /// LTM: draw the auxiliary loads and the battery base load from the battery (the thesis's
+    /// LTM has none).
+    #[arg(long = "ltm-aux")]
+    pub ltm_aux: bool,
+    /// LTM: leave out the inverter losses (the thesis's older LTM version).
+    #[arg(long = "no-inverter-losses")]
+    pub no_inverter_losses: bool,
+    /// LTM: motor efficiency map CSV (motoring, also used for generating), replacing the
+    /// generated default.
+    #[arg(long = "motor-map")]
+    pub motor_map: Option<PathBuf>,
+    /// LTM: motor efficiency map CSV for generating.
+    #[arg(long = "motor-map-generating")]
+    pub motor_map_generating: Option<PathBuf>,
+    /// LTM: inverter efficiency map CSV (motoring, also used for generating), replacing the loss
+    /// model.
+    #[arg(long = "inverter-map")]
+    pub inverter_map: Option<PathBuf>,
+    /// LTM: inverter efficiency map CSV for generating.
+    #[arg(long = "inverter-map-generating")]
+    pub inverter_map_generating: Option<PathBuf>,
+}
+
+/// Arguments of `compare`.
+#[derive(Debug, Clone, Args)]
+pub struct CompareArgs {
+    /// Cycle name (nedc, ...) or a time_s,speed_kmh CSV.
+    #[arg(long)]
+    pub cycle: String,
+    /// Vehicle with an [ltm] section: built-in name (leaf-ze0) or TOML file.
+    #[arg(long, default_value = "leaf-ze0")]
+    pub vehicle: String,
+    /// Scenario preset (test-cycle, real-drive) or TOML file; default by drive kind.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Small auxiliary consumers, W.
+    #[arg(long = "aux-w")]
+    pub aux_w: Option<f64>,
+    /// Air conditioning, W (0-3000).
+    #[arg(long = "ac-w")]
+    pub ac_w: Option<f64>,
+    /// Initial state of charge, %.
+    #[arg(long = "soc0")]
+    pub soc0_pct: Option<f64>,
+    /// Simulation step, s.
+    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
+    pub step_s: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
+    pub format: OutputFormat,
+    #[command(flatten)]
+    pub ltm: LtmArgs,
+}
+
+/// Arguments of `profile`.
+#[derive(Debug, Clone, Args)]
+pub struct ProfileArgs {
+    /// GPX route (street classes from ROUTE.toml beside it, or GPX <type>), or a measured drive
+    /// (CSV, XLSX).
+    pub route: PathBuf,
+    /// Speed profile preset (p1..p4, p1-random..p4-random) or a profile TOML file.
+    #[arg(long, default_value = "p1")]
+    pub profile: String,
+    /// Seed for random traffic stops (default 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output CSV.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Measured drives: name of the time column (default: by header convention).
+    #[arg(long = "time-col")]
+    pub time_col: Option<String>,
+    /// Measured drives: unit of the time column (s, ms, timestamp).
+    #[arg(long = "time-unit")]
+    pub time_unit: Option<String>,
+    /// Measured drives: name of the speed column.
+    #[arg(long = "speed-col")]
+    pub speed_col: Option<String>,
+    /// Measured drives: unit of the speed column (kmh, mps, mph).
+    #[arg(long = "speed-unit")]
+    pub speed_unit: Option<String>,
 }
 
 /// Arguments of `study`.
@@ -164,7 +257,8 @@ pub struct StudyArgs {
     /// 5th/95th percentile.
     #[arg(long, default_value_t = 1)]
     pub samples: usize,
-    /// Seed for random stops (first seed with --samples).
+    /// Seed for random stops on the synthetic drive (without it: the thesis's fixed stops;
+    /// with --samples: the first seed, default 1).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Report CO2 per drive (kg) instead of per 100 km.

@@ -13,8 +13,10 @@
 //! drives: 750 W + 1000 W air conditioning, switch to hybrid below 10 % SoC), the grid from the
 //! drive ([`DriveId::grid`]), the initial SoC is 100 %.
 //!
-//! Monte Carlo: with `samples > 1` every cell on a synthetic drive (SDP1-4) runs once per seed
-//! (`seed, seed + 1, ...`, random stops drawn by the route stage) and reports the median and the
+//! Synthetic drives: without a seed, SDP1-4 are the presets p1-p4 as the thesis defines them
+//! (stops at fixed spacing). A seed switches to random stops (the route stage's
+//! `stops = "random"`). Monte Carlo: with `samples > 1` every cell on a synthetic drive runs
+//! once per seed (`seed, seed + 1, ...`, default first seed 1) and reports the median and the
 //! 5th and 95th percentile ([`Spread`]).
 
 pub mod defs;
@@ -395,7 +397,8 @@ pub struct StudyDef {
 pub struct StudyOptions {
     /// Runs per synthetic-drive cell (Monte Carlo over random stops); 1 = the drive as given.
     pub samples: usize,
-    /// First seed; with `samples > 1` the seeds are `seed .. seed + samples` (default 1).
+    /// Seed for random stops (`None` with one sample: the thesis's fixed stops); with
+    /// `samples > 1` the seeds are `seed .. seed + samples` (first seed 1 by default).
     pub seed: Option<u64>,
     /// Report CO2 per drive (kg) instead of per 100 km. The thesis writes "kg" next to an EC
     /// rate in kWh/100 km; we read it as a rate by default (comparable across drives).
@@ -449,7 +452,7 @@ pub struct CliDrives {
     pub jc08: Option<String>,
     pub measured: Option<std::path::PathBuf>,
     pub route: String,
-    /// Whether `--route` was given (then a failing route is an error, not "not available").
+    /// Whether `--route` was given (then a missing route is an error, not "not available").
     pub route_given: bool,
 }
 
@@ -478,27 +481,50 @@ impl DriveSource for CliDrives {
             }
             DriveId::Rwd => match &self.measured {
                 Some(path) => {
-                    let mut cycle = Cycle::from_csv_path(path, DriveKind::MeasuredDrive)?;
-                    cycle.source = format!("measured drive {} (the thesis's Vienna drive is not available)", path.display());
+                    let arg = path.to_string_lossy();
+                    let mut cycle = crate::commands::simulate::resolve_drive(&arg, "p1", None)?;
+                    if cycle.kind == DriveKind::SyntheticRoute {
+                        return Err(Error::input("--measured", arg, "a measured drive (CSV or spreadsheet), not a route"));
+                    }
+                    // A plain time_s,speed_kmh CSV reads as a cycle: here it is a measured drive.
+                    cycle.kind = DriveKind::MeasuredDrive;
+                    cycle.source = format!("measured drive {} (the thesis's Vienna drive is not available)", cycle.source);
                     Ok(Availability::Available(cycle))
                 }
                 None => Ok(Availability::Missing("the Vienna drive is not available: pass --measured FILE".into())),
             },
             DriveId::Sdp(profile) => {
-                if !self.route_given && !std::path::Path::new(&self.route).is_file() {
+                let path = std::path::Path::new(&self.route);
+                if !self.route_given && !path.is_file() {
                     return Ok(Availability::Missing(format!("route {} not found", self.route)));
                 }
-                let profile_name = format!("p{profile}");
-                match crate::commands::simulate::resolve_drive(&self.route, &profile_name, seed) {
-                    Ok(cycle) if cycle.kind == DriveKind::SyntheticRoute => Ok(Availability::Available(cycle)),
-                    Ok(_) => Ok(Availability::Missing("the route/profile stage is not in this build".into())),
-                    Err(err) if self.route_given => Err(err),
-                    Err(err) => Ok(Availability::Missing(format!("route {}: {err}", self.route))),
+                let preset = format!("p{profile}");
+                let mut cycle = match seed {
+                    None => crate::commands::simulate::resolve_drive(&self.route, &preset, None)?,
+                    Some(seed) => random_stop_drive(path, &preset, seed)?,
+                };
+                if cycle.kind != DriveKind::SyntheticRoute {
+                    return Err(Error::input("--route", &self.route, "a GPX route for the synthetic drive"));
                 }
+                cycle.source = match seed {
+                    None => format!("{} with profile {preset} (thesis Table 9, stops at fixed spacing)", cycle.source),
+                    Some(_) => format!("{} with profile {preset}, random stops (Poisson spacing with the class means, seeded)", cycle.source),
+                };
+                Ok(Availability::Available(cycle))
             }
             DriveId::ConstantKmh(kmh) => Ok(Availability::Available(constant_speed_cycle(kmh)?)),
         }
     }
+}
+
+/// The synthetic drive of `preset` on `route` with random stops drawn from `seed` (the route
+/// stage's `stops = "random"`: Poisson positions and uniform durations with the preset's
+/// class means).
+pub fn random_stop_drive(route: &std::path::Path, preset: &str, seed: u64) -> Result<Cycle> {
+    let mut spec = crate::profile::ProfileSpec::resolve(preset)?;
+    spec.stops = crate::profile::StopMode::Random;
+    let route = crate::route::Route::load(route)?;
+    Ok(crate::profile::build(&route, &spec, seed)?.cycle)
 }
 
 /// Duration of the constant-speed drives, s.
