@@ -7,8 +7,8 @@ use routes2report::model::{Mode, SimOptions, avm};
 use routes2report::scenario::Scenario;
 use routes2report::study::render::{self, NOT_AVAILABLE};
 use routes2report::study::{
-    Availability, Axis, Cell, Change, DriveId, DriveSource, Metric, Part, RunSpec, StudyDef, StudyOptions, TableDef,
-    VehicleId, defs, run_studies,
+    Availability, Axis, Cell, Change, CliDrives, DriveId, DriveSource, Metric, Part, RunSpec, StudyDef, StudyOptions,
+    TableDef, VehicleId, defs, run_studies,
 };
 use routes2report::vehicle::Vehicle;
 
@@ -59,7 +59,10 @@ fn labels(axes: &[Axis]) -> Vec<&str> {
 fn every_study_has_the_thesis_layout() {
     type Layout<'a> = (&'a [&'a str], &'a [&'a str]);
     let expect: &[(&str, &[Layout])] = &[
-        ("vehicles", &[(&["Nissan Leaf", "BMW X5 40e"], &["JC08", "NEDC", "RWD", "SDP1"])]),
+        ("vehicles", &[
+            (&["Nissan Leaf", "BMW X5 40e"], &["JC08", "NEDC", "RWD", "SDP1"]),
+            (&["AVM", "LTM (no auxiliary loads)", "LTM with auxiliary loads"], &["JC08", "NEDC", "RWD", "SDP1"]),
+        ]),
         ("modes", &[
             (&["All electric", "Plug-in hybrid", "Hybrid", "ICE"], &["JC08", "NEDC", "RWD", "SDP1"]),
             (&["All electric", "Plug-in hybrid", "Hybrid", "ICE"], &["JC08", "NEDC", "RWD", "SDP1"]),
@@ -365,7 +368,7 @@ fn cli_writes_pages_csv_and_index() {
     assert!(page.contains("drive&lt;b&gt;.csv") && !page.contains("drive<b>"), "measured file name must be escaped");
     assert!(page.contains("<svg") && page.contains("Fig. 18"));
     let vehicles = std::fs::read_to_string(out.join("vehicles.html")).unwrap();
-    assert!(vehicles.contains("not available"), "SDP1 without a route");
+    assert!(vehicles.contains("nagoya") && vehicles.contains("profile p1"), "SDP1 names its route and profile");
     let layout = std::fs::read_to_string(out.join("vehicles.csv")).unwrap();
     assert!(layout.contains("Vehicle,JC08,NEDC,RWD,SDP1,\"Average (") && layout.contains("Percentage increase"), "{layout}");
     let runs = std::fs::read_to_string(out.join("efficiency_runs.csv")).unwrap();
@@ -390,4 +393,42 @@ fn cli_bad_input_is_one_line() {
         "bad.csv", "line 3",
     ]);
     assert_bad_input(&run(&["study", "vehicles", "--cycle", "no-such-cycle"]), &["no-such-cycle"]);
+}
+
+/// The synthetic Nagoya drive from the route stage (`routes/nagoya.gpx`).
+fn nagoya() -> CliDrives {
+    CliDrives {
+        jc08: None,
+        measured: None,
+        route: crate::util::root().join("routes/nagoya.gpx").to_string_lossy().into_owned(),
+        route_given: true,
+    }
+}
+
+#[test]
+fn height_study_on_nagoya_flat_never_needs_more_than_hilly_in_ice_mode() {
+    let options = StudyOptions::default();
+    let outcome = run_studies(vec![defs::height()], &nagoya(), &options).unwrap().remove(0);
+    let ec = |r: usize, c: usize| outcome.cells[0][r][c].median(Metric::EcRate, &options).unwrap();
+    assert!(outcome.drives.iter().any(|d| d.id == DriveId::Sdp(1) && d.available && d.has_grade));
+    assert!(ec(0, 0) < ec(1, 0), "ICE: flat {} vs with height {}", ec(0, 0), ec(1, 0));
+    // Unlimited recuperation never needs more than 20 kW, on either road.
+    assert!(ec(0, 2) <= ec(0, 1) && ec(1, 2) <= ec(1, 1));
+}
+
+#[test]
+fn monte_carlo_on_nagoya_spreads_with_random_stops() {
+    let options = StudyOptions { samples: 6, seed: Some(3), ..StudyOptions::default() };
+    let outcome = run_studies(vec![defs::traffic()], &nagoya(), &options).unwrap().remove(0);
+    let cell = &outcome.cells[0][1][3]; // Profile 2, ICE
+    assert_eq!(cell.runs().len(), 6);
+    let spread = cell.spread(Metric::EcRate, &options).unwrap();
+    assert!(spread.p5 < spread.median && spread.median < spread.p95, "random stops change the drive: {spread:?}");
+    let sdp = outcome.drives.iter().find(|d| d.id == DriveId::Sdp(2)).unwrap();
+    assert_eq!(sdp.seeds, (3..9).map(Some).collect::<Vec<_>>());
+    assert!(sdp.source.contains("random stops"));
+    // Without a seed the thesis's fixed stops: one run per cell, and the same one every time.
+    let fixed = run_studies(vec![defs::traffic()], &nagoya(), &StudyOptions::default()).unwrap().remove(0);
+    assert_eq!(fixed.cells[0][1][3].runs().len(), 1);
+    assert!(fixed.drives.iter().find(|d| d.id == DriveId::Sdp(2)).unwrap().source.contains("fixed spacing"));
 }

@@ -106,8 +106,27 @@ pub fn vehicles() -> StudyDef {
         |r, c| RunSpec::new(vehicles[r], Mode::Electric, CYCLE_COLUMNS[c]),
     )
     .with_pct_row("Percentage increase", 0, 1)
+    .with_average();
+    let models = ["AVM", "LTM (no auxiliary loads)", "LTM with auxiliary loads"];
+    let ltm_table = TableDef::grid(
+        "leaf-avm-ltm",
+        "Nissan Leaf: averaged value model vs look-up-table model (thesis section 6)",
+        "Model",
+        models.iter().enumerate().map(|(k, m)| Axis::new(*m, k as f64)).collect(),
+        drive_axes(&CYCLE_COLUMNS),
+        ec_co2(),
+        |r, c| {
+            let spec = RunSpec::new(VehicleId::Leaf, Mode::Electric, CYCLE_COLUMNS[c]);
+            match r {
+                0 => spec,
+                1 => spec.ltm(),
+                _ => spec.ltm().with(Change::LtmAuxLoads(true)),
+            }
+        },
+    )
+    .with_pct_row("LTM against AVM", 0, 1)
     .with_average()
-    .with_note("The look-up-table model's Leaf (thesis section 3.3) is not part of this build's comparison.");
+    .with_note("The LTM (model::ltm) has no auxiliary loads unless asked, like the thesis's Nagoya model; the third row adds the drive's auxiliary loads and the battery base load.");
     let mut conditions = vec!["Both vehicles all electric, electric-path efficiency 85 %, initial SoC 100 %.".into()];
     conditions.extend(common_conditions());
     StudyDef {
@@ -115,7 +134,7 @@ pub fn vehicles() -> StudyDef {
         title: "Compact EV vs full-size PHEV".into(),
         thesis: "Table 12".into(),
         conditions,
-        tables: vec![table],
+        tables: vec![table, ltm_table],
         figures: vec![FigureDef::SavingBars {
             table: 0,
             metrics: vec![Metric::EcRate, Metric::Co2],

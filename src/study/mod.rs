@@ -31,7 +31,7 @@ use rayon::prelude::*;
 use crate::cycle::{Cycle, DriveKind};
 use crate::error::{Error, Result};
 use crate::model::avm::{self, NoRecord, Prepared, PreparedDrive};
-use crate::model::{Mode, RunResult, SimOptions};
+use crate::model::{ModelKind, Mode, RunResult, SimOptions, ltm};
 use crate::scenario::{Grid, Scenario};
 use crate::units::kmh_to_mps;
 use crate::vehicle::Vehicle;
@@ -119,6 +119,8 @@ pub enum Change {
     /// PI driver gains (Eq. 1).
     DriverP(f64),
     DriverI(f64),
+    /// LTM only: draw the auxiliary loads and the battery base load (the thesis's LTM has none).
+    LtmAuxLoads(bool),
 }
 
 impl Change {
@@ -134,6 +136,7 @@ impl Change {
             Change::InitialSocPct(v) => scenario.initial_soc_pct = v,
             Change::DriverP(v) => scenario.driver.p = v,
             Change::DriverI(v) => scenario.driver.i = v,
+            Change::LtmAuxLoads(on) => scenario.ltm_aux_loads = on,
         }
     }
 }
@@ -141,6 +144,8 @@ impl Change {
 /// How one cell's run differs from the base: vehicle, mode, drive, flat road, changes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSpec {
+    /// AVM (all studies) or LTM (the EV comparison).
+    pub model: ModelKind,
     pub vehicle: VehicleId,
     pub mode: Mode,
     pub drive: DriveId,
@@ -151,7 +156,13 @@ pub struct RunSpec {
 
 impl RunSpec {
     pub fn new(vehicle: VehicleId, mode: Mode, drive: DriveId) -> RunSpec {
-        RunSpec { vehicle, mode, drive, flat: false, changes: Vec::new() }
+        RunSpec { model: ModelKind::Avm, vehicle, mode, drive, flat: false, changes: Vec::new() }
+    }
+
+    /// The same run with the look-up-table model.
+    pub fn ltm(mut self) -> RunSpec {
+        self.model = ModelKind::Ltm;
+        self
     }
 
     /// The same run with one more change.
@@ -736,10 +747,22 @@ pub fn run_studies(defs: Vec<StudyDef>, source: &dyn DriveSource, options: &Stud
                 VehicleId::Leaf => &leaf,
             };
             let (vehicle, scenario) = spec.build(base, cycle.kind)?;
-            avm::check_mode(&vehicle, spec.mode)?;
-            let p = Prepared::new(&vehicle, &scenario);
-            let totals = avm::run(&p, &scenario, spec.mode, drive, &mut NoRecord);
-            let result = avm::result_from_totals(&vehicle, &scenario, spec.mode, &cycle.name, &totals);
+            let result = match spec.model {
+                ModelKind::Avm => {
+                    avm::check_mode(&vehicle, spec.mode)?;
+                    let p = Prepared::new(&vehicle, &scenario);
+                    let totals = avm::run(&p, &scenario, spec.mode, drive, &mut NoRecord);
+                    avm::result_from_totals(&vehicle, &scenario, spec.mode, &cycle.name, &totals)
+                }
+                ModelKind::Ltm => {
+                    let Some(drivetrain) = &vehicle.ltm else {
+                        return Err(Error::Model(format!("vehicle {} has no [ltm] section", vehicle.name)));
+                    };
+                    let p = ltm::PreparedLtm::new(&vehicle, &scenario, drivetrain)?;
+                    let totals = ltm::run(&p, &scenario, drive, &mut ltm::NoTrace);
+                    ltm::result_from_totals(&vehicle, &scenario, &p, &cycle.name, &totals)
+                }
+            };
             Ok(Some(Arc::new(RunOut {
                 result,
                 seed: *seed,
