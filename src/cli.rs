@@ -43,6 +43,8 @@ pub struct ReportArgs {
     pub grid: Option<String>,
 }
 
+// Parsed once per process: the size of the argument structs does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Simulate one vehicle in one mode on one cycle, route or measured drive.

@@ -84,7 +84,7 @@ impl Axis {
     #[inline(always)]
     pub fn locate(&self, x: f64) -> (usize, f64, bool) {
         let n = self.nodes.len();
-        if !(x > self.first) {
+        if x <= self.first || x.is_nan() {
             return (0, 0.0, x < self.first);
         }
         if x >= self.last {

@@ -75,7 +75,8 @@ pub struct LtmDetails {
     pub max_generator_torque_nm: f64,
 }
 
-/// Inverter losses in the loop.
+/// Inverter losses in the loop (built once per run, so the size difference does not matter).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum InverterLoss {
     /// `standby + linear × |T| + quadratic × T²`, W (the loss model with I = a |T|).
