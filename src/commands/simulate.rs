@@ -183,5 +183,24 @@ pub fn result_table(r: &RunResult) -> String {
     if let Some(t) = r.switched_to_hybrid_at_s {
         out.push_str(&format!("{:<16} {t:.1} s\n", "hybrid from"));
     }
+    if let Some(d) = &r.ltm {
+        let rows = [
+            ("motor maps", d.motor_maps.clone()),
+            ("inverter", d.inverter.clone()),
+            ("aux loads", if d.aux_loads_included { "included" } else { "none" }.to_string()),
+            (
+                "losses",
+                format!(
+                    "motor {:.3} kWh, inverter {:.3} kWh, gear {:.3} kWh",
+                    d.motor_loss_kwh, d.inverter_loss_kwh, d.gear_loss_kwh
+                ),
+            ),
+            ("regenerated", format!("{:.3} kWh (friction brakes {:.3} kWh)", d.regenerated_dc_kwh, r.energy.friction_brake_kwh)),
+            ("map clamps", d.map_clamps.to_string()),
+        ];
+        for (label, value) in rows {
+            out.push_str(&format!("{label:<16} {value}\n"));
+        }
+    }
     out
 }

@@ -114,7 +114,10 @@ fn yes() -> bool {
     true
 }
 
-/// Drivetrain data of the look-up-table model (`[ltm]` in a vehicle TOML).
+/// Drivetrain data of the look-up-table model (`[ltm]` in a vehicle TOML). The battery is the
+/// vehicle's: its usable capacity is `battery_capacity_kwh` (Leaf: 22 kWh net, Table 6), so the
+/// two models always see the same battery; its internal losses are not modelled (as in the AVM's
+/// Eq. 10 they are part of the path efficiency there, and absent here).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Drivetrain {

@@ -843,6 +843,19 @@ mod tests {
     }
 
     #[test]
+    fn drivetrain_round_trips_through_toml_and_is_validated() {
+        let vehicle = leaf();
+        let again = Vehicle::from_toml_str(&vehicle.to_toml(), "round-trip").unwrap();
+        assert_eq!(vehicle, again);
+        let text = Vehicle::built_in_toml("leaf-ze0").unwrap().replace("gear_efficiency = 0.97", "gear_efficiency = 1.5");
+        let err = Vehicle::from_toml_str(&text, "bad.toml").unwrap_err().to_string();
+        assert!(err.contains("bad.toml") && err.contains("ltm.gear_efficiency"), "{err}");
+        let text = Vehicle::built_in_toml("leaf-ze0").unwrap().replace("constant_w = 100.0", "constant_w = 100.0\nspare_w = 1.0");
+        let err = Vehicle::from_toml_str(&text, "typo.toml").unwrap_err().to_string();
+        assert!(err.contains("typo.toml") && err.contains("line") && err.contains("spare_w"), "{err}");
+    }
+
+    #[test]
     fn standstill_draws_nothing_without_aux() {
         let vehicle = leaf();
         let (result, _) = simulate(&vehicle, &Scenario::test_cycle(), Mode::Electric, &constant_cycle(0.0, 100.0), &SimOptions::default()).unwrap();
