@@ -366,6 +366,16 @@ mod tests {
                 assert!(!clamped);
             }
         }
+        // The generated maps' uniform axes (index computation instead of a search).
+        let f = |s: f64, t: f64| (s / 1000.0).powf(1.5) + (t / 50.0).powi(2) + 0.1;
+        let g = Grid2::from_fn(Axis::linspace(0.0, 10_400.0, 27), Axis::linspace(0.0, 280.0, 29), f);
+        for (i, &s) in g.speed.nodes().iter().enumerate() {
+            for (j, &t) in g.torque.nodes().iter().enumerate() {
+                let (v, clamped) = g.at(s, t);
+                assert!((v - g.node(i, j)).abs() <= 1e-12 * g.node(i, j), "({s}, {t}): {v} vs {}", g.node(i, j));
+                assert!((g.node(i, j) - f(s, t)).abs() < 1e-12 && !clamped);
+            }
+        }
     }
 
     #[test]
