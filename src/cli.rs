@@ -205,6 +205,12 @@ pub struct CompareArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
     pub format: OutputFormat,
+    /// Speed profile preset for GPX routes (p1..p4) or TOML file.
+    #[arg(long, default_value = "p1")]
+    pub profile: String,
+    /// Seed for random traffic stops on GPX routes.
+    #[arg(long)]
+    pub seed: Option<u64>,
     #[command(flatten)]
     pub ltm: LtmArgs,
 }

@@ -101,8 +101,8 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<ExitCode> {
         step_s: args.step_s,
         format: args.format,
         trace: None,
-        profile: "p1".to_string(),
-        seed: None,
+        profile: args.profile.clone(),
+        seed: args.seed,
         ltm: args.ltm.clone(),
     };
     let mut vehicle = crate::vehicle::Vehicle::resolve(&args.vehicle)?;
