@@ -616,7 +616,15 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                     ));
                 }
             }
-            Event::Eof => break,
+            Event::Eof => {
+                if depth > 0 {
+                    return Err(err_at(
+                        &reader,
+                        format!("well-formed XML (the file ends inside an element, {depth} still open: truncated?)"),
+                    ));
+                }
+                break;
+            }
             _ => {}
         }
     }

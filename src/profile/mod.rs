@@ -263,7 +263,7 @@ impl SyntheticProfile {
 
     /// Total stop time, s.
     pub fn stop_time_s(&self) -> f64 {
-        self.stops.iter().map(|s| s.duration_s).sum()
+        self.stops.iter().map(|s| s.duration_s).sum::<f64>() + 0.0
     }
 
     /// CSV with columns `time_s,speed_kmh,distance_m,grade,street_class`.
