@@ -8,8 +8,8 @@
 //! `trkpt`, `rtept` and `wpt`, numeric `<ele>` - and collects the points, skipping every
 //! element it does not know (counted, reported as a warning).
 //!
-//! If that pass accepts the file and nesting is shallow ([`CRATE_MAX_DEPTH`]), the `gpx` crate
-//! reads it; its result is used when it succeeds. The crate refuses some valid real files for
+//! If that pass accepts the file, nesting is shallow ([`CRATE_MAX_DEPTH`]) and the file is not
+//! large ([`CRATE_MAX_BYTES`]), the `gpx` crate reads it; its result is used when it succeeds. The crate refuses some valid real files for
 //! schema strictness only (GPX 1.0 `course`/`speed`/`url` where it does not expect them, `time`
 //! or `color` on a track, `extensions` inside `trkseg`, a byte-order mark, a version such as
 //! "Unknown"); then the tolerant pass's points are used and a warning says so, with the crate's
@@ -35,6 +35,11 @@ pub const MAX_DEPTH: usize = 262_144;
 /// Files nested deeper than this skip the `gpx` crate (it takes seconds on a 50,000-deep
 /// nesting) and are read by the tolerant reader alone.
 pub const CRATE_MAX_DEPTH: usize = 64;
+/// Files larger than this are read by the streaming reader alone: the `gpx` crate (xml-rs)
+/// needs about 150 ms per MB here, which would break the route stage's budget (a 2 MB file
+/// well under 100 ms from bytes to speed profile); the streaming pass has already validated
+/// and collected everything the route stage uses.
+pub const CRATE_MAX_BYTES: usize = 256 * 1024;
 
 const GPX10_NS: &[u8] = b"http://www.topografix.com/GPX/1/0";
 const GPX11_NS: &[u8] = b"http://www.topografix.com/GPX/1/1";
@@ -142,6 +147,13 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
         let reason = format!(
             "elements nested {} deep (the gpx crate is only tried up to {CRATE_MAX_DEPTH})",
             scanned.max_depth
+        );
+        (GpxReader::Tolerant { reason }, scanned.collected)
+    } else if bytes.len() > CRATE_MAX_BYTES {
+        let reason = format!(
+            "{} KiB is above the gpx crate's {} KiB limit (kept for speed)",
+            bytes.len() / 1024,
+            CRATE_MAX_BYTES / 1024
         );
         (GpxReader::Tolerant { reason }, scanned.collected)
     } else {
@@ -431,7 +443,9 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                     ));
                 }
                 // Attributes with unbound prefixes are namespace errors too.
-                check_attribute_prefixes(&reader, &start).map_err(|what| err_at(&reader, what))?;
+                if start.attributes_raw().contains(&b':') {
+                    check_attribute_prefixes(&reader, &start).map_err(|what| err_at(&reader, what))?;
+                }
                 if skip_depth > 0 {
                     skip_depth += 1;
                     continue;
@@ -508,7 +522,14 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                         stack.push(tag);
                     }
                     None => {
-                        *skipped.entry(String::from_utf8_lossy(start.name().as_ref()).into_owned()).or_insert(0) += 1;
+                        let qname = start.name();
+                        let name = String::from_utf8_lossy(qname.as_ref());
+                        match skipped.get_mut(name.as_ref()) {
+                            Some(count) => *count += 1,
+                            None => {
+                                skipped.insert(name.into_owned(), 1);
+                            }
+                        }
                         skip_depth = 1;
                     }
                 }
@@ -680,26 +701,95 @@ fn attribute(start: &BytesStart, name: &[u8]) -> std::result::Result<Option<Stri
 }
 
 fn read_lat_lon(start: &BytesStart) -> std::result::Result<RawPoint, String> {
-    let element = String::from_utf8_lossy(start.name().as_ref()).into_owned();
-    let coordinate = |name: &str, limit: f64| -> std::result::Result<f64, String> {
-        let Some(text) = attribute(start, name.as_bytes())? else {
-            return Err(format!("<{element}> without a {name} attribute: expected lat and lon on every point"));
-        };
-        match text.trim().parse::<f64>() {
-            Ok(v) if v.is_finite() && v.abs() <= limit => Ok(v),
-            _ => Err(format!("<{element}> {name}=\"{text}\": expected a number in [-{limit}, {limit}] degrees")),
+    let element = || String::from_utf8_lossy(start.name().as_ref()).into_owned();
+    let (mut lat, mut lon) = (None, None);
+    for attr in start.attributes().with_checks(true) {
+        let attr = attr.map_err(|err| format!("well-formed attributes ({err})"))?;
+        if attr.key.prefix().is_some() {
+            continue;
         }
-    };
+        let (slot, name, limit) = match attr.key.local_name().as_ref() {
+            b"lat" => (&mut lat, "lat", 90.0),
+            b"lon" => (&mut lon, "lon", 180.0),
+            _ => continue,
+        };
+        let text = attr.unescape_value().map_err(|err| format!("attribute {name} without unknown entities ({err})"))?;
+        match text.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() && v.abs() <= limit => *slot = Some(v),
+            _ => {
+                return Err(format!("<{}> {name}=\"{text}\": expected a number in [-{limit}, {limit}] degrees", element()));
+            }
+        }
+    }
+    let missing = |name: &str| format!("<{}> without a {name} attribute: expected lat and lon on every point", element());
     Ok(RawPoint {
-        lat_deg: coordinate("lat", 90.0)?,
-        lon_deg: coordinate("lon", 180.0)?,
+        lat_deg: lat.ok_or_else(|| missing("lat"))?,
+        lon_deg: lon.ok_or_else(|| missing("lon"))?,
         elevation_m: None,
         unix_time_s: None,
     })
 }
 
 /// xsd:dateTime (RFC 3339, or without an offset meaning UTC) -> s since the Unix epoch.
+/// The common `YYYY-MM-DDThh:mm:ss[.f][Z|+hh:mm]` is parsed directly (it is on every point of
+/// a 1 Hz log); anything else goes through the `time` crate.
 fn parse_time(text: &str) -> Option<f64> {
+    fast_time(text.as_bytes()).or_else(|| slow_time(text))
+}
+
+fn fast_time(b: &[u8]) -> Option<f64> {
+    let digits = |r: std::ops::Range<usize>| -> Option<i64> {
+        let part = b.get(r)?;
+        let mut v = 0i64;
+        for &c in part {
+            if !c.is_ascii_digit() {
+                return None;
+            }
+            v = v * 10 + (c - b'0') as i64;
+        }
+        Some(v)
+    };
+    if b.len() < 19 || b[4] != b'-' || b[7] != b'-' || b[10] != b'T' || b[13] != b':' || b[16] != b':' {
+        return None;
+    }
+    let (y, mo, d) = (digits(0..4)?, digits(5..7)?, digits(8..10)?);
+    let (h, mi, sec) = (digits(11..13)?, digits(14..16)?, digits(17..19)?);
+    if !(1..=12).contains(&mo) || !(1..=31).contains(&d) || h > 23 || mi > 59 || sec > 60 {
+        return None;
+    }
+    let mut i = 19;
+    let mut frac = 0.0;
+    if b.get(i) == Some(&b'.') {
+        let start = i + 1;
+        i = start;
+        while i < b.len() && b[i].is_ascii_digit() {
+            i += 1;
+        }
+        if i == start || i - start > 9 {
+            return None;
+        }
+        frac = digits(start..i)? as f64 / 10f64.powi((i - start) as i32);
+    }
+    let offset_s = match b.get(i) {
+        None => 0,
+        Some(b'Z') if i + 1 == b.len() => 0,
+        Some(&sign @ (b'+' | b'-')) if b.len() == i + 6 && b[i + 3] == b':' => {
+            let v = digits(i + 1..i + 3)? * 3600 + digits(i + 4..i + 6)? * 60;
+            if sign == b'+' { v } else { -v }
+        }
+        _ => return None,
+    };
+    // Days from the civil date (proleptic Gregorian).
+    let (y2, m2) = if mo <= 2 { (y - 1, mo + 9) } else { (y, mo - 3) };
+    let era = y2.div_euclid(400);
+    let yoe = y2 - era * 400;
+    let doy = (153 * m2 + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    Some((days * 86_400 + h * 3600 + mi * 60 + sec - offset_s) as f64 + frac)
+}
+
+fn slow_time(text: &str) -> Option<f64> {
     use time::format_description::well_known::{Iso8601, Rfc3339};
     if let Ok(t) = time::OffsetDateTime::parse(text, &Rfc3339) {
         return Some(t.unix_timestamp_nanos() as f64 * 1e-9);
@@ -803,6 +893,17 @@ mod tests {
         assert!(err.contains("empty"), "{err}");
         let err = parse_gpx(b"<notgpx/>", "n.gpx", "n").unwrap_err().to_string();
         assert!(err.contains("<gpx> root"), "{err}");
+    }
+
+    #[test]
+    fn fast_time_parser_agrees_with_the_time_crate() {
+        for text in ["2020-01-01T00:00:00Z", "2024-02-29T23:59:59.25Z", "2019-05-01T06:31:11+01:15", "1999-12-31T12:00:00-05:00", "2010-10-03T10:00:00"] {
+            let fast = fast_time(text.as_bytes()).unwrap();
+            let slow = slow_time(text).unwrap();
+            assert!((fast - slow).abs() < 1e-6, "{text}: {fast} vs {slow}");
+        }
+        assert!(fast_time(b"2020-13-01T00:00:00Z").is_none());
+        assert!(parse_time("yesterday").is_none());
     }
 
     #[test]

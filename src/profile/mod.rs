@@ -38,8 +38,12 @@ use crate::units::kmh_to_mps;
 
 /// Seed used when none is given (random stops stay reproducible by default).
 pub const DEFAULT_SEED: u64 = 1;
-/// Distance grid of the ramp computation, m.
+/// Distance grid of the ramp computation, m (finer than one 0.1 s step at any speed above
+/// 36 km/h, so stops land within half a metre of their place).
 pub const GRID_M: f64 = 1.0;
+/// Routes longer than `GRID_M * MAX_NODES` get a proportionally coarser grid (bounded time and
+/// memory for very long routes; 2 m at 200 km).
+pub const MAX_NODES: usize = 100_000;
 
 /// A street class: target speed and traffic stops (thesis Table 9 columns).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -324,7 +328,7 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
     let stops = place_stops(&range_class, spec.stops, seed);
 
     // 1 m grid: speed caps.
-    let nodes = (length / GRID_M).ceil() as usize + 1;
+    let nodes = ((length / GRID_M).ceil() as usize).min(MAX_NODES) + 1;
     let dx = length / (nodes - 1) as f64;
     let mut cap = vec![0.0f64; nodes];
     let mut node_class = vec![0u16; nodes];

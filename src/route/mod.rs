@@ -364,12 +364,15 @@ fn reject_spikes(distance_m: &[f64], ele: &mut [f64], options: &RouteOptions) ->
             continue;
         }
         let median = median_of(&mut window);
+        let deviation = (original[i] - median).abs();
+        if deviation <= options.spike_threshold_m {
+            continue;
+        }
         for v in window.iter_mut() {
             *v = (*v - median).abs();
         }
         let mad = median_of(&mut window) * 1.4826;
-        let deviation = (original[i] - median).abs();
-        if deviation > options.spike_threshold_m && deviation > 3.0 * mad {
+        if deviation > 3.0 * mad {
             ele[i] = f64::NAN;
             spikes += 1;
         }
@@ -378,9 +381,16 @@ fn reject_spikes(distance_m: &[f64], ele: &mut [f64], options: &RouteOptions) ->
 }
 
 fn median_of(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
     let m = values.len() / 2;
-    if values.len() % 2 == 0 { 0.5 * (values[m - 1] + values[m]) } else { values[m] }
+    let even = values.len() % 2 == 0;
+    let (low, upper, _) = values.select_nth_unstable_by(m, f64::total_cmp);
+    let upper = *upper;
+    if even {
+        let lower = low.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lower + upper)
+    } else {
+        upper
+    }
 }
 
 /// Centred moving average over a distance window on a uniform grid (prefix sums, O(n)); the
