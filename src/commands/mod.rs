@@ -2,6 +2,7 @@
 //! and prints results on stdout (diagnostics go to stderr).
 
 mod catalog;
+pub mod report;
 pub mod simulate;
 
 use std::process::ExitCode;
@@ -26,7 +27,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 )
                 .into());
             }
-            Err(Error::input("routes2report", "", "reports are not available in this build: use simulate --cycle ROUTE").into())
+            report::run(&cli.report)
         }
     }
 }

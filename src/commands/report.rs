@@ -1,0 +1,340 @@
+//! The main job, `routes2report <INPUT>...`: for each input, run every vehicle x mode on each
+//! speed profile with the AVM (traces kept), render the report and write
+//! `<out>/<name>/index.html` with `results.csv`, `results.parquet` and `run.json` beside it,
+//! then print the page's path on stdout.
+//!
+//! Defaults (issue 5): both built-in vehicles (Leaf first, as in thesis Table 12), all four
+//! modes for a vehicle with an engine and electric for one without, Profile 1 (`--profile
+//! all` runs p1..p4), the scenario by drive kind (real-drive auxiliary loads for routes and
+//! measured drives, test-cycle loads for standard cycles), the grid mix from `--grid`, else the
+//! drive's region (Austrian for the NEDC as in the thesis, else Japanese).
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use rayon::prelude::*;
+
+use crate::cli::ReportArgs;
+use crate::cycle::Cycle;
+use crate::error::{Error, Result};
+use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm};
+use crate::report::{self, DriveRuns, ReportInput, Run, SourceFile};
+use crate::scenario::{Grid, Scenario};
+use crate::vehicle::Vehicle;
+
+/// Built-in vehicles in report order when `--vehicle` is not given.
+pub const DEFAULT_VEHICLES: [&str; 2] = ["leaf-ze0", "x5-40e"];
+
+/// Validated arguments shared by all inputs.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub vehicles: Vec<Vehicle>,
+    /// Modes per vehicle, in the order of `vehicles`.
+    pub modes: Vec<Vec<Mode>>,
+    /// Profile presets or files to run on routes.
+    pub profiles: Vec<String>,
+    pub grid: Option<Grid>,
+    pub seed: Option<u64>,
+    pub step_s: f64,
+    pub warnings: Vec<String>,
+}
+
+impl Plan {
+    /// Resolves vehicles and modes and checks the flags (exit 2 on anything wrong).
+    pub fn from_args(args: &ReportArgs) -> Result<Plan> {
+        let names: Vec<String> = if args.vehicles.is_empty() {
+            DEFAULT_VEHICLES.iter().map(|s| s.to_string()).collect()
+        } else {
+            args.vehicles.clone()
+        };
+        let mut vehicles = Vec::new();
+        for name in &names {
+            let vehicle = Vehicle::resolve(name)?;
+            if vehicles.iter().any(|v: &Vehicle| v.name == vehicle.name) {
+                return Err(Error::input("--vehicle", name, format!("each vehicle once ({} given twice)", vehicle.name)));
+            }
+            vehicles.push(vehicle);
+        }
+        let mut requested: Vec<Mode> = Vec::new();
+        for text in &args.modes {
+            let mode: Mode = text.parse()?;
+            if !requested.contains(&mode) {
+                requested.push(mode);
+            }
+        }
+        let mut warnings = Vec::new();
+        let mut modes = Vec::new();
+        for vehicle in &vehicles {
+            let chosen: Vec<Mode> = if requested.is_empty() {
+                if vehicle.has_engine() { Mode::ALL.to_vec() } else { vec![Mode::Electric] }
+            } else {
+                let ok: Vec<Mode> = requested.iter().copied().filter(|&m| avm::check_mode(vehicle, m).is_ok()).collect();
+                if ok.len() < requested.len() {
+                    warnings.push(format!("{}: no combustion engine, runs only in electric mode", vehicle.name));
+                }
+                ok
+            };
+            modes.push(chosen);
+        }
+        if modes.iter().all(Vec::is_empty) {
+            return Err(Error::input("--mode", args.modes.join(","), "a mode at least one of the vehicles can drive"));
+        }
+        let profiles = if args.profile.eq_ignore_ascii_case("all") {
+            ["p1", "p2", "p3", "p4"].iter().map(|s| s.to_string()).collect()
+        } else {
+            vec![args.profile.clone()]
+        };
+        let grid = args.grid.as_deref().map(str::parse).transpose()?;
+        Ok(Plan { vehicles, modes, profiles, grid, seed: args.seed, step_s: DEFAULT_STEP_S, warnings })
+    }
+}
+
+/// One input turned into drives, before simulation.
+#[derive(Debug, Clone)]
+pub struct LoadedInput {
+    pub title: String,
+    /// Folder name before sanitising (the file stem).
+    pub stem: String,
+    pub source: Option<SourceFile>,
+    /// (label, column, profile, cycle) per drive.
+    pub drives: Vec<(String, String, Option<String>, Cycle)>,
+    pub route: Option<report::RouteView>,
+    /// Grid mix of the input's region, when known.
+    pub region_grid: Option<Grid>,
+    pub notes: Vec<String>,
+    pub provenance: Vec<(String, String)>,
+    pub warnings: Vec<String>,
+}
+
+/// Reads one input: a cycle name or a `time_s,speed_kmh` CSV (GPX routes come with the
+/// routes stage).
+pub fn load_input(path: &Path, _plan: &Plan) -> Result<LoadedInput> {
+    let is_gpx = path.extension().is_some_and(|ext| ext.eq_ignore_ascii_case("gpx"));
+    if is_gpx {
+        return Err(Error::input_file(
+            path,
+            "",
+            "a drive CSV (time_s,speed_kmh) or a cycle name: GPX routes need the routes stage, which is not in this build",
+        ));
+    }
+    let arg = path.to_string_lossy();
+    let cycle = Cycle::resolve(&arg).map_err(|err| match err {
+        Error::Input { .. } if path.extension().is_some() && !path.exists() => {
+            Error::input_file(path, "", "an existing file (cannot read it)")
+        }
+        other => other,
+    })?;
+    let source = if path.is_file() { Some(SourceFile::read(path)?) } else { None };
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| cycle.name.clone());
+    let region_grid = match cycle.name.to_ascii_lowercase().as_str() {
+        "nedc" => Some(Grid::Austria),
+        "jc08" => Some(Grid::Japan),
+        _ => None,
+    };
+    let mut provenance = vec![("Drive source".to_string(), cycle.source.clone())];
+    provenance.push(("Speed profile".to_string(), "the drive's own speed trace (profiles apply to routes only)".to_string()));
+    let warnings = cycle.warnings.clone();
+    Ok(LoadedInput {
+        title: cycle.name.clone(),
+        stem,
+        source,
+        drives: vec![(cycle.name.to_uppercase(), cycle.name.to_uppercase(), None, cycle)],
+        route: None,
+        region_grid,
+        notes: Vec::new(),
+        provenance,
+        warnings,
+    })
+}
+
+/// The scenario for a loaded input: by drive kind, with the grid of the flag or the region.
+pub fn scenario_for(loaded: &LoadedInput, plan: &Plan) -> Scenario {
+    let real = loaded.drives.iter().any(|d| d.3.kind.is_real_drive());
+    let mut scenario = if real { Scenario::real_drive() } else { Scenario::test_cycle() };
+    scenario.grid = plan.grid.or(loaded.region_grid).unwrap_or(Grid::Japan);
+    scenario
+}
+
+/// Runs every drive x vehicle x mode (in parallel) with traces.
+pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
+    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+    let jobs: Vec<(usize, &Vehicle, Mode)> = (0..loaded.drives.len())
+        .flat_map(|d| plan.vehicles.iter().zip(&plan.modes).flat_map(move |(v, modes)| modes.iter().map(move |&m| (d, v, m))))
+        .collect();
+    let results: Vec<Result<(usize, Run)>> = jobs
+        .par_iter()
+        .map(|&(d, vehicle, mode)| {
+            let (result, trace) = avm::simulate(vehicle, scenario, mode, &loaded.drives[d].3, &options)?;
+            let trace = trace.ok_or_else(|| Error::Model("the AVM returned no trace although one was requested".into()))?;
+            Ok((d, Run { result, trace }))
+        })
+        .collect();
+    let mut drives: Vec<DriveRuns> = loaded
+        .drives
+        .iter()
+        .map(|(label, column, profile, cycle)| DriveRuns {
+            label: label.clone(),
+            column: column.clone(),
+            profile: profile.clone(),
+            cycle: cycle.clone(),
+            runs: Vec::new(),
+        })
+        .collect();
+    for item in results {
+        let (d, run) = item?;
+        drives[d].runs.push(run);
+    }
+    Ok(drives)
+}
+
+/// The ambiguity choices behind a run, in words, with the values used.
+pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
+    let mut out = Vec::new();
+    for v in &plan.vehicles {
+        out.push(format!(
+            "{}: battery base load P_Bat,0 = {} W (thesis section 4.1.3 says 250 W, Table 3 lists 300 W; field battery_base_load_w)",
+            v.name, v.battery_base_load_w
+        ));
+    }
+    let h = &scenario.hybrid;
+    out.push(format!(
+        "Hybrid and plug-in engine threshold (section 3.2.4 gives the rule in words): v_th = base + gain x (SoC - SoC_ref), \
+         hybrid base {} m/s (min {} m/s), plug-in minimum {} m/s raised only above the start SoC, max {} m/s, gain {} m/s per %",
+        h.hybrid_base_speed_mps, h.hybrid_min_speed_mps, h.plugin_min_speed_mps, h.max_speed_mps, h.gain_mps_per_pct
+    ));
+    out.push(format!(
+        "PI driver (Eq. 1): P = {}, I = {}, anti-windup {} (the thesis's block is silent on it)",
+        scenario.driver.p,
+        scenario.driver.i,
+        if scenario.driver.anti_windup { "on" } else { "off" }
+    ));
+    out.push(format!(
+        "ICE mode: engine idles at standstill (no start/stop) = {}; battery base load drawn in ICE mode = {}",
+        scenario.ice_idles_at_standstill, scenario.battery_base_load_in_ice_mode
+    ));
+    out.push(match scenario.auto_hybrid_below_soc_pct {
+        Some(pct) => format!("Automatic switch to hybrid below {pct} % SoC (real drives, vehicles with an engine)"),
+        None => "Automatic switch to hybrid: off (standardised cycle conditions)".to_string(),
+    });
+    out.push(
+        "AVM: braking force limited by tyre friction only; ICE-mode drive force limited by the engine power; engine off \
+         while braking in the hybrid modes; engine charging limited like recuperation; the drive ends when the battery \
+         is empty and no engine takes over"
+            .to_string(),
+    );
+    out.push(format!(
+        "Consumption over constant speed from the AVM's steady state on a flat road; auxiliary levels 350 W (test cycle), \
+         the run's {} W and {} W (all Table 2 consumers at their top stage)",
+        scenario.aux_total_w(),
+        report::steady::FULL_AUX_W
+    ));
+    out.push(format!(
+        "Drawing only: series decimated with largest-triangle-three-buckets to at most {} points; tables use the full {} s data",
+        report::charts::DEFAULT_MAX_POINTS,
+        plan.step_s
+    ));
+    out
+}
+
+/// The command line as typed, quoted where needed, for the report header.
+pub fn command_line() -> String {
+    std::env::args()
+        .enumerate()
+        .map(|(idx, arg)| {
+            let arg = if idx == 0 {
+                Path::new(&arg).file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or(arg)
+            } else {
+                arg
+            };
+            if !arg.is_empty() && arg.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c)) {
+                arg
+            } else {
+                format!("'{}'", arg.replace('\'', r"'\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn now_rfc3339() -> String {
+    let now = time::OffsetDateTime::now_utc();
+    let now = now.replace_nanosecond(0).unwrap_or(now);
+    now.format(&time::format_description::well_known::Rfc3339).unwrap_or_else(|_| now.unix_timestamp().to_string())
+}
+
+/// Builds, renders and writes the report of one input; returns the report folder.
+pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -> anyhow::Result<PathBuf> {
+    let loaded = load_input(path, plan)?;
+    let scenario = scenario_for(&loaded, plan);
+    let drives = simulate_all(&loaded, plan, &scenario)?;
+    let mut warnings = plan.warnings.clone();
+    warnings.extend(loaded.warnings.iter().cloned());
+    for drive in &drives {
+        for run in &drive.runs {
+            if !run.result.completed {
+                warnings.push(format!(
+                    "{} {} on {}: battery empty after {:.2} km, the drive was cut short",
+                    run.result.vehicle, run.result.mode, drive.label, run.result.distance_km
+                ));
+            }
+        }
+    }
+    super::print_warnings(&warnings);
+    let input = ReportInput {
+        title: loaded.title.clone(),
+        folder_name: folder_name.to_string(),
+        source: loaded.source.clone(),
+        command_line: command_line(),
+        generated_at: now_rfc3339(),
+        route: loaded.route.clone(),
+        drives,
+        scenario: scenario.clone(),
+        vehicles: plan
+            .vehicles
+            .iter()
+            .zip(&plan.modes)
+            .filter(|(_, modes)| !modes.is_empty())
+            .map(|(v, _)| v.clone())
+            .collect(),
+        profile_arg: plan.profiles.join(","),
+        seed: plan.seed,
+        step_s: plan.step_s,
+        notes: loaded.notes.clone(),
+        warnings,
+        provenance: loaded.provenance.clone(),
+        choices: choices(plan, &scenario),
+        ltm: None,
+    };
+    let rendered = report::render(&input)?;
+    Ok(rendered.write(out_dir, folder_name)?)
+}
+
+/// Runs the main job over all inputs. With one input its error is returned (exit 2 for bad
+/// input, 1 otherwise); with several, every failure is printed, the others are written, and
+/// the exit code is the worst one.
+pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
+    let plan = Plan::from_args(args)?;
+    let mut used: HashSet<String> = HashSet::new();
+    let mut worst: u8 = 0;
+    for path in &args.inputs {
+        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let base = crate::report::write::sanitize_name(&stem);
+        let mut name = base.clone();
+        let mut idx = 2;
+        while !used.insert(name.clone()) {
+            name = format!("{base}-{idx}");
+            idx += 1;
+        }
+        match report_one(path, &plan, &args.out, &name) {
+            Ok(folder) => println!("{}", folder.join("index.html").display()),
+            Err(err) if args.inputs.len() == 1 => return Err(err),
+            Err(err) => {
+                let code = err.chain().find_map(|c| c.downcast_ref::<Error>()).map(Error::exit_code).unwrap_or(1);
+                worst = worst.max(code);
+                eprintln!("routes2report: {err:#}");
+            }
+        }
+    }
+    Ok(if worst == 0 { ExitCode::SUCCESS } else { ExitCode::from(worst) })
+}

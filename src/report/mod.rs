@@ -1,0 +1,813 @@
+//! Reports: one self-contained HTML page per route or drive, with machine-readable results
+//! beside it (spec/PRODUCT.md stage 6).
+//!
+//! The command layer runs the models and hands a [`ReportInput`] (drives, runs with their
+//! traces, the route geometry as a [`RouteView`], parameters and provenance) to [`render`],
+//! which draws the charts ([`charts`], plotters SVG, decimated), builds the thesis-style
+//! tables ([`tables`]) and the constant-speed curves ([`steady`]), fills the minijinja
+//! templates ([`html`]) and serialises `results.csv`, `results.parquet` (polars) and
+//! `run.json`. [`write`] puts the folder in place atomically.
+//!
+//! Rendering is a pure function of its input (apart from the date the caller puts in), and
+//! no number in a table depends on the drawing decimation.
+
+pub mod charts;
+pub mod html;
+pub mod steady;
+pub mod tables;
+pub mod write;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use crate::cycle::{Cycle, KeyData};
+use crate::error::Result;
+use crate::model::{Mode, RunResult, Trace};
+use crate::scenario::{Grid, Scenario};
+use crate::units::mps_to_kmh;
+use crate::vehicle::Vehicle;
+use charts::{Chart, LegendEntry, LineChart, Marker, Series, TrackPart, palette};
+use tables::{RouteFacts, RunRow, Table};
+
+/// The route geometry a report draws: one entry per track point, in track order. Filled from
+/// the route stage's `Route` (or from a measured drive with coordinates).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RouteView {
+    pub lat_deg: Vec<f64>,
+    pub lon_deg: Vec<f64>,
+    /// Cumulative geodesic distance, m.
+    pub distance_m: Vec<f64>,
+    /// Cleaned elevation, m.
+    pub elevation_m: Vec<f64>,
+    /// sin(α) at each point.
+    pub grade: Vec<f64>,
+    /// Index into `class_names` for each point (the class of the stretch that starts there).
+    pub street_class: Vec<usize>,
+    pub class_names: Vec<String>,
+}
+
+impl RouteView {
+    /// Length, height differences, ascent and descent (thesis Table 9's height rows).
+    pub fn facts(&self) -> RouteFacts {
+        let (mut ascent, mut descent) = (0.0, 0.0);
+        for pair in self.elevation_m.windows(2) {
+            let dh = pair[1] - pair[0];
+            if dh > 0.0 {
+                ascent += dh;
+            } else {
+                descent -= dh;
+            }
+        }
+        let max = self.elevation_m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let min = self.elevation_m.iter().copied().fold(f64::INFINITY, f64::min);
+        RouteFacts {
+            length_m: self.distance_m.last().copied().unwrap_or(0.0),
+            max_height_difference_m: if max >= min { max - min } else { 0.0 },
+            start_finish_height_m: match (self.elevation_m.first(), self.elevation_m.last()) {
+                (Some(a), Some(b)) => b - a,
+                _ => 0.0,
+            },
+            ascent_m: ascent,
+            descent_m: descent,
+        }
+    }
+
+    fn is_drawable(&self) -> bool {
+        let n = self.lat_deg.len();
+        n >= 2 && self.lon_deg.len() == n && self.distance_m.len() == n && self.elevation_m.len() == n && self.grade.len() == n
+            && self.street_class.len() == n
+    }
+}
+
+/// One simulated run: vehicle, result and the per-step trace.
+#[derive(Debug, Clone)]
+pub struct Run {
+    pub result: RunResult,
+    pub trace: Trace,
+}
+
+/// All runs on one drive (one speed profile of a route, or the measured drive).
+#[derive(Debug, Clone)]
+pub struct DriveRuns {
+    /// Long label ("Profile 1").
+    pub label: String,
+    /// Table column label (thesis style "SDP1", or the cycle name).
+    pub column: String,
+    /// Profile preset or file, when the drive was synthesised.
+    pub profile: Option<String>,
+    pub cycle: Cycle,
+    pub runs: Vec<Run>,
+}
+
+/// The input file of a report and its hash.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SourceFile {
+    pub path: String,
+    pub sha256: String,
+    pub size_bytes: u64,
+}
+
+impl SourceFile {
+    /// Hashes a file (SHA-256 of its bytes).
+    pub fn read(path: &Path) -> Result<SourceFile> {
+        let bytes = crate::error::read_input_file(path)?;
+        Ok(SourceFile::from_bytes(&path.display().to_string(), &bytes))
+    }
+
+    pub fn from_bytes(path: &str, bytes: &[u8]) -> SourceFile {
+        let digest = Sha256::digest(bytes);
+        let sha256 = digest.iter().map(|b| format!("{b:02x}")).collect();
+        SourceFile { path: path.to_string(), sha256, size_bytes: bytes.len() as u64 }
+    }
+}
+
+/// Motor efficiency map of the LTM, for drawing operating points over it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EfficiencyGrid {
+    pub speed_rpm: Vec<f64>,
+    pub torque_nm: Vec<f64>,
+    /// `efficiency[torque_idx][speed_idx]`, fraction.
+    pub efficiency: Vec<Vec<f64>>,
+}
+
+/// AVM vs LTM for one EV on one drive (filled once the LTM is in the build).
+#[derive(Debug, Clone)]
+pub struct LtmComparison {
+    pub drive: String,
+    pub avm: Run,
+    pub ltm: RunResult,
+    /// LTM battery power over time, W.
+    pub ltm_time_s: Vec<f64>,
+    pub ltm_battery_power_w: Vec<f64>,
+    /// LTM motor operating points (speed rpm, torque N m).
+    pub operating_points: Vec<(f64, f64)>,
+    pub efficiency_map: Option<EfficiencyGrid>,
+    pub notes: Vec<String>,
+}
+
+/// Everything a report shows.
+#[derive(Debug, Clone)]
+pub struct ReportInput {
+    /// Display name (from the file's metadata or its stem; user text, escaped on output).
+    pub title: String,
+    /// Output folder name (sanitised).
+    pub folder_name: String,
+    pub source: Option<SourceFile>,
+    pub command_line: String,
+    /// RFC 3339 time of the run.
+    pub generated_at: String,
+    pub route: Option<RouteView>,
+    pub drives: Vec<DriveRuns>,
+    pub scenario: Scenario,
+    pub vehicles: Vec<Vehicle>,
+    /// `--profile` as given.
+    pub profile_arg: String,
+    pub seed: Option<u64>,
+    pub step_s: f64,
+    /// Notes for the reader (e.g. that the Nagoya route is an approximation).
+    pub notes: Vec<String>,
+    /// Warnings from reading the inputs.
+    pub warnings: Vec<String>,
+    /// Further provenance lines from the input stages (reader used, sidecar file, ...).
+    pub provenance: Vec<(String, String)>,
+    /// Choices made where the thesis is ambiguous, in words.
+    pub choices: Vec<String>,
+    pub ltm: Option<LtmComparison>,
+}
+
+/// The files of a report, ready to write.
+#[derive(Debug, Clone)]
+pub struct Rendered {
+    pub html: String,
+    pub results_csv: Vec<u8>,
+    pub results_parquet: Vec<u8>,
+    pub run_json: Vec<u8>,
+}
+
+impl Rendered {
+    /// Writes the folder `out_dir/name` atomically (see [`write::write_report_dir`]).
+    pub fn write(&self, out_dir: &Path, name: &str) -> Result<PathBuf> {
+        write::write_report_dir(
+            out_dir,
+            name,
+            &[
+                ("index.html", self.html.as_bytes()),
+                ("results.csv", &self.results_csv),
+                ("results.parquet", &self.results_parquet),
+                ("run.json", &self.run_json),
+            ],
+        )
+    }
+}
+
+/// Points per series in the per-run time-series charts (there are many of them).
+const RUN_CHART_POINTS: usize = 320;
+
+/// Renders the page and the result files.
+pub fn render(input: &ReportInput) -> anyhow::Result<Rendered> {
+    let page = page(input)?;
+    let html = html::render_page(&page)?;
+    let frame = results_frame(input).context("building the results table")?;
+    Ok(Rendered {
+        html,
+        results_csv: frame.0,
+        results_parquet: frame.1,
+        run_json: run_json(input)?,
+    })
+}
+
+/// All runs of the report as table rows.
+fn run_rows(input: &ReportInput) -> Vec<RunRow<'_>> {
+    input
+        .drives
+        .iter()
+        .flat_map(|d| d.runs.iter().map(move |r| RunRow { drive: d.column.as_str(), result: &r.result }))
+        .collect()
+}
+
+fn run_label(r: &RunResult) -> String {
+    format!("{} {}", r.vehicle, r.mode.thesis_label().to_lowercase())
+}
+
+#[derive(Debug, Serialize)]
+pub struct Fact {
+    pub label: String,
+    pub value: String,
+    /// Render in monospace (hashes, command lines).
+    pub code: bool,
+}
+
+fn fact(label: &str, value: impl Into<String>) -> Fact {
+    Fact { label: label.to_string(), value: value.into(), code: false }
+}
+
+fn code_fact(label: &str, value: impl Into<String>) -> Fact {
+    Fact { label: label.to_string(), value: value.into(), code: true }
+}
+
+/// A headline figure of one run on the first drive.
+#[derive(Debug, Serialize)]
+pub struct Glance {
+    pub label: String,
+    pub ec: String,
+    pub detail: String,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ChartBlock {
+    pub title: String,
+    pub caption: String,
+    pub chart: Chart,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RouteSection {
+    pub map: Chart,
+    pub classes: Vec<LegendEntry>,
+    pub height: Chart,
+    pub grade: Chart,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RunSection {
+    pub id: String,
+    pub title: String,
+    pub summary: String,
+    pub charts: Vec<ChartBlock>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct DriveSection {
+    pub id: String,
+    pub label: String,
+    pub speed: Chart,
+    pub soc: Chart,
+    pub runs: Vec<RunSection>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct LtmSection {
+    pub drive: String,
+    pub table: Table,
+    pub battery: Chart,
+    pub map: Option<Chart>,
+    pub notes: Vec<String>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Provenance {
+    pub facts: Vec<Fact>,
+    pub vehicles: Vec<(String, String)>,
+    pub scenario_toml: String,
+    pub choices: Vec<String>,
+}
+
+/// The template context.
+#[derive(Debug, Serialize)]
+pub struct Page {
+    pub title: String,
+    pub generated_at: String,
+    pub tool_version: String,
+    pub header: Vec<Fact>,
+    pub glance: Vec<Glance>,
+    pub notes: Vec<String>,
+    pub warnings: Vec<String>,
+    pub route: Option<RouteSection>,
+    pub key_data: Table,
+    pub drives: Vec<DriveSection>,
+    pub results: Table,
+    pub thesis_tables: Vec<Table>,
+    pub steady: Vec<ChartBlock>,
+    pub steady_minima: Table,
+    pub ltm: Option<LtmSection>,
+    pub provenance: Provenance,
+}
+
+fn page(input: &ReportInput) -> anyhow::Result<Page> {
+    let rows = run_rows(input);
+    let facts = input.route.as_ref().filter(|r| r.is_drawable()).map(RouteView::facts);
+    let key: Vec<(String, KeyData)> = input.drives.iter().map(|d| (d.label.clone(), d.cycle.key_data())).collect();
+    let length_m = facts.map(|f| f.length_m).or_else(|| key.first().map(|k| k.1.distance_m)).unwrap_or(0.0);
+
+    let mut header = vec![fact("Route", input.title.clone()), fact("Length", format!("{:.2} km", length_m / 1000.0))];
+    if let Some(source) = &input.source {
+        header.push(code_fact("Source file", source.path.clone()));
+        header.push(code_fact("SHA-256", source.sha256.clone()));
+    }
+    header.push(fact("Generated", input.generated_at.clone()));
+    header.push(fact("Tool", format!("routes2report {}", env!("CARGO_PKG_VERSION"))));
+    header.push(code_fact("Command", input.command_line.clone()));
+    header.push(fact(
+        "Runs",
+        format!(
+            "{} drive(s) x {} vehicle/mode combination(s), AVM{}",
+            input.drives.len(),
+            input.drives.first().map(|d| d.runs.len()).unwrap_or(0),
+            if input.ltm.is_some() { " and LTM" } else { "" }
+        ),
+    ));
+    header.push(fact(
+        "Grid mix",
+        format!(
+            "{} ({} kg CO2-eq/kWh) selected; both mixes in the tables",
+            tables::grid_label(input.scenario.grid),
+            input.scenario.grid.co2_kg_per_kwh()
+        ),
+    ));
+
+    let route = match input.route.as_ref().filter(|r| r.is_drawable()) {
+        Some(view) => Some(route_section(view)?),
+        None => None,
+    };
+
+    let mut drives = Vec::new();
+    for (idx, drive) in input.drives.iter().enumerate() {
+        drives.push(drive_section(idx, drive)?);
+    }
+
+    let mut thesis_tables = Vec::new();
+    let vehicle_names: Vec<&str> = input.vehicles.iter().map(|v| v.name.as_str()).collect();
+    if let Some(table) = tables::vehicle_comparison(&rows, &vehicle_names, input.scenario.grid) {
+        thesis_tables.push(table);
+    }
+    for vehicle in &vehicle_names {
+        if let Some((ec, co2)) = tables::mode_comparison(&rows, vehicle) {
+            thesis_tables.push(ec);
+            thesis_tables.push(co2);
+        }
+    }
+    let columns: Vec<(&str, Option<&str>)> = input.drives.iter().map(|d| (d.column.as_str(), d.profile.as_deref())).collect();
+    if let Some(&(base, _)) = columns.iter().find(|c| c.1 == Some("p1")) {
+        for (other_profile, what) in [("p2", "Traffic"), ("p3", "Speed"), ("p4", "Speed")] {
+            if let Some(&(other, _)) = columns.iter().find(|c| c.1 == Some(other_profile)) {
+                for vehicle in &vehicle_names {
+                    if let Some(table) = tables::profile_comparison(&rows, vehicle, base, other, what) {
+                        thesis_tables.push(table);
+                    }
+                }
+            }
+        }
+    }
+
+    let (steady, steady_minima) = steady_section(input)?;
+    let ltm = match &input.ltm {
+        Some(cmp) => Some(ltm_section(cmp)?),
+        None => None,
+    };
+
+    let mut provenance_facts = vec![
+        fact("Profile", input.profile_arg.clone()),
+        fact("Seed", input.seed.map(|s| s.to_string()).unwrap_or_else(|| "none (fixed stop spacing)".into())),
+        fact("Time step", format!("{} s", input.step_s)),
+        fact("Scenario", input.scenario.name.clone()),
+        fact("Auxiliary power", format!(
+            "{} W small consumers + {} W air conditioning + {} W other big consumers",
+            input.scenario.small_consumers_w, input.scenario.air_conditioning_w, input.scenario.big_consumers_w
+        )),
+    ];
+    if let Some(source) = &input.source {
+        provenance_facts.push(code_fact("Input", format!("{} ({} bytes, sha256 {})", source.path, source.size_bytes, source.sha256)));
+    }
+    for drive in &input.drives {
+        provenance_facts.push(fact(&format!("Drive {}", drive.column), format!("{} ({}, {})", drive.label, drive.cycle.name, drive.cycle.source)));
+    }
+    provenance_facts.extend(input.provenance.iter().map(|(k, v)| fact(k, v.clone())));
+
+    Ok(Page {
+        title: input.title.clone(),
+        generated_at: input.generated_at.clone(),
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        header,
+        glance: glance(input),
+        notes: input.notes.clone(),
+        warnings: input.warnings.clone(),
+        route,
+        key_data: tables::key_data(&key, facts.as_ref()),
+        drives,
+        results: tables::results(&rows),
+        thesis_tables,
+        steady,
+        steady_minima,
+        ltm,
+        provenance: Provenance {
+            facts: provenance_facts,
+            vehicles: input.vehicles.iter().map(|v| (v.name.clone(), v.to_toml())).collect(),
+            scenario_toml: input.scenario.to_toml(),
+            choices: input.choices.clone(),
+        },
+    })
+}
+
+fn glance(input: &ReportInput) -> Vec<Glance> {
+    let Some(drive) = input.drives.first() else {
+        return Vec::new();
+    };
+    let grid = input.scenario.grid;
+    drive
+        .runs
+        .iter()
+        .map(|run| {
+            let r = &run.result;
+            let fuel = if r.fuel_l > 0.0 { format!(" · {:.2} l/100 km", r.l_per_100km) } else { String::new() };
+            let empty = if r.completed { "" } else { " · battery ran empty" };
+            Glance {
+                label: run_label(r),
+                ec: tables::num(r.kwh_per_100km, 2),
+                detail: format!("CO2 {:.3} kg ({}){fuel} · SoC {:.0} → {:.0} %{empty}", r.co2_kg.for_grid(grid), grid.as_str(), r.soc_start_pct, r.soc_end_pct),
+            }
+        })
+        .collect()
+}
+
+fn route_section(view: &RouteView) -> anyhow::Result<RouteSection> {
+    let n = view.lat_deg.len();
+    let lat0 = view.lat_deg.iter().sum::<f64>() / n as f64;
+    let lon0 = view.lon_deg.iter().sum::<f64>() / n as f64;
+    let projected: Vec<(f64, f64)> =
+        (0..n).map(|k| charts::project_m(view.lat_deg[k], view.lon_deg[k], lat0, lon0)).collect();
+    let mut parts: Vec<TrackPart> = Vec::new();
+    for k in 0..n {
+        let class_idx = view.street_class[k];
+        match parts.last_mut() {
+            Some(part) if part.class_idx == class_idx => part.points_m.push(projected[k]),
+            Some(part) => {
+                // Close the previous stretch at this point so the line has no gap.
+                part.points_m.push(projected[k]);
+                parts.push(TrackPart { class_idx, points_m: vec![projected[k]] });
+            }
+            None => parts.push(TrackPart { class_idx, points_m: vec![projected[k]] }),
+        }
+    }
+    let colors: Vec<(u8, u8, u8)> = (0..view.class_names.len().max(1)).map(class_color).collect();
+    let map = charts::route_map(&parts, &colors, (900, 560))?;
+    let classes = view
+        .class_names
+        .iter()
+        .enumerate()
+        .map(|(idx, name)| LegendEntry { label: name.clone(), color: charts::css_color(class_color(idx)), dashed: false })
+        .collect();
+    let height = charts::line_chart(
+        &LineChart::new("distance in km", "height in m")
+            .with_series(Series::from_columns("height", palette(0), &view.distance_m, 1e-3, &view.elevation_m, 1.0)),
+    )?;
+    let mut grade_chart = LineChart::new("distance in km", "grade in %")
+        .with_series(Series::from_columns("grade (sin α)", palette(1), &view.distance_m, 1e-3, &view.grade, 100.0));
+    grade_chart.zero_line = true;
+    let grade = charts::line_chart(&grade_chart)?;
+    Ok(RouteSection { map, classes, height, grade })
+}
+
+/// Street class colours: distinct from the series palette's first entries.
+fn class_color(idx: usize) -> (u8, u8, u8) {
+    const CLASS: [(u8, u8, u8); 6] = [(230, 159, 0), (0, 114, 178), (204, 121, 167), (0, 158, 115), (213, 94, 0), (86, 180, 233)];
+    CLASS[idx % CLASS.len()]
+}
+
+fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> {
+    let mut speed = LineChart::new("time in s", "speed in km/h").with_series(
+        Series::from_columns("target", (30, 30, 30), &drive.cycle.time_s, 1.0, &drive.cycle.speed_mps, mps_to_kmh(1.0)).stroke(3),
+    );
+    let mut soc = LineChart::new("time in s", "state of charge in %");
+    for (k, run) in drive.runs.iter().enumerate() {
+        let label = run_label(&run.result);
+        let t = &run.trace;
+        speed.series.push(
+            Series::from_columns(format!("actual, {label}"), palette(k), &t.time_s, 1.0, &t.speed_mps, mps_to_kmh(1.0)).stroke(1),
+        );
+        soc.series.push(Series::from_columns(label, palette(k), &t.time_s, 1.0, &t.soc, 100.0));
+    }
+    let speed = charts::line_chart(&speed)?;
+    let soc = charts::line_chart(&soc)?;
+    let mut runs = Vec::new();
+    for (k, run) in drive.runs.iter().enumerate() {
+        runs.push(run_section(idx, k, &run.result, &run.trace)?);
+    }
+    Ok(DriveSection { id: format!("drive-{}", idx + 1), label: drive.label.clone(), speed, soc, runs })
+}
+
+fn small(mut chart: LineChart) -> LineChart {
+    chart.size_px = (900, 240);
+    chart.max_points = RUN_CHART_POINTS;
+    chart
+}
+
+fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> anyhow::Result<RunSection> {
+    let j_to_kwh = 1.0 / 3.6e6;
+    let total: Vec<f64> = t.battery_energy_j.iter().zip(&t.fuel_energy_j).map(|(b, f)| b + f).collect();
+    let mut energy = small(LineChart::new("time in s", "energy in kWh"));
+    energy.series.push(Series::from_columns("battery", palette(0), &t.time_s, 1.0, &t.battery_energy_j, j_to_kwh));
+    energy.series.push(Series::from_columns("fuel", palette(1), &t.time_s, 1.0, &t.fuel_energy_j, j_to_kwh));
+    energy.series.push(Series::from_columns("total", (30, 30, 30), &t.time_s, 1.0, &total, j_to_kwh).dashed());
+    energy.zero_line = true;
+
+    let negative = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| -x).collect() };
+    let mut power = small(LineChart::new("time in s", "power in kW"));
+    power.series.push(Series::from_columns("ICE", palette(1), &t.time_s, 1.0, &t.engine_power_w, 1e-3));
+    power.series.push(Series::from_columns("EM", palette(0), &t.time_s, 1.0, &t.motor_power_w, 1e-3));
+    power.series.push(Series::from_columns("auxiliary", palette(6), &t.time_s, 1.0, &t.aux_power_w, 1e-3));
+    power.series.push(Series::from_columns("recuperation (−)", palette(2), &t.time_s, 1.0, &negative(&t.recuperation_power_w), 1e-3));
+    if t.charging_power_w.iter().any(|&p| p > 0.0) {
+        power.series.push(Series::from_columns("ICE charging (−)", palette(3), &t.time_s, 1.0, &negative(&t.charging_power_w), 1e-3));
+    }
+    power.zero_line = true;
+
+    let mut controller = small(LineChart::new("time in s", "controller output u"));
+    controller.series.push(Series::from_columns("u (Eq. 1)", palette(3), &t.time_s, 1.0, &t.controller_output, 1.0));
+    controller.y_range = Some((-1.05, 1.05));
+    controller.zero_line = true;
+
+    let error_kmh: Vec<f64> = t.target_speed_mps.iter().zip(&t.speed_mps).map(|(a, b)| mps_to_kmh(a - b)).collect();
+    let mut error = small(LineChart::new("time in s", "speed error in km/h"));
+    error.series.push(Series::from_columns("target − actual", palette(4), &t.time_s, 1.0, &error_kmh, 1.0));
+    error.zero_line = true;
+
+    let block = |title: &str, caption: &str, chart: &LineChart| -> anyhow::Result<ChartBlock> {
+        Ok(ChartBlock { title: title.to_string(), caption: caption.to_string(), chart: charts::line_chart(chart)? })
+    };
+    let summary = format!(
+        "{:.2} kWh/100 km, {:.2} l/100 km, CO2 {:.3} kg (Japan) / {:.3} kg (Austria), SoC {:.1} → {:.1} %, control error {:.2} %{}",
+        r.kwh_per_100km,
+        r.l_per_100km,
+        r.co2_kg.japan,
+        r.co2_kg.austria,
+        r.soc_start_pct,
+        r.soc_end_pct,
+        r.relative_control_error * 100.0,
+        if r.completed { String::new() } else { format!(", battery empty after {:.2} km", r.distance_km) }
+    );
+    Ok(RunSection {
+        id: format!("run-{}-{}", drive_idx + 1, run_idx + 1),
+        title: run_label(r),
+        summary,
+        charts: vec![
+            block("Cumulative energy by source", "battery energy (net, Eq. 10) and fuel chemical energy (Eq. 9)", &energy)?,
+            block("Power split", "ICE and EM output, auxiliary consumers, recuperation and ICE charging as negative", &power)?,
+            block("Controller output", "PI driver output, limited to [−1, 1] (thesis Fig. 25 style)", &controller)?,
+            block("Speed error", "target minus actual speed (thesis Fig. 26 style)", &error)?,
+        ],
+    })
+}
+
+fn steady_section(input: &ReportInput) -> anyhow::Result<(Vec<ChartBlock>, Table)> {
+    let mut levels = vec![350.0];
+    let scenario_aux = input.scenario.aux_total_w();
+    if (scenario_aux - 350.0).abs() > 1.0 && (scenario_aux - steady::FULL_AUX_W).abs() > 1.0 {
+        levels.push(scenario_aux);
+    }
+    levels.push(steady::FULL_AUX_W);
+    let mut blocks = Vec::new();
+    let mut all_curves = Vec::new();
+    for vehicle in &input.vehicles {
+        let modes: Vec<Mode> = Mode::ALL
+            .iter()
+            .copied()
+            .filter(|&m| steady::has_steady_state(m))
+            .filter(|&m| input.drives.iter().any(|d| d.runs.iter().any(|r| r.result.vehicle == vehicle.name && r.result.mode == m)))
+            .collect();
+        if modes.is_empty() {
+            continue;
+        }
+        let mut chart = LineChart::new("constant speed in km/h", "EC rate in kWh/100 km");
+        for &mode in &modes {
+            for (level_idx, &aux_w) in levels.iter().enumerate() {
+                let curve = steady::steady_curve(vehicle, &input.scenario, mode, aux_w);
+                let color = palette(level_idx);
+                let mut series = Series::from_columns(
+                    format!("{}, {aux_w:.0} W", mode.thesis_label().to_lowercase()),
+                    color,
+                    &curve.speed_kmh,
+                    1.0,
+                    &curve.kwh_per_100km,
+                    1.0,
+                );
+                if mode == Mode::Ice {
+                    series = series.dashed();
+                }
+                chart.series.push(series);
+                if let Some((v, e)) = curve.minimum() {
+                    chart.markers.push(Marker { x: v, y: e, rgb: color });
+                }
+                all_curves.push(curve);
+            }
+        }
+        // Cap the axis so the low-speed rise does not flatten the interesting part.
+        let y_max = chart
+            .series
+            .iter()
+            .filter_map(|s| s.points.iter().find(|p| p.0 >= 20.0).map(|p| p.1))
+            .fold(0.0f64, f64::max);
+        let y_min = chart.markers.iter().map(|m| m.y).fold(f64::INFINITY, f64::min);
+        if y_max > 0.0 && y_min.is_finite() {
+            chart.y_range = Some(((y_min * 0.8).max(0.0), y_max * 1.05));
+            for series in &mut chart.series {
+                series.points.retain(|p| p.1 <= y_max * 1.05);
+            }
+        }
+        blocks.push(ChartBlock {
+            title: format!("{} — consumption over constant speed", vehicle.name),
+            caption: "flat road, steady state of the AVM equations (Eqs. 4-10); solid: all electric, dashed: ICE; rings mark the minimum (thesis Figs. 3, 4, 23 style)".into(),
+            chart: charts::line_chart(&chart)?,
+        });
+    }
+    Ok((blocks, tables::steady_minima(&all_curves)))
+}
+
+fn ltm_section(cmp: &LtmComparison) -> anyhow::Result<LtmSection> {
+    let rows = [RunRow { drive: cmp.drive.as_str(), result: &cmp.avm.result }, RunRow { drive: cmp.drive.as_str(), result: &cmp.ltm }];
+    let mut table = tables::results(&rows);
+    table.id = "avm-vs-ltm".into();
+    table.caption = format!("AVM vs LTM, {} on {}", cmp.avm.result.vehicle, cmp.drive);
+    table.header.insert(0, "Model".into());
+    table.label_columns += 1;
+    for (row, model) in table.rows.iter_mut().zip(["AVM", "LTM"]) {
+        row.cells.insert(0, model.into());
+    }
+    let t = &cmp.avm.trace;
+    let battery = charts::line_chart(
+        &LineChart::new("time in s", "battery power in kW")
+            .with_series(Series::from_columns("AVM", palette(0), &t.time_s, 1.0, &t.battery_power_w, 1e-3))
+            .with_series(Series::from_columns("LTM", palette(1), &cmp.ltm_time_s, 1.0, &cmp.ltm_battery_power_w, 1e-3)),
+    )?;
+    let map = match &cmp.efficiency_map {
+        Some(grid) => Some(charts::efficiency_map(grid, &cmp.operating_points)?),
+        None => None,
+    };
+    Ok(LtmSection { drive: cmp.drive.clone(), table, battery, map, notes: cmp.notes.clone() })
+}
+
+/// `results.csv` and `results.parquet`: one row per drive x vehicle x mode (and model).
+fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
+    use polars::prelude::*;
+    let mut records: Vec<(&DriveRuns, &RunResult)> = Vec::new();
+    for drive in &input.drives {
+        for run in &drive.runs {
+            records.push((drive, &run.result));
+        }
+    }
+    if let Some(cmp) = &input.ltm
+        && let Some(drive) = input.drives.iter().find(|d| d.column == cmp.drive)
+    {
+        records.push((drive, &cmp.ltm));
+    }
+    let text = |f: &dyn Fn(&DriveRuns, &RunResult) -> String| -> Vec<String> { records.iter().map(|(d, r)| f(d, r)).collect() };
+    let float = |f: &dyn Fn(&RunResult) -> f64| -> Vec<f64> { records.iter().map(|(_, r)| f(r)).collect() };
+    let mut df = df![
+        "route" => text(&|_, _| input.title.clone()),
+        "drive" => text(&|d, _| d.column.clone()),
+        "profile" => text(&|d, _| d.profile.clone().unwrap_or_default()),
+        "model" => text(&|_, r| r.model.as_str().to_string()),
+        "vehicle" => text(&|_, r| r.vehicle.clone()),
+        "mode" => text(&|_, r| r.mode.as_str().to_string()),
+        "scenario" => text(&|_, r| r.scenario.clone()),
+        "distance_km" => float(&|r| r.distance_km),
+        "duration_s" => float(&|r| r.duration_s),
+        "battery_kwh" => float(&|r| r.battery_kwh),
+        "fuel_kg" => float(&|r| r.fuel_kg),
+        "fuel_l" => float(&|r| r.fuel_l),
+        "fuel_energy_kwh" => float(&|r| r.fuel_energy_kwh),
+        "energy_kwh" => float(&|r| r.energy_kwh),
+        "kwh_per_100km" => float(&|r| r.kwh_per_100km),
+        "l_per_100km" => float(&|r| r.l_per_100km),
+        "km_per_kwh" => float(&|r| r.km_per_kwh),
+        "co2_japan_kg" => float(&|r| r.co2_kg.japan),
+        "co2_austria_kg" => float(&|r| r.co2_kg.austria),
+        "grid" => text(&|_, r| r.grid.as_str().to_string()),
+        "co2_selected_kg" => float(&|r| r.co2_selected_kg),
+        "soc_start_pct" => float(&|r| r.soc_start_pct),
+        "soc_end_pct" => float(&|r| r.soc_end_pct),
+        "relative_control_error" => float(&|r| r.relative_control_error),
+        "completed" => records.iter().map(|(_, r)| r.completed).collect::<Vec<bool>>(),
+    ]?;
+    let mut csv = Vec::new();
+    CsvWriter::new(&mut csv).include_header(true).finish(&mut df)?;
+    let mut parquet = Vec::new();
+    ParquetWriter::new(&mut parquet).finish(&mut df)?;
+    Ok((csv, parquet))
+}
+
+#[derive(Serialize)]
+struct RunJsonDrive<'a> {
+    label: &'a str,
+    column: &'a str,
+    profile: Option<&'a str>,
+    cycle: &'a str,
+    cycle_source: &'a str,
+    key_data: KeyData,
+}
+
+#[derive(Serialize)]
+struct RunJson<'a> {
+    tool: &'static str,
+    version: &'static str,
+    generated_at: &'a str,
+    command_line: &'a str,
+    title: &'a str,
+    input: Option<&'a SourceFile>,
+    profile: &'a str,
+    seed: Option<u64>,
+    step_s: f64,
+    grid: Grid,
+    scenario: &'a Scenario,
+    vehicles: &'a [Vehicle],
+    modes: Vec<(String, Vec<Mode>)>,
+    drives: Vec<RunJsonDrive<'a>>,
+    choices: &'a [String],
+    results: Vec<&'a RunResult>,
+}
+
+/// `run.json`: the inputs needed to reproduce the run (full vehicle and scenario parameters,
+/// profile, seed, step, input hash) and the results.
+fn run_json(input: &ReportInput) -> anyhow::Result<Vec<u8>> {
+    let modes = input
+        .vehicles
+        .iter()
+        .map(|v| {
+            let mut modes: Vec<Mode> = Vec::new();
+            for run in input.drives.iter().flat_map(|d| &d.runs) {
+                if run.result.vehicle == v.name && !modes.contains(&run.result.mode) {
+                    modes.push(run.result.mode);
+                }
+            }
+            (v.name.clone(), modes)
+        })
+        .collect();
+    let mut results: Vec<&RunResult> = input.drives.iter().flat_map(|d| d.runs.iter().map(|r| &r.result)).collect();
+    if let Some(cmp) = &input.ltm {
+        results.push(&cmp.ltm);
+    }
+    let doc = RunJson {
+        tool: "routes2report",
+        version: env!("CARGO_PKG_VERSION"),
+        generated_at: &input.generated_at,
+        command_line: &input.command_line,
+        title: &input.title,
+        input: input.source.as_ref(),
+        profile: &input.profile_arg,
+        seed: input.seed,
+        step_s: input.step_s,
+        grid: input.scenario.grid,
+        scenario: &input.scenario,
+        vehicles: &input.vehicles,
+        modes,
+        drives: input
+            .drives
+            .iter()
+            .map(|d| RunJsonDrive {
+                label: &d.label,
+                column: &d.column,
+                profile: d.profile.as_deref(),
+                cycle: &d.cycle.name,
+                cycle_source: &d.cycle.source,
+                key_data: d.cycle.key_data(),
+            })
+            .collect(),
+        choices: &input.choices,
+        results,
+    };
+    let mut bytes = serde_json::to_vec_pretty(&doc)?;
+    bytes.push(b'\n');
+    Ok(bytes)
+}
