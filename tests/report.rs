@@ -1,0 +1,397 @@
+//! The main job `routes2report <INPUT>...`: report folder and files, escaping of user text,
+//! sanitised folder names, atomic replacement, a self-contained well-formed page, golden
+//! text of the thesis-style tables, and a real-browser check with headless Chromium.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use routes2report::cycle::{Cycle, KeyData};
+use routes2report::model::{ModelKind, Mode, RunResult, SimOptions, avm};
+use routes2report::report::{self, DriveRuns, ReportInput, RouteView, Run, tables};
+use routes2report::scenario::{Grid, Scenario};
+use routes2report::vehicle::Vehicle;
+
+use crate::util::{assert_bad_input, root, run, stderr, stdout};
+
+fn out_dir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}
+
+fn report_of(args: &[&str], out: &Path) -> std::process::Output {
+    let mut all: Vec<&str> = args.to_vec();
+    let out = out.to_str().expect("utf-8 temp path");
+    all.extend_from_slice(&["--out", out]);
+    run(&all)
+}
+
+fn fixture(relative: &str) -> String {
+    root().join("fixtures").join(relative).display().to_string()
+}
+
+/// Every file name in `dir` (hidden ones too), sorted.
+fn entries(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    names
+}
+
+/// Structural HTML check: the page is well-formed markup (every element closed and properly
+/// nested, void elements self-closed), starts with the HTML5 doctype and loads nothing.
+fn assert_self_contained_page(html: &str) {
+    assert!(html.starts_with("<!DOCTYPE html>"), "{}", &html[..40.min(html.len())]);
+    let mut reader = quick_xml::Reader::from_str(html);
+    reader.config_mut().check_end_names = true;
+    let mut depth = 0i64;
+    loop {
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Start(_)) => depth += 1,
+            Ok(quick_xml::events::Event::End(_)) => depth -= 1,
+            Ok(quick_xml::events::Event::Eof) => break,
+            Ok(_) => {}
+            Err(err) => panic!("markup error at byte {}: {err}", reader.buffer_position()),
+        }
+    }
+    assert_eq!(depth, 0, "unclosed elements");
+    let lower = html.to_ascii_lowercase();
+    for forbidden in ["<script", "<link", "<img", "<iframe", "@import", "url(", "https:"] {
+        assert!(!lower.contains(forbidden), "page must not load anything: found {forbidden}");
+    }
+    let http: Vec<_> = lower.match_indices("http:").map(|(i, _)| &lower[i..(i + 27).min(lower.len())]).collect();
+    assert!(http.iter().all(|h| h.starts_with("http://www.w3.org/2000/svg")), "{http:?}");
+}
+
+#[test]
+fn report_writes_page_and_results_and_prints_where() {
+    let out = out_dir();
+    let output = report_of(&["nedc"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let folder = out.path().join("nedc");
+    assert_eq!(stdout(&output).trim(), folder.join("index.html").display().to_string());
+    assert_eq!(entries(out.path()), vec!["nedc"], "no temporary folders left");
+    assert_eq!(entries(&folder), vec!["index.html", "results.csv", "results.parquet", "run.json"]);
+
+    let html = std::fs::read_to_string(folder.join("index.html")).unwrap();
+    assert_self_contained_page(&html);
+    assert!(html.len() < 3_000_000, "{} bytes", html.len());
+    for section in ["id=\"drive\"", "id=\"results\"", "id=\"timeseries\"", "id=\"steady\"", "id=\"provenance\"", "id=\"table-12\"", "id=\"table-13-x5-40e\"", "id=\"table-14-x5-40e\""] {
+        assert!(html.contains(section), "missing {section}");
+    }
+    // Default runs: Leaf electric, X5 in all four modes.
+    let csv = std::fs::read_to_string(folder.join("results.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 6, "{csv}");
+    assert!(lines[0].starts_with("route,drive,profile,model,vehicle,mode"), "{}", lines[0]);
+    let parquet = std::fs::read(folder.join("results.parquet")).unwrap();
+    assert!(parquet.starts_with(b"PAR1") && parquet.ends_with(b"PAR1"));
+
+    // The report's numbers are the model's: compare with `simulate --format json`.
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
+    let results = json["results"].as_array().unwrap();
+    assert_eq!(results.len(), 5);
+    assert_eq!(json["grid"], "austria", "NEDC takes the Austrian mix as in the thesis");
+    assert_eq!(json["scenario"]["small_consumers_w"], 350.0);
+    let simulated = run(&["simulate", "--cycle", "nedc", "--vehicle", "x5-40e", "--mode", "plugin", "--format", "json"]);
+    let simulated: serde_json::Value = serde_json::from_slice(&simulated.stdout).unwrap();
+    let in_report = results.iter().find(|r| r["vehicle"] == "x5-40e" && r["mode"] == "plugin").unwrap();
+    for field in ["kwh_per_100km", "fuel_l", "battery_kwh", "soc_end_pct", "relative_control_error"] {
+        assert_eq!(in_report[field], simulated[field], "{field}");
+    }
+    assert!(csv.contains(&format!("{}", in_report["kwh_per_100km"].as_f64().unwrap())), "CSV keeps full precision");
+}
+
+#[test]
+fn vehicles_and_modes_follow_the_flags() {
+    let out = out_dir();
+    let output = report_of(&["nedc", "--vehicle", "leaf-ze0", "--mode", "electric", "--mode", "ice", "--grid", "japan"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stderr(&output).contains("leaf-ze0: no combustion engine"), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.path().join("nedc/run.json")).unwrap()).unwrap();
+    assert_eq!(json["results"].as_array().unwrap().len(), 1);
+    assert_eq!(json["grid"], "japan");
+    let html = std::fs::read_to_string(out.path().join("nedc/index.html")).unwrap();
+    assert!(!html.contains("id=\"table-12\""), "a vehicle comparison needs two vehicles");
+}
+
+#[test]
+fn user_text_is_escaped_and_folder_names_are_sanitised() {
+    let dir = out_dir();
+    let nasty = dir.path().join("<script>alert(1)<%2Fscript> & \"x\".csv");
+    std::fs::copy(fixture("cycles/short_trip.csv"), &nasty).unwrap();
+    let dots = dir.path().join("...csv");
+    std::fs::copy(fixture("cycles/short_trip.csv"), &dots).unwrap();
+    let out = dir.path().join("out");
+    let output = report_of(&[nasty.to_str().unwrap(), dots.to_str().unwrap(), "--vehicle", "leaf-ze0"], &out);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert_eq!(entries(&out), vec!["route", "script-alert-1-2fscript-x"]);
+    let html = std::fs::read_to_string(out.join("script-alert-1-2fscript-x/index.html")).unwrap();
+    assert!(!html.contains("<script>alert"), "user text must not become markup");
+    assert!(html.contains("&lt;script&gt;alert(1)&lt;%2Fscript&gt; &amp; &quot;x&quot;"), "the name shows as text");
+    assert_self_contained_page(&html);
+    // Nothing was written outside the output folder.
+    assert_eq!(entries(dir.path()).len(), 3, "{:?}", entries(dir.path()));
+}
+
+#[test]
+fn failed_rerun_leaves_the_previous_report_intact() {
+    let dir = out_dir();
+    let input = dir.path().join("drive.csv");
+    std::fs::copy(fixture("cycles/short_trip.csv"), &input).unwrap();
+    let out = dir.path().join("out");
+    let first = report_of(&[input.to_str().unwrap()], &out);
+    assert!(first.status.success(), "{}", stderr(&first));
+    let before: Vec<Vec<u8>> =
+        entries(&out.join("drive")).iter().map(|f| std::fs::read(out.join("drive").join(f)).unwrap()).collect();
+    // The input goes bad: the run fails with one line naming the file and the line.
+    std::fs::write(&input, "time_s,speed_kmh\n0,0\n1,fast\n").unwrap();
+    let second = report_of(&[input.to_str().unwrap()], &out);
+    assert_bad_input(&second, &["drive.csv", "line 3"]);
+    let after: Vec<Vec<u8>> =
+        entries(&out.join("drive")).iter().map(|f| std::fs::read(out.join("drive").join(f)).unwrap()).collect();
+    assert_eq!(before, after, "previous report unchanged");
+    assert_eq!(entries(&out), vec!["drive"], "no temporary folders left");
+}
+
+#[test]
+fn one_bad_input_among_several_the_rest_are_written() {
+    let dir = out_dir();
+    let out = dir.path().join("out");
+    let output = report_of(&["nedc", &fixture("cycles/bad_row.csv"), "--vehicle", "leaf-ze0"], &out);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(stderr(&output).contains("bad_row.csv"), "{}", stderr(&output));
+    assert!(out.join("nedc/index.html").is_file());
+    assert!(!out.join("bad_row").exists());
+}
+
+#[test]
+fn bad_flags_and_inputs_exit_2_with_one_line() {
+    let out = out_dir();
+    assert_bad_input(&report_of(&["nedc", "--vehicle", "tesla"], out.path()), &["--vehicle", "tesla"]);
+    assert_bad_input(&report_of(&["nedc", "--mode", "warp"], out.path()), &["--mode", "warp"]);
+    assert_bad_input(&report_of(&["nedc", "--grid", "mars"], out.path()), &["--grid", "mars"]);
+    assert_bad_input(&report_of(&["missing-file.csv"], out.path()), &["missing-file.csv"]);
+    assert!(entries(out.path()).is_empty(), "nothing written for bad input");
+}
+
+// ---- golden text of the tables (hand-built results, so only layout and formatting count) ----
+
+fn result(vehicle: &str, mode: Mode, cycle: &str, battery_kwh: f64, fuel_kg: f64, distance_km: f64) -> RunResult {
+    let v = Vehicle::resolve(vehicle).unwrap();
+    let mut scenario = Scenario::real_drive();
+    scenario.grid = Grid::Japan;
+    let mut r = RunResult::from_totals(ModelKind::Avm, &v, mode, cycle, &scenario, distance_km * 1000.0, 900.0, battery_kwh * 3.6e6, fuel_kg);
+    r.soc_end_pct = 100.0 - battery_kwh / v.battery_capacity_kwh * 100.0;
+    r.relative_control_error = 0.004;
+    r
+}
+
+fn golden_rows() -> Vec<(String, RunResult)> {
+    let mut rows = Vec::new();
+    for (col, scale) in [("SDP1", 1.0), ("SDP2", 1.25)] {
+        rows.push((col.to_string(), result("leaf-ze0", Mode::Electric, col, 1.40 * scale, 0.0, 10.2)));
+        rows.push((col.to_string(), result("x5-40e", Mode::Electric, col, 2.10 * scale, 0.0, 10.2)));
+        rows.push((col.to_string(), result("x5-40e", Mode::Plugin, col, 1.20 * scale, 0.30 * scale, 10.2)));
+        rows.push((col.to_string(), result("x5-40e", Mode::Hybrid, col, 0.05 * scale, 0.55 * scale, 10.2)));
+        rows.push((col.to_string(), result("x5-40e", Mode::Ice, col, 0.0, 0.80 * scale, 10.2)));
+    }
+    // One run that ran out of battery.
+    rows[1].1.completed = false;
+    rows
+}
+
+fn check_golden(name: &str, actual: &str) {
+    let path = root().join("fixtures/expected").join(name);
+    let expected = std::fs::read_to_string(&path).unwrap_or_else(|_| panic!("{} missing; actual:\n{actual}", path.display()));
+    assert_eq!(actual, expected, "{name} differs; actual:\n{actual}");
+}
+
+#[test]
+fn thesis_tables_match_golden_text() {
+    let owned = golden_rows();
+    let rows: Vec<tables::RunRow<'_>> = owned.iter().map(|(d, r)| tables::RunRow { drive: d, result: r }).collect();
+    let mut text = String::new();
+    text.push_str(&tables::vehicle_comparison(&rows, &["leaf-ze0", "x5-40e"], Grid::Japan).unwrap().to_text());
+    text.push('\n');
+    let (ec, co2) = tables::mode_comparison(&rows, "x5-40e").unwrap();
+    text.push_str(&ec.to_text());
+    text.push('\n');
+    text.push_str(&co2.to_text());
+    text.push('\n');
+    text.push_str(&tables::profile_comparison(&rows, "x5-40e", "SDP1", "SDP2", "Traffic").unwrap().to_text());
+    check_golden("thesis_tables.txt", &text);
+    assert!(tables::mode_comparison(&rows, "leaf-ze0").is_none(), "one mode: no mode comparison");
+}
+
+#[test]
+fn key_data_matches_golden_text() {
+    let drives = vec![
+        ("Profile 1".to_string(), KeyData { duration_s: 879.4, distance_m: 10_223.2, max_speed_kmh: 80.0, avg_speed_kmh: 41.73, idle_share: 0.159 }),
+        ("Profile 2".to_string(), KeyData { duration_s: 1351.0, distance_m: 10_223.0, max_speed_kmh: 80.0, avg_speed_kmh: 27.24, idle_share: 0.4231 }),
+    ];
+    let facts = tables::RouteFacts { length_m: 10_223.0, max_height_difference_m: 37.7, start_finish_height_m: 0.0, ascent_m: 52.25, descent_m: 52.25 };
+    check_golden("key_data.txt", &tables::key_data(&drives, Some(&facts)).to_text());
+}
+
+// ---- library-level rendering of the route and LTM sections ----
+
+/// A small loop with two street classes and a hill, and NEDC runs to go with it.
+fn input_with_route(title: &str) -> ReportInput {
+    let n = 200;
+    let mut view = RouteView { class_names: vec!["main street".into(), "<b>highway</b>".into()], ..RouteView::default() };
+    for k in 0..n {
+        let a = k as f64 / (n - 1) as f64 * std::f64::consts::TAU;
+        view.lat_deg.push(35.15 + 0.02 * a.sin());
+        view.lon_deg.push(136.93 + 0.03 * (1.0 - a.cos()));
+        view.distance_m.push(k as f64 * 50.0);
+        view.elevation_m.push(20.0 + 15.0 * (a / 2.0).sin());
+        view.grade.push(0.01 * a.cos());
+        view.street_class.push(usize::from(k >= n / 2));
+    }
+    let scenario = Scenario::real_drive();
+    let cycle = Cycle::nedc();
+    let leaf = Vehicle::resolve("leaf-ze0").unwrap();
+    let options = SimOptions { keep_trace: true, ..SimOptions::default() };
+    let (result, trace) = avm::simulate(&leaf, &scenario, Mode::Electric, &cycle, &options).unwrap();
+    ReportInput {
+        title: title.into(),
+        folder_name: "loop".into(),
+        source: Some(report::SourceFile::from_bytes("loop.gpx", b"<gpx/>")),
+        command_line: "routes2report loop.gpx".into(),
+        generated_at: "2026-01-01T00:00:00Z".into(),
+        route: Some(view),
+        drives: vec![DriveRuns {
+            label: "Profile 1".into(),
+            column: "SDP1".into(),
+            profile: Some("p1".into()),
+            cycle,
+            runs: vec![Run { result, trace: trace.unwrap() }],
+        }],
+        scenario,
+        vehicles: vec![leaf],
+        profile_arg: "p1".into(),
+        seed: Some(7),
+        step_s: 0.1,
+        notes: vec!["The route is an approximation.".into()],
+        warnings: Vec::new(),
+        provenance: vec![("Street classes".into(), "loop.toml".into())],
+        choices: vec!["a choice".into()],
+        ltm: None,
+    }
+}
+
+#[test]
+fn route_section_draws_map_height_and_grade() {
+    let input = input_with_route("Loop <i>drive</i>");
+    let rendered = report::render(&input).unwrap();
+    let html = &rendered.html;
+    assert_self_contained_page(html);
+    let route_start = html.find("id=\"route\"").expect("route section");
+    let route = &html[route_start..route_start + html[route_start..].find("</section>").unwrap()];
+    assert_eq!(route.matches("<svg").count(), 3, "map, height and grade");
+    assert!(route.contains("start") && route.contains("finish"));
+    assert!(route.contains("&lt;b&gt;highway&lt;&#x2f;b&gt;"), "class names are escaped");
+    assert!(html.contains("Loop &lt;i&gt;drive&lt;&#x2f;i&gt;"));
+    assert!(html.contains("Height difference, maximum"), "route facts in the key data");
+    assert!(html.contains("The route is an approximation."));
+    assert!(!html.contains("id=\"ltm\""), "no LTM section without an LTM result");
+}
+
+#[test]
+fn ltm_section_renders_when_given() {
+    let mut input = input_with_route("Loop");
+    let avm_run = input.drives[0].runs[0].clone();
+    let mut ltm = avm_run.result.clone();
+    ltm.model = ModelKind::Ltm;
+    ltm.kwh_per_100km *= 0.8;
+    let grid = report::EfficiencyGrid {
+        speed_rpm: (0..11).map(|k| k as f64 * 1000.0).collect(),
+        torque_nm: (0..9).map(|k| k as f64 * 35.0).collect(),
+        efficiency: (0..9).map(|t| (0..11).map(|s| 0.7 + 0.02 * (s + t) as f64 / 2.0).collect()).collect(),
+    };
+    input.ltm = Some(report::LtmComparison {
+        drive: "SDP1".into(),
+        avm: avm_run.clone(),
+        ltm,
+        ltm_time_s: avm_run.trace.time_s.clone(),
+        ltm_battery_power_w: avm_run.trace.battery_power_w.iter().map(|p| p * 0.8).collect(),
+        operating_points: avm_run.trace.speed_mps.iter().map(|v| (v * 600.0, 50.0)).collect(),
+        efficiency_map: Some(grid),
+        notes: vec!["LTM without auxiliary loads".into()],
+    });
+    let rendered = report::render(&input).unwrap();
+    let html = &rendered.html;
+    assert_self_contained_page(html);
+    let start = html.find("id=\"ltm\"").expect("LTM section");
+    let section = &html[start..start + html[start..].find("</section>").unwrap()];
+    assert_eq!(section.matches("<svg").count(), 2, "battery overlay and efficiency map");
+    assert!(section.contains(">AVM<") && section.contains(">LTM<"));
+    let csv = String::from_utf8(rendered.results_csv).unwrap();
+    assert!(csv.lines().any(|l| l.contains(",ltm,")), "{csv}");
+}
+
+// ---- real browser ----
+
+fn chromium() -> Option<PathBuf> {
+    for name in ["chromium", "chromium-browser", "google-chrome"] {
+        if let Ok(out) = Command::new("which").arg(name).output()
+            && out.status.success()
+        {
+            return Some(PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()));
+        }
+    }
+    None
+}
+
+/// Opens the report in headless Chromium: it must load without console errors, show the
+/// sections in the DOM, and a screenshot is saved (target/tmp/report-screenshot.png).
+#[test]
+fn report_renders_in_headless_chromium() {
+    let Some(browser) = chromium() else {
+        eprintln!("skipped: chromium not found (apt-get install chromium)");
+        return;
+    };
+    let out = out_dir();
+    let output = report_of(&["nedc"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let page = out.path().join("nedc/index.html");
+    let url = format!("file://{}", page.display());
+    let screenshot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-screenshot.png");
+    let _ = std::fs::remove_file(&screenshot);
+    let base = |profile: &Path| -> Command {
+        let mut cmd = Command::new(&browser);
+        cmd.args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--enable-logging=stderr",
+            "--v=0",
+        ]);
+        cmd.arg(format!("--user-data-dir={}", profile.display()));
+        cmd
+    };
+    let profile = out_dir();
+    let shot = base(profile.path())
+        .arg(format!("--screenshot={}", screenshot.display()))
+        .arg("--window-size=1280,4000")
+        .arg(&url)
+        .output()
+        .expect("chromium runs");
+    let log = String::from_utf8_lossy(&shot.stderr);
+    let console: Vec<&str> = log.lines().filter(|l| l.contains("CONSOLE") || l.contains("Uncaught")).collect();
+    assert!(console.is_empty(), "console messages: {console:?}");
+    assert!(!log.contains("ERR_FILE_NOT_FOUND") && !log.contains("net::ERR"), "{log}");
+    let png = std::fs::read(&screenshot).unwrap_or_else(|_| panic!("no screenshot; chromium said: {log}"));
+    assert!(png.starts_with(b"\x89PNG") && png.len() > 20_000, "{} bytes", png.len());
+
+    let profile = out_dir();
+    let dom = base(profile.path()).arg("--dump-dom").arg(&url).output().expect("chromium runs");
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    assert!(dom.contains("id=\"provenance\"") && dom.contains("Vehicle comparison"), "DOM: {}", &dom[..dom.len().min(400)]);
+    assert!(dom.matches("<svg").count() >= 10, "charts in the DOM");
+    eprintln!("screenshot: {}", screenshot.display());
+}
