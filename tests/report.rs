@@ -237,12 +237,16 @@ fn key_data_matches_golden_text() {
 /// A small loop with two street classes and a hill, and NEDC runs to go with it.
 fn input_with_route(title: &str) -> ReportInput {
     let n = 200;
-    let mut view = RouteView { class_names: vec!["main street".into(), "<b>highway</b>".into()], ..RouteView::default() };
+    let mut view = RouteView {
+        class_names: vec!["main street".into(), "<b>highway</b>".into()],
+        length_m: (n - 1) as f64 * 50.0,
+        ..RouteView::default()
+    };
     for k in 0..n {
         let a = k as f64 / (n - 1) as f64 * std::f64::consts::TAU;
         view.lat_deg.push(35.15 + 0.02 * a.sin());
         view.lon_deg.push(136.93 + 0.03 * (1.0 - a.cos()));
-        view.distance_m.push(k as f64 * 50.0);
+        view.profile_distance_m.push(k as f64 * 50.0);
         view.elevation_m.push(20.0 + 15.0 * (a / 2.0).sin());
         view.grade.push(0.01 * a.cos());
         view.street_class.push(usize::from(k >= n / 2));
@@ -284,6 +288,8 @@ fn route_section_draws_map_height_and_grade() {
     let input = input_with_route("Loop <i>drive</i>");
     let rendered = report::render(&input).unwrap();
     let html = &rendered.html;
+    // Kept for looking at (and for the browser test's second page).
+    std::fs::write(Path::new(env!("CARGO_TARGET_TMPDIR")).join("route-section.html"), html).unwrap();
     assert_self_contained_page(html);
     let route_start = html.find("id=\"route\"").expect("route section");
     let route = &html[route_start..route_start + html[route_start..].find("</section>").unwrap()];

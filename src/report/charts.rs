@@ -380,13 +380,14 @@ pub fn route_map(parts: &[TrackPart], class_colors: &[(u8, u8, u8)], size_px: (u
         if let (Some(start), Some(finish)) = (first, last) {
             let s = to_px(start);
             let f = to_px(finish);
-            root.draw(&Rectangle::new([(f.0 - 7, f.1 - 7), (f.0 + 7, f.1 + 7)], RGBColor(200, 30, 30).stroke_width(3)))
+            // The square is larger than the ring so both show when start and finish coincide.
+            root.draw(&Rectangle::new([(f.0 - 12, f.1 - 12), (f.0 + 12, f.1 + 12)], RGBColor(200, 30, 30).stroke_width(3)))
                 .map_err(draw_err)?;
-            root.draw(&Circle::new(s, 9, RGBColor(20, 140, 60).stroke_width(3))).map_err(draw_err)?;
+            root.draw(&Circle::new(s, 7, RGBColor(20, 140, 60).stroke_width(3))).map_err(draw_err)?;
             root.draw(&Circle::new(s, 4, RGBColor(20, 140, 60).filled())).map_err(draw_err)?;
             let font = ("sans-serif", 14).into_font().color(&BLACK);
-            root.draw(&Text::new("start", (s.0 + 12, s.1 - 20), font.clone())).map_err(draw_err)?;
-            root.draw(&Text::new("finish", (f.0 + 12, f.1 + 6), font)).map_err(draw_err)?;
+            root.draw(&Text::new("start", (s.0 + 16, s.1 - 24), font.clone())).map_err(draw_err)?;
+            root.draw(&Text::new("finish", (f.0 + 16, f.1 + 8), font)).map_err(draw_err)?;
         }
         // Scale bar: a round length near a fifth of the width.
         let target_m = (w / 5.0) / scale;

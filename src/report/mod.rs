@@ -32,25 +32,29 @@ use crate::vehicle::Vehicle;
 use charts::{Chart, LegendEntry, LineChart, Marker, Series, TrackPart, palette};
 use tables::{RouteFacts, RunRow, Table};
 
-/// The route geometry a report draws: one entry per track point, in track order. Filled from
-/// the route stage's `Route` (or from a measured drive with coordinates).
+/// The route geometry a report draws, filled from the route stage's `Route` (or from a
+/// measured drive with coordinates): the track points in order, and the height profile over
+/// distance (on any grid, e.g. the route stage's uniform cleaning grid).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RouteView {
     pub lat_deg: Vec<f64>,
     pub lon_deg: Vec<f64>,
-    /// Cumulative geodesic distance, m.
-    pub distance_m: Vec<f64>,
-    /// Cleaned elevation, m.
-    pub elevation_m: Vec<f64>,
-    /// sin(α) at each point.
-    pub grade: Vec<f64>,
-    /// Index into `class_names` for each point (the class of the stretch that starts there).
+    /// Index into `class_names` for each track point (the class of the stretch from there on).
     pub street_class: Vec<usize>,
     pub class_names: Vec<String>,
+    /// Distance of the height-profile samples from the start, m.
+    pub profile_distance_m: Vec<f64>,
+    /// Cleaned elevation at each profile sample, m.
+    pub elevation_m: Vec<f64>,
+    /// sin(α) at each profile sample.
+    pub grade: Vec<f64>,
+    /// Route length (geodesic), m.
+    pub length_m: f64,
 }
 
 impl RouteView {
-    /// Length, height differences, ascent and descent (thesis Table 9's height rows).
+    /// Length, height differences, ascent and descent (thesis Table 9's height rows), from the
+    /// cleaned profile.
     pub fn facts(&self) -> RouteFacts {
         let (mut ascent, mut descent) = (0.0, 0.0);
         for pair in self.elevation_m.windows(2) {
@@ -64,7 +68,7 @@ impl RouteView {
         let max = self.elevation_m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let min = self.elevation_m.iter().copied().fold(f64::INFINITY, f64::min);
         RouteFacts {
-            length_m: self.distance_m.last().copied().unwrap_or(0.0),
+            length_m: self.length_m,
             max_height_difference_m: if max >= min { max - min } else { 0.0 },
             start_finish_height_m: match (self.elevation_m.first(), self.elevation_m.last()) {
                 (Some(a), Some(b)) => b - a,
@@ -77,8 +81,9 @@ impl RouteView {
 
     fn is_drawable(&self) -> bool {
         let n = self.lat_deg.len();
-        n >= 2 && self.lon_deg.len() == n && self.distance_m.len() == n && self.elevation_m.len() == n && self.grade.len() == n
-            && self.street_class.len() == n
+        let m = self.profile_distance_m.len();
+        n >= 2 && self.lon_deg.len() == n && self.street_class.len() == n && m >= 2 && self.elevation_m.len() == m
+            && self.grade.len() == m
     }
 }
 
@@ -489,13 +494,14 @@ fn route_section(view: &RouteView) -> anyhow::Result<RouteSection> {
         .enumerate()
         .map(|(idx, name)| LegendEntry { label: name.clone(), color: charts::css_color(class_color(idx)), dashed: false })
         .collect();
-    let height = charts::line_chart(
-        &LineChart::new("distance in km", "height in m")
-            .with_series(Series::from_columns("height", palette(0), &view.distance_m, 1e-3, &view.elevation_m, 1.0)),
-    )?;
+    let mut height_chart = LineChart::new("distance in km", "height in m")
+        .with_series(Series::from_columns("height", palette(0), &view.profile_distance_m, 1e-3, &view.elevation_m, 1.0));
+    height_chart.size_px = (900, 220);
+    let height = charts::line_chart(&height_chart)?;
     let mut grade_chart = LineChart::new("distance in km", "grade in %")
-        .with_series(Series::from_columns("grade (sin α)", palette(1), &view.distance_m, 1e-3, &view.grade, 100.0));
+        .with_series(Series::from_columns("grade (sin α)", palette(1), &view.profile_distance_m, 1e-3, &view.grade, 100.0));
     grade_chart.zero_line = true;
+    grade_chart.size_px = (900, 220);
     let grade = charts::line_chart(&grade_chart)?;
     Ok(RouteSection { map, classes, height, grade })
 }
@@ -508,7 +514,7 @@ fn class_color(idx: usize) -> (u8, u8, u8) {
 
 fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> {
     let mut speed = LineChart::new("time in s", "speed in km/h").with_series(
-        Series::from_columns("target", (30, 30, 30), &drive.cycle.time_s, 1.0, &drive.cycle.speed_mps, mps_to_kmh(1.0)).stroke(3),
+        Series::from_columns("target", (170, 176, 184), &drive.cycle.time_s, 1.0, &drive.cycle.speed_mps, mps_to_kmh(1.0)).stroke(5),
     );
     let mut soc = LineChart::new("time in s", "state of charge in %");
     for (k, run) in drive.runs.iter().enumerate() {
