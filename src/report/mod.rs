@@ -553,8 +553,8 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> an
     let mut power = small(LineChart::new("time in s", "power in kW"));
     power.series.push(Series::from_columns("ICE", palette(1), &t.time_s, 1.0, &t.engine_power_w, 1e-3));
     power.series.push(Series::from_columns("EM", palette(0), &t.time_s, 1.0, &t.motor_power_w, 1e-3));
-    power.series.push(Series::from_columns("auxiliary", palette(6), &t.time_s, 1.0, &t.aux_power_w, 1e-3));
     power.series.push(Series::from_columns("recuperation (−)", palette(2), &t.time_s, 1.0, &negative(&t.recuperation_power_w), 1e-3));
+    power.series.push(Series::from_columns("auxiliary", palette(6), &t.time_s, 1.0, &t.aux_power_w, 1e-3).dashed());
     if t.charging_power_w.iter().any(|&p| p > 0.0) {
         power.series.push(Series::from_columns("ICE charging (−)", palette(3), &t.time_s, 1.0, &negative(&t.charging_power_w), 1e-3));
     }
@@ -574,9 +574,9 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> an
         Ok(ChartBlock { title: title.to_string(), caption: caption.to_string(), chart: charts::line_chart(chart)? })
     };
     let summary = format!(
-        "{:.2} kWh/100 km, {:.2} l/100 km, CO2 {:.3} kg (Japan) / {:.3} kg (Austria), SoC {:.1} → {:.1} %, control error {:.2} %{}",
+        "{:.2} kWh/100 km{}, CO2 {:.3} kg (Japan) / {:.3} kg (Austria), SoC {:.1} → {:.1} %, control error {:.2} %{}",
         r.kwh_per_100km,
-        r.l_per_100km,
+        if r.fuel_l > 0.0 { format!(", {:.2} l/100 km", r.l_per_100km) } else { String::new() },
         r.co2_kg.japan,
         r.co2_kg.austria,
         r.soc_start_pct,
