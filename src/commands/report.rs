@@ -18,6 +18,9 @@ use rayon::prelude::*;
 use crate::cli::ReportArgs;
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
+use crate::ingest::{self, Input, InputKind, MeasuredDrive};
+use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
+use crate::route::{ClassSource, Route, RouteOptions, measured_cycle, region_of};
 use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm};
 use crate::report::{self, DriveRuns, ReportInput, Run, SourceFile};
 use crate::scenario::{Grid, Scenario};
@@ -107,17 +110,215 @@ pub struct LoadedInput {
     pub warnings: Vec<String>,
 }
 
-/// Reads one input: a cycle name or a `time_s,speed_kmh` CSV (GPX routes come with the
-/// routes stage).
-pub fn load_input(path: &Path, _plan: &Plan) -> Result<LoadedInput> {
-    let is_gpx = path.extension().is_some_and(|ext| ext.eq_ignore_ascii_case("gpx"));
-    if is_gpx {
-        return Err(Error::input_file(
-            path,
-            "",
-            "a drive CSV (time_s,speed_kmh) or a cycle name: GPX routes need the routes stage, which is not in this build",
-        ));
+/// Reads one input: a GPX route (one synthetic drive per profile, thesis section 3.2.1), a
+/// measured drive (CSV/XLSX with its own speed trace), or a cycle name / `time_s,speed_kmh`
+/// CSV.
+pub fn load_input(path: &Path, plan: &Plan) -> Result<LoadedInput> {
+    match InputKind::of(path) {
+        Some(InputKind::Gpx) => load_route(path, plan),
+        Some(InputKind::Spreadsheet) => load_measured(path),
+        Some(InputKind::Csv) if path.is_file() && !super::simulate::is_plain_cycle_csv(path)? => load_measured(path),
+        _ => load_cycle(path),
     }
+}
+
+/// Table labels of a profile: "Profile 1" / "SDP1" (the thesis's synthetic drive profiles)
+/// for the presets, the spec's name otherwise.
+fn profile_labels(name: &str) -> (String, String) {
+    let lower = name.to_ascii_lowercase();
+    let (base, random) = match lower.strip_suffix("-random") {
+        Some(base) => (base.to_string(), true),
+        None => (lower.clone(), false),
+    };
+    match base.strip_prefix('p').and_then(|n| n.parse::<u8>().ok()) {
+        Some(n) if random => (format!("Profile {n} (random stops)"), format!("SDP{n}r")),
+        Some(n) => (format!("Profile {n}"), format!("SDP{n}")),
+        None => (name.to_string(), name.to_string()),
+    }
+}
+
+fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
+    let route = Route::load(path)?;
+    let source = SourceFile::read(path)?;
+    let seed = plan.seed.unwrap_or(DEFAULT_SEED);
+    let mut drives = Vec::new();
+    let mut provenance = vec![
+        ("GPX reader".to_string(), route.reader.clone()),
+        (
+            "Street classes".to_string(),
+            match &route.class_source {
+                ClassSource::Sidecar(file) => format!("sidecar {file}"),
+                ClassSource::GpxType => "GPX <type> tags".to_string(),
+                ClassSource::Default => format!("none given: default class {:?} everywhere", crate::route::DEFAULT_CLASS),
+            },
+        ),
+        (
+            "Class lengths".to_string(),
+            route.class_lengths().iter().map(|(n, m)| format!("{n} {m:.0} m")).collect::<Vec<_>>().join(", "),
+        ),
+        (
+            "Elevation".to_string(),
+            if route.has_elevation {
+                format!(
+                    "cleaned (spikes rejected, smoothed over distance); ascent {:.1} m, descent {:.1} m",
+                    route.totals.ascent_m, route.totals.descent_m
+                )
+            } else {
+                "none in the file: flat road".to_string()
+            },
+        ),
+    ];
+    let mut warnings = route.warnings.clone();
+    for arg in &plan.profiles {
+        let spec = ProfileSpec::resolve(arg)?;
+        let built = profile::build(&route, &spec, seed)?;
+        let (label, column) = profile_labels(&spec.name);
+        let classes: Vec<String> = spec
+            .classes
+            .iter()
+            .map(|c| match c.stop_spacing_m {
+                Some(spacing) => format!("{} {} km/h, stop every {spacing} m for {} s", c.name, c.speed_kmh, c.stop_duration_s),
+                None => format!("{} {} km/h, no stops", c.name, c.speed_kmh),
+            })
+            .collect();
+        provenance.push((
+            format!("Profile {column}"),
+            format!(
+                "{} ({}): {}; stops {:?} ({} stops, {:.0} s), ramps {:?} {} / {} m/s², seed {}",
+                spec.name,
+                if spec.description.is_empty() { "profile" } else { spec.description.as_str() },
+                classes.join("; "),
+                spec.stops,
+                built.stops.len(),
+                built.stop_time_s(),
+                spec.ramps.mode,
+                spec.ramps.accel_mps2,
+                spec.ramps.decel_mps2,
+                built.seed
+            ),
+        ));
+        warnings.extend(built.cycle.warnings.iter().cloned());
+        drives.push((label, column, Some(arg.to_ascii_lowercase()), built.cycle));
+    }
+    let view = route_view(&route);
+    let mut notes = Vec::new();
+    if let Some(note) = &route.note {
+        notes.push(note.clone());
+    }
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    Ok(LoadedInput {
+        title: if route.name.trim().is_empty() { stem.clone() } else { route.name.clone() },
+        stem,
+        source: Some(source),
+        drives,
+        route: Some(view),
+        region_grid: route.region,
+        notes,
+        provenance,
+        warnings,
+    })
+}
+
+/// The report's view of a route: track points with their street class, and the cleaned
+/// height profile with its grade on the route stage's uniform grid.
+pub fn route_view(route: &Route) -> report::RouteView {
+    let mut class_names: Vec<String> = Vec::new();
+    for range in &route.classes {
+        if !class_names.contains(&range.class) {
+            class_names.push(range.class.clone());
+        }
+    }
+    let street_class = route
+        .distance_m
+        .iter()
+        .map(|&d| {
+            let range = route.classes.iter().find(|r| d >= r.start_m && d < r.end_m).or(route.classes.last());
+            range.and_then(|r| class_names.iter().position(|n| *n == r.class)).unwrap_or(0)
+        })
+        .collect();
+    report::RouteView {
+        lat_deg: route.lat_deg.clone(),
+        lon_deg: route.lon_deg.clone(),
+        street_class,
+        class_names,
+        profile_distance_m: route.grade.distance_m.clone(),
+        elevation_m: route.elevation_clean_m.clone(),
+        grade: route.grade.grade.clone(),
+        length_m: route.length_m(),
+    }
+}
+
+fn load_measured(path: &Path) -> Result<LoadedInput> {
+    let Input::Drive(drive) = ingest::load_input(path)? else {
+        return Err(Error::input_file(path, "", "a measured drive"));
+    };
+    let cycle = measured_cycle(&drive, &RouteOptions::default())?;
+    let source = SourceFile::read(path)?;
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let view = measured_view(&drive, &cycle);
+    let region_grid = match (&drive.lat_deg, &drive.lon_deg) {
+        (Some(lat), Some(lon)) => lat.iter().zip(lon).find(|(a, b)| a.is_finite() && b.is_finite()).and_then(|(a, b)| region_of(*a, *b)),
+        _ => None,
+    };
+    let provenance = vec![
+        ("Drive source".to_string(), format!("measured drive {}", drive.source)),
+        ("Speed profile".to_string(), "the drive's own speed trace, resampled to the step".to_string()),
+        (
+            "Grade".to_string(),
+            if cycle.grade.is_some() { "from the drive's elevation over travelled distance".into() } else { "flat (no elevation)".to_string() },
+        ),
+    ];
+    Ok(LoadedInput {
+        title: if drive.name.trim().is_empty() { stem.clone() } else { drive.name.clone() },
+        stem,
+        source: Some(source),
+        drives: vec![("Measured drive".to_string(), "RWD".to_string(), None, cycle.clone())],
+        route: view,
+        region_grid,
+        notes: Vec::new(),
+        provenance,
+        warnings: cycle.warnings.clone(),
+    })
+}
+
+/// A measured drive with coordinates drawn like a route: its positions (one class, "measured
+/// drive") and the height recovered from the cleaned grade, h(s) = h0 + ∫ sin α ds, starting
+/// at the first recorded elevation.
+fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteView> {
+    let (lat, lon) = (drive.lat_deg.as_ref()?, drive.lon_deg.as_ref()?);
+    let (lat_deg, lon_deg): (Vec<f64>, Vec<f64>) =
+        lat.iter().zip(lon).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip();
+    if lat_deg.len() < 2 {
+        return None;
+    }
+    let distance = cycle.key_data().distance_m;
+    let (profile_distance_m, grade) = match &cycle.grade {
+        Some(g) => (g.distance_m.clone(), g.grade.clone()),
+        None => (vec![0.0, distance], vec![0.0, 0.0]),
+    };
+    let h0 = drive.elevation_m.as_ref().and_then(|e| e.iter().copied().find(|h| h.is_finite())).unwrap_or(0.0);
+    let mut elevation_m = Vec::with_capacity(grade.len());
+    let mut h = h0;
+    for k in 0..grade.len() {
+        if k > 0 {
+            h += 0.5 * (grade[k] + grade[k - 1]) * (profile_distance_m[k] - profile_distance_m[k - 1]);
+        }
+        elevation_m.push(h);
+    }
+    let n = lat_deg.len();
+    Some(report::RouteView {
+        lat_deg,
+        lon_deg,
+        street_class: vec![0; n],
+        class_names: vec!["measured drive".to_string()],
+        profile_distance_m,
+        elevation_m,
+        grade,
+        length_m: distance,
+    })
+}
+
+fn load_cycle(path: &Path) -> Result<LoadedInput> {
     let arg = path.to_string_lossy();
     let cycle = Cycle::resolve(&arg).map_err(|err| match err {
         Error::Input { .. } if path.extension().is_some() && !path.exists() => {
@@ -132,8 +333,10 @@ pub fn load_input(path: &Path, _plan: &Plan) -> Result<LoadedInput> {
         "jc08" => Some(Grid::Japan),
         _ => None,
     };
-    let mut provenance = vec![("Drive source".to_string(), cycle.source.clone())];
-    provenance.push(("Speed profile".to_string(), "the drive's own speed trace (profiles apply to routes only)".to_string()));
+    let provenance = vec![
+        ("Drive source".to_string(), cycle.source.clone()),
+        ("Speed profile".to_string(), "the cycle's own speed trace (profiles apply to routes only)".to_string()),
+    ];
     let warnings = cycle.warnings.clone();
     Ok(LoadedInput {
         title: cycle.name.clone(),

@@ -178,19 +178,12 @@ pub fn lttb(points: &[(f64, f64)], threshold: usize) -> Vec<(f64, f64)> {
     out
 }
 
-/// Tick label text: as few decimals as the tick spacing needs.
-fn tick_label(value: f64, span: f64) -> String {
-    let decimals = if span >= 50.0 {
-        0
-    } else if span >= 5.0 {
-        1
-    } else if span >= 0.5 {
-        2
-    } else {
-        3
-    };
+/// Tick label text: as few decimals as the tick spacing needs (`step` is the approximate
+/// spacing; 2 km ticks read "2", 0.5 ticks "0.5").
+fn tick_label(value: f64, step: f64) -> String {
+    let decimals = if step.is_finite() && step > 0.0 { (-step.log10()).ceil().clamp(0.0, 4.0) as usize } else { 1 };
     let text = format!("{value:.decimals$}");
-    if text == "-0" || text.starts_with("-0.") && text.trim_start_matches(['-', '0', '.']).is_empty() {
+    if text.starts_with('-') && text.trim_start_matches(['-', '0', '.']).is_empty() {
         text.trim_start_matches('-').to_string()
     } else {
         text
@@ -582,7 +575,9 @@ mod tests {
         assert!((x - 91.2).abs() < 0.5 && y.abs() < 1e-9, "{x}");
         assert_eq!(nice_length(3700.0), 2000.0);
         assert_eq!(nice_length(0.6), 0.5);
-        assert_eq!(tick_label(-0.0001, 1.0), "0.00");
+        assert_eq!(tick_label(-0.0001, 0.1), "0.0");
+        assert_eq!(tick_label(2.0, 1.02), "2");
+        assert_eq!(tick_label(0.5, 0.35), "0.5");
         assert_eq!(thin_polyline(&[(0.0, 0.0), (0.1, 0.0), (5.0, 0.0), (5.1, 0.0)], 1.0).len(), 3);
     }
 }
