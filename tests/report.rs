@@ -357,9 +357,9 @@ fn report_renders_in_headless_chromium() {
         return;
     };
     let out = out_dir();
-    let output = report_of(&["nedc"], out.path());
+    let output = report_of(&[&nagoya()], out.path());
     assert!(output.status.success(), "{}", stderr(&output));
-    let page = out.path().join("nedc/index.html");
+    let page = out.path().join("nagoya/index.html");
     let url = format!("file://{}", page.display());
     let screenshot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-screenshot.png");
     let _ = std::fs::remove_file(&screenshot);
@@ -398,6 +398,132 @@ fn report_renders_in_headless_chromium() {
     let dom = base(profile.path()).arg("--dump-dom").arg(&url).output().expect("chromium runs");
     let dom = String::from_utf8_lossy(&dom.stdout);
     assert!(dom.contains("id=\"provenance\"") && dom.contains("Vehicle comparison"), "DOM: {}", &dom[..dom.len().min(400)]);
+    assert!(dom.contains("id=\"route\""), "route section in the DOM");
     assert!(dom.matches("<svg").count() >= 10, "charts in the DOM");
     eprintln!("screenshot: {}", screenshot.display());
+}
+
+// ---- routes and measured drives through the binary ----
+
+fn nagoya() -> String {
+    root().join("routes/nagoya.gpx").display().to_string()
+}
+
+fn section<'a>(html: &'a str, id: &str) -> &'a str {
+    let start = html.find(&format!("id=\"{id}\"")).unwrap_or_else(|| panic!("section {id} missing"));
+    &html[start..start + html[start..].find("</section>").unwrap()]
+}
+
+#[test]
+fn nagoya_report_with_the_defaults() {
+    let out = out_dir();
+    let output = report_of(&[&nagoya()], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert_eq!(stdout(&output).trim(), out.path().join("nagoya/index.html").display().to_string());
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.path().join("nagoya/run.json")).unwrap()).unwrap();
+    assert_eq!(json["grid"], "japan", "the route's region decides the grid mix");
+    assert_eq!(json["scenario"]["name"], "real-drive");
+    assert_eq!(json["scenario"]["small_consumers_w"], 750.0);
+    assert_eq!(json["scenario"]["air_conditioning_w"], 1000.0);
+    assert_eq!(json["results"].as_array().unwrap().len(), 5, "Leaf electric + X5 in four modes");
+    assert_eq!(json["drives"][0]["column"], "SDP1");
+    let html = std::fs::read_to_string(out.path().join("nagoya/index.html")).unwrap();
+    assert_self_contained_page(&html);
+    let route = section(&html, "route");
+    assert_eq!(route.matches("<svg").count(), 3, "map, height and grade");
+    for class in ["small", "main", "highway"] {
+        assert!(route.contains(&format!("</span>{class}</li>")), "class {class} in the legend");
+    }
+    assert!(html.to_lowercase().contains("approximation"), "the page says the route is an approximation");
+    assert!(section(&html, "provenance").contains("sidecar"), "street class source in the provenance");
+    let key = section(&html, "drive");
+    assert!(key.contains("Height difference, maximum"));
+}
+
+#[test]
+fn nagoya_all_profiles_stays_small_and_adds_profile_tables() {
+    let out = out_dir();
+    let output = report_of(&[&nagoya(), "--profile", "all"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let folder = out.path().join("nagoya");
+    let html = std::fs::read_to_string(folder.join("index.html")).unwrap();
+    assert!(html.len() < 3_000_000, "{} bytes", html.len());
+    eprintln!("nagoya --profile all: {} bytes", html.len());
+    for id in ["profiles-x5-40e-sdp2", "profiles-x5-40e-sdp3", "profiles-x5-40e-sdp4", "profiles-leaf-ze0-sdp2"] {
+        assert!(html.contains(&format!("id=\"{id}\"")), "missing {id}");
+    }
+    for column in ["SDP1", "SDP2", "SDP3", "SDP4", "Average"] {
+        assert!(section(&html, "results").contains(&format!(">{column}</th>")), "missing column {column}");
+    }
+    let csv = std::fs::read_to_string(folder.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 21, "4 profiles x 5 runs + header");
+    // Different profiles give different drives.
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
+    let durations: Vec<f64> = json["drives"].as_array().unwrap().iter().map(|d| d["key_data"]["duration_s"].as_f64().unwrap()).collect();
+    assert_eq!(durations.len(), 4);
+    assert!(durations[1] > durations[0] && durations[2] < durations[0], "{durations:?}");
+}
+
+fn write_gpx(path: &Path, name: &str) {
+    let mut points = String::new();
+    for k in 0..40 {
+        let lat = 48.20 + k as f64 * 0.0005;
+        let lon = 16.37 + (k as f64 * 0.3).sin() * 0.001;
+        points.push_str(&format!("<trkpt lat=\"{lat:.6}\" lon=\"{lon:.6}\"><ele>{:.1}</ele></trkpt>\n", 170.0 + k as f64 * 0.2));
+    }
+    let gpx = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<gpx version=\"1.1\" creator=\"test\" xmlns=\"http://www.topografix.com/GPX/1/1\">\n\
+         <metadata><name>{name}</name></metadata>\n<trk><name>{name}</name><trkseg>\n{points}</trkseg></trk>\n</gpx>\n"
+    );
+    std::fs::write(path, gpx).unwrap();
+}
+
+#[test]
+fn script_in_a_gpx_name_shows_as_text() {
+    let dir = out_dir();
+    let gpx = dir.path().join("vienna <b>.gpx");
+    write_gpx(&gpx, "&lt;script&gt;alert(&quot;gpx&quot;)&lt;/script&gt; Ring");
+    let out = dir.path().join("out");
+    let output = report_of(&[gpx.to_str().unwrap(), "--vehicle", "leaf-ze0"], &out);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert_eq!(entries(&out), vec!["vienna-b"]);
+    let html = std::fs::read_to_string(out.join("vienna-b/index.html")).unwrap();
+    assert_self_contained_page(&html);
+    assert!(!html.contains("<script>"), "the GPX name must not become a script");
+    assert!(html.contains("&lt;script&gt;alert(&quot;gpx&quot;)&lt;&#x2f;script&gt; Ring"), "it shows as text");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("vienna-b/run.json")).unwrap()).unwrap();
+    assert_eq!(json["grid"], "austria", "a route in Vienna takes the Austrian mix");
+}
+
+#[test]
+fn measured_drive_with_positions_gets_a_track() {
+    let dir = out_dir();
+    let csv = dir.path().join("ring_drive.csv");
+    let mut text = String::from("time_s,speed_kmh,lat,lon,elevation_m\n");
+    let mut lat = 48.2000;
+    for k in 0..300 {
+        let v = if (20..280).contains(&k) { 30.0 } else { 0.0 };
+        lat += v / 3.6 / 111_000.0;
+        text.push_str(&format!("{k},{v},{lat:.7},16.3700000,{:.2}\n", 170.0 + k as f64 * 0.01));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let out = dir.path().join("out");
+    let output = report_of(&[csv.to_str().unwrap(), "--vehicle", "leaf-ze0"], &out);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let html = std::fs::read_to_string(out.join("ring_drive/index.html")).unwrap();
+    assert_eq!(section(&html, "route").matches("<svg").count(), 3);
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("ring_drive/run.json")).unwrap()).unwrap();
+    assert_eq!(json["scenario"]["name"], "real-drive", "a measured drive is a real drive");
+    assert_eq!(json["drives"][0]["column"], "RWD");
+    assert_eq!(json["grid"], "austria");
+}
+
+#[test]
+fn broken_gpx_is_refused_with_one_line_and_nothing_written() {
+    let dir = out_dir();
+    let gpx = dir.path().join("broken.gpx");
+    std::fs::write(&gpx, "<gpx version=\"1.1\"><trk><trkseg><trkpt lat=\"91\" lon=\"0\"></trkpt></trkseg>").unwrap();
+    let out = dir.path().join("out");
+    assert_bad_input(&report_of(&[gpx.to_str().unwrap()], &out), &["broken.gpx"]);
+    assert!(!out.join("broken").exists());
 }
