@@ -20,6 +20,7 @@ pub mod ingest;
 pub mod model;
 pub mod output;
 pub mod profile;
+pub mod report;
 pub mod route;
 pub mod scenario;
 pub mod units;

@@ -2,5 +2,6 @@
 
 mod ltm;
 mod routes;
+mod report;
 mod simulate;
 mod util;

@@ -4,6 +4,7 @@
 mod catalog;
 pub mod profile;
 mod compare;
+pub mod report;
 pub mod simulate;
 
 use std::process::ExitCode;
@@ -30,7 +31,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 )
                 .into());
             }
-            Err(Error::input("routes2report", "", "reports are not available in this build: use simulate --cycle ROUTE").into())
+            report::run(&cli.report)
         }
     }
 }

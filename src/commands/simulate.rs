@@ -36,7 +36,7 @@ fn measured(path: &std::path::Path) -> Result<Cycle> {
 
 /// True when the CSV's header is a plain cycle: `time_s` and `speed_kmh` and no position or
 /// elevation column (those make it a measured drive with grade).
-fn is_plain_cycle_csv(path: &std::path::Path) -> Result<bool> {
+pub fn is_plain_cycle_csv(path: &std::path::Path) -> Result<bool> {
     let bytes = crate::error::read_input_file(path)?;
     let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
     let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
