@@ -60,6 +60,36 @@ pub enum Command {
         #[arg(default_value = "real-drive")]
         name: String,
     },
+    /// Compare simulated with measured battery energy on Argonne D3 dynamometer tests.
+    Validate(ValidateArgs),
+}
+
+/// Arguments of `validate`.
+#[derive(Debug, Clone, Args)]
+pub struct ValidateArgs {
+    /// Folder of D3 test files named <id>_<cycle>_test_data.txt (tab-separated, 10 Hz).
+    #[arg(long = "d3")]
+    pub d3: PathBuf,
+    /// Output folder for validation.csv, index.html and calibrated-vehicle.toml.
+    #[arg(long, default_value = "reports/validation")]
+    pub out: PathBuf,
+    /// Vehicle: built-in name or TOML file.
+    #[arg(long, default_value = "leaf-2013-d3")]
+    pub vehicle: String,
+    /// Cycles the calibration is fitted on (comma-separated labels from the file names); the
+    /// other tests are hold-out tests.
+    #[arg(long = "fit-cycles", value_delimiter = ',', default_values_t = ["UDDS".to_string(), "HWFET".to_string()])]
+    pub fit_cycles: Vec<String>,
+    /// Calibration method: energy (least squares of the fit tests' energies over η_ep and the
+    /// time-dependent load) or idle (load from the measured standstill power, then η_ep).
+    #[arg(long = "fit-method", default_value = "energy")]
+    pub fit_method: String,
+    /// FASTSim results (CSV with columns test, fastsim_wh) from bench/fastsim_validation.py.
+    #[arg(long)]
+    pub fastsim: Option<PathBuf>,
+    /// Simulation step, s.
+    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
+    pub step_s: f64,
 }
 
 #[derive(Debug, Subcommand)]

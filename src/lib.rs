@@ -20,4 +20,5 @@ pub mod model;
 pub mod output;
 pub mod scenario;
 pub mod units;
+pub mod validate;
 pub mod vehicle;

@@ -82,6 +82,7 @@ pub struct Vehicle {
 const BUILT_IN_TOML: &[(&str, &str)] = &[
     ("x5-40e", include_str!("vehicles/x5-40e.toml")),
     ("leaf-ze0", include_str!("vehicles/leaf-ze0.toml")),
+    ("leaf-2013-d3", include_str!("vehicles/leaf-2013-d3.toml")),
 ];
 
 impl Vehicle {
@@ -233,7 +234,7 @@ mod tests {
     #[test]
     fn built_ins_parse_and_match_thesis_tables() {
         let vehicles = Vehicle::built_ins();
-        assert_eq!(vehicles.len(), 2);
+        assert_eq!(vehicles.len(), 3);
         let x5 = Vehicle::resolve("x5-40e").unwrap();
         assert_eq!(x5.mass_kg, 2377.0);
         assert_eq!(x5.system_power_kw, 253.0);

@@ -3,6 +3,7 @@
 
 mod catalog;
 pub mod simulate;
+mod validate;
 
 use std::process::ExitCode;
 
@@ -17,6 +18,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
+        Some(Command::Validate(args)) => validate::run(&args),
         None => {
             if cli.report.inputs.is_empty() {
                 return Err(Error::input(

@@ -1,0 +1,94 @@
+//! `validate`: simulated vs measured battery energy on a folder of Argonne D3 tests; writes
+//! `validation.csv`, `index.html` and (when calibrated) `calibrated-vehicle.toml` to `--out`.
+
+use std::process::ExitCode;
+
+use sha2::{Digest, Sha256};
+
+use crate::cli::ValidateArgs;
+use crate::error::Error;
+use crate::output::write_atomic;
+use crate::scenario::Scenario;
+use crate::validate::{self, FastsimResults, ValidationOptions, d3, report};
+use crate::vehicle::Vehicle;
+
+/// Runs `validate`.
+pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
+    if !(args.step_s.is_finite() && args.step_s > 0.0 && args.step_s <= 1.0) {
+        return Err(Error::input("--step-s", args.step_s.to_string(), "a step in (0, 1] s").into());
+    }
+    let vehicle = Vehicle::resolve(&args.vehicle)?;
+    let fastsim = args.fastsim.as_deref().map(FastsimResults::from_path).transpose()?;
+    let files = validate::d3_files(&args.d3)?;
+    let mut tests = Vec::with_capacity(files.len());
+    let mut inputs = Vec::with_capacity(files.len() + 1);
+    for path in &files {
+        let test = d3::read_d3_file(path)?;
+        super::print_warnings(&test.warnings);
+        tests.push(test);
+        inputs.push((path.display().to_string(), sha256_hex(&crate::error::read_input_file(path)?)));
+    }
+    if let Some(path) = &args.fastsim {
+        inputs.push((path.display().to_string(), sha256_hex(&crate::error::read_input_file(path)?)));
+    }
+    let options = ValidationOptions {
+        vehicle,
+        scenario: Scenario::test_cycle(),
+        fit_cycles: args.fit_cycles.clone(),
+        fit_method: args.fit_method.parse()?,
+        fastsim,
+        dt_s: args.step_s,
+    };
+    let validation = validate::validate(tests, &options)?;
+
+    let csv_path = args.out.join("validation.csv");
+    write_atomic(&csv_path, &report::csv(&validation)?)?;
+    if let Some(toml) = report::calibrated_vehicle_toml(&validation) {
+        write_atomic(&args.out.join("calibrated-vehicle.toml"), toml.as_bytes())?;
+    }
+    let html = report::html(&validation, env!("CARGO_PKG_VERSION"), &inputs)?;
+    let html_path = args.out.join("index.html");
+    write_atomic(&html_path, html.as_bytes())?;
+
+    match &validation.calibration {
+        Ok(cal) => eprintln!(
+            "calibrated on {}: eta_ep {:.4}, time-dependent load {:.1} W",
+            cal.fit_tests.join(", "),
+            cal.electric_path_efficiency,
+            cal.time_dependent_load_w
+        ),
+        Err(reason) => eprintln!("not calibrated: {reason}"),
+    }
+    println!("{:<10} {:<6} {:<8} {:>9} {:>10} {:>8} {:>8} {:>8} {:>8}", "test", "cycle", "role", "km", "meas Wh/km", "avm", "err %", "cal", "err %");
+    for t in &validation.tests {
+        let (cal, cal_err) = t
+            .avm_calibrated
+            .map(|f| (format!("{:.1}", f.wh_per_km), format!("{:+.2}", f.error_pct)))
+            .unwrap_or_else(|| ("-".into(), "-".into()));
+        println!(
+            "{:<10} {:<6} {:<8} {:>9.3} {:>10.1} {:>8.1} {:>8} {:>8} {:>8}",
+            t.id,
+            t.cycle,
+            t.role.as_str(),
+            t.distance_km,
+            t.measured_wh_per_km,
+            t.avm.wh_per_km,
+            format!("{:+.2}", t.avm.error_pct),
+            cal,
+            cal_err
+        );
+    }
+    println!("{}", csv_path.display());
+    println!("{}", html_path.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    let digest = Sha256::digest(bytes);
+    let mut out = String::with_capacity(64);
+    for byte in digest {
+        use std::fmt::Write as _;
+        let _ = write!(out, "{byte:02x}");
+    }
+    out
+}

@@ -1,0 +1,386 @@
+//! Reader for Argonne D3 (Downloadable Dynamometer Database) test files.
+//!
+//! A D3 test file is tab-separated text: one header line of `Name[unit]` columns, then one row
+//! per 0.1 s sample from t = -10 s to the end of the test. The columns differ between vehicles
+//! and test series, so they are found by name, never by position:
+//! - time: the column whose name starts with `time` (unit s or sec),
+//! - speed: a column with `speed` or `spd` in its name (a `dyno` one preferred), unit mph, km/h
+//!   or m/s,
+//! - battery voltage and current: columns naming `batt` and `volt`, or `batt` and `curr` (an
+//!   `hv` one preferred), units V and A,
+//! - state of charge (optional): `batt` and `soc`, unit %.
+//!
+//! Only samples with t >= 0 are kept (the 10 s before the start are the pre-test idle). Battery
+//! current follows the D3 convention, positive while the battery is discharged: on the 2013 Leaf
+//! tests it is positive while the car accelerates and negative while it brakes. The reader
+//! checks the sign on the data and warns when the opposite convention is likely.
+
+use std::path::Path;
+
+use crate::cycle::NEGATIVE_NOISE_KMH;
+use crate::error::{Error, Result, read_input_text};
+use crate::units::{MPS_PER_KMH, MPS_PER_MPH};
+
+/// One dynamometer test: the measured signals for t >= 0, SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct D3Test {
+    /// Test id (the file name's first `_`-separated part, e.g. `61403013`).
+    pub id: String,
+    /// Cycle label detected from the file name (`UDDS`, `HWFET`, `JC08`, `NEDC`, ...).
+    pub cycle: String,
+    /// Where the data came from (path as given).
+    pub source: String,
+    /// Names of the columns used, for the report's provenance.
+    pub columns: D3Columns,
+    pub time_s: Vec<f64>,
+    /// Dyno speed, m/s (small negative noise clamped to 0).
+    pub speed_mps: Vec<f64>,
+    /// HV battery voltage, V.
+    pub voltage_v: Vec<f64>,
+    /// HV battery current, A, positive = discharge.
+    pub current_a: Vec<f64>,
+    /// State of charge at the first sample with a plausible value (0 < SoC <= 100), %.
+    pub initial_soc_pct: Option<f64>,
+    /// Things the user should know (clamped noise, sign doubts).
+    pub warnings: Vec<String>,
+}
+
+/// Header names of the columns the reader used.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct D3Columns {
+    pub time: String,
+    pub speed: String,
+    pub voltage: String,
+    pub current: String,
+    pub soc: Option<String>,
+}
+
+impl D3Test {
+    /// Battery power V·I at each sample, W (positive = discharge).
+    pub fn battery_power_w(&self) -> Vec<f64> {
+        self.voltage_v.iter().zip(&self.current_a).map(|(v, i)| v * i).collect()
+    }
+
+    /// Measured DC energy taken from the battery over the test, J: trapezoid integral of V·I.
+    pub fn dc_energy_j(&self) -> f64 {
+        trapezoid(&self.time_s, &self.battery_power_w())
+    }
+
+    /// Distance driven on the dyno, m (trapezoid integral of the speed).
+    pub fn distance_m(&self) -> f64 {
+        trapezoid(&self.time_s, &self.speed_mps)
+    }
+}
+
+/// Trapezoid integral of `y` over `x` (both the same length), in units of y·x.
+pub fn trapezoid(x: &[f64], y: &[f64]) -> f64 {
+    x.windows(2).zip(y.windows(2)).map(|(xs, ys)| 0.5 * (ys[0] + ys[1]) * (xs[1] - xs[0])).sum()
+}
+
+/// Splits a D3 file name `<id>_<cycle>_test_data.txt` into id and a cycle label. Names that do
+/// not follow the pattern give the whole stem as id and `unknown` as cycle.
+pub fn id_and_cycle_from_file_name(file_name: &str) -> (String, String) {
+    let stem = file_name.rsplit_once('.').map(|(stem, _)| stem).unwrap_or(file_name);
+    let lower = stem.to_ascii_lowercase();
+    let Some(body) = lower.strip_suffix("_test_data") else {
+        return (stem.to_string(), "unknown".to_string());
+    };
+    match body.split_once('_') {
+        Some((id, cycle)) if !id.is_empty() && !cycle.is_empty() => (stem[..id.len()].to_string(), cycle_label(cycle)),
+        _ => (stem.to_string(), "unknown".to_string()),
+    }
+}
+
+/// Normalised label of a cycle token from a file name (`hwy` and `hwfet` are both HWFET).
+pub fn cycle_label(token: &str) -> String {
+    match token.to_ascii_lowercase().replace(['-', '_', ' '], "").as_str() {
+        "udds" | "ftp72" | "la4" => "UDDS".to_string(),
+        "hwy" | "hwfet" | "hfet" | "highway" => "HWFET".to_string(),
+        "jc08" | "jc08mode" => "JC08".to_string(),
+        "nedc" | "nefz" => "NEDC".to_string(),
+        "us06" => "US06".to_string(),
+        "wltc" | "wltp" | "wltc3" | "wltc3b" => "WLTC".to_string(),
+        other => other.to_ascii_uppercase(),
+    }
+}
+
+/// Reads a D3 test file; the cycle and id come from the file name.
+pub fn read_d3_file(path: &Path) -> Result<D3Test> {
+    let text = read_input_text(path)?;
+    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let (id, cycle) = id_and_cycle_from_file_name(&file_name);
+    parse_d3(&text, &path.display().to_string(), &id, &cycle)
+}
+
+/// A header entry split into its lower-case name (non-alphanumerics as `_`) and unit.
+struct HeaderName {
+    name: String,
+    unit: String,
+}
+
+fn split_header(raw: &str) -> HeaderName {
+    let raw = raw.trim();
+    let (name, unit) = match raw.split_once('[') {
+        Some((name, rest)) => (name, rest.trim_end_matches(']')),
+        None => match raw.split_once('(') {
+            Some((name, rest)) => (name, rest.trim_end_matches(')')),
+            None => (raw, ""),
+        },
+    };
+    let name = name
+        .trim()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
+        .collect();
+    HeaderName { name, unit: unit.trim().to_ascii_lowercase() }
+}
+
+/// Finds the column whose name satisfies `matches`; among several, the first one that also
+/// satisfies `preferred`, else the first.
+fn find_column(headers: &[HeaderName], matches: impl Fn(&str) -> bool, preferred: impl Fn(&str) -> bool) -> Option<usize> {
+    let candidates: Vec<usize> = (0..headers.len()).filter(|&k| matches(&headers[k].name)).collect();
+    candidates.iter().copied().find(|&k| preferred(&headers[k].name)).or_else(|| candidates.first().copied())
+}
+
+/// Factor from the speed column's unit to m/s.
+fn speed_factor(unit: &str) -> Option<f64> {
+    match unit.replace(' ', "").as_str() {
+        "mph" | "mi/h" => Some(MPS_PER_MPH),
+        "km/h" | "kmh" | "kph" | "km/hr" => Some(MPS_PER_KMH),
+        "m/s" | "mps" => Some(1.0),
+        _ => None,
+    }
+}
+
+/// Parses D3 text; `source` names it in errors, `id` and `cycle` label the test.
+pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Test> {
+    let mut lines = text.lines().enumerate();
+    let Some((_, header_line)) = lines.next() else {
+        return Err(Error::input(source, "line 1", "a tab-separated header line (Time[sec], Dyno_Speed[mph], ...)"));
+    };
+    let raw_headers: Vec<&str> = header_line.split('\t').map(str::trim).collect();
+    let headers: Vec<HeaderName> = raw_headers.iter().map(|h| split_header(h)).collect();
+    let missing = |what: &str| {
+        Error::input(
+            source,
+            "line 1",
+            format!("a tab-separated header with a {what} column, found: {}", raw_headers.join(", ")),
+        )
+    };
+    let time_col = find_column(&headers, |n| n.starts_with("time"), |_| true).ok_or_else(|| missing("time"))?;
+    let speed_col = find_column(&headers, |n| n.contains("speed") || n.contains("spd"), |n| n.contains("dyno"))
+        .ok_or_else(|| missing("speed (e.g. Dyno_Speed[mph])"))?;
+    let is_battery = |n: &str| n.contains("batt") || n.starts_with("ess_") || n.contains("_ess_");
+    let voltage_col = find_column(&headers, |n| is_battery(n) && n.contains("volt"), |n| n.contains("hv"))
+        .ok_or_else(|| missing("battery voltage (e.g. HV_Battery_Voltage[V])"))?;
+    let current_col = find_column(&headers, |n| is_battery(n) && n.contains("curr"), |n| n.contains("hv"))
+        .ok_or_else(|| missing("battery current (e.g. HV_Battery_Current[A])"))?;
+    let soc_col = find_column(&headers, |n| is_battery(n) && n.contains("soc"), |n| n.contains("hv"));
+
+    let speed_unit = &headers[speed_col].unit;
+    let Some(speed_to_mps) = speed_factor(speed_unit) else {
+        return Err(Error::input(
+            source,
+            "line 1",
+            format!("speed column {} in [mph], [km/h] or [m/s], found [{speed_unit}]", raw_headers[speed_col]),
+        ));
+    };
+    for (col, wanted) in [(time_col, &["s", "sec", "secs", "seconds"][..]), (voltage_col, &["v"][..]), (current_col, &["a"][..])] {
+        if !wanted.contains(&headers[col].unit.as_str()) {
+            return Err(Error::input(
+                source,
+                "line 1",
+                format!("column {} in [{}], found [{}]", raw_headers[col], wanted[0].to_uppercase(), headers[col].unit),
+            ));
+        }
+    }
+    let needed = [time_col, speed_col, voltage_col, current_col].into_iter().chain(soc_col).max().unwrap_or(0) + 1;
+
+    let mut test = D3Test {
+        id: id.to_string(),
+        cycle: cycle.to_string(),
+        source: source.to_string(),
+        columns: D3Columns {
+            time: raw_headers[time_col].to_string(),
+            speed: raw_headers[speed_col].to_string(),
+            voltage: raw_headers[voltage_col].to_string(),
+            current: raw_headers[current_col].to_string(),
+            soc: soc_col.map(|c| raw_headers[c].to_string()),
+        },
+        time_s: Vec::new(),
+        speed_mps: Vec::new(),
+        voltage_v: Vec::new(),
+        current_a: Vec::new(),
+        initial_soc_pct: None,
+        warnings: Vec::new(),
+    };
+    let noise_floor_mps = NEGATIVE_NOISE_KMH * MPS_PER_KMH;
+    let mut clamped = 0usize;
+    let mut most_negative_mps = 0.0f64;
+    let mut fields: Vec<&str> = Vec::with_capacity(headers.len());
+    for (index, line) in lines {
+        let line_no = index + 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        fields.clear();
+        fields.extend(line.split('\t').map(str::trim));
+        if fields.len() < needed {
+            return Err(Error::input(
+                source,
+                format!("line {line_no}"),
+                format!("{needed} tab-separated fields or more, found {}", fields.len()),
+            ));
+        }
+        let number = |col: usize| -> Result<f64> {
+            let text = fields[col];
+            match text.parse::<f64>() {
+                Ok(value) if value.is_finite() => Ok(value),
+                _ => Err(Error::input(
+                    source,
+                    format!("line {line_no}"),
+                    format!("{} = {text:?}: expected a finite number", raw_headers[col]),
+                )),
+            }
+        };
+        let t = number(time_col)?;
+        if t < 0.0 {
+            continue;
+        }
+        if let Some(&previous) = test.time_s.last()
+            && t <= previous
+        {
+            return Err(Error::input(
+                source,
+                format!("line {line_no}"),
+                format!("{} = {t} after {previous}: expected strictly increasing time", raw_headers[time_col]),
+            ));
+        }
+        let mut speed = number(speed_col)? * speed_to_mps;
+        if speed < 0.0 {
+            if speed < noise_floor_mps {
+                return Err(Error::input(
+                    source,
+                    format!("line {line_no}"),
+                    format!(
+                        "{} = {}: expected a speed >= 0 (noise down to {NEGATIVE_NOISE_KMH} km/h is clamped)",
+                        raw_headers[speed_col], fields[speed_col]
+                    ),
+                ));
+            }
+            clamped += 1;
+            most_negative_mps = most_negative_mps.min(speed);
+            speed = 0.0;
+        }
+        test.time_s.push(t);
+        test.speed_mps.push(speed);
+        test.voltage_v.push(number(voltage_col)?);
+        test.current_a.push(number(current_col)?);
+        if test.initial_soc_pct.is_none()
+            && let Some(col) = soc_col
+        {
+            let soc = number(col)?;
+            if soc > 0.0 && soc <= 100.0 {
+                test.initial_soc_pct = Some(soc);
+            }
+        }
+    }
+    if test.time_s.len() < 2 {
+        return Err(Error::input(source, "", "at least two samples with time >= 0"));
+    }
+    if clamped > 0 {
+        test.warnings.push(format!(
+            "{source}: {clamped} negative speed samples (down to {:.3} km/h) clamped to 0",
+            most_negative_mps / MPS_PER_KMH
+        ));
+    }
+    if let Some(warning) = sign_warning(&test) {
+        test.warnings.push(warning);
+    }
+    Ok(test)
+}
+
+/// Checks the current sign on the data: while the car accelerates hard, the battery must be
+/// discharged (V·I > 0 with the D3 convention). Returns a warning when the data says otherwise.
+fn sign_warning(test: &D3Test) -> Option<String> {
+    let mut accelerating_j = 0.0;
+    let mut samples = 0usize;
+    for k in 1..test.time_s.len() {
+        let dt = test.time_s[k] - test.time_s[k - 1];
+        let accel = (test.speed_mps[k] - test.speed_mps[k - 1]) / dt;
+        if accel > 0.5 && test.speed_mps[k] > 2.0 {
+            accelerating_j += test.voltage_v[k] * test.current_a[k] * dt;
+            samples += 1;
+        }
+    }
+    (samples > 10 && accelerating_j < 0.0).then(|| {
+        format!(
+            "{}: battery power V*I is negative while accelerating: the current column {} seems to count charging as positive (D3 counts discharge as positive)",
+            test.source, test.columns.current
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str = "Time[sec]\tDyno_Speed[mph]\tPhase_#\tHV_Battery_Current[A]\tHV_Battery_Voltage[V]\tHV_Battery_SOC[%]";
+
+    fn parse(rows: &[&str]) -> Result<D3Test> {
+        let mut text = String::from(HEADER);
+        for row in rows {
+            text.push('\n');
+            text.push_str(row);
+        }
+        parse_d3(&text, "t.txt", "1", "UDDS")
+    }
+
+    #[test]
+    fn file_names_give_id_and_cycle() {
+        assert_eq!(id_and_cycle_from_file_name("61403018_hwy_test_data.txt"), ("61403018".into(), "HWFET".into()));
+        assert_eq!(id_and_cycle_from_file_name("61403100_jc08_test_data.txt"), ("61403100".into(), "JC08".into()));
+        assert_eq!(id_and_cycle_from_file_name("7_us06_Test_Data.TXT"), ("7".into(), "US06".into()));
+        assert_eq!(id_and_cycle_from_file_name("99_fancy_test_data.txt"), ("99".into(), "FANCY".into()));
+        assert_eq!(id_and_cycle_from_file_name("data.txt"), ("data".into(), "unknown".into()));
+    }
+
+    #[test]
+    fn keeps_t_ge_0_and_converts_units() {
+        let test = parse(&[
+            "-0.100\t0.000\t0\t1.0\t380.0\t0.000",
+            "-0.000\t10.000\t0\t2.0\t380.0\t79.9",
+            "0.100\t-0.050\t0\t-2.0\t390.0\t79.8",
+        ])
+        .unwrap();
+        assert_eq!(test.time_s.len(), 2);
+        assert!((test.speed_mps[0] - 4.4704).abs() < 1e-12);
+        assert_eq!(test.speed_mps[1], 0.0);
+        assert_eq!(test.warnings.len(), 1, "{:?}", test.warnings);
+        assert_eq!(test.initial_soc_pct, Some(79.9));
+        // 0.1 s x (760 W + -780 W) / 2 = -1 J.
+        assert!((test.dc_energy_j() - -1.0).abs() < 1e-9, "{}", test.dc_energy_j());
+    }
+
+    #[test]
+    fn bad_input_names_line_and_column() {
+        let err = parse(&["0.0\t1.0\t0\t1.0\t380.0\t80", "0.1\tabc\t0\t1.0\t380.0\t80"]).unwrap_err().to_string();
+        assert!(err.contains("t.txt") && err.contains("line 3") && err.contains("Dyno_Speed[mph]"), "{err}");
+        let err = parse(&["0.0\t1.0\t0\t1.0"]).unwrap_err().to_string();
+        assert!(err.contains("line 2") && err.contains("fields"), "{err}");
+        let err = parse(&["0.1\t1.0\t0\t1.0\t380.0\t80", "0.1\t1.0\t0\t1.0\t380.0\t80"]).unwrap_err().to_string();
+        assert!(err.contains("line 3") && err.contains("increasing"), "{err}");
+        let err = parse_d3("Time[sec]\tSpeed[mph]\tVolts[V]\n0\t0\t0\n", "h.txt", "1", "X").unwrap_err().to_string();
+        assert!(err.contains("h.txt") && err.contains("line 1") && err.contains("battery voltage"), "{err}");
+        let err = parse_d3("Time[sec]\tDyno_Speed[furlong]\tBatt_Volt[V]\tBatt_Curr[A]\n", "u.txt", "1", "X")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("[furlong]"), "{err}");
+    }
+
+    #[test]
+    fn trapezoid_matches_hand_calculation() {
+        // Triangle 0..2 s peaking at 10: area 10.
+        assert!((trapezoid(&[0.0, 1.0, 2.0], &[0.0, 10.0, 0.0]) - 10.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,483 @@
+//! Validation against measured battery energy: Argonne D3 chassis-dynamometer tests.
+//!
+//! For each D3 test (see [`d3`]) the measured dyno speed becomes the cycle, the models run on
+//! it, and their battery energy is compared with the measured DC energy ∫V·I dt:
+//!
+//! - AVM, uncalibrated: the vehicle as given (default `leaf-2013-d3`) under the thesis's
+//!   test-cycle conditions (`Scenario::test_cycle()`: 350 W small consumers, Table 2) with the
+//!   vehicle's Table 3/6 efficiency and base load. Nothing is fitted.
+//! - AVM, calibrated: the electric-path efficiency η_ep and the time-dependent load, fitted on a
+//!   subset of the tests (default UDDS and HWFET, see [`calibrate`]) and reported on all tests,
+//!   the others being hold-out tests. One parameter set for all tests, never per test.
+//! - LTM: not in this build (the column says so).
+//! - FASTSim: read from a CSV written by `bench/fastsim_validation.py` when given.
+//!
+//! All Wh/km figures divide by the measured dyno distance of the test, so every error is an
+//! energy error for the same drive (the AVM's own driven distance differs from it by its
+//! control error, reported as `avm_distance_km`).
+//!
+//! Initial SoC: the test file's SOC at t = 0 where it has one, else [`FALLBACK_SOC_PCT`], so
+//! that a full battery never refuses recuperation (a dyno test does not start at 100 %).
+
+pub mod calibrate;
+pub mod d3;
+pub mod report;
+
+use std::path::{Path, PathBuf};
+
+use crate::cycle::{Cycle, DriveKind};
+use crate::error::{Error, Result};
+use crate::model::{Mode, RunResult, SimOptions, avm};
+use crate::scenario::Scenario;
+use crate::vehicle::Vehicle;
+
+pub use calibrate::{Calibration, FitMethod};
+pub use d3::D3Test;
+
+/// Initial SoC when a test file has no SOC column, %.
+pub const FALLBACK_SOC_PCT: f64 = 80.0;
+
+/// Default cycles the calibration is fitted on.
+pub const DEFAULT_FIT_CYCLES: [&str; 2] = ["UDDS", "HWFET"];
+
+/// How to run a validation.
+#[derive(Debug, Clone)]
+pub struct ValidationOptions {
+    /// Uncalibrated vehicle.
+    pub vehicle: Vehicle,
+    /// Scenario of the uncalibrated run (the thesis's test-cycle conditions by default).
+    pub scenario: Scenario,
+    /// Cycle labels (as detected from the file names) the calibration is fitted on.
+    pub fit_cycles: Vec<String>,
+    /// How the calibration is fitted.
+    pub fit_method: calibrate::FitMethod,
+    /// FASTSim results (test id -> battery Wh), if a results file was given.
+    pub fastsim: Option<FastsimResults>,
+    /// Simulation step, s.
+    pub dt_s: f64,
+}
+
+/// One model's figure for one test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelFigure {
+    /// Battery energy, Wh.
+    pub wh: f64,
+    /// Per km of the measured dyno distance, Wh/km.
+    pub wh_per_km: f64,
+    /// (model - measured) / measured, %.
+    pub error_pct: f64,
+}
+
+impl ModelFigure {
+    pub fn new(wh: f64, measured_wh: f64, distance_km: f64) -> ModelFigure {
+        ModelFigure {
+            wh,
+            wh_per_km: wh / distance_km,
+            error_pct: (wh - measured_wh) / measured_wh * 100.0,
+        }
+    }
+}
+
+/// Whether a test was used to fit the calibration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    Fit,
+    Holdout,
+}
+
+impl Role {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Fit => "fit",
+            Role::Holdout => "holdout",
+        }
+    }
+}
+
+/// Power over time for the plot, already decimated.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PowerSeries {
+    pub time_s: Vec<f64>,
+    pub measured_w: Vec<f64>,
+    pub avm_w: Vec<f64>,
+    pub avm_calibrated_w: Vec<f64>,
+}
+
+/// Everything reported for one test.
+#[derive(Debug, Clone)]
+pub struct TestResult {
+    pub id: String,
+    pub cycle: String,
+    pub source: String,
+    pub columns: d3::D3Columns,
+    pub warnings: Vec<String>,
+    pub role: Role,
+    pub duration_s: f64,
+    pub distance_km: f64,
+    pub initial_soc_pct: f64,
+    pub measured_wh: f64,
+    pub measured_wh_per_km: f64,
+    /// Mean measured battery power at standstill, W.
+    pub measured_idle_w: Option<f64>,
+    pub avm: ModelFigure,
+    pub avm_run: RunResult,
+    pub avm_calibrated: Option<ModelFigure>,
+    pub ltm: Option<ModelFigure>,
+    pub fastsim: Option<ModelFigure>,
+    pub power: PowerSeries,
+}
+
+/// A whole validation run.
+#[derive(Debug, Clone)]
+pub struct Validation {
+    pub vehicle: Vehicle,
+    pub scenario: Scenario,
+    pub calibration: std::result::Result<Calibration, String>,
+    pub tests: Vec<TestResult>,
+    pub fastsim_source: Option<FastsimResults>,
+    pub dt_s: f64,
+}
+
+/// Mean absolute error over the tests that have a figure, %, and how many there were.
+pub fn mean_abs_error(figures: impl Iterator<Item = Option<ModelFigure>>) -> Option<(f64, usize)> {
+    let errors: Vec<f64> = figures.flatten().map(|f| f.error_pct.abs()).collect();
+    (!errors.is_empty()).then(|| (errors.iter().sum::<f64>() / errors.len() as f64, errors.len()))
+}
+
+/// The D3 test files of a folder (`*_test_data.txt`, case-insensitive), sorted by name.
+pub fn d3_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir)
+        .map_err(|err| Error::input_file(dir, "", format!("a readable folder of D3 test files ({err})")))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|path| {
+            path.is_file()
+                && path.file_name().is_some_and(|name| name.to_string_lossy().to_ascii_lowercase().ends_with("_test_data.txt"))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(Error::input_file(dir, "", "a folder with D3 test files named <id>_<cycle>_test_data.txt"));
+    }
+    Ok(files)
+}
+
+/// The measured dyno speed as a cycle (a standard cycle: test-cycle conditions).
+pub fn cycle_of(test: &D3Test) -> Result<Cycle> {
+    let name = format!("{}-{}", test.cycle.to_ascii_lowercase(), test.id);
+    Cycle::new(name, test.source.clone(), DriveKind::StandardCycle, test.time_s.clone(), test.speed_mps.clone())
+}
+
+/// Mean measured battery power over standstill intervals (both ends below 0.1 km/h), W, with
+/// the standstill time, s. `None` when the test never stands still.
+pub fn idle_power_w(test: &D3Test) -> Option<(f64, f64)> {
+    let idle_mps = crate::units::kmh_to_mps(crate::cycle::IDLE_SPEED_KMH);
+    let mut energy_j = 0.0;
+    let mut time_s = 0.0;
+    for k in 1..test.time_s.len() {
+        if test.speed_mps[k] < idle_mps && test.speed_mps[k - 1] < idle_mps {
+            let dt = test.time_s[k] - test.time_s[k - 1];
+            energy_j += 0.5 * (test.voltage_v[k] * test.current_a[k] + test.voltage_v[k - 1] * test.current_a[k - 1]) * dt;
+            time_s += dt;
+        }
+    }
+    (time_s > 0.0).then(|| (energy_j / time_s, time_s))
+}
+
+/// One AVM run of a test: the result and the battery power at the dyno's samples.
+fn run_avm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test, dt_s: f64) -> Result<(RunResult, Vec<f64>)> {
+    let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
+    let (result, trace) = avm::simulate(vehicle, scenario, Mode::Electric, cycle, &options)?;
+    let trace = trace.ok_or_else(|| Error::Model("the AVM returned no trace".into()))?;
+    // The trace starts at t = 0 of the resampled cycle; put it on the test's own time base.
+    let t0 = cycle.time_s[0];
+    let times: Vec<f64> = trace.time_s.iter().map(|t| t + t0).collect();
+    let power = test
+        .time_s
+        .iter()
+        .map(|&t| crate::cycle::interpolate_clamped(&times, &trace.battery_power_w, t))
+        .collect();
+    Ok((result, power))
+}
+
+/// Averages `values` over consecutive buckets so that at most `max_points` remain (means keep
+/// the energy under a power curve).
+pub fn decimate_mean(values: &[f64], max_points: usize) -> Vec<f64> {
+    let bucket = values.len().div_ceil(max_points.max(1)).max(1);
+    values.chunks(bucket).map(|chunk| chunk.iter().sum::<f64>() / chunk.len() as f64).collect()
+}
+
+/// Points per series in the power plots.
+pub const PLOT_POINTS: usize = 700;
+
+/// Runs the validation over already-read tests.
+pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Validation> {
+    let fit_cycles: Vec<String> = options.fit_cycles.iter().map(|c| d3::cycle_label(c)).collect();
+    struct Prepared {
+        test: D3Test,
+        cycle: Cycle,
+        scenario: Scenario,
+        result: RunResult,
+        power_w: Vec<f64>,
+        role: Role,
+    }
+    let mut prepared = Vec::with_capacity(tests.len());
+    for test in tests {
+        let cycle = cycle_of(&test)?;
+        let mut scenario = options.scenario.clone();
+        scenario.initial_soc_pct = test.initial_soc_pct.unwrap_or(FALLBACK_SOC_PCT);
+        let (result, power_w) = run_avm(&options.vehicle, &scenario, &cycle, &test, options.dt_s)?;
+        let role = if fit_cycles.contains(&test.cycle) { Role::Fit } else { Role::Holdout };
+        prepared.push(Prepared { test, cycle, scenario, result, power_w, role });
+    }
+
+    let fit_inputs: Vec<calibrate::FitInput> = prepared
+        .iter()
+        .filter(|p| p.role == Role::Fit)
+        .map(|p| calibrate::FitInput::new(&p.test, &p.result, &options.vehicle, &p.scenario))
+        .collect();
+    let calibration = if fit_inputs.is_empty() {
+        Err(format!(
+            "no test of the fit cycles ({}) in the folder: nothing to calibrate on",
+            fit_cycles.join(", ")
+        ))
+    } else {
+        calibrate::fit(&fit_inputs, &fit_cycles, options.fit_method)
+    };
+
+    let mut results = Vec::with_capacity(prepared.len());
+    for p in prepared {
+        let distance_m = p.test.distance_m();
+        let distance_km = distance_m / 1000.0;
+        if distance_km <= 0.0 {
+            return Err(Error::input(&p.test.source, "", "a test that drives (distance > 0)"));
+        }
+        let measured_wh = p.test.dc_energy_j() / 3600.0;
+        let avm_wh = p.result.battery_kwh * 1000.0;
+        let (avm_calibrated, calibrated_power) = match &calibration {
+            Ok(cal) => {
+                let (vehicle, scenario) = cal.apply(&options.vehicle, &p.scenario);
+                let (result, power) = run_avm(&vehicle, &scenario, &p.cycle, &p.test, options.dt_s)?;
+                (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
+            }
+            Err(_) => (None, Vec::new()),
+        };
+        let fastsim = options
+            .fastsim
+            .as_ref()
+            .and_then(|f| f.wh_for(&p.test.id))
+            .map(|wh| ModelFigure::new(wh, measured_wh, distance_km));
+        let measured_power = p.test.battery_power_w();
+        let power = PowerSeries {
+            time_s: decimate_mean(&p.test.time_s, PLOT_POINTS),
+            measured_w: decimate_mean(&measured_power, PLOT_POINTS),
+            avm_w: decimate_mean(&p.power_w, PLOT_POINTS),
+            avm_calibrated_w: decimate_mean(&calibrated_power, PLOT_POINTS),
+        };
+        results.push(TestResult {
+            id: p.test.id.clone(),
+            cycle: p.test.cycle.clone(),
+            source: p.test.source.clone(),
+            columns: p.test.columns.clone(),
+            warnings: p.test.warnings.clone(),
+            role: p.role,
+            duration_s: p.cycle.duration_s(),
+            distance_km,
+            initial_soc_pct: p.scenario.initial_soc_pct,
+            measured_wh,
+            measured_wh_per_km: measured_wh / distance_km,
+            measured_idle_w: idle_power_w(&p.test).map(|(w, _)| w),
+            avm: ModelFigure::new(avm_wh, measured_wh, distance_km),
+            avm_run: p.result,
+            avm_calibrated,
+            ltm: None,
+            fastsim,
+            power,
+        });
+    }
+    Ok(Validation {
+        vehicle: options.vehicle.clone(),
+        scenario: options.scenario.clone(),
+        calibration,
+        tests: results,
+        fastsim_source: options.fastsim.clone(),
+        dt_s: options.dt_s,
+    })
+}
+
+/// FASTSim battery energy per test, read from the CSV that `bench/fastsim_validation.py`
+/// writes: columns `test` (the D3 test id) and `fastsim_wh` (net battery energy, Wh); an
+/// optional `fastsim_vehicle` names the FASTSim vehicle used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FastsimResults {
+    pub source: String,
+    pub vehicle: String,
+    pub rows: Vec<(String, f64)>,
+}
+
+impl FastsimResults {
+    pub fn wh_for(&self, test_id: &str) -> Option<f64> {
+        self.rows.iter().find(|(id, _)| id == test_id).map(|(_, wh)| *wh)
+    }
+
+    /// Reads the results file; errors name the line and column.
+    pub fn from_path(path: &Path) -> Result<FastsimResults> {
+        let bytes = crate::error::read_input_file(path)?;
+        Self::from_csv_bytes(&bytes, &path.display().to_string())
+    }
+
+    pub fn from_csv_bytes(bytes: &[u8], source: &str) -> Result<FastsimResults> {
+        let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes);
+        let headers = reader
+            .headers()
+            .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
+            .clone();
+        let column = |wanted: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(wanted));
+        let (Some(test_col), Some(wh_col)) = (column("test"), column("fastsim_wh")) else {
+            return Err(Error::input(
+                source,
+                "line 1",
+                format!("header with columns test and fastsim_wh, found: {}", headers.iter().collect::<Vec<_>>().join(",")),
+            ));
+        };
+        let vehicle_col = column("fastsim_vehicle");
+        let mut rows = Vec::new();
+        let mut vehicle = String::new();
+        for record in reader.records() {
+            let record = record.map_err(|err| {
+                let line = err.position().map(|p| p.line()).unwrap_or(0);
+                Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
+            })?;
+            let line = record.position().map(|p| p.line()).unwrap_or(0);
+            let text = record.get(wh_col).unwrap_or("");
+            let wh: f64 = match text.parse::<f64>() {
+                Ok(value) if value.is_finite() => value,
+                _ => {
+                    return Err(Error::input(source, format!("line {line}"), format!("fastsim_wh = {text:?}: expected a finite number")));
+                }
+            };
+            if let Some(col) = vehicle_col
+                && vehicle.is_empty()
+            {
+                vehicle = record.get(col).unwrap_or("").to_string();
+            }
+            rows.push((record.get(test_col).unwrap_or("").to_string(), wh));
+        }
+        Ok(FastsimResults { source: source.to_string(), vehicle, rows })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decimation_keeps_the_mean() {
+        let values: Vec<f64> = (0..1000).map(|k| k as f64).collect();
+        let out = decimate_mean(&values, 100);
+        assert_eq!(out.len(), 100);
+        let mean_in = values.iter().sum::<f64>() / 1000.0;
+        let mean_out = out.iter().sum::<f64>() / 100.0;
+        assert!((mean_in - mean_out).abs() < 1e-9);
+        assert_eq!(decimate_mean(&values[..5], 100).len(), 5);
+    }
+
+    #[test]
+    fn fastsim_csv_is_read_and_checked() {
+        let ok = FastsimResults::from_csv_bytes(b"test,cycle,fastsim_wh,fastsim_vehicle\n1,UDDS,1200.5,Leaf\n", "f.csv").unwrap();
+        assert_eq!(ok.wh_for("1"), Some(1200.5));
+        assert_eq!(ok.vehicle, "Leaf");
+        let err = FastsimResults::from_csv_bytes(b"test,fastsim_wh\n1,abc\n", "f.csv").unwrap_err().to_string();
+        assert!(err.contains("f.csv") && err.contains("line 2"), "{err}");
+        let err = FastsimResults::from_csv_bytes(b"id,wh\n", "f.csv").unwrap_err().to_string();
+        assert!(err.contains("line 1"), "{err}");
+    }
+
+    /// A made-up dyno test: 0 -> 15 m/s -> 0 and a stop, 10 Hz.
+    fn synthetic_test() -> D3Test {
+        let mut time_s = Vec::new();
+        let mut speed_mps = Vec::new();
+        for k in 0..=1200 {
+            let t = k as f64 * 0.1;
+            let v = if t < 20.0 { 0.75 * t } else if t < 60.0 { 15.0 } else if t < 90.0 { 15.0 - 0.5 * (t - 60.0) } else { 0.0 };
+            time_s.push(t);
+            speed_mps.push(v);
+        }
+        let n = time_s.len();
+        D3Test {
+            id: "1".into(),
+            cycle: "X".into(),
+            source: "synthetic".into(),
+            columns: d3::D3Columns { time: "t".into(), speed: "v".into(), voltage: "u".into(), current: "i".into(), soc: None },
+            time_s,
+            speed_mps,
+            voltage_v: vec![380.0; n],
+            current_a: vec![1.0; n],
+            initial_soc_pct: Some(80.0),
+            warnings: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn closed_form_matches_the_avm_and_apply_uses_it() {
+        // The calibration's closed form must reproduce the AVM for other η and loads; the
+        // calibrated vehicle and scenario must then give the predicted energy when simulated.
+        let test = synthetic_test();
+        let cycle = cycle_of(&test).unwrap();
+        let vehicle = Vehicle::resolve("leaf-2013-d3").unwrap();
+        let mut scenario = Scenario::test_cycle();
+        scenario.initial_soc_pct = 80.0;
+        let (result, _) = run_avm(&vehicle, &scenario, &cycle, &test, 0.1).unwrap();
+        let input = calibrate::FitInput::new(&test, &result, &vehicle, &scenario);
+        let own = input.battery_j(input.run_eta, input.run_fixed_w);
+        assert!((own / (result.battery_kwh * 3.6e6) - 1.0).abs() < 1e-9, "{own}");
+        let cal = Calibration {
+            method: FitMethod::Energy,
+            fit_cycles: vec![],
+            fit_tests: vec![],
+            idle_power_w: 380.0,
+            idle_time_s: 30.0,
+            electric_path_efficiency: 0.91,
+            time_dependent_load_w: 420.0,
+            fit_rms_error_pct: 0.0,
+        };
+        let (cal_vehicle, cal_scenario) = cal.apply(&vehicle, &scenario);
+        let (cal_result, _) = run_avm(&cal_vehicle, &cal_scenario, &cycle, &test, 0.1).unwrap();
+        let predicted = input.battery_j(0.91, 420.0);
+        assert!((predicted / (cal_result.battery_kwh * 3.6e6) - 1.0).abs() < 1e-9, "{predicted}");
+        // The standstill part of this test (30 s at 380 W measured).
+        let (idle_w, idle_s) = idle_power_w(&test).unwrap();
+        assert!((idle_w - 380.0).abs() < 1e-9 && (idle_s - 30.0).abs() < 0.05, "{idle_w} {idle_s}");
+    }
+
+    #[test]
+    fn road_load_equals_drag_and_rolling_at_one_speed() {
+        // Coast-down coefficients built from c_d, A, f_r (thesis Eqs. 6-7) must give the same
+        // resistance as the vehicle without them: f0 = m g f_r, f1 = 0, f2 = ½ ρ c_d A.
+        let plain = Vehicle::resolve("leaf-ze0").unwrap();
+        let scenario = Scenario::test_cycle();
+        let mut coast = plain.clone();
+        coast.road_load = Some(crate::vehicle::RoadLoad {
+            f0_n: plain.mass_kg * crate::units::GRAVITY_MPS2 * plain.rolling_resistance_coefficient,
+            f1_n_per_mps: 0.0,
+            f2_n_per_mps2: 0.5 * scenario.air_density_kg_per_m3 * plain.drag_coefficient * plain.frontal_area_m2,
+        });
+        let v = 80.0 / 3.6;
+        let a = avm::Prepared::new(&plain, &scenario).resistance_n(v, 0.0);
+        let b = avm::Prepared::new(&coast, &scenario).resistance_n(v, 0.0);
+        // Hand calculation: 1590·9.81·0.00925 + ½·1.225·0.28·2.75·(22.22)² = 144.28 + 232.90 N.
+        assert!((a - 377.18).abs() < 0.05, "{a}");
+        assert!((a - b).abs() < 1e-9, "{a} {b}");
+        // And the D3 Leaf's polynomial at the same speed: 141.94 + 1.1104 v + 0.39524 v².
+        let d3 = Vehicle::resolve("leaf-2013-d3").unwrap();
+        let c = avm::Prepared::new(&d3, &scenario).resistance_n(v, 0.0);
+        assert!((c - (141.94 + 1.1104 * v + 0.39524 * v * v)).abs() < 1e-9, "{c}");
+    }
+
+    #[test]
+    fn model_figure_error_sign() {
+        let f = ModelFigure::new(110.0, 100.0, 2.0);
+        assert!((f.error_pct - 10.0).abs() < 1e-12);
+        assert!((f.wh_per_km - 55.0).abs() < 1e-12);
+    }
+}
