@@ -56,8 +56,13 @@ pub const CSV_COLUMNS: [&str; 20] = [
     "initial_soc_pct",
 ];
 
+/// Fixed decimals, without a "-0.00" for values that round to zero.
 fn fmt(value: f64, decimals: usize) -> String {
-    format!("{value:.decimals$}")
+    let text = format!("{value:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => text,
+    }
 }
 
 fn figure_cells(figure: &Option<ModelFigure>, absent: &str) -> (String, String, String) {
@@ -116,10 +121,20 @@ fn cell(figure: &Option<ModelFigure>, absent: &str) -> Cell {
     match figure {
         Some(f) => Cell {
             wh_per_km: fmt(f.wh_per_km, 1),
-            error_pct: format!("{:+.1} %", f.error_pct),
+            error_pct: format!("{}{} %", if f.error_pct >= 0.05 { "+" } else { "" }, fmt(f.error_pct, 1)),
             class: if f.error_pct.abs() <= GOAL_PCT { "ok" } else { "off" },
         },
         None => Cell { wh_per_km: absent.to_string(), error_pct: String::new(), class: "na" },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn no_negative_zero() {
+        assert_eq!(super::fmt(-0.001, 2), "0.00");
+        assert_eq!(super::fmt(-0.01, 2), "-0.01");
+        assert_eq!(super::fmt(2.345, 1), "2.3");
     }
 }
 
