@@ -1,1 +1,5 @@
+//! One integration-test binary (ripgrep style): each area is a module.
+
+mod simulate;
+mod util;
 mod validate;
