@@ -63,7 +63,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     for t in &validation.tests {
         let (cal, cal_err) = t
             .avm_calibrated
-            .map(|f| (format!("{:.1}", f.wh_per_km), format!("{:+.2}", f.error_pct)))
+            .map(|f| (report::fmt(f.wh_per_km, 1), signed(f.error_pct)))
             .unwrap_or_else(|| ("-".into(), "-".into()));
         println!(
             "{:<10} {:<6} {:<8} {:>9.3} {:>10.1} {:>8.1} {:>8} {:>8} {:>8}",
@@ -73,7 +73,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             t.distance_km,
             t.measured_wh_per_km,
             t.avm.wh_per_km,
-            format!("{:+.2}", t.avm.error_pct),
+            signed(t.avm.error_pct),
             cal,
             cal_err
         );
@@ -81,6 +81,12 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     println!("{}", csv_path.display());
     println!("{}", html_path.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// An error in % with its sign and two decimals ("+0.00" rather than "-0.00").
+fn signed(error_pct: f64) -> String {
+    let text = report::fmt(error_pct, 2);
+    if text.starts_with('-') { text } else { format!("+{text}") }
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {

@@ -94,13 +94,65 @@ impl Role {
     }
 }
 
-/// Power over time for the plot, already decimated.
+/// Battery power and cumulative battery energy of one source (measured or a model) at the
+/// test's samples.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Sampled {
+    pub power_w: Vec<f64>,
+    pub energy_wh: Vec<f64>,
+}
+
+/// One line of the plots, already decimated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotLine {
+    pub label: &'static str,
+    pub power_w: Vec<f64>,
+    pub energy_wh: Vec<f64>,
+}
+
+/// Power and energy over time for the plots (measured first), already decimated.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PowerSeries {
     pub time_s: Vec<f64>,
-    pub measured_w: Vec<f64>,
-    pub avm_w: Vec<f64>,
-    pub avm_calibrated_w: Vec<f64>,
+    pub lines: Vec<PlotLine>,
+}
+
+impl PowerSeries {
+    /// Decimates full-resolution lines to [`PLOT_POINTS`].
+    pub fn new(time_s: &[f64], lines: Vec<(&'static str, Sampled)>) -> PowerSeries {
+        PowerSeries {
+            time_s: decimate_mean(time_s, PLOT_POINTS),
+            lines: lines
+                .into_iter()
+                .filter(|(_, sampled)| sampled.power_w.len() == time_s.len())
+                .map(|(label, sampled)| PlotLine {
+                    label,
+                    power_w: decimate_mean(&sampled.power_w, PLOT_POINTS),
+                    energy_wh: decimate_mean(&sampled.energy_wh, PLOT_POINTS),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Running trapezoid integral of `y` over `x`, starting at 0.
+pub fn cumulative_trapezoid(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(x.len());
+    let mut sum = 0.0;
+    for k in 0..x.len() {
+        if k > 0 {
+            sum += 0.5 * (y[k] + y[k - 1]) * (x[k] - x[k - 1]);
+        }
+        out.push(sum);
+    }
+    out
+}
+
+/// The measured battery power and energy of a test.
+pub fn measured_sampled(test: &D3Test) -> Sampled {
+    let power_w = test.battery_power_w();
+    let energy_wh = cumulative_trapezoid(&test.time_s, &power_w).into_iter().map(|j| j / 3600.0).collect();
+    Sampled { power_w, energy_wh }
 }
 
 /// Everything reported for one test.
@@ -184,20 +236,32 @@ pub fn idle_power_w(test: &D3Test) -> Option<(f64, f64)> {
     (time_s > 0.0).then(|| (energy_j / time_s, time_s))
 }
 
-/// One AVM run of a test: the result and the battery power at the dyno's samples.
-fn run_avm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test, dt_s: f64) -> Result<(RunResult, Vec<f64>)> {
+/// A model trace's battery power and cumulative energy on the test's own time base.
+pub fn sampled_from_trace(trace: &crate::model::Trace, cycle: &Cycle, test: &D3Test) -> Sampled {
+    // The trace starts at t = 0 of the resampled cycle; its energy is the sum up to the end of
+    // each step, so the step's end time carries it.
+    let t0 = cycle.time_s[0];
+    let dt = if trace.time_s.len() > 1 { trace.time_s[1] - trace.time_s[0] } else { 0.0 };
+    let times: Vec<f64> = trace.time_s.iter().map(|t| t + t0).collect();
+    let ends: Vec<f64> = times.iter().map(|t| t + dt).collect();
+    let at = |xs: &[f64], ys: &[f64], t: f64| crate::cycle::interpolate_clamped(xs, ys, t);
+    Sampled {
+        power_w: test.time_s.iter().map(|&t| at(&times, &trace.battery_power_w, t)).collect(),
+        energy_wh: test
+            .time_s
+            .iter()
+            .map(|&t| if t <= t0 { 0.0 } else { at(&ends, &trace.battery_energy_j, t) / 3600.0 })
+            .collect(),
+    }
+}
+
+/// One AVM run of a test: the result and its battery power and energy at the dyno's samples.
+fn run_avm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test, dt_s: f64) -> Result<(RunResult, Sampled)> {
     let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
     let (result, trace) = avm::simulate(vehicle, scenario, Mode::Electric, cycle, &options)?;
     let trace = trace.ok_or_else(|| Error::Model("the AVM returned no trace".into()))?;
-    // The trace starts at t = 0 of the resampled cycle; put it on the test's own time base.
-    let t0 = cycle.time_s[0];
-    let times: Vec<f64> = trace.time_s.iter().map(|t| t + t0).collect();
-    let power = test
-        .time_s
-        .iter()
-        .map(|&t| crate::cycle::interpolate_clamped(&times, &trace.battery_power_w, t))
-        .collect();
-    Ok((result, power))
+    let sampled = sampled_from_trace(&trace, cycle, test);
+    Ok((result, sampled))
 }
 
 /// Averages `values` over consecutive buckets so that at most `max_points` remain (means keep
@@ -218,7 +282,7 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
         cycle: Cycle,
         scenario: Scenario,
         result: RunResult,
-        power_w: Vec<f64>,
+        sampled: Sampled,
         role: Role,
     }
     let mut prepared = Vec::with_capacity(tests.len());
@@ -226,9 +290,9 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
         let cycle = cycle_of(&test)?;
         let mut scenario = options.scenario.clone();
         scenario.initial_soc_pct = test.initial_soc_pct.unwrap_or(FALLBACK_SOC_PCT);
-        let (result, power_w) = run_avm(&options.vehicle, &scenario, &cycle, &test, options.dt_s)?;
+        let (result, sampled) = run_avm(&options.vehicle, &scenario, &cycle, &test, options.dt_s)?;
         let role = if fit_cycles.contains(&test.cycle) { Role::Fit } else { Role::Holdout };
-        prepared.push(Prepared { test, cycle, scenario, result, power_w, role });
+        prepared.push(Prepared { test, cycle, scenario, result, sampled, role });
     }
 
     let fit_inputs: Vec<calibrate::FitInput> = prepared
@@ -260,20 +324,21 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
                 let (result, power) = run_avm(&vehicle, &scenario, &p.cycle, &p.test, options.dt_s)?;
                 (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
             }
-            Err(_) => (None, Vec::new()),
+            Err(_) => (None, Sampled::default()),
         };
         let fastsim = options
             .fastsim
             .as_ref()
             .and_then(|f| f.wh_for(&p.test.id))
             .map(|wh| ModelFigure::new(wh, measured_wh, distance_km));
-        let measured_power = p.test.battery_power_w();
-        let power = PowerSeries {
-            time_s: decimate_mean(&p.test.time_s, PLOT_POINTS),
-            measured_w: decimate_mean(&measured_power, PLOT_POINTS),
-            avm_w: decimate_mean(&p.power_w, PLOT_POINTS),
-            avm_calibrated_w: decimate_mean(&calibrated_power, PLOT_POINTS),
-        };
+        let power = PowerSeries::new(
+            &p.test.time_s,
+            vec![
+                ("measured (V·I)", measured_sampled(&p.test)),
+                ("AVM thesis defaults", p.sampled),
+                ("AVM calibrated", calibrated_power),
+            ],
+        );
         results.push(TestResult {
             id: p.test.id.clone(),
             cycle: p.test.cycle.clone(),
@@ -372,6 +437,11 @@ mod tests {
     use super::*;
 
     #[test]
+    fn cumulative_integral_by_hand() {
+        assert_eq!(cumulative_trapezoid(&[0.0, 1.0, 3.0], &[2.0, 4.0, 0.0]), vec![0.0, 3.0, 7.0]);
+    }
+
+    #[test]
     fn decimation_keeps_the_mean() {
         let values: Vec<f64> = (0..1000).map(|k| k as f64).collect();
         let out = decimate_mean(&values, 100);
@@ -427,7 +497,11 @@ mod tests {
         let vehicle = Vehicle::resolve("leaf-2013-d3").unwrap();
         let mut scenario = Scenario::test_cycle();
         scenario.initial_soc_pct = 80.0;
-        let (result, _) = run_avm(&vehicle, &scenario, &cycle, &test, 0.1).unwrap();
+        let (result, sampled) = run_avm(&vehicle, &scenario, &cycle, &test, 0.1).unwrap();
+        // The plotted cumulative energy ends at the run's battery energy.
+        let last = *sampled.energy_wh.last().unwrap();
+        assert!((last - result.battery_kwh * 1000.0).abs() < 1e-6 * last.abs().max(1.0), "{last}");
+        assert_eq!(sampled.energy_wh[0], 0.0);
         let input = calibrate::FitInput::new(&test, &result, &vehicle, &scenario);
         let own = input.battery_j(input.run_eta, input.run_fixed_w);
         assert!((own / (result.battery_kwh * 3.6e6) - 1.0).abs() < 1e-9, "{own}");

@@ -57,7 +57,7 @@ pub const CSV_COLUMNS: [&str; 20] = [
 ];
 
 /// Fixed decimals, without a "-0.00" for values that round to zero.
-fn fmt(value: f64, decimals: usize) -> String {
+pub fn fmt(value: f64, decimals: usize) -> String {
     let text = format!("{value:.decimals$}");
     match text.strip_prefix('-') {
         Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
@@ -228,7 +228,14 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
     };
     let plots: Vec<_> = tests
         .iter()
-        .map(|t| context! { id => t.id.clone(), cycle => t.cycle.clone(), svg => Value::from_safe_string(power_svg(t)) })
+        .map(|t| {
+            context! {
+                id => t.id.clone(),
+                cycle => t.cycle.clone(),
+                power_svg => Value::from_safe_string(power_svg(t)),
+                energy_svg => Value::from_safe_string(energy_svg(t)),
+            }
+        })
         .collect();
     let fastsim_note = match &validation.fastsim_source {
         Some(f) => format!(
@@ -269,47 +276,67 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
         .map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))
 }
 
+/// Line colours: measured, then the models in the order of [`super::PowerSeries::lines`].
+const COLORS: [RGBColor; 5] = [
+    RGBColor(20, 20, 20),
+    RGBColor(31, 119, 180),
+    RGBColor(230, 120, 20),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+
 /// Measured and simulated battery power over time, kW, as an SVG string.
 pub fn power_svg(test: &TestResult) -> String {
-    let mut svg = String::new();
     let p = &test.power;
-    let series: Vec<(&str, &Vec<f64>, RGBColor)> = [
-        ("measured (V·I)", &p.measured_w, RGBColor(20, 20, 20)),
-        ("AVM thesis defaults", &p.avm_w, RGBColor(31, 119, 180)),
-        ("AVM calibrated", &p.avm_calibrated_w, RGBColor(230, 120, 20)),
-    ]
-    .into_iter()
-    .filter(|(_, values, _)| values.len() == p.time_s.len() && !values.is_empty())
-    .collect();
-    let t_end = p.time_s.last().copied().unwrap_or(1.0).max(1.0);
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    for (_, values, _) in &series {
-        for v in values.iter() {
-            lo = lo.min(v / 1000.0);
-            hi = hi.max(v / 1000.0);
+    let lines: Vec<(&str, Vec<f64>)> = p.lines.iter().map(|l| (l.label, l.power_w.iter().map(|w| w / 1000.0).collect())).collect();
+    line_chart_svg(&p.time_s, &lines, "battery power (kW)", 300, SeriesLabelPosition::UpperRight)
+}
+
+/// Cumulative battery energy over time, Wh, as an SVG string.
+pub fn energy_svg(test: &TestResult) -> String {
+    let p = &test.power;
+    let lines: Vec<(&str, Vec<f64>)> = p.lines.iter().map(|l| (l.label, l.energy_wh.clone())).collect();
+    line_chart_svg(&p.time_s, &lines, "battery energy (Wh)", 220, SeriesLabelPosition::UpperLeft)
+}
+
+/// A line chart over time (s) into an SVG string, without the XML prolog so it can sit inline.
+pub fn line_chart_svg(
+    time_s: &[f64],
+    lines: &[(&str, Vec<f64>)],
+    y_desc: &str,
+    height_px: u32,
+    legend: SeriesLabelPosition,
+) -> String {
+    let mut svg = String::new();
+    let t_end = time_s.last().copied().unwrap_or(1.0).max(1.0);
+    let (mut lo, mut hi) = (0.0f64, 1e-9f64);
+    for (_, values) in lines {
+        for v in values {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
         }
     }
     let pad = 0.05 * (hi - lo);
     {
-        let root = SVGBackend::with_string(&mut svg, (900, 300)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (900, height_px)).into_drawing_area();
         // Drawing into a string cannot fail for I/O reasons; a failed draw leaves a partial plot.
         let _ = root.fill(&WHITE);
         let chart = ChartBuilder::on(&root)
             .margin(10)
             .x_label_area_size(35)
-            .y_label_area_size(55)
+            .y_label_area_size(60)
             .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad));
         if let Ok(mut chart) = chart {
             let _ = chart
                 .configure_mesh()
                 .x_desc("time (s)")
-                .y_desc("battery power (kW)")
+                .y_desc(y_desc)
                 .light_line_style(RGBColor(235, 235, 235))
                 .draw();
-            for (label, values, color) in &series {
-                let points = p.time_s.iter().zip(values.iter()).map(|(t, w)| (*t, w / 1000.0));
+            for (k, (label, values)) in lines.iter().enumerate() {
+                let color = COLORS[k % COLORS.len()];
+                let points = time_s.iter().zip(values.iter()).map(|(t, v)| (*t, *v));
                 if let Ok(drawn) = chart.draw_series(LineSeries::new(points, color.stroke_width(1))) {
-                    let color = *color;
                     drawn.label(*label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
                 }
             }
@@ -317,12 +344,11 @@ pub fn power_svg(test: &TestResult) -> String {
                 .configure_series_labels()
                 .background_style(WHITE.mix(0.85))
                 .border_style(RGBColor(180, 180, 180))
-                .position(SeriesLabelPosition::UpperRight)
+                .position(legend)
                 .draw();
         }
         let _ = root.present();
     }
-    // Strip the XML prolog so the SVG can sit inline in HTML.
     match svg.find("<svg") {
         Some(start) => svg[start..].to_string(),
         None => svg,
