@@ -5,3 +5,4 @@ mod routes;
 mod report;
 mod simulate;
 mod util;
+mod validate;

@@ -6,6 +6,7 @@ pub mod profile;
 mod compare;
 pub mod report;
 pub mod simulate;
+mod validate;
 
 use std::process::ExitCode;
 
@@ -22,6 +23,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
+        Some(Command::Validate(args)) => validate::run(&args),
         None => {
             if cli.report.inputs.is_empty() {
                 return Err(Error::input(
