@@ -1,6 +1,9 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
 mod ltm;
+mod routes;
+mod report;
 mod simulate;
 mod study;
 mod util;
+mod validate;

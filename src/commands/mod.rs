@@ -4,8 +4,10 @@
 mod catalog;
 pub mod profile;
 mod compare;
+pub mod report;
 pub mod simulate;
 pub mod study;
+mod validate;
 
 use std::process::ExitCode;
 
@@ -23,6 +25,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
         Some(Command::Study(args)) => study::run(&args),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
+        Some(Command::Validate(args)) => validate::run(&args),
         None => {
             if cli.report.inputs.is_empty() {
                 return Err(Error::input(
@@ -32,7 +35,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 )
                 .into());
             }
-            Err(Error::input("routes2report", "", "reports are not available in this build: use simulate --cycle ROUTE").into())
+            report::run(&cli.report)
         }
     }
 }

@@ -36,7 +36,7 @@ fn measured(path: &std::path::Path) -> Result<Cycle> {
 
 /// True when the CSV's header is a plain cycle: `time_s` and `speed_kmh` and no position or
 /// elevation column (those make it a measured drive with grade).
-fn is_plain_cycle_csv(path: &std::path::Path) -> Result<bool> {
+pub fn is_plain_cycle_csv(path: &std::path::Path) -> Result<bool> {
     let bytes = crate::error::read_input_file(path)?;
     let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
     let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
@@ -217,6 +217,25 @@ pub fn result_table(r: &RunResult) -> String {
     }
     if let Some(t) = r.switched_to_hybrid_at_s {
         out.push_str(&format!("{:<16} {t:.1} s\n", "hybrid from"));
+    }
+    if let Some(d) = &r.ltm {
+        let rows = [
+            ("motor maps", d.motor_maps.clone()),
+            ("inverter", d.inverter.clone()),
+            ("aux loads", if d.aux_loads_included { "included" } else { "none" }.to_string()),
+            (
+                "losses",
+                format!(
+                    "motor {:.3} kWh, inverter {:.3} kWh, gear {:.3} kWh",
+                    d.motor_loss_kwh, d.inverter_loss_kwh, d.gear_loss_kwh
+                ),
+            ),
+            ("regenerated", format!("{:.3} kWh (friction brakes {:.3} kWh)", d.regenerated_dc_kwh, r.energy.friction_brake_kwh)),
+            ("map clamps", d.map_clamps.to_string()),
+        ];
+        for (label, value) in rows {
+            out.push_str(&format!("{label:<16} {value}\n"));
+        }
     }
     out
 }

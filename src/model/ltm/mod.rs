@@ -75,7 +75,8 @@ pub struct LtmDetails {
     pub max_generator_torque_nm: f64,
 }
 
-/// Inverter losses in the loop.
+/// Inverter losses in the loop (built once per run, so the size difference does not matter).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum InverterLoss {
     /// `standby + linear × |T| + quadratic × T²`, W (the loss model with I = a |T|).
@@ -839,6 +840,19 @@ mod tests {
         assert!((aux.battery_kwh - base.battery_kwh - expected_aux_kwh).abs() < 1e-9);
         assert_eq!(base.model, ModelKind::Ltm);
         assert_eq!(base.fuel_kg, 0.0);
+    }
+
+    #[test]
+    fn drivetrain_round_trips_through_toml_and_is_validated() {
+        let vehicle = leaf();
+        let again = Vehicle::from_toml_str(&vehicle.to_toml(), "round-trip").unwrap();
+        assert_eq!(vehicle, again);
+        let text = Vehicle::built_in_toml("leaf-ze0").unwrap().replace("gear_efficiency = 0.97", "gear_efficiency = 1.5");
+        let err = Vehicle::from_toml_str(&text, "bad.toml").unwrap_err().to_string();
+        assert!(err.contains("bad.toml") && err.contains("ltm.gear_efficiency"), "{err}");
+        let text = Vehicle::built_in_toml("leaf-ze0").unwrap().replace("constant_w = 100.0", "constant_w = 100.0\nspare_w = 1.0");
+        let err = Vehicle::from_toml_str(&text, "typo.toml").unwrap_err().to_string();
+        assert!(err.contains("typo.toml") && err.contains("line") && err.contains("spare_w"), "{err}");
     }
 
     #[test]
