@@ -129,20 +129,20 @@ fn rendered_tables_have_percentage_rows_averages_and_missing_drives() {
             let width = table.cols.len() + 1 + usize::from(table.average_column);
             assert_eq!(text.header.len(), width, "{}", table.id);
             assert_eq!(text.rows.len(), table.rows.len() + table.pct_rows.len(), "{}", table.id);
-            assert!(text.rows.iter().all(|r| r.cells.len() == width - 1), "{}", table.id);
+            assert!(text.rows.iter().all(|r| r.cells.len() == width), "{}", table.id);
         }
     }
     let vehicles = &outcomes[0];
     let text = render::text_table(vehicles, 0);
-    assert_eq!(text.rows[2].label, "Percentage increase");
+    assert_eq!(text.rows[2].cells[0], "Percentage increase");
     assert!(text.rows[2].derived);
     assert!(text.header.last().unwrap().starts_with("Average (") && text.header.last().unwrap().contains("NEDC"));
     // SDP1 is missing in this test: its column says so, the NEDC column has "EC / CO2 (thesis)".
-    assert_eq!(text.rows[0].cells[3], NOT_AVAILABLE);
-    let nedc = &text.rows[0].cells[1];
+    assert_eq!(text.rows[0].cells[4], NOT_AVAILABLE);
+    let nedc = &text.rows[0].cells[2];
     assert!(nedc.contains(" / ") && nedc.contains('('), "{nedc}");
     // The X5 is heavier and larger: the percentage increase is positive.
-    assert!(text.rows[2].cells[1].starts_with('+'), "{}", text.rows[2].cells[1]);
+    assert!(text.rows[2].cells[2].starts_with('+'), "{}", text.rows[2].cells[2]);
 }
 
 /// EC rate of every cell of a one-table study, by row and column (None when missing).
@@ -342,8 +342,8 @@ fn monte_carlo_reports_median_and_percentiles_over_seeds() {
     // Cells on other drives run once; the text shows the range only for the synthetic drive.
     assert_eq!(outcome.cells[0][0][1].runs().len(), 1);
     let text = render::text_table(&outcome, 0);
-    assert!(text.rows[0].cells[3].contains('[') && !text.rows[0].cells[1].contains('['), "{:?}", text.rows[0]);
-    assert!(text.legend.contains("21 seeds"));
+    assert!(text.rows[0].cells[4].contains('[') && !text.rows[0].cells[2].contains('['), "{:?}", text.rows[0]);
+    assert!(text.notes[0].contains("21 seeds"));
     // Same seeds, same numbers.
     let again = run_studies(vec![defs::vehicles()], &SeededStandstill, &options).unwrap().remove(0);
     assert_eq!(again.cells[0][0][3].spread(Metric::EcRate, &options), Some(spread));

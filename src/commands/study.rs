@@ -44,7 +44,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<ExitCode> {
         render::write_study(outcome, &rendered, &args.out)?;
         if !with_index {
             for table in &rendered.tables {
-                println!("{}", render::plain_text(table));
+                println!("{}", table.to_text());
             }
         }
         println!("wrote {}", args.out.join(format!("{}.html", outcome.def.name)).display());

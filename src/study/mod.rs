@@ -659,6 +659,35 @@ pub struct DriveInfo {
     pub has_grade: bool,
     /// Seeds it was run with.
     pub seeds: Vec<Option<u64>>,
+    /// Target speed over time (s, km/h) of the first seed's drive, decimated for drawing.
+    pub speed_points: Vec<(f64, f64)>,
+    /// Height over distance (km, m relative to the start) from the grade, decimated.
+    pub height_points: Vec<(f64, f64)>,
+}
+
+/// Points kept per drawn drive profile.
+const PROFILE_POINTS: usize = 450;
+
+/// Speed over time and height over distance of a drive, for the page's drive charts.
+fn profile_points(cycle: &Cycle) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+    use crate::report::charts::lttb;
+    let speed: Vec<(f64, f64)> = cycle.time_s.iter().zip(&cycle.speed_mps).map(|(&t, &v)| (t, v * 3.6)).collect();
+    let height = match &cycle.grade {
+        Some(g) => {
+            // h(d) = ∫ sin α dd (trapezoid over the grade nodes).
+            let mut h = 0.0;
+            let mut points = Vec::with_capacity(g.distance_m.len());
+            for k in 0..g.distance_m.len() {
+                if k > 0 {
+                    h += 0.5 * (g.grade[k] + g.grade[k - 1]) * (g.distance_m[k] - g.distance_m[k - 1]);
+                }
+                points.push((g.distance_m[k] / 1000.0, h));
+            }
+            lttb(&points, PROFILE_POINTS)
+        }
+        None => Vec::new(),
+    };
+    (lttb(&speed, PROFILE_POINTS), height)
 }
 
 /// A study's results: `cells[table][row][col]`.
@@ -817,15 +846,21 @@ pub fn run_studies(defs: Vec<StudyDef>, source: &dyn DriveSource, options: &Stud
             .map(|id| {
                 let seeds: Vec<Option<u64>> = used.iter().filter(|u| u.0 == id).map(|u| u.1).collect();
                 match &drives[&(id, seeds[0])] {
-                    Availability::Available(cycle) => DriveInfo {
-                        id,
-                        source: cycle.source.clone(),
-                        available: true,
-                        kind: Some(cycle.kind),
-                        key: Some(cycle.key_data()),
-                        has_grade: cycle.grade.is_some(),
-                        seeds,
-                    },
+                    Availability::Available(cycle) => {
+                        let (speed_points, height_points) =
+                            if matches!(id, DriveId::ConstantKmh(_)) { Default::default() } else { profile_points(cycle) };
+                        DriveInfo {
+                            id,
+                            source: cycle.source.clone(),
+                            available: true,
+                            kind: Some(cycle.kind),
+                            key: Some(cycle.key_data()),
+                            has_grade: cycle.grade.is_some(),
+                            seeds,
+                            speed_points,
+                            height_points,
+                        }
+                    }
                     Availability::Missing(reason) => DriveInfo {
                         id,
                         source: reason.clone(),
@@ -834,6 +869,8 @@ pub fn run_studies(defs: Vec<StudyDef>, source: &dyn DriveSource, options: &Stud
                         key: None,
                         has_grade: false,
                         seeds,
+                        speed_points: Vec::new(),
+                        height_points: Vec::new(),
                     },
                 }
             })

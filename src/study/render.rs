@@ -1,13 +1,17 @@
-//! Study outcomes as text: the thesis-layout table (HTML, CSV, plain text), the per-run CSV,
-//! the figures and the HTML pages (minijinja, auto-escaped).
+//! Study outcomes as text: the thesis-layout table (a [`Table`] of the report module, shown as
+//! HTML by the report's table macro, as CSV and as aligned text), the per-run CSV, the figures
+//! (line charts from [`crate::report::charts`], bars and colour maps from [`super::figures`])
+//! and the HTML pages (the report's style and macros, minijinja auto-escaping).
 
 use std::path::Path;
 
 use serde::Serialize;
 
-use super::figures::{self, Series};
+use super::figures;
 use super::{Cell, DriveId, FigureDef, Metric, Part, StudyOptions, StudyOutcome, TableDef};
 use crate::error::{Error, Result};
+use crate::report::charts::{self, Chart, LineChart, Marker, Series, palette};
+use crate::report::tables::{Row, Table};
 
 /// Text of a value that could not be computed.
 const DASH: &str = "–";
@@ -17,26 +21,6 @@ pub const NOT_AVAILABLE: &str = "not available";
 pub const MARK_CUT_SHORT: &str = "†";
 /// Marker: the automatic switch to hybrid happened (real drives, SoC below 10 %).
 pub const MARK_SWITCHED: &str = "‡";
-
-/// A table as rows of text in the thesis's layout.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TextTable {
-    pub id: String,
-    pub title: String,
-    /// What the cells hold.
-    pub legend: String,
-    pub header: Vec<String>,
-    pub rows: Vec<TextRow>,
-    pub note: Option<String>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TextRow {
-    pub label: String,
-    pub cells: Vec<String>,
-    /// Percentage rows (derived from other rows).
-    pub derived: bool,
-}
 
 fn fmt_number(value: f64, decimals: usize) -> String {
     if value.is_finite() { format!("{value:.decimals$}") } else { DASH.to_string() }
@@ -168,8 +152,9 @@ fn values_text(values: &[(bool, f64)], decimals: &[usize], pct: bool) -> String 
     join_parts(&main, &paren)
 }
 
-/// A study table in the thesis's layout (data rows, percentage rows, average column).
-pub fn text_table(outcome: &StudyOutcome, index: usize) -> TextTable {
+/// A study table in the thesis's layout (data rows, percentage rows, average column); the
+/// first note says what the cells hold.
+pub fn text_table(outcome: &StudyOutcome, index: usize) -> Table {
     let table = &outcome.def.tables[index];
     let cells = &outcome.cells[index];
     let options = &outcome.options;
@@ -199,7 +184,9 @@ pub fn text_table(outcome: &StudyOutcome, index: usize) -> TextTable {
         if table.average_column {
             texts.push(average(r).map(|v| values_text(&v, &decimals, false)).unwrap_or_else(|| NOT_AVAILABLE.into()));
         }
-        rows.push(TextRow { label: table.rows[r].label.clone(), cells: texts, derived: false });
+        let mut cells = vec![table.rows[r].label.clone()];
+        cells.extend(texts);
+        rows.push(Row { cells, derived: false });
     }
     let pct_of = |value: Option<Vec<(bool, f64)>>, base: Option<Vec<(bool, f64)>>| match (value, base) {
         (Some(v), Some(b)) => {
@@ -217,50 +204,24 @@ pub fn text_table(outcome: &StudyOutcome, index: usize) -> TextTable {
         if table.average_column {
             texts.push(pct_of(average(pct.row), average(pct.base)));
         }
-        rows.push(TextRow { label: pct.label.clone(), cells: texts, derived: true });
+        let mut cells = vec![pct.label.clone()];
+        cells.extend(texts);
+        rows.push(Row { cells, derived: true });
     }
-    TextTable {
-        id: table.id.clone(),
-        title: table.title.clone(),
-        legend: legend(table, options),
-        header,
-        rows,
-        note: table.note.clone(),
-    }
+    let mut notes = vec![legend(table, options)];
+    notes.extend(table.note.clone());
+    Table { id: table.id.clone(), caption: table.title.clone(), header, rows, label_columns: 1, notes }
 }
 
 /// The layout table as CSV (header row, then one row per table row).
-pub fn table_csv(table: &TextTable) -> Result<Vec<u8>> {
+pub fn table_csv(table: &Table) -> Result<Vec<u8>> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     let csv_error = |err: csv::Error| Error::Model(format!("writing CSV: {err}"));
     writer.write_record(&table.header).map_err(csv_error)?;
     for row in &table.rows {
-        let mut record = vec![row.label.clone()];
-        record.extend(row.cells.iter().cloned());
-        writer.write_record(&record).map_err(csv_error)?;
+        writer.write_record(&row.cells).map_err(csv_error)?;
     }
     writer.into_inner().map_err(|err| Error::Model(format!("writing CSV: {err}")))
-}
-
-/// Plain-text rendering for the terminal.
-pub fn plain_text(table: &TextTable) -> String {
-    let mut lines: Vec<Vec<String>> = vec![table.header.clone()];
-    for row in &table.rows {
-        let mut line = vec![row.label.clone()];
-        line.extend(row.cells.iter().cloned());
-        lines.push(line);
-    }
-    let columns = lines.iter().map(Vec::len).max().unwrap_or(0);
-    let widths: Vec<usize> =
-        (0..columns).map(|c| lines.iter().filter_map(|l| l.get(c)).map(|s| s.chars().count()).max().unwrap_or(0)).collect();
-    let mut out = format!("{}\n{}\n", table.title, table.legend);
-    for line in &lines {
-        let cells: Vec<String> =
-            line.iter().enumerate().map(|(c, s)| format!("{s}{}", " ".repeat(widths[c] - s.chars().count()))).collect();
-        out.push_str(cells.join("  ").trim_end());
-        out.push('\n');
-    }
-    out
 }
 
 /// Every run behind a study, one CSV row per table cell and seed (numbers, SI-ish units named).
@@ -330,12 +291,26 @@ pub fn runs_csv(outcome: &StudyOutcome) -> Result<Vec<u8>> {
     writer.into_inner().map_err(|err| Error::Model(format!("writing CSV: {err}")))
 }
 
-/// A drawn figure with its caption.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// A drawn figure with its caption (the chart carries its legend as HTML entries).
+#[derive(Debug, Clone, Serialize)]
 pub struct Figure {
     pub title: String,
-    pub svg: String,
+    pub chart: Chart,
     pub caption: String,
+}
+
+/// A line chart of labelled point series with the report's look (palette, axes, HTML legend),
+/// a ring on each series' minimum when `mark_minima`.
+fn lines(x_label: &str, y_label: &str, series: Vec<(String, Vec<(f64, f64)>)>, mark_minima: bool) -> Result<Chart> {
+    let mut spec = LineChart::new(x_label, y_label);
+    spec.zero_line = true;
+    for (k, (label, points)) in series.into_iter().enumerate() {
+        if mark_minima && let Some(min) = points.iter().filter(|p| p.1.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1)) {
+            spec.markers.push(Marker { x: min.0, y: min.1, rgb: palette(k) });
+        }
+        spec.series.push(Series::new(label, palette(k), points));
+    }
+    charts::line_chart(&spec).map_err(|err| Error::Model(format!("{err:#}")))
 }
 
 /// Draws a figure; `None` when its table has no available data.
@@ -353,7 +328,7 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
                 .collect();
             let xs: Vec<f64> = t.cols.iter().map(|a| a.value).collect();
             let ys: Vec<f64> = t.rows.iter().map(|a| a.value).collect();
-            let svg = figures::colour_map(title, x_label, y_label, &xs, &ys, &values)?;
+            let chart = figures::colour_map(x_label, y_label, &xs, &ys, &values)?;
             let extremes = values.iter().flatten().flatten().fold((f64::INFINITY, f64::NEG_INFINITY), |m, &v| (m.0.min(v), m.1.max(v)));
             let caption = format!(
                 "{} runs; change from {} to {} against the centre ({}, {}: {} kWh/100 km).",
@@ -364,11 +339,11 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
                 t.cols[reference.1].label,
                 fmt_number(base, 2)
             );
-            Ok(Some(Figure { title: title.clone(), svg, caption }))
+            Ok(Some(Figure { title: title.clone(), chart, caption }))
         }
         FigureDef::Lines { table, metric, title, x_label, saving } => {
             let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let series: Vec<Series> = t
+            let series: Vec<(String, Vec<(f64, f64)>)> = t
                 .rows
                 .iter()
                 .enumerate()
@@ -384,19 +359,19 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
                             Some((col.value, y))
                         })
                         .collect();
-                    (!points.is_empty()).then(|| Series { label: axis.label.clone(), points })
+                    (!points.is_empty()).then(|| (axis.label.clone(), points))
                 })
                 .collect();
             if series.is_empty() {
                 return Ok(None);
             }
             let y_label = if *saving { format!("saving of the {}, %", metric.label(options)) } else { metric.label(options) };
-            let svg = figures::line_chart(title, x_label, &y_label, &series, true)?;
-            Ok(Some(Figure { title: title.clone(), svg, caption: String::new() }))
+            let chart = lines(x_label, &y_label, series, false)?;
+            Ok(Some(Figure { title: title.clone(), chart, caption: String::new() }))
         }
         FigureDef::LinesOverRows { table, metric, title, x_label } => {
             let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let series: Vec<Series> = t
+            let series: Vec<(String, Vec<(f64, f64)>)> = t
                 .cols
                 .iter()
                 .enumerate()
@@ -407,7 +382,7 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
                         .enumerate()
                         .filter_map(|(r, row)| Some((row.value, cells[r][c].median(*metric, options)?)))
                         .collect();
-                    (!points.is_empty()).then(|| Series { label: axis.label.clone(), points })
+                    (!points.is_empty()).then(|| (axis.label.clone(), points))
                 })
                 .collect();
             if series.is_empty() {
@@ -415,13 +390,14 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
             }
             let minima: Vec<String> = series
                 .iter()
-                .filter_map(|s| {
-                    let min = s.points.iter().filter(|p| p.1.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1))?;
-                    Some(format!("{}: {} at {}", s.label, fmt_number(min.1, 2), fmt_number(min.0, 0)))
+                .filter_map(|(label, points)| {
+                    let min = points.iter().filter(|p| p.1.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1))?;
+                    Some(format!("{label}: {} at {}", fmt_number(min.1, 2), fmt_number(min.0, 0)))
                 })
                 .collect();
-            let svg = figures::line_chart(title, x_label, &metric.label(options), &series, true)?;
-            Ok(Some(Figure { title: title.clone(), svg, caption: format!("Minimum of each line: {}.", minima.join("; ")) }))
+            let chart = lines(x_label, &metric.label(options), series, true)?;
+            let caption = format!("rings: minimum of each line ({})", minima.join("; "));
+            Ok(Some(Figure { title: title.clone(), chart, caption }))
         }
         FigureDef::SavingBars { table, metrics, reference_row, title } => {
             let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
@@ -451,27 +427,29 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
                 return Ok(None);
             }
             let y_label = format!("saving against {}, %", t.rows[*reference_row].label);
-            let svg = figures::bar_chart(title, &y_label, &groups, &series)?;
-            Ok(Some(Figure { title: title.clone(), svg, caption: String::new() }))
+            let chart = figures::bar_chart(&y_label, &groups, &series)?;
+            Ok(Some(Figure { title: title.clone(), chart, caption: String::new() }))
         }
         FigureDef::Scatter { table, x, y, title } => {
             let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let series: Vec<Series> = t
+            let series: Vec<(String, Vec<(f64, f64)>)> = t
                 .cols
                 .iter()
                 .enumerate()
                 .filter_map(|(c, axis)| {
-                    let points: Vec<(f64, f64)> = (0..t.rows.len())
+                    let mut points: Vec<(f64, f64)> = (0..t.rows.len())
                         .filter_map(|r| Some((cells[r][c].median(*x, options)?, cells[r][c].median(*y, options)?)))
                         .collect();
-                    (!points.is_empty()).then(|| Series { label: axis.label.clone(), points })
+                    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    (!points.is_empty()).then(|| (axis.label.clone(), points))
                 })
                 .collect();
             if series.is_empty() {
                 return Ok(None);
             }
-            let svg = figures::line_chart(title, &x.label(options), &y.label(options), &series, false)?;
-            Ok(Some(Figure { title: title.clone(), svg, caption: String::new() }))
+            let chart = lines(&x.label(options), &y.label(options), series, false)?;
+            let caption = format!("one point per {}, joined in order of the x value", t.corner.to_lowercase());
+            Ok(Some(Figure { title: title.clone(), chart, caption }))
         }
     }
 }
@@ -548,24 +526,25 @@ fn drive_views(outcome: &StudyOutcome) -> Vec<DriveView> {
 const STUDY_TEMPLATE: &str = include_str!("../../templates/study.html.j2");
 const INDEX_TEMPLATE: &str = include_str!("../../templates/study_index.html.j2");
 
+/// The report's template environment (style, macros, strict undefined) plus the study pages.
 fn environment() -> Result<minijinja::Environment<'static>> {
-    let mut env = minijinja::Environment::new();
-    let template_error = |err: minijinja::Error| Error::Model(format!("study template: {err}"));
-    env.add_template("study.html.j2", STUDY_TEMPLATE).map_err(template_error)?;
-    env.add_template("study_index.html.j2", INDEX_TEMPLATE).map_err(template_error)?;
+    let template_error = |err: String| Error::Model(format!("study template: {err}"));
+    let mut env = crate::report::html::environment().map_err(|err| template_error(format!("{err:#}")))?;
+    env.add_template("study.html.j2", STUDY_TEMPLATE).map_err(|err| template_error(err.to_string()))?;
+    env.add_template("study_index.html.j2", INDEX_TEMPLATE).map_err(|err| template_error(err.to_string()))?;
     Ok(env)
 }
 
 /// What the page shows, also used by `study` on stdout.
 pub struct RenderedStudy {
-    pub tables: Vec<TextTable>,
+    pub tables: Vec<Table>,
     pub figures: Vec<Figure>,
     pub html: String,
 }
 
 /// Renders a study's tables, figures and page.
 pub fn render_study(outcome: &StudyOutcome, has_index: bool) -> Result<RenderedStudy> {
-    let tables: Vec<TextTable> =
+    let tables: Vec<Table> =
         (0..outcome.def.tables.len()).filter(|&t| outcome.def.tables[t].shown).map(|t| text_table(outcome, t)).collect();
     let mut figures = Vec::new();
     let mut missing_figures = Vec::new();
@@ -575,6 +554,7 @@ pub fn render_study(outcome: &StudyOutcome, has_index: bool) -> Result<RenderedS
             None => missing_figures.push(figure_title(def).to_string()),
         }
     }
+    let drive_charts = drive_charts(outcome)?;
     let env = environment()?;
     let template = env.get_template("study.html.j2").map_err(|err| Error::Model(format!("study template: {err}")))?;
     let html = template
@@ -584,6 +564,7 @@ pub fn render_study(outcome: &StudyOutcome, has_index: bool) -> Result<RenderedS
             thesis => &outcome.def.thesis,
             conditions => &outcome.def.conditions,
             drives => drive_views(outcome),
+            drive_charts => drive_charts,
             tables => &tables,
             figures => &figures,
             missing_figures => missing_figures,
@@ -596,6 +577,31 @@ pub fn render_study(outcome: &StudyOutcome, has_index: bool) -> Result<RenderedS
         })
         .map_err(|err| Error::Model(format!("study template: {err}")))?;
     Ok(RenderedStudy { tables, figures, html })
+}
+
+/// Target speed over time and height over distance of the study's drives (one chart each).
+fn drive_charts(outcome: &StudyOutcome) -> Result<Vec<Figure>> {
+    let named = |pick: fn(&super::DriveInfo) -> &Vec<(f64, f64)>| -> Vec<(String, Vec<(f64, f64)>)> {
+        outcome.drives.iter().filter(|d| !pick(d).is_empty()).map(|d| (d.id.label(), pick(d).clone())).collect()
+    };
+    let mut out = Vec::new();
+    let speeds = named(|d| &d.speed_points);
+    if !speeds.is_empty() {
+        out.push(Figure {
+            title: "Target speed of the drives".into(),
+            chart: lines("time, s", "speed, km/h", speeds, false)?,
+            caption: "first seed's drive where several were run".into(),
+        });
+    }
+    let heights = named(|d| &d.height_points);
+    if !heights.is_empty() {
+        out.push(Figure {
+            title: "Height profile of the drives".into(),
+            chart: lines("distance, km", "height above the start, m", heights, false)?,
+            caption: "integrated from the grade the model drives (Eq. 8's sin α)".into(),
+        });
+    }
+    Ok(out)
 }
 
 fn figure_title(def: &FigureDef) -> &str {
@@ -618,7 +624,7 @@ pub fn write_study(outcome: &StudyOutcome, rendered: &RenderedStudy, dir: &Path)
         if k > 0 {
             layout.push(b'\n');
         }
-        layout.extend_from_slice(format!("# {}\n", table.title).as_bytes());
+        layout.extend_from_slice(format!("# {}\n", table.caption).as_bytes());
         layout.extend(table_csv(table)?);
     }
     crate::output::write_atomic(&dir.join(format!("{name}.csv")), &layout)?;
