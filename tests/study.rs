@@ -371,6 +371,16 @@ fn cli_writes_pages_csv_and_index() {
     assert!(vehicles.contains("nagoya") && vehicles.contains("profile p1"), "SDP1 names its route and profile");
     let layout = std::fs::read_to_string(out.join("vehicles.csv")).unwrap();
     assert!(layout.contains("Vehicle,JC08,NEDC,RWD,SDP1,\"Average (") && layout.contains("Percentage increase"), "{layout}");
+    // Trace figures (one traced run per cell), drive profiles, minima of the speed curves.
+    let driver = std::fs::read_to_string(out.join("driver.html")).unwrap();
+    assert!(driver.contains("Fig. 25") && driver.contains("Fig. 26") && driver.contains("Fig. 27"));
+    assert!(!driver.contains("not available (its drives are missing)"), "SDP1 is there: every figure is drawn");
+    let recuperation = std::fs::read_to_string(out.join("recuperation.html")).unwrap();
+    assert!(recuperation.contains("Fig. 29") && recuperation.contains("recuperated power"));
+    let height = std::fs::read_to_string(out.join("height.html")).unwrap();
+    assert!(height.contains("Height profile of the drives"));
+    let speed = std::fs::read_to_string(out.join("speed.html")).unwrap();
+    assert!(speed.contains("minimum of each line (X5 ICE, 350 W:"), "speed page names the minima");
     let runs = std::fs::read_to_string(out.join("efficiency_runs.csv")).unwrap();
     // 4 x 9 table cells + 2 x 625 map cells.
     assert_eq!(runs.lines().count(), 1 + 36 + 1250);

@@ -3,7 +3,7 @@
 //! Every function returns a [`StudyDef`]; none runs anything. Choices where the thesis is
 //! silent are named in the doc comments and on the pages (the `conditions` lines).
 
-use super::{Axis, Change, DriveId, FigureDef, Metric, Part, RunSpec, StudyDef, TableDef, VehicleId};
+use super::{Axis, Change, DriveId, FigureDef, Metric, Part, RunSpec, StudyDef, TableDef, TraceSignal, VehicleId};
 use crate::model::Mode;
 use crate::scenario::Grid;
 
@@ -472,15 +472,41 @@ pub fn driver() -> StudyDef {
         thesis: "Table 22".into(),
         conditions,
         tables: vec![table],
-        figures: vec![FigureDef::Lines {
-            table: 0,
-            metric: Metric::ControlErrorPct,
-            title: "Relative control error over the integral gain".into(),
-            x_label: "I".into(),
-            saving: false,
-        }],
+        figures: vec![
+            FigureDef::Lines {
+                table: 0,
+                metric: Metric::ControlErrorPct,
+                title: "Relative control error over the integral gain".into(),
+                x_label: "I".into(),
+                saving: false,
+            },
+            FigureDef::Traces {
+                cells: vec![(0, 0, 1)],
+                signals: vec![TraceSignal::TargetSpeedKmh, TraceSignal::SpeedKmh],
+                window_s: DRIVER_WINDOW_S,
+                title: "Fig. 27: target and actual speed, P = 1, I = 0.097334".into(),
+                y_label: "speed, km/h".into(),
+            },
+            FigureDef::Traces {
+                cells: vec![(0, 0, 0), (0, 0, 1), (0, 1, 2)],
+                signals: vec![TraceSignal::SpeedErrorKmh],
+                window_s: DRIVER_WINDOW_S,
+                title: "Fig. 26: speed error for three gain settings".into(),
+                y_label: "target - actual speed, km/h".into(),
+            },
+            FigureDef::Traces {
+                cells: vec![(0, 0, 0), (0, 0, 1), (0, 1, 2)],
+                signals: vec![TraceSignal::ControllerOutput],
+                window_s: DRIVER_WINDOW_S,
+                title: "Fig. 25: controller output for three gain settings".into(),
+                y_label: "controller output u (Eq. 1)".into(),
+            },
+        ],
     }
 }
+
+/// Time window of the driver figures, s (the start of SDP1: stops, ramps, steady stretches).
+pub const DRIVER_WINDOW_S: (f64, f64) = (0.0, 240.0);
 
 /// Table 23 and Fig. 28: maximum recuperation power.
 pub fn recuperation() -> StudyDef {
@@ -506,13 +532,22 @@ pub fn recuperation() -> StudyDef {
         thesis: "Table 23, Fig. 28".into(),
         conditions,
         tables: vec![table],
-        figures: vec![FigureDef::Lines {
-            table: 0,
-            metric: Metric::EcRate,
-            title: "Fig. 28: saving against no recuperation, %".into(),
-            x_label: "maximum recuperation power, kW".into(),
-            saving: true,
-        }],
+        figures: vec![
+            FigureDef::Lines {
+                table: 0,
+                metric: Metric::EcRate,
+                title: "Fig. 28: saving against no recuperation, %".into(),
+                x_label: "maximum recuperation power, kW".into(),
+                saving: true,
+            },
+            FigureDef::Traces {
+                cells: vec![(0, 0, 1)],
+                signals: vec![TraceSignal::WheelPowerKw, TraceSignal::RecuperationKw],
+                window_s: (0.0, 1300.0),
+                title: "Fig. 29: driving power and recuperated power with the 20 kW limit, all electric, JC08".into(),
+                y_label: "power, kW".into(),
+            },
+        ],
     }
 }
 

@@ -31,7 +31,7 @@ use rayon::prelude::*;
 use crate::cycle::{Cycle, DriveKind};
 use crate::error::{Error, Result};
 use crate::model::avm::{self, NoRecord, Prepared, PreparedDrive};
-use crate::model::{ModelKind, Mode, RunResult, SimOptions, ltm};
+use crate::model::{ModelKind, Mode, RunResult, SimOptions, Trace, ltm};
 use crate::scenario::{Grid, Scenario};
 use crate::units::kmh_to_mps;
 use crate::vehicle::Vehicle;
@@ -385,8 +385,59 @@ pub enum FigureDef {
     LinesOverRows { table: usize, metric: Metric, title: String, x_label: String },
     /// Saving of every row against `reference_row` in %, bars grouped by column.
     SavingBars { table: usize, metrics: Vec<Metric>, reference_row: usize, title: String },
-    /// Points (x metric, y metric), one series per row.
+    /// Points (x metric, y metric), one series per column, joined in order of x.
     Scatter { table: usize, x: Metric, y: Metric, title: String },
+    /// Per-step signals of a few cells' runs over a time window (one traced AVM run per cell;
+    /// the sweep runs keep no traces). Series: every cell x every signal.
+    Traces {
+        /// `(table, row, col)` of each cell.
+        cells: Vec<(usize, usize, usize)>,
+        signals: Vec<TraceSignal>,
+        /// Time window, s.
+        window_s: (f64, f64),
+        title: String,
+        y_label: String,
+    },
+}
+
+/// A per-step signal for [`FigureDef::Traces`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TraceSignal {
+    TargetSpeedKmh,
+    SpeedKmh,
+    /// Target minus actual speed, km/h (the PI driver's input, Eq. 1).
+    SpeedErrorKmh,
+    /// PI output in [-1, 1] (Eq. 1).
+    ControllerOutput,
+    /// Drive force x speed, kW (negative while braking).
+    WheelPowerKw,
+    /// Braking power the generator takes, as a negative kW value (capped by the limit).
+    RecuperationKw,
+}
+
+impl TraceSignal {
+    pub fn label(self) -> &'static str {
+        match self {
+            TraceSignal::TargetSpeedKmh => "target speed",
+            TraceSignal::SpeedKmh => "actual speed",
+            TraceSignal::SpeedErrorKmh => "speed error",
+            TraceSignal::ControllerOutput => "controller output",
+            TraceSignal::WheelPowerKw => "driving power",
+            TraceSignal::RecuperationKw => "recuperated power",
+        }
+    }
+
+    /// The signal at step `k` of a trace.
+    pub fn at(self, trace: &Trace, k: usize) -> f64 {
+        match self {
+            TraceSignal::TargetSpeedKmh => trace.target_speed_mps[k] * 3.6,
+            TraceSignal::SpeedKmh => trace.speed_mps[k] * 3.6,
+            TraceSignal::SpeedErrorKmh => (trace.target_speed_mps[k] - trace.speed_mps[k]) * 3.6,
+            TraceSignal::ControllerOutput => trace.controller_output[k],
+            TraceSignal::WheelPowerKw => trace.wheel_power_w[k] / 1e3,
+            TraceSignal::RecuperationKw => -trace.recuperation_power_w[k] / 1e3,
+        }
+    }
 }
 
 /// A study: what it compares, its conditions, its tables and figures.
@@ -699,6 +750,8 @@ pub struct StudyOutcome {
     pub options: StudyOptions,
     /// Distinct runs behind this study.
     pub run_count: usize,
+    /// Traced runs for [`FigureDef::Traces`], by `(table, row, col)`.
+    pub traces: HashMap<(usize, usize, usize), Arc<Trace>>,
 }
 
 /// Runs several studies in one parallel batch; shared runs are simulated once.
@@ -875,9 +928,51 @@ pub fn run_studies(defs: Vec<StudyDef>, source: &dyn DriveSource, options: &Stud
                 }
             })
             .collect();
-        outcomes.push(StudyOutcome { def, cells, drives: drive_infos, options: *options, run_count: distinct.len() });
+        let traces = traced_runs(&def, &drives, options, &x5, &leaf)?;
+        outcomes.push(StudyOutcome { def, cells, drives: drive_infos, options: *options, run_count: distinct.len(), traces });
     }
     Ok(outcomes)
+}
+
+/// The traced runs a study's [`FigureDef::Traces`] figures need (AVM cells on available
+/// drives, first seed), run in parallel.
+fn traced_runs(
+    def: &StudyDef,
+    drives: &HashMap<(DriveId, Option<u64>), Availability>,
+    options: &StudyOptions,
+    x5: &Vehicle,
+    leaf: &Vehicle,
+) -> Result<HashMap<(usize, usize, usize), Arc<Trace>>> {
+    let mut wanted: Vec<(usize, usize, usize)> = Vec::new();
+    for figure in &def.figures {
+        if let FigureDef::Traces { cells, .. } = figure {
+            for &cell in cells {
+                if !wanted.contains(&cell) {
+                    wanted.push(cell);
+                }
+            }
+        }
+    }
+    let sim = SimOptions { keep_trace: true, ..SimOptions::default() };
+    let traced: Vec<Option<((usize, usize, usize), Arc<Trace>)>> = wanted
+        .par_iter()
+        .map(|&(t, r, c)| -> Result<_> {
+            let spec = &def.tables[t].cells[r][c];
+            let seed = options.seeds_for(spec.drive)[0];
+            let (Some(Availability::Available(cycle)), ModelKind::Avm) = (drives.get(&(spec.drive, seed)), spec.model) else {
+                return Ok(None);
+            };
+            let mut cycle = cycle.clone();
+            if spec.flat {
+                cycle.grade = None;
+            }
+            let base = if spec.vehicle == VehicleId::X5 { x5 } else { leaf };
+            let (vehicle, scenario) = spec.build(base, cycle.kind)?;
+            let (_, trace) = avm::simulate(&vehicle, &scenario, spec.mode, &cycle, &sim)?;
+            Ok(trace.map(|trace| ((t, r, c), Arc::new(trace))))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(traced.into_iter().flatten().collect())
 }
 
 #[cfg(test)]

@@ -430,6 +430,38 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
             let chart = figures::bar_chart(&y_label, &groups, &series)?;
             Ok(Some(Figure { title: title.clone(), chart, caption: String::new() }))
         }
+        FigureDef::Traces { cells, signals, window_s, title, y_label } => {
+            let mut series = Vec::new();
+            for &(t, r, c) in cells {
+                let Some(trace) = outcome.traces.get(&(t, r, c)) else { continue };
+                let table = &outcome.def.tables[t];
+                let cell_label = match (table.rows.len(), table.cols.len()) {
+                    (1, _) => table.cols[c].label.clone(),
+                    (_, 1) => table.rows[r].label.clone(),
+                    _ => format!("{}, {}", table.rows[r].label, table.cols[c].label),
+                };
+                for &signal in signals {
+                    let points: Vec<(f64, f64)> = (0..trace.len())
+                        .filter(|&k| (window_s.0..=window_s.1).contains(&trace.time_s[k]))
+                        .map(|k| (trace.time_s[k], signal.at(trace, k)))
+                        .collect();
+                    let label = if cells.len() > 1 && signals.len() > 1 {
+                        format!("{cell_label}: {}", signal.label())
+                    } else if cells.len() > 1 {
+                        cell_label.clone()
+                    } else {
+                        format!("{} ({cell_label})", signal.label())
+                    };
+                    series.push((label, points));
+                }
+            }
+            if series.is_empty() {
+                return Ok(None);
+            }
+            let chart = lines("time, s", y_label, series, false)?;
+            let caption = format!("traced runs, {:.0}-{:.0} s, 0.1 s steps drawn decimated", window_s.0, window_s.1);
+            Ok(Some(Figure { title: title.clone(), chart, caption }))
+        }
         FigureDef::Scatter { table, x, y, title } => {
             let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
             let series: Vec<(String, Vec<(f64, f64)>)> = t
@@ -610,7 +642,8 @@ fn figure_title(def: &FigureDef) -> &str {
         | FigureDef::Lines { title, .. }
         | FigureDef::LinesOverRows { title, .. }
         | FigureDef::SavingBars { title, .. }
-        | FigureDef::Scatter { title, .. } => title,
+        | FigureDef::Scatter { title, .. }
+        | FigureDef::Traces { title, .. } => title,
     }
 }
 
