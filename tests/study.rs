@@ -59,40 +59,58 @@ fn labels(axes: &[Axis]) -> Vec<&str> {
 fn every_study_has_the_thesis_layout() {
     type Layout<'a> = (&'a [&'a str], &'a [&'a str]);
     let expect: &[(&str, &[Layout])] = &[
-        ("vehicles", &[
-            (&["Nissan Leaf", "BMW X5 40e"], &["JC08", "NEDC", "RWD", "SDP1"]),
-            (&["AVM", "LTM (no auxiliary loads)", "LTM with auxiliary loads"], &["JC08", "NEDC", "RWD", "SDP1"]),
-        ]),
-        ("modes", &[
-            (&["All electric", "Plug-in hybrid", "Hybrid", "ICE"], &["JC08", "NEDC", "RWD", "SDP1"]),
-            (&["All electric", "Plug-in hybrid", "Hybrid", "ICE"], &["JC08", "NEDC", "RWD", "SDP1"]),
-        ]),
-        ("mass", &[(&["2377 kg", "2615 kg", "2853 kg"], &["RWD", "SDP2"])]),
-        ("aux", &[(
-            &["All electric, RWD", "All electric, SDP3", "Hybrid, RWD", "Hybrid, SDP3"],
-            &["350 W", "750 W", "750 + 1000 W", "750 + 2500 W", "750 + 4500 W"],
-        )]),
-        ("traffic", &[
-            (&["Profile 1", "Profile 2"], &["All electric", "Plug-in hybrid", "Hybrid", "ICE"]),
-            (&["Profile 1", "Profile 3"], &["All electric", "Plug-in hybrid", "Hybrid", "ICE"]),
-            (&["Profile 1", "Profile 4"], &["All electric", "Plug-in hybrid", "Hybrid", "ICE"]),
-        ]),
-        ("height", &[(
-            &["Flat", "With height profile"],
-            &["ICE", "All electric, 20 kW recuperation", "All electric, unlimited recuperation"],
-        )]),
-        ("driver", &[(&["P = 1", "P = 1.5"], &["I = 0", "I = 0.097334", "I = 1"])]),
-        ("recuperation", &[(
+        (
+            "vehicles",
             &[
-                "All electric, JC08",
-                "All electric, RWD",
-                "All electric, SDP3",
-                "Plug-in hybrid, JC08",
-                "Plug-in hybrid, RWD",
-                "Plug-in hybrid, SDP3",
+                (&["Nissan Leaf", "BMW X5 40e"], &["JC08", "NEDC", "RWD", "SDP1"]),
+                (&["AVM", "LTM (no auxiliary loads)", "LTM with auxiliary loads"], &["JC08", "NEDC", "RWD", "SDP1"]),
             ],
-            &["0 kW", "20 kW", "40 kW", "60 kW", "80 kW"],
-        )]),
+        ),
+        (
+            "modes",
+            &[
+                (&["All electric", "Plug-in hybrid", "Hybrid", "ICE"], &["JC08", "NEDC", "RWD", "SDP1"]),
+                (&["All electric", "Plug-in hybrid", "Hybrid", "ICE"], &["JC08", "NEDC", "RWD", "SDP1"]),
+            ],
+        ),
+        ("mass", &[(&["2377 kg", "2615 kg", "2853 kg"], &["RWD", "SDP2"])]),
+        (
+            "aux",
+            &[(
+                &["All electric, RWD", "All electric, SDP3", "Hybrid, RWD", "Hybrid, SDP3"],
+                &["350 W", "750 W", "750 + 1000 W", "750 + 2500 W", "750 + 4500 W"],
+            )],
+        ),
+        (
+            "traffic",
+            &[
+                (&["Profile 1", "Profile 2"], &["All electric", "Plug-in hybrid", "Hybrid", "ICE"]),
+                (&["Profile 1", "Profile 3"], &["All electric", "Plug-in hybrid", "Hybrid", "ICE"]),
+                (&["Profile 1", "Profile 4"], &["All electric", "Plug-in hybrid", "Hybrid", "ICE"]),
+            ],
+        ),
+        (
+            "height",
+            &[(
+                &["Flat", "With height profile"],
+                &["ICE", "All electric, 20 kW recuperation", "All electric, unlimited recuperation"],
+            )],
+        ),
+        ("driver", &[(&["P = 1", "P = 1.5"], &["I = 0", "I = 0.097334", "I = 1"])]),
+        (
+            "recuperation",
+            &[(
+                &[
+                    "All electric, JC08",
+                    "All electric, RWD",
+                    "All electric, SDP3",
+                    "Plug-in hybrid, JC08",
+                    "Plug-in hybrid, RWD",
+                    "Plug-in hybrid, SDP3",
+                ],
+                &["0 kW", "20 kW", "40 kW", "60 kW", "80 kW"],
+            )],
+        ),
     ];
     for (name, tables) in expect {
         let def = defs::by_name(name).unwrap();
@@ -197,7 +215,8 @@ fn assert_non_decreasing(grid: &[Vec<Option<f64>>], what: &str) {
 
 #[test]
 fn more_mass_never_lowers_consumption() {
-    let grid = ec_grid(sweep(&[1800.0, 2377.0, 2615.0, 2853.0, 3200.0], |m| vec![Change::MassKg(m)]), &TestDrives::new());
+    let grid =
+        ec_grid(sweep(&[1800.0, 2377.0, 2615.0, 2853.0, 3200.0], |m| vec![Change::MassKg(m)]), &TestDrives::new());
     assert_non_decreasing(&grid, "mass");
 }
 
@@ -218,9 +237,13 @@ fn more_aux_power_never_lowers_consumption() {
 
 #[test]
 fn lower_efficiency_or_higher_fuel_consumption_never_lowers_consumption() {
-    let grid = ec_grid(sweep(&[0.95, 0.9, 0.85, 0.8, 0.75], |eta| vec![Change::ElectricPathEfficiency(eta)]), &TestDrives::new());
+    let grid = ec_grid(
+        sweep(&[0.95, 0.9, 0.85, 0.8, 0.75], |eta| vec![Change::ElectricPathEfficiency(eta)]),
+        &TestDrives::new(),
+    );
     assert_non_decreasing(&grid, "efficiency");
-    let grid = ec_grid(sweep(&[180.0, 188.0, 200.0, 212.0, 230.0], |be| vec![Change::SfcGPerKwh(be)]), &TestDrives::new());
+    let grid =
+        ec_grid(sweep(&[180.0, 188.0, 200.0, 212.0, 230.0], |be| vec![Change::SfcGPerKwh(be)]), &TestDrives::new());
     assert_non_decreasing(&grid, "specific fuel consumption");
 }
 
@@ -231,7 +254,8 @@ fn recuperation_limits_above_the_braking_power_change_nothing() {
     let options = SimOptions { keep_trace: true, ..SimOptions::default() };
     let mut unlimited = x5.clone();
     unlimited.max_recuperation_power_kw = 1e6;
-    let (_, trace) = avm::simulate(&unlimited, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &options).unwrap();
+    let (_, trace) =
+        avm::simulate(&unlimited, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &options).unwrap();
     let max_braking_kw = trace.unwrap().wheel_power_w.iter().fold(0.0f64, |m, &p| m.max(-p)) / 1e3;
     assert!(max_braking_kw > 5.0, "{max_braking_kw}");
     // The limit is the battery's charging limit: in plug-in mode it also caps the engine's
@@ -250,7 +274,14 @@ fn recuperation_limits_above_the_braking_power_change_nothing() {
                 .with(Change::MaxRecuperationKw(limits[r]))
         },
     );
-    let def = StudyDef { name: "rec", title: String::new(), thesis: String::new(), conditions: Vec::new(), tables: vec![table], figures: Vec::new() };
+    let def = StudyDef {
+        name: "rec",
+        title: String::new(),
+        thesis: String::new(),
+        conditions: Vec::new(),
+        tables: vec![table],
+        figures: Vec::new(),
+    };
     let grid = ec_grid(def, &TestDrives::new());
     for c in 0..2 {
         let ec: Vec<f64> = grid.iter().map(|row| row[c].unwrap()).collect();
@@ -295,7 +326,14 @@ fn flat_road_never_needs_more_energy_than_hilly_in_ice_mode() {
             if r == 0 { spec.flat() } else { spec }
         },
     );
-    let def = StudyDef { name: "h", title: String::new(), thesis: String::new(), conditions: Vec::new(), tables: vec![table], figures: Vec::new() };
+    let def = StudyDef {
+        name: "h",
+        title: String::new(),
+        thesis: String::new(),
+        conditions: Vec::new(),
+        tables: vec![table],
+        figures: Vec::new(),
+    };
     let grid = ec_grid(def, &HillyNedc);
     let (flat, hilly) = (grid[0][0].unwrap(), grid[1][0].unwrap());
     assert!(flat < hilly, "ICE: flat {flat} vs hilly {hilly}");
@@ -370,7 +408,10 @@ fn cli_writes_pages_csv_and_index() {
     let vehicles = std::fs::read_to_string(out.join("vehicles.html")).unwrap();
     assert!(vehicles.contains("nagoya") && vehicles.contains("profile p1"), "SDP1 names its route and profile");
     let layout = std::fs::read_to_string(out.join("vehicles.csv")).unwrap();
-    assert!(layout.contains("Vehicle,JC08,NEDC,RWD,SDP1,\"Average (") && layout.contains("Percentage increase"), "{layout}");
+    assert!(
+        layout.contains("Vehicle,JC08,NEDC,RWD,SDP1,\"Average (") && layout.contains("Percentage increase"),
+        "{layout}"
+    );
     // Trace figures (one traced run per cell), drive profiles, minima of the speed curves.
     let driver = std::fs::read_to_string(out.join("driver.html")).unwrap();
     assert!(driver.contains("Fig. 25") && driver.contains("Fig. 26") && driver.contains("Fig. 27"));
@@ -399,9 +440,10 @@ fn cli_bad_input_is_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "time_s,speed_kmh\n0,0\n1,fast\n").unwrap();
-    assert_bad_input(&run(&["study", "mass", "--measured", bad.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]), &[
-        "bad.csv", "line 3",
-    ]);
+    assert_bad_input(
+        &run(&["study", "mass", "--measured", bad.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]),
+        &["bad.csv", "line 3"],
+    );
     assert_bad_input(&run(&["study", "vehicles", "--cycle", "no-such-cycle"]), &["no-such-cycle"]);
 }
 

@@ -23,7 +23,12 @@ pub fn studies_for(name: &str) -> Result<Vec<study::StudyDef>> {
 pub fn run(args: &StudyArgs) -> anyhow::Result<ExitCode> {
     let defs = studies_for(&args.name)?;
     if args.samples == 0 || args.samples > MAX_SAMPLES {
-        return Err(Error::input("--samples", args.samples.to_string(), format!("a number of samples from 1 to {MAX_SAMPLES}")).into());
+        return Err(Error::input(
+            "--samples",
+            args.samples.to_string(),
+            format!("a number of samples from 1 to {MAX_SAMPLES}"),
+        )
+        .into());
     }
     if let Some(path) = &args.measured
         && !path.is_file()

@@ -249,7 +249,10 @@ pub fn efficiency() -> StudyDef {
             table: tables.len() - 1,
             metric: Metric::EcRate,
             reference: (centre, centre),
-            title: format!("Fig. {fig}: change of the EC rate against 85 % / 200 g/kWh, {} mode, %", mode.thesis_label()),
+            title: format!(
+                "Fig. {fig}: change of the EC rate against 85 % / 200 g/kWh, {} mode, %",
+                mode.thesis_label()
+            ),
             x_label: "specific fuel consumption b_e, g/kWh".into(),
             y_label: "electric-path efficiency η_ep, %".into(),
         });
@@ -321,7 +324,10 @@ pub fn aux() -> StudyDef {
         "table17",
         "Table 17: auxiliary power variation",
         "Mode, drive",
-        rows.iter().enumerate().map(|(k, (m, d))| Axis::new(format!("{}, {}", m.thesis_label(), d.label()), k as f64)).collect(),
+        rows.iter()
+            .enumerate()
+            .map(|(k, (m, d))| Axis::new(format!("{}, {}", m.thesis_label(), d.label()), k as f64))
+            .collect(),
         AUX_LEVELS.iter().map(|l| Axis::new(l.0, l.1 + l.2 + l.3)).collect(),
         ec_co2(),
         |r, c| {
@@ -386,7 +392,11 @@ pub fn traffic() -> StudyDef {
             "Profile",
             (1..=4).map(|p| Axis::new(format!("Profile {p}"), p as f64)).collect(),
             mode_axes(&modes),
-            vec![Part::Value(Metric::EcRate, 2), Part::Value(Metric::DriveEfficiencyPct, 1), Part::Value(Metric::AvgSpeedKmh, 1)],
+            vec![
+                Part::Value(Metric::EcRate, 2),
+                Part::Value(Metric::DriveEfficiencyPct, 1),
+                Part::Value(Metric::AvgSpeedKmh, 1),
+            ],
             |r, c| RunSpec::new(VehicleId::X5, modes[c], DriveId::Sdp(r as u8 + 1)),
         )
         .hidden(),
@@ -436,7 +446,9 @@ pub fn height() -> StudyDef {
     .with_pct_row("Percentage", 0, 1);
     let mut conditions = vec![
         PHEV_CONDITIONS.to_string(),
-        format!("Flat = the same speed trace without its grade; unlimited recuperation = {UNLIMITED_RECUPERATION_KW:.0} kW."),
+        format!(
+            "Flat = the same speed trace without its grade; unlimited recuperation = {UNLIMITED_RECUPERATION_KW:.0} kW."
+        ),
     ];
     conditions.extend(common_conditions());
     StudyDef {
@@ -461,7 +473,9 @@ pub fn driver() -> StudyDef {
         is.iter().map(|&i| Axis::new(format!("I = {i}"), i)).collect(),
         vec![Part::Value(Metric::EcRate, 2), Part::Value(Metric::ControlErrorPct, 3)],
         |r, c| {
-            RunSpec::new(VehicleId::X5, Mode::Plugin, DriveId::Sdp(1)).with(Change::DriverP(ps[r])).with(Change::DriverI(is[c]))
+            RunSpec::new(VehicleId::X5, Mode::Plugin, DriveId::Sdp(1))
+                .with(Change::DriverP(ps[r]))
+                .with(Change::DriverI(is[c]))
         },
     );
     let mut conditions = vec![PHEV_CONDITIONS.to_string(), "PI driver of Eq. 1 with anti-windup.".into()];
@@ -480,33 +494,42 @@ pub fn driver() -> StudyDef {
                 x_label: "I".into(),
                 saving: false,
             },
-            FigureDef::Traces {
-                cells: vec![(0, 0, 1)],
-                signals: vec![TraceSignal::TargetSpeedKmh, TraceSignal::SpeedKmh],
-                window_s: DRIVER_WINDOW_S,
-                title: "Fig. 27: target and actual speed, P = 1, I = 0.097334".into(),
-                y_label: "speed, km/h".into(),
-            },
-            FigureDef::Traces {
-                cells: vec![(0, 0, 0), (0, 0, 1), (0, 1, 2)],
-                signals: vec![TraceSignal::SpeedErrorKmh],
-                window_s: DRIVER_WINDOW_S,
-                title: "Fig. 26: speed error for three gain settings".into(),
-                y_label: "target - actual speed, km/h".into(),
-            },
-            FigureDef::Traces {
-                cells: vec![(0, 0, 0), (0, 0, 1), (0, 1, 2)],
-                signals: vec![TraceSignal::ControllerOutput],
-                window_s: DRIVER_WINDOW_S,
-                title: "Fig. 25: controller output for three gain settings".into(),
-                y_label: "controller output u (Eq. 1)".into(),
-            },
+            driver_traces(
+                vec![(0, 0, 1)],
+                vec![TraceSignal::TargetSpeedKmh, TraceSignal::SpeedKmh],
+                "Fig. 27: target and actual speed, P = 1, I = 0.097334",
+                "speed, km/h",
+            ),
+            driver_traces(
+                THREE_GAINS.to_vec(),
+                vec![TraceSignal::SpeedErrorKmh],
+                "Fig. 26: speed error for three gain settings",
+                "target - actual speed, km/h",
+            ),
+            driver_traces(
+                THREE_GAINS.to_vec(),
+                vec![TraceSignal::ControllerOutput],
+                "Fig. 25: controller output for three gain settings",
+                "controller output u (Eq. 1)",
+            ),
         ],
     }
 }
 
 /// Time window of the driver figures, s (the start of SDP1: stops, ramps, steady stretches).
 pub const DRIVER_WINDOW_S: (f64, f64) = (0.0, 240.0);
+
+/// Cells of Table 22 drawn in Figs. 25-26: (P 1, I 0), (P 1, I 0.097334), (P 1.5, I 1).
+const THREE_GAINS: [(usize, usize, usize); 3] = [(0, 0, 0), (0, 0, 1), (0, 1, 2)];
+
+fn driver_traces(
+    cells: Vec<(usize, usize, usize)>,
+    signals: Vec<TraceSignal>,
+    title: &str,
+    y_label: &str,
+) -> FigureDef {
+    FigureDef::Traces { cells, signals, window_s: DRIVER_WINDOW_S, title: title.into(), y_label: y_label.into() }
+}
 
 /// Table 23 and Fig. 28: maximum recuperation power.
 pub fn recuperation() -> StudyDef {
@@ -519,7 +542,10 @@ pub fn recuperation() -> StudyDef {
         "table23",
         "Table 23: maximum recuperation power",
         "Mode, drive",
-        rows.iter().enumerate().map(|(k, (m, d))| Axis::new(format!("{}, {}", m.thesis_label(), d.label()), k as f64)).collect(),
+        rows.iter()
+            .enumerate()
+            .map(|(k, (m, d))| Axis::new(format!("{}, {}", m.thesis_label(), d.label()), k as f64))
+            .collect(),
         limits.iter().map(|&kw| Axis::new(format!("{kw:.0} kW"), kw)).collect(),
         vec![Part::Value(Metric::EcRate, 2)],
         |r, c| RunSpec::new(VehicleId::X5, rows[r].0, rows[r].1).with(Change::MaxRecuperationKw(limits[c])),
@@ -581,7 +607,9 @@ pub fn speed() -> StudyDef {
             "Constant speed on a flat road for {:.0} s, starting at speed (steady state).",
             super::CONSTANT_SPEED_DURATION_S
         ),
-        format!("350 W = test-cycle small consumers; full aux = {small:.0} W + {ac:.0} W air conditioning + {big:.0} W other big consumers (Table 2 maxima)."),
+        format!(
+            "350 W = test-cycle small consumers; full aux = {small:.0} W + {ac:.0} W air conditioning + {big:.0} W other big consumers (Table 2 maxima)."
+        ),
         "Distance-related consumption = EC rate (kWh/100 km); time-related = mean power from the sources (kW).".into(),
     ];
     StudyDef {

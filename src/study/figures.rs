@@ -50,7 +50,11 @@ pub fn bar_chart(y_label: &str, groups: &[String], series: &[(String, Vec<Option
             .x_label_formatter(&|x| {
                 // Group names sit at the group centres (k + 0.5); drive labels are ours, not user text.
                 let k = (x - 0.5).round();
-                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 { group_names.get(k as usize).cloned().unwrap_or_default() } else { String::new() }
+                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 {
+                    group_names.get(k as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
             })
             .y_desc(y_label)
             .label_style(AXIS_FONT.into_font().color(&AXIS_RGB))
@@ -134,7 +138,11 @@ pub fn colour_map(x_label: &str, y_label: &str, xs: &[f64], ys: &[f64], values: 
     }
     let legend = [1.0, 0.5, 0.0, -0.5, -1.0]
         .iter()
-        .map(|f| LegendEntry { label: format!("{:+.2} %", f * scale), color: css_color(diverging(f * scale, scale)), dashed: false })
+        .map(|f| LegendEntry {
+            label: format!("{:+.2} %", f * scale),
+            color: css_color(diverging(f * scale, scale)),
+            dashed: false,
+        })
         .collect();
     Ok(Chart { svg, legend, points_drawn: drawn })
 }
@@ -148,7 +156,9 @@ mod tests {
         let chart = bar_chart("%", &["JC08".into(), "NEDC".into()], &[("a<b".into(), vec![Some(-3.0), None])]).unwrap();
         assert!(chart.svg.starts_with("<svg") && chart.svg.contains("<rect") && chart.svg.contains("NEDC"));
         assert!(!chart.svg.contains("a<b") && chart.legend[0].label == "a<b", "labels go to the HTML legend");
-        let chart = colour_map("x", "y", &[1.0, 2.0], &[1.0, 2.0], &[vec![Some(-1.0), Some(0.0)], vec![Some(0.5), None]]).unwrap();
+        let chart =
+            colour_map("x", "y", &[1.0, 2.0], &[1.0, 2.0], &[vec![Some(-1.0), Some(0.0)], vec![Some(0.5), None]])
+                .unwrap();
         assert_eq!(chart.points_drawn, 3);
         assert_eq!(chart.legend[0].label, "+1.00 %");
     }

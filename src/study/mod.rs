@@ -31,7 +31,7 @@ use rayon::prelude::*;
 use crate::cycle::{Cycle, DriveKind};
 use crate::error::{Error, Result};
 use crate::model::avm::{self, NoRecord, Prepared, PreparedDrive};
-use crate::model::{ModelKind, Mode, RunResult, SimOptions, Trace, ltm};
+use crate::model::{Mode, ModelKind, RunResult, SimOptions, Trace, ltm};
 use crate::scenario::{Grid, Scenario};
 use crate::units::kmh_to_mps;
 use crate::vehicle::Vehicle;
@@ -377,7 +377,14 @@ impl TableDef {
 #[derive(Debug, Clone, PartialEq)]
 pub enum FigureDef {
     /// Colour map of the % change of `metric` against the cell `reference` (rows = y, cols = x).
-    ColourMap { table: usize, metric: Metric, reference: (usize, usize), title: String, x_label: String, y_label: String },
+    ColourMap {
+        table: usize,
+        metric: Metric,
+        reference: (usize, usize),
+        title: String,
+        x_label: String,
+        y_label: String,
+    },
     /// One line per row over the numeric column values; `saving`: plot the % saving against
     /// the first column instead of the metric.
     Lines { table: usize, metric: Metric, title: String, x_label: String, saving: bool },
@@ -546,11 +553,16 @@ impl DriveSource for CliDrives {
                     let arg = path.to_string_lossy();
                     let mut cycle = crate::commands::simulate::resolve_drive(&arg, "p1", None)?;
                     if cycle.kind == DriveKind::SyntheticRoute {
-                        return Err(Error::input("--measured", arg, "a measured drive (CSV or spreadsheet), not a route"));
+                        return Err(Error::input(
+                            "--measured",
+                            arg,
+                            "a measured drive (CSV or spreadsheet), not a route",
+                        ));
                     }
                     // A plain time_s,speed_kmh CSV reads as a cycle: here it is a measured drive.
                     cycle.kind = DriveKind::MeasuredDrive;
-                    cycle.source = format!("measured drive {} (the thesis's Vienna drive is not available)", cycle.source);
+                    cycle.source =
+                        format!("measured drive {} (the thesis's Vienna drive is not available)", cycle.source);
                     Ok(Availability::Available(cycle))
                 }
                 None => Ok(Availability::Missing("the Vienna drive is not available: pass --measured FILE".into())),
@@ -570,7 +582,10 @@ impl DriveSource for CliDrives {
                 }
                 cycle.source = match seed {
                     None => format!("{} with profile {preset} (thesis Table 9, stops at fixed spacing)", cycle.source),
-                    Some(_) => format!("{} with profile {preset}, random stops (Poisson spacing with the class means, seeded)", cycle.source),
+                    Some(_) => format!(
+                        "{} with profile {preset}, random stops (Poisson spacing with the class means, seeded)",
+                        cycle.source
+                    ),
                 };
                 Ok(Availability::Available(cycle))
             }
@@ -900,8 +915,11 @@ pub fn run_studies(defs: Vec<StudyDef>, source: &dyn DriveSource, options: &Stud
                 let seeds: Vec<Option<u64>> = used.iter().filter(|u| u.0 == id).map(|u| u.1).collect();
                 match &drives[&(id, seeds[0])] {
                     Availability::Available(cycle) => {
-                        let (speed_points, height_points) =
-                            if matches!(id, DriveId::ConstantKmh(_)) { Default::default() } else { profile_points(cycle) };
+                        let (speed_points, height_points) = if matches!(id, DriveId::ConstantKmh(_)) {
+                            Default::default()
+                        } else {
+                            profile_points(cycle)
+                        };
                         DriveInfo {
                             id,
                             source: cycle.source.clone(),
@@ -929,7 +947,14 @@ pub fn run_studies(defs: Vec<StudyDef>, source: &dyn DriveSource, options: &Stud
             })
             .collect();
         let traces = traced_runs(&def, &drives, options, &x5, &leaf)?;
-        outcomes.push(StudyOutcome { def, cells, drives: drive_infos, options: *options, run_count: distinct.len(), traces });
+        outcomes.push(StudyOutcome {
+            def,
+            cells,
+            drives: drive_infos,
+            options: *options,
+            run_count: distinct.len(),
+            traces,
+        });
     }
     Ok(outcomes)
 }
@@ -959,7 +984,8 @@ fn traced_runs(
         .map(|&(t, r, c)| -> Result<_> {
             let spec = &def.tables[t].cells[r][c];
             let seed = options.seeds_for(spec.drive)[0];
-            let (Some(Availability::Available(cycle)), ModelKind::Avm) = (drives.get(&(spec.drive, seed)), spec.model) else {
+            let (Some(Availability::Available(cycle)), ModelKind::Avm) = (drives.get(&(spec.drive, seed)), spec.model)
+            else {
                 return Ok(None);
             };
             let mut cycle = cycle.clone();
@@ -1005,7 +1031,9 @@ mod tests {
     #[test]
     fn thesis_convention_applies_the_kg_factor_to_litres() {
         let vehicle = Vehicle::resolve("x5-40e").unwrap();
-        let (result, _) = avm::simulate(&vehicle, &Scenario::test_cycle(), Mode::Ice, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        let (result, _) =
+            avm::simulate(&vehicle, &Scenario::test_cycle(), Mode::Ice, &Cycle::nedc(), &SimOptions::default())
+                .unwrap();
         let run = RunOut { result: result.clone(), seed: None, grid: Grid::Austria, fuel_co2_kg_per_kg: 3.908 };
         let ratio = run.thesis_co2_kg(Grid::Austria) / result.co2_kg.austria;
         // ICE mode: no battery energy, so the ratio is 1 / density (0.74 kg/l): about 35 % high.

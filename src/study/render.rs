@@ -60,10 +60,7 @@ fn legend(table: &TableDef, options: &StudyOptions) -> String {
     }
     let mut text = format!("Cells: {}", join_parts(&main, &paren));
     if options.samples > 1 {
-        text.push_str(&format!(
-            "; synthetic drives: median [5th-95th percentile] over {} seeds",
-            options.samples
-        ));
+        text.push_str(&format!("; synthetic drives: median [5th-95th percentile] over {} seeds", options.samples));
     }
     text
 }
@@ -198,7 +195,10 @@ pub fn text_table(outcome: &StudyOutcome, index: usize) -> Table {
     for pct in &table.pct_rows {
         let mut texts: Vec<String> = (0..table.cols.len())
             .map(|c| {
-                pct_of(value_medians(table, &cells[pct.row][c], options), value_medians(table, &cells[pct.base][c], options))
+                pct_of(
+                    value_medians(table, &cells[pct.row][c], options),
+                    value_medians(table, &cells[pct.base][c], options),
+                )
             })
             .collect();
         if table.average_column {
@@ -230,9 +230,31 @@ pub fn runs_csv(outcome: &StudyOutcome) -> Result<Vec<u8>> {
     let csv_error = |err: csv::Error| Error::Model(format!("writing CSV: {err}"));
     writer
         .write_record([
-            "study", "table", "row", "column", "drive", "available", "seed", "vehicle", "mode", "distance_km", "duration_s",
-            "battery_kwh", "fuel_kg", "fuel_l", "energy_kwh", "kwh_per_100km", "grid", "co2_kg", "co2_thesis_convention_kg",
-            "co2_japan_kg", "co2_austria_kg", "relative_control_error", "drive_efficiency", "soc_end_pct", "completed",
+            "study",
+            "table",
+            "row",
+            "column",
+            "drive",
+            "available",
+            "seed",
+            "vehicle",
+            "mode",
+            "distance_km",
+            "duration_s",
+            "battery_kwh",
+            "fuel_kg",
+            "fuel_l",
+            "energy_kwh",
+            "kwh_per_100km",
+            "grid",
+            "co2_kg",
+            "co2_thesis_convention_kg",
+            "co2_japan_kg",
+            "co2_austria_kg",
+            "relative_control_error",
+            "drive_efficiency",
+            "soc_end_pct",
+            "completed",
             "switched_to_hybrid_at_s",
         ])
         .map_err(csv_error)?;
@@ -299,6 +321,23 @@ pub struct Figure {
     pub caption: String,
 }
 
+/// One series per column of `table` (labelled by the column), a point per row from
+/// `point(row, col)`; columns without points are left out.
+fn column_series(
+    table: &TableDef,
+    point: impl Fn(usize, usize) -> Option<(f64, f64)>,
+) -> Vec<(String, Vec<(f64, f64)>)> {
+    table
+        .cols
+        .iter()
+        .enumerate()
+        .filter_map(|(c, axis)| {
+            let points: Vec<(f64, f64)> = (0..table.rows.len()).filter_map(|r| point(r, c)).collect();
+            (!points.is_empty()).then(|| (axis.label.clone(), points))
+        })
+        .collect()
+}
+
 /// A line chart of labelled point series with the report's look (palette, axes, HTML legend),
 /// a ring on each series' minimum when `mark_minima`.
 fn lines(x_label: &str, y_label: &str, series: Vec<(String, Vec<(f64, f64)>)>, mark_minima: bool) -> Result<Chart> {
@@ -329,7 +368,11 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
             let xs: Vec<f64> = t.cols.iter().map(|a| a.value).collect();
             let ys: Vec<f64> = t.rows.iter().map(|a| a.value).collect();
             let chart = figures::colour_map(x_label, y_label, &xs, &ys, &values)?;
-            let extremes = values.iter().flatten().flatten().fold((f64::INFINITY, f64::NEG_INFINITY), |m, &v| (m.0.min(v), m.1.max(v)));
+            let extremes = values
+                .iter()
+                .flatten()
+                .flatten()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |m, &v| (m.0.min(v), m.1.max(v)));
             let caption = format!(
                 "{} runs; change from {} to {} against the centre ({}, {}: {} kWh/100 km).",
                 t.rows.len() * t.cols.len(),
@@ -365,26 +408,14 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
             if series.is_empty() {
                 return Ok(None);
             }
-            let y_label = if *saving { format!("saving of the {}, %", metric.label(options)) } else { metric.label(options) };
+            let y_label =
+                if *saving { format!("saving of the {}, %", metric.label(options)) } else { metric.label(options) };
             let chart = lines(x_label, &y_label, series, false)?;
             Ok(Some(Figure { title: title.clone(), chart, caption: String::new() }))
         }
         FigureDef::LinesOverRows { table, metric, title, x_label } => {
             let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let series: Vec<(String, Vec<(f64, f64)>)> = t
-                .cols
-                .iter()
-                .enumerate()
-                .filter_map(|(c, axis)| {
-                    let points: Vec<(f64, f64)> = t
-                        .rows
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(r, row)| Some((row.value, cells[r][c].median(*metric, options)?)))
-                        .collect();
-                    (!points.is_empty()).then(|| (axis.label.clone(), points))
-                })
-                .collect();
+            let series = column_series(t, |r, c| Some((t.rows[r].value, cells[r][c].median(*metric, options)?)));
             if series.is_empty() {
                 return Ok(None);
             }
@@ -464,18 +495,11 @@ pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>>
         }
         FigureDef::Scatter { table, x, y, title } => {
             let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let series: Vec<(String, Vec<(f64, f64)>)> = t
-                .cols
-                .iter()
-                .enumerate()
-                .filter_map(|(c, axis)| {
-                    let mut points: Vec<(f64, f64)> = (0..t.rows.len())
-                        .filter_map(|r| Some((cells[r][c].median(*x, options)?, cells[r][c].median(*y, options)?)))
-                        .collect();
-                    points.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    (!points.is_empty()).then(|| (axis.label.clone(), points))
-                })
-                .collect();
+            let mut series =
+                column_series(t, |r, c| Some((cells[r][c].median(*x, options)?, cells[r][c].median(*y, options)?)));
+            for (_, points) in &mut series {
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
             if series.is_empty() {
                 return Ok(None);
             }
@@ -576,8 +600,10 @@ pub struct RenderedStudy {
 
 /// Renders a study's tables, figures and page.
 pub fn render_study(outcome: &StudyOutcome, has_index: bool) -> Result<RenderedStudy> {
-    let tables: Vec<Table> =
-        (0..outcome.def.tables.len()).filter(|&t| outcome.def.tables[t].shown).map(|t| text_table(outcome, t)).collect();
+    let tables: Vec<Table> = (0..outcome.def.tables.len())
+        .filter(|&t| outcome.def.tables[t].shown)
+        .map(|t| text_table(outcome, t))
+        .collect();
     let mut figures = Vec::new();
     let mut missing_figures = Vec::new();
     for def in &outcome.def.figures {
@@ -699,7 +725,8 @@ pub fn index_html(outcomes: &[StudyOutcome]) -> Result<String> {
         })
         .collect();
     let env = environment()?;
-    let template = env.get_template("study_index.html.j2").map_err(|err| Error::Model(format!("study template: {err}")))?;
+    let template =
+        env.get_template("study_index.html.j2").map_err(|err| Error::Model(format!("study template: {err}")))?;
     template
         .render(minijinja::context! { studies => entries, version => env!("CARGO_PKG_VERSION") })
         .map_err(|err| Error::Model(format!("study template: {err}")))
