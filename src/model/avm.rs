@@ -17,7 +17,7 @@
 
 use crate::cycle::{Cycle, UniformGrade};
 use crate::error::{Error, Result};
-use crate::model::{EnergyBreakdown, ModelKind, Mode, RunResult, SimOptions, Trace};
+use crate::model::{Decimator, EnergyBreakdown, ModelKind, Mode, RunResult, SimOptions, StepRecord, Trace};
 use crate::scenario::Scenario;
 use crate::units::{GRAVITY_MPS2, g_per_kwh_to_kg_per_j, j_to_kwh, kwh_to_j, l_per_h_to_kg_per_s};
 use crate::vehicle::Vehicle;
@@ -122,29 +122,6 @@ impl Prepared {
     }
 }
 
-/// One step's signals, handed to the recorder.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct StepRecord {
-    pub time_s: f64,
-    pub target_speed_mps: f64,
-    pub speed_mps: f64,
-    pub distance_m: f64,
-    pub grade: f64,
-    pub controller_output: f64,
-    pub drive_force_n: f64,
-    pub wheel_power_w: f64,
-    pub engine_power_w: f64,
-    pub motor_power_w: f64,
-    pub recuperation_power_w: f64,
-    pub charging_power_w: f64,
-    pub aux_power_w: f64,
-    pub battery_power_w: f64,
-    pub fuel_rate_kg_per_s: f64,
-    pub soc: f64,
-    pub battery_energy_j: f64,
-    pub fuel_energy_j: f64,
-}
-
 /// Receives every step; `NoRecord` makes the untraced loop free of any recording cost.
 pub trait Recorder {
     fn record(&mut self, step: &StepRecord);
@@ -161,48 +138,25 @@ impl Recorder for NoRecord {
 /// Keeps every `every`-th step in a [`Trace`].
 pub struct TraceRecorder {
     pub trace: Trace,
-    every: usize,
-    count: usize,
+    decimator: Decimator,
 }
 
 impl TraceRecorder {
     pub fn new(capacity: usize, every: usize) -> Self {
-        let every = every.max(1);
+        let decimator = Decimator::new(every);
         TraceRecorder {
-            trace: Trace::with_capacity(capacity / every + 2),
-            every,
-            count: 0,
+            trace: Trace::with_capacity(decimator.capacity(capacity)),
+            decimator,
         }
     }
 }
 
 impl Recorder for TraceRecorder {
     #[inline]
-    fn record(&mut self, s: &StepRecord) {
-        let keep = self.count % self.every == 0;
-        self.count += 1;
-        if !keep {
-            return;
+    fn record(&mut self, step: &StepRecord) {
+        if self.decimator.keep() {
+            self.trace.push(step);
         }
-        let t = &mut self.trace;
-        t.time_s.push(s.time_s);
-        t.target_speed_mps.push(s.target_speed_mps);
-        t.speed_mps.push(s.speed_mps);
-        t.distance_m.push(s.distance_m);
-        t.grade.push(s.grade);
-        t.controller_output.push(s.controller_output);
-        t.drive_force_n.push(s.drive_force_n);
-        t.wheel_power_w.push(s.wheel_power_w);
-        t.engine_power_w.push(s.engine_power_w);
-        t.motor_power_w.push(s.motor_power_w);
-        t.recuperation_power_w.push(s.recuperation_power_w);
-        t.charging_power_w.push(s.charging_power_w);
-        t.aux_power_w.push(s.aux_power_w);
-        t.battery_power_w.push(s.battery_power_w);
-        t.fuel_rate_kg_per_s.push(s.fuel_rate_kg_per_s);
-        t.soc.push(s.soc);
-        t.battery_energy_j.push(s.battery_energy_j);
-        t.fuel_energy_j.push(s.fuel_energy_j);
     }
 }
 

@@ -309,7 +309,79 @@ pub struct Trace {
     pub motor_torque_nm: Vec<f64>,
 }
 
+/// One step's signals, handed to the recorder.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepRecord {
+    pub time_s: f64,
+    pub target_speed_mps: f64,
+    pub speed_mps: f64,
+    pub distance_m: f64,
+    pub grade: f64,
+    pub controller_output: f64,
+    pub drive_force_n: f64,
+    pub wheel_power_w: f64,
+    pub engine_power_w: f64,
+    pub motor_power_w: f64,
+    pub recuperation_power_w: f64,
+    pub charging_power_w: f64,
+    pub aux_power_w: f64,
+    pub battery_power_w: f64,
+    pub fuel_rate_kg_per_s: f64,
+    pub soc: f64,
+    pub battery_energy_j: f64,
+    pub fuel_energy_j: f64,
+}
+
+/// Keeps every n-th of a sequence of steps (the trace's decimation, like FASTSim's
+/// `save_interval`).
+#[derive(Debug, Clone, Copy)]
+pub struct Decimator {
+    every: usize,
+    count: usize,
+}
+
+impl Decimator {
+    pub fn new(every: usize) -> Self {
+        Decimator { every: every.max(1), count: 0 }
+    }
+
+    /// Room needed for `steps` steps.
+    pub fn capacity(&self, steps: usize) -> usize {
+        steps / self.every + 2
+    }
+
+    /// True for the steps to keep (the first, then every n-th).
+    #[inline]
+    pub fn keep(&mut self) -> bool {
+        let keep = self.count % self.every == 0;
+        self.count += 1;
+        keep
+    }
+}
+
 impl Trace {
+    /// Appends one step's signals (the operating-point columns are the LTM's to fill).
+    pub fn push(&mut self, s: &StepRecord) {
+        self.time_s.push(s.time_s);
+        self.target_speed_mps.push(s.target_speed_mps);
+        self.speed_mps.push(s.speed_mps);
+        self.distance_m.push(s.distance_m);
+        self.grade.push(s.grade);
+        self.controller_output.push(s.controller_output);
+        self.drive_force_n.push(s.drive_force_n);
+        self.wheel_power_w.push(s.wheel_power_w);
+        self.engine_power_w.push(s.engine_power_w);
+        self.motor_power_w.push(s.motor_power_w);
+        self.recuperation_power_w.push(s.recuperation_power_w);
+        self.charging_power_w.push(s.charging_power_w);
+        self.aux_power_w.push(s.aux_power_w);
+        self.battery_power_w.push(s.battery_power_w);
+        self.fuel_rate_kg_per_s.push(s.fuel_rate_kg_per_s);
+        self.soc.push(s.soc);
+        self.battery_energy_j.push(s.battery_energy_j);
+        self.fuel_energy_j.push(s.fuel_energy_j);
+    }
+
     /// An empty trace with room for `n` samples.
     pub fn with_capacity(n: usize) -> Trace {
         let v = || Vec::with_capacity(n);

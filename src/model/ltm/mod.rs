@@ -34,7 +34,7 @@ use serde::Serialize;
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
 use crate::model::avm::{Prepared, PreparedDrive};
-use crate::model::{EnergyBreakdown, ModelKind, Mode, RunResult, SimOptions, Trace};
+use crate::model::{Decimator, EnergyBreakdown, ModelKind, Mode, RunResult, SimOptions, StepRecord, Trace};
 use crate::scenario::Scenario;
 use crate::units::{j_to_kwh, kwh_to_j};
 use crate::vehicle::Vehicle;
@@ -334,49 +334,45 @@ impl StepSink for NoTrace {
 /// Keeps every `every`-th step in a [`Trace`] with the operating-point columns.
 pub struct LtmTraceRecorder {
     pub trace: Trace,
-    every: usize,
-    count: usize,
+    decimator: Decimator,
 }
 
 impl LtmTraceRecorder {
     pub fn new(capacity: usize, every: usize) -> Self {
-        let every = every.max(1);
-        let n = capacity / every + 2;
+        let decimator = Decimator::new(every);
+        let n = decimator.capacity(capacity);
         let mut trace = Trace::with_capacity(n);
         trace.motor_speed_rpm.reserve(n);
         trace.motor_torque_nm.reserve(n);
-        LtmTraceRecorder { trace, every, count: 0 }
+        LtmTraceRecorder { trace, decimator }
     }
 }
 
 impl StepSink for LtmTraceRecorder {
     fn record(&mut self, s: &LtmStep) {
-        let keep = self.count % self.every == 0;
-        self.count += 1;
-        if !keep {
+        if !self.decimator.keep() {
             return;
         }
-        let t = &mut self.trace;
-        t.time_s.push(s.time_s);
-        t.target_speed_mps.push(s.target_speed_mps);
-        t.speed_mps.push(s.speed_mps);
-        t.distance_m.push(s.distance_m);
-        t.grade.push(s.grade);
-        t.controller_output.push(s.controller_output);
-        t.drive_force_n.push(s.drive_force_n);
-        t.wheel_power_w.push(s.wheel_power_w);
-        t.engine_power_w.push(0.0);
-        t.motor_power_w.push(s.motor_power_w);
-        t.recuperation_power_w.push(s.recuperation_power_w);
-        t.charging_power_w.push(0.0);
-        t.aux_power_w.push(s.aux_power_w);
-        t.battery_power_w.push(s.battery_power_w);
-        t.fuel_rate_kg_per_s.push(0.0);
-        t.soc.push(s.soc);
-        t.battery_energy_j.push(s.battery_energy_j);
-        t.fuel_energy_j.push(0.0);
-        t.motor_speed_rpm.push(s.motor_speed_rpm);
-        t.motor_torque_nm.push(s.motor_torque_nm);
+        // The EV has no engine, no engine charging and no fuel: those columns are zero.
+        self.trace.push(&StepRecord {
+            time_s: s.time_s,
+            target_speed_mps: s.target_speed_mps,
+            speed_mps: s.speed_mps,
+            distance_m: s.distance_m,
+            grade: s.grade,
+            controller_output: s.controller_output,
+            drive_force_n: s.drive_force_n,
+            wheel_power_w: s.wheel_power_w,
+            motor_power_w: s.motor_power_w,
+            recuperation_power_w: s.recuperation_power_w,
+            aux_power_w: s.aux_power_w,
+            battery_power_w: s.battery_power_w,
+            soc: s.soc,
+            battery_energy_j: s.battery_energy_j,
+            ..StepRecord::default()
+        });
+        self.trace.motor_speed_rpm.push(s.motor_speed_rpm);
+        self.trace.motor_torque_nm.push(s.motor_torque_nm);
     }
 }
 
