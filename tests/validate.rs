@@ -70,8 +70,19 @@ fn validate_on_fixtures_writes_csv_and_page() {
     let out = tempfile::tempdir().unwrap();
     let fastsim = out.path().join("fastsim.csv");
     std::fs::write(&fastsim, "test,cycle,fastsim_wh,fastsim_vehicle\n90000002,HWFET,30.5,Made-up <BEV>\n").unwrap();
-    let output = run_validate(Path::new(FIXTURES), out.path(), &["--fastsim", fastsim.to_str().unwrap()]);
+    // A plain folder name: written as a whole (temporary folder, then rename), twice over.
+    let folder = out.path().join("validation");
+    std::fs::create_dir_all(&folder).unwrap();
+    std::fs::write(folder.join("stale.txt"), "old report").unwrap();
+    let output = run_validate(Path::new(FIXTURES), &folder, &["--fastsim", fastsim.to_str().unwrap()]);
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(!folder.join("stale.txt").exists(), "the folder is replaced as a whole");
+    let copied = std::fs::read_to_string(folder.join("fastsim.csv")).unwrap();
+    assert!(copied.contains("fastsim_wh"));
+    let out = tempfile::TempDir::new().unwrap();
+    for name in ["validation.csv", "index.html", "calibrated-vehicle.toml"] {
+        std::fs::copy(folder.join(name), out.path().join(name)).unwrap();
+    }
     let (header, rows) = read_csv(&out.path().join("validation.csv"));
     for column in REQUIRED_COLUMNS {
         assert!(header.iter().any(|h| h == column), "column {column} missing in {header:?}");

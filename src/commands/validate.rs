@@ -1,6 +1,7 @@
 //! `validate`: simulated vs measured battery energy on a folder of Argonne D3 tests; writes
 //! `validation.csv`, `index.html` and (when calibrated) `calibrated-vehicle.toml` to `--out`.
 
+use std::path::Path;
 use std::process::ExitCode;
 
 use sha2::{Digest, Sha256};
@@ -8,6 +9,7 @@ use sha2::{Digest, Sha256};
 use crate::cli::ValidateArgs;
 use crate::error::Error;
 use crate::output::write_atomic;
+use crate::report::write::{sanitize_name, write_report_dir};
 use crate::scenario::Scenario;
 use crate::validate::{self, FastsimResults, ValidationOptions, d3, report};
 use crate::vehicle::Vehicle;
@@ -18,7 +20,6 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
         return Err(Error::input("--step-s", args.step_s.to_string(), "a step in (0, 1] s").into());
     }
     let vehicle = Vehicle::resolve(&args.vehicle)?;
-    let fastsim = args.fastsim.as_deref().map(FastsimResults::from_path).transpose()?;
     let files = validate::d3_files(&args.d3)?;
     let mut tests = Vec::with_capacity(files.len());
     let mut inputs = Vec::with_capacity(files.len() + 1);
@@ -28,8 +29,11 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
         tests.push(test);
         inputs.push((path.display().to_string(), sha256_hex(&crate::error::read_input_file(path)?)));
     }
-    if let Some(path) = &args.fastsim {
-        inputs.push((path.display().to_string(), sha256_hex(&crate::error::read_input_file(path)?)));
+    let fastsim_bytes = args.fastsim.as_deref().map(crate::error::read_input_file).transpose()?;
+    let mut fastsim = None;
+    if let (Some(path), Some(bytes)) = (&args.fastsim, &fastsim_bytes) {
+        inputs.push((path.display().to_string(), sha256_hex(bytes)));
+        fastsim = Some(FastsimResults::from_csv_bytes(bytes, &path.display().to_string())?);
     }
     let options = ValidationOptions {
         vehicle,
@@ -41,14 +45,19 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     };
     let validation = validate::validate(tests, &options)?;
 
-    let csv_path = args.out.join("validation.csv");
-    write_atomic(&csv_path, &report::csv(&validation)?)?;
-    if let Some(toml) = report::calibrated_vehicle_toml(&validation) {
-        write_atomic(&args.out.join("calibrated-vehicle.toml"), toml.as_bytes())?;
-    }
+    let csv = report::csv(&validation)?;
+    let toml = report::calibrated_vehicle_toml(&validation);
     let html = report::html(&validation, env!("CARGO_PKG_VERSION"), &inputs)?;
+    let mut files: Vec<(&str, &[u8])> = vec![("validation.csv", &csv), ("index.html", html.as_bytes())];
+    if let Some(toml) = &toml {
+        files.push(("calibrated-vehicle.toml", toml.as_bytes()));
+    }
+    if let Some(bytes) = &fastsim_bytes {
+        files.push(("fastsim.csv", bytes));
+    }
+    write_output(&args.out, &files)?;
+    let csv_path = args.out.join("validation.csv");
     let html_path = args.out.join("index.html");
-    write_atomic(&html_path, html.as_bytes())?;
 
     match &validation.calibration {
         Ok(cal) => eprintln!(
@@ -87,6 +96,26 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
 fn signed(error_pct: f64) -> String {
     let text = report::fmt(error_pct, 2);
     if text.starts_with('-') { text } else { format!("+{text}") }
+}
+
+/// Writes the output folder as a whole (temporary folder, then rename: the report module's
+/// `write_report_dir`) when its name is a plain folder name; otherwise file by file, each
+/// atomically. A copy of the FASTSim results goes inside, so a folder written over the file it
+/// was read from keeps it.
+fn write_output(out: &Path, files: &[(&str, &[u8])]) -> crate::error::Result<()> {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    if !name.is_empty() && name == sanitize_name(&name) {
+        let parent = match out.parent() {
+            Some(parent) if !parent.as_os_str().is_empty() => parent,
+            _ => Path::new("."),
+        };
+        write_report_dir(parent, &name, files)?;
+        return Ok(());
+    }
+    for (file_name, bytes) in files {
+        write_atomic(&out.join(file_name), bytes)?;
+    }
+    Ok(())
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {

@@ -102,7 +102,7 @@ pub struct Sampled {
     pub energy_wh: Vec<f64>,
 }
 
-/// One line of the plots, already decimated.
+/// One line of the plots (the chart decimates for drawing).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlotLine {
     pub label: &'static str,
@@ -110,7 +110,7 @@ pub struct PlotLine {
     pub energy_wh: Vec<f64>,
 }
 
-/// Power and energy over time for the plots (measured first), already decimated.
+/// Power and energy over time for the plots (measured first), at the test's samples.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PowerSeries {
     pub time_s: Vec<f64>,
@@ -118,18 +118,14 @@ pub struct PowerSeries {
 }
 
 impl PowerSeries {
-    /// Decimates full-resolution lines to [`PLOT_POINTS`].
+    /// Keeps the lines that have a value per sample (a model that did not run has none).
     pub fn new(time_s: &[f64], lines: Vec<(&'static str, Sampled)>) -> PowerSeries {
         PowerSeries {
-            time_s: decimate_mean(time_s, PLOT_POINTS),
+            time_s: time_s.to_vec(),
             lines: lines
                 .into_iter()
                 .filter(|(_, sampled)| sampled.power_w.len() == time_s.len())
-                .map(|(label, sampled)| PlotLine {
-                    label,
-                    power_w: decimate_mean(&sampled.power_w, PLOT_POINTS),
-                    energy_wh: decimate_mean(&sampled.energy_wh, PLOT_POINTS),
-                })
+                .map(|(label, sampled)| PlotLine { label, power_w: sampled.power_w, energy_wh: sampled.energy_wh })
                 .collect(),
         }
     }
@@ -263,16 +259,6 @@ fn run_avm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test,
     let sampled = sampled_from_trace(&trace, cycle, test);
     Ok((result, sampled))
 }
-
-/// Averages `values` over consecutive buckets so that at most `max_points` remain (means keep
-/// the energy under a power curve).
-pub fn decimate_mean(values: &[f64], max_points: usize) -> Vec<f64> {
-    let bucket = values.len().div_ceil(max_points.max(1)).max(1);
-    values.chunks(bucket).map(|chunk| chunk.iter().sum::<f64>() / chunk.len() as f64).collect()
-}
-
-/// Points per series in the power plots.
-pub const PLOT_POINTS: usize = 700;
 
 /// Runs the validation over already-read tests.
 pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Validation> {
@@ -439,17 +425,6 @@ mod tests {
     #[test]
     fn cumulative_integral_by_hand() {
         assert_eq!(cumulative_trapezoid(&[0.0, 1.0, 3.0], &[2.0, 4.0, 0.0]), vec![0.0, 3.0, 7.0]);
-    }
-
-    #[test]
-    fn decimation_keeps_the_mean() {
-        let values: Vec<f64> = (0..1000).map(|k| k as f64).collect();
-        let out = decimate_mean(&values, 100);
-        assert_eq!(out.len(), 100);
-        let mean_in = values.iter().sum::<f64>() / 1000.0;
-        let mean_out = out.iter().sum::<f64>() / 100.0;
-        assert!((mean_in - mean_out).abs() < 1e-9);
-        assert_eq!(decimate_mean(&values[..5], 100).len(), 5);
     }
 
     #[test]

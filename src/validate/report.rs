@@ -2,26 +2,29 @@
 //! self-contained page: table with the mean absolute error, calibration, power plots, ANL
 //! attribution) and `calibrated-vehicle.toml` (the fitted vehicle, reusable with `--vehicle`).
 //!
-//! The page is rendered from `templates/validation.html.j2` (embedded at build time; the
+//! The page is rendered from `templates/validation.html.j2` (embedded at build time) in the
+//! report module's template environment, so it shares the report's style and chart macros; the
 //! `.html.j2` name turns on minijinja's HTML auto-escaping, so test names and paths from the
-//! user's folder are escaped). Plots are inline SVG drawn with plotters' `SVGBackend` into a
-//! string; no fonts, scripts or network.
+//! user's folder are escaped. Plots are the report module's line charts (plotters SVG,
+//! LTTB-decimated, legends as HTML); no fonts, scripts or network.
 
 use std::fmt::Write as _;
 
-use minijinja::{Environment, Value, context};
-use plotters::prelude::*;
+use minijinja::context;
 use serde::Serialize;
 
 use super::{ModelFigure, TestResult, Validation, mean_abs_error};
 use crate::error::{Error, Result};
+use crate::report::charts::{self, Chart, LineChart, Series};
 
 /// What an absent model column says.
 pub const LTM_ABSENT: &str = "not available";
 pub const FASTSIM_ABSENT: &str = "not available";
 
 /// Why the LTM column is empty, for the page.
-pub const LTM_REASON: &str = "the look-up-table model is not in this build";
+pub const LTM_REASON: &str = "the vehicle has no LTM drivetrain data";
+/// How the LTM column was made, for the page.
+pub const LTM_NOTE: &str = "the look-up-table model with the vehicle's drivetrain data, uncalibrated";
 
 /// Text Argonne requires for any use of D3 data.
 pub const ANL_ATTRIBUTION: &str = "This data is from the Downloadable Dynamometer Database (http://www.transportation.anl.gov/D3/) and was generated at the Advanced Powertrain Research Facility (APRF) at Argonne National Laboratory under the funding and guidance of the U.S. Department of Energy (DOE)";
@@ -226,17 +229,10 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
             vehicle.drag_coefficient, vehicle.frontal_area_m2, vehicle.rolling_resistance_coefficient
         ),
     };
-    let plots: Vec<_> = tests
-        .iter()
-        .map(|t| {
-            context! {
-                id => t.id.clone(),
-                cycle => t.cycle.clone(),
-                power_svg => Value::from_safe_string(power_svg(t)),
-                energy_svg => Value::from_safe_string(energy_svg(t)),
-            }
-        })
-        .collect();
+    let mut plots = Vec::with_capacity(tests.len());
+    for t in tests {
+        plots.push(context! { id => t.id.clone(), cycle => t.cycle.clone(), power => power_chart(t)?, energy => energy_chart(t)? });
+    }
     let fastsim_note = match &validation.fastsim_source {
         Some(f) => format!(
             "FASTSim results read from {}{}",
@@ -245,7 +241,9 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
         ),
         None => "FASTSim not run: no --fastsim results file given (bench/fastsim_validation.py writes one)".to_string(),
     };
-    let mut env = Environment::new();
+    // The report module's environment (strict undefined, its partials) plus this page.
+    let ltm_note = if tests.iter().any(|t| t.ltm.is_some()) { LTM_NOTE } else { LTM_REASON };
+    let mut env = crate::report::html::environment().map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
     env.add_template(TEMPLATE_NAME, TEMPLATE)
         .map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
     let template = env.get_template(TEMPLATE_NAME).map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
@@ -267,7 +265,10 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
             rows => rows,
             summary => summary,
             calibration => calibration,
-            ltm_reason => LTM_REASON,
+            ltm_note => ltm_note,
+            has_ltm => tests.iter().any(|t| t.ltm.is_some()),
+            has_fastsim => validation.fastsim_source.is_some(),
+            has_calibration => validation.calibration.is_ok(),
             fastsim_note => fastsim_note,
             plots => plots,
             inputs => inputs.iter().map(|(path, hash)| context! { path => path, sha256 => hash }).collect::<Vec<_>>(),
@@ -276,83 +277,30 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
         .map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))
 }
 
-/// Line colours: measured, then the models in the order of [`super::PowerSeries::lines`].
-const COLORS: [RGBColor; 5] = [
-    RGBColor(20, 20, 20),
-    RGBColor(31, 119, 180),
-    RGBColor(230, 120, 20),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-];
-
-/// Measured and simulated battery power over time, kW, as an SVG string.
-pub fn power_svg(test: &TestResult) -> String {
-    let p = &test.power;
-    let lines: Vec<(&str, Vec<f64>)> = p.lines.iter().map(|l| (l.label, l.power_w.iter().map(|w| w / 1000.0).collect())).collect();
-    line_chart_svg(&p.time_s, &lines, "battery power (kW)", 300, SeriesLabelPosition::UpperRight)
+/// Line colours: measured (ink), then the models in the order of [`super::PowerSeries::lines`].
+fn line_color(idx: usize) -> (u8, u8, u8) {
+    if idx == 0 { (29, 35, 43) } else { charts::palette(idx - 1) }
 }
 
-/// Cumulative battery energy over time, Wh, as an SVG string.
-pub fn energy_svg(test: &TestResult) -> String {
-    let p = &test.power;
-    let lines: Vec<(&str, Vec<f64>)> = p.lines.iter().map(|l| (l.label, l.energy_wh.clone())).collect();
-    line_chart_svg(&p.time_s, &lines, "battery energy (Wh)", 220, SeriesLabelPosition::UpperLeft)
+/// Measured and simulated battery power over time, kW.
+pub fn power_chart(test: &TestResult) -> Result<Chart> {
+    chart_of(test, "battery power (kW)", |line| &line.power_w, 1e-3)
 }
 
-/// A line chart over time (s) into an SVG string, without the XML prolog so it can sit inline.
-pub fn line_chart_svg(
-    time_s: &[f64],
-    lines: &[(&str, Vec<f64>)],
-    y_desc: &str,
-    height_px: u32,
-    legend: SeriesLabelPosition,
-) -> String {
-    let mut svg = String::new();
-    let t_end = time_s.last().copied().unwrap_or(1.0).max(1.0);
-    let (mut lo, mut hi) = (0.0f64, 1e-9f64);
-    for (_, values) in lines {
-        for v in values {
-            lo = lo.min(*v);
-            hi = hi.max(*v);
-        }
+/// Cumulative battery energy over time, Wh.
+pub fn energy_chart(test: &TestResult) -> Result<Chart> {
+    chart_of(test, "battery energy (Wh)", |line| &line.energy_wh, 1.0)
+}
+
+fn chart_of(test: &TestResult, y_label: &str, values: impl Fn(&super::PlotLine) -> &Vec<f64>, y_scale: f64) -> Result<Chart> {
+    let p = &test.power;
+    let mut spec = LineChart::new("time (s)", y_label);
+    spec.zero_line = true;
+    for (idx, line) in p.lines.iter().enumerate() {
+        let series = Series::from_columns(line.label, line_color(idx), &p.time_s, 1.0, values(line), y_scale);
+        spec.series.push(if idx == 0 { series.stroke(2) } else { series.stroke(1) });
     }
-    let pad = 0.05 * (hi - lo);
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, height_px)).into_drawing_area();
-        // Drawing into a string cannot fail for I/O reasons; a failed draw leaves a partial plot.
-        let _ = root.fill(&WHITE);
-        let chart = ChartBuilder::on(&root)
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad));
-        if let Ok(mut chart) = chart {
-            let _ = chart
-                .configure_mesh()
-                .x_desc("time (s)")
-                .y_desc(y_desc)
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw();
-            for (k, (label, values)) in lines.iter().enumerate() {
-                let color = COLORS[k % COLORS.len()];
-                let points = time_s.iter().zip(values.iter()).map(|(t, v)| (*t, *v));
-                if let Ok(drawn) = chart.draw_series(LineSeries::new(points, color.stroke_width(1))) {
-                    drawn.label(*label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
-                }
-            }
-            let _ = chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(180, 180, 180))
-                .position(legend)
-                .draw();
-        }
-        let _ = root.present();
-    }
-    match svg.find("<svg") {
-        Some(start) => svg[start..].to_string(),
-        None => svg,
-    }
+    charts::line_chart(&spec).map_err(|err| Error::Model(format!("validation chart {}: {err:#}", test.id)))
 }
 
 /// The calibrated vehicle as TOML with a header that says where it came from.
