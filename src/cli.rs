@@ -91,6 +91,10 @@ pub struct ValidateArgs {
     /// time-dependent load) or idle (load from the measured standstill power, then η_ep).
     #[arg(long = "fit-method", default_value = "energy")]
     pub fit_method: String,
+    /// LTM auxiliary loads: on (the scenario's loads and the base load as DC loads, like the
+    /// measured energy) or off (none, as the thesis's LTM).
+    #[arg(long = "ltm-aux", default_value = "on", value_parser = ["on", "off"])]
+    pub ltm_aux: String,
     /// FASTSim results (CSV with columns test, fastsim_wh) from bench/fastsim_validation.py.
     #[arg(long)]
     pub fastsim: Option<PathBuf>,

@@ -91,9 +91,10 @@ fn validate_on_fixtures_writes_csv_and_page() {
     let cycles: Vec<&str> = rows.iter().map(|r| field(&header, r, "cycle")).collect();
     assert_eq!(cycles, ["UDDS", "HWFET", "JC08"]);
     for row in &rows {
-        let error: f64 = field(&header, row, "avm_error_pct").parse().unwrap();
-        assert!(error.is_finite());
-        assert_eq!(field(&header, row, "ltm_wh_per_km"), "not available");
+        for column in ["avm_error_pct", "ltm_error_pct", "avm_cal_error_pct"] {
+            let value: f64 = field(&header, row, column).parse().unwrap_or(f64::NAN);
+            assert!(value.is_finite(), "{column} = {}", field(&header, row, column));
+        }
     }
     assert_eq!(field(&header, &rows[0], "role"), "fit");
     assert_eq!(field(&header, &rows[2], "role"), "holdout");
@@ -111,6 +112,21 @@ fn validate_on_fixtures_writes_csv_and_page() {
     assert!(!html.contains("<script") && !html.contains("src=\"http"));
     let toml = std::fs::read_to_string(out.path().join("calibrated-vehicle.toml")).unwrap();
     assert!(toml.contains("leaf-2013-d3-calibrated"), "{toml}");
+}
+
+#[test]
+fn vehicle_without_ltm_data_says_not_available() {
+    let out = tempfile::tempdir().unwrap();
+    let output = run_validate(Path::new(FIXTURES), out.path(), &["--vehicle", "x5-40e", "--ltm-aux", "off"]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let (header, rows) = read_csv(&out.path().join("validation.csv"));
+    for row in &rows {
+        assert_eq!(field(&header, row, "ltm_wh_per_km"), "not available");
+        assert_eq!(field(&header, row, "ltm_error_pct"), "not available");
+        assert_eq!(field(&header, row, "fastsim_wh_per_km"), "not available");
+    }
+    let html = std::fs::read_to_string(out.path().join("index.html")).unwrap();
+    assert!(html.contains("no LTM drivetrain data") && html.contains("FASTSim not run"));
 }
 
 #[test]
@@ -151,7 +167,7 @@ fn validate_on_shared_anl_d3_tests() {
     let cycles: Vec<&str> = rows.iter().map(|r| field(&header, r, "cycle")).collect();
     assert_eq!(cycles, ["UDDS", "HWFET", "JC08", "NEDC"]);
     for row in &rows {
-        for column in ["avm_error_pct", "avm_cal_error_pct", "measured_wh_per_km", "avm_wh_per_km", "distance_km"] {
+        for column in ["avm_error_pct", "avm_cal_error_pct", "ltm_error_pct", "measured_wh_per_km", "avm_wh_per_km", "distance_km"] {
             let value: f64 = field(&header, row, column).parse().unwrap_or(f64::NAN);
             assert!(value.is_finite(), "{column} = {}", field(&header, row, column));
         }

@@ -40,6 +40,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
         scenario: Scenario::test_cycle(),
         fit_cycles: args.fit_cycles.clone(),
         fit_method: args.fit_method.parse()?,
+        ltm_aux_loads: args.ltm_aux == "on",
         fastsim,
         dt_s: args.step_s,
     };

@@ -9,7 +9,11 @@
 //! - AVM, calibrated: the electric-path efficiency η_ep and the time-dependent load, fitted on a
 //!   subset of the tests (default UDDS and HWFET, see [`calibrate`]) and reported on all tests,
 //!   the others being hold-out tests. One parameter set for all tests, never per test.
-//! - LTM: not in this build (the column says so).
+//! - LTM: the look-up-table model with the vehicle's `[ltm]` drivetrain data, uncalibrated, with
+//!   the same time-dependent loads as the uncalibrated AVM as DC loads by default
+//!   ([`ValidationOptions::ltm_aux_loads`]: the measured energy includes the car's own loads, so
+//!   leaving them out would compare unlike things; the thesis's LTM has none, `--ltm-aux off`).
+//!   Vehicles without `[ltm]` data get "not available".
 //! - FASTSim: read from a CSV written by `bench/fastsim_validation.py` when given.
 //!
 //! All Wh/km figures divide by the measured dyno distance of the test, so every error is an
@@ -27,7 +31,7 @@ use std::path::{Path, PathBuf};
 
 use crate::cycle::{Cycle, DriveKind};
 use crate::error::{Error, Result};
-use crate::model::{Mode, RunResult, SimOptions, avm};
+use crate::model::{Mode, RunResult, SimOptions, avm, ltm};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
@@ -49,6 +53,8 @@ pub struct ValidationOptions {
     pub scenario: Scenario,
     /// Cycle labels (as detected from the file names) the calibration is fitted on.
     pub fit_cycles: Vec<String>,
+    /// Whether the LTM draws the scenario's auxiliary loads and the base load (as DC loads).
+    pub ltm_aux_loads: bool,
     /// How the calibration is fitted.
     pub fit_method: calibrate::FitMethod,
     /// FASTSim results (test id -> battery Wh), if a results file was given.
@@ -184,6 +190,7 @@ pub struct Validation {
     pub tests: Vec<TestResult>,
     pub fastsim_source: Option<FastsimResults>,
     pub dt_s: f64,
+    pub ltm_aux_loads: bool,
 }
 
 /// Mean absolute error over the tests that have a figure, %, and how many there were.
@@ -251,6 +258,17 @@ pub fn sampled_from_trace(trace: &crate::model::Trace, cycle: &Cycle, test: &D3T
     }
 }
 
+/// One LTM run of a test (electric mode), sampled like [`run_avm`].
+fn run_ltm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test, dt_s: f64, aux: bool) -> Result<(RunResult, Sampled)> {
+    let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
+    let mut scenario = scenario.clone();
+    scenario.ltm_aux_loads = aux;
+    let (result, trace) = ltm::simulate(vehicle, &scenario, Mode::Electric, cycle, &options)?;
+    let trace = trace.ok_or_else(|| Error::Model("the LTM returned no trace".into()))?;
+    let sampled = sampled_from_trace(&trace, cycle, test);
+    Ok((result, sampled))
+}
+
 /// One AVM run of a test: the result and its battery power and energy at the dyno's samples.
 fn run_avm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test, dt_s: f64) -> Result<(RunResult, Sampled)> {
     let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
@@ -312,6 +330,12 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
             }
             Err(_) => (None, Sampled::default()),
         };
+        let (ltm_figure, ltm_power) = if options.vehicle.ltm.is_some() {
+            let (result, power) = run_ltm(&options.vehicle, &p.scenario, &p.cycle, &p.test, options.dt_s, options.ltm_aux_loads)?;
+            (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
+        } else {
+            (None, Sampled::default())
+        };
         let fastsim = options
             .fastsim
             .as_ref()
@@ -323,6 +347,7 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
                 ("measured (V·I)", measured_sampled(&p.test)),
                 ("AVM thesis defaults", p.sampled),
                 ("AVM calibrated", calibrated_power),
+                ("LTM", ltm_power),
             ],
         );
         results.push(TestResult {
@@ -341,7 +366,7 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
             avm: ModelFigure::new(avm_wh, measured_wh, distance_km),
             avm_run: p.result,
             avm_calibrated,
-            ltm: None,
+            ltm: ltm_figure,
             fastsim,
             power,
         });
@@ -353,6 +378,7 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
         tests: results,
         fastsim_source: options.fastsim.clone(),
         dt_s: options.dt_s,
+        ltm_aux_loads: options.ltm_aux_loads,
     })
 }
 

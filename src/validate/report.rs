@@ -242,7 +242,22 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
         None => "FASTSim not run: no --fastsim results file given (bench/fastsim_validation.py writes one)".to_string(),
     };
     // The report module's environment (strict undefined, its partials) plus this page.
-    let ltm_note = if tests.iter().any(|t| t.ltm.is_some()) { LTM_NOTE } else { LTM_REASON };
+    let ltm_note = if tests.iter().any(|t| t.ltm.is_some()) {
+        format!(
+            "{LTM_NOTE}, {}",
+            if validation.ltm_aux_loads {
+                format!(
+                    "drawing the same {} W auxiliary and {} W base load as the thesis-defaults AVM as DC loads",
+                    validation.scenario.aux_total_w(),
+                    vehicle.battery_base_load_w
+                )
+            } else {
+                "without auxiliary loads (as the thesis's LTM)".to_string()
+            }
+        )
+    } else {
+        LTM_REASON.to_string()
+    };
     let mut env = crate::report::html::environment().map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
     env.add_template(TEMPLATE_NAME, TEMPLATE)
         .map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
