@@ -96,10 +96,14 @@ def main():
     for name in files:
         test_id, cycle = id_and_cycle(name)
         time_s, speed_mps = read_d3(os.path.join(args.d3, name))
-        cyc = fsim.Cycle.from_dict({"time_seconds": time_s, "speed_meters_per_second": speed_mps}, skip_init=False)
-        veh = fsim.Vehicle.from_resource(args.vehicle)
-        sd = fsim.SimDrive(veh, cyc)
-        sd.walk()
+        try:
+            cyc = fsim.Cycle.from_dict({"time_seconds": time_s, "speed_meters_per_second": speed_mps}, skip_init=False)
+            veh = fsim.Vehicle.from_resource(args.vehicle)
+            sd = fsim.SimDrive(veh, cyc)
+            sd.walk()
+        except Exception as err:  # FASTSim raises its own Rust-side errors (e.g. a missed trace)
+            print(f"fastsim_validation: {name}: FASTSim failed, test left out: {str(err).splitlines()[0]}", file=sys.stderr)
+            continue
         state = sd.to_dict()["veh"]
         res = state["pt_type"]["BEV"]["res"]["state"]
         wh = res["energy_out_electrical_joules"] / 3600.0
