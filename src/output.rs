@@ -19,6 +19,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .tempfile_in(dir)
         .map_err(|err| Error::output(path, err))?;
     file.write_all(bytes).map_err(|err| Error::output(path, err))?;
+    // Temp files are created private (0600); a result file is an ordinary file (0644).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        file.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .map_err(|err| Error::output(path, err))?;
+    }
     file.as_file().sync_all().map_err(|err| Error::output(path, err))?;
     file.persist(path).map_err(|err| Error::output(path, err.error))?;
     Ok(())
@@ -82,5 +90,10 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), b"second");
         let leftovers: Vec<_> = std::fs::read_dir(dir.path().join("sub")).unwrap().collect();
         assert_eq!(leftovers.len(), 1);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o644);
+        }
     }
 }

@@ -48,10 +48,10 @@ pub fn cycles() -> anyhow::Result<ExitCode> {
 
 /// Lists the built-in vehicles.
 pub fn vehicles() -> anyhow::Result<ExitCode> {
-    println!("{:<10} {:>8} {:>9} {:>10} {:>11}  description", "name", "mass_kg", "motor_kw", "engine_kw", "battery_kwh");
+    println!("{:<13} {:>8} {:>9} {:>10} {:>11}  description", "name", "mass_kg", "motor_kw", "engine_kw", "battery_kwh");
     for vehicle in Vehicle::built_ins() {
         println!(
-            "{:<10} {:>8.0} {:>9.0} {:>10.0} {:>11.1}  {}",
+            "{:<13} {:>8.0} {:>9.0} {:>10.0} {:>11.1}  {}",
             vehicle.name,
             vehicle.mass_kg,
             vehicle.motor_power_kw,
