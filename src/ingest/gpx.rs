@@ -196,7 +196,7 @@ fn from_crate(doc: &::gpx::Gpx) -> Collected {
         RawPoint {
             lat_deg: p.y(),
             lon_deg: p.x(),
-            elevation_m: w.elevation.filter(|e| e.is_finite()),
+            elevation_m: w.elevation.filter(|e| e.is_finite() && e.abs() < 20_000.0),
             unix_time_s: w.time.map(|t| {
                 let t: time::OffsetDateTime = t.into();
                 t.unix_timestamp_nanos() as f64 * 1e-9
@@ -411,6 +411,7 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
     let mut point = RawPoint::default();
     let mut bad_times = 0usize;
     let mut empty_ele = 0usize;
+    let mut sentinel_ele = 0usize;
     let err_at = |reader: &quick_xml::NsReader<&[u8]>, what: String| {
         Error::input(source, format!("line {}", line_of(bytes, reader.buffer_position())), what)
     };
@@ -564,6 +565,8 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                         } else {
                             match value.parse::<f64>() {
                                 Ok(e) if e.is_finite() && e.abs() < 20_000.0 => point.elevation_m = Some(e),
+                                // Sentinels such as -32768 or 99999 for "no fix": missing.
+                                Ok(e) if e.is_finite() => sentinel_ele += 1,
                                 _ => {
                                     return Err(err_at(
                                         &reader,
@@ -664,6 +667,9 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
     }
     if empty_ele > 0 {
         *scanned.skipped.entry("ele (empty)".to_string()).or_insert(0) += empty_ele;
+    }
+    if sentinel_ele > 0 {
+        *scanned.skipped.entry("ele (beyond +-20 km: no-fix sentinel)".to_string()).or_insert(0) += sentinel_ele;
     }
     Ok(scanned)
 }

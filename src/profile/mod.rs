@@ -304,6 +304,9 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
             format!("a route at least 10 m long to build a speed profile (this one is {length:.1} m)"),
         ));
     }
+    if route.classes.is_empty() {
+        return Err(Error::input(&route.source, "", "street class ranges covering the route"));
+    }
     // Class table for this route.
     let mut class_names: Vec<String> = Vec::new();
     let mut range_class: Vec<(f64, f64, usize, StreetClass)> = Vec::new();
