@@ -142,6 +142,9 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(Error::input(source, "", "a GPX document (the file is empty)"));
     }
+    // UTF-16 files (with a byte-order mark) are transcoded to UTF-8 first.
+    let transcoded = utf16_to_utf8(bytes).transpose().map_err(|what| Error::input(source, "", what))?;
+    let bytes = transcoded.as_deref().unwrap_or(bytes);
     let scanned = scan(bytes, source)?;
     let (reader, collected) = if scanned.max_depth > CRATE_MAX_DEPTH {
         let reason = format!(
@@ -163,6 +166,24 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
         }
     };
     assemble(source, stem, scanned.version, scanned.has_namespace, reader, collected, scanned.skipped)
+}
+
+/// UTF-16 with a byte-order mark -> UTF-8 bytes; `None` for anything else.
+fn utf16_to_utf8(bytes: &[u8]) -> Option<std::result::Result<Vec<u8>, String>> {
+    let little = match bytes {
+        [0xFF, 0xFE, ..] => true,
+        [0xFE, 0xFF, ..] => false,
+        _ => return None,
+    };
+    let units: Vec<u16> = bytes[2..]
+        .chunks_exact(2)
+        .map(|c| if little { u16::from_le_bytes([c[0], c[1]]) } else { u16::from_be_bytes([c[0], c[1]]) })
+        .collect();
+    Some(
+        String::from_utf16(&units)
+            .map(String::into_bytes)
+            .map_err(|_| "valid UTF-16 text after the UTF-16 byte-order mark".to_string()),
+    )
 }
 
 /// Points as collected by either reader, before tracks or routes are chosen.
@@ -412,6 +433,7 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
     let mut bad_times = 0usize;
     let mut empty_ele = 0usize;
     let mut sentinel_ele = 0usize;
+    let mut lossy_text = 0usize;
     let err_at = |reader: &quick_xml::NsReader<&[u8]>, what: String| {
         Error::input(source, format!("line {}", line_of(bytes, reader.buffer_position())), what)
     };
@@ -599,14 +621,19 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
             }
             Event::Text(t) => {
                 if skip_depth == 0 && wants_text(stack.last()) {
-                    let s = t.xml_content().map_err(|err| err_at(&reader, format!("UTF-8 text ({err})")))?;
-                    text.push_str(&s);
+                    match t.xml_content() {
+                        Ok(s) => text.push_str(&s),
+                        // Names in a legacy encoding (ISO-8859-1 files): kept lossily.
+                        Err(_) => {
+                            lossy_text += 1;
+                            text.push_str(&String::from_utf8_lossy(t.as_ref()));
+                        }
+                    }
                 }
             }
             Event::CData(t) => {
                 if skip_depth == 0 && wants_text(stack.last()) {
-                    let s = t.decode().map_err(|err| err_at(&reader, format!("UTF-8 text ({err})")))?;
-                    text.push_str(&s);
+                    text.push_str(&String::from_utf8_lossy(t.as_ref()));
                 }
             }
             Event::GeneralRef(r) => {
@@ -667,6 +694,9 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
     }
     if empty_ele > 0 {
         *scanned.skipped.entry("ele (empty)".to_string()).or_insert(0) += empty_ele;
+    }
+    if lossy_text > 0 {
+        *scanned.skipped.entry("text (not UTF-8, kept lossily)".to_string()).or_insert(0) += lossy_text;
     }
     if sentinel_ele > 0 {
         *scanned.skipped.entry("ele (beyond +-20 km: no-fix sentinel)".to_string()).or_insert(0) += sentinel_ele;
@@ -910,6 +940,22 @@ mod tests {
         }
         assert!(fast_time(b"2020-13-01T00:00:00Z").is_none());
         assert!(parse_time("yesterday").is_none());
+    }
+
+    #[test]
+    fn legacy_encodings_are_read() {
+        let utf16: Vec<u8> = [0xFF, 0xFE]
+            .into_iter()
+            .chain(TRACK.encode_utf16().flat_map(|u| u.to_le_bytes()))
+            .collect();
+        let route = parse_gpx(&utf16, "u.gpx", "u").unwrap();
+        assert_eq!(route.points.len(), 3);
+        let latin1 = TRACK.replace("A &amp; B", "M\u{fc}ller").replace("<?xml version=\"1.0\"?>", "");
+        let mut bytes = b"<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>".to_vec();
+        bytes.extend(latin1.bytes().flat_map(|b| if b == 0xC3 { None } else if b == 0xBC { Some(0xFC) } else { Some(b) }));
+        let route = parse_gpx(&bytes, "l.gpx", "l").unwrap();
+        assert_eq!(route.points.len(), 3);
+        assert!(route.name.starts_with('M'), "{}", route.name);
     }
 
     #[test]
