@@ -67,10 +67,18 @@ pub fn run(args: &ProfileArgs) -> anyhow::Result<ExitCode> {
             let classes: Vec<String> =
                 route.class_lengths().iter().map(|(n, m)| format!("{n} {:.0} m", m)).collect();
             println!("street classes: {}", classes.join(", "));
-            println!(
-                "profile: {} (stops {:?}, ramps {:?}, seed {})",
-                built.spec.name, built.spec.stops, built.spec.ramps.mode, built.seed
-            );
+            let stops = match built.spec.stops {
+                profile::StopMode::Fixed => "fixed spacing".to_string(),
+                profile::StopMode::Random => format!("random, seed {}", built.seed),
+            };
+            let ramps = match built.spec.ramps.mode {
+                profile::RampMode::Limited => format!(
+                    "ramps {} / -{} m/s^2",
+                    built.spec.ramps.accel_mps2, built.spec.ramps.decel_mps2
+                ),
+                profile::RampMode::Driver => "ramps left to the driver model".to_string(),
+            };
+            println!("profile: {} (stops at {stops}; {ramps})", built.spec.name);
             println!("stops: {} ({:.0} s)", built.stops.len(), built.stop_time_s());
             print!("{}", key_data_text(&built.key_data));
         }
