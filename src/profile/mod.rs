@@ -358,14 +358,15 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         cap[i] = 0.0;
         dwell[i] += stop.duration_s;
     }
-    let v = match spec.ramps.mode {
-        RampMode::Limited => limit_ramps(&cap, dx, spec.ramps.accel_mps2, spec.ramps.decel_mps2),
-        RampMode::Driver => cap,
-    };
+    let mut v = cap;
+    if spec.ramps.mode == RampMode::Limited {
+        limit_ramps(&mut v, dx, spec.ramps.accel_mps2, spec.ramps.decel_mps2);
+    }
     // Distance -> time at the nodes (dwell as a second node at the same distance).
     let mut nt = Vec::with_capacity(nodes + stops.len());
     let mut nv = Vec::with_capacity(nodes + stops.len());
-    let mut nd = Vec::with_capacity(nodes + stops.len());
+    // Node index of each time point (distance = index * dx).
+    let mut nd: Vec<u32> = Vec::with_capacity(nodes + stops.len());
     let mut t = 0.0;
     for i in 0..nodes {
         if i > 0 {
@@ -375,12 +376,12 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         }
         nt.push(t);
         nv.push(v[i]);
-        nd.push(i as f64 * dx);
+        nd.push(i as u32);
         if dwell[i] > 0.0 {
             t += dwell[i];
             nt.push(t);
             nv.push(v[i]);
-            nd.push(i as f64 * dx);
+            nd.push(i as u32);
         }
     }
     // Uniform time step.
@@ -399,16 +400,17 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         let (t0, t1) = (nt[seg], nt[seg + 1]);
         let (v0, v1) = (nv[seg], nv[seg + 1]);
         let tau = (tk - t0).clamp(0.0, (t1 - t0).max(0.0));
+        let (d0, d1) = (nd[seg] as f64 * dx, nd[seg + 1] as f64 * dx);
         let (vk, dk) = if t1 > t0 {
             let a = (v1 - v0) / (t1 - t0);
-            (v0 + a * tau, (nd[seg] + v0 * tau + 0.5 * a * tau * tau).min(nd[seg + 1]))
+            (v0 + a * tau, (d0 + v0 * tau + 0.5 * a * tau * tau).min(d1))
         } else {
-            (v1, nd[seg + 1])
+            (v1, d1)
         };
         time_s.push(tk);
         speed_mps.push(vk.max(0.0));
         distance_m.push(dk);
-        street_class.push(node_class[((dk / dx).round() as usize).min(nodes - 1)]);
+        street_class.push(node_class[((dk / dx) as usize).min(nodes - 1)]);
     }
     // End exactly at the finish, standing.
     if time_s.last().is_some_and(|&last| t - last > 1e-9) {
@@ -441,15 +443,14 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
 
 /// Forward (acceleration) and backward (deceleration) passes over the speed caps:
 /// v_i^2 <= v_{i-1}^2 + 2 a dx and v_i^2 <= v_{i+1}^2 + 2 d dx.
-pub fn limit_ramps(cap: &[f64], dx: f64, accel_mps2: f64, decel_mps2: f64) -> Vec<f64> {
-    let mut v = cap.to_vec();
+/// `v` holds the caps on entry and the limited speeds on return.
+pub fn limit_ramps(v: &mut [f64], dx: f64, accel_mps2: f64, decel_mps2: f64) {
     for i in 1..v.len() {
         v[i] = v[i].min((v[i - 1] * v[i - 1] + 2.0 * accel_mps2 * dx).sqrt());
     }
     for i in (0..v.len().saturating_sub(1)).rev() {
         v[i] = v[i].min((v[i + 1] * v[i + 1] + 2.0 * decel_mps2 * dx).sqrt());
     }
-    v
 }
 
 fn place_stops(ranges: &[(f64, f64, usize, StreetClass)], mode: StopMode, seed: u64) -> Vec<Stop> {
