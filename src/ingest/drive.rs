@@ -232,14 +232,6 @@ fn named(headers: &[String], name: &str, source: &str, what: &str) -> Result<usi
     })
 }
 
-/// True when the headers look like a measured drive this module can read (used to route
-/// `simulate --cycle FILE.csv` between plain cycles and measured drives).
-pub fn headers_look_like_drive(headers: &[String]) -> bool {
-    let has_time = find(headers, TIME_S).or(find(headers, TIME_MS)).or(find(headers, TIMESTAMP)).is_some();
-    let has_speed = find(headers, SPEED_KMH).or(find(headers, SPEED_MPS)).or(find(headers, SPEED_MPH)).is_some();
-    has_time && has_speed
-}
-
 pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &DriveColumns) -> Result<MeasuredDrive> {
     let headers = &table.headers;
     let (time_col, time_unit) = match &columns.time {
