@@ -44,6 +44,9 @@ pub const GRID_M: f64 = 1.0;
 /// Routes longer than `GRID_M * MAX_NODES` get a proportionally coarser grid (bounded time and
 /// memory for very long routes; 2 m at 200 km).
 pub const MAX_NODES: usize = 100_000;
+/// Longest route a profile is built for, m (bounds the trace: about 2 million samples at
+/// 0.1 s and 80 km/h).
+pub const MAX_ROUTE_M: f64 = 5_000_000.0;
 
 /// A street class: target speed and traffic stops (thesis Table 9 columns).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -302,6 +305,13 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
             &route.source,
             "",
             format!("a route at least 10 m long to build a speed profile (this one is {length:.1} m)"),
+        ));
+    }
+    if length > MAX_ROUTE_M {
+        return Err(Error::input(
+            &route.source,
+            "",
+            format!("a route up to {:.0} km for a speed profile (this one is {:.0} km)", MAX_ROUTE_M / 1000.0, length / 1000.0),
         ));
     }
     if route.classes.is_empty() {
