@@ -214,8 +214,8 @@ impl ProfileSpec {
         for class in &self.classes {
             class.validate(source)?;
         }
-        if !(self.step_s.is_finite() && self.step_s > 0.0 && self.step_s <= 1.0) {
-            return Err(Error::input(source, "step_s", format!("{}: expected a step in (0, 1] s", self.step_s)));
+        if !(self.step_s.is_finite() && self.step_s >= 0.01 && self.step_s <= 1.0) {
+            return Err(Error::input(source, "step_s", format!("{}: expected a step in [0.01, 1] s", self.step_s)));
         }
         if self.ramps.mode == RampMode::Limited {
             for (name, v) in [("ramps.accel_mps2", self.ramps.accel_mps2), ("ramps.decel_mps2", self.ramps.decel_mps2)] {
