@@ -731,11 +731,17 @@ pub struct DriveInfo {
     pub height_points: Vec<(f64, f64)>,
 }
 
+/// A polyline of (x, y) points.
+pub type Points = Vec<(f64, f64)>;
+
+/// A study cell's address: (table, row, column).
+pub type CellRef = (usize, usize, usize);
+
 /// Points kept per drawn drive profile.
 const PROFILE_POINTS: usize = 450;
 
 /// Speed over time and height over distance of a drive, for the page's drive charts.
-fn profile_points(cycle: &Cycle) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+fn profile_points(cycle: &Cycle) -> (Points, Points) {
     use crate::report::charts::lttb;
     let speed: Vec<(f64, f64)> = cycle.time_s.iter().zip(&cycle.speed_mps).map(|(&t, &v)| (t, v * 3.6)).collect();
     let height = match &cycle.grade {
@@ -979,7 +985,7 @@ fn traced_runs(
         }
     }
     let sim = SimOptions { keep_trace: true, ..SimOptions::default() };
-    let traced: Vec<Option<((usize, usize, usize), Arc<Trace>)>> = wanted
+    let traced: Vec<Option<(CellRef, Arc<Trace>)>> = wanted
         .par_iter()
         .map(|&(t, r, c)| -> Result<_> {
             let spec = &def.tables[t].cells[r][c];
@@ -1039,5 +1045,10 @@ mod tests {
         // ICE mode: no battery energy, so the ratio is 1 / density (0.74 kg/l): about 35 % high.
         assert!((ratio - 1.0 / 0.74).abs() < 1e-9, "{ratio}");
         assert!(run.drive_efficiency() > 0.0 && run.drive_efficiency() < 0.5);
+        // CO2 per 100 km by default, per drive with the option.
+        let per_100km = Metric::Co2.value(&run, &StudyOptions::default());
+        let per_drive = Metric::Co2.value(&run, &StudyOptions { co2_per_drive: true, ..StudyOptions::default() });
+        assert!((per_drive - result.co2_kg.austria).abs() < 1e-12);
+        assert!((per_100km - per_drive / result.distance_km * 100.0).abs() < 1e-9);
     }
 }
