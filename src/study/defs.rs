@@ -549,6 +549,10 @@ pub fn recuperation() -> StudyDef {
         limits.iter().map(|&kw| Axis::new(format!("{kw:.0} kW"), kw)).collect(),
         vec![Part::Value(Metric::EcRate, 2)],
         |r, c| RunSpec::new(VehicleId::X5, rows[r].0, rows[r].1).with(Change::MaxRecuperationKw(limits[c])),
+    )
+    .with_note(
+        "The limit is the battery's maximum charging power (Tables 5-6): in plug-in mode it also caps the engine's \
+         charging at low load (section 3.2.4), so the plug-in rows mix recuperation with engine charging.",
     );
     let mut conditions = vec![PHEV_CONDITIONS.to_string()];
     conditions.extend(common_conditions());
