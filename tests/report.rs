@@ -80,14 +80,15 @@ fn report_writes_page_and_results_and_prints_where() {
     // Default runs: Leaf electric, X5 in all four modes.
     let csv = std::fs::read_to_string(folder.join("results.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 6, "{csv}");
+    assert_eq!(lines.len(), 8, "5 AVM runs and the Leaf's two LTM runs + header: {csv}");
+    assert_eq!(lines.iter().filter(|l| l.contains(",avm,")).count(), 5);
     assert!(lines[0].starts_with("route,drive,profile,model,vehicle,mode"), "{}", lines[0]);
     let parquet = std::fs::read(folder.join("results.parquet")).unwrap();
     assert!(parquet.starts_with(b"PAR1") && parquet.ends_with(b"PAR1"));
 
     // The report's numbers are the model's: compare with `simulate --format json`.
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
-    let results = json["results"].as_array().unwrap();
+    let results: Vec<&serde_json::Value> = json["results"].as_array().unwrap().iter().filter(|r| r["model"] == "avm").collect();
     assert_eq!(results.len(), 5);
     assert_eq!(json["grid"], "austria", "NEDC takes the Austrian mix as in the thesis");
     assert_eq!(json["scenario"]["small_consumers_w"], 350.0);
@@ -107,7 +108,7 @@ fn vehicles_and_modes_follow_the_flags() {
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(stderr(&output).contains("leaf-ze0: no combustion engine"), "{}", stderr(&output));
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.path().join("nedc/run.json")).unwrap()).unwrap();
-    assert_eq!(json["results"].as_array().unwrap().len(), 1);
+    assert_eq!(json["results"].as_array().unwrap().iter().filter(|r| r["model"] == "avm").count(), 1);
     assert_eq!(json["grid"], "japan");
     let html = std::fs::read_to_string(out.path().join("nedc/index.html")).unwrap();
     assert!(!html.contains("id=\"table-12\""), "a vehicle comparison needs two vehicles");
@@ -306,9 +307,11 @@ fn route_section_draws_map_height_and_grade() {
 fn ltm_section_renders_when_given() {
     let mut input = input_with_route("Loop");
     let avm_run = input.drives[0].runs[0].clone();
-    let mut ltm = avm_run.result.clone();
-    ltm.model = ModelKind::Ltm;
-    ltm.kwh_per_100km *= 0.8;
+    let mut ltm = avm_run.clone();
+    ltm.result.model = ModelKind::Ltm;
+    ltm.result.kwh_per_100km *= 0.8;
+    ltm.trace.motor_speed_rpm = avm_run.trace.speed_mps.iter().map(|v| v * 600.0).collect();
+    ltm.trace.motor_torque_nm = vec![50.0; avm_run.trace.len()];
     let grid = report::EfficiencyGrid {
         speed_rpm: (0..11).map(|k| k as f64 * 1000.0).collect(),
         torque_nm: (0..9).map(|k| k as f64 * 35.0).collect(),
@@ -316,21 +319,19 @@ fn ltm_section_renders_when_given() {
     };
     input.ltm = Some(report::LtmComparison {
         drive: "SDP1".into(),
-        avm: avm_run.clone(),
+        avm: avm_run,
         ltm,
-        ltm_time_s: avm_run.trace.time_s.clone(),
-        ltm_battery_power_w: avm_run.trace.battery_power_w.iter().map(|p| p * 0.8).collect(),
-        operating_points: avm_run.trace.speed_mps.iter().map(|v| (v * 600.0, 50.0)).collect(),
+        ltm_with_aux: None,
         efficiency_map: Some(grid),
         notes: vec!["LTM without auxiliary loads".into()],
     });
     let rendered = report::render(&input).unwrap();
     let html = &rendered.html;
     assert_self_contained_page(html);
-    let start = html.find("id=\"ltm\"").expect("LTM section");
-    let section = &html[start..start + html[start..].find("</section>").unwrap()];
+    let section = section(html, "ltm");
     assert_eq!(section.matches("<svg").count(), 2, "battery overlay and efficiency map");
     assert!(section.contains(">AVM<") && section.contains(">LTM<"));
+    assert!(section.contains("-20.0 %"), "LTM vs AVM change row");
     let csv = String::from_utf8(rendered.results_csv).unwrap();
     assert!(csv.lines().any(|l| l.contains(",ltm,")), "{csv}");
 }
@@ -425,7 +426,11 @@ fn nagoya_report_with_the_defaults() {
     assert_eq!(json["scenario"]["name"], "real-drive");
     assert_eq!(json["scenario"]["small_consumers_w"], 750.0);
     assert_eq!(json["scenario"]["air_conditioning_w"], 1000.0);
-    assert_eq!(json["results"].as_array().unwrap().len(), 5, "Leaf electric + X5 in four modes");
+    assert_eq!(
+        json["results"].as_array().unwrap().iter().filter(|r| r["model"] == "avm").count(),
+        5,
+        "Leaf electric + X5 in four modes"
+    );
     assert_eq!(json["drives"][0]["column"], "SDP1");
     let html = std::fs::read_to_string(out.path().join("nagoya/index.html")).unwrap();
     assert_self_contained_page(&html);
@@ -438,6 +443,12 @@ fn nagoya_report_with_the_defaults() {
     assert!(section(&html, "provenance").contains("sidecar"), "street class source in the provenance");
     let key = section(&html, "drive");
     assert!(key.contains("Height difference, maximum"));
+    // The Leaf has LTM drivetrain data: AVM vs LTM on Profile 1, with the efficiency map.
+    let ltm = section(&html, "ltm");
+    assert_eq!(ltm.matches("<svg").count(), 2, "battery overlay and operating points");
+    assert!(ltm.contains("LTM + auxiliary loads"));
+    let csv = std::fs::read_to_string(out.path().join("nagoya/results.csv")).unwrap();
+    assert_eq!(csv.lines().filter(|l| l.contains(",ltm,leaf-ze0,")).count(), 2, "{csv}");
 }
 
 #[test]
@@ -456,7 +467,7 @@ fn nagoya_all_profiles_stays_small_and_adds_profile_tables() {
         assert!(section(&html, "results").contains(&format!(">{column}</th>")), "missing column {column}");
     }
     let csv = std::fs::read_to_string(folder.join("results.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 21, "4 profiles x 5 runs + header");
+    assert_eq!(csv.lines().filter(|l| l.contains(",avm,")).count(), 20, "4 profiles x 5 runs");
     // Different profiles give different drives.
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
     let durations: Vec<f64> = json["drives"].as_array().unwrap().iter().map(|d| d["key_data"]["duration_s"].as_f64().unwrap()).collect();

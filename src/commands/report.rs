@@ -21,7 +21,7 @@ use crate::error::{Error, Result};
 use crate::ingest::{self, Input, InputKind, MeasuredDrive};
 use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
 use crate::route::{ClassSource, Route, RouteOptions, measured_cycle, region_of};
-use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm};
+use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
 use crate::report::{self, DriveRuns, ReportInput, Run, SourceFile};
 use crate::scenario::{Grid, Scenario};
 use crate::vehicle::Vehicle;
@@ -509,8 +509,74 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
         choices: choices(plan, &scenario),
         ltm: None,
     };
+    let mut input = input;
+    input.ltm = ltm_comparison(plan, &scenario, &input.drives)?;
     let rendered = report::render(&input)?;
     Ok(rendered.write(out_dir, folder_name)?)
+}
+
+/// AVM vs LTM (thesis chapter 6) for the first vehicle that has LTM drivetrain data and ran
+/// in electric mode, on the first drive: the LTM as the thesis has it (no auxiliary loads),
+/// the LTM with the scenario's auxiliary loads (the like-for-like row), and the motor map.
+pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) -> Result<Option<report::LtmComparison>> {
+    let Some(drive) = drives.first() else {
+        return Ok(None);
+    };
+    let Some((vehicle, drivetrain, avm_run)) = plan.vehicles.iter().find_map(|v| {
+        let drivetrain = v.ltm.as_ref()?;
+        let run = drive.runs.iter().find(|r| r.result.vehicle == v.name && r.result.mode == Mode::Electric)?;
+        Some((v, drivetrain, run))
+    }) else {
+        return Ok(None);
+    };
+    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+    let mut thesis_scenario = scenario.clone();
+    thesis_scenario.ltm_aux_loads = false;
+    let (result, trace) = ltm::simulate(vehicle, &thesis_scenario, Mode::Electric, &drive.cycle, &options)?;
+    let trace = trace.ok_or_else(|| Error::Model("the LTM returned no trace although one was requested".into()))?;
+    let mut aux_scenario = scenario.clone();
+    aux_scenario.ltm_aux_loads = true;
+    let (mut with_aux, _) = ltm::simulate(vehicle, &aux_scenario, Mode::Electric, &drive.cycle, &SimOptions { keep_trace: false, ..options })?;
+    with_aux.scenario = format!("{}+ltm-aux-loads", with_aux.scenario);
+    let prepared = ltm::PreparedLtm::new(vehicle, &thesis_scenario, drivetrain)?;
+    let map = &prepared.motor_motoring;
+    let speed_rpm = map.speed.nodes().to_vec();
+    let torque_nm = map.torque.nodes().to_vec();
+    let efficiency = torque_nm
+        .iter()
+        .enumerate()
+        .map(|(j, &torque)| {
+            speed_rpm
+                .iter()
+                .enumerate()
+                .map(|(i, &rpm)| {
+                    let inside = torque <= drivetrain.max_torque_nm(rpm * ltm::RAD_PER_S_PER_RPM) + 1e-9;
+                    if rpm > 0.0 && torque > 0.0 && inside {
+                        ltm::efficiency_from_loss(rpm, torque, map.node(i, j))
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let details = result.ltm.as_ref();
+    let mut notes = vec![
+        "LTM row: no auxiliary loads, as the thesis's LTM; the \"LTM + auxiliary loads\" row adds the scenario's consumers \
+         and battery base load for a like-for-like comparison with the AVM."
+            .to_string(),
+    ];
+    if let Some(d) = details {
+        notes.push(format!("Motor maps: {}; inverter: {}.", d.motor_maps, d.inverter));
+    }
+    Ok(Some(report::LtmComparison {
+        drive: drive.column.clone(),
+        avm: avm_run.clone(),
+        ltm: Run { result, trace },
+        ltm_with_aux: Some(with_aux),
+        efficiency_map: Some(report::EfficiencyGrid { speed_rpm, torque_nm, efficiency }),
+        notes,
+    }))
 }
 
 /// Runs the main job over all inputs. With one input its error is returned (exit 2 for bad

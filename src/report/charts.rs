@@ -428,7 +428,7 @@ pub fn efficiency_map(grid: &crate::report::EfficiencyGrid, points: &[(f64, f64)
         .iter()
         .copied()
         .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .filter(|p| seen.insert((((p.0 - s0) / (s1 - s0).max(1e-9) * 300.0) as i64, ((p.1 - t0) / (t1 - t0).max(1e-9) * 150.0) as i64)))
+        .filter(|p| seen.insert((((p.0 - s0) / (s1 - s0).max(1e-9) * 160.0) as i64, ((p.1 - t0) / (t1 - t0).max(1e-9) * 80.0) as i64)))
         .collect();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, 420)).into_drawing_area();
@@ -468,10 +468,7 @@ pub fn efficiency_map(grid: &crate::report::EfficiencyGrid, points: &[(f64, f64)
             }
         }
         chart
-            .draw_series(thinned.iter().map(|&p| Circle::new(p, 2, RGBColor(255, 255, 255).mix(0.9).filled())))
-            .map_err(draw_err)?;
-        chart
-            .draw_series(thinned.iter().map(|&p| Circle::new(p, 2, BLACK.stroke_width(1))))
+            .draw_series(thinned.iter().map(|&p| Circle::new(p, 2, RGBColor(255, 255, 255).stroke_width(1))))
             .map_err(draw_err)?;
         root.present().map_err(draw_err)?;
     }
@@ -480,7 +477,7 @@ pub fn efficiency_map(grid: &crate::report::EfficiencyGrid, points: &[(f64, f64)
             let v = lo + (hi - lo) * k as f64 / 4.0;
             LegendEntry { label: format!("η = {:.0} %", v * 100.0), color: css_color(ramp(v, lo, hi)), dashed: false }
         })
-        .chain(std::iter::once(LegendEntry { label: "operating points".into(), color: "#000000".into(), dashed: false }))
+        .chain(std::iter::once(LegendEntry { label: "operating points (white rings)".into(), color: "#c0c4ca".into(), dashed: false }))
         .collect();
     Ok(Chart { svg, legend, points_drawn: thinned.len() })
 }

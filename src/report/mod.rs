@@ -138,17 +138,18 @@ pub struct EfficiencyGrid {
     pub efficiency: Vec<Vec<f64>>,
 }
 
-/// AVM vs LTM for one EV on one drive (filled once the LTM is in the build).
+/// AVM vs LTM for one EV on one drive (thesis chapter 6).
 #[derive(Debug, Clone)]
 pub struct LtmComparison {
     pub drive: String,
+    /// The AVM run of the report (same vehicle, drive and scenario).
     pub avm: Run,
-    pub ltm: RunResult,
-    /// LTM battery power over time, W.
-    pub ltm_time_s: Vec<f64>,
-    pub ltm_battery_power_w: Vec<f64>,
-    /// LTM motor operating points (speed rpm, torque N m).
-    pub operating_points: Vec<(f64, f64)>,
+    /// The LTM as configured (the thesis's LTM has no auxiliary loads); its trace carries the
+    /// motor operating points (`motor_speed_rpm`, `motor_torque_nm`).
+    pub ltm: Run,
+    /// The LTM with the scenario's auxiliary loads switched on, the like-for-like row.
+    pub ltm_with_aux: Option<RunResult>,
+    /// Motor efficiency over (speed, torque) inside the N-T envelope.
     pub efficiency_map: Option<EfficiencyGrid>,
     pub notes: Vec<String>,
 }
@@ -662,23 +663,35 @@ fn steady_section(input: &ReportInput) -> anyhow::Result<(Vec<ChartBlock>, Table
 }
 
 fn ltm_section(cmp: &LtmComparison) -> anyhow::Result<LtmSection> {
-    let rows = [RunRow { drive: cmp.drive.as_str(), result: &cmp.avm.result }, RunRow { drive: cmp.drive.as_str(), result: &cmp.ltm }];
+    let mut rows = vec![
+        RunRow { drive: cmp.drive.as_str(), result: &cmp.avm.result },
+        RunRow { drive: cmp.drive.as_str(), result: &cmp.ltm.result },
+    ];
+    if let Some(with_aux) = &cmp.ltm_with_aux {
+        rows.push(RunRow { drive: cmp.drive.as_str(), result: with_aux });
+    }
     let mut table = tables::results(&rows);
     table.id = "avm-vs-ltm".into();
-    table.caption = format!("AVM vs LTM, {} on {}", cmp.avm.result.vehicle, cmp.drive);
+    table.caption = format!("AVM vs LTM, {} on {} (thesis chapter 6)", cmp.avm.result.vehicle, cmp.drive);
     table.header.insert(0, "Model".into());
     table.label_columns += 1;
-    for (row, model) in table.rows.iter_mut().zip(["AVM", "LTM"]) {
+    for (row, model) in table.rows.iter_mut().zip(["AVM", "LTM", "LTM + auxiliary loads"]) {
         row.cells.insert(0, model.into());
     }
-    let t = &cmp.avm.trace;
+    let base = cmp.avm.result.kwh_per_100km;
+    let mut change = vec!["LTM vs AVM".to_string()];
+    change.extend(std::iter::repeat_n(String::new(), table.header.len() - 1));
+    change[4] = tables::change_pct(base, cmp.ltm.result.kwh_per_100km);
+    table.rows.push(tables::Row { cells: change, derived: true });
+    let (a, l) = (&cmp.avm.trace, &cmp.ltm.trace);
     let battery = charts::line_chart(
         &LineChart::new("time in s", "battery power in kW")
-            .with_series(Series::from_columns("AVM", palette(0), &t.time_s, 1.0, &t.battery_power_w, 1e-3))
-            .with_series(Series::from_columns("LTM", palette(1), &cmp.ltm_time_s, 1.0, &cmp.ltm_battery_power_w, 1e-3)),
+            .with_series(Series::from_columns("AVM", palette(0), &a.time_s, 1.0, &a.battery_power_w, 1e-3))
+            .with_series(Series::from_columns("LTM", palette(1), &l.time_s, 1.0, &l.battery_power_w, 1e-3)),
     )?;
+    let points: Vec<(f64, f64)> = l.motor_speed_rpm.iter().copied().zip(l.motor_torque_nm.iter().copied()).collect();
     let map = match &cmp.efficiency_map {
-        Some(grid) => Some(charts::efficiency_map(grid, &cmp.operating_points)?),
+        Some(grid) => Some(charts::efficiency_map(grid, &points)?),
         None => None,
     };
     Ok(LtmSection { drive: cmp.drive.clone(), table, battery, map, notes: cmp.notes.clone() })
@@ -696,7 +709,10 @@ fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
     if let Some(cmp) = &input.ltm
         && let Some(drive) = input.drives.iter().find(|d| d.column == cmp.drive)
     {
-        records.push((drive, &cmp.ltm));
+        records.push((drive, &cmp.ltm.result));
+        if let Some(with_aux) = &cmp.ltm_with_aux {
+            records.push((drive, with_aux));
+        }
     }
     let text = |f: &dyn Fn(&DriveRuns, &RunResult) -> String| -> Vec<String> { records.iter().map(|(d, r)| f(d, r)).collect() };
     let float = |f: &dyn Fn(&RunResult) -> f64| -> Vec<f64> { records.iter().map(|(_, r)| f(r)).collect() };
@@ -782,7 +798,8 @@ fn run_json(input: &ReportInput) -> anyhow::Result<Vec<u8>> {
         .collect();
     let mut results: Vec<&RunResult> = input.drives.iter().flat_map(|d| d.runs.iter().map(|r| &r.result)).collect();
     if let Some(cmp) = &input.ltm {
-        results.push(&cmp.ltm);
+        results.push(&cmp.ltm.result);
+        results.extend(cmp.ltm_with_aux.as_ref());
     }
     let doc = RunJson {
         tool: "routes2report",
