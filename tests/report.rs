@@ -53,6 +53,13 @@ fn assert_self_contained_page(html: &str) {
         }
     }
     assert_eq!(depth, 0, "unclosed elements");
+    let mut ids = std::collections::HashSet::new();
+    for (idx, _) in html.match_indices(" id=\"") {
+        let rest = &html[idx + 5..];
+        let id = &rest[..rest.find('"').unwrap()];
+        assert!(!id.is_empty() && !id.contains(char::is_whitespace), "bad id {id:?}");
+        assert!(ids.insert(id.to_string()), "duplicate id {id:?}");
+    }
     let lower = html.to_ascii_lowercase();
     for forbidden in ["<script", "<link", "<img", "<iframe", "@import", "url(", "https:"] {
         assert!(!lower.contains(forbidden), "page must not load anything: found {forbidden}");

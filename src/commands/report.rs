@@ -159,9 +159,11 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
         (
             "Elevation".to_string(),
             if route.has_elevation {
+                let o = RouteOptions::default();
                 format!(
-                    "cleaned (spikes rejected, smoothed over distance); ascent {:.1} m, descent {:.1} m",
-                    route.totals.ascent_m, route.totals.descent_m
+                    "cleaned: spikes beyond {} m from the median of a ±{} m window rejected, resampled every {} m, \
+                     moving average over {} m; ascent {:.1} m, descent {:.1} m",
+                    o.spike_threshold_m, o.spike_window_m, o.grid_step_m, o.smoothing_window_m, route.totals.ascent_m, route.totals.descent_m
                 )
             } else {
                 "none in the file: flat road".to_string()
@@ -500,7 +502,11 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
             .filter(|(_, modes)| !modes.is_empty())
             .map(|(v, _)| v.clone())
             .collect(),
-        profile_arg: plan.profiles.join(","),
+        profile_arg: if loaded.drives.iter().any(|d| d.2.is_some()) {
+            plan.profiles.join(",")
+        } else {
+            "not used (the drive has its own speed trace)".to_string()
+        },
         seed: plan.seed,
         step_s: plan.step_s,
         notes: loaded.notes.clone(),

@@ -191,7 +191,7 @@ pub fn results(rows: &[RunRow<'_>]) -> Table {
         })
         .collect();
     Table {
-        id: "results".into(),
+        id: "results-table".into(),
         caption: "Results per drive, vehicle and mode (AVM)".into(),
         header: header.iter().map(|h| h.to_string()).collect(),
         rows: body,
@@ -335,7 +335,7 @@ pub fn mode_comparison(rows: &[RunRow<'_>], vehicle: &str) -> Option<(Table, Tab
     }
     let relevant: Vec<RunRow<'_>> = rows.iter().copied().filter(|r| r.result.vehicle == vehicle).collect();
     let ec_table = Table {
-        id: format!("table-13-{vehicle}"),
+        id: format!("table-13-{}", crate::report::write::sanitize_name(vehicle)),
         caption: format!("{vehicle} in its drive modes (thesis Table 13 style): EC rate in kWh/100 km"),
         header: drive_header("Mode", &drives),
         rows: ec_rows,
@@ -343,7 +343,7 @@ pub fn mode_comparison(rows: &[RunRow<'_>], vehicle: &str) -> Option<(Table, Tab
         notes: empty_note(&relevant),
     };
     let co2_table = Table {
-        id: format!("table-14-{vehicle}"),
+        id: format!("table-14-{}", crate::report::write::sanitize_name(vehicle)),
         caption: format!("{vehicle} in its drive modes (thesis Table 14 style): CO2 with Austrian mix / CO2 with Japanese mix, kg"),
         header: drive_header("Mode", &drives),
         rows: co2_rows,
@@ -378,7 +378,7 @@ pub fn profile_comparison(rows: &[RunRow<'_>], vehicle: &str, base: &str, other:
     let relevant: Vec<RunRow<'_>> =
         rows.iter().copied().filter(|r| r.result.vehicle == vehicle && drives.contains(&r.drive)).collect();
     Some(Table {
-        id: format!("profiles-{vehicle}-{}", crate::report::write::sanitize_name(other)),
+        id: format!("profiles-{}-{}", crate::report::write::sanitize_name(vehicle), crate::report::write::sanitize_name(other)),
         caption: format!("{what}: {base} vs {other}, {vehicle} (thesis Tables 18-20 style): EC rate in kWh/100 km"),
         header,
         rows: body,
