@@ -24,4 +24,5 @@ pub mod report;
 pub mod route;
 pub mod scenario;
 pub mod units;
+pub mod validate;
 pub mod vehicle;
