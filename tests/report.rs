@@ -172,6 +172,21 @@ fn one_bad_input_among_several_the_rest_are_written() {
 }
 
 #[test]
+fn vehicle_names_from_user_files_are_escaped() {
+    let dir = out_dir();
+    let toml_path = dir.path().join("evil.toml");
+    let text = run(&["vehicles", "show", "leaf-ze0"]);
+    let text = stdout(&text).replace("name = \"leaf-ze0\"", "name = \"<img src=x onerror=alert(1)> leaf\"");
+    std::fs::write(&toml_path, text).unwrap();
+    let out = dir.path().join("out");
+    let output = report_of(&["nedc", "--vehicle", toml_path.to_str().unwrap(), "--vehicle", "leaf-ze0"], &out);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let html = std::fs::read_to_string(out.join("nedc/index.html")).unwrap();
+    assert_self_contained_page(&html);
+    assert!(html.contains("&lt;img src=x onerror=alert(1)&gt; leaf"));
+}
+
+#[test]
 fn bad_flags_and_inputs_exit_2_with_one_line() {
     let out = out_dir();
     assert_bad_input(&report_of(&["nedc", "--vehicle", "tesla"], out.path()), &["--vehicle", "tesla"]);
@@ -287,6 +302,7 @@ fn input_with_route(title: &str) -> ReportInput {
         warnings: Vec::new(),
         provenance: vec![("Street classes".into(), "loop.toml".into())],
         choices: vec!["a choice".into()],
+        documents: vec![("Street classes".into(), "0 m - 5000 m <main>".into())],
         ltm: None,
     }
 }
@@ -307,6 +323,7 @@ fn route_section_draws_map_height_and_grade() {
     assert!(html.contains("Loop &lt;i&gt;drive&lt;&#x2f;i&gt;"));
     assert!(html.contains("Height difference, maximum"), "route facts in the key data");
     assert!(html.contains("The route is an approximation."));
+    assert!(section(html, "provenance").contains("0 m - 5000 m &lt;main&gt;"), "documents are shown, escaped");
     assert!(!html.contains("id=\"ltm\""), "no LTM section without an LTM result");
 }
 
@@ -447,7 +464,10 @@ fn nagoya_report_with_the_defaults() {
         assert!(route.contains(&format!("</span>{class}</li>")), "class {class} in the legend");
     }
     assert!(html.to_lowercase().contains("approximation"), "the page says the route is an approximation");
-    assert!(section(&html, "provenance").contains("sidecar"), "street class source in the provenance");
+    let provenance = section(&html, "provenance");
+    assert!(provenance.contains("sidecar"), "street class source in the provenance");
+    assert!(provenance.contains("Profile p1 (TOML)") && provenance.contains("speed_kmh"), "the profile recipe is shown");
+    assert!(provenance.contains("highway"), "street class ranges are shown");
     let key = section(&html, "drive");
     assert!(key.contains("Height difference, maximum"));
     // The Leaf has LTM drivetrain data: AVM vs LTM on Profile 1, with the efficiency map.

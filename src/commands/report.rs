@@ -107,6 +107,8 @@ pub struct LoadedInput {
     pub region_grid: Option<Grid>,
     pub notes: Vec<String>,
     pub provenance: Vec<(String, String)>,
+    /// Inputs shown verbatim in the provenance (title, text).
+    pub documents: Vec<(String, String)>,
     pub warnings: Vec<String>,
 }
 
@@ -171,8 +173,14 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
         ),
     ];
     let mut warnings = route.warnings.clone();
+    let ranges: Vec<String> =
+        route.classes.iter().map(|r| format!("{:>8.0} m - {:>8.0} m  {}", r.start_m, r.end_m, r.class)).collect();
+    let mut documents = vec![("Street classes by distance".to_string(), ranges.join("\n"))];
     for arg in &plan.profiles {
         let spec = ProfileSpec::resolve(arg)?;
+        if let Ok(text) = toml::to_string(&spec) {
+            documents.push((format!("Profile {} (TOML)", spec.name), text));
+        }
         let built = profile::build(&route, &spec, seed)?;
         let (label, column) = profile_labels(&spec.name);
         let classes: Vec<String> = spec
@@ -217,6 +225,7 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
         region_grid: route.region,
         notes,
         provenance,
+        documents,
         warnings,
     })
 }
@@ -279,6 +288,7 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
         region_grid,
         notes: Vec::new(),
         provenance,
+        documents: Vec::new(),
         warnings: cycle.warnings.clone(),
     })
 }
@@ -349,6 +359,7 @@ fn load_cycle(path: &Path) -> Result<LoadedInput> {
         region_grid,
         notes: Vec::new(),
         provenance,
+        documents: Vec::new(),
         warnings,
     })
 }
@@ -513,6 +524,7 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
         warnings,
         provenance: loaded.provenance.clone(),
         choices: choices(plan, &scenario),
+        documents: loaded.documents.clone(),
         ltm: None,
     };
     let mut input = input;

@@ -181,6 +181,9 @@ pub struct ReportInput {
     pub provenance: Vec<(String, String)>,
     /// Choices made where the thesis is ambiguous, in words.
     pub choices: Vec<String>,
+    /// Further inputs shown verbatim in the provenance (title, text), e.g. the profile recipes
+    /// as TOML and the street-class ranges.
+    pub documents: Vec<(String, String)>,
     pub ltm: Option<LtmComparison>,
 }
 
@@ -309,6 +312,7 @@ pub struct Provenance {
     pub vehicles: Vec<(String, String)>,
     pub scenario_toml: String,
     pub choices: Vec<String>,
+    pub documents: Vec<(String, String)>,
 }
 
 /// The template context.
@@ -443,6 +447,7 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
             vehicles: input.vehicles.iter().map(|v| (v.name.clone(), v.to_toml())).collect(),
             scenario_toml: input.scenario.to_toml(),
             choices: input.choices.clone(),
+            documents: input.documents.clone(),
         },
     })
 }
