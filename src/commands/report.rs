@@ -481,6 +481,14 @@ fn now_rfc3339() -> String {
 
 /// Builds, renders and writes the report of one input; returns the report folder.
 pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -> anyhow::Result<PathBuf> {
+    let input = build_input(path, plan, folder_name)?;
+    super::print_warnings(&input.warnings);
+    let rendered = report::render(&input)?;
+    Ok(rendered.write(out_dir, folder_name)?)
+}
+
+/// Reads one input and runs every model on it: everything the report shows, nothing written.
+pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {
     let loaded = load_input(path, plan)?;
     let scenario = scenario_for(&loaded, plan);
     let drives = simulate_all(&loaded, plan, &scenario)?;
@@ -496,7 +504,6 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
             }
         }
     }
-    super::print_warnings(&warnings);
     let input = ReportInput {
         title: loaded.title.clone(),
         folder_name: folder_name.to_string(),
@@ -529,8 +536,7 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
     };
     let mut input = input;
     input.ltm = ltm_comparison(plan, &scenario, &input.drives)?;
-    let rendered = report::render(&input)?;
-    Ok(rendered.write(out_dir, folder_name)?)
+    Ok(input)
 }
 
 /// AVM vs LTM (thesis chapter 6) for the first vehicle that has LTM drivetrain data and ran
