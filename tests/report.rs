@@ -565,3 +565,20 @@ fn broken_gpx_is_refused_with_one_line_and_nothing_written() {
     assert_bad_input(&report_of(&[gpx.to_str().unwrap()], &out), &["broken.gpx"]);
     assert!(!out.join("broken").exists());
 }
+
+#[test]
+fn random_stops_are_reproducible_from_the_seed() {
+    let dir = out_dir();
+    let results = |seed: &str, sub: &str| -> String {
+        let out = dir.path().join(sub);
+        let output = report_of(&[&nagoya(), "--profile", "p1-random", "--seed", seed, "--vehicle", "leaf-ze0"], &out);
+        assert!(output.status.success(), "{}", stderr(&output));
+        std::fs::read_to_string(out.join("nagoya/results.csv")).unwrap()
+    };
+    let first = results("5", "a");
+    assert_eq!(first, results("5", "b"), "same seed, same results");
+    assert_ne!(first, results("6", "c"), "another seed, other stops");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("a/nagoya/run.json")).unwrap()).unwrap();
+    assert_eq!(json["seed"], 5);
+    assert_eq!(json["drives"][0]["column"], "SDP1r");
+}

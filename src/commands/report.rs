@@ -525,7 +525,9 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
         } else {
             "not used (the drive has its own speed trace)".to_string()
         },
-        seed: plan.seed,
+        // The seed the profile stage used (its default when none was given); random stops
+        // depend on it, fixed ones do not.
+        seed: loaded.drives.iter().any(|d| d.2.is_some()).then(|| plan.seed.unwrap_or(DEFAULT_SEED)),
         step_s: plan.step_s,
         notes: loaded.notes.clone(),
         warnings,

@@ -410,7 +410,7 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
 
     let mut provenance_facts = vec![
         fact("Profile", input.profile_arg.clone()),
-        fact("Seed", input.seed.map(|s| s.to_string()).unwrap_or_else(|| "none (fixed stop spacing)".into())),
+        fact("Seed", input.seed.map(|s| s.to_string()).unwrap_or_else(|| "not used (no synthetic profile)".into())),
         fact("Time step", format!("{} s", input.step_s)),
         fact("Scenario", input.scenario.name.clone()),
         fact("Auxiliary power", format!(
