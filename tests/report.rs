@@ -193,6 +193,9 @@ fn bad_flags_and_inputs_exit_2_with_one_line() {
     assert_bad_input(&report_of(&["nedc", "--mode", "warp"], out.path()), &["--mode", "warp"]);
     assert_bad_input(&report_of(&["nedc", "--grid", "mars"], out.path()), &["--grid", "mars"]);
     assert_bad_input(&report_of(&["missing-file.csv"], out.path()), &["missing-file.csv"]);
+    assert_bad_input(&report_of(&["no-such-cycle"], out.path()), &["no-such-cycle", "built-in cycle"]);
+    assert_bad_input(&report_of(&["fixtures"], out.path()), &["fixtures", "folder"]);
+    assert_bad_input(&report_of(&["Cargo.toml"], out.path()), &["Cargo.toml", ".gpx route"]);
     assert!(entries(out.path()).is_empty(), "nothing written for bad input");
 }
 

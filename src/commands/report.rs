@@ -332,10 +332,21 @@ fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteVi
 
 fn load_cycle(path: &Path) -> Result<LoadedInput> {
     let arg = path.to_string_lossy();
+    if path.is_dir() {
+        return Err(Error::input_file(path, "", "a file (this is a folder): a .gpx route, a measured drive (.csv, .xlsx) or a cycle"));
+    }
+    if path.is_file() && InputKind::of(path).is_none() {
+        return Err(Error::input_file(path, "", "a .gpx route, a measured drive (.csv, .xlsx, .xls, .ods) or a time_s,speed_kmh .csv cycle"));
+    }
     let cycle = Cycle::resolve(&arg).map_err(|err| match err {
-        Error::Input { .. } if path.extension().is_some() && !path.exists() => {
-            Error::input_file(path, "", "an existing file (cannot read it)")
-        }
+        Error::Input { ref source_name, .. } if source_name == "--cycle" => Error::input_file(
+            path,
+            "",
+            format!(
+                "an existing file (a .gpx route, a measured drive .csv/.xlsx, a time_s,speed_kmh .csv) or a built-in cycle ({})",
+                Cycle::built_in_names().join(", ")
+            ),
+        ),
         other => other,
     })?;
     let source = if path.is_file() { Some(SourceFile::read(path)?) } else { None };
