@@ -391,8 +391,16 @@ fn report_renders_in_headless_chromium() {
     let url = format!("file://{}", page.display());
     let screenshot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-screenshot.png");
     let _ = std::fs::remove_file(&screenshot);
+    // A hung browser must not hang the test run: wrap it in coreutils' timeout when present.
+    let has_timeout = Command::new("timeout").arg("--version").output().is_ok_and(|o| o.status.success());
     let base = |profile: &Path| -> Command {
-        let mut cmd = Command::new(&browser);
+        let mut cmd = if has_timeout {
+            let mut cmd = Command::new("timeout");
+            cmd.arg("120").arg(&browser);
+            cmd
+        } else {
+            Command::new(&browser)
+        };
         cmd.args([
             "--headless",
             "--no-sandbox",
