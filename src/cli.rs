@@ -54,6 +54,11 @@ pub enum Command {
         #[command(subcommand)]
         action: Option<VehiclesAction>,
     },
+    /// Run every combination of a portfolio manifest (routes x vehicles x modes x profiles x
+    /// scenarios x seeds) in parallel; write results.parquet, results.csv and index.html.
+    Portfolio(PortfolioArgs),
+    /// Combine the shard folders of one manifest (`portfolio --shard i/n`) into one output.
+    Merge(MergeArgs),
     /// Print a scenario preset (test-cycle, real-drive) as editable TOML.
     Scenario {
         /// Preset name.
@@ -141,4 +146,41 @@ pub struct SimulateArgs {
     /// Seed for random traffic stops on GPX routes.
     #[arg(long)]
     pub seed: Option<u64>,
+}
+
+/// Arguments of `portfolio`.
+#[derive(Debug, Clone, Args)]
+pub struct PortfolioArgs {
+    /// The manifest (TOML; see routes/portfolio.toml).
+    pub manifest: PathBuf,
+    /// Output folder (default: the manifest's `output`; with --shard, that plus -shard-I-of-N).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run only shard I of N (0 <= I < N), split by route: `--shard 0/4`.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Recompute every run instead of reusing unchanged ones from the previous output.
+    #[arg(long)]
+    pub force: bool,
+    /// A previous output folder: list runs whose consumption or CO2 moved by more than the
+    /// manifest's change_threshold_pct.
+    #[arg(long)]
+    pub baseline: Option<PathBuf>,
+}
+
+/// Arguments of `merge`.
+#[derive(Debug, Clone, Args)]
+pub struct MergeArgs {
+    /// Shard folders (all shards of one manifest).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "portfolio")]
+    pub out: PathBuf,
+    /// A previous output folder to compare against.
+    #[arg(long)]
+    pub baseline: Option<PathBuf>,
 }

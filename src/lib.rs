@@ -18,6 +18,7 @@ pub mod cycle;
 pub mod error;
 pub mod model;
 pub mod output;
+pub mod portfolio;
 pub mod scenario;
 pub mod units;
 pub mod vehicle;

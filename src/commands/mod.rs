@@ -16,6 +16,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Cycles) => catalog::cycles(),
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
+        Some(Command::Portfolio(args)) => crate::portfolio::run_command(&args),
+        Some(Command::Merge(args)) => crate::portfolio::merge_command(&args),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
         None => {
             if cli.report.inputs.is_empty() {

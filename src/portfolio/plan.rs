@@ -1,0 +1,300 @@
+//! The run plan: every combination of route x profile x seed x scenario x vehicle x mode, in a
+//! deterministic order, minus the combinations skipped by rule; and the shard selection.
+//!
+//! Rules (stated on the index page):
+//! - profiles and seeds apply to GPX routes only (a measured drive or cycle has its own speed
+//!   trace), so other routes run once per scenario x vehicle x mode;
+//! - modes that need a combustion engine (ice, hybrid, plugin) are skipped for a vehicle
+//!   without one (`engine_power_kw = 0`).
+//!
+//! Shards split by route (all runs of a route stay together, so its report is whole): a route
+//! belongs to shard `i` of `n` when the first 8 bytes of SHA-256 of its id, as a big-endian
+//! integer, are `i` modulo `n`. The assignment depends only on the route's id, so it is stable
+//! night over night when routes are added (each shard's cache keeps working).
+
+use std::path::Path;
+use std::str::FromStr;
+
+use sha2::{Digest, Sha256};
+
+use super::manifest::{Manifest, RouteEntry, hex};
+use crate::error::{Error, Result};
+use crate::model::Mode;
+use crate::vehicle::Vehicle;
+
+/// Modes run when the manifest lists none, in the order of the thesis's mode tables.
+pub const DEFAULT_MODES: [Mode; 4] = [Mode::Ice, Mode::Electric, Mode::Hybrid, Mode::Plugin];
+
+/// `--shard i/n`: shard `i` (0-based) of `n`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl FromStr for Shard {
+    type Err = Error;
+    fn from_str(text: &str) -> Result<Shard> {
+        let bad = || Error::input("--shard", text, "i/n with 0 <= i < n (for example 0/4 ... 3/4)");
+        let (i, n) = text.split_once('/').ok_or_else(bad)?;
+        let index: usize = i.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl Shard {
+    /// Whether the route with this id belongs to the shard.
+    pub fn holds(&self, route_id: &str) -> bool {
+        shard_of(route_id, self.count) == self.index
+    }
+}
+
+/// The shard (0-based) a route id falls in out of `count`.
+pub fn shard_of(route_id: &str, count: usize) -> usize {
+    let digest = Sha256::digest(route_id.as_bytes());
+    let mut first = [0u8; 8];
+    first.copy_from_slice(&digest[..8]);
+    (u64::from_be_bytes(first) % count as u64) as usize
+}
+
+/// A vehicle of the plan; a file that cannot be read or validated is kept with its error so
+/// that its runs are reported as failed while the rest go on.
+#[derive(Debug, Clone)]
+pub struct PlannedVehicle {
+    pub label: String,
+    pub vehicle: std::result::Result<Vehicle, String>,
+}
+
+impl PlannedVehicle {
+    /// The modes this vehicle runs: the manifest's (or all), minus those it cannot drive.
+    fn modes(&self, wanted: &[Mode]) -> (Vec<Mode>, Vec<Mode>) {
+        let wanted: Vec<Mode> = if wanted.is_empty() { DEFAULT_MODES.to_vec() } else { wanted.to_vec() };
+        match &self.vehicle {
+            Ok(v) if !v.has_engine() => wanted.into_iter().partition(|m| !m.needs_engine()),
+            _ => (wanted, Vec::new()),
+        }
+    }
+}
+
+/// One run: indices into the plan's lists.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Position in the whole (unsharded) plan: the row order of the results.
+    pub index: usize,
+    /// Profile argument (GPX routes only).
+    pub profile: Option<String>,
+    /// Seed (GPX routes only, when the manifest lists seeds).
+    pub seed: Option<u64>,
+    pub scenario: usize,
+    pub vehicle: usize,
+    pub mode: Mode,
+}
+
+/// All runs of one route (the unit of work, of sharding and of a report).
+#[derive(Debug, Clone)]
+pub struct RouteUnit {
+    pub route: RouteEntry,
+    /// Folder name of the route's report (sanitised stem plus a short hash of the id).
+    pub folder: String,
+    /// GPX route (profiles and seeds apply) or a drive with its own speed trace.
+    pub gpx: bool,
+    pub runs: Vec<RunSpec>,
+}
+
+/// The plan of a portfolio (or of one shard of it).
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub manifest: Manifest,
+    pub vehicles: Vec<PlannedVehicle>,
+    /// Route units of this shard, in route-id order.
+    pub units: Vec<RouteUnit>,
+    /// Runs in the whole plan (all shards).
+    pub total_runs: usize,
+    /// Rules that removed combinations, one sentence each.
+    pub skipped: Vec<String>,
+    pub shard: Option<Shard>,
+    /// Profile text for the run key (the name, or the file's SHA-256).
+    pub profile_keys: Vec<(String, String)>,
+}
+
+/// A folder name that cannot leave the output folder: ASCII letters, digits, `-` and `_` from
+/// the file stem, then 8 hex digits of the id's SHA-256 (unique for distinct ids).
+pub fn folder_name(route_id: &str) -> String {
+    let stem = Path::new(route_id).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut clean: String = stem
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .take(60)
+        .collect();
+    if clean.is_empty() {
+        clean.push_str("route");
+    }
+    let digest = hex(&Sha256::digest(route_id.as_bytes()));
+    format!("{clean}-{}", &digest[..8])
+}
+
+/// Whether a route path is a GPX route (profiles apply).
+pub fn is_gpx(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("gpx"))
+}
+
+impl Plan {
+    /// Builds the plan of a manifest, for one shard or all of it.
+    pub fn new(manifest: Manifest, shard: Option<Shard>) -> Plan {
+        let vehicles: Vec<PlannedVehicle> = manifest
+            .vehicles
+            .iter()
+            .map(|entry| PlannedVehicle {
+                label: entry.label.clone(),
+                vehicle: Vehicle::resolve(&entry.arg).map_err(|err| err.to_string()),
+            })
+            .collect();
+        let mut skipped = Vec::new();
+        let modes_per_vehicle: Vec<Vec<Mode>> = vehicles
+            .iter()
+            .map(|v| {
+                let (run, skip) = v.modes(&manifest.modes);
+                if !skip.is_empty() {
+                    let names: Vec<&str> = skip.iter().map(|m| m.as_str()).collect();
+                    skipped.push(format!(
+                        "{}: {} not run (no combustion engine: engine_power_kw = 0)",
+                        v.label,
+                        names.join(", ")
+                    ));
+                }
+                run
+            })
+            .collect();
+        if manifest.profiles.len() > 1 || manifest.seeds.len() > 1 || manifest.seeds[0].is_some() {
+            skipped.push(
+                "profiles and seeds apply to GPX routes only: measured drives and cycles run once per scenario, vehicle and mode"
+                    .to_string(),
+            );
+        }
+        let mut units = Vec::new();
+        let mut index = 0usize;
+        for route in &manifest.routes {
+            let gpx = is_gpx(&route.path);
+            let drives: Vec<(Option<String>, Option<u64>)> = if gpx {
+                manifest
+                    .profiles
+                    .iter()
+                    .flat_map(|p| manifest.seeds.iter().map(move |s| (Some(p.clone()), *s)))
+                    .collect()
+            } else {
+                vec![(None, None)]
+            };
+            let mut runs = Vec::new();
+            for (profile, seed) in &drives {
+                for scenario in 0..manifest.scenarios.len() {
+                    for (vehicle, modes) in modes_per_vehicle.iter().enumerate() {
+                        for &mode in modes {
+                            runs.push(RunSpec { index, profile: profile.clone(), seed: *seed, scenario, vehicle, mode });
+                            index += 1;
+                        }
+                    }
+                }
+            }
+            if shard.is_none_or(|s| s.holds(&route.id)) {
+                units.push(RouteUnit { folder: folder_name(&route.id), route: route.clone(), gpx, runs });
+            }
+        }
+        let profile_keys = manifest
+            .profiles
+            .iter()
+            .map(|p| {
+                let key = if p.ends_with(".toml") {
+                    match std::fs::read(p) {
+                        Ok(bytes) => format!("file sha256 {}", hex(&Sha256::digest(&bytes))),
+                        Err(_) => format!("unreadable {p}"),
+                    }
+                } else {
+                    p.clone()
+                };
+                (p.clone(), key)
+            })
+            .collect();
+        Plan { manifest, vehicles, units, total_runs: index, skipped, shard, profile_keys }
+    }
+
+    /// Runs in this shard.
+    pub fn shard_runs(&self) -> usize {
+        self.units.iter().map(|u| u.runs.len()).sum()
+    }
+
+    /// Profile key text for the run key.
+    pub fn profile_key<'a>(&'a self, profile: &'a str) -> &'a str {
+        self.profile_keys.iter().find(|(p, _)| p == profile).map(|(_, k)| k.as_str()).unwrap_or(profile)
+    }
+
+    /// The label of a profile for tables: the preset name or the file name.
+    pub fn profile_label(profile: &str) -> String {
+        if profile.ends_with(".toml") {
+            Path::new(profile).file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default()
+        } else {
+            profile.to_string()
+        }
+    }
+
+    /// The readable id of a run: route | profile | seed | scenario | vehicle | mode.
+    pub fn run_id(&self, unit: &RouteUnit, run: &RunSpec) -> String {
+        format!(
+            "{} | {} | {} | {} | {} | {}",
+            unit.route.id,
+            run.profile.as_deref().map(Plan::profile_label).unwrap_or_else(|| "-".into()),
+            run.seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+            self.manifest.scenarios[run.scenario].name,
+            self.vehicles[run.vehicle].label,
+            run.mode
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(text: &str) -> Manifest {
+        Manifest::from_str(text, Path::new("portfolio.toml")).unwrap()
+    }
+
+    #[test]
+    fn combinations_and_skip_rules() {
+        let m = manifest("routes = [\"a.csv\", \"b.gpx\"]\nprofiles = [\"p1\", \"p2\"]\nseeds = [1, 2]\n");
+        let plan = Plan::new(m, None);
+        // a.csv: 1 drive x (x5: 4 modes + leaf: electric) = 5; b.gpx: 4 drives x 5 = 20.
+        assert_eq!(plan.total_runs, 25);
+        assert_eq!(plan.units[0].runs.len(), 5);
+        assert_eq!(plan.units[1].runs.len(), 20);
+        assert!(plan.skipped.iter().any(|s| s.starts_with("leaf-ze0: ice, hybrid, plugin")), "{:?}", plan.skipped);
+        let indices: Vec<usize> = plan.units.iter().flat_map(|u| u.runs.iter().map(|r| r.index)).collect();
+        assert_eq!(indices, (0..25).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn shards_partition_the_routes() {
+        let text = "routes = [\"a.csv\", \"b.csv\", \"c.csv\", \"d.csv\", \"e.csv\"]\n";
+        let whole = Plan::new(manifest(text), None);
+        let mut seen: Vec<usize> = Vec::new();
+        for i in 0..3 {
+            let plan = Plan::new(manifest(text), Some(Shard { index: i, count: 3 }));
+            assert_eq!(plan.total_runs, whole.total_runs);
+            seen.extend(plan.units.iter().flat_map(|u| u.runs.iter().map(|r| r.index)));
+        }
+        seen.sort();
+        assert_eq!(seen, (0..whole.total_runs).collect::<Vec<_>>());
+        assert!("3/3".parse::<Shard>().is_err() && "1/0".parse::<Shard>().is_err() && "x".parse::<Shard>().is_err());
+        assert_eq!("1/3".parse::<Shard>().unwrap(), Shard { index: 1, count: 3 });
+    }
+
+    #[test]
+    fn folder_names_stay_inside() {
+        let name = folder_name("../../etc/<script>.gpx");
+        assert!(name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_'), "{name}");
+        assert_ne!(folder_name("a/x.gpx"), folder_name("b/x.gpx"));
+    }
+}
