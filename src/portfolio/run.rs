@@ -196,9 +196,7 @@ struct Computed {
 /// Runs (or reuses) all runs of one route and renders its report.
 fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     let plan = ctx.plan;
-    let route_sha = std::fs::read(&unit.route.path)
-        .map(|bytes| hex(&Sha256::digest(&bytes)))
-        .map_err(|err| format!("{}: cannot read file ({err})", unit.route.id));
+    let route_sha = route_hash(unit);
     let mut rows = labels(ctx, unit, &route_sha);
     let keys: Vec<&str> = rows.iter().map(|r| r.run_key()).collect();
     let reports = plan.manifest.reports;
@@ -316,6 +314,22 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     drop(computed);
     drop(drives);
     UnitOutcome { rows, route, reused }
+}
+
+/// SHA-256 of the route file, and for a GPX route also of its street-class sidecar
+/// `<stem>.toml` when there is one (the drive depends on both).
+fn route_hash(unit: &RouteUnit) -> std::result::Result<String, String> {
+    let bytes = std::fs::read(&unit.route.path).map_err(|err| format!("{}: cannot read file ({err})", unit.route.id))?;
+    let mut hasher = Sha256::new();
+    hasher.update(&bytes);
+    if unit.gpx {
+        let sidecar = unit.route.path.with_extension("toml");
+        if let Ok(side) = std::fs::read(&sidecar) {
+            hasher.update(b"\nsidecar\n");
+            hasher.update(&side);
+        }
+    }
+    Ok(hex(&hasher.finalize()))
 }
 
 /// Index of the drive of `run` in `drives`, resolving it on first use.
