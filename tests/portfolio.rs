@@ -214,3 +214,32 @@ fn bad_manifests_and_arguments_exit_2() {
     assert_bad_input(&run_in(ws.path(), &["portfolio", "portfolio.toml", "--out", "drives"]), &["--out", "drives"]);
     assert!(ws.path().join("drives/city.csv").is_file());
 }
+
+#[test]
+fn gpx_routes_run_per_profile_and_seed_and_track_their_sidecar() {
+    let ws = workspace();
+    let out = run_in(ws.path(), &["portfolio", "gpx.toml"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let rows = csv_rows(&ws.path().join("gpx-out"));
+    let ids = column(&rows, "run_id");
+    assert_eq!(
+        ids,
+        [
+            "drives/city.csv | - | - | auto | leaf-ze0 | electric",
+            "tracks/loop.gpx | p1 | 1 | auto | leaf-ze0 | electric",
+            "tracks/loop.gpx | p1 | 2 | auto | leaf-ze0 | electric",
+            "tracks/loop.gpx | p3 | 1 | auto | leaf-ze0 | electric",
+            "tracks/loop.gpx | p3 | 2 | auto | leaf-ze0 | electric",
+        ]
+    );
+    let index = index_page(ws.path().join("gpx-out/index.html"));
+    assert!(index.contains("profiles and seeds apply to GPX routes only"));
+    // A street-class sidecar beside the GPX changes the drive: its runs are recomputed.
+    std::fs::write(ws.path().join("tracks/loop.toml"), "[[range]]\nfrom_m = 0\nclass = \"highway\"\n").unwrap();
+    let again = run_in(ws.path(), &["portfolio", "gpx.toml"]);
+    assert!(stderr(&again).contains("5 runs over 2 routes, 1 reused"), "{}", stderr(&again));
+    let before = column(&rows, "kwh_per_100km");
+    let after = column(&csv_rows(&ws.path().join("gpx-out")), "kwh_per_100km");
+    assert_eq!(before[0], after[0]);
+    assert_ne!(before[1], after[1]);
+}
