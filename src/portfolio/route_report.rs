@@ -46,8 +46,9 @@ pub struct RouteReportInput<'a> {
     pub runs: Vec<RouteRun<'a>>,
 }
 
-/// Renders the route's report into `dir` (created); returns the page path relative to `dir`.
-pub fn render(input: &RouteReportInput<'_>, dir: &Path) -> Result<String> {
+/// Renders the route's report into `dir` (created). Returns, for each of `input.rows`, the page
+/// that shows it, relative to `dir` (empty when none does).
+pub fn render(input: &RouteReportInput<'_>, dir: &Path) -> Result<Vec<String>> {
     results::write_results_csv(dir, input.rows)?;
-    Ok("results.csv".to_string())
+    Ok(vec!["results.csv".to_string(); input.rows.len()])
 }

@@ -216,12 +216,15 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
         };
         if !reports || previous_report.is_some() {
             let report = previous_report.map(|m| m.report.clone()).unwrap_or_default();
+            // The cached rows keep their report links (the pages were linked over above).
             let rows: Vec<Row> = rows
                 .iter()
                 .zip(&cached)
                 .map(|(labels, cached)| {
                     let mut row = cached.map(|c| c.reused_as(labels)).unwrap_or_else(|| labels.clone());
-                    row.set_report(&report);
+                    if !reports {
+                        row.set_report("");
+                    }
                     row
                 })
                 .collect();
@@ -241,6 +244,7 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     for (k, run) in unit.runs.iter().enumerate() {
         if let (false, Some(cached)) = (reports, cached[k]) {
             rows[k] = cached.reused_as(&rows[k]);
+            rows[k].set_report("");
             reused += 1;
             continue;
         }
@@ -298,16 +302,21 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                 })
                 .collect(),
         };
-        match route_report::render(&input, &folder) {
-            Ok(page) => route.report = format!("routes/{}/{page}", unit.folder),
+        let rendered = route_report::render(&input, &folder);
+        drop(input);
+        match rendered {
+            Ok(pages) => {
+                for (row, page) in rows.iter_mut().zip(&pages) {
+                    if !page.is_empty() {
+                        row.set_report(&format!("routes/{}/{page}", unit.folder));
+                    }
+                }
+                route.report = rows.iter().map(|r| r.report()).find(|r| !r.is_empty()).unwrap_or("").to_string();
+            }
             Err(err) => {
                 route.report_error = err.to_string();
                 let _ = std::fs::remove_dir_all(&folder);
             }
-        }
-        drop(input);
-        for row in &mut rows {
-            row.set_report(&route.report);
         }
     }
     // Traces and drives end here.
