@@ -43,6 +43,8 @@ pub struct ReportArgs {
     pub grid: Option<String>,
 }
 
+// Parsed once per process: the size of the argument structs does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Simulate one vehicle in one mode on one cycle, route or measured drive.
@@ -62,12 +64,44 @@ pub enum Command {
     Portfolio(PortfolioArgs),
     /// Combine the shard folders of one manifest (`portfolio --shard i/n`) into one output.
     Merge(MergeArgs),
+    /// Run the AVM and the look-up-table model (LTM) on the same drive; one table side by side.
+    Compare(CompareArgs),
     /// Print a scenario preset (test-cycle, real-drive) as editable TOML.
     Scenario {
         /// Preset name.
         #[arg(default_value = "real-drive")]
         name: String,
     },
+    /// Compare simulated with measured battery energy on Argonne D3 dynamometer tests.
+    Validate(ValidateArgs),
+}
+
+/// Arguments of `validate`.
+#[derive(Debug, Clone, Args)]
+pub struct ValidateArgs {
+    /// Folder of D3 test files named <id>_<cycle>_test_data.txt (tab-separated, 10 Hz).
+    #[arg(long = "d3")]
+    pub d3: PathBuf,
+    /// Output folder for validation.csv, index.html and calibrated-vehicle.toml.
+    #[arg(long, default_value = "reports/validation")]
+    pub out: PathBuf,
+    /// Vehicle: built-in name or TOML file.
+    #[arg(long, default_value = "leaf-2013-d3")]
+    pub vehicle: String,
+    /// Cycles the calibration is fitted on (comma-separated labels from the file names); the
+    /// other tests are hold-out tests.
+    #[arg(long = "fit-cycles", value_delimiter = ',', default_values_t = ["UDDS".to_string(), "HWFET".to_string()])]
+    pub fit_cycles: Vec<String>,
+    /// Calibration method: energy (least squares of the fit tests' energies over η_ep and the
+    /// time-dependent load) or idle (load from the measured standstill power, then η_ep).
+    #[arg(long = "fit-method", default_value = "energy")]
+    pub fit_method: String,
+    /// FASTSim results (CSV with columns test, fastsim_wh) from bench/fastsim_validation.py.
+    #[arg(long)]
+    pub fastsim: Option<PathBuf>,
+    /// Simulation step, s.
+    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
+    pub step_s: f64,
 }
 
 #[derive(Debug, Subcommand)]
@@ -149,6 +183,71 @@ pub struct SimulateArgs {
     /// Seed for random traffic stops on GPX routes.
     #[arg(long)]
     pub seed: Option<u64>,
+    #[command(flatten)]
+    pub ltm: LtmArgs,
+}
+
+/// Options of the look-up-table model (`--model ltm`, `compare`).
+#[derive(Debug, Clone, Default, Args)]
+pub struct LtmArgs {
+    /// LTM: draw the auxiliary loads and the battery base load from the battery (the thesis's
+    /// LTM has none).
+    #[arg(long = "ltm-aux")]
+    pub ltm_aux: bool,
+    /// LTM: leave out the inverter losses (the thesis's older LTM version).
+    #[arg(long = "no-inverter-losses")]
+    pub no_inverter_losses: bool,
+    /// LTM: motor efficiency map CSV (motoring, also used for generating), replacing the
+    /// generated default.
+    #[arg(long = "motor-map")]
+    pub motor_map: Option<PathBuf>,
+    /// LTM: motor efficiency map CSV for generating.
+    #[arg(long = "motor-map-generating")]
+    pub motor_map_generating: Option<PathBuf>,
+    /// LTM: inverter efficiency map CSV (motoring, also used for generating), replacing the loss
+    /// model.
+    #[arg(long = "inverter-map")]
+    pub inverter_map: Option<PathBuf>,
+    /// LTM: inverter efficiency map CSV for generating.
+    #[arg(long = "inverter-map-generating")]
+    pub inverter_map_generating: Option<PathBuf>,
+}
+
+/// Arguments of `compare`.
+#[derive(Debug, Clone, Args)]
+pub struct CompareArgs {
+    /// Cycle name (nedc, ...) or a time_s,speed_kmh CSV.
+    #[arg(long)]
+    pub cycle: String,
+    /// Vehicle with an [ltm] section: built-in name (leaf-ze0) or TOML file.
+    #[arg(long, default_value = "leaf-ze0")]
+    pub vehicle: String,
+    /// Scenario preset (test-cycle, real-drive) or TOML file; default by drive kind.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Small auxiliary consumers, W.
+    #[arg(long = "aux-w")]
+    pub aux_w: Option<f64>,
+    /// Air conditioning, W (0-3000).
+    #[arg(long = "ac-w")]
+    pub ac_w: Option<f64>,
+    /// Initial state of charge, %.
+    #[arg(long = "soc0")]
+    pub soc0_pct: Option<f64>,
+    /// Simulation step, s.
+    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
+    pub step_s: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
+    pub format: OutputFormat,
+    /// Speed profile preset for GPX routes (p1..p4) or TOML file.
+    #[arg(long, default_value = "p1")]
+    pub profile: String,
+    /// Seed for random traffic stops on GPX routes.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub ltm: LtmArgs,
 }
 
 /// Arguments of `portfolio`.

@@ -77,11 +77,15 @@ pub struct Vehicle {
     /// Coast-down road load; when given it replaces c_d, A and f_r in the resistance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub road_load: Option<RoadLoad>,
+    /// Drivetrain data for the look-up-table model (`--model ltm`); the AVM ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ltm: Option<crate::model::ltm::Drivetrain>,
 }
 
 const BUILT_IN_TOML: &[(&str, &str)] = &[
     ("x5-40e", include_str!("vehicles/x5-40e.toml")),
     ("leaf-ze0", include_str!("vehicles/leaf-ze0.toml")),
+    ("leaf-2013-d3", include_str!("vehicles/leaf-2013-d3.toml")),
 ];
 
 impl Vehicle {
@@ -123,7 +127,12 @@ impl Vehicle {
     /// Reads and validates a vehicle TOML file.
     pub fn from_file(path: &Path) -> Result<Vehicle> {
         let text = read_input_text(path)?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        let mut vehicle = Self::from_toml_str(&text, &path.display().to_string())?;
+        if let (Some(ltm), Some(folder)) = (&mut vehicle.ltm, path.parent()) {
+            // Map paths in the file are relative to the file.
+            ltm.maps.resolve_relative_to(folder);
+        }
+        Ok(vehicle)
     }
 
     /// Parses and validates vehicle TOML; `source` names it in errors.
@@ -201,6 +210,9 @@ impl Vehicle {
                 ),
             ));
         }
+        if let Some(ltm) = &self.ltm {
+            ltm.validate(source)?;
+        }
         if let Some(road_load) = &self.road_load {
             for (field, value) in [
                 ("road_load.f0_n", road_load.f0_n),
@@ -233,7 +245,7 @@ mod tests {
     #[test]
     fn built_ins_parse_and_match_thesis_tables() {
         let vehicles = Vehicle::built_ins();
-        assert_eq!(vehicles.len(), 2);
+        assert_eq!(vehicles.len(), 3);
         let x5 = Vehicle::resolve("x5-40e").unwrap();
         assert_eq!(x5.mass_kg, 2377.0);
         assert_eq!(x5.system_power_kw, 253.0);

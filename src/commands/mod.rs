@@ -3,7 +3,10 @@
 
 mod catalog;
 pub mod profile;
+mod compare;
+pub mod report;
 pub mod simulate;
+mod validate;
 
 use std::process::ExitCode;
 
@@ -15,12 +18,14 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Simulate(args)) => simulate::run(&args),
         Some(Command::Profile(args)) => profile::run(&args),
+        Some(Command::Compare(args)) => compare::run(&args),
         Some(Command::Cycles) => catalog::cycles(),
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
         Some(Command::Portfolio(args)) => crate::portfolio::run_command(&args),
         Some(Command::Merge(args)) => crate::portfolio::merge_command(&args),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
+        Some(Command::Validate(args)) => validate::run(&args),
         None => {
             if cli.report.inputs.is_empty() {
                 return Err(Error::input(
@@ -30,7 +35,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 )
                 .into());
             }
-            Err(Error::input("routes2report", "", "reports are not available in this build: use simulate --cycle ROUTE").into())
+            report::run(&cli.report)
         }
     }
 }
