@@ -32,7 +32,7 @@ pub fn run_key(
     mode: Mode,
 ) -> String {
     let text = format!(
-        "routes2report {}\nmodel avm\nstep_s {step_s:?}\nroute sha256 {route_sha256}\nprofile {profile_key}\nseed {seed:?}\nmode {mode}\n[scenario]\n{scenario_key}\n[vehicle]\n{vehicle_key}",
+        "routes2report {}\nmodel avm\nstep_s {step_s:?}\nroute {route_sha256}\nprofile {profile_key}\nseed {seed:?}\nmode {mode}\n[scenario]\n{scenario_key}\n[vehicle]\n{vehicle_key}",
         env!("CARGO_PKG_VERSION")
     );
     hex(&Sha256::digest(text.as_bytes()))

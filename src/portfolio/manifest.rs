@@ -82,6 +82,8 @@ pub enum ScenarioBase {
 pub struct ScenarioSpec {
     pub name: String,
     pub base: ScenarioBase,
+    /// The base is a scenario file (its grid is explicit and wins over the route's region).
+    pub base_from_file: bool,
     pub small_consumers_w: Option<f64>,
     pub air_conditioning_w: Option<f64>,
     pub big_consumers_w: Option<f64>,
@@ -95,6 +97,7 @@ impl ScenarioSpec {
         ScenarioSpec {
             name: "auto".into(),
             base: ScenarioBase::Auto,
+            base_from_file: false,
             small_consumers_w: None,
             air_conditioning_w: None,
             big_consumers_w: None,
@@ -103,13 +106,21 @@ impl ScenarioSpec {
         }
     }
 
-    /// The scenario for a drive of the given kind (real drive or standard cycle).
-    pub fn resolve(&self, real_drive: bool) -> Scenario {
+    /// The scenario for a drive of the given kind (real drive or standard cycle) from a route
+    /// whose region's grid mix is `region` (when known). The grid is, in this order: the
+    /// manifest's `grid`, the grid of a scenario file given as `base`, the route's region (as
+    /// the per-route report chooses it), the preset's (Japan).
+    pub fn resolve(&self, real_drive: bool, region: Option<Grid>) -> Scenario {
         let mut scenario = match &self.base {
             ScenarioBase::Fixed(s) => s.clone(),
             ScenarioBase::Auto if real_drive => Scenario::real_drive(),
             ScenarioBase::Auto => Scenario::test_cycle(),
         };
+        if !self.base_from_file
+            && let Some(grid) = region
+        {
+            scenario.grid = grid;
+        }
         if let Some(w) = self.small_consumers_w {
             scenario.small_consumers_w = w;
         }
@@ -129,9 +140,10 @@ impl ScenarioSpec {
         scenario
     }
 
-    /// A stable text for the run key: the resolved scenario for both drive kinds.
+    /// A stable text for the run key: the resolved scenario for both drive kinds (the region
+    /// is a function of the route file, which the key holds by its hash and name).
     pub fn key_text(&self) -> String {
-        format!("{}\n--\n{}", self.resolve(true).to_toml(), self.resolve(false).to_toml())
+        format!("{}\n--\n{}", self.resolve(true, None).to_toml(), self.resolve(false, None).to_toml())
     }
 }
 
@@ -242,8 +254,8 @@ impl Manifest {
 
         let mut vehicles: Vec<VehicleEntry> = Vec::new();
         let vehicle_entries: Vec<Spanned<String>> = if raw.vehicles.is_empty() {
-            crate::vehicle::Vehicle::built_in_names()
-                .into_iter()
+            crate::commands::report::DEFAULT_VEHICLES
+                .iter()
                 .map(|n| Spanned::new(0..0, n.to_string()))
                 .collect()
         } else {
@@ -337,9 +349,11 @@ impl Manifest {
                     Error::input(&source, field("grid", g.span()), format!("{:?}: japan or austria", g.get_ref()))
                 })?),
             };
+            let base_from_file = raw_s.base.as_ref().is_some_and(|b| b.get_ref().ends_with(".toml"));
             let spec = ScenarioSpec {
                 name: name.clone(),
                 base: scenario_base,
+                base_from_file,
                 small_consumers_w: raw_s.small_consumers_w,
                 air_conditioning_w: raw_s.air_conditioning_w,
                 big_consumers_w: raw_s.big_consumers_w,
@@ -347,7 +361,7 @@ impl Manifest {
                 initial_soc_pct: raw_s.initial_soc_pct,
             };
             for real in [true, false] {
-                spec.resolve(real)
+                spec.resolve(real, None)
                     .validate(&source)
                     .map_err(|err| match err {
                         Error::Input { location, expected, .. } => {
@@ -443,9 +457,12 @@ mod tests {
     fn scenario_overrides_apply_per_drive_kind() {
         let m = parse("routes = [\"a.csv\"]\n[[scenarios]]\nname = \"cold\"\nbig_consumers_w = 1500\ngrid = \"austria\"\n").unwrap();
         let s = &m.scenarios[0];
-        assert_eq!(s.resolve(true).aux_total_w(), 750.0 + 1000.0 + 1500.0);
-        assert_eq!(s.resolve(false).aux_total_w(), 350.0 + 1500.0);
-        assert_eq!(s.resolve(false).grid, Grid::Austria);
-        assert_eq!(s.resolve(false).name, "cold");
+        assert_eq!(s.resolve(true, None).aux_total_w(), 750.0 + 1000.0 + 1500.0);
+        assert_eq!(s.resolve(false, None).aux_total_w(), 350.0 + 1500.0);
+        assert_eq!(s.resolve(false, Some(Grid::Japan)).grid, Grid::Austria, "the manifest's grid wins");
+        assert_eq!(s.resolve(false, None).name, "cold");
+        let auto = ScenarioSpec::auto();
+        assert_eq!(auto.resolve(false, Some(Grid::Austria)).grid, Grid::Austria, "the route's region");
+        assert_eq!(auto.resolve(false, None).grid, Grid::Japan);
     }
 }

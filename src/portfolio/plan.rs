@@ -121,20 +121,14 @@ pub struct Plan {
     pub profile_keys: Vec<(String, String)>,
 }
 
-/// A folder name that cannot leave the output folder: ASCII letters, digits, `-` and `_` from
-/// the file stem, then 8 hex digits of the id's SHA-256 (unique for distinct ids).
+/// A folder name that cannot leave the output folder: the report's sanitised file stem, then
+/// 8 hex digits of the id's SHA-256 (unique for distinct ids, e.g. `a/x.gpx` and `b/x.gpx`).
 pub fn folder_name(route_id: &str) -> String {
     let stem = Path::new(route_id).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let mut clean: String = stem
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
-        .take(60)
-        .collect();
-    if clean.is_empty() {
-        clean.push_str("route");
-    }
+    let mut clean = crate::report::write::sanitize_name(&stem);
+    clean.truncate(60);
     let digest = hex(&Sha256::digest(route_id.as_bytes()));
-    format!("{clean}-{}", &digest[..8])
+    crate::report::write::sanitize_name(&format!("{clean}-{}", &digest[..8]))
 }
 
 /// Whether a route path is a GPX route (profiles apply).
@@ -294,7 +288,8 @@ mod tests {
     #[test]
     fn folder_names_stay_inside() {
         let name = folder_name("../../etc/<script>.gpx");
-        assert!(name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_'), "{name}");
+        assert!(name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.'), "{name}");
+        assert!(!name.starts_with('.') && !name.contains(".."), "{name}");
         assert_ne!(folder_name("a/x.gpx"), folder_name("b/x.gpx"));
     }
 }

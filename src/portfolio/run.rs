@@ -4,23 +4,21 @@
 //! error) and its report. Per-step traces exist only inside [`run_unit`] while the route's report
 //! is rendered, so memory is bounded by the number of worker threads, not by the portfolio size.
 
-use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
 use super::cache::{Cache, RouteMeta, link_tree, report_key, run_key};
 use super::manifest::hex;
-use super::plan::{Plan, RouteUnit, RunSpec};
+use super::plan::{Plan, RouteUnit};
 use super::results::Row;
-use super::route_report::{self, RouteReportInput, RouteRun};
-use crate::cycle::Cycle;
-use crate::model::{RunResult, SimOptions, Trace, avm};
-use crate::scenario::Scenario;
+use super::route_report::{self, ComputedRun, RouteReportInput};
+use crate::commands::report::{LoadedInput, Plan as ReportPlan};
+use crate::model::{SimOptions, avm};
 
 /// What came out of one route.
 pub struct UnitOutcome {
@@ -108,19 +106,40 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
         vehicle_keys: plan.vehicles.iter().map(|v| v.vehicle.as_ref().map(|v| v.to_toml()).map_err(|e| e.clone())).collect(),
     };
     let progress = Progress::new(plan.shard_runs(), plan.units.len());
-    let outcomes: Vec<UnitOutcome> = plan
-        .units
-        .par_iter()
-        .map(|unit| {
-            let outcome = catch_unwind(AssertUnwindSafe(|| run_unit(&ctx, unit))).unwrap_or_else(|_| {
-                let rows = labels(&ctx, unit, &Err("cannot read".into()))
-                    .into_iter()
-                    .map(|r| r.failed("internal error while running this route (a bug: please report it)"))
-                    .collect();
-                UnitOutcome { rows, route: route_meta(unit, "", "", "internal error"), reused: 0 }
+    // One long-lived job per worker thread, each taking the next route from a shared counter.
+    // Not a `par_iter` over routes: a worker that blocks inside a route (polars and the report
+    // wait on their own parallel work) would steal further routes onto its stack, each holding
+    // its traces, and memory would grow with the portfolio. This way at most one route per
+    // worker is in flight.
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<UnitOutcome>>> = plan.units.iter().map(|_| Mutex::new(None)).collect();
+    let workers = rayon::current_num_threads().max(1);
+    rayon::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|_| {
+                loop {
+                    let idx = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(unit) = plan.units.get(idx) else {
+                        break;
+                    };
+                    let outcome = catch_unwind(AssertUnwindSafe(|| run_unit(&ctx, unit)))
+                        .unwrap_or_else(|_| failed_unit(&ctx, unit, "internal error while running this route (a bug: please report it)"));
+                    progress.unit_done(unit, &outcome);
+                    if let Ok(mut slot) = slots[idx].lock() {
+                        *slot = Some(outcome);
+                    }
+                }
             });
-            progress.unit_done(unit, &outcome);
-            outcome
+        }
+    });
+    let outcomes: Vec<UnitOutcome> = slots
+        .into_iter()
+        .zip(&plan.units)
+        .map(|(slot, unit)| {
+            slot.into_inner()
+                .ok()
+                .flatten()
+                .unwrap_or_else(|| failed_unit(&ctx, unit, "internal error: the route was not run (a bug: please report it)"))
         })
         .collect();
     progress.finish();
@@ -140,6 +159,12 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
     (rows, routes, stats)
 }
 
+/// Every run of a unit failed with `message` (a caught panic: fault isolation holds for bugs).
+fn failed_unit(ctx: &Context<'_>, unit: &RouteUnit, message: &str) -> UnitOutcome {
+    let rows = labels(ctx, unit, &Err(String::new())).into_iter().map(|r| r.failed(message)).collect();
+    UnitOutcome { rows, route: route_meta(unit, "", "", ""), reused: 0 }
+}
+
 fn route_meta(unit: &RouteUnit, report: &str, key: &str, error: &str) -> RouteMeta {
     RouteMeta {
         id: unit.route.id.clone(),
@@ -157,9 +182,10 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
         .iter()
         .map(|run| {
             let key = match (route_sha, &ctx.vehicle_keys[run.vehicle]) {
+                // The file name is part of the key: a cycle's name (and so its region) comes from it.
                 (Ok(sha), Ok(vehicle_key)) => run_key(
                     plan.manifest.step_s,
-                    sha,
+                    &format!("{sha} {}", unit.route.id),
                     run.profile.as_deref().map(|p| plan.profile_key(p)).unwrap_or("-"),
                     run.seed,
                     &ctx.scenario_keys[run.scenario],
@@ -182,15 +208,6 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
             )
         })
         .collect()
-}
-
-/// One computed run, kept until the report is rendered.
-struct Computed {
-    row: usize,
-    scenario: Scenario,
-    drive: usize,
-    result: RunResult,
-    trace: Option<Trace>,
 }
 
 /// Runs (or reuses) all runs of one route and renders its report.
@@ -234,13 +251,13 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     }
 
     // Compute what is needed: everything when the report must be rendered (it needs the
-    // results, and traces if it asks for them), else only what is not cached.
+    // results, and traces if it asks for them), else only what is not cached. The route is
+    // read once per seed: one drive per profile (a measured drive or cycle has one).
     let keep_trace = reports && route_report::NEEDS_TRACES;
     let options = SimOptions { dt_s: plan.manifest.step_s, keep_trace, trace_every: 1 };
-    let mut drives: Vec<((Option<String>, Option<u64>), std::result::Result<Cycle, String>)> = Vec::new();
-    let mut computed: Vec<Computed> = Vec::new();
+    let mut loaded: Vec<(Option<u64>, std::result::Result<LoadedInput, String>)> = Vec::new();
+    let mut computed: Vec<ComputedRun> = Vec::new();
     let mut reused = 0usize;
-    let route_arg = unit.route.path.to_string_lossy().into_owned();
     for (k, run) in unit.runs.iter().enumerate() {
         if let (false, Some(cached)) = (reports, cached[k]) {
             rows[k] = cached.reused_as(&rows[k]);
@@ -259,19 +276,33 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                 continue;
             }
         };
-        let drive = drive_index(&mut drives, &route_arg, run);
-        let cycle = match &drives[drive].1 {
-            Ok(cycle) => cycle,
+        let input = load_index(&mut loaded, plan, unit, run.seed);
+        let input = match &loaded[input].1 {
+            Ok(input) => input,
             Err(err) => {
                 rows[k] = rows[k].clone().failed(err);
                 continue;
             }
         };
-        let scenario = plan.manifest.scenarios[run.scenario].resolve(cycle.kind.is_real_drive());
+        let drive = run.profile.as_ref().and_then(|p| plan.manifest.profiles.iter().position(|q| q == p)).unwrap_or(0);
+        let Some((_, _, _, cycle)) = input.drives.get(drive) else {
+            rows[k] = rows[k].clone().failed("internal error: drive missing for the profile (a bug: please report it)");
+            continue;
+        };
+        let scenario = plan.manifest.scenarios[run.scenario].resolve(cycle.kind.is_real_drive(), input.region_grid);
         match avm::simulate(vehicle, &scenario, run.mode, cycle, &options) {
             Ok((result, trace)) => {
                 rows[k] = rows[k].clone().with_result(&result);
-                computed.push(Computed { row: k, scenario, drive, result, trace });
+                computed.push(ComputedRun {
+                    row: k,
+                    group: (run.scenario, run.seed),
+                    drive,
+                    vehicle: vehicle.clone(),
+                    vehicle_index: run.vehicle,
+                    scenario,
+                    result,
+                    trace,
+                });
             }
             Err(err) => rows[k] = rows[k].clone().failed(&err.to_string()),
         }
@@ -283,28 +314,15 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     if reports && !computed.is_empty() {
         let folder = ctx.out.join("routes").join(&unit.folder);
         let input = RouteReportInput {
-            route_id: &unit.route.id,
-            route_path: &unit.route.path,
             rows: &rows,
-            runs: computed
-                .iter()
-                .filter_map(|c| {
-                    let vehicle = plan.vehicles[unit.runs[c.row].vehicle].vehicle.as_ref().ok()?;
-                    let drive = drives[c.drive].1.as_ref().ok()?;
-                    Some(RouteRun {
-                        row: &rows[c.row],
-                        vehicle,
-                        scenario: &c.scenario,
-                        drive,
-                        result: &c.result,
-                        trace: c.trace.as_ref(),
-                    })
-                })
-                .collect(),
+            loaded: loaded.iter().filter_map(|(seed, l)| Some((*seed, l.as_ref().ok()?))).collect(),
+            runs: computed,
+            scenario_names: plan.manifest.scenarios.iter().map(|s| s.name.as_str()).collect(),
+            profiles: &plan.manifest.profiles,
+            step_s: plan.manifest.step_s,
         };
-        let rendered = route_report::render(&input, &folder);
-        drop(input);
-        match rendered {
+        // Traces are moved into the report and end with this call.
+        match route_report::render(input, &folder) {
             Ok(pages) => {
                 for (row, page) in rows.iter_mut().zip(&pages) {
                     if !page.is_empty() {
@@ -314,14 +332,11 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                 route.report = rows.iter().map(|r| r.report()).find(|r| !r.is_empty()).unwrap_or("").to_string();
             }
             Err(err) => {
-                route.report_error = err.to_string();
+                route.report_error = format!("{err:#}").replace('\n', " ");
                 let _ = std::fs::remove_dir_all(&folder);
             }
         }
     }
-    // Traces and drives end here.
-    drop(computed);
-    drop(drives);
     UnitOutcome { rows, route, reused }
 }
 
@@ -341,27 +356,26 @@ fn route_hash(unit: &RouteUnit) -> std::result::Result<String, String> {
     Ok(hex(&hasher.finalize()))
 }
 
-/// Index of the drive of `run` in `drives`, resolving it on first use.
-fn drive_index(
-    drives: &mut Vec<((Option<String>, Option<u64>), std::result::Result<Cycle, String>)>,
-    route_arg: &str,
-    run: &RunSpec,
+/// Index in `loaded` of the route read with `seed`, reading it on first use.
+fn load_index(
+    loaded: &mut Vec<(Option<u64>, std::result::Result<LoadedInput, String>)>,
+    plan: &Plan,
+    unit: &RouteUnit,
+    seed: Option<u64>,
 ) -> usize {
-    let wanted = (run.profile.clone(), run.seed);
-    if let Some(idx) = drives.iter().position(|(key, _)| *key == wanted) {
+    if let Some(idx) = loaded.iter().position(|(s, _)| *s == seed) {
         return idx;
     }
-    let profile = run.profile.as_deref().unwrap_or("p1");
-    let drive = crate::commands::simulate::resolve_drive(route_arg, profile, run.seed).map_err(|err| err.to_string());
-    drives.push((wanted, drive));
-    drives.len() - 1
-}
-
-/// Group rows by route id (in order), for the index.
-pub fn rows_by_route(rows: &[Row]) -> HashMap<&str, Vec<&Row>> {
-    let mut map: HashMap<&str, Vec<&Row>> = HashMap::new();
-    for row in rows {
-        map.entry(row.route()).or_default().push(row);
-    }
-    map
+    let report_plan = ReportPlan {
+        vehicles: Vec::new(),
+        modes: Vec::new(),
+        profiles: if unit.gpx { plan.manifest.profiles.clone() } else { Vec::new() },
+        grid: None,
+        seed,
+        step_s: plan.manifest.step_s,
+        warnings: Vec::new(),
+    };
+    let input = crate::commands::report::load_input(&unit.route.path, &report_plan).map_err(|err| err.to_string());
+    loaded.push((seed, input));
+    loaded.len() - 1
 }
