@@ -126,9 +126,13 @@ fn rerun_reuses_results_and_is_byte_identical() {
     let parquet = read(ws.path().join("out/results.parquet"));
     let csv = read(ws.path().join("out/results.csv"));
 
+    let page = ws.path().join("out/routes").join(csv_rows(&ws.path().join("out"))[6][4].trim_start_matches("routes/"));
+    let page_bytes = read(page.clone());
+
     let second = run_in(ws.path(), &["portfolio", "portfolio.toml"]);
     assert_eq!(second.status.code(), Some(1));
     assert!(stderr(&second).contains("20 runs over 4 routes, 15 reused"), "{}", stderr(&second));
+    assert_eq!(read(page), page_bytes, "unchanged routes keep their report pages");
     assert_eq!(read(ws.path().join("out/results.parquet")), parquet);
     assert_eq!(read(ws.path().join("out/results.csv")), csv);
 
@@ -234,6 +238,17 @@ fn gpx_routes_run_per_profile_and_seed_and_track_their_sidecar() {
     );
     let index = index_page(ws.path().join("gpx-out/index.html"));
     assert!(index.contains("profiles and seeds apply to GPX routes only"));
+    // One report page per scenario x seed; both profiles of a seed on the same page.
+    let reports = column(&rows, "report");
+    assert!(reports[0].ends_with("/index.html") && !reports[0].contains("seed"), "{}", reports[0]);
+    assert!(reports[1].ends_with("01-auto-seed-1/index.html"), "{}", reports[1]);
+    assert_eq!(reports[1], reports[3]);
+    assert!(reports[2].ends_with("02-auto-seed-2/index.html"), "{}", reports[2]);
+    assert_eq!(reports[2], reports[4]);
+    for report in &reports {
+        let page = String::from_utf8(read(ws.path().join("gpx-out").join(report))).unwrap();
+        assert!(page.starts_with("<!DOCTYPE html>") && page.contains("<svg"), "{report}");
+    }
     // A street-class sidecar beside the GPX changes the drive: its runs are recomputed.
     std::fs::write(ws.path().join("tracks/loop.toml"), "[[range]]\nfrom_m = 0\nclass = \"highway\"\n").unwrap();
     let again = run_in(ws.path(), &["portfolio", "gpx.toml"]);
