@@ -211,6 +211,8 @@ fn bad_manifests_and_arguments_exit_2() {
     assert_bad_input(&run_in(ws.path(), &["portfolio", "nomatch.toml"]), &["nomatch.toml", "routes[0] (line 1)", "matches"]);
     std::fs::write(ws.path().join("mode.toml"), "routes = [\"drives/*.csv\"]\nmodes = [\"ice\",\n \"warp\"]\n").unwrap();
     assert_bad_input(&run_in(ws.path(), &["portfolio", "mode.toml"]), &["mode.toml", "modes[1] (line 3)"]);
+    std::fs::write(ws.path().join("none.toml"), "routes = [\"drives/*.csv\"]\nvehicles = [\"leaf-ze0\"]\nmodes = [\"ice\"]\n").unwrap();
+    assert_bad_input(&run_in(ws.path(), &["portfolio", "none.toml"]), &["none.toml", "modes"]);
     assert_bad_input(&run_in(ws.path(), &["portfolio", "portfolio.toml", "--shard", "2/2"]), &["--shard"]);
     assert_bad_input(&run_in(ws.path(), &["portfolio", "portfolio.toml", "--jobs", "0"]), &["--jobs"]);
     assert_bad_input(&run_in(ws.path(), &["portfolio", "portfolio.toml", "--baseline", "drives"]), &["--baseline"]);

@@ -148,8 +148,16 @@ pub fn run_command(args: &PortfolioArgs) -> anyhow::Result<ExitCode> {
         .num_threads(jobs)
         .build()
         .map_err(|err| Error::Model(format!("thread pool: {err}")))?;
-    let staging = Staging::new(&out)?;
     let plan = plan::Plan::new(manifest, shard);
+    if plan.total_runs == 0 {
+        return Err(Error::input(
+            plan.manifest.path.display().to_string(),
+            "modes",
+            "a mode at least one of the vehicles can drive (every combination was skipped by rule)",
+        )
+        .into());
+    }
+    let staging = Staging::new(&out)?;
     let cache = cache::Cache::load(&out);
     let (rows, routes, stats) = pool.install(|| run::execute(&plan, &cache, staging.path(), args.force));
     let meta = Meta {
