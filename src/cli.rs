@@ -272,7 +272,7 @@ pub struct PortfolioArgs {
     #[arg(long)]
     pub force: bool,
     /// A previous output folder: list runs whose consumption or CO2 moved by more than the
-    /// manifest's change_threshold_pct.
+    /// manifest's change_threshold_pct (and reuse its unchanged runs when --out is new).
     #[arg(long)]
     pub baseline: Option<PathBuf>,
 }

@@ -200,6 +200,8 @@ fn baseline_flags_the_changed_route() {
     assert!(!section.contains("drives/city.csv") && !section.contains("drives/highway.csv"), "{section}");
     assert!(section.contains("15 runs compared"), "{section}");
     assert!(section.contains("kWh/100 km") && section.contains("CO2 kg"), "{section}");
+    // A fresh folder reuses the unchanged runs from the baseline.
+    assert!(stderr(&out).contains("20 runs over 4 routes, 10 reused"), "{}", stderr(&out));
 }
 
 #[test]

@@ -158,7 +158,12 @@ pub fn run_command(args: &PortfolioArgs) -> anyhow::Result<ExitCode> {
         .into());
     }
     let staging = Staging::new(&out)?;
-    let cache = cache::Cache::load(&out);
+    // Reuse from the previous output in the same folder; a fresh folder (one per night) reuses
+    // from the baseline instead.
+    let cache = match &args.baseline {
+        Some(baseline) if !out.join(META_FILE).is_file() => cache::Cache::load(baseline),
+        _ => cache::Cache::load(&out),
+    };
     let (rows, routes, stats) = pool.install(|| run::execute(&plan, &cache, staging.path(), args.force));
     let meta = Meta {
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
