@@ -232,7 +232,8 @@ pub fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
     Ok(out)
 }
 
-/// `results.parquet` bytes (zstd, statistics off: the bytes depend on the data only).
+/// `results.parquet` bytes (polars defaults, zstd; no column statistics: the file is small and
+/// read whole). The bytes depend only on the rows (and the polars version).
 pub fn parquet_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     ParquetWriter::new(&mut out)
