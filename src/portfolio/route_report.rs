@@ -158,6 +158,7 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
             notes: loaded.notes.clone(),
             warnings,
             provenance,
+            documents: loaded.documents.clone(),
             ltm: None,
         };
         let rendered = report::render(&report_input)?;
