@@ -19,6 +19,7 @@ pub mod error;
 pub mod ingest;
 pub mod model;
 pub mod output;
+pub mod portfolio;
 pub mod profile;
 pub mod report;
 pub mod route;

@@ -1,8 +1,9 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
 mod ltm;
-mod routes;
+mod portfolio;
 mod report;
+mod routes;
 mod simulate;
 mod study;
 mod util;

@@ -24,6 +24,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
         Some(Command::Study(args)) => study::run(&args),
+        Some(Command::Portfolio(args)) => crate::portfolio::run_command(&args),
+        Some(Command::Merge(args)) => crate::portfolio::merge_command(&args),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
         Some(Command::Validate(args)) => validate::run(&args),
         None => {

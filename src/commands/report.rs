@@ -21,7 +21,7 @@ use crate::error::{Error, Result};
 use crate::ingest::{self, Input, InputKind, MeasuredDrive};
 use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
 use crate::route::{ClassSource, Route, RouteOptions, measured_cycle, region_of};
-use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm};
+use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
 use crate::report::{self, DriveRuns, ReportInput, Run, SourceFile};
 use crate::scenario::{Grid, Scenario};
 use crate::vehicle::Vehicle;
@@ -107,6 +107,8 @@ pub struct LoadedInput {
     pub region_grid: Option<Grid>,
     pub notes: Vec<String>,
     pub provenance: Vec<(String, String)>,
+    /// Inputs shown verbatim in the provenance (title, text).
+    pub documents: Vec<(String, String)>,
     pub warnings: Vec<String>,
 }
 
@@ -159,9 +161,11 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
         (
             "Elevation".to_string(),
             if route.has_elevation {
+                let o = RouteOptions::default();
                 format!(
-                    "cleaned (spikes rejected, smoothed over distance); ascent {:.1} m, descent {:.1} m",
-                    route.totals.ascent_m, route.totals.descent_m
+                    "cleaned: spikes beyond {} m from the median of a ±{} m window rejected, resampled every {} m, \
+                     moving average over {} m; ascent {:.1} m, descent {:.1} m",
+                    o.spike_threshold_m, o.spike_window_m, o.grid_step_m, o.smoothing_window_m, route.totals.ascent_m, route.totals.descent_m
                 )
             } else {
                 "none in the file: flat road".to_string()
@@ -169,8 +173,14 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
         ),
     ];
     let mut warnings = route.warnings.clone();
+    let ranges: Vec<String> =
+        route.classes.iter().map(|r| format!("{:>8.0} m - {:>8.0} m  {}", r.start_m, r.end_m, r.class)).collect();
+    let mut documents = vec![("Street classes by distance".to_string(), ranges.join("\n"))];
     for arg in &plan.profiles {
         let spec = ProfileSpec::resolve(arg)?;
+        if let Ok(text) = toml::to_string(&spec) {
+            documents.push((format!("Profile {} (TOML)", spec.name), text));
+        }
         let built = profile::build(&route, &spec, seed)?;
         let (label, column) = profile_labels(&spec.name);
         let classes: Vec<String> = spec
@@ -215,6 +225,7 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
         region_grid: route.region,
         notes,
         provenance,
+        documents,
         warnings,
     })
 }
@@ -277,6 +288,7 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
         region_grid,
         notes: Vec::new(),
         provenance,
+        documents: Vec::new(),
         warnings: cycle.warnings.clone(),
     })
 }
@@ -320,10 +332,21 @@ fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteVi
 
 fn load_cycle(path: &Path) -> Result<LoadedInput> {
     let arg = path.to_string_lossy();
+    if path.is_dir() {
+        return Err(Error::input_file(path, "", "a file (this is a folder): a .gpx route, a measured drive (.csv, .xlsx) or a cycle"));
+    }
+    if path.is_file() && InputKind::of(path).is_none() {
+        return Err(Error::input_file(path, "", "a .gpx route, a measured drive (.csv, .xlsx, .xls, .ods) or a time_s,speed_kmh .csv cycle"));
+    }
     let cycle = Cycle::resolve(&arg).map_err(|err| match err {
-        Error::Input { .. } if path.extension().is_some() && !path.exists() => {
-            Error::input_file(path, "", "an existing file (cannot read it)")
-        }
+        Error::Input { ref source_name, .. } if source_name == "--cycle" => Error::input_file(
+            path,
+            "",
+            format!(
+                "an existing file (a .gpx route, a measured drive .csv/.xlsx, a time_s,speed_kmh .csv) or a built-in cycle ({})",
+                Cycle::built_in_names().join(", ")
+            ),
+        ),
         other => other,
     })?;
     let source = if path.is_file() { Some(SourceFile::read(path)?) } else { None };
@@ -347,6 +370,7 @@ fn load_cycle(path: &Path) -> Result<LoadedInput> {
         region_grid,
         notes: Vec::new(),
         provenance,
+        documents: Vec::new(),
         warnings,
     })
 }
@@ -468,6 +492,14 @@ fn now_rfc3339() -> String {
 
 /// Builds, renders and writes the report of one input; returns the report folder.
 pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -> anyhow::Result<PathBuf> {
+    let input = build_input(path, plan, folder_name)?;
+    super::print_warnings(&input.warnings);
+    let rendered = report::render(&input)?;
+    Ok(rendered.write(out_dir, folder_name)?)
+}
+
+/// Reads one input and runs every model on it: everything the report shows, nothing written.
+pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {
     let loaded = load_input(path, plan)?;
     let scenario = scenario_for(&loaded, plan);
     let drives = simulate_all(&loaded, plan, &scenario)?;
@@ -483,7 +515,6 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
             }
         }
     }
-    super::print_warnings(&warnings);
     let input = ReportInput {
         title: loaded.title.clone(),
         folder_name: folder_name.to_string(),
@@ -500,17 +531,89 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
             .filter(|(_, modes)| !modes.is_empty())
             .map(|(v, _)| v.clone())
             .collect(),
-        profile_arg: plan.profiles.join(","),
-        seed: plan.seed,
+        profile_arg: if loaded.drives.iter().any(|d| d.2.is_some()) {
+            plan.profiles.join(",")
+        } else {
+            "not used (the drive has its own speed trace)".to_string()
+        },
+        // The seed the profile stage used (its default when none was given); random stops
+        // depend on it, fixed ones do not.
+        seed: loaded.drives.iter().any(|d| d.2.is_some()).then(|| plan.seed.unwrap_or(DEFAULT_SEED)),
         step_s: plan.step_s,
         notes: loaded.notes.clone(),
         warnings,
         provenance: loaded.provenance.clone(),
         choices: choices(plan, &scenario),
+        documents: loaded.documents.clone(),
         ltm: None,
     };
-    let rendered = report::render(&input)?;
-    Ok(rendered.write(out_dir, folder_name)?)
+    let mut input = input;
+    input.ltm = ltm_comparison(plan, &scenario, &input.drives)?;
+    Ok(input)
+}
+
+/// AVM vs LTM (thesis chapter 6) for the first vehicle that has LTM drivetrain data and ran
+/// in electric mode, on the first drive: the LTM as the thesis has it (no auxiliary loads),
+/// the LTM with the scenario's auxiliary loads (the like-for-like row), and the motor map.
+pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) -> Result<Option<report::LtmComparison>> {
+    let Some(drive) = drives.first() else {
+        return Ok(None);
+    };
+    let Some((vehicle, drivetrain, avm_run)) = plan.vehicles.iter().find_map(|v| {
+        let drivetrain = v.ltm.as_ref()?;
+        let run = drive.runs.iter().find(|r| r.result.vehicle == v.name && r.result.mode == Mode::Electric)?;
+        Some((v, drivetrain, run))
+    }) else {
+        return Ok(None);
+    };
+    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+    let mut thesis_scenario = scenario.clone();
+    thesis_scenario.ltm_aux_loads = false;
+    let (result, trace) = ltm::simulate(vehicle, &thesis_scenario, Mode::Electric, &drive.cycle, &options)?;
+    let trace = trace.ok_or_else(|| Error::Model("the LTM returned no trace although one was requested".into()))?;
+    let mut aux_scenario = scenario.clone();
+    aux_scenario.ltm_aux_loads = true;
+    let (mut with_aux, _) = ltm::simulate(vehicle, &aux_scenario, Mode::Electric, &drive.cycle, &SimOptions { keep_trace: false, ..options })?;
+    with_aux.scenario = format!("{}+ltm-aux-loads", with_aux.scenario);
+    let prepared = ltm::PreparedLtm::new(vehicle, &thesis_scenario, drivetrain)?;
+    let map = &prepared.motor_motoring;
+    let speed_rpm = map.speed.nodes().to_vec();
+    let torque_nm = map.torque.nodes().to_vec();
+    let efficiency = torque_nm
+        .iter()
+        .enumerate()
+        .map(|(j, &torque)| {
+            speed_rpm
+                .iter()
+                .enumerate()
+                .map(|(i, &rpm)| {
+                    let inside = torque <= drivetrain.max_torque_nm(rpm * ltm::RAD_PER_S_PER_RPM) + 1e-9;
+                    if rpm > 0.0 && torque > 0.0 && inside {
+                        ltm::efficiency_from_loss(rpm, torque, map.node(i, j))
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let details = result.ltm.as_ref();
+    let mut notes = vec![
+        "LTM row: no auxiliary loads, as the thesis's LTM; the \"LTM + auxiliary loads\" row adds the scenario's consumers \
+         and battery base load for a like-for-like comparison with the AVM."
+            .to_string(),
+    ];
+    if let Some(d) = details {
+        notes.push(format!("Motor maps: {}; inverter: {}.", d.motor_maps, d.inverter));
+    }
+    Ok(Some(report::LtmComparison {
+        drive: drive.column.clone(),
+        avm: avm_run.clone(),
+        ltm: Run { result, trace },
+        ltm_with_aux: Some(with_aux),
+        efficiency_map: Some(report::EfficiencyGrid { speed_rpm, torque_nm, efficiency }),
+        notes,
+    }))
 }
 
 /// Runs the main job over all inputs. With one input its error is returned (exit 2 for bad
