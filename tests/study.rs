@@ -476,6 +476,9 @@ fn monte_carlo_on_nagoya_spreads_with_random_stops() {
     assert_eq!(cell.runs().len(), 6);
     let spread = cell.spread(Metric::EcRate, &options).unwrap();
     assert!(spread.p5 < spread.median && spread.median < spread.p95, "random stops change the drive: {spread:?}");
+    // The percentage row pairs the runs seed by seed and reports the spread of the changes.
+    let text = render::text_table(&outcome, 0);
+    assert!(text.rows[2].derived && text.rows[2].cells[4].contains(" [+"), "{:?}", text.rows[2]);
     let sdp = outcome.drives.iter().find(|d| d.id == DriveId::Sdp(2)).unwrap();
     assert_eq!(sdp.seeds, (3..9).map(Some).collect::<Vec<_>>());
     assert!(sdp.source.contains("random stops"));

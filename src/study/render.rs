@@ -128,6 +128,31 @@ fn value_medians(table: &TableDef, cell: &Cell, options: &StudyOptions) -> Optio
     )
 }
 
+/// Monte Carlo percentage cells: when both cells ran the same seeds (more than one), the
+/// change seed by seed (paired: the same random numbers drawn on both sides), as median
+/// [5th-95th percentile] of the per-seed changes.
+fn paired_pct(table: &TableDef, value: &Cell, base: &Cell, options: &StudyOptions) -> Option<String> {
+    let (Cell::Runs(a), Cell::Runs(b)) = (value, base) else { return None };
+    if a.len() < 2 || a.len() != b.len() || a.iter().zip(b).any(|(x, y)| x.seed != y.seed) {
+        return None;
+    }
+    let mut main = Vec::new();
+    let mut paren = Vec::new();
+    for part in &table.format {
+        let (metric, in_paren) = match *part {
+            Part::Value(m, _) => (m, false),
+            Part::Paren(m, _) => (m, true),
+            Part::ChangeVs { .. } => continue,
+        };
+        let changes: Vec<f64> =
+            a.iter().zip(b).map(|(x, y)| pct_change(metric.value(x, options), metric.value(y, options))).collect();
+        let spread = super::Spread::of(&changes);
+        let text = format!("{} [{} – {}]", fmt_pct(spread.median), fmt_pct(spread.p5), fmt_pct(spread.p95));
+        if in_paren { paren.push(text) } else { main.push(text) }
+    }
+    Some(join_parts(&main, &paren))
+}
+
 fn decimals_of(table: &TableDef) -> Vec<usize> {
     table
         .format
@@ -195,10 +220,12 @@ pub fn text_table(outcome: &StudyOutcome, index: usize) -> Table {
     for pct in &table.pct_rows {
         let mut texts: Vec<String> = (0..table.cols.len())
             .map(|c| {
-                pct_of(
-                    value_medians(table, &cells[pct.row][c], options),
-                    value_medians(table, &cells[pct.base][c], options),
-                )
+                paired_pct(table, &cells[pct.row][c], &cells[pct.base][c], options).unwrap_or_else(|| {
+                    pct_of(
+                        value_medians(table, &cells[pct.row][c], options),
+                        value_medians(table, &cells[pct.base][c], options),
+                    )
+                })
             })
             .collect();
         if table.average_column {
