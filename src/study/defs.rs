@@ -84,6 +84,14 @@ fn aux_changes(spec: RunSpec, small_w: f64, ac_w: f64, big_w: f64) -> RunSpec {
 
 const PHEV_CONDITIONS: &str = "BMW X5 40e (Table 5), initial SoC 100 %.";
 
+/// The PHEV line, the study's own lines, then the common conditions.
+fn phev_conditions(extra: Vec<String>) -> Vec<String> {
+    let mut lines = vec![PHEV_CONDITIONS.to_string()];
+    lines.extend(extra);
+    lines.extend(common_conditions());
+    lines
+}
+
 fn common_conditions() -> Vec<String> {
     vec![
         "Standardised cycles (JC08, NEDC): small consumers 350 W, big consumers off, no automatic switch to hybrid.".into(),
@@ -173,8 +181,7 @@ pub fn modes() -> StudyDef {
         cell,
     )
     .with_average();
-    let mut conditions = vec![PHEV_CONDITIONS.to_string(), "Table 14 gives both grid mixes for every drive.".into()];
-    conditions.extend(common_conditions());
+    let conditions = phev_conditions(vec!["Table 14 gives both grid mixes for every drive.".into()]);
     StudyDef {
         name: "modes",
         title: "Drive modes of the PHEV".into(),
@@ -257,8 +264,7 @@ pub fn efficiency() -> StudyDef {
             y_label: "electric-path efficiency η_ep, %".into(),
         });
     }
-    let mut conditions = vec![
-        PHEV_CONDITIONS.to_string(),
+    let conditions = phev_conditions(vec![
         "Real-world drive (RWD) with 750 W + 1000 W air conditioning.".into(),
         format!(
             "Colour maps: {MAP_STEPS} x {MAP_STEPS} runs per mode over η_ep {:.0}-{:.0} % and b_e {:.0}-{:.0} g/kWh (the range of Table 15).",
@@ -267,8 +273,7 @@ pub fn efficiency() -> StudyDef {
             MAP_SFC_RANGE_G_PER_KWH.0,
             MAP_SFC_RANGE_G_PER_KWH.1
         ),
-    ];
-    conditions.extend(common_conditions());
+    ]);
     StudyDef {
         name: "efficiency",
         title: "Efficiency variation".into(),
@@ -292,11 +297,8 @@ pub fn mass() -> StudyDef {
         ec_co2(),
         |r, c| RunSpec::new(VehicleId::X5, Mode::Plugin, drives[c]).with(Change::MassKg(masses[r])),
     );
-    let mut conditions = vec![
-        PHEV_CONDITIONS.to_string(),
-        "Plug-in hybrid mode; 2377 kg is the driving mass of Table 5, +10 % and +20 %.".into(),
-    ];
-    conditions.extend(common_conditions());
+    let conditions =
+        phev_conditions(vec!["Plug-in hybrid mode; 2377 kg is the driving mass of Table 5, +10 % and +20 %.".into()]);
     StudyDef {
         name: "mass",
         title: "Vehicle mass".into(),
@@ -335,11 +337,7 @@ pub fn aux() -> StudyDef {
             aux_changes(RunSpec::new(VehicleId::X5, rows[r].0, rows[r].1), small, ac, big)
         },
     );
-    let mut conditions = vec![
-        PHEV_CONDITIONS.to_string(),
-        "Auxiliary power replaces the drive's default; 750 + 2500 W = 750 W small consumers + 1000 W air conditioning + 1500 W other big consumers, 750 + 4500 W = 750 + 3000 W AC + 1500 W (our reading of Table 2's stages).".into(),
-    ];
-    conditions.extend(common_conditions());
+    let conditions = phev_conditions(vec!["Auxiliary power replaces the drive's default; 750 + 2500 W = 750 W small consumers + 1000 W air conditioning + 1500 W other big consumers, 750 + 4500 W = 750 + 3000 W AC + 1500 W (our reading of Table 2's stages).".into()]);
     StudyDef {
         name: "aux",
         title: "Auxiliary power".into(),
@@ -401,11 +399,9 @@ pub fn traffic() -> StudyDef {
         )
         .hidden(),
     );
-    let mut conditions = vec![
-        PHEV_CONDITIONS.to_string(),
+    let conditions = phev_conditions(vec![
         "Synthetic Nagoya drive with the speed and stop settings of Profiles 1-4 (thesis Table 9).".into(),
-    ];
-    conditions.extend(common_conditions());
+    ]);
     StudyDef {
         name: "traffic",
         title: "Traffic and speed profiles".into(),
@@ -444,13 +440,9 @@ pub fn height() -> StudyDef {
         },
     )
     .with_pct_row("Percentage", 0, 1);
-    let mut conditions = vec![
-        PHEV_CONDITIONS.to_string(),
-        format!(
-            "Flat = the same speed trace without its grade; unlimited recuperation = {UNLIMITED_RECUPERATION_KW:.0} kW."
-        ),
-    ];
-    conditions.extend(common_conditions());
+    let conditions = phev_conditions(vec![format!(
+        "Flat = the same speed trace without its grade; unlimited recuperation = {UNLIMITED_RECUPERATION_KW:.0} kW."
+    )]);
     StudyDef {
         name: "height",
         title: "Height profile".into(),
@@ -478,8 +470,7 @@ pub fn driver() -> StudyDef {
                 .with(Change::DriverI(is[c]))
         },
     );
-    let mut conditions = vec![PHEV_CONDITIONS.to_string(), "PI driver of Eq. 1 with anti-windup.".into()];
-    conditions.extend(common_conditions());
+    let conditions = phev_conditions(vec!["PI driver of Eq. 1 with anti-windup.".into()]);
     StudyDef {
         name: "driver",
         title: "Driver (PI gains)".into(),
@@ -554,8 +545,7 @@ pub fn recuperation() -> StudyDef {
         "The limit is the battery's maximum charging power (Tables 5-6): in plug-in mode it also caps the engine's \
          charging at low load (section 3.2.4), so the plug-in rows mix recuperation with engine charging.",
     );
-    let mut conditions = vec![PHEV_CONDITIONS.to_string()];
-    conditions.extend(common_conditions());
+    let conditions = phev_conditions(Vec::new());
     StudyDef {
         name: "recuperation",
         title: "Recuperation limit".into(),
