@@ -248,20 +248,8 @@ impl Cycle {
 
     /// Parses `time_s,speed_kmh` CSV text; `source` names it in errors.
     pub fn from_csv_bytes(bytes: &[u8], name: &str, source: &str, kind: DriveKind) -> Result<Cycle> {
-        let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-        let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes);
-        let headers = reader
-            .headers()
-            .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
-            .clone();
-        let column = |wanted: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(wanted));
-        let (Some(time_col), Some(speed_col)) = (column("time_s"), column("speed_kmh")) else {
-            return Err(Error::input(
-                source,
-                "line 1",
-                format!("header with columns time_s and speed_kmh, found: {}", headers.iter().collect::<Vec<_>>().join(",")),
-            ));
-        };
+        let (mut reader, headers) = crate::csv_input::reader_with_header(bytes, source)?;
+        let [time_col, speed_col] = crate::csv_input::required_columns(&headers, source, ["time_s", "speed_kmh"])?;
         let mut time_s = Vec::new();
         let mut speed_mps = Vec::new();
         let mut clamped = 0usize;

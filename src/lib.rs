@@ -14,6 +14,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod csv_input;
 pub mod cycle;
 pub mod error;
 pub mod ingest;

@@ -112,6 +112,22 @@ pub struct LoadedInput {
     pub warnings: Vec<String>,
 }
 
+impl LoadedInput {
+    /// One empty [`DriveRuns`] per drive, in drive order, for the runs to be filed into.
+    pub fn empty_drive_runs(&self) -> Vec<DriveRuns> {
+        self.drives
+            .iter()
+            .map(|(label, column, profile, cycle)| DriveRuns {
+                label: label.clone(),
+                column: column.clone(),
+                profile: profile.clone(),
+                cycle: cycle.clone(),
+                runs: Vec::new(),
+            })
+            .collect()
+    }
+}
+
 /// Reads one input: a GPX route (one synthetic drive per profile, thesis section 3.2.1), a
 /// measured drive (CSV/XLSX with its own speed trace), or a cycle name / `time_s,speed_kmh`
 /// CSV.
@@ -397,17 +413,7 @@ pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> R
             Ok((d, Run { result, trace }))
         })
         .collect();
-    let mut drives: Vec<DriveRuns> = loaded
-        .drives
-        .iter()
-        .map(|(label, column, profile, cycle)| DriveRuns {
-            label: label.clone(),
-            column: column.clone(),
-            profile: profile.clone(),
-            cycle: cycle.clone(),
-            runs: Vec::new(),
-        })
-        .collect();
+    let mut drives = loaded.empty_drive_runs();
     for item in results {
         let (d, run) = item?;
         drives[d].runs.push(run);

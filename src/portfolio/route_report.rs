@@ -15,7 +15,7 @@ use super::results::Row;
 use crate::commands::report::{LoadedInput, Plan as ReportPlan, choices, command_line};
 use crate::error::Error;
 use crate::model::{Mode, RunResult, Trace};
-use crate::report::{self, DriveRuns, ReportInput, Run};
+use crate::report::{self, ReportInput, Run};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
@@ -105,17 +105,7 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
                 ));
             }
         }
-        let mut drives: Vec<DriveRuns> = loaded
-            .drives
-            .iter()
-            .map(|(label, column, profile, cycle)| DriveRuns {
-                label: label.clone(),
-                column: column.clone(),
-                profile: profile.clone(),
-                cycle: cycle.clone(),
-                runs: Vec::new(),
-            })
-            .collect();
+        let mut drives = loaded.empty_drive_runs();
         for run in members {
             pages[run.row] = format!("{page_prefix}index.html");
             let trace = run.trace.ok_or_else(|| Error::Model("a run without its trace (a bug)".into()))?;

@@ -404,20 +404,9 @@ impl FastsimResults {
     }
 
     pub fn from_csv_bytes(bytes: &[u8], source: &str) -> Result<FastsimResults> {
-        let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes);
-        let headers = reader
-            .headers()
-            .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
-            .clone();
-        let column = |wanted: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(wanted));
-        let (Some(test_col), Some(wh_col)) = (column("test"), column("fastsim_wh")) else {
-            return Err(Error::input(
-                source,
-                "line 1",
-                format!("header with columns test and fastsim_wh, found: {}", headers.iter().collect::<Vec<_>>().join(",")),
-            ));
-        };
-        let vehicle_col = column("fastsim_vehicle");
+        let (mut reader, headers) = crate::csv_input::reader_with_header(bytes, source)?;
+        let [test_col, wh_col] = crate::csv_input::required_columns(&headers, source, ["test", "fastsim_wh"])?;
+        let vehicle_col = crate::csv_input::column(&headers, "fastsim_vehicle");
         let mut rows = Vec::new();
         let mut vehicle = String::new();
         for record in reader.records() {
