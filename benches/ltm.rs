@@ -6,7 +6,8 @@ use divan::{Bencher, black_box, counter::ItemsCount};
 use routes2report::cycle::Cycle;
 use routes2report::model::Mode;
 use routes2report::model::avm::{self, Prepared, PreparedDrive};
-use routes2report::model::ltm::{self, NoTrace, PreparedLtm};
+use routes2report::model::NoRecord;
+use routes2report::model::ltm::{self, PreparedLtm};
 use routes2report::scenario::Scenario;
 use routes2report::vehicle::Vehicle;
 
@@ -34,10 +35,10 @@ fn ltm_nedc_leaf(bencher: Bencher) {
     let (vehicle, scenario, drive) = setup();
     let prepared = PreparedLtm::new(&vehicle, &scenario, vehicle.ltm.as_ref().unwrap()).unwrap();
     let steps = drive.target_mps.len() - 1;
-    assert!(ltm::run(&prepared, &scenario, &drive, &mut NoTrace).completed);
+    assert!(ltm::run(&prepared, &scenario, &drive, &mut NoRecord).completed);
     bencher
         .counter(ItemsCount::new(steps))
-        .bench(|| ltm::run(black_box(&prepared), &scenario, black_box(&drive), &mut NoTrace));
+        .bench(|| ltm::run(black_box(&prepared), &scenario, black_box(&drive), &mut NoRecord));
 }
 
 /// The whole library call: map generation and calibration, resampling, result assembly.

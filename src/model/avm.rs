@@ -17,6 +17,7 @@
 
 use crate::cycle::{Cycle, UniformGrade};
 use crate::error::{Error, Result};
+pub use crate::model::{NoRecord, Recorder};
 use crate::model::{Decimator, EnergyBreakdown, ModelKind, Mode, RunResult, SimOptions, StepRecord, Trace};
 use crate::scenario::Scenario;
 use crate::units::{GRAVITY_MPS2, g_per_kwh_to_kg_per_j, j_to_kwh, kwh_to_j, l_per_h_to_kg_per_s};
@@ -122,19 +123,6 @@ impl Prepared {
     }
 }
 
-/// Receives every step; `NoRecord` makes the untraced loop free of any recording cost.
-pub trait Recorder {
-    fn record(&mut self, step: &StepRecord);
-}
-
-/// A recorder that keeps nothing.
-pub struct NoRecord;
-
-impl Recorder for NoRecord {
-    #[inline(always)]
-    fn record(&mut self, _step: &StepRecord) {}
-}
-
 /// Keeps every `every`-th step in a [`Trace`].
 pub struct TraceRecorder {
     pub trace: Trace,
@@ -151,7 +139,7 @@ impl TraceRecorder {
     }
 }
 
-impl Recorder for TraceRecorder {
+impl Recorder<StepRecord> for TraceRecorder {
     #[inline]
     fn record(&mut self, step: &StepRecord) {
         if self.decimator.keep() {
@@ -278,7 +266,7 @@ pub fn result_from_totals(vehicle: &Vehicle, scenario: &Scenario, mode: Mode, cy
 }
 
 /// The fixed-step loop. Allocation-free; `recorder` sees every step.
-pub fn run<R: Recorder>(p: &Prepared, scenario: &Scenario, mode: Mode, drive: &PreparedDrive, recorder: &mut R) -> Totals {
+pub fn run<R: Recorder<StepRecord>>(p: &Prepared, scenario: &Scenario, mode: Mode, drive: &PreparedDrive, recorder: &mut R) -> Totals {
     let dt = drive.dt_s;
     let target = drive.target_mps.as_slice();
     let grade = &drive.grade;

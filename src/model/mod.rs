@@ -332,6 +332,20 @@ pub struct StepRecord {
     pub fuel_energy_j: f64,
 }
 
+/// Receives every step of a model's loop; [`NoRecord`] makes an untraced loop free of any
+/// recording cost (both models are generic over it).
+pub trait Recorder<S> {
+    fn record(&mut self, step: &S);
+}
+
+/// A recorder that keeps nothing.
+pub struct NoRecord;
+
+impl<S> Recorder<S> for NoRecord {
+    #[inline(always)]
+    fn record(&mut self, _step: &S) {}
+}
+
 /// Keeps every n-th of a sequence of steps (the trace's decimation, like FASTSim's
 /// `save_interval`).
 #[derive(Debug, Clone, Copy)]

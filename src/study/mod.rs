@@ -862,7 +862,7 @@ pub fn run_studies(defs: Vec<StudyDef>, source: &dyn DriveSource, options: &Stud
                         return Err(Error::Model(format!("vehicle {} has no [ltm] section", vehicle.name)));
                     };
                     let p = ltm::PreparedLtm::new(&vehicle, &scenario, drivetrain)?;
-                    let totals = ltm::run(&p, &scenario, drive, &mut ltm::NoTrace);
+                    let totals = ltm::run(&p, &scenario, drive, &mut NoRecord);
                     ltm::result_from_totals(&vehicle, &scenario, &p, &cycle.name, &totals)
                 }
             };

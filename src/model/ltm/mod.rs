@@ -34,7 +34,7 @@ use serde::Serialize;
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
 use crate::model::avm::{Prepared, PreparedDrive};
-use crate::model::{Decimator, EnergyBreakdown, ModelKind, Mode, RunResult, SimOptions, StepRecord, Trace};
+use crate::model::{Decimator, EnergyBreakdown, ModelKind, Mode, NoRecord, Recorder, RunResult, SimOptions, StepRecord, Trace};
 use crate::scenario::Scenario;
 use crate::units::{j_to_kwh, kwh_to_j};
 use crate::vehicle::Vehicle;
@@ -319,18 +319,6 @@ pub struct LtmStep {
     pub motor_torque_nm: f64,
 }
 
-/// Receives every step; [`NoTrace`] costs nothing.
-pub trait StepSink {
-    fn record(&mut self, step: &LtmStep);
-}
-
-pub struct NoTrace;
-
-impl StepSink for NoTrace {
-    #[inline(always)]
-    fn record(&mut self, _step: &LtmStep) {}
-}
-
 /// Keeps every `every`-th step in a [`Trace`] with the operating-point columns.
 pub struct LtmTraceRecorder {
     pub trace: Trace,
@@ -348,7 +336,7 @@ impl LtmTraceRecorder {
     }
 }
 
-impl StepSink for LtmTraceRecorder {
+impl Recorder<LtmStep> for LtmTraceRecorder {
     fn record(&mut self, s: &LtmStep) {
         if !self.decimator.keep() {
             return;
@@ -438,7 +426,7 @@ pub fn simulate(
         let totals = run(&prepared, scenario, &drive, &mut recorder);
         (totals, Some(recorder.trace))
     } else {
-        (run(&prepared, scenario, &drive, &mut NoTrace), None)
+        (run(&prepared, scenario, &drive, &mut NoRecord), None)
     };
     Ok((result_from_totals(vehicle, scenario, &prepared, &cycle.name, &totals), trace))
 }
@@ -486,7 +474,7 @@ pub fn result_from_totals(vehicle: &Vehicle, scenario: &Scenario, p: &PreparedLt
 }
 
 /// The fixed-step loop. Allocation-free; `sink` sees every step.
-pub fn run<S: StepSink>(p: &PreparedLtm, scenario: &Scenario, drive: &PreparedDrive, sink: &mut S) -> LtmTotals {
+pub fn run<S: Recorder<LtmStep>>(p: &PreparedLtm, scenario: &Scenario, drive: &PreparedDrive, sink: &mut S) -> LtmTotals {
     let b = &p.base;
     let dt = drive.dt_s;
     let inv_dt = 1.0 / dt;
@@ -736,7 +724,7 @@ mod tests {
         for cycle in [Cycle::nedc().with_grade(grade), launch_cycle()] {
             let p = prepared(&vehicle, &scenario);
             let drive = PreparedDrive::new(&cycle, 0.1);
-            let t = run(&p, &scenario, &drive, &mut NoTrace);
+            let t = run(&p, &scenario, &drive, &mut NoRecord);
             assert!(t.completed);
             // Mechanics: net wheel work (motor + friction brakes) = Δ kinetic energy + road load + grade.
             let wheel_net = t.wheel_traction_j - t.recuperated_j - t.friction_j;
