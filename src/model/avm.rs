@@ -276,7 +276,9 @@ pub fn run<R: Recorder<StepRecord>>(p: &Prepared, scenario: &Scenario, mode: Mod
     let strategy = scenario.hybrid;
     let soc_start = scenario.initial_soc_pct / 100.0;
     let mut auto_switch_soc = match scenario.auto_hybrid_below_soc_pct {
-        Some(pct) if drive.real_drive && p.has_engine && matches!(mode, Mode::Electric | Mode::Plugin) => pct / 100.0,
+        // The scenario carries the rule: real-drive conditions switch it on, test-cycle
+        // conditions off (section 3.2.4); the drive's kind only picks the default scenario.
+        Some(pct) if p.has_engine && matches!(mode, Mode::Electric | Mode::Plugin) => pct / 100.0,
         _ => f64::NEG_INFINITY,
     };
     let ice_idle_fuel = if scenario.ice_idles_at_standstill { p.idle_fuel_kg_per_s } else { 0.0 };
@@ -647,19 +649,21 @@ mod tests {
     }
 
     #[test]
-    fn automatic_switch_to_hybrid_on_real_drives_only() {
+    fn automatic_switch_to_hybrid_under_real_drive_conditions_only() {
         let vehicle = x5();
-        let low = Scenario { initial_soc_pct: 11.0, ..Scenario::real_drive() };
-        let mut cycle = Cycle::nedc();
-        cycle.kind = DriveKind::MeasuredDrive;
-        let (result, _) = simulate(&vehicle, &low, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        let cycle = Cycle::nedc();
+        let real = Scenario { initial_soc_pct: 11.0, ..Scenario::real_drive() };
+        let (result, _) = simulate(&vehicle, &real, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
         assert!(result.completed);
         assert!(result.switched_to_hybrid_at_s.is_some());
         assert!(result.fuel_kg > 0.0);
-        cycle.kind = DriveKind::StandardCycle;
-        let (result, _) = simulate(&vehicle, &low, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        let test = Scenario { initial_soc_pct: 11.0, ..Scenario::test_cycle() };
+        let (result, _) = simulate(&vehicle, &test, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
         assert!(result.switched_to_hybrid_at_s.is_none());
         assert!(!result.completed);
+        // A battery electric vehicle never switches.
+        let (result, _) = simulate(&leaf(), &Scenario { initial_soc_pct: 5.0, ..real }, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        assert!(result.switched_to_hybrid_at_s.is_none());
     }
 
     #[test]
