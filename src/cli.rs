@@ -125,10 +125,6 @@ pub enum OutputFormat {
 /// Arguments of `simulate`.
 #[derive(Debug, Clone, Args)]
 pub struct SimulateArgs {
-    /// Cycle name (nedc, a name on the search path), a time_s,speed_kmh CSV, a GPX route or a
-    /// measured drive.
-    #[arg(long)]
-    pub cycle: String,
     /// Vehicle: built-in name or TOML file.
     #[arg(long)]
     pub vehicle: String,
@@ -138,6 +134,20 @@ pub struct SimulateArgs {
     /// Model: avm (averaged value model) or ltm (look-up-table EV model).
     #[arg(long, default_value = "avm")]
     pub model: String,
+    /// Write the per-step trace to this CSV file.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// The drive, scenario and parameter flags shared by `simulate` and `compare`.
+#[derive(Debug, Clone, Args)]
+pub struct RunArgs {
+    /// Cycle name (nedc, a name on the search path), a time_s,speed_kmh CSV, a GPX route or a
+    /// measured drive.
+    #[arg(long)]
+    pub cycle: String,
     /// Scenario preset (test-cycle, real-drive) or TOML file; default by drive kind.
     #[arg(long)]
     pub scenario: Option<String>,
@@ -180,9 +190,6 @@ pub struct SimulateArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
     pub format: OutputFormat,
-    /// Write the per-step trace to this CSV file.
-    #[arg(long)]
-    pub trace: Option<PathBuf>,
     /// Speed profile preset for GPX routes (p1..p4) or TOML file.
     #[arg(long, default_value = "p1")]
     pub profile: String,
@@ -222,38 +229,11 @@ pub struct LtmArgs {
 /// Arguments of `compare`.
 #[derive(Debug, Clone, Args)]
 pub struct CompareArgs {
-    /// Cycle name (nedc, ...) or a time_s,speed_kmh CSV.
-    #[arg(long)]
-    pub cycle: String,
     /// Vehicle with an [ltm] section: built-in name (leaf-ze0) or TOML file.
     #[arg(long, default_value = "leaf-ze0")]
     pub vehicle: String,
-    /// Scenario preset (test-cycle, real-drive) or TOML file; default by drive kind.
-    #[arg(long)]
-    pub scenario: Option<String>,
-    /// Small auxiliary consumers, W.
-    #[arg(long = "aux-w")]
-    pub aux_w: Option<f64>,
-    /// Air conditioning, W (0-3000).
-    #[arg(long = "ac-w")]
-    pub ac_w: Option<f64>,
-    /// Initial state of charge, %.
-    #[arg(long = "soc0")]
-    pub soc0_pct: Option<f64>,
-    /// Simulation step, s.
-    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
-    pub step_s: f64,
-    /// Output format.
-    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
-    pub format: OutputFormat,
-    /// Speed profile preset for GPX routes (p1..p4) or TOML file.
-    #[arg(long, default_value = "p1")]
-    pub profile: String,
-    /// Seed for random traffic stops on GPX routes.
-    #[arg(long)]
-    pub seed: Option<u64>,
     #[command(flatten)]
-    pub ltm: LtmArgs,
+    pub run: RunArgs,
 }
 
 /// Arguments of `portfolio`.

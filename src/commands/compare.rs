@@ -5,11 +5,10 @@ use std::process::ExitCode;
 
 use serde::Serialize;
 
-use crate::cli::{CompareArgs, OutputFormat, SimulateArgs};
-use crate::error::Error;
+use crate::cli::{CompareArgs, OutputFormat};
 use crate::model::{ModelKind, Mode, RunResult, SimOptions};
 
-use super::simulate::{apply_ltm_overrides, resolve_drive, run_model, scenario_for};
+use super::simulate::{prepare_run, run_model};
 
 /// A published consumption figure of a vehicle on a cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -77,39 +76,9 @@ struct Comparison {
 }
 
 /// Runs `compare`.
-pub fn run(args: &CompareArgs) -> anyhow::Result<ExitCode> {
-    if !(args.step_s.is_finite() && args.step_s > 0.0 && args.step_s <= 1.0) {
-        return Err(Error::input("--step-s", args.step_s.to_string(), "a step in (0, 1] s").into());
-    }
-    let sim = SimulateArgs {
-        cycle: args.cycle.clone(),
-        vehicle: args.vehicle.clone(),
-        mode: Mode::Electric.as_str().to_string(),
-        model: ModelKind::Avm.as_str().to_string(),
-        scenario: args.scenario.clone(),
-        aux_w: args.aux_w,
-        ac_w: args.ac_w,
-        big_w: None,
-        soc0_pct: args.soc0_pct,
-        grid: None,
-        eta_ep: None,
-        be_g_per_kwh: None,
-        rec_max_kw: None,
-        mass_kg: None,
-        p_gain: None,
-        i_gain: None,
-        step_s: args.step_s,
-        format: args.format,
-        trace: None,
-        profile: args.profile.clone(),
-        seed: args.seed,
-        ltm: args.ltm.clone(),
-    };
-    let mut vehicle = crate::vehicle::Vehicle::resolve(&args.vehicle)?;
-    let cycle = resolve_drive(&sim.cycle, &sim.profile, sim.seed)?;
-    super::print_warnings(&cycle.warnings);
-    let mut scenario = scenario_for(&sim, &cycle)?;
-    apply_ltm_overrides(&mut vehicle, &mut scenario, &args.ltm)?;
+pub fn run(compare: &CompareArgs) -> anyhow::Result<ExitCode> {
+    let args = &compare.run;
+    let (vehicle, cycle, scenario) = prepare_run(&compare.vehicle, args)?;
     let options = SimOptions { dt_s: args.step_s, ..SimOptions::default() };
     let (avm, _) = run_model(ModelKind::Avm, &vehicle, &scenario, Mode::Electric, &cycle, &options)?;
     let (ltm, _) = run_model(ModelKind::Ltm, &vehicle, &scenario, Mode::Electric, &cycle, &options)?;

@@ -2,7 +2,7 @@
 
 use std::process::ExitCode;
 
-use crate::cli::{LtmArgs, OutputFormat, SimulateArgs};
+use crate::cli::{LtmArgs, OutputFormat, RunArgs, SimulateArgs};
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
 use crate::model::{ModelKind, Mode, RunResult, SimOptions, avm, ltm};
@@ -50,7 +50,7 @@ pub fn is_plain_cycle_csv(path: &std::path::Path) -> Result<bool> {
 }
 
 /// Applies the parameter flags to a vehicle (and re-validates it).
-pub fn apply_vehicle_overrides(vehicle: &mut Vehicle, args: &SimulateArgs) -> Result<()> {
+pub fn apply_vehicle_overrides(vehicle: &mut Vehicle, args: &RunArgs) -> Result<()> {
     if let Some(eta) = args.eta_ep {
         vehicle.electric_path_efficiency = eta;
     }
@@ -123,7 +123,7 @@ pub fn run_model(
 }
 
 /// The scenario for a drive: the flag's preset or file, else by drive kind; then the flags.
-pub fn scenario_for(args: &SimulateArgs, cycle: &Cycle) -> Result<Scenario> {
+pub fn scenario_for(args: &RunArgs, cycle: &Cycle) -> Result<Scenario> {
     let mut scenario = match &args.scenario {
         Some(arg) => Scenario::resolve(arg)?,
         None if cycle.kind.is_real_drive() => Scenario::real_drive(),
@@ -154,26 +154,34 @@ pub fn scenario_for(args: &SimulateArgs, cycle: &Cycle) -> Result<Scenario> {
     Ok(scenario)
 }
 
-/// Runs `simulate`.
-pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
+/// What `simulate` and `compare` both need: the vehicle with the parameter flags applied, the
+/// drive (its warnings printed) and the scenario.
+pub fn prepare_run(vehicle_arg: &str, args: &RunArgs) -> anyhow::Result<(Vehicle, Cycle, Scenario)> {
     if !(args.step_s.is_finite() && args.step_s > 0.0 && args.step_s <= 1.0) {
         return Err(Error::input("--step-s", args.step_s.to_string(), "a step in (0, 1] s").into());
     }
-    let model: ModelKind = args.model.parse()?;
-    let mode: Mode = args.mode.parse()?;
-    let mut vehicle = Vehicle::resolve(&args.vehicle)?;
+    let mut vehicle = Vehicle::resolve(vehicle_arg)?;
     apply_vehicle_overrides(&mut vehicle, args)?;
     let cycle = resolve_drive(&args.cycle, &args.profile, args.seed)?;
     super::print_warnings(&cycle.warnings);
     let mut scenario = scenario_for(args, &cycle)?;
     apply_ltm_overrides(&mut vehicle, &mut scenario, &args.ltm)?;
+    Ok((vehicle, cycle, scenario))
+}
+
+/// Runs `simulate`.
+pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
+    let model: ModelKind = sim.model.parse()?;
+    let mode: Mode = sim.mode.parse()?;
+    let args = &sim.run;
+    let (vehicle, cycle, scenario) = prepare_run(&sim.vehicle, args)?;
     let options = SimOptions {
         dt_s: args.step_s,
-        keep_trace: args.trace.is_some(),
+        keep_trace: sim.trace.is_some(),
         trace_every: 1,
     };
     let (result, trace) = run_model(model, &vehicle, &scenario, mode, &cycle, &options)?;
-    if let (Some(path), Some(trace)) = (&args.trace, &trace) {
+    if let (Some(path), Some(trace)) = (&sim.trace, &trace) {
         crate::output::write_atomic(path, &crate::output::trace_csv(trace))?;
     }
     match args.format {
