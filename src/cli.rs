@@ -23,7 +23,7 @@ pub struct Cli {
 pub struct ReportArgs {
     /// GPX routes or measured drives (CSV, XLSX).
     pub inputs: Vec<PathBuf>,
-    /// Vehicles to run (built-in name or TOML file); default: all built-ins.
+    /// Vehicles to run (built-in name or TOML file); default: the thesis vehicles leaf-ze0 and x5-40e.
     #[arg(long = "vehicle")]
     pub vehicles: Vec<String>,
     /// Modes to run (ice, electric, hybrid, plugin); default: all the vehicle can drive.
