@@ -5,8 +5,8 @@
 use divan::{Bencher, black_box, counter::ItemsCount};
 use routes2report::cycle::Cycle;
 use routes2report::model::Mode;
-use routes2report::model::avm::{self, Prepared, PreparedDrive};
 use routes2report::model::NoRecord;
+use routes2report::model::avm::{self, Prepared, PreparedDrive};
 use routes2report::model::ltm::{self, PreparedLtm};
 use routes2report::scenario::Scenario;
 use routes2report::vehicle::Vehicle;
@@ -25,9 +25,9 @@ fn avm_nedc_leaf(bencher: Bencher) {
     let (vehicle, scenario, drive) = setup();
     let prepared = Prepared::new(&vehicle, &scenario);
     let steps = drive.target_mps.len() - 1;
-    bencher
-        .counter(ItemsCount::new(steps))
-        .bench(|| avm::run(black_box(&prepared), &scenario, black_box(Mode::Electric), black_box(&drive), &mut avm::NoRecord));
+    bencher.counter(ItemsCount::new(steps)).bench(|| {
+        avm::run(black_box(&prepared), &scenario, black_box(Mode::Electric), black_box(&drive), &mut avm::NoRecord)
+    });
 }
 
 #[divan::bench]

@@ -33,7 +33,10 @@ fn bench_run(bencher: Bencher, vehicle: &str, mode: Mode, cycle: &Cycle) {
     let prepared = Prepared::new(&vehicle, &scenario);
     let drive = PreparedDrive::new(cycle, 0.1);
     let steps = drive.target_mps.len() - 1;
-    assert!(run(&prepared, &scenario, mode, &drive, &mut NoRecord).completed, "the benchmark must drive the whole cycle");
+    assert!(
+        run(&prepared, &scenario, mode, &drive, &mut NoRecord).completed,
+        "the benchmark must drive the whole cycle"
+    );
     bencher
         .counter(ItemsCount::new(steps))
         .bench(|| run(black_box(&prepared), &scenario, black_box(mode), black_box(&drive), &mut NoRecord));

@@ -67,4 +67,3 @@ fn all_stages_2mb(bencher: divan::Bencher) {
         profile::build(&route, &spec, 1).map(|p| p.key_data.duration_s)
     });
 }
-

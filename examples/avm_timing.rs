@@ -17,9 +17,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cycle_arg = args.next().ok_or("usage: avm_timing CYCLE.csv [REPEATS]")?;
     let repeats: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(200);
     let cycle = Cycle::resolve(&cycle_arg)?;
-    for (vehicle_name, mode) in
-        [("x5-40e", Mode::Ice), ("x5-40e", Mode::Hybrid), ("x5-40e", Mode::Plugin), ("x5-40e", Mode::Electric), ("leaf-ze0", Mode::Electric)]
-    {
+    for (vehicle_name, mode) in [
+        ("x5-40e", Mode::Ice),
+        ("x5-40e", Mode::Hybrid),
+        ("x5-40e", Mode::Plugin),
+        ("x5-40e", Mode::Electric),
+        ("leaf-ze0", Mode::Electric),
+    ] {
         let vehicle = Vehicle::resolve(vehicle_name)?;
         let scenario = Scenario { initial_soc_pct: 80.0, ..Scenario::test_cycle() };
         let prepared = Prepared::new(&vehicle, &scenario);

@@ -6,10 +6,8 @@ use crate::error::{Error, Result};
 pub fn reader_with_header<'a>(bytes: &'a [u8], source: &str) -> Result<(csv::Reader<&'a [u8]>, csv::StringRecord)> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes);
-    let headers = reader
-        .headers()
-        .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
-        .clone();
+    let headers =
+        reader.headers().map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?.clone();
     Ok((reader, headers))
 }
 
@@ -19,7 +17,11 @@ pub fn column(headers: &csv::StringRecord, wanted: &str) -> Option<usize> {
 }
 
 /// Indices of the required columns, or an error naming them and what the header holds.
-pub fn required_columns<const N: usize>(headers: &csv::StringRecord, source: &str, wanted: [&str; N]) -> Result<[usize; N]> {
+pub fn required_columns<const N: usize>(
+    headers: &csv::StringRecord,
+    source: &str,
+    wanted: [&str; N],
+) -> Result<[usize; N]> {
     let mut found = [0; N];
     for (slot, name) in found.iter_mut().zip(wanted) {
         *slot = column(headers, name).ok_or_else(|| {

@@ -69,10 +69,7 @@ impl GradeProfile {
             }
             values.push(interpolate_from(&self.distance_m, &self.grade, cursor, d));
         }
-        UniformGrade {
-            inv_step_per_m: 1.0 / step_m,
-            values,
-        }
+        UniformGrade { inv_step_per_m: 1.0 / step_m, values }
     }
 }
 
@@ -86,10 +83,7 @@ pub struct UniformGrade {
 impl UniformGrade {
     /// A flat road.
     pub fn flat() -> Self {
-        UniformGrade {
-            inv_step_per_m: 1.0,
-            values: vec![0.0, 0.0],
-        }
+        UniformGrade { inv_step_per_m: 1.0, values: vec![0.0, 0.0] }
     }
 
     /// sin(α) at `distance_m` (linear between nodes, no division, no search).
@@ -194,15 +188,7 @@ impl Cycle {
                 ));
             }
         }
-        Ok(Cycle {
-            name,
-            source,
-            kind,
-            time_s,
-            speed_mps,
-            grade: None,
-            warnings: Vec::new(),
-        })
+        Ok(Cycle { name, source, kind, time_s, speed_mps, grade: None, warnings: Vec::new() })
     }
 
     /// The same cycle with a grade profile.
@@ -271,7 +257,11 @@ impl Cycle {
                     Error::input(source, format!("line {line}"), format!("{what} = {text:?}: expected a number"))
                 })?;
                 if !value.is_finite() {
-                    return Err(Error::input(source, format!("line {line}"), format!("{what} = {text}: expected a finite number")));
+                    return Err(Error::input(
+                        source,
+                        format!("line {line}"),
+                        format!("{what} = {text}: expected a finite number"),
+                    ));
                 }
                 Ok(value)
             };
@@ -282,7 +272,9 @@ impl Cycle {
                     return Err(Error::input(
                         source,
                         format!("line {line}"),
-                        format!("speed_kmh = {v_kmh}: expected a speed >= 0 (noise down to {NEGATIVE_NOISE_KMH} km/h is clamped)"),
+                        format!(
+                            "speed_kmh = {v_kmh}: expected a speed >= 0 (noise down to {NEGATIVE_NOISE_KMH} km/h is clamped)"
+                        ),
                     ));
                 }
                 clamped += 1;
@@ -316,17 +308,54 @@ impl Cycle {
         // (duration s, speed at the end of the operation km/h); each operation ramps linearly
         // from the previous end speed. Gear-change operations keep or lose speed as in R83.
         const ECE15: &[(f64, f64)] = &[
-            (11.0, 0.0), (4.0, 15.0), (8.0, 15.0), (2.0, 10.0), (3.0, 0.0), (21.0, 0.0),
-            (5.0, 15.0), (2.0, 15.0), (5.0, 32.0), (24.0, 32.0), (8.0, 10.0), (3.0, 0.0),
-            (21.0, 0.0), (5.0, 15.0), (2.0, 15.0), (9.0, 35.0), (2.0, 35.0), (8.0, 50.0),
-            (12.0, 50.0), (8.0, 35.0), (13.0, 35.0), (2.0, 32.0), (7.0, 10.0), (3.0, 0.0),
+            (11.0, 0.0),
+            (4.0, 15.0),
+            (8.0, 15.0),
+            (2.0, 10.0),
+            (3.0, 0.0),
+            (21.0, 0.0),
+            (5.0, 15.0),
+            (2.0, 15.0),
+            (5.0, 32.0),
+            (24.0, 32.0),
+            (8.0, 10.0),
+            (3.0, 0.0),
+            (21.0, 0.0),
+            (5.0, 15.0),
+            (2.0, 15.0),
+            (9.0, 35.0),
+            (2.0, 35.0),
+            (8.0, 50.0),
+            (12.0, 50.0),
+            (8.0, 35.0),
+            (13.0, 35.0),
+            (2.0, 32.0),
+            (7.0, 10.0),
+            (3.0, 0.0),
             (7.0, 0.0),
         ];
         const EUDC: &[(f64, f64)] = &[
-            (20.0, 0.0), (5.0, 15.0), (2.0, 15.0), (9.0, 35.0), (2.0, 35.0), (8.0, 50.0),
-            (2.0, 50.0), (13.0, 70.0), (50.0, 70.0), (8.0, 50.0), (69.0, 50.0), (13.0, 70.0),
-            (50.0, 70.0), (35.0, 100.0), (30.0, 100.0), (20.0, 120.0), (10.0, 120.0),
-            (16.0, 80.0), (8.0, 50.0), (10.0, 0.0), (20.0, 0.0),
+            (20.0, 0.0),
+            (5.0, 15.0),
+            (2.0, 15.0),
+            (9.0, 35.0),
+            (2.0, 35.0),
+            (8.0, 50.0),
+            (2.0, 50.0),
+            (13.0, 70.0),
+            (50.0, 70.0),
+            (8.0, 50.0),
+            (69.0, 50.0),
+            (13.0, 70.0),
+            (50.0, 70.0),
+            (35.0, 100.0),
+            (30.0, 100.0),
+            (20.0, 120.0),
+            (10.0, 120.0),
+            (16.0, 80.0),
+            (8.0, 50.0),
+            (10.0, 0.0),
+            (20.0, 0.0),
         ];
         let mut breakpoints = vec![(0.0, 0.0)];
         let mut t = 0.0;
@@ -470,7 +499,8 @@ mod tests {
 
     #[test]
     fn small_negative_noise_is_clamped_with_a_warning() {
-        let cycle = Cycle::from_csv_bytes(b"time_s,speed_kmh\n0,-0.16\n1,5\n", "x", "x.csv", DriveKind::StandardCycle).unwrap();
+        let cycle =
+            Cycle::from_csv_bytes(b"time_s,speed_kmh\n0,-0.16\n1,5\n", "x", "x.csv", DriveKind::StandardCycle).unwrap();
         assert_eq!(cycle.speed_mps[0], 0.0);
         assert_eq!(cycle.warnings.len(), 1);
     }

@@ -14,11 +14,7 @@ pub enum Error {
     /// A user-supplied input is wrong: `source` names the file or flag, `location` the line,
     /// field or element, `expected` says what would have been accepted.
     #[error("{source_name}: {location}{sep}{expected}", sep = if location.is_empty() { "" } else { ": " })]
-    Input {
-        source_name: String,
-        location: String,
-        expected: String,
-    },
+    Input { source_name: String, location: String, expected: String },
     /// An output could not be written.
     #[error("{path}: {message}")]
     Output { path: String, message: String },
@@ -30,11 +26,7 @@ pub enum Error {
 impl Error {
     /// Bad input in `source` (a file path or a flag such as `--vehicle`).
     pub fn input(source: impl AsRef<str>, location: impl Into<String>, expected: impl Into<String>) -> Self {
-        Error::Input {
-            source_name: source.as_ref().to_string(),
-            location: location.into(),
-            expected: expected.into(),
-        }
+        Error::Input { source_name: source.as_ref().to_string(), location: location.into(), expected: expected.into() }
     }
 
     /// Bad input in the file at `path`.
@@ -44,10 +36,7 @@ impl Error {
 
     /// Failure writing `path`.
     pub fn output(path: &Path, message: impl std::fmt::Display) -> Self {
-        Error::Output {
-            path: path.display().to_string(),
-            message: message.to_string(),
-        }
+        Error::Output { path: path.display().to_string(), message: message.to_string() }
     }
 
     /// The process exit code this error maps to (2 for bad input, 1 otherwise).
@@ -67,7 +56,8 @@ pub fn read_input_file(path: &Path) -> Result<Vec<u8>> {
 /// Reads a whole input file as UTF-8 text (a leading byte-order mark is dropped).
 pub fn read_input_text(path: &Path) -> Result<String> {
     let bytes = read_input_file(path)?;
-    let text = String::from_utf8(bytes)
-        .map_err(|err| Error::input_file(path, format!("byte {}", err.utf8_error().valid_up_to()), "valid UTF-8 text"))?;
+    let text = String::from_utf8(bytes).map_err(|err| {
+        Error::input_file(path, format!("byte {}", err.utf8_error().valid_up_to()), "valid UTF-8 text")
+    })?;
     Ok(text.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(text))
 }

@@ -109,11 +109,7 @@ pub struct DriverGains {
 
 impl Default for DriverGains {
     fn default() -> Self {
-        DriverGains {
-            p: 1.0,
-            i: 0.097334,
-            anti_windup: true,
-        }
+        DriverGains { p: 1.0, i: 0.097334, anti_windup: true }
     }
 }
 

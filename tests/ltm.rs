@@ -13,8 +13,23 @@ fn json(args: &[&str]) -> serde_json::Value {
 fn simulate_ltm_json_has_the_avm_fields_and_the_ltm_details() {
     let v = json(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"]);
     for field in [
-        "model", "vehicle", "mode", "cycle", "distance_km", "duration_s", "battery_kwh", "fuel_kg", "fuel_l", "energy_kwh",
-        "kwh_per_100km", "l_per_100km", "km_per_kwh", "co2_kg", "soc_start_pct", "soc_end_pct", "relative_control_error",
+        "model",
+        "vehicle",
+        "mode",
+        "cycle",
+        "distance_km",
+        "duration_s",
+        "battery_kwh",
+        "fuel_kg",
+        "fuel_l",
+        "energy_kwh",
+        "kwh_per_100km",
+        "l_per_100km",
+        "km_per_kwh",
+        "co2_kg",
+        "soc_start_pct",
+        "soc_end_pct",
+        "relative_control_error",
         "completed",
     ] {
         assert!(v.get(field).is_some(), "missing {field}: {v}");
@@ -38,9 +53,29 @@ fn simulate_ltm_json_has_the_avm_fields_and_the_ltm_details() {
 fn ltm_switches_move_the_result() {
     let base = json(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"]);
     let no_inv = json(&[
-        "simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json", "--no-inverter-losses",
+        "simulate",
+        "--model",
+        "ltm",
+        "--vehicle",
+        "leaf-ze0",
+        "--cycle",
+        "nedc",
+        "--format",
+        "json",
+        "--no-inverter-losses",
     ]);
-    let aux = json(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json", "--ltm-aux"]);
+    let aux = json(&[
+        "simulate",
+        "--model",
+        "ltm",
+        "--vehicle",
+        "leaf-ze0",
+        "--cycle",
+        "nedc",
+        "--format",
+        "json",
+        "--ltm-aux",
+    ]);
     let km = |v: &serde_json::Value| v["km_per_kwh"].as_f64().unwrap();
     assert!(km(&no_inv) > km(&base) && km(&aux) < km(&base));
     assert_eq!(no_inv["ltm"]["inverter"], "off");
@@ -51,13 +86,24 @@ fn ltm_switches_move_the_result() {
 fn ltm_trace_has_operating_points() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("trace.csv");
-    let output = run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--trace", path.to_str().unwrap()]);
+    let output = run(&[
+        "simulate",
+        "--model",
+        "ltm",
+        "--vehicle",
+        "leaf-ze0",
+        "--cycle",
+        "nedc",
+        "--trace",
+        path.to_str().unwrap(),
+    ]);
     assert!(output.status.success(), "{}", stderr(&output));
     let text = std::fs::read_to_string(&path).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let rpm = header.iter().position(|c| *c == "motor_speed_rpm").expect("motor_speed_rpm column");
     let torque = header.iter().position(|c| *c == "motor_torque_nm").expect("motor_torque_nm column");
-    let rows: Vec<Vec<f64>> = text.lines().skip(1).map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> =
+        text.lines().skip(1).map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
     assert_eq!(rows.len(), 11_800);
     assert!(rows.iter().any(|r| r[rpm] > 8000.0), "NEDC reaches 120 km/h");
     assert!(rows.iter().any(|r| r[torque] < 0.0) && rows.iter().any(|r| r[torque] > 0.0));
@@ -85,7 +131,9 @@ fn compare_table_and_json_on_nedc() {
     assert!((diff - (ltm - avm) / avm * 100.0).abs() < 1e-9);
     assert_eq!(v["catalogue"]["kwh_per_100km"], 15.0);
     // The feed-forward driver follows the cycle closer than the AVM's PI driver.
-    assert!(v["ltm"]["relative_control_error"].as_f64().unwrap() < v["avm"]["relative_control_error"].as_f64().unwrap());
+    assert!(
+        v["ltm"]["relative_control_error"].as_f64().unwrap() < v["avm"]["relative_control_error"].as_f64().unwrap()
+    );
 }
 
 /// The thesis's LTM: 9.49 km/kWh on JC08 (9.6 without inverter losses). Ours lands within 5 %.
@@ -107,8 +155,19 @@ fn reference_maps_load_from_the_command_line() {
     let Some(motor) = reference("vehicles/nissan_leaf_maps/leaf_motor_efficiency_motoring.csv") else { return };
     let Some(inverter) = reference("vehicles/nissan_leaf_maps/leaf_inverter_efficiency_motoring.csv") else { return };
     let v = json(&[
-        "simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json", "--motor-map",
-        motor.to_str().unwrap(), "--inverter-map", inverter.to_str().unwrap(),
+        "simulate",
+        "--model",
+        "ltm",
+        "--vehicle",
+        "leaf-ze0",
+        "--cycle",
+        "nedc",
+        "--format",
+        "json",
+        "--motor-map",
+        motor.to_str().unwrap(),
+        "--inverter-map",
+        inverter.to_str().unwrap(),
     ]);
     assert!(v["ltm"]["map_clamps"].as_u64().unwrap() > 0);
     assert!(v["ltm"]["filled_map_cells"].as_u64().unwrap() > 0);
@@ -117,10 +176,14 @@ fn reference_maps_load_from_the_command_line() {
 
 #[test]
 fn ltm_bad_input_is_one_line_exit_2() {
-    assert_bad_input(&run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--mode", "hybrid"]), &[
-        "--mode", "electric",
-    ]);
-    assert_bad_input(&run(&["simulate", "--model", "ltm", "--vehicle", "x5-40e", "--cycle", "nedc"]), &["x5-40e", "[ltm]"]);
+    assert_bad_input(
+        &run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--mode", "hybrid"]),
+        &["--mode", "electric"],
+    );
+    assert_bad_input(
+        &run(&["simulate", "--model", "ltm", "--vehicle", "x5-40e", "--cycle", "nedc"]),
+        &["x5-40e", "[ltm]"],
+    );
     assert_bad_input(&run(&["compare", "--vehicle", "x5-40e", "--cycle", "nedc"]), &["x5-40e", "ltm"]);
     let dir = tempfile::tempdir().unwrap();
     let map = dir.path().join("map.csv");
@@ -130,12 +193,32 @@ fn ltm_bad_input_is_one_line_exit_2() {
         ("speed_rpm,torque_nm,efficiency_pct\n1000,10,90\n1000,20,90\n2000,10,91\n", "hole"),
     ] {
         std::fs::write(&map, text).unwrap();
-        let output = run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--motor-map", map.to_str().unwrap()]);
+        let output = run(&[
+            "simulate",
+            "--model",
+            "ltm",
+            "--vehicle",
+            "leaf-ze0",
+            "--cycle",
+            "nedc",
+            "--motor-map",
+            map.to_str().unwrap(),
+        ]);
         assert_bad_input(&output, &["map.csv", needle]);
     }
     let missing = dir.path().join("missing.csv");
     assert_bad_input(
-        &run(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--inverter-map", missing.to_str().unwrap()]),
+        &run(&[
+            "simulate",
+            "--model",
+            "ltm",
+            "--vehicle",
+            "leaf-ze0",
+            "--cycle",
+            "nedc",
+            "--inverter-map",
+            missing.to_str().unwrap(),
+        ]),
         &["missing.csv"],
     );
     // A vehicle file with an unknown key in its [ltm] section.
@@ -143,9 +226,10 @@ fn ltm_bad_input_is_one_line_exit_2() {
     let text = run(&["vehicles", "show", "leaf-ze0"]);
     let toml = stdout(&text).replace("gear_ratio =", "gear_ration =");
     std::fs::write(&vehicle, toml).unwrap();
-    assert_bad_input(&run(&["simulate", "--model", "ltm", "--vehicle", vehicle.to_str().unwrap(), "--cycle", "nedc"]), &[
-        "leaf.toml", "line",
-    ]);
+    assert_bad_input(
+        &run(&["simulate", "--model", "ltm", "--vehicle", vehicle.to_str().unwrap(), "--cycle", "nedc"]),
+        &["leaf.toml", "line"],
+    );
 }
 
 #[test]
@@ -156,7 +240,17 @@ fn vehicle_file_maps_are_relative_to_the_file() {
     let toml = format!("{shown}\n[ltm.maps]\nmotor_motoring_csv = \"motor.csv\"\n");
     let vehicle = dir.path().join("flat.toml");
     std::fs::write(&vehicle, toml).unwrap();
-    let v = json(&["simulate", "--model", "ltm", "--vehicle", vehicle.to_str().unwrap(), "--cycle", "nedc", "--format", "json"]);
+    let v = json(&[
+        "simulate",
+        "--model",
+        "ltm",
+        "--vehicle",
+        vehicle.to_str().unwrap(),
+        "--cycle",
+        "nedc",
+        "--format",
+        "json",
+    ]);
     assert!(v["ltm"]["motor_maps"].as_str().unwrap().contains("motor.csv"));
     // A flat 90 % map: the motor losses are 1/0.9 - 1 of the motoring shaft energy (plus generating).
     assert!(v["ltm"]["motor_loss_kwh"].as_f64().unwrap() > 0.0);

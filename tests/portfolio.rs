@@ -84,7 +84,12 @@ fn broken_route_is_reported_and_the_rest_finish() {
     let failures = index.find("Failures (5)").expect("failures listed");
     assert!(failures < index.find("All runs").unwrap(), "failures on top");
     assert!(index.contains("leaf-ze0: ice, hybrid, plugin not run"), "skip rule stated");
-    assert!(index.contains("<svg") && !index.contains("<script src") && !index.contains("src=\"http") && !index.contains("href=\"http"));
+    assert!(
+        index.contains("<svg")
+            && !index.contains("<script src")
+            && !index.contains("src=\"http")
+            && !index.contains("href=\"http")
+    );
     // Good routes link to their report; the broken one has none.
     let reports = column(&rows, "report");
     for (report, r) in reports.iter().zip(&route) {
@@ -210,10 +215,18 @@ fn bad_manifests_and_arguments_exit_2() {
     std::fs::write(ws.path().join("typo.toml"), "routes = [\"drives/*.csv\"]\nvehicle = [\"x5-40e\"]\n").unwrap();
     assert_bad_input(&run_in(ws.path(), &["portfolio", "typo.toml"]), &["typo.toml", "line 2", "vehicle"]);
     std::fs::write(ws.path().join("nomatch.toml"), "routes = [\"drives/*.gpx\"]\n").unwrap();
-    assert_bad_input(&run_in(ws.path(), &["portfolio", "nomatch.toml"]), &["nomatch.toml", "routes[0] (line 1)", "matches"]);
-    std::fs::write(ws.path().join("mode.toml"), "routes = [\"drives/*.csv\"]\nmodes = [\"ice\",\n \"warp\"]\n").unwrap();
+    assert_bad_input(
+        &run_in(ws.path(), &["portfolio", "nomatch.toml"]),
+        &["nomatch.toml", "routes[0] (line 1)", "matches"],
+    );
+    std::fs::write(ws.path().join("mode.toml"), "routes = [\"drives/*.csv\"]\nmodes = [\"ice\",\n \"warp\"]\n")
+        .unwrap();
     assert_bad_input(&run_in(ws.path(), &["portfolio", "mode.toml"]), &["mode.toml", "modes[1] (line 3)"]);
-    std::fs::write(ws.path().join("none.toml"), "routes = [\"drives/*.csv\"]\nvehicles = [\"leaf-ze0\"]\nmodes = [\"ice\"]\n").unwrap();
+    std::fs::write(
+        ws.path().join("none.toml"),
+        "routes = [\"drives/*.csv\"]\nvehicles = [\"leaf-ze0\"]\nmodes = [\"ice\"]\n",
+    )
+    .unwrap();
     assert_bad_input(&run_in(ws.path(), &["portfolio", "none.toml"]), &["none.toml", "modes"]);
     assert_bad_input(&run_in(ws.path(), &["portfolio", "portfolio.toml", "--shard", "2/2"]), &["--shard"]);
     assert_bad_input(&run_in(ws.path(), &["portfolio", "portfolio.toml", "--jobs", "0"]), &["--jobs"]);

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use routes2report::cycle::{Cycle, KeyData};
-use routes2report::model::{ModelKind, Mode, RunResult, SimOptions, avm};
+use routes2report::model::{Mode, ModelKind, RunResult, SimOptions, avm};
 use routes2report::report::{self, DriveRuns, ReportInput, RouteView, Run, tables};
 use routes2report::scenario::{Grid, Scenario};
 use routes2report::vehicle::Vehicle;
@@ -81,7 +81,16 @@ fn report_writes_page_and_results_and_prints_where() {
     let html = std::fs::read_to_string(folder.join("index.html")).unwrap();
     assert_self_contained_page(&html);
     assert!(html.len() < 3_000_000, "{} bytes", html.len());
-    for section in ["id=\"drive\"", "id=\"results\"", "id=\"timeseries\"", "id=\"steady\"", "id=\"provenance\"", "id=\"table-12\"", "id=\"table-13-x5-40e\"", "id=\"table-14-x5-40e\""] {
+    for section in [
+        "id=\"drive\"",
+        "id=\"results\"",
+        "id=\"timeseries\"",
+        "id=\"steady\"",
+        "id=\"provenance\"",
+        "id=\"table-12\"",
+        "id=\"table-13-x5-40e\"",
+        "id=\"table-14-x5-40e\"",
+    ] {
         assert!(html.contains(section), "missing {section}");
     }
     // Default runs: Leaf electric, X5 in all four modes.
@@ -95,11 +104,13 @@ fn report_writes_page_and_results_and_prints_where() {
 
     // The report's numbers are the model's: compare with `simulate --format json`.
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
-    let results: Vec<&serde_json::Value> = json["results"].as_array().unwrap().iter().filter(|r| r["model"] == "avm").collect();
+    let results: Vec<&serde_json::Value> =
+        json["results"].as_array().unwrap().iter().filter(|r| r["model"] == "avm").collect();
     assert_eq!(results.len(), 5);
     assert_eq!(json["grid"], "austria", "NEDC takes the Austrian mix as in the thesis");
     assert_eq!(json["scenario"]["small_consumers_w"], 350.0);
-    let simulated = run(&["simulate", "--cycle", "nedc", "--vehicle", "x5-40e", "--mode", "plugin", "--format", "json"]);
+    let simulated =
+        run(&["simulate", "--cycle", "nedc", "--vehicle", "x5-40e", "--mode", "plugin", "--format", "json"]);
     let simulated: serde_json::Value = serde_json::from_slice(&simulated.stdout).unwrap();
     let in_report = results.iter().find(|r| r["vehicle"] == "x5-40e" && r["mode"] == "plugin").unwrap();
     for field in ["kwh_per_100km", "fuel_l", "battery_kwh", "soc_end_pct", "relative_control_error"] {
@@ -111,10 +122,14 @@ fn report_writes_page_and_results_and_prints_where() {
 #[test]
 fn vehicles_and_modes_follow_the_flags() {
     let out = out_dir();
-    let output = report_of(&["nedc", "--vehicle", "leaf-ze0", "--mode", "electric", "--mode", "ice", "--grid", "japan"], out.path());
+    let output = report_of(
+        &["nedc", "--vehicle", "leaf-ze0", "--mode", "electric", "--mode", "ice", "--grid", "japan"],
+        out.path(),
+    );
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(stderr(&output).contains("leaf-ze0: no combustion engine"), "{}", stderr(&output));
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.path().join("nedc/run.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("nedc/run.json")).unwrap()).unwrap();
     assert_eq!(json["results"].as_array().unwrap().iter().filter(|r| r["model"] == "avm").count(), 1);
     assert_eq!(json["grid"], "japan");
     let html = std::fs::read_to_string(out.path().join("nedc/index.html")).unwrap();
@@ -205,7 +220,17 @@ fn result(vehicle: &str, mode: Mode, cycle: &str, battery_kwh: f64, fuel_kg: f64
     let v = Vehicle::resolve(vehicle).unwrap();
     let mut scenario = Scenario::real_drive();
     scenario.grid = Grid::Japan;
-    let mut r = RunResult::from_totals(ModelKind::Avm, &v, mode, cycle, &scenario, distance_km * 1000.0, 900.0, battery_kwh * 3.6e6, fuel_kg);
+    let mut r = RunResult::from_totals(
+        ModelKind::Avm,
+        &v,
+        mode,
+        cycle,
+        &scenario,
+        distance_km * 1000.0,
+        900.0,
+        battery_kwh * 3.6e6,
+        fuel_kg,
+    );
     r.soc_end_pct = 100.0 - battery_kwh / v.battery_capacity_kwh * 100.0;
     r.relative_control_error = 0.004;
     r
@@ -227,7 +252,8 @@ fn golden_rows() -> Vec<(String, RunResult)> {
 
 fn check_golden(name: &str, actual: &str) {
     let path = root().join("fixtures/expected").join(name);
-    let expected = std::fs::read_to_string(&path).unwrap_or_else(|_| panic!("{} missing; actual:\n{actual}", path.display()));
+    let expected =
+        std::fs::read_to_string(&path).unwrap_or_else(|_| panic!("{} missing; actual:\n{actual}", path.display()));
     assert_eq!(actual, expected, "{name} differs; actual:\n{actual}");
 }
 
@@ -251,10 +277,34 @@ fn thesis_tables_match_golden_text() {
 #[test]
 fn key_data_matches_golden_text() {
     let drives = vec![
-        ("Profile 1".to_string(), KeyData { duration_s: 879.4, distance_m: 10_223.2, max_speed_kmh: 80.0, avg_speed_kmh: 41.73, idle_share: 0.159 }),
-        ("Profile 2".to_string(), KeyData { duration_s: 1351.0, distance_m: 10_223.0, max_speed_kmh: 80.0, avg_speed_kmh: 27.24, idle_share: 0.4231 }),
+        (
+            "Profile 1".to_string(),
+            KeyData {
+                duration_s: 879.4,
+                distance_m: 10_223.2,
+                max_speed_kmh: 80.0,
+                avg_speed_kmh: 41.73,
+                idle_share: 0.159,
+            },
+        ),
+        (
+            "Profile 2".to_string(),
+            KeyData {
+                duration_s: 1351.0,
+                distance_m: 10_223.0,
+                max_speed_kmh: 80.0,
+                avg_speed_kmh: 27.24,
+                idle_share: 0.4231,
+            },
+        ),
     ];
-    let facts = tables::RouteFacts { length_m: 10_223.0, max_height_difference_m: 37.7, start_finish_height_m: 0.0, ascent_m: 52.25, descent_m: 52.25 };
+    let facts = tables::RouteFacts {
+        length_m: 10_223.0,
+        max_height_difference_m: 37.7,
+        start_finish_height_m: 0.0,
+        ascent_m: 52.25,
+        descent_m: 52.25,
+    };
     check_golden("key_data.txt", &tables::key_data(&drives, Some(&facts)).to_text());
 }
 
@@ -433,7 +483,11 @@ fn report_renders_in_headless_chromium() {
     let profile = out_dir();
     let dom = base(profile.path()).arg("--dump-dom").arg(&url).output().expect("chromium runs");
     let dom = String::from_utf8_lossy(&dom.stdout);
-    assert!(dom.contains("id=\"provenance\"") && dom.contains("Vehicle comparison"), "DOM: {}", &dom[..dom.len().min(400)]);
+    assert!(
+        dom.contains("id=\"provenance\"") && dom.contains("Vehicle comparison"),
+        "DOM: {}",
+        &dom[..dom.len().min(400)]
+    );
     assert!(dom.contains("id=\"route\""), "route section in the DOM");
     assert!(dom.matches("<svg").count() >= 10, "charts in the DOM");
     eprintln!("screenshot: {}", screenshot.display());
@@ -456,7 +510,8 @@ fn nagoya_report_with_the_defaults() {
     let output = report_of(&[&nagoya()], out.path());
     assert!(output.status.success(), "{}", stderr(&output));
     assert_eq!(stdout(&output).trim(), out.path().join("nagoya/index.html").display().to_string());
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.path().join("nagoya/run.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("nagoya/run.json")).unwrap()).unwrap();
     assert_eq!(json["grid"], "japan", "the route's region decides the grid mix");
     assert_eq!(json["scenario"]["name"], "real-drive");
     assert_eq!(json["scenario"]["small_consumers_w"], 750.0);
@@ -477,7 +532,10 @@ fn nagoya_report_with_the_defaults() {
     assert!(html.to_lowercase().contains("approximation"), "the page says the route is an approximation");
     let provenance = section(&html, "provenance");
     assert!(provenance.contains("sidecar"), "street class source in the provenance");
-    assert!(provenance.contains("Profile p1 (TOML)") && provenance.contains("speed_kmh"), "the profile recipe is shown");
+    assert!(
+        provenance.contains("Profile p1 (TOML)") && provenance.contains("speed_kmh"),
+        "the profile recipe is shown"
+    );
     assert!(provenance.contains("highway"), "street class ranges are shown");
     let key = section(&html, "drive");
     assert!(key.contains("Height difference, maximum"));
@@ -508,7 +566,8 @@ fn nagoya_all_profiles_stays_small_and_adds_profile_tables() {
     assert_eq!(csv.lines().filter(|l| l.contains(",avm,")).count(), 20, "4 profiles x 5 runs");
     // Different profiles give different drives.
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
-    let durations: Vec<f64> = json["drives"].as_array().unwrap().iter().map(|d| d["key_data"]["duration_s"].as_f64().unwrap()).collect();
+    let durations: Vec<f64> =
+        json["drives"].as_array().unwrap().iter().map(|d| d["key_data"]["duration_s"].as_f64().unwrap()).collect();
     assert_eq!(durations.len(), 4);
     assert!(durations[1] > durations[0] && durations[2] < durations[0], "{durations:?}");
 }
@@ -518,7 +577,10 @@ fn write_gpx(path: &Path, name: &str) {
     for k in 0..40 {
         let lat = 48.20 + k as f64 * 0.0005;
         let lon = 16.37 + (k as f64 * 0.3).sin() * 0.001;
-        points.push_str(&format!("<trkpt lat=\"{lat:.6}\" lon=\"{lon:.6}\"><ele>{:.1}</ele></trkpt>\n", 170.0 + k as f64 * 0.2));
+        points.push_str(&format!(
+            "<trkpt lat=\"{lat:.6}\" lon=\"{lon:.6}\"><ele>{:.1}</ele></trkpt>\n",
+            170.0 + k as f64 * 0.2
+        ));
     }
     let gpx = format!(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<gpx version=\"1.1\" creator=\"test\" xmlns=\"http://www.topografix.com/GPX/1/1\">\n\
@@ -540,7 +602,8 @@ fn script_in_a_gpx_name_shows_as_text() {
     assert_self_contained_page(&html);
     assert!(!html.contains("<script>"), "the GPX name must not become a script");
     assert!(html.contains("&lt;script&gt;alert(&quot;gpx&quot;)&lt;&#x2f;script&gt; Ring"), "it shows as text");
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("vienna-b/run.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("vienna-b/run.json")).unwrap()).unwrap();
     assert_eq!(json["grid"], "austria", "a route in Vienna takes the Austrian mix");
 }
 
@@ -561,7 +624,8 @@ fn measured_drive_with_positions_gets_a_track() {
     assert!(output.status.success(), "{}", stderr(&output));
     let html = std::fs::read_to_string(out.join("ring_drive/index.html")).unwrap();
     assert_eq!(section(&html, "route").matches("<svg").count(), 3);
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("ring_drive/run.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("ring_drive/run.json")).unwrap()).unwrap();
     assert_eq!(json["scenario"]["name"], "real-drive", "a measured drive is a real drive");
     assert_eq!(json["drives"][0]["column"], "RWD");
     assert_eq!(json["grid"], "austria");
@@ -589,7 +653,8 @@ fn random_stops_are_reproducible_from_the_seed() {
     let first = results("5", "a");
     assert_eq!(first, results("5", "b"), "same seed, same results");
     assert_ne!(first, results("6", "c"), "another seed, other stops");
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("a/nagoya/run.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("a/nagoya/run.json")).unwrap()).unwrap();
     assert_eq!(json["seed"], 5);
     assert_eq!(json["drives"][0]["column"], "SDP1r");
 }

@@ -115,7 +115,8 @@ fn every_valid_corpus_file_loads_and_every_malformed_one_is_refused() {
             tolerant += 1;
             assert!(gpx.warnings.iter().any(|w| w.contains("tolerant reader")), "{name}: says which path read it");
         }
-        let route = Route::from_gpx(&gpx, Some(path), &RouteOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let route =
+            Route::from_gpx(&gpx, Some(path), &RouteOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(route.length_m() >= 0.0 && route.grade.grade.iter().all(|g| g.is_finite() && g.abs() < 1.0), "{name}");
         if !route.has_elevation {
             assert!(route.warnings.iter().any(|w| w.contains("flat")), "{name}: no elevation warns");
@@ -135,7 +136,9 @@ fn car_drives_of_the_corpus_build_profiles() {
         eprintln!("skipped: GPX reference corpus not found at {CORPUS}");
         return;
     }
-    for name in ["gpsbabel__sbn-v13.gpx", "organicmaps__osmand1.gpx", "graphhopper__test1.gpx", "gpsbabel__f90g-sample.gpx"] {
+    for name in
+        ["gpsbabel__sbn-v13.gpx", "organicmaps__osmand1.gpx", "graphhopper__test1.gpx", "gpsbabel__f90g-sample.gpx"]
+    {
         let path = Path::new(CORPUS).join(name);
         if !path.is_file() {
             eprintln!("skipped: {name} not in the corpus");
@@ -308,8 +311,17 @@ fn profile_command_writes_the_csv_and_prints_key_data() {
 
 #[test]
 fn simulate_drives_routes_and_measured_drives() {
-    let (code, stdout, stderr) =
-        run(&["simulate", "--cycle", "routes/nagoya.gpx", "--vehicle", "leaf-ze0", "--mode", "electric", "--format", "json"]);
+    let (code, stdout, stderr) = run(&[
+        "simulate",
+        "--cycle",
+        "routes/nagoya.gpx",
+        "--vehicle",
+        "leaf-ze0",
+        "--mode",
+        "electric",
+        "--format",
+        "json",
+    ]);
     assert_eq!(code, 0, "{stderr}");
     let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let km = json["distance_km"].as_f64().unwrap();
@@ -326,7 +338,8 @@ fn simulate_drives_routes_and_measured_drives() {
     assert_eq!(code, 0, "{stderr}");
     assert!(stderr.contains("sorted by time"), "{stderr}");
     assert!(stdout.contains("distance_km"));
-    let (code, _, stderr) = run(&["simulate", "--cycle", "fixtures/drives/selfmade_sheet-mps.xlsx", "--vehicle", "leaf-ze0"]);
+    let (code, _, stderr) =
+        run(&["simulate", "--cycle", "fixtures/drives/selfmade_sheet-mps.xlsx", "--vehicle", "leaf-ze0"]);
     assert_eq!(code, 0, "{stderr}");
     // Plain cycle names still work.
     let (code, _, stderr) = run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0"]);
@@ -344,13 +357,19 @@ fn measured_reference_drives_load_with_gaps_at_standstill() {
     let mut checked = 0;
     for line in summary.lines().skip(1) {
         let fields: Vec<&str> = line.split(',').collect();
-        let (Some(file), Some(km)) = (fields.first(), fields.get(6).and_then(|v| v.parse::<f64>().ok())) else { continue };
+        let (Some(file), Some(km)) = (fields.first(), fields.get(6).and_then(|v| v.parse::<f64>().ok())) else {
+            continue;
+        };
         // The original rows: timestamp, cycle_sec, timestep, speed_mph (header convention: mph).
         let path = original.join(file);
         let Input::Drive(drive) = ingest::load_input(&path).unwrap_or_else(|e| panic!("{file}: {e}")) else { panic!() };
         let cycle = routes2report::route::measured_cycle(&drive, &RouteOptions::default()).unwrap();
         let key = cycle.key_data();
-        assert!((key.distance_m / 1000.0 - km).abs() < 0.01 * km + 0.01, "{file}: {} km vs {km}", key.distance_m / 1000.0);
+        assert!(
+            (key.distance_m / 1000.0 - km).abs() < 0.01 * km + 0.01,
+            "{file}: {} km vs {km}",
+            key.distance_m / 1000.0
+        );
         checked += 1;
     }
     assert!(checked > 0);

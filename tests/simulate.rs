@@ -15,9 +15,24 @@ fn simulate_json(args: &[&str]) -> serde_json::Value {
 fn json_contract_has_every_field() {
     let json = simulate_json(&["--cycle", "nedc", "--vehicle", "x5-40e", "--mode", "hybrid", "--soc0", "50"]);
     for field in [
-        "model", "vehicle", "mode", "cycle", "distance_km", "duration_s", "battery_kwh", "fuel_kg", "fuel_l",
-        "energy_kwh", "kwh_per_100km", "l_per_100km", "km_per_kwh", "co2_kg", "soc_start_pct", "soc_end_pct",
-        "relative_control_error", "completed",
+        "model",
+        "vehicle",
+        "mode",
+        "cycle",
+        "distance_km",
+        "duration_s",
+        "battery_kwh",
+        "fuel_kg",
+        "fuel_l",
+        "energy_kwh",
+        "kwh_per_100km",
+        "l_per_100km",
+        "km_per_kwh",
+        "co2_kg",
+        "soc_start_pct",
+        "soc_end_pct",
+        "relative_control_error",
+        "completed",
     ] {
         assert!(json.get(field).is_some(), "missing {field}: {json}");
     }
@@ -83,7 +98,12 @@ fn csv_cycle_and_trace_output() {
     let dir = tempfile::tempdir().unwrap();
     let trace = dir.path().join("trace.csv");
     let output = run(&[
-        "simulate", "--cycle", "fixtures/cycles/short_trip.csv", "--vehicle", "leaf-ze0", "--trace",
+        "simulate",
+        "--cycle",
+        "fixtures/cycles/short_trip.csv",
+        "--vehicle",
+        "leaf-ze0",
+        "--trace",
         trace.to_str().unwrap(),
     ]);
     assert!(output.status.success());
@@ -102,12 +122,27 @@ fn table_output_is_readable() {
 
 #[test]
 fn bad_inputs_exit_2_with_one_line() {
-    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "tesla"]), &["--vehicle", "x5-40e", "leaf-ze0"]);
-    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--mode", "warp"]), &["--mode", "hybrid"]);
-    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--mode", "ice"]), &["combustion engine"]);
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "nedc", "--vehicle", "tesla"]),
+        &["--vehicle", "x5-40e", "leaf-ze0"],
+    );
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--mode", "warp"]),
+        &["--mode", "hybrid"],
+    );
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--mode", "ice"]),
+        &["combustion engine"],
+    );
     assert_bad_input(&run(&["simulate", "--cycle", "moon", "--vehicle", "leaf-ze0"]), &["--cycle", "nedc"]);
-    assert_bad_input(&run(&["simulate", "--cycle", "fixtures/cycles/bad_row.csv", "--vehicle", "leaf-ze0"]), &["bad_row.csv", "line 4"]);
-    assert_bad_input(&run(&["simulate", "--cycle", "fixtures/cycles/nan_speed.csv", "--vehicle", "leaf-ze0"]), &["nan_speed.csv", "line 4"]);
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "fixtures/cycles/bad_row.csv", "--vehicle", "leaf-ze0"]),
+        &["bad_row.csv", "line 4"],
+    );
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "fixtures/cycles/nan_speed.csv", "--vehicle", "leaf-ze0"]),
+        &["nan_speed.csv", "line 4"],
+    );
     assert_bad_input(
         &run(&["simulate", "--cycle", "fixtures/cycles/negative_speed.csv", "--vehicle", "leaf-ze0"]),
         &["negative_speed.csv", "line 4", ">= 0"],
@@ -116,8 +151,14 @@ fn bad_inputs_exit_2_with_one_line() {
         &run(&["simulate", "--cycle", "nedc", "--vehicle", "fixtures/vehicles/bad_mass_type.toml"]),
         &["bad_mass_type.toml", "line"],
     );
-    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--soc0", "150"]), &["initial_soc_pct"]);
-    assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--eta-ep", "1.5"]), &["electric_path_efficiency"]);
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--soc0", "150"]),
+        &["initial_soc_pct"],
+    );
+    assert_bad_input(
+        &run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--eta-ep", "1.5"]),
+        &["electric_path_efficiency"],
+    );
     assert_bad_input(&run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--grid", "mars"]), &["--grid"]);
 }
 
@@ -173,7 +214,8 @@ fn cycle_names_resolve_through_the_search_path() {
 #[test]
 fn built_in_nedc_matches_the_reference_rendering() {
     let Some(path) = crate::util::reference("cycles/nedc.csv") else { return };
-    let reference = routes2report::cycle::Cycle::from_csv_path(&path, routes2report::cycle::DriveKind::StandardCycle).unwrap();
+    let reference =
+        routes2report::cycle::Cycle::from_csv_path(&path, routes2report::cycle::DriveKind::StandardCycle).unwrap();
     let built_in = routes2report::cycle::Cycle::nedc();
     assert_eq!(reference.time_s.len(), built_in.time_s.len());
     let mut worst = 0.0f64;
@@ -186,7 +228,9 @@ fn built_in_nedc_matches_the_reference_rendering() {
         }
     }
     let (d_ref, d_ours) = (reference.key_data().distance_m, built_in.key_data().distance_m);
-    eprintln!("NEDC vs reference: {differing} samples differ by > 0.5 km/h, worst {worst:.2} km/h; {d_ours:.1} m vs {d_ref:.1} m");
+    eprintln!(
+        "NEDC vs reference: {differing} samples differ by > 0.5 km/h, worst {worst:.2} km/h; {d_ours:.1} m vs {d_ref:.1} m"
+    );
     // The reference folds some two-stage decelerations and gear changes into single ramps; the
     // built-in follows the R83 operation table literally, so compare the key data.
     assert!((d_ref - d_ours).abs() / d_ref < 0.002);

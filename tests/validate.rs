@@ -9,7 +9,8 @@ use routes2report::validate::d3;
 const BIN: &str = env!("CARGO_BIN_EXE_routes2report");
 const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/d3");
 const SHARED_D3: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/measured/anl_d3/2013_nissan_leaf");
-const SHARED_SUMMARY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/measured/anl_d3/d3_selected_tests_summary.csv");
+const SHARED_SUMMARY: &str =
+    concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/measured/anl_d3/d3_selected_tests_summary.csv");
 
 const REQUIRED_COLUMNS: [&str; 8] = [
     "test",
@@ -141,7 +142,10 @@ fn bad_d3_input_exits_2_with_one_line() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     let lines: Vec<&str> = stderr.lines().collect();
     assert_eq!(lines.len(), 1, "{stderr}");
-    assert!(lines[0].contains("5_udds_test_data.txt") && lines[0].contains("line 5") && lines[0].contains("Dyno_Speed"), "{stderr}");
+    assert!(
+        lines[0].contains("5_udds_test_data.txt") && lines[0].contains("line 5") && lines[0].contains("Dyno_Speed"),
+        "{stderr}"
+    );
     assert!(!dir.path().join("out/validation.csv").exists());
 
     let empty = tempfile::tempdir().unwrap();
@@ -167,7 +171,14 @@ fn validate_on_shared_anl_d3_tests() {
     let cycles: Vec<&str> = rows.iter().map(|r| field(&header, r, "cycle")).collect();
     assert_eq!(cycles, ["UDDS", "HWFET", "JC08", "NEDC"]);
     for row in &rows {
-        for column in ["avm_error_pct", "avm_cal_error_pct", "ltm_error_pct", "measured_wh_per_km", "avm_wh_per_km", "distance_km"] {
+        for column in [
+            "avm_error_pct",
+            "avm_cal_error_pct",
+            "ltm_error_pct",
+            "measured_wh_per_km",
+            "avm_wh_per_km",
+            "distance_km",
+        ] {
             let value: f64 = field(&header, row, column).parse().unwrap_or(f64::NAN);
             assert!(value.is_finite(), "{column} = {}", field(&header, row, column));
         }

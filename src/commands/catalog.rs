@@ -16,7 +16,10 @@ pub fn cycles() -> anyhow::Result<ExitCode> {
     // Cycles dropped into the search path, by name (a file that does not parse is reported).
     for dir in Cycle::search_path() {
         let Ok(entries) = std::fs::read_dir(&dir) else { continue };
-        let mut paths: Vec<_> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "csv")).collect();
+        let mut paths: Vec<_> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+            .collect();
         paths.sort();
         for path in paths {
             match Cycle::from_csv_path(&path, crate::cycle::DriveKind::StandardCycle) {
@@ -48,7 +51,10 @@ pub fn cycles() -> anyhow::Result<ExitCode> {
 
 /// Lists the built-in vehicles.
 pub fn vehicles() -> anyhow::Result<ExitCode> {
-    println!("{:<13} {:>8} {:>9} {:>10} {:>11}  description", "name", "mass_kg", "motor_kw", "engine_kw", "battery_kwh");
+    println!(
+        "{:<13} {:>8} {:>9} {:>10} {:>11}  description",
+        "name", "mass_kg", "motor_kw", "engine_kw", "battery_kwh"
+    );
     for vehicle in Vehicle::built_ins() {
         println!(
             "{:<13} {:>8.0} {:>9.0} {:>10.0} {:>11.1}  {}",

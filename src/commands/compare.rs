@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use serde::Serialize;
 
 use crate::cli::{CompareArgs, OutputFormat};
-use crate::model::{ModelKind, Mode, RunResult, SimOptions};
+use crate::model::{Mode, ModelKind, RunResult, SimOptions};
 
 use super::simulate::{prepare_run, run_model};
 
@@ -26,12 +26,20 @@ const CATALOGUE: &[(&str, &str, CatalogueValue)] = &[
     (
         "leaf-ze0",
         "jc08",
-        CatalogueValue { km_per_kwh: 8.06, kwh_per_100km: 100.0 / 8.06, source: "Nissan catalogue, JC08 (thesis Table 11)" },
+        CatalogueValue {
+            km_per_kwh: 8.06,
+            kwh_per_100km: 100.0 / 8.06,
+            source: "Nissan catalogue, JC08 (thesis Table 11)",
+        },
     ),
     (
         "leaf-ze0",
         "nedc",
-        CatalogueValue { km_per_kwh: 100.0 / 15.0, kwh_per_100km: 15.0, source: "Nissan catalogue, NEDC (thesis Table 11)" },
+        CatalogueValue {
+            km_per_kwh: 100.0 / 15.0,
+            kwh_per_100km: 15.0,
+            source: "Nissan catalogue, NEDC (thesis Table 11)",
+        },
     ),
 ];
 
@@ -106,7 +114,11 @@ pub fn run(compare: &CompareArgs) -> anyhow::Result<ExitCode> {
     }
     for result in [&comparison.avm, &comparison.ltm] {
         if !result.completed {
-            eprintln!("warning: {}: battery empty after {:.2} km: the drive was cut short", result.model.as_str(), result.distance_km);
+            eprintln!(
+                "warning: {}: battery empty after {:.2} km: the drive was cut short",
+                result.model.as_str(),
+                result.distance_km
+            );
         }
     }
     Ok(ExitCode::SUCCESS)

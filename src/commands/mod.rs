@@ -2,8 +2,8 @@
 //! and prints results on stdout (diagnostics go to stderr).
 
 mod catalog;
-pub mod profile;
 mod compare;
+pub mod profile;
 pub mod report;
 pub mod simulate;
 pub mod study;

@@ -13,11 +13,8 @@ use crate::route::{Route, RouteOptions};
 
 /// Measured-drive column flags -> [`DriveColumns`].
 pub fn drive_columns(args: &ProfileArgs) -> Result<DriveColumns> {
-    let mut columns = DriveColumns {
-        time: args.time_col.clone(),
-        speed: args.speed_col.clone(),
-        ..DriveColumns::default()
-    };
+    let mut columns =
+        DriveColumns { time: args.time_col.clone(), speed: args.speed_col.clone(), ..DriveColumns::default() };
     if let Some(unit) = &args.time_unit {
         columns.time_unit =
             Some(TimeUnit::parse(unit).ok_or_else(|| Error::input("--time-unit", unit, "one of: s, ms, timestamp"))?);
@@ -64,18 +61,16 @@ pub fn run(args: &ProfileArgs) -> anyhow::Result<ExitCode> {
                 "length: {:.0} m, largest height difference: {:.1} m, ascent {:.1} m, descent {:.1} m",
                 route.totals.length_m, route.totals.height_difference_m, route.totals.ascent_m, route.totals.descent_m
             );
-            let classes: Vec<String> =
-                route.class_lengths().iter().map(|(n, m)| format!("{n} {:.0} m", m)).collect();
+            let classes: Vec<String> = route.class_lengths().iter().map(|(n, m)| format!("{n} {:.0} m", m)).collect();
             println!("street classes: {}", classes.join(", "));
             let stops = match built.spec.stops {
                 profile::StopMode::Fixed => "fixed spacing".to_string(),
                 profile::StopMode::Random => format!("random, seed {}", built.seed),
             };
             let ramps = match built.spec.ramps.mode {
-                profile::RampMode::Limited => format!(
-                    "ramps {} / -{} m/s^2",
-                    built.spec.ramps.accel_mps2, built.spec.ramps.decel_mps2
-                ),
+                profile::RampMode::Limited => {
+                    format!("ramps {} / -{} m/s^2", built.spec.ramps.accel_mps2, built.spec.ramps.decel_mps2)
+                }
                 profile::RampMode::Driver => "ramps left to the driver model".to_string(),
             };
             println!("profile: {} (stops at {stops}; {ramps})", built.spec.name);

@@ -19,10 +19,10 @@ use crate::cli::ReportArgs;
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
 use crate::ingest::{self, Input, InputKind, MeasuredDrive};
-use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
-use crate::route::{ClassSource, Route, RouteOptions, measured_cycle, region_of};
 use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
+use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
 use crate::report::{self, DriveRuns, ReportInput, Run, SourceFile};
+use crate::route::{ClassSource, Route, RouteOptions, measured_cycle, region_of};
 use crate::scenario::{Grid, Scenario};
 use crate::vehicle::Vehicle;
 
@@ -55,7 +55,11 @@ impl Plan {
         for name in &names {
             let vehicle = Vehicle::resolve(name)?;
             if vehicles.iter().any(|v: &Vehicle| v.name == vehicle.name) {
-                return Err(Error::input("--vehicle", name, format!("each vehicle once ({} given twice)", vehicle.name)));
+                return Err(Error::input(
+                    "--vehicle",
+                    name,
+                    format!("each vehicle once ({} given twice)", vehicle.name),
+                ));
             }
             vehicles.push(vehicle);
         }
@@ -72,7 +76,8 @@ impl Plan {
             let chosen: Vec<Mode> = if requested.is_empty() {
                 if vehicle.has_engine() { Mode::ALL.to_vec() } else { vec![Mode::Electric] }
             } else {
-                let ok: Vec<Mode> = requested.iter().copied().filter(|&m| avm::check_mode(vehicle, m).is_ok()).collect();
+                let ok: Vec<Mode> =
+                    requested.iter().copied().filter(|&m| avm::check_mode(vehicle, m).is_ok()).collect();
                 if ok.len() < requested.len() {
                     warnings.push(format!("{}: no combustion engine, runs only in electric mode", vehicle.name));
                 }
@@ -167,7 +172,9 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
             match &route.class_source {
                 ClassSource::Sidecar(file) => format!("sidecar {file}"),
                 ClassSource::GpxType => "GPX <type> tags".to_string(),
-                ClassSource::Default => format!("none given: default class {:?} everywhere", crate::route::DEFAULT_CLASS),
+                ClassSource::Default => {
+                    format!("none given: default class {:?} everywhere", crate::route::DEFAULT_CLASS)
+                }
             },
         ),
         (
@@ -181,7 +188,12 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
                 format!(
                     "cleaned: spikes beyond {} m from the median of a ±{} m window rejected, resampled every {} m, \
                      moving average over {} m; ascent {:.1} m, descent {:.1} m",
-                    o.spike_threshold_m, o.spike_window_m, o.grid_step_m, o.smoothing_window_m, route.totals.ascent_m, route.totals.descent_m
+                    o.spike_threshold_m,
+                    o.spike_window_m,
+                    o.grid_step_m,
+                    o.smoothing_window_m,
+                    route.totals.ascent_m,
+                    route.totals.descent_m
                 )
             } else {
                 "none in the file: flat road".to_string()
@@ -203,7 +215,9 @@ fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
             .classes
             .iter()
             .map(|c| match c.stop_spacing_m {
-                Some(spacing) => format!("{} {} km/h, stop every {spacing} m for {} s", c.name, c.speed_kmh, c.stop_duration_s),
+                Some(spacing) => {
+                    format!("{} {} km/h, stop every {spacing} m for {} s", c.name, c.speed_kmh, c.stop_duration_s)
+                }
                 None => format!("{} {} km/h, no stops", c.name, c.speed_kmh),
             })
             .collect();
@@ -284,7 +298,9 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let view = measured_view(&drive, &cycle);
     let region_grid = match (&drive.lat_deg, &drive.lon_deg) {
-        (Some(lat), Some(lon)) => lat.iter().zip(lon).find(|(a, b)| a.is_finite() && b.is_finite()).and_then(|(a, b)| region_of(*a, *b)),
+        (Some(lat), Some(lon)) => {
+            lat.iter().zip(lon).find(|(a, b)| a.is_finite() && b.is_finite()).and_then(|(a, b)| region_of(*a, *b))
+        }
         _ => None,
     };
     let provenance = vec![
@@ -292,7 +308,11 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
         ("Speed profile".to_string(), "the drive's own speed trace, resampled to the step".to_string()),
         (
             "Grade".to_string(),
-            if cycle.grade.is_some() { "from the drive's elevation over travelled distance".into() } else { "flat (no elevation)".to_string() },
+            if cycle.grade.is_some() {
+                "from the drive's elevation over travelled distance".into()
+            } else {
+                "flat (no elevation)".to_string()
+            },
         ),
     ];
     Ok(LoadedInput {
@@ -349,10 +369,18 @@ fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteVi
 fn load_cycle(path: &Path) -> Result<LoadedInput> {
     let arg = path.to_string_lossy();
     if path.is_dir() {
-        return Err(Error::input_file(path, "", "a file (this is a folder): a .gpx route, a measured drive (.csv, .xlsx) or a cycle"));
+        return Err(Error::input_file(
+            path,
+            "",
+            "a file (this is a folder): a .gpx route, a measured drive (.csv, .xlsx) or a cycle",
+        ));
     }
     if path.is_file() && InputKind::of(path).is_none() {
-        return Err(Error::input_file(path, "", "a .gpx route, a measured drive (.csv, .xlsx, .xls, .ods) or a time_s,speed_kmh .csv cycle"));
+        return Err(Error::input_file(
+            path,
+            "",
+            "a .gpx route, a measured drive (.csv, .xlsx, .xls, .ods) or a time_s,speed_kmh .csv cycle",
+        ));
     }
     let cycle = Cycle::resolve(&arg).map_err(|err| match err {
         Error::Input { ref source_name, .. } if source_name == "--cycle" => Error::input_file(
@@ -403,13 +431,16 @@ pub fn scenario_for(loaded: &LoadedInput, plan: &Plan) -> Scenario {
 pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
     let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
     let jobs: Vec<(usize, &Vehicle, Mode)> = (0..loaded.drives.len())
-        .flat_map(|d| plan.vehicles.iter().zip(&plan.modes).flat_map(move |(v, modes)| modes.iter().map(move |&m| (d, v, m))))
+        .flat_map(|d| {
+            plan.vehicles.iter().zip(&plan.modes).flat_map(move |(v, modes)| modes.iter().map(move |&m| (d, v, m)))
+        })
         .collect();
     let results: Vec<Result<(usize, Run)>> = jobs
         .par_iter()
         .map(|&(d, vehicle, mode)| {
             let (result, trace) = avm::simulate(vehicle, scenario, mode, &loaded.drives[d].3, &options)?;
-            let trace = trace.ok_or_else(|| Error::Model("the AVM returned no trace although one was requested".into()))?;
+            let trace =
+                trace.ok_or_else(|| Error::Model("the AVM returned no trace although one was requested".into()))?;
             Ok((d, Run { result, trace }))
         })
         .collect();
@@ -579,7 +610,13 @@ pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) ->
     let trace = trace.ok_or_else(|| Error::Model("the LTM returned no trace although one was requested".into()))?;
     let mut aux_scenario = scenario.clone();
     aux_scenario.ltm_aux_loads = true;
-    let (mut with_aux, _) = ltm::simulate(vehicle, &aux_scenario, Mode::Electric, &drive.cycle, &SimOptions { keep_trace: false, ..options })?;
+    let (mut with_aux, _) = ltm::simulate(
+        vehicle,
+        &aux_scenario,
+        Mode::Electric,
+        &drive.cycle,
+        &SimOptions { keep_trace: false, ..options },
+    )?;
     with_aux.scenario = format!("{}+ltm-aux-loads", with_aux.scenario);
     let prepared = ltm::PreparedLtm::new(vehicle, &thesis_scenario, drivetrain)?;
     let map = &prepared.motor_motoring;

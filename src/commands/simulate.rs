@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use crate::cli::{LtmArgs, OutputFormat, RunArgs, SimulateArgs};
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
-use crate::model::{ModelKind, Mode, RunResult, SimOptions, avm, ltm};
+use crate::model::{Mode, ModelKind, RunResult, SimOptions, avm, ltm};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
@@ -29,7 +29,9 @@ pub fn resolve_drive(arg: &str, profile: &str, seed: Option<u64>) -> Result<Cycl
 
 fn measured(path: &std::path::Path) -> Result<Cycle> {
     match crate::ingest::load_input(path)? {
-        crate::ingest::Input::Drive(drive) => crate::route::measured_cycle(&drive, &crate::route::RouteOptions::default()),
+        crate::ingest::Input::Drive(drive) => {
+            crate::route::measured_cycle(&drive, &crate::route::RouteOptions::default())
+        }
         crate::ingest::Input::Route(_) => Err(Error::input_file(path, "", "a measured drive")),
     }
 }
@@ -175,11 +177,7 @@ pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let mode: Mode = sim.mode.parse()?;
     let args = &sim.run;
     let (vehicle, cycle, scenario) = prepare_run(&sim.vehicle, args)?;
-    let options = SimOptions {
-        dt_s: args.step_s,
-        keep_trace: sim.trace.is_some(),
-        trace_every: 1,
-    };
+    let options = SimOptions { dt_s: args.step_s, keep_trace: sim.trace.is_some(), trace_every: 1 };
     let (result, trace) = run_model(model, &vehicle, &scenario, mode, &cycle, &options)?;
     if let (Some(path), Some(trace)) = (&sim.trace, &trace) {
         crate::output::write_atomic(path, &crate::output::trace_csv(trace))?;
@@ -238,7 +236,10 @@ pub fn result_table(r: &RunResult) -> String {
                     d.motor_loss_kwh, d.inverter_loss_kwh, d.gear_loss_kwh
                 ),
             ),
-            ("regenerated", format!("{:.3} kWh (friction brakes {:.3} kWh)", d.regenerated_dc_kwh, r.energy.friction_brake_kwh)),
+            (
+                "regenerated",
+                format!("{:.3} kWh (friction brakes {:.3} kWh)", d.regenerated_dc_kwh, r.energy.friction_brake_kwh),
+            ),
             ("map clamps", d.map_clamps.to_string()),
         ];
         for (label, value) in rows {

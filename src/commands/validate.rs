@@ -69,7 +69,10 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
         ),
         Err(reason) => eprintln!("not calibrated: {reason}"),
     }
-    println!("{:<10} {:<6} {:<8} {:>9} {:>10} {:>8} {:>8} {:>8} {:>8}", "test", "cycle", "role", "km", "meas Wh/km", "avm", "err %", "cal", "err %");
+    println!(
+        "{:<10} {:<6} {:<8} {:>9} {:>10} {:>8} {:>8} {:>8} {:>8}",
+        "test", "cycle", "role", "km", "meas Wh/km", "avm", "err %", "cal", "err %"
+    );
     for t in &validation.tests {
         let (cal, cal_err) = t
             .avm_calibrated

@@ -203,10 +203,7 @@ pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
             Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
         })?;
         let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
-        let cells = record
-            .iter()
-            .map(|s| if s.is_empty() { Cell::Empty } else { Cell::Text(s.to_string()) })
-            .collect();
+        let cells = record.iter().map(|s| if s.is_empty() { Cell::Empty } else { Cell::Text(s.to_string()) }).collect();
         rows.push((line, cells));
     }
     Ok(Table { headers, rows })
@@ -311,10 +308,18 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                 Cell::Number(v) if v.is_finite() => Ok(Some(*v)),
                 Cell::Text(s) => match s.trim().parse::<f64>() {
                     Ok(v) if v.is_finite() => Ok(Some(v)),
-                    _ => Err(Error::input(source, format!("line {line}"), format!("{} = {s:?}: expected a number", header(col)))),
+                    _ => Err(Error::input(
+                        source,
+                        format!("line {line}"),
+                        format!("{} = {s:?}: expected a number", header(col)),
+                    )),
                 },
                 Cell::Empty if !required => Ok(None),
-                _ => Err(Error::input(source, format!("line {line}"), format!("{}: expected a finite number", header(col)))),
+                _ => Err(Error::input(
+                    source,
+                    format!("line {line}"),
+                    format!("{}: expected a finite number", header(col)),
+                )),
             }
         };
         let t = match time_unit {
@@ -330,7 +335,11 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                     )
                 })?,
                 Cell::Empty => {
-                    return Err(Error::input(source, format!("line {line}"), format!("{}: expected a timestamp", header(time_col))));
+                    return Err(Error::input(
+                        source,
+                        format!("line {line}"),
+                        format!("{}: expected a timestamp", header(time_col)),
+                    ));
                 }
             },
         };
@@ -350,7 +359,11 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
         if let Some((la, lo)) = position {
             if let (Some(a), Some(o)) = (number(la, false)?, number(lo, false)?) {
                 if a.abs() > 90.0 || o.abs() > 180.0 {
-                    return Err(Error::input(source, format!("line {line}"), format!("lat {a}, lon {o}: expected degrees in range")));
+                    return Err(Error::input(
+                        source,
+                        format!("line {line}"),
+                        format!("lat {a}, lon {o}: expected degrees in range"),
+                    ));
                 }
                 lat = a;
                 lon = o;
@@ -502,9 +515,7 @@ fn parse_timestamp(text: &str) -> Option<f64> {
         version = 2,
         "[year]-[month]-[day][first [T][ ]][hour]:[minute]:[second][optional [.[subsecond]]]"
     );
-    time::PrimitiveDateTime::parse(text, &format)
-        .ok()
-        .map(|t| t.assume_utc().unix_timestamp_nanos() as f64 * 1e-9)
+    time::PrimitiveDateTime::parse(text, &format).ok().map(|t| t.assume_utc().unix_timestamp_nanos() as f64 * 1e-9)
 }
 
 #[cfg(test)]

@@ -147,10 +147,8 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     let bytes = transcoded.as_deref().unwrap_or(bytes);
     let scanned = scan(bytes, source)?;
     let (reader, collected) = if scanned.max_depth > CRATE_MAX_DEPTH {
-        let reason = format!(
-            "elements nested {} deep (the gpx crate is only tried up to {CRATE_MAX_DEPTH})",
-            scanned.max_depth
-        );
+        let reason =
+            format!("elements nested {} deep (the gpx crate is only tried up to {CRATE_MAX_DEPTH})", scanned.max_depth);
         (GpxReader::Tolerant { reason }, scanned.collected)
     } else if bytes.len() > CRATE_MAX_BYTES {
         let reason = format!(
@@ -162,7 +160,9 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     } else {
         match ::gpx::read(bytes) {
             Ok(doc) => (GpxReader::Crate, from_crate(&doc)),
-            Err(err) => (GpxReader::Tolerant { reason: format!("the gpx crate refused it ({err})") }, scanned.collected),
+            Err(err) => {
+                (GpxReader::Tolerant { reason: format!("the gpx crate refused it ({err})") }, scanned.collected)
+            }
         }
     };
     assemble(source, stem, scanned.version, scanned.has_namespace, reader, collected, scanned.skipped)
@@ -294,11 +294,7 @@ fn assemble(
     let mut segment_starts = Vec::new();
     let mut empty_segments = 0usize;
     for (index, part) in parts.into_iter().enumerate() {
-        out_parts.push(GpxPart {
-            name: part.name,
-            type_: part.type_,
-            first_point: points.len(),
-        });
+        out_parts.push(GpxPart { name: part.name, type_: part.type_, first_point: points.len() });
         for segment in part.segments {
             if segment.is_empty() {
                 empty_segments += 1;
@@ -318,10 +314,7 @@ fn assemble(
         warnings.push(format!("{source}: {empty_segments} empty track segment(s) or route(s) ignored"));
     }
     if segment_starts.len() > 1 {
-        warnings.push(format!(
-            "{source}: {} segments/parts joined in file order",
-            segment_starts.len()
-        ));
+        warnings.push(format!("{source}: {} segments/parts joined in file order", segment_starts.len()));
     }
     if !has_namespace {
         warnings.push(format!("{source}: root <gpx> has no GPX namespace; read as GPX {version}"));
@@ -649,7 +642,9 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                         None => {
                             return Err(err_at(
                                 &reader,
-                                format!("only the predefined XML entities (&{name}; is not one; custom entities are not expanded)"),
+                                format!(
+                                    "only the predefined XML entities (&{name}; is not one; custom entities are not expanded)"
+                                ),
                             ));
                         }
                     }
@@ -663,7 +658,8 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                 if body.contains("<!ENTITY") {
                     return Err(err_at(
                         &reader,
-                        "no DTD entity declarations (<!ENTITY ...> is not supported, entities are never expanded)".to_string(),
+                        "no DTD entity declarations (<!ENTITY ...> is not supported, entities are never expanded)"
+                            .to_string(),
                     ));
                 }
             }
@@ -708,7 +704,10 @@ fn wants_text(tag: Option<&Tag>) -> bool {
     matches!(tag, Some(Tag::MetadataName | Tag::PartName | Tag::PartType | Tag::Ele | Tag::Time))
 }
 
-fn check_attribute_prefixes(reader: &quick_xml::NsReader<&[u8]>, start: &BytesStart) -> std::result::Result<(), String> {
+fn check_attribute_prefixes(
+    reader: &quick_xml::NsReader<&[u8]>,
+    start: &BytesStart,
+) -> std::result::Result<(), String> {
     for attr in start.attributes().with_checks(true) {
         let attr = attr.map_err(|err| format!("well-formed attributes ({err})"))?;
         let key = attr.key;
@@ -727,9 +726,9 @@ fn attribute(start: &BytesStart, name: &[u8]) -> std::result::Result<Option<Stri
     for attr in start.attributes().with_checks(true) {
         let attr = attr.map_err(|err| format!("well-formed attributes ({err})"))?;
         if attr.key.local_name().as_ref() == name && attr.key.prefix().is_none() {
-            let value = attr
-                .unescape_value()
-                .map_err(|err| format!("attribute {} without unknown entities ({err})", String::from_utf8_lossy(name)))?;
+            let value = attr.unescape_value().map_err(|err| {
+                format!("attribute {} without unknown entities ({err})", String::from_utf8_lossy(name))
+            })?;
             return Ok(Some(value.into_owned()));
         }
     }
@@ -753,11 +752,15 @@ fn read_lat_lon(start: &BytesStart) -> std::result::Result<RawPoint, String> {
         match text.trim().parse::<f64>() {
             Ok(v) if v.is_finite() && v.abs() <= limit => *slot = Some(v),
             _ => {
-                return Err(format!("<{}> {name}=\"{text}\": expected a number in [-{limit}, {limit}] degrees", element()));
+                return Err(format!(
+                    "<{}> {name}=\"{text}\": expected a number in [-{limit}, {limit}] degrees",
+                    element()
+                ));
             }
         }
     }
-    let missing = |name: &str| format!("<{}> without a {name} attribute: expected lat and lon on every point", element());
+    let missing =
+        |name: &str| format!("<{}> without a {name} attribute: expected lat and lon on every point", element());
     Ok(RawPoint {
         lat_deg: lat.ok_or_else(|| missing("lat"))?,
         lon_deg: lon.ok_or_else(|| missing("lon"))?,
@@ -864,12 +867,17 @@ mod tests {
 
     #[test]
     fn tolerant_reader_takes_gpx10_extras_and_says_so() {
-        let text = TRACK.replace("<ele>11</ele>", "<ele>11</ele><course>12</course><speed>3</speed>")
+        let text = TRACK
+            .replace("<ele>11</ele>", "<ele>11</ele><course>12</course><speed>3</speed>")
             .replace("<trkseg>", "<trkseg><extensions><x>1</x></extensions>");
         let route = parse_gpx(text.as_bytes(), "t.gpx", "t").unwrap();
         assert!(matches!(route.reader, GpxReader::Tolerant { .. }), "{:?}", route.reader);
         assert_eq!(route.points.len(), 3);
-        assert!(route.warnings.iter().any(|w| w.contains("tolerant") && w.contains("extensions")), "{:?}", route.warnings);
+        assert!(
+            route.warnings.iter().any(|w| w.contains("tolerant") && w.contains("extensions")),
+            "{:?}",
+            route.warnings
+        );
     }
 
     #[test]
@@ -923,7 +931,8 @@ mod tests {
 
     #[test]
     fn waypoints_only_and_empty_are_errors() {
-        let err = parse_gpx(b"<gpx version=\"1.1\"><wpt lat=\"1\" lon=\"2\"/></gpx>", "w.gpx", "w").unwrap_err().to_string();
+        let err =
+            parse_gpx(b"<gpx version=\"1.1\"><wpt lat=\"1\" lon=\"2\"/></gpx>", "w.gpx", "w").unwrap_err().to_string();
         assert!(err.contains("waypoints only"), "{err}");
         let err = parse_gpx(b"", "e.gpx", "e").unwrap_err().to_string();
         assert!(err.contains("empty"), "{err}");
@@ -933,7 +942,13 @@ mod tests {
 
     #[test]
     fn fast_time_parser_agrees_with_the_time_crate() {
-        for text in ["2020-01-01T00:00:00Z", "2024-02-29T23:59:59.25Z", "2019-05-01T06:31:11+01:15", "1999-12-31T12:00:00-05:00", "2010-10-03T10:00:00"] {
+        for text in [
+            "2020-01-01T00:00:00Z",
+            "2024-02-29T23:59:59.25Z",
+            "2019-05-01T06:31:11+01:15",
+            "1999-12-31T12:00:00-05:00",
+            "2010-10-03T10:00:00",
+        ] {
             let fast = fast_time(text.as_bytes()).unwrap();
             let slow = slow_time(text).unwrap();
             assert!((fast - slow).abs() < 1e-6, "{text}: {fast} vs {slow}");
@@ -944,15 +959,21 @@ mod tests {
 
     #[test]
     fn legacy_encodings_are_read() {
-        let utf16: Vec<u8> = [0xFF, 0xFE]
-            .into_iter()
-            .chain(TRACK.encode_utf16().flat_map(|u| u.to_le_bytes()))
-            .collect();
+        let utf16: Vec<u8> =
+            [0xFF, 0xFE].into_iter().chain(TRACK.encode_utf16().flat_map(|u| u.to_le_bytes())).collect();
         let route = parse_gpx(&utf16, "u.gpx", "u").unwrap();
         assert_eq!(route.points.len(), 3);
         let latin1 = TRACK.replace("A &amp; B", "M\u{fc}ller").replace("<?xml version=\"1.0\"?>", "");
         let mut bytes = b"<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>".to_vec();
-        bytes.extend(latin1.bytes().flat_map(|b| if b == 0xC3 { None } else if b == 0xBC { Some(0xFC) } else { Some(b) }));
+        bytes.extend(latin1.bytes().flat_map(|b| {
+            if b == 0xC3 {
+                None
+            } else if b == 0xBC {
+                Some(0xFC)
+            } else {
+                Some(b)
+            }
+        }));
         let route = parse_gpx(&bytes, "l.gpx", "l").unwrap();
         assert_eq!(route.points.len(), 3);
         assert!(route.name.starts_with('M'), "{}", route.name);

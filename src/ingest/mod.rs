@@ -77,10 +77,6 @@ pub fn load_input_with(path: &Path, columns: &DriveColumns) -> Result<Input> {
         Some(InputKind::Gpx) => Ok(Input::Route(gpx::load_gpx(path)?)),
         Some(InputKind::Csv) => Ok(Input::Drive(drive::load_csv(path, columns)?)),
         Some(InputKind::Spreadsheet) => Ok(Input::Drive(drive::load_spreadsheet(path, columns)?)),
-        None => Err(Error::input_file(
-            path,
-            "",
-            "a .gpx route or a measured drive (.csv, .xlsx, .xls, .ods)",
-        )),
+        None => Err(Error::input_file(path, "", "a .gpx route or a measured drive (.csv, .xlsx, .xls, .ods)")),
     }
 }

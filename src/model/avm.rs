@@ -17,8 +17,8 @@
 
 use crate::cycle::{Cycle, UniformGrade};
 use crate::error::{Error, Result};
+use crate::model::{Decimator, EnergyBreakdown, Mode, ModelKind, RunResult, SimOptions, StepRecord, Trace};
 pub use crate::model::{NoRecord, Recorder};
-use crate::model::{Decimator, EnergyBreakdown, ModelKind, Mode, RunResult, SimOptions, StepRecord, Trace};
 use crate::scenario::Scenario;
 use crate::units::{GRAVITY_MPS2, g_per_kwh_to_kg_per_j, j_to_kwh, kwh_to_j, l_per_h_to_kg_per_s};
 use crate::vehicle::Vehicle;
@@ -109,7 +109,9 @@ impl Prepared {
     /// N (Eqs. 6-8, or the coast-down polynomial plus Eq. 8).
     #[inline(always)]
     pub fn resistance_n(&self, speed_mps: f64, sin_alpha: f64) -> f64 {
-        self.road_c0_n + speed_mps * (self.road_c1_n_per_mps + self.road_c2_n_per_mps2 * speed_mps) + self.weight_n * sin_alpha
+        self.road_c0_n
+            + speed_mps * (self.road_c1_n_per_mps + self.road_c2_n_per_mps2 * speed_mps)
+            + self.weight_n * sin_alpha
     }
 
     /// Power limit of Eq. 3 for a mode, W: motor power in electric mode, engine power in ICE
@@ -132,10 +134,7 @@ pub struct TraceRecorder {
 impl TraceRecorder {
     pub fn new(capacity: usize, every: usize) -> Self {
         let decimator = Decimator::new(every);
-        TraceRecorder {
-            trace: Trace::with_capacity(decimator.capacity(capacity)),
-            decimator,
-        }
+        TraceRecorder { trace: Trace::with_capacity(decimator.capacity(capacity)), decimator }
     }
 }
 
@@ -232,7 +231,13 @@ pub fn check_mode(vehicle: &Vehicle, mode: Mode) -> Result<()> {
 }
 
 /// Turns raw sums into the reported figures.
-pub fn result_from_totals(vehicle: &Vehicle, scenario: &Scenario, mode: Mode, cycle: &str, totals: &Totals) -> RunResult {
+pub fn result_from_totals(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    mode: Mode,
+    cycle: &str,
+    totals: &Totals,
+) -> RunResult {
     let mut result = RunResult::from_totals(
         ModelKind::Avm,
         vehicle,
@@ -266,7 +271,13 @@ pub fn result_from_totals(vehicle: &Vehicle, scenario: &Scenario, mode: Mode, cy
 }
 
 /// The fixed-step loop. Allocation-free; `recorder` sees every step.
-pub fn run<R: Recorder<StepRecord>>(p: &Prepared, scenario: &Scenario, mode: Mode, drive: &PreparedDrive, recorder: &mut R) -> Totals {
+pub fn run<R: Recorder<StepRecord>>(
+    p: &Prepared,
+    scenario: &Scenario,
+    mode: Mode,
+    drive: &PreparedDrive,
+    recorder: &mut R,
+) -> Totals {
     let dt = drive.dt_s;
     let target = drive.target_mps.as_slice();
     let grade = &drive.grade;
@@ -295,11 +306,8 @@ pub fn run<R: Recorder<StepRecord>>(p: &Prepared, scenario: &Scenario, mode: Mod
     let mut speed = target.first().copied().unwrap_or(0.0);
     let mut integral = 0.0;
     let mut soc = soc_start;
-    let mut totals = Totals {
-        completed: true,
-        initial_kinetic_j: 0.5 * p.mass_inertia_kg * speed * speed,
-        ..Totals::default()
-    };
+    let mut totals =
+        Totals { completed: true, initial_kinetic_j: 0.5 * p.mass_inertia_kg * speed * speed, ..Totals::default() };
     let mut distance = 0.0;
     let steps = target.len().saturating_sub(1);
     let mut k = 0;
@@ -513,7 +521,8 @@ mod tests {
         let p = Prepared::new(&vehicle, &scenario);
         let v = kmh_to_mps(60.0);
         let wheel_w = p.resistance_n(v, 0.0) * v;
-        let expected_w = (vehicle.battery_base_load_w + scenario.aux_total_w() + wheel_w) / vehicle.electric_path_efficiency;
+        let expected_w =
+            (vehicle.battery_base_load_w + scenario.aux_total_w() + wheel_w) / vehicle.electric_path_efficiency;
         let last = trace.len() - 1;
         assert!((trace.speed_mps[last] - v).abs() < 1e-3, "speed {}", trace.speed_mps[last]);
         let rel = (trace.battery_power_w[last] - expected_w).abs() / expected_w;
@@ -523,7 +532,8 @@ mod tests {
         let vehicle = x5();
         let (_, trace) = traced(&vehicle, &scenario, Mode::Ice, &cycle);
         let p = Prepared::new(&vehicle, &scenario);
-        let expected_kg_s = p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
+        let expected_kg_s =
+            p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
         let rel = (trace.fuel_rate_kg_per_s[last] - expected_kg_s).abs() / expected_kg_s;
         assert!(rel < 1e-3, "fuel {} vs {}", trace.fuel_rate_kg_per_s[last], expected_kg_s);
     }
@@ -534,7 +544,8 @@ mod tests {
         let cycle = constant_cycle(0.0, 300.0);
         let vehicle = leaf();
         let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-        let expected_j = (vehicle.battery_base_load_w + scenario.aux_total_w()) / vehicle.electric_path_efficiency * 300.0;
+        let expected_j =
+            (vehicle.battery_base_load_w + scenario.aux_total_w()) / vehicle.electric_path_efficiency * 300.0;
         assert!((kwh_to_j(result.battery_kwh) - expected_j).abs() < 1e-6 * expected_j);
         assert_eq!(result.distance_km, 0.0);
         assert_eq!(result.fuel_kg, 0.0);
@@ -567,7 +578,8 @@ mod tests {
         // With the limit raised far above the braking power, nothing goes to the friction brakes.
         let mut unlimited = vehicle.clone();
         unlimited.max_recuperation_power_kw = 10_000.0;
-        let (result, _) = simulate(&unlimited, &scenario, Mode::Electric, &hard_braking_cycle(), &SimOptions::default()).unwrap();
+        let (result, _) =
+            simulate(&unlimited, &scenario, Mode::Electric, &hard_braking_cycle(), &SimOptions::default()).unwrap();
         assert!(result.energy.friction_brake_kwh.abs() < 1e-12);
     }
 
@@ -575,7 +587,8 @@ mod tests {
     fn energy_bookkeeping_closes() {
         let vehicle = leaf();
         let scenario = Scenario::real_drive();
-        let grade = GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.03, -0.03, 0.0] };
+        let grade =
+            GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.03, -0.03, 0.0] };
         let cycle = Cycle::nedc().with_grade(grade);
         let options = SimOptions::default();
         let drive = PreparedDrive::new(&cycle, options.dt_s);
@@ -601,7 +614,8 @@ mod tests {
         let mut vehicle = leaf();
         vehicle.battery_capacity_kwh = 0.5;
         let scenario = Scenario::test_cycle();
-        let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        let (result, _) =
+            simulate(&vehicle, &scenario, Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
         assert!(!result.completed);
         assert!(result.soc_end_pct >= 0.0 && result.soc_end_pct < 5.0, "{}", result.soc_end_pct);
         assert!(result.distance_km > 0.5 && result.distance_km < 11.0);
@@ -626,7 +640,11 @@ mod tests {
             for k in 0..trace.len() {
                 let v = trace.speed_mps[k];
                 if v > 1.0 && trace.drive_force_n[k] > 0.0 {
-                    assert!(trace.drive_force_n[k] * v <= limit_w * (1.0 + 1e-9), "{mode}: {} W", trace.drive_force_n[k] * v);
+                    assert!(
+                        trace.drive_force_n[k] * v <= limit_w * (1.0 + 1e-9),
+                        "{mode}: {} W",
+                        trace.drive_force_n[k] * v
+                    );
                 }
             }
             assert!(trace.engine_power_w.iter().all(|&pw| pw <= vehicle.engine_power_kw * 1e3 + 1e-6));
@@ -662,20 +680,29 @@ mod tests {
         assert!(result.switched_to_hybrid_at_s.is_none());
         assert!(!result.completed);
         // A battery electric vehicle never switches.
-        let (result, _) = simulate(&leaf(), &Scenario { initial_soc_pct: 5.0, ..real }, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        let (result, _) = simulate(
+            &leaf(),
+            &Scenario { initial_soc_pct: 5.0, ..real },
+            Mode::Electric,
+            &cycle,
+            &SimOptions::default(),
+        )
+        .unwrap();
         assert!(result.switched_to_hybrid_at_s.is_none());
     }
 
     #[test]
     fn relative_control_error_is_small_on_nedc() {
-        let (result, _) = simulate(&leaf(), &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        let (result, _) =
+            simulate(&leaf(), &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
         assert!(result.relative_control_error > 0.0 && result.relative_control_error < 0.01);
         assert!((result.distance_km - 11.01).abs() < 0.1);
     }
 
     #[test]
     fn bev_refuses_engine_modes() {
-        let err = simulate(&leaf(), &Scenario::test_cycle(), Mode::Ice, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
+        let err =
+            simulate(&leaf(), &Scenario::test_cycle(), Mode::Ice, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
         assert!(err.to_string().contains("electric"));
     }
 }

@@ -120,11 +120,7 @@ pub struct SimOptions {
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions {
-            dt_s: DEFAULT_STEP_S,
-            keep_trace: false,
-            trace_every: 1,
-        }
+        SimOptions { dt_s: DEFAULT_STEP_S, keep_trace: false, trace_every: 1 }
     }
 }
 

@@ -81,7 +81,11 @@ impl Meta {
         let path = dir.join(META_FILE);
         let text = crate::error::read_input_text(&path)?;
         serde_json::from_str(&text).map_err(|err| {
-            Error::input_file(&path, format!("line {}", err.line()), format!("a portfolio.json written by routes2report ({err})"))
+            Error::input_file(
+                &path,
+                format!("line {}", err.line()),
+                format!("a portfolio.json written by routes2report ({err})"),
+            )
         })
     }
 

@@ -157,11 +157,9 @@ pub fn render(meta: &Meta, rows: &[Row], reused: Option<usize>, baseline: Option
     });
     let ok = rows.iter().filter(|r| r.status() == Status::Ok).count();
     let mut env = minijinja::Environment::new();
-    env.add_template("portfolio_index.html", TEMPLATE)
-        .map_err(|err| Error::Model(format!("index template: {err}")))?;
-    let template = env
-        .get_template("portfolio_index.html")
-        .map_err(|err| Error::Model(format!("index template: {err}")))?;
+    env.add_template("portfolio_index.html", TEMPLATE).map_err(|err| Error::Model(format!("index template: {err}")))?;
+    let template =
+        env.get_template("portfolio_index.html").map_err(|err| Error::Model(format!("index template: {err}")))?;
     template
         .render(minijinja::context! {
             manifest => &meta.manifest,

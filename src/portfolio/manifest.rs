@@ -198,10 +198,7 @@ fn has_glob_chars(pattern: &str) -> bool {
 /// Relative id of `path` under `base`, with `/` separators.
 fn relative_id(path: &Path, base: &Path) -> String {
     let rel = path.strip_prefix(base).unwrap_or(path);
-    rel.components()
-        .map(|c| c.as_os_str().to_string_lossy().into_owned())
-        .collect::<Vec<_>>()
-        .join("/")
+    rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect::<Vec<_>>().join("/")
 }
 
 impl Manifest {
@@ -231,18 +228,24 @@ impl Manifest {
             let joined = base.join(pattern);
             if has_glob_chars(pattern) {
                 let joined_text = joined.to_string_lossy().into_owned();
-                let paths = glob::glob(&joined_text)
-                    .map_err(|err| Error::input(&source, &field, format!("{pattern:?}: a valid glob pattern ({})", err.msg)))?;
+                let paths = glob::glob(&joined_text).map_err(|err| {
+                    Error::input(&source, &field, format!("{pattern:?}: a valid glob pattern ({})", err.msg))
+                })?;
                 let mut matched = 0usize;
                 for found in paths {
-                    let found = found.map_err(|err| Error::input(&source, &field, format!("a readable folder ({err})")))?;
+                    let found =
+                        found.map_err(|err| Error::input(&source, &field, format!("a readable folder ({err})")))?;
                     if found.is_file() {
                         matched += 1;
                         routes.push(RouteEntry { id: relative_id(&found, &base), path: found });
                     }
                 }
                 if matched == 0 {
-                    return Err(Error::input(&source, &field, format!("{pattern:?}: a pattern that matches at least one file")));
+                    return Err(Error::input(
+                        &source,
+                        &field,
+                        format!("{pattern:?}: a pattern that matches at least one file"),
+                    ));
                 }
             } else {
                 // A literal path that does not exist is a failed route (reported, the rest run).
@@ -254,17 +257,18 @@ impl Manifest {
 
         let mut vehicles: Vec<VehicleEntry> = Vec::new();
         let vehicle_entries: Vec<Spanned<String>> = if raw.vehicles.is_empty() {
-            crate::commands::report::DEFAULT_VEHICLES
-                .iter()
-                .map(|n| Spanned::new(0..0, n.to_string()))
-                .collect()
+            crate::commands::report::DEFAULT_VEHICLES.iter().map(|n| Spanned::new(0..0, n.to_string())).collect()
         } else {
             raw.vehicles.clone()
         };
         for (idx, entry) in vehicle_entries.iter().enumerate() {
             let label = entry.get_ref().clone();
             if label.trim().is_empty() {
-                return Err(Error::input(&source, at(entry.span(), format!("vehicles[{idx}]")), "a built-in vehicle name or a .toml path"));
+                return Err(Error::input(
+                    &source,
+                    at(entry.span(), format!("vehicles[{idx}]")),
+                    "a built-in vehicle name or a .toml path",
+                ));
             }
             let arg = if crate::vehicle::Vehicle::built_in_toml(&label).is_some() {
                 label.clone()
@@ -272,7 +276,11 @@ impl Manifest {
                 base.join(&label).to_string_lossy().into_owned()
             };
             if vehicles.iter().any(|v| v.label == label) {
-                return Err(Error::input(&source, at(entry.span(), format!("vehicles[{idx}]")), format!("{label:?} listed once")));
+                return Err(Error::input(
+                    &source,
+                    at(entry.span(), format!("vehicles[{idx}]")),
+                    format!("{label:?} listed once"),
+                ));
             }
             vehicles.push(VehicleEntry { label, arg });
         }
@@ -295,9 +303,14 @@ impl Manifest {
         for (idx, entry) in raw.profiles.iter().enumerate() {
             let name = entry.get_ref().trim();
             if name.is_empty() {
-                return Err(Error::input(&source, at(entry.span(), format!("profiles[{idx}]")), "a profile preset (p1..p4) or a .toml path"));
+                return Err(Error::input(
+                    &source,
+                    at(entry.span(), format!("profiles[{idx}]")),
+                    "a profile preset (p1..p4) or a .toml path",
+                ));
             }
-            let arg = if name.ends_with(".toml") { base.join(name).to_string_lossy().into_owned() } else { name.to_string() };
+            let arg =
+                if name.ends_with(".toml") { base.join(name).to_string_lossy().into_owned() } else { name.to_string() };
             if !profiles.contains(&arg) {
                 profiles.push(arg);
             }
@@ -321,7 +334,11 @@ impl Manifest {
             let field = |name: &str, span: std::ops::Range<usize>| at(span, format!("scenarios[{idx}].{name}"));
             let name = raw_s.name.get_ref().trim().to_string();
             if name.is_empty() || scenarios.iter().any(|s: &ScenarioSpec| s.name == name) {
-                return Err(Error::input(&source, field("name", raw_s.name.span()), "a non-empty name used by one scenario only"));
+                return Err(Error::input(
+                    &source,
+                    field("name", raw_s.name.span()),
+                    "a non-empty name used by one scenario only",
+                ));
             }
             let scenario_base = match &raw_s.base {
                 None => ScenarioBase::Auto,
@@ -361,14 +378,12 @@ impl Manifest {
                 initial_soc_pct: raw_s.initial_soc_pct,
             };
             for real in [true, false] {
-                spec.resolve(real, None)
-                    .validate(&source)
-                    .map_err(|err| match err {
-                        Error::Input { location, expected, .. } => {
-                            Error::input(&source, format!("scenarios[{idx}] ({name}).{location}"), expected)
-                        }
-                        other => other,
-                    })?;
+                spec.resolve(real, None).validate(&source).map_err(|err| match err {
+                    Error::Input { location, expected, .. } => {
+                        Error::input(&source, format!("scenarios[{idx}] ({name}).{location}"), expected)
+                    }
+                    other => other,
+                })?;
             }
             scenarios.push(spec);
         }
@@ -378,7 +393,11 @@ impl Manifest {
 
         let change_threshold_pct = raw.change_threshold_pct.unwrap_or(DEFAULT_CHANGE_THRESHOLD_PCT);
         if !(change_threshold_pct.is_finite() && change_threshold_pct >= 0.0) {
-            return Err(Error::input(&source, "change_threshold_pct", format!("{change_threshold_pct}: a number >= 0 (%)")));
+            return Err(Error::input(
+                &source,
+                "change_threshold_pct",
+                format!("{change_threshold_pct}: a number >= 0 (%)"),
+            ));
         }
         let step_s = raw.step_s.unwrap_or(crate::model::DEFAULT_STEP_S);
         if !(step_s.is_finite() && step_s > 0.0 && step_s <= 1.0) {
@@ -447,15 +466,20 @@ mod tests {
         assert!(err.contains("modes[1]") && err.contains("line 2"), "{err}");
         let err = parse("routes = []\n").unwrap_err().to_string();
         assert!(err.contains("routes"), "{err}");
-        let err = parse("routes = [\"a.csv\"]\n[[scenarios]]\nname = \"hot\"\nair_conditioning_w = -5\n").unwrap_err().to_string();
+        let err = parse("routes = [\"a.csv\"]\n[[scenarios]]\nname = \"hot\"\nair_conditioning_w = -5\n")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("scenarios[0] (hot).air_conditioning_w"), "{err}");
-        let err = parse("routes = [\"a.csv\"]\n[[scenarios]]\nname = \"x\"\ngrid = \"mars\"\n").unwrap_err().to_string();
+        let err =
+            parse("routes = [\"a.csv\"]\n[[scenarios]]\nname = \"x\"\ngrid = \"mars\"\n").unwrap_err().to_string();
         assert!(err.contains("scenarios[0].grid (line 4)"), "{err}");
     }
 
     #[test]
     fn scenario_overrides_apply_per_drive_kind() {
-        let m = parse("routes = [\"a.csv\"]\n[[scenarios]]\nname = \"cold\"\nbig_consumers_w = 1500\ngrid = \"austria\"\n").unwrap();
+        let m =
+            parse("routes = [\"a.csv\"]\n[[scenarios]]\nname = \"cold\"\nbig_consumers_w = 1500\ngrid = \"austria\"\n")
+                .unwrap();
         let s = &m.scenarios[0];
         assert_eq!(s.resolve(true, None).aux_total_w(), 750.0 + 1000.0 + 1500.0);
         assert_eq!(s.resolve(false, None).aux_total_w(), 350.0 + 1500.0);

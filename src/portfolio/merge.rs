@@ -15,7 +15,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Meta, Vec<Row>)> {
     for dir in dirs {
         let meta = Meta::read(dir)?;
         let Some([index, count]) = meta.shard else {
-            return Err(Error::input(source(dir), "portfolio.json: shard", "a shard folder (written with --shard i/n)"));
+            return Err(Error::input(
+                source(dir),
+                "portfolio.json: shard",
+                "a shard folder (written with --shard i/n)",
+            ));
         };
         if let Some((first_dir, first)) = metas.first() {
             if first.manifest_sha256 != meta.manifest_sha256 || first.tool_version != meta.tool_version {
@@ -26,11 +30,19 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Meta, Vec<Row>)> {
                 ));
             }
             if first.shard.map(|s| s[1]) != Some(count) {
-                return Err(Error::input(source(dir), "portfolio.json: shard", format!("a shard i/{}", first.shard.map_or(0, |s| s[1]))));
+                return Err(Error::input(
+                    source(dir),
+                    "portfolio.json: shard",
+                    format!("a shard i/{}", first.shard.map_or(0, |s| s[1])),
+                ));
             }
         }
         if metas.iter().any(|(_, m)| m.shard == Some([index, count])) {
-            return Err(Error::input(source(dir), "portfolio.json: shard", format!("shard {index}/{count} given once")));
+            return Err(Error::input(
+                source(dir),
+                "portfolio.json: shard",
+                format!("shard {index}/{count} given once"),
+            ));
         }
         metas.push((dir.clone(), meta));
     }
@@ -38,8 +50,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Meta, Vec<Row>)> {
         return Err(Error::input("merge", "", "at least one shard folder"));
     };
     let count = first.shard.map_or(1, |s| s[1]);
-    let missing: Vec<String> =
-        (0..count).filter(|i| !metas.iter().any(|(_, m)| m.shard == Some([*i, count]))).map(|i| format!("{i}/{count}")).collect();
+    let missing: Vec<String> = (0..count)
+        .filter(|i| !metas.iter().any(|(_, m)| m.shard == Some([*i, count])))
+        .map(|i| format!("{i}/{count}"))
+        .collect();
     if !missing.is_empty() {
         return Err(Error::input("merge", "", format!("every shard of the manifest; missing {}", missing.join(", "))));
     }
@@ -50,7 +64,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Meta, Vec<Row>)> {
         for route in &meta.routes {
             if !route.report.is_empty() {
                 let relative = Path::new("routes").join(&route.folder);
-                link_tree(&dir.join(&relative), &out.join(&relative)).map_err(|err| Error::output(&out.join(&relative), err))?;
+                link_tree(&dir.join(&relative), &out.join(&relative))
+                    .map_err(|err| Error::output(&out.join(&relative), err))?;
             }
             merged.routes.push(route.clone());
         }
@@ -61,7 +76,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Meta, Vec<Row>)> {
         return Err(Error::input(
             "merge",
             "",
-            format!("shards that hold each of the manifest's {} runs once (found {} rows)", merged.total_runs, rows.len()),
+            format!(
+                "shards that hold each of the manifest's {} runs once (found {} rows)",
+                merged.total_runs,
+                rows.len()
+            ),
         ));
     }
     Ok((merged, rows))

@@ -104,7 +104,11 @@ pub fn check_baseline(dir: &Path) -> Result<()> {
     if dir.join("results.parquet").is_file() {
         Ok(())
     } else {
-        Err(Error::input("--baseline", dir.display().to_string(), "a previous portfolio output folder (with results.parquet)"))
+        Err(Error::input(
+            "--baseline",
+            dir.display().to_string(),
+            "a previous portfolio output folder (with results.parquet)",
+        ))
     }
 }
 

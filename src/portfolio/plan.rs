@@ -187,7 +187,14 @@ impl Plan {
                 for scenario in 0..manifest.scenarios.len() {
                     for (vehicle, modes) in modes_per_vehicle.iter().enumerate() {
                         for &mode in modes {
-                            runs.push(RunSpec { index, profile: profile.clone(), seed: *seed, scenario, vehicle, mode });
+                            runs.push(RunSpec {
+                                index,
+                                profile: profile.clone(),
+                                seed: *seed,
+                                scenario,
+                                vehicle,
+                                mode,
+                            });
                             index += 1;
                         }
                     }

@@ -75,7 +75,8 @@ pub fn strip_chart(y_label: &str, categories: &[String], series: &[Series]) -> R
         while v <= hi + step * 1e-9 {
             let y = y_of(v);
             root.draw(&PathElement::new(vec![(x0, y), (x1, y)], grey)).map_err(chart_error)?;
-            let label = if step >= 1.0 { format!("{v:.0}") } else { format!("{v:.*}", (-step.log10().floor()) as usize) };
+            let label =
+                if step >= 1.0 { format!("{v:.0}") } else { format!("{v:.*}", (-step.log10().floor()) as usize) };
             root.draw(&Text::new(label, (x0 - 6, y), text(11).pos(Pos::new(HPos::Right, VPos::Center))))
                 .map_err(chart_error)?;
             v += step;

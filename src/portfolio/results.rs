@@ -40,7 +40,17 @@ impl Status {
 
 /// Names of the text columns, in table order after `run`.
 pub const TEXT_COLUMNS: [&str; 12] = [
-    "run_id", "route", "route_sha256", "report", "profile", "scenario", "grid", "vehicle", "mode", "status", "error",
+    "run_id",
+    "route",
+    "route_sha256",
+    "report",
+    "profile",
+    "scenario",
+    "grid",
+    "vehicle",
+    "mode",
+    "status",
+    "error",
     "run_key",
 ];
 
@@ -165,10 +175,8 @@ impl Row {
             self.text[9] = Status::Ok.as_str().to_string();
         } else {
             self.text[9] = Status::Incomplete.as_str().to_string();
-            self.text[10] = format!(
-                "battery empty after {:.2} km ({:.0} s): the drive was cut short",
-                r.distance_km, r.duration_s
-            );
+            self.text[10] =
+                format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", r.distance_km, r.duration_s);
         }
         self.values = [
             r.distance_km,
@@ -245,8 +253,10 @@ pub fn parquet_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
 
 /// Reads the rows of a `results.parquet` written by this tool. Errors name the file.
 pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
-    let bad = |what: String| Error::input_file(path, "", format!("a results.parquet written by routes2report ({what})"));
-    let file = std::fs::File::open(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))?;
+    let bad =
+        |what: String| Error::input_file(path, "", format!("a results.parquet written by routes2report ({what})"));
+    let file =
+        std::fs::File::open(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))?;
     let frame = ParquetReader::new(file).finish().map_err(|err| bad(err.to_string()))?;
     let n = frame.height();
     let column = |name: &str| frame.column(name).map_err(|_| bad(format!("column {name} missing")));

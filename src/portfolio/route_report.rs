@@ -76,7 +76,11 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
         let Some((_, loaded)) = input.loaded.iter().find(|(s, _)| *s == seed) else {
             return Err(Error::Model(format!("route read with seed {seed:?} missing (a bug)")).into());
         };
-        let members: Vec<ComputedRun> = runs.iter_mut().filter(|r| r.as_ref().is_some_and(|r| r.group == *group)).filter_map(Option::take).collect();
+        let members: Vec<ComputedRun> = runs
+            .iter_mut()
+            .filter(|r| r.as_ref().is_some_and(|r| r.group == *group))
+            .filter_map(Option::take)
+            .collect();
         let (folder_parent, name, page_prefix) = if groups.len() == 1 {
             let parent = dir.parent().unwrap_or(Path::new("."));
             let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();

@@ -103,7 +103,11 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
         out,
         force,
         scenario_keys: plan.manifest.scenarios.iter().map(|s| s.key_text()).collect(),
-        vehicle_keys: plan.vehicles.iter().map(|v| v.vehicle.as_ref().map(|v| v.to_toml()).map_err(|e| e.clone())).collect(),
+        vehicle_keys: plan
+            .vehicles
+            .iter()
+            .map(|v| v.vehicle.as_ref().map(|v| v.to_toml()).map_err(|e| e.clone()))
+            .collect(),
     };
     let progress = Progress::new(plan.shard_runs(), plan.units.len());
     // One long-lived job per worker thread, each taking the next route from a shared counter.
@@ -122,8 +126,9 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
                     let Some(unit) = plan.units.get(idx) else {
                         break;
                     };
-                    let outcome = catch_unwind(AssertUnwindSafe(|| run_unit(&ctx, unit)))
-                        .unwrap_or_else(|_| failed_unit(&ctx, unit, "internal error while running this route (a bug: please report it)"));
+                    let outcome = catch_unwind(AssertUnwindSafe(|| run_unit(&ctx, unit))).unwrap_or_else(|_| {
+                        failed_unit(&ctx, unit, "internal error while running this route (a bug: please report it)")
+                    });
                     progress.unit_done(unit, &outcome);
                     if let Ok(mut slot) = slots[idx].lock() {
                         *slot = Some(outcome);
@@ -136,10 +141,9 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
         .into_iter()
         .zip(&plan.units)
         .map(|(slot, unit)| {
-            slot.into_inner()
-                .ok()
-                .flatten()
-                .unwrap_or_else(|| failed_unit(&ctx, unit, "internal error: the route was not run (a bug: please report it)"))
+            slot.into_inner().ok().flatten().unwrap_or_else(|| {
+                failed_unit(&ctx, unit, "internal error: the route was not run (a bug: please report it)")
+            })
         })
         .collect();
     progress.finish();
@@ -218,7 +222,8 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     let keys: Vec<&str> = rows.iter().map(|r| r.run_key()).collect();
     let reports = plan.manifest.reports;
     let rkey = if reports { report_key(route_report::REPORT_VERSION, &keys) } else { String::new() };
-    let cached: Vec<Option<&Row>> = rows.iter().map(|r| if ctx.force { None } else { ctx.cache.row(r.run_key()) }).collect();
+    let cached: Vec<Option<&Row>> =
+        rows.iter().map(|r| if ctx.force { None } else { ctx.cache.row(r.run_key()) }).collect();
     let all_cached = cached.iter().all(Option::is_some);
 
     // Everything unchanged: take the rows and (hard-link) the previous report.
@@ -343,7 +348,8 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
 /// SHA-256 of the route file, and for a GPX route also of its street-class sidecar
 /// `<stem>.toml` when there is one (the drive depends on both).
 fn route_hash(unit: &RouteUnit) -> std::result::Result<String, String> {
-    let bytes = std::fs::read(&unit.route.path).map_err(|err| format!("{}: cannot read file ({err})", unit.route.id))?;
+    let bytes =
+        std::fs::read(&unit.route.path).map_err(|err| format!("{}: cannot read file ({err})", unit.route.id))?;
     let mut hasher = Sha256::new();
     hasher.update(&bytes);
     if unit.gpx {

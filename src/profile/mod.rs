@@ -67,7 +67,11 @@ impl StreetClass {
     pub fn validate(&self, source: &str) -> Result<()> {
         let field = format!("class {}", self.name);
         if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0 && self.speed_kmh <= 300.0) {
-            return Err(Error::input(source, field, format!("speed_kmh = {}: expected a speed in (0, 300]", self.speed_kmh)));
+            return Err(Error::input(
+                source,
+                field,
+                format!("speed_kmh = {}: expected a speed in (0, 300]", self.speed_kmh),
+            ));
         }
         if let Some(s) = self.stop_spacing_m
             && !(s.is_finite() && s >= 10.0)
@@ -218,7 +222,8 @@ impl ProfileSpec {
             return Err(Error::input(source, "step_s", format!("{}: expected a step in [0.01, 1] s", self.step_s)));
         }
         if self.ramps.mode == RampMode::Limited {
-            for (name, v) in [("ramps.accel_mps2", self.ramps.accel_mps2), ("ramps.decel_mps2", self.ramps.decel_mps2)] {
+            for (name, v) in [("ramps.accel_mps2", self.ramps.accel_mps2), ("ramps.decel_mps2", self.ramps.decel_mps2)]
+            {
                 if !(v.is_finite() && v > 0.05 && v <= 10.0) {
                     return Err(Error::input(source, name, format!("{v}: expected 0.05..10 m/s^2")));
                 }
@@ -311,7 +316,11 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         return Err(Error::input(
             &route.source,
             "",
-            format!("a route up to {:.0} km for a speed profile (this one is {:.0} km)", MAX_ROUTE_M / 1000.0, length / 1000.0),
+            format!(
+                "a route up to {:.0} km for a speed profile (this one is {:.0} km)",
+                MAX_ROUTE_M / 1000.0,
+                length / 1000.0
+            ),
         ));
     }
     if route.classes.is_empty() {
@@ -429,26 +438,11 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         distance_m.push(length);
         street_class.push(node_class[nodes - 1]);
     }
-    let mut cycle = Cycle::new(
-        route.name.clone(),
-        route.source.clone(),
-        DriveKind::SyntheticRoute,
-        time_s,
-        speed_mps,
-    )?
-    .with_grade(route.grade.clone());
+    let mut cycle = Cycle::new(route.name.clone(), route.source.clone(), DriveKind::SyntheticRoute, time_s, speed_mps)?
+        .with_grade(route.grade.clone());
     cycle.warnings = route.warnings.clone();
     let key_data = cycle.key_data();
-    Ok(SyntheticProfile {
-        cycle,
-        distance_m,
-        street_class,
-        class_names,
-        key_data,
-        stops,
-        spec: spec.clone(),
-        seed,
-    })
+    Ok(SyntheticProfile { cycle, distance_m, street_class, class_names, key_data, stops, spec: spec.clone(), seed })
 }
 
 /// Forward (acceleration) and backward (deceleration) passes over the speed caps:

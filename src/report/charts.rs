@@ -57,7 +57,14 @@ impl Series {
     }
 
     /// Builds a series from two columns, `xs[k] * x_scale` against `ys[k] * y_scale`.
-    pub fn from_columns(label: impl Into<String>, rgb: (u8, u8, u8), xs: &[f64], x_scale: f64, ys: &[f64], y_scale: f64) -> Series {
+    pub fn from_columns(
+        label: impl Into<String>,
+        rgb: (u8, u8, u8),
+        xs: &[f64],
+        x_scale: f64,
+        ys: &[f64],
+        y_scale: f64,
+    ) -> Series {
         let points = xs.iter().zip(ys).map(|(&x, &y)| (x * x_scale, y * y_scale)).collect();
         Series::new(label, rgb, points)
     }
@@ -266,16 +273,12 @@ pub fn line_chart(spec: &LineChart) -> Result<Chart> {
             .draw()
             .map_err(draw_err)?;
         if spec.zero_line && y0 < 0.0 && y1 > 0.0 {
-            chart
-                .draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], AXIS_RGB.stroke_width(1)))
-                .map_err(draw_err)?;
+            chart.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], AXIS_RGB.stroke_width(1))).map_err(draw_err)?;
         }
         for (series, points) in spec.series.iter().zip(&decimated) {
             let style = rgb(series.rgb).stroke_width(series.stroke_px);
             if series.dashed {
-                chart
-                    .draw_series(DashedLineSeries::new(points.iter().copied(), 7, 5, style))
-                    .map_err(draw_err)?;
+                chart.draw_series(DashedLineSeries::new(points.iter().copied(), 7, 5, style)).map_err(draw_err)?;
             } else {
                 chart.draw_series(LineSeries::new(points.iter().copied(), style)).map_err(draw_err)?;
             }
@@ -291,18 +294,11 @@ pub fn line_chart(spec: &LineChart) -> Result<Chart> {
         }
         root.present().map_err(draw_err)?;
     }
-    Ok(Chart {
-        svg,
-        legend: legend_of(&spec.series),
-        points_drawn: decimated.iter().map(Vec::len).sum(),
-    })
+    Ok(Chart { svg, legend: legend_of(&spec.series), points_drawn: decimated.iter().map(Vec::len).sum() })
 }
 
 fn legend_of(series: &[Series]) -> Vec<LegendEntry> {
-    series
-        .iter()
-        .map(|s| LegendEntry { label: s.label.clone(), color: css_color(s.rgb), dashed: s.dashed })
-        .collect()
+    series.iter().map(|s| LegendEntry { label: s.label.clone(), color: css_color(s.rgb), dashed: s.dashed }).collect()
 }
 
 /// One stretch of the track in one street class, projected to metres (x east, y north).
@@ -374,8 +370,11 @@ pub fn route_map(parts: &[TrackPart], class_colors: &[(u8, u8, u8)], size_px: (u
             let s = to_px(start);
             let f = to_px(finish);
             // The square is larger than the ring so both show when start and finish coincide.
-            root.draw(&Rectangle::new([(f.0 - 12, f.1 - 12), (f.0 + 12, f.1 + 12)], RGBColor(200, 30, 30).stroke_width(3)))
-                .map_err(draw_err)?;
+            root.draw(&Rectangle::new(
+                [(f.0 - 12, f.1 - 12), (f.0 + 12, f.1 + 12)],
+                RGBColor(200, 30, 30).stroke_width(3),
+            ))
+            .map_err(draw_err)?;
             root.draw(&Circle::new(s, 7, RGBColor(20, 140, 60).stroke_width(3))).map_err(draw_err)?;
             root.draw(&Circle::new(s, 4, RGBColor(20, 140, 60).filled())).map_err(draw_err)?;
             let font = ("sans-serif", 14).into_font().color(&BLACK);
@@ -387,16 +386,21 @@ pub fn route_map(parts: &[TrackPart], class_colors: &[(u8, u8, u8)], size_px: (u
         let bar_m = nice_length(target_m);
         let bar_px = (bar_m * scale).round() as i32;
         let (bx, by) = (16, h as i32 - 18);
-        root.draw(&PathElement::new(vec![(bx, by - 5), (bx, by), (bx + bar_px, by), (bx + bar_px, by - 5)], BLACK.stroke_width(2)))
-            .map_err(draw_err)?;
+        root.draw(&PathElement::new(
+            vec![(bx, by - 5), (bx, by), (bx + bar_px, by), (bx + bar_px, by - 5)],
+            BLACK.stroke_width(2),
+        ))
+        .map_err(draw_err)?;
         let label = if bar_m >= 1000.0 { format!("{} km", bar_m / 1000.0) } else { format!("{bar_m} m") };
         root.draw(&Text::new(label, (bx + bar_px + 6, by - 12), ("sans-serif", 13).into_font().color(&BLACK)))
             .map_err(draw_err)?;
         // North arrow.
         let (nx, ny) = (w as i32 - 24, 18);
         root.draw(&PathElement::new(vec![(nx, ny + 26), (nx, ny)], BLACK.stroke_width(2))).map_err(draw_err)?;
-        root.draw(&Polygon::new(vec![(nx - 5, ny + 8), (nx, ny - 2), (nx + 5, ny + 8)], BLACK.filled())).map_err(draw_err)?;
-        root.draw(&Text::new("N", (nx - 18, ny + 4), ("sans-serif", 13).into_font().color(&BLACK))).map_err(draw_err)?;
+        root.draw(&Polygon::new(vec![(nx - 5, ny + 8), (nx, ny - 2), (nx + 5, ny + 8)], BLACK.filled()))
+            .map_err(draw_err)?;
+        root.draw(&Text::new("N", (nx - 18, ny + 4), ("sans-serif", 13).into_font().color(&BLACK)))
+            .map_err(draw_err)?;
         root.present().map_err(draw_err)?;
     }
     Ok(Chart { svg, legend: Vec::new(), points_drawn: drawn })
@@ -428,7 +432,12 @@ pub fn efficiency_map(grid: &crate::report::EfficiencyGrid, points: &[(f64, f64)
         .iter()
         .copied()
         .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .filter(|p| seen.insert((((p.0 - s0) / (s1 - s0).max(1e-9) * 160.0) as i64, ((p.1 - t0) / (t1 - t0).max(1e-9) * 80.0) as i64)))
+        .filter(|p| {
+            seen.insert((
+                ((p.0 - s0) / (s1 - s0).max(1e-9) * 160.0) as i64,
+                ((p.1 - t0) / (t1 - t0).max(1e-9) * 80.0) as i64,
+            ))
+        })
         .collect();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, 420)).into_drawing_area();
@@ -463,7 +472,10 @@ pub fn efficiency_map(grid: &crate::report::EfficiencyGrid, points: &[(f64, f64)
                 }
                 let (sx0, sx1) = edges(&grid.speed_rpm, si);
                 chart
-                    .draw_series(std::iter::once(Rectangle::new([(sx0, ty0), (sx1, ty1)], rgb(ramp(eff, lo, hi)).filled())))
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(sx0, ty0), (sx1, ty1)],
+                        rgb(ramp(eff, lo, hi)).filled(),
+                    )))
                     .map_err(draw_err)?;
             }
         }
@@ -477,7 +489,11 @@ pub fn efficiency_map(grid: &crate::report::EfficiencyGrid, points: &[(f64, f64)
             let v = lo + (hi - lo) * k as f64 / 4.0;
             LegendEntry { label: format!("η = {:.0} %", v * 100.0), color: css_color(ramp(v, lo, hi)), dashed: false }
         })
-        .chain(std::iter::once(LegendEntry { label: "operating points (white rings)".into(), color: "#c0c4ca".into(), dashed: false }))
+        .chain(std::iter::once(LegendEntry {
+            label: "operating points (white rings)".into(),
+            color: "#c0c4ca".into(),
+            dashed: false,
+        }))
         .collect();
     Ok(Chart { svg, legend, points_drawn: thinned.len() })
 }
@@ -516,7 +532,8 @@ mod tests {
 
     #[test]
     fn lttb_keeps_ends_and_peaks() {
-        let points: Vec<(f64, f64)> = (0..10_000).map(|k| (k as f64, if k == 5_000 { 100.0 } else { (k % 7) as f64 })).collect();
+        let points: Vec<(f64, f64)> =
+            (0..10_000).map(|k| (k as f64, if k == 5_000 { 100.0 } else { (k % 7) as f64 })).collect();
         let out = lttb(&points, 200);
         assert_eq!(out.len(), 200);
         assert_eq!(out[0], points[0]);
@@ -533,9 +550,14 @@ mod tests {
     fn line_chart_is_svg_with_decimated_series() {
         let xs: Vec<f64> = (0..20_000).map(|k| k as f64 * 0.1).collect();
         let ys: Vec<f64> = xs.iter().map(|x| x.sin()).collect();
-        let chart = line_chart(
-            &LineChart::new("time in s", "value").with_series(Series::from_columns("a <b>", palette(0), &xs, 1.0, &ys, 1.0)),
-        )
+        let chart = line_chart(&LineChart::new("time in s", "value").with_series(Series::from_columns(
+            "a <b>",
+            palette(0),
+            &xs,
+            1.0,
+            &ys,
+            1.0,
+        )))
         .unwrap();
         assert!(chart.svg.starts_with("<svg"), "{}", &chart.svg[..60]);
         assert!(chart.svg.trim_end().ends_with("</svg>"));
@@ -548,7 +570,10 @@ mod tests {
     #[test]
     fn map_is_equal_aspect() {
         // A 2 km x 1 km rectangle must be drawn twice as wide as high.
-        let part = TrackPart { class_idx: 0, points_m: vec![(0.0, 0.0), (2000.0, 0.0), (2000.0, 1000.0), (0.0, 1000.0), (0.0, 0.0)] };
+        let part = TrackPart {
+            class_idx: 0,
+            points_m: vec![(0.0, 0.0), (2000.0, 0.0), (2000.0, 1000.0), (0.0, 1000.0), (0.0, 0.0)],
+        };
         let chart = route_map(&[part], &[palette(0)], (600, 600)).unwrap();
         // Find the drawn path's pixel extent.
         let start = chart.svg.find("points=\"").unwrap() + 8;

@@ -82,7 +82,11 @@ impl RouteView {
     fn is_drawable(&self) -> bool {
         let n = self.lat_deg.len();
         let m = self.profile_distance_m.len();
-        n >= 2 && self.lon_deg.len() == n && self.street_class.len() == n && m >= 2 && self.elevation_m.len() == m
+        n >= 2
+            && self.lon_deg.len() == n
+            && self.street_class.len() == n
+            && m >= 2
+            && self.elevation_m.len() == m
             && self.grade.len() == m
     }
 }
@@ -220,12 +224,7 @@ pub fn render(input: &ReportInput) -> anyhow::Result<Rendered> {
     let page = page(input)?;
     let html = html::render_page(&page)?;
     let frame = results_frame(input).context("building the results table")?;
-    Ok(Rendered {
-        html,
-        results_csv: frame.0,
-        results_parquet: frame.1,
-        run_json: run_json(input)?,
-    })
+    Ok(Rendered { html, results_csv: frame.0, results_parquet: frame.1, run_json: run_json(input)? })
 }
 
 /// All runs of the report as table rows.
@@ -389,7 +388,8 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
             thesis_tables.push(co2);
         }
     }
-    let columns: Vec<(&str, Option<&str>)> = input.drives.iter().map(|d| (d.column.as_str(), d.profile.as_deref())).collect();
+    let columns: Vec<(&str, Option<&str>)> =
+        input.drives.iter().map(|d| (d.column.as_str(), d.profile.as_deref())).collect();
     if let Some(&(base, _)) = columns.iter().find(|c| c.1 == Some("p1")) {
         for (other_profile, what) in [("p2", "Traffic"), ("p3", "Speed"), ("p4", "Speed")] {
             if let Some(&(other, _)) = columns.iter().find(|c| c.1 == Some(other_profile)) {
@@ -413,16 +413,25 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
         fact("Seed", input.seed.map(|s| s.to_string()).unwrap_or_else(|| "not used (no synthetic profile)".into())),
         fact("Time step", format!("{} s", input.step_s)),
         fact("Scenario", input.scenario.name.clone()),
-        fact("Auxiliary power", format!(
-            "{} W small consumers + {} W air conditioning + {} W other big consumers",
-            input.scenario.small_consumers_w, input.scenario.air_conditioning_w, input.scenario.big_consumers_w
-        )),
+        fact(
+            "Auxiliary power",
+            format!(
+                "{} W small consumers + {} W air conditioning + {} W other big consumers",
+                input.scenario.small_consumers_w, input.scenario.air_conditioning_w, input.scenario.big_consumers_w
+            ),
+        ),
     ];
     if let Some(source) = &input.source {
-        provenance_facts.push(code_fact("Input", format!("{} ({} bytes, sha256 {})", source.path, source.size_bytes, source.sha256)));
+        provenance_facts.push(code_fact(
+            "Input",
+            format!("{} ({} bytes, sha256 {})", source.path, source.size_bytes, source.sha256),
+        ));
     }
     for drive in &input.drives {
-        provenance_facts.push(fact(&format!("Drive {}", drive.column), format!("{} ({}, {})", drive.label, drive.cycle.name, drive.cycle.source)));
+        provenance_facts.push(fact(
+            &format!("Drive {}", drive.column),
+            format!("{} ({}, {})", drive.label, drive.cycle.name, drive.cycle.source),
+        ));
     }
     provenance_facts.extend(input.provenance.iter().map(|(k, v)| fact(k, v.clone())));
 
@@ -467,7 +476,13 @@ fn glance(input: &ReportInput) -> Vec<Glance> {
             Glance {
                 label: run_label(r),
                 ec: tables::num(r.kwh_per_100km, 2),
-                detail: format!("CO2 {:.3} kg ({}){fuel} · SoC {:.0} → {:.0} %{empty}", r.co2_kg.for_grid(grid), grid.as_str(), r.soc_start_pct, r.soc_end_pct),
+                detail: format!(
+                    "CO2 {:.3} kg ({}){fuel} · SoC {:.0} → {:.0} %{empty}",
+                    r.co2_kg.for_grid(grid),
+                    grid.as_str(),
+                    r.soc_start_pct,
+                    r.soc_end_pct
+                ),
             }
         })
         .collect()
@@ -498,14 +513,30 @@ fn route_section(view: &RouteView) -> anyhow::Result<RouteSection> {
         .class_names
         .iter()
         .enumerate()
-        .map(|(idx, name)| LegendEntry { label: name.clone(), color: charts::css_color(class_color(idx)), dashed: false })
+        .map(|(idx, name)| LegendEntry {
+            label: name.clone(),
+            color: charts::css_color(class_color(idx)),
+            dashed: false,
+        })
         .collect();
-    let mut height_chart = LineChart::new("distance in km", "height in m")
-        .with_series(Series::from_columns("height", palette(0), &view.profile_distance_m, 1e-3, &view.elevation_m, 1.0));
+    let mut height_chart = LineChart::new("distance in km", "height in m").with_series(Series::from_columns(
+        "height",
+        palette(0),
+        &view.profile_distance_m,
+        1e-3,
+        &view.elevation_m,
+        1.0,
+    ));
     height_chart.size_px = (900, 220);
     let height = charts::line_chart(&height_chart)?;
-    let mut grade_chart = LineChart::new("distance in km", "grade in %")
-        .with_series(Series::from_columns("grade (sin α)", palette(1), &view.profile_distance_m, 1e-3, &view.grade, 100.0));
+    let mut grade_chart = LineChart::new("distance in km", "grade in %").with_series(Series::from_columns(
+        "grade (sin α)",
+        palette(1),
+        &view.profile_distance_m,
+        1e-3,
+        &view.grade,
+        100.0,
+    ));
     grade_chart.zero_line = true;
     grade_chart.size_px = (900, 220);
     let grade = charts::line_chart(&grade_chart)?;
@@ -514,20 +545,30 @@ fn route_section(view: &RouteView) -> anyhow::Result<RouteSection> {
 
 /// Street class colours: distinct from the series palette's first entries.
 fn class_color(idx: usize) -> (u8, u8, u8) {
-    const CLASS: [(u8, u8, u8); 6] = [(230, 159, 0), (0, 114, 178), (204, 121, 167), (0, 158, 115), (213, 94, 0), (86, 180, 233)];
+    const CLASS: [(u8, u8, u8); 6] =
+        [(230, 159, 0), (0, 114, 178), (204, 121, 167), (0, 158, 115), (213, 94, 0), (86, 180, 233)];
     CLASS[idx % CLASS.len()]
 }
 
 fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> {
     let mut speed = LineChart::new("time in s", "speed in km/h").with_series(
-        Series::from_columns("target", (170, 176, 184), &drive.cycle.time_s, 1.0, &drive.cycle.speed_mps, mps_to_kmh(1.0)).stroke(5),
+        Series::from_columns(
+            "target",
+            (170, 176, 184),
+            &drive.cycle.time_s,
+            1.0,
+            &drive.cycle.speed_mps,
+            mps_to_kmh(1.0),
+        )
+        .stroke(5),
     );
     let mut soc = LineChart::new("time in s", "state of charge in %");
     for (k, run) in drive.runs.iter().enumerate() {
         let label = run_label(&run.result);
         let t = &run.trace;
         speed.series.push(
-            Series::from_columns(format!("actual, {label}"), palette(k), &t.time_s, 1.0, &t.speed_mps, mps_to_kmh(1.0)).stroke(1),
+            Series::from_columns(format!("actual, {label}"), palette(k), &t.time_s, 1.0, &t.speed_mps, mps_to_kmh(1.0))
+                .stroke(1),
         );
         soc.series.push(Series::from_columns(label, palette(k), &t.time_s, 1.0, &t.soc, 100.0));
     }
@@ -559,10 +600,24 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> an
     let mut power = small(LineChart::new("time in s", "power in kW"));
     power.series.push(Series::from_columns("ICE", palette(1), &t.time_s, 1.0, &t.engine_power_w, 1e-3));
     power.series.push(Series::from_columns("EM", palette(0), &t.time_s, 1.0, &t.motor_power_w, 1e-3));
-    power.series.push(Series::from_columns("recuperation (−)", palette(2), &t.time_s, 1.0, &negative(&t.recuperation_power_w), 1e-3));
+    power.series.push(Series::from_columns(
+        "recuperation (−)",
+        palette(2),
+        &t.time_s,
+        1.0,
+        &negative(&t.recuperation_power_w),
+        1e-3,
+    ));
     power.series.push(Series::from_columns("auxiliary", palette(6), &t.time_s, 1.0, &t.aux_power_w, 1e-3).dashed());
     if t.charging_power_w.iter().any(|&p| p > 0.0) {
-        power.series.push(Series::from_columns("ICE charging (−)", palette(3), &t.time_s, 1.0, &negative(&t.charging_power_w), 1e-3));
+        power.series.push(Series::from_columns(
+            "ICE charging (−)",
+            palette(3),
+            &t.time_s,
+            1.0,
+            &negative(&t.charging_power_w),
+            1e-3,
+        ));
     }
     power.zero_line = true;
 
@@ -595,8 +650,16 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> an
         title: run_label(r),
         summary,
         charts: vec![
-            block("Cumulative energy by source", "battery energy (net, Eq. 10) and fuel chemical energy (Eq. 9)", &energy)?,
-            block("Power split", "ICE and EM output, auxiliary consumers, recuperation and ICE charging as negative", &power)?,
+            block(
+                "Cumulative energy by source",
+                "battery energy (net, Eq. 10) and fuel chemical energy (Eq. 9)",
+                &energy,
+            )?,
+            block(
+                "Power split",
+                "ICE and EM output, auxiliary consumers, recuperation and ICE charging as negative",
+                &power,
+            )?,
             block("Controller output", "PI driver output, limited to [−1, 1] (thesis Fig. 25 style)", &controller)?,
             block("Speed error", "target minus actual speed (thesis Fig. 26 style)", &error)?,
         ],
@@ -617,7 +680,12 @@ fn steady_section(input: &ReportInput) -> anyhow::Result<(Vec<ChartBlock>, Table
             .iter()
             .copied()
             .filter(|&m| steady::has_steady_state(m))
-            .filter(|&m| input.drives.iter().any(|d| d.runs.iter().any(|r| r.result.vehicle == vehicle.name && r.result.mode == m)))
+            .filter(|&m| {
+                input
+                    .drives
+                    .iter()
+                    .any(|d| d.runs.iter().any(|r| r.result.vehicle == vehicle.name && r.result.mode == m))
+            })
             .collect();
         if modes.is_empty() {
             continue;
@@ -719,7 +787,9 @@ fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
             records.push((drive, with_aux));
         }
     }
-    let text = |f: &dyn Fn(&DriveRuns, &RunResult) -> String| -> Vec<String> { records.iter().map(|(d, r)| f(d, r)).collect() };
+    let text = |f: &dyn Fn(&DriveRuns, &RunResult) -> String| -> Vec<String> {
+        records.iter().map(|(d, r)| f(d, r)).collect()
+    };
     let float = |f: &dyn Fn(&RunResult) -> f64| -> Vec<f64> { records.iter().map(|(_, r)| f(r)).collect() };
     let mut df = df![
         "route" => text(&|_, _| input.title.clone()),

@@ -125,7 +125,11 @@ mod tests {
                 let idx = curve.speed_kmh.iter().position(|&s| s == v_kmh).unwrap();
                 let simulated = simulated_kwh_per_100km(&vehicle, &scenario, mode, v_kmh);
                 let rel = (curve.kwh_per_100km[idx] - simulated).abs() / simulated;
-                assert!(rel < 0.005, "{name} {mode} {v_kmh} km/h: steady {} vs simulated {simulated}", curve.kwh_per_100km[idx]);
+                assert!(
+                    rel < 0.005,
+                    "{name} {mode} {v_kmh} km/h: steady {} vs simulated {simulated}",
+                    curve.kwh_per_100km[idx]
+                );
             }
         }
     }

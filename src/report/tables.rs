@@ -151,7 +151,10 @@ pub fn key_data(drives: &[(String, KeyData)], route: Option<&RouteFacts>) -> Tab
         rows.push(route_row("Route length", format!("{} m", num(facts.length_m, 0))));
         rows.push(route_row("Height difference, maximum", format!("{} m", num(facts.max_height_difference_m, 1))));
         rows.push(route_row("Height difference, start-finish", format!("{:+.1} m", facts.start_finish_height_m)));
-        rows.push(route_row("Total ascent / descent", format!("{} / {} m", num(facts.ascent_m, 1), num(facts.descent_m, 1))));
+        rows.push(route_row(
+            "Total ascent / descent",
+            format!("{} / {} m", num(facts.ascent_m, 1), num(facts.descent_m, 1)),
+        ));
     }
     Table {
         id: "key-data".into(),
@@ -166,8 +169,19 @@ pub fn key_data(drives: &[(String, KeyData)], route: Option<&RouteFacts>) -> Tab
 /// Every run with every figure: one row per drive x vehicle x mode.
 pub fn results(rows: &[RunRow<'_>]) -> Table {
     let header = [
-        "Drive", "Vehicle", "Mode", "EC rate kWh/100 km", "km/kWh", "Fuel l/100 km", "Battery kWh", "Fuel kWh",
-        "CO2 Japan kg", "CO2 Austria kg", "SoC start %", "SoC end %", "Control error %",
+        "Drive",
+        "Vehicle",
+        "Mode",
+        "EC rate kWh/100 km",
+        "km/kWh",
+        "Fuel l/100 km",
+        "Battery kWh",
+        "Fuel kWh",
+        "CO2 Japan kg",
+        "CO2 Austria kg",
+        "SoC start %",
+        "SoC end %",
+        "Control error %",
     ];
     let body = rows
         .iter()
@@ -271,7 +285,9 @@ pub fn vehicle_comparison(rows: &[RunRow<'_>], vehicles: &[&str], grid: Grid) ->
     for vehicle in &electric[1..] {
         let values = with_average(figures(vehicle));
         let mut cells = vec![format!("{vehicle} vs {}", electric[0])];
-        cells.extend(values.iter().zip(&base).map(|(v, b)| format!("{} / {}", change_pct(b.0, v.0), change_pct(b.1, v.1))));
+        cells.extend(
+            values.iter().zip(&base).map(|(v, b)| format!("{} / {}", change_pct(b.0, v.0), change_pct(b.1, v.1))),
+        );
         body.push(Row::derived(cells));
     }
     let relevant: Vec<RunRow<'_>> = rows.iter().copied().filter(|r| r.result.mode == Mode::Electric).collect();
@@ -298,11 +314,7 @@ pub fn grid_label(grid: Grid) -> &'static str {
 
 /// Modes of `vehicle` that ran on every drive, in the thesis's row order.
 fn modes_of(rows: &[RunRow<'_>], drives: &[&str], vehicle: &str) -> Vec<Mode> {
-    Mode::ALL
-        .iter()
-        .copied()
-        .filter(|&m| drives.iter().all(|d| find(rows, d, vehicle, m).is_some()))
-        .collect()
+    Mode::ALL.iter().copied().filter(|&m| drives.iter().all(|d| find(rows, d, vehicle, m).is_some())).collect()
 }
 
 /// Thesis Table 13 style (EC rate per mode and drive) and Table 14 style (CO2 with the
@@ -344,7 +356,9 @@ pub fn mode_comparison(rows: &[RunRow<'_>], vehicle: &str) -> Option<(Table, Tab
     };
     let co2_table = Table {
         id: format!("table-14-{}", crate::report::write::sanitize_name(vehicle)),
-        caption: format!("{vehicle} in its drive modes (thesis Table 14 style): CO2 with Austrian mix / CO2 with Japanese mix, kg"),
+        caption: format!(
+            "{vehicle} in its drive modes (thesis Table 14 style): CO2 with Austrian mix / CO2 with Japanese mix, kg"
+        ),
         header: drive_header("Mode", &drives),
         rows: co2_rows,
         label_columns: 1,
@@ -366,7 +380,9 @@ pub fn profile_comparison(rows: &[RunRow<'_>], vehicle: &str, base: &str, other:
     let mut body = Vec::new();
     for drive in drives {
         let mut cells = vec![drive.to_string()];
-        cells.extend(modes.iter().filter_map(|&m| find(rows, drive, vehicle, m)).map(|r| mark(r, num(r.kwh_per_100km, 2))));
+        cells.extend(
+            modes.iter().filter_map(|&m| find(rows, drive, vehicle, m)).map(|r| mark(r, num(r.kwh_per_100km, 2))),
+        );
         body.push(Row::plain(cells));
     }
     let mut pct = vec![format!("{other} vs {base}")];
@@ -378,7 +394,11 @@ pub fn profile_comparison(rows: &[RunRow<'_>], vehicle: &str, base: &str, other:
     let relevant: Vec<RunRow<'_>> =
         rows.iter().copied().filter(|r| r.result.vehicle == vehicle && drives.contains(&r.drive)).collect();
     Some(Table {
-        id: format!("profiles-{}-{}", crate::report::write::sanitize_name(vehicle), crate::report::write::sanitize_name(other)),
+        id: format!(
+            "profiles-{}-{}",
+            crate::report::write::sanitize_name(vehicle),
+            crate::report::write::sanitize_name(other)
+        ),
         caption: format!("{what}: {base} vs {other}, {vehicle} (thesis Tables 18-20 style): EC rate in kWh/100 km"),
         header,
         rows: body,
@@ -406,7 +426,10 @@ pub fn steady_minima(curves: &[crate::report::steady::SteadyCurve]) -> Table {
     Table {
         id: "steady-minima".into(),
         caption: "Speed of minimum consumption at constant speed on a flat road".into(),
-        header: ["Vehicle", "Mode", "Auxiliary power", "Speed at minimum", "EC rate kWh/100 km"].iter().map(|s| s.to_string()).collect(),
+        header: ["Vehicle", "Mode", "Auxiliary power", "Speed at minimum", "EC rate kWh/100 km"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
         rows: body,
         label_columns: 3,
         notes: Vec::new(),

@@ -51,7 +51,8 @@ pub fn write_report_dir(out_dir: &Path, name: &str, files: &[(&str, &[u8])]) -> 
     if name != sanitize_name(name) {
         return Err(Error::output(&out_dir.join(name), "report folder name is not sanitised"));
     }
-    std::fs::create_dir_all(out_dir).map_err(|err| Error::output(out_dir, format!("cannot create the output folder ({err})")))?;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|err| Error::output(out_dir, format!("cannot create the output folder ({err})")))?;
     let target = out_dir.join(name);
     let temp = tempfile::Builder::new()
         .prefix(&format!(".{name}.tmp-"))
@@ -87,7 +88,10 @@ pub fn write_report_dir(out_dir: &Path, name: &str, files: &[(&str, &[u8])]) -> 
         if let Some(aside) = &previous {
             let _ = std::fs::rename(aside, &target);
         }
-        return Err(Error::output(&target, format!("cannot rename the new report into place ({err}); the previous report is kept")));
+        return Err(Error::output(
+            &target,
+            format!("cannot rename the new report into place ({err}); the previous report is kept"),
+        ));
     }
     if let Some(aside) = previous {
         let removed = if aside.is_dir() && !aside.is_symlink() {
@@ -104,7 +108,8 @@ pub fn write_report_dir(out_dir: &Path, name: &str, files: &[(&str, &[u8])]) -> 
 }
 
 fn unique_sibling(dir: &Path, name: &str, tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.subsec_nanos()).unwrap_or(0);
+    let nanos =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.subsec_nanos()).unwrap_or(0);
     let pid = std::process::id();
     let mut idx = 0u32;
     loop {

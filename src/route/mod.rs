@@ -46,12 +46,7 @@ pub struct RouteOptions {
 
 impl Default for RouteOptions {
     fn default() -> Self {
-        RouteOptions {
-            smoothing_window_m: 200.0,
-            grid_step_m: 5.0,
-            spike_window_m: 100.0,
-            spike_threshold_m: 10.0,
-        }
+        RouteOptions { smoothing_window_m: 200.0, grid_step_m: 5.0, spike_window_m: 100.0, spike_threshold_m: 10.0 }
     }
 }
 
@@ -179,10 +174,7 @@ impl Route {
         } else if let Some(ranges) = classes_from_types(gpx, &distance_m, &mut warnings) {
             (ranges, ClassSource::GpxType)
         } else {
-            (
-                vec![ClassRange { start_m: 0.0, end_m: length_m, class: DEFAULT_CLASS.to_string() }],
-                ClassSource::Default,
-            )
+            (vec![ClassRange { start_m: 0.0, end_m: length_m, class: DEFAULT_CLASS.to_string() }], ClassSource::Default)
         };
         let totals = totals_of(length_m, &cleaned.elevation_m);
         Ok(Route {
@@ -440,8 +432,8 @@ fn totals_of(length_m: f64, smooth: &[f64]) -> RouteTotals {
 pub fn class_for_type(tag: &str) -> Option<&'static str> {
     let t = tag.trim().to_ascii_lowercase().replace(['-', '_'], " ");
     match t.as_str() {
-        "small" | "small street" | "small city street" | "residential" | "living street" | "service" | "unclassified"
-        | "tertiary" => Some("small"),
+        "small" | "small street" | "small city street" | "residential" | "living street" | "service"
+        | "unclassified" | "tertiary" => Some("small"),
         "main" | "main street" | "main city street" | "primary" | "secondary" | "trunk" => Some("main"),
         "highway" | "city highway" | "expressway" | "urban expressway" | "motorway" | "freeway" => Some("highway"),
         _ => None,
@@ -530,7 +522,11 @@ mod tests {
 
     /// Smooth hill: 20 m high, 2 km long, on a 6 km road.
     fn hill(x: f64) -> f64 {
-        if (2000.0..4000.0).contains(&x) { 10.0 * (1.0 - ((x - 2000.0) / 2000.0 * std::f64::consts::TAU).cos()) } else { 0.0 }
+        if (2000.0..4000.0).contains(&x) {
+            10.0 * (1.0 - ((x - 2000.0) / 2000.0 * std::f64::consts::TAU).cos())
+        } else {
+            0.0
+        }
     }
 
     #[test]

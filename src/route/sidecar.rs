@@ -84,13 +84,20 @@ impl Sidecar {
             let field = format!("range {}", k + 1);
             let end = range.to_m.unwrap_or(length_m);
             if !(range.from_m.is_finite() && end.is_finite() && range.from_m >= 0.0 && end > range.from_m) {
-                return Err(Error::input(&source, field, format!("from_m {} .. to_m {end}: expected 0 <= from_m < to_m", range.from_m)));
+                return Err(Error::input(
+                    &source,
+                    field,
+                    format!("from_m {} .. to_m {end}: expected 0 <= from_m < to_m", range.from_m),
+                ));
             }
             if range.from_m < cursor - 1e-6 {
                 return Err(Error::input(
                     &source,
                     field,
-                    format!("from_m {}: expected ranges sorted and not overlapping (previous ends at {cursor})", range.from_m),
+                    format!(
+                        "from_m {}: expected ranges sorted and not overlapping (previous ends at {cursor})",
+                        range.from_m
+                    ),
                 ));
             }
             if end > length_m * 1.02 + 1.0 {

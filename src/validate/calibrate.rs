@@ -187,7 +187,9 @@ pub fn fit(inputs: &[FitInput], fit_cycles: &[String], method: FitMethod) -> std
     };
     match method {
         FitMethod::Idle if idle_s <= 0.0 => {
-            return Err("the fit tests never stand still: the idle method cannot measure the time-dependent load".into());
+            return Err(
+                "the fit tests never stand still: the idle method cannot measure the time-dependent load".into()
+            );
         }
         FitMethod::Energy if inputs.len() < 2 => {
             return Err(format!(

@@ -127,17 +127,18 @@ fn split_header(raw: &str) -> HeaderName {
             None => (raw, ""),
         },
     };
-    let name = name
-        .trim()
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
-        .collect();
+    let name =
+        name.trim().chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' }).collect();
     HeaderName { name, unit: unit.trim().to_ascii_lowercase() }
 }
 
 /// Finds the column whose name satisfies `matches`; among several, the first one that also
 /// satisfies `preferred`, else the first.
-fn find_column(headers: &[HeaderName], matches: impl Fn(&str) -> bool, preferred: impl Fn(&str) -> bool) -> Option<usize> {
+fn find_column(
+    headers: &[HeaderName],
+    matches: impl Fn(&str) -> bool,
+    preferred: impl Fn(&str) -> bool,
+) -> Option<usize> {
     let candidates: Vec<usize> = (0..headers.len()).filter(|&k| matches(&headers[k].name)).collect();
     candidates.iter().copied().find(|&k| preferred(&headers[k].name)).or_else(|| candidates.first().copied())
 }
@@ -185,7 +186,9 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
             format!("speed column {} in [mph], [km/h] or [m/s], found [{speed_unit}]", raw_headers[speed_col]),
         ));
     };
-    for (col, wanted) in [(time_col, &["s", "sec", "secs", "seconds"][..]), (voltage_col, &["v"][..]), (current_col, &["a"][..])] {
+    for (col, wanted) in
+        [(time_col, &["s", "sec", "secs", "seconds"][..]), (voltage_col, &["v"][..]), (current_col, &["a"][..])]
+    {
         if !wanted.contains(&headers[col].unit.as_str()) {
             return Err(Error::input(
                 source,
@@ -325,7 +328,8 @@ fn sign_warning(test: &D3Test) -> Option<String> {
 mod tests {
     use super::*;
 
-    const HEADER: &str = "Time[sec]\tDyno_Speed[mph]\tPhase_#\tHV_Battery_Current[A]\tHV_Battery_Voltage[V]\tHV_Battery_SOC[%]";
+    const HEADER: &str =
+        "Time[sec]\tDyno_Speed[mph]\tPhase_#\tHV_Battery_Current[A]\tHV_Battery_Voltage[V]\tHV_Battery_SOC[%]";
 
     fn parse(rows: &[&str]) -> Result<D3Test> {
         let mut text = String::from(HEADER);

@@ -76,11 +76,7 @@ pub struct ModelFigure {
 
 impl ModelFigure {
     pub fn new(wh: f64, measured_wh: f64, distance_km: f64) -> ModelFigure {
-        ModelFigure {
-            wh,
-            wh_per_km: wh / distance_km,
-            error_pct: (wh - measured_wh) / measured_wh * 100.0,
-        }
+        ModelFigure { wh, wh_per_km: wh / distance_km, error_pct: (wh - measured_wh) / measured_wh * 100.0 }
     }
 }
 
@@ -207,7 +203,9 @@ pub fn d3_files(dir: &Path) -> Result<Vec<PathBuf>> {
         .filter_map(|entry| entry.ok().map(|e| e.path()))
         .filter(|path| {
             path.is_file()
-                && path.file_name().is_some_and(|name| name.to_string_lossy().to_ascii_lowercase().ends_with("_test_data.txt"))
+                && path
+                    .file_name()
+                    .is_some_and(|name| name.to_string_lossy().to_ascii_lowercase().ends_with("_test_data.txt"))
         })
         .collect();
     files.sort();
@@ -232,7 +230,8 @@ pub fn idle_power_w(test: &D3Test) -> Option<(f64, f64)> {
     for k in 1..test.time_s.len() {
         if test.speed_mps[k] < idle_mps && test.speed_mps[k - 1] < idle_mps {
             let dt = test.time_s[k] - test.time_s[k - 1];
-            energy_j += 0.5 * (test.voltage_v[k] * test.current_a[k] + test.voltage_v[k - 1] * test.current_a[k - 1]) * dt;
+            energy_j +=
+                0.5 * (test.voltage_v[k] * test.current_a[k] + test.voltage_v[k - 1] * test.current_a[k - 1]) * dt;
             time_s += dt;
         }
     }
@@ -259,7 +258,14 @@ pub fn sampled_from_trace(trace: &crate::model::Trace, cycle: &Cycle, test: &D3T
 }
 
 /// One LTM run of a test (electric mode), sampled like [`run_avm`].
-fn run_ltm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test, dt_s: f64, aux: bool) -> Result<(RunResult, Sampled)> {
+fn run_ltm(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    cycle: &Cycle,
+    test: &D3Test,
+    dt_s: f64,
+    aux: bool,
+) -> Result<(RunResult, Sampled)> {
     let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
     let mut scenario = scenario.clone();
     scenario.ltm_aux_loads = aux;
@@ -270,7 +276,13 @@ fn run_ltm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test,
 }
 
 /// One AVM run of a test: the result and its battery power and energy at the dyno's samples.
-fn run_avm(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle, test: &D3Test, dt_s: f64) -> Result<(RunResult, Sampled)> {
+fn run_avm(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    cycle: &Cycle,
+    test: &D3Test,
+    dt_s: f64,
+) -> Result<(RunResult, Sampled)> {
     let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
     let (result, trace) = avm::simulate(vehicle, scenario, Mode::Electric, cycle, &options)?;
     let trace = trace.ok_or_else(|| Error::Model("the AVM returned no trace".into()))?;
@@ -305,10 +317,7 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
         .map(|p| calibrate::FitInput::new(&p.test, &p.result, &options.vehicle, &p.scenario))
         .collect();
     let calibration = if fit_inputs.is_empty() {
-        Err(format!(
-            "no test of the fit cycles ({}) in the folder: nothing to calibrate on",
-            fit_cycles.join(", ")
-        ))
+        Err(format!("no test of the fit cycles ({}) in the folder: nothing to calibrate on", fit_cycles.join(", ")))
     } else {
         calibrate::fit(&fit_inputs, &fit_cycles, options.fit_method)
     };
@@ -331,7 +340,8 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
             Err(_) => (None, Sampled::default()),
         };
         let (ltm_figure, ltm_power) = if options.vehicle.ltm.is_some() {
-            let (result, power) = run_ltm(&options.vehicle, &p.scenario, &p.cycle, &p.test, options.dt_s, options.ltm_aux_loads)?;
+            let (result, power) =
+                run_ltm(&options.vehicle, &p.scenario, &p.cycle, &p.test, options.dt_s, options.ltm_aux_loads)?;
             (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
         } else {
             (None, Sampled::default())
@@ -419,7 +429,11 @@ impl FastsimResults {
             let wh: f64 = match text.parse::<f64>() {
                 Ok(value) if value.is_finite() => value,
                 _ => {
-                    return Err(Error::input(source, format!("line {line}"), format!("fastsim_wh = {text:?}: expected a finite number")));
+                    return Err(Error::input(
+                        source,
+                        format!("line {line}"),
+                        format!("fastsim_wh = {text:?}: expected a finite number"),
+                    ));
                 }
             };
             if let Some(col) = vehicle_col
@@ -444,7 +458,9 @@ mod tests {
 
     #[test]
     fn fastsim_csv_is_read_and_checked() {
-        let ok = FastsimResults::from_csv_bytes(b"test,cycle,fastsim_wh,fastsim_vehicle\n1,UDDS,1200.5,Leaf\n", "f.csv").unwrap();
+        let ok =
+            FastsimResults::from_csv_bytes(b"test,cycle,fastsim_wh,fastsim_vehicle\n1,UDDS,1200.5,Leaf\n", "f.csv")
+                .unwrap();
         assert_eq!(ok.wh_for("1"), Some(1200.5));
         assert_eq!(ok.vehicle, "Leaf");
         let err = FastsimResults::from_csv_bytes(b"test,fastsim_wh\n1,abc\n", "f.csv").unwrap_err().to_string();
@@ -459,7 +475,15 @@ mod tests {
         let mut speed_mps = Vec::new();
         for k in 0..=1200 {
             let t = k as f64 * 0.1;
-            let v = if t < 20.0 { 0.75 * t } else if t < 60.0 { 15.0 } else if t < 90.0 { 15.0 - 0.5 * (t - 60.0) } else { 0.0 };
+            let v = if t < 20.0 {
+                0.75 * t
+            } else if t < 60.0 {
+                15.0
+            } else if t < 90.0 {
+                15.0 - 0.5 * (t - 60.0)
+            } else {
+                0.0
+            };
             time_s.push(t);
             speed_mps.push(v);
         }
@@ -468,7 +492,13 @@ mod tests {
             id: "1".into(),
             cycle: "X".into(),
             source: "synthetic".into(),
-            columns: d3::D3Columns { time: "t".into(), speed: "v".into(), voltage: "u".into(), current: "i".into(), soc: None },
+            columns: d3::D3Columns {
+                time: "t".into(),
+                speed: "v".into(),
+                voltage: "u".into(),
+                current: "i".into(),
+                soc: None,
+            },
             time_s,
             speed_mps,
             voltage_v: vec![380.0; n],

@@ -258,9 +258,9 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
     } else {
         LTM_REASON.to_string()
     };
-    let mut env = crate::report::html::environment().map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
-    env.add_template(TEMPLATE_NAME, TEMPLATE)
-        .map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
+    let mut env =
+        crate::report::html::environment().map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
+    env.add_template(TEMPLATE_NAME, TEMPLATE).map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
     let template = env.get_template(TEMPLATE_NAME).map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
     template
         .render(context! {
@@ -307,7 +307,12 @@ pub fn energy_chart(test: &TestResult) -> Result<Chart> {
     chart_of(test, "battery energy (Wh)", |line| &line.energy_wh, 1.0)
 }
 
-fn chart_of(test: &TestResult, y_label: &str, values: impl Fn(&super::PlotLine) -> &Vec<f64>, y_scale: f64) -> Result<Chart> {
+fn chart_of(
+    test: &TestResult,
+    y_label: &str,
+    values: impl Fn(&super::PlotLine) -> &Vec<f64>,
+    y_scale: f64,
+) -> Result<Chart> {
     let p = &test.power;
     let mut spec = LineChart::new("time (s)", y_label);
     spec.zero_line = true;
@@ -323,9 +328,21 @@ pub fn calibrated_vehicle_toml(validation: &Validation) -> Option<String> {
     let cal = validation.calibration.as_ref().ok()?;
     let (vehicle, _) = cal.apply(&validation.vehicle, &validation.scenario);
     let mut out = String::new();
-    let _ = writeln!(out, "# Written by `routes2report validate`: {} with the electric-path efficiency and", validation.vehicle.name);
-    let _ = writeln!(out, "# the time-dependent load fitted on {} (cycles {}).", cal.fit_tests.join(", "), cal.fit_cycles.join(", "));
-    let _ = writeln!(out, "# Use it with auxiliary loads off (--aux-w 0): battery_base_load_w holds all of the fitted load.");
+    let _ = writeln!(
+        out,
+        "# Written by `routes2report validate`: {} with the electric-path efficiency and",
+        validation.vehicle.name
+    );
+    let _ = writeln!(
+        out,
+        "# the time-dependent load fitted on {} (cycles {}).",
+        cal.fit_tests.join(", "),
+        cal.fit_cycles.join(", ")
+    );
+    let _ = writeln!(
+        out,
+        "# Use it with auxiliary loads off (--aux-w 0): battery_base_load_w holds all of the fitted load."
+    );
     out.push_str(&vehicle.to_toml());
     Some(out)
 }

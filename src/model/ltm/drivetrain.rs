@@ -215,7 +215,11 @@ impl Drivetrain {
             ));
         }
         if m.shape_w(1.0, 1.0) <= 0.0 && self.maps.motor_motoring_csv.is_none() {
-            return Err(Error::input(source, "ltm.motor_loss", "at least one loss coefficient > 0 (or a motor_motoring_csv map)"));
+            return Err(Error::input(
+                source,
+                "ltm.motor_loss",
+                "at least one loss coefficient > 0 (or a motor_motoring_csv map)",
+            ));
         }
         Ok(())
     }

@@ -51,13 +51,9 @@ impl Axis {
         let first = nodes[0];
         let last = nodes[nodes.len() - 1];
         let step = (last - first) / (nodes.len() - 1) as f64;
-        let uniform = nodes.iter().enumerate().all(|(k, &x)| (x - (first + k as f64 * step)).abs() <= 1e-9 * (last - first));
-        Ok(Axis {
-            first,
-            last,
-            inv_step: if uniform { 1.0 / step } else { 0.0 },
-            nodes,
-        })
+        let uniform =
+            nodes.iter().enumerate().all(|(k, &x)| (x - (first + k as f64 * step)).abs() <= 1e-9 * (last - first));
+        Ok(Axis { first, last, inv_step: if uniform { 1.0 / step } else { 0.0 }, nodes })
     }
 
     /// `n` evenly spaced nodes from `first` to `last`.
@@ -182,13 +178,19 @@ impl EfficiencyMap {
     pub fn from_csv_str(text: &str, source: &str) -> Result<EfficiencyMap> {
         let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
         let Some((_, header)) = lines.next() else {
-            return Err(Error::input(source, "line 1", "a header: speed_rpm,torque_nm,efficiency_pct or speed_rpm\\torque_nm,T1,T2,..."));
+            return Err(Error::input(
+                source,
+                "line 1",
+                "a header: speed_rpm,torque_nm,efficiency_pct or speed_rpm\\torque_nm,T1,T2,...",
+            ));
         };
         let cells: Vec<&str> = header.split(',').map(str::trim).collect();
         let first = cells[0].to_ascii_lowercase();
         let (speed, torque, mut raw) = if matches!(first.as_str(), "speed_rpm\\torque_nm" | "speed_rpm/torque_nm") {
             read_wide(source, &cells, lines)?
-        } else if cells.len() == 3 && ["speed_rpm", "torque_nm", "efficiency_pct"].iter().all(|name| cells.contains(name)) {
+        } else if cells.len() == 3
+            && ["speed_rpm", "torque_nm", "efficiency_pct"].iter().all(|name| cells.contains(name))
+        {
             read_long(source, &cells, lines)?
         } else {
             return Err(Error::input(
@@ -199,8 +201,10 @@ impl EfficiencyMap {
                 ),
             ));
         };
-        let speed_axis = Axis::new(speed.clone()).map_err(|e| Error::input(source, "speed_rpm", format!("expected {e}")))?;
-        let torque_axis = Axis::new(torque.clone()).map_err(|e| Error::input(source, "torque_nm", format!("expected {e}")))?;
+        let speed_axis =
+            Axis::new(speed.clone()).map_err(|e| Error::input(source, "speed_rpm", format!("expected {e}")))?;
+        let torque_axis =
+            Axis::new(torque.clone()).map_err(|e| Error::input(source, "torque_nm", format!("expected {e}")))?;
         for (label, first) in [("speed_rpm", speed_axis.nodes()[0]), ("torque_nm", torque_axis.nodes()[0])] {
             if first <= 0.0 {
                 return Err(Error::input(
@@ -244,12 +248,15 @@ impl EfficiencyMap {
 fn parse_number(source: &str, line: usize, what: &str, text: &str) -> Result<f64> {
     let text = text.trim();
     if text.is_empty() {
-        return Err(Error::input(source, format!("line {line}"), format!("{what}: empty cell (a hole in the map): expected a number")));
+        return Err(Error::input(
+            source,
+            format!("line {line}"),
+            format!("{what}: empty cell (a hole in the map): expected a number"),
+        ));
     }
-    text.parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| Error::input(source, format!("line {line}"), format!("{what} {text:?}: expected a finite number")))
+    text.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+        Error::input(source, format!("line {line}"), format!("{what} {text:?}: expected a finite number"))
+    })
 }
 
 fn check_efficiency(source: &str, line: usize, value: f64) -> Result<f64> {
@@ -266,10 +273,8 @@ fn check_efficiency(source: &str, line: usize, value: f64) -> Result<f64> {
 type RawMap = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 fn read_wide<'a>(source: &str, header: &[&str], lines: impl Iterator<Item = (usize, &'a str)>) -> Result<RawMap> {
-    let torque: Vec<f64> = header[1..]
-        .iter()
-        .map(|cell| parse_number(source, 1, "torque node", cell))
-        .collect::<Result<_>>()?;
+    let torque: Vec<f64> =
+        header[1..].iter().map(|cell| parse_number(source, 1, "torque node", cell)).collect::<Result<_>>()?;
     Axis::new(torque.clone()).map_err(|e| Error::input(source, "line 1", format!("torque nodes: expected {e}")))?;
     let mut speed = Vec::new();
     let mut values = Vec::new();
@@ -280,7 +285,11 @@ fn read_wide<'a>(source: &str, header: &[&str], lines: impl Iterator<Item = (usi
             return Err(Error::input(
                 source,
                 format!("line {number}"),
-                format!("{} cells (speed + one per torque node), found {}: a hole in the map", torque.len() + 1, cells.len()),
+                format!(
+                    "{} cells (speed + one per torque node), found {}: a hole in the map",
+                    torque.len() + 1,
+                    cells.len()
+                ),
             ));
         }
         let s = parse_number(source, number, "speed", cells[0])?;
@@ -331,7 +340,11 @@ fn read_long<'a>(source: &str, header: &[&str], lines: impl Iterator<Item = (usi
         let j = torque.partition_point(|&x| x < t);
         let cell = &mut values[i * cols + j];
         if !cell.is_nan() {
-            return Err(Error::input(source, format!("line {number}"), format!("({s} rpm, {t} N m) appears twice: expected each node once")));
+            return Err(Error::input(
+                source,
+                format!("line {number}"),
+                format!("({s} rpm, {t} N m) appears twice: expected each node once"),
+            ));
         }
         *cell = e;
     }
@@ -387,7 +400,8 @@ mod tests {
             assert!(!clamped);
         }
         // A non-bilinear function: the value is the weighted mean of the 4 corners.
-        let h = Grid2::from_fn(Axis::linspace(0.0, 1.0, 2), Axis::linspace(0.0, 1.0, 2), |s, t| (s * 3.0).powi(2) + t * t);
+        let h =
+            Grid2::from_fn(Axis::linspace(0.0, 1.0, 2), Axis::linspace(0.0, 1.0, 2), |s, t| (s * 3.0).powi(2) + t * t);
         let (v, _) = h.at(0.25, 0.5);
         let expected = 0.75 * 0.5 * (0.0 + 1.0) + 0.25 * 0.5 * (9.0 + 10.0);
         assert!((v - expected).abs() < 1e-12, "{v} vs {expected}");

@@ -34,7 +34,9 @@ use serde::Serialize;
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
 use crate::model::avm::{Prepared, PreparedDrive};
-use crate::model::{Decimator, EnergyBreakdown, ModelKind, Mode, NoRecord, Recorder, RunResult, SimOptions, StepRecord, Trace};
+use crate::model::{
+    Decimator, EnergyBreakdown, Mode, ModelKind, NoRecord, Recorder, RunResult, SimOptions, StepRecord, Trace,
+};
 use crate::scenario::Scenario;
 use crate::units::{j_to_kwh, kwh_to_j};
 use crate::vehicle::Vehicle;
@@ -80,9 +82,16 @@ pub struct LtmDetails {
 #[derive(Debug, Clone, PartialEq)]
 pub enum InverterLoss {
     /// `standby + linear × |T| + quadratic × T²`, W (the loss model with I = a |T|).
-    Model { standby_w: f64, linear_w_per_nm: f64, quadratic_w_per_nm2: f64 },
+    Model {
+        standby_w: f64,
+        linear_w_per_nm: f64,
+        quadratic_w_per_nm2: f64,
+    },
     /// Loss tables over (rpm, N m), W.
-    Map { motoring: Grid2, generating: Grid2 },
+    Map {
+        motoring: Grid2,
+        generating: Grid2,
+    },
     Off,
 }
 
@@ -124,7 +133,9 @@ impl PreparedLtm {
                 let (grid, s) = generated_motor_losses(d);
                 scale = s;
                 let label = match d.motor_loss.peak_efficiency {
-                    Some(peak) => format!("generated from the loss model, calibrated to {:.1} % peak efficiency", peak * 100.0),
+                    Some(peak) => {
+                        format!("generated from the loss model, calibrated to {:.1} % peak efficiency", peak * 100.0)
+                    }
                     None => "generated from the loss model (uncalibrated coefficients)".to_string(),
                 };
                 (grid.clone(), grid, label)
@@ -410,7 +421,11 @@ pub fn simulate(
     options: &SimOptions,
 ) -> Result<(RunResult, Option<Trace>)> {
     if mode != Mode::Electric {
-        return Err(Error::input("--mode", mode.as_str(), "electric (the LTM models a battery electric drivetrain only)"));
+        return Err(Error::input(
+            "--mode",
+            mode.as_str(),
+            "electric (the LTM models a battery electric drivetrain only)",
+        ));
     }
     let Some(drivetrain) = &vehicle.ltm else {
         return Err(Error::input(
@@ -432,7 +447,13 @@ pub fn simulate(
 }
 
 /// Turns raw sums into the reported figures (same fields as the AVM, plus `ltm`).
-pub fn result_from_totals(vehicle: &Vehicle, scenario: &Scenario, p: &PreparedLtm, cycle: &str, t: &LtmTotals) -> RunResult {
+pub fn result_from_totals(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    p: &PreparedLtm,
+    cycle: &str,
+    t: &LtmTotals,
+) -> RunResult {
     let mut result = RunResult::from_totals(
         ModelKind::Ltm,
         vehicle,
@@ -445,7 +466,8 @@ pub fn result_from_totals(vehicle: &Vehicle, scenario: &Scenario, p: &PreparedLt
         0.0,
     );
     result.soc_end_pct = t.soc_end * 100.0;
-    result.relative_control_error = if t.target_integral_m > 0.0 { t.error_integral_m / t.target_integral_m } else { 0.0 };
+    result.relative_control_error =
+        if t.target_integral_m > 0.0 { t.error_integral_m / t.target_integral_m } else { 0.0 };
     result.completed = t.completed;
     result.energy = EnergyBreakdown {
         wheel_traction_kwh: j_to_kwh(t.wheel_traction_j),
@@ -474,7 +496,12 @@ pub fn result_from_totals(vehicle: &Vehicle, scenario: &Scenario, p: &PreparedLt
 }
 
 /// The fixed-step loop. Allocation-free; `sink` sees every step.
-pub fn run<S: Recorder<LtmStep>>(p: &PreparedLtm, scenario: &Scenario, drive: &PreparedDrive, sink: &mut S) -> LtmTotals {
+pub fn run<S: Recorder<LtmStep>>(
+    p: &PreparedLtm,
+    scenario: &Scenario,
+    drive: &PreparedDrive,
+    sink: &mut S,
+) -> LtmTotals {
     let b = &p.base;
     let dt = drive.dt_s;
     let inv_dt = 1.0 / dt;
@@ -697,7 +724,10 @@ mod tests {
                 let omega = trace.motor_speed_rpm[k] * RAD_PER_S_PER_RPM;
                 let limit = d.max_torque_nm(omega);
                 let torque = trace.motor_torque_nm[k];
-                assert!(torque.abs() <= limit * (1.0 + 1e-12) + 1e-12, "step {k}: {torque} N m > {limit} N m at {omega} rad/s");
+                assert!(
+                    torque.abs() <= limit * (1.0 + 1e-12) + 1e-12,
+                    "step {k}: {torque} N m > {limit} N m at {omega} rad/s"
+                );
                 assert!(torque * omega <= d.motor_max_power_kw * 1e3 * (1.0 + 1e-12));
                 if torque >= 0.999 * limit {
                     at_limit += 1;
@@ -720,7 +750,8 @@ mod tests {
         let vehicle = leaf();
         let mut scenario = Scenario { initial_soc_pct: 80.0, ..Scenario::real_drive() };
         scenario.ltm_aux_loads = true;
-        let grade = GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.04, -0.05, 0.0] };
+        let grade =
+            GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.04, -0.05, 0.0] };
         for cycle in [Cycle::nedc().with_grade(grade), launch_cycle()] {
             let p = prepared(&vehicle, &scenario);
             let drive = PreparedDrive::new(&cycle, 0.1);
@@ -733,7 +764,8 @@ mod tests {
             // Braking work is split between generator and friction brakes.
             assert!((t.wheel_braking_j - t.recuperated_j - t.friction_j).abs() < 1e-6 * t.wheel_braking_j);
             // Battery: motor wheel work + gear + motor + inverter losses + DC loads.
-            let battery = t.wheel_traction_j - t.recuperated_j + t.gear_loss_j + t.motor_loss_j + t.inverter_loss_j + t.aux_j;
+            let battery =
+                t.wheel_traction_j - t.recuperated_j + t.gear_loss_j + t.motor_loss_j + t.inverter_loss_j + t.aux_j;
             assert!((t.battery_j - battery).abs() < 1e-9 * t.motoring_dc_j, "{} vs {battery}", t.battery_j);
             assert!((t.battery_j - (t.motoring_dc_j - t.regenerated_dc_j + t.aux_j)).abs() < 1e-9 * t.motoring_dc_j);
             assert!((t.aux_j - p.aux_w * t.duration_s).abs() < 1e-6 * t.aux_j);
@@ -765,7 +797,11 @@ mod tests {
             let inverter_loss = i.standby_w + i.linear_w_per_a * current + i.resistance_ohm * current * current;
             let dc_w = force * v / d.gear_efficiency + motor_loss + inverter_loss;
             let expected_kwh = j_to_kwh(dc_w * 600.0);
-            assert!((result.battery_kwh - expected_kwh).abs() < 1e-9 * expected_kwh, "{speed_kmh} km/h: {} vs {expected_kwh}", result.battery_kwh);
+            assert!(
+                (result.battery_kwh - expected_kwh).abs() < 1e-9 * expected_kwh,
+                "{speed_kmh} km/h: {} vs {expected_kwh}",
+                result.battery_kwh
+            );
             assert!((result.distance_km - v * 0.6).abs() < 1e-9);
             assert_eq!(result.relative_control_error, 0.0);
             // The map reproduces the loss model it was generated from to within the interpolation error.
@@ -799,8 +835,13 @@ mod tests {
         let scenario = Scenario::test_cycle();
         let cycle = Cycle::nedc();
         let (ltm, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-        let (avm, _) = crate::model::avm::simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-        eprintln!("relative control error NEDC: LTM {:.5} %, AVM {:.5} %", ltm.relative_control_error * 100.0, avm.relative_control_error * 100.0);
+        let (avm, _) =
+            crate::model::avm::simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        eprintln!(
+            "relative control error NEDC: LTM {:.5} %, AVM {:.5} %",
+            ltm.relative_control_error * 100.0,
+            avm.relative_control_error * 100.0
+        );
         assert!(ltm.relative_control_error < avm.relative_control_error);
         assert!((ltm.distance_km - avm.distance_km).abs() < 0.05);
         // Without the feed-forward share (PI only) the same loop lags like the AVM.
@@ -831,10 +872,13 @@ mod tests {
         let vehicle = leaf();
         let again = Vehicle::from_toml_str(&vehicle.to_toml(), "round-trip").unwrap();
         assert_eq!(vehicle, again);
-        let text = Vehicle::built_in_toml("leaf-ze0").unwrap().replace("gear_efficiency = 0.97", "gear_efficiency = 1.5");
+        let text =
+            Vehicle::built_in_toml("leaf-ze0").unwrap().replace("gear_efficiency = 0.97", "gear_efficiency = 1.5");
         let err = Vehicle::from_toml_str(&text, "bad.toml").unwrap_err().to_string();
         assert!(err.contains("bad.toml") && err.contains("ltm.gear_efficiency"), "{err}");
-        let text = Vehicle::built_in_toml("leaf-ze0").unwrap().replace("constant_w = 100.0", "constant_w = 100.0\nspare_w = 1.0");
+        let text = Vehicle::built_in_toml("leaf-ze0")
+            .unwrap()
+            .replace("constant_w = 100.0", "constant_w = 100.0\nspare_w = 1.0");
         let err = Vehicle::from_toml_str(&text, "typo.toml").unwrap_err().to_string();
         assert!(err.contains("typo.toml") && err.contains("line") && err.contains("spare_w"), "{err}");
     }
@@ -842,7 +886,14 @@ mod tests {
     #[test]
     fn standstill_draws_nothing_without_aux() {
         let vehicle = leaf();
-        let (result, _) = simulate(&vehicle, &Scenario::test_cycle(), Mode::Electric, &constant_cycle(0.0, 100.0), &SimOptions::default()).unwrap();
+        let (result, _) = simulate(
+            &vehicle,
+            &Scenario::test_cycle(),
+            Mode::Electric,
+            &constant_cycle(0.0, 100.0),
+            &SimOptions::default(),
+        )
+        .unwrap();
         assert_eq!(result.battery_kwh, 0.0);
         assert!(result.km_per_kwh.is_nan());
     }
@@ -850,11 +901,13 @@ mod tests {
     #[test]
     fn wrong_mode_or_missing_drivetrain_is_an_input_error() {
         let vehicle = leaf();
-        let err = simulate(&vehicle, &Scenario::test_cycle(), Mode::Hybrid, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
+        let err = simulate(&vehicle, &Scenario::test_cycle(), Mode::Hybrid, &Cycle::nedc(), &SimOptions::default())
+            .unwrap_err();
         assert_eq!(err.exit_code(), 2);
         assert!(err.to_string().contains("electric"), "{err}");
         let x5 = Vehicle::resolve("x5-40e").unwrap();
-        let err = simulate(&x5, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
+        let err =
+            simulate(&x5, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
         assert_eq!(err.exit_code(), 2);
         assert!(err.to_string().contains("[ltm]"), "{err}");
     }
@@ -878,7 +931,8 @@ mod tests {
     /// N-T envelope.
     #[test]
     fn reference_leaf_maps_load_and_compare_with_the_generated_default() {
-        let folder = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/vehicles/nissan_leaf_maps"));
+        let folder =
+            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/vehicles/nissan_leaf_maps"));
         if !folder.exists() {
             eprintln!("skipped: reference maps {} not found", folder.display());
             return;
@@ -890,7 +944,10 @@ mod tests {
         let regen = EfficiencyMap::from_csv_file(&folder.join("leaf_motor_efficiency_regen.csv")).unwrap();
         let inverter = EfficiencyMap::from_csv_file(&folder.join("leaf_inverter_efficiency_motoring.csv")).unwrap();
         assert_eq!((motor.grid.speed.len(), motor.grid.torque.len()), (15, 15));
-        assert!(motor.filled_cells > 50 && inverter.filled_cells > 50, "the maps mark the outside of the envelope with 0");
+        assert!(
+            motor.filled_cells > 50 && inverter.filled_cells > 50,
+            "the maps mark the outside of the envelope with 0"
+        );
         let inside = |rpm: f64, torque: f64| torque <= d.max_torque_nm(rpm * RAD_PER_S_PER_RPM);
         let (mut sum, mut sum_abs, mut n) = (0.0, 0.0, 0);
         let (mut interior_sum, mut interior_n) = (0.0, 0);
@@ -935,7 +992,9 @@ mod tests {
             }
         }
         let (mean, mean_abs) = (sum / n as f64 * 100.0, sum_abs / n as f64 * 100.0);
-        eprintln!("inverter map: loss model minus reference over {n} nodes: mean {mean:+.2} points, mean |diff| {mean_abs:.2} points");
+        eprintln!(
+            "inverter map: loss model minus reference over {n} nodes: mean {mean:+.2} points, mean |diff| {mean_abs:.2} points"
+        );
         assert!(n > 100 && mean_abs < 10.0, "mean |diff| {mean_abs}");
 
         // The whole model runs on the reference maps.
@@ -946,9 +1005,14 @@ mod tests {
             inverter_motoring_csv: Some(folder.join("leaf_inverter_efficiency_motoring.csv")),
             inverter_generating_csv: Some(folder.join("leaf_inverter_efficiency_regen.csv")),
         };
-        let (result, _) = simulate(&with_maps, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        let (result, _) =
+            simulate(&with_maps, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default())
+                .unwrap();
         let details = result.ltm.as_ref().unwrap();
-        eprintln!("NEDC with the reference maps: {:.3} km/kWh, {} clamped look-ups", result.km_per_kwh, details.map_clamps);
+        eprintln!(
+            "NEDC with the reference maps: {:.3} km/kWh, {} clamped look-ups",
+            result.km_per_kwh, details.map_clamps
+        );
         assert!(details.map_clamps > 0, "the reference maps start at 203 rpm and 4.4 N m");
         assert!(result.km_per_kwh > 5.0 && result.km_per_kwh < 12.0);
     }
