@@ -3,37 +3,19 @@
 
 use crate::util::{assert_bad_input, jc08, reference, run, stderr, stdout};
 
-fn json(args: &[&str]) -> serde_json::Value {
-    let output = run(args);
-    assert!(output.status.success(), "{}", stderr(&output));
-    serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
+use crate::util::run_json as json;
+
+/// `simulate --model ltm` of the Leaf on NEDC as JSON, with `extra` flags.
+fn ltm_nedc(extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"];
+    args.extend_from_slice(extra);
+    json(&args)
 }
 
 #[test]
 fn simulate_ltm_json_has_the_avm_fields_and_the_ltm_details() {
-    let v = json(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"]);
-    for field in [
-        "model",
-        "vehicle",
-        "mode",
-        "cycle",
-        "distance_km",
-        "duration_s",
-        "battery_kwh",
-        "fuel_kg",
-        "fuel_l",
-        "energy_kwh",
-        "kwh_per_100km",
-        "l_per_100km",
-        "km_per_kwh",
-        "co2_kg",
-        "soc_start_pct",
-        "soc_end_pct",
-        "relative_control_error",
-        "completed",
-    ] {
-        assert!(v.get(field).is_some(), "missing {field}: {v}");
-    }
+    let v = ltm_nedc(&[]);
+    crate::util::assert_result_contract(&v);
     assert_eq!(v["model"], "ltm");
     assert_eq!(v["mode"], "electric");
     let km_per_kwh = v["km_per_kwh"].as_f64().unwrap();
@@ -51,31 +33,9 @@ fn simulate_ltm_json_has_the_avm_fields_and_the_ltm_details() {
 
 #[test]
 fn ltm_switches_move_the_result() {
-    let base = json(&["simulate", "--model", "ltm", "--vehicle", "leaf-ze0", "--cycle", "nedc", "--format", "json"]);
-    let no_inv = json(&[
-        "simulate",
-        "--model",
-        "ltm",
-        "--vehicle",
-        "leaf-ze0",
-        "--cycle",
-        "nedc",
-        "--format",
-        "json",
-        "--no-inverter-losses",
-    ]);
-    let aux = json(&[
-        "simulate",
-        "--model",
-        "ltm",
-        "--vehicle",
-        "leaf-ze0",
-        "--cycle",
-        "nedc",
-        "--format",
-        "json",
-        "--ltm-aux",
-    ]);
+    let base = ltm_nedc(&[]);
+    let no_inv = ltm_nedc(&["--no-inverter-losses"]);
+    let aux = ltm_nedc(&["--ltm-aux"]);
     let km = |v: &serde_json::Value| v["km_per_kwh"].as_f64().unwrap();
     assert!(km(&no_inv) > km(&base) && km(&aux) < km(&base));
     assert_eq!(no_inv["ltm"]["inverter"], "off");
@@ -154,21 +114,7 @@ fn compare_on_jc08_lands_near_the_thesis_ltm() {
 fn reference_maps_load_from_the_command_line() {
     let Some(motor) = reference("vehicles/nissan_leaf_maps/leaf_motor_efficiency_motoring.csv") else { return };
     let Some(inverter) = reference("vehicles/nissan_leaf_maps/leaf_inverter_efficiency_motoring.csv") else { return };
-    let v = json(&[
-        "simulate",
-        "--model",
-        "ltm",
-        "--vehicle",
-        "leaf-ze0",
-        "--cycle",
-        "nedc",
-        "--format",
-        "json",
-        "--motor-map",
-        motor.to_str().unwrap(),
-        "--inverter-map",
-        inverter.to_str().unwrap(),
-    ]);
+    let v = ltm_nedc(&["--motor-map", motor.to_str().unwrap(), "--inverter-map", inverter.to_str().unwrap()]);
     assert!(v["ltm"]["map_clamps"].as_u64().unwrap() > 0);
     assert!(v["ltm"]["filled_map_cells"].as_u64().unwrap() > 0);
     assert!(v["ltm"]["motor_maps"].as_str().unwrap().contains("leaf_motor_efficiency_motoring.csv"));

@@ -6,36 +6,13 @@ use crate::util::{assert_bad_input, jc08, run, stdout};
 fn simulate_json(args: &[&str]) -> serde_json::Value {
     let mut all = vec!["simulate", "--format", "json"];
     all.extend_from_slice(args);
-    let output = run(&all);
-    assert!(output.status.success(), "{}", crate::util::stderr(&output));
-    serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
+    crate::util::run_json(&all)
 }
 
 #[test]
 fn json_contract_has_every_field() {
     let json = simulate_json(&["--cycle", "nedc", "--vehicle", "x5-40e", "--mode", "hybrid", "--soc0", "50"]);
-    for field in [
-        "model",
-        "vehicle",
-        "mode",
-        "cycle",
-        "distance_km",
-        "duration_s",
-        "battery_kwh",
-        "fuel_kg",
-        "fuel_l",
-        "energy_kwh",
-        "kwh_per_100km",
-        "l_per_100km",
-        "km_per_kwh",
-        "co2_kg",
-        "soc_start_pct",
-        "soc_end_pct",
-        "relative_control_error",
-        "completed",
-    ] {
-        assert!(json.get(field).is_some(), "missing {field}: {json}");
-    }
+    crate::util::assert_result_contract(&json);
     assert_eq!(json["model"], "avm");
     assert_eq!(json["mode"], "hybrid");
     assert!(json["co2_kg"]["japan"].as_f64().unwrap() > json["co2_kg"]["austria"].as_f64().unwrap() - 1.0);

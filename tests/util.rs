@@ -53,3 +53,37 @@ pub fn assert_bad_input(output: &Output, needles: &[&str]) {
     }
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// Runs the binary, asserts success and parses stdout as one JSON object.
+pub fn run_json(args: &[&str]) -> serde_json::Value {
+    let output = run(args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
+}
+
+/// Asserts that a result carries every field of the `simulate --format json` contract
+/// (spec/PRODUCT.md).
+pub fn assert_result_contract(json: &serde_json::Value) {
+    for field in [
+        "model",
+        "vehicle",
+        "mode",
+        "cycle",
+        "distance_km",
+        "duration_s",
+        "battery_kwh",
+        "fuel_kg",
+        "fuel_l",
+        "energy_kwh",
+        "kwh_per_100km",
+        "l_per_100km",
+        "km_per_kwh",
+        "co2_kg",
+        "soc_start_pct",
+        "soc_end_pct",
+        "relative_control_error",
+        "completed",
+    ] {
+        assert!(json.get(field).is_some(), "missing {field}: {json}");
+    }
+}
