@@ -271,6 +271,10 @@ pub struct MergeArgs {
     /// A previous output folder to compare against.
     #[arg(long)]
     pub baseline: Option<PathBuf>,
+    /// The manifest the shards were run from: merge recomputes the input identity from it and
+    /// refuses stale shards (default: the path each shard recorded relative to itself).
+    #[arg(long)]
+    pub manifest: Option<PathBuf>,
 }
 
 /// Arguments of `profile`.

@@ -188,6 +188,9 @@ impl Cycle {
                 ));
             }
         }
+        // Stated size limits (limits.rs): a span the models could not allocate is bad input.
+        crate::limits::check_points(time_s.len(), &source)?;
+        crate::limits::check_drive_duration(time_s[time_s.len() - 1] - time_s[0], &source)?;
         Ok(Cycle { name, source, kind, time_s, speed_mps, grade: None, warnings: Vec::new() })
     }
 
@@ -294,6 +297,7 @@ impl Cycle {
             speed_mps.push(kmh_to_mps(v_kmh));
         }
         let mut cycle = Cycle::new(name, source, kind, time_s, speed_mps)?;
+        crate::limits::check_moves(&cycle.time_s, &cycle.speed_mps, source)?;
         if clamped > 0 {
             cycle.warnings.push(format!(
                 "{source}: {clamped} negative speed samples (down to {most_negative} km/h) clamped to 0"

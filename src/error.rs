@@ -3,6 +3,10 @@
 //! Bad input (a malformed file, an unknown name, a value out of range) is an [`Error::Input`]
 //! and exits 2 with one line naming the file, the line or field, and what was expected.
 //! Everything else (a failed write, a drive the vehicle could not finish in a batch) exits 1.
+//!
+//! Messages quote input (paths, cell text, names): every control character in them (newline,
+//! CR, ESC, ...) is escaped when the error is displayed ([`escape_controls`]), so a message is
+//! always one line and never drives the terminal.
 
 use std::path::Path;
 
@@ -13,14 +17,55 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 pub enum Error {
     /// A user-supplied input is wrong: `source` names the file or flag, `location` the line,
     /// field or element, `expected` says what would have been accepted.
-    #[error("{source_name}: {location}{sep}{expected}", sep = if location.is_empty() { "" } else { ": " })]
+    #[error(
+        "{}: {}{sep}{}",
+        escape_controls(source_name),
+        escape_controls(location),
+        escape_controls(expected),
+        sep = if location.is_empty() { "" } else { ": " }
+    )]
     Input { source_name: String, location: String, expected: String },
     /// An output could not be written.
-    #[error("{path}: {message}")]
+    #[error("{}: {}", escape_controls(path), escape_controls(message))]
     Output { path: String, message: String },
     /// A model could not run (inconsistent parameters detected only at run time).
-    #[error("{0}")]
+    #[error("{}", escape_controls(.0))]
     Model(String),
+}
+
+/// `text` with every control character escaped (`\n`, `\r`, `\t`, `\e` for ESC, `\u{..}`
+/// for the rest, C1 controls and DEL included), so that a message quoting input stays on one
+/// line and cannot colour or move the terminal. Text without controls is borrowed unchanged.
+pub fn escape_controls(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text.chars().any(char::is_control) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        match c {
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            '\u{1b}' => out.push_str("\\e"),
+            c if c.is_control() => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+/// A number for a message: finite values as Rust prints them, anything else in words (a
+/// message never shows `NaN` or `inf`).
+pub fn number_text(value: f64) -> String {
+    if value.is_finite() {
+        format!("{value}")
+    } else if value.is_nan() {
+        "not a number".to_string()
+    } else if value > 0.0 {
+        "too large to represent".to_string()
+    } else {
+        "too small to represent".to_string()
+    }
 }
 
 impl Error {
@@ -48,9 +93,63 @@ impl Error {
     }
 }
 
-/// Reads a whole input file, mapping I/O failures to an input error naming the file.
+/// Reads a whole input file, mapping I/O failures to an input error naming the file. Only
+/// regular files (or links to them) are read: a device, FIFO, socket or folder is refused before
+/// it is opened for reading, and at most [`crate::limits::MAX_INPUT_FILE_BYTES`] are read (a file
+/// that grows while it is read is refused too).
 pub fn read_input_file(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))
+    use std::io::Read;
+    let cannot = |err: std::io::Error| Error::input_file(path, "", format!("cannot read file ({err})"));
+    let source = path.display().to_string();
+    check_regular_file(path)?;
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    // Checked again on the open file: the path may have been swapped since.
+    let opened = file.metadata().map_err(cannot)?;
+    if !opened.is_file() {
+        return Err(Error::input_file(path, "", format!("a regular file (this is {})", file_kind(&opened))));
+    }
+    let limit = crate::limits::MAX_INPUT_FILE_BYTES;
+    let mut bytes = Vec::with_capacity(opened.len().min(limit) as usize);
+    file.take(limit + 1).read_to_end(&mut bytes).map_err(cannot)?;
+    crate::limits::check_file_length(bytes.len() as u64, &source)?;
+    Ok(bytes)
+}
+
+/// Refuses anything but a regular file (or a link to one) of at most
+/// [`crate::limits::MAX_INPUT_FILE_BYTES`]; returns its length.
+pub fn check_regular_file(path: &Path) -> Result<u64> {
+    let meta =
+        std::fs::metadata(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))?;
+    if !meta.is_file() {
+        return Err(Error::input_file(path, "", format!("a regular file (this is {})", file_kind(&meta))));
+    }
+    crate::limits::check_file_length(meta.len(), &path.display().to_string())?;
+    Ok(meta.len())
+}
+
+/// What kind of file system object `meta` describes, in words.
+pub fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    let kind = meta.file_type();
+    if kind.is_dir() {
+        return "a folder";
+    }
+    if kind.is_symlink() {
+        return "a symbolic link";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_block_device() || kind.is_char_device() {
+            return "a device";
+        }
+        if kind.is_fifo() {
+            return "a FIFO";
+        }
+        if kind.is_socket() {
+            return "a socket";
+        }
+    }
+    if kind.is_file() { "a regular file" } else { "not a regular file" }
 }
 
 /// Reads a whole input file as UTF-8 text (a leading byte-order mark is dropped).
@@ -60,4 +159,36 @@ pub fn read_input_text(path: &Path) -> Result<String> {
         Error::input_file(path, format!("byte {}", err.utf8_error().valid_up_to()), "valid UTF-8 text")
     })?;
     Ok(text.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(text))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_escape_control_characters() {
+        let err = Error::input("a\nb.csv", "line 2", "x = \"\u{1b}[31mred\r\": expected a number");
+        let text = err.to_string();
+        assert!(!text.chars().any(char::is_control), "{text:?}");
+        assert_eq!(text, "a\\nb.csv: line 2: x = \"\\e[31mred\\r\": expected a number");
+        assert_eq!(escape_controls("tab\there\u{7f}\u{85}"), "tab\\there\\u{7f}\\u{85}");
+        assert!(matches!(escape_controls("plain"), std::borrow::Cow::Borrowed(_)));
+        assert_eq!(number_text(f64::NAN), "not a number");
+        assert_eq!(number_text(1.5), "1.5");
+    }
+
+    #[test]
+    fn only_regular_files_are_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = read_input_file(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("a regular file (this is a folder)"), "{err}");
+        #[cfg(unix)]
+        {
+            let err = read_input_file(Path::new("/dev/zero")).unwrap_err().to_string();
+            assert!(err.contains("a regular file (this is a device)"), "{err}");
+        }
+        let file = dir.path().join("f.txt");
+        std::fs::write(&file, b"ok").unwrap();
+        assert_eq!(read_input_file(&file).unwrap(), b"ok");
+    }
 }

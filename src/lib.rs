@@ -18,6 +18,7 @@ pub mod csv_input;
 pub mod cycle;
 pub mod error;
 pub mod ingest;
+pub mod limits;
 pub mod model;
 pub mod output;
 pub mod portfolio;

@@ -20,7 +20,8 @@ fn main() -> ExitCode {
             }) {
                 return ExitCode::SUCCESS;
             }
-            eprintln!("routes2report: {err:#}");
+            // One line whatever the input quoted: control characters are escaped.
+            eprintln!("routes2report: {}", routes2report::error::escape_controls(&format!("{err:#}")));
             ExitCode::from(code)
         }
     }

@@ -45,6 +45,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 /// Prints warnings collected while reading inputs, one line each, on stderr.
 pub fn print_warnings(warnings: &[String]) {
     for warning in warnings {
-        eprintln!("warning: {warning}");
+        eprintln!("warning: {}", crate::error::escape_controls(warning));
     }
 }

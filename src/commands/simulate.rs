@@ -218,7 +218,9 @@ pub fn result_table(r: &RunResult) -> String {
         ("control error", format!("{:.3} %", r.relative_control_error * 100.0)),
     ];
     let mut out = String::new();
-    for (label, value) in rows {
+    for (k, (label, value)) in rows.into_iter().enumerate() {
+        // Output boundary: a number that is not defined for this run (NaN, inf) is said in words.
+        let value = if k >= 6 && (value.contains("NaN") || value.contains("inf")) { "not defined".into() } else { value };
         out.push_str(&format!("{label:<16} {value}\n"));
     }
     if let Some(t) = r.switched_to_hybrid_at_s {

@@ -145,14 +145,10 @@ pub fn load_csv(path: &Path, columns: &DriveColumns) -> Result<MeasuredDrive> {
 
 /// Reads a measured drive from the first sheet of a spreadsheet.
 pub fn load_spreadsheet(path: &Path, columns: &DriveColumns) -> Result<MeasuredDrive> {
-    use calamine::{Data, Reader};
+    use calamine::Data;
     let source = path.display().to_string();
-    let mut workbook = calamine::open_workbook_auto(path)
-        .map_err(|err| Error::input(&source, "", format!("a readable XLSX/XLS/ODS workbook ({err})")))?;
-    let range = workbook
-        .worksheet_range_at(0)
-        .ok_or_else(|| Error::input(&source, "", "a workbook with at least one sheet"))?
-        .map_err(|err| Error::input(&source, "sheet 1", format!("a readable sheet ({err})")))?;
+    // Streamed within the sheet limits before the dense range is built (ingest::sheet).
+    let range = crate::ingest::sheet::first_sheet_range(path, &source)?;
     let mut rows = range.rows();
     let headers: Vec<String> = rows
         .next()

@@ -289,6 +289,7 @@ fn assemble(
             ),
         ));
     };
+    crate::limits::check_points(track_points.max(route_points), source)?;
     let mut points = Vec::with_capacity(track_points.max(route_points));
     let mut out_parts = Vec::with_capacity(parts.len());
     let mut segment_starts = Vec::new();

@@ -17,6 +17,7 @@
 
 pub mod drive;
 pub mod gpx;
+pub mod sheet;
 
 use std::path::Path;
 

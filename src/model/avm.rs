@@ -24,7 +24,7 @@ use crate::units::{GRAVITY_MPS2, g_per_kwh_to_kg_per_j, j_to_kwh, kwh_to_j, l_pe
 use crate::vehicle::Vehicle;
 
 /// Distance step of the grade lookup grid, m.
-const GRADE_STEP_M: f64 = 1.0;
+pub const GRADE_STEP_M: f64 = 1.0;
 
 /// SI coefficients of one vehicle x scenario, computed once per run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -206,6 +206,7 @@ pub fn simulate(
     options: &SimOptions,
 ) -> Result<(RunResult, Option<Trace>)> {
     check_mode(vehicle, mode)?;
+    crate::limits::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
     let drive = PreparedDrive::new(cycle, options.dt_s);
     let prepared = Prepared::new(vehicle, scenario);
     let (totals, trace) = if options.keep_trace {

@@ -1,48 +1,123 @@
 //! `merge DIR...`: combines shard folders of one manifest into one portfolio output with the
-//! same results as an unsharded run (rows in plan order, reports linked from the shards).
+//! same results and index page as an unsharded run (rows in plan order, reports linked from the
+//! shards).
+//!
+//! A shard folder is untrusted input (it may come from another machine, an artefact store, a
+//! half-finished night). Merge therefore:
+//! - recomputes the plan and the input identity ([`Plan::input_identity`]) from the manifest
+//!   (`--manifest`, else the path the shard recorded relative to itself) and refuses, naming the
+//!   shard, any shard produced from other inputs (a stale shard: exit 2);
+//! - takes from a shard only the routes and runs the plan gives that shard: route folder names
+//!   must be the plan's, report paths must lie inside the route's folder, run numbers and route
+//!   ids must match the plan, values must be finite;
+//! - reads nothing outside the shard folder, follows no symbolic link and links or copies only
+//!   regular files ([`link_tree`]).
 
-use std::path::{Path, PathBuf};
+use std::collections::HashSet;
+use std::path::{Component, Path, PathBuf};
 
 use super::cache::{Meta, link_tree};
+use super::manifest::Manifest;
+use super::plan::{Plan, shard_of};
 use super::results::{Row, read_rows};
 use crate::error::{Error, Result};
 
-/// Reads the shards, checks they belong together and are complete, links their reports into
-/// `out` and returns the merged metadata and rows.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Meta, Vec<Row>)> {
+/// The manifest's path relative to the output folder `out` (both made absolute), recorded in a
+/// shard's `portfolio.json` so that `merge` finds the manifest without `--manifest`.
+pub fn manifest_from_output(manifest: &Path, out: &Path) -> Option<String> {
+    let manifest = std::fs::canonicalize(manifest).ok()?;
+    let out = match std::fs::canonicalize(out) {
+        Ok(out) => out,
+        Err(_) => {
+            let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            std::fs::canonicalize(parent).ok()?.join(out.file_name()?)
+        }
+    };
+    let from: Vec<Component> = out.components().collect();
+    let to: Vec<Component> = manifest.components().collect();
+    let common = from.iter().zip(&to).take_while(|(a, b)| a == b).count();
+    let mut relative = PathBuf::new();
+    for _ in common..from.len() {
+        relative.push("..");
+    }
+    for part in &to[common..] {
+        relative.push(part.as_os_str());
+    }
+    relative.to_str().map(|s| s.replace('\\', "/"))
+}
+
+/// Whether `path` is a relative path of plain names (no `..`, no root, no `.` parts, no empty
+/// parts, no backslashes), as report links in a results table must be.
+fn is_plain_relative(path: &str) -> bool {
+    !path.is_empty()
+        && !path.contains('\\')
+        && path.split('/').all(|part| !part.is_empty() && part != "." && part != ".." && !part.contains(':'))
+}
+
+/// Bad content of a shard folder.
+fn bad_shard(dir: &Path, location: impl Into<String>, expected: impl Into<String>) -> Error {
+    Error::input(dir.display().to_string(), location, expected)
+}
+
+/// Finds the manifest: `--manifest`, else the path the first shard recorded relative to itself.
+fn locate_manifest(explicit: Option<&Path>, metas: &[(PathBuf, Meta)]) -> Result<PathBuf> {
+    if let Some(path) = explicit {
+        return Ok(path.to_path_buf());
+    }
+    for (dir, meta) in metas {
+        if let Some(relative) = &meta.manifest_from_output {
+            let candidate = dir.join(relative);
+            if candidate.is_file() {
+                return Ok(candidate);
+            }
+        }
+    }
+    let (dir, meta) = &metas[0];
+    Err(Error::input(
+        "--manifest",
+        "",
+        format!(
+            "the manifest the shards were run from, to prove they are current ({} records {}, which was not found; pass --manifest FILE)",
+            dir.display(),
+            meta.manifest_from_output.as_deref().unwrap_or("no path")
+        ),
+    ))
+}
+
+/// Reads the shards, proves they belong together, are complete and current, links their
+/// reports into `out` and returns the merged metadata and rows.
+pub fn merge(dirs: &[PathBuf], manifest: Option<&Path>, out: &Path) -> Result<(Meta, Vec<Row>)> {
     let source = |dir: &Path| dir.display().to_string();
     let mut metas: Vec<(PathBuf, Meta)> = Vec::new();
     for dir in dirs {
+        if !dir.is_dir() {
+            return Err(bad_shard(dir, "", "a shard folder (written with --shard i/n)"));
+        }
         let meta = Meta::read(dir)?;
         let Some([index, count]) = meta.shard else {
-            return Err(Error::input(
-                source(dir),
-                "portfolio.json: shard",
-                "a shard folder (written with --shard i/n)",
-            ));
+            return Err(bad_shard(dir, "portfolio.json: shard", "a shard folder (written with --shard i/n)"));
         };
+        if count == 0 || index >= count {
+            return Err(bad_shard(dir, "portfolio.json: shard", "[i, n] with 0 <= i < n"));
+        }
+        if meta.input_identity.is_empty() {
+            return Err(bad_shard(
+                dir,
+                "portfolio.json: input_identity",
+                "a shard written by this version of routes2report (run it again)",
+            ));
+        }
         if let Some((first_dir, first)) = metas.first() {
-            if first.manifest_sha256 != meta.manifest_sha256 || first.tool_version != meta.tool_version {
-                return Err(Error::input(
-                    source(dir),
-                    "portfolio.json: manifest_sha256",
-                    format!("a shard of the same manifest and tool version as {}", source(first_dir)),
-                ));
-            }
             if first.shard.map(|s| s[1]) != Some(count) {
-                return Err(Error::input(
-                    source(dir),
+                return Err(bad_shard(
+                    dir,
                     "portfolio.json: shard",
-                    format!("a shard i/{}", first.shard.map_or(0, |s| s[1])),
+                    format!("a shard i/{} like {}", first.shard.map_or(0, |s| s[1]), source(first_dir)),
                 ));
             }
         }
         if metas.iter().any(|(_, m)| m.shard == Some([index, count])) {
-            return Err(Error::input(
-                source(dir),
-                "portfolio.json: shard",
-                format!("shard {index}/{count} given once"),
-            ));
+            return Err(bad_shard(dir, "portfolio.json: shard", format!("shard {index}/{count} given once")));
         }
         metas.push((dir.clone(), meta));
     }
@@ -57,22 +132,135 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Meta, Vec<Row>)> {
     if !missing.is_empty() {
         return Err(Error::input("merge", "", format!("every shard of the manifest; missing {}", missing.join(", "))));
     }
-    let mut merged = Meta { shard: None, routes: Vec::new(), ..first.clone() };
-    let mut rows = Vec::new();
+
+    // Prove the shards current: the identity of tonight's inputs, recomputed.
+    let manifest_path = locate_manifest(manifest, &metas)?;
+    let plan = Plan::new(Manifest::from_file(&manifest_path)?, None);
+    let identity = plan.input_identity();
     for (dir, meta) in &metas {
-        rows.extend(read_rows(&dir.join("results.parquet"))?);
+        if meta.input_identity != identity || meta.manifest_sha256 != plan.manifest.sha256 {
+            let [i, n] = meta.shard.unwrap_or([0, 0]);
+            return Err(bad_shard(
+                dir,
+                "portfolio.json: input_identity",
+                format!(
+                    "shard {i}/{n} produced from the current inputs of {} (its manifest, routes, vehicles, scenarios or tool version differ: the shard is stale, run it again)",
+                    manifest_path.display()
+                ),
+            ));
+        }
+    }
+
+    let mut merged = Meta {
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        manifest: plan.manifest.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+        manifest_sha256: plan.manifest.sha256.clone(),
+        shard: None,
+        total_runs: plan.total_runs,
+        skipped: plan.skipped.clone(),
+        change_threshold_pct: plan.manifest.change_threshold_pct,
+        routes: Vec::new(),
+        input_identity: identity.clone(),
+        manifest_from_output: None,
+    };
+    let mut rows = Vec::new();
+    let mut seen_runs: HashSet<u32> = HashSet::new();
+    for (dir, meta) in &metas {
+        let [index, count] = meta.shard.unwrap_or([0, 1]);
+        let units: Vec<_> = plan.units.iter().filter(|u| shard_of(&u.route.id, count) == index).collect();
+        // The shard's routes are exactly the plan's routes of this shard, with the plan's folders.
+        let ids: Vec<&str> = meta.routes.iter().map(|r| r.id.as_str()).collect();
+        let expected: Vec<&str> = units.iter().map(|u| u.route.id.as_str()).collect();
+        if ids != expected {
+            return Err(bad_shard(
+                dir,
+                "portfolio.json: routes",
+                format!("the {} routes the manifest gives shard {index}/{count}", expected.len()),
+            ));
+        }
+        for (route, unit) in meta.routes.iter().zip(&units) {
+            if route.folder != unit.folder {
+                return Err(bad_shard(
+                    dir,
+                    format!("portfolio.json: routes ({}).folder", route.id),
+                    format!("the folder name {} (the plan's, inside routes/)", unit.folder),
+                ));
+            }
+            let prefix = format!("routes/{}/", unit.folder);
+            if !route.report.is_empty() && !(route.report.starts_with(&prefix) && is_plain_relative(&route.report)) {
+                return Err(bad_shard(
+                    dir,
+                    format!("portfolio.json: routes ({}).report", route.id),
+                    format!("a page inside {prefix}"),
+                ));
+            }
+        }
+        let results = dir.join("results.parquet");
+        crate::error::check_regular_file(&results)?;
+        // The Parquet reader is a large dependency: a file it chokes on is bad input (one line),
+        // not a crash and not a panic message.
+        let hook = std::panic::take_hook();
+        std::panic::set_hook(Box::new(|_| {}));
+        let read = std::panic::catch_unwind(|| read_rows(&results));
+        std::panic::set_hook(hook);
+        let shard_rows =
+            read.map_err(|_| bad_shard(dir, "results.parquet", "a results.parquet written by routes2report"))??;
+        for row in &shard_rows {
+            let unit = units.iter().find(|u| u.runs.iter().any(|r| r.index == row.run as usize));
+            let Some(unit) = unit.filter(|u| u.route.id == row.route()) else {
+                return Err(bad_shard(
+                    dir,
+                    format!("results.parquet: run {}", row.run),
+                    format!("only runs the manifest gives shard {index}/{count}"),
+                ));
+            };
+            let prefix = format!("routes/{}/", unit.folder);
+            if !row.report().is_empty() && !(row.report().starts_with(&prefix) && is_plain_relative(row.report())) {
+                return Err(bad_shard(
+                    dir,
+                    format!("results.parquet: run {} report", row.run),
+                    format!("a page inside {prefix}"),
+                ));
+            }
+            if row.values.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(bad_shard(dir, format!("results.parquet: run {}", row.run), "finite numbers"));
+            }
+            if !seen_runs.insert(row.run) {
+                return Err(bad_shard(dir, format!("results.parquet: run {}", row.run), "each run once"));
+            }
+        }
+        rows.extend(shard_rows);
         for route in &meta.routes {
             if !route.report.is_empty() {
                 let relative = Path::new("routes").join(&route.folder);
-                link_tree(&dir.join(&relative), &out.join(&relative))
-                    .map_err(|err| Error::output(&out.join(&relative), err))?;
+                // `routes` itself must be a real folder of the shard, not a link out of it.
+                let routes_dir = dir.join("routes");
+                let routes_meta = std::fs::symlink_metadata(&routes_dir)
+                    .map_err(|err| bad_shard(dir, "routes", format!("a routes folder ({err})")))?;
+                if !routes_meta.file_type().is_dir() {
+                    return Err(bad_shard(
+                        dir,
+                        "routes",
+                        format!("a folder (this is {})", crate::error::file_kind(&routes_meta)),
+                    ));
+                }
+                link_tree(&dir.join(&relative), &out.join(&relative)).map_err(|err| {
+                    if err.kind() == std::io::ErrorKind::InvalidData {
+                        bad_shard(dir, relative.display().to_string(), err.to_string())
+                    } else {
+                        Error::output(&out.join(&relative), err)
+                    }
+                })?;
+                if !out.join(&route.report).is_file() {
+                    return Err(bad_shard(dir, &route.report, "the route's report page (missing)"));
+                }
             }
             merged.routes.push(route.clone());
         }
     }
     rows.sort_by_key(|r| r.run);
     merged.routes.sort_by(|a, b| a.id.cmp(&b.id));
-    if rows.len() != merged.total_runs || rows.windows(2).any(|w| w[0].run == w[1].run) {
+    if rows.len() != merged.total_runs {
         return Err(Error::input(
             "merge",
             "",
@@ -84,4 +272,27 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Meta, Vec<Row>)> {
         ));
     }
     Ok((merged, rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn report_paths_must_be_plain() {
+        assert!(is_plain_relative("routes/a-1234/index.html"));
+        for bad in ["", "/etc/passwd", "routes/../../x", "routes//x", "routes/./x", "c:/x", "routes\\x"] {
+            assert!(!is_plain_relative(bad), "{bad}");
+        }
+    }
+
+    #[test]
+    fn manifest_path_relative_to_the_output() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("nightly")).unwrap();
+        std::fs::write(dir.path().join("nightly/p.toml"), "").unwrap();
+        std::fs::create_dir_all(dir.path().join("shards")).unwrap();
+        let rel = manifest_from_output(&dir.path().join("nightly/p.toml"), &dir.path().join("shards/s-0")).unwrap();
+        assert_eq!(rel, "../../nightly/p.toml");
+    }
 }

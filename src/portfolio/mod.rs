@@ -37,6 +37,8 @@ impl Staging {
     /// Prepares `target`. Refuses a non-empty folder that is not a portfolio output, so that
     /// `--out` can never replace unrelated files.
     pub fn new(target: &Path) -> Result<Staging> {
+        // `--out last` where `last` is a link: the link's target is replaced, the link stays.
+        let target = &crate::output::resolve_target(target).map_err(|err| Error::output(target, err))?;
         if target.exists() {
             let is_ours = target.join(META_FILE).is_file();
             let empty = std::fs::read_dir(target).map(|mut d| d.next().is_none()).unwrap_or(false);
@@ -48,16 +50,7 @@ impl Staging {
                 ));
             }
         }
-        let parent = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        std::fs::create_dir_all(&parent).map_err(|err| Error::output(&parent, err))?;
-        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "portfolio".into());
-        let temp = tempfile::Builder::new()
-            .prefix(&format!(".{name}.tmp-"))
-            .tempdir_in(&parent)
-            .map_err(|err| Error::output(target, err))?;
+        let temp = crate::output::temp_dir_beside(target)?;
         Ok(Staging { target: target.to_path_buf(), temp })
     }
 
@@ -75,25 +68,17 @@ impl Staging {
             Some(b) => Some(baseline::compare(b, rows, meta.change_threshold_pct)?),
             None => None,
         };
-        let page = index::render(meta, rows, reused, comparison.as_ref())?;
+        // The page is a function of the inputs (a merged output is byte-identical to an
+        // unsharded one): how many runs were reused is history, said on stderr only.
+        let _ = reused;
+        let page = index::render(meta, rows, None, comparison.as_ref())?;
         crate::output::write_atomic(&dir.join("index.html"), page.as_bytes())?;
         let temp_path = self.temp.keep();
-        let mut old = None;
-        if self.target.exists() {
-            let mut aside = temp_path.clone().into_os_string();
-            aside.push(".old");
-            let aside = PathBuf::from(aside);
-            std::fs::rename(&self.target, &aside).map_err(|err| Error::output(&self.target, err))?;
-            old = Some(aside);
-        }
-        if let Err(err) = std::fs::rename(&temp_path, &self.target) {
-            if let Some(aside) = &old {
-                let _ = std::fs::rename(aside, &self.target);
-            }
+        // One atomic exchange: the output folder (also the next run's reuse cache) is whole at
+        // every instant.
+        if let Err(err) = crate::output::replace_dir(&temp_path, &self.target) {
+            let _ = std::fs::remove_dir_all(&temp_path);
             return Err(Error::output(&self.target, err));
-        }
-        if let Some(aside) = old {
-            let _ = std::fs::remove_dir_all(aside);
         }
         Ok(())
     }
@@ -178,6 +163,8 @@ pub fn run_command(args: &PortfolioArgs) -> anyhow::Result<ExitCode> {
         skipped: plan.skipped.clone(),
         change_threshold_pct: plan.manifest.change_threshold_pct,
         routes,
+        input_identity: plan.input_identity(),
+        manifest_from_output: shard.and_then(|_| merge::manifest_from_output(&plan.manifest.path, &staging.target)),
     };
     staging.finish(&meta, &rows, Some(stats.reused), args.baseline.as_deref())?;
     Ok(finish_message(&out, &rows, &meta, Some(stats.reused)))
@@ -189,7 +176,7 @@ pub fn merge_command(args: &crate::cli::MergeArgs) -> anyhow::Result<ExitCode> {
         check_baseline(baseline)?;
     }
     let staging = Staging::new(&args.out)?;
-    let (meta, rows) = merge::merge(&args.dirs, staging.path())?;
+    let (meta, rows) = merge::merge(&args.dirs, args.manifest.as_deref(), staging.path())?;
     staging.finish(&meta, &rows, None, args.baseline.as_deref())?;
     Ok(finish_message(&args.out, &rows, &meta, None))
 }

@@ -131,6 +131,50 @@ pub fn folder_name(route_id: &str) -> String {
     crate::report::write::sanitize_name(&format!("{clean}-{}", &digest[..8]))
 }
 
+/// `text` (an error message) with the manifest's folder, as it was spelled on the command line,
+/// removed from every path it quotes: `../nightly/drives/a.csv: line 4` becomes
+/// `drives/a.csv: line 4`, whatever the working directory. A path counts where it starts the
+/// text or follows a space, quote, parenthesis, `=` or `:`.
+pub fn portable_text(manifest_path: &Path, text: &str) -> String {
+    let base = match manifest_path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.display().to_string(),
+        _ => return text.to_string(),
+    };
+    let needle = format!("{base}{}", std::path::MAIN_SEPARATOR);
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(pos) = rest.find(&needle) {
+        out.push_str(&rest[..pos]);
+        let at_boundary = out.chars().last().is_none_or(|c| matches!(c, ' ' | '"' | '\'' | '(' | '=' | ':' | '['));
+        if !at_boundary {
+            out.push_str(&needle);
+        }
+        rest = &rest[pos + needle.len()..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// SHA-256 of a route file, and for a GPX route also of its street-class sidecar
+/// `<stem>.toml` when there is one (the drive depends on both). Read through the bounded input
+/// reader: a device, FIFO or oversized file is an error, never an unbounded read.
+pub fn route_content_hash(route: &RouteEntry) -> std::result::Result<String, String> {
+    let bytes = crate::error::read_input_file(&route.path).map_err(|err| match err {
+        Error::Input { expected, .. } => format!("{}: {expected}", route.id),
+        other => format!("{}: {other}", route.id),
+    })?;
+    let mut hasher = Sha256::new();
+    hasher.update(&bytes);
+    if is_gpx(&route.path) {
+        let sidecar = route.path.with_extension("toml");
+        if let Ok(side) = crate::error::read_input_file(&sidecar) {
+            hasher.update(b"\nsidecar\n");
+            hasher.update(&side);
+        }
+    }
+    Ok(hex(&hasher.finalize()))
+}
+
 /// Whether a route path is a GPX route (profiles apply).
 pub fn is_gpx(path: &Path) -> bool {
     path.extension().is_some_and(|e| e.eq_ignore_ascii_case("gpx"))
@@ -144,7 +188,9 @@ impl Plan {
             .iter()
             .map(|entry| PlannedVehicle {
                 label: entry.label.clone(),
-                vehicle: Vehicle::resolve(&entry.arg).map_err(|err| err.to_string()),
+                // The error text names the vehicle as the manifest wrote it, not as the path to
+                // the manifest was spelled (shards started elsewhere merge to the same bytes).
+                vehicle: Vehicle::resolve(&entry.arg).map_err(|err| portable_text(&manifest.path, &err.to_string())),
             })
             .collect();
         let mut skipped = Vec::new();
@@ -222,6 +268,54 @@ impl Plan {
         Plan { manifest, vehicles, units, total_runs: index, skipped, shard, profile_keys }
     }
 
+    /// The input identity of the whole portfolio (all shards): SHA-256 over the tool version,
+    /// the manifest's text, the step, every route's id and content hash (with its sidecar), every
+    /// vehicle as resolved (or its error), every scenario as resolved, the profiles (a profile
+    /// file by its hash) and the seeds. Every shard records it; `merge` recomputes it from the
+    /// manifest and refuses a shard whose value differs (one not rerun after an input changed).
+    pub fn input_identity(&self) -> String {
+        let mut h = Sha256::new();
+        let mut line = |key: &str, value: &str| {
+            h.update(key.as_bytes());
+            h.update(b" ");
+            h.update(value.len().to_string().as_bytes());
+            h.update(b":");
+            h.update(value.as_bytes());
+            h.update(b"\n");
+        };
+        line("tool", env!("CARGO_PKG_VERSION"));
+        line("manifest", &self.manifest.sha256);
+        line("step_s", &format!("{:?}", self.manifest.step_s));
+        line("reports", &self.manifest.reports.to_string());
+        for route in &self.manifest.routes {
+            line("route", &route.id);
+            line("content", &route_content_hash(route).unwrap_or_else(|_| "unreadable".to_string()));
+        }
+        for vehicle in &self.vehicles {
+            line("vehicle", &vehicle.label);
+            match &vehicle.vehicle {
+                Ok(v) => line("resolved", &v.to_toml()),
+                Err(err) => line("error", err),
+            }
+        }
+        for scenario in &self.manifest.scenarios {
+            line("scenario", &scenario.key_text());
+        }
+        for (profile, key) in &self.profile_keys {
+            line("profile", &format!("{} {key}", Plan::profile_label(profile)));
+        }
+        for seed in &self.manifest.seeds {
+            line("seed", &format!("{seed:?}"));
+        }
+        drop(line);
+        hex(&h.finalize())
+    }
+
+    /// `text` with the manifest's folder removed from the paths it quotes ([`portable_text`]).
+    pub fn portable(&self, text: &str) -> String {
+        portable_text(&self.manifest.path, text)
+    }
+
     /// Runs in this shard.
     pub fn shard_runs(&self) -> usize {
         self.units.iter().map(|u| u.runs.len()).sum()
@@ -290,6 +384,32 @@ mod tests {
         assert_eq!(seen, (0..whole.total_runs).collect::<Vec<_>>());
         assert!("3/3".parse::<Shard>().is_err() && "1/0".parse::<Shard>().is_err() && "x".parse::<Shard>().is_err());
         assert_eq!("1/3".parse::<Shard>().unwrap(), Shard { index: 1, count: 3 });
+    }
+
+    #[test]
+    fn error_text_does_not_depend_on_the_manifest_spelling() {
+        let sep = std::path::MAIN_SEPARATOR;
+        let text = format!("..{sep}night{sep}drives/a.csv: line 4: speed; vehicle \"..{sep}night{sep}v.toml\"");
+        let portable = portable_text(Path::new(&format!("..{sep}night{sep}portfolio.toml")), &text);
+        assert_eq!(portable, "drives/a.csv: line 4: speed; vehicle \"v.toml\"");
+        assert_eq!(portable_text(Path::new("portfolio.toml"), "drives/a.csv: x"), "drives/a.csv: x");
+        // Not at a path boundary: kept.
+        let kept = portable_text(Path::new("ab/p.toml"), &format!("cab{sep}x"));
+        assert_eq!(kept, format!("cab{sep}x"));
+    }
+
+    #[test]
+    fn input_identity_follows_every_route() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("a.csv"), "time_s,speed_kmh\n0,0\n1,1\n").unwrap();
+        std::fs::write(dir.path().join("b.csv"), "time_s,speed_kmh\n0,0\n1,2\n").unwrap();
+        let path = dir.path().join("portfolio.toml");
+        let text = "routes = [\"a.csv\", \"b.csv\"]\nvehicles = [\"leaf-ze0\"]\n";
+        let identity = |shard| Plan::new(Manifest::from_str(text, &path).unwrap(), shard).input_identity();
+        let whole = identity(None);
+        assert_eq!(whole, identity(Some(Shard { index: 1, count: 2 })), "the same for every shard");
+        std::fs::write(dir.path().join("b.csv"), "time_s,speed_kmh\n0,0\n1,3\n").unwrap();
+        assert_ne!(whole, identity(None));
     }
 
     #[test]

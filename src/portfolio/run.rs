@@ -10,10 +10,8 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use sha2::{Digest, Sha256};
 
 use super::cache::{Cache, RouteMeta, link_tree, report_key, run_key};
-use super::manifest::hex;
 use super::plan::{Plan, RouteUnit};
 use super::results::Row;
 use super::route_report::{self, ComputedRun, RouteReportInput};
@@ -309,7 +307,7 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                     trace,
                 });
             }
-            Err(err) => rows[k] = rows[k].clone().failed(&err.to_string()),
+            Err(err) => rows[k] = rows[k].clone().failed(&plan.portable(&err.to_string())),
         }
     }
 
@@ -345,21 +343,10 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     UnitOutcome { rows, route, reused }
 }
 
-/// SHA-256 of the route file, and for a GPX route also of its street-class sidecar
-/// `<stem>.toml` when there is one (the drive depends on both).
+/// SHA-256 of the route file (and its sidecar): [`super::plan::route_content_hash`], which
+/// reads through the bounded input reader.
 fn route_hash(unit: &RouteUnit) -> std::result::Result<String, String> {
-    let bytes =
-        std::fs::read(&unit.route.path).map_err(|err| format!("{}: cannot read file ({err})", unit.route.id))?;
-    let mut hasher = Sha256::new();
-    hasher.update(&bytes);
-    if unit.gpx {
-        let sidecar = unit.route.path.with_extension("toml");
-        if let Ok(side) = std::fs::read(&sidecar) {
-            hasher.update(b"\nsidecar\n");
-            hasher.update(&side);
-        }
-    }
-    Ok(hex(&hasher.finalize()))
+    super::plan::route_content_hash(&unit.route)
 }
 
 /// Index in `loaded` of the route read with `seed`, reading it on first use.
@@ -381,7 +368,9 @@ fn load_index(
         step_s: plan.manifest.step_s,
         warnings: Vec::new(),
     };
-    let input = crate::commands::report::load_input(&unit.route.path, &report_plan).map_err(|err| err.to_string());
+    // Error text without the manifest's folder as spelled on the command line (portable).
+    let input =
+        crate::commands::report::load_input(&unit.route.path, &report_plan).map_err(|err| plan.portable(&err.to_string()));
     loaded.push((seed, input));
     loaded.len() - 1
 }

@@ -405,6 +405,7 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
     }
     // Uniform time step.
     let step = spec.step_s;
+    crate::limits::simulation_steps(t, step, &route.source)?; // before allocating (limits.rs)
     let samples = (t / step).floor() as usize + 1;
     let mut time_s = Vec::with_capacity(samples + 1);
     let mut speed_mps = Vec::with_capacity(samples + 1);
@@ -438,6 +439,7 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         distance_m.push(length);
         street_class.push(node_class[nodes - 1]);
     }
+    crate::limits::check_moves(&time_s, &speed_mps, &route.source)?;
     let mut cycle = Cycle::new(route.name.clone(), route.source.clone(), DriveKind::SyntheticRoute, time_s, speed_mps)?
         .with_grade(route.grade.clone());
     cycle.warnings = route.warnings.clone();

@@ -790,7 +790,10 @@ fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
     let text = |f: &dyn Fn(&DriveRuns, &RunResult) -> String| -> Vec<String> {
         records.iter().map(|(d, r)| f(d, r)).collect()
     };
-    let float = |f: &dyn Fn(&RunResult) -> f64| -> Vec<f64> { records.iter().map(|(_, r)| f(r)).collect() };
+    // Output boundary: a quantity that is not defined (not finite) is an empty cell, never NaN.
+    let float = |f: &dyn Fn(&RunResult) -> f64| -> Vec<Option<f64>> {
+        records.iter().map(|(_, r)| Some(f(r)).filter(|v| v.is_finite())).collect()
+    };
     let mut df = df![
         "route" => text(&|_, _| input.title.clone()),
         "drive" => text(&|d, _| d.column.clone()),

@@ -1,13 +1,16 @@
 //! Writing a report folder atomically, and safe folder names.
 //!
-//! All files go into a fresh temporary folder beside the target (`.<name>.tmp-XXXX`); only
-//! when every file is written and synced is the previous report moved aside and the new folder
-//! renamed into place, then the old one removed. A failure at any point before the rename
-//! leaves the previous report untouched (the temporary folder is removed); a failed rename puts
-//! the previous report back.
+//! All files go into a fresh temporary folder beside the target (`.<name>.tmp-HOST-PID-XXXX`);
+//! only when every file is written and synced is the new folder swapped into place in one step
+//! ([`crate::output::replace_dir`]: `renameat2(RENAME_EXCHANGE)` on Linux, a documented
+//! two-rename fallback elsewhere), so the report folder exists, whole, at every instant. A
+//! failure at any point before the swap leaves the previous report untouched (the temporary
+//! folder is removed); leftovers of a killed run are removed by the next one. A report folder
+//! that is a symbolic link is followed: its target is replaced, the link stays.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
 
 use crate::error::{Error, Result};
 
@@ -53,11 +56,9 @@ pub fn write_report_dir(out_dir: &Path, name: &str, files: &[(&str, &[u8])]) -> 
     }
     std::fs::create_dir_all(out_dir)
         .map_err(|err| Error::output(out_dir, format!("cannot create the output folder ({err})")))?;
-    let target = out_dir.join(name);
-    let temp = tempfile::Builder::new()
-        .prefix(&format!(".{name}.tmp-"))
-        .tempdir_in(out_dir)
-        .map_err(|err| Error::output(&target, format!("cannot create a temporary folder ({err})")))?;
+    let target = crate::output::resolve_target(&out_dir.join(name))
+        .map_err(|err| Error::output(&out_dir.join(name), format!("cannot follow the link ({err})")))?;
+    let temp = crate::output::temp_dir_beside(&target)?;
     for (file_name, bytes) in files {
         if file_name.is_empty() || file_name.contains(['/', '\\']) || file_name.starts_with('.') {
             return Err(Error::output(&target, format!("invalid report file name {file_name:?}")));
@@ -72,53 +73,15 @@ pub fn write_report_dir(out_dir: &Path, name: &str, files: &[(&str, &[u8])]) -> 
             Error::output(&target.join(file_name), format!("cannot write ({err}); the previous report is unchanged"))
         })?;
     }
-    let previous = match std::fs::symlink_metadata(&target) {
-        Ok(_) => {
-            let aside = unique_sibling(out_dir, name, "old");
-            std::fs::rename(&target, &aside).map_err(|err| {
-                Error::output(&target, format!("cannot move the previous report aside ({err}); it is unchanged"))
-            })?;
-            Some(aside)
-        }
-        Err(_) => None,
-    };
     let temp_path = temp.keep();
-    if let Err(err) = std::fs::rename(&temp_path, &target) {
+    if let Err(err) = crate::output::replace_dir(&temp_path, &target) {
         let _ = std::fs::remove_dir_all(&temp_path);
-        if let Some(aside) = &previous {
-            let _ = std::fs::rename(aside, &target);
-        }
         return Err(Error::output(
             &target,
-            format!("cannot rename the new report into place ({err}); the previous report is kept"),
+            format!("cannot put the new report in place ({err}); the previous report is kept"),
         ));
     }
-    if let Some(aside) = previous {
-        let removed = if aside.is_dir() && !aside.is_symlink() {
-            std::fs::remove_dir_all(&aside)
-        } else {
-            std::fs::remove_file(&aside)
-        };
-        if let Err(err) = removed {
-            // The new report is in place; a leftover old copy is only clutter.
-            eprintln!("warning: {}: cannot remove the previous report ({err})", aside.display());
-        }
-    }
-    Ok(target)
-}
-
-fn unique_sibling(dir: &Path, name: &str, tag: &str) -> PathBuf {
-    let nanos =
-        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.subsec_nanos()).unwrap_or(0);
-    let pid = std::process::id();
-    let mut idx = 0u32;
-    loop {
-        let candidate = dir.join(format!(".{name}.{tag}-{pid}-{nanos}-{idx}"));
-        if std::fs::symlink_metadata(&candidate).is_err() {
-            return candidate;
-        }
-        idx += 1;
-    }
+    Ok(out_dir.join(name))
 }
 
 #[cfg(test)]
@@ -170,5 +133,16 @@ mod tests {
         let entries: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(entries.len(), 1, "{entries:?}");
         assert!(write_report_dir(dir.path(), "../x", &[]).is_err());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_linked_report_folder_keeps_its_link() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("night-1")).unwrap();
+        std::os::unix::fs::symlink("night-1", dir.path().join("last")).unwrap();
+        write_report_dir(dir.path(), "last", &[("index.html", b"new")]).unwrap();
+        assert!(std::fs::symlink_metadata(dir.path().join("last")).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read(dir.path().join("night-1/index.html")).unwrap(), b"new");
     }
 }

@@ -149,6 +149,7 @@ impl Route {
         if length_m <= 0.0 {
             warnings.push(format!("{}: the route has zero length", gpx.source));
         }
+        crate::limits::check_grid(length_m, options.grid_step_m, &gpx.source)?;
         let cleaned = clean_elevation(&distance_m, &elevation_m, options);
         if cleaned.spikes > 0 {
             warnings.push(format!("{}: {} elevation spikes rejected", gpx.source, cleaned.spikes));
@@ -476,6 +477,7 @@ fn classes_from_types(gpx: &GpxRoute, distance_m: &[f64], warnings: &mut Vec<Str
 /// distance (trapezoid integral of speed), cleaned like a route's, when the file has elevation.
 pub fn measured_cycle(drive: &MeasuredDrive, options: &RouteOptions) -> Result<Cycle> {
     validate_options(options, &drive.source)?;
+    crate::limits::check_moves(&drive.time_s, &drive.speed_mps, &drive.source)?;
     let mut cycle = Cycle::new(
         drive.name.clone(),
         drive.source.clone(),
@@ -493,6 +495,7 @@ pub fn measured_cycle(drive: &MeasuredDrive, options: &RouteOptions) -> Result<C
             }
             travelled.push(total);
         }
+        crate::limits::check_grid(total, options.grid_step_m, &drive.source)?;
         let cleaned = clean_elevation(&travelled, elevation, options);
         if cleaned.spikes > 0 {
             cycle.warnings.push(format!("{}: {} elevation spikes rejected", drive.source, cleaned.spikes));

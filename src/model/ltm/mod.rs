@@ -435,6 +435,7 @@ pub fn simulate(
         ));
     };
     let prepared = PreparedLtm::new(vehicle, scenario, drivetrain)?;
+    crate::limits::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
     let drive = PreparedDrive::new(cycle, options.dt_s);
     let (totals, trace) = if options.keep_trace {
         let mut recorder = LtmTraceRecorder::new(drive.target_mps.len(), options.trace_every);

@@ -1,0 +1,208 @@
+//! The stated limits on sizes derived from input, in one place, and the checks that enforce them
+//! before anything is allocated.
+//!
+//! Every size that an input file controls (its length, a drive's time span x the simulation
+//! rate, a route's length on the grade grid, a spreadsheet's range, a point count) is checked
+//! here first, so that a hostile or broken file is refused with exit 2 and one line instead of
+//! an allocation failure (SIGABRT) that would take a whole portfolio down. The README's
+//! reliability section lists these values; change them here only.
+
+use crate::error::{Error, Result};
+
+/// Longest input file read, bytes (256 MiB). A 48 h drive logged at 10 Hz with a dozen columns
+/// is about 100 MB of CSV.
+pub const MAX_INPUT_FILE_BYTES: u64 = 256 * 1024 * 1024;
+
+/// Longest drive, s (48 h): the time span of a cycle, measured drive or synthetic profile.
+pub const MAX_DRIVE_DURATION_S: f64 = 48.0 * 3600.0;
+
+/// Most simulation steps of one run (time span / step): 48 h at the default 0.1 s step is
+/// 1,728,000. With a per-step trace (about 20 signals) that is at most about 320 MB.
+pub const MAX_SIMULATION_STEPS: usize = 2_000_000;
+
+/// Longest route, m (5,000 km): the grade and elevation grids are 5 m apart, so a route's
+/// grids stay below about 1 million nodes.
+pub const MAX_ROUTE_LENGTH_M: f64 = 5_000_000.0;
+
+/// Most points (track or route points, or drive samples) in one input.
+pub const MAX_POINTS: usize = 5_000_000;
+
+/// Most rows of a spreadsheet range (the first row is the header).
+pub const MAX_SHEET_ROWS: u64 = 2_000_000;
+
+/// Most columns of a spreadsheet range.
+pub const MAX_SHEET_COLUMNS: u64 = 256;
+
+/// Most cells of a spreadsheet range (rows x columns, each about 32 bytes in memory).
+pub const MAX_SHEET_CELLS: u64 = 20_000_000;
+
+/// Refuses a drive whose time span exceeds [`MAX_DRIVE_DURATION_S`] (or is not finite).
+pub fn check_drive_duration(duration_s: f64, source: &str) -> Result<()> {
+    if duration_s.is_finite() && duration_s <= MAX_DRIVE_DURATION_S {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        "time",
+        format!(
+            "a drive of at most {} h (this one spans {} s)",
+            MAX_DRIVE_DURATION_S / 3600.0,
+            crate::error::number_text(duration_s)
+        ),
+    ))
+}
+
+/// The number of steps of a run over `duration_s` at `dt_s`, refused above
+/// [`MAX_SIMULATION_STEPS`] (checked in floating point, before any integer cast or allocation).
+pub fn simulation_steps(duration_s: f64, dt_s: f64, source: &str) -> Result<usize> {
+    let steps = duration_s / dt_s + 1.0;
+    if dt_s > 0.0 && steps.is_finite() && steps <= MAX_SIMULATION_STEPS as f64 {
+        return Ok(steps as usize);
+    }
+    Err(Error::input(
+        source,
+        "time",
+        format!(
+            "at most {MAX_SIMULATION_STEPS} simulation steps (a span of {} s at a {} s step is {})",
+            crate::error::number_text(duration_s),
+            crate::error::number_text(dt_s),
+            crate::error::number_text(steps.floor())
+        ),
+    ))
+}
+
+/// Refuses a route longer than [`MAX_ROUTE_LENGTH_M`] (or of no finite length).
+pub fn check_route_length(length_m: f64, source: &str) -> Result<()> {
+    if length_m.is_finite() && length_m <= MAX_ROUTE_LENGTH_M {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        "route length",
+        format!(
+            "a route of at most {} km (this one is {} km)",
+            MAX_ROUTE_LENGTH_M / 1000.0,
+            crate::error::number_text(length_m / 1000.0)
+        ),
+    ))
+}
+
+/// Most nodes of a distance grid (elevation at 5 m, grade at 1 m): 5,000,000.
+pub const MAX_GRID_NODES: f64 = 5_000_000.0;
+
+/// Shortest drive accepted as one that moves, m: below it no consumption per distance is
+/// defined (it would be NaN or inf).
+pub const MIN_DRIVE_DISTANCE_M: f64 = 1.0;
+
+/// Refuses a distance grid of `length_m` at `step_m` beyond [`MAX_ROUTE_LENGTH_M`] or
+/// [`MAX_GRID_NODES`].
+pub fn check_grid(length_m: f64, step_m: f64, source: &str) -> Result<()> {
+    check_route_length(length_m, source)?;
+    let nodes = length_m / step_m;
+    if step_m > 0.0 && nodes.is_finite() && nodes <= MAX_GRID_NODES {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        "grid_step_m",
+        format!(
+            "a grid of at most {MAX_GRID_NODES} nodes ({} m at {} m steps is {})",
+            crate::error::number_text(length_m),
+            crate::error::number_text(step_m),
+            crate::error::number_text(nodes.floor())
+        ),
+    ))
+}
+
+/// The step count and the grade grid of simulating `cycle` at `dt_s`, checked before the
+/// models allocate them.
+pub fn check_cycle(cycle: &crate::cycle::Cycle, dt_s: f64) -> Result<()> {
+    simulation_steps(cycle.duration_s(), dt_s, &cycle.source)?;
+    if let Some(grade) = &cycle.grade {
+        let end = grade.distance_m.last().copied().unwrap_or(0.0);
+        check_grid(end, crate::model::avm::GRADE_STEP_M, &cycle.source)?;
+    }
+    Ok(())
+}
+
+/// Refuses a drive that never moves (it covers less than [`MIN_DRIVE_DISTANCE_M`], trapezoid
+/// rule): consumption per distance would be undefined (NaN) in every output.
+pub fn check_moves(time_s: &[f64], speed_mps: &[f64], source: &str) -> Result<()> {
+    let distance: f64 = time_s
+        .windows(2)
+        .zip(speed_mps.windows(2))
+        .map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0]))
+        .sum();
+    if distance >= MIN_DRIVE_DISTANCE_M {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        "speed",
+        format!(
+            "a drive that moves (it covers {} m; consumption per distance is not defined below {MIN_DRIVE_DISTANCE_M} m)",
+            crate::error::number_text((distance * 1000.0).round() / 1000.0)
+        ),
+    ))
+}
+
+/// Refuses more than [`MAX_POINTS`] points.
+pub fn check_points(count: usize, source: &str) -> Result<()> {
+    if count <= MAX_POINTS {
+        return Ok(());
+    }
+    Err(Error::input(source, "points", format!("at most {MAX_POINTS} points (found {count})")))
+}
+
+/// Refuses a spreadsheet range of `rows` x `columns` beyond the sheet limits; `range` names it
+/// (for example `A1:XFD1048576`).
+pub fn check_sheet_range(rows: u64, columns: u64, range: &str, source: &str) -> Result<()> {
+    let cells = rows.saturating_mul(columns);
+    if rows <= MAX_SHEET_ROWS && columns <= MAX_SHEET_COLUMNS && cells <= MAX_SHEET_CELLS {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        format!("sheet 1 range {range}"),
+        format!(
+            "a sheet of at most {MAX_SHEET_ROWS} rows, {MAX_SHEET_COLUMNS} columns and {MAX_SHEET_CELLS} cells (this range is {rows} x {columns})"
+        ),
+    ))
+}
+
+/// Refuses a file longer than [`MAX_INPUT_FILE_BYTES`].
+pub fn check_file_length(length: u64, source: &str) -> Result<()> {
+    if length <= MAX_INPUT_FILE_BYTES {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        "",
+        format!("a file of at most {} MiB (this one is {length} bytes)", MAX_INPUT_FILE_BYTES / (1024 * 1024)),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn limits_refuse_before_allocating() {
+        assert!(check_drive_duration(3600.0, "a.csv").is_ok());
+        let err = check_drive_duration(1e12, "a.csv").unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        assert!(err.to_string().contains("at most 48 h"), "{err}");
+        assert!(check_drive_duration(f64::NAN, "a.csv").is_err());
+        assert_eq!(simulation_steps(10.0, 0.1, "a").unwrap(), 101);
+        assert!(simulation_steps(1e12, 0.1, "a").is_err());
+        assert!(simulation_steps(3600.0, 1e-9, "a").is_err());
+        assert!(simulation_steps(10.0, 0.0, "a").is_err());
+        assert!(check_route_length(10_000.0, "r.gpx").is_ok());
+        assert!(check_route_length(2e10, "r.gpx").is_err());
+        assert!(check_points(MAX_POINTS + 1, "r.gpx").is_err());
+        assert!(check_sheet_range(1000, 5, "A1:E1000", "d.xlsx").is_ok());
+        let err = check_sheet_range(1_048_576, 16_384, "A1:XFD1048576", "d.xlsx").unwrap_err().to_string();
+        assert!(err.contains("A1:XFD1048576") && err.contains("1048576 x 16384"), "{err}");
+        assert!(check_file_length(MAX_INPUT_FILE_BYTES + 1, "f").is_err());
+    }
+}

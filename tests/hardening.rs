@@ -1,0 +1,317 @@
+//! Issue #13: untrusted shard folders, stale shards, sizes from input, a report folder at every
+//! instant, no NaN in outputs, escaped messages, and the fuzz corpus replayed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use crate::util::{assert_bad_input, root, stderr};
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
+}
+
+/// fixtures/portfolio copied to `ws/nightly` (the manifest is `nightly/portfolio.toml`).
+fn workspace() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("temp dir");
+    copy_tree(&root().join("fixtures/portfolio"), &dir.path().join("nightly"));
+    dir
+}
+
+fn run_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_routes2report"))
+        .args(args)
+        .current_dir(dir)
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("the binary runs")
+}
+
+fn read(path: PathBuf) -> Vec<u8> {
+    std::fs::read(&path).unwrap_or_else(|err| panic!("{}: {err}", path.display()))
+}
+
+/// Runs the three shards of `nightly/portfolio.toml` into `shards/shard-I`.
+fn shards(ws: &Path, which: &[usize]) {
+    for i in which {
+        let out = format!("shards/shard-{i}");
+        let res = run_in(ws, &["portfolio", "nightly/portfolio.toml", "--shard", &format!("{i}/3"), "--out", &out]);
+        assert!(matches!(res.status.code(), Some(0 | 1)), "{}", stderr(&res));
+    }
+}
+
+fn merge(ws: &Path, out: &str) -> Output {
+    run_in(ws, &["merge", "shards/shard-0", "shards/shard-1", "shards/shard-2", "--out", out])
+}
+
+/// The shard that holds the route `id`.
+fn shard_with(ws: &Path, id: &str) -> usize {
+    (0..3)
+        .find(|i| String::from_utf8(read(ws.join(format!("shards/shard-{i}/portfolio.json")))).unwrap().contains(id))
+        .expect("a shard holds the route")
+}
+
+#[test]
+fn merged_pages_and_results_are_byte_identical_whatever_the_working_directory() {
+    let ws = workspace();
+    let reference = run_in(ws.path(), &["portfolio", "nightly/portfolio.toml", "--out", "reference"]);
+    assert_eq!(reference.status.code(), Some(1), "{}", stderr(&reference));
+    // Shards started from different folders, the manifest spelled three ways.
+    std::fs::create_dir_all(ws.path().join("shards")).unwrap();
+    let spellings: [(&Path, &str, &str); 3] = [
+        (ws.path(), "nightly/portfolio.toml", "shards/shard-0"),
+        (&ws.path().join("nightly"), "portfolio.toml", "../shards/shard-1"),
+        (&ws.path().join("shards"), "./../nightly/../nightly/portfolio.toml", "shard-2"),
+    ];
+    for (i, (dir, manifest, out)) in spellings.iter().enumerate() {
+        let res = run_in(dir, &["portfolio", manifest, "--shard", &format!("{i}/3"), "--out", out]);
+        assert!(matches!(res.status.code(), Some(0 | 1)), "{}", stderr(&res));
+    }
+    let merged = merge(ws.path(), "merged");
+    assert_eq!(merged.status.code(), Some(1), "failures carry over: {}", stderr(&merged));
+    for file in ["results.csv", "results.parquet", "index.html", "portfolio.json"] {
+        assert!(read(ws.path().join("merged").join(file)) == read(ws.path().join("reference").join(file)), "{file} differs");
+    }
+    let csv = String::from_utf8(read(ws.path().join("merged/results.csv"))).unwrap();
+    assert!(csv.contains("drives/broken.csv: line 4"), "{csv}");
+    assert!(!csv.contains("nightly/drives"), "no spelling of the manifest path in the error column");
+}
+
+#[test]
+fn a_stale_shard_is_refused_naming_it() {
+    let ws = workspace();
+    shards(ws.path(), &[0, 1, 2]);
+    assert_eq!(merge(ws.path(), "night-1").status.code(), Some(1));
+    // The next night a route changes, and its shard is not rerun (node failure).
+    let hills = ws.path().join("nightly/drives/hills.csv");
+    std::fs::write(&hills, std::fs::read_to_string(&hills).unwrap().replace("120,70", "120,75")).unwrap();
+    let stale = shard_with(ws.path(), "drives/hills.csv");
+    let rerun: Vec<usize> = (0..3).filter(|i| *i != stale).collect();
+    shards(ws.path(), &rerun);
+    let out = merge(ws.path(), "night-2");
+    assert_bad_input(&out, &[&format!("shards/shard-{stale}: portfolio.json: input_identity"), "stale"]);
+    assert!(!ws.path().join("night-2").exists(), "nothing written");
+    // With --manifest from another folder: the same verdict.
+    let out = run_in(
+        &ws.path().join("nightly"),
+        &["merge", "../shards/shard-0", "../shards/shard-1", "../shards/shard-2", "--manifest", "portfolio.toml"],
+    );
+    assert_bad_input(&out, &[&format!("shard-{stale}"), "stale"]);
+    shards(ws.path(), &[stale]);
+    assert_eq!(merge(ws.path(), "night-2").status.code(), Some(1), "current shards merge");
+}
+
+/// Edits a shard's portfolio.json text.
+fn edit_meta(ws: &Path, shard: usize, edit: impl Fn(String) -> String) {
+    let path = ws.join(format!("shards/shard-{shard}/portfolio.json"));
+    let text = String::from_utf8(read(path.clone())).unwrap();
+    std::fs::write(&path, edit(text)).unwrap();
+}
+
+#[test]
+fn hostile_shard_folders_are_refused() {
+    let ws = workspace();
+    shards(ws.path(), &[0, 1, 2]);
+    let victim = shard_with(ws.path(), "drives/city.csv");
+    let meta = String::from_utf8(read(ws.path().join(format!("shards/shard-{victim}/portfolio.json")))).unwrap();
+    let folder = meta.split("\"folder\": \"").nth(1).unwrap().split('"').next().unwrap().to_string();
+
+    // A folder name that leaves the output.
+    edit_meta(ws.path(), victim, |t| t.replacen(&format!("\"folder\": \"{folder}\""), "\"folder\": \"../../../../X\"", 1));
+    assert_bad_input(&merge(ws.path(), "m1"), &[&format!("shard-{victim}"), "folder"]);
+    assert!(!ws.path().join("X").exists() && !ws.path().join("m1").exists());
+    edit_meta(ws.path(), victim, |t| t.replacen("\"folder\": \"../../../../X\"", &format!("\"folder\": \"{folder}\""), 1));
+
+    // A report path outside the route's folder.
+    edit_meta(ws.path(), victim, |t| t.replacen(&format!("\"routes/{folder}/index.html\""), "\"../../etc/passwd\"", 1));
+    assert_bad_input(&merge(ws.path(), "m2"), &[&format!("shard-{victim}"), "report"]);
+    edit_meta(ws.path(), victim, |t| t.replacen("\"../../etc/passwd\"", &format!("\"routes/{folder}/index.html\""), 1));
+
+    // A route folder that is a symbolic link to /etc, or holds one.
+    #[cfg(unix)]
+    {
+        let route_dir = ws.path().join(format!("shards/shard-{victim}/routes/{folder}"));
+        let kept = ws.path().join("kept");
+        std::fs::rename(&route_dir, &kept).unwrap();
+        std::os::unix::fs::symlink("/etc", &route_dir).unwrap();
+        assert_bad_input(&merge(ws.path(), "m3"), &[&format!("shard-{victim}"), "symbolic link"]);
+        assert!(!ws.path().join("m3").exists());
+        std::fs::remove_file(&route_dir).unwrap();
+        std::fs::rename(&kept, &route_dir).unwrap();
+        std::os::unix::fs::symlink("/etc/passwd", route_dir.join("passwd")).unwrap();
+        assert_bad_input(&merge(ws.path(), "m4"), &["symbolic link"]);
+        std::fs::remove_file(route_dir.join("passwd")).unwrap();
+    }
+    assert_eq!(merge(ws.path(), "m5").status.code(), Some(1), "{}", stderr(&merge(ws.path(), "m5")));
+}
+
+#[test]
+fn sizes_from_input_are_checked_before_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let huge = dir.path().join("huge.csv");
+    std::fs::write(&huge, "time_s,speed_kmh\n0,0\n1e12,0\n").unwrap();
+    let path = huge.to_str().unwrap();
+    for args in [
+        vec!["simulate", "--cycle", path, "--vehicle", "leaf-ze0"],
+        vec!["simulate", "--cycle", path, "--vehicle", "leaf-ze0", "--scenario", "real-drive"],
+        vec![path],
+    ] {
+        let out = run_in(dir.path(), &args);
+        assert_bad_input(&out, &["huge.csv", "at most 48 h"]);
+    }
+    // A moving drive at a tiny step: the step count is checked.
+    let long = dir.path().join("long.csv");
+    std::fs::write(&long, "time_s,speed_kmh\n0,0\n100000,50\n").unwrap();
+    let out = run_in(dir.path(), &["simulate", "--cycle", long.to_str().unwrap(), "--vehicle", "leaf-ze0", "--step-s", "0.001"]);
+    assert_bad_input(&out, &["long.csv", "simulation steps"]);
+    // A spreadsheet with one far cell: refused with its range.
+    let out = run_in(dir.path(), &[root().join("fixtures/hardening/far-cell.xlsx").to_str().unwrap()]);
+    assert_bad_input(&out, &["far-cell.xlsx", "A1:XFD1048576"]);
+    // A route "file" that is a device: refused without reading it.
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink("/dev/zero", dir.path().join("zero.gpx")).unwrap();
+        let out = run_in(dir.path(), &["zero.gpx"]);
+        assert_bad_input(&out, &["zero.gpx", "a regular file (this is a device)"]);
+    }
+}
+
+#[test]
+fn a_portfolio_survives_any_single_bad_route() {
+    let ws = workspace();
+    let drives = ws.path().join("nightly/drives");
+    std::fs::write(drives.join("huge.csv"), "time_s,speed_kmh\n0,0\n1e12,0\n").unwrap();
+    std::fs::write(drives.join("parked.csv"), "time_s,speed_kmh\n0,0\n600,0\n").unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink("/dev/zero", drives.join("zero.csv")).unwrap();
+    let out = run_in(ws.path(), &["portfolio", "nightly/portfolio.toml", "--out", "out"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let csv = String::from_utf8(read(ws.path().join("out/results.csv"))).unwrap();
+    let status = |route: &str| -> Vec<String> {
+        csv.lines().filter(|l| l.contains(&format!(",{route},"))).map(|l| l.to_string()).collect()
+    };
+    for bad in ["drives/huge.csv", "drives/parked.csv"] {
+        assert!(!status(bad).is_empty() && status(bad).iter().all(|l| l.contains(",failed,")), "{bad}: {csv}");
+    }
+    assert!(status("drives/city.csv").iter().all(|l| l.contains(",ok,")), "{csv}");
+    assert!(csv.contains("at most 48 h") && csv.contains("a drive that moves"), "{csv}");
+    assert!(!csv.contains("NaN") && !csv.to_lowercase().contains(",inf"), "{csv}");
+}
+
+#[test]
+fn a_drive_that_never_moves_is_refused_and_outputs_hold_no_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("parked.csv"), "time_s,speed_kmh\n0,0\n60,0\n120,0\n").unwrap();
+    let out = run_in(dir.path(), &["parked.csv", "--out", "reports"]);
+    assert_bad_input(&out, &["parked.csv", "a drive that moves"]);
+    std::fs::write(dir.path().join("parked.csv"), "timestamp,speed_mps\n0,0\n60,0\n120,0\n").unwrap();
+    assert_bad_input(&run_in(dir.path(), &["parked.csv", "--out", "reports"]), &["a drive that moves"]);
+    // A real report: no NaN or inf anywhere in what it writes.
+    let out = run_in(dir.path(), &[root().join("fixtures/portfolio/drives/hills.csv").to_str().unwrap(), "--out", "reports"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    for entry in std::fs::read_dir(dir.path().join("reports/hills")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "csv" || e == "json" || e == "html") {
+            let text = String::from_utf8_lossy(&read(path.clone())).into_owned();
+            assert!(!text.contains("NaN") && !text.contains("inf l/") && !text.contains(",inf"), "{}", path.display());
+        }
+    }
+}
+
+#[test]
+fn messages_escape_control_characters() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("evil.csv"), "time_s,speed_kmh\n0,0\n1,\u{1b}[31mred\r\n").unwrap();
+    let out = run_in(dir.path(), &["simulate", "--cycle", "evil.csv", "--vehicle", "leaf-ze0"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(!err.contains('\u{1b}') && !err.contains('\r'), "{err:?}");
+    assert_eq!(err.trim_end_matches('\n').lines().count(), 1, "{err:?}");
+    let name = "bad\nname\u{1b}[2J.csv";
+    std::fs::write(dir.path().join(name), "time_s,speed_kmh\n0,0\n1,x\n").unwrap();
+    let out = run_in(dir.path(), &["simulate", "--cycle", name, "--vehicle", "leaf-ze0"]);
+    let err = stderr(&out);
+    assert!(err.contains("bad\\nname\\e[2J.csv"), "{err:?}");
+    assert_eq!(err.trim_end_matches('\n').lines().count(), 1, "{err:?}");
+}
+
+#[test]
+fn report_folders_exist_at_every_instant_and_leftovers_are_cleaned() {
+    let ws = workspace();
+    let first = run_in(ws.path(), &["portfolio", "nightly/portfolio.toml", "--out", "out"]);
+    assert_eq!(first.status.code(), Some(1), "{}", stderr(&first));
+    // Kill runs at different moments: the output folder is whole after each kill.
+    for delay_ms in [5u64, 20, 40, 80, 150] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_routes2report"))
+            .args(["portfolio", "nightly/portfolio.toml", "--out", "out", "--force"])
+            .current_dir(ws.path())
+            .stderr(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        for file in ["portfolio.json", "results.parquet", "results.csv", "index.html"] {
+            assert!(ws.path().join("out").join(file).is_file(), "{file} missing after a kill at {delay_ms} ms");
+        }
+    }
+    // A leftover of a dead process (pid beyond any pid_max) and of an old naming: a later run
+    // removes ours and leaves nothing behind.
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+    let host: String =
+        host.trim().chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' }).collect();
+    if !host.is_empty() {
+        std::fs::create_dir(ws.path().join(format!(".out.tmp-{host}-4194999-abcdef"))).unwrap();
+    }
+    let again = run_in(ws.path(), &["portfolio", "nightly/portfolio.toml", "--out", "out"]);
+    assert_eq!(again.status.code(), Some(1), "{}", stderr(&again));
+    let leftovers: Vec<String> = std::fs::read_dir(ws.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".out."))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[cfg(unix)]
+#[test]
+fn out_that_is_a_link_replaces_the_link_target() {
+    let ws = workspace();
+    std::fs::create_dir_all(ws.path().join("reports")).unwrap();
+    let out = run_in(ws.path(), &["portfolio", "nightly/portfolio.toml", "--out", "reports/2026-12-14"]);
+    assert_eq!(out.status.code(), Some(1));
+    std::os::unix::fs::symlink("2026-12-14", ws.path().join("reports/last")).unwrap();
+    let out = run_in(ws.path(), &["portfolio", "nightly/portfolio.toml", "--out", "reports/last", "--force"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let link = std::fs::symlink_metadata(ws.path().join("reports/last")).unwrap();
+    assert!(link.file_type().is_symlink(), "the link stays a link");
+    assert!(ws.path().join("reports/2026-12-14/results.csv").is_file());
+    // The same for a single report folder.
+    let hills = root().join("fixtures/portfolio/drives/hills.csv");
+    let res = run_in(ws.path(), &[hills.to_str().unwrap(), "--out", "r"]);
+    assert!(res.status.success(), "{}", stderr(&res));
+    std::fs::rename(ws.path().join("r/hills"), ws.path().join("r/hills-1")).unwrap();
+    std::os::unix::fs::symlink("hills-1", ws.path().join("r/hills")).unwrap();
+    let res = run_in(ws.path(), &[hills.to_str().unwrap(), "--out", "r"]);
+    assert!(res.status.success(), "{}", stderr(&res));
+    assert!(std::fs::symlink_metadata(ws.path().join("r/hills")).unwrap().file_type().is_symlink());
+    assert!(ws.path().join("r/hills-1/index.html").is_file());
+}
+
+#[path = "../fuzz/src/entries.rs"]
+mod fuzz_entries;
+
+#[test]
+fn fuzz_corpus_replays_without_panics() {
+    let count = fuzz_entries::replay_all(&root().join("fixtures/fuzz"));
+    assert!(count >= 9, "the corpus has seeds for every target ({count})");
+}
