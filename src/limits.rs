@@ -92,7 +92,7 @@ pub const MAX_GRID_NODES: f64 = 5_000_000.0;
 
 /// Shortest drive accepted as one that moves, m: below it no consumption per distance is
 /// defined (it would be NaN or inf).
-pub const MIN_DRIVE_DISTANCE_M: f64 = 1.0;
+pub const MIN_DRIVE_DISTANCE_M: f64 = 0.01;
 
 /// Refuses a distance grid of `length_m` at `step_m` beyond [`MAX_ROUTE_LENGTH_M`] or
 /// [`MAX_GRID_NODES`].

@@ -122,7 +122,9 @@ fn hostile_shard_folders_are_refused() {
     shards(ws.path(), &[0, 1, 2]);
     let victim = shard_with(ws.path(), "drives/city.csv");
     let meta = String::from_utf8(read(ws.path().join(format!("shards/shard-{victim}/portfolio.json")))).unwrap();
-    let folder = meta.split("\"folder\": \"").nth(1).unwrap().split('"').next().unwrap().to_string();
+    // The folder of a route that has a report page.
+    let report = meta.split("\"report\": \"routes/").nth(1).expect("a route with a report");
+    let folder = report.split('/').next().unwrap().to_string();
 
     // A folder name that leaves the output.
     edit_meta(ws.path(), victim, |t| t.replacen(&format!("\"folder\": \"{folder}\""), "\"folder\": \"../../../../X\"", 1));

@@ -29,7 +29,7 @@ pids=()
 cleanup() {
     for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null; done
     for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null; done
-    rm -rf "$work"
+    if [ -n "${R2R_SLURM_KEEP:-}" ]; then echo "slurm recipe: kept $work"; else rm -rf "$work"; fi
 }
 trap cleanup EXIT
 passed=0
@@ -42,13 +42,13 @@ check() { # check NAME COMMAND...
 # --- a single-node cluster ---------------------------------------------------------------
 host=$(hostname -s)
 mkdir -p "$work/munge" "$work/etc" "$work/state" "$work/spool" "$work/log" "$work/run"
-chmod 700 "$work/munge"
+chmod 755 "$work" "$work/munge"
 mungekey --create --keyfile="$work/munge/munge.key" >/dev/null 2>&1 \
     || dd if=/dev/urandom of="$work/munge/munge.key" bs=1024 count=1 status=none
 chmod 400 "$work/munge/munge.key"
 munged --force --key-file="$work/munge/munge.key" --socket="$work/munge/munge.socket" \
     --pid-file="$work/munge/munged.pid" --log-file="$work/log/munged.log" \
-    --seed-file="$work/munge/munged.seed" --foreground &
+    --seed-file="$work/munge/munged.seed" --foreground >"$work/log/munged.out" 2>&1 &
 pids+=($!)
 cat > "$work/etc/slurm.conf" <<CONF
 ClusterName=routes2report-test
@@ -111,14 +111,14 @@ cd "$site"
 export ROUTES2REPORT="$bin" MANIFEST=nightly/portfolio.toml
 
 wait_for_queue() { # the array and the merge ran (or the limit passed)
-    for _ in $(seq 300); do
+    for _ in $(seq 150); do
         [ -z "$(squeue -h 2>/dev/null)" ] && return 0
         sleep 1
     done
     return 1
 }
 night() { # night NAME: submit the recipe as documented and wait for it
-    NIGHT=$1 bash "$repo/deploy/slurm/submit.sh" --array=0-2 >/dev/null && wait_for_queue
+    NIGHT=$1 bash "$repo/deploy/slurm/submit.sh" --array=0-2 --cpus-per-task=1 >/dev/null && wait_for_queue
 }
 same() { cmp -s "$1" "$2"; }
 
