@@ -80,6 +80,27 @@ pub struct HybridStrategy {
     pub max_speed_mps: f64,
     /// Threshold change per percentage point of SoC deviation, m/s per %.
     pub gain_mps_per_pct: f64,
+    /// Charging ceiling: the engine does not charge the battery above this SoC, % (thesis
+    /// Section 5.4.3: 90 %, to keep capacity free for recuperation). The hybrid mode's SoC to
+    /// hold is the start SoC, at most this ceiling. Recuperation is not affected.
+    #[serde(default = "default_charge_ceiling_soc_pct")]
+    pub charge_ceiling_soc_pct: f64,
+    /// The engine charges (minimum-power rule) only while the SoC is below the SoC the mode
+    /// holds (start SoC, at most the ceiling), not all the way up to the ceiling. Our reading
+    /// of "the hybrid mode controls the power train operation in a way to keep a constant SoC"
+    /// (section 3.2.4): charging above the held SoC only to spend it again electrically costs
+    /// 1/η_ep² per joule in the AVM, whose b_e does not reward the engine's better operating
+    /// point. `false` charges up to the ceiling.
+    #[serde(default = "default_true")]
+    pub charge_only_below_hold: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_charge_ceiling_soc_pct() -> f64 {
+    90.0
 }
 
 impl Default for HybridStrategy {
@@ -89,7 +110,9 @@ impl Default for HybridStrategy {
             hybrid_min_speed_mps: 0.0,
             plugin_min_speed_mps: 10.0,
             max_speed_mps: 40.0,
-            gain_mps_per_pct: 10.0,
+            gain_mps_per_pct: 2.0,
+            charge_ceiling_soc_pct: default_charge_ceiling_soc_pct(),
+            charge_only_below_hold: true,
         }
     }
 }
@@ -257,12 +280,14 @@ impl Scenario {
         if !(h.hybrid_min_speed_mps <= h.hybrid_base_speed_mps
             && h.plugin_min_speed_mps <= h.max_speed_mps
             && h.hybrid_base_speed_mps <= h.max_speed_mps
-            && h.gain_mps_per_pct.is_finite())
+            && h.gain_mps_per_pct.is_finite()
+            && h.gain_mps_per_pct >= 0.0
+            && (0.0..=100.0).contains(&h.charge_ceiling_soc_pct))
         {
             return Err(Error::input(
                 source,
                 "hybrid",
-                "expected hybrid_min_speed_mps <= hybrid_base_speed_mps <= max_speed_mps and plugin_min_speed_mps <= max_speed_mps",
+                "expected hybrid_min_speed_mps <= hybrid_base_speed_mps <= max_speed_mps, plugin_min_speed_mps <= max_speed_mps, gain_mps_per_pct >= 0 and charge_ceiling_soc_pct 0 to 100",
             ));
         }
         Ok(())

@@ -58,6 +58,13 @@ pub struct Vehicle {
     pub battery_capacity_kwh: f64,
     /// Maximum recuperation (battery charging) power P_rec,max, kW (Tables 5-6).
     pub max_recuperation_power_kw: f64,
+    /// Largest power the engine may charge the battery with through the EM, kW (minimum-power
+    /// rule, section 3.2.4). The thesis gives the battery's maximum charging power (Table 5:
+    /// 20 kW) for recuperation; it is kept as a field of its own so that the recuperation
+    /// study (section 5.4.7) and `--rec-max-kw` vary recuperation only. Absent: the same as
+    /// `max_recuperation_power_kw`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_engine_charging_power_kw: Option<f64>,
     /// Efficiency of the whole electrical path η_ep (Table 3: 85 %), fraction.
     pub electric_path_efficiency: f64,
     /// Best-point specific fuel consumption b_e,spec, g/kWh (Table 3: 200 g/kWh, Eq. 9).
@@ -180,6 +187,7 @@ impl Vehicle {
             ("engine_idle_fuel_l_per_h", self.engine_idle_fuel_l_per_h),
             ("battery_base_load_w", self.battery_base_load_w),
             ("fuel_co2_kg_per_kg", self.fuel_co2_kg_per_kg),
+            ("max_engine_charging_power_kw", self.max_engine_charging_power_kw.unwrap_or(0.0)),
         ];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {

@@ -258,12 +258,10 @@ fn nagoya_route_matches_the_thesis_description_and_table_10() {
             k.max_speed_kmh,
             built.stops.len()
         );
-        assert!((k.idle_share / idle - 1.0).abs() < 0.06, "{name}: idle {}", k.idle_share);
-        // Profile 3 is not reachable within 5 %: its targets (50/70/110 km/h) and stops give
-        // at least 594 s even with instantaneous speed changes, and every real ramp adds time.
-        if name != "p3" {
-            assert!((k.duration_s / duration - 1.0).abs() < 0.06, "{name}: duration {}", k.duration_s);
-        }
+        // Issue 11: durations within 5 %, idle shares within 3 points (ramps over 24 m,
+        // fitted to this table by examples/profile_ramp_fit.rs).
+        assert!((k.idle_share - idle).abs() < 0.03, "{name}: idle {}", k.idle_share);
+        assert!((k.duration_s / duration - 1.0).abs() < 0.05, "{name}: duration {}", k.duration_s);
     }
 }
 

@@ -67,12 +67,7 @@ pub fn run(args: &ProfileArgs) -> anyhow::Result<ExitCode> {
                 profile::StopMode::Fixed => "fixed spacing".to_string(),
                 profile::StopMode::Random => format!("random, seed {}", built.seed),
             };
-            let ramps = match built.spec.ramps.mode {
-                profile::RampMode::Limited => {
-                    format!("ramps {} / -{} m/s^2", built.spec.ramps.accel_mps2, built.spec.ramps.decel_mps2)
-                }
-                profile::RampMode::Driver => "ramps left to the driver model".to_string(),
-            };
+            let ramps = built.spec.ramps.describe();
             println!("profile: {} (stops at {stops}; {ramps})", built.spec.name);
             println!("stops: {} ({:.0} s)", built.stops.len(), built.stop_time_s());
             print!("{}", key_data_text(&built.key_data));

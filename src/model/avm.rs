@@ -45,6 +45,8 @@ pub struct Prepared {
     pub engine_power_w: f64,
     pub engine_min_power_w: f64,
     pub max_recuperation_power_w: f64,
+    /// Engine charging limit through the EM, W (section 3.2.4).
+    pub max_engine_charging_power_w: f64,
     /// η_ep and 1/η_ep (Eq. 10).
     pub eta: f64,
     pub inv_eta: f64,
@@ -91,6 +93,10 @@ impl Prepared {
             engine_power_w: vehicle.engine_power_kw * 1e3,
             engine_min_power_w: vehicle.engine_min_power_kw * 1e3,
             max_recuperation_power_w: vehicle.max_recuperation_power_kw * 1e3,
+            max_engine_charging_power_w: vehicle
+                .max_engine_charging_power_kw
+                .unwrap_or(vehicle.max_recuperation_power_kw)
+                * 1e3,
             eta: vehicle.electric_path_efficiency,
             inv_eta: 1.0 / vehicle.electric_path_efficiency,
             battery_capacity_j: battery_j,
@@ -300,9 +306,18 @@ pub fn run<R: Recorder<StepRecord>>(
     // Same with the small consumers fed by the running engine (hybrid modes).
     let hybrid_engine_on_fixed_w = (p.battery_base_w + p.big_aux_w) * p.inv_eta;
 
+    // Charging ceiling (Section 5.4.3): the engine never charges above it, and the hybrid
+    // mode holds the start SoC but at most the ceiling (from SoC0 = 100 % it drives on the
+    // battery until the SoC is below the ceiling).
+    let charge_ceiling = strategy.charge_ceiling_soc_pct / 100.0;
+    // Recuperation: limited by the EM's power and the battery's maximum charging power
+    // (addendum to section 5.1); engine charging by the EM and its own limit.
+    let recuperation_limit_w = p.max_recuperation_power_w.min(p.motor_power_w);
+    let engine_charging_limit_w = p.max_engine_charging_power_w.min(p.motor_power_w);
+
     let mut active = mode;
     let mut power_limit_w = p.power_limit_w(active);
-    let mut soc_ref = soc_start;
+    let mut soc_ref = soc_start.min(charge_ceiling);
     let mut speed = target.first().copied().unwrap_or(0.0);
     let mut integral = 0.0;
     let mut soc = soc_start;
@@ -353,7 +368,7 @@ pub fn run<R: Recorder<StepRecord>>(
         match active {
             Mode::Electric => {
                 motor_power = traction;
-                recuperation = braking.min(p.max_recuperation_power_w);
+                recuperation = braking.min(recuperation_limit_w);
                 fixed_battery_w = electric_fixed_w;
                 battery_power = fixed_battery_w + motor_power * p.inv_eta - recuperation * p.eta;
             }
@@ -382,8 +397,12 @@ pub fn run<R: Recorder<StepRecord>>(
                         engine_power = p.engine_power_w;
                         motor_power = demand - p.engine_power_w;
                     } else {
-                        if demand < p.engine_min_power_w && soc < 1.0 {
-                            charging = (p.engine_min_power_w - demand).min(p.max_recuperation_power_w);
+                        let charge_to = if strategy.charge_only_below_hold { soc_ref } else { charge_ceiling };
+                        if demand < p.engine_min_power_w && soc < charge_to {
+                            // Minimum-power rule (section 3.2.4), stopped at the held SoC or the
+                            // ceiling: never more than the step needs to reach it.
+                            let to_ceiling_w = (charge_to - soc) * p.battery_capacity_j / dt * p.inv_eta;
+                            charging = (p.engine_min_power_w - demand).min(engine_charging_limit_w).min(to_ceiling_w);
                         }
                         engine_power = demand + charging;
                     }
@@ -392,7 +411,7 @@ pub fn run<R: Recorder<StepRecord>>(
                     engine_running = true;
                 } else {
                     motor_power = traction;
-                    recuperation = braking.min(p.max_recuperation_power_w);
+                    recuperation = braking.min(recuperation_limit_w);
                     fixed_battery_w = electric_fixed_w;
                     battery_power = fixed_battery_w + motor_power * p.inv_eta - recuperation * p.eta;
                 }
@@ -575,9 +594,15 @@ mod tests {
         assert!(max_rec <= limit_w + 1e-9, "{max_rec}");
         assert!((max_rec - limit_w).abs() < 1.0, "hard braking should reach the limit: {max_rec}");
         assert!(result.energy.friction_brake_kwh > 0.0);
-        // With the limit raised far above the braking power, nothing goes to the friction brakes.
-        let mut unlimited = vehicle.clone();
-        unlimited.max_recuperation_power_kw = 10_000.0;
+        // Recuperation is also limited by the electric machine (addendum to section 5.1): with
+        // both limits far above the braking power, nothing goes to the friction brakes.
+        let mut machine_limited = vehicle.clone();
+        machine_limited.max_recuperation_power_kw = 10_000.0;
+        let (_, trace) = traced(&machine_limited, &scenario, Mode::Electric, &hard_braking_cycle());
+        let max_rec = trace.recuperation_power_w.iter().cloned().fold(0.0, f64::max);
+        assert!(max_rec <= vehicle.motor_power_kw * 1e3 + 1e-9, "{max_rec}");
+        let mut unlimited = machine_limited.clone();
+        unlimited.motor_power_kw = 10_000.0;
         let (result, _) =
             simulate(&unlimited, &scenario, Mode::Electric, &hard_braking_cycle(), &SimOptions::default()).unwrap();
         assert!(result.energy.friction_brake_kwh.abs() < 1e-12);
@@ -657,12 +682,23 @@ mod tests {
         let vehicle = x5();
         let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
         let (result, trace) = traced(&vehicle, &scenario, Mode::Hybrid, &constant_cycle(80.0, 300.0));
-        let last = trace.len() - 1;
-        // 80 km/h needs about 15 kW: above the 10 m/s threshold the engine runs at its 30 kW
-        // minimum power and charges the battery with the difference (section 3.2.4).
-        assert!(trace.engine_power_w[last] >= vehicle.engine_min_power_kw * 1e3 - 1e-6 || trace.soc[last] >= 1.0);
+        // 80 km/h needs about 15 kW: above the 10 m/s threshold the engine drives, and while the
+        // battery's base load has pulled the SoC below the 50 % it holds, the engine runs at its
+        // 30 kW minimum power and charges with the difference (section 3.2.4).
+        let mut charged_steps = 0;
+        for k in 0..trace.len() {
+            if trace.charging_power_w[k] > 0.0 {
+                charged_steps += 1;
+                assert!(trace.soc[k] < 0.5);
+                let at_min = (trace.engine_power_w[k] - vehicle.engine_min_power_kw * 1e3).abs() < 1e-6;
+                let at_limit = (trace.charging_power_w[k] - vehicle.max_recuperation_power_kw * 1e3).abs() < 1e-6;
+                let to_hold = trace.soc[k] > 0.499;
+                assert!(at_min || at_limit || to_hold, "step {k}: engine {} W", trace.engine_power_w[k]);
+            }
+        }
+        assert!(charged_steps > 0);
         assert!(result.energy.engine_charging_kwh > 0.0);
-        assert!(result.soc_end_pct > 50.0);
+        assert!((result.soc_end_pct - 50.0).abs() < 0.5, "{}", result.soc_end_pct);
         assert!(result.fuel_kg > 0.0);
     }
 
@@ -689,6 +725,172 @@ mod tests {
         )
         .unwrap();
         assert!(result.switched_to_hybrid_at_s.is_none());
+    }
+
+    /// A city drive: 12 stop-and-go blocks to 50 km/h, then 10 minutes at 100 km/h.
+    fn city_then_highway_cycle() -> Cycle {
+        let mut time_s = vec![0.0];
+        let mut speed = vec![0.0];
+        let mut t = 0.0;
+        for _ in 0..12 {
+            for (dt, v) in [(10.0, 50.0), (40.0, 50.0), (8.0, 0.0), (20.0, 0.0)] {
+                t += dt;
+                time_s.push(t);
+                speed.push(kmh_to_mps(v));
+            }
+        }
+        for (dt, v) in [(20.0, 100.0), (600.0, 100.0), (15.0, 0.0), (10.0, 0.0)] {
+            t += dt;
+            time_s.push(t);
+            speed.push(kmh_to_mps(v));
+        }
+        Cycle::new("city-highway", "test", DriveKind::StandardCycle, time_s, speed).unwrap()
+    }
+
+    fn run_with(vehicle: &Vehicle, scenario: &Scenario, mode: Mode, cycle: &Cycle) -> RunResult {
+        simulate(vehicle, scenario, mode, cycle, &SimOptions::default()).unwrap().0
+    }
+
+    #[test]
+    fn plugin_never_uses_more_fuel_than_ice_mode() {
+        let vehicle = x5();
+        // Drives with stops and braking, from any start SoC; a steady cruise from a charged
+        // battery (the plug-in's use: "the battery uses external energy, which has to be
+        // charged in beforehand"). A steady cruise from a held low SoC is the one case where
+        // the electrified modes pay: see `steady_cruise_with_held_soc_pays_the_battery_loads`.
+        let cases = [
+            (Cycle::nedc(), vec![20.0, 30.0, 50.0, 70.0, 90.0, 100.0]),
+            (city_then_highway_cycle(), vec![20.0, 30.0, 50.0, 70.0, 90.0, 100.0]),
+            (constant_cycle(80.0, 900.0), vec![100.0]),
+            (constant_cycle(130.0, 600.0), vec![100.0]),
+        ];
+        for (cycle, socs) in cases {
+            for base in [Scenario::test_cycle(), Scenario::real_drive()] {
+                for &soc0 in &socs {
+                    let scenario = Scenario { initial_soc_pct: soc0, ..base.clone() };
+                    let ice = run_with(&vehicle, &scenario, Mode::Ice, &cycle);
+                    let plugin = run_with(&vehicle, &scenario, Mode::Plugin, &cycle);
+                    // 0.1 % for the integration: the two modes' speed traces differ by their
+                    // power limits.
+                    assert!(
+                        plugin.fuel_kg <= ice.fuel_kg * 1.001,
+                        "{} {} SoC0 {soc0}: plug-in {} kg > ICE {} kg",
+                        cycle.name,
+                        scenario.name,
+                        plugin.fuel_kg,
+                        ice.fuel_kg
+                    );
+                }
+            }
+        }
+    }
+
+    /// On a steady cruise with the SoC held (no stops, no braking), the hybrid modes draw the
+    /// battery base load and the big consumers from the battery, and the engine charges them
+    /// back at 1/η² per joule, while ICE mode feeds the big consumers directly and has no
+    /// battery base load (ARCHITECTURE.md). Analytically the extra fuel rate is
+    /// b_e ((P_base + P_big) / η² - P_big).
+    #[test]
+    fn steady_cruise_with_held_soc_pays_the_battery_loads() {
+        let vehicle = x5();
+        let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::real_drive() };
+        let cycle = constant_cycle(80.0, 900.0);
+        let p = Prepared::new(&vehicle, &scenario);
+        let ice = run_with(&vehicle, &scenario, Mode::Ice, &cycle);
+        let plugin = run_with(&vehicle, &scenario, Mode::Plugin, &cycle);
+        let big_w = scenario.air_conditioning_w + scenario.big_consumers_w;
+        let expected_kg =
+            p.sfc_kg_per_j * ((vehicle.battery_base_load_w + big_w) / (p.eta * p.eta) - big_w) * plugin.duration_s;
+        let extra_kg = plugin.fuel_kg - ice.fuel_kg;
+        assert!((extra_kg - expected_kg).abs() < 0.05 * expected_kg, "extra {extra_kg} kg vs {expected_kg} kg");
+    }
+
+    #[test]
+    fn more_recuperation_power_never_costs_energy() {
+        let vehicle = x5();
+        for cycle in [Cycle::nedc(), city_then_highway_cycle(), hard_braking_cycle()] {
+            for mode in [Mode::Electric, Mode::Hybrid, Mode::Plugin] {
+                for soc0 in [30.0, 60.0, 100.0] {
+                    let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::test_cycle() };
+                    let mut previous: Option<RunResult> = None;
+                    for limit_kw in [0.0, 10.0, 20.0, 40.0, 60.0, 80.0, 10_000.0] {
+                        let mut v = vehicle.clone();
+                        v.max_recuperation_power_kw = limit_kw;
+                        let r = run_with(&v, &scenario, mode, &cycle);
+                        if let Some(prev) = &previous {
+                            let what = format!("{} {mode} SoC0 {soc0} at {limit_kw} kW", cycle.name);
+                            if prev.completed && r.completed {
+                                assert!(
+                                    r.energy_kwh <= prev.energy_kwh * (1.0 + 1e-9) + 1e-9,
+                                    "{what}: {} kWh after {} kWh",
+                                    r.energy_kwh,
+                                    prev.energy_kwh
+                                );
+                            } else {
+                                // An emptied battery: more recuperation drives at least as far.
+                                assert!(r.completed || r.distance_km >= prev.distance_km - 1e-9, "{what}");
+                            }
+                        }
+                        previous = Some(r);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn no_engine_charging_above_the_ceiling() {
+        let vehicle = x5();
+        let ceiling = Scenario::test_cycle().hybrid.charge_ceiling_soc_pct / 100.0;
+        for mode in [Mode::Hybrid, Mode::Plugin] {
+            for cycle in [Cycle::nedc(), city_then_highway_cycle(), constant_cycle(80.0, 1800.0)] {
+                let scenario = Scenario { initial_soc_pct: 100.0, ..Scenario::real_drive() };
+                let (result, trace) = traced(&vehicle, &scenario, mode, &cycle);
+                for k in 0..trace.len() {
+                    if trace.charging_power_w[k] > 0.0 {
+                        assert!(trace.soc[k] < ceiling, "{mode} {}: charging at SoC {}", cycle.name, trace.soc[k]);
+                    }
+                }
+                // The SoC never climbs back above the ceiling by engine charging.
+                assert!(result.soc_end_pct <= 100.0);
+            }
+        }
+    }
+
+    /// The threshold gain's criterion (ARCHITECTURE.md, `examples/hybrid_gain.rs`): the smallest
+    /// gain of the candidate set with which hybrid mode ends every drive within ±3 SoC points of
+    /// the SoC to hold (the start SoC, at most the 90 % ceiling). NEDC from a full battery is
+    /// the hardest case: the threshold must let the SoC run down to the ceiling; the next
+    /// smaller candidate (1 m/s per %) ends it 3.1 points above.
+    #[test]
+    fn hybrid_mode_holds_the_start_soc() {
+        let vehicle = x5();
+        let default_gain = Scenario::test_cycle().hybrid.gain_mps_per_pct;
+        for cycle in [Cycle::nedc(), city_then_highway_cycle(), constant_cycle(80.0, 900.0)] {
+            for soc0 in [30.0, 50.0, 70.0, 90.0, 100.0] {
+                // A steady 80 km/h cruise from a full battery stops draining it where the raised
+                // threshold falls to 80 km/h (about 96 %): no drive of the criterion's set.
+                if cycle.name == "const" && soc0 > 90.0 {
+                    continue;
+                }
+                for base in [Scenario::test_cycle(), Scenario::real_drive()] {
+                    let scenario = Scenario { initial_soc_pct: soc0, ..base };
+                    let hold = soc0.min(scenario.hybrid.charge_ceiling_soc_pct);
+                    let r = run_with(&vehicle, &scenario, Mode::Hybrid, &cycle);
+                    assert!(
+                        (r.soc_end_pct - hold).abs() <= 3.0,
+                        "{} SoC0 {soc0}: ends at {}",
+                        cycle.name,
+                        r.soc_end_pct
+                    );
+                }
+            }
+        }
+        let mut weaker = Scenario { initial_soc_pct: 100.0, ..Scenario::test_cycle() };
+        weaker.hybrid.gain_mps_per_pct = 1.0;
+        assert!(default_gain > 1.0);
+        let r = run_with(&vehicle, &weaker, Mode::Hybrid, &Cycle::nedc());
+        assert!((r.soc_end_pct - 90.0).abs() > 3.0, "gain 1 holds too: {}", r.soc_end_pct);
     }
 
     #[test]

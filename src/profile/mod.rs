@@ -105,25 +105,66 @@ pub enum StopMode {
 pub struct Ramps {
     pub mode: RampMode,
     /// Acceleration limit, m/s^2 (`limited` only).
+    #[serde(default = "default_accel")]
     pub accel_mps2: f64,
     /// Deceleration limit (positive), m/s^2 (`limited` only).
+    #[serde(default = "default_decel")]
     pub decel_mps2: f64,
+    /// Length of a ramp from or to standstill, m (`distance` only): every speed change to a
+    /// class speed v takes a constant acceleration of v^2 / (2 L), so a start or a stop always
+    /// takes L metres whatever the speed.
+    #[serde(default = "default_ramp_distance")]
+    pub distance_m: f64,
+}
+
+fn default_accel() -> f64 {
+    1.5
+}
+fn default_decel() -> f64 {
+    2.0
+}
+/// Fitted to thesis Table 10 (the four profiles' durations): see `examples/profile_ramp_fit.rs`
+/// and ARCHITECTURE.md.
+pub const FITTED_RAMP_DISTANCE_M: f64 = 24.0;
+fn default_ramp_distance() -> f64 {
+    FITTED_RAMP_DISTANCE_M
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RampMode {
+    /// Constant-acceleration limits (`accel_mps2`, `decel_mps2`).
     Limited,
+    /// Ramps over a fixed distance (`distance_m`), the reading of the thesis's profiles built
+    /// over distance in Excel (section 3.2.1).
+    Distance,
+    /// No ramps: the target jumps and the driver model decides.
     Driver,
 }
 
 impl Default for Ramps {
-    /// 1.5 m/s^2 up, 2.0 m/s^2 down: a moderate city driver. The thesis gives no ramp values;
-    /// 1.5 m/s^2 is about the steepest acceleration of the WLTC class 3 (1.67 m/s^2) and 2.0
-    /// m/s^2 a comfortable service braking, well below the 3.4 m/s^2 road designers assume
-    /// for comfortable stops. Both are parameters of every profile file.
+    /// Ramps over a fixed distance, fitted to Table 10. The thesis builds its profiles over
+    /// distance (Excel, section 3.2.1); of the two readings, fixed acceleration and fixed ramp
+    /// distance, only the second reproduces Table 10's pattern (Profile 4 loses more time per
+    /// stop than Profile 1, Profile 3 less): the time lost per stop is 2 L / v.
     fn default() -> Self {
-        Ramps { mode: RampMode::Limited, accel_mps2: 1.5, decel_mps2: 2.0 }
+        Ramps {
+            mode: RampMode::Distance,
+            accel_mps2: default_accel(),
+            decel_mps2: default_decel(),
+            distance_m: default_ramp_distance(),
+        }
+    }
+}
+
+impl Ramps {
+    /// One line for pages and the terminal.
+    pub fn describe(&self) -> String {
+        match self.mode {
+            RampMode::Limited => format!("ramps {} / -{} m/s²", self.accel_mps2, self.decel_mps2),
+            RampMode::Distance => format!("ramps over {} m to and from standstill", self.distance_m),
+            RampMode::Driver => "ramps left to the driver model".to_string(),
+        }
     }
 }
 
@@ -220,6 +261,15 @@ impl ProfileSpec {
         }
         if !(self.step_s.is_finite() && self.step_s >= 0.01 && self.step_s <= 1.0) {
             return Err(Error::input(source, "step_s", format!("{}: expected a step in [0.01, 1] s", self.step_s)));
+        }
+        if self.ramps.mode == RampMode::Distance
+            && !(self.ramps.distance_m.is_finite() && (1.0..=1000.0).contains(&self.ramps.distance_m))
+        {
+            return Err(Error::input(
+                source,
+                "ramps.distance_m",
+                format!("{}: expected 1..1000 m", self.ramps.distance_m),
+            ));
         }
         if self.ramps.mode == RampMode::Limited {
             for (name, v) in [("ramps.accel_mps2", self.ramps.accel_mps2), ("ramps.decel_mps2", self.ramps.decel_mps2)]
@@ -378,8 +428,10 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         dwell[i] += stop.duration_s;
     }
     let mut v = cap;
-    if spec.ramps.mode == RampMode::Limited {
-        limit_ramps(&mut v, dx, spec.ramps.accel_mps2, spec.ramps.decel_mps2);
+    match spec.ramps.mode {
+        RampMode::Limited => limit_ramps(&mut v, dx, spec.ramps.accel_mps2, spec.ramps.decel_mps2),
+        RampMode::Distance => distance_ramps(&mut v, dx, spec.ramps.distance_m),
+        RampMode::Driver => {}
     }
     // Distance -> time at the nodes (dwell as a second node at the same distance).
     let mut nt = Vec::with_capacity(nodes + stops.len());
@@ -454,6 +506,21 @@ pub fn limit_ramps(v: &mut [f64], dx: f64, accel_mps2: f64, decel_mps2: f64) {
     }
     for i in (0..v.len().saturating_sub(1)).rev() {
         v[i] = v[i].min((v[i + 1] * v[i + 1] + 2.0 * decel_mps2 * dx).sqrt());
+    }
+}
+
+/// Ramps over a fixed distance: forward and backward passes with
+/// v_i^2 <= v_{i-1}^2 + cap_i^2 dx / L (and the same backwards), i.e. the constant acceleration
+/// cap^2 / (2 L) that reaches the class speed cap from standstill in L metres. A change between
+/// two class speeds takes the same acceleration, hence less than L.
+pub fn distance_ramps(v: &mut [f64], dx: f64, ramp_m: f64) {
+    let k = dx / ramp_m;
+    let caps = v.to_vec();
+    for i in 1..v.len() {
+        v[i] = v[i].min((v[i - 1] * v[i - 1] + caps[i] * caps[i] * k).sqrt());
+    }
+    for i in (0..v.len().saturating_sub(1)).rev() {
+        v[i] = v[i].min((v[i + 1] * v[i + 1] + caps[i] * caps[i] * k).sqrt());
     }
 }
 
@@ -547,9 +614,38 @@ mod tests {
     }
 
     #[test]
+    fn distance_ramps_take_the_ramp_distance_at_any_speed() {
+        // One stop in the middle of a 4 km stretch, for three class speeds: the stop costs
+        // 2 L / v of driving time beyond cruising (accelerating and braking over L each) plus
+        // its dwell, and the acceleration is v^2 / (2 L).
+        for speed_kmh in [30.0, 50.0, 80.0] {
+            let mut spec = ProfileSpec::preset("p1").unwrap();
+            spec.ramps = Ramps { mode: RampMode::Distance, distance_m: 60.0, ..Ramps::default() };
+            spec.classes = vec![StreetClass {
+                name: "main".into(),
+                speed_kmh,
+                stop_spacing_m: Some(4000.0),
+                stop_duration_s: 10.0,
+            }];
+            let route = straight_route(&[(0.0, 4000.0, "main")]);
+            let profile = build(&route, &spec, 1).unwrap();
+            let v = kmh_to_mps(speed_kmh);
+            // Each ramp costs L / v beyond cruising: one at the start, one at the finish, two
+            // at the stop.
+            let expected_s = 4000.0 / v + 4.0 * 60.0 / v + 10.0;
+            let got = profile.key_data.duration_s;
+            assert!((got - expected_s).abs() < 0.01 * expected_s, "{speed_kmh} km/h: {got} s vs {expected_s} s");
+            let (t, s) = (&profile.cycle.time_s, &profile.cycle.speed_mps);
+            let max_a = (1..t.len()).map(|k| (s[k] - s[k - 1]) / (t[k] - t[k - 1])).fold(0.0, f64::max);
+            assert!(max_a <= v * v / 120.0 * 1.02, "{speed_kmh} km/h: {max_a} m/s²");
+        }
+    }
+
+    #[test]
     fn ramps_respect_the_limits_and_the_distance_is_kept() {
         let route = straight_route(&[(0.0, 1000.0, "small"), (1000.0, 5000.0, "main"), (5000.0, 9000.0, "highway")]);
-        let spec = ProfileSpec::preset("p1").unwrap();
+        let mut spec = ProfileSpec::preset("p1").unwrap();
+        spec.ramps = Ramps { mode: RampMode::Limited, accel_mps2: 1.5, decel_mps2: 2.0, ..Ramps::default() };
         let profile = build(&route, &spec, 1).unwrap();
         let (t, v) = (&profile.cycle.time_s, &profile.cycle.speed_mps);
         let mut max_a = 0.0f64;
