@@ -82,8 +82,12 @@ pub enum Command {
 #[derive(Debug, Clone, Args)]
 pub struct ValidateArgs {
     /// Folder of D3 test files named <id>_<cycle>_test_data.txt (tab-separated, 10 Hz).
-    #[arg(long = "d3")]
-    pub d3: PathBuf,
+    #[arg(long = "d3", required_unless_present = "tests", conflicts_with = "tests")]
+    pub d3: Option<PathBuf>,
+    /// Manifest of tests (TOML or CSV: file, phases, cycle, role fit/holdout, id) that picks
+    /// cycles out of multi-phase D3 files by their Phase_# column; paths relative to it.
+    #[arg(long = "tests")]
+    pub tests: Option<PathBuf>,
     /// Output folder for validation.csv, index.html and calibrated-vehicle.toml.
     #[arg(long, default_value = "reports/validation")]
     pub out: PathBuf,
@@ -94,9 +98,11 @@ pub struct ValidateArgs {
     /// other tests are hold-out tests.
     #[arg(long = "fit-cycles", value_delimiter = ',', default_values_t = ["UDDS".to_string(), "HWFET".to_string()])]
     pub fit_cycles: Vec<String>,
-    /// Calibration method: energy (least squares of the fit tests' energies over η_ep and the
+    /// Calibration method: series (least squares of the measured battery power time series over
+    /// the standstill power, traction and recuperation efficiency and a loss growing with the
+    /// square of the power), energy (least squares of the fit tests' energies over η_ep and the
     /// time-dependent load) or idle (load from the measured standstill power, then η_ep).
-    #[arg(long = "fit-method", default_value = "energy")]
+    #[arg(long = "fit-method", default_value = "series")]
     pub fit_method: String,
     /// LTM auxiliary loads: on (the scenario's loads and the base load as DC loads, like the
     /// measured energy) or off (none, as the thesis's LTM).
@@ -114,6 +120,35 @@ pub struct ValidateArgs {
 pub enum VehiclesAction {
     /// Print a vehicle as TOML that can be edited and passed back with --vehicle FILE.toml.
     Show { name: String },
+    /// Write a vehicle TOML in SI from coast-down data in the units EPA and ANL D3 sheets use
+    /// (test weight in lb, target coefficients A, B, C in lbf, lbf/mph, lbf/mph²).
+    FromCoastdown(FromCoastdownArgs),
+}
+
+/// Arguments of `vehicles from-coastdown`.
+#[derive(Debug, Clone, Args)]
+pub struct FromCoastdownArgs {
+    /// Test weight (the dyno's inertia setting), lb.
+    #[arg(long = "test-weight-lb")]
+    pub test_weight_lb: f64,
+    /// Target coefficient A, lbf.
+    #[arg(long = "a-lbf", allow_negative_numbers = true)]
+    pub a_lbf: f64,
+    /// Target coefficient B, lbf/mph.
+    #[arg(long = "b-lbf-per-mph", allow_negative_numbers = true)]
+    pub b_lbf_per_mph: f64,
+    /// Target coefficient C, lbf/mph².
+    #[arg(long = "c-lbf-per-mph2", allow_negative_numbers = true)]
+    pub c_lbf_per_mph2: f64,
+    /// Vehicle the other parameters come from (built-in name or TOML file).
+    #[arg(long, default_value = "leaf-2013-d3")]
+    pub base: String,
+    /// Name of the new vehicle (default: the base's name with "-coastdown").
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Write to this file (atomically) instead of stdout.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -25,6 +25,86 @@ pub struct RoadLoad {
     pub f2_n_per_mps2: f64,
 }
 
+/// Coast-down data as EPA and the ANL D3 test summary sheets publish it: test weight in lb and
+/// the dyno target coefficients `F = A + B v + C v²` with F in lbf and v in mph. Converted once
+/// to SI with 1 lb = 0.45359237 kg, 1 lbf = 4.4482216152605 N, 1 mph = 0.44704 m/s (all exact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoastdownUs {
+    pub test_weight_lb: f64,
+    pub a_lbf: f64,
+    pub b_lbf_per_mph: f64,
+    pub c_lbf_per_mph2: f64,
+}
+
+/// kg per lb (exact).
+pub const KG_PER_LB: f64 = 0.45359237;
+/// N per lbf (exact: 1 lb x standard gravity 9.80665 m/s²).
+pub const N_PER_LBF: f64 = 4.4482216152605;
+
+impl CoastdownUs {
+    /// Test mass, kg.
+    pub fn mass_kg(&self) -> f64 {
+        self.test_weight_lb * KG_PER_LB
+    }
+
+    /// The road load in SI: f0 = A, f1 = B / (m/s per mph), f2 = C / (m/s per mph)², in N.
+    pub fn road_load(&self) -> RoadLoad {
+        let mph = crate::units::MPS_PER_MPH;
+        RoadLoad {
+            f0_n: self.a_lbf * N_PER_LBF,
+            f1_n_per_mps: self.b_lbf_per_mph * N_PER_LBF / mph,
+            f2_n_per_mps2: self.c_lbf_per_mph2 * N_PER_LBF / (mph * mph),
+        }
+    }
+
+    /// Checks the numbers; errors name the flag.
+    pub fn validate(&self, source: &str) -> Result<()> {
+        if !(self.test_weight_lb.is_finite() && self.test_weight_lb > 0.0) {
+            return Err(Error::input(source, "--test-weight-lb", format!("{}: expected a weight > 0 lb", self.test_weight_lb)));
+        }
+        for (flag, value) in
+            [("--a-lbf", self.a_lbf), ("--b-lbf-per-mph", self.b_lbf_per_mph), ("--c-lbf-per-mph2", self.c_lbf_per_mph2)]
+        {
+            if !value.is_finite() {
+                return Err(Error::input(source, flag, format!("{value}: expected a finite number")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The base vehicle with this test mass and road load, as TOML with the conversion stated.
+    pub fn vehicle_toml(&self, base: &Vehicle, name: &str) -> Result<String> {
+        let mut vehicle = base.clone();
+        vehicle.name = name.to_string();
+        vehicle.mass_kg = self.mass_kg();
+        vehicle.road_load = Some(self.road_load());
+        vehicle.description = format!(
+            "{} with test weight {} lb and coast-down targets A {} lbf, B {} lbf/mph, C {} lbf/mph² (routes2report vehicles from-coastdown)",
+            base.name, self.test_weight_lb, self.a_lbf, self.b_lbf_per_mph, self.c_lbf_per_mph2
+        );
+        vehicle.validate(name)?;
+        let r = self.road_load();
+        let header = format!(
+            "# Written by `routes2report vehicles from-coastdown` from coast-down data in US units:\n\
+             # test weight {w} lb x 0.45359237 kg/lb = {m:.1} kg (mass_kg)\n\
+             # A {a} lbf x 4.4482216 N/lbf = {f0:.4} N (road_load.f0_n)\n\
+             # B {b} lbf/mph x 4.4482216 / 0.44704 = {f1:.5} N/(m/s) (road_load.f1_n_per_mps)\n\
+             # C {c} lbf/mph² x 4.4482216 / 0.44704² = {f2:.6} N/(m/s)² (road_load.f2_n_per_mps2)\n\
+             # Every other parameter comes from {base}; check them for the car at hand.\n",
+            w = self.test_weight_lb,
+            m = self.mass_kg(),
+            a = self.a_lbf,
+            f0 = r.f0_n,
+            b = self.b_lbf_per_mph,
+            f1 = r.f1_n_per_mps,
+            c = self.c_lbf_per_mph2,
+            f2 = r.f2_n_per_mps2,
+            base = base.name,
+        );
+        Ok(format!("{header}{}", vehicle.to_toml()))
+    }
+}
+
 /// A vehicle for the AVM (and, with its drivetrain data, for the LTM).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -74,6 +154,16 @@ pub struct Vehicle {
     pub fuel_energy_density_kwh_per_l: f64,
     /// Well-to-wheel CO2 of the fuel, kg CO2-eq per kg (Table 1: 3.908).
     pub fuel_co2_kg_per_kg: f64,
+    /// Recuperation efficiency η_r, fraction: battery energy per unit of braking power the
+    /// generator takes. Absent: η_ep, as thesis Eq. 10 (one η for both directions). Written by
+    /// `validate` calibrations (Grunditz, cited in thesis section 4.1.3: 80-88 %).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recuperation_efficiency: Option<f64>,
+    /// Electrical loss growing with the square of the power (battery and inverter resistance,
+    /// I²R = P²R/U²), W per kW² of traction or recuperation power. 0 (the thesis's Eq. 10) unless
+    /// a `validate` calibration fitted it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub quadratic_loss_w_per_kw2: f64,
     /// Coast-down road load; when given it replaces c_d, A and f_r in the resistance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub road_load: Option<RoadLoad>,
@@ -200,6 +290,22 @@ impl Vehicle {
                 format!("electric_path_efficiency = {}: expected a fraction in (0, 1]", self.electric_path_efficiency),
             ));
         }
+        if let Some(eta) = self.recuperation_efficiency
+            && !(eta > 0.0 && eta <= 1.0)
+        {
+            return Err(Error::input(
+                source,
+                "recuperation_efficiency",
+                format!("recuperation_efficiency = {eta}: expected a fraction in (0, 1]"),
+            ));
+        }
+        if !(self.quadratic_loss_w_per_kw2.is_finite() && self.quadratic_loss_w_per_kw2 >= 0.0) {
+            return Err(Error::input(
+                source,
+                "quadratic_loss_w_per_kw2",
+                format!("quadratic_loss_w_per_kw2 = {}: expected a number >= 0", self.quadratic_loss_w_per_kw2),
+            ));
+        }
         if self.engine_min_power_kw > self.engine_power_kw {
             return Err(Error::input(
                 source,
@@ -226,6 +332,10 @@ impl Vehicle {
         }
         Ok(())
     }
+}
+
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 /// Turns a TOML/serde error into a one-line input error with the line number.
@@ -270,6 +380,27 @@ mod tests {
         let text = Vehicle::built_in_toml("leaf-ze0").unwrap().replace("mass_kg", "mass_kilo");
         let err = Vehicle::from_toml_str(&text, "typo.toml").unwrap_err().to_string();
         assert!(err.contains("typo.toml") && err.contains("line"), "{err}");
+    }
+
+    #[test]
+    fn coastdown_in_us_units_converts_to_the_d3_leaf() {
+        // The 2013 Leaf's ANL D3 sheet: 3302 lb, A 31.91 lbf, B 0.11159 lbf/mph, C 0.017757 lbf/mph²;
+        // the built-in leaf-2013-d3 holds the SI values transcribed beside them.
+        let coast = CoastdownUs { test_weight_lb: 3302.0, a_lbf: 31.91, b_lbf_per_mph: 0.11159, c_lbf_per_mph2: 0.017757 };
+        let d3 = Vehicle::resolve("leaf-2013-d3").unwrap();
+        let r = coast.road_load();
+        let want = d3.road_load.unwrap();
+        assert!((coast.mass_kg() - d3.mass_kg).abs() < 0.05, "{}", coast.mass_kg());
+        assert!((r.f0_n - want.f0_n).abs() < 0.005, "{r:?}");
+        assert!((r.f1_n_per_mps - want.f1_n_per_mps).abs() < 5e-5, "{r:?}");
+        assert!((r.f2_n_per_mps2 - want.f2_n_per_mps2).abs() < 5e-6, "{r:?}");
+        let text = coast.vehicle_toml(&d3, "leaf-us").unwrap();
+        let back = Vehicle::from_toml_str(&text, "generated").unwrap();
+        assert_eq!(back.name, "leaf-us");
+        assert_eq!(back.road_load, Some(r));
+        assert!(text.contains("3302 lb"));
+        let bad = CoastdownUs { test_weight_lb: -1.0, ..coast };
+        assert!(bad.validate("x").unwrap_err().to_string().contains("--test-weight-lb"));
     }
 
     #[test]

@@ -81,6 +81,29 @@ pub fn vehicle_show(name: &str) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `vehicles from-coastdown`: the base vehicle with the test mass and road load converted from
+/// the sheet's US units; prints or writes the SI TOML with the conversion in its header.
+pub fn vehicle_from_coastdown(args: &crate::cli::FromCoastdownArgs) -> anyhow::Result<ExitCode> {
+    let coast = crate::vehicle::CoastdownUs {
+        test_weight_lb: args.test_weight_lb,
+        a_lbf: args.a_lbf,
+        b_lbf_per_mph: args.b_lbf_per_mph,
+        c_lbf_per_mph2: args.c_lbf_per_mph2,
+    };
+    coast.validate("vehicles from-coastdown")?;
+    let base = Vehicle::resolve(&args.base)?;
+    let name = args.name.clone().unwrap_or_else(|| format!("{}-coastdown", base.name));
+    let text = coast.vehicle_toml(&base, &name)?;
+    match &args.out {
+        Some(path) => {
+            crate::output::write_atomic(path, text.as_bytes())?;
+            println!("{}", path.display());
+        }
+        None => print!("{text}"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Prints a scenario preset as editable TOML.
 pub fn scenario_show(name: &str) -> anyhow::Result<ExitCode> {
     let scenario = Scenario::resolve(name)?;

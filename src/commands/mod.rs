@@ -23,6 +23,9 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Cycles) => catalog::cycles(),
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
+        Some(Command::Vehicles { action: Some(VehiclesAction::FromCoastdown(args)) }) => {
+            catalog::vehicle_from_coastdown(&args)
+        }
         Some(Command::Study(args)) => study::run(&args),
         Some(Command::Portfolio(args)) => crate::portfolio::run_command(&args),
         Some(Command::Merge(args)) => crate::portfolio::merge_command(&args),

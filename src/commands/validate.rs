@@ -11,7 +11,7 @@ use crate::error::Error;
 use crate::output::write_atomic;
 use crate::report::write::{sanitize_name, write_report_dir};
 use crate::scenario::Scenario;
-use crate::validate::{self, FastsimResults, ValidationOptions, d3, report};
+use crate::validate::{self, FastsimResults, ValidationOptions, manifest, report};
 use crate::vehicle::Vehicle;
 
 /// Runs `validate`.
@@ -20,14 +20,31 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
         return Err(Error::input("--step-s", args.step_s.to_string(), "a step in (0, 1] s").into());
     }
     let vehicle = Vehicle::resolve(&args.vehicle)?;
-    let files = validate::d3_files(&args.d3)?;
-    let mut tests = Vec::with_capacity(files.len());
-    let mut inputs = Vec::with_capacity(files.len() + 1);
-    for path in &files {
-        let test = d3::read_d3_file(path)?;
-        super::print_warnings(&test.warnings);
-        tests.push(test);
-        inputs.push((path.display().to_string(), sha256_hex(&crate::error::read_input_file(path)?)));
+    let mut inputs = Vec::new();
+    let (entries, source) = match (&args.tests, &args.d3) {
+        (Some(manifest), _) => {
+            inputs.push((manifest.display().to_string(), sha256_hex(&crate::error::read_input_file(manifest)?)));
+            (manifest::read(manifest)?, manifest.display().to_string())
+        }
+        (None, Some(dir)) => (manifest::folder_entries(dir)?, dir.display().to_string()),
+        (None, None) => return Err(Error::input("validate", "", "--d3 FOLDER or --tests MANIFEST").into()),
+    };
+    let tests = manifest::load(&entries, &source)?;
+    let mut files: Vec<&Path> = entries.iter().map(|e| e.file.as_path()).collect();
+    files.dedup();
+    let mut seen = std::collections::HashSet::new();
+    for path in files {
+        if seen.insert(path) {
+            inputs.push((path.display().to_string(), sha256_hex(&crate::error::read_input_file(path)?)));
+        }
+    }
+    let mut printed = std::collections::HashSet::new();
+    for t in &tests {
+        for w in &t.test.warnings {
+            if printed.insert(w.clone()) {
+                super::print_warnings(std::slice::from_ref(w));
+            }
+        }
     }
     let fastsim_bytes = args.fastsim.as_deref().map(crate::error::read_input_file).transpose()?;
     let mut fastsim = None;
@@ -60,13 +77,36 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     let csv_path = args.out.join("validation.csv");
     let html_path = args.out.join("index.html");
 
+    for t in &validation.tests {
+        for flag in &t.plausibility.flags {
+            eprintln!("warning: {} ({}): {}: {}", t.id, t.cycle, flag.severity.as_str(), flag.text);
+        }
+    }
     match &validation.calibration {
-        Ok(cal) => eprintln!(
-            "calibrated on {}: eta_ep {:.4}, time-dependent load {:.1} W",
-            cal.fit_tests.join(", "),
-            cal.electric_path_efficiency,
-            cal.time_dependent_load_w
-        ),
+        Ok(cal) => {
+            eprintln!(
+                "calibrated ({}) on {}: eta_traction {:.4}, eta_recuperation {:.4}, recuperation limit {:.0} kW, quadratic loss {:.3} W/kW2, time-dependent load {:.1} W; fit_status {}",
+                cal.method,
+                cal.fit_tests.join(", "),
+                cal.electric_path_efficiency,
+                cal.recuperation_efficiency,
+                cal.recuperation_limit_kw,
+                cal.quadratic_loss_w_per_kw2,
+                cal.time_dependent_load_w,
+                cal.status()
+            );
+            for p in cal.at_bound() {
+                eprintln!(
+                    "warning: fit at a bound: {} = {} at its {} bound (range {} to {}): {}",
+                    p.key,
+                    report::fmt(p.value, 4),
+                    p.at_bound.map(|b| b.as_str()).unwrap_or(""),
+                    p.lower,
+                    p.upper,
+                    p.reason.as_deref().unwrap_or("")
+                );
+            }
+        }
         Err(reason) => eprintln!("not calibrated: {reason}"),
     }
     println!(

@@ -56,6 +56,11 @@ pub struct Prepared {
     pub idle_fuel_kg_per_s: f64,
     /// P_Bat,0, W (Eq. 10).
     pub battery_base_w: f64,
+    /// η_ep − η_r: the recuperation efficiency's difference from η_ep (0 unless calibrated).
+    pub recuperation_eta_offset: f64,
+    /// Loss growing with the square of the traction or recuperation power, 1/W (0 unless
+    /// calibrated; `validate`'s extension of Eq. 10).
+    pub quadratic_loss_per_w: f64,
     /// Small consumers, W (Table 2).
     pub small_aux_w: f64,
     /// Air conditioning plus big consumers, W (Table 2).
@@ -98,6 +103,10 @@ impl Prepared {
             sfc_kg_per_j: g_per_kwh_to_kg_per_j(vehicle.specific_fuel_consumption_g_per_kwh),
             idle_fuel_kg_per_s: l_per_h_to_kg_per_s(vehicle.engine_idle_fuel_l_per_h, vehicle.fuel_density_kg_per_l),
             battery_base_w: vehicle.battery_base_load_w,
+            recuperation_eta_offset: vehicle
+                .recuperation_efficiency
+                .map_or(0.0, |eta_rec| vehicle.electric_path_efficiency - eta_rec),
+            quadratic_loss_per_w: vehicle.quadratic_loss_w_per_kw2 * 1e-6,
             small_aux_w: scenario.small_consumers_w,
             big_aux_w: scenario.air_conditioning_w + scenario.big_consumers_w,
             fuel_energy_j_per_kg: kwh_to_j(vehicle.fuel_energy_density_kwh_per_l / vehicle.fuel_density_kg_per_l),
@@ -398,6 +407,11 @@ pub fn run<R: Recorder<StepRecord>>(
                 }
             }
         }
+        // Calibration terms (validate; both 0 by default, leaving Eq. 10 as it is): a recuperation
+        // efficiency apart from η_ep and a loss growing with the square of the power.
+        let battery_power = battery_power
+            + recuperation * p.recuperation_eta_offset
+            + p.quadratic_loss_per_w * (motor_power * motor_power + recuperation * recuperation);
         let mut battery_power = battery_power;
         // SoC, Eq. 10 integrated; a full battery takes no more charge (brakes take the rest).
         let mut next_soc = soc - battery_power * dt * p.inv_battery_capacity_per_j;

@@ -8,7 +8,11 @@
 //!   or m/s,
 //! - battery voltage and current: columns naming `batt` and `volt`, or `batt` and `curr` (an
 //!   `hv` one preferred), units V and A,
-//! - state of charge (optional): `batt` and `soc`, unit %.
+//! - state of charge (optional): `batt` and `soc`, unit %,
+//! - phase (optional): `phase` (`Phase_#`), the number of the cycle or bag a sample belongs to,
+//! - dyno tractive effort (optional): `tractive` or `effort`, unit N,
+//! - a battery energy or power channel (optional): `batt` and `energy` (Wh, kWh, J) or `batt` and
+//!   `power` (W, kW), used only to cross-check the V·I integral ([`D3Test::energy_channel`]).
 //!
 //! Only samples with t >= 0 are kept (the 10 s before the start are the pre-test idle). Battery
 //! current follows the D3 convention, positive while the battery is discharged: on the 2013 Leaf
@@ -41,6 +45,14 @@ pub struct D3Test {
     pub current_a: Vec<f64>,
     /// State of charge at the first sample with a plausible value (0 < SoC <= 100), %.
     pub initial_soc_pct: Option<f64>,
+    /// State of charge at each sample, % (empty without the column).
+    pub soc_pct: Vec<f64>,
+    /// Phase number of each sample (empty without a phase column); see [`assign_phases`].
+    pub phase: Vec<u32>,
+    /// Measured dyno tractive effort, N (empty without the column).
+    pub tractive_n: Vec<f64>,
+    /// A battery energy or power channel of the file, for the cross-check against V·I.
+    pub energy_channel: Option<EnergyChannel>,
     /// Things the user should know (clamped noise, sign doubts).
     pub warnings: Vec<String>,
 }
@@ -53,6 +65,37 @@ pub struct D3Columns {
     pub voltage: String,
     pub current: String,
     pub soc: Option<String>,
+    pub phase: Option<String>,
+    pub tractive: Option<String>,
+}
+
+/// A battery energy or power channel recorded by the test cell, kept to cross-check ∫V·I dt.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnergyChannel {
+    /// Header name as in the file.
+    pub name: String,
+    /// What the channel holds.
+    pub kind: ChannelKind,
+    /// Values in SI: J for an energy channel (cumulative), W for a power channel.
+    pub values: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChannelKind {
+    /// Cumulative energy, J.
+    Energy,
+    /// Power, W.
+    Power,
+}
+
+impl EnergyChannel {
+    /// The energy the channel says the battery delivered over the samples, J.
+    pub fn energy_j(&self, time_s: &[f64]) -> f64 {
+        match self.kind {
+            ChannelKind::Energy => self.values.last().copied().unwrap_or(0.0) - self.values.first().copied().unwrap_or(0.0),
+            ChannelKind::Power => trapezoid(time_s, &self.values),
+        }
+    }
 }
 
 impl D3Test {
@@ -70,6 +113,109 @@ impl D3Test {
     pub fn distance_m(&self) -> f64 {
         trapezoid(&self.time_s, &self.speed_mps)
     }
+
+    /// The phase numbers present, in the order they occur (empty without a phase column).
+    pub fn phases(&self) -> Vec<u32> {
+        let mut out: Vec<u32> = Vec::new();
+        for &p in &self.phase {
+            if out.last() != Some(&p) && !out.contains(&p) {
+                out.push(p);
+            }
+        }
+        out
+    }
+
+    /// The test cut to the samples of `phases` (which must follow each other in the file, so the
+    /// cut is one stretch of time). The time base is kept, so the cut's samples are the file's.
+    pub fn select_phases(&self, phases: &[u32], id: &str, cycle: &str) -> Result<D3Test> {
+        if self.phase.is_empty() {
+            return Err(Error::input(
+                &self.source,
+                "line 1",
+                format!("a phase column (Phase_#) to select phases {phases:?} from, found: {}", self.columns.describe()),
+            ));
+        }
+        let present = self.phases();
+        for p in phases {
+            if !present.contains(p) {
+                return Err(Error::input(
+                    &self.source,
+                    "Phase_#",
+                    format!("phase {p}: expected one of the phases in the file ({present:?})"),
+                ));
+            }
+        }
+        let keep: Vec<usize> = (0..self.phase.len()).filter(|&k| phases.contains(&self.phase[k])).collect();
+        let (first, last) = (keep[0], keep[keep.len() - 1]);
+        if keep.len() != last - first + 1 {
+            return Err(Error::input(
+                &self.source,
+                "Phase_#",
+                format!("phases {phases:?}: expected phases that follow each other in the file (one stretch of time)"),
+            ));
+        }
+        if keep.len() < 2 {
+            return Err(Error::input(&self.source, "Phase_#", format!("phases {phases:?}: at least two samples")));
+        }
+        let range = first..=last;
+        let mut cut = self.clone();
+        cut.id = id.to_string();
+        cut.cycle = cycle.to_string();
+        cut.time_s = self.time_s[range.clone()].to_vec();
+        cut.speed_mps = self.speed_mps[range.clone()].to_vec();
+        cut.voltage_v = self.voltage_v[range.clone()].to_vec();
+        cut.current_a = self.current_a[range.clone()].to_vec();
+        cut.phase = self.phase[range.clone()].to_vec();
+        if !self.tractive_n.is_empty() {
+            cut.tractive_n = self.tractive_n[range.clone()].to_vec();
+        }
+        if let Some(channel) = &mut cut.energy_channel {
+            channel.values = channel.values[range.clone()].to_vec();
+        }
+        if !self.soc_pct.is_empty() {
+            cut.soc_pct = self.soc_pct[range].to_vec();
+            cut.initial_soc_pct = cut.soc_pct.iter().copied().find(|s| *s > 0.0 && *s <= 100.0);
+        }
+        Ok(cut)
+    }
+}
+
+impl D3Columns {
+    /// The columns used, for messages.
+    pub fn describe(&self) -> String {
+        let mut names = vec![self.time.clone(), self.speed.clone(), self.voltage.clone(), self.current.clone()];
+        names.extend(self.soc.iter().cloned());
+        names.extend(self.phase.iter().cloned());
+        names.extend(self.tractive.iter().cloned());
+        names.join(", ")
+    }
+}
+
+/// Phase number per sample from the raw `Phase_#` values. D3 files are resampled, so a sample
+/// at a phase change can hold an in-between value (0.723 between phase 0 and 1, 0.555 between 2
+/// and 0); such a sample joins whichever neighbouring whole phase its value is closer to.
+pub fn assign_phases(raw: &[f64]) -> Vec<u32> {
+    let whole = |v: f64| (v - v.round()).abs() < 1e-6 && v >= 0.0;
+    let mut out = vec![0u32; raw.len()];
+    let mut previous: Option<f64> = None;
+    for k in 0..raw.len() {
+        let v = raw[k];
+        if whole(v) {
+            out[k] = v.round() as u32;
+            previous = Some(v.round());
+            continue;
+        }
+        let next = raw[k + 1..].iter().copied().find(|&x| whole(x)).map(f64::round);
+        let candidates = [previous, next];
+        let best = candidates
+            .iter()
+            .flatten()
+            .copied()
+            .min_by(|a, b| (v - a).abs().total_cmp(&(v - b).abs()))
+            .unwrap_or(v.round().max(0.0));
+        out[k] = best as u32;
+    }
+    out
 }
 
 /// Trapezoid integral of `y` over `x` (both the same length), in units of y·x.
@@ -82,6 +228,16 @@ pub fn trapezoid(x: &[f64], y: &[f64]) -> f64 {
 pub fn id_and_cycle_from_file_name(file_name: &str) -> (String, String) {
     let stem = file_name.rsplit_once('.').map(|(stem, _)| stem).unwrap_or(file_name);
     let lower = stem.to_ascii_lowercase();
+    // As downloaded from D3: `<id> Test Data.txt` (or `<id>_Data.txt`): an id, no cycle.
+    for suffix in [" test data", " test_data", "_data", " data"] {
+        if let Some(body) = lower.strip_suffix(suffix)
+            && !body.is_empty()
+            && !body.contains(['_', ' '])
+            && suffix != "_test_data"
+        {
+            return (stem[..body.len()].to_string(), "unknown".to_string());
+        }
+    }
     let Some(body) = lower.strip_suffix("_test_data") else {
         return (stem.to_string(), "unknown".to_string());
     };
@@ -153,6 +309,26 @@ fn speed_factor(unit: &str) -> Option<f64> {
     }
 }
 
+/// Factor from an energy channel's unit to J.
+fn energy_factor(unit: &str) -> Option<f64> {
+    match unit {
+        "wh" => Some(3600.0),
+        "kwh" => Some(3.6e6),
+        "j" => Some(1.0),
+        "kj" => Some(1e3),
+        _ => None,
+    }
+}
+
+/// Factor from a power channel's unit to W.
+fn power_factor(unit: &str) -> Option<f64> {
+    match unit {
+        "w" => Some(1.0),
+        "kw" => Some(1e3),
+        _ => None,
+    }
+}
+
 /// Parses D3 text; `source` names it in errors, `id` and `cycle` label the test.
 pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Test> {
     let mut lines = text.lines().enumerate();
@@ -177,6 +353,16 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
     let current_col = find_column(&headers, |n| is_battery(n) && n.contains("curr"), |n| n.contains("hv"))
         .ok_or_else(|| missing("battery current (e.g. HV_Battery_Current[A])"))?;
     let soc_col = find_column(&headers, |n| is_battery(n) && n.contains("soc"), |n| n.contains("hv"));
+    let phase_col = find_column(&headers, |n| n.starts_with("phase"), |_| true);
+    let tractive_col = find_column(&headers, |n| n.contains("tractive") || n.contains("effort"), |n| n.contains("dyno"))
+        .filter(|&c| headers[c].unit == "n");
+    // An energy channel (cumulative) or, failing that, a power channel of the battery.
+    let energy_col = find_column(&headers, |n| is_battery(n) && n.contains("energy"), |n| n.contains("hv"))
+        .and_then(|c| energy_factor(&headers[c].unit).map(|f| (c, ChannelKind::Energy, f)))
+        .or_else(|| {
+            find_column(&headers, |n| is_battery(n) && n.contains("power"), |n| n.contains("hv"))
+                .and_then(|c| power_factor(&headers[c].unit).map(|f| (c, ChannelKind::Power, f)))
+        });
 
     let speed_unit = &headers[speed_col].unit;
     let Some(speed_to_mps) = speed_factor(speed_unit) else {
@@ -197,7 +383,16 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
             ));
         }
     }
-    let needed = [time_col, speed_col, voltage_col, current_col].into_iter().chain(soc_col).max().unwrap_or(0) + 1;
+    let needed = [time_col, speed_col, voltage_col, current_col]
+        .into_iter()
+        .chain(soc_col)
+        .chain(phase_col)
+        .chain(tractive_col)
+        .chain(energy_col.map(|(c, _, _)| c))
+        .max()
+        .unwrap_or(0)
+        + 1;
+    let mut raw_phase: Vec<f64> = Vec::new();
 
     let mut test = D3Test {
         id: id.to_string(),
@@ -209,12 +404,22 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
             voltage: raw_headers[voltage_col].to_string(),
             current: raw_headers[current_col].to_string(),
             soc: soc_col.map(|c| raw_headers[c].to_string()),
+            phase: phase_col.map(|c| raw_headers[c].to_string()),
+            tractive: tractive_col.map(|c| raw_headers[c].to_string()),
         },
         time_s: Vec::new(),
         speed_mps: Vec::new(),
         voltage_v: Vec::new(),
         current_a: Vec::new(),
         initial_soc_pct: None,
+        soc_pct: Vec::new(),
+        phase: Vec::new(),
+        tractive_n: Vec::new(),
+        energy_channel: energy_col.map(|(c, kind, _)| EnergyChannel {
+            name: raw_headers[c].to_string(),
+            kind,
+            values: Vec::new(),
+        }),
         warnings: Vec::new(),
     };
     let noise_floor_mps = NEGATIVE_NOISE_KMH * MPS_PER_KMH;
@@ -279,15 +484,24 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
         test.speed_mps.push(speed);
         test.voltage_v.push(number(voltage_col)?);
         test.current_a.push(number(current_col)?);
-        if test.initial_soc_pct.is_none()
-            && let Some(col) = soc_col
-        {
+        if let Some(col) = soc_col {
             let soc = number(col)?;
-            if soc > 0.0 && soc <= 100.0 {
+            if test.initial_soc_pct.is_none() && soc > 0.0 && soc <= 100.0 {
                 test.initial_soc_pct = Some(soc);
             }
+            test.soc_pct.push(soc);
+        }
+        if let Some(col) = phase_col {
+            raw_phase.push(number(col)?);
+        }
+        if let Some(col) = tractive_col {
+            test.tractive_n.push(number(col)?);
+        }
+        if let (Some((col, _, factor)), Some(channel)) = (energy_col, test.energy_channel.as_mut()) {
+            channel.values.push(number(col)? * factor);
         }
     }
+    test.phase = assign_phases(&raw_phase);
     if test.time_s.len() < 2 {
         return Err(Error::input(source, "", "at least two samples with time >= 0"));
     }
@@ -347,6 +561,8 @@ mod tests {
         assert_eq!(id_and_cycle_from_file_name("7_us06_Test_Data.TXT"), ("7".into(), "US06".into()));
         assert_eq!(id_and_cycle_from_file_name("99_fancy_test_data.txt"), ("99".into(), "FANCY".into()));
         assert_eq!(id_and_cycle_from_file_name("data.txt"), ("data".into(), "unknown".into()));
+        assert_eq!(id_and_cycle_from_file_name("61403102 Test Data.txt"), ("61403102".into(), "unknown".into()));
+        assert_eq!(id_and_cycle_from_file_name("61203012_Data.txt"), ("61203012".into(), "unknown".into()));
     }
 
     #[test]

@@ -25,6 +25,8 @@
 
 pub mod calibrate;
 pub mod d3;
+pub mod manifest;
+pub mod plausibility;
 pub mod report;
 
 use std::path::{Path, PathBuf};
@@ -37,6 +39,8 @@ use crate::vehicle::Vehicle;
 
 pub use calibrate::{Calibration, FitMethod};
 pub use d3::D3Test;
+pub use manifest::SelectedTest;
+pub use plausibility::Plausibility;
 
 /// Initial SoC when a test file has no SOC column, %.
 pub const FALLBACK_SOC_PCT: f64 = 80.0;
@@ -153,6 +157,64 @@ pub fn measured_sampled(test: &D3Test) -> Sampled {
     Sampled { power_w, energy_wh }
 }
 
+/// Energies of one phase of a test (a contiguous run of samples with one `Phase_#`), Wh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhaseFigure {
+    pub phase: u32,
+    pub start_s: f64,
+    pub end_s: f64,
+    pub distance_km: f64,
+    pub measured_wh: f64,
+    pub avm: ModelFigure,
+    pub avm_calibrated: Option<ModelFigure>,
+    pub ltm: Option<ModelFigure>,
+}
+
+/// The contiguous runs of one phase number: (phase, first sample, last sample).
+pub fn phase_runs(phase: &[u32]) -> Vec<(u32, usize, usize)> {
+    let mut runs: Vec<(u32, usize, usize)> = Vec::new();
+    for (k, &p) in phase.iter().enumerate() {
+        match runs.last_mut() {
+            Some(last) if last.0 == p => last.2 = k,
+            _ => runs.push((p, k, k)),
+        }
+    }
+    runs
+}
+
+/// Per-phase figures from the cumulative energies at the test's samples: a run from sample a
+/// to b holds the intervals ending at a+1..=b and the one ending at a (except for the first run),
+/// so the phases add up to the whole test.
+fn phase_figures(test: &D3Test, measured: &Sampled, avm: &Sampled, cal: &Sampled, ltm: &Sampled) -> Vec<PhaseFigure> {
+    if test.phase.is_empty() {
+        return Vec::new();
+    }
+    let distance_m = cumulative_trapezoid(&test.time_s, &test.speed_mps);
+    let between = |series: &[f64], start: usize, end: usize| series[end] - series[start];
+    phase_runs(&test.phase)
+        .into_iter()
+        .map(|(phase, a, b)| {
+            let start = a.saturating_sub(1);
+            let km = between(&distance_m, start, b) / 1000.0;
+            let measured_wh = between(&measured.energy_wh, start, b);
+            let figure = |s: &Sampled| {
+                (s.energy_wh.len() == test.time_s.len())
+                    .then(|| ModelFigure::new(between(&s.energy_wh, start, b), measured_wh, km.max(1e-9)))
+            };
+            PhaseFigure {
+                phase,
+                start_s: test.time_s[start],
+                end_s: test.time_s[b],
+                distance_km: km,
+                measured_wh,
+                avm: figure(avm).unwrap_or(ModelFigure { wh: f64::NAN, wh_per_km: f64::NAN, error_pct: f64::NAN }),
+                avm_calibrated: figure(cal),
+                ltm: figure(ltm),
+            }
+        })
+        .collect()
+}
+
 /// Everything reported for one test.
 #[derive(Debug, Clone)]
 pub struct TestResult {
@@ -175,6 +237,10 @@ pub struct TestResult {
     pub ltm: Option<ModelFigure>,
     pub fastsim: Option<ModelFigure>,
     pub power: PowerSeries,
+    /// Checks before fitting.
+    pub plausibility: Plausibility,
+    /// Per-phase energies (empty without a phase column).
+    pub phases: Vec<PhaseFigure>,
 }
 
 /// A whole validation run.
@@ -282,16 +348,17 @@ fn run_avm(
     cycle: &Cycle,
     test: &D3Test,
     dt_s: f64,
-) -> Result<(RunResult, Sampled)> {
+) -> Result<(RunResult, Sampled, crate::model::Trace)> {
     let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
     let (result, trace) = avm::simulate(vehicle, scenario, Mode::Electric, cycle, &options)?;
     let trace = trace.ok_or_else(|| Error::Model("the AVM returned no trace".into()))?;
     let sampled = sampled_from_trace(&trace, cycle, test);
-    Ok((result, sampled))
+    Ok((result, sampled, trace))
 }
 
-/// Runs the validation over already-read tests.
-pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Validation> {
+/// Runs the validation over already-read tests. A test's role comes from the manifest when it
+/// says one, else from `fit_cycles`.
+pub fn validate(tests: Vec<SelectedTest>, options: &ValidationOptions) -> Result<Validation> {
     let fit_cycles: Vec<String> = options.fit_cycles.iter().map(|c| d3::cycle_label(c)).collect();
     struct Prepared {
         test: D3Test,
@@ -300,26 +367,39 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
         result: RunResult,
         sampled: Sampled,
         role: Role,
+        plausibility: Plausibility,
+        fit_input: Option<calibrate::FitInput>,
     }
     let mut prepared = Vec::with_capacity(tests.len());
-    for test in tests {
+    for SelectedTest { test, role } in tests {
         let cycle = cycle_of(&test)?;
         let mut scenario = options.scenario.clone();
         scenario.initial_soc_pct = test.initial_soc_pct.unwrap_or(FALLBACK_SOC_PCT);
-        let (result, sampled) = run_avm(&options.vehicle, &scenario, &cycle, &test, options.dt_s)?;
-        let role = if fit_cycles.contains(&test.cycle) { Role::Fit } else { Role::Holdout };
-        prepared.push(Prepared { test, cycle, scenario, result, sampled, role });
+        let (result, sampled, trace) = run_avm(&options.vehicle, &scenario, &cycle, &test, options.dt_s)?;
+        let role = role.unwrap_or(if fit_cycles.contains(&test.cycle) { Role::Fit } else { Role::Holdout });
+        let plausibility = plausibility::check(&test, &options.vehicle, scenario.air_density_kg_per_m3);
+        let fit_input = (role == Role::Fit).then(|| {
+            calibrate::FitInput::new(
+                &test,
+                &result,
+                &trace,
+                cycle.time_s[0],
+                &options.vehicle,
+                &scenario,
+                plausibility.clone(),
+            )
+        });
+        prepared.push(Prepared { test, cycle, scenario, result, sampled, role, plausibility, fit_input });
     }
 
-    let fit_inputs: Vec<calibrate::FitInput> = prepared
-        .iter()
-        .filter(|p| p.role == Role::Fit)
-        .map(|p| calibrate::FitInput::new(&p.test, &p.result, &options.vehicle, &p.scenario))
-        .collect();
+    let fit_inputs: Vec<calibrate::FitInput> = prepared.iter_mut().filter_map(|p| p.fit_input.take()).collect();
     let calibration = if fit_inputs.is_empty() {
-        Err(format!("no test of the fit cycles ({}) in the folder: nothing to calibrate on", fit_cycles.join(", ")))
+        Err(format!(
+            "no fit test (cycles {} or role = \"fit\" in the manifest): nothing to calibrate on",
+            fit_cycles.join(", ")
+        ))
     } else {
-        calibrate::fit(&fit_inputs, &fit_cycles, options.fit_method)
+        calibrate::fit(&fit_inputs, &fit_cycles, options.fit_method, options.vehicle.motor_power_kw * 1e3)
     };
 
     let mut results = Vec::with_capacity(prepared.len());
@@ -334,7 +414,7 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
         let (avm_calibrated, calibrated_power) = match &calibration {
             Ok(cal) => {
                 let (vehicle, scenario) = cal.apply(&options.vehicle, &p.scenario);
-                let (result, power) = run_avm(&vehicle, &scenario, &p.cycle, &p.test, options.dt_s)?;
+                let (result, power, _) = run_avm(&vehicle, &scenario, &p.cycle, &p.test, options.dt_s)?;
                 (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
             }
             Err(_) => (None, Sampled::default()),
@@ -351,10 +431,12 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
             .as_ref()
             .and_then(|f| f.wh_for(&p.test.id))
             .map(|wh| ModelFigure::new(wh, measured_wh, distance_km));
+        let measured = measured_sampled(&p.test);
+        let phases = phase_figures(&p.test, &measured, &p.sampled, &calibrated_power, &ltm_power);
         let power = PowerSeries::new(
             &p.test.time_s,
             vec![
-                ("measured (V·I)", measured_sampled(&p.test)),
+                ("measured (V·I)", measured),
                 ("AVM thesis defaults", p.sampled),
                 ("AVM calibrated", calibrated_power),
                 ("LTM", ltm_power),
@@ -379,6 +461,8 @@ pub fn validate(tests: Vec<D3Test>, options: &ValidationOptions) -> Result<Valid
             ltm: ltm_figure,
             fastsim,
             power,
+            plausibility: p.plausibility,
+            phases,
         });
     }
     Ok(Validation {
@@ -498,12 +582,18 @@ mod tests {
                 voltage: "u".into(),
                 current: "i".into(),
                 soc: None,
+                phase: None,
+                tractive: None,
             },
             time_s,
             speed_mps,
             voltage_v: vec![380.0; n],
             current_a: vec![1.0; n],
             initial_soc_pct: Some(80.0),
+            soc_pct: Vec::new(),
+            phase: Vec::new(),
+            tractive_n: Vec::new(),
+            energy_channel: None,
             warnings: Vec::new(),
         }
     }
@@ -517,27 +607,43 @@ mod tests {
         let vehicle = Vehicle::resolve("leaf-2013-d3").unwrap();
         let mut scenario = Scenario::test_cycle();
         scenario.initial_soc_pct = 80.0;
-        let (result, sampled) = run_avm(&vehicle, &scenario, &cycle, &test, 0.1).unwrap();
+        let (result, sampled, trace) = run_avm(&vehicle, &scenario, &cycle, &test, 0.1).unwrap();
         // The plotted cumulative energy ends at the run's battery energy.
         let last = *sampled.energy_wh.last().unwrap();
         assert!((last - result.battery_kwh * 1000.0).abs() < 1e-6 * last.abs().max(1.0), "{last}");
         assert_eq!(sampled.energy_wh[0], 0.0);
-        let input = calibrate::FitInput::new(&test, &result, &vehicle, &scenario);
-        let own = input.battery_j(input.run_eta, input.run_fixed_w);
+        let plaus = plausibility::check(&test, &vehicle, scenario.air_density_kg_per_m3);
+        let input = calibrate::FitInput::new(&test, &result, &trace, cycle.time_s[0], &vehicle, &scenario, plaus);
+        let run = calibrate::Params {
+            standstill_w: input.run_fixed_w / input.run_eta,
+            eta_traction: input.run_eta,
+            eta_recuperation: input.run_eta,
+            quadratic_w_per_kw2: 0.0,
+        };
+        let own = input.battery_j(&run);
         assert!((own / (result.battery_kwh * 3.6e6) - 1.0).abs() < 1e-9, "{own}");
+        // The windows hold the same energies as the totals.
+        let window_motor: f64 = input.windows.iter().map(|w| w.motor_w * w.dt_s).sum();
+        assert!((window_motor / input.motor_j - 1.0).abs() < 1e-9, "{window_motor} {}", input.motor_j);
+        // The extended Eq. 10 (separate η_r, quadratic loss) in the AVM equals the closed form.
         let cal = Calibration {
-            method: FitMethod::Energy,
+            method: FitMethod::Series,
             fit_cycles: vec![],
             fit_tests: vec![],
             idle_power_w: 380.0,
             idle_time_s: 30.0,
             electric_path_efficiency: 0.91,
+            recuperation_efficiency: 0.83,
+            quadratic_loss_w_per_kw2: 1.5,
             time_dependent_load_w: 420.0,
+            recuperation_limit_kw: vehicle.max_recuperation_power_kw,
             fit_rms_error_pct: 0.0,
+            parameters: vec![],
+            residuals: vec![],
         };
         let (cal_vehicle, cal_scenario) = cal.apply(&vehicle, &scenario);
-        let (cal_result, _) = run_avm(&cal_vehicle, &cal_scenario, &cycle, &test, 0.1).unwrap();
-        let predicted = input.battery_j(0.91, 420.0);
+        let (cal_result, _, _) = run_avm(&cal_vehicle, &cal_scenario, &cycle, &test, 0.1).unwrap();
+        let predicted = input.battery_j(&cal.params());
         assert!((predicted / (cal_result.battery_kwh * 3.6e6) - 1.0).abs() < 1e-9, "{predicted}");
         // The standstill part of this test (30 s at 380 W measured).
         let (idle_w, idle_s) = idle_power_w(&test).unwrap();

@@ -36,7 +36,7 @@ const TEMPLATE: &str = include_str!("../../templates/validation.html.j2");
 pub const GOAL_PCT: f64 = 3.0;
 
 /// The CSV header; the first eight columns are the contract of issue 8.
-pub const CSV_COLUMNS: [&str; 20] = [
+pub const CSV_COLUMNS: [&str; 32] = [
     "test",
     "cycle",
     "distance_km",
@@ -57,7 +57,27 @@ pub const CSV_COLUMNS: [&str; 20] = [
     "avm_distance_km",
     "avm_control_error_pct",
     "initial_soc_pct",
+    "fit_status",
+    "fit_bounds",
+    "fit_residual_pct",
+    "fit_power_rms_w",
+    "plausibility",
+    "road_load_wh_per_km",
+    "wheel_traction_wh_per_km",
+    "wheel_braking_wh_per_km",
+    "measured_traction_wh_per_km",
+    "measured_recuperation_wh_per_km",
+    "standstill_w",
+    "plausibility_notes",
 ];
+
+/// `fit_status` of the CSV: `ok`, `at_bound` or `not_calibrated`.
+pub fn fit_status(validation: &Validation) -> &'static str {
+    match &validation.calibration {
+        Ok(cal) => cal.status(),
+        Err(_) => "not_calibrated",
+    }
+}
 
 /// Fixed decimals, without a "-0.00" for values that round to zero.
 pub fn fmt(value: f64, decimals: usize) -> String {
@@ -80,7 +100,11 @@ pub fn csv(validation: &Validation) -> Result<Vec<u8>> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     let csv_error = |err: csv::Error| Error::Model(format!("validation.csv: {err}"));
     writer.write_record(CSV_COLUMNS).map_err(csv_error)?;
+    let status = fit_status(validation);
+    let bounds = validation.calibration.as_ref().map(|c| c.bound_summary()).unwrap_or_default();
     for t in &validation.tests {
+        let residual = validation.calibration.as_ref().ok().and_then(|c| c.residuals.iter().find(|r| r.id == t.id));
+        let pl = &t.plausibility;
         let (ltm_wh_per_km, ltm_error, _) = figure_cells(&t.ltm, LTM_ABSENT);
         let (cal_wh_per_km, cal_error, cal_wh) = figure_cells(&t.avm_calibrated, "not calibrated");
         let (fs_wh_per_km, fs_error, _) = figure_cells(&t.fastsim, FASTSIM_ABSENT);
@@ -105,6 +129,18 @@ pub fn csv(validation: &Validation) -> Result<Vec<u8>> {
             fmt(t.avm_run.distance_km, 3),
             fmt(t.avm_run.relative_control_error * 100.0, 3),
             fmt(t.initial_soc_pct, 1),
+            status.to_string(),
+            bounds.clone(),
+            residual.map(|r| fmt(r.error_pct, 3)).unwrap_or_default(),
+            residual.map(|r| fmt(r.power_rms_w, 1)).unwrap_or_default(),
+            pl.status().to_string(),
+            fmt(pl.per_km(pl.road_load_j), 2),
+            fmt(pl.per_km(pl.wheel_traction_j), 2),
+            fmt(pl.per_km(pl.wheel_braking_j), 2),
+            fmt(pl.per_km(pl.measured_traction_j), 2),
+            fmt(pl.per_km(pl.measured_recuperation_j), 2),
+            pl.standstill_w.map(|w| fmt(w, 1)).unwrap_or_default(),
+            pl.flags.iter().map(|f| format!("{}: {}", f.severity.as_str(), f.text)).collect::<Vec<_>>().join(" | "),
         ];
         writer.write_record(&row).map_err(csv_error)?;
     }
@@ -160,6 +196,103 @@ struct Row {
     ltm: Cell,
     fastsim: Cell,
     warnings: Vec<String>,
+    plausibility: PlausibilityRow,
+    phases: Vec<PhaseRow>,
+}
+
+#[derive(Debug, Serialize)]
+struct PlausibilityRow {
+    status: &'static str,
+    road_load: String,
+    wheel_traction: String,
+    wheel_braking: String,
+    recuperable: String,
+    measured_traction: String,
+    measured_recuperation: String,
+    measured_net: String,
+    standstill_w: String,
+    tractive: String,
+    channel: String,
+    flags: Vec<String>,
+}
+
+#[derive(Debug, Serialize)]
+struct PhaseRow {
+    phase: u32,
+    start_s: String,
+    end_s: String,
+    distance_km: String,
+    measured_wh: String,
+    measured_wh_per_km: String,
+    avm: Cell,
+    avm_calibrated: Cell,
+    ltm: Cell,
+}
+
+fn plausibility_row(t: &TestResult) -> PlausibilityRow {
+    let p = &t.plausibility;
+    let per_km = |j: f64| fmt(p.per_km(j), 1);
+    PlausibilityRow {
+        status: p.status(),
+        road_load: per_km(p.road_load_j),
+        wheel_traction: per_km(p.wheel_traction_j),
+        wheel_braking: per_km(p.wheel_braking_j),
+        recuperable: per_km(p.recuperable_j),
+        measured_traction: per_km(p.measured_traction_j),
+        measured_recuperation: per_km(p.measured_recuperation_j),
+        measured_net: per_km(p.measured_net_j),
+        standstill_w: p.standstill_w.map(|w| fmt(w, 0)).unwrap_or_else(|| "-".into()),
+        tractive: p.tractive_j.map(per_km).unwrap_or_else(|| "-".into()),
+        channel: p
+            .channel
+            .as_ref()
+            .map(|(name, j)| format!("{name}: {}", per_km(*j)))
+            .unwrap_or_else(|| "none in the file".into()),
+        flags: p.flags.iter().map(|f| format!("{}: {}", f.severity.as_str(), f.text)).collect(),
+    }
+}
+
+fn phase_rows(t: &TestResult) -> Vec<PhaseRow> {
+    t.phases
+        .iter()
+        .map(|ph| PhaseRow {
+            phase: ph.phase,
+            start_s: fmt(ph.start_s, 1),
+            end_s: fmt(ph.end_s, 1),
+            distance_km: fmt(ph.distance_km, 3),
+            measured_wh: fmt(ph.measured_wh, 1),
+            measured_wh_per_km: if ph.distance_km > 0.01 {
+                fmt(ph.measured_wh / ph.distance_km, 1)
+            } else {
+                "-".into()
+            },
+            avm: phase_cell(Some(ph.avm), ph.distance_km),
+            avm_calibrated: phase_cell(ph.avm_calibrated, ph.distance_km),
+            ltm: phase_cell(ph.ltm, ph.distance_km),
+        })
+        .collect()
+}
+
+/// A phase's model cell: Wh (a standstill phase has no meaningful Wh/km) and the error.
+fn phase_cell(figure: Option<ModelFigure>, distance_km: f64) -> Cell {
+    match figure {
+        Some(f) if f.wh.is_finite() => Cell {
+            wh_per_km: if distance_km > 0.01 { fmt(f.wh, 1) } else { format!("{} Wh", fmt(f.wh, 1)) },
+            error_pct: if f.error_pct.is_finite() {
+                format!("{}{} %", if f.error_pct >= 0.05 { "+" } else { "" }, fmt(f.error_pct, 1))
+            } else {
+                String::new()
+            },
+            class: if !f.error_pct.is_finite() {
+                "na"
+            } else if f.error_pct.abs() <= GOAL_PCT {
+                "ok"
+            } else {
+                "off"
+            },
+        },
+        _ => Cell { wh_per_km: "-".into(), error_pct: String::new(), class: "na" },
+    }
 }
 
 fn mae_text(value: Option<(f64, usize)>) -> String {
@@ -192,6 +325,8 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
             ltm: cell(&t.ltm, LTM_ABSENT),
             fastsim: cell(&t.fastsim, FASTSIM_ABSENT),
             warnings: t.warnings.clone(),
+            plausibility: plausibility_row(t),
+            phases: phase_rows(t),
         })
         .collect();
     let tests = &validation.tests;
@@ -206,6 +341,41 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
     let calibration = match &validation.calibration {
         Ok(cal) => context! {
             ok => true,
+            status => cal.status(),
+            bounds => cal.at_bound().iter().map(|p| context! {
+                key => p.key,
+                label => p.label,
+                value => fmt(p.value, 4),
+                bound => p.at_bound.map(|b| b.as_str()).unwrap_or(""),
+                reason => p.reason.clone().unwrap_or_default(),
+            }).collect::<Vec<_>>(),
+            parameters => cal.parameters.iter().map(|p| context! {
+                key => p.key,
+                label => p.label,
+                unit => p.unit,
+                value => fmt(p.value, if p.unit == "W" { 1 } else { 4 }),
+                lower => p.lower,
+                upper => p.upper,
+                fitted => p.fitted,
+                status => match (p.fitted, p.at_bound) {
+                    (false, _) => "held".to_string(),
+                    (true, None) => "inside its range".to_string(),
+                    (true, Some(_)) if p.term_off => "at 0: term off".to_string(),
+                    (true, Some(b)) => format!("at its {} bound", b.as_str()),
+                },
+                at_bound => p.fitted && p.at_bound.is_some() && !p.term_off,
+                reason => p.reason.clone().unwrap_or_default(),
+            }).collect::<Vec<_>>(),
+            residuals => cal.residuals.iter().map(|r| context! {
+                id => r.id.clone(),
+                cycle => r.cycle.clone(),
+                measured_wh => fmt(r.measured_wh, 1),
+                fitted_wh => fmt(r.fitted_wh, 1),
+                error_pct => fmt(r.error_pct, 2),
+                power_rms_w => if r.power_rms_w.is_finite() { fmt(r.power_rms_w, 0) } else { "-".to_string() },
+            }).collect::<Vec<_>>(),
+            eta_rec => fmt(cal.recuperation_efficiency, 4),
+            quadratic => fmt(cal.quadratic_loss_w_per_kw2, 3),
             method => cal.method.as_str(),
             model_idle_w => fmt(cal.time_dependent_load_w / cal.electric_path_efficiency, 1),
             fit_tests => cal.fit_tests.join(", "),
@@ -216,7 +386,7 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
             load_w => fmt(cal.time_dependent_load_w, 1),
             rms_pct => fmt(cal.fit_rms_error_pct, 2),
         },
-        Err(reason) => context! { ok => false, reason => reason.clone() },
+        Err(reason) => context! { ok => false, status => "not_calibrated", reason => reason.clone() },
     };
     let vehicle = &validation.vehicle;
     let road_load = match &vehicle.road_load {
@@ -286,6 +456,13 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
             has_calibration => validation.calibration.is_ok(),
             fastsim_note => fastsim_note,
             plots => plots,
+            has_phases => tests.iter().any(|t| !t.phases.is_empty()),
+            flagged => tests.iter().filter(|t| t.plausibility.worst().is_some()).map(|t| context! {
+                id => t.id.clone(),
+                cycle => t.cycle.clone(),
+                status => t.plausibility.status(),
+                flags => t.plausibility.flags.iter().map(|f| f.text.clone()).collect::<Vec<_>>(),
+            }).collect::<Vec<_>>(),
             inputs => inputs.iter().map(|(path, hash)| context! { path => path, sha256 => hash }).collect::<Vec<_>>(),
             attribution => ANL_ATTRIBUTION,
         })
@@ -330,15 +507,27 @@ pub fn calibrated_vehicle_toml(validation: &Validation) -> Option<String> {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "# Written by `routes2report validate`: {} with the electric-path efficiency and",
-        validation.vehicle.name
+        "# Written by `routes2report validate`: {} with the electrical path fitted (method {})",
+        validation.vehicle.name, cal.method
     );
-    let _ = writeln!(
-        out,
-        "# the time-dependent load fitted on {} (cycles {}).",
-        cal.fit_tests.join(", "),
-        cal.fit_cycles.join(", ")
-    );
+    let _ = writeln!(out, "# on {} (cycles {}).", cal.fit_tests.join(", "), cal.fit_cycles.join(", "));
+    let _ = writeln!(out, "# fit_status = {}", cal.status());
+    for p in &cal.parameters {
+        let _ = writeln!(
+            out,
+            "# {} = {} {} (range {} to {}){}",
+            p.key,
+            fmt(p.value, 4),
+            p.unit,
+            p.lower,
+            p.upper,
+            match (p.fitted, p.at_bound) {
+                (false, _) => " held".to_string(),
+                (true, None) => String::new(),
+                (true, Some(b)) => format!(" AT ITS {} BOUND: {}", b.as_str().to_uppercase(), p.reason.as_deref().unwrap_or("")),
+            }
+        );
+    }
     let _ = writeln!(
         out,
         "# Use it with auxiliary loads off (--aux-w 0): battery_base_load_w holds all of the fitted load."
