@@ -198,3 +198,243 @@ fn validate_on_shared_anl_d3_tests() {
         eprintln!("skipped part: {SHARED_SUMMARY} not readable");
     }
 }
+
+/// Runs `validate` with any arguments.
+fn run_args(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    Command::new(BIN).arg("validate").args(args).output().expect("binary runs")
+}
+
+fn number(header: &[String], row: &[String], name: &str) -> f64 {
+    field(header, row, name).parse().unwrap_or_else(|_| panic!("{name} = {:?}", field(header, row, name)))
+}
+
+#[test]
+fn fit_at_a_bound_is_visible_in_csv_page_and_stderr() {
+    // A vehicle whose road load alone needs far more energy than the fixtures' batteries gave.
+    let out = tempfile::tempdir().unwrap();
+    let vehicle = Path::new(FIXTURES).join("overstated_roadload_vehicle.toml");
+    let output = run_validate(Path::new(FIXTURES), out.path(), &["--vehicle", vehicle.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("fit_status at_bound"), "{stderr}");
+    assert!(stderr.contains("fit at a bound: eta_traction = 1") && stderr.contains("upper bound"), "{stderr}");
+    assert!(stderr.contains("impossible") && stderr.contains("road-load work"), "{stderr}");
+    let (header, rows) = read_csv(&out.path().join("validation.csv"));
+    for row in &rows {
+        assert_eq!(field(&header, row, "fit_status"), "at_bound");
+        assert!(field(&header, row, "fit_bounds").contains("eta_traction=1@upper"), "{row:?}");
+        assert_eq!(field(&header, row, "plausibility"), "impossible");
+        // The road-load work exceeds the measured net energy: the reason is in the row.
+        assert!(number(&header, row, "road_load_wh_per_km") > number(&header, row, "measured_wh_per_km"));
+    }
+    // Residuals only for the fit tests.
+    assert!(field(&header, &rows[0], "fit_residual_pct").parse::<f64>().is_ok());
+    assert_eq!(field(&header, &rows[2], "fit_residual_pct"), "");
+    let html = std::fs::read_to_string(out.path().join("index.html")).unwrap();
+    assert!(html.contains("not trustworthy") && html.contains("at its upper bound"), "page lacks the bound warning");
+    assert!(html.contains("AVM fitted (at a bound!)"));
+    let toml = std::fs::read_to_string(out.path().join("calibrated-vehicle.toml")).unwrap();
+    assert!(toml.contains("fit_status = at_bound") && toml.contains("AT ITS UPPER BOUND"), "{toml}");
+}
+
+/// Writes a TOML manifest of (file, phases, cycle, role) entries.
+fn write_manifest(path: &Path, entries: &[(&Path, Option<&str>, Option<&str>, Option<&str>)]) {
+    let mut text = String::new();
+    for (file, phases, cycle, role) in entries {
+        text.push_str(&format!("[[test]]\nfile = {:?}\n", file.to_str().unwrap()));
+        if let Some(p) = phases {
+            text.push_str(&format!("phases = [{p}]\n"));
+        }
+        if let Some(c) = cycle {
+            text.push_str(&format!("cycle = {c:?}\n"));
+        }
+        if let Some(r) = role {
+            text.push_str(&format!("role = {r:?}\n"));
+        }
+        text.push('\n');
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+#[test]
+fn manifest_picks_phases_out_of_a_multi_phase_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixtures = Path::new(FIXTURES);
+    let multi = fixtures.join("multiphase/90000010 Test Data.txt");
+    let udds = fixtures.join("90000001_udds_test_data.txt");
+    let manifest = dir.path().join("tests.toml");
+    write_manifest(
+        &manifest,
+        &[(&udds, None, None, None), (&multi, Some("1"), Some("hwy"), Some("fit")), (&multi, Some("2"), Some("JC08"), None)],
+    );
+    let out = dir.path().join("manifest");
+    let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let folder_out = dir.path().join("folder");
+    let output = run_validate(fixtures, &folder_out, &[]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let (h1, by_manifest) = read_csv(&out.join("validation.csv"));
+    let (h2, by_folder) = read_csv(&folder_out.join("validation.csv"));
+    assert_eq!(by_manifest.len(), 3);
+    let roles: Vec<&str> = by_manifest.iter().map(|r| field(&h1, r, "role")).collect();
+    assert_eq!(roles, ["fit", "fit", "holdout"]);
+    assert_eq!(field(&h1, &by_manifest[1], "test"), "90000010-p1");
+    // The phases are the one-cycle files: same samples, same results (JC08 shifted in time).
+    for (m, f) in [(1, 1), (2, 2)] {
+        assert_eq!(field(&h1, &by_manifest[m], "cycle"), field(&h2, &by_folder[f], "cycle"));
+        for column in ["distance_km", "measured_wh", "avm_wh", "avm_cal_wh", "road_load_wh_per_km", "standstill_w"] {
+            let (a, b) = (number(&h1, &by_manifest[m], column), number(&h2, &by_folder[f], column));
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0) + 0.051, "{column}: {a} vs {b}");
+        }
+    }
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("id=\"phases\"") && html.contains("90000010-p2 (JC08)"));
+    // The CSV form of the same manifest gives the same file.
+    let csv_manifest = dir.path().join("tests.csv");
+    std::fs::write(
+        &csv_manifest,
+        format!(
+            "file,phases,cycle,role\n{},,,\n\"{}\",1,hwy,fit\n\"{}\",2,JC08,\n",
+            udds.display(),
+            multi.display(),
+            multi.display()
+        ),
+    )
+    .unwrap();
+    let csv_out = dir.path().join("csv");
+    let output = run_args(&["--tests".as_ref(), csv_manifest.as_os_str(), "--out".as_ref(), csv_out.as_os_str()]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert_eq!(std::fs::read(csv_out.join("validation.csv")).unwrap(), std::fs::read(out.join("validation.csv")).unwrap());
+}
+
+#[test]
+fn bad_manifest_exits_2_naming_the_entry() {
+    let dir = tempfile::tempdir().unwrap();
+    let multi = Path::new(FIXTURES).join("multiphase/90000010 Test Data.txt");
+    let manifest = dir.path().join("tests.toml");
+    write_manifest(&manifest, &[(&multi, Some("7"), None, None)]);
+    let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), dir.path().join("o").as_os_str()]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("90000010 Test Data.txt") && stderr.contains("phase 7"), "{stderr}");
+    write_manifest(&manifest, &[(&multi, Some("1"), None, Some("sometimes"))]);
+    let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), dir.path().join("o").as_os_str()]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("tests.toml") && stderr.contains("test 1") && stderr.contains("fit or holdout"), "{stderr}");
+}
+
+#[test]
+fn vehicles_from_coastdown_writes_the_si_toml() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("leaf.toml");
+    // The 2013 Leaf's ANL D3 sheet in its own units.
+    let output = Command::new(BIN)
+        .args(["vehicles", "from-coastdown", "--test-weight-lb", "3302", "--a-lbf", "31.91"])
+        .args(["--b-lbf-per-mph", "0.11159", "--c-lbf-per-mph2", "0.017757", "--name", "my-leaf", "--out"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let vehicle = routes2report::vehicle::Vehicle::from_file(&path).unwrap();
+    let d3 = routes2report::vehicle::Vehicle::resolve("leaf-2013-d3").unwrap();
+    let (r, want) = (vehicle.road_load.unwrap(), d3.road_load.unwrap());
+    assert_eq!(vehicle.name, "my-leaf");
+    assert!((vehicle.mass_kg - d3.mass_kg).abs() < 0.05, "{}", vehicle.mass_kg);
+    assert!((r.f0_n - want.f0_n).abs() < 0.005 && (r.f1_n_per_mps - want.f1_n_per_mps).abs() < 5e-5);
+    assert!((r.f2_n_per_mps2 - want.f2_n_per_mps2).abs() < 5e-6, "{r:?}");
+    let output = Command::new(BIN)
+        .args(["vehicles", "from-coastdown", "--test-weight-lb", "0", "--a-lbf", "1"])
+        .args(["--b-lbf-per-mph", "0", "--c-lbf-per-mph2", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--test-weight-lb"));
+}
+
+/// The shared Leaf tests' files, or `None` (with the reason printed) when absent.
+fn shared_leaf_files() -> Option<Vec<std::path::PathBuf>> {
+    if !Path::new(SHARED_D3).is_dir() {
+        eprintln!("skipped: {SHARED_D3} not found (shared reference data absent)");
+        return None;
+    }
+    let mut files: Vec<_> = std::fs::read_dir(SHARED_D3)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with("_test_data.txt"))
+        .collect();
+    files.sort();
+    Some(files)
+}
+
+#[test]
+fn shared_leaf_through_a_manifest_equals_the_folder() {
+    let Some(files) = shared_leaf_files() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = dir.path().join("leaf.toml");
+    let entries: Vec<_> = files.iter().map(|f| (f.as_path(), None, None, None)).collect();
+    write_manifest(&manifest, &entries);
+    let by_manifest = dir.path().join("manifest");
+    let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), by_manifest.as_os_str()]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let by_folder = dir.path().join("folder");
+    let output = run_validate(Path::new(SHARED_D3), &by_folder, &[]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert_eq!(
+        std::fs::read(by_manifest.join("validation.csv")).unwrap(),
+        std::fs::read(by_folder.join("validation.csv")).unwrap(),
+        "manifest and folder give different results"
+    );
+    assert_eq!(
+        std::fs::read(by_manifest.join("calibrated-vehicle.toml")).unwrap(),
+        std::fs::read(by_folder.join("calibrated-vehicle.toml")).unwrap()
+    );
+    // Phases: NEDC = ECE (phase 1) + EUDC (phase 2); the per-phase figures add up to the test.
+    let (header, rows) = read_csv(&by_folder.join("validation.csv"));
+    let nedc = rows.iter().find(|r| field(&header, r, "cycle") == "NEDC").unwrap();
+    let nedc_file = files.iter().find(|f| f.to_string_lossy().contains("nedc")).unwrap();
+    write_manifest(
+        &manifest,
+        &[(nedc_file, Some("1"), Some("ECE"), Some("holdout")), (nedc_file, Some("2"), Some("EUDC"), Some("holdout"))]
+            .into_iter()
+            .chain(files.iter().filter(|f| !f.to_string_lossy().contains("nedc")).map(|f| (f.as_path(), None, None, None)))
+            .collect::<Vec<_>>(),
+    );
+    let phases_out = dir.path().join("phases");
+    let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), phases_out.as_os_str()]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let (h, prow) = read_csv(&phases_out.join("validation.csv"));
+    let ece = prow.iter().find(|r| field(&h, r, "cycle") == "ECE").unwrap();
+    let eudc = prow.iter().find(|r| field(&h, r, "cycle") == "EUDC").unwrap();
+    let parts = number(&h, ece, "measured_wh") + number(&h, eudc, "measured_wh");
+    // The reference README: ECE 405.5 Wh + EUDC 904.3 Wh; the phase-0 seconds at the ends hold the rest.
+    assert!((number(&h, ece, "measured_wh") - 405.5).abs() < 2.0, "{}", number(&h, ece, "measured_wh"));
+    assert!((number(&h, eudc, "measured_wh") - 904.3).abs() < 2.0, "{}", number(&h, eudc, "measured_wh"));
+    assert!((parts - number(&header, nedc, "measured_wh")).abs() < 5.0, "{parts}");
+}
+
+#[test]
+fn shared_leaf_calibration_holds_on_unseen_cycles() {
+    // Issue 11 item 4: one calibration fitted on UDDS + HWFET puts every other test within 3 %;
+    // judged for generality by fitting on UDDS alone and checking HWFET, JC08 and NEDC.
+    let Some(_) = shared_leaf_files() else { return };
+    for fit in ["UDDS,HWFET", "UDDS"] {
+        let out = tempfile::tempdir().unwrap();
+        let output = run_validate(Path::new(SHARED_D3), out.path(), &["--fit-cycles", fit]);
+        assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+        let (header, rows) = read_csv(&out.path().join("validation.csv"));
+        for row in &rows {
+            assert_eq!(field(&header, row, "fit_status"), "ok", "fit on {fit}");
+            assert_eq!(field(&header, row, "plausibility"), "ok", "{row:?}");
+            let error = number(&header, row, "avm_cal_error_pct");
+            assert!(error.abs() <= 3.0, "fit on {fit}: {} {} {error} %", field(&header, row, "test"), field(&header, row, "cycle"));
+            // The thesis-default column stays beside it, uncalibrated.
+            assert!(number(&header, row, "avm_error_pct") > 5.0);
+        }
+        if fit == "UDDS" {
+            let roles: Vec<&str> = rows.iter().map(|r| field(&header, r, "role")).collect();
+            assert_eq!(roles, ["fit", "holdout", "holdout", "holdout"]);
+        }
+    }
+}
