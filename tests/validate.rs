@@ -265,7 +265,11 @@ fn manifest_picks_phases_out_of_a_multi_phase_file() {
     let manifest = dir.path().join("tests.toml");
     write_manifest(
         &manifest,
-        &[(&udds, None, None, None), (&multi, Some("1"), Some("hwy"), Some("fit")), (&multi, Some("2"), Some("JC08"), None)],
+        &[
+            (&udds, None, None, None),
+            (&multi, Some("1"), Some("hwy"), Some("fit")),
+            (&multi, Some("2"), Some("JC08"), None),
+        ],
     );
     let out = dir.path().join("manifest");
     let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), out.as_os_str()]);
@@ -304,7 +308,10 @@ fn manifest_picks_phases_out_of_a_multi_phase_file() {
     let csv_out = dir.path().join("csv");
     let output = run_args(&["--tests".as_ref(), csv_manifest.as_os_str(), "--out".as_ref(), csv_out.as_os_str()]);
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
-    assert_eq!(std::fs::read(csv_out.join("validation.csv")).unwrap(), std::fs::read(out.join("validation.csv")).unwrap());
+    assert_eq!(
+        std::fs::read(csv_out.join("validation.csv")).unwrap(),
+        std::fs::read(out.join("validation.csv")).unwrap()
+    );
 }
 
 #[test]
@@ -313,16 +320,21 @@ fn bad_manifest_exits_2_naming_the_entry() {
     let multi = Path::new(FIXTURES).join("multiphase/90000010 Test Data.txt");
     let manifest = dir.path().join("tests.toml");
     write_manifest(&manifest, &[(&multi, Some("7"), None, None)]);
-    let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), dir.path().join("o").as_os_str()]);
+    let output =
+        run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), dir.path().join("o").as_os_str()]);
     assert_eq!(output.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
     assert!(stderr.contains("90000010 Test Data.txt") && stderr.contains("phase 7"), "{stderr}");
     write_manifest(&manifest, &[(&multi, Some("1"), None, Some("sometimes"))]);
-    let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), dir.path().join("o").as_os_str()]);
+    let output =
+        run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), dir.path().join("o").as_os_str()]);
     assert_eq!(output.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(stderr.contains("tests.toml") && stderr.contains("test 1") && stderr.contains("fit or holdout"), "{stderr}");
+    assert!(
+        stderr.contains("tests.toml") && stderr.contains("test 1") && stderr.contains("fit or holdout"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -396,10 +408,13 @@ fn shared_leaf_through_a_manifest_equals_the_folder() {
     let nedc_file = files.iter().find(|f| f.to_string_lossy().contains("nedc")).unwrap();
     write_manifest(
         &manifest,
-        &[(nedc_file, Some("1"), Some("ECE"), Some("holdout")), (nedc_file, Some("2"), Some("EUDC"), Some("holdout"))]
-            .into_iter()
-            .chain(files.iter().filter(|f| !f.to_string_lossy().contains("nedc")).map(|f| (f.as_path(), None, None, None)))
-            .collect::<Vec<_>>(),
+        &[
+            (nedc_file.as_path(), Some("1"), Some("ECE"), Some("holdout")),
+            (nedc_file.as_path(), Some("2"), Some("EUDC"), Some("holdout")),
+        ]
+        .into_iter()
+        .chain(files.iter().filter(|f| !f.to_string_lossy().contains("nedc")).map(|f| (f.as_path(), None, None, None)))
+        .collect::<Vec<_>>(),
     );
     let phases_out = dir.path().join("phases");
     let output = run_args(&["--tests".as_ref(), manifest.as_os_str(), "--out".as_ref(), phases_out.as_os_str()]);
@@ -428,7 +443,12 @@ fn shared_leaf_calibration_holds_on_unseen_cycles() {
             assert_eq!(field(&header, row, "fit_status"), "ok", "fit on {fit}");
             assert_eq!(field(&header, row, "plausibility"), "ok", "{row:?}");
             let error = number(&header, row, "avm_cal_error_pct");
-            assert!(error.abs() <= 3.0, "fit on {fit}: {} {} {error} %", field(&header, row, "test"), field(&header, row, "cycle"));
+            assert!(
+                error.abs() <= 3.0,
+                "fit on {fit}: {} {} {error} %",
+                field(&header, row, "test"),
+                field(&header, row, "cycle")
+            );
             // The thesis-default column stays beside it, uncalibrated.
             assert!(number(&header, row, "avm_error_pct") > 5.0);
         }

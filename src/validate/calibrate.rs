@@ -149,12 +149,8 @@ impl FitInput {
         let (idle_w, idle_s) = super::idle_power_w(test).unwrap_or((0.0, 0.0));
         let kwh = crate::units::J_PER_KWH;
         let dt = if trace.time_s.len() > 1 { trace.time_s[1] - trace.time_s[0] } else { 0.1 };
-        let square_w2s: f64 = trace
-            .motor_power_w
-            .iter()
-            .zip(&trace.recuperation_power_w)
-            .map(|(m, r)| (m * m + r * r) * dt)
-            .sum();
+        let square_w2s: f64 =
+            trace.motor_power_w.iter().zip(&trace.recuperation_power_w).map(|(m, r)| (m * m + r * r) * dt).sum();
         FitInput {
             id: test.id.clone(),
             cycle: test.cycle.clone(),
@@ -657,6 +653,22 @@ fn fit_series(
 ) -> std::result::Result<(Params, f64, Vec<FittedParameter>), String> {
     let lowest = MIN_REC_LIMIT_KW * 1e3;
     let highest = max_rec_limit_w.max(lowest);
+    if inputs.iter().all(|i| i.steps.is_empty()) {
+        // No per-step braking power (inputs made without a model run): the limit stays as given.
+        let (c, _) = bounded_least_squares(inputs).ok_or_else(|| "the series fit found no solution".to_string())?;
+        let params = params_of(&c);
+        let limit = inputs[0].run_rec_limit_w;
+        let mut parameters = series_parameters(&params);
+        parameters.push(parameter(
+            "recuperation_limit_kw",
+            "recuperation limit P_rec,max",
+            "kW",
+            limit * 1e-3,
+            (MIN_REC_LIMIT_KW, highest * 1e-3),
+            false,
+        ));
+        return Ok((params, limit, parameters));
+    }
     let steps = ((highest - lowest) / 1e3).floor() as usize;
     let mut best: Option<([f64; 4], f64, f64)> = None;
     for k in 0..=steps {
@@ -669,12 +681,7 @@ fn fit_series(
         }
     }
     let (c, _, limit) = best.ok_or_else(|| "the series fit found no solution".to_string())?;
-    let params = Params {
-        standstill_w: c[0] * 1e3,
-        eta_traction: 1.0 / c[1],
-        eta_recuperation: c[2],
-        quadratic_w_per_kw2: c[3] * 1e3,
-    };
+    let params = params_of(&c);
     let mut parameters = series_parameters(&params);
     parameters.push(parameter(
         "recuperation_limit_kw",
@@ -685,6 +692,16 @@ fn fit_series(
         true,
     ));
     Ok((params, limit, parameters))
+}
+
+/// The parameters from the scaled unknowns (P_0 in kW, 1/η_t, η_r, q in kW/kW²).
+fn params_of(c: &[f64; 4]) -> Params {
+    Params {
+        standstill_w: c[0] * 1e3,
+        eta_traction: 1.0 / c[1],
+        eta_recuperation: c[2],
+        quadratic_w_per_kw2: c[3] * 1e3,
+    }
 }
 
 /// Lowest recuperation limit the series fit tries, kW.
@@ -705,7 +722,8 @@ fn bounded_least_squares(inputs: &[FitInput]) -> Option<([f64; 4], f64)> {
         // The test's energy total as one more row, relative to the measured energy.
         if input.measured_j.abs() > 0.0 && TOTAL_WEIGHT > 0.0 {
             let m = input.measured_j;
-            let x = [input.duration_s * 1e3 / m, input.motor_j / m, -input.recuperated_j / m, input.square_w2s * 1e-3 / m];
+            let x =
+                [input.duration_s * 1e3 / m, input.motor_j / m, -input.recuperated_j / m, input.square_w2s * 1e-3 / m];
             for r in 0..4 {
                 for c in 0..4 {
                     g[r][c] += TOTAL_WEIGHT * x[r] * x[c];
@@ -803,7 +821,14 @@ fn bounded_least_squares(inputs: &[FitInput]) -> Option<([f64; 4], f64)> {
 
 fn series_parameters(params: &Params) -> Vec<FittedParameter> {
     vec![
-        parameter("standstill_w", "standstill battery power P_0 = P_td/η_t", "W", params.standstill_w, (0.0, MAX_LOAD_W), true),
+        parameter(
+            "standstill_w",
+            "standstill battery power P_0 = P_td/η_t",
+            "W",
+            params.standstill_w,
+            (0.0, MAX_LOAD_W),
+            true,
+        ),
         parameter("eta_traction", "traction efficiency η_t (η_ep)", "", params.eta_traction, (ETA_MIN, ETA_MAX), true),
         parameter(
             "eta_recuperation",
@@ -914,7 +939,14 @@ fn fit_totals(
     let params = params_for(best_eta);
     let load = load_for(best_eta);
     let parameters = vec![
-        parameter("eta_ep", "electric-path efficiency η_ep (traction and recuperation)", "", best_eta, (ETA_MIN, ETA_MAX), true),
+        parameter(
+            "eta_ep",
+            "electric-path efficiency η_ep (traction and recuperation)",
+            "",
+            best_eta,
+            (ETA_MIN, ETA_MAX),
+            true,
+        ),
         parameter(
             "load_w",
             "time-dependent load P_td = P_Bat,0 + P_aux",
@@ -945,6 +977,9 @@ mod tests {
             run_fixed_w: 0.0,
             run_eta: 0.85,
             windows: Vec::new(),
+            steps: Vec::new(),
+            step_s: 0.1,
+            run_rec_limit_w: 20e3,
             plausibility: Plausibility { distance_km: 1.0, ..Plausibility::default() },
         }
     }
@@ -1012,13 +1047,15 @@ mod tests {
     #[test]
     fn series_fit_recovers_four_parameters_from_one_test() {
         // Windows of a made-up drive with P_0 = 400 W, η_t 0.88, η_r 0.84, q 0.8 W/kW².
-        let truth = Params { standstill_w: 400.0, eta_traction: 0.88, eta_recuperation: 0.84, quadratic_w_per_kw2: 0.8 };
+        let truth =
+            Params { standstill_w: 400.0, eta_traction: 0.88, eta_recuperation: 0.84, quadratic_w_per_kw2: 0.8 };
         let mut i = input(0.0, 0.0, 0.0, 0.0);
         for k in 0..3000 {
             let phase = k as f64 * 0.013;
             let m = (30_000.0 * phase.sin()).max(0.0) * (1.0 + 0.5 * (3.1 * phase).cos());
             let r = (-18_000.0 * phase.sin()).max(0.0);
-            let w = Window { index: k, dt_s: 1.0, measured_w: 0.0, motor_w: m, recuperated_w: r, square_w2: m * m + r * r };
+            let w =
+                Window { index: k, dt_s: 1.0, measured_w: 0.0, motor_w: m, recuperated_w: r, square_w2: m * m + r * r };
             let measured = truth.standstill_w + m / truth.eta_traction - r * truth.eta_recuperation
                 + truth.quadratic_per_w() * w.square_w2;
             i.windows.push(Window { measured_w: measured, ..w });

@@ -92,7 +92,9 @@ impl EnergyChannel {
     /// The energy the channel says the battery delivered over the samples, J.
     pub fn energy_j(&self, time_s: &[f64]) -> f64 {
         match self.kind {
-            ChannelKind::Energy => self.values.last().copied().unwrap_or(0.0) - self.values.first().copied().unwrap_or(0.0),
+            ChannelKind::Energy => {
+                self.values.last().copied().unwrap_or(0.0) - self.values.first().copied().unwrap_or(0.0)
+            }
             ChannelKind::Power => trapezoid(time_s, &self.values),
         }
     }
@@ -132,7 +134,10 @@ impl D3Test {
             return Err(Error::input(
                 &self.source,
                 "line 1",
-                format!("a phase column (Phase_#) to select phases {phases:?} from, found: {}", self.columns.describe()),
+                format!(
+                    "a phase column (Phase_#) to select phases {phases:?} from, found: {}",
+                    self.columns.describe()
+                ),
             ));
         }
         let present = self.phases();
@@ -354,8 +359,9 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
         .ok_or_else(|| missing("battery current (e.g. HV_Battery_Current[A])"))?;
     let soc_col = find_column(&headers, |n| is_battery(n) && n.contains("soc"), |n| n.contains("hv"));
     let phase_col = find_column(&headers, |n| n.starts_with("phase"), |_| true);
-    let tractive_col = find_column(&headers, |n| n.contains("tractive") || n.contains("effort"), |n| n.contains("dyno"))
-        .filter(|&c| headers[c].unit == "n");
+    let tractive_col =
+        find_column(&headers, |n| n.contains("tractive") || n.contains("effort"), |n| n.contains("dyno"))
+            .filter(|&c| headers[c].unit == "n");
     // An energy channel (cumulative) or, failing that, a power channel of the battery.
     let energy_col = find_column(&headers, |n| is_battery(n) && n.contains("energy"), |n| n.contains("hv"))
         .and_then(|c| energy_factor(&headers[c].unit).map(|f| (c, ChannelKind::Energy, f)))

@@ -220,7 +220,9 @@ pub fn check(test: &D3Test, vehicle: &Vehicle, air_density_kg_per_m3: f64) -> Pl
     {
         flags.push(Flag {
             severity: Severity::Suspect,
-            text: format!("the battery is charged at standstill ({w:.0} W): the current sign or the test may be unusual"),
+            text: format!(
+                "the battery is charged at standstill ({w:.0} W): the current sign or the test may be unusual"
+            ),
         });
     }
     out.flags = flags;
@@ -280,15 +282,15 @@ mod tests {
     fn road_load_work_by_hand_and_impossible_input_flagged() {
         let mut vehicle = Vehicle::resolve("leaf-2013-d3").unwrap();
         vehicle.road_load = Some(crate::vehicle::RoadLoad { f0_n: 100.0, f1_n_per_mps: 0.0, f2_n_per_mps2: 0.0 });
-        // 2.6 km at a constant 100 N: 260 kJ of road-load work.
+        // 0.2 + 2.0 + 0.2 km at a constant 100 N: 240 kJ of road-load work.
         let low = check(&test_with(1000.0), &vehicle, 1.2);
-        assert!((low.road_load_j - 100.0 * 2600.0).abs() < 1.0, "{}", low.road_load_j);
+        assert!((low.road_load_j - 100.0 * 2400.0).abs() < 1.0, "{}", low.road_load_j);
         // Kinetic energy cancels over the test: traction - braking = road load.
         assert!((low.wheel_traction_j - low.wheel_braking_j - low.road_load_j).abs() < 1.0);
-        // 1 kW for 150 s = 150 kJ < 260 kJ: impossible.
+        // 1 kW for 150 s = 150 kJ < 240 kJ: impossible.
         assert_eq!(low.worst(), Some(Severity::Impossible), "{:?}", low.flags);
         assert!(low.flags[0].text.contains("road-load work"), "{:?}", low.flags);
-        // 10 kW for 150 s = 1.5 MJ: possible (traction work is about 0.26 MJ + ½ m λ v²).
+        // 10 kW for 150 s = 1.5 MJ: possible (traction work is about 0.24 MJ + ½ m λ v²).
         let ok = check(&test_with(10_000.0), &vehicle, 1.2);
         assert_eq!(ok.status(), "ok", "{:?}", ok.flags);
         assert!((ok.standstill_w.unwrap() - 10_000.0).abs() < 1e-6);
@@ -306,7 +308,11 @@ mod tests {
             values: vec![8_000.0; n],
         });
         let p = check(&test, &vehicle, 1.2);
-        assert!(p.flags.iter().any(|f| f.text.contains("HV_Battery_Power[kW]") && f.text.contains("-20.0 %")), "{:?}", p.flags);
+        assert!(
+            p.flags.iter().any(|f| f.text.contains("HV_Battery_Power[kW]") && f.text.contains("-20.0 %")),
+            "{:?}",
+            p.flags
+        );
         test.energy_channel.as_mut().unwrap().values = vec![10_000.0; n];
         assert_eq!(check(&test, &vehicle, 1.2).status(), "ok");
     }

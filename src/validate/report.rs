@@ -524,7 +524,8 @@ pub fn calibrated_vehicle_toml(validation: &Validation) -> Option<String> {
             match (p.fitted, p.at_bound) {
                 (false, _) => " held".to_string(),
                 (true, None) => String::new(),
-                (true, Some(b)) => format!(" AT ITS {} BOUND: {}", b.as_str().to_uppercase(), p.reason.as_deref().unwrap_or("")),
+                (true, Some(b)) =>
+                    format!(" AT ITS {} BOUND: {}", b.as_str().to_uppercase(), p.reason.as_deref().unwrap_or("")),
             }
         );
     }
