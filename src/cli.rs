@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, CommandFactory, Parser, Subcommand, ValueEnum};
 
 /// Vehicle energy consumption and CO2 reports from GPS routes, measured drives and cycles.
 ///
@@ -76,6 +76,20 @@ pub enum Command {
     },
     /// Compare simulated with measured battery energy on Argonne D3 dynamometer tests.
     Validate(ValidateArgs),
+    /// Print a shell completion script on stdout, e.g.
+    /// `routes2report completions bash > /etc/bash_completion.d/routes2report`.
+    Completions {
+        /// Shell to complete in.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff) on stdout, e.g. `routes2report man > routes2report.1`;
+    /// with --out DIR, write it and one page per subcommand into DIR.
+    Man {
+        /// Folder for routes2report.1 and routes2report-SUBCOMMAND.1.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// Arguments of `validate`.
@@ -331,4 +345,52 @@ pub struct StudyArgs {
     /// Output folder.
     #[arg(long, default_value = "reports/studies")]
     pub out: PathBuf,
+}
+
+// ---- conventions around the parser: one error prefix, help, completions, man page ----
+
+/// The prefix of every error line, the tool's own and clap's (`error: ...`), so scripts and
+/// readers see one format; warnings start with `warning: `.
+pub const ERROR_PREFIX: &str = "error: ";
+
+/// Prints an error of the tool on stderr in the one format (`error: ` then the message chain).
+pub fn print_error(err: &anyhow::Error) {
+    eprintln!("{ERROR_PREFIX}{err:#}");
+}
+
+/// Parses the process arguments. A bare `routes2report` prints the full help (every
+/// subcommand and option) on stderr and exits 2, as clap does for usage errors; `--help` prints
+/// it on stdout and exits 0.
+pub fn parse() -> Cli {
+    if std::env::args_os().len() <= 1 {
+        let help = Cli::command().render_long_help();
+        eprint!("{help}");
+        std::process::exit(2);
+    }
+    Cli::parse()
+}
+
+/// Writes the completion script for `shell` (clap_complete) to `out`.
+pub fn write_completions(shell: clap_complete::Shell, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+    let mut cmd = Cli::command();
+    clap_complete::generate(shell, &mut cmd, "routes2report", out);
+    out.flush()
+}
+
+/// Writes the main man page (clap_mangen, roff: name, synopsis, description, options, the
+/// list of subcommands, version) to `out`.
+pub fn write_man(out: &mut dyn std::io::Write) -> std::io::Result<()> {
+    clap_mangen::Man::new(Cli::command()).render(out)?;
+    out.flush()
+}
+
+/// Writes `routes2report.1` and one `routes2report-SUBCOMMAND.1` per subcommand into `dir`;
+/// returns the files written.
+pub fn write_man_pages(dir: &std::path::Path) -> std::io::Result<Vec<std::path::PathBuf>> {
+    std::fs::create_dir_all(dir)?;
+    let cmd = Cli::command();
+    clap_mangen::generate_to(cmd.clone(), dir)?;
+    let mut names = vec!["routes2report.1".to_string()];
+    names.extend(cmd.get_subcommands().map(|s| format!("routes2report-{}.1", s.get_name())));
+    Ok(names.into_iter().map(|n| dir.join(n)).filter(|p| p.is_file()).collect())
 }

@@ -420,7 +420,8 @@ impl Cycle {
             "--cycle",
             arg,
             format!(
-                "a built-in cycle ({}), a <name>.csv in {} (set ROUTES2REPORT_CYCLES to add folders), or a file path",
+                "{}a built-in cycle ({}), a <name>.csv in {} (set ROUTES2REPORT_CYCLES to add folders), or a file path",
+                crate::suggest::did_you_mean(arg, Cycle::built_in_names()),
                 Cycle::built_in_names().join(", "),
                 searched.join(", ")
             ),

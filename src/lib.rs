@@ -26,6 +26,7 @@ pub mod report;
 pub mod route;
 pub mod scenario;
 pub mod study;
+pub mod suggest;
 pub mod units;
 pub mod validate;
 pub mod vehicle;

@@ -3,10 +3,8 @@
 
 use std::process::ExitCode;
 
-use clap::Parser;
-
 fn main() -> ExitCode {
-    let cli = routes2report::cli::Cli::parse();
+    let cli = routes2report::cli::parse();
     match routes2report::commands::run(cli) {
         Ok(code) => code,
         Err(err) => {
@@ -20,7 +18,7 @@ fn main() -> ExitCode {
             }) {
                 return ExitCode::SUCCESS;
             }
-            eprintln!("routes2report: {err:#}");
+            routes2report::cli::print_error(&err);
             ExitCode::from(code)
         }
     }

@@ -120,7 +120,11 @@ impl Vehicle {
         Err(Error::input(
             "--vehicle",
             arg,
-            format!("a built-in vehicle ({}) or a .toml file", Self::built_in_names().join(", ")),
+            format!(
+                "{}a built-in vehicle ({}) or a .toml file",
+                crate::suggest::did_you_mean(arg, &Self::built_in_names()),
+                Self::built_in_names().join(", ")
+            ),
         ))
     }
 

@@ -98,8 +98,9 @@ fn compare_table_and_json_on_nedc() {
 
 /// The thesis's LTM: 9.49 km/kWh on JC08 (9.6 without inverter losses). Ours lands within 5 %.
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn compare_on_jc08_lands_near_the_thesis_ltm() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     let path = jc08.to_str().unwrap();
     let v = json(&["compare", "--cycle", path, "--format", "json"]);
     let ltm = v["ltm"]["km_per_kwh"].as_f64().unwrap();
@@ -111,9 +112,10 @@ fn compare_on_jc08_lands_near_the_thesis_ltm() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn reference_maps_load_from_the_command_line() {
-    let Some(motor) = reference("vehicles/nissan_leaf_maps/leaf_motor_efficiency_motoring.csv") else { return };
-    let Some(inverter) = reference("vehicles/nissan_leaf_maps/leaf_inverter_efficiency_motoring.csv") else { return };
+    let motor = reference("vehicles/nissan_leaf_maps/leaf_motor_efficiency_motoring.csv");
+    let inverter = reference("vehicles/nissan_leaf_maps/leaf_inverter_efficiency_motoring.csv");
     let v = ltm_nedc(&["--motor-map", motor.to_str().unwrap(), "--inverter-map", inverter.to_str().unwrap()]);
     assert!(v["ltm"]["map_clamps"].as_u64().unwrap() > 0);
     assert!(v["ltm"]["filled_map_cells"].as_u64().unwrap() > 0);

@@ -61,9 +61,13 @@ fn assert_self_contained_page(html: &str) {
         assert!(ids.insert(id.to_string()), "duplicate id {id:?}");
     }
     let lower = html.to_ascii_lowercase();
-    for forbidden in ["<script", "<link", "<img", "<iframe", "@import", "url(", "https:"] {
+    for forbidden in ["<script src", "<script type=\"module", "<link", "<img", "<iframe", "@import", "url(", "https:"] {
         assert!(!lower.contains(forbidden), "page must not load anything: found {forbidden}");
     }
+    // At most one small inline script (the print helper); the page works without it.
+    let scripts: Vec<&str> = lower.split("<script>").skip(1).map(|s| &s[..s.find("</script>").unwrap()]).collect();
+    assert!(scripts.len() <= 1 && scripts.iter().all(|s| s.len() < 400), "{scripts:?}");
+    assert!(scripts.iter().all(|s| !s.contains("fetch") && !s.contains("xmlhttprequest") && !s.contains("import")));
     let http: Vec<_> = lower.match_indices("http:").map(|(i, _)| &lower[i..(i + 27).min(lower.len())]).collect();
     assert!(http.iter().all(|h| h.starts_with("http://www.w3.org/2000/svg")), "{http:?}");
 }
@@ -98,7 +102,7 @@ fn report_writes_page_and_results_and_prints_where() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 8, "5 AVM runs and the Leaf's two LTM runs + header: {csv}");
     assert_eq!(lines.iter().filter(|l| l.contains(",avm,")).count(), 5);
-    assert!(lines[0].starts_with("route,drive,profile,model,vehicle,mode"), "{}", lines[0]);
+    assert!(lines[0].starts_with("run,run_id,route,source_path,source_sha256,report,drive,profile"), "{}", lines[0]);
     let parquet = std::fs::read(folder.join("results.parquet")).unwrap();
     assert!(parquet.starts_with(b"PAR1") && parquet.ends_with(b"PAR1"));
 
@@ -426,62 +430,80 @@ fn chromium() -> Option<PathBuf> {
     None
 }
 
-/// Opens the report in headless Chromium: it must load without console errors, show the
-/// sections in the DOM, and a screenshot is saved (target/tmp/report-screenshot.png).
-#[test]
-fn report_renders_in_headless_chromium() {
-    let Some(browser) = chromium() else {
-        eprintln!("skipped: chromium not found (apt-get install chromium)");
-        return;
+/// A headless Chromium command with a fresh profile folder, wrapped in coreutils' timeout
+/// when present (a hung browser must not hang the test run).
+fn headless(browser: &Path, profile: &Path) -> Command {
+    let has_timeout = Command::new("timeout").arg("--version").output().is_ok_and(|o| o.status.success());
+    let mut cmd = if has_timeout {
+        let mut cmd = Command::new("timeout");
+        cmd.arg("120").arg(browser);
+        cmd
+    } else {
+        Command::new(browser)
     };
+    cmd.args([
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--enable-logging=stderr",
+        "--v=0",
+    ]);
+    cmd.arg(format!("--user-data-dir={}", profile.display()));
+    cmd
+}
+
+/// The browser test's inputs: chromium (and pdftotext for the print test); an explicit run
+/// (`--ignored`) without them fails saying what is missing.
+fn browser_or_fail(need_pdftotext: bool) -> PathBuf {
+    let browser = chromium().expect("chromium not found (apt-get install chromium): this test needs it");
+    if need_pdftotext {
+        assert!(
+            Command::new("pdftotext").arg("-v").output().is_ok(),
+            "pdftotext not found (apt-get install poppler-utils): this test needs it"
+        );
+    }
+    browser
+}
+
+/// Opens the report in headless Chromium at desktop width and at 400 px (a phone): it must
+/// load without console errors and show the sections in the DOM; screenshots are saved
+/// (target/tmp/report-screenshot.png, report-screenshot-400px.png).
+#[test]
+#[ignore = "needs chromium (apt-get install chromium); .ci/run runs it"]
+fn report_renders_in_headless_chromium() {
+    let browser = browser_or_fail(false);
     let out = out_dir();
     let output = report_of(&[&nagoya()], out.path());
     assert!(output.status.success(), "{}", stderr(&output));
     let page = out.path().join("nagoya/index.html");
     let url = format!("file://{}", page.display());
-    let screenshot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-screenshot.png");
-    let _ = std::fs::remove_file(&screenshot);
-    // A hung browser must not hang the test run: wrap it in coreutils' timeout when present.
-    let has_timeout = Command::new("timeout").arg("--version").output().is_ok_and(|o| o.status.success());
-    let base = |profile: &Path| -> Command {
-        let mut cmd = if has_timeout {
-            let mut cmd = Command::new("timeout");
-            cmd.arg("120").arg(&browser);
-            cmd
-        } else {
-            Command::new(&browser)
-        };
-        cmd.args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--enable-logging=stderr",
-            "--v=0",
-        ]);
-        cmd.arg(format!("--user-data-dir={}", profile.display()));
-        cmd
-    };
-    let profile = out_dir();
-    let shot = base(profile.path())
-        .arg(format!("--screenshot={}", screenshot.display()))
-        .arg("--window-size=1280,4000")
-        .arg(&url)
-        .output()
-        .expect("chromium runs");
-    let log = String::from_utf8_lossy(&shot.stderr);
-    let console: Vec<&str> = log.lines().filter(|l| l.contains("CONSOLE") || l.contains("Uncaught")).collect();
-    assert!(console.is_empty(), "console messages: {console:?}");
-    assert!(!log.contains("ERR_FILE_NOT_FOUND") && !log.contains("net::ERR"), "{log}");
-    let png = std::fs::read(&screenshot).unwrap_or_else(|_| panic!("no screenshot; chromium said: {log}"));
-    assert!(png.starts_with(b"\x89PNG") && png.len() > 20_000, "{} bytes", png.len());
+    for (name, size) in [("report-screenshot.png", "1280,4000"), ("report-screenshot-400px.png", "400,3000")] {
+        let screenshot = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+        let _ = std::fs::remove_file(&screenshot);
+        let profile = out_dir();
+        let shot = headless(&browser, profile.path())
+            .arg(format!("--screenshot={}", screenshot.display()))
+            .arg(format!("--window-size={size}"))
+            .arg("--hide-scrollbars")
+            .arg(&url)
+            .output()
+            .expect("chromium runs");
+        let log = String::from_utf8_lossy(&shot.stderr);
+        let console: Vec<&str> = log.lines().filter(|l| l.contains("CONSOLE") || l.contains("Uncaught")).collect();
+        assert!(console.is_empty(), "console messages: {console:?}");
+        assert!(!log.contains("ERR_FILE_NOT_FOUND") && !log.contains("net::ERR"), "{log}");
+        let png = std::fs::read(&screenshot).unwrap_or_else(|_| panic!("no screenshot; chromium said: {log}"));
+        assert!(png.starts_with(b"\x89PNG") && png.len() > 20_000, "{} bytes", png.len());
+        eprintln!("screenshot: {}", screenshot.display());
+    }
 
     let profile = out_dir();
-    let dom = base(profile.path()).arg("--dump-dom").arg(&url).output().expect("chromium runs");
+    let dom = headless(&browser, profile.path()).arg("--dump-dom").arg(&url).output().expect("chromium runs");
     let dom = String::from_utf8_lossy(&dom.stdout);
     assert!(
         dom.contains("id=\"provenance\"") && dom.contains("Vehicle comparison"),
@@ -490,7 +512,56 @@ fn report_renders_in_headless_chromium() {
     );
     assert!(dom.contains("id=\"route\""), "route section in the DOM");
     assert!(dom.matches("<svg").count() >= 10, "charts in the DOM");
-    eprintln!("screenshot: {}", screenshot.display());
+}
+
+/// Prints the report to PDF in headless Chromium (the browser's own print path, with the
+/// page's `@media print` and `@page` rules) and reads the PDF's text with pdftotext: the
+/// results table keeps its CO2 and SoC columns, every run's power-split chart is printed
+/// (collapsed runs are expanded), and every page carries the route title and its number.
+/// The PDF is kept as target/tmp/report-print.pdf for a look (pdftoppm -png).
+#[test]
+#[ignore = "needs chromium and poppler-utils (pdftotext); .ci/run runs it"]
+fn report_prints_to_pdf_in_headless_chromium() {
+    let browser = browser_or_fail(true);
+    let out = out_dir();
+    let output = report_of(&[&nagoya()], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let page = out.path().join("nagoya/index.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    let runs = html.matches("<details class=\"run\"").count();
+    assert_eq!(runs, 5, "five runs on the page");
+    let pdf = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-print.pdf");
+    let _ = std::fs::remove_file(&pdf);
+    let profile = out_dir();
+    let printed = headless(&browser, profile.path())
+        .arg(format!("--print-to-pdf={}", pdf.display()))
+        .arg("--no-pdf-header-footer")
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("chromium runs");
+    let bytes = std::fs::read(&pdf)
+        .unwrap_or_else(|_| panic!("no PDF; chromium said: {}", String::from_utf8_lossy(&printed.stderr)));
+    assert!(bytes.starts_with(b"%PDF"), "a PDF");
+    let text = Command::new("pdftotext").arg("-layout").arg(&pdf).arg("-").output().expect("pdftotext runs");
+    assert!(text.status.success(), "{}", String::from_utf8_lossy(&text.stderr));
+    let text = String::from_utf8_lossy(&text.stdout);
+    let pages: Vec<&str> = text.split('\u{c}').filter(|p| !p.trim().is_empty()).collect();
+    eprintln!("PDF: {} pages, {} bytes: {}", pages.len(), bytes.len(), pdf.display());
+    // The results table: the CO2 columns and the SoC columns survive printing.
+    let results = text.find("Results").expect("results section printed");
+    let after = &text[results..];
+    assert!(after.contains("CO2"), "CO2 column in the printed results table");
+    assert!(after.contains("SoC"), "SoC column in the printed results table");
+    // Every run's charts are printed, not only the first (open) run's.
+    assert_eq!(text.matches("Power split").count(), runs, "every run's power-split chart is printed");
+    for label in ["leaf-ze0 all electric", "x5-40e ice", "x5-40e all electric", "x5-40e hybrid", "x5-40e plug-in hybrid"] {
+        assert!(text.contains(label), "{label} printed");
+    }
+    // The route title and the page number on every page (the @page margin boxes).
+    for (k, p) in pages.iter().enumerate() {
+        assert!(p.contains("Nagoya"), "page {} carries the route title", k + 1);
+        assert!(p.contains(&format!("page {} of {}", k + 1, pages.len())), "page {} is numbered: {p}", k + 1);
+    }
 }
 
 // ---- routes and measured drives through the binary ----

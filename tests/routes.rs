@@ -68,11 +68,9 @@ fn corpus() -> Option<Corpus> {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn every_valid_corpus_file_loads_and_every_malformed_one_is_refused() {
-    let Some(corpus) = corpus() else {
-        eprintln!("skipped: GPX reference corpus not found at {CORPUS}");
-        return;
-    };
+    let corpus = corpus().unwrap_or_else(|| panic!("GPX reference corpus not found at {CORPUS}: this test needs it"));
     let mut files: Vec<PathBuf> = std::fs::read_dir(CORPUS)
         .expect("corpus folder")
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -131,11 +129,9 @@ fn every_valid_corpus_file_loads_and_every_malformed_one_is_refused() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn car_drives_of_the_corpus_build_profiles() {
-    if !Path::new(CORPUS).is_dir() {
-        eprintln!("skipped: GPX reference corpus not found at {CORPUS}");
-        return;
-    }
+    assert!(Path::new(CORPUS).is_dir(), "GPX reference corpus not found at {CORPUS}: this test needs it");
     for name in
         ["gpsbabel__sbn-v13.gpx", "organicmaps__osmand1.gpx", "graphhopper__test1.gpx", "gpsbabel__f90g-sample.gpx"]
     {
@@ -347,12 +343,10 @@ fn simulate_drives_routes_and_measured_drives() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn measured_reference_drives_load_with_gaps_at_standstill() {
     let original = Path::new(MEASURED).join("original");
-    if !original.is_dir() {
-        eprintln!("skipped: measured reference drives not found at {MEASURED}");
-        return;
-    }
+    assert!(original.is_dir(), "measured reference drives not found at {MEASURED}: this test needs them");
     let summary = std::fs::read_to_string(Path::new(MEASURED).join("cmap_selected_summary.csv")).unwrap_or_default();
     let mut checked = 0;
     for line in summary.lines().skip(1) {

@@ -35,15 +35,17 @@ fn table_11_leaf_nedc() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn table_11_leaf_jc08() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     let json = simulate_json(&["--cycle", jc08.to_str().unwrap(), "--vehicle", "leaf-ze0", "--mode", "electric"]);
     assert_near(json["kwh_per_100km"].as_f64().unwrap(), 12.37, "Leaf JC08 kWh/100 km");
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn table_11_x5_ice_jc08() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     let json = simulate_json(&["--cycle", jc08.to_str().unwrap(), "--vehicle", "x5-40e", "--mode", "ice"]);
     assert_near(json["l_per_100km"].as_f64().unwrap(), 7.43, "X5 ICE JC08 l/100 km");
 }
@@ -140,8 +142,9 @@ fn bad_inputs_exit_2_with_one_line() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn measured_noise_is_clamped_with_a_warning() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     let output = run(&["simulate", "--cycle", jc08.to_str().unwrap(), "--vehicle", "leaf-ze0"]);
     assert!(output.status.success());
     assert!(crate::util::stderr(&output).contains("clamped to 0"));
@@ -167,8 +170,9 @@ fn catalog_commands() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn cycle_names_resolve_through_the_search_path() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     let dir = tempfile::tempdir().unwrap();
     std::fs::copy(&jc08, dir.path().join("jc08.csv")).unwrap();
     let output = std::process::Command::new(env!("CARGO_BIN_EXE_routes2report"))
@@ -189,8 +193,9 @@ fn cycle_names_resolve_through_the_search_path() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn built_in_nedc_matches_the_reference_rendering() {
-    let Some(path) = crate::util::reference("cycles/nedc.csv") else { return };
+    let path = crate::util::reference("cycles/nedc.csv");
     let reference =
         routes2report::cycle::Cycle::from_csv_path(&path, routes2report::cycle::DriveKind::StandardCycle).unwrap();
     let built_in = routes2report::cycle::Cycle::nedc();

@@ -12,11 +12,13 @@ use routes2report::study::{
 };
 use routes2report::vehicle::Vehicle;
 
-use crate::util::{assert_bad_input, jc08, reference, run, stderr, stdout};
+use crate::util::{assert_bad_input, optional_jc08, optional_reference, reference, run, stderr, stdout};
 
 /// A real 1 Hz measured drive for the RWD column (Chicago CMAP, urban, 4.8 km).
+const CMAP: &str = "measured/cmap/cmap_4115766_2_20070328T073131.csv";
+
 fn cmap() -> Option<std::path::PathBuf> {
-    reference("measured/cmap/cmap_4115766_2_20070328T073131.csv")
+    optional_reference(CMAP)
 }
 
 /// Drives for the library tests: NEDC, JC08 and a CMAP trace when the reference data is there;
@@ -30,7 +32,7 @@ impl TestDrives {
     fn new() -> TestDrives {
         TestDrives {
             rwd: cmap().map(|p| Cycle::from_csv_path(&p, DriveKind::MeasuredDrive).unwrap()),
-            jc08: jc08().map(|p| Cycle::from_csv_path(&p, DriveKind::StandardCycle).unwrap()),
+            jc08: optional_jc08().map(|p| Cycle::from_csv_path(&p, DriveKind::StandardCycle).unwrap()),
         }
     }
 }
@@ -388,8 +390,9 @@ fn monte_carlo_reports_median_and_percentiles_over_seeds() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn cli_writes_pages_csv_and_index() {
-    let Some(measured) = cmap() else { return };
+    let measured = reference(CMAP);
     let dir = tempfile::tempdir().unwrap();
     // A file name with markup: the page must escape it.
     let odd = dir.path().join("drive<b>.csv");

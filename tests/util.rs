@@ -8,20 +8,50 @@ pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// A path under the shared reference data, or `None` (with a printed reason) when absent.
-pub fn reference(relative: &str) -> Option<PathBuf> {
-    let path = root().join("../shared/reference").join(relative);
+// Tests that need the public reference data in `../shared/reference/` carry
+// `#[ignore = "needs ../shared/reference"]`: `cargo test` reports them as ignored (not as
+// passed), and `.ci/run` runs them with `--include-ignored` when the data is there. Inside such
+// a test, [`reference`] fails loudly when the data is missing, so an explicit run never passes
+// without having checked anything.
+
+/// The shared reference data folder beside the repository.
+pub fn reference_root() -> PathBuf {
+    root().join("../shared/reference")
+}
+
+/// A path under the shared reference data, for a test marked
+/// `#[ignore = "needs ../shared/reference"]`: panics with the missing path when absent.
+pub fn reference(relative: &str) -> PathBuf {
+    let path = reference_root().join(relative);
+    assert!(
+        path.exists(),
+        "reference data {relative} not found beside the repository (../shared/reference): this test needs it"
+    );
+    path
+}
+
+/// A path under the shared reference data for a test that also checks something without it:
+/// `None` (with a printed note) when absent.
+pub fn optional_reference(relative: &str) -> Option<PathBuf> {
+    let path = reference_root().join(relative);
     if path.exists() {
         Some(path)
     } else {
-        eprintln!("skipped: reference data {relative} not found beside the repository");
+        eprintln!("note: reference data {relative} not found; that part of the test is left out");
         None
     }
 }
 
-/// The JC08 stand-in trace (Argonne's measured JC08 dyno run of a 2013 Leaf).
-pub fn jc08() -> Option<PathBuf> {
-    reference("measured/anl_d3/2013_nissan_leaf/61403100_jc08_time_speed_kmh.csv")
+const JC08: &str = "measured/anl_d3/2013_nissan_leaf/61403100_jc08_time_speed_kmh.csv";
+
+/// The JC08 stand-in trace (Argonne's measured JC08 dyno run of a 2013 Leaf); see [`reference`].
+pub fn jc08() -> PathBuf {
+    reference(JC08)
+}
+
+/// The JC08 stand-in when present.
+pub fn optional_jc08() -> Option<PathBuf> {
+    optional_reference(JC08)
 }
 
 /// Runs the binary with `args` in the repository root.

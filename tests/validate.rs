@@ -155,11 +155,9 @@ fn bad_d3_input_exits_2_with_one_line() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn validate_on_shared_anl_d3_tests() {
-    if !Path::new(SHARED_D3).is_dir() {
-        eprintln!("skipped: {SHARED_D3} not found (shared reference data absent)");
-        return;
-    }
+    assert!(Path::new(SHARED_D3).is_dir(), "{SHARED_D3} not found (shared reference data absent): this test needs it");
     let out = tempfile::tempdir().unwrap();
     let output = run_validate(Path::new(SHARED_D3), out.path(), &[]);
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));

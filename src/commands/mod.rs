@@ -28,12 +28,33 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Merge(args)) => crate::portfolio::merge_command(&args),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
         Some(Command::Validate(args)) => validate::run(&args),
+        Some(Command::Completions { shell }) => {
+            crate::cli::write_completions(shell, &mut std::io::stdout().lock())?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Command::Man { out: None }) => {
+            crate::cli::write_man(&mut std::io::stdout().lock())?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Command::Man { out: Some(dir) }) => {
+            let pages = crate::cli::write_man_pages(&dir).map_err(|err| Error::output(&dir, err))?;
+            for page in pages {
+                println!("{}", page.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         None => {
             if cli.report.inputs.is_empty() {
+                use clap::CommandFactory as _;
+                let subcommands: Vec<String> =
+                    crate::cli::Cli::command().get_subcommands().map(|s| s.get_name().to_string()).collect();
                 return Err(Error::input(
-                    "routes2report",
-                    "",
-                    "an INPUT route or a subcommand (simulate, profile, cycles, vehicles); see --help",
+                    "INPUT",
+                    "missing",
+                    format!(
+                        "a GPX route or measured drive, or a subcommand ({}); see routes2report --help",
+                        subcommands.join(", ")
+                    ),
                 )
                 .into());
             }
@@ -42,9 +63,10 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
-/// Prints warnings collected while reading inputs, one line each, on stderr.
+/// Prints warnings collected while reading inputs, one line each, on stderr; a warning that
+/// several stages or profiles raised alike is printed once.
 pub fn print_warnings(warnings: &[String]) {
-    for warning in warnings {
+    for warning in crate::report::unique_lines(warnings) {
         eprintln!("warning: {warning}");
     }
 }

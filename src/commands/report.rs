@@ -681,7 +681,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
             Err(err) => {
                 let code = err.chain().find_map(|c| c.downcast_ref::<Error>()).map(Error::exit_code).unwrap_or(1);
                 worst = worst.max(code);
-                eprintln!("routes2report: {err:#}");
+                crate::cli::print_error(&err);
             }
         }
     }

@@ -148,11 +148,11 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     let scanned = scan(bytes, source)?;
     let (reader, collected) = if scanned.max_depth > CRATE_MAX_DEPTH {
         let reason =
-            format!("elements nested {} deep (the gpx crate is only tried up to {CRATE_MAX_DEPTH})", scanned.max_depth);
+            format!("elements are nested {} levels deep (the strict parser takes up to {CRATE_MAX_DEPTH})", scanned.max_depth);
         (GpxReader::Tolerant { reason }, scanned.collected)
     } else if bytes.len() > CRATE_MAX_BYTES {
         let reason = format!(
-            "{} KiB is above the gpx crate's {} KiB limit (kept for speed)",
+            "a large file ({} KiB) is read in one fast streaming pass instead of the strict parser used up to {} KiB",
             bytes.len() / 1024,
             CRATE_MAX_BYTES / 1024
         );
@@ -161,7 +161,7 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
         match ::gpx::read(bytes) {
             Ok(doc) => (GpxReader::Crate, from_crate(&doc)),
             Err(err) => {
-                (GpxReader::Tolerant { reason: format!("the gpx crate refused it ({err})") }, scanned.collected)
+                (GpxReader::Tolerant { reason: format!("the strict GPX parser refused it ({err})") }, scanned.collected)
             }
         }
     };
@@ -323,7 +323,7 @@ fn assemble(
         let mut line = format!("{source}: read by the tolerant reader: {reason}");
         if !skipped.is_empty() {
             let list: Vec<String> = skipped.iter().map(|(name, n)| format!("{n} x <{name}>")).collect();
-            line.push_str(&format!("; skipped {}", list.join(", ")));
+            line.push_str(&format!("; elements not used: {}", list.join(", ")));
         }
         warnings.push(line);
     }

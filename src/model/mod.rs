@@ -74,7 +74,11 @@ impl FromStr for Mode {
             "electric" | "ev" => Ok(Mode::Electric),
             "hybrid" => Ok(Mode::Hybrid),
             "plugin" | "plug-in" => Ok(Mode::Plugin),
-            _ => Err(Error::input("--mode", text, "one of: ice, electric, hybrid, plugin")),
+            _ => {
+                let names = ["ice", "electric", "hybrid", "plugin"];
+                let hint = crate::suggest::did_you_mean(text, &names);
+                Err(Error::input("--mode", text, format!("{hint}one of: ice, electric, hybrid, plugin")))
+            }
         }
     }
 }

@@ -6,11 +6,14 @@ use serde::Serialize;
 
 use super::baseline::Comparison;
 use super::cache::Meta;
-use super::plots::{Series, strip_chart};
-use super::results::{CO2_SELECTED_KG, DISTANCE_KM, KWH_PER_100KM, L_PER_100KM, Row, Status};
+use super::plots::{Series, palette_css, strip_chart};
+use crate::report::charts::{Chart, LegendEntry};
+use super::results::{CO2_SELECTED_KG, DISTANCE_KM, KWH_PER_100KM, L_PER_100KM, Row, SOC_END_PCT, Status};
 use crate::error::{Error, Result};
 
-const TEMPLATE: &str = include_str!("../../templates/portfolio_index.html");
+/// The page's template, on the report's stylesheet and macros (registered in
+/// `report::html::TEMPLATES`).
+const TEMPLATE_NAME: &str = "portfolio_index.html.j2";
 
 #[derive(Serialize)]
 struct FailureView<'a> {
@@ -72,14 +75,12 @@ fn cell(value: Option<f64>, decimals: usize) -> (String, String) {
     }
 }
 
-/// Index of the SoC-end value in [`Row::values`].
-const SOC_END_PCT: usize = 13;
-
-/// One series per vehicle and mode over the routes (in first-seen order), for a value.
-fn series_of(rows: &[Row], routes: &[String], idx: usize) -> Vec<Series> {
+/// One series per vehicle and mode over the routes (in first-seen order), for a value of a
+/// row.
+fn series_of(rows: &[Row], routes: &[String], value_of: impl Fn(&Row) -> Option<f64>) -> Vec<Series> {
     let mut series: Vec<Series> = Vec::new();
     for row in rows {
-        let Some(value) = row.value(idx).filter(|_| row.status() == Status::Ok) else {
+        let Some(value) = value_of(row).filter(|v| v.is_finite() && row.status() == Status::Ok) else {
             continue;
         };
         let Some(c) = routes.iter().position(|r| r == row.route()) else {
@@ -94,12 +95,29 @@ fn series_of(rows: &[Row], routes: &[String], idx: usize) -> Vec<Series> {
     series
 }
 
+/// Well-to-wheel CO2 per km of a run (selected grid), g/km: comparable across route lengths.
+fn co2_g_per_km(row: &Row) -> Option<f64> {
+    match (row.value(CO2_SELECTED_KG), row.value(DISTANCE_KM)) {
+        (Some(co2), Some(km)) if km > 0.0 => Some(co2 / km * 1000.0),
+        _ => None,
+    }
+}
+
 /// Renders the page.
 pub fn render(meta: &Meta, rows: &[Row], reused: Option<usize>, baseline: Option<&Comparison>) -> Result<String> {
     let mut routes: Vec<String> = meta.routes.iter().map(|r| r.id.clone()).collect();
     routes.sort();
-    let consumption_svg = strip_chart("kWh/100 km", &routes, &series_of(rows, &routes, KWH_PER_100KM))?;
-    let co2_svg = strip_chart("CO2 kg", &routes, &series_of(rows, &routes, CO2_SELECTED_KG))?;
+    let chart = |unit: &str, series: Vec<Series>| -> Result<Chart> {
+        let legend = series
+            .iter()
+            .enumerate()
+            .map(|(k, s)| LegendEntry { label: s.label.clone(), color: palette_css(k), dashed: false })
+            .collect();
+        let points_drawn = series.iter().map(|s| s.points.len()).sum();
+        Ok(Chart { svg: strip_chart(unit, &routes, &series)?, legend, points_drawn })
+    };
+    let consumption = chart("kWh/100 km", series_of(rows, &routes, |r| r.value(KWH_PER_100KM)))?;
+    let co2 = chart("g CO2-eq/km", series_of(rows, &routes, co2_g_per_km))?;
     let failures: Vec<FailureView> = rows
         .iter()
         .filter(|r| r.status() != Status::Ok)
@@ -117,18 +135,19 @@ pub fn render(meta: &Meta, rows: &[Row], reused: Option<usize>, baseline: Option
             run: r.run,
             route: r.route(),
             report: r.report(),
-            profile: &r.text[4],
+            profile: if r.profile().is_empty() { "-" } else { r.profile() },
             seed: r.seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
-            scenario: &r.text[5],
+            scenario: r.scenario(),
             vehicle: r.vehicle(),
             mode: r.mode(),
             status: r.status().as_str(),
-            grid: &r.text[6],
+            grid: r.grid(),
             cells: vec![
                 cell(r.value(DISTANCE_KM), 2),
                 cell(r.value(KWH_PER_100KM), 2),
                 cell(r.value(L_PER_100KM), 2),
                 cell(r.value(CO2_SELECTED_KG), 3),
+                cell(co2_g_per_km(r), 1),
                 cell(r.value(SOC_END_PCT), 1),
             ],
         })
@@ -156,10 +175,8 @@ pub fn render(meta: &Meta, rows: &[Row], reused: Option<usize>, baseline: Option
             .collect(),
     });
     let ok = rows.iter().filter(|r| r.status() == Status::Ok).count();
-    let mut env = minijinja::Environment::new();
-    env.add_template("portfolio_index.html", TEMPLATE).map_err(|err| Error::Model(format!("index template: {err}")))?;
-    let template =
-        env.get_template("portfolio_index.html").map_err(|err| Error::Model(format!("index template: {err}")))?;
+    let env = crate::report::html::environment().map_err(|err| Error::Model(format!("index template: {err:#}")))?;
+    let template = env.get_template(TEMPLATE_NAME).map_err(|err| Error::Model(format!("index template: {err}")))?;
     template
         .render(minijinja::context! {
             manifest => &meta.manifest,
@@ -175,8 +192,8 @@ pub fn render(meta: &Meta, rows: &[Row], reused: Option<usize>, baseline: Option
             report_failures => report_failures,
             baseline => baseline_view,
             skipped => &meta.skipped,
-            consumption_svg => consumption_svg,
-            co2_svg => co2_svg,
+            consumption => consumption,
+            co2 => co2,
             rows => row_views,
         })
         .map_err(|err| Error::Model(format!("index.html: {err}")))

@@ -291,7 +291,11 @@ impl Manifest {
                 Error::input(
                     &source,
                     at(entry.span(), format!("modes[{idx}]")),
-                    format!("{:?}: one of ice, electric, hybrid, plugin", entry.get_ref()),
+                    format!(
+                        "{:?}: {}one of ice, electric, hybrid, plugin",
+                        entry.get_ref(),
+                        crate::suggest::did_you_mean(entry.get_ref(), &["ice", "electric", "hybrid", "plugin"])
+                    ),
                 )
             })?;
             if !modes.contains(&mode) {

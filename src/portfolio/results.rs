@@ -38,101 +38,149 @@ impl Status {
     }
 }
 
-/// Names of the text columns, in table order after `run`.
-pub const TEXT_COLUMNS: [&str; 12] = [
+/// Names of the text columns, in table order after `run` (`seed` sits after `profile`).
+/// One schema for the main job's `results.csv` / `results.parquet` and the portfolio's
+/// (docs/results-schema.md): same names, same meanings.
+pub const TEXT_COLUMNS: [&str; 16] = [
     "run_id",
     "route",
-    "route_sha256",
+    "source_path",
+    "source_sha256",
     "report",
+    "drive",
     "profile",
     "scenario",
     "grid",
+    "model",
     "vehicle",
     "mode",
     "status",
     "error",
     "run_key",
+    "tool_version",
 ];
 
-/// Names of the number columns, in table order after `seed`.
-pub const VALUE_COLUMNS: [&str; 15] = [
-    "distance_km",
-    "duration_s",
-    "battery_kwh",
-    "fuel_l",
-    "fuel_kg",
-    "energy_kwh",
-    "kwh_per_100km",
-    "l_per_100km",
-    "km_per_kwh",
-    "co2_japan_kg",
-    "co2_austria_kg",
-    "co2_selected_kg",
-    "soc_start_pct",
-    "soc_end_pct",
-    "relative_control_error",
+/// Text columns that are null (not an empty string) when they do not apply.
+const NULLABLE_TEXT: [&str; 7] = ["source_path", "source_sha256", "report", "profile", "error", "run_key", "grid"];
+
+/// Names of the number columns, in table order after the text columns, with their units.
+pub const VALUE_COLUMNS: [(&str, &str); 16] = [
+    ("distance_km", "km"),
+    ("duration_s", "s"),
+    ("battery_kwh", "kWh"),
+    ("fuel_l", "l"),
+    ("fuel_kg", "kg"),
+    ("fuel_energy_kwh", "kWh"),
+    ("energy_kwh", "kWh"),
+    ("kwh_per_100km", "kWh/100 km"),
+    ("l_per_100km", "l/100 km"),
+    ("km_per_kwh", "km/kWh"),
+    ("co2_japan_kg", "kg CO2-eq"),
+    ("co2_austria_kg", "kg CO2-eq"),
+    ("co2_selected_kg", "kg CO2-eq"),
+    ("soc_start_pct", "%"),
+    ("soc_end_pct", "%"),
+    ("control_error_pct", "%"),
 ];
 
-/// Index of `kwh_per_100km` in [`Row::values`].
-pub const KWH_PER_100KM: usize = 6;
-/// Index of `l_per_100km` in [`Row::values`].
-pub const L_PER_100KM: usize = 7;
-/// Index of `co2_selected_kg` in [`Row::values`].
-pub const CO2_SELECTED_KG: usize = 11;
 /// Index of `distance_km` in [`Row::values`].
 pub const DISTANCE_KM: usize = 0;
+/// Index of `kwh_per_100km` in [`Row::values`].
+pub const KWH_PER_100KM: usize = 7;
+/// Index of `l_per_100km` in [`Row::values`].
+pub const L_PER_100KM: usize = 8;
+/// Index of `co2_selected_kg` in [`Row::values`].
+pub const CO2_SELECTED_KG: usize = 12;
+/// Index of `soc_end_pct` in [`Row::values`].
+pub const SOC_END_PCT: usize = 14;
+
+const N_TEXT: usize = TEXT_COLUMNS.len();
+const N_VALUES: usize = VALUE_COLUMNS.len();
+// Text column positions.
+const T_RUN_ID: usize = 0;
+const T_ROUTE: usize = 1;
+const T_SOURCE_PATH: usize = 2;
+const T_SOURCE_SHA: usize = 3;
+const T_REPORT: usize = 4;
+const T_DRIVE: usize = 5;
+const T_PROFILE: usize = 6;
+const T_SCENARIO: usize = 7;
+const T_GRID: usize = 8;
+const T_MODEL: usize = 9;
+const T_VEHICLE: usize = 10;
+const T_MODE: usize = 11;
+const T_STATUS: usize = 12;
+const T_ERROR: usize = 13;
+const T_RUN_KEY: usize = 14;
+const T_TOOL: usize = 15;
 
 /// One run's row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
-    /// Position in the whole plan.
+    /// Position in the whole plan (portfolio) or in the report's results (main job).
     pub run: u32,
-    /// The [`TEXT_COLUMNS`] (`status` as text).
-    pub text: [String; 12],
+    /// The [`TEXT_COLUMNS`] (`status` as text; empty = null for the nullable ones).
+    pub text: [String; N_TEXT],
     pub seed: Option<u64>,
     /// The [`VALUE_COLUMNS`]; `None` for failed runs.
-    pub values: [Option<f64>; 15],
+    pub values: [Option<f64>; N_VALUES],
 }
 
 impl Row {
     pub fn run_id(&self) -> &str {
-        &self.text[0]
+        &self.text[T_RUN_ID]
     }
     pub fn route(&self) -> &str {
-        &self.text[1]
+        &self.text[T_ROUTE]
     }
     pub fn report(&self) -> &str {
-        &self.text[3]
+        &self.text[T_REPORT]
     }
     pub fn set_report(&mut self, report: &str) {
-        self.text[3] = report.to_string();
+        self.text[T_REPORT] = report.to_string();
+    }
+    pub fn profile(&self) -> &str {
+        &self.text[T_PROFILE]
+    }
+    pub fn scenario(&self) -> &str {
+        &self.text[T_SCENARIO]
+    }
+    pub fn grid(&self) -> &str {
+        &self.text[T_GRID]
     }
     pub fn vehicle(&self) -> &str {
-        &self.text[7]
+        &self.text[T_VEHICLE]
     }
     pub fn mode(&self) -> &str {
-        &self.text[8]
+        &self.text[T_MODE]
+    }
+    pub fn model(&self) -> &str {
+        &self.text[T_MODEL]
     }
     pub fn status(&self) -> Status {
-        Status::parse(&self.text[9]).unwrap_or(Status::Failed)
+        Status::parse(&self.text[T_STATUS]).unwrap_or(Status::Failed)
     }
     pub fn error(&self) -> &str {
-        &self.text[10]
+        &self.text[T_ERROR]
     }
     pub fn run_key(&self) -> &str {
-        &self.text[11]
+        &self.text[T_RUN_KEY]
     }
     pub fn value(&self, idx: usize) -> Option<f64> {
         self.values[idx]
     }
 
-    /// Labels shared by every row of a run, whatever its outcome.
+    /// Labels shared by every row of a run, whatever its outcome. `route` is the route's id
+    /// (the input path as given, or manifest-relative in a portfolio), `source_sha256` the
+    /// SHA-256 of the file's bytes; `profile` empty when the drive has its own speed trace.
+    /// The row starts as an AVM run on the drive named after the profile (`SDP1` for `p1`,
+    /// `RWD` without a profile); see [`Row::on_drive`] and [`Row::with_model`].
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         run: u32,
         run_id: String,
         route: &str,
-        route_sha256: &str,
+        source_sha256: &str,
         profile: &str,
         seed: Option<u64>,
         scenario: &str,
@@ -140,42 +188,58 @@ impl Row {
         mode: &str,
         run_key: &str,
     ) -> Row {
-        Row {
-            run,
-            text: [
-                run_id,
-                route.to_string(),
-                route_sha256.to_string(),
-                String::new(),
-                profile.to_string(),
-                scenario.to_string(),
-                String::new(),
-                vehicle.to_string(),
-                mode.to_string(),
-                Status::Failed.as_str().to_string(),
-                String::new(),
-                run_key.to_string(),
-            ],
-            seed,
-            values: [None; 15],
-        }
+        let profile = if profile == "-" { "" } else { profile };
+        let mut text: [String; N_TEXT] = Default::default();
+        text[T_RUN_ID] = run_id;
+        text[T_ROUTE] = route.to_string();
+        text[T_SOURCE_PATH] = route.to_string();
+        text[T_SOURCE_SHA] = source_sha256.to_string();
+        text[T_DRIVE] = drive_label(profile);
+        text[T_PROFILE] = profile.to_string();
+        text[T_SCENARIO] = scenario.to_string();
+        text[T_MODEL] = "avm".to_string();
+        text[T_VEHICLE] = vehicle.to_string();
+        text[T_MODE] = mode.to_string();
+        text[T_STATUS] = Status::Failed.as_str().to_string();
+        text[T_RUN_KEY] = run_key.to_string();
+        text[T_TOOL] = env!("CARGO_PKG_VERSION").to_string();
+        Row { run, text, seed, values: [None; N_VALUES] }
+    }
+
+    /// The file the route was read from (when it differs from the route id).
+    pub fn with_source_path(mut self, path: &str) -> Row {
+        self.text[T_SOURCE_PATH] = path.to_string();
+        self
+    }
+
+    /// The drive's label (`SDP1`, `RWD`, a cycle name).
+    pub fn on_drive(mut self, drive: &str) -> Row {
+        self.text[T_DRIVE] = drive.to_string();
+        self
+    }
+
+    /// The model (`avm`, `ltm`).
+    pub fn with_model(mut self, model: &str) -> Row {
+        self.text[T_MODEL] = model.to_string();
+        self
     }
 
     /// Marks the row failed with a one-line error.
     pub fn failed(mut self, error: &str) -> Row {
-        self.text[9] = Status::Failed.as_str().to_string();
-        self.text[10] = error.replace('\n', " ");
+        self.text[T_STATUS] = Status::Failed.as_str().to_string();
+        self.text[T_ERROR] = error.replace('\n', " ");
         self
     }
 
     /// Fills the row from a model result.
     pub fn with_result(mut self, r: &RunResult) -> Row {
-        self.text[6] = r.grid.as_str().to_string();
+        self.text[T_GRID] = r.grid.as_str().to_string();
+        self.text[T_MODEL] = r.model.as_str().to_string();
         if r.completed {
-            self.text[9] = Status::Ok.as_str().to_string();
+            self.text[T_STATUS] = Status::Ok.as_str().to_string();
         } else {
-            self.text[9] = Status::Incomplete.as_str().to_string();
-            self.text[10] =
+            self.text[T_STATUS] = Status::Incomplete.as_str().to_string();
+            self.text[T_ERROR] =
                 format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", r.distance_km, r.duration_s);
         }
         self.values = [
@@ -184,6 +248,7 @@ impl Row {
             r.battery_kwh,
             r.fuel_l,
             r.fuel_kg,
+            r.fuel_energy_kwh,
             r.energy_kwh,
             r.kwh_per_100km,
             r.l_per_100km,
@@ -193,7 +258,7 @@ impl Row {
             r.co2_selected_kg,
             r.soc_start_pct,
             r.soc_end_pct,
-            r.relative_control_error,
+            r.relative_control_error * 100.0,
         ]
         .map(|v| if v.is_finite() { Some(v) } else { None });
         self
@@ -204,13 +269,35 @@ impl Row {
     pub fn reused_as(&self, labels: &Row) -> Row {
         let mut row = self.clone();
         row.run = labels.run;
-        row.text[0] = labels.text[0].clone();
-        row.text[1] = labels.text[1].clone();
-        row.text[4] = labels.text[4].clone();
-        row.text[5] = labels.text[5].clone();
-        row.text[7] = labels.text[7].clone();
+        for idx in [T_RUN_ID, T_ROUTE, T_SOURCE_PATH, T_DRIVE, T_PROFILE, T_SCENARIO, T_VEHICLE, T_TOOL] {
+            row.text[idx] = labels.text[idx].clone();
+        }
         row
     }
+}
+
+/// The drive label of a synthetic profile, as the report's tables name it: `p1` -> `SDP1`,
+/// `p2-random` -> `SDP2r`, a profile file by its name; no profile -> `RWD` (the drive's own
+/// speed trace).
+pub fn drive_label(profile: &str) -> String {
+    if profile.is_empty() {
+        return "RWD".to_string();
+    }
+    let lower = profile.to_ascii_lowercase();
+    let (base, random) = match lower.strip_suffix("-random") {
+        Some(base) => (base, true),
+        None => (lower.as_str(), false),
+    };
+    match base.strip_prefix('p').and_then(|n| n.parse::<u8>().ok()) {
+        Some(n) if random => format!("SDP{n}r"),
+        Some(n) => format!("SDP{n}"),
+        None => profile.to_string(),
+    }
+}
+
+/// The unit of a value column (`""` for text columns).
+pub fn unit_of(column: &str) -> &'static str {
+    VALUE_COLUMNS.iter().find(|(name, _)| *name == column).map(|(_, unit)| *unit).unwrap_or("")
 }
 
 /// Builds the DataFrame of the rows (in the given order).
@@ -218,12 +305,19 @@ pub fn to_frame(rows: &[Row]) -> Result<DataFrame> {
     let mut columns: Vec<Column> = Vec::with_capacity(2 + TEXT_COLUMNS.len() + VALUE_COLUMNS.len());
     columns.push(Column::new("run".into(), rows.iter().map(|r| r.run).collect::<Vec<u32>>()));
     for (idx, name) in TEXT_COLUMNS.iter().enumerate() {
-        if idx == 5 {
+        if idx == T_SCENARIO {
             columns.push(Column::new("seed".into(), rows.iter().map(|r| r.seed).collect::<Vec<Option<u64>>>()));
         }
-        columns.push(Column::new((*name).into(), rows.iter().map(|r| r.text[idx].as_str()).collect::<Vec<&str>>()));
+        let column = if NULLABLE_TEXT.contains(name) {
+            let cells: Vec<Option<&str>> =
+                rows.iter().map(|r| Some(r.text[idx].as_str()).filter(|t| !t.is_empty())).collect();
+            Column::new((*name).into(), cells)
+        } else {
+            Column::new((*name).into(), rows.iter().map(|r| r.text[idx].as_str()).collect::<Vec<&str>>())
+        };
+        columns.push(column);
     }
-    for (idx, name) in VALUE_COLUMNS.iter().enumerate() {
+    for (idx, (name, _)) in VALUE_COLUMNS.iter().enumerate() {
         columns.push(Column::new((*name).into(), rows.iter().map(|r| r.values[idx]).collect::<Vec<Option<f64>>>()));
     }
     DataFrame::new(columns).map_err(|err| Error::Model(format!("results table: {err}")))
@@ -240,12 +334,29 @@ pub fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
     Ok(out)
 }
 
+/// The key-value metadata of `results.parquet`: `unit:COLUMN` = unit for every number column
+/// (polars 0.51's writer has no per-column metadata, so the units sit in the file's key-value
+/// metadata, readable with pyarrow's `schema.metadata` or duckdb's `parquet_kv_metadata`),
+/// and `routes2report:schema` naming the schema document.
+pub fn units_metadata() -> Vec<(String, String)> {
+    let mut kv: Vec<(String, String)> =
+        VALUE_COLUMNS.iter().map(|(name, unit)| (format!("unit:{name}"), unit.to_string())).collect();
+    kv.push(("routes2report:schema".into(), SCHEMA_VERSION.into()));
+    kv
+}
+
+/// Names the schema of the results files (docs/results-schema.md); bumped when a column's
+/// name or meaning changes.
+pub const SCHEMA_VERSION: &str = "routes2report results 2";
+
 /// `results.parquet` bytes (polars defaults, zstd; no column statistics: the file is small and
-/// read whole). The bytes depend only on the rows (and the polars version).
+/// read whole), with the units as key-value metadata ([`units_metadata`]). The bytes depend
+/// only on the rows (and the polars version).
 pub fn parquet_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     ParquetWriter::new(&mut out)
         .with_statistics(StatisticsOptions::empty())
+        .with_key_value_metadata(Some(KeyValueMetadata::from_static(units_metadata())))
         .finish(frame)
         .map_err(|err| Error::Model(format!("results.parquet: {err}")))?;
     Ok(out)
@@ -267,14 +378,14 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
         text_cols.push(column(name)?.str().map_err(|err| bad(err.to_string()))?.clone());
     }
     let mut value_cols = Vec::new();
-    for name in VALUE_COLUMNS {
+    for (name, _) in VALUE_COLUMNS {
         value_cols.push(column(name)?.f64().map_err(|err| bad(err.to_string()))?.clone());
     }
     let mut rows = Vec::with_capacity(n);
     for k in 0..n {
         let run = run_col.get(k).ok_or_else(|| bad(format!("row {k}: run missing")))?;
-        let text: [String; 12] = std::array::from_fn(|c| text_cols[c].get(k).unwrap_or("").to_string());
-        let values: [Option<f64>; 15] = std::array::from_fn(|c| value_cols[c].get(k));
+        let text: [String; N_TEXT] = std::array::from_fn(|c| text_cols[c].get(k).unwrap_or("").to_string());
+        let values: [Option<f64>; N_VALUES] = std::array::from_fn(|c| value_cols[c].get(k));
         rows.push(Row { run, text, seed: seed_col.get(k), values });
     }
     Ok(rows)
@@ -300,7 +411,7 @@ mod tests {
 
     fn row(run: u32, value: f64) -> Row {
         let mut r = Row::new(run, format!("id{run}"), "a.csv", "abc", "-", None, "auto", "leaf-ze0", "electric", "key");
-        r.text[9] = "ok".into();
+        r.text[T_STATUS] = "ok".into();
         r.values[KWH_PER_100KM] = Some(value);
         r
     }
@@ -316,7 +427,17 @@ mod tests {
         assert_eq!(back, rows);
         let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
         assert_eq!(csv.lines().count(), 4);
-        assert!(csv.lines().next().unwrap().starts_with("run,run_id,route,route_sha256,report,profile,seed,scenario"));
+        assert!(
+            csv.lines().next().unwrap().starts_with(
+                "run,run_id,route,source_path,source_sha256,report,drive,profile,seed,scenario,grid,model,vehicle,mode,status"
+            ),
+            "{csv}"
+        );
+        let file = std::fs::File::open(dir.path().join("results.parquet")).unwrap();
+        let mut reader = ParquetReader::new(file);
+        let meta = reader.get_metadata().unwrap().key_value_metadata.clone().unwrap_or_default();
+        assert!(meta.iter().any(|kv| kv.key == "unit:kwh_per_100km" && kv.value.as_deref() == Some("kWh/100 km")));
+        assert!(meta.iter().any(|kv| kv.key == "unit:control_error_pct" && kv.value.as_deref() == Some("%")));
         assert!(csv.contains("a.csv: line 3: bad row"), "{csv}");
     }
 }

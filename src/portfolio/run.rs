@@ -210,6 +210,7 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
                 run.mode.as_str(),
                 &key,
             )
+            .with_source_path(&unit.route.path.display().to_string())
         })
         .collect()
 }

@@ -200,7 +200,13 @@ impl ProfileSpec {
         Err(Error::input(
             "--profile",
             arg,
-            "a preset (p1, p2, p3, p4, or p1-random .. p4-random) or a profile TOML file",
+            format!(
+                "{}a preset (p1, p2, p3, p4, or p1-random .. p4-random) or a profile TOML file",
+                crate::suggest::did_you_mean(
+                    arg,
+                    &["p1", "p2", "p3", "p4", "p1-random", "p2-random", "p3-random", "p4-random"]
+                )
+            ),
         ))
     }
 

@@ -5,7 +5,14 @@
 //! Long series are decimated for drawing only, with largest-triangle-three-buckets
 //! ([`lttb`]); every number in the tables comes from the full data. Legends are not drawn into
 //! the SVG: each chart returns its series labels and colours and the template writes the
-//! legend as (escaped) HTML, so user strings never enter the SVG markup.
+//! legend as (escaped) HTML.
+//!
+//! Hover values without a script or network: every line chart carries an invisible overlay
+//! (`<g class="hover">`) with one `<title>` per series (a wide transparent stroke along the
+//! line: name and range) and one per group of decimated points (a transparent column: the x
+//! range and every series' values in it). The browser shows a `<title>` as a tooltip; print
+//! hides the overlay. Series labels are user text (vehicle names): they enter the SVG only
+//! XML-escaped ([`xml_escape`]).
 
 use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
@@ -229,6 +236,135 @@ const AXIS_FONT: (&str, u32) = ("sans-serif", 13);
 const GRID_RGB: RGBColor = RGBColor(225, 228, 232);
 const AXIS_RGB: RGBColor = RGBColor(90, 96, 104);
 
+/// Escapes text for SVG/XML content and attributes.
+pub fn xml_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c if (c as u32) < 0x20 && c != '\n' && c != '\t' => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A value with about three significant digits ("0.0432", "12.3", "1520").
+fn sig3(value: f64) -> String {
+    if !value.is_finite() {
+        return "-".into();
+    }
+    if value == 0.0 {
+        return "0".into();
+    }
+    let magnitude = value.abs().log10().floor() as i32;
+    let decimals = (2 - magnitude).clamp(0, 6) as usize;
+    let text = format!("{value:.decimals$}");
+    if text.starts_with('-') && text.trim_start_matches(['-', '0', '.']).is_empty() { text[1..].to_string() } else { text }
+}
+
+/// "speed in km/h" -> ("speed", "km/h"); a label without " in " has no unit.
+fn split_axis_label(label: &str) -> (&str, &str) {
+    match label.rsplit_once(" in ") {
+        Some((name, unit)) => (name, unit),
+        None => (label, ""),
+    }
+}
+
+/// "39.8–45.0 km/h" or "42.1 km/h".
+fn value_range(lo: f64, hi: f64, unit: &str) -> String {
+    let (a, b) = (sig3(lo), sig3(hi));
+    let sep = if unit.is_empty() { "" } else { " " };
+    if a == b { format!("{a}{sep}{unit}") } else { format!("{a}–{b}{sep}{unit}") }
+}
+
+/// Columns of hover values per chart (about one per 20 px of a 900 px chart).
+pub const HOVER_GROUPS: usize = 45;
+
+/// The hover overlay of a line chart: `pixels[s]` are series `s`'s decimated points in pixel
+/// coordinates (same order as `data[s]`); `plot` is the plotting area in pixels
+/// (left, top, right, bottom).
+fn hover_overlay(
+    spec: &LineChart,
+    data: &[Vec<(f64, f64)>],
+    pixels: &[Vec<(i32, i32)>],
+    x_range: (f64, f64),
+    plot: (i32, i32, i32, i32),
+) -> String {
+    use std::fmt::Write as _;
+    let (x_name, x_unit) = split_axis_label(&spec.x_label);
+    let (_, y_unit) = split_axis_label(&spec.y_label);
+    let mut out = String::from("<g class=\"hover\">");
+    let (left, top, right, bottom) = plot;
+    let groups = HOVER_GROUPS.max(1);
+    let width = (right - left).max(1) as f64;
+    let (x0, x1) = x_range;
+    for g in 0..groups {
+        let a = x0 + (x1 - x0) * g as f64 / groups as f64;
+        let b = x0 + (x1 - x0) * (g + 1) as f64 / groups as f64;
+        let mut lines = vec![format!("{x_name}: {}", value_range(a, b, x_unit))];
+        for (series, points) in spec.series.iter().zip(data) {
+            let inside = points.iter().filter(|p| p.0 >= a && (p.0 < b || g + 1 == groups && p.0 <= b));
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for p in inside {
+                lo = lo.min(p.1);
+                hi = hi.max(p.1);
+            }
+            if lo <= hi {
+                lines.push(format!("{}: {}", series.label, value_range(lo, hi, y_unit)));
+            }
+        }
+        if lines.len() == 1 {
+            continue;
+        }
+        let px0 = left as f64 + width * g as f64 / groups as f64;
+        let px1 = left as f64 + width * (g + 1) as f64 / groups as f64;
+        let _ = write!(
+            out,
+            "<rect x=\"{px0:.1}\" y=\"{top}\" width=\"{:.1}\" height=\"{}\"><title>{}</title></rect>",
+            px1 - px0,
+            (bottom - top).max(1),
+            xml_escape(&lines.join("\n"))
+        );
+    }
+    for ((series, points), px) in spec.series.iter().zip(data).zip(pixels) {
+        if px.len() < 2 {
+            continue;
+        }
+        let (lo, hi) = bounds(points.iter().map(|p| p.1)).unwrap_or((0.0, 0.0));
+        // The hit line only needs to follow the drawn line to within its 9 px width.
+        let mut kept: Vec<(i32, i32)> = Vec::with_capacity(px.len());
+        for (k, &p) in px.iter().enumerate() {
+            let far = kept.last().is_none_or(|q: &(i32, i32)| (p.0 - q.0).abs().max((p.1 - q.1).abs()) >= 4);
+            if far || k + 1 == px.len() {
+                kept.push(p);
+            }
+        }
+        let coords: Vec<String> = kept.iter().map(|(x, y)| format!("{x},{y}")).collect();
+        let _ = write!(
+            out,
+            "<polyline points=\"{}\"><title>{}: {}</title></polyline>",
+            coords.join(" "),
+            xml_escape(&series.label),
+            value_range(lo, hi, y_unit)
+        );
+    }
+    out.push_str("</g>");
+    out
+}
+
+/// Puts `overlay` just before the closing `</svg>`.
+fn insert_before_end(svg: &mut String, overlay: &str) {
+    match svg.rfind("</svg>") {
+        Some(idx) => svg.insert_str(idx, overlay),
+        None => svg.push_str(overlay),
+    }
+}
+
 /// Draws a line chart.
 pub fn line_chart(spec: &LineChart) -> Result<Chart> {
     let decimated: Vec<Vec<(f64, f64)>> = spec.series.iter().map(|s| lttb(&s.points, spec.max_points)).collect();
@@ -244,6 +380,8 @@ pub fn line_chart(spec: &LineChart) -> Result<Chart> {
         }
     };
     let mut svg = String::new();
+    let pixels: Vec<Vec<(i32, i32)>>;
+    let plot_px: (i32, i32, i32, i32);
     {
         let root = SVGBackend::with_string(&mut svg, spec.size_px).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
@@ -292,8 +430,12 @@ pub fn line_chart(spec: &LineChart) -> Result<Chart> {
                 .draw_series(std::iter::once(Circle::new((marker.x, marker.y), 2, color.filled())))
                 .map_err(draw_err)?;
         }
+        pixels = decimated.iter().map(|pts| pts.iter().map(|p| chart.backend_coord(p)).collect()).collect();
+        let (a, b) = (chart.backend_coord(&(x0, y1)), chart.backend_coord(&(x1, y0)));
+        plot_px = (a.0, a.1, b.0, b.1);
         root.present().map_err(draw_err)?;
     }
+    insert_before_end(&mut svg, &hover_overlay(spec, &decimated, &pixels, (x0, x1), plot_px));
     Ok(Chart { svg, legend: legend_of(&spec.series), points_drawn: decimated.iter().map(Vec::len).sum() })
 }
 
@@ -336,9 +478,34 @@ pub fn thin_polyline(points: &[(f64, f64)], min_step: f64) -> Vec<(f64, f64)> {
     out
 }
 
+/// Latitude/longitude grid step in degrees: the round value giving about `lines` lines over
+/// `span_deg`.
+fn grid_step_deg(span_deg: f64, lines: f64) -> f64 {
+    const STEPS: [f64; 16] =
+        [0.0001, 0.0002, 0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0];
+    let target = span_deg / lines.max(1.0);
+    STEPS.iter().copied().find(|&s| s >= target).unwrap_or(10.0)
+}
+
+/// Degrees as map-grid text with as many decimals as the step needs: "35.150° N", "136.93° E".
+fn degree_label(value: f64, step: f64, positive: char, negative: char) -> String {
+    let decimals = (-step.log10()).ceil().clamp(0.0, 4.0) as usize;
+    let hemisphere = if value < 0.0 { negative } else { positive };
+    format!("{:.decimals$}° {hemisphere}", value.abs())
+}
+
 /// The route drawn like a map: equal aspect (1 m east = 1 m north on screen), coloured by
-/// street class, start (filled ring) and finish (square) marked, with a scale bar.
-pub fn route_map(parts: &[TrackPart], class_colors: &[(u8, u8, u8)], size_px: (u32, u32)) -> Result<Chart> {
+/// street class, start (green disc) and finish (chequered flag square) marked, with a scale
+/// bar and a north arrow. With `origin_deg` (the latitude and longitude the points were
+/// projected around, see [`project_m`]) a labelled latitude/longitude grid is drawn under the
+/// track. When start and finish are closer than the markers' size (a loop), the finish marker
+/// is set off to the side with a leader line to the true point, so both stay visible.
+pub fn route_map(
+    parts: &[TrackPart],
+    class_colors: &[(u8, u8, u8)],
+    size_px: (u32, u32),
+    origin_deg: Option<(f64, f64)>,
+) -> Result<Chart> {
     let (w, h) = (size_px.0 as f64, size_px.1 as f64);
     let all = || parts.iter().flat_map(|p| p.points_m.iter());
     let (x0, x1) = bounds(all().map(|p| p.0)).unwrap_or((0.0, 1.0));
@@ -357,6 +524,35 @@ pub fn route_map(parts: &[TrackPart], class_colors: &[(u8, u8, u8)], size_px: (u
     {
         let root: DrawingArea<SVGBackend, Shift> = SVGBackend::with_string(&mut svg, size_px).into_drawing_area();
         root.fill(&RGBColor(248, 249, 251)).map_err(draw_err)?;
+        if let Some((lat0, lon0)) = origin_deg {
+            // Inverse of the local projection: pixel -> metres -> degrees.
+            let m_per_deg_lat = EARTH_RADIUS_M.to_radians();
+            let m_per_deg_lon = m_per_deg_lat * lat0.to_radians().cos().max(1e-6);
+            let lat_of_py = |py: f64| lat0 + (cy - (py - h * 0.5) / scale) / m_per_deg_lat;
+            let lon_of_px = |px: f64| lon0 + (cx + (px - w * 0.5) / scale) / m_per_deg_lon;
+            let (lat_lo, lat_hi) = (lat_of_py(h), lat_of_py(0.0));
+            let (lon_lo, lon_hi) = (lon_of_px(0.0), lon_of_px(w));
+            let grid_style = RGBColor(214, 219, 226).stroke_width(1);
+            let label_font = ("sans-serif", 12).into_font().color(&RGBColor(110, 118, 128));
+            let step = grid_step_deg(lat_hi - lat_lo, 5.0);
+            let mut lat = (lat_lo / step).ceil() * step;
+            while lat < lat_hi {
+                let py = (h * 0.5 - ((lat - lat0) * m_per_deg_lat - cy) * scale).round() as i32;
+                root.draw(&PathElement::new(vec![(0, py), (w as i32, py)], grid_style)).map_err(draw_err)?;
+                root.draw(&Text::new(degree_label(lat, step, 'N', 'S'), (4, py - 14), label_font.clone()))
+                    .map_err(draw_err)?;
+                lat += step;
+            }
+            let step = grid_step_deg(lon_hi - lon_lo, 6.0);
+            let mut lon = (lon_lo / step).ceil() * step;
+            while lon < lon_hi {
+                let px = (w * 0.5 + ((lon - lon0) * m_per_deg_lon - cx) * scale).round() as i32;
+                root.draw(&PathElement::new(vec![(px, 0), (px, h as i32)], grid_style)).map_err(draw_err)?;
+                root.draw(&Text::new(degree_label(lon, step, 'E', 'W'), (px + 3, 3), label_font.clone()))
+                    .map_err(draw_err)?;
+                lon += step;
+            }
+        }
         for part in parts {
             let px: Vec<(i32, i32)> = part.points_m.iter().map(|&p| to_px(p)).collect();
             let px = thin_px(&px);
@@ -368,18 +564,30 @@ pub fn route_map(parts: &[TrackPart], class_colors: &[(u8, u8, u8)], size_px: (u
         let last = parts.iter().rev().find_map(|p| p.points_m.last().copied());
         if let (Some(start), Some(finish)) = (first, last) {
             let s = to_px(start);
-            let f = to_px(finish);
-            // The square is larger than the ring so both show when start and finish coincide.
-            root.draw(&Rectangle::new(
-                [(f.0 - 12, f.1 - 12), (f.0 + 12, f.1 + 12)],
-                RGBColor(200, 30, 30).stroke_width(3),
-            ))
-            .map_err(draw_err)?;
-            root.draw(&Circle::new(s, 7, RGBColor(20, 140, 60).stroke_width(3))).map_err(draw_err)?;
-            root.draw(&Circle::new(s, 4, RGBColor(20, 140, 60).filled())).map_err(draw_err)?;
+            let f_true = to_px(finish);
+            // A loop: set the finish flag off to the lower right, with a leader line.
+            let close = (s.0 - f_true.0).abs().max((s.1 - f_true.1).abs()) < 26;
+            let f = if close { (f_true.0 + 34, f_true.1 + 30) } else { f_true };
+            if close {
+                root.draw(&PathElement::new(vec![f_true, f], BLACK.stroke_width(1))).map_err(draw_err)?;
+            }
+            // Finish: a chequered 3 x 3 flag square with a black border.
+            let cell = 6;
+            for row in 0..3 {
+                for col in 0..3 {
+                    let color = if (row + col) % 2 == 0 { BLACK } else { WHITE };
+                    let (x, y) = (f.0 - 9 + col * cell, f.1 - 9 + row * cell);
+                    root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], color.filled())).map_err(draw_err)?;
+                }
+            }
+            root.draw(&Rectangle::new([(f.0 - 10, f.1 - 10), (f.0 + 10, f.1 + 10)], BLACK.stroke_width(2)))
+                .map_err(draw_err)?;
+            // Start: a green disc with a white ring.
+            root.draw(&Circle::new(s, 9, RGBColor(20, 140, 60).filled())).map_err(draw_err)?;
+            root.draw(&Circle::new(s, 4, WHITE.filled())).map_err(draw_err)?;
             let font = ("sans-serif", 14).into_font().color(&BLACK);
-            root.draw(&Text::new("start", (s.0 + 16, s.1 - 24), font.clone())).map_err(draw_err)?;
-            root.draw(&Text::new("finish", (f.0 + 16, f.1 + 8), font)).map_err(draw_err)?;
+            root.draw(&Text::new("start", (s.0 - 56, s.1 - 26), font.clone())).map_err(draw_err)?;
+            root.draw(&Text::new("finish", (f.0 + 14, f.1 + 2), font)).map_err(draw_err)?;
         }
         // Scale bar: a round length near a fifth of the width.
         let target_m = (w / 5.0) / scale;
@@ -574,7 +782,7 @@ mod tests {
             class_idx: 0,
             points_m: vec![(0.0, 0.0), (2000.0, 0.0), (2000.0, 1000.0), (0.0, 1000.0), (0.0, 0.0)],
         };
-        let chart = route_map(&[part], &[palette(0)], (600, 600)).unwrap();
+        let chart = route_map(&[part], &[palette(0)], (600, 600), None).unwrap();
         // Find the drawn path's pixel extent.
         let start = chart.svg.find("points=\"").unwrap() + 8;
         let end = start + chart.svg[start..].find('"').unwrap();

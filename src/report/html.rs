@@ -14,16 +14,34 @@ pub const TEMPLATES: &[(&str, &str)] = &[
     ("report.html.j2", include_str!("../../templates/report.html.j2")),
     ("partials/macros.html.j2", include_str!("../../templates/partials/macros.html.j2")),
     ("partials/style.html.j2", include_str!("../../templates/partials/style.html.j2")),
+    ("portfolio_index.html.j2", include_str!("../../templates/portfolio_index.html.j2")),
 ];
 
 /// A template environment with the embedded templates, strict about undefined variables.
 pub fn environment() -> anyhow::Result<Environment<'static>> {
     let mut env = Environment::new();
     env.set_undefined_behavior(UndefinedBehavior::Strict);
+    env.add_filter("css_string", css_string);
     for (name, source) in TEMPLATES {
         env.add_template(name, source)?;
     }
     Ok(env)
+}
+
+/// A CSS string literal of any text (for `@page` margin boxes, which print the route title
+/// on every page): every character outside `[A-Za-z0-9 ,.-]` becomes a six-digit CSS escape,
+/// so the text can neither end the string nor the `<style>` element.
+fn css_string(text: String) -> minijinja::Value {
+    let mut out = String::from("\"");
+    for c in text.chars() {
+        if c.is_ascii_alphanumeric() || matches!(c, ' ' | ',' | '.' | '-') {
+            out.push(c);
+        } else {
+            out.push_str(&format!("\\{:06x}", c as u32));
+        }
+    }
+    out.push('"');
+    minijinja::Value::from_safe_string(out)
 }
 
 /// Renders the report page.
@@ -46,5 +64,8 @@ mod tests {
         assert!(!out.contains("<script>"), "{out}");
         assert!(out.contains("&lt;script&gt;"), "{out}");
         assert!(tmpl.render(minijinja::context! {}).is_err(), "strict undefined");
+        let css = env.template_from_named_str("css.html.j2", "{{ t|css_string }}").unwrap();
+        let out = css.render(minijinja::context! { t => "Ring </style> \"x\" & ü" }).unwrap();
+        assert_eq!(out, "\"Ring \\00003cstyle\\00003e \\000022x\\000022 \\000026 \\0000fc\"");
     }
 }

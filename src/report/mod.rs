@@ -216,6 +216,13 @@ impl Rendered {
     }
 }
 
+/// The lines in first-seen order without repeats (warnings raised alike by several profiles
+/// of one route are shown once, on stderr and on the page).
+pub fn unique_lines(lines: &[String]) -> Vec<String> {
+    let mut seen = std::collections::HashSet::new();
+    lines.iter().filter(|l| seen.insert(l.trim().to_string())).cloned().collect()
+}
+
 /// Points per series in the per-run time-series charts (there are many of them).
 const RUN_CHART_POINTS: usize = 320;
 
@@ -256,12 +263,24 @@ fn code_fact(label: &str, value: impl Into<String>) -> Fact {
     Fact { label: label.to_string(), value: value.into(), code: true }
 }
 
-/// A headline figure of one run on the first drive.
+/// A headline card of one run: the figure in the mode's own unit first (l/100 km for ICE,
+/// kWh/100 km for electric, both for the hybrid and plug-in modes of a PHEV).
 #[derive(Debug, Serialize)]
 pub struct Glance {
     pub label: String,
-    pub ec: String,
+    /// The leading figure and its unit.
+    pub value: String,
+    pub unit: String,
+    /// A second headline figure (the plug-in and hybrid modes' other energy), if any.
+    pub second: Option<(String, String)>,
     pub detail: String,
+}
+
+/// The cards of one drive (one row per profile).
+#[derive(Debug, Serialize)]
+pub struct GlanceRow {
+    pub label: String,
+    pub cards: Vec<Glance>,
 }
 
 #[derive(Debug, Serialize)]
@@ -321,7 +340,7 @@ pub struct Page {
     pub generated_at: String,
     pub tool_version: String,
     pub header: Vec<Fact>,
-    pub glance: Vec<Glance>,
+    pub glance: Vec<GlanceRow>,
     pub notes: Vec<String>,
     pub warnings: Vec<String>,
     pub route: Option<RouteSection>,
@@ -442,7 +461,7 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
         header,
         glance: glance(input),
         notes: input.notes.clone(),
-        warnings: input.warnings.clone(),
+        warnings: unique_lines(&input.warnings),
         route,
         key_data: tables::key_data(&key, facts.as_ref()),
         drives,
@@ -461,31 +480,46 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
     })
 }
 
-fn glance(input: &ReportInput) -> Vec<Glance> {
-    let Some(drive) = input.drives.first() else {
-        return Vec::new();
-    };
+fn glance(input: &ReportInput) -> Vec<GlanceRow> {
     let grid = input.scenario.grid;
-    drive
-        .runs
-        .iter()
-        .map(|run| {
-            let r = &run.result;
-            let fuel = if r.fuel_l > 0.0 { format!(" · {:.2} l/100 km", r.l_per_100km) } else { String::new() };
-            let empty = if r.completed { "" } else { " · battery ran empty" };
-            Glance {
-                label: run_label(r),
-                ec: tables::num(r.kwh_per_100km, 2),
-                detail: format!(
-                    "CO2 {:.3} kg ({}){fuel} · SoC {:.0} → {:.0} %{empty}",
-                    r.co2_kg.for_grid(grid),
-                    grid.as_str(),
-                    r.soc_start_pct,
-                    r.soc_end_pct
-                ),
-            }
-        })
-        .collect()
+    input.drives.iter().map(|drive| GlanceRow { label: drive.label.clone(), cards: drive.runs.iter().map(|run| glance_card(&run.result, grid)).collect() }).collect()
+}
+
+/// One card. The energy in kWh/100 km of a PHEV in hybrid or plug-in mode is the battery
+/// energy (net) per 100 km beside the fuel in l/100 km; in ICE mode fuel leads, in electric
+/// mode the battery energy (with fuel in the detail line if the automatic switch to hybrid
+/// burnt some).
+fn glance_card(r: &RunResult, grid: Grid) -> Glance {
+    let l = (tables::num(r.l_per_100km, 2), "l/100 km".to_string());
+    let kwh = (tables::num(r.kwh_per_100km, 2), "kWh/100 km".to_string());
+    let battery_kwh_per_100km =
+        if r.distance_km > 0.0 { r.battery_kwh / r.distance_km * 100.0 } else { f64::NAN };
+    let (lead, second, extra) = match r.mode {
+        Mode::Ice => (l, None, format!(" · {} kWh/100 km", kwh.0)),
+        Mode::Electric => {
+            let fuel = if r.fuel_l > 0.0 { format!(" · {} l/100 km", l.0) } else { String::new() };
+            (kwh, None, fuel)
+        }
+        Mode::Hybrid | Mode::Plugin => (
+            l,
+            Some((tables::num(battery_kwh_per_100km, 2), "kWh/100 km from the battery".to_string())),
+            format!(" · {} kWh/100 km in all", kwh.0),
+        ),
+    };
+    let empty = if r.completed { "" } else { " · battery ran empty" };
+    Glance {
+        label: run_label(r),
+        value: lead.0,
+        unit: lead.1,
+        second,
+        detail: format!(
+            "CO2 {:.3} kg ({}){extra} · SoC {:.0} → {:.0} %{empty}",
+            r.co2_kg.for_grid(grid),
+            grid.as_str(),
+            r.soc_start_pct,
+            r.soc_end_pct
+        ),
+    }
 }
 
 fn route_section(view: &RouteView) -> anyhow::Result<RouteSection> {
@@ -508,7 +542,7 @@ fn route_section(view: &RouteView) -> anyhow::Result<RouteSection> {
         }
     }
     let colors: Vec<(u8, u8, u8)> = (0..view.class_names.len().max(1)).map(class_color).collect();
-    let map = charts::route_map(&parts, &colors, (900, 560))?;
+    let map = charts::route_map(&parts, &colors, (900, 560), Some((lat0, lon0)))?;
     let classes = view
         .class_names
         .iter()
@@ -551,27 +585,24 @@ fn class_color(idx: usize) -> (u8, u8, u8) {
 }
 
 fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> {
-    let mut speed = LineChart::new("time in s", "speed in km/h").with_series(
-        Series::from_columns(
-            "target",
-            (170, 176, 184),
-            &drive.cycle.time_s,
-            1.0,
-            &drive.cycle.speed_mps,
-            mps_to_kmh(1.0),
-        )
-        .stroke(5),
-    );
+    // The actual traces first and the target last as a thin dark dashed line on top: the
+    // target stays readable without covering the traces.
+    let mut speed = LineChart::new("time in s", "speed in km/h");
     let mut soc = LineChart::new("time in s", "state of charge in %");
     for (k, run) in drive.runs.iter().enumerate() {
         let label = run_label(&run.result);
         let t = &run.trace;
         speed.series.push(
             Series::from_columns(format!("actual, {label}"), palette(k), &t.time_s, 1.0, &t.speed_mps, mps_to_kmh(1.0))
-                .stroke(1),
+                .stroke(2),
         );
         soc.series.push(Series::from_columns(label, palette(k), &t.time_s, 1.0, &t.soc, 100.0));
     }
+    speed.series.push(
+        Series::from_columns("target", (25, 28, 32), &drive.cycle.time_s, 1.0, &drive.cycle.speed_mps, mps_to_kmh(1.0))
+            .stroke(1)
+            .dashed(),
+    );
     let speed = charts::line_chart(&speed)?;
     let soc = charts::line_chart(&soc)?;
     let mut runs = Vec::new();
@@ -770,59 +801,60 @@ fn ltm_section(cmp: &LtmComparison) -> anyhow::Result<LtmSection> {
     Ok(LtmSection { drive: cmp.drive.clone(), table, battery, map, notes: cmp.notes.clone() })
 }
 
-/// `results.csv` and `results.parquet`: one row per drive x vehicle x mode (and model).
+/// `results.csv` and `results.parquet`: one row per drive x vehicle x mode (and model), in
+/// the one results schema the portfolio writes too ([`crate::portfolio::results`],
+/// docs/results-schema.md): `route` is the input as given, with its path and SHA-256,
+/// `report` this folder's page, control error in %.
 fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
-    use polars::prelude::*;
-    let mut records: Vec<(&DriveRuns, &RunResult)> = Vec::new();
+    use crate::portfolio::results::{self, Row};
+    let mut records: Vec<(&DriveRuns, &RunResult, &str)> = Vec::new();
     for drive in &input.drives {
         for run in &drive.runs {
-            records.push((drive, &run.result));
+            records.push((drive, &run.result, ""));
         }
     }
     if let Some(cmp) = &input.ltm
         && let Some(drive) = input.drives.iter().find(|d| d.column == cmp.drive)
     {
-        records.push((drive, &cmp.ltm.result));
+        records.push((drive, &cmp.ltm.result, ""));
         if let Some(with_aux) = &cmp.ltm_with_aux {
-            records.push((drive, with_aux));
+            records.push((drive, with_aux, "auxiliary loads"));
         }
     }
-    let text = |f: &dyn Fn(&DriveRuns, &RunResult) -> String| -> Vec<String> {
-        records.iter().map(|(d, r)| f(d, r)).collect()
+    let (route, path, sha) = match &input.source {
+        Some(source) => (source.path.as_str(), source.path.as_str(), source.sha256.as_str()),
+        None => (input.title.as_str(), "", ""),
     };
-    let float = |f: &dyn Fn(&RunResult) -> f64| -> Vec<f64> { records.iter().map(|(_, r)| f(r)).collect() };
-    let mut df = df![
-        "route" => text(&|_, _| input.title.clone()),
-        "drive" => text(&|d, _| d.column.clone()),
-        "profile" => text(&|d, _| d.profile.clone().unwrap_or_default()),
-        "model" => text(&|_, r| r.model.as_str().to_string()),
-        "vehicle" => text(&|_, r| r.vehicle.clone()),
-        "mode" => text(&|_, r| r.mode.as_str().to_string()),
-        "scenario" => text(&|_, r| r.scenario.clone()),
-        "distance_km" => float(&|r| r.distance_km),
-        "duration_s" => float(&|r| r.duration_s),
-        "battery_kwh" => float(&|r| r.battery_kwh),
-        "fuel_kg" => float(&|r| r.fuel_kg),
-        "fuel_l" => float(&|r| r.fuel_l),
-        "fuel_energy_kwh" => float(&|r| r.fuel_energy_kwh),
-        "energy_kwh" => float(&|r| r.energy_kwh),
-        "kwh_per_100km" => float(&|r| r.kwh_per_100km),
-        "l_per_100km" => float(&|r| r.l_per_100km),
-        "km_per_kwh" => float(&|r| r.km_per_kwh),
-        "co2_japan_kg" => float(&|r| r.co2_kg.japan),
-        "co2_austria_kg" => float(&|r| r.co2_kg.austria),
-        "grid" => text(&|_, r| r.grid.as_str().to_string()),
-        "co2_selected_kg" => float(&|r| r.co2_selected_kg),
-        "soc_start_pct" => float(&|r| r.soc_start_pct),
-        "soc_end_pct" => float(&|r| r.soc_end_pct),
-        "relative_control_error" => float(&|r| r.relative_control_error),
-        "completed" => records.iter().map(|(_, r)| r.completed).collect::<Vec<bool>>(),
-    ]?;
-    let mut csv = Vec::new();
-    CsvWriter::new(&mut csv).include_header(true).finish(&mut df)?;
-    let mut parquet = Vec::new();
-    ParquetWriter::new(&mut parquet).finish(&mut df)?;
-    Ok((csv, parquet))
+    let rows: Vec<Row> = records
+        .iter()
+        .enumerate()
+        .map(|(k, (drive, r, variant))| {
+            let profile = drive.profile.as_deref().unwrap_or("");
+            let seed = if drive.profile.is_some() { input.seed } else { None };
+            let mut run_id = format!(
+                "{route} | {} | {} | {} | {} | {}",
+                if profile.is_empty() { "-" } else { profile },
+                seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+                r.scenario,
+                r.vehicle,
+                r.mode
+            );
+            if r.model != crate::model::ModelKind::Avm {
+                run_id.push_str(&format!(" | {}", r.model.as_str()));
+            }
+            if !variant.is_empty() {
+                run_id.push_str(&format!(", {variant}"));
+            }
+            let mut row = Row::new(k as u32, run_id, route, sha, profile, seed, &r.scenario, &r.vehicle, r.mode.as_str(), "")
+                .with_source_path(path)
+                .on_drive(&drive.column)
+                .with_result(r);
+            row.set_report("index.html");
+            row
+        })
+        .collect();
+    let mut frame = results::to_frame(&rows)?;
+    Ok((results::csv_bytes(&mut frame)?, results::parquet_bytes(&mut frame)?))
 }
 
 #[derive(Serialize)]

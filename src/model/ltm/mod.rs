@@ -930,13 +930,11 @@ mod tests {
     /// efficiencies are compared with the generated default at the maps' own nodes inside the
     /// N-T envelope.
     #[test]
+    #[ignore = "needs ../shared/reference"]
     fn reference_leaf_maps_load_and_compare_with_the_generated_default() {
         let folder =
             std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/vehicles/nissan_leaf_maps"));
-        if !folder.exists() {
-            eprintln!("skipped: reference maps {} not found", folder.display());
-            return;
-        }
+        assert!(folder.exists(), "reference maps {} not found: this test needs them", folder.display());
         let vehicle = leaf();
         let d = vehicle.ltm.as_ref().unwrap();
         let (generated, _) = generated_motor_losses(d);
