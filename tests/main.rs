@@ -1,5 +1,6 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
+mod cli;
 mod ltm;
 mod portfolio;
 mod report;

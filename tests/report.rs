@@ -554,7 +554,9 @@ fn report_prints_to_pdf_in_headless_chromium() {
     assert!(after.contains("SoC"), "SoC column in the printed results table");
     // Every run's charts are printed, not only the first (open) run's.
     assert_eq!(text.matches("Power split").count(), runs, "every run's power-split chart is printed");
-    for label in ["leaf-ze0 all electric", "x5-40e ice", "x5-40e all electric", "x5-40e hybrid", "x5-40e plug-in hybrid"] {
+    for label in
+        ["leaf-ze0 all electric", "x5-40e ice", "x5-40e all electric", "x5-40e hybrid", "x5-40e plug-in hybrid"]
+    {
         assert!(text.contains(label), "{label} printed");
     }
     // The route title and the page number on every page (the @page margin boxes).
@@ -728,4 +730,143 @@ fn random_stops_are_reproducible_from_the_seed() {
         serde_json::from_slice(&std::fs::read(dir.path().join("a/nagoya/run.json")).unwrap()).unwrap();
     assert_eq!(json["seed"], 5);
     assert_eq!(json["drives"][0]["column"], "SDP1r");
+}
+
+// ---- what readers see: cards, hover values, map, warnings, the results schema ----
+
+/// (label, headline) of every card in the "at a glance" section, per row.
+fn glance_cards(html: &str) -> Vec<Vec<(String, String)>> {
+    let glance = section(html, "glance");
+    glance
+        .split("<div class=\"glance-row\">")
+        .skip(1)
+        .map(|row| {
+            row.split("<div class=\"label\">")
+                .skip(1)
+                .map(|card| {
+                    let label = card[..card.find('<').unwrap()].to_string();
+                    let big = &card[card.find("<div class=\"big\">").unwrap()..];
+                    (label, big[..big.find("</div>").unwrap()].to_string())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn cards_lead_with_the_modes_unit_and_every_chart_answers_a_pointer() {
+    let out = out_dir();
+    let output = report_of(&[&nagoya(), "--profile", "all"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let html = std::fs::read_to_string(out.path().join("nagoya/index.html")).unwrap();
+    let rows = glance_cards(&html);
+    assert_eq!(rows.len(), 4, "one card row per profile");
+    for cards in &rows {
+        assert_eq!(cards.len(), 5);
+        for (label, big) in cards {
+            let leads_with = |unit: &str| big.find(unit).is_some_and(|i| big[..i].matches("<span").count() == 1);
+            if label.ends_with(" ice") {
+                assert!(leads_with("l/100 km") && !big.contains("kWh"), "{label}: {big}");
+            } else if label.ends_with("all electric") {
+                assert!(leads_with("kWh/100 km") && !big.contains("l/100 km"), "{label}: {big}");
+            } else {
+                assert!(leads_with("l/100 km") && big.contains("kWh/100 km"), "PHEV modes show both: {label}: {big}");
+            }
+        }
+    }
+    // Hover values: every line chart has a hover layer with a title per series and per group
+    // of points; the titles carry the values with units.
+    let timeseries = section(&html, "timeseries");
+    let charts = timeseries.matches("<svg").count();
+    assert!(charts >= 20, "{charts}");
+    assert_eq!(timeseries.matches("<g class=\"hover\">").count(), charts, "every chart answers a pointer");
+    let drive = section(&html, "drive");
+    assert!(drive.contains("<title>target: "), "the target series has its title");
+    assert!(drive.contains("<title>actual, x5-40e ice: "), "each actual trace has its title");
+    assert!(drive.contains("<title>time: ") && drive.contains(" km/h\n"), "point groups list values with units");
+    // The target is drawn last, thin and dashed, so it does not hide the actual traces.
+    let legend = &drive[drive.find("Target and actual speed").unwrap()..];
+    let legend = &legend[legend.find("<ul class=\"legend\">").unwrap()..];
+    let legend = &legend[..legend.find("</ul>").unwrap()];
+    assert!(legend.trim_end_matches("</li>").ends_with("</span>target"), "{legend}");
+    assert!(legend.contains("swatch dashed\" style=\"--c: #191c20\"></span>target"), "{legend}");
+    // The map: a latitude/longitude grid and distinct start and finish marks.
+    let route = section(&html, "route");
+    assert!(route.contains("° N") && route.contains("° E"), "grid labels");
+    assert!(route.contains(">start<") && route.contains(">finish<"));
+    // Print and phone rules are in the page.
+    for rule in ["@media print", "@page", "counter(pages)", "@media (max-width: 700px)", "::details-content"] {
+        assert!(html.contains(rule), "{rule}");
+    }
+}
+
+#[test]
+fn warnings_are_shown_once_on_stderr_and_once_on_the_page() {
+    let dir = out_dir();
+    let gpx = dir.path().join("flat ring.gpx");
+    // No elevation: the route stage warns, and every profile would repeat it.
+    let mut points = String::new();
+    for k in 0..60 {
+        let lat = 48.20 + k as f64 * 0.0005;
+        points.push_str(&format!("<trkpt lat=\"{lat:.6}\" lon=\"16.370000\"></trkpt>\n"));
+    }
+    std::fs::write(
+        &gpx,
+        format!("<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"t\" xmlns=\"http://www.topografix.com/GPX/1/1\"><trk><trkseg>\n{points}</trkseg></trk></gpx>\n"),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let output = report_of(&[gpx.to_str().unwrap(), "--profile", "all", "--vehicle", "leaf-ze0"], &out);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let err = stderr(&output);
+    let warnings: Vec<&str> = err.lines().filter_map(|l| l.strip_prefix("warning: ")).collect();
+    assert!(warnings.iter().any(|w| w.contains("no elevation")), "{err}");
+    let unique: std::collections::HashSet<&&str> = warnings.iter().collect();
+    assert_eq!(unique.len(), warnings.len(), "each warning once on stderr: {err}");
+    let html = std::fs::read_to_string(out.join("flat-ring/index.html")).unwrap();
+    let page = section(&html, "warnings");
+    for w in &warnings {
+        let escaped = w.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('/', "&#x2f;");
+        let shown = page.matches(&escaped).count() + if escaped != *w { page.matches(w).count() } else { 0 };
+        assert_eq!(shown, 1, "{w:?} once on the page: {page}");
+    }
+    assert!(!page.contains("gpx crate") && !page.contains("kept for speed"), "plain words: {page}");
+}
+
+#[test]
+fn report_results_use_the_one_results_schema_with_units() {
+    use polars::prelude::*;
+    use routes2report::portfolio::results::{TEXT_COLUMNS, VALUE_COLUMNS};
+    let out = out_dir();
+    let output = report_of(&[&nagoya(), "--vehicle", "leaf-ze0"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let folder = out.path().join("nagoya");
+    let mut expected = vec!["run"];
+    for name in TEXT_COLUMNS {
+        if name == "scenario" {
+            expected.push("seed");
+        }
+        expected.push(name);
+    }
+    expected.extend(VALUE_COLUMNS.iter().map(|(name, _)| *name));
+    let csv = std::fs::read_to_string(folder.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), expected.join(","), "the portfolio's header");
+    let file = std::fs::File::open(folder.join("results.parquet")).unwrap();
+    let mut reader = ParquetReader::new(file);
+    let kv = reader.get_metadata().unwrap().key_value_metadata.clone().unwrap_or_default();
+    for (name, unit) in VALUE_COLUMNS {
+        assert!(kv.iter().any(|e| e.key == format!("unit:{name}") && e.value.as_deref() == Some(unit)), "{name}");
+    }
+    let frame = reader.finish().unwrap();
+    let sha = frame.column("source_sha256").unwrap().str().unwrap().get(0).unwrap().to_string();
+    assert_eq!(sha.len(), 64, "SHA-256 per row");
+    assert_eq!(frame.column("source_path").unwrap().str().unwrap().get(0), Some(nagoya().as_str()));
+    assert_eq!(frame.column("status").unwrap().str().unwrap().get(0), Some("ok"));
+    assert_eq!(frame.column("drive").unwrap().str().unwrap().get(0), Some("SDP1"));
+    assert_eq!(frame.column("profile").unwrap().str().unwrap().get(0), Some("p1"));
+    let error = frame.column("control_error_pct").unwrap().f64().unwrap().get(0).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
+    let fraction = json["results"][0]["relative_control_error"].as_f64().unwrap();
+    assert!((error - fraction * 100.0).abs() < 1e-9, "control error in %: {error} vs {fraction}");
+    assert_eq!(frame.column("error").unwrap().null_count(), frame.height(), "no error: null, not \"\"");
 }

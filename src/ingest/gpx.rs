@@ -147,8 +147,10 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     let bytes = transcoded.as_deref().unwrap_or(bytes);
     let scanned = scan(bytes, source)?;
     let (reader, collected) = if scanned.max_depth > CRATE_MAX_DEPTH {
-        let reason =
-            format!("elements are nested {} levels deep (the strict parser takes up to {CRATE_MAX_DEPTH})", scanned.max_depth);
+        let reason = format!(
+            "elements are nested {} levels deep (the strict parser takes up to {CRATE_MAX_DEPTH})",
+            scanned.max_depth
+        );
         (GpxReader::Tolerant { reason }, scanned.collected)
     } else if bytes.len() > CRATE_MAX_BYTES {
         let reason = format!(

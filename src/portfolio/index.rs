@@ -7,9 +7,9 @@ use serde::Serialize;
 use super::baseline::Comparison;
 use super::cache::Meta;
 use super::plots::{Series, palette_css, strip_chart};
-use crate::report::charts::{Chart, LegendEntry};
 use super::results::{CO2_SELECTED_KG, DISTANCE_KM, KWH_PER_100KM, L_PER_100KM, Row, SOC_END_PCT, Status};
 use crate::error::{Error, Result};
+use crate::report::charts::{Chart, LegendEntry};
 
 /// The page's template, on the report's stylesheet and macros (registered in
 /// `report::html::TEMPLATES`).

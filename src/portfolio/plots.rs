@@ -78,8 +78,11 @@ pub fn strip_chart(x_label: &str, categories: &[String], series: &[Series]) -> R
         for (c, name) in categories.iter().enumerate() {
             let y = y_of(c);
             if c % 2 == 1 {
-                root.draw(&Rectangle::new([(x0, y - row_px / 2), (x1, y + row_px / 2)], RGBColor(247, 248, 250).filled()))
-                    .map_err(chart_error)?;
+                root.draw(&Rectangle::new(
+                    [(x0, y - row_px / 2), (x1, y + row_px / 2)],
+                    RGBColor(247, 248, 250).filled(),
+                ))
+                .map_err(chart_error)?;
             }
             let shown: String = if name.chars().count() > 44 {
                 let tail: String = name.chars().rev().take(43).collect::<Vec<_>>().into_iter().rev().collect();

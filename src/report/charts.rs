@@ -264,7 +264,11 @@ fn sig3(value: f64) -> String {
     let magnitude = value.abs().log10().floor() as i32;
     let decimals = (2 - magnitude).clamp(0, 6) as usize;
     let text = format!("{value:.decimals$}");
-    if text.starts_with('-') && text.trim_start_matches(['-', '0', '.']).is_empty() { text[1..].to_string() } else { text }
+    if text.starts_with('-') && text.trim_start_matches(['-', '0', '.']).is_empty() {
+        text[1..].to_string()
+    } else {
+        text
+    }
 }
 
 /// "speed in km/h" -> ("speed", "km/h"); a label without " in " has no unit.
@@ -386,6 +390,9 @@ pub fn line_chart(spec: &LineChart) -> Result<Chart> {
         let root = SVGBackend::with_string(&mut svg, spec.size_px).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
         let (xs, ys) = (x1 - x0, y1 - y0);
+        // Short charts get fewer y ticks, so that the labels stay apart when a phone's style
+        // sheet enlarges them.
+        let y_ticks = if spec.size_px.1 <= 260 { 4 } else { 6 };
         let mut chart = ChartBuilder::on(&root)
             .margin_top(12)
             .margin_right(22)
@@ -402,9 +409,9 @@ pub fn line_chart(spec: &LineChart) -> Result<Chart> {
             .label_style(AXIS_FONT.into_font().color(&AXIS_RGB))
             .axis_desc_style(AXIS_FONT.into_font().color(&AXIS_RGB))
             .x_labels(10)
-            .y_labels(6)
+            .y_labels(y_ticks)
             .x_label_formatter(&|v| tick_label(*v, xs / 10.0))
-            .y_label_formatter(&|v| tick_label(*v, ys / 6.0))
+            .y_label_formatter(&|v| tick_label(*v, ys / y_ticks as f64))
             .bold_line_style(GRID_RGB.stroke_width(1))
             .light_line_style(TRANSPARENT)
             .axis_style(AXIS_RGB.stroke_width(1))
@@ -539,8 +546,11 @@ pub fn route_map(
             while lat < lat_hi {
                 let py = (h * 0.5 - ((lat - lat0) * m_per_deg_lat - cy) * scale).round() as i32;
                 root.draw(&PathElement::new(vec![(0, py), (w as i32, py)], grid_style)).map_err(draw_err)?;
-                root.draw(&Text::new(degree_label(lat, step, 'N', 'S'), (4, py - 14), label_font.clone()))
-                    .map_err(draw_err)?;
+                // Labels clear of the longitude labels (top) and the scale bar (bottom).
+                if py > 30 && py < h as i32 - 40 {
+                    root.draw(&Text::new(degree_label(lat, step, 'N', 'S'), (4, py - 14), label_font.clone()))
+                        .map_err(draw_err)?;
+                }
                 lat += step;
             }
             let step = grid_step_deg(lon_hi - lon_lo, 6.0);

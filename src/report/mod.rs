@@ -482,7 +482,14 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
 
 fn glance(input: &ReportInput) -> Vec<GlanceRow> {
     let grid = input.scenario.grid;
-    input.drives.iter().map(|drive| GlanceRow { label: drive.label.clone(), cards: drive.runs.iter().map(|run| glance_card(&run.result, grid)).collect() }).collect()
+    input
+        .drives
+        .iter()
+        .map(|drive| GlanceRow {
+            label: drive.label.clone(),
+            cards: drive.runs.iter().map(|run| glance_card(&run.result, grid)).collect(),
+        })
+        .collect()
 }
 
 /// One card. The energy in kWh/100 km of a PHEV in hybrid or plug-in mode is the battery
@@ -492,8 +499,7 @@ fn glance(input: &ReportInput) -> Vec<GlanceRow> {
 fn glance_card(r: &RunResult, grid: Grid) -> Glance {
     let l = (tables::num(r.l_per_100km, 2), "l/100 km".to_string());
     let kwh = (tables::num(r.kwh_per_100km, 2), "kWh/100 km".to_string());
-    let battery_kwh_per_100km =
-        if r.distance_km > 0.0 { r.battery_kwh / r.distance_km * 100.0 } else { f64::NAN };
+    let battery_kwh_per_100km = if r.distance_km > 0.0 { r.battery_kwh / r.distance_km * 100.0 } else { f64::NAN };
     let (lead, second, extra) = match r.mode {
         Mode::Ice => (l, None, format!(" · {} kWh/100 km", kwh.0)),
         Mode::Electric => {
@@ -502,7 +508,7 @@ fn glance_card(r: &RunResult, grid: Grid) -> Glance {
         }
         Mode::Hybrid | Mode::Plugin => (
             l,
-            Some((tables::num(battery_kwh_per_100km, 2), "kWh/100 km from the battery".to_string())),
+            Some((tables::num(battery_kwh_per_100km, 2), "kWh/100 km battery".to_string())),
             format!(" · {} kWh/100 km in all", kwh.0),
         ),
     };
@@ -845,10 +851,11 @@ fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
             if !variant.is_empty() {
                 run_id.push_str(&format!(", {variant}"));
             }
-            let mut row = Row::new(k as u32, run_id, route, sha, profile, seed, &r.scenario, &r.vehicle, r.mode.as_str(), "")
-                .with_source_path(path)
-                .on_drive(&drive.column)
-                .with_result(r);
+            let mut row =
+                Row::new(k as u32, run_id, route, sha, profile, seed, &r.scenario, &r.vehicle, r.mode.as_str(), "")
+                    .with_source_path(path)
+                    .on_drive(&drive.column)
+                    .with_result(r);
             row.set_report("index.html");
             row
         })
