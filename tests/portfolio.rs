@@ -131,7 +131,7 @@ fn rerun_reuses_results_and_is_byte_identical() {
     let parquet = read(ws.path().join("out/results.parquet"));
     let csv = read(ws.path().join("out/results.csv"));
 
-    let page = ws.path().join("out/routes").join(csv_rows(&ws.path().join("out"))[6][4].trim_start_matches("routes/"));
+    let page = ws.path().join("out/routes").join(csv_rows(&ws.path().join("out"))[6][5].trim_start_matches("routes/"));
     let page_bytes = read(page.clone());
 
     let second = run_in(ws.path(), &["portfolio", "portfolio.toml"]);
@@ -179,7 +179,7 @@ fn shards_merge_into_the_unsharded_results() {
     assert_eq!(read(ws.path().join("merged/results.csv")), read(ws.path().join("out/results.csv")));
     assert_eq!(read(ws.path().join("merged/results.parquet")), read(ws.path().join("out/results.parquet")));
     for row in csv_rows(&ws.path().join("merged")).iter().skip(1) {
-        let report = &row[4];
+        let report = &row[5];
         assert!(report.is_empty() || ws.path().join("merged").join(report).is_file(), "{report}");
     }
 

@@ -65,7 +65,9 @@ fn assert_self_contained_page(html: &str) {
         assert!(!lower.contains(forbidden), "page must not load anything: found {forbidden}");
     }
     // At most one small inline script (the print helper); the page works without it.
-    let scripts: Vec<&str> = lower.split("<script>").skip(1).map(|s| &s[..s.find("</script>").unwrap()]).collect();
+    assert_eq!(lower.matches("<script").count(), lower.matches("<script data-print-helper>").count(), "only ours");
+    let scripts: Vec<&str> =
+        lower.split("<script data-print-helper>").skip(1).map(|s| &s[..s.find("</script>").unwrap()]).collect();
     assert!(scripts.len() <= 1 && scripts.iter().all(|s| s.len() < 400), "{scripts:?}");
     assert!(scripts.iter().all(|s| !s.contains("fetch") && !s.contains("xmlhttprequest") && !s.contains("import")));
     let http: Vec<_> = lower.match_indices("http:").map(|(i, _)| &lower[i..(i + 27).min(lower.len())]).collect();
@@ -764,6 +766,7 @@ fn cards_lead_with_the_modes_unit_and_every_chart_answers_a_pointer() {
     for cards in &rows {
         assert_eq!(cards.len(), 5);
         for (label, big) in cards {
+            let big = &big.replace("&#x2f;", "/");
             let leads_with = |unit: &str| big.find(unit).is_some_and(|i| big[..i].matches("<span").count() == 1);
             if label.ends_with(" ice") {
                 assert!(leads_with("l/100 km") && !big.contains("kWh"), "{label}: {big}");
@@ -793,7 +796,7 @@ fn cards_lead_with_the_modes_unit_and_every_chart_answers_a_pointer() {
     // The map: a latitude/longitude grid and distinct start and finish marks.
     let route = section(&html, "route");
     assert!(route.contains("° N") && route.contains("° E"), "grid labels");
-    assert!(route.contains(">start<") && route.contains(">finish<"));
+    assert!(route.contains(">\nstart\n<") && route.contains(">\nfinish\n<"), "start and finish labelled");
     // Print and phone rules are in the page.
     for rule in ["@media print", "@page", "counter(pages)", "@media (max-width: 700px)", "::details-content"] {
         assert!(html.contains(rule), "{rule}");
