@@ -66,6 +66,6 @@ mod tests {
         assert!(tmpl.render(minijinja::context! {}).is_err(), "strict undefined");
         let css = env.template_from_named_str("css.html.j2", "{{ t|css_string }}").unwrap();
         let out = css.render(minijinja::context! { t => "Ring </style> \"x\" & ü" }).unwrap();
-        assert_eq!(out, "\"Ring \\00003cstyle\\00003e \\000022x\\000022 \\000026 \\0000fc\"");
+        assert_eq!(out, "\"Ring \\00003c\\00002fstyle\\00003e \\000022x\\000022 \\000026 \\0000fc\"");
     }
 }
