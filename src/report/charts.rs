@@ -286,8 +286,9 @@ fn value_range(lo: f64, hi: f64, unit: &str) -> String {
     if a == b { format!("{a}{sep}{unit}") } else { format!("{a}–{b}{sep}{unit}") }
 }
 
-/// Columns of hover values per chart (about one per 20 px of a 900 px chart).
-pub const HOVER_GROUPS: usize = 45;
+/// Columns of hover values per chart (about one per 28 px of a 900 px chart: fine enough to
+/// read a value off, coarse enough to keep a page with a hundred charts small).
+pub const HOVER_GROUPS: usize = 30;
 
 /// The hover overlay of a line chart: `pixels[s]` are series `s`'s decimated points in pixel
 /// coordinates (same order as `data[s]`); `plot` is the plotting area in pixels
@@ -329,8 +330,9 @@ fn hover_overlay(
         let px1 = left as f64 + width * (g + 1) as f64 / groups as f64;
         let _ = write!(
             out,
-            "<rect x=\"{px0:.1}\" y=\"{top}\" width=\"{:.1}\" height=\"{}\"><title>{}</title></rect>",
-            px1 - px0,
+            "<rect x=\"{:.0}\" y=\"{top}\" width=\"{:.0}\" height=\"{}\"><title>{}</title></rect>",
+            px0.floor(),
+            px1.ceil() - px0.floor(),
             (bottom - top).max(1),
             xml_escape(&lines.join("\n"))
         );
@@ -343,7 +345,7 @@ fn hover_overlay(
         // The hit line only needs to follow the drawn line to within its 9 px width.
         let mut kept: Vec<(i32, i32)> = Vec::with_capacity(px.len());
         for (k, &p) in px.iter().enumerate() {
-            let far = kept.last().is_none_or(|q: &(i32, i32)| (p.0 - q.0).abs().max((p.1 - q.1).abs()) >= 4);
+            let far = kept.last().is_none_or(|q: &(i32, i32)| (p.0 - q.0).abs().max((p.1 - q.1).abs()) >= 6);
             if far || k + 1 == px.len() {
                 kept.push(p);
             }
