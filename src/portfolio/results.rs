@@ -336,7 +336,7 @@ pub fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
 
 /// The key-value metadata of `results.parquet`: `unit:COLUMN` = unit for every number column
 /// (polars 0.51's writer has no per-column metadata, so the units sit in the file's key-value
-/// metadata, readable with pyarrow's `schema.metadata` or duckdb's `parquet_kv_metadata`),
+/// metadata, readable with pyarrow's `read_metadata(path).metadata` or duckdb's `parquet_kv_metadata`),
 /// and `routes2report:schema` naming the schema document.
 pub fn units_metadata() -> Vec<(String, String)> {
     let mut kv: Vec<(String, String)> =
