@@ -129,7 +129,10 @@ impl Vehicle {
             arg,
             format!(
                 "{}a built-in vehicle ({}) or a .toml file",
-                crate::suggest::did_you_mean(arg, &Self::built_in_names()),
+                crate::suggest::did_you_mean(
+                    path.file_name().and_then(|n| n.to_str()).unwrap_or(arg),
+                    &Self::built_in_names()
+                ),
                 Self::built_in_names().join(", ")
             ),
         ))
