@@ -400,8 +400,10 @@ pub fn line_chart(spec: &LineChart) -> Result<Chart> {
             .margin_right(22)
             .margin_left(6)
             .margin_bottom(4)
-            .x_label_area_size(44)
-            .y_label_area_size(68)
+            // Room for the tick labels and the axis titles apart, also at a phone's enlarged
+            // chart text (style sheet, max-width 700px).
+            .x_label_area_size(54)
+            .y_label_area_size(78)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(draw_err)?;
         chart
@@ -560,8 +562,11 @@ pub fn route_map(
             while lon < lon_hi {
                 let px = (w * 0.5 + ((lon - lon0) * m_per_deg_lon - cx) * scale).round() as i32;
                 root.draw(&PathElement::new(vec![(px, 0), (px, h as i32)], grid_style)).map_err(draw_err)?;
-                root.draw(&Text::new(degree_label(lon, step, 'E', 'W'), (px + 3, 3), label_font.clone()))
-                    .map_err(draw_err)?;
+                // Labels clear of the north arrow (top right).
+                if px < w as i32 - 110 {
+                    root.draw(&Text::new(degree_label(lon, step, 'E', 'W'), (px + 3, 3), label_font.clone()))
+                        .map_err(draw_err)?;
+                }
                 lon += step;
             }
         }
