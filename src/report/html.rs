@@ -29,15 +29,16 @@ pub fn environment() -> anyhow::Result<Environment<'static>> {
 }
 
 /// A CSS string literal of any text (for `@page` margin boxes, which print the route title
-/// on every page): every character outside `[A-Za-z0-9 ,.-]` becomes a six-digit CSS escape,
-/// so the text can neither end the string nor the `<style>` element.
+/// on every page): every character outside `[A-Za-z0-9 ,.-]` becomes a six-digit CSS escape
+/// followed by the one space that ends an escape (and that CSS drops), so the text can neither
+/// end the string nor the `<style>` element, and a space after the character survives.
 fn css_string(text: String) -> minijinja::Value {
     let mut out = String::from("\"");
     for c in text.chars() {
         if c.is_ascii_alphanumeric() || matches!(c, ' ' | ',' | '.' | '-') {
             out.push(c);
         } else {
-            out.push_str(&format!("\\{:06x}", c as u32));
+            out.push_str(&format!("\\{:06x} ", c as u32));
         }
     }
     out.push('"');
@@ -66,6 +67,6 @@ mod tests {
         assert!(tmpl.render(minijinja::context! {}).is_err(), "strict undefined");
         let css = env.template_from_named_str("css.html.j2", "{{ t|css_string }}").unwrap();
         let out = css.render(minijinja::context! { t => "Ring </style> \"x\" & ü" }).unwrap();
-        assert_eq!(out, "\"Ring \\00003c\\00002fstyle\\00003e \\000022x\\000022 \\000026 \\0000fc\"");
+        assert_eq!(out, "\"Ring \\00003c \\00002f style\\00003e  \\000022 x\\000022  \\000026  \\0000fc \"");
     }
 }
