@@ -217,7 +217,14 @@ impl Vehicle {
         Err(Error::input(
             "--vehicle",
             arg,
-            format!("a built-in vehicle ({}) or a .toml file", Self::built_in_names().join(", ")),
+            format!(
+                "{}a built-in vehicle ({}) or a .toml file",
+                crate::suggest::did_you_mean(
+                    path.file_name().and_then(|n| n.to_str()).unwrap_or(arg),
+                    &Self::built_in_names()
+                ),
+                Self::built_in_names().join(", ")
+            ),
         ))
     }
 

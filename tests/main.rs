@@ -1,6 +1,7 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
 mod hardening;
+mod cli;
 mod ltm;
 mod portfolio;
 mod report;
