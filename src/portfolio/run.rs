@@ -208,7 +208,9 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
                 run.mode.as_str(),
                 &key,
             )
-            .with_source_path(&unit.route.path.display().to_string())
+            // Relative to the manifest (the route's id), not as the manifest path was spelled on the
+            // command line: shards started from other folders merge to identical bytes.
+            .with_source_path(&unit.route.id)
         })
         .collect()
 }
