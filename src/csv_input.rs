@@ -5,10 +5,34 @@ use crate::error::{Error, Result};
 /// A CSV reader over `bytes` (a leading byte-order mark dropped, fields trimmed) and its header.
 pub fn reader_with_header<'a>(bytes: &'a [u8], source: &str) -> Result<(csv::Reader<&'a [u8]>, csv::StringRecord)> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes);
+    stream_with_header(bytes, source)
+}
+
+/// A CSV reader over any byte stream (read in one pass, never held whole; the csv crate drops
+/// a leading byte-order mark), fields trimmed, and its header.
+pub fn stream_with_header<R: std::io::Read>(input: R, source: &str) -> Result<(csv::Reader<R>, csv::StringRecord)> {
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).buffer_capacity(1 << 16).from_reader(input);
     let headers =
         reader.headers().map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?.clone();
     Ok((reader, headers))
+}
+
+/// Opens a CSV file for one streaming pass (exit 2 naming the file when it cannot be read).
+pub fn open_file(path: &std::path::Path) -> Result<std::fs::File> {
+    std::fs::File::open(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))
+}
+
+/// A CSV field as a number: `None` when it is not one (the caller names the line and field).
+/// Parses the bytes in place: no string is built per field.
+#[inline]
+pub fn parse_number(field: &[u8]) -> Option<f64> {
+    std::str::from_utf8(field).ok()?.trim().parse().ok()
+}
+
+/// The 1-based line of a record (0 when unknown).
+#[inline]
+pub fn record_line(record: &csv::ByteRecord) -> u64 {
+    record.position().map(|p| p.line()).unwrap_or(0)
 }
 
 /// Index of the column named `wanted` (case-insensitive).
@@ -42,6 +66,14 @@ pub fn required_columns<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stream_drops_the_byte_order_mark() {
+        let (_, headers) = stream_with_header(&b"\xEF\xBB\xBFtime_s,speed_kmh\n0,0\n"[..], "x.csv").unwrap();
+        assert_eq!(column(&headers, "time_s"), Some(0));
+        assert_eq!(parse_number(b" 12.5 "), Some(12.5));
+        assert_eq!(parse_number(b"x"), None);
+    }
 
     #[test]
     fn finds_columns_and_names_missing_ones() {

@@ -225,24 +225,41 @@ impl Cycle {
         out
     }
 
-    /// Reads a `time_s,speed_kmh` CSV (extra columns are ignored). Errors name the line.
+    /// Reads a `time_s,speed_kmh` CSV (extra columns are ignored) in one streaming pass.
+    /// Errors name the line.
     pub fn from_csv_path(path: &Path, kind: DriveKind) -> Result<Cycle> {
-        let bytes = crate::error::read_input_file(path)?;
+        let file = crate::csv_input::open_file(path)?;
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        Cycle::from_csv_bytes(&bytes, &name, &path.display().to_string(), kind)
+        let source = path.display().to_string();
+        let (reader, headers) = crate::csv_input::stream_with_header(file, &source)?;
+        Cycle::from_csv_reader(reader, &headers, &name, &source, kind)
     }
 
     /// Parses `time_s,speed_kmh` CSV text; `source` names it in errors.
     pub fn from_csv_bytes(bytes: &[u8], name: &str, source: &str, kind: DriveKind) -> Result<Cycle> {
-        let (mut reader, headers) = crate::csv_input::reader_with_header(bytes, source)?;
-        let [time_col, speed_col] = crate::csv_input::required_columns(&headers, source, ["time_s", "speed_kmh"])?;
+        let (reader, headers) = crate::csv_input::reader_with_header(bytes, source)?;
+        Cycle::from_csv_reader(reader, &headers, name, source, kind)
+    }
+
+    /// The row loop: one reused byte record, numbers parsed in place, no allocation per row
+    /// beyond the two growing columns.
+    fn from_csv_reader<R: std::io::Read>(
+        mut reader: csv::Reader<R>,
+        headers: &csv::StringRecord,
+        name: &str,
+        source: &str,
+        kind: DriveKind,
+    ) -> Result<Cycle> {
+        use crate::csv_input::{parse_number, record_line};
+        let [time_col, speed_col] = crate::csv_input::required_columns(headers, source, ["time_s", "speed_kmh"])?;
         let mut time_s = Vec::new();
         let mut speed_mps = Vec::new();
         let mut clamped = 0usize;
         let mut most_negative = 0.0f64;
-        let mut record = csv::StringRecord::new();
+        let mut record = csv::ByteRecord::new();
+        let mut prev_t = f64::NEG_INFINITY;
         loop {
-            match reader.read_record(&mut record) {
+            match reader.read_byte_record(&mut record) {
                 Ok(false) => break,
                 Ok(true) => {}
                 Err(err) => {
@@ -250,28 +267,20 @@ impl Cycle {
                     return Err(Error::input(source, format!("line {line}"), format!("a CSV row ({err})")));
                 }
             }
-            let line = record.position().map(|p| p.line()).unwrap_or(0);
-            let field = |col: usize, what: &str| -> Result<f64> {
-                let text = record.get(col).unwrap_or("");
-                let value: f64 = text.parse().map_err(|_| {
-                    Error::input(source, format!("line {line}"), format!("{what} = {text:?}: expected a number"))
-                })?;
-                if !value.is_finite() {
-                    return Err(Error::input(
-                        source,
-                        format!("line {line}"),
-                        format!("{what} = {text}: expected a finite number"),
-                    ));
-                }
-                Ok(value)
+            let (t, v_kmh) = match (
+                parse_number(record.get(time_col).unwrap_or(b"")),
+                parse_number(record.get(speed_col).unwrap_or(b"")),
+            ) {
+                (Some(t), Some(v)) if t.is_finite() && v.is_finite() => (t, v),
+                // The error path only: find the field and say what is wrong with it.
+                _ => return Err(field_error(&record, source, [(time_col, "time_s"), (speed_col, "speed_kmh")])),
             };
-            let t = field(time_col, "time_s")?;
-            let mut v_kmh = field(speed_col, "speed_kmh")?;
+            let mut v_kmh = v_kmh;
             if v_kmh < 0.0 {
                 if v_kmh < NEGATIVE_NOISE_KMH {
                     return Err(Error::input(
                         source,
-                        format!("line {line}"),
+                        format!("line {}", record_line(&record)),
                         format!(
                             "speed_kmh = {v_kmh}: expected a speed >= 0 (noise down to {NEGATIVE_NOISE_KMH} km/h is clamped)"
                         ),
@@ -281,15 +290,14 @@ impl Cycle {
                 most_negative = most_negative.min(v_kmh);
                 v_kmh = 0.0;
             }
-            if let Some(&prev) = time_s.last()
-                && t <= prev
-            {
+            if t <= prev_t {
                 return Err(Error::input(
                     source,
-                    format!("line {line}"),
-                    format!("time_s = {t} after {prev}: expected strictly increasing time"),
+                    format!("line {}", record_line(&record)),
+                    format!("time_s = {t} after {prev_t}: expected strictly increasing time"),
                 ));
             }
+            prev_t = t;
             time_s.push(t);
             speed_mps.push(kmh_to_mps(v_kmh));
         }
@@ -514,4 +522,24 @@ mod tests {
         assert!((uniform.at(1e6) - 0.0).abs() < 1e-12);
         assert!((profile.at(100.0) - 0.02).abs() < 1e-12);
     }
+}
+
+/// The error for a row whose numeric fields do not all parse: names the line, the first bad
+/// field and its text.
+fn field_error<const N: usize>(record: &csv::ByteRecord, source: &str, fields: [(usize, &str); N]) -> Error {
+    let line = crate::csv_input::record_line(record);
+    for (col, what) in fields {
+        let raw = record.get(col).unwrap_or(b"");
+        let text = String::from_utf8_lossy(raw);
+        match crate::csv_input::parse_number(raw) {
+            None => {
+                return Error::input(source, format!("line {line}"), format!("{what} = {text:?}: expected a number"));
+            }
+            Some(v) if !v.is_finite() => {
+                return Error::input(source, format!("line {line}"), format!("{what} = {text}: expected a finite number"));
+            }
+            Some(_) => {}
+        }
+    }
+    Error::input(source, format!("line {line}"), "numeric fields")
 }

@@ -4,6 +4,7 @@ mod ltm;
 mod portfolio;
 mod report;
 mod routes;
+mod scale;
 mod simulate;
 mod study;
 mod util;

@@ -255,17 +255,21 @@ fn gpx_routes_run_per_profile_and_seed_and_track_their_sidecar() {
     );
     let index = index_page(ws.path().join("gpx-out/index.html"));
     assert!(index.contains("profiles and seeds apply to GPX routes only"));
-    // One report page per scenario x seed; both profiles of a seed on the same page.
+    // One report page per scenario: every seed and profile of the route on the same page,
+    // which shows the spread over the seeds and draws one representative seed per profile.
     let reports = column(&rows, "report");
     assert!(reports[0].ends_with("/index.html") && !reports[0].contains("seed"), "{}", reports[0]);
-    assert!(reports[1].ends_with("01-auto-seed-1/index.html"), "{}", reports[1]);
-    assert_eq!(reports[1], reports[3]);
-    assert!(reports[2].ends_with("02-auto-seed-2/index.html"), "{}", reports[2]);
-    assert_eq!(reports[2], reports[4]);
+    assert!(reports[1].ends_with("routes/loop/index.html"), "{}", reports[1]);
+    assert!(reports[1..].iter().all(|r| *r == reports[1]), "{reports:?}");
     for report in &reports {
         let page = String::from_utf8(read(ws.path().join("gpx-out").join(report))).unwrap();
         assert!(page.starts_with("<!DOCTYPE html>") && page.contains("<svg"), "{report}");
     }
+    let page = String::from_utf8(read(ws.path().join("gpx-out").join(&reports[1]))).unwrap();
+    assert!(page.contains("Spread over seeds") && page.contains("id=\"seed-spread\""), "no seed spread");
+    // Both seeds counted per profile x vehicle x mode; one seed drawn per profile.
+    assert!(page.matches(">2</td>").count() >= 2, "seed counts");
+    assert!(page.matches("(seed ").count() >= 2, "drawn seed named per drive");
     // A street-class sidecar beside the GPX changes the drive: its runs are recomputed.
     std::fs::write(ws.path().join("tracks/loop.toml"), "[[range]]\nfrom_m = 0\nclass = \"highway\"\n").unwrap();
     let again = run_in(ws.path(), &["portfolio", "gpx.toml"]);

@@ -429,7 +429,7 @@ pub fn scenario_for(loaded: &LoadedInput, plan: &Plan) -> Scenario {
 
 /// Runs every drive x vehicle x mode (in parallel) with traces.
 pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
-    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+    let options = SimOptions::for_charts(plan.step_s);
     let jobs: Vec<(usize, &Vehicle, Mode)> = (0..loaded.drives.len())
         .flat_map(|d| {
             plan.vehicles.iter().zip(&plan.modes).flat_map(move |(v, modes)| modes.iter().map(move |&m| (d, v, m)))
@@ -494,7 +494,10 @@ pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
         report::steady::FULL_AUX_W
     ));
     out.push(format!(
-        "Drawing only: series decimated with largest-triangle-three-buckets to at most {} points; tables use the full {} s data",
+        "Drawing only: each run's signals recorded while it runs as the minimum and maximum of each of {} equal \
+         stretches (every extreme kept, positions exact to one stretch), then decimated with \
+         largest-triangle-three-buckets to at most {} points; tables use the full {} s data",
+        crate::model::CHART_BUCKETS,
         report::charts::DEFAULT_MAX_POINTS,
         plan.step_s
     ));
@@ -583,6 +586,7 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
         choices: choices(plan, &scenario),
         documents: loaded.documents.clone(),
         ltm: None,
+        seed_spread: None,
     };
     let mut input = input;
     input.ltm = ltm_comparison(plan, &scenario, &input.drives)?;
@@ -603,7 +607,7 @@ pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) ->
     }) else {
         return Ok(None);
     };
-    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+    let options = SimOptions::for_charts(plan.step_s);
     let mut thesis_scenario = scenario.clone();
     thesis_scenario.ltm_aux_loads = false;
     let (result, trace) = ltm::simulate(vehicle, &thesis_scenario, Mode::Electric, &drive.cycle, &options)?;

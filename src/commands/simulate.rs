@@ -39,7 +39,12 @@ fn measured(path: &std::path::Path) -> Result<Cycle> {
 /// True when the CSV's header is a plain cycle: `time_s` and `speed_kmh` and no position or
 /// elevation column (those make it a measured drive with grade).
 pub fn is_plain_cycle_csv(path: &std::path::Path) -> Result<bool> {
-    let bytes = crate::error::read_input_file(path)?;
+    // Only the header line is read (drives can be gigabytes).
+    use std::io::BufRead as _;
+    let mut bytes = Vec::new();
+    std::io::BufReader::new(crate::csv_input::open_file(path)?)
+        .read_until(b'\n', &mut bytes)
+        .map_err(|err| Error::input_file(path, "line 1", format!("cannot read file ({err})")))?;
     let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
     let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
     let headers: Vec<String> =
@@ -177,7 +182,7 @@ pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let mode: Mode = sim.mode.parse()?;
     let args = &sim.run;
     let (vehicle, cycle, scenario) = prepare_run(&sim.vehicle, args)?;
-    let options = SimOptions { dt_s: args.step_s, keep_trace: sim.trace.is_some(), trace_every: 1 };
+    let options = SimOptions { dt_s: args.step_s, keep_trace: sim.trace.is_some(), trace_every: 1, chart_buckets: None };
     let (result, trace) = run_model(model, &vehicle, &scenario, mode, &cycle, &options)?;
     if let (Some(path), Some(trace)) = (&sim.trace, &trace) {
         crate::output::write_atomic(path, &crate::output::trace_csv(trace))?;

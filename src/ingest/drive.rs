@@ -135,12 +135,58 @@ pub(crate) struct Table {
     pub rows: Vec<(usize, Vec<Cell>)>,
 }
 
-/// Reads a measured drive from CSV.
+/// Reads a measured drive from CSV in one streaming pass: the file is never held whole and no
+/// row is allocated; each row's fields are parsed in place into the sample columns.
 pub fn load_csv(path: &Path, columns: &DriveColumns) -> Result<MeasuredDrive> {
-    let bytes = crate::error::read_input_file(path)?;
+    let file = crate::csv_input::open_file(path)?;
     let source = path.display().to_string();
-    let table = csv_table(&bytes, &source)?;
-    from_table(table, &stem(path), &source, columns)
+    from_csv_reader(file, &stem(path), &source, columns)
+}
+
+/// The CSV row loop over any byte stream (see [`load_csv`]).
+pub(crate) fn from_csv_reader<R: std::io::Read>(
+    input: R,
+    name: &str,
+    source: &str,
+    columns: &DriveColumns,
+) -> Result<MeasuredDrive> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(false)
+        .buffer_capacity(1 << 16)
+        .from_reader(input);
+    let headers: Vec<String> = reader
+        .headers()
+        .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let layout = Layout::detect(&headers, source, columns)?;
+    let mut samples = Samples::new(&layout);
+    let mut record = csv::ByteRecord::new();
+    loop {
+        match reader.read_byte_record(&mut record) {
+            Ok(false) => break,
+            Ok(true) => {}
+            Err(err) => {
+                let line = err.position().map(|p| p.line()).unwrap_or(0);
+                return Err(Error::input(source, format!("line {line}"), format!("a CSV row ({err})")));
+            }
+        }
+        let line = crate::csv_input::record_line(&record) as usize;
+        if record.iter().all(<[u8]>::is_empty) {
+            samples.skipped_empty += 1;
+            continue;
+        }
+        samples.push(&layout, &headers, source, line, |col| match record.get(col) {
+            None | Some(b"") => CellRef::Empty,
+            Some(bytes) => match std::str::from_utf8(bytes) {
+                Ok(text) => CellRef::Text(text),
+                Err(_) => CellRef::Text("(not UTF-8)"),
+            },
+        })?;
+    }
+    samples.finish(name, source, columns)
 }
 
 /// Reads a measured drive from the first sheet of a spreadsheet.
@@ -187,28 +233,6 @@ fn stem(path: &Path) -> String {
     path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
 
-pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
-    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).flexible(false).from_reader(bytes);
-    let headers: Vec<String> = reader
-        .headers()
-        .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
-        .iter()
-        .map(str::to_string)
-        .collect();
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = record.map_err(|err| {
-            let line = err.position().map(|p| p.line()).unwrap_or(0);
-            Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
-        })?;
-        let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
-        let cells = record.iter().map(|s| if s.is_empty() { Cell::Empty } else { Cell::Text(s.to_string()) }).collect();
-        rows.push((line, cells));
-    }
-    Ok(Table { headers, rows })
-}
-
 const TIME_S: &[&str] = &["time_s", "t_s", "seconds", "elapsed_s", "cycle_sec", "time", "t"];
 const TIME_MS: &[&str] = &["time_ms", "t_ms"];
 const TIMESTAMP: &[&str] = &["timestamp", "datetime", "date_time", "utc"];
@@ -229,84 +253,131 @@ fn named(headers: &[String], name: &str, source: &str, what: &str) -> Result<usi
     })
 }
 
-pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &DriveColumns) -> Result<MeasuredDrive> {
-    let headers = &table.headers;
-    let (time_col, time_unit) = match &columns.time {
-        Some(n) => (named(headers, n, source, "time")?, columns.time_unit.unwrap_or(TimeUnit::Seconds)),
-        None => {
-            if let Some(c) = find(headers, TIME_S) {
-                (c, columns.time_unit.unwrap_or(TimeUnit::Seconds))
-            } else if let Some(c) = find(headers, TIME_MS) {
-                (c, columns.time_unit.unwrap_or(TimeUnit::Milliseconds))
-            } else if let Some(c) = find(headers, TIMESTAMP) {
-                (c, columns.time_unit.unwrap_or(TimeUnit::Timestamp))
-            } else {
-                return Err(Error::input(
-                    source,
-                    "line 1",
-                    format!(
-                        "a time column (time_s, time_ms, timestamp, ... or --time-col), found: {}",
-                        headers.join(",")
-                    ),
-                ));
-            }
-        }
-    };
-    let (speed_col, speed_unit) = match &columns.speed {
-        Some(n) => (named(headers, n, source, "speed")?, columns.speed_unit.unwrap_or(SpeedUnit::Kmh)),
-        None => {
-            if let Some(c) = find(headers, SPEED_MPS) {
-                (c, columns.speed_unit.unwrap_or(SpeedUnit::Mps))
-            } else if let Some(c) = find(headers, SPEED_MPH) {
-                (c, columns.speed_unit.unwrap_or(SpeedUnit::Mph))
-            } else if let Some(c) = find(headers, SPEED_KMH) {
-                (c, columns.speed_unit.unwrap_or(SpeedUnit::Kmh))
-            } else {
-                return Err(Error::input(
-                    source,
-                    "line 1",
-                    format!(
-                        "a speed column (speed_kmh, speed_mps, speed_mph, ... or --speed-col), found: {}",
-                        headers.join(",")
-                    ),
-                ));
-            }
-        }
-    };
-    let optional = |flag: &Option<String>, names: &[&str], what: &str| -> Result<Option<usize>> {
-        match flag {
-            Some(n) => named(headers, n, source, what).map(Some),
-            None => Ok(find(headers, names)),
-        }
-    };
-    let lat_col = optional(&columns.lat, LAT, "latitude")?;
-    let lon_col = optional(&columns.lon, LON, "longitude")?;
-    let ele_col = optional(&columns.elevation, ELEVATION, "elevation")?;
-    let position = lat_col.zip(lon_col);
+/// A cell as the row loop sees it (borrowed: nothing is copied per row).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum CellRef<'a> {
+    Number(f64),
+    Text(&'a str),
+    Empty,
+}
 
-    struct Row {
-        line: usize,
-        t: f64,
-        v: f64,
-        lat: f64,
-        lon: f64,
-        ele: f64,
+/// Where the quantities are: the columns found by header detection, with their units.
+pub(crate) struct Layout {
+    time_col: usize,
+    time_unit: TimeUnit,
+    speed_col: usize,
+    speed_unit: SpeedUnit,
+    position: Option<(usize, usize)>,
+    ele_col: Option<usize>,
+}
+
+impl Layout {
+    /// Header detection: the flags' names, else the header conventions above.
+    pub(crate) fn detect(headers: &[String], source: &str, columns: &DriveColumns) -> Result<Layout> {
+        let (time_col, time_unit) = match &columns.time {
+            Some(n) => (named(headers, n, source, "time")?, columns.time_unit.unwrap_or(TimeUnit::Seconds)),
+            None => {
+                if let Some(c) = find(headers, TIME_S) {
+                    (c, columns.time_unit.unwrap_or(TimeUnit::Seconds))
+                } else if let Some(c) = find(headers, TIME_MS) {
+                    (c, columns.time_unit.unwrap_or(TimeUnit::Milliseconds))
+                } else if let Some(c) = find(headers, TIMESTAMP) {
+                    (c, columns.time_unit.unwrap_or(TimeUnit::Timestamp))
+                } else {
+                    return Err(Error::input(
+                        source,
+                        "line 1",
+                        format!(
+                            "a time column (time_s, time_ms, timestamp, ... or --time-col), found: {}",
+                            headers.join(",")
+                        ),
+                    ));
+                }
+            }
+        };
+        let (speed_col, speed_unit) = match &columns.speed {
+            Some(n) => (named(headers, n, source, "speed")?, columns.speed_unit.unwrap_or(SpeedUnit::Kmh)),
+            None => {
+                if let Some(c) = find(headers, SPEED_MPS) {
+                    (c, columns.speed_unit.unwrap_or(SpeedUnit::Mps))
+                } else if let Some(c) = find(headers, SPEED_MPH) {
+                    (c, columns.speed_unit.unwrap_or(SpeedUnit::Mph))
+                } else if let Some(c) = find(headers, SPEED_KMH) {
+                    (c, columns.speed_unit.unwrap_or(SpeedUnit::Kmh))
+                } else {
+                    return Err(Error::input(
+                        source,
+                        "line 1",
+                        format!(
+                            "a speed column (speed_kmh, speed_mps, speed_mph, ... or --speed-col), found: {}",
+                            headers.join(",")
+                        ),
+                    ));
+                }
+            }
+        };
+        let optional = |flag: &Option<String>, names: &[&str], what: &str| -> Result<Option<usize>> {
+            match flag {
+                Some(n) => named(headers, n, source, what).map(Some),
+                None => Ok(find(headers, names)),
+            }
+        };
+        let lat_col = optional(&columns.lat, LAT, "latitude")?;
+        let lon_col = optional(&columns.lon, LON, "longitude")?;
+        let ele_col = optional(&columns.elevation, ELEVATION, "elevation")?;
+        let position = lat_col.zip(lon_col);
+        Ok(Layout { time_col, time_unit, speed_col, speed_unit, position, ele_col })
     }
-    let mut rows: Vec<Row> = Vec::with_capacity(table.rows.len());
-    let mut clamped = 0usize;
-    let mut skipped_empty = 0usize;
-    let mut missing_ele = 0usize;
-    for (line, cells) in &table.rows {
-        let line = *line;
-        if cells.iter().all(|c| matches!(c, Cell::Empty)) {
-            skipped_empty += 1;
-            continue;
+}
+
+/// A drive's samples as read, one column per quantity (struct of arrays: 20 bytes per row
+/// for time and speed, 44 with position and elevation; columns the file lacks stay empty).
+struct Samples {
+    /// 1-based line (row) of each sample, for messages.
+    line: Vec<u32>,
+    t: Vec<f64>,
+    v: Vec<f64>,
+    lat: Vec<f64>,
+    lon: Vec<f64>,
+    ele: Vec<f64>,
+    has_position: bool,
+    has_ele: bool,
+    clamped: usize,
+    skipped_empty: usize,
+    missing_ele: usize,
+}
+
+impl Samples {
+    fn new(layout: &Layout) -> Samples {
+        Samples {
+            line: Vec::new(),
+            t: Vec::new(),
+            v: Vec::new(),
+            lat: Vec::new(),
+            lon: Vec::new(),
+            ele: Vec::new(),
+            has_position: layout.position.is_some(),
+            has_ele: layout.ele_col.is_some(),
+            clamped: 0,
+            skipped_empty: 0,
+            missing_ele: 0,
         }
+    }
+
+    /// Parses one row (`cell(col)` gives its fields) into the columns; errors name the line.
+    fn push<'c>(
+        &mut self,
+        layout: &Layout,
+        headers: &[String],
+        source: &str,
+        line: usize,
+        cell: impl Fn(usize) -> CellRef<'c>,
+    ) -> Result<()> {
         let header = |col: usize| headers.get(col).map(String::as_str).unwrap_or("?");
         let number = |col: usize, required: bool| -> Result<Option<f64>> {
-            match cells.get(col).unwrap_or(&Cell::Empty) {
-                Cell::Number(v) if v.is_finite() => Ok(Some(*v)),
-                Cell::Text(s) => match s.trim().parse::<f64>() {
+            match cell(col) {
+                CellRef::Number(v) if v.is_finite() => Ok(Some(v)),
+                CellRef::Text(s) => match s.trim().parse::<f64>() {
                     Ok(v) if v.is_finite() => Ok(Some(v)),
                     _ => Err(Error::input(
                         source,
@@ -314,7 +385,7 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                         format!("{} = {s:?}: expected a number", header(col)),
                     )),
                 },
-                Cell::Empty if !required => Ok(None),
+                CellRef::Empty if !required => Ok(None),
                 _ => Err(Error::input(
                     source,
                     format!("line {line}"),
@@ -322,19 +393,20 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                 )),
             }
         };
-        let t = match time_unit {
+        let time_col = layout.time_col;
+        let t = match layout.time_unit {
             TimeUnit::Seconds => number(time_col, true)?.unwrap_or(0.0),
             TimeUnit::Milliseconds => number(time_col, true)?.unwrap_or(0.0) * 1e-3,
-            TimeUnit::Timestamp => match cells.get(time_col).unwrap_or(&Cell::Empty) {
-                Cell::Number(v) => *v,
-                Cell::Text(s) => parse_timestamp(s.trim()).ok_or_else(|| {
+            TimeUnit::Timestamp => match cell(time_col) {
+                CellRef::Number(v) => v,
+                CellRef::Text(s) => parse_timestamp(s.trim()).ok_or_else(|| {
                     Error::input(
                         source,
                         format!("line {line}"),
                         format!("{} = {s:?}: expected an ISO 8601 date-time or Unix seconds", header(time_col)),
                     )
                 })?,
-                Cell::Empty => {
+                CellRef::Empty => {
                     return Err(Error::input(
                         source,
                         format!("line {line}"),
@@ -343,6 +415,7 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                 }
             },
         };
+        let (speed_col, speed_unit) = (layout.speed_col, layout.speed_unit);
         let mut v = number(speed_col, true)?.unwrap_or(0.0) * speed_unit.to_mps();
         if v < 0.0 {
             if v < crate::cycle::NEGATIVE_NOISE_KMH * MPS_PER_KMH {
@@ -352,11 +425,11 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                     format!("{} = {}: expected a speed >= 0", header(speed_col), v / speed_unit.to_mps()),
                 ));
             }
-            clamped += 1;
+            self.clamped += 1;
             v = 0.0;
         }
-        let (mut lat, mut lon) = (f64::NAN, f64::NAN);
-        if let Some((la, lo)) = position {
+        if let Some((la, lo)) = layout.position {
+            let (mut lat, mut lon) = (f64::NAN, f64::NAN);
             if let (Some(a), Some(o)) = (number(la, false)?, number(lo, false)?) {
                 if a.abs() > 90.0 || o.abs() > 180.0 {
                     return Err(Error::input(
@@ -368,132 +441,216 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                 lat = a;
                 lon = o;
             }
+            self.lat.push(lat);
+            self.lon.push(lon);
         }
-        let ele = match ele_col {
-            Some(c) => number(c, false)?.unwrap_or_else(|| {
-                missing_ele += 1;
-                f64::NAN
-            }),
-            None => f64::NAN,
-        };
-        rows.push(Row { line, t, v, lat, lon, ele });
-    }
-    if rows.len() < 2 {
-        return Err(Error::input(source, "", "at least two data rows"));
-    }
-    let mut warnings = Vec::new();
-    if skipped_empty > 0 {
-        warnings.push(format!("{source}: {skipped_empty} empty rows skipped"));
-    }
-    if clamped > 0 {
-        warnings.push(format!("{source}: {clamped} small negative speeds clamped to 0"));
-    }
-    if missing_ele > 0 {
-        warnings.push(format!("{source}: {missing_ele} rows without elevation: filled over distance"));
-    }
-    // Out of order: sort (stable, so equal times keep their file order).
-    let out_of_order = rows.windows(2).filter(|w| w[1].t < w[0].t).count();
-    if out_of_order > 0 {
-        rows.sort_by(|a, b| a.t.total_cmp(&b.t));
-        warnings.push(format!("{source}: {out_of_order} rows out of time order: sorted by time"));
-    }
-    // Duplicates: merge into the first, averaging speed.
-    let mut merged: Vec<Row> = Vec::with_capacity(rows.len());
-    let mut duplicates = 0usize;
-    let mut group = 1.0;
-    for row in rows {
-        if let Some(last) = merged.last_mut()
-            && row.t == last.t
-        {
-            duplicates += 1;
-            last.v = (last.v * group + row.v) / (group + 1.0);
-            group += 1.0;
-            if last.ele.is_nan() {
-                last.ele = row.ele;
+        if let Some(c) = layout.ele_col {
+            let ele = number(c, false)?.unwrap_or(f64::NAN);
+            if ele.is_nan() {
+                self.missing_ele += 1;
             }
-            continue;
+            self.ele.push(ele);
         }
-        group = 1.0;
-        merged.push(row);
+        self.line.push(u32::try_from(line).unwrap_or(u32::MAX));
+        self.t.push(t);
+        self.v.push(v);
+        Ok(())
     }
-    if duplicates > 0 {
-        warnings.push(format!("{source}: {duplicates} rows with a repeated time merged (speeds averaged)"));
+
+    /// Applies `order` (a permutation of the rows) to every column.
+    fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(column: &mut Vec<T>, order: &[u32]) {
+            if column.len() == order.len() {
+                let sorted: Vec<T> = order.iter().map(|&k| column[k as usize]).collect();
+                *column = sorted;
+            }
+        }
+        apply(&mut self.line, order);
+        apply(&mut self.t, order);
+        apply(&mut self.v, order);
+        apply(&mut self.lat, order);
+        apply(&mut self.lon, order);
+        apply(&mut self.ele, order);
     }
-    if merged.len() < 2 {
-        return Err(Error::input(source, "", "at least two distinct times"));
+
+    /// Copies row `from` to row `to` in every column the drive has (not the line numbers).
+    fn copy_row(&mut self, from: usize, to: usize) {
+        self.t[to] = self.t[from];
+        self.v[to] = self.v[from];
+        if self.has_position {
+            self.lat[to] = self.lat[from];
+            self.lon[to] = self.lon[from];
+        }
+        if self.has_ele {
+            self.ele[to] = self.ele[from];
+        }
     }
-    // Gaps.
-    let standstill = STANDSTILL_KMH * MPS_PER_KMH;
-    let (mut standstill_gaps, mut standstill_s, mut moving_gaps) = (0usize, 0.0, 0usize);
-    let mut time_s = Vec::with_capacity(merged.len());
-    let mut speed_mps = Vec::with_capacity(merged.len());
-    let mut lat_deg = Vec::with_capacity(merged.len());
-    let mut lon_deg = Vec::with_capacity(merged.len());
-    let mut elevation_m = Vec::with_capacity(merged.len());
-    let t0 = merged[0].t;
-    for k in 0..merged.len() {
-        let row = &merged[k];
-        if k > 0 {
-            let prev = &merged[k - 1];
-            let gap = row.t - prev.t;
-            if gap > columns.max_gap_s {
-                if prev.v < standstill && row.v < standstill {
-                    // Bridge at standstill: hold zero from just after the previous sample to
-                    // just before this one.
-                    standstill_gaps += 1;
-                    standstill_s += gap;
-                    for t in [prev.t + 1e-3 * gap, row.t - 1e-3 * gap] {
-                        time_s.push(t - t0);
-                        speed_mps.push(0.0);
-                        lat_deg.push(prev.lat);
-                        lon_deg.push(prev.lon);
-                        elevation_m.push(prev.ele);
-                    }
-                } else if gap <= columns.max_moving_gap_s {
-                    moving_gaps += 1;
-                } else {
-                    return Err(Error::input(
-                        source,
-                        format!("line {}", row.line),
-                        format!(
-                            "a gap of {gap:.1} s while moving ({:.1} -> {:.1} km/h): expected gaps at standstill or up to {} s",
-                            prev.v / MPS_PER_KMH,
-                            row.v / MPS_PER_KMH,
-                            columns.max_moving_gap_s
-                        ),
-                    ));
+
+    /// Repairs the time base (sort, merge duplicates, bridge gaps; in place) and returns the
+    /// drive.
+    fn finish(mut self, name: &str, source: &str, columns: &DriveColumns) -> Result<MeasuredDrive> {
+        if self.t.len() < 2 {
+            return Err(Error::input(source, "", "at least two data rows"));
+        }
+        let mut warnings = Vec::new();
+        if self.skipped_empty > 0 {
+            warnings.push(format!("{source}: {} empty rows skipped", self.skipped_empty));
+        }
+        if self.clamped > 0 {
+            warnings.push(format!("{source}: {} small negative speeds clamped to 0", self.clamped));
+        }
+        if self.missing_ele > 0 {
+            warnings.push(format!("{source}: {} rows without elevation: filled over distance", self.missing_ele));
+        }
+        // Out of order: sort (stable, so equal times keep their file order).
+        let out_of_order = self.t.windows(2).filter(|w| w[1] < w[0]).count();
+        if out_of_order > 0 {
+            let mut order: Vec<u32> = (0..self.t.len() as u32).collect();
+            order.sort_by(|&a, &b| self.t[a as usize].total_cmp(&self.t[b as usize]));
+            self.permute(&order);
+            warnings.push(format!("{source}: {out_of_order} rows out of time order: sorted by time"));
+        }
+        // Duplicates: merge into the first, averaging speed (compacted in place).
+        let mut duplicates = 0usize;
+        let mut group = 1.0;
+        let mut w = 0usize;
+        for r in 1..self.t.len() {
+            if self.t[r] == self.t[w] {
+                duplicates += 1;
+                self.v[w] = (self.v[w] * group + self.v[r]) / (group + 1.0);
+                group += 1.0;
+                if self.has_ele && self.ele[w].is_nan() {
+                    self.ele[w] = self.ele[r];
+                }
+                continue;
+            }
+            group = 1.0;
+            w += 1;
+            if w != r {
+                self.line[w] = self.line[r];
+                self.copy_row(r, w);
+            }
+        }
+        let n = w + 1;
+        for column in [&mut self.t, &mut self.v, &mut self.lat, &mut self.lon, &mut self.ele] {
+            column.truncate(n);
+        }
+        self.line.truncate(n);
+        if duplicates > 0 {
+            warnings.push(format!("{source}: {duplicates} rows with a repeated time merged (speeds averaged)"));
+        }
+        if n < 2 {
+            return Err(Error::input(source, "", "at least two distinct times"));
+        }
+        // Gaps: check them all first, then insert the standstill bridges in place.
+        let standstill = STANDSTILL_KMH * MPS_PER_KMH;
+        let bridged = |t: &[f64], v: &[f64], k: usize| {
+            t[k] - t[k - 1] > columns.max_gap_s && v[k - 1] < standstill && v[k] < standstill
+        };
+        let (mut standstill_gaps, mut standstill_s, mut moving_gaps) = (0usize, 0.0, 0usize);
+        for k in 1..n {
+            let gap = self.t[k] - self.t[k - 1];
+            if gap <= columns.max_gap_s {
+                continue;
+            }
+            if bridged(&self.t, &self.v, k) {
+                standstill_gaps += 1;
+                standstill_s += gap;
+            } else if gap <= columns.max_moving_gap_s {
+                moving_gaps += 1;
+            } else {
+                return Err(Error::input(
+                    source,
+                    format!("line {}", self.line[k]),
+                    format!(
+                        "a gap of {gap:.1} s while moving ({:.1} -> {:.1} km/h): expected gaps at standstill or up to {} s",
+                        self.v[k - 1] / MPS_PER_KMH,
+                        self.v[k] / MPS_PER_KMH,
+                        columns.max_moving_gap_s
+                    ),
+                ));
+            }
+        }
+        let t0 = self.t[0];
+        if standstill_gaps > 0 {
+            // Bridge at standstill: hold zero from just after the previous sample to just
+            // before the next one (two samples per gap), moving rows back to front.
+            let total = n + 2 * standstill_gaps;
+            let (has_position, has_ele) = (self.has_position, self.has_ele);
+            for (column, used) in [
+                (&mut self.t, true),
+                (&mut self.v, true),
+                (&mut self.lat, has_position),
+                (&mut self.lon, has_position),
+                (&mut self.ele, has_ele),
+            ] {
+                if used {
+                    column.resize(total, f64::NAN);
                 }
             }
+            let mut dst = total;
+            for k in (0..n).rev() {
+                // Decide before row k moves: rows below k are still in place.
+                let bridge = k > 0 && bridged(&self.t, &self.v, k);
+                let (prev_t, this_t) = (if k > 0 { self.t[k - 1] } else { 0.0 }, self.t[k]);
+                dst -= 1;
+                if dst != k {
+                    self.copy_row(k, dst);
+                }
+                if bridge {
+                    let gap = this_t - prev_t;
+                    for t in [this_t - 1e-3 * gap, prev_t + 1e-3 * gap] {
+                        dst -= 1;
+                        self.copy_row(k - 1, dst);
+                        self.t[dst] = t;
+                        self.v[dst] = 0.0;
+                    }
+                }
+            }
+            warnings.push(format!(
+                "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
+            ));
         }
-        time_s.push(row.t - t0);
-        speed_mps.push(row.v);
-        lat_deg.push(row.lat);
-        lon_deg.push(row.lon);
-        elevation_m.push(row.ele);
+        if moving_gaps > 0 {
+            warnings.push(format!(
+                "{source}: {moving_gaps} gaps while moving (up to {} s) bridged by linear interpolation",
+                columns.max_moving_gap_s
+            ));
+        }
+        for t in &mut self.t {
+            *t -= t0;
+        }
+        let has_position = self.has_position && self.lat.iter().any(|v| v.is_finite());
+        let has_elevation = self.has_ele && self.ele.iter().any(|v| v.is_finite());
+        Ok(MeasuredDrive {
+            name: name.to_string(),
+            source: source.to_string(),
+            time_s: self.t,
+            speed_mps: self.v,
+            lat_deg: has_position.then_some(self.lat),
+            lon_deg: if has_position { Some(self.lon) } else { None },
+            elevation_m: has_elevation.then_some(self.ele),
+            warnings,
+        })
     }
-    if standstill_gaps > 0 {
-        warnings.push(format!(
-            "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
-        ));
+}
+
+/// A drive from a table already in memory (spreadsheets): the same row loop as CSV.
+pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &DriveColumns) -> Result<MeasuredDrive> {
+    let layout = Layout::detect(&table.headers, source, columns)?;
+    let mut samples = Samples::new(&layout);
+    for (line, cells) in &table.rows {
+        if cells.iter().all(|c| matches!(c, Cell::Empty)) {
+            samples.skipped_empty += 1;
+            continue;
+        }
+        samples.push(&layout, &table.headers, source, *line, |col| match cells.get(col) {
+            Some(Cell::Number(v)) => CellRef::Number(*v),
+            Some(Cell::Text(s)) => CellRef::Text(s),
+            Some(Cell::Empty) | None => CellRef::Empty,
+        })?;
     }
-    if moving_gaps > 0 {
-        warnings.push(format!(
-            "{source}: {moving_gaps} gaps while moving (up to {} s) bridged by linear interpolation",
-            columns.max_moving_gap_s
-        ));
-    }
-    let has_position = lat_deg.iter().any(|v| v.is_finite());
-    let has_elevation = elevation_m.iter().any(|v| v.is_finite());
-    Ok(MeasuredDrive {
-        name: name.to_string(),
-        source: source.to_string(),
-        time_s,
-        speed_mps,
-        lat_deg: has_position.then(|| lat_deg.clone()),
-        lon_deg: has_position.then_some(lon_deg),
-        elevation_m: has_elevation.then_some(elevation_m),
-        warnings,
-    })
+    samples.finish(name, source, columns)
 }
 
 /// ISO 8601 date-time (`2007-05-17 08:02:07`, `2007-05-17T08:02:07Z`, with offset) or Unix
@@ -523,7 +680,7 @@ mod tests {
     use super::*;
 
     fn drive(text: &str) -> Result<MeasuredDrive> {
-        from_table(csv_table(text.as_bytes(), "d.csv")?, "d", "d.csv", &DriveColumns::default())
+        from_csv_reader(text.as_bytes(), "d", "d.csv", &DriveColumns::default())
     }
 
     #[test]

@@ -17,7 +17,7 @@
 
 use crate::cycle::{Cycle, UniformGrade};
 use crate::error::{Error, Result};
-use crate::model::{Decimator, EnergyBreakdown, Mode, ModelKind, RunResult, SimOptions, StepRecord, Trace};
+use crate::model::{ChartRecorder, Decimator, EnergyBreakdown, Mode, ModelKind, RunResult, SimOptions, StepRecord, Trace};
 pub use crate::model::{NoRecord, Recorder};
 use crate::scenario::Scenario;
 use crate::units::{GRAVITY_MPS2, g_per_kwh_to_kg_per_j, j_to_kwh, kwh_to_j, l_per_h_to_kg_per_s};
@@ -208,7 +208,11 @@ pub fn simulate(
     check_mode(vehicle, mode)?;
     let drive = PreparedDrive::new(cycle, options.dt_s);
     let prepared = Prepared::new(vehicle, scenario);
-    let (totals, trace) = if options.keep_trace {
+    let (totals, trace) = if let (true, Some(buckets)) = (options.keep_trace, options.chart_buckets) {
+        let mut recorder = ChartRecorder::new(drive.target_mps.len(), buckets, false);
+        let totals = run(&prepared, scenario, mode, &drive, &mut recorder);
+        (totals, Some(recorder.finish()))
+    } else if options.keep_trace {
         let mut recorder = TraceRecorder::new(drive.target_mps.len(), options.trace_every);
         let totals = run(&prepared, scenario, mode, &drive, &mut recorder);
         (totals, Some(recorder.trace))

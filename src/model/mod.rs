@@ -116,11 +116,28 @@ pub struct SimOptions {
     pub keep_trace: bool,
     /// Keep every n-th step in the trace (1 = all).
     pub trace_every: usize,
+    /// `Some(n)`: the trace is for charts only: the recorder keeps, for each of `n` buckets of
+    /// consecutive steps, each signal's minimum and maximum in the order they occurred (about
+    /// 2n samples whatever the drive's length, see [`ChartRecorder`]); `trace_every` is then
+    /// ignored. `None`: every `trace_every`-th step as computed (`--trace FILE.csv`).
+    pub chart_buckets: Option<usize>,
 }
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { dt_s: DEFAULT_STEP_S, keep_trace: false, trace_every: 1 }
+        SimOptions { dt_s: DEFAULT_STEP_S, keep_trace: false, trace_every: 1, chart_buckets: None }
+    }
+}
+
+/// Buckets of a chart trace: the page's charts are 900 px wide and draw at most 450 points
+/// per series, so 1,000 min/max pairs keep every peak a chart can show.
+pub const CHART_BUCKETS: usize = 1000;
+
+impl SimOptions {
+    /// Options for a run whose trace only feeds charts (reports, portfolio pages): memory per
+    /// run is bounded by [`CHART_BUCKETS`], not by the drive's length.
+    pub fn for_charts(dt_s: f64) -> SimOptions {
+        SimOptions { dt_s, keep_trace: true, trace_every: 1, chart_buckets: Some(CHART_BUCKETS) }
     }
 }
 
@@ -297,6 +314,11 @@ pub struct Trace {
     pub battery_energy_j: Vec<f64>,
     /// Cumulative fuel chemical energy, J.
     pub fuel_energy_j: Vec<f64>,
+    /// Battery plus fuel energy, J (derived; its own column so that a chart trace keeps its
+    /// own extremes rather than a sum of two separately decimated columns).
+    pub total_energy_j: Vec<f64>,
+    /// Target minus actual speed, m/s (derived, kept for the same reason).
+    pub speed_error_mps: Vec<f64>,
     /// LTM operating point: motor speed, rpm (empty for the AVM).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub motor_speed_rpm: Vec<f64>,
@@ -390,6 +412,63 @@ impl Trace {
         self.soc.push(s.soc);
         self.battery_energy_j.push(s.battery_energy_j);
         self.fuel_energy_j.push(s.fuel_energy_j);
+        self.total_energy_j.push(s.battery_energy_j + s.fuel_energy_j);
+        self.speed_error_mps.push(s.target_speed_mps - s.speed_mps);
+    }
+
+    /// The per-step columns in [`signals`] order.
+    fn columns_mut(&mut self) -> [&mut Vec<f64>; SIGNALS] {
+        [
+            &mut self.time_s,
+            &mut self.target_speed_mps,
+            &mut self.speed_mps,
+            &mut self.distance_m,
+            &mut self.grade,
+            &mut self.controller_output,
+            &mut self.drive_force_n,
+            &mut self.wheel_power_w,
+            &mut self.engine_power_w,
+            &mut self.motor_power_w,
+            &mut self.recuperation_power_w,
+            &mut self.charging_power_w,
+            &mut self.aux_power_w,
+            &mut self.battery_power_w,
+            &mut self.fuel_rate_kg_per_s,
+            &mut self.soc,
+            &mut self.battery_energy_j,
+            &mut self.fuel_energy_j,
+            &mut self.total_energy_j,
+            &mut self.speed_error_mps,
+        ]
+    }
+
+    /// Approximate heap size, bytes (for the scale benchmarks and tests).
+    pub fn heap_bytes(&self) -> usize {
+        let columns = [
+            &self.time_s,
+            &self.target_speed_mps,
+            &self.speed_mps,
+            &self.distance_m,
+            &self.grade,
+            &self.controller_output,
+            &self.drive_force_n,
+            &self.wheel_power_w,
+            &self.engine_power_w,
+            &self.motor_power_w,
+            &self.recuperation_power_w,
+            &self.charging_power_w,
+            &self.aux_power_w,
+            &self.battery_power_w,
+            &self.fuel_rate_kg_per_s,
+            &self.soc,
+            &self.battery_energy_j,
+            &self.fuel_energy_j,
+            &self.total_energy_j,
+            &self.speed_error_mps,
+            &self.motor_speed_rpm,
+            &self.motor_torque_nm,
+        ];
+        columns.iter().map(|c| c.capacity()).sum::<usize>() * std::mem::size_of::<f64>()
     }
 
     /// An empty trace with room for `n` samples.
@@ -414,6 +493,8 @@ impl Trace {
             soc: v(),
             battery_energy_j: v(),
             fuel_energy_j: v(),
+            total_energy_j: v(),
+            speed_error_mps: v(),
             motor_speed_rpm: Vec::new(),
             motor_torque_nm: Vec::new(),
         }
@@ -425,5 +506,247 @@ impl Trace {
 
     pub fn is_empty(&self) -> bool {
         self.time_s.is_empty()
+    }
+}
+
+/// Number of per-step columns of a [`Trace`] (without the LTM's operating points).
+const SIGNALS: usize = 20;
+
+/// One step's values in the order of [`Trace::columns_mut`].
+#[inline(always)]
+fn signals(s: &StepRecord) -> [f64; SIGNALS] {
+    [
+        s.time_s,
+        s.target_speed_mps,
+        s.speed_mps,
+        s.distance_m,
+        s.grade,
+        s.controller_output,
+        s.drive_force_n,
+        s.wheel_power_w,
+        s.engine_power_w,
+        s.motor_power_w,
+        s.recuperation_power_w,
+        s.charging_power_w,
+        s.aux_power_w,
+        s.battery_power_w,
+        s.fuel_rate_kg_per_s,
+        s.soc,
+        s.battery_energy_j,
+        s.fuel_energy_j,
+        s.battery_energy_j + s.fuel_energy_j,
+        s.target_speed_mps - s.speed_mps,
+    ]
+}
+
+/// Records a trace for charts while the run goes, in memory bounded by the bucket count.
+///
+/// The steps are cut into buckets of equal length (known up front from the drive's length).
+/// For each bucket and each signal the recorder keeps the minimum and the maximum with their
+/// step, and emits two samples per bucket: each signal's two extremes in the order they
+/// occurred, at the bucket's first and last time (min/max, "M4"-style, aggregation). A line
+/// through them covers exactly the band the full-resolution line covers within the bucket,
+/// so a chart drawn from it shows every peak; positions are exact to one bucket (under a
+/// pixel with [`CHART_BUCKETS`]). Drives short enough to fit are kept step by step.
+///
+/// The LTM's operating points (motor speed, torque) are kept as real pairs: the pair at each
+/// bucket's lowest and highest torque, so the efficiency-map scatter shows only points the
+/// motor actually ran at.
+pub struct ChartRecorder {
+    trace: Trace,
+    bucket_steps: usize,
+    in_bucket: usize,
+    lo: [f64; SIGNALS],
+    hi: [f64; SIGNALS],
+    lo_at: [u32; SIGNALS],
+    hi_at: [u32; SIGNALS],
+    operating_points: bool,
+    /// (rpm, torque) at the bucket's lowest and highest torque, and the step of each.
+    pair_lo: (f64, f64, u32),
+    pair_hi: (f64, f64, u32),
+}
+
+impl ChartRecorder {
+    /// A recorder for a run of `steps` steps kept in `buckets` buckets; `operating_points`
+    /// keeps the LTM's motor speed and torque columns too.
+    pub fn new(steps: usize, buckets: usize, operating_points: bool) -> ChartRecorder {
+        let buckets = buckets.max(1);
+        // Two samples per bucket: buckets of two steps or fewer are no saving, keep every step.
+        let bucket_steps = steps.div_ceil(buckets).max(1);
+        let bucket_steps = if bucket_steps <= 2 { 1 } else { bucket_steps };
+        let rows = if bucket_steps == 1 { steps } else { 2 * steps.div_ceil(bucket_steps) };
+        let mut trace = Trace::with_capacity(rows);
+        if operating_points {
+            trace.motor_speed_rpm.reserve_exact(rows);
+            trace.motor_torque_nm.reserve_exact(rows);
+        }
+        ChartRecorder {
+            trace,
+            bucket_steps,
+            in_bucket: 0,
+            lo: [0.0; SIGNALS],
+            hi: [0.0; SIGNALS],
+            lo_at: [0; SIGNALS],
+            hi_at: [0; SIGNALS],
+            operating_points,
+            pair_lo: (0.0, 0.0, 0),
+            pair_hi: (0.0, 0.0, 0),
+        }
+    }
+
+    /// Steps per bucket (1 = every step kept).
+    pub fn bucket_steps(&self) -> usize {
+        self.bucket_steps
+    }
+
+    /// Records one step; `operating_point` is the LTM's (motor speed rpm, torque N m).
+    #[inline]
+    pub fn step(&mut self, s: &StepRecord, operating_point: Option<(f64, f64)>) {
+        let values = signals(s);
+        let k = self.in_bucket as u32;
+        if self.in_bucket == 0 {
+            self.lo = values;
+            self.hi = values;
+            self.lo_at = [0; SIGNALS];
+            self.hi_at = [0; SIGNALS];
+        } else {
+            for i in 0..SIGNALS {
+                let v = values[i];
+                if v < self.lo[i] {
+                    self.lo[i] = v;
+                    self.lo_at[i] = k;
+                }
+                if v > self.hi[i] {
+                    self.hi[i] = v;
+                    self.hi_at[i] = k;
+                }
+            }
+        }
+        if let Some((rpm, torque)) = operating_point {
+            if self.in_bucket == 0 || torque < self.pair_lo.1 {
+                self.pair_lo = (rpm, torque, k);
+            }
+            if self.in_bucket == 0 || torque > self.pair_hi.1 {
+                self.pair_hi = (rpm, torque, k);
+            }
+        }
+        self.in_bucket += 1;
+        if self.in_bucket == self.bucket_steps {
+            self.flush();
+        }
+    }
+
+    /// Emits the current bucket (one sample if it holds one step, else two).
+    fn flush(&mut self) {
+        if self.in_bucket == 0 {
+            return;
+        }
+        let single = self.in_bucket == 1;
+        let (lo, hi, lo_at, hi_at) = (self.lo, self.hi, self.lo_at, self.hi_at);
+        for (i, column) in self.trace.columns_mut().into_iter().enumerate() {
+            if single {
+                column.push(lo[i]);
+            } else if lo_at[i] <= hi_at[i] {
+                column.push(lo[i]);
+                column.push(hi[i]);
+            } else {
+                column.push(hi[i]);
+                column.push(lo[i]);
+            }
+        }
+        if self.operating_points {
+            let (first, second) =
+                if self.pair_lo.2 <= self.pair_hi.2 { (self.pair_lo, self.pair_hi) } else { (self.pair_hi, self.pair_lo) };
+            self.trace.motor_speed_rpm.push(first.0);
+            self.trace.motor_torque_nm.push(first.1);
+            if !single {
+                self.trace.motor_speed_rpm.push(second.0);
+                self.trace.motor_torque_nm.push(second.1);
+            }
+        }
+        self.in_bucket = 0;
+    }
+
+    /// The chart trace (the last, partial bucket included).
+    pub fn finish(mut self) -> Trace {
+        self.flush();
+        self.trace
+    }
+}
+
+impl Recorder<StepRecord> for ChartRecorder {
+    #[inline]
+    fn record(&mut self, step: &StepRecord) {
+        self.step(step, None);
+    }
+}
+
+#[cfg(test)]
+mod chart_recorder_tests {
+    use super::*;
+
+    fn step(k: usize, power_w: f64) -> StepRecord {
+        StepRecord { time_s: k as f64 * 0.1, speed_mps: 10.0, wheel_power_w: power_w, ..StepRecord::default() }
+    }
+
+    #[test]
+    fn keeps_every_peak_in_bounded_memory() {
+        let steps = 1_000_000;
+        let mut rec = ChartRecorder::new(steps, 1000, false);
+        let mut spikes = Vec::new();
+        for k in 0..steps {
+            // A single-step spike every 12,345 steps, and a slow wave.
+            let spike = k % 12_345 == 7;
+            let power = if spike { 90_000.0 + k as f64 * 1e-3 } else { 1000.0 * (k as f64 * 1e-4).sin() };
+            if spike {
+                spikes.push((k as f64 * 0.1, power));
+            }
+            rec.record(&step(k, power));
+        }
+        let trace = rec.finish();
+        assert_eq!(trace.len(), 2000, "two samples per bucket");
+        assert!(trace.heap_bytes() < 400_000, "{} bytes", trace.heap_bytes());
+        // Every spike value is in the chart trace, within one bucket (1,000 steps) of its time.
+        for (t, p) in spikes {
+            let hit = (0..trace.len()).any(|i| trace.wheel_power_w[i] == p && (trace.time_s[i] - t).abs() <= 100.0);
+            assert!(hit, "spike {p} W at {t} s lost");
+        }
+        // The band is exact: overall min and max equal the per-step ones.
+        let max = trace.wheel_power_w.iter().copied().fold(f64::MIN, f64::max);
+        assert!(max >= 90_000.0);
+        let min = trace.wheel_power_w.iter().copied().fold(f64::MAX, f64::min);
+        assert!((min + 1000.0).abs() < 1.0, "{min}");
+        // Time stays ordered and spans the run.
+        assert!(trace.time_s.windows(2).all(|w| w[1] >= w[0]));
+        assert_eq!(trace.time_s[0], 0.0);
+        assert!((trace.time_s[trace.len() - 1] - (steps - 1) as f64 * 0.1).abs() < 1e-6);
+    }
+
+    #[test]
+    fn short_runs_are_kept_step_by_step() {
+        let mut rec = ChartRecorder::new(1500, 1000, true);
+        for k in 0..1500 {
+            rec.step(&step(k, k as f64), Some((k as f64, -(k as f64))));
+        }
+        let trace = rec.finish();
+        assert_eq!(trace.len(), 1500);
+        assert_eq!(trace.motor_torque_nm.len(), 1500);
+        assert_eq!(trace.wheel_power_w[1499], 1499.0);
+        assert_eq!(trace.speed_error_mps[3], -10.0);
+    }
+
+    #[test]
+    fn operating_points_are_real_pairs() {
+        let steps = 10_000;
+        let mut rec = ChartRecorder::new(steps, 100, true);
+        for k in 0..steps {
+            let torque = ((k * 37) % 101) as f64 - 50.0;
+            rec.step(&step(k, 0.0), Some((2.0 * torque + 1000.0, torque)));
+        }
+        let trace = rec.finish();
+        assert_eq!(trace.motor_speed_rpm.len(), trace.len());
+        for (rpm, torque) in trace.motor_speed_rpm.iter().zip(&trace.motor_torque_nm) {
+            assert_eq!(*rpm, 2.0 * torque + 1000.0, "a pair the motor never ran at");
+        }
     }
 }

@@ -5,40 +5,49 @@
 //! computed run with its result and per-step trace. The report module draws and writes the
 //! pages; traces are moved in and dropped when this call returns.
 //!
-//! A report shows one scenario and one seed (its drives are the route's profiles), so a route
-//! gets one page per scenario x seed: `routes/<route>/index.html` when there is one, else
-//! `routes/<route>/<nn>-<scenario>[-seed-<n>]/index.html`.
+//! A report shows one scenario, so a route gets one page per scenario:
+//! `routes/<route>/index.html` when there is one, else `routes/<route>/<nn>-<scenario>/index.html`.
+//! With several seeds the page summarises instead of hoarding: its drives (one per profile)
+//! carry the runs of the representative seed with chart traces (the seed whose results lie
+//! closest to the median), and a table shows every seed's spread (median, 5th-95th
+//! percentile per vehicle x mode). Only those representative runs are traced (re-run with a
+//! chart recorder when the first pass ran untraced), so memory does not grow with the seeds.
 
 use std::path::Path;
 
 use super::results::Row;
 use crate::commands::report::{LoadedInput, Plan as ReportPlan, choices, command_line};
 use crate::error::Error;
-use crate::model::{Mode, RunResult, Trace};
-use crate::report::{self, ReportInput, Run};
+use crate::model::{Mode, RunResult, SimOptions, Trace, avm};
+use crate::report::{self, ReportInput, Run, SeedSpread};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
-/// Whether the report needs per-step traces (the runs are then done with `keep_trace`).
-pub const NEEDS_TRACES: bool = true;
-
 /// Version of the report's inputs contract; part of the report's cache key.
-pub const REPORT_VERSION: &str = "route-report-1";
+pub const REPORT_VERSION: &str = "route-report-2";
 
 /// One run that produced a result.
-pub struct ComputedRun {
+pub struct ComputedRun<'a> {
     /// Index into the route's rows.
     pub row: usize,
-    /// (scenario index, seed): the page the run belongs to.
-    pub group: (usize, Option<u64>),
+    /// Index of the scenario in the manifest: the page the run belongs to.
+    pub scenario_index: usize,
+    pub seed: Option<u64>,
     /// Index into the route's drives (the profile).
     pub drive: usize,
-    pub vehicle: Vehicle,
+    pub vehicle: &'a Vehicle,
     /// Index of the vehicle in the manifest (runs of one vehicle share it).
     pub vehicle_index: usize,
     pub scenario: Scenario,
     pub result: RunResult,
+    /// The chart trace when the first pass recorded one (single-seed routes).
     pub trace: Option<Trace>,
+}
+
+/// Whether the first pass should record chart traces: only when every run is drawn, i.e.
+/// the route runs with one seed (with several, only the representative seed is traced later).
+pub fn trace_in_first_pass(seeds: &[Option<u64>]) -> bool {
+    seeds.windows(2).all(|w| w[0] == w[1])
 }
 
 /// Everything the portfolio ran for one route.
@@ -47,7 +56,7 @@ pub struct RouteReportInput<'a> {
     pub rows: &'a [Row],
     /// The route as read for each seed.
     pub loaded: Vec<(Option<u64>, &'a LoadedInput)>,
-    pub runs: Vec<ComputedRun>,
+    pub runs: Vec<ComputedRun<'a>>,
     pub scenario_names: Vec<&'a str>,
     /// The manifest's profile arguments (GPX routes).
     pub profiles: &'a [String],
@@ -63,22 +72,18 @@ fn now_rfc3339() -> String {
 /// Renders the route's report pages under `dir`. Returns, for each of `input.rows`, the page
 /// that shows it, relative to `dir` (empty when none does, e.g. a failed run).
 pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<String>> {
-    let mut groups: Vec<(usize, Option<u64>)> = Vec::new();
+    let mut groups: Vec<usize> = Vec::new();
     for run in &input.runs {
-        if !groups.contains(&run.group) {
-            groups.push(run.group);
+        if !groups.contains(&run.scenario_index) {
+            groups.push(run.scenario_index);
         }
     }
     let mut pages = vec![String::new(); input.rows.len()];
     let mut runs: Vec<Option<ComputedRun>> = input.runs.into_iter().map(Some).collect();
-    for (g, group) in groups.iter().enumerate() {
-        let (scenario_idx, seed) = *group;
-        let Some((_, loaded)) = input.loaded.iter().find(|(s, _)| *s == seed) else {
-            return Err(Error::Model(format!("route read with seed {seed:?} missing (a bug)")).into());
-        };
+    for (g, &scenario_idx) in groups.iter().enumerate() {
         let members: Vec<ComputedRun> = runs
             .iter_mut()
-            .filter(|r| r.as_ref().is_some_and(|r| r.group == *group))
+            .filter(|r| r.as_ref().is_some_and(|r| r.scenario_index == scenario_idx))
             .filter_map(Option::take)
             .collect();
         let (folder_parent, name, page_prefix) = if groups.len() == 1 {
@@ -86,78 +91,147 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
             let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
             (parent.to_path_buf(), name, String::new())
         } else {
-            let label = match seed {
-                Some(seed) => format!("{}-seed-{seed}", input.scenario_names[scenario_idx]),
-                None => input.scenario_names[scenario_idx].to_string(),
-            };
-            let name = report::write::sanitize_name(&format!("{:02}-{label}", g + 1));
+            let name = report::write::sanitize_name(&format!("{:02}-{}", g + 1, input.scenario_names[scenario_idx]));
             (dir.to_path_buf(), name.clone(), format!("{name}/"))
         };
-        let scenario = members[0].scenario.clone();
-        let mut vehicles: Vec<(usize, Vehicle, Vec<Mode>)> = Vec::new();
-        let mut warnings = loaded.warnings.clone();
         for run in &members {
-            match vehicles.iter_mut().find(|(idx, _, _)| *idx == run.vehicle_index) {
-                Some((_, _, modes)) if !modes.contains(&run.result.mode) => modes.push(run.result.mode),
-                Some(_) => {}
-                None => vehicles.push((run.vehicle_index, run.vehicle.clone(), vec![run.result.mode])),
-            }
-            if !run.result.completed {
-                warnings.push(format!(
-                    "{} {} on {}: battery empty after {:.2} km, the drive was cut short",
-                    run.result.vehicle, run.result.mode, loaded.drives[run.drive].0, run.result.distance_km
-                ));
-            }
-        }
-        let mut drives = loaded.empty_drive_runs();
-        for run in members {
             pages[run.row] = format!("{page_prefix}index.html");
-            let trace = run.trace.ok_or_else(|| Error::Model("a run without its trace (a bug)".into()))?;
-            drives[run.drive].runs.push(Run { result: run.result, trace });
         }
-        drives.retain(|d| !d.runs.is_empty());
-        let plan = ReportPlan {
-            vehicles: vehicles.iter().map(|(_, v, _)| v.clone()).collect(),
-            modes: vehicles.iter().map(|(_, _, m)| m.clone()).collect(),
-            profiles: input.profiles.to_vec(),
-            grid: Some(scenario.grid),
-            seed,
-            step_s: input.step_s,
-            warnings: Vec::new(),
-        };
-        let mut provenance = loaded.provenance.clone();
-        provenance.push(("Portfolio scenario".to_string(), scenario.name.clone()));
-        let title = if groups.len() == 1 {
-            loaded.title.clone()
-        } else {
-            match seed {
-                Some(seed) => format!("{} ({}, seed {seed})", loaded.title, scenario.name),
-                None => format!("{} ({})", loaded.title, scenario.name),
-            }
-        };
-        let report_input = ReportInput {
-            title,
-            folder_name: name.clone(),
-            source: loaded.source.clone(),
-            command_line: command_line(),
-            generated_at: now_rfc3339(),
-            route: loaded.route.clone(),
-            drives,
-            choices: choices(&plan, &scenario),
-            scenario,
-            vehicles: plan.vehicles.clone(),
-            profile_arg: if loaded.route.is_some() { input.profiles.join(",") } else { String::new() },
-            seed,
-            step_s: input.step_s,
-            notes: loaded.notes.clone(),
-            warnings,
-            provenance,
-            documents: loaded.documents.clone(),
-            ltm: None,
-        };
+        let mut report_input = page_input(&input.loaded, members, input.profiles, input.step_s, groups.len() == 1)?;
+        report_input.folder_name = name.clone();
         let rendered = report::render(&report_input)?;
         drop(report_input);
         rendered.write(&folder_parent, &name)?;
     }
     Ok(pages)
+}
+
+/// The report input of one scenario's page: the representative seed's runs per drive (traced),
+/// every seed's results as the spread.
+fn page_input(
+    loaded: &[(Option<u64>, &LoadedInput)],
+    members: Vec<ComputedRun<'_>>,
+    profiles: &[String],
+    step_s: f64,
+    only_page: bool,
+) -> anyhow::Result<ReportInput> {
+    let loaded_for = |seed: Option<u64>| -> anyhow::Result<&LoadedInput> {
+        loaded
+            .iter()
+            .find(|(s, _)| *s == seed)
+            .map(|(_, l)| *l)
+            .ok_or_else(|| Error::Model(format!("route read with seed {seed:?} missing (a bug)")).into())
+    };
+    let scenario = members[0].scenario.clone();
+    let mut seeds: Vec<Option<u64>> = members.iter().map(|r| r.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let first = loaded_for(seeds[0])?;
+    let mut drives = first.empty_drive_runs();
+    // The seed drawn per drive.
+    let mut representative: Vec<Option<u64>> = vec![seeds[0]; drives.len()];
+    if seeds.len() > 1 {
+        for (d, slot) in representative.iter_mut().enumerate() {
+            let candidates: Vec<(u64, &RunResult)> =
+                members.iter().filter(|r| r.drive == d).map(|r| (r.seed.unwrap_or(0), &r.result)).collect();
+            if let Some(seed) = SeedSpread::representative(&candidates) {
+                *slot = members.iter().find(|r| r.drive == d && r.seed.unwrap_or(0) == seed).and_then(|r| r.seed);
+            }
+        }
+        // Each drive's cycle (its stops) is the representative seed's.
+        for (d, seed) in representative.iter().enumerate() {
+            if let Some(cycle) = loaded_for(*seed)?.drives.get(d) {
+                drives[d].cycle = cycle.3.clone();
+                drives[d].label = format!("{} (seed {})", drives[d].label, seed.map(|s| s.to_string()).unwrap_or_default());
+            }
+        }
+    }
+    let mut vehicles: Vec<(usize, Vehicle, Vec<Mode>)> = Vec::new();
+    let mut warnings = first.warnings.clone();
+    let mut spread = SeedSpread::default();
+    let mut not_drawn_empty = 0usize;
+    for run in &members {
+        match vehicles.iter_mut().find(|(idx, _, _)| *idx == run.vehicle_index) {
+            Some((_, _, modes)) if !modes.contains(&run.result.mode) => modes.push(run.result.mode),
+            Some(_) => {}
+            None => vehicles.push((run.vehicle_index, run.vehicle.clone(), vec![run.result.mode])),
+        }
+        let drawn = representative.get(run.drive) == Some(&run.seed);
+        if !run.result.completed {
+            if drawn {
+                warnings.push(format!(
+                    "{} {} on {}: battery empty after {:.2} km, the drive was cut short",
+                    run.result.vehicle, run.result.mode, drives[run.drive].label, run.result.distance_km
+                ));
+            } else {
+                not_drawn_empty += 1;
+            }
+        }
+        if seeds.len() > 1 {
+            spread.runs.push((drives[run.drive].column.clone(), run.seed.unwrap_or(0), run.result.clone()));
+        }
+    }
+    if not_drawn_empty > 0 {
+        warnings.push(format!(
+            "{not_drawn_empty} runs of other seeds ran the battery empty and were cut short (see the spread over seeds)"
+        ));
+    }
+    for run in members {
+        if representative.get(run.drive) != Some(&run.seed) {
+            continue;
+        }
+        let trace = match run.trace {
+            Some(trace) => trace,
+            None => {
+                let cycle = &drives[run.drive].cycle;
+                let options = SimOptions::for_charts(step_s);
+                let (_, trace) = avm::simulate(run.vehicle, &run.scenario, run.result.mode, cycle, &options)?;
+                trace.ok_or_else(|| Error::Model("the AVM returned no trace although one was requested".into()))?
+            }
+        };
+        drives[run.drive].runs.push(Run { result: run.result, trace });
+    }
+    if seeds.len() > 1 {
+        spread.representatives = drives
+            .iter()
+            .zip(&representative)
+            .filter(|(d, _)| !d.runs.is_empty())
+            .filter_map(|(d, seed)| Some((d.column.clone(), (*seed)?)))
+            .collect();
+    }
+    drives.retain(|d| !d.runs.is_empty());
+    let seed = if seeds.len() == 1 { seeds[0] } else { None };
+    let plan = ReportPlan {
+        vehicles: vehicles.iter().map(|(_, v, _)| v.clone()).collect(),
+        modes: vehicles.iter().map(|(_, _, m)| m.clone()).collect(),
+        profiles: profiles.to_vec(),
+        grid: Some(scenario.grid),
+        seed,
+        step_s,
+        warnings: Vec::new(),
+    };
+    let mut provenance = first.provenance.clone();
+    provenance.push(("Portfolio scenario".to_string(), scenario.name.clone()));
+    let title = if only_page { first.title.clone() } else { format!("{} ({})", first.title, scenario.name) };
+    Ok(ReportInput {
+        title,
+        folder_name: String::new(),
+        source: first.source.clone(),
+        command_line: command_line(),
+        generated_at: now_rfc3339(),
+        route: first.route.clone(),
+        drives,
+        choices: choices(&plan, &scenario),
+        scenario,
+        vehicles: plan.vehicles.clone(),
+        profile_arg: if first.route.is_some() { profiles.join(",") } else { String::new() },
+        seed,
+        step_s,
+        notes: first.notes.clone(),
+        warnings,
+        provenance,
+        documents: first.documents.clone(),
+        ltm: None,
+        seed_spread: (seeds.len() > 1).then_some(spread),
+    })
 }

@@ -1,7 +1,7 @@
 //! Executes a plan: route units in parallel (rayon), each unit's runs in order, fault isolated.
 //!
 //! A unit is one route with all its runs. Its outcome is a list of rows (failed runs carry their
-//! error) and its report. Per-step traces exist only inside [`run_unit`] while the route's report
+//! error) and its report. Chart traces (bounded per run) exist only inside [`run_unit`] while the route's report
 //! is rendered, so memory is bounded by the number of worker threads, not by the portfolio size.
 
 use std::io::IsTerminal;
@@ -256,10 +256,16 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     }
 
     // Compute what is needed: everything when the report must be rendered (it needs the
-    // results, and traces if it asks for them), else only what is not cached. The route is
+    // results), else only what is not cached. The route is
     // read once per seed: one drive per profile (a measured drive or cycle has one).
-    let keep_trace = reports && route_report::NEEDS_TRACES;
-    let options = SimOptions { dt_s: plan.manifest.step_s, keep_trace, trace_every: 1 };
+    // Traces only for charts, and in this pass only when every run is drawn (one seed); with
+    // several seeds the page draws the representative seed, traced when it is rendered.
+    let seeds: Vec<Option<u64>> = unit.runs.iter().map(|r| r.seed).collect();
+    let options = if reports && route_report::trace_in_first_pass(&seeds) {
+        SimOptions::for_charts(plan.manifest.step_s)
+    } else {
+        SimOptions { dt_s: plan.manifest.step_s, ..SimOptions::default() }
+    };
     let mut loaded: Vec<(Option<u64>, std::result::Result<LoadedInput, String>)> = Vec::new();
     let mut computed: Vec<ComputedRun> = Vec::new();
     let mut reused = 0usize;
@@ -300,9 +306,10 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                 rows[k] = rows[k].clone().with_result(&result);
                 computed.push(ComputedRun {
                     row: k,
-                    group: (run.scenario, run.seed),
+                    scenario_index: run.scenario,
+                    seed: run.seed,
                     drive,
-                    vehicle: vehicle.clone(),
+                    vehicle,
                     vehicle_index: run.vehicle,
                     scenario,
                     result,

@@ -121,9 +121,25 @@ pub struct SourceFile {
 
 impl SourceFile {
     /// Hashes a file (SHA-256 of its bytes).
+    /// Streams the file through the hash (inputs can be gigabytes: never held whole).
     pub fn read(path: &Path) -> Result<SourceFile> {
-        let bytes = crate::error::read_input_file(path)?;
-        Ok(SourceFile::from_bytes(&path.display().to_string(), &bytes))
+        use std::io::Read as _;
+        let mut file = crate::csv_input::open_file(path)?;
+        let mut hasher = Sha256::new();
+        let mut buffer = vec![0u8; 1 << 16];
+        let mut size_bytes = 0u64;
+        loop {
+            let n = file
+                .read(&mut buffer)
+                .map_err(|err| crate::error::Error::input_file(path, "", format!("cannot read file ({err})")))?;
+            if n == 0 {
+                break;
+            }
+            hasher.update(&buffer[..n]);
+            size_bytes += n as u64;
+        }
+        let sha256 = hasher.finalize().iter().map(|b| format!("{b:02x}")).collect();
+        Ok(SourceFile { path: path.display().to_string(), sha256, size_bytes })
     }
 
     pub fn from_bytes(path: &str, bytes: &[u8]) -> SourceFile {
@@ -189,6 +205,125 @@ pub struct ReportInput {
     /// as TOML and the street-class ranges.
     pub documents: Vec<(String, String)>,
     pub ltm: Option<LtmComparison>,
+    /// Monte Carlo pages (a portfolio route with several seeds): every seed's results, shown
+    /// as their spread; the drives above hold the representative seed's runs with traces.
+    pub seed_spread: Option<SeedSpread>,
+}
+
+/// The results of every seed of a page, and which seed's traces are drawn per drive.
+#[derive(Debug, Clone, Default)]
+pub struct SeedSpread {
+    /// (drive column, representative seed) per drive, in drive order.
+    pub representatives: Vec<(String, u64)>,
+    /// Every run: (drive column, seed, result).
+    pub runs: Vec<(String, u64, RunResult)>,
+}
+
+impl SeedSpread {
+    /// The seed whose results lie closest to the median over seeds: the smallest sum, over
+    /// vehicle x mode, of |energy per 100 km - median| / median (ties: the first seed).
+    /// `runs` are (seed, result) of one drive.
+    pub fn representative(runs: &[(u64, &RunResult)]) -> Option<u64> {
+        let mut seeds: Vec<u64> = runs.iter().map(|r| r.0).collect();
+        seeds.sort_unstable();
+        seeds.dedup();
+        let mut groups: Vec<((&str, Mode), Vec<f64>)> = Vec::new();
+        for (_, r) in runs {
+            let key = (r.vehicle.as_str(), r.mode);
+            match groups.iter_mut().find(|g| g.0 == key) {
+                Some(g) => g.1.push(r.kwh_per_100km),
+                None => groups.push((key, vec![r.kwh_per_100km])),
+            }
+        }
+        let medians: Vec<((&str, Mode), f64)> =
+            groups.iter().map(|(k, v)| (*k, crate::study::Spread::of(v).median)).collect();
+        let score = |seed: u64| -> f64 {
+            runs.iter()
+                .filter(|r| r.0 == seed)
+                .filter_map(|(_, r)| {
+                    let m = medians.iter().find(|g| g.0 == (r.vehicle.as_str(), r.mode))?.1;
+                    let d = (r.kwh_per_100km - m).abs() / m.abs().max(1e-9);
+                    d.is_finite().then_some(d)
+                })
+                .sum()
+        };
+        seeds.into_iter().map(|s| (s, score(s))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(s, _)| s)
+    }
+
+    /// Per drive x vehicle x mode: seeds, and median [5th-95th percentile] of consumption,
+    /// fuel, CO2 (selected grid) and end SoC over the seeds.
+    pub fn table(&self, grid: Grid) -> Table {
+        let mut keys: Vec<(&str, &str, Mode)> = Vec::new();
+        for (drive, _, r) in &self.runs {
+            let key = (drive.as_str(), r.vehicle.as_str(), r.mode);
+            if !keys.contains(&key) {
+                keys.push(key);
+            }
+        }
+        let cell = |values: Vec<f64>, digits: usize| -> String {
+            let spread = crate::study::Spread::of(&values);
+            format!(
+                "{} [{} – {}]",
+                tables::num(spread.median, digits),
+                tables::num(spread.p5, digits),
+                tables::num(spread.p95, digits)
+            )
+        };
+        let rows = keys
+            .iter()
+            .map(|&(drive, vehicle, mode)| {
+                let members: Vec<&RunResult> = self
+                    .runs
+                    .iter()
+                    .filter(|(d, _, r)| d == drive && r.vehicle == vehicle && r.mode == mode)
+                    .map(|(_, _, r)| r)
+                    .collect();
+                let of = |f: &dyn Fn(&RunResult) -> f64| members.iter().map(|r| f(r)).collect::<Vec<f64>>();
+                let representative = self.representatives.iter().find(|r| r.0 == drive).map(|r| r.1.to_string());
+                tables::Row {
+                    cells: vec![
+                        drive.to_string(),
+                        vehicle.to_string(),
+                        mode.thesis_label().to_string(),
+                        members.len().to_string(),
+                        cell(of(&|r| r.kwh_per_100km), 2),
+                        if members.iter().any(|r| r.fuel_l > 0.0) { cell(of(&|r| r.l_per_100km), 2) } else { "–".into() },
+                        cell(of(&|r| r.co2_kg.for_grid(grid)), 3),
+                        cell(of(&|r| r.soc_end_pct), 1),
+                        representative.unwrap_or_default(),
+                    ],
+                    derived: false,
+                }
+            })
+            .collect();
+        Table {
+            id: "seed-spread".into(),
+            caption: "Spread over seeds: median [5th – 95th percentile] of every seed's run (random stops); the \
+                      time series show the representative seed"
+                .into(),
+            header: [
+                "Drive",
+                "Vehicle",
+                "Mode",
+                "Seeds",
+                "EC in kWh/100 km",
+                "Fuel in l/100 km",
+                &format!("CO2 in kg ({})", grid.as_str()),
+                "SoC end in %",
+                "Seed drawn",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+            rows,
+            label_columns: 3,
+            notes: vec![
+                "Percentiles interpolate linearly between order statistics (type 7); the representative seed is the one \
+                 whose consumption is closest to the median over all vehicles and modes of the drive."
+                    .into(),
+            ],
+        }
+    }
 }
 
 /// The files of a report, ready to write.
@@ -332,6 +467,8 @@ pub struct Page {
     pub steady: Vec<ChartBlock>,
     pub steady_minima: Table,
     pub ltm: Option<LtmSection>,
+    /// Monte Carlo pages: the spread over seeds.
+    pub seed_spread: Option<Table>,
     pub provenance: Provenance,
 }
 
@@ -410,7 +547,22 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
 
     let mut provenance_facts = vec![
         fact("Profile", input.profile_arg.clone()),
-        fact("Seed", input.seed.map(|s| s.to_string()).unwrap_or_else(|| "not used (no synthetic profile)".into())),
+        fact(
+            "Seed",
+            match &input.seed_spread {
+                Some(spread) => format!(
+                    "{} seeds (spread over seeds in the results); time series drawn for {}",
+                    {
+                        let mut seeds: Vec<u64> = spread.runs.iter().map(|r| r.1).collect();
+                        seeds.sort_unstable();
+                        seeds.dedup();
+                        seeds.len()
+                    },
+                    spread.representatives.iter().map(|(d, s)| format!("{d} seed {s}")).collect::<Vec<_>>().join(", ")
+                ),
+                None => input.seed.map(|s| s.to_string()).unwrap_or_else(|| "not used (no synthetic profile)".into()),
+            },
+        ),
         fact("Time step", format!("{} s", input.step_s)),
         fact("Scenario", input.scenario.name.clone()),
         fact(
@@ -451,6 +603,7 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
         steady,
         steady_minima,
         ltm,
+        seed_spread: input.seed_spread.as_ref().map(|spread| spread.table(input.scenario.grid)),
         provenance: Provenance {
             facts: provenance_facts,
             vehicles: input.vehicles.iter().map(|v| (v.name.clone(), v.to_toml())).collect(),
@@ -492,19 +645,34 @@ fn route_section(view: &RouteView) -> anyhow::Result<RouteSection> {
     let n = view.lat_deg.len();
     let lat0 = view.lat_deg.iter().sum::<f64>() / n as f64;
     let lon0 = view.lon_deg.iter().sum::<f64>() / n as f64;
-    let projected: Vec<(f64, f64)> =
-        (0..n).map(|k| charts::project_m(view.lat_deg[k], view.lon_deg[k], lat0, lon0)).collect();
-    let mut parts: Vec<TrackPart> = Vec::new();
+    let project = |k: usize| charts::project_m(view.lat_deg[k], view.lon_deg[k], lat0, lon0);
+    // Points closer than a 4000th of the track's extent are below a pixel on the map: thin
+    // while projecting, so a track of millions of points never exists twice in memory.
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for k in 0..n {
+        let (x, y) = project(k);
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    let min_step_m = (x1 - x0).max(y1 - y0) / 4000.0;
+    let mut parts: Vec<TrackPart> = Vec::new();
+    let mut last_kept: Option<(f64, f64)> = None;
+    for k in 0..n {
+        let point = project(k);
         let class_idx = view.street_class[k];
+        let changes_class = parts.last().is_some_and(|p| p.class_idx != class_idx);
+        let far_enough = last_kept.is_none_or(|q| (point.0 - q.0).hypot(point.1 - q.1) >= min_step_m);
+        if !(far_enough || changes_class || k + 1 == n) {
+            continue;
+        }
+        last_kept = Some(point);
         match parts.last_mut() {
-            Some(part) if part.class_idx == class_idx => part.points_m.push(projected[k]),
+            Some(part) if part.class_idx == class_idx => part.points_m.push(point),
             Some(part) => {
                 // Close the previous stretch at this point so the line has no gap.
-                part.points_m.push(projected[k]);
-                parts.push(TrackPart { class_idx, points_m: vec![projected[k]] });
+                part.points_m.push(point);
+                parts.push(TrackPart { class_idx, points_m: vec![point] });
             }
-            None => parts.push(TrackPart { class_idx, points_m: vec![projected[k]] }),
+            None => parts.push(TrackPart { class_idx, points_m: vec![point] }),
         }
     }
     let colors: Vec<(u8, u8, u8)> = (0..view.class_names.len().max(1)).map(class_color).collect();
@@ -551,17 +719,9 @@ fn class_color(idx: usize) -> (u8, u8, u8) {
 }
 
 fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> {
-    let mut speed = LineChart::new("time in s", "speed in km/h").with_series(
-        Series::from_columns(
-            "target",
-            (170, 176, 184),
-            &drive.cycle.time_s,
-            1.0,
-            &drive.cycle.speed_mps,
-            mps_to_kmh(1.0),
-        )
-        .stroke(5),
-    );
+    let (target_t, target_v) = min_max_envelope(&drive.cycle.time_s, &drive.cycle.speed_mps, crate::model::CHART_BUCKETS);
+    let mut speed = LineChart::new("time in s", "speed in km/h")
+        .with_series(Series::from_columns("target", (170, 176, 184), &target_t, 1.0, &target_v, mps_to_kmh(1.0)).stroke(5));
     let mut soc = LineChart::new("time in s", "state of charge in %");
     for (k, run) in drive.runs.iter().enumerate() {
         let label = run_label(&run.result);
@@ -581,6 +741,34 @@ fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> 
     Ok(DriveSection { id: format!("drive-{}", idx + 1), label: drive.label.clone(), speed, soc, runs })
 }
 
+/// A series reduced to each of `buckets` stretches' minimum and maximum in order (at the
+/// stretch's first and last x), the chart recorder's rule for data already in memory; short
+/// series are returned as they are.
+fn min_max_envelope(x: &[f64], y: &[f64], buckets: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len().min(y.len());
+    let size = n.div_ceil(buckets.max(1));
+    if size <= 2 {
+        return (x[..n].to_vec(), y[..n].to_vec());
+    }
+    let (mut xs, mut ys) = (Vec::with_capacity(2 * buckets + 2), Vec::with_capacity(2 * buckets + 2));
+    for start in (0..n).step_by(size) {
+        let end = (start + size).min(n);
+        let (mut lo, mut hi) = (start, start);
+        for k in start..end {
+            if y[k] < y[lo] {
+                lo = k;
+            }
+            if y[k] > y[hi] {
+                hi = k;
+            }
+        }
+        let (first, second) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        xs.extend([x[start], x[end - 1]]);
+        ys.extend([y[first], y[second]]);
+    }
+    (xs, ys)
+}
+
 fn small(mut chart: LineChart) -> LineChart {
     chart.size_px = (900, 240);
     chart.max_points = RUN_CHART_POINTS;
@@ -589,11 +777,10 @@ fn small(mut chart: LineChart) -> LineChart {
 
 fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> anyhow::Result<RunSection> {
     let j_to_kwh = 1.0 / 3.6e6;
-    let total: Vec<f64> = t.battery_energy_j.iter().zip(&t.fuel_energy_j).map(|(b, f)| b + f).collect();
     let mut energy = small(LineChart::new("time in s", "energy in kWh"));
     energy.series.push(Series::from_columns("battery", palette(0), &t.time_s, 1.0, &t.battery_energy_j, j_to_kwh));
     energy.series.push(Series::from_columns("fuel", palette(1), &t.time_s, 1.0, &t.fuel_energy_j, j_to_kwh));
-    energy.series.push(Series::from_columns("total", (30, 30, 30), &t.time_s, 1.0, &total, j_to_kwh).dashed());
+    energy.series.push(Series::from_columns("total", (30, 30, 30), &t.time_s, 1.0, &t.total_energy_j, j_to_kwh).dashed());
     energy.zero_line = true;
 
     let negative = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| -x).collect() };
@@ -626,9 +813,8 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> an
     controller.y_range = Some((-1.05, 1.05));
     controller.zero_line = true;
 
-    let error_kmh: Vec<f64> = t.target_speed_mps.iter().zip(&t.speed_mps).map(|(a, b)| mps_to_kmh(a - b)).collect();
     let mut error = small(LineChart::new("time in s", "speed error in km/h"));
-    error.series.push(Series::from_columns("target − actual", palette(4), &t.time_s, 1.0, &error_kmh, 1.0));
+    error.series.push(Series::from_columns("target − actual", palette(4), &t.time_s, 1.0, &t.speed_error_mps, mps_to_kmh(1.0)));
     error.zero_line = true;
 
     let block = |title: &str, caption: &str, chart: &LineChart| -> anyhow::Result<ChartBlock> {

@@ -266,7 +266,7 @@ fn run_ltm(
     dt_s: f64,
     aux: bool,
 ) -> Result<(RunResult, Sampled)> {
-    let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
+    let options = SimOptions { dt_s, keep_trace: true, trace_every: 1, chart_buckets: None };
     let mut scenario = scenario.clone();
     scenario.ltm_aux_loads = aux;
     let (result, trace) = ltm::simulate(vehicle, &scenario, Mode::Electric, cycle, &options)?;
@@ -283,7 +283,7 @@ fn run_avm(
     test: &D3Test,
     dt_s: f64,
 ) -> Result<(RunResult, Sampled)> {
-    let options = SimOptions { dt_s, keep_trace: true, trace_every: 1 };
+    let options = SimOptions { dt_s, keep_trace: true, trace_every: 1, chart_buckets: None };
     let (result, trace) = avm::simulate(vehicle, scenario, Mode::Electric, cycle, &options)?;
     let trace = trace.ok_or_else(|| Error::Model("the AVM returned no trace".into()))?;
     let sampled = sampled_from_trace(&trace, cycle, test);

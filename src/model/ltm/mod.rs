@@ -35,7 +35,7 @@ use crate::cycle::Cycle;
 use crate::error::{Error, Result};
 use crate::model::avm::{Prepared, PreparedDrive};
 use crate::model::{
-    Decimator, EnergyBreakdown, Mode, ModelKind, NoRecord, Recorder, RunResult, SimOptions, StepRecord, Trace,
+    ChartRecorder, Decimator, EnergyBreakdown, Mode, ModelKind, NoRecord, Recorder, RunResult, SimOptions, StepRecord, Trace,
 };
 use crate::scenario::Scenario;
 use crate::units::{j_to_kwh, kwh_to_j};
@@ -352,8 +352,19 @@ impl Recorder<LtmStep> for LtmTraceRecorder {
         if !self.decimator.keep() {
             return;
         }
-        // The EV has no engine, no engine charging and no fuel: those columns are zero.
-        self.trace.push(&StepRecord {
+        self.trace.push(&s.as_step_record());
+        self.trace.motor_speed_rpm.push(s.motor_speed_rpm);
+        self.trace.motor_torque_nm.push(s.motor_torque_nm);
+    }
+}
+
+impl LtmStep {
+    /// The step in the AVM's record layout (the EV has no engine, no engine charging and no
+    /// fuel: those columns are zero).
+    #[inline]
+    fn as_step_record(&self) -> StepRecord {
+        let s = self;
+        StepRecord {
             time_s: s.time_s,
             target_speed_mps: s.target_speed_mps,
             speed_mps: s.speed_mps,
@@ -369,9 +380,17 @@ impl Recorder<LtmStep> for LtmTraceRecorder {
             soc: s.soc,
             battery_energy_j: s.battery_energy_j,
             ..StepRecord::default()
-        });
-        self.trace.motor_speed_rpm.push(s.motor_speed_rpm);
-        self.trace.motor_torque_nm.push(s.motor_torque_nm);
+        }
+    }
+}
+
+/// The chart trace of an LTM run, operating points kept as real pairs (see [`ChartRecorder`]).
+pub struct LtmChartRecorder(pub ChartRecorder);
+
+impl Recorder<LtmStep> for LtmChartRecorder {
+    #[inline]
+    fn record(&mut self, s: &LtmStep) {
+        self.0.step(&s.as_step_record(), Some((s.motor_speed_rpm, s.motor_torque_nm)));
     }
 }
 
@@ -436,7 +455,11 @@ pub fn simulate(
     };
     let prepared = PreparedLtm::new(vehicle, scenario, drivetrain)?;
     let drive = PreparedDrive::new(cycle, options.dt_s);
-    let (totals, trace) = if options.keep_trace {
+    let (totals, trace) = if let (true, Some(buckets)) = (options.keep_trace, options.chart_buckets) {
+        let mut recorder = LtmChartRecorder(ChartRecorder::new(drive.target_mps.len(), buckets, true));
+        let totals = run(&prepared, scenario, &drive, &mut recorder);
+        (totals, Some(recorder.0.finish()))
+    } else if options.keep_trace {
         let mut recorder = LtmTraceRecorder::new(drive.target_mps.len(), options.trace_every);
         let totals = run(&prepared, scenario, &drive, &mut recorder);
         (totals, Some(recorder.trace))

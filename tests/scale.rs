@@ -1,0 +1,93 @@
+//! Scale: chart traces bounded whatever the drive's length, results exact whatever the
+//! recording, and the main job on a long measured drive read in one streaming pass.
+
+use std::io::Write as _;
+
+use routes2report::cycle::{Cycle, DriveKind};
+use routes2report::model::{CHART_BUCKETS, Mode, SimOptions, avm, ltm};
+use routes2report::scenario::Scenario;
+use routes2report::vehicle::Vehicle;
+
+use crate::util::{run, stderr};
+
+/// NEDC repeated `times` times (a long drive, 11,800 steps per repeat).
+fn repeated_nedc(times: usize) -> Cycle {
+    let nedc = Cycle::nedc();
+    let period = nedc.duration_s() + 1.0;
+    let mut time_s = Vec::new();
+    let mut speed_mps = Vec::new();
+    for rep in 0..times {
+        time_s.extend(nedc.time_s.iter().map(|t| t + rep as f64 * period));
+        speed_mps.extend_from_slice(&nedc.speed_mps);
+    }
+    Cycle::new("nedc-long", "test", DriveKind::StandardCycle, time_s, speed_mps).unwrap()
+}
+
+#[test]
+fn chart_traces_are_bounded_and_keep_the_extremes_while_results_stay_exact() {
+    let cycle = repeated_nedc(20);
+    let scenario = Scenario { initial_soc_pct: 60.0, ..Scenario::test_cycle() };
+    for (vehicle, mode) in [("x5-40e", Mode::Hybrid), ("leaf-ze0", Mode::Electric)] {
+        let vehicle = Vehicle::resolve(vehicle).unwrap();
+        let full = SimOptions { keep_trace: true, ..SimOptions::default() };
+        let (result_full, full) = avm::simulate(&vehicle, &scenario, mode, &cycle, &full).unwrap();
+        let (result_chart, chart) =
+            avm::simulate(&vehicle, &scenario, mode, &cycle, &SimOptions::for_charts(0.1)).unwrap();
+        let (result_none, none) = avm::simulate(&vehicle, &scenario, mode, &cycle, &SimOptions::default()).unwrap();
+        assert!(none.is_none());
+        assert_eq!(result_full, result_chart, "recording changed the result");
+        assert_eq!(result_full, result_none, "recording changed the result");
+        let (full, chart) = (full.unwrap(), chart.unwrap());
+        assert!(full.len() > 200_000);
+        assert!(chart.len() <= 2 * CHART_BUCKETS, "{} samples", chart.len());
+        let max = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max);
+        let min = |v: &[f64]| v.iter().copied().fold(f64::MAX, f64::min);
+        for (name, a, b) in [
+            ("wheel power", &full.wheel_power_w, &chart.wheel_power_w),
+            ("battery power", &full.battery_power_w, &chart.battery_power_w),
+            ("speed error", &full.speed_error_mps, &chart.speed_error_mps),
+            ("soc", &full.soc, &chart.soc),
+        ] {
+            assert_eq!(max(a), max(b), "{name}: peak lost");
+            assert_eq!(min(a), min(b), "{name}: trough lost");
+        }
+        assert_eq!(full.time_s.last(), chart.time_s.last());
+        assert_eq!(full.battery_energy_j.last(), chart.battery_energy_j.last());
+    }
+    let leaf = Vehicle::resolve("leaf-ze0").unwrap();
+    let (_, chart) = ltm::simulate(&leaf, &scenario, Mode::Electric, &cycle, &SimOptions::for_charts(0.1)).unwrap();
+    let chart = chart.unwrap();
+    assert!(chart.len() <= 2 * CHART_BUCKETS && chart.motor_torque_nm.len() == chart.len());
+}
+
+#[test]
+fn main_job_streams_a_long_measured_drive_into_a_small_page() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long_drive.csv");
+    let mut file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    // A byte-order mark, 10 Hz for about 8.3 h, with a standstill gap and a repeated time.
+    file.write_all(b"\xEF\xBB\xBFtime_s,speed_kmh,lat,lon,elevation_m\n").unwrap();
+    let rows = 300_000;
+    for k in 0..rows {
+        let phase = (k % 3000) as f64 / 3000.0;
+        let v = if phase < 0.8 { 60.0 * (phase * std::f64::consts::PI / 0.8).sin() } else { 0.0 };
+        let t = k as f64 / 10.0 + if k >= 2950 { 20.0 } else { 0.0 };
+        let a = k as f64 * 1e-5;
+        writeln!(file, "{t:.1},{v:.2},{:.6},{:.6},{:.1}", 48.2 + 0.01 * a.sin(), 16.3 + 0.01 * a.cos(), 200.0 + a).unwrap();
+        if k == 1000 {
+            writeln!(file, "{t:.1},{v:.2},,,").unwrap();
+        }
+    }
+    drop(file);
+    let out = dir.path().join("reports");
+    let output = run(&[path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    let page = std::fs::read_to_string(out.join("long_drive/index.html")).unwrap();
+    // Charts are drawn from bounded traces: the page does not grow with the drive.
+    assert!(page.len() < 3_000_000, "page of {} bytes", page.len());
+    assert!(page.contains("RWD"));
+    let warnings = stderr(&output);
+    assert!(warnings.contains("bridged at standstill") && warnings.contains("merged"), "{warnings}");
+    let csv = std::fs::read_to_string(out.join("long_drive/results.csv")).unwrap();
+    assert!(csv.lines().count() >= 6, "{csv}");
+}
