@@ -121,7 +121,7 @@ def write_drive(path, rows):
 
 
 def write_gpx(path, points):
-    """A GPX track of `points` points about 5 m apart on a wandering loop, with elevation."""
+    """A GPX track of `points` points about 2 m apart on a wandering loop, with elevation."""
     with open(path, "w") as out:
         out.write('<?xml version="1.0" encoding="UTF-8"?>\n<gpx version="1.1" creator="bench" '
                   'xmlns="http://www.topografix.com/GPX/1/1"><trk><name>bench</name><trkseg>\n')
@@ -129,8 +129,8 @@ def write_gpx(path, points):
         lat, lon, heading = 35.0, 137.0, 0.0
         for k in range(points):
             heading += 0.02 * math.sin(k / 400.0)
-            lat += 5.0 / 111_000.0 * math.cos(heading)
-            lon += 5.0 / 91_000.0 * math.sin(heading)
+            lat += 2.0 / 111_000.0 * math.cos(heading)
+            lon += 2.0 / 91_000.0 * math.sin(heading)
             chunk.append(f'<trkpt lat="{lat:.7f}" lon="{lon:.7f}"><ele>{50 + 20 * math.sin(k / 900.0):.1f}</ele></trkpt>\n')
             if len(chunk) == 100_000:
                 out.write("".join(chunk))

@@ -162,6 +162,12 @@ fn profile_labels(name: &str) -> (String, String) {
 
 fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
     let route = Route::load(path)?;
+    route_input(&route, path, plan)
+}
+
+/// The drives of a route already read (one per profile, stops from `plan.seed`): lets a
+/// portfolio read a route once and build its profiles for each seed.
+pub fn route_input(route: &Route, path: &Path, plan: &Plan) -> Result<LoadedInput> {
     let source = SourceFile::read(path)?;
     let seed = plan.seed.unwrap_or(DEFAULT_SEED);
     let mut drives = Vec::new();
@@ -294,8 +300,6 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
         return Err(Error::input_file(path, "", "a measured drive"));
     };
     let cycle = measured_cycle(&drive, &RouteOptions::default())?;
-    let source = SourceFile::read(path)?;
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let view = measured_view(&drive, &cycle);
     let region_grid = match (&drive.lat_deg, &drive.lon_deg) {
         (Some(lat), Some(lon)) => {
@@ -303,8 +307,14 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
         }
         _ => None,
     };
+    let drive_source = drive.source.clone();
+    let drive_name = drive.name.clone();
+    // The samples are in the cycle now: free them before anything else is read.
+    drop(drive);
+    let source = SourceFile::read(path)?;
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let provenance = vec![
-        ("Drive source".to_string(), format!("measured drive {}", drive.source)),
+        ("Drive source".to_string(), format!("measured drive {drive_source}")),
         ("Speed profile".to_string(), "the drive's own speed trace, resampled to the step".to_string()),
         (
             "Grade".to_string(),
@@ -316,16 +326,16 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
         ),
     ];
     Ok(LoadedInput {
-        title: if drive.name.trim().is_empty() { stem.clone() } else { drive.name.clone() },
+        title: if drive_name.trim().is_empty() { stem.clone() } else { drive_name },
         stem,
         source: Some(source),
-        drives: vec![("Measured drive".to_string(), "RWD".to_string(), None, cycle.clone())],
+        warnings: cycle.warnings.clone(),
+        drives: vec![("Measured drive".to_string(), "RWD".to_string(), None, cycle)],
         route: view,
         region_grid,
         notes: Vec::new(),
         provenance,
         documents: Vec::new(),
-        warnings: cycle.warnings.clone(),
     })
 }
 
@@ -333,9 +343,27 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
 /// drive") and the height recovered from the cleaned grade, h(s) = h0 + ∫ sin α ds, starting
 /// at the first recorded elevation.
 fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteView> {
+    const MAP_POINTS: usize = 20_000;
     let (lat, lon) = (drive.lat_deg.as_ref()?, drive.lon_deg.as_ref()?);
-    let (lat_deg, lon_deg): (Vec<f64>, Vec<f64>) =
-        lat.iter().zip(lon).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip();
+    // The map draws at most a few thousand pixels: keep every n-th position (and the last), so
+    // a days-long drive's view stays small.
+    let valid = lat.iter().zip(lon).filter(|(a, b)| a.is_finite() && b.is_finite()).count();
+    let stride = valid.div_ceil(MAP_POINTS).max(1);
+    let (mut lat_deg, mut lon_deg): (Vec<f64>, Vec<f64>) = lat
+        .iter()
+        .zip(lon)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .enumerate()
+        .filter(|(k, _)| k % stride == 0)
+        .map(|(_, (a, b))| (*a, *b))
+        .unzip();
+    if let Some((a, b)) = lat.iter().zip(lon).rev().find(|(a, b)| a.is_finite() && b.is_finite())
+        && stride > 1
+        && lat_deg.last() != Some(a)
+    {
+        lat_deg.push(*a);
+        lon_deg.push(*b);
+    }
     if lat_deg.len() < 2 {
         return None;
     }
@@ -540,7 +568,7 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
 
 /// Reads one input and runs every model on it: everything the report shows, nothing written.
 pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {
-    let loaded = load_input(path, plan)?;
+    let mut loaded = load_input(path, plan)?;
     let scenario = scenario_for(&loaded, plan);
     let drives = simulate_all(&loaded, plan, &scenario)?;
     let mut warnings = plan.warnings.clone();
@@ -561,7 +589,7 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
         source: loaded.source.clone(),
         command_line: command_line(),
         generated_at: now_rfc3339(),
-        route: loaded.route.clone(),
+        route: loaded.route.take(),
         drives,
         scenario: scenario.clone(),
         vehicles: plan

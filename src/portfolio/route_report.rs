@@ -54,8 +54,10 @@ pub fn trace_in_first_pass(seeds: &[Option<u64>]) -> bool {
 pub struct RouteReportInput<'a> {
     /// All rows of the route, failed ones included, in plan order.
     pub rows: &'a [Row],
-    /// The route as read for each seed.
-    pub loaded: Vec<(Option<u64>, &'a LoadedInput)>,
+    /// The route as read with the first seed (route view, provenance).
+    pub first: Option<(Option<u64>, &'a LoadedInput)>,
+    /// Reads the route's drives with another seed (the representative seeds the page draws).
+    pub reload: &'a dyn Fn(Option<u64>) -> std::result::Result<LoadedInput, String>,
     pub runs: Vec<ComputedRun<'a>>,
     pub scenario_names: Vec<&'a str>,
     /// The manifest's profile arguments (GPX routes).
@@ -97,7 +99,8 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
         for run in &members {
             pages[run.row] = format!("{page_prefix}index.html");
         }
-        let mut report_input = page_input(&input.loaded, members, input.profiles, input.step_s, groups.len() == 1)?;
+        let first = input.first.ok_or_else(|| Error::Model("route read missing (a bug)".into()))?;
+        let mut report_input = page_input(first, input.reload, members, input.profiles, input.step_s, groups.len() == 1)?;
         report_input.folder_name = name.clone();
         let rendered = report::render(&report_input)?;
         drop(report_input);
@@ -109,27 +112,22 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
 /// The report input of one scenario's page: the representative seed's runs per drive (traced),
 /// every seed's results as the spread.
 fn page_input(
-    loaded: &[(Option<u64>, &LoadedInput)],
+    first: (Option<u64>, &LoadedInput),
+    reload: &dyn Fn(Option<u64>) -> std::result::Result<LoadedInput, String>,
     members: Vec<ComputedRun<'_>>,
     profiles: &[String],
     step_s: f64,
     only_page: bool,
 ) -> anyhow::Result<ReportInput> {
-    let loaded_for = |seed: Option<u64>| -> anyhow::Result<&LoadedInput> {
-        loaded
-            .iter()
-            .find(|(s, _)| *s == seed)
-            .map(|(_, l)| *l)
-            .ok_or_else(|| Error::Model(format!("route read with seed {seed:?} missing (a bug)")).into())
-    };
+    let mut other_seeds: Vec<(Option<u64>, LoadedInput)> = Vec::new();
     let scenario = members[0].scenario.clone();
     let mut seeds: Vec<Option<u64>> = members.iter().map(|r| r.seed).collect();
     seeds.sort_unstable();
     seeds.dedup();
-    let first = loaded_for(seeds[0])?;
+    let (first_seed, first) = first;
     let mut drives = first.empty_drive_runs();
     // The seed drawn per drive.
-    let mut representative: Vec<Option<u64>> = vec![seeds[0]; drives.len()];
+    let mut representative: Vec<Option<u64>> = vec![first_seed; drives.len()];
     if seeds.len() > 1 {
         for (d, slot) in representative.iter_mut().enumerate() {
             let candidates: Vec<(u64, &RunResult)> =
@@ -138,9 +136,18 @@ fn page_input(
                 *slot = members.iter().find(|r| r.drive == d && r.seed.unwrap_or(0) == seed).and_then(|r| r.seed);
             }
         }
-        // Each drive's cycle (its stops) is the representative seed's.
+        // Each drive's cycle (its stops) is the representative seed's, rebuilt for the page.
         for (d, seed) in representative.iter().enumerate() {
-            if let Some(cycle) = loaded_for(*seed)?.drives.get(d) {
+            if *seed != first_seed && !other_seeds.iter().any(|(s, _)| s == seed) {
+                let loaded = reload(*seed).map_err(Error::Model)?;
+                other_seeds.push((*seed, loaded));
+            }
+            let loaded = if *seed == first_seed {
+                first
+            } else {
+                other_seeds.iter().find(|(s, _)| s == seed).map(|(_, l)| l).unwrap_or(first)
+            };
+            if let Some(cycle) = loaded.drives.get(d) {
                 drives[d].cycle = cycle.3.clone();
                 drives[d].label = format!("{} (seed {})", drives[d].label, seed.map(|s| s.to_string()).unwrap_or_default());
             }

@@ -266,57 +266,77 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     } else {
         SimOptions { dt_s: plan.manifest.step_s, ..SimOptions::default() }
     };
-    let mut loaded: Vec<(Option<u64>, std::result::Result<LoadedInput, String>)> = Vec::new();
+    // Seed by seed: the route is read once (GPX), each seed's profiles are built, its runs
+    // done, and its drives dropped again, except the first seed's (the page's route view and
+    // provenance); the page rebuilds the representative seeds' drives it draws. Memory stays
+    // at one seed's drives whatever the number of seeds.
+    let mut source = RouteSource::new(plan, unit);
+    let mut first_loaded: Option<(Option<u64>, LoadedInput)> = None;
     let mut computed: Vec<ComputedRun> = Vec::new();
     let mut reused = 0usize;
-    for (k, run) in unit.runs.iter().enumerate() {
-        if let (false, Some(cached)) = (reports, cached[k]) {
-            rows[k] = cached.reused_as(&rows[k]);
-            rows[k].set_report("");
-            reused += 1;
-            continue;
+    let mut seeds_in_order: Vec<Option<u64>> = Vec::new();
+    for run in &unit.runs {
+        if !seeds_in_order.contains(&run.seed) {
+            seeds_in_order.push(run.seed);
         }
-        if let Err(err) = &route_sha {
-            rows[k] = rows[k].clone().failed(err);
-            continue;
-        }
-        let vehicle = match &plan.vehicles[run.vehicle].vehicle {
-            Ok(v) => v,
-            Err(err) => {
+    }
+    for seed in seeds_in_order {
+        let mut this_seed: Option<std::result::Result<LoadedInput, String>> = None;
+        for (k, run) in unit.runs.iter().enumerate().filter(|(_, r)| r.seed == seed) {
+            if let (false, Some(cached)) = (reports, cached[k]) {
+                rows[k] = cached.reused_as(&rows[k]);
+                rows[k].set_report("");
+                reused += 1;
+                continue;
+            }
+            if let Err(err) = &route_sha {
                 rows[k] = rows[k].clone().failed(err);
                 continue;
             }
-        };
-        let input = load_index(&mut loaded, plan, unit, run.seed);
-        let input = match &loaded[input].1 {
-            Ok(input) => input,
-            Err(err) => {
-                rows[k] = rows[k].clone().failed(err);
+            let vehicle = match &plan.vehicles[run.vehicle].vehicle {
+                Ok(v) => v,
+                Err(err) => {
+                    rows[k] = rows[k].clone().failed(err);
+                    continue;
+                }
+            };
+            let input = match this_seed.get_or_insert_with(|| source.load(seed)) {
+                Ok(input) => &*input,
+                Err(err) => {
+                    rows[k] = rows[k].clone().failed(err);
+                    continue;
+                }
+            };
+            let drive =
+                run.profile.as_ref().and_then(|p| plan.manifest.profiles.iter().position(|q| q == p)).unwrap_or(0);
+            let Some((_, _, _, cycle)) = input.drives.get(drive) else {
+                rows[k] =
+                    rows[k].clone().failed("internal error: drive missing for the profile (a bug: please report it)");
                 continue;
+            };
+            let scenario = plan.manifest.scenarios[run.scenario].resolve(cycle.kind.is_real_drive(), input.region_grid);
+            match avm::simulate(vehicle, &scenario, run.mode, cycle, &options) {
+                Ok((result, trace)) => {
+                    rows[k] = rows[k].clone().with_result(&result);
+                    computed.push(ComputedRun {
+                        row: k,
+                        scenario_index: run.scenario,
+                        seed: run.seed,
+                        drive,
+                        vehicle,
+                        vehicle_index: run.vehicle,
+                        scenario,
+                        result,
+                        trace,
+                    });
+                }
+                Err(err) => rows[k] = rows[k].clone().failed(&err.to_string()),
             }
-        };
-        let drive = run.profile.as_ref().and_then(|p| plan.manifest.profiles.iter().position(|q| q == p)).unwrap_or(0);
-        let Some((_, _, _, cycle)) = input.drives.get(drive) else {
-            rows[k] = rows[k].clone().failed("internal error: drive missing for the profile (a bug: please report it)");
-            continue;
-        };
-        let scenario = plan.manifest.scenarios[run.scenario].resolve(cycle.kind.is_real_drive(), input.region_grid);
-        match avm::simulate(vehicle, &scenario, run.mode, cycle, &options) {
-            Ok((result, trace)) => {
-                rows[k] = rows[k].clone().with_result(&result);
-                computed.push(ComputedRun {
-                    row: k,
-                    scenario_index: run.scenario,
-                    seed: run.seed,
-                    drive,
-                    vehicle,
-                    vehicle_index: run.vehicle,
-                    scenario,
-                    result,
-                    trace,
-                });
-            }
-            Err(err) => rows[k] = rows[k].clone().failed(&err.to_string()),
+        }
+        if first_loaded.is_none()
+            && let Some(Ok(input)) = this_seed
+        {
+            first_loaded = Some((seed, input));
         }
     }
 
@@ -325,9 +345,11 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     // index's failure list.
     if reports && !computed.is_empty() {
         let folder = ctx.out.join("routes").join(&unit.folder);
+        let reload = |seed: Option<u64>| source.load_again(seed);
         let input = RouteReportInput {
             rows: &rows,
-            loaded: loaded.iter().filter_map(|(seed, l)| Some((*seed, l.as_ref().ok()?))).collect(),
+            first: first_loaded.as_ref().map(|(seed, l)| (*seed, l)),
+            reload: &reload,
             runs: computed,
             scenario_names: plan.manifest.scenarios.iter().map(|s| s.name.as_str()).collect(),
             profiles: &plan.manifest.profiles,
@@ -369,26 +391,55 @@ fn route_hash(unit: &RouteUnit) -> std::result::Result<String, String> {
     Ok(hex(&hasher.finalize()))
 }
 
-/// Index in `loaded` of the route read with `seed`, reading it on first use.
-fn load_index(
-    loaded: &mut Vec<(Option<u64>, std::result::Result<LoadedInput, String>)>,
-    plan: &Plan,
-    unit: &RouteUnit,
-    seed: Option<u64>,
-) -> usize {
-    if let Some(idx) = loaded.iter().position(|(s, _)| *s == seed) {
-        return idx;
+/// A route's drives per seed: a GPX route is read and cleaned once, its profiles built per
+/// seed; a measured drive or cycle is read per call (it has no seeds).
+struct RouteSource<'a> {
+    plan: &'a Plan,
+    unit: &'a RouteUnit,
+    route: Option<std::result::Result<crate::route::Route, String>>,
+}
+
+impl<'a> RouteSource<'a> {
+    fn new(plan: &'a Plan, unit: &'a RouteUnit) -> RouteSource<'a> {
+        RouteSource { plan, unit, route: None }
     }
-    let report_plan = ReportPlan {
-        vehicles: Vec::new(),
-        modes: Vec::new(),
-        profiles: if unit.gpx { plan.manifest.profiles.clone() } else { Vec::new() },
-        grid: None,
-        seed,
-        step_s: plan.manifest.step_s,
-        warnings: Vec::new(),
-    };
-    let input = crate::commands::report::load_input(&unit.route.path, &report_plan).map_err(|err| err.to_string());
-    loaded.push((seed, input));
-    loaded.len() - 1
+
+    fn report_plan(&self, seed: Option<u64>) -> ReportPlan {
+        ReportPlan {
+            vehicles: Vec::new(),
+            modes: Vec::new(),
+            profiles: if self.unit.gpx { self.plan.manifest.profiles.clone() } else { Vec::new() },
+            grid: None,
+            seed,
+            step_s: self.plan.manifest.step_s,
+            warnings: Vec::new(),
+        }
+    }
+
+    /// The route read with `seed` (the GPX is read on first use and kept).
+    fn load(&mut self, seed: Option<u64>) -> std::result::Result<LoadedInput, String> {
+        let path = &self.unit.route.path;
+        if !self.unit.gpx {
+            return crate::commands::report::load_input(path, &self.report_plan(seed)).map_err(|err| err.to_string());
+        }
+        if self.route.is_none() {
+            self.route = Some(crate::route::Route::load(path).map_err(|err| err.to_string()));
+        }
+        match self.route.as_ref() {
+            Some(Ok(route)) => crate::commands::report::route_input(route, path, &self.report_plan(seed))
+                .map_err(|err| err.to_string()),
+            Some(Err(err)) => Err(err.clone()),
+            None => Err("internal error: route not read (a bug: please report it)".into()),
+        }
+    }
+
+    /// The same, for the page (which only reads).
+    fn load_again(&self, seed: Option<u64>) -> std::result::Result<LoadedInput, String> {
+        let path = &self.unit.route.path;
+        match self.route.as_ref() {
+            Some(Ok(route)) if self.unit.gpx => crate::commands::report::route_input(route, path, &self.report_plan(seed))
+                .map_err(|err| err.to_string()),
+            _ => crate::commands::report::load_input(path, &self.report_plan(seed)).map_err(|err| err.to_string()),
+        }
+    }
 }
