@@ -230,16 +230,14 @@ pub fn route_input(route: &Route, path: &Path, plan: &Plan) -> Result<LoadedInpu
         provenance.push((
             format!("Profile {column}"),
             format!(
-                "{} ({}): {}; stops {:?} ({} stops, {:.0} s), ramps {:?} {} / {} m/s², seed {}",
+                "{} ({}): {}; stops {:?} ({} stops, {:.0} s), {}, seed {}",
                 spec.name,
                 if spec.description.is_empty() { "profile" } else { spec.description.as_str() },
                 classes.join("; "),
                 spec.stops,
                 built.stops.len(),
                 built.stop_time_s(),
-                spec.ramps.mode,
-                spec.ramps.accel_mps2,
-                spec.ramps.decel_mps2,
+                spec.ramps.describe(),
                 built.seed
             ),
         ));
