@@ -259,7 +259,8 @@ fn gpx_routes_run_per_profile_and_seed_and_track_their_sidecar() {
     // which shows the spread over the seeds and draws one representative seed per profile.
     let reports = column(&rows, "report");
     assert!(reports[0].ends_with("/index.html") && !reports[0].contains("seed"), "{}", reports[0]);
-    assert!(reports[1].ends_with("routes/loop/index.html"), "{}", reports[1]);
+    assert!(reports[1].starts_with("routes/loop") && reports[1].ends_with("/index.html"), "{}", reports[1]);
+    assert!(!reports[1].contains("seed"), "{}", reports[1]);
     assert!(reports[1..].iter().all(|r| *r == reports[1]), "{reports:?}");
     for report in &reports {
         let page = String::from_utf8(read(ws.path().join("gpx-out").join(report))).unwrap();

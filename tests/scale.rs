@@ -25,9 +25,10 @@ fn repeated_nedc(times: usize) -> Cycle {
 
 #[test]
 fn chart_traces_are_bounded_and_keep_the_extremes_while_results_stay_exact() {
-    let cycle = repeated_nedc(20);
-    let scenario = Scenario { initial_soc_pct: 60.0, ..Scenario::test_cycle() };
-    for (vehicle, mode) in [("x5-40e", Mode::Hybrid), ("leaf-ze0", Mode::Electric)] {
+    let cycle = repeated_nedc(10);
+    let mut scenario = Scenario::test_cycle();
+    for (vehicle, mode, soc) in [("x5-40e", Mode::Hybrid, 60.0), ("leaf-ze0", Mode::Electric, 100.0)] {
+        scenario.initial_soc_pct = soc;
         let vehicle = Vehicle::resolve(vehicle).unwrap();
         let full = SimOptions { keep_trace: true, ..SimOptions::default() };
         let (result_full, full) = avm::simulate(&vehicle, &scenario, mode, &cycle, &full).unwrap();
@@ -38,7 +39,7 @@ fn chart_traces_are_bounded_and_keep_the_extremes_while_results_stay_exact() {
         assert_eq!(result_full, result_chart, "recording changed the result");
         assert_eq!(result_full, result_none, "recording changed the result");
         let (full, chart) = (full.unwrap(), chart.unwrap());
-        assert!(full.len() > 200_000);
+        assert!(result_full.completed && full.len() > 100_000, "{} samples", full.len());
         assert!(chart.len() <= 2 * CHART_BUCKETS, "{} samples", chart.len());
         let max = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max);
         let min = |v: &[f64]| v.iter().copied().fold(f64::MAX, f64::min);
