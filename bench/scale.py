@@ -44,13 +44,19 @@ def build():
     subprocess.run(["cargo", "build", "--release", "-q", "--example", "avm_timing"], cwd=ROOT, check=True)
 
 
+CPU_TIMES = []
+
+
 def measure(args, cwd=None):
-    """Runs a command; returns (wall s, peak RSS MB, exit code, stderr tail)."""
+    """Runs a command; returns (wall s, peak RSS MB, exit code, stderr tail). The CPU time
+    (user + system) of the run is appended to CPU_TIMES: on a shared machine it is the steadier
+    measure of single-threaded work."""
     start = time.perf_counter()
     proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     err = proc.stderr.read()
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
+    CPU_TIMES.append(usage.ru_utime + usage.ru_stime)
     proc.returncode = os.waitstatus_to_exitcode(status)
     return wall, usage.ru_maxrss / 1024.0, proc.returncode, err.decode(errors="replace")[-400:]
 
@@ -191,6 +197,7 @@ def bench_simulate(tmp, scales, repeats):
         write_repeated_cycle(files[s], points, s)
     # Interleave the sizes repeat by repeat so machine load hits all alike.
     walls = {s: [] for s in scales}
+    cpus = {s: [] for s in scales}
     mems = {s: 0.0 for s in scales}
     for _ in range(max(repeats, 5)):
         for s in scales:
@@ -199,6 +206,7 @@ def bench_simulate(tmp, scales, repeats):
             if code != 0:
                 sys.exit(err)
             walls[s].append(wall)
+            cpus[s].append(CPU_TIMES[-1])
             mems[s] = max(mems[s], mem)
     for s in scales:
         rows.append((s, f"{s * NEDC_STEPS:,} steps", statistics.median(walls[s]), mems[s]))
@@ -206,12 +214,14 @@ def bench_simulate(tmp, scales, repeats):
     lo, hi = min(scales), max(scales)
     if hi > lo:
         marginal = (statistics.median(walls[hi]) - statistics.median(walls[lo])) / ((hi - lo) * NEDC_STEPS) * 1e9
+        marginal_cpu = (statistics.median(cpus[hi]) - statistics.median(cpus[lo])) / ((hi - lo) * NEDC_STEPS) * 1e9
         timing = subprocess.run([str(TARGET / "release" / "examples" / "avm_timing"), str(files[lo]), "100"],
                                 capture_output=True, text=True, check=True).stdout
         model = [l for l in timing.splitlines() if '"x5-40e", "mode": "ice", "recording": "none"' in l]
         model_ns = float(model[0].split('"ns_per_step": ')[1].rstrip("}")) if model else float("nan")
-        print(f"  whole process, marginal: {marginal:.1f} ns per 0.1 s step; the model alone: {model_ns:.1f} ns/step "
-              f"(ratio {marginal / model_ns:.2f})")
+        print(f"  whole process, marginal: {marginal:.1f} ns (wall) / {marginal_cpu:.1f} ns (CPU time) per 0.1 s step; "
+              f"the model alone: {model_ns:.1f} ns/step (ratio {marginal / model_ns:.2f} wall, "
+              f"{marginal_cpu / model_ns:.2f} CPU)")
 
 
 def bench_main_job(tmp, scales, repeats, kind, base):

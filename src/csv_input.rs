@@ -5,13 +5,17 @@ use crate::error::{Error, Result};
 /// A CSV reader over `bytes` (a leading byte-order mark dropped, fields trimmed) and its header.
 pub fn reader_with_header<'a>(bytes: &'a [u8], source: &str) -> Result<(csv::Reader<&'a [u8]>, csv::StringRecord)> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    stream_with_header(bytes, source)
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes);
+    let headers =
+        reader.headers().map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?.clone();
+    Ok((reader, headers))
 }
 
 /// A CSV reader over any byte stream (read in one pass, never held whole; the csv crate drops
-/// a leading byte-order mark), fields trimmed, and its header.
+/// a leading byte-order mark), the header trimmed, and the header. Fields are not trimmed by
+/// the reader: [`parse_number`] trims while parsing (one pass over each field, not two).
 pub fn stream_with_header<R: std::io::Read>(input: R, source: &str) -> Result<(csv::Reader<R>, csv::StringRecord)> {
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).buffer_capacity(1 << 16).from_reader(input);
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::Headers).buffer_capacity(1 << 16).from_reader(input);
     let headers =
         reader.headers().map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?.clone();
     Ok((reader, headers))

@@ -214,14 +214,25 @@ impl Cycle {
         let t0 = self.time_s[0];
         let n = (self.duration_s() / dt_s + 1e-9).floor() as usize + 1;
         let mut out = Vec::with_capacity(n);
-        let mut cursor = 0;
-        for k in 0..n {
-            let t = t0 + k as f64 * dt_s;
-            while cursor + 1 < self.time_s.len() && self.time_s[cursor + 1] < t {
-                cursor += 1;
+        let (xs, ys) = (&self.time_s, &self.speed_mps);
+        // Segment by segment: the slope is computed once per input interval, each step is
+        // one multiply-add (times increase strictly, see `Cycle::new`).
+        let mut k = 0usize;
+        for seg in 0..xs.len() - 1 {
+            let (x0, x1, y0) = (xs[seg], xs[seg + 1], ys[seg]);
+            let slope = (ys[seg + 1] - y0) / (x1 - x0);
+            while k < n {
+                let t = t0 + k as f64 * dt_s;
+                if t > x1 {
+                    break;
+                }
+                // Same value as the linear interpolation within [x0, x1] (clamped at x0).
+                out.push(if t <= x0 { y0 } else { y0 + slope * (t - x0) });
+                k += 1;
             }
-            out.push(interpolate_from(&self.time_s, &self.speed_mps, cursor, t));
         }
+        // Steps past the last sample (round-off) hold its value.
+        out.resize(n, ys[ys.len() - 1]);
         out
     }
 
