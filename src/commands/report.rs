@@ -22,7 +22,7 @@ use crate::ingest::{self, Input, InputKind, MeasuredDrive};
 use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
 use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
 use crate::report::{self, DriveRuns, ReportInput, Run, SourceFile};
-use crate::route::{ClassSource, Route, RouteOptions, measured_cycle, region_of};
+use crate::route::{ClassSource, Route, RouteOptions, region_of};
 use crate::scenario::{Grid, Scenario};
 use crate::vehicle::Vehicle;
 
@@ -297,8 +297,6 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
     let Input::Drive(drive) = ingest::load_input(path)? else {
         return Err(Error::input_file(path, "", "a measured drive"));
     };
-    let cycle = measured_cycle(&drive, &RouteOptions::default())?;
-    let view = measured_view(&drive, &cycle);
     let region_grid = match (&drive.lat_deg, &drive.lon_deg) {
         (Some(lat), Some(lon)) => {
             lat.iter().zip(lon).find(|(a, b)| a.is_finite() && b.is_finite()).and_then(|(a, b)| region_of(*a, *b))
@@ -307,8 +305,10 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
     };
     let drive_source = drive.source.clone();
     let drive_name = drive.name.clone();
-    // The samples are in the cycle now: free them before anything else is read.
-    drop(drive);
+    // The map view first (thinned), then the drive's columns move into the cycle.
+    let positions = measured_positions(&drive);
+    let cycle = crate::route::measured_cycle_owned(drive, &RouteOptions::default())?;
+    let view = positions.map(|p| measured_view(p, &cycle));
     let source = SourceFile::read(path)?;
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let provenance = vec![
@@ -337,10 +337,8 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
     })
 }
 
-/// A measured drive with coordinates drawn like a route: its positions (one class, "measured
-/// drive") and the height recovered from the cleaned grade, h(s) = h0 + ∫ sin α ds, starting
-/// at the first recorded elevation.
-fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteView> {
+/// The drive's positions for the map, thinned to what it draws, and its first elevation.
+fn measured_positions(drive: &MeasuredDrive) -> Option<(Vec<f64>, Vec<f64>, f64)> {
     const MAP_POINTS: usize = 20_000;
     let (lat, lon) = (drive.lat_deg.as_ref()?, drive.lon_deg.as_ref()?);
     // The map draws at most a few thousand pixels: keep every n-th position (and the last), so
@@ -365,12 +363,19 @@ fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteVi
     if lat_deg.len() < 2 {
         return None;
     }
+    let h0 = drive.elevation_m.as_ref().and_then(|e| e.iter().copied().find(|h| h.is_finite())).unwrap_or(0.0);
+    Some((lat_deg, lon_deg, h0))
+}
+
+/// A measured drive with coordinates drawn like a route: its positions (one class, "measured
+/// drive") and the height recovered from the cleaned grade, h(s) = h0 + ∫ sin α ds, starting
+/// at the first recorded elevation.
+fn measured_view((lat_deg, lon_deg, h0): (Vec<f64>, Vec<f64>, f64), cycle: &Cycle) -> report::RouteView {
     let distance = cycle.key_data().distance_m;
     let (profile_distance_m, grade) = match &cycle.grade {
         Some(g) => (g.distance_m.clone(), g.grade.clone()),
         None => (vec![0.0, distance], vec![0.0, 0.0]),
     };
-    let h0 = drive.elevation_m.as_ref().and_then(|e| e.iter().copied().find(|h| h.is_finite())).unwrap_or(0.0);
     let mut elevation_m = Vec::with_capacity(grade.len());
     let mut h = h0;
     for k in 0..grade.len() {
@@ -380,7 +385,7 @@ fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteVi
         elevation_m.push(h);
     }
     let n = lat_deg.len();
-    Some(report::RouteView {
+    report::RouteView {
         lat_deg,
         lon_deg,
         street_class: vec![0; n],
@@ -389,7 +394,7 @@ fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteVi
         elevation_m,
         grade,
         length_m: distance,
-    })
+    }
 }
 
 fn load_cycle(path: &Path) -> Result<LoadedInput> {
@@ -454,7 +459,8 @@ pub fn scenario_for(loaded: &LoadedInput, plan: &Plan) -> Scenario {
 }
 
 /// Runs every drive x vehicle x mode (in parallel) with traces.
-pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
+/// The drives move out of `loaded` into the returned runs (no copy of a long drive).
+pub fn simulate_all(loaded: &mut LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
     let options = SimOptions::for_charts(plan.step_s);
     let jobs: Vec<(usize, &Vehicle, Mode)> = (0..loaded.drives.len())
         .flat_map(|d| {
@@ -470,7 +476,10 @@ pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> R
             Ok((d, Run { result, trace }))
         })
         .collect();
-    let mut drives = loaded.empty_drive_runs();
+    let mut drives: Vec<DriveRuns> = std::mem::take(&mut loaded.drives)
+        .into_iter()
+        .map(|(label, column, profile, cycle)| DriveRuns { label, column, profile, cycle, runs: Vec::new() })
+        .collect();
     for item in results {
         let (d, run) = item?;
         drives[d].runs.push(run);
@@ -568,7 +577,8 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
 pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {
     let mut loaded = load_input(path, plan)?;
     let scenario = scenario_for(&loaded, plan);
-    let drives = simulate_all(&loaded, plan, &scenario)?;
+    let synthetic = loaded.drives.iter().any(|d| d.2.is_some());
+    let drives = simulate_all(&mut loaded, plan, &scenario)?;
     let mut warnings = plan.warnings.clone();
     warnings.extend(loaded.warnings.iter().cloned());
     for drive in &drives {
@@ -597,14 +607,14 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
             .filter(|(_, modes)| !modes.is_empty())
             .map(|(v, _)| v.clone())
             .collect(),
-        profile_arg: if loaded.drives.iter().any(|d| d.2.is_some()) {
+        profile_arg: if synthetic {
             plan.profiles.join(",")
         } else {
             "not used (the drive has its own speed trace)".to_string()
         },
         // The seed the profile stage used (its default when none was given); random stops
         // depend on it, fixed ones do not.
-        seed: loaded.drives.iter().any(|d| d.2.is_some()).then(|| plan.seed.unwrap_or(DEFAULT_SEED)),
+        seed: synthetic.then(|| plan.seed.unwrap_or(DEFAULT_SEED)),
         step_s: plan.step_s,
         notes: loaded.notes.clone(),
         warnings,

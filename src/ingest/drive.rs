@@ -139,13 +139,17 @@ pub(crate) struct Table {
 /// row is allocated; each row's fields are parsed in place into the sample columns.
 pub fn load_csv(path: &Path, columns: &DriveColumns) -> Result<MeasuredDrive> {
     let file = crate::csv_input::open_file(path)?;
+    let size_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
     let source = path.display().to_string();
-    from_csv_reader(file, &stem(path), &source, columns)
+    from_csv_reader(file, size_bytes, &stem(path), &source, columns)
 }
 
 /// The CSV row loop over any byte stream (see [`load_csv`]).
+/// `size_bytes` (the file's length, 0 when unknown) sizes the columns once the first rows show
+/// the bytes per row: a growing column would otherwise peak at twice its size while it moves.
 pub(crate) fn from_csv_reader<R: std::io::Read>(
     input: R,
+    size_bytes: u64,
     name: &str,
     source: &str,
     columns: &DriveColumns,
@@ -174,6 +178,11 @@ pub(crate) fn from_csv_reader<R: std::io::Read>(
             }
         }
         let line = crate::csv_input::record_line(&record) as usize;
+        if line == 1001 && size_bytes > 0 {
+            let read = record.position().map(|p| p.byte()).unwrap_or(0).max(1);
+            let estimate = (size_bytes as f64 / read as f64 * 1000.0 * 1.02) as usize + 16;
+            samples.reserve(estimate);
+        }
         if record.iter().all(<[u8]>::is_empty) {
             samples.skipped_empty += 1;
             continue;
@@ -457,6 +466,21 @@ impl Samples {
         Ok(())
     }
 
+    /// Room for `rows` rows in the columns the drive has.
+    fn reserve(&mut self, rows: usize) {
+        let more = rows.saturating_sub(self.t.len());
+        self.line.reserve_exact(more);
+        self.t.reserve_exact(more);
+        self.v.reserve_exact(more);
+        if self.has_position {
+            self.lat.reserve_exact(more);
+            self.lon.reserve_exact(more);
+        }
+        if self.has_ele {
+            self.ele.reserve_exact(more);
+        }
+    }
+
     /// Applies `order` (a permutation of the rows) to every column.
     fn permute(&mut self, order: &[u32]) {
         fn apply<T: Copy>(column: &mut Vec<T>, order: &[u32]) {
@@ -680,7 +704,7 @@ mod tests {
     use super::*;
 
     fn drive(text: &str) -> Result<MeasuredDrive> {
-        from_csv_reader(text.as_bytes(), "d", "d.csv", &DriveColumns::default())
+        from_csv_reader(text.as_bytes(), text.len() as u64, "d", "d.csv", &DriveColumns::default())
     }
 
     #[test]

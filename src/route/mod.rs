@@ -476,30 +476,51 @@ fn classes_from_types(gpx: &GpxRoute, distance_m: &[f64], warnings: &mut Vec<Str
 /// distance (trapezoid integral of speed), cleaned like a route's, when the file has elevation.
 pub fn measured_cycle(drive: &MeasuredDrive, options: &RouteOptions) -> Result<Cycle> {
     validate_options(options, &drive.source)?;
-    let mut cycle = Cycle::new(
+    let cycle = Cycle::new(
         drive.name.clone(),
         drive.source.clone(),
         DriveKind::MeasuredDrive,
         drive.time_s.clone(),
         drive.speed_mps.clone(),
     )?;
-    cycle.warnings = drive.warnings.clone();
-    if let Some(elevation) = &drive.elevation_m {
-        let mut travelled = Vec::with_capacity(drive.time_s.len());
+    with_measured_grade(cycle, drive.elevation_m.as_deref(), &drive.warnings, options)
+}
+
+/// [`measured_cycle`] consuming the drive: its time and speed columns become the cycle's
+/// without a copy and its positions are freed first (days-long drives: hundreds of MB).
+pub fn measured_cycle_owned(drive: MeasuredDrive, options: &RouteOptions) -> Result<Cycle> {
+    validate_options(options, &drive.source)?;
+    let MeasuredDrive { name, source, time_s, speed_mps, elevation_m, warnings, .. } = drive;
+    let cycle = Cycle::new(name, source, DriveKind::MeasuredDrive, time_s, speed_mps)?;
+    with_measured_grade(cycle, elevation_m.as_deref(), &warnings, options)
+}
+
+/// Grade over travelled distance from the drive's elevation (flat without one).
+fn with_measured_grade(
+    mut cycle: Cycle,
+    elevation: Option<&[f64]>,
+    warnings: &[String],
+    options: &RouteOptions,
+) -> Result<Cycle> {
+    cycle.warnings = warnings.to_vec();
+    if let Some(elevation) = elevation {
+        let (time_s, speed_mps) = (&cycle.time_s, &cycle.speed_mps);
+        let mut travelled = Vec::with_capacity(time_s.len());
         let mut total = 0.0;
-        for k in 0..drive.time_s.len() {
+        for k in 0..time_s.len() {
             if k > 0 {
-                total += 0.5 * (drive.speed_mps[k] + drive.speed_mps[k - 1]) * (drive.time_s[k] - drive.time_s[k - 1]);
+                total += 0.5 * (speed_mps[k] + speed_mps[k - 1]) * (time_s[k] - time_s[k - 1]);
             }
             travelled.push(total);
         }
         let cleaned = clean_elevation(&travelled, elevation, options);
+        drop(travelled);
         if cleaned.spikes > 0 {
-            cycle.warnings.push(format!("{}: {} elevation spikes rejected", drive.source, cleaned.spikes));
+            cycle.warnings.push(format!("{}: {} elevation spikes rejected", cycle.source, cleaned.spikes));
         }
         cycle = cycle.with_grade(cleaned.grade);
     } else {
-        cycle.warnings.push(format!("{}: no elevation column: the drive is treated as flat", drive.source));
+        cycle.warnings.push(format!("{}: no elevation column: the drive is treated as flat", cycle.source));
     }
     Ok(cycle)
 }
