@@ -61,9 +61,15 @@ fn assert_self_contained_page(html: &str) {
         assert!(ids.insert(id.to_string()), "duplicate id {id:?}");
     }
     let lower = html.to_ascii_lowercase();
-    for forbidden in ["<script", "<link", "<img", "<iframe", "@import", "url(", "https:"] {
+    for forbidden in ["<script src", "<script type=\"module", "<link", "<img", "<iframe", "@import", "url(", "https:"] {
         assert!(!lower.contains(forbidden), "page must not load anything: found {forbidden}");
     }
+    // At most one small inline script (the print helper); the page works without it.
+    assert_eq!(lower.matches("<script").count(), lower.matches("<script data-print-helper>").count(), "only ours");
+    let scripts: Vec<&str> =
+        lower.split("<script data-print-helper>").skip(1).map(|s| &s[..s.find("</script>").unwrap()]).collect();
+    assert!(scripts.len() <= 1 && scripts.iter().all(|s| s.len() < 400), "{scripts:?}");
+    assert!(scripts.iter().all(|s| !s.contains("fetch") && !s.contains("xmlhttprequest") && !s.contains("import")));
     let http: Vec<_> = lower.match_indices("http:").map(|(i, _)| &lower[i..(i + 27).min(lower.len())]).collect();
     assert!(http.iter().all(|h| h.starts_with("http://www.w3.org/2000/svg")), "{http:?}");
 }
@@ -98,7 +104,7 @@ fn report_writes_page_and_results_and_prints_where() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 8, "5 AVM runs and the Leaf's two LTM runs + header: {csv}");
     assert_eq!(lines.iter().filter(|l| l.contains(",avm,")).count(), 5);
-    assert!(lines[0].starts_with("route,drive,profile,model,vehicle,mode"), "{}", lines[0]);
+    assert!(lines[0].starts_with("run,run_id,route,source_path,source_sha256,report,drive,profile"), "{}", lines[0]);
     let parquet = std::fs::read(folder.join("results.parquet")).unwrap();
     assert!(parquet.starts_with(b"PAR1") && parquet.ends_with(b"PAR1"));
 
@@ -427,62 +433,80 @@ fn chromium() -> Option<PathBuf> {
     None
 }
 
-/// Opens the report in headless Chromium: it must load without console errors, show the
-/// sections in the DOM, and a screenshot is saved (target/tmp/report-screenshot.png).
-#[test]
-fn report_renders_in_headless_chromium() {
-    let Some(browser) = chromium() else {
-        eprintln!("skipped: chromium not found (apt-get install chromium)");
-        return;
+/// A headless Chromium command with a fresh profile folder, wrapped in coreutils' timeout
+/// when present (a hung browser must not hang the test run).
+fn headless(browser: &Path, profile: &Path) -> Command {
+    let has_timeout = Command::new("timeout").arg("--version").output().is_ok_and(|o| o.status.success());
+    let mut cmd = if has_timeout {
+        let mut cmd = Command::new("timeout");
+        cmd.arg("120").arg(browser);
+        cmd
+    } else {
+        Command::new(browser)
     };
+    cmd.args([
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--enable-logging=stderr",
+        "--v=0",
+    ]);
+    cmd.arg(format!("--user-data-dir={}", profile.display()));
+    cmd
+}
+
+/// The browser test's inputs: chromium (and pdftotext for the print test); an explicit run
+/// (`--ignored`) without them fails saying what is missing.
+fn browser_or_fail(need_pdftotext: bool) -> PathBuf {
+    let browser = chromium().expect("chromium not found (apt-get install chromium): this test needs it");
+    if need_pdftotext {
+        assert!(
+            Command::new("pdftotext").arg("-v").output().is_ok(),
+            "pdftotext not found (apt-get install poppler-utils): this test needs it"
+        );
+    }
+    browser
+}
+
+/// Opens the report in headless Chromium at desktop width and at 400 px (a phone): it must
+/// load without console errors and show the sections in the DOM; screenshots are saved
+/// (target/tmp/report-screenshot.png, report-screenshot-400px.png).
+#[test]
+#[ignore = "needs chromium (apt-get install chromium); .ci/run runs it"]
+fn report_renders_in_headless_chromium() {
+    let browser = browser_or_fail(false);
     let out = out_dir();
     let output = report_of(&[&nagoya()], out.path());
     assert!(output.status.success(), "{}", stderr(&output));
     let page = out.path().join("nagoya/index.html");
     let url = format!("file://{}", page.display());
-    let screenshot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-screenshot.png");
-    let _ = std::fs::remove_file(&screenshot);
-    // A hung browser must not hang the test run: wrap it in coreutils' timeout when present.
-    let has_timeout = Command::new("timeout").arg("--version").output().is_ok_and(|o| o.status.success());
-    let base = |profile: &Path| -> Command {
-        let mut cmd = if has_timeout {
-            let mut cmd = Command::new("timeout");
-            cmd.arg("120").arg(&browser);
-            cmd
-        } else {
-            Command::new(&browser)
-        };
-        cmd.args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--enable-logging=stderr",
-            "--v=0",
-        ]);
-        cmd.arg(format!("--user-data-dir={}", profile.display()));
-        cmd
-    };
-    let profile = out_dir();
-    let shot = base(profile.path())
-        .arg(format!("--screenshot={}", screenshot.display()))
-        .arg("--window-size=1280,4000")
-        .arg(&url)
-        .output()
-        .expect("chromium runs");
-    let log = String::from_utf8_lossy(&shot.stderr);
-    let console: Vec<&str> = log.lines().filter(|l| l.contains("CONSOLE") || l.contains("Uncaught")).collect();
-    assert!(console.is_empty(), "console messages: {console:?}");
-    assert!(!log.contains("ERR_FILE_NOT_FOUND") && !log.contains("net::ERR"), "{log}");
-    let png = std::fs::read(&screenshot).unwrap_or_else(|_| panic!("no screenshot; chromium said: {log}"));
-    assert!(png.starts_with(b"\x89PNG") && png.len() > 20_000, "{} bytes", png.len());
+    for (name, size) in [("report-screenshot.png", "1280,4000"), ("report-screenshot-400px.png", "400,3000")] {
+        let screenshot = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+        let _ = std::fs::remove_file(&screenshot);
+        let profile = out_dir();
+        let shot = headless(&browser, profile.path())
+            .arg(format!("--screenshot={}", screenshot.display()))
+            .arg(format!("--window-size={size}"))
+            .arg("--hide-scrollbars")
+            .arg(&url)
+            .output()
+            .expect("chromium runs");
+        let log = String::from_utf8_lossy(&shot.stderr);
+        let console: Vec<&str> = log.lines().filter(|l| l.contains("CONSOLE") || l.contains("Uncaught")).collect();
+        assert!(console.is_empty(), "console messages: {console:?}");
+        assert!(!log.contains("ERR_FILE_NOT_FOUND") && !log.contains("net::ERR"), "{log}");
+        let png = std::fs::read(&screenshot).unwrap_or_else(|_| panic!("no screenshot; chromium said: {log}"));
+        assert!(png.starts_with(b"\x89PNG") && png.len() > 20_000, "{} bytes", png.len());
+        eprintln!("screenshot: {}", screenshot.display());
+    }
 
     let profile = out_dir();
-    let dom = base(profile.path()).arg("--dump-dom").arg(&url).output().expect("chromium runs");
+    let dom = headless(&browser, profile.path()).arg("--dump-dom").arg(&url).output().expect("chromium runs");
     let dom = String::from_utf8_lossy(&dom.stdout);
     assert!(
         dom.contains("id=\"provenance\"") && dom.contains("Vehicle comparison"),
@@ -491,7 +515,58 @@ fn report_renders_in_headless_chromium() {
     );
     assert!(dom.contains("id=\"route\""), "route section in the DOM");
     assert!(dom.matches("<svg").count() >= 10, "charts in the DOM");
-    eprintln!("screenshot: {}", screenshot.display());
+}
+
+/// Prints the report to PDF in headless Chromium (the browser's own print path, with the
+/// page's `@media print` and `@page` rules) and reads the PDF's text with pdftotext: the
+/// results table keeps its CO2 and SoC columns, every run's power-split chart is printed
+/// (collapsed runs are expanded), and every page carries the route title and its number.
+/// The PDF is kept as target/tmp/report-print.pdf for a look (pdftoppm -png).
+#[test]
+#[ignore = "needs chromium and poppler-utils (pdftotext); .ci/run runs it"]
+fn report_prints_to_pdf_in_headless_chromium() {
+    let browser = browser_or_fail(true);
+    let out = out_dir();
+    let output = report_of(&[&nagoya()], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let page = out.path().join("nagoya/index.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    let runs = html.matches("<details class=\"run\"").count();
+    assert_eq!(runs, 5, "five runs on the page");
+    let pdf = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-print.pdf");
+    let _ = std::fs::remove_file(&pdf);
+    let profile = out_dir();
+    let printed = headless(&browser, profile.path())
+        .arg(format!("--print-to-pdf={}", pdf.display()))
+        .arg("--no-pdf-header-footer")
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("chromium runs");
+    let bytes = std::fs::read(&pdf)
+        .unwrap_or_else(|_| panic!("no PDF; chromium said: {}", String::from_utf8_lossy(&printed.stderr)));
+    assert!(bytes.starts_with(b"%PDF"), "a PDF");
+    let text = Command::new("pdftotext").arg("-layout").arg(&pdf).arg("-").output().expect("pdftotext runs");
+    assert!(text.status.success(), "{}", String::from_utf8_lossy(&text.stderr));
+    let text = String::from_utf8_lossy(&text.stdout);
+    let pages: Vec<&str> = text.split('\u{c}').filter(|p| !p.trim().is_empty()).collect();
+    eprintln!("PDF: {} pages, {} bytes: {}", pages.len(), bytes.len(), pdf.display());
+    // The results table: the CO2 columns and the SoC columns survive printing.
+    let results = text.find("Results").expect("results section printed");
+    let after = &text[results..];
+    assert!(after.contains("CO2"), "CO2 column in the printed results table");
+    assert!(after.contains("SoC"), "SoC column in the printed results table");
+    // Every run's charts are printed, not only the first (open) run's.
+    assert_eq!(text.matches("Power split").count(), runs, "every run's power-split chart is printed");
+    for label in
+        ["leaf-ze0 all electric", "x5-40e ice", "x5-40e all electric", "x5-40e hybrid", "x5-40e plug-in hybrid"]
+    {
+        assert!(text.contains(label), "{label} printed");
+    }
+    // The route title and the page number on every page (the @page margin boxes).
+    for (k, p) in pages.iter().enumerate() {
+        assert!(p.contains("Nagoya"), "page {} carries the route title", k + 1);
+        assert!(p.contains(&format!("page {} of {}", k + 1, pages.len())), "page {} is numbered: {p}", k + 1);
+    }
 }
 
 // ---- routes and measured drives through the binary ----
@@ -658,4 +733,144 @@ fn random_stops_are_reproducible_from_the_seed() {
         serde_json::from_slice(&std::fs::read(dir.path().join("a/nagoya/run.json")).unwrap()).unwrap();
     assert_eq!(json["seed"], 5);
     assert_eq!(json["drives"][0]["column"], "SDP1r");
+}
+
+// ---- what readers see: cards, hover values, map, warnings, the results schema ----
+
+/// (label, headline) of every card in the "at a glance" section, per row.
+fn glance_cards(html: &str) -> Vec<Vec<(String, String)>> {
+    let glance = section(html, "glance");
+    glance
+        .split("<div class=\"glance-row\">")
+        .skip(1)
+        .map(|row| {
+            row.split("<div class=\"label\">")
+                .skip(1)
+                .map(|card| {
+                    let label = card[..card.find('<').unwrap()].to_string();
+                    let big = &card[card.find("<div class=\"big\">").unwrap()..];
+                    (label, big[..big.find("</div>").unwrap()].to_string())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn cards_lead_with_the_modes_unit_and_every_chart_answers_a_pointer() {
+    let out = out_dir();
+    let output = report_of(&[&nagoya(), "--profile", "all"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let html = std::fs::read_to_string(out.path().join("nagoya/index.html")).unwrap();
+    let rows = glance_cards(&html);
+    assert_eq!(rows.len(), 4, "one card row per profile");
+    for cards in &rows {
+        assert_eq!(cards.len(), 5);
+        for (label, big) in cards {
+            let big = &big.replace("&#x2f;", "/");
+            let leads_with = |unit: &str| big.find(unit).is_some_and(|i| big[..i].matches("<span").count() == 1);
+            if label.ends_with(" ice") {
+                assert!(leads_with("l/100 km") && !big.contains("kWh"), "{label}: {big}");
+            } else if label.ends_with("all electric") {
+                assert!(leads_with("kWh/100 km") && !big.contains("l/100 km"), "{label}: {big}");
+            } else {
+                assert!(leads_with("l/100 km") && big.contains("kWh/100 km"), "PHEV modes show both: {label}: {big}");
+            }
+        }
+    }
+    // Hover values: every line chart has a hover layer with a title per series and per group
+    // of points; the titles carry the values with units.
+    let timeseries = section(&html, "timeseries");
+    let charts = timeseries.matches("<svg").count();
+    assert!(charts >= 20, "{charts}");
+    assert_eq!(timeseries.matches("<g class=\"hover\">").count(), charts, "every chart answers a pointer");
+    let drive = section(&html, "drive");
+    assert!(drive.contains("<title>target: "), "the target series has its title");
+    assert!(drive.contains("<title>actual, x5-40e ice: "), "each actual trace has its title");
+    assert!(drive.contains("<title>time: ") && drive.contains(" km/h\n"), "point groups list values with units");
+    // The target is drawn last, thin and dashed, so it does not hide the actual traces.
+    let legend = &drive[drive.find("Target and actual speed").unwrap()..];
+    let legend = &legend[legend.find("<ul class=\"legend\">").unwrap()..];
+    let legend = &legend[..legend.find("</ul>").unwrap()];
+    assert!(legend.trim_end_matches("</li>").ends_with("</span>target"), "{legend}");
+    assert!(legend.contains("swatch dashed\" style=\"--c: #191c20\"></span>target"), "{legend}");
+    // The map: a latitude/longitude grid and distinct start and finish marks.
+    let route = section(&html, "route");
+    assert!(route.contains("° N") && route.contains("° E"), "grid labels");
+    assert!(route.contains(">\nstart\n<") && route.contains(">\nfinish\n<"), "start and finish labelled");
+    // Print and phone rules are in the page.
+    for rule in ["@media print", "@page", "counter(pages)", "@media (max-width: 700px)", "::details-content"] {
+        assert!(html.contains(rule), "{rule}");
+    }
+}
+
+#[test]
+fn warnings_are_shown_once_on_stderr_and_once_on_the_page() {
+    let dir = out_dir();
+    let gpx = dir.path().join("flat ring.gpx");
+    // No elevation: the route stage warns, and every profile would repeat it.
+    let mut points = String::new();
+    for k in 0..60 {
+        let lat = 48.20 + k as f64 * 0.0005;
+        points.push_str(&format!("<trkpt lat=\"{lat:.6}\" lon=\"16.370000\"></trkpt>\n"));
+    }
+    std::fs::write(
+        &gpx,
+        format!("<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"t\" xmlns=\"http://www.topografix.com/GPX/1/1\"><trk><trkseg>\n{points}</trkseg></trk></gpx>\n"),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let output = report_of(&[gpx.to_str().unwrap(), "--profile", "all", "--vehicle", "leaf-ze0"], &out);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let err = stderr(&output);
+    let warnings: Vec<&str> = err.lines().filter_map(|l| l.strip_prefix("warning: ")).collect();
+    assert!(warnings.iter().any(|w| w.contains("no elevation")), "{err}");
+    let unique: std::collections::HashSet<&&str> = warnings.iter().collect();
+    assert_eq!(unique.len(), warnings.len(), "each warning once on stderr: {err}");
+    let html = std::fs::read_to_string(out.join("flat-ring/index.html")).unwrap();
+    let page = section(&html, "warnings");
+    for w in &warnings {
+        let escaped = w.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('/', "&#x2f;");
+        let shown = page.matches(&escaped).count() + if escaped != *w { page.matches(w).count() } else { 0 };
+        assert_eq!(shown, 1, "{w:?} once on the page: {page}");
+    }
+    assert!(!page.contains("gpx crate") && !page.contains("kept for speed"), "plain words: {page}");
+}
+
+#[test]
+fn report_results_use_the_one_results_schema_with_units() {
+    use polars::prelude::*;
+    use routes2report::portfolio::results::{TEXT_COLUMNS, VALUE_COLUMNS};
+    let out = out_dir();
+    let output = report_of(&[&nagoya(), "--vehicle", "leaf-ze0"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let folder = out.path().join("nagoya");
+    let mut expected = vec!["run"];
+    for name in TEXT_COLUMNS {
+        if name == "scenario" {
+            expected.push("seed");
+        }
+        expected.push(name);
+    }
+    expected.extend(VALUE_COLUMNS.iter().map(|(name, _)| *name));
+    let csv = std::fs::read_to_string(folder.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), expected.join(","), "the portfolio's header");
+    let file = std::fs::File::open(folder.join("results.parquet")).unwrap();
+    let mut reader = ParquetReader::new(file);
+    let kv = reader.get_metadata().unwrap().key_value_metadata.clone().unwrap_or_default();
+    for (name, unit) in VALUE_COLUMNS {
+        assert!(kv.iter().any(|e| e.key == format!("unit:{name}") && e.value.as_deref() == Some(unit)), "{name}");
+    }
+    let frame = reader.finish().unwrap();
+    let sha = frame.column("source_sha256").unwrap().str().unwrap().get(0).unwrap().to_string();
+    assert_eq!(sha.len(), 64, "SHA-256 per row");
+    assert_eq!(frame.column("source_path").unwrap().str().unwrap().get(0), Some(nagoya().as_str()));
+    assert_eq!(frame.column("status").unwrap().str().unwrap().get(0), Some("ok"));
+    assert_eq!(frame.column("drive").unwrap().str().unwrap().get(0), Some("SDP1"));
+    assert_eq!(frame.column("profile").unwrap().str().unwrap().get(0), Some("p1"));
+    let error = frame.column("control_error_pct").unwrap().f64().unwrap().get(0).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
+    let fraction = json["results"][0]["relative_control_error"].as_f64().unwrap();
+    assert!((error - fraction * 100.0).abs() < 1e-9, "control error in %: {error} vs {fraction}");
+    assert_eq!(frame.column("error").unwrap().null_count(), frame.height(), "no error: null, not \"\"");
 }
