@@ -22,7 +22,7 @@ use crate::ingest::{self, Input, InputKind, MeasuredDrive};
 use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
 use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
 use crate::report::{self, DriveRuns, ReportInput, Run, SourceFile};
-use crate::route::{ClassSource, Route, RouteOptions, measured_cycle, region_of};
+use crate::route::{ClassSource, Route, RouteOptions, region_of};
 use crate::scenario::{Grid, Scenario};
 use crate::vehicle::Vehicle;
 
@@ -162,6 +162,12 @@ fn profile_labels(name: &str) -> (String, String) {
 
 fn load_route(path: &Path, plan: &Plan) -> Result<LoadedInput> {
     let route = Route::load(path)?;
+    route_input(&route, path, plan)
+}
+
+/// The drives of a route already read (one per profile, stops from `plan.seed`): lets a
+/// portfolio read a route once and build its profiles for each seed.
+pub fn route_input(route: &Route, path: &Path, plan: &Plan) -> Result<LoadedInput> {
     let source = SourceFile::read(path)?;
     let seed = plan.seed.unwrap_or(DEFAULT_SEED);
     let mut drives = Vec::new();
@@ -291,18 +297,22 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
     let Input::Drive(drive) = ingest::load_input(path)? else {
         return Err(Error::input_file(path, "", "a measured drive"));
     };
-    let cycle = measured_cycle(&drive, &RouteOptions::default())?;
-    let source = SourceFile::read(path)?;
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let view = measured_view(&drive, &cycle);
     let region_grid = match (&drive.lat_deg, &drive.lon_deg) {
         (Some(lat), Some(lon)) => {
             lat.iter().zip(lon).find(|(a, b)| a.is_finite() && b.is_finite()).and_then(|(a, b)| region_of(*a, *b))
         }
         _ => None,
     };
+    let drive_source = drive.source.clone();
+    let drive_name = drive.name.clone();
+    // The map view first (thinned), then the drive's columns move into the cycle.
+    let positions = measured_positions(&drive);
+    let cycle = crate::route::measured_cycle_owned(drive, &RouteOptions::default())?;
+    let view = positions.map(|p| measured_view(p, &cycle));
+    let source = SourceFile::read(path)?;
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let provenance = vec![
-        ("Drive source".to_string(), format!("measured drive {}", drive.source)),
+        ("Drive source".to_string(), format!("measured drive {drive_source}")),
         ("Speed profile".to_string(), "the drive's own speed trace, resampled to the step".to_string()),
         (
             "Grade".to_string(),
@@ -314,35 +324,58 @@ fn load_measured(path: &Path) -> Result<LoadedInput> {
         ),
     ];
     Ok(LoadedInput {
-        title: if drive.name.trim().is_empty() { stem.clone() } else { drive.name.clone() },
+        title: if drive_name.trim().is_empty() { stem.clone() } else { drive_name },
         stem,
         source: Some(source),
-        drives: vec![("Measured drive".to_string(), "RWD".to_string(), None, cycle.clone())],
+        warnings: cycle.warnings.clone(),
+        drives: vec![("Measured drive".to_string(), "RWD".to_string(), None, cycle)],
         route: view,
         region_grid,
         notes: Vec::new(),
         provenance,
         documents: Vec::new(),
-        warnings: cycle.warnings.clone(),
     })
+}
+
+/// The drive's positions for the map, thinned to what it draws, and its first elevation.
+fn measured_positions(drive: &MeasuredDrive) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+    const MAP_POINTS: usize = 20_000;
+    let (lat, lon) = (drive.lat_deg.as_ref()?, drive.lon_deg.as_ref()?);
+    // The map draws at most a few thousand pixels: keep every n-th position (and the last), so
+    // a days-long drive's view stays small.
+    let valid = lat.iter().zip(lon).filter(|(a, b)| a.is_finite() && b.is_finite()).count();
+    let stride = valid.div_ceil(MAP_POINTS).max(1);
+    let (mut lat_deg, mut lon_deg): (Vec<f64>, Vec<f64>) = lat
+        .iter()
+        .zip(lon)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .enumerate()
+        .filter(|(k, _)| k % stride == 0)
+        .map(|(_, (a, b))| (*a, *b))
+        .unzip();
+    if let Some((a, b)) = lat.iter().zip(lon).rev().find(|(a, b)| a.is_finite() && b.is_finite())
+        && stride > 1
+        && lat_deg.last() != Some(a)
+    {
+        lat_deg.push(*a);
+        lon_deg.push(*b);
+    }
+    if lat_deg.len() < 2 {
+        return None;
+    }
+    let h0 = drive.elevation_m.as_ref().and_then(|e| e.iter().copied().find(|h| h.is_finite())).unwrap_or(0.0);
+    Some((lat_deg, lon_deg, h0))
 }
 
 /// A measured drive with coordinates drawn like a route: its positions (one class, "measured
 /// drive") and the height recovered from the cleaned grade, h(s) = h0 + ∫ sin α ds, starting
 /// at the first recorded elevation.
-fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteView> {
-    let (lat, lon) = (drive.lat_deg.as_ref()?, drive.lon_deg.as_ref()?);
-    let (lat_deg, lon_deg): (Vec<f64>, Vec<f64>) =
-        lat.iter().zip(lon).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip();
-    if lat_deg.len() < 2 {
-        return None;
-    }
+fn measured_view((lat_deg, lon_deg, h0): (Vec<f64>, Vec<f64>, f64), cycle: &Cycle) -> report::RouteView {
     let distance = cycle.key_data().distance_m;
     let (profile_distance_m, grade) = match &cycle.grade {
         Some(g) => (g.distance_m.clone(), g.grade.clone()),
         None => (vec![0.0, distance], vec![0.0, 0.0]),
     };
-    let h0 = drive.elevation_m.as_ref().and_then(|e| e.iter().copied().find(|h| h.is_finite())).unwrap_or(0.0);
     let mut elevation_m = Vec::with_capacity(grade.len());
     let mut h = h0;
     for k in 0..grade.len() {
@@ -352,7 +385,7 @@ fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteVi
         elevation_m.push(h);
     }
     let n = lat_deg.len();
-    Some(report::RouteView {
+    report::RouteView {
         lat_deg,
         lon_deg,
         street_class: vec![0; n],
@@ -361,7 +394,7 @@ fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteVi
         elevation_m,
         grade,
         length_m: distance,
-    })
+    }
 }
 
 fn load_cycle(path: &Path) -> Result<LoadedInput> {
@@ -426,8 +459,9 @@ pub fn scenario_for(loaded: &LoadedInput, plan: &Plan) -> Scenario {
 }
 
 /// Runs every drive x vehicle x mode (in parallel) with traces.
-pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
-    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+/// The drives move out of `loaded` into the returned runs (no copy of a long drive).
+pub fn simulate_all(loaded: &mut LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
+    let options = SimOptions::for_charts(plan.step_s);
     let jobs: Vec<(usize, &Vehicle, Mode)> = (0..loaded.drives.len())
         .flat_map(|d| {
             plan.vehicles.iter().zip(&plan.modes).flat_map(move |(v, modes)| modes.iter().map(move |&m| (d, v, m)))
@@ -442,7 +476,10 @@ pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> R
             Ok((d, Run { result, trace }))
         })
         .collect();
-    let mut drives = loaded.empty_drive_runs();
+    let mut drives: Vec<DriveRuns> = std::mem::take(&mut loaded.drives)
+        .into_iter()
+        .map(|(label, column, profile, cycle)| DriveRuns { label, column, profile, cycle, runs: Vec::new() })
+        .collect();
     for item in results {
         let (d, run) = item?;
         drives[d].runs.push(run);
@@ -492,7 +529,10 @@ pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
         report::steady::FULL_AUX_W
     ));
     out.push(format!(
-        "Drawing only: series decimated with largest-triangle-three-buckets to at most {} points; tables use the full {} s data",
+        "Drawing only: each run's signals recorded while it runs as the minimum and maximum of each of {} equal \
+         stretches (every extreme kept, positions exact to one stretch), then decimated with \
+         largest-triangle-three-buckets to at most {} points; tables use the full {} s data",
+        crate::model::CHART_BUCKETS,
         report::charts::DEFAULT_MAX_POINTS,
         plan.step_s
     ));
@@ -535,9 +575,10 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
 
 /// Reads one input and runs every model on it: everything the report shows, nothing written.
 pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {
-    let loaded = load_input(path, plan)?;
+    let mut loaded = load_input(path, plan)?;
     let scenario = scenario_for(&loaded, plan);
-    let drives = simulate_all(&loaded, plan, &scenario)?;
+    let synthetic = loaded.drives.iter().any(|d| d.2.is_some());
+    let drives = simulate_all(&mut loaded, plan, &scenario)?;
     let mut warnings = plan.warnings.clone();
     warnings.extend(loaded.warnings.iter().cloned());
     for drive in &drives {
@@ -556,7 +597,7 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
         source: loaded.source.clone(),
         command_line: command_line(),
         generated_at: now_rfc3339(),
-        route: loaded.route.clone(),
+        route: loaded.route.take(),
         drives,
         scenario: scenario.clone(),
         vehicles: plan
@@ -566,14 +607,14 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
             .filter(|(_, modes)| !modes.is_empty())
             .map(|(v, _)| v.clone())
             .collect(),
-        profile_arg: if loaded.drives.iter().any(|d| d.2.is_some()) {
+        profile_arg: if synthetic {
             plan.profiles.join(",")
         } else {
             "not used (the drive has its own speed trace)".to_string()
         },
         // The seed the profile stage used (its default when none was given); random stops
         // depend on it, fixed ones do not.
-        seed: loaded.drives.iter().any(|d| d.2.is_some()).then(|| plan.seed.unwrap_or(DEFAULT_SEED)),
+        seed: synthetic.then(|| plan.seed.unwrap_or(DEFAULT_SEED)),
         step_s: plan.step_s,
         notes: loaded.notes.clone(),
         warnings,
@@ -581,6 +622,7 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
         choices: choices(plan, &scenario),
         documents: loaded.documents.clone(),
         ltm: None,
+        seed_spread: None,
     };
     let mut input = input;
     input.ltm = ltm_comparison(plan, &scenario, &input.drives)?;
@@ -601,7 +643,7 @@ pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) ->
     }) else {
         return Ok(None);
     };
-    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+    let options = SimOptions::for_charts(plan.step_s);
     let mut thesis_scenario = scenario.clone();
     thesis_scenario.ltm_aux_loads = false;
     let (result, trace) = ltm::simulate(vehicle, &thesis_scenario, Mode::Electric, &drive.cycle, &options)?;
