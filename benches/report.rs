@@ -7,7 +7,7 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use routes2report::cli::ReportArgs;
-use routes2report::commands::report::{Plan, build_input};
+use routes2report::job::{Plan, build_input};
 use routes2report::report;
 
 fn main() {
@@ -23,10 +23,13 @@ fn plan(profile: &str) -> Plan {
         inputs: vec![nagoya()],
         vehicles: Vec::new(),
         modes: Vec::new(),
-        profile: profile.to_string(),
+        profile: Some(profile.to_string()),
         seed: None,
         out: PathBuf::from("reports"),
+        scenario: None,
         grid: None,
+        grid_kg_per_kwh: None,
+        drive: Default::default(),
     };
     Plan::from_args(&args).expect("default plan")
 }

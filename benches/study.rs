@@ -29,6 +29,7 @@ fn drives() -> Option<CliDrives> {
         measured: Some(measured),
         route: root().join("routes/nagoya.gpx").to_string_lossy().into_owned(),
         route_given: true,
+        columns: Default::default(),
     })
 }
 

@@ -29,18 +29,81 @@ pub struct ReportArgs {
     /// Modes to run (ice, electric, hybrid, plugin); default: all the vehicle can drive.
     #[arg(long = "mode")]
     pub modes: Vec<String>,
-    /// Speed profile preset (p1..p4, all) or a TOML file with street classes.
-    #[arg(long, default_value = "p1")]
-    pub profile: String,
+    /// Speed profile for GPX routes: recorded (the track's own timing), p1..p4, pN-random, a
+    /// profile TOML file, a comma-separated list, or all; default: recorded when the track has
+    /// timestamps, else p1.
+    #[arg(long)]
+    pub profile: Option<String>,
     /// Seed for random traffic stops.
     #[arg(long)]
     pub seed: Option<u64>,
     /// Output folder.
     #[arg(long, default_value = "reports")]
     pub out: PathBuf,
-    /// Grid mix for the selected CO2 figure (default: the route's region, else japan).
+    /// Scenario preset (test-cycle, real-drive) or TOML file; default: real-drive for every
+    /// file, test-cycle for a cycle given by name.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Grid mix for the selected CO2 figure: japan, austria or a country code (de, nl, ...);
+    /// default: the route's country, else japan.
     #[arg(long)]
     pub grid: Option<String>,
+    /// Grid CO2 factor, kg CO2-eq per kWh (overrides --grid).
+    #[arg(long = "grid-kg-per-kwh")]
+    pub grid_kg_per_kwh: Option<f64>,
+    #[command(flatten)]
+    pub drive: DriveArgs,
+}
+
+/// How files are read as drives: the flags of every command that reads a drive.
+#[derive(Debug, Clone, Default, Args)]
+pub struct DriveArgs {
+    /// Measured drives: name of the time column (default: by header, e.g. time_s, Time [s], timestamp).
+    #[arg(long = "time-col")]
+    pub time_col: Option<String>,
+    /// Measured drives: unit of the time column (s, ms, timestamp).
+    #[arg(long = "time-unit")]
+    pub time_unit: Option<String>,
+    /// Measured drives: name of the speed column (default: by header, e.g. speed_kmh, Speed [km/h], speed_mps).
+    #[arg(long = "speed-col")]
+    pub speed_col: Option<String>,
+    /// Measured drives: unit of the speed column (kmh, mps, mph).
+    #[arg(long = "speed-unit")]
+    pub speed_unit: Option<String>,
+    /// GPX: largest gap between tracks, segments or routes (or between two points) that still
+    /// continues one drive, m; a larger gap starts a new drive.
+    #[arg(long = "join-distance-m", default_value_t = crate::drive::DEFAULT_JOIN_DISTANCE_M)]
+    pub join_distance_m: f64,
+}
+
+impl DriveArgs {
+    /// The column flags as the reader's [`crate::ingest::DriveColumns`].
+    pub fn columns(&self) -> crate::error::Result<crate::ingest::DriveColumns> {
+        use crate::error::Error;
+        use crate::ingest::{DriveColumns, SpeedUnit, TimeUnit};
+        let mut columns =
+            DriveColumns { time: self.time_col.clone(), speed: self.speed_col.clone(), ..DriveColumns::default() };
+        if let Some(unit) = &self.time_unit {
+            columns.time_unit = Some(
+                TimeUnit::parse(unit).ok_or_else(|| Error::input("--time-unit", unit, "one of: s, ms, timestamp"))?,
+            );
+        }
+        if let Some(unit) = &self.speed_unit {
+            columns.speed_unit = Some(
+                SpeedUnit::parse(unit).ok_or_else(|| Error::input("--speed-unit", unit, "one of: kmh, mps, mph"))?,
+            );
+        }
+        Ok(columns)
+    }
+
+    /// The join distance, checked.
+    pub fn join_distance(&self) -> crate::error::Result<f64> {
+        let d = self.join_distance_m;
+        if !(d.is_finite() && d >= 0.0) {
+            return Err(crate::error::Error::input("--join-distance-m", d.to_string(), "a distance >= 0 m"));
+        }
+        Ok(d)
+    }
 }
 
 // Parsed once per process: the size of the argument structs does not matter.
@@ -163,9 +226,12 @@ pub struct RunArgs {
     /// Initial state of charge, %.
     #[arg(long = "soc0")]
     pub soc0_pct: Option<f64>,
-    /// Grid mix for the selected CO2 figure: japan or austria.
+    /// Grid mix for the selected CO2 figure: japan, austria or a country code (de, nl, ...).
     #[arg(long)]
     pub grid: Option<String>,
+    /// Grid CO2 factor, kg CO2-eq per kWh (overrides --grid).
+    #[arg(long = "grid-kg-per-kwh")]
+    pub grid_kg_per_kwh: Option<f64>,
     /// Electric-path efficiency η_ep (fraction, e.g. 0.85).
     #[arg(long = "eta-ep")]
     pub eta_ep: Option<f64>,
@@ -190,12 +256,18 @@ pub struct RunArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
     pub format: OutputFormat,
-    /// Speed profile preset for GPX routes (p1..p4) or TOML file.
-    #[arg(long, default_value = "p1")]
-    pub profile: String,
+    /// Speed profile for GPX routes: recorded, p1..p4, pN-random or a TOML file (default:
+    /// recorded when the track has timestamps, else p1).
+    #[arg(long)]
+    pub profile: Option<String>,
     /// Seed for random traffic stops on GPX routes.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Which drive of a file with several (GPX parts far apart), from 1.
+    #[arg(long, default_value_t = 1)]
+    pub drive: usize,
+    #[command(flatten)]
+    pub columns: DriveArgs,
     #[command(flatten)]
     pub ltm: LtmArgs,
 }
@@ -279,27 +351,21 @@ pub struct ProfileArgs {
     /// GPX route (street classes from ROUTE.toml beside it, or GPX <type>), or a measured drive
     /// (CSV, XLSX).
     pub route: PathBuf,
-    /// Speed profile preset (p1..p4, p1-random..p4-random) or a profile TOML file.
-    #[arg(long, default_value = "p1")]
-    pub profile: String,
+    /// Speed profile: recorded (the track's own timing), p1..p4, p1-random..p4-random or a
+    /// profile TOML file (default: recorded when the track has timestamps, else p1).
+    #[arg(long)]
+    pub profile: Option<String>,
     /// Seed for random traffic stops (default 1).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Output CSV.
     #[arg(long)]
     pub out: PathBuf,
-    /// Measured drives: name of the time column (default: by header convention).
-    #[arg(long = "time-col")]
-    pub time_col: Option<String>,
-    /// Measured drives: unit of the time column (s, ms, timestamp).
-    #[arg(long = "time-unit")]
-    pub time_unit: Option<String>,
-    /// Measured drives: name of the speed column.
-    #[arg(long = "speed-col")]
-    pub speed_col: Option<String>,
-    /// Measured drives: unit of the speed column (kmh, mps, mph).
-    #[arg(long = "speed-unit")]
-    pub speed_unit: Option<String>,
+    /// Which drive of a file with several (GPX parts far apart), from 1.
+    #[arg(long, default_value_t = 1)]
+    pub drive: usize,
+    #[command(flatten)]
+    pub columns: DriveArgs,
 }
 
 /// Arguments of `study`.
@@ -325,6 +391,8 @@ pub struct StudyArgs {
     /// with --samples: the first seed, default 1).
     #[arg(long)]
     pub seed: Option<u64>,
+    #[command(flatten)]
+    pub columns: DriveArgs,
     /// Report CO2 per drive (kg) instead of per 100 km.
     #[arg(long = "co2-per-drive")]
     pub co2_per_drive: bool,

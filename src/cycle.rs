@@ -373,17 +373,28 @@ impl Cycle {
             .expect("built-in NEDC is valid")
     }
 
-    /// The built-in cycles by name.
+    /// The built-in cycles by name (aliases: `wltc`, `wltc3b`, `wltc-3b`, `wltc_class3b`;
+    /// `ftp72`, `la4` for UDDS; `hwy`, `hfet` for HWFET).
     pub fn built_in(name: &str) -> Option<Cycle> {
-        match name.to_ascii_lowercase().as_str() {
-            "nedc" => Some(Cycle::nedc()),
-            _ => None,
+        let lower = name.to_ascii_lowercase();
+        if lower == "nedc" {
+            return Some(Cycle::nedc());
         }
+        let key = match lower.as_str() {
+            "wltc" | "wltc3b" | "wltc-3b" | "wltc_3b" | "wltc_class3b" | "wltc-class3b" => "wltc3b",
+            "udds" | "ftp72" | "ftp-72" | "la4" | "la-4" => "udds",
+            "hwfet" | "hwy" | "hfet" => "hwfet",
+            "us06" => "us06",
+            _ => return None,
+        };
+        let (_, text) = BUILT_IN_SCHEDULES.iter().find(|(k, _)| *k == key)?;
+        // The embedded schedules are checked by unit tests.
+        Some(schedule_cycle(key, text).expect("built-in schedule is valid"))
     }
 
     /// Names of the built-in cycles.
     pub fn built_in_names() -> &'static [&'static str] {
-        &["nedc"]
+        &["nedc", "wltc3b", "udds", "hwfet", "us06"]
     }
 
     /// Folders searched for `<name>.csv` after the built-ins: those in `ROUTES2REPORT_CYCLES`
@@ -428,6 +439,55 @@ impl Cycle {
     }
 }
 
+/// Built-in schedules in the project's speed-list format (`src/cycles/*.txt`: comment lines
+/// naming the public source, a `unit = 0.1 mph|0.1 km/h` line, then one integer per second).
+const BUILT_IN_SCHEDULES: [(&str, &str); 4] = [
+    ("wltc3b", include_str!("cycles/wltc3b.txt")),
+    ("udds", include_str!("cycles/udds.txt")),
+    ("hwfet", include_str!("cycles/hwfet.txt")),
+    ("us06", include_str!("cycles/us06.txt")),
+];
+
+/// Parses a speed list (see [`BUILT_IN_SCHEDULES`]) into a standard cycle named `name`.
+pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
+    let source_name = format!("built-in {name}");
+    let mut unit_mps = None;
+    let mut title = String::new();
+    let mut source = String::new();
+    let mut speeds = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if let Some(comment) = line.strip_prefix('#') {
+            let comment = comment.trim();
+            if let Some(s) = comment.strip_prefix("Source:") {
+                source = s.trim().trim_end_matches('.').to_string();
+            } else if title.is_empty() {
+                title = comment.to_string();
+            }
+            continue;
+        }
+        if let Some(unit) = line.strip_prefix("unit =") {
+            unit_mps = Some(match unit.trim() {
+                "0.1 mph" => 0.1 * crate::units::MPS_PER_MPH,
+                "0.1 km/h" => 0.1 * crate::units::MPS_PER_KMH,
+                other => return Err(Error::input(&source_name, format!("line {}", k + 1), format!("unit {other:?}: expected 0.1 mph or 0.1 km/h"))),
+            });
+            continue;
+        }
+        let unit = unit_mps.ok_or_else(|| Error::input(&source_name, format!("line {}", k + 1), "a unit line before the speeds"))?;
+        for value in line.split_whitespace() {
+            let v: u32 = value
+                .parse()
+                .map_err(|_| Error::input(&source_name, format!("line {}", k + 1), format!("{value:?}: expected an integer speed")))?;
+            speeds.push(v as f64 * unit);
+        }
+    }
+    let time_s = (0..speeds.len()).map(|k| k as f64).collect();
+    let label = if source.is_empty() { "built-in".to_string() } else { format!("built-in ({source})") };
+    let _ = title;
+    Cycle::new(name, label, DriveKind::StandardCycle, time_s, speeds)
+}
+
 /// Key data of any speed trace (times s, speeds m/s).
 pub fn key_data_of(time_s: &[f64], speed_mps: &[f64]) -> KeyData {
     let mut distance_m = 0.0;
@@ -457,6 +517,26 @@ pub fn key_data_of(time_s: &[f64], speed_mps: &[f64]) -> KeyData {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn built_in_schedules_match_their_published_key_figures() {
+        // (name, duration s, distance km, max km/h): EPA and UNECE GTR 15 figures.
+        for (name, duration, km, max_kmh) in [
+            ("udds", 1369.0, 11.99, 91.2),
+            ("hwfet", 765.0, 16.51, 96.4),
+            ("us06", 600.0, 12.89, 129.2),
+            ("wltc", 1800.0, 23.27, 131.3),
+        ] {
+            let cycle = Cycle::built_in(name).unwrap();
+            let key = cycle.key_data();
+            assert_eq!(cycle.kind, DriveKind::StandardCycle);
+            assert!((key.duration_s - duration).abs() < 1e-9, "{name} {}", key.duration_s);
+            assert!((key.distance_m / 1000.0 - km).abs() < 0.01, "{name} {}", key.distance_m);
+            assert!((key.max_speed_kmh - max_kmh).abs() < 0.1, "{name} {}", key.max_speed_kmh);
+        }
+        assert_eq!(Cycle::built_in_names().len(), 5);
+        assert!(Cycle::built_in("wltc3b").unwrap().source.contains("GTR No. 15"));
+    }
 
     #[test]
     fn nedc_matches_its_definition() {

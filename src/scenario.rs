@@ -15,24 +15,55 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result, read_input_text};
 use crate::vehicle::toml_error;
 
-/// Electricity generation mix for the well-to-wheel CO2 of battery energy (Table 1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
-#[serde(rename_all = "lowercase")]
+/// Electricity generation mix for the well-to-wheel CO2 of battery energy (Table 1), a country
+/// of the grid-factor table ([`crate::grid_factors`]), or a factor of the user's
+/// (`--grid-kg-per-kwh`). Serialised as its `--grid` text (`japan`, `de`, `0.35`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(into = "String", try_from = "String")]
 pub enum Grid {
     /// 0.506 kg CO2-eq/kWh (Table 1).
     Japan,
     /// 0.219 kg CO2-eq/kWh (Table 1).
     Austria,
+    /// A row of the country table (its lower-case ISO code).
+    Country(&'static str),
+    /// A user's factor, in g CO2-eq per MWh (an integer, so grids stay comparable and hashable).
+    Custom { g_per_mwh: u32 },
 }
 
 impl Grid {
     pub const ALL: [Grid; 2] = [Grid::Japan, Grid::Austria];
 
-    /// Well-to-wheel CO2 of electrical energy, kg CO2-eq per kWh (thesis Table 1).
+    /// A user's factor in kg CO2-eq per kWh (0 to 2 kg/kWh).
+    pub fn custom(kg_per_kwh: f64) -> Result<Grid> {
+        if !(kg_per_kwh.is_finite() && (0.0..=2.0).contains(&kg_per_kwh)) {
+            return Err(Error::input(
+                "--grid-kg-per-kwh",
+                kg_per_kwh.to_string(),
+                "a grid factor from 0 to 2 kg CO2-eq per kWh",
+            ));
+        }
+        Ok(Grid::Custom { g_per_mwh: (kg_per_kwh * 1e6).round() as u32 })
+    }
+
+    /// The grid of a country code or name, when the table has it (`jp`, `at` are the thesis's).
+    pub fn country(code: &str) -> Option<Grid> {
+        let row = crate::grid_factors::by_code(code)?;
+        Some(match row.code {
+            "jp" => Grid::Japan,
+            "at" => Grid::Austria,
+            code => Grid::Country(code),
+        })
+    }
+
+    /// Well-to-wheel CO2 of electrical energy, kg CO2-eq per kWh (thesis Table 1; the country
+    /// table; the user's figure).
     pub fn co2_kg_per_kwh(self) -> f64 {
         match self {
             Grid::Japan => 0.506,
             Grid::Austria => 0.219,
+            Grid::Country(code) => crate::grid_factors::by_code(code).map(|f| f.kg_per_kwh).unwrap_or(f64::NAN),
+            Grid::Custom { g_per_mwh } => g_per_mwh as f64 * 1e-6,
         }
     }
 
@@ -40,24 +71,84 @@ impl Grid {
         match self {
             Grid::Japan => "japan",
             Grid::Austria => "austria",
+            Grid::Country(code) => crate::grid_factors::by_code(code).map(|f| f.code).unwrap_or("unknown"),
+            Grid::Custom { .. } => "custom",
+        }
+    }
+
+    /// Words for the page: the mix, its factor and where the factor comes from.
+    pub fn describe(self) -> String {
+        match self {
+            Grid::Japan | Grid::Austria | Grid::Country(_) => {
+                let code = if self == Grid::Japan { "jp" } else if self == Grid::Austria { "at" } else { self.as_str() };
+                match crate::grid_factors::by_code(code) {
+                    Some(f) => format!(
+                        "{} ({}): {:.3} kg CO2-eq/kWh ({}, {})",
+                        f.country,
+                        f.code.to_uppercase(),
+                        f.kg_per_kwh,
+                        f.source,
+                        f.year
+                    ),
+                    None => format!("{self}: {:.3} kg CO2-eq/kWh", self.co2_kg_per_kwh()),
+                }
+            }
+            Grid::Custom { .. } => format!("{:.3} kg CO2-eq/kWh (given with --grid-kg-per-kwh)", self.co2_kg_per_kwh()),
         }
     }
 }
 
 impl fmt::Display for Grid {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
+        match self {
+            Grid::Custom { .. } => write!(f, "{}", self.co2_kg_per_kwh()),
+            _ => f.write_str(self.as_str()),
+        }
+    }
+}
+
+impl From<Grid> for String {
+    fn from(grid: Grid) -> String {
+        grid.to_string()
+    }
+}
+
+impl TryFrom<String> for Grid {
+    type Error = Error;
+    fn try_from(text: String) -> Result<Grid> {
+        text.parse()
     }
 }
 
 impl FromStr for Grid {
     type Err = Error;
     fn from_str(text: &str) -> Result<Self> {
-        match text.to_ascii_lowercase().as_str() {
-            "japan" | "jp" => Ok(Grid::Japan),
-            "austria" | "at" => Ok(Grid::Austria),
-            _ => Err(Error::input("--grid", text, "one of: japan, austria")),
+        let lower = text.trim().to_ascii_lowercase();
+        match lower.as_str() {
+            "japan" | "jp" => return Ok(Grid::Japan),
+            "austria" | "at" => return Ok(Grid::Austria),
+            _ => {}
         }
+        if let Some(grid) = Grid::country(&lower) {
+            return Ok(grid);
+        }
+        if let Ok(kg) = lower.trim_end_matches("kg/kwh").trim().parse::<f64>() {
+            return Grid::custom(kg);
+        }
+        Err(Error::input(
+            "--grid",
+            text,
+            "japan, austria, a country code of the grid table (de, nl, fr, us, ...) or a factor in kg/kWh",
+        ))
+    }
+}
+
+/// The grid of the flags: `--grid-kg-per-kwh` wins over `--grid`; `None` when neither is given.
+pub fn grid_from_flags(grid: Option<&str>, kg_per_kwh: Option<f64>) -> Result<Option<Grid>> {
+    match (kg_per_kwh, grid) {
+        (Some(kg), _) => Grid::custom(kg).map(Some),
+        (None, Some(text)) => text.parse().map(Some),
+        (None, None) => Ok(None),
     }
 }
 

@@ -5,6 +5,8 @@
 //! Built-ins are embedded TOML files in `src/vehicles/`, so the shipped data and the user's
 //! editable copy can never drift apart.
 
+pub mod drivetrain;
+
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -79,7 +81,7 @@ pub struct Vehicle {
     pub road_load: Option<RoadLoad>,
     /// Drivetrain data for the look-up-table model (`--model ltm`); the AVM ignores it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ltm: Option<crate::model::ltm::Drivetrain>,
+    pub ltm: Option<drivetrain::Drivetrain>,
 }
 
 const BUILT_IN_TOML: &[(&str, &str)] = &[

@@ -1,5 +1,6 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
+mod drives;
 mod ltm;
 mod portfolio;
 mod report;

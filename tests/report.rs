@@ -357,6 +357,7 @@ fn input_with_route(title: &str) -> ReportInput {
         choices: vec!["a choice".into()],
         documents: vec![("Street classes".into(), "0 m - 5000 m <main>".into())],
         ltm: None,
+        grid_reason: String::new(),
     }
 }
 

@@ -158,6 +158,7 @@ fn fixture_expectation(name: &str) -> Result<(), &'static str> {
         | "selfmade_gpx10-course-speed.gpx"
         | "selfmade_route-types.gpx"
         | "selfmade_bom-no-namespace.gpx"
+        | "selfmade_three-routes.gpx"
         | "selfmade_with-elevation.csv"
         | "selfmade_unordered-mph.csv"
         | "selfmade_sheet-mps.xlsx" => Ok(()),

@@ -37,14 +37,33 @@ fn table_11_leaf_nedc() {
 #[test]
 fn table_11_leaf_jc08() {
     let Some(jc08) = jc08() else { return };
-    let json = simulate_json(&["--cycle", jc08.to_str().unwrap(), "--vehicle", "leaf-ze0", "--mode", "electric"]);
+    // A file is a real drive by default; Table 11 is under test-cycle conditions.
+    let json = simulate_json(&[
+        "--cycle",
+        jc08.to_str().unwrap(),
+        "--vehicle",
+        "leaf-ze0",
+        "--mode",
+        "electric",
+        "--scenario",
+        "test-cycle",
+    ]);
     assert_near(json["kwh_per_100km"].as_f64().unwrap(), 12.37, "Leaf JC08 kWh/100 km");
 }
 
 #[test]
 fn table_11_x5_ice_jc08() {
     let Some(jc08) = jc08() else { return };
-    let json = simulate_json(&["--cycle", jc08.to_str().unwrap(), "--vehicle", "x5-40e", "--mode", "ice"]);
+    let json = simulate_json(&[
+        "--cycle",
+        jc08.to_str().unwrap(),
+        "--vehicle",
+        "x5-40e",
+        "--mode",
+        "ice",
+        "--scenario",
+        "test-cycle",
+    ]);
     assert_near(json["l_per_100km"].as_f64().unwrap(), 7.43, "X5 ICE JC08 l/100 km");
 }
 

@@ -454,6 +454,7 @@ fn nagoya() -> CliDrives {
         measured: None,
         route: crate::util::root().join("routes/nagoya.gpx").to_string_lossy().into_owned(),
         route_given: true,
+        columns: Default::default(),
     }
 }
 

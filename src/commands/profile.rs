@@ -1,37 +1,29 @@
-//! `profile`: a GPX route's synthetic speed profile (or a measured drive's trace) as CSV,
-//! with the key data (thesis Table 10 layout) on stdout.
+//! `profile`: one drive of an input as CSV (a GPX route's synthetic or recorded speed, a
+//! measured drive's trace), with the key data (thesis Table 10 layout) on stdout.
 
-use std::path::Path;
 use std::process::ExitCode;
 
 use crate::cli::ProfileArgs;
 use crate::cycle::{Cycle, KeyData};
+use crate::drive::{self, DriveOptions, ProfileChoice, Trace};
 use crate::error::{Error, Result};
-use crate::ingest::{self, DriveColumns, Input, SpeedUnit, TimeUnit};
-use crate::profile::{self, DEFAULT_SEED, ProfileSpec, SyntheticProfile};
-use crate::route::{Route, RouteOptions};
+use crate::profile::{self, SyntheticProfile};
+use crate::route::Route;
 
-/// Measured-drive column flags -> [`DriveColumns`].
-pub fn drive_columns(args: &ProfileArgs) -> Result<DriveColumns> {
-    let mut columns =
-        DriveColumns { time: args.time_col.clone(), speed: args.speed_col.clone(), ..DriveColumns::default() };
-    if let Some(unit) = &args.time_unit {
-        columns.time_unit =
-            Some(TimeUnit::parse(unit).ok_or_else(|| Error::input("--time-unit", unit, "one of: s, ms, timestamp"))?);
-    }
-    if let Some(unit) = &args.speed_unit {
-        columns.speed_unit =
-            Some(SpeedUnit::parse(unit).ok_or_else(|| Error::input("--speed-unit", unit, "one of: kmh, mps, mph"))?);
-    }
-    Ok(columns)
-}
-
-/// Loads a GPX route with its sidecar and builds the profile `profile_arg` on it.
-pub fn synthetic_profile(path: &Path, profile_arg: &str, seed: Option<u64>) -> Result<(Route, SyntheticProfile)> {
-    let spec = ProfileSpec::resolve(profile_arg)?;
-    let route = Route::load(path)?;
-    let built = profile::build(&route, &spec, seed.unwrap_or(DEFAULT_SEED))?;
-    Ok((route, built))
+/// The drive options of `profile` (one profile: the default's or the flag's).
+pub fn drive_options(args: &ProfileArgs) -> Result<DriveOptions> {
+    let profiles = match ProfileChoice::parse(args.profile.as_deref()) {
+        ProfileChoice::All => {
+            return Err(Error::input("--profile", "all", "one profile (recorded, p1..p4, pN-random or a TOML file)"));
+        }
+        choice => choice,
+    };
+    Ok(DriveOptions {
+        profiles,
+        seed: args.seed,
+        columns: args.columns.columns()?,
+        join_distance_m: args.columns.join_distance()?,
+    })
 }
 
 /// Key data as printed by `profile` (one `name: value` line each).
@@ -48,54 +40,80 @@ pub fn key_data_text(key: &KeyData) -> String {
 
 /// Runs `profile`.
 pub fn run(args: &ProfileArgs) -> anyhow::Result<ExitCode> {
-    match ingest::InputKind::of(&args.route) {
-        Some(ingest::InputKind::Gpx) => {
-            let (route, built) = synthetic_profile(&args.route, &args.profile, args.seed)?;
-            super::print_warnings(&route.warnings);
+    if args.drive == 0 {
+        return Err(Error::input("--drive", "0", "a drive number from 1").into());
+    }
+    let options = drive_options(args)?;
+    let loaded = drive::load(&args.route, &options)?;
+    // Drives in order: per GPX drive (part group), one per profile; `--drive N` picks the group.
+    let groups = loaded.drives.iter().map(|d| d.part).max().map(|m| m + 1).unwrap_or(0);
+    if args.drive > groups {
+        return Err(Error::input(
+            "--drive",
+            args.drive.to_string(),
+            format!("a drive number from 1 to {groups} ({} has {groups})", args.route.display()),
+        )
+        .into());
+    }
+    let Some(chosen) = loaded.drives.iter().find(|d| d.part == args.drive - 1) else {
+        return Err(Error::input_file(&args.route, "", "at least one drive").into());
+    };
+    super::print_warnings(&loaded.warnings);
+    if groups > 1 {
+        println!("drives in the file: {groups} (writing drive {}: {}; --drive N picks another)", args.drive, chosen.label);
+    }
+    match &chosen.trace {
+        Trace::Synthetic(built) => {
+            let route = &loaded.routes[chosen.part];
             crate::output::write_atomic(&args.out, &built.to_csv())?;
-            println!("route: {} ({}; read by {})", route.name, route.source, route.reader);
-            if let Some(note) = &route.note {
-                println!("note: {note}");
-            }
-            println!(
-                "length: {:.0} m, largest height difference: {:.1} m, ascent {:.1} m, descent {:.1} m",
-                route.totals.length_m, route.totals.height_difference_m, route.totals.ascent_m, route.totals.descent_m
-            );
-            let classes: Vec<String> = route.class_lengths().iter().map(|(n, m)| format!("{n} {:.0} m", m)).collect();
-            println!("street classes: {}", classes.join(", "));
-            let stops = match built.spec.stops {
-                profile::StopMode::Fixed => "fixed spacing".to_string(),
-                profile::StopMode::Random => format!("random, seed {}", built.seed),
-            };
-            let ramps = match built.spec.ramps.mode {
-                profile::RampMode::Limited => {
-                    format!("ramps {} / -{} m/s^2", built.spec.ramps.accel_mps2, built.spec.ramps.decel_mps2)
-                }
-                profile::RampMode::Driver => "ramps left to the driver model".to_string(),
-            };
-            println!("profile: {} (stops at {stops}; {ramps})", built.spec.name);
-            println!("stops: {} ({:.0} s)", built.stops.len(), built.stop_time_s());
-            print!("{}", key_data_text(&built.key_data));
+            print_route(route);
+            print_synthetic(built);
         }
-        Some(ingest::InputKind::Csv | ingest::InputKind::Spreadsheet) => {
-            let Input::Drive(drive) = ingest::load_input_with(&args.route, &drive_columns(args)?)? else {
-                return Err(Error::input_file(&args.route, "", "a measured drive").into());
-            };
-            let cycle = crate::route::measured_cycle(&drive, &RouteOptions::default())?;
-            super::print_warnings(&cycle.warnings);
-            crate::output::write_atomic(&args.out, &measured_csv(&cycle))?;
-            println!("measured drive: {} ({})", cycle.name, cycle.source);
+        Trace::Plain(cycle) => {
+            crate::output::write_atomic(&args.out, &trace_csv(cycle))?;
+            if let Some(route) = loaded.routes.get(chosen.part) {
+                print_route(route);
+                println!("profile: recorded (the track's own timing)");
+            } else {
+                println!("measured drive: {} ({})", cycle.name, cycle.source);
+            }
             print!("{}", key_data_text(&cycle.key_data()));
         }
-        None => {
-            return Err(Error::input_file(&args.route, "", "a .gpx route or a measured drive (.csv, .xlsx)").into());
-        }
+    }
+    for note in &loaded.notes {
+        println!("note: {note}");
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// A measured drive's trace in the `profile` CSV layout (street class empty).
-fn measured_csv(cycle: &Cycle) -> Vec<u8> {
+fn print_route(route: &Route) {
+    println!("route: {} ({}; read by {})", route.name, route.source, route.reader);
+    println!(
+        "length: {:.0} m, largest height difference: {:.1} m, ascent {:.1} m, descent {:.1} m",
+        route.totals.length_m, route.totals.height_difference_m, route.totals.ascent_m, route.totals.descent_m
+    );
+    let classes: Vec<String> = route.class_lengths().iter().map(|(n, m)| format!("{n} {:.0} m", m)).collect();
+    println!("street classes: {}", classes.join(", "));
+}
+
+fn print_synthetic(built: &SyntheticProfile) {
+    let stops = match built.spec.stops {
+        profile::StopMode::Fixed => "fixed spacing".to_string(),
+        profile::StopMode::Random => format!("random, seed {}", built.seed),
+    };
+    let ramps = match built.spec.ramps.mode {
+        profile::RampMode::Limited => {
+            format!("ramps {} / -{} m/s^2", built.spec.ramps.accel_mps2, built.spec.ramps.decel_mps2)
+        }
+        profile::RampMode::Driver => "ramps left to the driver model".to_string(),
+    };
+    println!("profile: {} (stops at {stops}; {ramps})", built.spec.name);
+    println!("stops: {} ({:.0} s)", built.stops.len(), built.stop_time_s());
+    print!("{}", key_data_text(&built.key_data));
+}
+
+/// A trace in the `profile` CSV layout (street class empty).
+fn trace_csv(cycle: &Cycle) -> Vec<u8> {
     use std::fmt::Write;
     let mut out = String::from("time_s,speed_kmh,distance_m,grade,street_class\n");
     let mut distance = 0.0;

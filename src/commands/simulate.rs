@@ -4,51 +4,37 @@ use std::process::ExitCode;
 
 use crate::cli::{LtmArgs, OutputFormat, RunArgs, SimulateArgs};
 use crate::cycle::Cycle;
+use crate::drive::{self, DriveOptions, ProfileChoice};
 use crate::error::{Error, Result};
 use crate::model::{Mode, ModelKind, RunResult, SimOptions, avm, ltm};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
-/// Resolves `--cycle`: a GPX route (synthetic profile `profile`, random stops from `seed`), a
-/// measured drive (`.xlsx`/`.xls`/`.ods`, or a `.csv` whose header is not the plain
-/// `time_s,speed_kmh` cycle layout), else a built-in or search-path cycle name or a
-/// `time_s,speed_kmh` CSV.
-pub fn resolve_drive(arg: &str, profile: &str, seed: Option<u64>) -> Result<Cycle> {
-    use crate::ingest::InputKind;
-    let path = std::path::Path::new(arg);
-    match InputKind::of(path) {
-        Some(InputKind::Gpx) => {
-            let (_, built) = super::profile::synthetic_profile(path, profile, seed)?;
-            Ok(built.cycle)
-        }
-        Some(InputKind::Spreadsheet) => measured(path),
-        Some(InputKind::Csv) if path.is_file() && !is_plain_cycle_csv(path)? => measured(path),
-        _ => Cycle::resolve(arg),
-    }
+/// The drive options of `--cycle` (profile, seed, columns, join distance).
+pub fn drive_options(args: &RunArgs) -> Result<DriveOptions> {
+    Ok(DriveOptions {
+        profiles: ProfileChoice::parse(args.profile.as_deref()),
+        seed: args.seed,
+        columns: args.columns.columns()?,
+        join_distance_m: args.columns.join_distance()?,
+    })
 }
 
-fn measured(path: &std::path::Path) -> Result<Cycle> {
-    match crate::ingest::load_input(path)? {
-        crate::ingest::Input::Drive(drive) => {
-            crate::route::measured_cycle(&drive, &crate::route::RouteOptions::default())
-        }
-        crate::ingest::Input::Route(_) => Err(Error::input_file(path, "", "a measured drive")),
+/// Resolves `--cycle` through the drive layer: drive number `--drive` (from 1) of the file,
+/// its first profile.
+pub fn resolve_drive(args: &RunArgs) -> Result<Cycle> {
+    if args.drive == 0 {
+        return Err(Error::input("--drive", "0", "a drive number from 1"));
     }
-}
-
-/// True when the CSV's header is a plain cycle: `time_s` and `speed_kmh` and no position or
-/// elevation column (those make it a measured drive with grade).
-pub fn is_plain_cycle_csv(path: &std::path::Path) -> Result<bool> {
-    let bytes = crate::error::read_input_file(path)?;
-    let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
-    let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
-    let headers: Vec<String> =
-        String::from_utf8_lossy(first).split(',').map(|h| h.trim().trim_matches('"').to_ascii_lowercase()).collect();
-    let has = |n: &str| headers.iter().any(|h| h == n);
-    let located = ["lat", "latitude", "lat_deg", "ele", "elevation", "elevation_m", "altitude", "altitude_m"]
-        .iter()
-        .any(|n| has(n));
-    Ok(has("time_s") && has("speed_kmh") && !located)
+    let options = drive_options(args)?;
+    let (loaded, index) = drive::load_one(std::path::Path::new(&args.cycle), &options, args.drive - 1)?;
+    let mut cycle = loaded.drives[index].cycle().clone();
+    for warning in &loaded.warnings {
+        if !cycle.warnings.contains(warning) {
+            cycle.warnings.push(warning.clone());
+        }
+    }
+    Ok(cycle)
 }
 
 /// Applies the parameter flags to a vehicle (and re-validates it).
@@ -128,7 +114,7 @@ pub fn run_model(
 pub fn scenario_for(args: &RunArgs, cycle: &Cycle) -> Result<Scenario> {
     let mut scenario = match &args.scenario {
         Some(arg) => Scenario::resolve(arg)?,
-        None if cycle.kind.is_real_drive() => Scenario::real_drive(),
+        None if drive::default_real_drive(cycle) => Scenario::real_drive(),
         None => Scenario::test_cycle(),
     };
     if let Some(w) = args.aux_w {
@@ -143,8 +129,8 @@ pub fn scenario_for(args: &RunArgs, cycle: &Cycle) -> Result<Scenario> {
     if let Some(pct) = args.soc0_pct {
         scenario.initial_soc_pct = pct;
     }
-    if let Some(grid) = &args.grid {
-        scenario.grid = grid.parse()?;
+    if let Some(grid) = crate::scenario::grid_from_flags(args.grid.as_deref(), args.grid_kg_per_kwh)? {
+        scenario.grid = grid;
     }
     if let Some(p) = args.p_gain {
         scenario.driver.p = p;
@@ -164,7 +150,7 @@ pub fn prepare_run(vehicle_arg: &str, args: &RunArgs) -> anyhow::Result<(Vehicle
     }
     let mut vehicle = Vehicle::resolve(vehicle_arg)?;
     apply_vehicle_overrides(&mut vehicle, args)?;
-    let cycle = resolve_drive(&args.cycle, &args.profile, args.seed)?;
+    let cycle = resolve_drive(args)?;
     super::print_warnings(&cycle.warnings);
     let mut scenario = scenario_for(args, &cycle)?;
     apply_ltm_overrides(&mut vehicle, &mut scenario, &args.ltm)?;
@@ -212,6 +198,7 @@ pub fn result_table(r: &RunResult) -> String {
         ("EC rate", format!("{:.2} kWh/100 km", r.kwh_per_100km)),
         ("", format!("{:.3} km/kWh", r.km_per_kwh)),
         ("fuel rate", format!("{:.2} l/100 km", r.l_per_100km)),
+        ("CO2", format!("{:.3} kg on grid {} ({:.1} g/km)", r.co2_selected_kg, r.grid, r.co2_g_per_km)),
         ("CO2 (japan)", format!("{:.3} kg", r.co2_kg.japan)),
         ("CO2 (austria)", format!("{:.3} kg", r.co2_kg.austria)),
         ("SoC", format!("{:.1} % -> {:.1} %", r.soc_start_pct, r.soc_end_pct)),

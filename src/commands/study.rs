@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use crate::cli::StudyArgs;
 use crate::error::{Error, Result};
-use crate::study::{self, CliDrives, StudyOptions, defs, render};
+use crate::study::{self, CliDrives, DriveId, StudyOptions, defs, render};
 
 /// Most seeds per synthetic-drive cell.
 pub const MAX_SAMPLES: usize = 10_000;
@@ -40,6 +40,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<ExitCode> {
         measured: args.measured.clone(),
         route: args.route.clone().unwrap_or_else(|| DEFAULT_ROUTE.to_string()),
         route_given: args.route.is_some(),
+        columns: args.columns.columns()?,
     };
     let options = StudyOptions { samples: args.samples, seed: args.seed, co2_per_drive: args.co2_per_drive };
     let outcomes = study::run_studies(defs, &drives, &options)?;
@@ -59,8 +60,27 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<ExitCode> {
         crate::output::write_atomic(&path, render::index_html(&outcomes)?.as_bytes())?;
         println!("wrote {}", path.display());
     }
+    // A built-in drive that could not be found is an error that names it (the rest of the
+    // study is written); the thesis's Vienna drive (RWD) is never built in, so its gap is
+    // stated on the page and is not an error.
+    let mut missing: Vec<String> = Vec::new();
+    for outcome in &outcomes {
+        for drive in outcome.drives.iter().filter(|d| !d.available && d.id != DriveId::Rwd) {
+            let line = format!("{}: {}", drive.id.label(), drive.source);
+            if !missing.contains(&line) {
+                missing.push(line);
+            }
+        }
+    }
+    if !missing.is_empty() {
+        for line in &missing {
+            eprintln!("routes2report: study {}: drive not found: {line}", args.name);
+        }
+        return Ok(ExitCode::from(1));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
-/// The synthetic Nagoya drive (thesis section 4.3.4).
+/// The synthetic Nagoya drive (thesis section 4.3.4): the file when the working folder has it,
+/// else the copy embedded in the binary (`drive::NAGOYA_GPX`).
 pub const DEFAULT_ROUTE: &str = "routes/nagoya.gpx";

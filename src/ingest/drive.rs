@@ -88,6 +88,27 @@ pub struct DriveColumns {
     pub max_gap_s: f64,
     /// Moving gaps up to this long are bridged linearly, s.
     pub max_moving_gap_s: f64,
+    /// Where the user names columns, for the hint of a missing-column error.
+    pub named_by: ColumnsNamedBy,
+}
+
+/// Where column names come from on the command at hand (error hints name only what exists).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ColumnsNamedBy {
+    /// `--time-col`, `--speed-col`, `--speed-unit` flags.
+    #[default]
+    Flags,
+    /// `time_col`, `speed_col`, `speed_unit` of a portfolio manifest route.
+    Manifest,
+}
+
+impl ColumnsNamedBy {
+    fn hint(self, quantity: &str) -> String {
+        match self {
+            ColumnsNamedBy::Flags => format!("--{quantity}-col"),
+            ColumnsNamedBy::Manifest => format!("{quantity}_col in the manifest's route entry"),
+        }
+    }
 }
 
 impl Default for DriveColumns {
@@ -102,6 +123,7 @@ impl Default for DriveColumns {
             elevation: None,
             max_gap_s: 2.0,
             max_moving_gap_s: 5.0,
+            named_by: ColumnsNamedBy::Flags,
         }
     }
 }
@@ -189,7 +211,9 @@ fn stem(path: &Path) -> String {
 
 pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).flexible(false).from_reader(bytes);
+    let delimiter = detect_delimiter(bytes);
+    let mut reader =
+        csv::ReaderBuilder::new().delimiter(delimiter).trim(csv::Trim::All).flexible(false).from_reader(bytes);
     let headers: Vec<String> = reader
         .headers()
         .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
@@ -203,30 +227,90 @@ pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
             Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
         })?;
         let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
-        let cells = record.iter().map(|s| if s.is_empty() { Cell::Empty } else { Cell::Text(s.to_string()) }).collect();
+        let cells = record
+            .iter()
+            .map(|s| match s {
+                "" => Cell::Empty,
+                s if delimiter != b',' => Cell::Text(decimal_comma(s).into_owned()),
+                s => Cell::Text(s.to_string()),
+            })
+            .collect();
         rows.push((line, cells));
     }
     Ok(Table { headers, rows })
 }
 
-const TIME_S: &[&str] = &["time_s", "t_s", "seconds", "elapsed_s", "cycle_sec", "time", "t"];
-const TIME_MS: &[&str] = &["time_ms", "t_ms"];
-const TIMESTAMP: &[&str] = &["timestamp", "datetime", "date_time", "utc"];
-const SPEED_KMH: &[&str] = &["speed_kmh", "speed_kph", "v_kmh", "speed_km_h", "speed"];
-const SPEED_MPS: &[&str] = &["speed_mps", "speed_ms", "speed_m_s", "v_mps"];
-const SPEED_MPH: &[&str] = &["speed_mph", "v_mph"];
+// Names after `normalize_header` (so `Time [s]` is `time_s`, `Speed [km/h]` is `speed_kmh`).
+const TIME_S: &[&str] =
+    &["time_s", "t_s", "seconds", "elapsed_s", "elapsed_time_s", "cycle_sec", "time_sec", "zeit_s", "time", "t", "elapsed"];
+const TIME_MS: &[&str] = &["time_ms", "t_ms", "timestamp_ms", "elapsed_ms"];
+const TIMESTAMP: &[&str] = &["timestamp", "datetime", "date_time", "utc", "time_utc", "gps_time", "timestamp_utc"];
+const SPEED_KMH: &[&str] = &[
+    "speed_kmh", "v_kmh", "velocity_kmh", "vehicle_speed_kmh", "gps_speed_kmh", "geschwindigkeit_kmh", "speed",
+    "velocity", "v",
+];
+const SPEED_MPS: &[&str] =
+    &["speed_mps", "speed_ms", "speed_m_s", "v_mps", "v_ms", "velocity_mps", "vehicle_speed_mps", "gps_speed_mps"];
+const SPEED_MPH: &[&str] = &["speed_mph", "v_mph", "velocity_mph", "vehicle_speed_mph"];
 const LAT: &[&str] = &["lat", "latitude", "lat_deg"];
 const LON: &[&str] = &["lon", "lng", "long", "longitude", "lon_deg"];
 const ELEVATION: &[&str] = &["elevation_m", "ele", "elevation", "altitude_m", "altitude", "alt_m", "alt", "height_m"];
 
 fn find(headers: &[String], names: &[&str]) -> Option<usize> {
-    names.iter().find_map(|n| headers.iter().position(|h| h.eq_ignore_ascii_case(n)))
+    let normalized: Vec<String> = headers.iter().map(|h| normalize_header(h)).collect();
+    names.iter().find_map(|n| normalized.iter().position(|h| h == n))
 }
 
 fn named(headers: &[String], name: &str, source: &str, what: &str) -> Result<usize> {
-    headers.iter().position(|h| h.eq_ignore_ascii_case(name)).ok_or_else(|| {
-        Error::input(source, "line 1", format!("a {what} column named {name:?}, found: {}", headers.join(",")))
-    })
+    let wanted = normalize_header(name);
+    headers
+        .iter()
+        .position(|h| h.eq_ignore_ascii_case(name))
+        .or_else(|| headers.iter().position(|h| normalize_header(h) == wanted))
+        .ok_or_else(|| {
+            Error::input(source, "line 1", format!("a {what} column named {name:?}, found: {}", headers.join(",")))
+        })
+}
+
+/// A header as the convention tables spell it: lower case, units folded (`km/h`, `kph` ->
+/// `kmh`, `m/s` -> `mps`, `mi/h` -> `mph`), every run of other characters one `_`, so that
+/// `Speed [km/h]`, `speed (km/h)` and `speed_kmh` are one name and `Time [s]` is `time_s`.
+pub fn normalize_header(header: &str) -> String {
+    let lower = header.trim().trim_start_matches('\u{feff}').to_lowercase();
+    let folded = lower.replace("km/h", "kmh").replace("km_h", "kmh").replace("kph", "kmh").replace("m/s", "mps").replace("mi/h", "mph");
+    let mut out = String::with_capacity(folded.len());
+    for c in folded.chars() {
+        if c.is_alphanumeric() {
+            out.push(c);
+        } else if !out.ends_with('_') {
+            out.push('_');
+        }
+    }
+    out.trim_matches('_').to_string()
+}
+
+/// The field separator of a CSV file from its header line: `;` or a tab when the line has
+/// more of them than commas (spreadsheet exports in locales with a decimal comma), else `,`.
+pub fn detect_delimiter(bytes: &[u8]) -> u8 {
+    let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
+    let count = |c: u8| first.iter().filter(|&&b| b == c).count();
+    let (commas, semicolons, tabs) = (count(b','), count(b';'), count(b'\t'));
+    if semicolons > commas && semicolons >= tabs {
+        b';'
+    } else if tabs > commas && tabs > semicolons {
+        b'\t'
+    } else {
+        b','
+    }
+}
+
+/// A cell of a `;`-separated file with a decimal comma (`12,5`) as a number text (`12.5`).
+fn decimal_comma(cell: &str) -> std::borrow::Cow<'_, str> {
+    if cell.contains(',') && !cell.contains('.') && cell.matches(',').count() == 1 {
+        std::borrow::Cow::Owned(cell.replace(',', "."))
+    } else {
+        std::borrow::Cow::Borrowed(cell)
+    }
 }
 
 pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &DriveColumns) -> Result<MeasuredDrive> {
@@ -245,7 +329,8 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                     source,
                     "line 1",
                     format!(
-                        "a time column (time_s, time_ms, timestamp, ... or --time-col), found: {}",
+                        "a time column (time_s, Time [s], time_ms, timestamp, ... or {}), found: {}",
+                        columns.named_by.hint("time"),
                         headers.join(",")
                     ),
                 ));
@@ -266,7 +351,8 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
                     source,
                     "line 1",
                     format!(
-                        "a speed column (speed_kmh, speed_mps, speed_mph, ... or --speed-col), found: {}",
+                        "a speed column (speed_kmh, Speed [km/h], speed_mps, speed_mph, v_kmh, ... or {}), found: {}",
+                        columns.named_by.hint("speed"),
                         headers.join(",")
                     ),
                 ));

@@ -313,9 +313,6 @@ fn assemble(
     if empty_segments > 0 {
         warnings.push(format!("{source}: {empty_segments} empty track segment(s) or route(s) ignored"));
     }
-    if segment_starts.len() > 1 {
-        warnings.push(format!("{source}: {} segments/parts joined in file order", segment_starts.len()));
-    }
     if !has_namespace {
         warnings.push(format!("{source}: root <gpx> has no GPX namespace; read as GPX {version}"));
     }

@@ -20,7 +20,7 @@ pub mod gpx;
 
 use std::path::Path;
 
-pub use drive::{DriveColumns, MeasuredDrive, SpeedUnit, TimeUnit};
+pub use drive::{ColumnsNamedBy, DriveColumns, MeasuredDrive, SpeedUnit, TimeUnit};
 pub use gpx::{GpxPoint, GpxReader, GpxRoute, PointsFrom};
 
 use crate::error::{Error, Result};

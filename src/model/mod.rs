@@ -129,6 +129,11 @@ impl Default for SimOptions {
 pub struct Co2Kg {
     pub japan: f64,
     pub austria: f64,
+    /// Battery energy, kWh, and fuel CO2, kg: CO2 on any other grid (not serialised).
+    #[serde(skip)]
+    pub battery_kwh: f64,
+    #[serde(skip)]
+    pub fuel_co2_kg: f64,
 }
 
 impl Co2Kg {
@@ -139,13 +144,17 @@ impl Co2Kg {
         Co2Kg {
             japan: battery_kwh * Grid::Japan.co2_kg_per_kwh() + fuel,
             austria: battery_kwh * Grid::Austria.co2_kg_per_kwh() + fuel,
+            battery_kwh,
+            fuel_co2_kg: fuel,
         }
     }
 
+    /// CO2 on `grid`: battery kWh x the grid's factor + fuel kg x the fuel's factor.
     pub fn for_grid(&self, grid: Grid) -> f64 {
         match grid {
             Grid::Japan => self.japan,
             Grid::Austria => self.austria,
+            other => self.battery_kwh * other.co2_kg_per_kwh() + self.fuel_co2_kg,
         }
     }
 }
@@ -202,6 +211,8 @@ pub struct RunResult {
     /// Grid mix of the scenario, and CO2 with it.
     pub grid: Grid,
     pub co2_selected_kg: f64,
+    /// CO2 on the scenario's grid per distance, g CO2-eq/km.
+    pub co2_g_per_km: f64,
     pub soc_start_pct: f64,
     pub soc_end_pct: f64,
     /// Thesis Eq. 11: ∫|v_target - v| dt / ∫|v_target| dt.
@@ -254,6 +265,7 @@ impl RunResult {
             l_per_100km: per_100km(fuel_l),
             km_per_kwh: if energy_kwh > 0.0 { distance_km / energy_kwh } else { f64::NAN },
             co2_selected_kg: co2_kg.for_grid(scenario.grid),
+            co2_g_per_km: if distance_km > 0.0 { co2_kg.for_grid(scenario.grid) * 1000.0 / distance_km } else { f64::NAN },
             co2_kg,
             grid: scenario.grid,
             soc_start_pct: scenario.initial_soc_pct,

@@ -10,6 +10,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::{Error, Result, read_input_text};
+use crate::ingest::{ColumnsNamedBy, DriveColumns, SpeedUnit, TimeUnit};
 use crate::model::Mode;
 use crate::scenario::{Grid, Scenario};
 use crate::vehicle::toml_error;
@@ -25,7 +26,11 @@ struct RawManifest {
     #[serde(default)]
     output: Option<String>,
     /// Route files and glob patterns (GPX routes, measured drives, `time_s,speed_kmh` CSV).
+    #[serde(default)]
     routes: Vec<Spanned<String>>,
+    /// `[[route]]` tables: a file or glob with its measured-drive column names and units.
+    #[serde(default, rename = "route")]
+    route_tables: Vec<RawRouteTable>,
     /// Built-in vehicle names or vehicle TOML paths.
     #[serde(default)]
     vehicles: Vec<Spanned<String>>,
@@ -50,6 +55,39 @@ struct RawManifest {
     /// Simulation step, s (default 0.1, thesis section 3.1).
     #[serde(default)]
     step_s: Option<f64>,
+}
+
+/// One `[[route]]` table: `path` (file or glob) and, for measured drives, the columns.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRouteTable {
+    path: Spanned<String>,
+    time_col: Option<String>,
+    time_unit: Option<String>,
+    speed_col: Option<String>,
+    speed_unit: Option<String>,
+}
+
+impl RawRouteTable {
+    fn columns(&self, source: &str, field: &str) -> Result<DriveColumns> {
+        let mut columns = DriveColumns {
+            time: self.time_col.clone(),
+            speed: self.speed_col.clone(),
+            named_by: ColumnsNamedBy::Manifest,
+            ..DriveColumns::default()
+        };
+        if let Some(unit) = &self.time_unit {
+            columns.time_unit = Some(TimeUnit::parse(unit).ok_or_else(|| {
+                Error::input(source, format!("{field}.time_unit"), format!("{unit:?}: one of s, ms, timestamp"))
+            })?);
+        }
+        if let Some(unit) = &self.speed_unit {
+            columns.speed_unit = Some(SpeedUnit::parse(unit).ok_or_else(|| {
+                Error::input(source, format!("{field}.speed_unit"), format!("{unit:?}: one of kmh, mps, mph"))
+            })?);
+        }
+        Ok(columns)
+    }
 }
 
 /// One `[[scenarios]]` table.
@@ -154,6 +192,19 @@ pub struct RouteEntry {
     pub id: String,
     /// Path to open.
     pub path: PathBuf,
+    /// Measured-drive column names and units (`[[route]]` tables; header convention otherwise).
+    pub columns: DriveColumns,
+}
+
+impl RouteEntry {
+    /// The column settings as text for the run key (empty for the header convention).
+    pub fn columns_key(&self) -> String {
+        let c = &self.columns;
+        if c.time.is_none() && c.speed.is_none() && c.time_unit.is_none() && c.speed_unit.is_none() {
+            return String::new();
+        }
+        format!(" columns {:?} {:?} {:?} {:?}", c.time, c.time_unit, c.speed, c.speed_unit)
+    }
 }
 
 /// A vehicle entry: a built-in name or a file (read at plan time, failures become run errors).
@@ -218,13 +269,21 @@ impl Manifest {
         };
         let at = |span: std::ops::Range<usize>, field: String| format!("{field} ({})", line_of(text, span.start));
 
-        if raw.routes.is_empty() {
+        if raw.routes.is_empty() && raw.route_tables.is_empty() {
             return Err(Error::input(&source, "routes", "at least one route file or glob pattern"));
         }
         let mut routes: Vec<RouteEntry> = Vec::new();
+        let mut entries: Vec<(&Spanned<String>, String, DriveColumns)> = Vec::new();
         for (idx, entry) in raw.routes.iter().enumerate() {
+            entries.push((entry, at(entry.span(), format!("routes[{idx}]")), DriveColumns::default()));
+        }
+        for (idx, table) in raw.route_tables.iter().enumerate() {
+            let field = at(table.path.span(), format!("route[{idx}]"));
+            let columns = table.columns(&source, &field)?;
+            entries.push((&table.path, field, columns));
+        }
+        for (entry, field, columns) in entries {
             let pattern = entry.get_ref();
-            let field = at(entry.span(), format!("routes[{idx}]"));
             let joined = base.join(pattern);
             if has_glob_chars(pattern) {
                 let joined_text = joined.to_string_lossy().into_owned();
@@ -237,7 +296,7 @@ impl Manifest {
                         found.map_err(|err| Error::input(&source, &field, format!("a readable folder ({err})")))?;
                     if found.is_file() {
                         matched += 1;
-                        routes.push(RouteEntry { id: relative_id(&found, &base), path: found });
+                        routes.push(RouteEntry { id: relative_id(&found, &base), path: found, columns: columns.clone() });
                     }
                 }
                 if matched == 0 {
@@ -249,7 +308,7 @@ impl Manifest {
                 }
             } else {
                 // A literal path that does not exist is a failed route (reported, the rest run).
-                routes.push(RouteEntry { id: relative_id(&joined, &base), path: joined });
+                routes.push(RouteEntry { id: relative_id(&joined, &base), path: joined, columns });
             }
         }
         routes.sort_by(|a, b| a.id.cmp(&b.id));
@@ -257,7 +316,7 @@ impl Manifest {
 
         let mut vehicles: Vec<VehicleEntry> = Vec::new();
         let vehicle_entries: Vec<Spanned<String>> = if raw.vehicles.is_empty() {
-            crate::commands::report::DEFAULT_VEHICLES.iter().map(|n| Spanned::new(0..0, n.to_string())).collect()
+            crate::job::DEFAULT_VEHICLES.iter().map(|n| Spanned::new(0..0, n.to_string())).collect()
         } else {
             raw.vehicles.clone()
         };

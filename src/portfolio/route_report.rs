@@ -1,7 +1,7 @@
 //! The one call from the portfolio to the per-route report (`src/report/`).
 //!
 //! The portfolio hands over everything it ran for one route: the route as read once per seed
-//! (`commands::report::load_input`: drives per profile, route view, provenance), and each
+//! (`drive::load`: drives per profile, route view, provenance), and each
 //! computed run with its result and per-step trace. The report module draws and writes the
 //! pages; traces are moved in and dropped when this call returns.
 //!
@@ -12,7 +12,8 @@
 use std::path::Path;
 
 use super::results::Row;
-use crate::commands::report::{LoadedInput, Plan as ReportPlan, choices, command_line};
+use crate::drive::LoadedInput;
+use crate::job::{Plan as ReportPlan, choices, command_line};
 use crate::error::Error;
 use crate::model::{Mode, RunResult, Trace};
 use crate::report::{self, ReportInput, Run};
@@ -105,7 +106,7 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
             if !run.result.completed {
                 warnings.push(format!(
                     "{} {} on {}: battery empty after {:.2} km, the drive was cut short",
-                    run.result.vehicle, run.result.mode, loaded.drives[run.drive].0, run.result.distance_km
+                    run.result.vehicle, run.result.mode, loaded.drives[run.drive].label, run.result.distance_km
                 ));
             }
         }
@@ -119,9 +120,13 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
         let plan = ReportPlan {
             vehicles: vehicles.iter().map(|(_, v, _)| v.clone()).collect(),
             modes: vehicles.iter().map(|(_, _, m)| m.clone()).collect(),
-            profiles: input.profiles.to_vec(),
+            drive: crate::drive::DriveOptions {
+                profiles: crate::drive::ProfileChoice::Named(input.profiles.to_vec()),
+                seed,
+                ..crate::drive::DriveOptions::default()
+            },
+            scenario: None,
             grid: Some(scenario.grid),
-            seed,
             step_s: input.step_s,
             warnings: Vec::new(),
         };
@@ -154,6 +159,7 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
             provenance,
             documents: loaded.documents.clone(),
             ltm: None,
+            grid_reason: String::new(),
         };
         let rendered = report::render(&report_input)?;
         drop(report_input);

@@ -17,7 +17,8 @@ use super::manifest::hex;
 use super::plan::{Plan, RouteUnit};
 use super::results::Row;
 use super::route_report::{self, ComputedRun, RouteReportInput};
-use crate::commands::report::{LoadedInput, Plan as ReportPlan};
+use crate::drive::LoadedInput;
+use crate::job::Plan as ReportPlan;
 use crate::model::{SimOptions, avm};
 
 /// What came out of one route.
@@ -189,7 +190,7 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
                 // The file name is part of the key: a cycle's name (and so its region) comes from it.
                 (Ok(sha), Ok(vehicle_key)) => run_key(
                     plan.manifest.step_s,
-                    &format!("{sha} {}", unit.route.id),
+                    &format!("{sha} {}{}", unit.route.id, unit.route.columns_key()),
                     run.profile.as_deref().map(|p| plan.profile_key(p)).unwrap_or("-"),
                     run.seed,
                     &ctx.scenario_keys[run.scenario],
@@ -289,8 +290,13 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                 continue;
             }
         };
-        let drive = run.profile.as_ref().and_then(|p| plan.manifest.profiles.iter().position(|q| q == p)).unwrap_or(0);
-        let Some((_, _, _, cycle)) = input.drives.get(drive) else {
+        // The drive of the run's profile (GPX: on the file's first drive; others have one drive).
+        let drive = run
+            .profile
+            .as_ref()
+            .and_then(|p| input.drives.iter().position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str())))
+            .unwrap_or(0);
+        let Some(cycle) = input.drives.get(drive).map(|d| d.cycle()) else {
             rows[k] = rows[k].clone().failed("internal error: drive missing for the profile (a bug: please report it)");
             continue;
         };
@@ -375,13 +381,22 @@ fn load_index(
     let report_plan = ReportPlan {
         vehicles: Vec::new(),
         modes: Vec::new(),
-        profiles: if unit.gpx { plan.manifest.profiles.clone() } else { Vec::new() },
+        drive: crate::drive::DriveOptions {
+            profiles: crate::drive::ProfileChoice::Named(if unit.gpx {
+                plan.manifest.profiles.clone()
+            } else {
+                Vec::new()
+            }),
+            seed,
+            columns: unit.route.columns.clone(),
+            ..crate::drive::DriveOptions::default()
+        },
+        scenario: None,
         grid: None,
-        seed,
         step_s: plan.manifest.step_s,
         warnings: Vec::new(),
     };
-    let input = crate::commands::report::load_input(&unit.route.path, &report_plan).map_err(|err| err.to_string());
+    let input = crate::drive::load(&unit.route.path, &report_plan.drive).map_err(|err| err.to_string());
     loaded.push((seed, input));
     loaded.len() - 1
 }

@@ -189,6 +189,8 @@ pub struct ReportInput {
     /// as TOML and the street-class ranges.
     pub documents: Vec<(String, String)>,
     pub ltm: Option<LtmComparison>,
+    /// Why the scenario's grid mix was chosen (flag, scenario file, the route's country, default).
+    pub grid_reason: String,
 }
 
 /// The files of a report, ready to write.
@@ -358,12 +360,13 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
             if input.ltm.is_some() { " and LTM" } else { "" }
         ),
     ));
+    header.push(fact("Scenario", scenario_text(&input.scenario)));
     header.push(fact(
         "Grid mix",
         format!(
-            "{} ({} kg CO2-eq/kWh) selected; both mixes in the tables",
-            tables::grid_label(input.scenario.grid),
-            input.scenario.grid.co2_kg_per_kwh()
+            "{}{}; the thesis's Japanese and Austrian mixes also in the tables",
+            input.scenario.grid.describe(),
+            if input.grid_reason.is_empty() { String::new() } else { format!(" ({})", input.grid_reason) }
         ),
     ));
 
@@ -461,6 +464,23 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
     })
 }
 
+/// The scenario and its loads in one line for the page header.
+pub fn scenario_text(s: &Scenario) -> String {
+    format!(
+        "{}: small consumers {:.0} W, air conditioning {:.0} W, big consumers {:.0} W (total {:.0} W); initial SoC {:.0} %; {}",
+        s.name,
+        s.small_consumers_w,
+        s.air_conditioning_w,
+        s.big_consumers_w,
+        s.aux_total_w(),
+        s.initial_soc_pct,
+        match s.auto_hybrid_below_soc_pct {
+            Some(pct) => format!("automatic switch to hybrid below {pct} % SoC"),
+            None => "no automatic switch to hybrid".to_string(),
+        }
+    )
+}
+
 fn glance(input: &ReportInput) -> Vec<Glance> {
     let Some(drive) = input.drives.first() else {
         return Vec::new();
@@ -477,8 +497,9 @@ fn glance(input: &ReportInput) -> Vec<Glance> {
                 label: run_label(r),
                 ec: tables::num(r.kwh_per_100km, 2),
                 detail: format!(
-                    "CO2 {:.3} kg ({}){fuel} · SoC {:.0} → {:.0} %{empty}",
+                    "CO2 {:.3} kg, {:.0} g/km ({}){fuel} · SoC {:.0} → {:.0} %{empty}",
                     r.co2_kg.for_grid(grid),
+                    r.co2_g_per_km,
                     grid.as_str(),
                     r.soc_start_pct,
                     r.soc_end_pct
@@ -813,6 +834,7 @@ fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
         "co2_austria_kg" => float(&|r| r.co2_kg.austria),
         "grid" => text(&|_, r| r.grid.as_str().to_string()),
         "co2_selected_kg" => float(&|r| r.co2_selected_kg),
+        "co2_g_per_km" => float(&|r| r.co2_g_per_km),
         "soc_start_pct" => float(&|r| r.soc_start_pct),
         "soc_end_pct" => float(&|r| r.soc_end_pct),
         "relative_control_error" => float(&|r| r.relative_control_error),

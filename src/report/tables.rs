@@ -309,6 +309,8 @@ pub fn grid_label(grid: Grid) -> &'static str {
     match grid {
         Grid::Japan => "Japanese",
         Grid::Austria => "Austrian",
+        Grid::Country(code) => crate::grid_factors::by_code(code).map(|f| f.country).unwrap_or("unknown"),
+        Grid::Custom { .. } => "custom",
     }
 }
 

@@ -14,6 +14,9 @@
 //!   default class [`DEFAULT_CLASS`] for the whole route.
 
 pub mod sidecar;
+pub mod street_class;
+
+pub use street_class::StreetClass;
 
 use std::path::Path;
 
@@ -23,7 +26,6 @@ use serde::Serialize;
 use crate::cycle::{Cycle, DriveKind, GradeProfile, interpolate_clamped};
 use crate::error::{Error, Result};
 use crate::ingest::{GpxRoute, MeasuredDrive};
-use crate::profile::StreetClass;
 use crate::scenario::Grid;
 
 /// The class used where neither a sidecar nor a GPX `<type>` says anything: a main city
@@ -128,6 +130,21 @@ impl Route {
 
     /// Builds a route from parsed GPX; `path` locates the sidecar (none when `None`).
     pub fn from_gpx(gpx: &GpxRoute, path: Option<&Path>, options: &RouteOptions) -> Result<Route> {
+        let sidecar_path = path.map(|p| p.with_extension("toml")).filter(|p| p.is_file());
+        let sidecar = match &sidecar_path {
+            Some(p) => Some((sidecar::Sidecar::load(p)?, p.display().to_string())),
+            None => None,
+        };
+        Route::from_gpx_with(gpx, sidecar.as_ref().map(|(car, source)| (car, source.as_str())), options)
+    }
+
+    /// Builds a route from parsed GPX and an already read sidecar `(sidecar, its source name)`
+    /// (embedded built-in routes have no file beside them).
+    pub fn from_gpx_with(
+        gpx: &GpxRoute,
+        sidecar: Option<(&sidecar::Sidecar, &str)>,
+        options: &RouteOptions,
+    ) -> Result<Route> {
         validate_options(options, &gpx.source)?;
         let lat_deg: Vec<f64> = gpx.points.iter().map(|p| p.lat_deg).collect();
         let lon_deg: Vec<f64> = gpx.points.iter().map(|p| p.lon_deg).collect();
@@ -154,14 +171,12 @@ impl Route {
             warnings.push(format!("{}: {} elevation spikes rejected", gpx.source, cleaned.spikes));
         }
         // Street classes.
-        let sidecar_path = path.map(|p| p.with_extension("toml")).filter(|p| p.is_file());
         let mut note = None;
         let mut class_definitions = Vec::new();
         let mut name = gpx.name.clone();
         let mut region = region_of(lat_deg.first().copied().unwrap_or(0.0), lon_deg.first().copied().unwrap_or(0.0));
-        let (classes, class_source) = if let Some(sidecar_path) = &sidecar_path {
-            let car = sidecar::Sidecar::load(sidecar_path)?;
-            let ranges = car.ranges(length_m, sidecar_path, &mut warnings)?;
+        let (classes, class_source) = if let Some((car, sidecar_source)) = sidecar {
+            let ranges = car.ranges(length_m, sidecar_source, &mut warnings)?;
             note = car.note.clone();
             class_definitions = car.classes.clone();
             if let Some(n) = &car.name {
@@ -170,7 +185,7 @@ impl Route {
             if let Some(r) = car.region {
                 region = Some(r);
             }
-            (ranges, ClassSource::Sidecar(sidecar_path.display().to_string()))
+            (ranges, ClassSource::Sidecar(sidecar_source.to_string()))
         } else if let Some(ranges) = classes_from_types(gpx, &distance_m, &mut warnings) {
             (ranges, ClassSource::GpxType)
         } else {
@@ -231,15 +246,10 @@ fn validate_options(o: &RouteOptions, source: &str) -> Result<()> {
     Ok(())
 }
 
-/// Region (grid mix) by a rough bounding box: Japan, Austria; `None` elsewhere.
+/// Region (grid mix) of a point: the country of the grid-factor table whose box contains it
+/// ([`crate::grid_factors::country_at`]); `None` where the table has no country.
 pub fn region_of(lat_deg: f64, lon_deg: f64) -> Option<Grid> {
-    if (24.0..=46.0).contains(&lat_deg) && (122.0..=146.0).contains(&lon_deg) {
-        Some(Grid::Japan)
-    } else if (46.3..=49.1).contains(&lat_deg) && (9.5..=17.2).contains(&lon_deg) {
-        Some(Grid::Austria)
-    } else {
-        None
-    }
+    crate::grid_factors::country_at(lat_deg, lon_deg).and_then(|f| Grid::country(f.code))
 }
 
 /// Geodesic distance between two points given in degrees, m.
@@ -594,6 +604,7 @@ mod tests {
         assert_eq!(class_for_type("hiking"), None);
         assert_eq!(region_of(35.157, 136.926), Some(Grid::Japan));
         assert_eq!(region_of(48.2, 16.37), Some(Grid::Austria));
-        assert_eq!(region_of(51.3, 12.4), None);
+        assert_eq!(region_of(51.3, 12.4), Some(Grid::Country("de")));
+        assert_eq!(region_of(0.0, -30.0), None);
     }
 }

@@ -29,7 +29,7 @@ use serde::Deserialize;
 
 use super::{ClassRange, DEFAULT_CLASS};
 use crate::error::{Error, Result};
-use crate::profile::StreetClass;
+use super::StreetClass;
 use crate::scenario::Grid;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -74,8 +74,8 @@ impl Sidecar {
     }
 
     /// The class ranges over a route of `length_m`, gaps filled with the default class.
-    pub fn ranges(&self, length_m: f64, path: &Path, warnings: &mut Vec<String>) -> Result<Vec<ClassRange>> {
-        let source = path.display().to_string();
+    pub fn ranges(&self, length_m: f64, source: &str, warnings: &mut Vec<String>) -> Result<Vec<ClassRange>> {
+        let source = source.to_string();
         let default = self.default_class.clone().unwrap_or_else(|| DEFAULT_CLASS.to_string());
         let mut out: Vec<ClassRange> = Vec::new();
         let mut cursor = 0.0f64;
@@ -144,7 +144,7 @@ mod tests {
         )
         .unwrap();
         let mut warnings = Vec::new();
-        let ranges = car.ranges(1000.0, Path::new("r.toml"), &mut warnings).unwrap();
+        let ranges = car.ranges(1000.0, "r.toml", &mut warnings).unwrap();
         let classes: Vec<&str> = ranges.iter().map(|r| r.class.as_str()).collect();
         assert_eq!(classes, ["small", "main", "highway"]);
         assert_eq!(ranges[2].end_m, 1000.0);
@@ -154,7 +154,7 @@ mod tests {
             "r.toml",
         )
         .unwrap();
-        let err = bad.ranges(1000.0, Path::new("r.toml"), &mut warnings).unwrap_err().to_string();
+        let err = bad.ranges(1000.0, "r.toml", &mut warnings).unwrap_err().to_string();
         assert!(err.contains("range 2") && err.contains("overlapping"), "{err}");
         let err = Sidecar::parse("[[range]]\nfrom = 0\n", "r.toml").unwrap_err().to_string();
         assert!(err.contains("r.toml"), "{err}");

@@ -521,8 +521,25 @@ pub struct CliDrives {
     pub jc08: Option<String>,
     pub measured: Option<std::path::PathBuf>,
     pub route: String,
-    /// Whether `--route` was given (then a missing route is an error, not "not available").
+    /// Whether `--route` was given (else a missing `routes/nagoya.gpx` is the embedded copy).
     pub route_given: bool,
+    /// Column names of `--measured` (the drive flags).
+    pub columns: crate::ingest::DriveColumns,
+}
+
+impl CliDrives {
+    /// The drive-layer options of a study drive (one profile; the column flags).
+    fn drive_options(&self, profile: Option<&str>, seed: Option<u64>) -> crate::drive::DriveOptions {
+        crate::drive::DriveOptions {
+            profiles: match profile {
+                Some(p) => crate::drive::ProfileChoice::Named(vec![p.to_string()]),
+                None => crate::drive::ProfileChoice::Auto,
+            },
+            seed,
+            columns: self.columns.clone(),
+            ..crate::drive::DriveOptions::default()
+        }
+    }
 }
 
 impl DriveSource for CliDrives {
@@ -537,21 +554,24 @@ impl DriveSource for CliDrives {
                     cycle.source = format!("jc08 on the cycle search path ({})", cycle.source);
                     return Ok(Availability::Available(cycle));
                 }
-                let stand_in = std::path::Path::new(JC08_STAND_IN);
-                if stand_in.is_file() {
-                    let mut cycle = Cycle::from_csv_path(stand_in, DriveKind::StandardCycle)?;
+                if let Some(stand_in) = find_reference(JC08_STAND_IN) {
+                    let mut cycle = Cycle::from_csv_path(&stand_in, DriveKind::StandardCycle)?;
                     cycle.name = "jc08".into();
                     cycle.source = format!(
-                        "stand-in: Argonne D3 measured JC08 dyno run of a 2013 Nissan Leaf ({JC08_STAND_IN}), not the official schedule"
+                        "stand-in: Argonne D3 measured JC08 dyno run of a 2013 Nissan Leaf ({}), not the official schedule",
+                        stand_in.display()
                     );
                     return Ok(Availability::Available(cycle));
                 }
-                Ok(Availability::Missing("no JC08 trace: pass --cycle FILE.csv".into()))
+                Ok(Availability::Missing(format!(
+                    "no JC08 trace: the stand-in {JC08_STAND_IN} was not found (working folder, {REFERENCE_ENV}, or \
+                     beside the executable); pass --cycle FILE.csv"
+                )))
             }
             DriveId::Rwd => match &self.measured {
                 Some(path) => {
                     let arg = path.to_string_lossy();
-                    let mut cycle = crate::commands::simulate::resolve_drive(&arg, "p1", None)?;
+                    let mut cycle = crate::drive::first_cycle(&arg, &self.drive_options(None, None))?;
                     if cycle.kind == DriveKind::SyntheticRoute {
                         return Err(Error::input(
                             "--measured",
@@ -559,7 +579,6 @@ impl DriveSource for CliDrives {
                             "a measured drive (CSV or spreadsheet), not a route",
                         ));
                     }
-                    // A plain time_s,speed_kmh CSV reads as a cycle: here it is a measured drive.
                     cycle.kind = DriveKind::MeasuredDrive;
                     cycle.source =
                         format!("measured drive {} (the thesis's Vienna drive is not available)", cycle.source);
@@ -568,14 +587,16 @@ impl DriveSource for CliDrives {
                 None => Ok(Availability::Missing("the Vienna drive is not available: pass --measured FILE".into())),
             },
             DriveId::Sdp(profile) => {
-                let path = std::path::Path::new(&self.route);
-                if !self.route_given && !path.is_file() {
-                    return Ok(Availability::Missing(format!("route {} not found", self.route)));
-                }
+                // Without --route: the file in the working folder, else the embedded copy.
+                let route = if self.route_given || std::path::Path::new(&self.route).is_file() {
+                    self.route.clone()
+                } else {
+                    "nagoya".to_string()
+                };
                 let preset = format!("p{profile}");
                 let mut cycle = match seed {
-                    None => crate::commands::simulate::resolve_drive(&self.route, &preset, None)?,
-                    Some(seed) => random_stop_drive(path, &preset, seed)?,
+                    None => crate::drive::first_cycle(&route, &self.drive_options(Some(&preset), None))?,
+                    Some(seed) => random_stop_drive(std::path::Path::new(&route), &preset, seed)?,
                 };
                 if cycle.kind != DriveKind::SyntheticRoute {
                     return Err(Error::input("--route", &self.route, "a GPX route for the synthetic drive"));
@@ -600,8 +621,40 @@ impl DriveSource for CliDrives {
 pub fn random_stop_drive(route: &std::path::Path, preset: &str, seed: u64) -> Result<Cycle> {
     let mut spec = crate::profile::ProfileSpec::resolve(preset)?;
     spec.stops = crate::profile::StopMode::Random;
-    let route = crate::route::Route::load(route)?;
-    Ok(crate::profile::build(&route, &spec, seed)?.cycle)
+    let options = crate::drive::DriveOptions {
+        profiles: crate::drive::ProfileChoice::Named(Vec::new()),
+        ..crate::drive::DriveOptions::default()
+    };
+    let loaded = crate::drive::load(route, &options)?;
+    let route = loaded.routes.first().ok_or_else(|| Error::input_file(route, "", "a GPX route"))?;
+    Ok(crate::profile::build(route, &spec, seed)?.cycle)
+}
+
+/// Environment variable naming the folder of the public reference data (`reference/` of the
+/// shared data: cycles, measured drives), for drives such as the JC08 stand-in.
+pub const REFERENCE_ENV: &str = "ROUTES2REPORT_REFERENCE";
+
+/// Finds a reference file given relative to the repository (`../shared/reference/...`)
+/// independent of the working folder: as given, under `$ROUTES2REPORT_REFERENCE` (the part
+/// after `reference/`), or beside any ancestor folder of the executable (a build in
+/// `target/release/` of a checkout next to `shared/`).
+pub fn find_reference(relative: &str) -> Option<std::path::PathBuf> {
+    let direct = std::path::PathBuf::from(relative);
+    if direct.is_file() {
+        return Some(direct);
+    }
+    let tail = relative.split_once("reference/").map(|(_, t)| t).unwrap_or(relative);
+    if let Some(dir) = std::env::var_os(REFERENCE_ENV) {
+        let candidate = std::path::Path::new(&dir).join(tail);
+        if candidate.is_file() {
+            return Some(candidate);
+        }
+    }
+    let exe = std::env::current_exe().ok()?;
+    let trimmed = relative.trim_start_matches("../");
+    exe.ancestors().skip(1).find_map(|dir| {
+        [dir.join(relative), dir.join(trimmed)].into_iter().find(|c| c.is_file())
+    })
 }
 
 /// Duration of the constant-speed drives, s.

@@ -26,7 +26,7 @@
 //! d/q current model, a three-phase machine block and a magic-formula tyre; this one has neither
 //! (no slip).
 
-pub mod drivetrain;
+
 pub mod maps;
 
 use serde::Serialize;
@@ -41,7 +41,7 @@ use crate::scenario::Scenario;
 use crate::units::{j_to_kwh, kwh_to_j};
 use crate::vehicle::Vehicle;
 
-pub use drivetrain::{Drivetrain, InverterLossModel, MapFiles, MotorLossModel, RAD_PER_S_PER_RPM};
+pub use crate::vehicle::drivetrain::{Drivetrain, InverterLossModel, MapFiles, MotorLossModel, RAD_PER_S_PER_RPM};
 use maps::{Axis, EfficiencyMap, Grid2};
 
 /// Speed nodes of the generated motor maps (0 to the maximum speed).

@@ -5,7 +5,7 @@
 //! ([`MotorLossModel`]: copper ~ T², iron ~ ω^1.5, friction ~ ω, windage ~ ω³, a constant)
 //! whose coefficients are scaled by one factor so that the best point of the N-T envelope has a
 //! published peak efficiency. They are not measured maps of the motor. Users can replace them
-//! with CSV maps ([`MapFiles`], format in [`super::maps`]).
+//! with CSV maps ([`MapFiles`], format in `model::ltm::maps`).
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};

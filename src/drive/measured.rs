@@ -1,0 +1,138 @@
+//! Measured drives from CSV and spreadsheets: one drive with its own speed trace.
+//!
+//! Every file is a drive whatever its column names (issue 12): a bare `time_s,speed_kmh`
+//! trace is read by the cycle reader (it accepts piecewise-linear breakpoints), everything
+//! else by the measured-drive reader with its header conventions or the named columns; both
+//! give a drive of kind `MeasuredDrive`, so the scenario rule treats them alike.
+
+use std::path::Path;
+
+use super::{Drive, DriveOptions, LoadedInput, Trace, file_stem};
+use crate::cycle::{Cycle, DriveKind};
+use crate::error::{Error, Result};
+use crate::ingest::{self, DriveColumns, Input, InputKind, MeasuredDrive};
+use crate::report::{self, SourceFile};
+use crate::route::{RouteOptions, measured_cycle, region_of};
+
+/// Reads a measured drive (CSV/XLSX/XLS/ODS).
+pub fn load(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
+    let source = SourceFile::read(path)?;
+    let stem = file_stem(path);
+    let plain = InputKind::of(path) == Some(InputKind::Csv)
+        && options.columns == DriveColumns::default()
+        && is_plain_trace_csv(path)?;
+    if plain {
+        let cycle = Cycle::from_csv_path(path, DriveKind::MeasuredDrive)?;
+        return Ok(LoadedInput {
+            title: stem.clone(),
+            stem,
+            source: Some(source),
+            routes: Vec::new(),
+            route: None,
+            region_grid: None,
+            notes: Vec::new(),
+            provenance: vec![
+                ("Drive source".to_string(), format!("speed trace {}", cycle.source)),
+                ("Speed profile".to_string(), "the file's own speed trace (time_s, speed_kmh)".to_string()),
+                ("Grade".to_string(), "flat (no elevation)".to_string()),
+            ],
+            documents: Vec::new(),
+            warnings: cycle.warnings.clone(),
+            drives: vec![drive(cycle)],
+        });
+    }
+    let Input::Drive(measured) = ingest::load_input_with(path, &options.columns)? else {
+        return Err(Error::input_file(path, "", "a measured drive"));
+    };
+    let cycle = measured_cycle(&measured, &RouteOptions::default())?;
+    let region_grid = match (&measured.lat_deg, &measured.lon_deg) {
+        (Some(lat), Some(lon)) => {
+            lat.iter().zip(lon).find(|(a, b)| a.is_finite() && b.is_finite()).and_then(|(a, b)| region_of(*a, *b))
+        }
+        _ => None,
+    };
+    let provenance = vec![
+        ("Drive source".to_string(), format!("measured drive {}", measured.source)),
+        ("Speed profile".to_string(), "the drive's own speed trace, resampled to the step".to_string()),
+        (
+            "Grade".to_string(),
+            if cycle.grade.is_some() {
+                "from the drive's elevation over travelled distance".into()
+            } else {
+                "flat (no elevation)".to_string()
+            },
+        ),
+    ];
+    Ok(LoadedInput {
+        title: if measured.name.trim().is_empty() { stem.clone() } else { measured.name.clone() },
+        stem,
+        source: Some(source),
+        routes: Vec::new(),
+        route: measured_view(&measured, &cycle),
+        region_grid,
+        notes: Vec::new(),
+        provenance,
+        documents: Vec::new(),
+        warnings: cycle.warnings.clone(),
+        drives: vec![drive(cycle)],
+    })
+}
+
+fn drive(cycle: Cycle) -> Drive {
+    Drive {
+        label: "Measured drive".to_string(),
+        column: "RWD".to_string(),
+        profile: None,
+        part: 0,
+        trace: Trace::Plain(cycle),
+    }
+}
+
+/// True when the CSV's header is exactly a bare trace: `time_s` and `speed_kmh`, comma
+/// separated, and nothing else (position or elevation columns make it a measured drive read
+/// with grade).
+pub fn is_plain_trace_csv(path: &Path) -> Result<bool> {
+    let bytes = crate::error::read_input_file(path)?;
+    let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
+    let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
+    let headers: Vec<String> =
+        String::from_utf8_lossy(first).split(',').map(|h| h.trim().trim_matches('"').to_ascii_lowercase()).collect();
+    Ok(headers.len() == 2 && headers.iter().any(|h| h == "time_s") && headers.iter().any(|h| h == "speed_kmh"))
+}
+
+/// A measured drive with coordinates drawn like a route: its positions (one class, "measured
+/// drive") and the height recovered from the cleaned grade, h(s) = h0 + ∫ sin α ds, starting
+/// at the first recorded elevation.
+pub fn measured_view(drive: &MeasuredDrive, cycle: &Cycle) -> Option<report::RouteView> {
+    let (lat, lon) = (drive.lat_deg.as_ref()?, drive.lon_deg.as_ref()?);
+    let (lat_deg, lon_deg): (Vec<f64>, Vec<f64>) =
+        lat.iter().zip(lon).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip();
+    if lat_deg.len() < 2 {
+        return None;
+    }
+    let distance = cycle.key_data().distance_m;
+    let (profile_distance_m, grade) = match &cycle.grade {
+        Some(g) => (g.distance_m.clone(), g.grade.clone()),
+        None => (vec![0.0, distance], vec![0.0, 0.0]),
+    };
+    let h0 = drive.elevation_m.as_ref().and_then(|e| e.iter().copied().find(|h| h.is_finite())).unwrap_or(0.0);
+    let mut elevation_m = Vec::with_capacity(grade.len());
+    let mut h = h0;
+    for k in 0..grade.len() {
+        if k > 0 {
+            h += 0.5 * (grade[k] + grade[k - 1]) * (profile_distance_m[k] - profile_distance_m[k - 1]);
+        }
+        elevation_m.push(h);
+    }
+    let n = lat_deg.len();
+    Some(report::RouteView {
+        lat_deg,
+        lon_deg,
+        street_class: vec![0; n],
+        class_names: vec!["measured drive".to_string()],
+        profile_distance_m,
+        elevation_m,
+        grade,
+        length_m: distance,
+    })
+}

@@ -1,0 +1,391 @@
+//! GPX files as drives: split into drives where the track does not continue, then each drive
+//! driven with its recorded speed and/or the synthetic profiles asked for.
+//!
+//! Splitting (issue 12): the file's tracks, segments and routes are taken in file order; a part
+//! whose first point lies within `join_distance_m` of the previous part's last point continues
+//! the drive (the gap is bridged by a straight line and flagged), a larger gap starts a new
+//! drive named by its part's `<name>`. A jump between two consecutive points of one part that is
+//! longer than the join distance splits the same way, so no straight line longer than the join
+//! distance is ever simulated. Pieces shorter than [`MIN_DRIVE_M`] are dropped with a warning.
+
+use std::path::Path;
+
+use super::recorded::{self, Cleaning, RecordedOptions};
+use super::{Drive, DriveOptions, LoadedInput, Trace, file_stem, profile_labels};
+use crate::error::{Error, Result};
+use crate::ingest::gpx::{GpxPart, GpxRoute, load_gpx, parse_gpx};
+use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
+use crate::report::{self, SourceFile};
+use crate::route::sidecar::Sidecar;
+use crate::route::{ClassSource, Route, RouteOptions, geodesic_m};
+
+/// Drives shorter than this are dropped (a stray point or two between real drives), m.
+pub const MIN_DRIVE_M: f64 = 10.0;
+
+/// A GPX file with its sidecar `<stem>.toml` when there is one.
+pub fn load_file(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
+    let gpx = load_gpx(path)?;
+    let sidecar_path = path.with_extension("toml");
+    let sidecar = if sidecar_path.is_file() {
+        Some((Sidecar::load(&sidecar_path)?, sidecar_path.display().to_string()))
+    } else {
+        None
+    };
+    let source = SourceFile::read(path)?;
+    build(gpx, sidecar, Some(source), file_stem(path), options)
+}
+
+/// A built-in route (embedded GPX and sidecar).
+pub fn load_built_in(name: &str, gpx_text: &str, sidecar_text: &str, options: &DriveOptions) -> Result<LoadedInput> {
+    let source = format!("built-in {name} (routes/nagoya.gpx, embedded)");
+    let gpx = parse_gpx(gpx_text.as_bytes(), &source, "nagoya")?;
+    let sidecar = Sidecar::parse(sidecar_text, "built-in routes/nagoya.toml")?;
+    let file = SourceFile::from_bytes(&source, gpx_text.as_bytes());
+    build(gpx, Some((sidecar, "built-in routes/nagoya.toml".to_string())), Some(file), "nagoya".into(), options)
+}
+
+/// A GPX file split into drives.
+#[derive(Debug, Clone)]
+pub struct Split {
+    pub drives: Vec<GpxRoute>,
+    /// (gap m, bridged) per boundary between parts or jump, in file order.
+    pub bridged_m: Vec<f64>,
+    pub split_m: Vec<f64>,
+    pub dropped: usize,
+}
+
+/// Splits `gpx` into drives at gaps longer than `join_distance_m` (see the module doc).
+pub fn split(gpx: &GpxRoute, join_distance_m: f64) -> Split {
+    let n = gpx.points.len();
+    let starts: std::collections::HashSet<usize> = gpx.segment_starts.iter().copied().collect();
+    let mut pieces: Vec<(usize, usize)> = Vec::new();
+    let (mut bridged_m, mut split_m) = (Vec::new(), Vec::new());
+    let mut begin = 0usize;
+    for k in 1..n {
+        let (a, b) = (&gpx.points[k - 1], &gpx.points[k]);
+        let gap = geodesic_m(a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg);
+        if gap > join_distance_m {
+            split_m.push(gap);
+            pieces.push((begin, k));
+            begin = k;
+        } else if starts.contains(&k) && gap > 1.0 {
+            bridged_m.push(gap);
+        }
+    }
+    pieces.push((begin, n));
+    let mut drives = Vec::new();
+    let mut dropped = 0usize;
+    for (from, to) in pieces {
+        let piece = sub_route(gpx, from, to);
+        let length: f64 =
+            piece.points.windows(2).map(|w| geodesic_m(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg)).sum();
+        if piece.points.len() < 2 || length < MIN_DRIVE_M {
+            dropped += 1;
+        } else {
+            drives.push(piece);
+        }
+    }
+    Split { drives, bridged_m, split_m, dropped }
+}
+
+/// Points `from..to` of `gpx` as a route of their own, named by the part they start in.
+fn sub_route(gpx: &GpxRoute, from: usize, to: usize) -> GpxRoute {
+    let first_part = gpx.points.get(from).map(|p| p.part).unwrap_or(0);
+    let last_part = gpx.points.get(to.saturating_sub(1)).map(|p| p.part).unwrap_or(first_part);
+    let parts: Vec<GpxPart> = (first_part..=last_part)
+        .filter_map(|p| gpx.parts.get(p as usize))
+        .map(|part| GpxPart { first_point: part.first_point.saturating_sub(from), ..part.clone() })
+        .collect();
+    let points = gpx.points[from..to]
+        .iter()
+        .map(|p| crate::ingest::GpxPoint { part: p.part - first_part, ..*p })
+        .collect();
+    let mut segment_starts: Vec<usize> =
+        gpx.segment_starts.iter().filter(|&&s| s > from && s < to).map(|&s| s - from).collect();
+    segment_starts.insert(0, 0);
+    let name = parts.first().and_then(|p| p.name.clone()).filter(|n| !n.trim().is_empty());
+    GpxRoute {
+        source: gpx.source.clone(),
+        name: name.unwrap_or_else(|| gpx.name.clone()),
+        version: gpx.version.clone(),
+        reader: gpx.reader.clone(),
+        from: gpx.from,
+        points,
+        parts,
+        segment_starts,
+        waypoints: gpx.waypoints,
+        skipped: gpx.skipped.clone(),
+        warnings: Vec::new(),
+    }
+}
+
+fn build(
+    gpx: GpxRoute,
+    sidecar: Option<(Sidecar, String)>,
+    source: Option<SourceFile>,
+    stem: String,
+    options: &DriveOptions,
+) -> Result<LoadedInput> {
+    let pieces = split(&gpx, options.join_distance_m);
+    if pieces.drives.is_empty() {
+        return Err(Error::input(
+            &gpx.source,
+            "",
+            format!("a track or route at least {MIN_DRIVE_M} m long (all parts are shorter)"),
+        ));
+    }
+    let several = pieces.drives.len() > 1;
+    let mut out = LoadedInput {
+        title: if gpx.name.trim().is_empty() { stem.clone() } else { gpx.name.clone() },
+        stem,
+        source,
+        drives: Vec::new(),
+        routes: Vec::new(),
+        route: None,
+        region_grid: None,
+        notes: Vec::new(),
+        provenance: vec![("GPX reader".to_string(), gpx.reader.to_string())],
+        documents: Vec::new(),
+        warnings: gpx.warnings.clone(),
+    };
+    out.provenance.push(("Drives in the file".to_string(), split_text(&pieces, options.join_distance_m)));
+    if !pieces.bridged_m.is_empty() {
+        out.warnings.push(format!(
+            "{}: {} gap(s) between parts bridged by a straight line (largest {:.0} m, join distance {:.0} m)",
+            gpx.source,
+            pieces.bridged_m.len(),
+            pieces.bridged_m.iter().copied().fold(0.0, f64::max),
+            options.join_distance_m
+        ));
+    }
+    if pieces.dropped > 0 {
+        out.warnings.push(format!("{}: {} piece(s) shorter than {MIN_DRIVE_M} m dropped", gpx.source, pieces.dropped));
+    }
+    let seed = options.seed.unwrap_or(DEFAULT_SEED);
+    for (index, piece) in pieces.drives.iter().enumerate() {
+        // The sidecar's distance ranges describe the file's first drive.
+        let car = if index == 0 { sidecar.as_ref().map(|(c, s)| (c, s.as_str())) } else { None };
+        let route = Route::from_gpx_with(piece, car, &RouteOptions::default())?;
+        let prefix = if several { format!("Drive {} ({}) · ", index + 1, piece.name) } else { String::new() };
+        let column_prefix = if several { format!("D{} ", index + 1) } else { String::new() };
+        if index == 0 {
+            describe_route(&route, &mut out);
+            out.region_grid = route.region;
+            out.route = Some(route_view(&route));
+            if let Some(note) = &route.note {
+                out.notes.push(note.clone());
+            }
+            if !several {
+                out.title = if route.name.trim().is_empty() { out.title.clone() } else { route.name.clone() };
+            }
+        }
+        out.warnings.extend(route.warnings.iter().filter(|w| !out.warnings.contains(w)).cloned().collect::<Vec<_>>());
+        let timed = recorded::has_recorded_speed(piece);
+        for arg in options.profiles.resolve(timed) {
+            let (label, column) = profile_labels(&arg);
+            let (label, column) = (format!("{prefix}{label}"), format!("{column_prefix}{column}"));
+            if arg.eq_ignore_ascii_case(recorded::PROFILE_NAME) {
+                if !timed {
+                    return Err(Error::input(
+                        &piece.source,
+                        "--profile recorded",
+                        format!("timestamps on at least {:.0} % of the points of {}", recorded::MIN_TIMED_SHARE * 100.0, piece.name),
+                    ));
+                }
+                let ropts = RecordedOptions::default();
+                let (cycle, cleaning) = recorded::recorded_cycle(piece, &ropts)?;
+                out.provenance.push((format!("Recorded speed {column}"), cleaning.describe(&ropts)));
+                note_cleaning(&mut out, &column, &cleaning);
+                out.warnings.extend(cycle.warnings.iter().cloned());
+                out.drives.push(Drive {
+                    label,
+                    column,
+                    profile: Some(recorded::PROFILE_NAME.to_string()),
+                    part: index,
+                    trace: Trace::Plain(cycle),
+                });
+                continue;
+            }
+            let spec = ProfileSpec::resolve(&arg)?;
+            if index == 0
+                && let Ok(text) = toml::to_string(&spec)
+            {
+                out.documents.push((format!("Profile {} (TOML)", spec.name), text));
+            }
+            let built = profile::build(&route, &spec, seed)?;
+            out.provenance.push((format!("Profile {column}"), profile_text(&spec, &built)));
+            out.warnings.extend(built.cycle.warnings.iter().cloned());
+            out.drives.push(Drive {
+                label,
+                column,
+                profile: Some(arg.to_ascii_lowercase()),
+                part: index,
+                trace: Trace::Synthetic(Box::new(built)),
+            });
+        }
+        if timed && !out.drives.iter().any(|d| d.part == index && d.profile.as_deref() == Some(recorded::PROFILE_NAME)) {
+            out.notes.push(format!(
+                "{} has timestamps: its recorded speed is available as profile `recorded` (the default without --profile)",
+                piece.name
+            ));
+        }
+        out.routes.push(route);
+    }
+    Ok(out)
+}
+
+fn note_cleaning(out: &mut LoadedInput, column: &str, cleaning: &Cleaning) {
+    let faults = cleaning.without_time + cleaning.repeated_time + cleaning.backwards + cleaning.jumps;
+    if faults > 0 {
+        out.notes.push(format!(
+            "{column}: the recording was cleaned: {} without time, {} repeated timestamps, {} backward steps, {} jumps",
+            cleaning.without_time, cleaning.repeated_time, cleaning.backwards, cleaning.jumps
+        ));
+    }
+}
+
+fn split_text(pieces: &Split, join_m: f64) -> String {
+    let mut text = format!(
+        "{} drive(s); parts and points joined across gaps up to {join_m:.0} m ({} bridged)",
+        pieces.drives.len(),
+        pieces.bridged_m.len()
+    );
+    if !pieces.split_m.is_empty() {
+        let gaps: Vec<String> = pieces.split_m.iter().map(|g| format!("{:.1} km", g / 1000.0)).collect();
+        text.push_str(&format!("; new drive after gap(s) of {}", gaps.join(", ")));
+    }
+    text
+}
+
+fn profile_text(spec: &ProfileSpec, built: &profile::SyntheticProfile) -> String {
+    let classes: Vec<String> = spec
+        .classes
+        .iter()
+        .map(|c| match c.stop_spacing_m {
+            Some(spacing) => format!("{} {} km/h, stop every {spacing} m for {} s", c.name, c.speed_kmh, c.stop_duration_s),
+            None => format!("{} {} km/h, no stops", c.name, c.speed_kmh),
+        })
+        .collect();
+    format!(
+        "{} ({}): {}; stops {:?} ({} stops, {:.0} s), ramps {:?} {} / {} m/s², seed {}",
+        spec.name,
+        if spec.description.is_empty() { "profile" } else { spec.description.as_str() },
+        classes.join("; "),
+        spec.stops,
+        built.stops.len(),
+        built.stop_time_s(),
+        spec.ramps.mode,
+        spec.ramps.accel_mps2,
+        spec.ramps.decel_mps2,
+        built.seed
+    )
+}
+
+fn describe_route(route: &Route, out: &mut LoadedInput) {
+    out.provenance.push((
+        "Street classes".to_string(),
+        match &route.class_source {
+            ClassSource::Sidecar(file) => format!("sidecar {file}"),
+            ClassSource::GpxType => "GPX <type> tags".to_string(),
+            ClassSource::Default => format!("none given: default class {:?} everywhere", crate::route::DEFAULT_CLASS),
+        },
+    ));
+    out.provenance.push((
+        "Class lengths".to_string(),
+        route.class_lengths().iter().map(|(n, m)| format!("{n} {m:.0} m")).collect::<Vec<_>>().join(", "),
+    ));
+    out.provenance.push((
+        "Elevation".to_string(),
+        if route.has_elevation {
+            let o = RouteOptions::default();
+            format!(
+                "cleaned: spikes beyond {} m from the median of a ±{} m window rejected, resampled every {} m, \
+                 moving average over {} m; ascent {:.1} m, descent {:.1} m",
+                o.spike_threshold_m,
+                o.spike_window_m,
+                o.grid_step_m,
+                o.smoothing_window_m,
+                route.totals.ascent_m,
+                route.totals.descent_m
+            )
+        } else {
+            "none in the file: flat road".to_string()
+        },
+    ));
+    let ranges: Vec<String> =
+        route.classes.iter().map(|r| format!("{:>8.0} m - {:>8.0} m  {}", r.start_m, r.end_m, r.class)).collect();
+    out.documents.push(("Street classes by distance".to_string(), ranges.join("\n")));
+}
+
+/// The report's view of a route: track points with their street class, and the cleaned
+/// height profile with its grade on the route stage's uniform grid.
+pub fn route_view(route: &Route) -> report::RouteView {
+    let mut class_names: Vec<String> = Vec::new();
+    for range in &route.classes {
+        if !class_names.contains(&range.class) {
+            class_names.push(range.class.clone());
+        }
+    }
+    let street_class = route
+        .distance_m
+        .iter()
+        .map(|&d| {
+            let range = route.classes.iter().find(|r| d >= r.start_m && d < r.end_m).or(route.classes.last());
+            range.and_then(|r| class_names.iter().position(|n| *n == r.class)).unwrap_or(0)
+        })
+        .collect();
+    report::RouteView {
+        lat_deg: route.lat_deg.clone(),
+        lon_deg: route.lon_deg.clone(),
+        street_class,
+        class_names,
+        profile_distance_m: route.grade.distance_m.clone(),
+        elevation_m: route.elevation_clean_m.clone(),
+        grade: route.grade.grade.clone(),
+        length_m: route.length_m(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gpx(parts: &[(&str, &[(f64, f64)])]) -> GpxRoute {
+        let mut xml = String::from(
+            r#"<?xml version="1.0"?><gpx version="1.1" creator="t" xmlns="http://www.topografix.com/GPX/1/1">"#,
+        );
+        for (name, pts) in parts {
+            xml.push_str(&format!("<trk><name>{name}</name><trkseg>"));
+            for (lat, lon) in *pts {
+                xml.push_str(&format!(r#"<trkpt lat="{lat}" lon="{lon}"/>"#));
+            }
+            xml.push_str("</trkseg></trk>");
+        }
+        xml.push_str("</gpx>");
+        parse_gpx(xml.as_bytes(), "t.gpx", "t").unwrap()
+    }
+
+    #[test]
+    fn parts_join_across_small_gaps_and_split_at_large_ones() {
+        // A: 48.000-48.010 N; B starts 111 m after A's end; C starts 3.3 km after B's end.
+        let a: Vec<(f64, f64)> = (0..=10).map(|k| (48.0 + k as f64 * 0.001, 16.0)).collect();
+        let b: Vec<(f64, f64)> = (0..=10).map(|k| (48.011 + k as f64 * 0.001, 16.0)).collect();
+        let c: Vec<(f64, f64)> = (0..=10).map(|k| (48.051 + k as f64 * 0.001, 16.0)).collect();
+        let file = gpx(&[("A", &a), ("B", &b), ("C", &c)]);
+        let pieces = split(&file, 1000.0);
+        assert_eq!(pieces.drives.len(), 2);
+        assert_eq!(pieces.drives[0].name, "A");
+        assert_eq!(pieces.drives[1].name, "C");
+        assert_eq!(pieces.drives[0].points.len(), 22);
+        assert_eq!(pieces.bridged_m.len(), 1);
+        assert!((pieces.split_m[0] - 3336.0).abs() < 10.0, "{:?}", pieces.split_m);
+        // No step inside a drive is longer than the join distance.
+        for d in &pieces.drives {
+            for w in d.points.windows(2) {
+                assert!(geodesic_m(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg) <= 1000.0);
+            }
+        }
+        // A larger join distance keeps one drive.
+        assert_eq!(split(&file, 5000.0).drives.len(), 1);
+    }
+}

@@ -1,0 +1,353 @@
+//! The main job as a library: the validated plan (vehicles x modes, drive options, scenario,
+//! grid), every run of an input's drives with traces, the LTM comparison and the report input.
+//! `commands::report` is the thin command around it; `portfolio` reuses the same pieces.
+
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use crate::cli::ReportArgs;
+use crate::drive::{self, DriveOptions, LoadedInput};
+use crate::error::{Error, Result};
+use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
+use crate::profile::DEFAULT_SEED;
+use crate::report::{self, DriveRuns, ReportInput, Run};
+use crate::scenario::{Grid, Scenario};
+use crate::vehicle::Vehicle;
+
+/// Built-in vehicles in report order when `--vehicle` is not given.
+pub const DEFAULT_VEHICLES: [&str; 2] = ["leaf-ze0", "x5-40e"];
+
+/// Validated arguments shared by all inputs.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub vehicles: Vec<Vehicle>,
+    /// Modes per vehicle, in the order of `vehicles`.
+    pub modes: Vec<Vec<Mode>>,
+    /// How inputs become drives (profiles, seed, columns, join distance).
+    pub drive: DriveOptions,
+    /// `--scenario`: the preset or file every drive runs under (default: the drive layer's rule).
+    pub scenario: Option<Scenario>,
+    pub grid: Option<Grid>,
+    pub step_s: f64,
+    pub warnings: Vec<String>,
+}
+
+impl Plan {
+    /// Resolves vehicles and modes and checks the flags (exit 2 on anything wrong).
+    pub fn from_args(args: &ReportArgs) -> Result<Plan> {
+        let names: Vec<String> = if args.vehicles.is_empty() {
+            DEFAULT_VEHICLES.iter().map(|s| s.to_string()).collect()
+        } else {
+            args.vehicles.clone()
+        };
+        let mut vehicles = Vec::new();
+        for name in &names {
+            let vehicle = Vehicle::resolve(name)?;
+            if vehicles.iter().any(|v: &Vehicle| v.name == vehicle.name) {
+                return Err(Error::input(
+                    "--vehicle",
+                    name,
+                    format!("each vehicle once ({} given twice)", vehicle.name),
+                ));
+            }
+            vehicles.push(vehicle);
+        }
+        let mut requested: Vec<Mode> = Vec::new();
+        for text in &args.modes {
+            let mode: Mode = text.parse()?;
+            if !requested.contains(&mode) {
+                requested.push(mode);
+            }
+        }
+        let mut warnings = Vec::new();
+        let mut modes = Vec::new();
+        for vehicle in &vehicles {
+            let chosen: Vec<Mode> = if requested.is_empty() {
+                if vehicle.has_engine() { Mode::ALL.to_vec() } else { vec![Mode::Electric] }
+            } else {
+                let ok: Vec<Mode> =
+                    requested.iter().copied().filter(|&m| avm::check_mode(vehicle, m).is_ok()).collect();
+                if ok.len() < requested.len() {
+                    warnings.push(format!("{}: no combustion engine, runs only in electric mode", vehicle.name));
+                }
+                ok
+            };
+            modes.push(chosen);
+        }
+        if modes.iter().all(Vec::is_empty) {
+            return Err(Error::input("--mode", args.modes.join(","), "a mode at least one of the vehicles can drive"));
+        }
+        let drive = DriveOptions {
+            profiles: drive::ProfileChoice::parse(args.profile.as_deref()),
+            seed: args.seed,
+            columns: args.drive.columns()?,
+            join_distance_m: args.drive.join_distance()?,
+        };
+        let scenario = args.scenario.as_deref().map(Scenario::resolve).transpose()?;
+        let grid = crate::scenario::grid_from_flags(args.grid.as_deref(), args.grid_kg_per_kwh)?;
+        Ok(Plan { vehicles, modes, drive, scenario, grid, step_s: DEFAULT_STEP_S, warnings })
+    }
+}
+
+/// The scenario for a loaded input: `--scenario`, else the drive layer's rule (files are
+/// real drives, named cycles test cycles); the grid of the flag, else of a scenario file,
+/// else of the region, else the default.
+pub fn scenario_for(loaded: &LoadedInput, plan: &Plan) -> Scenario {
+    let real = loaded.drives.iter().any(|d| drive::default_real_drive(d.cycle()));
+    let mut scenario = match &plan.scenario {
+        Some(s) => s.clone(),
+        None if real => Scenario::real_drive(),
+        None => Scenario::test_cycle(),
+    };
+    scenario.grid = plan.grid.or(loaded.region_grid).unwrap_or(scenario.grid);
+    scenario
+}
+
+/// Why the scenario's grid mix is the one used, for the page.
+pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
+    if plan.grid.is_some() {
+        return "chosen with --grid / --grid-kg-per-kwh".to_string();
+    }
+    let start = loaded.route.as_ref().and_then(|r| Some((*r.lat_deg.first()?, *r.lon_deg.first()?)));
+    match (loaded.region_grid, start) {
+        (Some(_), Some((lat, lon))) => format!("the country of the drive's start at {lat:.3}° N, {lon:.3}° E"),
+        (Some(_), None) => "the grid the thesis uses with this cycle".to_string(),
+        (None, Some((lat, lon))) => format!(
+            "no country of the grid table found at the drive's start ({lat:.3}° N, {lon:.3}° E): the {} default; \
+             pass --grid-kg-per-kwh or --grid",
+            if plan.scenario.is_some() { "scenario's" } else { "thesis's" }
+        ),
+        (None, None) => format!(
+            "the drive has no coordinates to find its country: the {} default; pass --grid-kg-per-kwh or --grid",
+            if plan.scenario.is_some() { "scenario's" } else { "thesis's" }
+        ),
+    }
+}
+
+/// Runs every drive x vehicle x mode (in parallel) with traces.
+pub fn simulate_all(loaded: &LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
+    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+    let jobs: Vec<(usize, &Vehicle, Mode)> = (0..loaded.drives.len())
+        .flat_map(|d| {
+            plan.vehicles.iter().zip(&plan.modes).flat_map(move |(v, modes)| modes.iter().map(move |&m| (d, v, m)))
+        })
+        .collect();
+    let results: Vec<Result<(usize, Run)>> = jobs
+        .par_iter()
+        .map(|&(d, vehicle, mode)| {
+            let (result, trace) = avm::simulate(vehicle, scenario, mode, loaded.drives[d].cycle(), &options)?;
+            let trace =
+                trace.ok_or_else(|| Error::Model("the AVM returned no trace although one was requested".into()))?;
+            Ok((d, Run { result, trace }))
+        })
+        .collect();
+    let mut drives = loaded.empty_drive_runs();
+    for item in results {
+        let (d, run) = item?;
+        drives[d].runs.push(run);
+    }
+    Ok(drives)
+}
+
+/// The ambiguity choices behind a run, in words, with the values used.
+pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
+    let mut out = Vec::new();
+    for v in &plan.vehicles {
+        out.push(format!(
+            "{}: battery base load P_Bat,0 = {} W (thesis section 4.1.3 says 250 W, Table 3 lists 300 W; field battery_base_load_w)",
+            v.name, v.battery_base_load_w
+        ));
+    }
+    let h = &scenario.hybrid;
+    out.push(format!(
+        "Hybrid and plug-in engine threshold (section 3.2.4 gives the rule in words): v_th = base + gain x (SoC - SoC_ref), \
+         hybrid base {} m/s (min {} m/s), plug-in minimum {} m/s raised only above the start SoC, max {} m/s, gain {} m/s per %",
+        h.hybrid_base_speed_mps, h.hybrid_min_speed_mps, h.plugin_min_speed_mps, h.max_speed_mps, h.gain_mps_per_pct
+    ));
+    out.push(format!(
+        "PI driver (Eq. 1): P = {}, I = {}, anti-windup {} (the thesis's block is silent on it)",
+        scenario.driver.p,
+        scenario.driver.i,
+        if scenario.driver.anti_windup { "on" } else { "off" }
+    ));
+    out.push(format!(
+        "ICE mode: engine idles at standstill (no start/stop) = {}; battery base load drawn in ICE mode = {}",
+        scenario.ice_idles_at_standstill, scenario.battery_base_load_in_ice_mode
+    ));
+    out.push(match scenario.auto_hybrid_below_soc_pct {
+        Some(pct) => format!("Automatic switch to hybrid below {pct} % SoC (real drives, vehicles with an engine)"),
+        None => "Automatic switch to hybrid: off (standardised cycle conditions)".to_string(),
+    });
+    out.push(
+        "AVM: braking force limited by tyre friction only; ICE-mode drive force limited by the engine power; engine off \
+         while braking in the hybrid modes; engine charging limited like recuperation; the drive ends when the battery \
+         is empty and no engine takes over"
+            .to_string(),
+    );
+    out.push(format!(
+        "Consumption over constant speed from the AVM's steady state on a flat road; auxiliary levels 350 W (test cycle), \
+         the run's {} W and {} W (all Table 2 consumers at their top stage)",
+        scenario.aux_total_w(),
+        report::steady::FULL_AUX_W
+    ));
+    out.push(format!(
+        "Drawing only: series decimated with largest-triangle-three-buckets to at most {} points; tables use the full {} s data",
+        report::charts::DEFAULT_MAX_POINTS,
+        plan.step_s
+    ));
+    out
+}
+
+/// The command line as typed, quoted where needed, for the report header.
+pub fn command_line() -> String {
+    std::env::args()
+        .enumerate()
+        .map(|(idx, arg)| {
+            let arg = if idx == 0 {
+                Path::new(&arg).file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or(arg)
+            } else {
+                arg
+            };
+            if !arg.is_empty() && arg.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c)) {
+                arg
+            } else {
+                format!("'{}'", arg.replace('\'', r"'\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The time of the run for the report header (RFC 3339, whole seconds).
+pub fn now_rfc3339() -> String {
+    let now = time::OffsetDateTime::now_utc();
+    let now = now.replace_nanosecond(0).unwrap_or(now);
+    now.format(&time::format_description::well_known::Rfc3339).unwrap_or_else(|_| now.unix_timestamp().to_string())
+}
+
+/// Reads one input and runs every model on it: everything the report shows, nothing written.
+pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {
+    let loaded = drive::load(path, &plan.drive)?;
+    let scenario = scenario_for(&loaded, plan);
+    let drives = simulate_all(&loaded, plan, &scenario)?;
+    let mut warnings = plan.warnings.clone();
+    warnings.extend(loaded.warnings.iter().cloned());
+    for drive in &drives {
+        for run in &drive.runs {
+            if !run.result.completed {
+                warnings.push(format!(
+                    "{} {} on {}: battery empty after {:.2} km, the drive was cut short",
+                    run.result.vehicle, run.result.mode, drive.label, run.result.distance_km
+                ));
+            }
+        }
+    }
+    let input = ReportInput {
+        title: loaded.title.clone(),
+        folder_name: folder_name.to_string(),
+        source: loaded.source.clone(),
+        command_line: command_line(),
+        generated_at: now_rfc3339(),
+        route: loaded.route.clone(),
+        drives,
+        scenario: scenario.clone(),
+        vehicles: plan
+            .vehicles
+            .iter()
+            .zip(&plan.modes)
+            .filter(|(_, modes)| !modes.is_empty())
+            .map(|(v, _)| v.clone())
+            .collect(),
+        profile_arg: if loaded.drives.iter().any(|d| d.profile.is_some()) {
+            loaded.drives.iter().filter_map(|d| d.profile.clone()).collect::<Vec<_>>().join(",")
+        } else {
+            "not used (the drive has its own speed trace)".to_string()
+        },
+        // The seed the profile stage used (its default when none was given); random stops
+        // depend on it, fixed ones do not.
+        seed: loaded.uses_profiles().then(|| plan.drive.seed.unwrap_or(DEFAULT_SEED)),
+        step_s: plan.step_s,
+        notes: loaded.notes.clone(),
+        warnings,
+        provenance: loaded.provenance.clone(),
+        choices: choices(plan, &scenario),
+        documents: loaded.documents.clone(),
+        ltm: None,
+        grid_reason: grid_reason(&loaded, plan),
+    };
+    let mut input = input;
+    input.ltm = ltm_comparison(plan, &scenario, &input.drives)?;
+    Ok(input)
+}
+
+/// AVM vs LTM (thesis chapter 6) for the first vehicle that has LTM drivetrain data and ran
+/// in electric mode, on the first drive: the LTM as the thesis has it (no auxiliary loads),
+/// the LTM with the scenario's auxiliary loads (the like-for-like row), and the motor map.
+pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) -> Result<Option<report::LtmComparison>> {
+    let Some(drive) = drives.first() else {
+        return Ok(None);
+    };
+    let Some((vehicle, drivetrain, avm_run)) = plan.vehicles.iter().find_map(|v| {
+        let drivetrain = v.ltm.as_ref()?;
+        let run = drive.runs.iter().find(|r| r.result.vehicle == v.name && r.result.mode == Mode::Electric)?;
+        Some((v, drivetrain, run))
+    }) else {
+        return Ok(None);
+    };
+    let options = SimOptions { dt_s: plan.step_s, keep_trace: true, trace_every: 1 };
+    let mut thesis_scenario = scenario.clone();
+    thesis_scenario.ltm_aux_loads = false;
+    let (result, trace) = ltm::simulate(vehicle, &thesis_scenario, Mode::Electric, &drive.cycle, &options)?;
+    let trace = trace.ok_or_else(|| Error::Model("the LTM returned no trace although one was requested".into()))?;
+    let mut aux_scenario = scenario.clone();
+    aux_scenario.ltm_aux_loads = true;
+    let (mut with_aux, _) = ltm::simulate(
+        vehicle,
+        &aux_scenario,
+        Mode::Electric,
+        &drive.cycle,
+        &SimOptions { keep_trace: false, ..options },
+    )?;
+    with_aux.scenario = format!("{}+ltm-aux-loads", with_aux.scenario);
+    let prepared = ltm::PreparedLtm::new(vehicle, &thesis_scenario, drivetrain)?;
+    let map = &prepared.motor_motoring;
+    let speed_rpm = map.speed.nodes().to_vec();
+    let torque_nm = map.torque.nodes().to_vec();
+    let efficiency = torque_nm
+        .iter()
+        .enumerate()
+        .map(|(j, &torque)| {
+            speed_rpm
+                .iter()
+                .enumerate()
+                .map(|(i, &rpm)| {
+                    let inside = torque <= drivetrain.max_torque_nm(rpm * ltm::RAD_PER_S_PER_RPM) + 1e-9;
+                    if rpm > 0.0 && torque > 0.0 && inside {
+                        ltm::efficiency_from_loss(rpm, torque, map.node(i, j))
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let details = result.ltm.as_ref();
+    let mut notes = vec![
+        "LTM row: no auxiliary loads, as the thesis's LTM; the \"LTM + auxiliary loads\" row adds the scenario's consumers \
+         and battery base load for a like-for-like comparison with the AVM."
+            .to_string(),
+    ];
+    if let Some(d) = details {
+        notes.push(format!("Motor maps: {}; inverter: {}.", d.motor_maps, d.inverter));
+    }
+    Ok(Some(report::LtmComparison {
+        drive: drive.column.clone(),
+        avm: avm_run.clone(),
+        ltm: Run { result, trace },
+        ltm_with_aux: Some(with_aux),
+        efficiency_map: Some(report::EfficiencyGrid { speed_rpm, torque_nm, efficiency }),
+        notes,
+    }))
+}
+
