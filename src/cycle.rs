@@ -470,15 +470,22 @@ pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
             unit_mps = Some(match unit.trim() {
                 "0.1 mph" => 0.1 * crate::units::MPS_PER_MPH,
                 "0.1 km/h" => 0.1 * crate::units::MPS_PER_KMH,
-                other => return Err(Error::input(&source_name, format!("line {}", k + 1), format!("unit {other:?}: expected 0.1 mph or 0.1 km/h"))),
+                other => {
+                    return Err(Error::input(
+                        &source_name,
+                        format!("line {}", k + 1),
+                        format!("unit {other:?}: expected 0.1 mph or 0.1 km/h"),
+                    ));
+                }
             });
             continue;
         }
-        let unit = unit_mps.ok_or_else(|| Error::input(&source_name, format!("line {}", k + 1), "a unit line before the speeds"))?;
+        let unit = unit_mps
+            .ok_or_else(|| Error::input(&source_name, format!("line {}", k + 1), "a unit line before the speeds"))?;
         for value in line.split_whitespace() {
-            let v: u32 = value
-                .parse()
-                .map_err(|_| Error::input(&source_name, format!("line {}", k + 1), format!("{value:?}: expected an integer speed")))?;
+            let v: u32 = value.parse().map_err(|_| {
+                Error::input(&source_name, format!("line {}", k + 1), format!("{value:?}: expected an integer speed"))
+            })?;
             speeds.push(v as f64 * unit);
         }
     }

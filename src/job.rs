@@ -350,4 +350,3 @@ pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) ->
         notes,
     }))
 }
-

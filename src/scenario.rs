@@ -80,7 +80,13 @@ impl Grid {
     pub fn describe(self) -> String {
         match self {
             Grid::Japan | Grid::Austria | Grid::Country(_) => {
-                let code = if self == Grid::Japan { "jp" } else if self == Grid::Austria { "at" } else { self.as_str() };
+                let code = if self == Grid::Japan {
+                    "jp"
+                } else if self == Grid::Austria {
+                    "at"
+                } else {
+                    self.as_str()
+                };
                 match crate::grid_factors::by_code(code) {
                     Some(f) => format!(
                         "{} ({}): {:.3} kg CO2-eq/kWh ({}, {})",

@@ -69,7 +69,15 @@ fn recorded_gpx_speed_is_the_default_and_lasts_the_recording() {
     let json = run_json(&["simulate", "--cycle", path.to_str().unwrap(), "--vehicle", "leaf-ze0", "--format", "json"]);
     assert!((json["duration_s"].as_f64().unwrap() - span).abs() < 0.03 * span, "{json}");
     let p1 = run_json(&[
-        "simulate", "--cycle", path.to_str().unwrap(), "--vehicle", "leaf-ze0", "--profile", "p1", "--format", "json",
+        "simulate",
+        "--cycle",
+        path.to_str().unwrap(),
+        "--vehicle",
+        "leaf-ze0",
+        "--profile",
+        "p1",
+        "--format",
+        "json",
     ]);
     assert!((p1["duration_s"].as_f64().unwrap() - span).abs() > 0.05 * span, "p1 is synthetic: {p1}");
 }
@@ -113,12 +121,20 @@ fn separate_routes_are_separate_drives_and_no_long_straight_line_is_driven() {
     assert!(page.contains("Morning") && page.contains("Evening"), "drives named by their <name>");
     // A join distance above the gaps gives one drive; profile picks a drive with --drive.
     let json = run_json(&[
-        "simulate", "--cycle", "fixtures/gpx/selfmade_three-routes.gpx", "--vehicle", "leaf-ze0",
-        "--join-distance-m", "5000", "--format", "json",
+        "simulate",
+        "--cycle",
+        "fixtures/gpx/selfmade_three-routes.gpx",
+        "--vehicle",
+        "leaf-ze0",
+        "--join-distance-m",
+        "5000",
+        "--format",
+        "json",
     ]);
     assert!(json["distance_km"].as_f64().unwrap() > 9.0, "{json}");
     let csv = dir.path().join("d3.csv");
-    let out = run(&["profile", "fixtures/gpx/selfmade_three-routes.gpx", "--drive", "3", "--out", csv.to_str().unwrap()]);
+    let out =
+        run(&["profile", "fixtures/gpx/selfmade_three-routes.gpx", "--drive", "3", "--out", csv.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stdout(&out).contains("drives in the file: 3"), "{}", stdout(&out));
     assert_bad_input(
@@ -132,7 +148,15 @@ fn write_drive(dir: &Path) -> [PathBuf; 3] {
     let speeds_kmh: Vec<f64> = (0..=900)
         .map(|t| {
             let phase = (t % 180) as f64;
-            if phase < 20.0 { 0.0 } else if phase < 40.0 { (phase - 20.0) * 2.5 } else if phase < 150.0 { 50.0 } else { (180.0 - phase) * 50.0 / 30.0 }
+            if phase < 20.0 {
+                0.0
+            } else if phase < 40.0 {
+                (phase - 20.0) * 2.5
+            } else if phase < 150.0 {
+                50.0
+            } else {
+                (180.0 - phase) * 50.0 / 30.0
+            }
         })
         .collect();
     let a = dir.join("kmh.csv");
@@ -174,7 +198,12 @@ fn one_drive_with_three_headers_gives_one_result_under_one_scenario() {
     }
     // --scenario test-cycle on the main job.
     let out = run(&[
-        files[0].to_str().unwrap(), "--vehicle", "leaf-ze0", "--scenario", "test-cycle", "--out",
+        files[0].to_str().unwrap(),
+        "--vehicle",
+        "leaf-ze0",
+        "--scenario",
+        "test-cycle",
+        "--out",
         dir.path().join("tc").to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
@@ -186,8 +215,19 @@ fn one_drive_with_three_headers_gives_one_result_under_one_scenario() {
     let odd = dir.path().join("odd.csv");
     std::fs::write(&odd, "secs,vel\n0,0\n1,3\n2,6\n3,6\n4,0\n").unwrap();
     let json = run_json(&[
-        "simulate", "--cycle", odd.to_str().unwrap(), "--vehicle", "leaf-ze0", "--time-col", "secs", "--speed-col",
-        "vel", "--speed-unit", "mps", "--format", "json",
+        "simulate",
+        "--cycle",
+        odd.to_str().unwrap(),
+        "--vehicle",
+        "leaf-ze0",
+        "--time-col",
+        "secs",
+        "--speed-col",
+        "vel",
+        "--speed-unit",
+        "mps",
+        "--format",
+        "json",
     ]);
     assert!((json["distance_km"].as_f64().unwrap() - 0.018).abs() < 0.002, "{json}");
     assert_bad_input(&run(&["simulate", "--cycle", odd.to_str().unwrap(), "--vehicle", "leaf-ze0"]), &["--time-col"]);
@@ -217,8 +257,17 @@ fn co2_on_any_grid_is_battery_times_factor_plus_fuel() {
     for vehicle in ["leaf-ze0", "x5-40e"] {
         let mode = if vehicle == "x5-40e" { "hybrid" } else { "electric" };
         let json = run_json(&[
-            "simulate", "--cycle", "udds", "--vehicle", vehicle, "--mode", mode, "--grid-kg-per-kwh", "0.35",
-            "--format", "json",
+            "simulate",
+            "--cycle",
+            "udds",
+            "--vehicle",
+            vehicle,
+            "--mode",
+            mode,
+            "--grid-kg-per-kwh",
+            "0.35",
+            "--format",
+            "json",
         ]);
         let battery = json["battery_kwh"].as_f64().unwrap();
         let fuel = json["fuel_kg"].as_f64().unwrap();
@@ -232,7 +281,13 @@ fn co2_on_any_grid_is_battery_times_factor_plus_fuel() {
     let de = run_json(&["simulate", "--cycle", "udds", "--vehicle", "leaf-ze0", "--grid", "de", "--format", "json"]);
     assert_eq!(de["grid"], "de");
     let dir = tempfile::tempdir().unwrap();
-    let out = run(&["fixtures/gpx/selfmade_three-routes.gpx", "--vehicle", "leaf-ze0", "--out", dir.path().to_str().unwrap()]);
+    let out = run(&[
+        "fixtures/gpx/selfmade_three-routes.gpx",
+        "--vehicle",
+        "leaf-ze0",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let page = std::fs::read_to_string(dir.path().join("selfmade_three-routes/index.html")).unwrap();
     assert!(page.contains("Netherlands (NL)"), "Delft is in the Netherlands");

@@ -60,7 +60,10 @@ pub fn run(args: &ProfileArgs) -> anyhow::Result<ExitCode> {
     };
     super::print_warnings(&loaded.warnings);
     if groups > 1 {
-        println!("drives in the file: {groups} (writing drive {}: {}; --drive N picks another)", args.drive, chosen.label);
+        println!(
+            "drives in the file: {groups} (writing drive {}: {}; --drive N picks another)",
+            args.drive, chosen.label
+        );
     }
     match &chosen.trace {
         Trace::Synthetic(built) => {

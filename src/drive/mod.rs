@@ -59,9 +59,9 @@ impl ProfileChoice {
         match arg.map(str::trim) {
             None | Some("") | Some("auto") => ProfileChoice::Auto,
             Some(a) if a.eq_ignore_ascii_case("all") => ProfileChoice::All,
-            Some(a) => ProfileChoice::Named(
-                a.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
-            ),
+            Some(a) => {
+                ProfileChoice::Named(a.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect())
+            }
         }
     }
 
@@ -226,7 +226,12 @@ pub fn load_one(arg: &Path, options: &DriveOptions, index: usize) -> Result<(Loa
         return Err(Error::input(
             "--drive",
             (index + 1).to_string(),
-            format!("a drive number from 1 to {} ({} has {} drives)", loaded.drives.len(), arg.display(), loaded.drives.len()),
+            format!(
+                "a drive number from 1 to {} ({} has {} drives)",
+                loaded.drives.len(),
+                arg.display(),
+                loaded.drives.len()
+            ),
         ));
     }
     Ok((loaded, index))

@@ -96,10 +96,8 @@ fn sub_route(gpx: &GpxRoute, from: usize, to: usize) -> GpxRoute {
         .filter_map(|p| gpx.parts.get(p as usize))
         .map(|part| GpxPart { first_point: part.first_point.saturating_sub(from), ..part.clone() })
         .collect();
-    let points = gpx.points[from..to]
-        .iter()
-        .map(|p| crate::ingest::GpxPoint { part: p.part - first_part, ..*p })
-        .collect();
+    let points =
+        gpx.points[from..to].iter().map(|p| crate::ingest::GpxPoint { part: p.part - first_part, ..*p }).collect();
     let mut segment_starts: Vec<usize> =
         gpx.segment_starts.iter().filter(|&&s| s > from && s < to).map(|&s| s - from).collect();
     segment_starts.insert(0, 0);
@@ -189,7 +187,11 @@ fn build(
                     return Err(Error::input(
                         &piece.source,
                         "--profile recorded",
-                        format!("timestamps on at least {:.0} % of the points of {}", recorded::MIN_TIMED_SHARE * 100.0, piece.name),
+                        format!(
+                            "timestamps on at least {:.0} % of the points of {}",
+                            recorded::MIN_TIMED_SHARE * 100.0,
+                            piece.name
+                        ),
                     ));
                 }
                 let ropts = RecordedOptions::default();
@@ -223,7 +225,8 @@ fn build(
                 trace: Trace::Synthetic(Box::new(built)),
             });
         }
-        if timed && !out.drives.iter().any(|d| d.part == index && d.profile.as_deref() == Some(recorded::PROFILE_NAME)) {
+        if timed && !out.drives.iter().any(|d| d.part == index && d.profile.as_deref() == Some(recorded::PROFILE_NAME))
+        {
             out.notes.push(format!(
                 "{} has timestamps: its recorded speed is available as profile `recorded` (the default without --profile)",
                 piece.name
@@ -262,7 +265,9 @@ fn profile_text(spec: &ProfileSpec, built: &profile::SyntheticProfile) -> String
         .classes
         .iter()
         .map(|c| match c.stop_spacing_m {
-            Some(spacing) => format!("{} {} km/h, stop every {spacing} m for {} s", c.name, c.speed_kmh, c.stop_duration_s),
+            Some(spacing) => {
+                format!("{} {} km/h, stop every {spacing} m for {} s", c.name, c.speed_kmh, c.stop_duration_s)
+            }
             None => format!("{} {} km/h, no stops", c.name, c.speed_kmh),
         })
         .collect();

@@ -241,13 +241,31 @@ pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
 }
 
 // Names after `normalize_header` (so `Time [s]` is `time_s`, `Speed [km/h]` is `speed_kmh`).
-const TIME_S: &[&str] =
-    &["time_s", "t_s", "seconds", "elapsed_s", "elapsed_time_s", "cycle_sec", "time_sec", "zeit_s", "time", "t", "elapsed"];
+const TIME_S: &[&str] = &[
+    "time_s",
+    "t_s",
+    "seconds",
+    "elapsed_s",
+    "elapsed_time_s",
+    "cycle_sec",
+    "time_sec",
+    "zeit_s",
+    "time",
+    "t",
+    "elapsed",
+];
 const TIME_MS: &[&str] = &["time_ms", "t_ms", "timestamp_ms", "elapsed_ms"];
 const TIMESTAMP: &[&str] = &["timestamp", "datetime", "date_time", "utc", "time_utc", "gps_time", "timestamp_utc"];
 const SPEED_KMH: &[&str] = &[
-    "speed_kmh", "v_kmh", "velocity_kmh", "vehicle_speed_kmh", "gps_speed_kmh", "geschwindigkeit_kmh", "speed",
-    "velocity", "v",
+    "speed_kmh",
+    "v_kmh",
+    "velocity_kmh",
+    "vehicle_speed_kmh",
+    "gps_speed_kmh",
+    "geschwindigkeit_kmh",
+    "speed",
+    "velocity",
+    "v",
 ];
 const SPEED_MPS: &[&str] =
     &["speed_mps", "speed_ms", "speed_m_s", "v_mps", "v_ms", "velocity_mps", "vehicle_speed_mps", "gps_speed_mps"];
@@ -277,7 +295,12 @@ fn named(headers: &[String], name: &str, source: &str, what: &str) -> Result<usi
 /// `Speed [km/h]`, `speed (km/h)` and `speed_kmh` are one name and `Time [s]` is `time_s`.
 pub fn normalize_header(header: &str) -> String {
     let lower = header.trim().trim_start_matches('\u{feff}').to_lowercase();
-    let folded = lower.replace("km/h", "kmh").replace("km_h", "kmh").replace("kph", "kmh").replace("m/s", "mps").replace("mi/h", "mph");
+    let folded = lower
+        .replace("km/h", "kmh")
+        .replace("km_h", "kmh")
+        .replace("kph", "kmh")
+        .replace("m/s", "mps")
+        .replace("mi/h", "mph");
     let mut out = String::with_capacity(folded.len());
     for c in folded.chars() {
         if c.is_alphanumeric() {

@@ -265,7 +265,11 @@ impl RunResult {
             l_per_100km: per_100km(fuel_l),
             km_per_kwh: if energy_kwh > 0.0 { distance_km / energy_kwh } else { f64::NAN },
             co2_selected_kg: co2_kg.for_grid(scenario.grid),
-            co2_g_per_km: if distance_km > 0.0 { co2_kg.for_grid(scenario.grid) * 1000.0 / distance_km } else { f64::NAN },
+            co2_g_per_km: if distance_km > 0.0 {
+                co2_kg.for_grid(scenario.grid) * 1000.0 / distance_km
+            } else {
+                f64::NAN
+            },
             co2_kg,
             grid: scenario.grid,
             soc_start_pct: scenario.initial_soc_pct,

@@ -296,7 +296,11 @@ impl Manifest {
                         found.map_err(|err| Error::input(&source, &field, format!("a readable folder ({err})")))?;
                     if found.is_file() {
                         matched += 1;
-                        routes.push(RouteEntry { id: relative_id(&found, &base), path: found, columns: columns.clone() });
+                        routes.push(RouteEntry {
+                            id: relative_id(&found, &base),
+                            path: found,
+                            columns: columns.clone(),
+                        });
                     }
                 }
                 if matched == 0 {

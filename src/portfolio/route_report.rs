@@ -13,8 +13,8 @@ use std::path::Path;
 
 use super::results::Row;
 use crate::drive::LoadedInput;
-use crate::job::{Plan as ReportPlan, choices, command_line};
 use crate::error::Error;
+use crate::job::{Plan as ReportPlan, choices, command_line};
 use crate::model::{Mode, RunResult, Trace};
 use crate::report::{self, ReportInput, Run};
 use crate::scenario::Scenario;

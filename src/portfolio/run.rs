@@ -294,7 +294,12 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
         let drive = run
             .profile
             .as_ref()
-            .and_then(|p| input.drives.iter().position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str())))
+            .and_then(|p| {
+                input
+                    .drives
+                    .iter()
+                    .position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str()))
+            })
             .unwrap_or(0);
         let Some(cycle) = input.drives.get(drive).map(|d| d.cycle()) else {
             rows[k] = rows[k].clone().failed("internal error: drive missing for the profile (a bug: please report it)");

@@ -27,9 +27,9 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use super::StreetClass;
 use super::{ClassRange, DEFAULT_CLASS};
 use crate::error::{Error, Result};
-use super::StreetClass;
 use crate::scenario::Grid;
 
 #[derive(Debug, Clone, Deserialize)]

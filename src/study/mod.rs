@@ -652,9 +652,7 @@ pub fn find_reference(relative: &str) -> Option<std::path::PathBuf> {
     }
     let exe = std::env::current_exe().ok()?;
     let trimmed = relative.trim_start_matches("../");
-    exe.ancestors().skip(1).find_map(|dir| {
-        [dir.join(relative), dir.join(trimmed)].into_iter().find(|c| c.is_file())
-    })
+    exe.ancestors().skip(1).find_map(|dir| [dir.join(relative), dir.join(trimmed)].into_iter().find(|c| c.is_file()))
 }
 
 /// Duration of the constant-speed drives, s.

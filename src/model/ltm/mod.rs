@@ -26,7 +26,6 @@
 //! d/q current model, a three-phase machine block and a magic-formula tyre; this one has neither
 //! (no slip).
 
-
 pub mod maps;
 
 use serde::Serialize;
