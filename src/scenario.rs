@@ -18,8 +18,7 @@ use crate::vehicle::toml_error;
 /// Electricity generation mix for the well-to-wheel CO2 of battery energy (Table 1), a country
 /// of the grid-factor table ([`crate::grid_factors`]), or a factor of the user's
 /// (`--grid-kg-per-kwh`). Serialised as its `--grid` text (`japan`, `de`, `0.35`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(into = "String", try_from = "String")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Grid {
     /// 0.506 kg CO2-eq/kWh (Table 1).
     Japan,
@@ -113,16 +112,16 @@ impl fmt::Display for Grid {
     }
 }
 
-impl From<Grid> for String {
-    fn from(grid: Grid) -> String {
-        grid.to_string()
+impl Serialize for Grid {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(&self.to_string())
     }
 }
 
-impl TryFrom<String> for Grid {
-    type Error = Error;
-    fn try_from(text: String) -> Result<Grid> {
-        text.parse()
+impl<'de> Deserialize<'de> for Grid {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Grid, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        text.parse().map_err(serde::de::Error::custom)
     }
 }
 

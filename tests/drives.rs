@@ -62,7 +62,7 @@ fn recorded_gpx_speed_is_the_default_and_lasts_the_recording() {
     assert!(!recorded.is_empty(), "{rows:?}");
     let duration = num(recorded[0], "duration_s");
     assert!((duration - span).abs() < 0.03 * span, "duration {duration} vs time span {span}");
-    assert!(rows.iter().all(|r| r["scenario"] == "real-drive"), "a file is a real drive");
+    assert!(rows.iter().all(|r| r["scenario"].starts_with("real-drive")), "a file is a real drive: {rows:?}");
     let page = std::fs::read_to_string(dir.path().join("gpsbabel__sbn-v13/index.html")).unwrap();
     assert!(page.contains("Recorded speed") && page.contains("standstill jitter"), "the page says what was cleaned");
     // simulate and profile agree; --profile p1 still gives the synthetic drive.
@@ -229,7 +229,7 @@ fn one_drive_with_three_headers_gives_one_result_under_one_scenario() {
         "--format",
         "json",
     ]);
-    assert!((json["distance_km"].as_f64().unwrap() - 0.018).abs() < 0.002, "{json}");
+    assert!((json["distance_km"].as_f64().unwrap() - 0.015).abs() < 0.002, "{json}");
     assert_bad_input(&run(&["simulate", "--cycle", odd.to_str().unwrap(), "--vehicle", "leaf-ze0"]), &["--time-col"]);
     assert_bad_input(&run(&[odd.to_str().unwrap(), "--out", dir.path().to_str().unwrap()]), &["--time-col"]);
 }

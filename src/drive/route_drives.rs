@@ -272,16 +272,14 @@ fn profile_text(spec: &ProfileSpec, built: &profile::SyntheticProfile) -> String
         })
         .collect();
     format!(
-        "{} ({}): {}; stops {:?} ({} stops, {:.0} s), ramps {:?} {} / {} m/s², seed {}",
+        "{} ({}): {}; stops {:?} ({} stops, {:.0} s), {}, seed {}",
         spec.name,
         if spec.description.is_empty() { "profile" } else { spec.description.as_str() },
         classes.join("; "),
         spec.stops,
         built.stops.len(),
         built.stop_time_s(),
-        spec.ramps.mode,
-        spec.ramps.accel_mps2,
-        spec.ramps.decel_mps2,
+        spec.ramps.describe(),
         built.seed
     )
 }
