@@ -542,7 +542,7 @@ mod tests {
             assert!((key.max_speed_kmh - max_kmh).abs() < 0.1, "{name} {}", key.max_speed_kmh);
         }
         assert_eq!(Cycle::built_in_names().len(), 5);
-        assert!(Cycle::built_in("wltc3b").unwrap().source.contains("GTR No. 15"));
+        assert!(Cycle::built_in("wltc3b").unwrap().source.contains("Technical Regulation No. 15"));
     }
 
     #[test]

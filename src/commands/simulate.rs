@@ -23,18 +23,30 @@ pub fn drive_options(args: &RunArgs) -> Result<DriveOptions> {
 /// Resolves `--cycle` through the drive layer: drive number `--drive` (from 1) of the file,
 /// its first profile.
 pub fn resolve_drive(args: &RunArgs) -> Result<Cycle> {
+    Ok(resolve_drive_with_region(args)?.0)
+}
+
+/// [`resolve_drive`] with the grid of the drive's country, when known.
+pub fn resolve_drive_with_region(args: &RunArgs) -> Result<(Cycle, Option<crate::scenario::Grid>)> {
     if args.drive == 0 {
         return Err(Error::input("--drive", "0", "a drive number from 1"));
     }
     let options = drive_options(args)?;
-    let (loaded, index) = drive::load_one(std::path::Path::new(&args.cycle), &options, args.drive - 1)?;
+    let (loaded, index) =
+        drive::load_one(std::path::Path::new(&args.cycle), &options, args.drive - 1).map_err(|err| match err {
+            // A name that is neither a file nor a cycle: say it about the flag.
+            Error::Input { source_name, location, expected } if source_name == args.cycle && location.is_empty() => {
+                Error::input("--cycle", &args.cycle, expected)
+            }
+            other => other,
+        })?;
     let mut cycle = loaded.drives[index].cycle().clone();
     for warning in &loaded.warnings {
         if !cycle.warnings.contains(warning) {
             cycle.warnings.push(warning.clone());
         }
     }
-    Ok(cycle)
+    Ok((cycle, loaded.region_grid))
 }
 
 /// Applies the parameter flags to a vehicle (and re-validates it).
@@ -150,9 +162,19 @@ pub fn prepare_run(vehicle_arg: &str, args: &RunArgs) -> anyhow::Result<(Vehicle
     }
     let mut vehicle = Vehicle::resolve(vehicle_arg)?;
     apply_vehicle_overrides(&mut vehicle, args)?;
-    let cycle = resolve_drive(args)?;
+    let (cycle, region) = resolve_drive_with_region(args)?;
     super::print_warnings(&cycle.warnings);
     let mut scenario = scenario_for(args, &cycle)?;
+    // A file without a grid flag: the drive's country (as the main job does); cycles by name
+    // keep the scenario's grid.
+    if args.grid.is_none()
+        && args.grid_kg_per_kwh.is_none()
+        && args.scenario.is_none()
+        && drive::default_real_drive(&cycle)
+        && let Some(grid) = region
+    {
+        scenario.grid = grid;
+    }
     apply_ltm_overrides(&mut vehicle, &mut scenario, &args.ltm)?;
     Ok((vehicle, cycle, scenario))
 }

@@ -256,17 +256,8 @@ const TIME_S: &[&str] = &[
 ];
 const TIME_MS: &[&str] = &["time_ms", "t_ms", "timestamp_ms", "elapsed_ms"];
 const TIMESTAMP: &[&str] = &["timestamp", "datetime", "date_time", "utc", "time_utc", "gps_time", "timestamp_utc"];
-const SPEED_KMH: &[&str] = &[
-    "speed_kmh",
-    "v_kmh",
-    "velocity_kmh",
-    "vehicle_speed_kmh",
-    "gps_speed_kmh",
-    "geschwindigkeit_kmh",
-    "speed",
-    "velocity",
-    "v",
-];
+const SPEED_KMH: &[&str] =
+    &["speed_kmh", "v_kmh", "velocity_kmh", "vehicle_speed_kmh", "gps_speed_kmh", "geschwindigkeit_kmh", "speed"];
 const SPEED_MPS: &[&str] =
     &["speed_mps", "speed_ms", "speed_m_s", "v_mps", "v_ms", "velocity_mps", "vehicle_speed_mps", "gps_speed_mps"];
 const SPEED_MPH: &[&str] = &["speed_mph", "v_mph", "velocity_mph", "vehicle_speed_mph"];
@@ -659,10 +650,28 @@ mod tests {
     }
 
     #[test]
+    fn common_header_spellings_and_semicolons_are_recognised() {
+        for (text, v_mps) in [
+            ("Time [s];Speed [km/h]\n0;36,0\n1;36,0\n", 10.0),
+            ("time_s,speed_mps\n0,10\n1,10\n", 10.0),
+            ("t_s,v_kmh\n0,36\n1,36\n", 10.0),
+            ("Time (s)\tSpeed (m/s)\n0\t10\n1\t10\n", 10.0),
+            ("timestamp,Speed [mph]\n2024-01-01T00:00:00Z,10\n2024-01-01T00:00:01Z,10\n", 4.4704),
+        ] {
+            let d = drive(text).unwrap_or_else(|e| panic!("{text:?}: {e}"));
+            assert!((d.speed_mps[1] - v_mps).abs() < 1e-9, "{text:?}: {:?}", d.speed_mps);
+            assert_eq!(d.time_s, vec![0.0, 1.0], "{text:?}");
+        }
+        assert_eq!(normalize_header("Speed [km/h]"), "speed_kmh");
+        assert_eq!(normalize_header(" Time [s] "), "time_s");
+        assert_eq!(detect_delimiter(b"a;b;c\n1,2;3;4"), b';');
+    }
+
+    #[test]
     fn moving_gap_is_refused_with_the_line() {
         let err = drive("time_s,speed_kmh\n0,30\n1,30\n30,30\n").unwrap_err().to_string();
         assert!(err.contains("line 4") && err.contains("moving"), "{err}");
-        let err = drive("time,velocity\n0,1\n").unwrap_err().to_string();
+        let err = drive("time,rpm\n0,1\n").unwrap_err().to_string();
         assert!(err.contains("line 1") && err.contains("speed column"), "{err}");
         let err = drive("time_s,speed_kmh\n0,1\nx,2\n").unwrap_err().to_string();
         assert!(err.contains("line 3"), "{err}");
