@@ -62,11 +62,17 @@ impl CoastdownUs {
     /// Checks the numbers; errors name the flag.
     pub fn validate(&self, source: &str) -> Result<()> {
         if !(self.test_weight_lb.is_finite() && self.test_weight_lb > 0.0) {
-            return Err(Error::input(source, "--test-weight-lb", format!("{}: expected a weight > 0 lb", self.test_weight_lb)));
+            return Err(Error::input(
+                source,
+                "--test-weight-lb",
+                format!("{}: expected a weight > 0 lb", self.test_weight_lb),
+            ));
         }
-        for (flag, value) in
-            [("--a-lbf", self.a_lbf), ("--b-lbf-per-mph", self.b_lbf_per_mph), ("--c-lbf-per-mph2", self.c_lbf_per_mph2)]
-        {
+        for (flag, value) in [
+            ("--a-lbf", self.a_lbf),
+            ("--b-lbf-per-mph", self.b_lbf_per_mph),
+            ("--c-lbf-per-mph2", self.c_lbf_per_mph2),
+        ] {
             if !value.is_finite() {
                 return Err(Error::input(source, flag, format!("{value}: expected a finite number")));
             }
@@ -396,7 +402,8 @@ mod tests {
     fn coastdown_in_us_units_converts_to_the_d3_leaf() {
         // The 2013 Leaf's ANL D3 sheet: 3302 lb, A 31.91 lbf, B 0.11159 lbf/mph, C 0.017757 lbf/mph²;
         // the built-in leaf-2013-d3 holds the SI values transcribed beside them.
-        let coast = CoastdownUs { test_weight_lb: 3302.0, a_lbf: 31.91, b_lbf_per_mph: 0.11159, c_lbf_per_mph2: 0.017757 };
+        let coast =
+            CoastdownUs { test_weight_lb: 3302.0, a_lbf: 31.91, b_lbf_per_mph: 0.11159, c_lbf_per_mph2: 0.017757 };
         let d3 = Vehicle::resolve("leaf-2013-d3").unwrap();
         let r = coast.road_load();
         let want = d3.road_load.unwrap();

@@ -179,52 +179,8 @@ fn build(
         }
         out.warnings.extend(route.warnings.iter().filter(|w| !out.warnings.contains(w)).cloned().collect::<Vec<_>>());
         let timed = recorded::has_recorded_speed(piece);
-        for arg in options.profiles.resolve(timed) {
-            let (label, column) = profile_labels(&arg);
-            let (label, column) = (format!("{prefix}{label}"), format!("{column_prefix}{column}"));
-            if arg.eq_ignore_ascii_case(recorded::PROFILE_NAME) {
-                if !timed {
-                    return Err(Error::input(
-                        &piece.source,
-                        "--profile recorded",
-                        format!(
-                            "timestamps on at least {:.0} % of the points of {}",
-                            recorded::MIN_TIMED_SHARE * 100.0,
-                            piece.name
-                        ),
-                    ));
-                }
-                let ropts = RecordedOptions::default();
-                let (cycle, cleaning) = recorded::recorded_cycle(piece, &ropts)?;
-                out.provenance.push((format!("Recorded speed {column}"), cleaning.describe(&ropts)));
-                note_cleaning(&mut out, &column, &cleaning);
-                out.warnings.extend(cycle.warnings.iter().cloned());
-                out.drives.push(Drive {
-                    label,
-                    column,
-                    profile: Some(recorded::PROFILE_NAME.to_string()),
-                    part: index,
-                    trace: Trace::Plain(cycle),
-                });
-                continue;
-            }
-            let spec = ProfileSpec::resolve(&arg)?;
-            if index == 0
-                && let Ok(text) = toml::to_string(&spec)
-            {
-                out.documents.push((format!("Profile {} (TOML)", spec.name), text));
-            }
-            let built = profile::build(&route, &spec, seed)?;
-            out.provenance.push((format!("Profile {column}"), profile_text(&spec, &built)));
-            out.warnings.extend(built.cycle.warnings.iter().cloned());
-            out.drives.push(Drive {
-                label,
-                column,
-                profile: Some(arg.to_ascii_lowercase()),
-                part: index,
-                trace: Trace::Synthetic(Box::new(built)),
-            });
-        }
+        let naming = Naming { index, prefix: &prefix, column_prefix: &column_prefix };
+        piece_drives(&mut out, piece, &route, timed, &naming, options, seed)?;
         if timed && !out.drives.iter().any(|d| d.part == index && d.profile.as_deref() == Some(recorded::PROFILE_NAME))
         {
             out.notes.push(format!(
@@ -235,6 +191,73 @@ fn build(
         out.routes.push(route);
     }
     Ok(out)
+}
+
+/// Names of a drive's rows: prefixes when the file has several drives.
+struct Naming<'a> {
+    index: usize,
+    prefix: &'a str,
+    column_prefix: &'a str,
+}
+
+/// The drives of one GPX drive (part group): its recorded speed and/or synthetic profiles.
+fn piece_drives(
+    out: &mut LoadedInput,
+    piece: &GpxRoute,
+    route: &Route,
+    timed: bool,
+    naming: &Naming<'_>,
+    options: &DriveOptions,
+    seed: u64,
+) -> Result<()> {
+    let (index, prefix, column_prefix) = (naming.index, naming.prefix, naming.column_prefix);
+    for arg in options.profiles.resolve(timed) {
+        let (label, column) = profile_labels(&arg);
+        let (label, column) = (format!("{prefix}{label}"), format!("{column_prefix}{column}"));
+        if arg.eq_ignore_ascii_case(recorded::PROFILE_NAME) {
+            if !timed {
+                return Err(Error::input(
+                    &piece.source,
+                    "--profile recorded",
+                    format!(
+                        "timestamps on at least {:.0} % of the points of {}",
+                        recorded::MIN_TIMED_SHARE * 100.0,
+                        piece.name
+                    ),
+                ));
+            }
+            let ropts = RecordedOptions::default();
+            let (cycle, cleaning) = recorded::recorded_cycle(piece, &ropts)?;
+            out.provenance.push((format!("Recorded speed {column}"), cleaning.describe(&ropts)));
+            note_cleaning(out, &column, &cleaning);
+            out.warnings.extend(cycle.warnings.iter().cloned());
+            out.drives.push(Drive {
+                label,
+                column,
+                profile: Some(recorded::PROFILE_NAME.to_string()),
+                part: index,
+                trace: Trace::Plain(cycle),
+            });
+            continue;
+        }
+        let spec = ProfileSpec::resolve(&arg)?;
+        if index == 0
+            && let Ok(text) = toml::to_string(&spec)
+        {
+            out.documents.push((format!("Profile {} (TOML)", spec.name), text));
+        }
+        let built = profile::build(route, &spec, seed)?;
+        out.provenance.push((format!("Profile {column}"), profile_text(&spec, &built)));
+        out.warnings.extend(built.cycle.warnings.iter().cloned());
+        out.drives.push(Drive {
+            label,
+            column,
+            profile: Some(arg.to_ascii_lowercase()),
+            part: index,
+            trace: Trace::Synthetic(Box::new(built)),
+        });
+    }
+    Ok(())
 }
 
 fn note_cleaning(out: &mut LoadedInput, column: &str, cleaning: &Cleaning) {
