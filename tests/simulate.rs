@@ -35,8 +35,9 @@ fn table_11_leaf_nedc() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn table_11_leaf_jc08() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     // A file is a real drive by default; Table 11 is under test-cycle conditions.
     let json = simulate_json(&[
         "--cycle",
@@ -52,8 +53,9 @@ fn table_11_leaf_jc08() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn table_11_x5_ice_jc08() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     let json = simulate_json(&[
         "--cycle",
         jc08.to_str().unwrap(),
@@ -159,8 +161,9 @@ fn bad_inputs_exit_2_with_one_line() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn measured_noise_is_clamped_with_a_warning() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     let output = run(&["simulate", "--cycle", jc08.to_str().unwrap(), "--vehicle", "leaf-ze0"]);
     assert!(output.status.success());
     assert!(crate::util::stderr(&output).contains("clamped to 0"));
@@ -186,8 +189,9 @@ fn catalog_commands() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn cycle_names_resolve_through_the_search_path() {
-    let Some(jc08) = jc08() else { return };
+    let jc08 = jc08();
     let dir = tempfile::tempdir().unwrap();
     std::fs::copy(&jc08, dir.path().join("jc08.csv")).unwrap();
     let output = std::process::Command::new(env!("CARGO_BIN_EXE_routes2report"))
@@ -208,8 +212,9 @@ fn cycle_names_resolve_through_the_search_path() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn built_in_nedc_matches_the_reference_rendering() {
-    let Some(path) = crate::util::reference("cycles/nedc.csv") else { return };
+    let path = crate::util::reference("cycles/nedc.csv");
     let reference =
         routes2report::cycle::Cycle::from_csv_path(&path, routes2report::cycle::DriveKind::StandardCycle).unwrap();
     let built_in = routes2report::cycle::Cycle::nedc();
