@@ -21,10 +21,9 @@ fn run_in(dir: &Path, args: &[&str]) -> Output {
 
 /// The rows of a report's results.csv as (header -> value) maps.
 fn results(folder: &Path) -> Vec<std::collections::HashMap<String, String>> {
-    let text = std::fs::read_to_string(folder.join("results.csv")).expect("results.csv");
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
-    lines.map(|l| header.iter().cloned().zip(l.split(',').map(str::to_string)).collect()).collect()
+    let mut reader = csv::Reader::from_path(folder.join("results.csv")).expect("results.csv");
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_string).collect();
+    reader.records().map(|r| header.iter().cloned().zip(r.unwrap().iter().map(str::to_string)).collect()).collect()
 }
 
 fn num(row: &std::collections::HashMap<String, String>, key: &str) -> f64 {
@@ -50,8 +49,9 @@ fn time_span_s(path: &Path) -> f64 {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn recorded_gpx_speed_is_the_default_and_lasts_the_recording() {
-    let Some(path) = reference("gpx/gpsbabel__sbn-v13.gpx") else { return };
+    let path = reference("gpx/gpsbabel__sbn-v13.gpx");
     let span = time_span_s(&path);
     assert!(span > 3000.0, "{span}");
     let dir = tempfile::tempdir().unwrap();
@@ -83,9 +83,10 @@ fn recorded_gpx_speed_is_the_default_and_lasts_the_recording() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn every_timed_car_drive_of_the_corpus_has_a_recorded_drive() {
     for name in ["gpsbabel__f90g-sample.gpx", "gpxpy__around-visnjan-with-car.gpx", "graphhopper__test1.gpx"] {
-        let Some(path) = reference(&format!("gpx/{name}")) else { return };
+        let path = reference(&format!("gpx/{name}"));
         let dir = tempfile::tempdir().unwrap();
         let csv = dir.path().join("p.csv");
         let out = run(&["profile", path.to_str().unwrap(), "--out", csv.to_str().unwrap()]);

@@ -1,7 +1,7 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
-mod drives;
 mod cli;
+mod drives;
 mod ltm;
 mod portfolio;
 mod report;
