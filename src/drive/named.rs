@@ -20,7 +20,8 @@ pub fn load(arg: &Path, _options: &DriveOptions) -> Result<LoadedInput> {
             arg,
             "",
             format!(
-                "an existing file (a .gpx route, a measured drive .csv/.xlsx) or a built-in cycle ({}) or route (nagoya)",
+                "{}an existing file (a .gpx route, a measured drive .csv/.xlsx) or a built-in cycle ({}) or route (nagoya)",
+                crate::suggest::did_you_mean(&name, Cycle::built_in_names()),
                 Cycle::built_in_names().join(", ")
             ),
         ),
