@@ -313,3 +313,28 @@ fn studies_find_their_built_in_drives_from_any_folder() {
         assert!(stderr(&out).contains("JC08"), "{}", stderr(&out));
     }
 }
+
+#[test]
+fn manifest_routes_name_their_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows: String = (0..=20).map(|t| format!("{t},{}\n", if t == 0 || t == 20 { 0 } else { 10 })).collect();
+    std::fs::write(dir.path().join("odd.csv"), format!("secs,vel\n{rows}")).unwrap();
+    std::fs::write(
+        dir.path().join("m.toml"),
+        "output = \"out\"\nvehicles = [\"leaf-ze0\"]\n\n[[route]]\npath = \"odd.csv\"\ntime_col = \"secs\"\nspeed_col = \"vel\"\nspeed_unit = \"mps\"\n",
+    )
+    .unwrap();
+    let out = run(&["portfolio", dir.path().join("m.toml").to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let rows = results(&dir.path().join("out"));
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    assert_eq!(rows[0]["status"], "ok", "{rows:?}");
+    assert!((num(&rows[0], "distance_km") - 0.19).abs() < 0.01, "{rows:?}");
+    // Without the names the drive has no speed column; the hint names the manifest field.
+    std::fs::write(dir.path().join("m.toml"), "output = \"out2\"\nvehicles = [\"leaf-ze0\"]\nroutes = [\"odd.csv\"]\n")
+        .unwrap();
+    let out = run(&["portfolio", dir.path().join("m.toml").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let rows = results(&dir.path().join("out2"));
+    assert!(rows[0]["error"].contains("time_col in the manifest"), "{rows:?}");
+}

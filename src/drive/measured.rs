@@ -18,9 +18,8 @@ use crate::route::{RouteOptions, measured_cycle, region_of};
 pub fn load(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     let source = SourceFile::read(path)?;
     let stem = file_stem(path);
-    let plain = InputKind::of(path) == Some(InputKind::Csv)
-        && options.columns == DriveColumns::default()
-        && is_plain_trace_csv(path)?;
+    let plain =
+        InputKind::of(path) == Some(InputKind::Csv) && names_nothing(&options.columns) && is_plain_trace_csv(path)?;
     if plain {
         let cycle = Cycle::from_csv_path(path, DriveKind::MeasuredDrive)?;
         return Ok(LoadedInput {
@@ -76,6 +75,11 @@ pub fn load(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
         warnings: cycle.warnings.clone(),
         drives: vec![drive(cycle)],
     })
+}
+
+/// No column named and no unit given: the header convention decides.
+fn names_nothing(c: &DriveColumns) -> bool {
+    c.time.is_none() && c.speed.is_none() && c.time_unit.is_none() && c.speed_unit.is_none()
 }
 
 fn drive(cycle: Cycle) -> Drive {

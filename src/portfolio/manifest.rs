@@ -275,7 +275,8 @@ impl Manifest {
         let mut routes: Vec<RouteEntry> = Vec::new();
         let mut entries: Vec<(&Spanned<String>, String, DriveColumns)> = Vec::new();
         for (idx, entry) in raw.routes.iter().enumerate() {
-            entries.push((entry, at(entry.span(), format!("routes[{idx}]")), DriveColumns::default()));
+            let columns = DriveColumns { named_by: ColumnsNamedBy::Manifest, ..DriveColumns::default() };
+            entries.push((entry, at(entry.span(), format!("routes[{idx}]")), columns));
         }
         for (idx, table) in raw.route_tables.iter().enumerate() {
             let field = at(table.path.span(), format!("route[{idx}]"));
