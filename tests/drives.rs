@@ -292,6 +292,7 @@ fn co2_on_any_grid_is_battery_times_factor_plus_fuel() {
     assert!(out.status.success(), "{}", stderr(&out));
     let page = std::fs::read_to_string(dir.path().join("selfmade_three-routes/index.html")).unwrap();
     assert!(page.contains("Netherlands (NL)"), "Delft is in the Netherlands");
+    assert!(page.contains(" g/km (nl)") || page.contains(" g&#x2f;km (nl)"), "CO2 per km on the page");
     let rows = results(&dir.path().join("selfmade_three-routes"));
     assert!(rows.iter().all(|r| r["grid"] == "nl" && num(r, "co2_g_per_km") > 0.0), "{rows:?}");
 }

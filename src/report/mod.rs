@@ -539,8 +539,9 @@ fn glance_card(r: &RunResult, grid: Grid) -> Glance {
         unit: lead.1,
         second,
         detail: format!(
-            "CO2 {:.3} kg ({}){extra} · SoC {:.0} → {:.0} %{empty}",
+            "CO2 {:.3} kg, {:.0} g/km ({}){extra} · SoC {:.0} → {:.0} %{empty}",
             r.co2_kg.for_grid(grid),
+            r.co2_g_per_km,
             grid.as_str(),
             r.soc_start_pct,
             r.soc_end_pct
