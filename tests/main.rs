@@ -2,6 +2,7 @@
 
 mod hardening;
 mod cli;
+mod drives;
 mod ltm;
 mod portfolio;
 mod report;

@@ -364,6 +364,7 @@ fn input_with_route(title: &str) -> ReportInput {
         documents: vec![("Street classes".into(), "0 m - 5000 m <main>".into())],
         ltm: None,
         seed_spread: None,
+        grid_reason: String::new(),
     }
 }
 

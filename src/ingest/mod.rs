@@ -21,7 +21,7 @@ pub mod sheet;
 
 use std::path::Path;
 
-pub use drive::{DriveColumns, MeasuredDrive, SpeedUnit, TimeUnit};
+pub use drive::{ColumnsNamedBy, DriveColumns, MeasuredDrive, SpeedUnit, TimeUnit};
 pub use gpx::{GpxPoint, GpxReader, GpxRoute, PointsFrom};
 
 use crate::error::{Error, Result};

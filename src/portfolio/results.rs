@@ -64,7 +64,7 @@ pub const TEXT_COLUMNS: [&str; 16] = [
 const NULLABLE_TEXT: [&str; 7] = ["source_path", "source_sha256", "report", "profile", "error", "run_key", "grid"];
 
 /// Names of the number columns, in table order after the text columns, with their units.
-pub const VALUE_COLUMNS: [(&str, &str); 16] = [
+pub const VALUE_COLUMNS: [(&str, &str); 17] = [
     ("distance_km", "km"),
     ("duration_s", "s"),
     ("battery_kwh", "kWh"),
@@ -81,6 +81,7 @@ pub const VALUE_COLUMNS: [(&str, &str); 16] = [
     ("soc_start_pct", "%"),
     ("soc_end_pct", "%"),
     ("control_error_pct", "%"),
+    ("co2_g_per_km", "g CO2-eq/km"),
 ];
 
 /// Index of `distance_km` in [`Row::values`].
@@ -259,6 +260,7 @@ impl Row {
             r.soc_start_pct,
             r.soc_end_pct,
             r.relative_control_error * 100.0,
+            r.co2_g_per_km,
         ]
         .map(|v| if v.is_finite() { Some(v) } else { None });
         self

@@ -16,7 +16,8 @@
 use std::path::Path;
 
 use super::results::Row;
-use crate::commands::report::{LoadedInput, Plan as ReportPlan, choices, command_line};
+use crate::drive::LoadedInput;
+use crate::job::{Plan as ReportPlan, choices, command_line};
 use crate::error::Error;
 use crate::model::{Mode, RunResult, SimOptions, Trace, avm};
 use crate::report::{self, ReportInput, Run, SeedSpread};
@@ -147,8 +148,8 @@ fn page_input(
             } else {
                 other_seeds.iter().find(|(s, _)| s == seed).map(|(_, l)| l).unwrap_or(first)
             };
-            if let Some(cycle) = loaded.drives.get(d) {
-                drives[d].cycle = cycle.3.clone();
+            if let Some(drive) = loaded.drives.get(d) {
+                drives[d].cycle = drive.cycle().clone();
                 drives[d].label = format!("{} (seed {})", drives[d].label, seed.map(|s| s.to_string()).unwrap_or_default());
             }
         }
@@ -211,9 +212,13 @@ fn page_input(
     let plan = ReportPlan {
         vehicles: vehicles.iter().map(|(_, v, _)| v.clone()).collect(),
         modes: vehicles.iter().map(|(_, _, m)| m.clone()).collect(),
-        profiles: profiles.to_vec(),
+        drive: crate::drive::DriveOptions {
+            profiles: crate::drive::ProfileChoice::Named(profiles.to_vec()),
+            seed,
+            ..crate::drive::DriveOptions::default()
+        },
+        scenario: None,
         grid: Some(scenario.grid),
-        seed,
         step_s,
         warnings: Vec::new(),
     };
@@ -240,5 +245,6 @@ fn page_input(
         documents: first.documents.clone(),
         ltm: None,
         seed_spread: (seeds.len() > 1).then_some(spread),
+        grid_reason: crate::job::grid_reason(first, &plan),
     })
 }

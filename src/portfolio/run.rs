@@ -15,7 +15,7 @@ use super::cache::{Cache, RouteMeta, link_tree, report_key, run_key};
 use super::plan::{Plan, RouteUnit};
 use super::results::Row;
 use super::route_report::{self, ComputedRun, RouteReportInput};
-use crate::commands::report::{LoadedInput, Plan as ReportPlan};
+use crate::drive::LoadedInput;
 use crate::model::{SimOptions, avm};
 
 /// What came out of one route.
@@ -308,9 +308,18 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                     continue;
                 }
             };
-            let drive =
-                run.profile.as_ref().and_then(|p| plan.manifest.profiles.iter().position(|q| q == p)).unwrap_or(0);
-            let Some((_, _, _, cycle)) = input.drives.get(drive) else {
+            // The drive of the run's profile (GPX: on the file's first drive; others have one drive).
+            let drive = run
+                .profile
+                .as_ref()
+                .and_then(|p| {
+                    input
+                        .drives
+                        .iter()
+                        .position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str()))
+                })
+                .unwrap_or(0);
+            let Some(cycle) = input.drives.get(drive).map(|d| d.cycle()) else {
                 rows[k] =
                     rows[k].clone().failed("internal error: drive missing for the profile (a bug: please report it)");
                 continue;
@@ -381,55 +390,39 @@ fn route_hash(unit: &RouteUnit) -> std::result::Result<String, String> {
     super::plan::route_content_hash(&unit.route)
 }
 
-/// A route's drives per seed: a GPX route is read and cleaned once, its profiles built per
-/// seed; a measured drive or cycle is read per call (it has no seeds).
+/// A route's drives per seed, through the drive layer: each seed's drives are built when
+/// asked for and dropped again by the caller, so memory stays at one seed's drives.
 struct RouteSource<'a> {
     plan: &'a Plan,
     unit: &'a RouteUnit,
-    route: Option<std::result::Result<crate::route::Route, String>>,
 }
 
 impl<'a> RouteSource<'a> {
     fn new(plan: &'a Plan, unit: &'a RouteUnit) -> RouteSource<'a> {
-        RouteSource { plan, unit, route: None }
+        RouteSource { plan, unit }
     }
 
-    fn report_plan(&self, seed: Option<u64>) -> ReportPlan {
-        ReportPlan {
-            vehicles: Vec::new(),
-            modes: Vec::new(),
-            profiles: if self.unit.gpx { self.plan.manifest.profiles.clone() } else { Vec::new() },
-            grid: None,
+    fn drive_options(&self, seed: Option<u64>) -> crate::drive::DriveOptions {
+        crate::drive::DriveOptions {
+            profiles: crate::drive::ProfileChoice::Named(if self.unit.gpx {
+                self.plan.manifest.profiles.clone()
+            } else {
+                Vec::new()
+            }),
             seed,
-            step_s: self.plan.manifest.step_s,
-            warnings: Vec::new(),
+            columns: self.unit.route.columns.clone(),
+            ..crate::drive::DriveOptions::default()
         }
     }
 
-    /// The route read with `seed` (the GPX is read on first use and kept).
+    /// The route's drives with `seed`.
     fn load(&mut self, seed: Option<u64>) -> std::result::Result<LoadedInput, String> {
-        let path = &self.unit.route.path;
-        if !self.unit.gpx {
-            return crate::commands::report::load_input(path, &self.report_plan(seed)).map_err(|err| self.plan.portable(&err.to_string()));
-        }
-        if self.route.is_none() {
-            self.route = Some(crate::route::Route::load(path).map_err(|err| self.plan.portable(&err.to_string())));
-        }
-        match self.route.as_ref() {
-            Some(Ok(route)) => crate::commands::report::route_input(route, path, &self.report_plan(seed))
-                .map_err(|err| self.plan.portable(&err.to_string())),
-            Some(Err(err)) => Err(err.clone()),
-            None => Err("internal error: route not read (a bug: please report it)".into()),
-        }
+        self.load_again(seed)
     }
 
     /// The same, for the page (which only reads).
     fn load_again(&self, seed: Option<u64>) -> std::result::Result<LoadedInput, String> {
-        let path = &self.unit.route.path;
-        match self.route.as_ref() {
-            Some(Ok(route)) if self.unit.gpx => crate::commands::report::route_input(route, path, &self.report_plan(seed))
-                .map_err(|err| self.plan.portable(&err.to_string())),
-            _ => crate::commands::report::load_input(path, &self.report_plan(seed)).map_err(|err| self.plan.portable(&err.to_string())),
-        }
+        crate::drive::load(&self.unit.route.path, &self.drive_options(seed))
+            .map_err(|err| self.plan.portable(&err.to_string()))
     }
 }

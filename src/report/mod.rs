@@ -205,6 +205,8 @@ pub struct ReportInput {
     /// as TOML and the street-class ranges.
     pub documents: Vec<(String, String)>,
     pub ltm: Option<LtmComparison>,
+    /// Why the scenario's grid mix was chosen (flag, scenario file, the route's country, default).
+    pub grid_reason: String,
     /// Monte Carlo pages (a portfolio route with several seeds): every seed's results, shown
     /// as their spread; the drives above hold the representative seed's runs with traces.
     pub seed_spread: Option<SeedSpread>,
@@ -514,12 +516,13 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
             if input.ltm.is_some() { " and LTM" } else { "" }
         ),
     ));
+    header.push(fact("Scenario", scenario_text(&input.scenario)));
     header.push(fact(
         "Grid mix",
         format!(
-            "{} ({} kg CO2-eq/kWh) selected; both mixes in the tables",
-            tables::grid_label(input.scenario.grid),
-            input.scenario.grid.co2_kg_per_kwh()
+            "{}{}; the thesis's Japanese and Austrian mixes also in the tables",
+            input.scenario.grid.describe(),
+            if input.grid_reason.is_empty() { String::new() } else { format!(" ({})", input.grid_reason) }
         ),
     ));
 
@@ -633,6 +636,23 @@ fn page(input: &ReportInput) -> anyhow::Result<Page> {
     })
 }
 
+/// The scenario and its loads in one line for the page header.
+pub fn scenario_text(s: &Scenario) -> String {
+    format!(
+        "{}: small consumers {:.0} W, air conditioning {:.0} W, big consumers {:.0} W (total {:.0} W); initial SoC {:.0} %; {}",
+        s.name,
+        s.small_consumers_w,
+        s.air_conditioning_w,
+        s.big_consumers_w,
+        s.aux_total_w(),
+        s.initial_soc_pct,
+        match s.auto_hybrid_below_soc_pct {
+            Some(pct) => format!("automatic switch to hybrid below {pct} % SoC"),
+            None => "no automatic switch to hybrid".to_string(),
+        }
+    )
+}
+
 fn glance(input: &ReportInput) -> Vec<GlanceRow> {
     let grid = input.scenario.grid;
     input
@@ -672,8 +692,9 @@ fn glance_card(r: &RunResult, grid: Grid) -> Glance {
         unit: lead.1,
         second,
         detail: format!(
-            "CO2 {:.3} kg ({}){extra} · SoC {:.0} → {:.0} %{empty}",
+            "CO2 {:.3} kg, {:.0} g/km ({}){extra} · SoC {:.0} → {:.0} %{empty}",
             r.co2_kg.for_grid(grid),
+            r.co2_g_per_km,
             grid.as_str(),
             r.soc_start_pct,
             r.soc_end_pct

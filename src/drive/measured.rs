@@ -1,0 +1,175 @@
+//! Measured drives from CSV and spreadsheets: one drive with its own speed trace.
+//!
+//! Every file is a drive whatever its column names (issue 12): a bare `time_s,speed_kmh`
+//! trace is read by the cycle reader (it accepts piecewise-linear breakpoints), everything
+//! else by the measured-drive reader with its header conventions or the named columns; both
+//! give a drive of kind `MeasuredDrive`, so the scenario rule treats them alike.
+
+use std::path::Path;
+
+use super::{Drive, DriveOptions, LoadedInput, Trace, file_stem};
+use crate::cycle::{Cycle, DriveKind};
+use crate::error::{Error, Result};
+use crate::ingest::{self, DriveColumns, Input, InputKind, MeasuredDrive};
+use crate::report::{self, SourceFile};
+use crate::route::{RouteOptions, measured_cycle_owned, region_of};
+
+/// Reads a measured drive (CSV/XLSX/XLS/ODS).
+pub fn load(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
+    let source = SourceFile::read(path)?;
+    let stem = file_stem(path);
+    let plain =
+        InputKind::of(path) == Some(InputKind::Csv) && names_nothing(&options.columns) && is_plain_trace_csv(path)?;
+    if plain {
+        let cycle = Cycle::from_csv_path(path, DriveKind::MeasuredDrive)?;
+        return Ok(LoadedInput {
+            title: stem.clone(),
+            stem,
+            source: Some(source),
+            routes: Vec::new(),
+            route: None,
+            region_grid: None,
+            notes: Vec::new(),
+            provenance: vec![
+                ("Drive source".to_string(), format!("speed trace {}", cycle.source)),
+                ("Speed profile".to_string(), "the file's own speed trace (time_s, speed_kmh)".to_string()),
+                ("Grade".to_string(), "flat (no elevation)".to_string()),
+            ],
+            documents: Vec::new(),
+            warnings: cycle.warnings.clone(),
+            drives: vec![drive(cycle)],
+        });
+    }
+    let Input::Drive(measured) = ingest::load_input_with(path, &options.columns)? else {
+        return Err(Error::input_file(path, "", "a measured drive"));
+    };
+    let region_grid = match (&measured.lat_deg, &measured.lon_deg) {
+        (Some(lat), Some(lon)) => {
+            lat.iter().zip(lon).find(|(a, b)| a.is_finite() && b.is_finite()).and_then(|(a, b)| region_of(*a, *b))
+        }
+        _ => None,
+    };
+    let drive_source = measured.source.clone();
+    let drive_name = measured.name.clone();
+    // The map view first (thinned), then the drive's columns move into the cycle.
+    let positions = measured_positions(&measured);
+    let cycle = measured_cycle_owned(measured, &RouteOptions::default())?;
+    let view = positions.map(|p| measured_view(p, &cycle));
+    let provenance = vec![
+        ("Drive source".to_string(), format!("measured drive {drive_source}")),
+        ("Speed profile".to_string(), "the drive's own speed trace, resampled to the step".to_string()),
+        (
+            "Grade".to_string(),
+            if cycle.grade.is_some() {
+                "from the drive's elevation over travelled distance".into()
+            } else {
+                "flat (no elevation)".to_string()
+            },
+        ),
+    ];
+    Ok(LoadedInput {
+        title: if drive_name.trim().is_empty() { stem.clone() } else { drive_name },
+        stem,
+        source: Some(source),
+        routes: Vec::new(),
+        route: view,
+        region_grid,
+        notes: Vec::new(),
+        provenance,
+        documents: Vec::new(),
+        warnings: cycle.warnings.clone(),
+        drives: vec![drive(cycle)],
+    })
+}
+
+/// No column named and no unit given: the header convention decides.
+fn names_nothing(c: &DriveColumns) -> bool {
+    c.time.is_none() && c.speed.is_none() && c.time_unit.is_none() && c.speed_unit.is_none()
+}
+
+fn drive(cycle: Cycle) -> Drive {
+    Drive {
+        label: "Measured drive".to_string(),
+        column: "RWD".to_string(),
+        profile: None,
+        part: 0,
+        trace: Trace::Plain(cycle),
+    }
+}
+
+/// True when the CSV's header is exactly a bare trace: `time_s` and `speed_kmh`, comma
+/// separated, and nothing else (position or elevation columns make it a measured drive read
+/// with grade).
+pub fn is_plain_trace_csv(path: &Path) -> Result<bool> {
+    // Only the header line is read (drives can be gigabytes).
+    use std::io::{BufRead as _, Read as _};
+    let mut bytes = Vec::new();
+    std::io::BufReader::new(crate::csv_input::open_file(path)?.take(1 << 16))
+        .read_until(b'\n', &mut bytes)
+        .map_err(|err| Error::input_file(path, "line 1", format!("cannot read file ({err})")))?;
+    let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
+    let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
+    let headers: Vec<String> =
+        String::from_utf8_lossy(first).split(',').map(|h| h.trim().trim_matches('"').to_ascii_lowercase()).collect();
+    Ok(headers.len() == 2 && headers.iter().any(|h| h == "time_s") && headers.iter().any(|h| h == "speed_kmh"))
+}
+
+/// The drive's positions for the map, thinned to what it draws, and its first elevation.
+fn measured_positions(drive: &MeasuredDrive) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+    const MAP_POINTS: usize = 20_000;
+    let (lat, lon) = (drive.lat_deg.as_ref()?, drive.lon_deg.as_ref()?);
+    // The map draws at most a few thousand pixels: keep every n-th position (and the last), so
+    // a days-long drive's view stays small.
+    let valid = lat.iter().zip(lon).filter(|(a, b)| a.is_finite() && b.is_finite()).count();
+    let stride = valid.div_ceil(MAP_POINTS).max(1);
+    let (mut lat_deg, mut lon_deg): (Vec<f64>, Vec<f64>) = lat
+        .iter()
+        .zip(lon)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .enumerate()
+        .filter(|(k, _)| k % stride == 0)
+        .map(|(_, (a, b))| (*a, *b))
+        .unzip();
+    if let Some((a, b)) = lat.iter().zip(lon).rev().find(|(a, b)| a.is_finite() && b.is_finite())
+        && stride > 1
+        && lat_deg.last() != Some(a)
+    {
+        lat_deg.push(*a);
+        lon_deg.push(*b);
+    }
+    if lat_deg.len() < 2 {
+        return None;
+    }
+    let h0 = drive.elevation_m.as_ref().and_then(|e| e.iter().copied().find(|h| h.is_finite())).unwrap_or(0.0);
+    Some((lat_deg, lon_deg, h0))
+}
+
+/// A measured drive with coordinates drawn like a route: its positions (one class, "measured
+/// drive") and the height recovered from the cleaned grade, h(s) = h0 + ∫ sin α ds, starting
+/// at the first recorded elevation.
+pub fn measured_view((lat_deg, lon_deg, h0): (Vec<f64>, Vec<f64>, f64), cycle: &Cycle) -> report::RouteView {
+    let distance = cycle.key_data().distance_m;
+    let (profile_distance_m, grade) = match &cycle.grade {
+        Some(g) => (g.distance_m.clone(), g.grade.clone()),
+        None => (vec![0.0, distance], vec![0.0, 0.0]),
+    };
+    let mut elevation_m = Vec::with_capacity(grade.len());
+    let mut h = h0;
+    for k in 0..grade.len() {
+        if k > 0 {
+            h += 0.5 * (grade[k] + grade[k - 1]) * (profile_distance_m[k] - profile_distance_m[k - 1]);
+        }
+        elevation_m.push(h);
+    }
+    let n = lat_deg.len();
+    report::RouteView {
+        lat_deg,
+        lon_deg,
+        street_class: vec![0; n],
+        class_names: vec!["measured drive".to_string()],
+        profile_distance_m,
+        elevation_m,
+        grade,
+        length_m: distance,
+    }
+}
