@@ -21,6 +21,14 @@ pub fn stream_with_header<R: std::io::Read>(input: R, source: &str) -> Result<(c
     Ok((reader, headers))
 }
 
+/// A CSV row that could not be read, as bad input naming its line (for `map_err`).
+pub fn row_error(source: &str) -> impl Fn(csv::Error) -> Error + '_ {
+    move |err| {
+        let line = err.position().map(|p| p.line()).unwrap_or(0);
+        Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
+    }
+}
+
 /// Opens a CSV file for one streaming pass (exit 2 naming the file when it cannot be read).
 pub fn open_file(path: &std::path::Path) -> Result<std::fs::File> {
     // Regular files of at most the stated size only (a device or FIFO is never read).

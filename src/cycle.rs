@@ -276,10 +276,7 @@ impl Cycle {
             match reader.read_byte_record(&mut record) {
                 Ok(false) => break,
                 Ok(true) => {}
-                Err(err) => {
-                    let line = err.position().map(|p| p.line()).unwrap_or(0);
-                    return Err(Error::input(source, format!("line {line}"), format!("a CSV row ({err})")));
-                }
+                Err(err) => return Err(crate::csv_input::row_error(source)(err)),
             }
             let (t, v_kmh) = match (
                 parse_number(record.get(time_col).unwrap_or(b"")),
@@ -639,7 +636,11 @@ fn field_error<const N: usize>(record: &csv::ByteRecord, source: &str, fields: [
                 return Error::input(source, format!("line {line}"), format!("{what} = {text:?}: expected a number"));
             }
             Some(v) if !v.is_finite() => {
-                return Error::input(source, format!("line {line}"), format!("{what} = {text}: expected a finite number"));
+                return Error::input(
+                    source,
+                    format!("line {line}"),
+                    format!("{what} = {text}: expected a finite number"),
+                );
             }
             Some(_) => {}
         }

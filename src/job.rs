@@ -191,7 +191,11 @@ pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
          start SoC (at most that ceiling){}; recuperation limited by the EM's power and the battery's charging power, \
          engine charging by the EM and its own limit",
         h.charge_ceiling_soc_pct,
-        if h.charge_only_below_hold { " and the engine charges only below it" } else { "; the engine charges up to the ceiling" }
+        if h.charge_only_below_hold {
+            " and the engine charges only below it"
+        } else {
+            "; the engine charges up to the ceiling"
+        }
     ));
     out.push(format!(
         "Consumption over constant speed from the AVM's steady state on a flat road; auxiliary levels 350 W (test cycle), \

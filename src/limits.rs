@@ -128,11 +128,8 @@ pub fn check_cycle(cycle: &crate::cycle::Cycle, dt_s: f64) -> Result<()> {
 /// Refuses a drive that never moves (it covers less than [`MIN_DRIVE_DISTANCE_M`], trapezoid
 /// rule): consumption per distance would be undefined (NaN) in every output.
 pub fn check_moves(time_s: &[f64], speed_mps: &[f64], source: &str) -> Result<()> {
-    let distance: f64 = time_s
-        .windows(2)
-        .zip(speed_mps.windows(2))
-        .map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0]))
-        .sum();
+    let distance: f64 =
+        time_s.windows(2).zip(speed_mps.windows(2)).map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0])).sum();
     if distance >= MIN_DRIVE_DISTANCE_M {
         return Ok(());
     }

@@ -95,9 +95,9 @@ pub fn temp_dir_beside(target: &Path) -> Result<tempfile::TempDir> {
     std::fs::create_dir_all(&parent).map_err(|err| Error::output(&parent, err))?;
     // Inside a folder that is itself being staged (a portfolio's route reports) there is
     // nothing stale to find: skip the scan (it would cost O(routes) per route).
-    let inside_staging = parent.components().any(|c| {
-        c.as_os_str().to_str().is_some_and(|text| text.starts_with('.') && text.contains(".tmp-"))
-    });
+    let inside_staging = parent
+        .components()
+        .any(|c| c.as_os_str().to_str().is_some_and(|text| text.starts_with('.') && text.contains(".tmp-")));
     if !inside_staging {
         clean_stale(&parent, &name);
     }
@@ -133,8 +133,9 @@ pub fn replace_dir(staged: &Path, target: &Path) -> std::io::Result<()> {
                 remove_path(staged);
                 return Ok(());
             }
-            Err(err) if [rustix::io::Errno::INVAL, rustix::io::Errno::NOSYS, rustix::io::Errno::OPNOTSUPP]
-                .contains(&err) => {}
+            Err(err)
+                if [rustix::io::Errno::INVAL, rustix::io::Errno::NOSYS, rustix::io::Errno::OPNOTSUPP]
+                    .contains(&err) => {}
             Err(err) => return Err(err.into()),
         }
     }
@@ -171,7 +172,10 @@ fn remove_path(path: &Path) {
     };
     if let Err(err) = removed {
         // The new output is in place; a leftover old copy is only clutter, removed next time.
-        eprintln!("warning: {}: cannot remove the previous output ({err})", crate::error::escape_controls(&path.display().to_string()));
+        eprintln!(
+            "warning: {}: cannot remove the previous output ({err})",
+            crate::error::escape_controls(&path.display().to_string())
+        );
     }
 }
 

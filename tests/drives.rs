@@ -3,21 +3,8 @@
 //! CO2 on any grid, built-in drives found from any working folder.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-use crate::util::{assert_bad_input, reference, root, run, run_json, stderr, stdout};
-
-/// Runs the binary in `dir` (not the repository root).
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_routes2report"))
-        .args(args)
-        .current_dir(dir)
-        .env_remove("RUST_BACKTRACE")
-        .env_remove("ROUTES2REPORT_CYCLES")
-        .env_remove("ROUTES2REPORT_REFERENCE")
-        .output()
-        .expect("the binary runs")
-}
+use crate::util::{assert_bad_input, reference, root, run, run_in, run_json, stderr, stdout};
 
 /// The rows of a report's results.csv as (header -> value) maps.
 fn results(folder: &Path) -> Vec<std::collections::HashMap<String, String>> {

@@ -1,10 +1,10 @@
 //! Issue #13: untrusted shard folders, stale shards, sizes from input, a report folder at every
 //! instant, no NaN in outputs, escaped messages, and the fuzz corpus replayed.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-use crate::util::{assert_bad_input, root, stderr};
+use crate::util::{assert_bad_input, read, root, run_in, stderr};
 
 fn copy_tree(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
@@ -24,19 +24,6 @@ fn workspace() -> tempfile::TempDir {
     let dir = tempfile::tempdir().expect("temp dir");
     copy_tree(&root().join("fixtures/portfolio"), &dir.path().join("nightly"));
     dir
-}
-
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_routes2report"))
-        .args(args)
-        .current_dir(dir)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("the binary runs")
-}
-
-fn read(path: PathBuf) -> Vec<u8> {
-    std::fs::read(&path).unwrap_or_else(|err| panic!("{}: {err}", path.display()))
 }
 
 /// Runs the three shards of `nightly/portfolio.toml` into `shards/shard-I`.
@@ -78,7 +65,10 @@ fn merged_pages_and_results_are_byte_identical_whatever_the_working_directory() 
     let merged = merge(ws.path(), "merged");
     assert_eq!(merged.status.code(), Some(1), "failures carry over: {}", stderr(&merged));
     for file in ["results.csv", "results.parquet", "index.html", "portfolio.json"] {
-        assert!(read(ws.path().join("merged").join(file)) == read(ws.path().join("reference").join(file)), "{file} differs");
+        assert!(
+            read(ws.path().join("merged").join(file)) == read(ws.path().join("reference").join(file)),
+            "{file} differs"
+        );
     }
     let csv = String::from_utf8(read(ws.path().join("merged/results.csv"))).unwrap();
     assert!(csv.contains("drives/broken.csv: line 4"), "{csv}");
@@ -127,10 +117,14 @@ fn hostile_shard_folders_are_refused() {
     let folder = report.split('/').next().unwrap().to_string();
 
     // A folder name that leaves the output.
-    edit_meta(ws.path(), victim, |t| t.replacen(&format!("\"folder\": \"{folder}\""), "\"folder\": \"../../../../X\"", 1));
+    edit_meta(ws.path(), victim, |t| {
+        t.replacen(&format!("\"folder\": \"{folder}\""), "\"folder\": \"../../../../X\"", 1)
+    });
     assert_bad_input(&merge(ws.path(), "m1"), &[&format!("shard-{victim}"), "folder"]);
     assert!(!ws.path().join("X").exists() && !ws.path().join("m1").exists());
-    edit_meta(ws.path(), victim, |t| t.replacen("\"folder\": \"../../../../X\"", &format!("\"folder\": \"{folder}\""), 1));
+    edit_meta(ws.path(), victim, |t| {
+        t.replacen("\"folder\": \"../../../../X\"", &format!("\"folder\": \"{folder}\""), 1)
+    });
 
     // A report path outside the route's folder.
     edit_meta(ws.path(), victim, |t| t.replacen(&format!("\"routes/{folder}/index.html\""), "\"../../etc/passwd\"", 1));
@@ -172,7 +166,10 @@ fn sizes_from_input_are_checked_before_allocating() {
     // A moving drive at a tiny step: the step count is checked.
     let long = dir.path().join("long.csv");
     std::fs::write(&long, "time_s,speed_kmh\n0,0\n100000,50\n").unwrap();
-    let out = run_in(dir.path(), &["simulate", "--cycle", long.to_str().unwrap(), "--vehicle", "leaf-ze0", "--step-s", "0.001"]);
+    let out = run_in(
+        dir.path(),
+        &["simulate", "--cycle", long.to_str().unwrap(), "--vehicle", "leaf-ze0", "--step-s", "0.001"],
+    );
     assert_bad_input(&out, &["long.csv", "simulation steps"]);
     // A spreadsheet with one far cell: refused with its range.
     let out = run_in(dir.path(), &[root().join("fixtures/hardening/far-cell.xlsx").to_str().unwrap()]);
@@ -217,7 +214,8 @@ fn a_drive_that_never_moves_is_refused_and_outputs_hold_no_nan() {
     std::fs::write(dir.path().join("parked.csv"), "timestamp,speed_mps\n0,0\n60,0\n120,0\n").unwrap();
     assert_bad_input(&run_in(dir.path(), &["parked.csv", "--out", "reports"]), &["a drive that moves"]);
     // A real report: no NaN or inf anywhere in what it writes.
-    let out = run_in(dir.path(), &[root().join("fixtures/portfolio/drives/hills.csv").to_str().unwrap(), "--out", "reports"]);
+    let out =
+        run_in(dir.path(), &[root().join("fixtures/portfolio/drives/hills.csv").to_str().unwrap(), "--out", "reports"]);
     assert!(out.status.success(), "{}", stderr(&out));
     for entry in std::fs::read_dir(dir.path().join("reports/hills")).unwrap() {
         let path = entry.unwrap().path();

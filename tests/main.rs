@@ -1,8 +1,8 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
-mod hardening;
 mod cli;
 mod drives;
+mod hardening;
 mod ltm;
 mod portfolio;
 mod report;

@@ -2,9 +2,8 @@
 //! (copied to a temporary folder so that outputs and edits stay out of the repository).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-use crate::util::{assert_bad_input, root, stderr};
+use crate::util::{assert_bad_input, read, root, run_in, stderr};
 
 /// A copy of fixtures/portfolio in a fresh temporary folder.
 fn workspace() -> tempfile::TempDir {
@@ -24,20 +23,6 @@ fn copy_tree(from: &Path, to: &Path) {
             std::fs::copy(entry.path(), &target).unwrap();
         }
     }
-}
-
-/// Runs the binary in `dir` (stderr is not a terminal: plain log lines).
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_routes2report"))
-        .args(args)
-        .current_dir(dir)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("the binary runs")
-}
-
-fn read(path: PathBuf) -> Vec<u8> {
-    std::fs::read(&path).unwrap_or_else(|err| panic!("{}: {err}", path.display()))
 }
 
 /// The index page with minijinja's escaped slashes decoded.

@@ -74,7 +74,8 @@ fn main_job_streams_a_long_measured_drive_into_a_small_page() {
         let v = if phase < 0.8 { 60.0 * (phase * std::f64::consts::PI / 0.8).sin() } else { 0.0 };
         let t = k as f64 / 10.0 + if k >= 2950 { 20.0 } else { 0.0 };
         let a = k as f64 * 1e-5;
-        writeln!(file, "{t:.1},{v:.2},{:.6},{:.6},{:.1}", 48.2 + 0.01 * a.sin(), 16.3 + 0.01 * a.cos(), 200.0 + a).unwrap();
+        writeln!(file, "{t:.1},{v:.2},{:.6},{:.6},{:.1}", 48.2 + 0.01 * a.sin(), 16.3 + 0.01 * a.cos(), 200.0 + a)
+            .unwrap();
         if k == 1000 {
             writeln!(file, "{t:.1},{v:.2},,,").unwrap();
         }

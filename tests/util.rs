@@ -117,3 +117,21 @@ pub fn assert_result_contract(json: &serde_json::Value) {
         assert!(json.get(field).is_some(), "missing {field}: {json}");
     }
 }
+
+/// Runs the binary in `dir` (not the repository root), without the environment's cycle and
+/// reference folders (stderr is not a terminal: plain log lines).
+pub fn run_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_routes2report"))
+        .args(args)
+        .current_dir(dir)
+        .env_remove("RUST_BACKTRACE")
+        .env_remove("ROUTES2REPORT_CYCLES")
+        .env_remove("ROUTES2REPORT_REFERENCE")
+        .output()
+        .expect("the binary runs")
+}
+
+/// A file's bytes, or a panic naming it.
+pub fn read(path: PathBuf) -> Vec<u8> {
+    std::fs::read(&path).unwrap_or_else(|err| panic!("{}: {err}", path.display()))
+}

@@ -185,7 +185,8 @@ pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let mode: Mode = sim.mode.parse()?;
     let args = &sim.run;
     let (vehicle, cycle, scenario) = prepare_run(&sim.vehicle, args)?;
-    let options = SimOptions { dt_s: args.step_s, keep_trace: sim.trace.is_some(), trace_every: 1, chart_buckets: None };
+    let options =
+        SimOptions { dt_s: args.step_s, keep_trace: sim.trace.is_some(), trace_every: 1, chart_buckets: None };
     let (result, trace) = run_model(model, &vehicle, &scenario, mode, &cycle, &options)?;
     if let (Some(path), Some(trace)) = (&sim.trace, &trace) {
         crate::output::write_atomic(path, &crate::output::trace_csv(trace))?;
@@ -229,7 +230,8 @@ pub fn result_table(r: &RunResult) -> String {
     let mut out = String::new();
     for (k, (label, value)) in rows.into_iter().enumerate() {
         // Output boundary: a number that is not defined for this run (NaN, inf) is said in words.
-        let value = if k >= 6 && (value.contains("NaN") || value.contains("inf")) { "not defined".into() } else { value };
+        let value =
+            if k >= 6 && (value.contains("NaN") || value.contains("inf")) { "not defined".into() } else { value };
         out.push_str(&format!("{label:<16} {value}\n"));
     }
     if let Some(t) = r.switched_to_hybrid_at_s {

@@ -218,10 +218,7 @@ pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
         .collect();
     let mut rows = Vec::new();
     for record in reader.records() {
-        let record = record.map_err(|err| {
-            let line = err.position().map(|p| p.line()).unwrap_or(0);
-            Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
-        })?;
+        let record = record.map_err(crate::csv_input::row_error(source))?;
         let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
         let cells = record
             .iter()

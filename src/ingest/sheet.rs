@@ -30,13 +30,7 @@ fn column_letters(mut col: u32) -> String {
 
 /// `A1:XFD1048576` for 0-based (row, column) corners.
 fn range_name(start: (u32, u32), end: (u32, u32)) -> String {
-    format!(
-        "{}{}:{}{}",
-        column_letters(start.1),
-        u64::from(start.0) + 1,
-        column_letters(end.1),
-        u64::from(end.0) + 1
-    )
+    format!("{}{}:{}{}", column_letters(start.1), u64::from(start.0) + 1, column_letters(end.1), u64::from(end.0) + 1)
 }
 
 /// Collects streamed cells, refusing as soon as the span or the count passes the limits.

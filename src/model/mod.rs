@@ -675,8 +675,11 @@ impl ChartRecorder {
             }
         }
         if self.operating_points {
-            let (first, second) =
-                if self.pair_lo.2 <= self.pair_hi.2 { (self.pair_lo, self.pair_hi) } else { (self.pair_hi, self.pair_lo) };
+            let (first, second) = if self.pair_lo.2 <= self.pair_hi.2 {
+                (self.pair_lo, self.pair_hi)
+            } else {
+                (self.pair_hi, self.pair_lo)
+            };
             self.trace.motor_speed_rpm.push(first.0);
             self.trace.motor_torque_nm.push(first.1);
             if !single {

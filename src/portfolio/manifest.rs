@@ -249,9 +249,8 @@ fn has_glob_chars(pattern: &str) -> bool {
 /// Relative id of `path` under `base`, with `/` separators.
 fn relative_id(path: &Path, base: &Path) -> String {
     // `./` parts do not change the file: drop them so the id does not depend on the spelling.
-    let clean = |p: &Path| -> PathBuf {
-        p.components().filter(|c| !matches!(c, std::path::Component::CurDir)).collect()
-    };
+    let clean =
+        |p: &Path| -> PathBuf { p.components().filter(|c| !matches!(c, std::path::Component::CurDir)).collect() };
     let (path, base) = (clean(path), clean(base));
     let rel = path.strip_prefix(&base).unwrap_or(&path);
     rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect::<Vec<_>>().join("/")

@@ -17,8 +17,8 @@ use std::path::Path;
 
 use super::results::Row;
 use crate::drive::LoadedInput;
-use crate::job::{Plan as ReportPlan, choices, command_line};
 use crate::error::Error;
+use crate::job::{Plan as ReportPlan, choices, command_line};
 use crate::model::{Mode, RunResult, SimOptions, Trace, avm};
 use crate::report::{self, ReportInput, Run, SeedSpread};
 use crate::scenario::Scenario;
@@ -101,7 +101,8 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
             pages[run.row] = format!("{page_prefix}index.html");
         }
         let first = input.first.ok_or_else(|| Error::Model("route read missing (a bug)".into()))?;
-        let mut report_input = page_input(first, input.reload, members, input.profiles, input.step_s, groups.len() == 1)?;
+        let mut report_input =
+            page_input(first, input.reload, members, input.profiles, input.step_s, groups.len() == 1)?;
         report_input.folder_name = name.clone();
         let rendered = report::render(&report_input)?;
         drop(report_input);
@@ -150,7 +151,8 @@ fn page_input(
             };
             if let Some(drive) = loaded.drives.get(d) {
                 drives[d].cycle = drive.cycle().clone();
-                drives[d].label = format!("{} (seed {})", drives[d].label, seed.map(|s| s.to_string()).unwrap_or_default());
+                drives[d].label =
+                    format!("{} (seed {})", drives[d].label, seed.map(|s| s.to_string()).unwrap_or_default());
             }
         }
     }

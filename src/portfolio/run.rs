@@ -10,7 +10,6 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-
 use super::cache::{Cache, RouteMeta, link_tree, report_key, run_key};
 use super::plan::{Plan, RouteUnit};
 use super::results::Row;

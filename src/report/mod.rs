@@ -289,7 +289,11 @@ impl SeedSpread {
                         mode.thesis_label().to_string(),
                         members.len().to_string(),
                         cell(of(&|r| r.kwh_per_100km), 2),
-                        if members.iter().any(|r| r.fuel_l > 0.0) { cell(of(&|r| r.l_per_100km), 2) } else { "–".into() },
+                        if members.iter().any(|r| r.fuel_l > 0.0) {
+                            cell(of(&|r| r.l_per_100km), 2)
+                        } else {
+                            "–".into()
+                        },
                         cell(of(&|r| r.co2_kg.for_grid(grid)), 3),
                         cell(of(&|r| r.soc_end_pct), 1),
                         representative.unwrap_or_default(),
@@ -796,9 +800,7 @@ fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> 
         soc.series.push(Series::from_columns(label, palette(k), &t.time_s, 1.0, &t.soc, 100.0));
     }
     speed.series.push(
-        Series::from_columns("target", (25, 28, 32), &target_t, 1.0, &target_v, mps_to_kmh(1.0))
-            .stroke(1)
-            .dashed(),
+        Series::from_columns("target", (25, 28, 32), &target_t, 1.0, &target_v, mps_to_kmh(1.0)).stroke(1).dashed(),
     );
     let speed = charts::line_chart(&speed)?;
     let soc = charts::line_chart(&soc)?;
@@ -848,7 +850,9 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> an
     let mut energy = small(LineChart::new("time in s", "energy in kWh"));
     energy.series.push(Series::from_columns("battery", palette(0), &t.time_s, 1.0, &t.battery_energy_j, j_to_kwh));
     energy.series.push(Series::from_columns("fuel", palette(1), &t.time_s, 1.0, &t.fuel_energy_j, j_to_kwh));
-    energy.series.push(Series::from_columns("total", (30, 30, 30), &t.time_s, 1.0, &t.total_energy_j, j_to_kwh).dashed());
+    energy
+        .series
+        .push(Series::from_columns("total", (30, 30, 30), &t.time_s, 1.0, &t.total_energy_j, j_to_kwh).dashed());
     energy.zero_line = true;
 
     let negative = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| -x).collect() };
@@ -882,7 +886,14 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> an
     controller.zero_line = true;
 
     let mut error = small(LineChart::new("time in s", "speed error in km/h"));
-    error.series.push(Series::from_columns("target − actual", palette(4), &t.time_s, 1.0, &t.speed_error_mps, mps_to_kmh(1.0)));
+    error.series.push(Series::from_columns(
+        "target − actual",
+        palette(4),
+        &t.time_s,
+        1.0,
+        &t.speed_error_mps,
+        mps_to_kmh(1.0),
+    ));
     error.zero_line = true;
 
     let block = |title: &str, caption: &str, chart: &LineChart| -> anyhow::Result<ChartBlock> {

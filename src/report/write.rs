@@ -11,7 +11,6 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-
 use crate::error::{Error, Result};
 
 /// Longest folder name kept, in bytes.

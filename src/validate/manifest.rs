@@ -123,10 +123,7 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<Entry>> {
     let (phases_col, cycle_col, role_col, id_col) = (col("phases"), col("cycle"), col("role"), col("id"));
     let mut entries = Vec::new();
     for record in reader.records() {
-        let record = record.map_err(|err| {
-            let line = err.position().map(|p| p.line()).unwrap_or(0);
-            Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
-        })?;
+        let record = record.map_err(crate::csv_input::row_error(source))?;
         let line = record.position().map(|p| p.line()).unwrap_or(0);
         let location = format!("line {line}");
         let get = |c: Option<usize>| c.and_then(|c| record.get(c)).unwrap_or("").trim().to_string();

@@ -504,10 +504,7 @@ impl FastsimResults {
         let mut rows = Vec::new();
         let mut vehicle = String::new();
         for record in reader.records() {
-            let record = record.map_err(|err| {
-                let line = err.position().map(|p| p.line()).unwrap_or(0);
-                Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
-            })?;
+            let record = record.map_err(crate::csv_input::row_error(source))?;
             let line = record.position().map(|p| p.line()).unwrap_or(0);
             let text = record.get(wh_col).unwrap_or("");
             let wh: f64 = match text.parse::<f64>() {

@@ -34,7 +34,8 @@ use crate::cycle::Cycle;
 use crate::error::{Error, Result};
 use crate::model::avm::{Prepared, PreparedDrive};
 use crate::model::{
-    ChartRecorder, Decimator, EnergyBreakdown, Mode, ModelKind, NoRecord, Recorder, RunResult, SimOptions, StepRecord, Trace,
+    ChartRecorder, Decimator, EnergyBreakdown, Mode, ModelKind, NoRecord, Recorder, RunResult, SimOptions, StepRecord,
+    Trace,
 };
 use crate::scenario::Scenario;
 use crate::units::{j_to_kwh, kwh_to_j};
