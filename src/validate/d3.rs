@@ -335,6 +335,11 @@ fn power_factor(unit: &str) -> Option<f64> {
 }
 
 /// Parses D3 text; `source` names it in errors, `id` and `cycle` label the test.
+/// Largest battery voltage and current magnitude a D3 test may show (traction batteries run
+/// at up to about 900 V and some hundred amperes; beyond this a channel is broken).
+pub const MAX_ABS_VOLTAGE_V: f64 = 2000.0;
+pub const MAX_ABS_CURRENT_A: f64 = 5000.0;
+
 pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Test> {
     let mut lines = text.lines().enumerate();
     let Some((_, header_line)) = lines.next() else {
@@ -488,8 +493,22 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
         }
         test.time_s.push(t);
         test.speed_mps.push(speed);
-        test.voltage_v.push(number(voltage_col)?);
-        test.current_a.push(number(current_col)?);
+        let voltage = number(voltage_col)?;
+        let current = number(current_col)?;
+        // Within what a traction battery can show, so that V x I and its integral stay finite.
+        for (value, col, limit, unit) in
+            [(voltage, voltage_col, MAX_ABS_VOLTAGE_V, "V"), (current, current_col, MAX_ABS_CURRENT_A, "A")]
+        {
+            if value.abs() > limit {
+                return Err(Error::input(
+                    source,
+                    format!("line {line_no}"),
+                    format!("{} = {}: expected at most {limit} {unit} in magnitude", raw_headers[col], fields[col]),
+                ));
+            }
+        }
+        test.voltage_v.push(voltage);
+        test.current_a.push(current);
         if let Some(col) = soc_col {
             let soc = number(col)?;
             if test.initial_soc_pct.is_none() && soc > 0.0 && soc <= 100.0 {
@@ -510,6 +529,15 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
     test.phase = assign_phases(&raw_phase);
     if test.time_s.len() < 2 {
         return Err(Error::input(source, "", "at least two samples with time >= 0"));
+    }
+    // A test whose battery never delivers energy has no measured value to compare with (the
+    // error in % would be infinite): refused, not reported as inf.
+    if test.current_a.iter().all(|&i| i == 0.0) || !test.dc_energy_j().is_finite() {
+        return Err(Error::input(
+            source,
+            raw_headers[current_col],
+            "a battery current that is not zero throughout (the measured DC energy is 0: nothing to validate)",
+        ));
     }
     if clamped > 0 {
         test.warnings.push(format!(
@@ -608,5 +636,16 @@ mod tests {
     fn trapezoid_matches_hand_calculation() {
         // Triangle 0..2 s peaking at 10: area 10.
         assert!((trapezoid(&[0.0, 1.0, 2.0], &[0.0, 10.0, 0.0]) - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn zero_current_and_huge_voltage_are_refused() {
+        let header = "Time[s]\tDyno_Speed[mph]\tBattery_Voltage[V]\tBattery_Current[A]\n";
+        let zero: String = (0..20).map(|k| format!("{k}\t{}\t360\t0\n", k % 5)).collect();
+        let err = parse_d3(&format!("{header}{zero}"), "z.txt", "1", "UDDS").unwrap_err().to_string();
+        assert!(err.contains("measured DC energy is 0"), "{err}");
+        let huge: String = (0..20).map(|k| format!("{k}\t{}\t1e300\t10\n", k % 5)).collect();
+        let err = parse_d3(&format!("{header}{huge}"), "h.txt", "1", "UDDS").unwrap_err().to_string();
+        assert!(err.contains("at most 2000 V"), "{err}");
     }
 }
