@@ -161,8 +161,8 @@ pub(crate) struct Table {
 pub fn load_csv(path: &Path, columns: &DriveColumns) -> Result<MeasuredDrive> {
     let bytes = crate::error::read_input_file(path)?;
     let source = path.display().to_string();
-    let table = csv_table(&bytes, &source)?;
-    from_table(table, &stem(path), &source, columns)
+    let (headers, rows) = csv_rows(&bytes, &source)?;
+    from_rows(headers, rows, &stem(path), &source, columns)
 }
 
 /// Reads a measured drive from the first sheet of a spreadsheet.
@@ -205,7 +205,14 @@ fn stem(path: &Path) -> String {
     path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
 
-pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
+/// The rows of a CSV as they are read: one row's cells at a time, never the whole table (a
+/// days-long drive has millions of rows).
+type RowItem = Result<(usize, Vec<Cell>)>;
+
+pub(crate) fn csv_rows<'a>(
+    bytes: &'a [u8],
+    source: &'a str,
+) -> Result<(Vec<String>, impl Iterator<Item = RowItem> + 'a)> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let delimiter = detect_delimiter(bytes);
     let mut reader =
@@ -216,8 +223,7 @@ pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
         .iter()
         .map(str::to_string)
         .collect();
-    let mut rows = Vec::new();
-    for record in reader.records() {
+    let rows = reader.into_records().map(move |record| {
         let record = record.map_err(crate::csv_input::row_error(source))?;
         let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
         let cells = record
@@ -225,12 +231,15 @@ pub(crate) fn csv_table(bytes: &[u8], source: &str) -> Result<Table> {
             .map(|s| match s {
                 "" => Cell::Empty,
                 s if delimiter != b',' => Cell::Text(decimal_comma(s).into_owned()),
-                s => Cell::Text(s.to_string()),
+                s => match s.parse::<f64>() {
+                    Ok(v) => Cell::Number(v),
+                    Err(_) => Cell::Text(s.to_string()),
+                },
             })
             .collect();
-        rows.push((line, cells));
-    }
-    Ok(Table { headers, rows })
+        Ok((line, cells))
+    });
+    Ok((headers, rows))
 }
 
 // Names after `normalize_header` (so `Time [s]` is `time_s`, `Speed [km/h]` is `speed_kmh`).
@@ -321,7 +330,18 @@ fn decimal_comma(cell: &str) -> std::borrow::Cow<'_, str> {
 }
 
 pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &DriveColumns) -> Result<MeasuredDrive> {
-    let headers = &table.headers;
+    from_rows(table.headers, table.rows.into_iter().map(Ok), name, source, columns)
+}
+
+/// A measured drive from its header and its rows as they come (see [`csv_rows`]).
+pub(crate) fn from_rows(
+    headers: Vec<String>,
+    rows_in: impl Iterator<Item = RowItem>,
+    name: &str,
+    source: &str,
+    columns: &DriveColumns,
+) -> Result<MeasuredDrive> {
+    let headers = &headers;
     let (time_col, time_unit) = match &columns.time {
         Some(n) => (named(headers, n, source, "time")?, columns.time_unit.unwrap_or(TimeUnit::Seconds)),
         None => {
@@ -385,12 +405,12 @@ pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &Drive
         lon: f64,
         ele: f64,
     }
-    let mut rows: Vec<Row> = Vec::with_capacity(table.rows.len());
+    let mut rows: Vec<Row> = Vec::with_capacity(rows_in.size_hint().0);
     let mut clamped = 0usize;
     let mut skipped_empty = 0usize;
     let mut missing_ele = 0usize;
-    for (line, cells) in &table.rows {
-        let line = *line;
+    for item in rows_in {
+        let (line, cells) = item?;
         if cells.iter().all(|c| matches!(c, Cell::Empty)) {
             skipped_empty += 1;
             continue;
@@ -616,7 +636,8 @@ mod tests {
     use super::*;
 
     fn drive(text: &str) -> Result<MeasuredDrive> {
-        from_table(csv_table(text.as_bytes(), "d.csv")?, "d", "d.csv", &DriveColumns::default())
+        let (headers, rows) = csv_rows(text.as_bytes(), "d.csv")?;
+        from_rows(headers, rows, "d", "d.csv", &DriveColumns::default())
     }
 
     #[test]
