@@ -88,15 +88,7 @@ fn every_timed_car_drive_of_the_corpus_has_a_recorded_drive() {
 
 #[test]
 fn separate_routes_are_separate_drives_and_no_long_straight_line_is_driven() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = run(&[
-        "fixtures/gpx/selfmade_three-routes.gpx",
-        "--vehicle",
-        "leaf-ze0",
-        "--out",
-        dir.path().to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let dir = three_routes_report();
     let rows = results(&dir.path().join("selfmade_three-routes"));
     let mut drives: Vec<String> = rows.iter().filter(|r| r["model"] == "avm").map(|r| r["drive"].clone()).collect();
     drives.dedup();
@@ -268,15 +260,7 @@ fn co2_on_any_grid_is_battery_times_factor_plus_fuel() {
     // A country by name, and the route's country on the page.
     let de = run_json(&["simulate", "--cycle", "udds", "--vehicle", "leaf-ze0", "--grid", "de", "--format", "json"]);
     assert_eq!(de["grid"], "de");
-    let dir = tempfile::tempdir().unwrap();
-    let out = run(&[
-        "fixtures/gpx/selfmade_three-routes.gpx",
-        "--vehicle",
-        "leaf-ze0",
-        "--out",
-        dir.path().to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let dir = three_routes_report();
     let page = std::fs::read_to_string(dir.path().join("selfmade_three-routes/index.html")).unwrap();
     assert!(page.contains("Netherlands (NL)"), "Delft is in the Netherlands");
     assert!(page.contains(" g/km (nl)") || page.contains(" g&#x2f;km (nl)"), "CO2 per km on the page");
@@ -325,4 +309,18 @@ fn manifest_routes_name_their_columns() {
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let rows = results(&dir.path().join("out2"));
     assert!(rows[0]["error"].contains("time_col in the manifest"), "{rows:?}");
+}
+
+/// The main job on the three-routes fixture (Leaf only), into a temporary folder.
+fn three_routes_report() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&[
+        "fixtures/gpx/selfmade_three-routes.gpx",
+        "--vehicle",
+        "leaf-ze0",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    dir
 }

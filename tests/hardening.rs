@@ -4,20 +4,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use crate::util::{assert_bad_input, read, root, run_in, stderr};
-
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let entry = entry.unwrap();
-        let target = to.join(entry.file_name());
-        if entry.file_type().unwrap().is_dir() {
-            copy_tree(&entry.path(), &target);
-        } else {
-            std::fs::copy(entry.path(), &target).unwrap();
-        }
-    }
-}
+use crate::util::{assert_bad_input, copy_tree, read, root, run_in, stderr};
 
 /// fixtures/portfolio copied to `ws/nightly` (the manifest is `nightly/portfolio.toml`).
 fn workspace() -> tempfile::TempDir {

@@ -3,26 +3,13 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::util::{assert_bad_input, read, root, run_in, stderr};
+use crate::util::{assert_bad_input, copy_tree, read, root, run_in, stderr};
 
 /// A copy of fixtures/portfolio in a fresh temporary folder.
 fn workspace() -> tempfile::TempDir {
     let dir = tempfile::tempdir().expect("temp dir");
     copy_tree(&root().join("fixtures/portfolio"), dir.path());
     dir
-}
-
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let entry = entry.unwrap();
-        let target = to.join(entry.file_name());
-        if entry.file_type().unwrap().is_dir() {
-            copy_tree(&entry.path(), &target);
-        } else {
-            std::fs::copy(entry.path(), &target).unwrap();
-        }
-    }
 }
 
 /// The index page with minijinja's escaped slashes decoded.
