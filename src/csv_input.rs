@@ -31,8 +31,9 @@ pub fn row_error(source: &str) -> impl Fn(csv::Error) -> Error + '_ {
 
 /// Opens a CSV file for one streaming pass (exit 2 naming the file when it cannot be read).
 pub fn open_file(path: &std::path::Path) -> Result<std::fs::File> {
-    // Regular files of at most the stated size only (a device or FIFO is never read).
-    crate::error::check_regular_file(path)?;
+    // Regular files of at most the stated size only (a device or FIFO is never read); the
+    // file is streamed, so the streaming limit applies (the row limit bounds what is kept).
+    crate::error::check_regular_file_up_to(path, crate::limits::MAX_STREAMED_FILE_BYTES)?;
     std::fs::File::open(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))
 }
 

@@ -54,8 +54,20 @@ impl GradeProfile {
         interpolate_clamped(&self.distance_m, &self.grade, distance_m)
     }
 
-    /// Resamples onto a uniform distance grid so that a lookup is an index computation.
+    /// The profile on a uniform distance grid, so that a lookup is an index computation. A
+    /// profile whose nodes are already evenly spaced from 0 (routes and measured drives: the
+    /// 5 m grid of `route::clean_elevation`) is used as it is, exactly and without a finer
+    /// copy (a 14,000 km drive would need 14 million nodes at 1 m); its last interval may be
+    /// shorter and is then read as a full one (the last few metres of a drive). Any other
+    /// profile is resampled every `step_m`.
     pub fn uniform(&self, step_m: f64) -> UniformGrade {
+        if let Some(spacing) = self.even_spacing_m() {
+            let mut values = self.grade.clone();
+            if values.len() < 2 {
+                values.push(values.first().copied().unwrap_or(0.0));
+            }
+            return UniformGrade { inv_step_per_m: 1.0 / spacing, values };
+        }
         let Some(&end) = self.distance_m.last() else {
             return UniformGrade::flat();
         };
@@ -70,6 +82,32 @@ impl GradeProfile {
             values.push(interpolate_from(&self.distance_m, &self.grade, cursor, d));
         }
         UniformGrade { inv_step_per_m: 1.0 / step_m, values }
+    }
+}
+
+impl GradeProfile {
+    /// The node spacing of [`GradeProfile::uniform`]'s grid: the profile's own when it is
+    /// evenly spaced, else `fallback_m` (for the size checks of `limits`).
+    pub fn lookup_step_m(&self, fallback_m: f64) -> f64 {
+        self.even_spacing_m().unwrap_or(fallback_m)
+    }
+
+    /// The spacing h when the nodes are 0, h, 2h, ... (to 1e-9 h), the last one at most h
+    /// after the one before it.
+    fn even_spacing_m(&self) -> Option<f64> {
+        let d = &self.distance_m;
+        let n = d.len();
+        if n < 3 || d[0] != 0.0 || self.grade.len() != n {
+            return None;
+        }
+        let h = d[1];
+        if !(h.is_finite() && h > 0.0) {
+            return None;
+        }
+        let tolerance = 1e-9 * h;
+        let even = (1..n - 1).all(|k| (d[k] - k as f64 * h).abs() <= tolerance);
+        let last = d[n - 1] - d[n - 2];
+        (even && last > 0.0 && last <= h + tolerance).then_some(h)
     }
 }
 
@@ -621,6 +659,18 @@ mod tests {
         assert!((uniform.at(150.0) - 0.01).abs() < 1e-12);
         assert!((uniform.at(1e6) - 0.0).abs() < 1e-12);
         assert!((profile.at(100.0) - 0.02).abs() < 1e-12);
+        // Evenly spaced: the profile itself is the lookup grid (no 1 m copy), same values.
+        assert_eq!(profile.lookup_step_m(1.0), 100.0);
+        for x in [0.0, 12.5, 50.0, 100.0, 137.0, 199.0, 200.0, 500.0] {
+            assert!((uniform.at(x) - profile.at(x)).abs() < 1e-12, "{x}");
+        }
+        let uneven = GradeProfile { distance_m: vec![0.0, 3.0, 10.0], grade: vec![0.0, 0.03, 0.0] };
+        assert_eq!(uneven.lookup_step_m(1.0), 1.0);
+        assert!((uneven.uniform(1.0).at(6.5) - 0.015).abs() < 1e-12);
+        // A shorter last interval (a route's end) is still the profile's own grid.
+        let route = GradeProfile { distance_m: vec![0.0, 5.0, 10.0, 12.0], grade: vec![0.0, 0.01, 0.02, 0.02] };
+        assert_eq!(route.lookup_step_m(1.0), 5.0);
+        assert!((route.uniform(1.0).at(7.5) - 0.015).abs() < 1e-12);
     }
 }
 

@@ -118,12 +118,17 @@ pub fn read_input_file(path: &Path) -> Result<Vec<u8>> {
 /// Refuses anything but a regular file (or a link to one) of at most
 /// [`crate::limits::MAX_INPUT_FILE_BYTES`]; returns its length.
 pub fn check_regular_file(path: &Path) -> Result<u64> {
+    check_regular_file_up_to(path, crate::limits::MAX_INPUT_FILE_BYTES)
+}
+
+/// [`check_regular_file`] with its own length limit (streamed files, `limits`).
+pub fn check_regular_file_up_to(path: &Path, limit: u64) -> Result<u64> {
     let meta =
         std::fs::metadata(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))?;
     if !meta.is_file() {
         return Err(Error::input_file(path, "", format!("a regular file (this is {})", file_kind(&meta))));
     }
-    crate::limits::check_file_length(meta.len(), &path.display().to_string())?;
+    crate::limits::check_file_length_up_to(meta.len(), limit, &path.display().to_string())?;
     Ok(meta.len())
 }
 

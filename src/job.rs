@@ -127,10 +127,21 @@ pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
 
 /// Runs every drive x vehicle x mode (in parallel) with chart traces (recorded while the run
 /// goes, bounded whatever the drive's length). The drives move out of `loaded` into the
-/// returned runs (no copy of a long drive).
+/// returned runs first (no copy of a long drive; a synthetic profile's per-sample distance
+/// and class columns are freed, only its cycle is simulated), and each drive is resampled
+/// and gridded once for all its runs (its step series is held once, not once per parallel
+/// run).
 pub fn simulate_all(loaded: &mut LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
     let options = SimOptions::for_charts(plan.step_s);
-    let jobs: Vec<(usize, &Vehicle, Mode)> = (0..loaded.drives.len())
+    let mut drives = loaded.take_drive_runs();
+    let prepared: Vec<avm::PreparedDrive> = drives
+        .iter()
+        .map(|drive| {
+            crate::limits::check_cycle(&drive.cycle, options.dt_s)?;
+            Ok(avm::PreparedDrive::new(&drive.cycle, options.dt_s))
+        })
+        .collect::<Result<_>>()?;
+    let jobs: Vec<(usize, &Vehicle, Mode)> = (0..drives.len())
         .flat_map(|d| {
             plan.vehicles.iter().zip(&plan.modes).flat_map(move |(v, modes)| modes.iter().map(move |&m| (d, v, m)))
         })
@@ -138,13 +149,13 @@ pub fn simulate_all(loaded: &mut LoadedInput, plan: &Plan, scenario: &Scenario) 
     let results: Vec<Result<(usize, Run)>> = jobs
         .par_iter()
         .map(|&(d, vehicle, mode)| {
-            let (result, trace) = avm::simulate(vehicle, scenario, mode, loaded.drives[d].cycle(), &options)?;
+            let (result, trace) = avm::simulate_prepared(vehicle, scenario, mode, &prepared[d], &options)?;
             let trace =
                 trace.ok_or_else(|| Error::Model("the AVM returned no trace although one was requested".into()))?;
             Ok((d, Run { result, trace }))
         })
         .collect();
-    let mut drives = loaded.take_drive_runs();
+    drop(prepared);
     for item in results {
         let (d, run) = item?;
         drives[d].runs.push(run);
@@ -252,6 +263,9 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
     } else {
         "not used (the drive has its own speed trace)".to_string()
     };
+    // The runs need only the drives: the routes' per-point columns (a 2-million-point track:
+    // about 100 MB) are freed first.
+    drop(std::mem::take(&mut loaded.routes));
     let drives = simulate_all(&mut loaded, plan, &scenario)?;
     let mut warnings = plan.warnings.clone();
     warnings.extend(loaded.warnings.iter().cloned());
@@ -317,17 +331,15 @@ pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) ->
     let options = SimOptions::for_charts(plan.step_s);
     let mut thesis_scenario = scenario.clone();
     thesis_scenario.ltm_aux_loads = false;
-    let (result, trace) = ltm::simulate(vehicle, &thesis_scenario, Mode::Electric, &drive.cycle, &options)?;
+    crate::limits::check_cycle(&drive.cycle, options.dt_s)?;
+    let prepared_drive = crate::model::avm::PreparedDrive::new(&drive.cycle, options.dt_s);
+    let (result, trace) = ltm::simulate_prepared(vehicle, &thesis_scenario, &prepared_drive, &options)?;
     let trace = trace.ok_or_else(|| Error::Model("the LTM returned no trace although one was requested".into()))?;
     let mut aux_scenario = scenario.clone();
     aux_scenario.ltm_aux_loads = true;
-    let (mut with_aux, _) = ltm::simulate(
-        vehicle,
-        &aux_scenario,
-        Mode::Electric,
-        &drive.cycle,
-        &SimOptions { keep_trace: false, ..options },
-    )?;
+    let (mut with_aux, _) =
+        ltm::simulate_prepared(vehicle, &aux_scenario, &prepared_drive, &SimOptions { keep_trace: false, ..options })?;
+    drop(prepared_drive);
     with_aux.scenario = format!("{}+ltm-aux-loads", with_aux.scenario);
     let prepared = ltm::PreparedLtm::new(vehicle, &thesis_scenario, drivetrain)?;
     let map = &prepared.motor_motoring;

@@ -9,23 +9,32 @@
 
 use crate::error::{Error, Result};
 
-/// Longest input file read, bytes (256 MiB). A 48 h drive logged at 10 Hz with a dozen columns
-/// is about 100 MB of CSV.
+/// Longest input file read whole, bytes (256 MiB): GPX, TOML, JSON, spreadsheets. A GPX track
+/// of 2 million points is about 130 MB.
 pub const MAX_INPUT_FILE_BYTES: u64 = 256 * 1024 * 1024;
 
-/// Longest drive, s (48 h): the time span of a cycle, measured drive or synthetic profile.
-pub const MAX_DRIVE_DURATION_S: f64 = 48.0 * 3600.0;
+/// Longest input file read in one streaming pass, bytes (4 GiB): CSV drives and cycles, and
+/// files that are only hashed. The row limit ([`MAX_POINTS`]) bounds what is kept; a 14-day
+/// drive logged at 10 Hz with a dozen columns is about 1.5 GB of CSV.
+pub const MAX_STREAMED_FILE_BYTES: u64 = 4 * 1024 * 1024 * 1024;
 
-/// Most simulation steps of one run (time span / step): 48 h at the default 0.1 s step is
-/// 1,728,000. With a per-step trace (about 20 signals) that is at most about 320 MB.
-pub const MAX_SIMULATION_STEPS: usize = 2_000_000;
+/// Longest drive, s (14 days): the time span of a cycle, measured drive or synthetic profile.
+/// A drive is kept as about 16 bytes per sample and simulated with charts decimated while the
+/// run goes, so its length costs memory only for the drive itself (issue 14).
+pub const MAX_DRIVE_DURATION_S: f64 = 14.0 * 24.0 * 3600.0;
 
-/// Longest route, m (5,000 km): the grade and elevation grids are 5 m apart, so a route's
-/// grids stay below about 1 million nodes.
-pub const MAX_ROUTE_LENGTH_M: f64 = 5_000_000.0;
+/// Most simulation steps of one run (time span / step): 14 days at the default 0.1 s step is
+/// 12,096,000. Untraced and chart runs record nothing per step; a full per-step trace
+/// (`simulate --trace`, about 20 signals) is written as the run goes.
+pub const MAX_SIMULATION_STEPS: usize = 12_500_000;
 
-/// Most points (track or route points, or drive samples) in one input.
-pub const MAX_POINTS: usize = 5_000_000;
+/// Longest route, m (25,000 km, 14 days at 74 km/h): the elevation and grade grids are 5 m
+/// apart, so a route's grids stay within [`MAX_GRID_NODES`].
+pub const MAX_ROUTE_LENGTH_M: f64 = 25_000_000.0;
+
+/// Most points (track or route points, or drive samples) in one input: a 14-day drive at
+/// 10 Hz.
+pub const MAX_POINTS: usize = 12_500_000;
 
 /// Most rows of a spreadsheet range (the first row is the header).
 pub const MAX_SHEET_ROWS: u64 = 2_000_000;
@@ -87,7 +96,7 @@ pub fn check_route_length(length_m: f64, source: &str) -> Result<()> {
     ))
 }
 
-/// Most nodes of a distance grid (elevation at 5 m, grade at 1 m): 5,000,000.
+/// Most nodes of a distance grid (elevation and grade at 5 m; a grade given on an uneven grid is looked up on a 1 m one): 5,000,000.
 pub const MAX_GRID_NODES: f64 = 5_000_000.0;
 
 /// Shortest drive accepted as one that moves, m: below it no consumption per distance is
@@ -120,7 +129,7 @@ pub fn check_cycle(cycle: &crate::cycle::Cycle, dt_s: f64) -> Result<()> {
     simulation_steps(cycle.duration_s(), dt_s, &cycle.source)?;
     if let Some(grade) = &cycle.grade {
         let end = grade.distance_m.last().copied().unwrap_or(0.0);
-        check_grid(end, crate::model::avm::GRADE_STEP_M, &cycle.source)?;
+        check_grid(end, grade.lookup_step_m(crate::model::avm::GRADE_STEP_M), &cycle.source)?;
     }
     Ok(())
 }
@@ -167,15 +176,20 @@ pub fn check_sheet_range(rows: u64, columns: u64, range: &str, source: &str) -> 
     ))
 }
 
-/// Refuses a file longer than [`MAX_INPUT_FILE_BYTES`].
+/// Refuses a file longer than [`MAX_INPUT_FILE_BYTES`] (files read whole).
 pub fn check_file_length(length: u64, source: &str) -> Result<()> {
-    if length <= MAX_INPUT_FILE_BYTES {
+    check_file_length_up_to(length, MAX_INPUT_FILE_BYTES, source)
+}
+
+/// Refuses a file longer than `limit` bytes.
+pub fn check_file_length_up_to(length: u64, limit: u64, source: &str) -> Result<()> {
+    if length <= limit {
         return Ok(());
     }
     Err(Error::input(
         source,
         "",
-        format!("a file of at most {} MiB (this one is {length} bytes)", MAX_INPUT_FILE_BYTES / (1024 * 1024)),
+        format!("a file of at most {} MiB (this one is {length} bytes)", limit / (1024 * 1024)),
     ))
 }
 
@@ -188,7 +202,7 @@ mod tests {
         assert!(check_drive_duration(3600.0, "a.csv").is_ok());
         let err = check_drive_duration(1e12, "a.csv").unwrap_err();
         assert_eq!(err.exit_code(), 2);
-        assert!(err.to_string().contains("at most 48 h"), "{err}");
+        assert!(err.to_string().contains("at most 336 h"), "{err}");
         assert!(check_drive_duration(f64::NAN, "a.csv").is_err());
         assert_eq!(simulation_steps(10.0, 0.1, "a").unwrap(), 101);
         assert!(simulation_steps(1e12, 0.1, "a").is_err());

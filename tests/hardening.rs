@@ -148,7 +148,7 @@ fn sizes_from_input_are_checked_before_allocating() {
         vec![path],
     ] {
         let out = run_in(dir.path(), &args);
-        assert_bad_input(&out, &["huge.csv", "at most 48 h"]);
+        assert_bad_input(&out, &["huge.csv", "at most 336 h"]);
     }
     // A moving drive at a tiny step: the step count is checked.
     let long = dir.path().join("long.csv");
@@ -188,7 +188,7 @@ fn a_portfolio_survives_any_single_bad_route() {
         assert!(!status(bad).is_empty() && status(bad).iter().all(|l| l.contains(",failed,")), "{bad}: {csv}");
     }
     assert!(status("drives/city.csv").iter().all(|l| l.contains(",ok,")), "{csv}");
-    assert!(csv.contains("at most 48 h") && csv.contains("a drive that moves"), "{csv}");
+    assert!(csv.contains("at most 336 h") && csv.contains("a drive that moves"), "{csv}");
     assert!(!csv.contains("NaN") && !csv.to_lowercase().contains(",inf"), "{csv}");
 }
 

@@ -43,18 +43,13 @@ pub fn load(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     let Input::Drive(measured) = ingest::load_input_with(path, &options.columns)? else {
         return Err(Error::input_file(path, "", "a measured drive"));
     };
-    let region_grid = match (&measured.lat_deg, &measured.lon_deg) {
-        (Some(lat), Some(lon)) => {
-            lat.iter().zip(lon).find(|(a, b)| a.is_finite() && b.is_finite()).and_then(|(a, b)| region_of(*a, *b))
-        }
-        _ => None,
-    };
+    let region_grid = measured.track.as_ref().and_then(|t| region_of(*t.lat_deg.first()?, *t.lon_deg.first()?));
     let drive_source = measured.source.clone();
     let drive_name = measured.name.clone();
     // The map view first (thinned), then the drive's columns move into the cycle.
     let positions = measured_positions(&measured);
     let cycle = measured_cycle_owned(measured, &RouteOptions::default())?;
-    let view = positions.map(|p| measured_view(p, &cycle));
+    let view = positions.map(|p| measured_view(p, &cycle).thinned(report::VIEW_POINTS));
     let provenance = vec![
         ("Drive source".to_string(), format!("measured drive {drive_source}")),
         ("Speed profile".to_string(), "the drive's own speed trace, resampled to the step".to_string()),
@@ -114,34 +109,15 @@ pub fn is_plain_trace_csv(path: &Path) -> Result<bool> {
     Ok(headers.len() == 2 && headers.iter().any(|h| h == "time_s") && headers.iter().any(|h| h == "speed_kmh"))
 }
 
-/// The drive's positions for the map, thinned to what it draws, and its first elevation.
+/// The drive's positions for the map (thinned while it was read, `MapTrack`) and its first
+/// elevation.
 fn measured_positions(drive: &MeasuredDrive) -> Option<(Vec<f64>, Vec<f64>, f64)> {
-    const MAP_POINTS: usize = 20_000;
-    let (lat, lon) = (drive.lat_deg.as_ref()?, drive.lon_deg.as_ref()?);
-    // The map draws at most a few thousand pixels: keep every n-th position (and the last), so
-    // a days-long drive's view stays small.
-    let valid = lat.iter().zip(lon).filter(|(a, b)| a.is_finite() && b.is_finite()).count();
-    let stride = valid.div_ceil(MAP_POINTS).max(1);
-    let (mut lat_deg, mut lon_deg): (Vec<f64>, Vec<f64>) = lat
-        .iter()
-        .zip(lon)
-        .filter(|(a, b)| a.is_finite() && b.is_finite())
-        .enumerate()
-        .filter(|(k, _)| k % stride == 0)
-        .map(|(_, (a, b))| (*a, *b))
-        .unzip();
-    if let Some((a, b)) = lat.iter().zip(lon).rev().find(|(a, b)| a.is_finite() && b.is_finite())
-        && stride > 1
-        && lat_deg.last() != Some(a)
-    {
-        lat_deg.push(*a);
-        lon_deg.push(*b);
-    }
-    if lat_deg.len() < 2 {
+    let track = drive.track.as_ref()?;
+    if track.lat_deg.len() < 2 {
         return None;
     }
     let h0 = drive.elevation_m.as_ref().and_then(|e| e.iter().copied().find(|h| h.is_finite())).unwrap_or(0.0);
-    Some((lat_deg, lon_deg, h0))
+    Some((track.lat_deg.clone(), track.lon_deg.clone(), f64::from(h0)))
 }
 
 /// A measured drive with coordinates drawn like a route: its positions (one class, "measured
@@ -171,5 +147,6 @@ pub fn measured_view((lat_deg, lon_deg, h0): (Vec<f64>, Vec<f64>, f64), cycle: &
         elevation_m,
         grade,
         length_m: distance,
+        profile_facts: None,
     }
 }

@@ -132,14 +132,15 @@ pub fn recorded_drive(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Meas
     let (time_s, distance_m, lat, lon, ele) = sample(&kept, options.step_s);
     let speed_mps = smooth_speed(&time_s, &distance_m, options);
     let has_elevation = ele.iter().any(|e| e.is_finite());
+    let mut map = crate::ingest::drive::MapThinner::new();
+    lat.iter().zip(&lon).for_each(|(&a, &o)| map.push(a, o));
     let drive = MeasuredDrive {
         name: gpx.name.clone(),
         source: gpx.source.clone(),
         time_s,
         speed_mps,
-        lat_deg: Some(lat),
-        lon_deg: Some(lon),
-        elevation_m: has_elevation.then_some(ele),
+        track: map.finish(),
+        elevation_m: has_elevation.then(|| ele.iter().map(|&e| e as f32).collect()),
         warnings: Vec::new(),
     };
     Ok((drive, cleaning))

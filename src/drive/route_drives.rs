@@ -54,8 +54,9 @@ pub struct Split {
     pub dropped: usize,
 }
 
-/// Splits `gpx` into drives at gaps longer than `join_distance_m` (see the module doc).
-pub fn split(gpx: &GpxRoute, join_distance_m: f64) -> Split {
+/// Splits `gpx` into drives at gaps longer than `join_distance_m` (see the module doc). A file
+/// that is one drive moves into it whole (no copy of a 2-million-point track).
+pub fn split(gpx: GpxRoute, join_distance_m: f64) -> Split {
     let n = gpx.points.len();
     let starts: std::collections::HashSet<usize> = gpx.segment_starts.iter().copied().collect();
     let mut pieces: Vec<(usize, usize)> = Vec::new();
@@ -73,10 +74,20 @@ pub fn split(gpx: &GpxRoute, join_distance_m: f64) -> Split {
         }
     }
     pieces.push((begin, n));
-    let mut drives = Vec::new();
     let mut dropped = 0usize;
+    if pieces.len() == 1 {
+        let length: f64 =
+            gpx.points.windows(2).map(|w| geodesic_m(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg)).sum();
+        if gpx.points.len() < 2 || length < MIN_DRIVE_M {
+            return Split { drives: Vec::new(), bridged_m, split_m, dropped: 1 };
+        }
+        let mut whole = gpx;
+        whole.warnings.clear();
+        return Split { drives: vec![whole], bridged_m, split_m, dropped };
+    }
+    let mut drives = Vec::new();
     for (from, to) in pieces {
-        let piece = sub_route(gpx, from, to);
+        let piece = sub_route(&gpx, from, to);
         let length: f64 =
             piece.points.windows(2).map(|w| geodesic_m(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg)).sum();
         if piece.points.len() < 2 || length < MIN_DRIVE_M {
@@ -124,17 +135,19 @@ fn build(
     stem: String,
     options: &DriveOptions,
 ) -> Result<LoadedInput> {
-    let pieces = split(&gpx, options.join_distance_m);
+    let (gpx_source, gpx_name) = (gpx.source.clone(), gpx.name.clone());
+    let (gpx_reader, gpx_warnings) = (gpx.reader.to_string(), gpx.warnings.clone());
+    let pieces = split(gpx, options.join_distance_m);
     if pieces.drives.is_empty() {
         return Err(Error::input(
-            &gpx.source,
+            &gpx_source,
             "",
             format!("a track or route at least {MIN_DRIVE_M} m long (all parts are shorter)"),
         ));
     }
     let several = pieces.drives.len() > 1;
     let mut out = LoadedInput {
-        title: if gpx.name.trim().is_empty() { stem.clone() } else { gpx.name.clone() },
+        title: if gpx_name.trim().is_empty() { stem.clone() } else { gpx_name },
         stem,
         source,
         drives: Vec::new(),
@@ -142,34 +155,40 @@ fn build(
         route: None,
         region_grid: None,
         notes: Vec::new(),
-        provenance: vec![("GPX reader".to_string(), gpx.reader.to_string())],
+        provenance: vec![("GPX reader".to_string(), gpx_reader)],
         documents: Vec::new(),
-        warnings: gpx.warnings.clone(),
+        warnings: gpx_warnings,
     };
     out.provenance.push(("Drives in the file".to_string(), split_text(&pieces, options.join_distance_m)));
     if !pieces.bridged_m.is_empty() {
         out.warnings.push(format!(
             "{}: {} gap(s) between parts bridged by a straight line (largest {:.0} m, join distance {:.0} m)",
-            gpx.source,
+            gpx_source,
             pieces.bridged_m.len(),
             pieces.bridged_m.iter().copied().fold(0.0, f64::max),
             options.join_distance_m
         ));
     }
     if pieces.dropped > 0 {
-        out.warnings.push(format!("{}: {} piece(s) shorter than {MIN_DRIVE_M} m dropped", gpx.source, pieces.dropped));
+        out.warnings.push(format!("{}: {} piece(s) shorter than {MIN_DRIVE_M} m dropped", gpx_source, pieces.dropped));
     }
     let seed = options.seed.unwrap_or(DEFAULT_SEED);
-    for (index, piece) in pieces.drives.iter().enumerate() {
+    for (index, mut piece) in pieces.drives.into_iter().enumerate() {
         // The sidecar's distance ranges describe the file's first drive.
         let car = if index == 0 { sidecar.as_ref().map(|(c, s)| (c, s.as_str())) } else { None };
-        let route = Route::from_gpx_with(piece, car, &RouteOptions::default())?;
+        let route = Route::from_gpx_with(&piece, car, &RouteOptions::default())?;
+        let timed = recorded::has_recorded_speed(&piece);
+        if !options.profiles.resolve(timed).iter().any(|arg| arg.eq_ignore_ascii_case(recorded::PROFILE_NAME)) {
+            // Only the recorded speed needs the points once the route is built: the synthetic
+            // profiles drive the route (a 2-million-point track is 110 MB nothing else needs).
+            piece.points = Vec::new();
+        }
         let prefix = if several { format!("Drive {} ({}) · ", index + 1, piece.name) } else { String::new() };
         let column_prefix = if several { format!("D{} ", index + 1) } else { String::new() };
         if index == 0 {
             describe_route(&route, &mut out);
             out.region_grid = route.region;
-            out.route = Some(route_view(&route));
+            out.route = Some(route_view(&route).thinned(report::VIEW_POINTS));
             if let Some(note) = &route.note {
                 out.notes.push(note.clone());
             }
@@ -178,9 +197,8 @@ fn build(
             }
         }
         out.warnings.extend(route.warnings.iter().filter(|w| !out.warnings.contains(w)).cloned().collect::<Vec<_>>());
-        let timed = recorded::has_recorded_speed(piece);
         let naming = Naming { index, prefix: &prefix, column_prefix: &column_prefix };
-        piece_drives(&mut out, piece, &route, timed, &naming, options, seed)?;
+        piece_drives(&mut out, &piece, &route, timed, &naming, options, seed)?;
         if timed && !out.drives.iter().any(|d| d.part == index && d.profile.as_deref() == Some(recorded::PROFILE_NAME))
         {
             out.notes.push(format!(
@@ -211,10 +229,12 @@ fn piece_drives(
     seed: u64,
 ) -> Result<()> {
     let (index, prefix, column_prefix) = (naming.index, naming.prefix, naming.column_prefix);
-    for arg in options.profiles.resolve(timed) {
+    let profiles = options.profiles.resolve(timed);
+    let is_recorded = |arg: &str| arg.eq_ignore_ascii_case(recorded::PROFILE_NAME);
+    for arg in profiles {
         let (label, column) = profile_labels(&arg);
         let (label, column) = (format!("{prefix}{label}"), format!("{column_prefix}{column}"));
-        if arg.eq_ignore_ascii_case(recorded::PROFILE_NAME) {
+        if is_recorded(&arg) {
             if !timed {
                 return Err(Error::input(
                     &piece.source,
@@ -369,6 +389,7 @@ pub fn route_view(route: &Route) -> report::RouteView {
         elevation_m: route.elevation_clean_m.clone(),
         grade: route.grade.grade.clone(),
         length_m: route.length_m(),
+        profile_facts: None,
     }
 }
 
@@ -398,7 +419,7 @@ mod tests {
         let b: Vec<(f64, f64)> = (0..=10).map(|k| (48.011 + k as f64 * 0.001, 16.0)).collect();
         let c: Vec<(f64, f64)> = (0..=10).map(|k| (48.051 + k as f64 * 0.001, 16.0)).collect();
         let file = gpx(&[("A", &a), ("B", &b), ("C", &c)]);
-        let pieces = split(&file, 1000.0);
+        let pieces = split(file.clone(), 1000.0);
         assert_eq!(pieces.drives.len(), 2);
         assert_eq!(pieces.drives[0].name, "A");
         assert_eq!(pieces.drives[1].name, "C");
@@ -412,6 +433,6 @@ mod tests {
             }
         }
         // A larger join distance keeps one drive.
-        assert_eq!(split(&file, 5000.0).drives.len(), 1);
+        assert_eq!(split(file, 5000.0).drives.len(), 1);
     }
 }

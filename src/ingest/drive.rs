@@ -136,66 +136,188 @@ pub struct MeasuredDrive {
     /// s from the first sample.
     pub time_s: Vec<f64>,
     pub speed_mps: Vec<f64>,
-    pub lat_deg: Option<Vec<f64>>,
-    pub lon_deg: Option<Vec<f64>>,
-    /// m; NaN where a row had no value.
-    pub elevation_m: Option<Vec<f64>>,
+    /// The drive's positions thinned for the map (see [`MapTrack`]); `None` without position
+    /// columns or without a valid position.
+    pub track: Option<MapTrack>,
+    /// m; NaN where a row had no value. Single precision (0.5 mm at 8,000 m, finer than any
+    /// logger): a days-long drive's column is half the size.
+    pub elevation_m: Option<Vec<f32>>,
     pub warnings: Vec<String>,
 }
 
-/// One cell as read from CSV or a spreadsheet.
-#[derive(Debug, Clone)]
-pub(crate) enum Cell {
-    Number(f64),
-    Text(String),
-    Empty,
+/// Most positions a map needs (it draws a few thousand pixels); [`MapTrack`] keeps between
+/// this many and twice this many.
+pub const MAP_POINTS: usize = 20_000;
+
+/// A drive's positions for the map, thinned while the file is read: every `stride`-th valid
+/// position in file order (the stride doubles whenever twice [`MAP_POINTS`] are kept) and
+/// the last one. Memory stays bounded whatever the drive's length; the first position also
+/// gives the drive's region.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MapTrack {
+    pub lat_deg: Vec<f64>,
+    pub lon_deg: Vec<f64>,
 }
 
-/// A table: header names and rows with their 1-based line/row numbers.
-pub(crate) struct Table {
-    pub headers: Vec<String>,
-    pub rows: Vec<(usize, Vec<Cell>)>,
+/// Builds a [`MapTrack`] one position at a time.
+#[derive(Debug, Default)]
+pub struct MapThinner {
+    track: MapTrack,
+    stride: usize,
+    seen: usize,
+    last: Option<(f64, f64)>,
 }
 
-/// Reads a measured drive from CSV.
+impl MapThinner {
+    pub fn new() -> MapThinner {
+        MapThinner { stride: 1, ..MapThinner::default() }
+    }
+
+    /// Offers one position (non-finite ones are skipped).
+    #[inline]
+    pub fn push(&mut self, lat_deg: f64, lon_deg: f64) {
+        if !(lat_deg.is_finite() && lon_deg.is_finite()) {
+            return;
+        }
+        if self.seen.is_multiple_of(self.stride) {
+            self.track.lat_deg.push(lat_deg);
+            self.track.lon_deg.push(lon_deg);
+            if self.track.lat_deg.len() >= 2 * MAP_POINTS {
+                // Keep every other kept position: the kept indices become multiples of 2 x stride.
+                for column in [&mut self.track.lat_deg, &mut self.track.lon_deg] {
+                    let mut k = 0;
+                    column.retain(|_| {
+                        k += 1;
+                        k % 2 == 1
+                    });
+                }
+                self.stride *= 2;
+            }
+        }
+        self.seen += 1;
+        self.last = Some((lat_deg, lon_deg));
+    }
+
+    /// The thinned track with the last position appended; `None` when no position was valid.
+    pub fn finish(mut self) -> Option<MapTrack> {
+        let (lat, lon) = self.last?;
+        if !(self.seen - 1).is_multiple_of(self.stride) {
+            self.track.lat_deg.push(lat);
+            self.track.lon_deg.push(lon);
+        }
+        Some(self.track)
+    }
+}
+
+/// Reads a measured drive from CSV in one streaming pass: the file is never held whole and no
+/// record is allocated per row (a days-long 10 Hz drive has tens of millions of rows).
 pub fn load_csv(path: &Path, columns: &DriveColumns) -> Result<MeasuredDrive> {
-    let bytes = crate::error::read_input_file(path)?;
+    let file = crate::csv_input::open_file(path)?;
+    let size_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
     let source = path.display().to_string();
-    let (headers, rows) = csv_rows(&bytes, &source)?;
-    from_rows(headers, rows, &stem(path), &source, columns)
+    from_csv_reader(file, size_bytes, &stem(path), &source, columns)
 }
 
-/// Reads a measured drive from the first sheet of a spreadsheet.
+/// The CSV row loop over any byte stream (see [`load_csv`]). `size_bytes` (the stream's
+/// length, 0 when unknown) sizes the columns once the first rows show the bytes per row: a
+/// growing column would otherwise peak at one and a half to twice its size while it moves.
+pub fn from_csv_reader<R: std::io::Read>(
+    input: R,
+    size_bytes: u64,
+    name: &str,
+    source: &str,
+    columns: &DriveColumns,
+) -> Result<MeasuredDrive> {
+    use std::io::BufRead as _;
+    let mut input = std::io::BufReader::with_capacity(1 << 16, input);
+    // The separator from the header line (the first 64 KiB are enough for any header).
+    let head = input.fill_buf().map_err(|err| Error::input(source, "line 1", format!("cannot read ({err})")))?;
+    let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(head);
+    let delimiter = detect_delimiter(head);
+    let decimal_comma = delimiter != b',';
+    let mut reader = csv::ReaderBuilder::new()
+        .delimiter(delimiter)
+        .trim(csv::Trim::Headers)
+        .flexible(false)
+        .buffer_capacity(1 << 16)
+        .from_reader(input);
+    let headers: Vec<String> = reader
+        .headers()
+        .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
+        .iter()
+        .map(|h| h.trim_start_matches('\u{feff}').to_string())
+        .collect();
+    let layout = Layout::detect(&headers, source, columns)?;
+    let mut samples = Samples::new(&layout);
+    let mut record = csv::ByteRecord::new();
+    let mut rows = 0usize;
+    loop {
+        match reader.read_byte_record(&mut record) {
+            Ok(false) => break,
+            Ok(true) => {}
+            Err(err) => return Err(crate::csv_input::row_error(source)(err)),
+        }
+        rows += 1;
+        if rows == 1000 && size_bytes > 0 {
+            let read = record.position().map(|p| p.byte()).unwrap_or(0).max(1);
+            let estimate = (size_bytes as f64 / read as f64 * 1000.0 * 1.02) as usize + 16;
+            samples.reserve(estimate.min(crate::limits::MAX_POINTS + 1));
+        }
+        let line = crate::csv_input::record_line(&record) as usize;
+        if record.iter().all(|f| f.trim_ascii().is_empty()) {
+            samples.skipped_empty += 1;
+            continue;
+        }
+        samples.push(&layout, &headers, source, line, |col| match record.get(col).map(<[u8]>::trim_ascii) {
+            None | Some(b"") => CellRef::Empty,
+            Some(bytes) => match std::str::from_utf8(bytes) {
+                Ok(text) if decimal_comma => CellRef::DecimalComma(text),
+                Ok(text) => CellRef::Text(text),
+                Err(_) => CellRef::Text("(not UTF-8)"),
+            },
+        })?;
+    }
+    samples.finish(name, source, columns)
+}
+
+/// Reads a measured drive from the first sheet of a spreadsheet (the same row loop as CSV,
+/// over the sheet's cells as they are: nothing is copied per row).
 pub fn load_spreadsheet(path: &Path, columns: &DriveColumns) -> Result<MeasuredDrive> {
     use calamine::Data;
     let source = path.display().to_string();
     // Streamed within the sheet limits before the dense range is built (ingest::sheet).
     let range = crate::ingest::sheet::first_sheet_range(path, &source)?;
+    let source = format!("{source}: sheet 1");
     let mut rows = range.rows();
     let headers: Vec<String> = rows
         .next()
-        .ok_or_else(|| Error::input(&source, "sheet 1 row 1", "a header row"))?
+        .ok_or_else(|| Error::input(&source, "row 1", "a header row"))?
         .iter()
         .map(|c| c.to_string().trim().to_string())
         .collect();
+    let layout = Layout::detect(&headers, &source, columns)?;
+    let mut samples = Samples::new(&layout);
     let start_row = range.start().map(|(r, _)| r as usize).unwrap_or(0) + 1;
-    let rows = rows
-        .enumerate()
-        .map(|(k, row)| {
-            let cells = row
-                .iter()
-                .map(|c| match c {
-                    Data::Int(i) => Cell::Number(*i as f64),
-                    Data::Float(f) => Cell::Number(*f),
-                    Data::DateTime(d) => Cell::Number(d.as_f64() * 86_400.0 - EXCEL_EPOCH_UNIX_S),
-                    Data::Empty => Cell::Empty,
-                    other => Cell::Text(other.to_string()),
-                })
-                .collect();
-            (start_row + k + 1, cells)
-        })
-        .collect();
-    from_table(Table { headers, rows }, &stem(path), &format!("{source}: sheet 1"), columns)
+    for (k, row) in rows.enumerate() {
+        let cell = |col: usize| match row.get(col) {
+            Some(Data::Int(i)) => CellRef::Number(*i as f64),
+            Some(Data::Float(f)) => CellRef::Number(*f),
+            Some(Data::DateTime(d)) => CellRef::Number(d.as_f64() * 86_400.0 - EXCEL_EPOCH_UNIX_S),
+            Some(Data::String(s) | Data::DateTimeIso(s) | Data::DurationIso(s)) if s.trim().is_empty() => {
+                CellRef::Empty
+            }
+            Some(Data::String(s) | Data::DateTimeIso(s) | Data::DurationIso(s)) => CellRef::Text(s.trim()),
+            Some(Data::Bool(b)) => CellRef::Text(if *b { "TRUE" } else { "FALSE" }),
+            Some(Data::Error(_)) => CellRef::Text("#ERROR"),
+            Some(Data::Empty) | None => CellRef::Empty,
+        };
+        if (0..row.len()).all(|c| matches!(cell(c), CellRef::Empty)) {
+            samples.skipped_empty += 1;
+            continue;
+        }
+        samples.push(&layout, &headers, &source, start_row + k + 1, cell)?;
+    }
+    samples.finish(&stem(path), &source, columns)
 }
 
 /// Excel serial day 0 (1899-12-30) as Unix seconds: serial * 86400 - this = Unix time.
@@ -203,43 +325,6 @@ const EXCEL_EPOCH_UNIX_S: f64 = 2_209_161_600.0;
 
 fn stem(path: &Path) -> String {
     path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
-}
-
-/// The rows of a CSV as they are read: one row's cells at a time, never the whole table (a
-/// days-long drive has millions of rows).
-type RowItem = Result<(usize, Vec<Cell>)>;
-
-pub(crate) fn csv_rows<'a>(
-    bytes: &'a [u8],
-    source: &'a str,
-) -> Result<(Vec<String>, impl Iterator<Item = RowItem> + 'a)> {
-    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let delimiter = detect_delimiter(bytes);
-    let mut reader =
-        csv::ReaderBuilder::new().delimiter(delimiter).trim(csv::Trim::All).flexible(false).from_reader(bytes);
-    let headers: Vec<String> = reader
-        .headers()
-        .map_err(|err| Error::input(source, "line 1", format!("a CSV header ({err})")))?
-        .iter()
-        .map(str::to_string)
-        .collect();
-    let rows = reader.into_records().map(move |record| {
-        let record = record.map_err(crate::csv_input::row_error(source))?;
-        let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
-        let cells = record
-            .iter()
-            .map(|s| match s {
-                "" => Cell::Empty,
-                s if delimiter != b',' => Cell::Text(decimal_comma(s).into_owned()),
-                s => match s.parse::<f64>() {
-                    Ok(v) => Cell::Number(v),
-                    Err(_) => Cell::Text(s.to_string()),
-                },
-            })
-            .collect();
-        Ok((line, cells))
-    });
-    Ok((headers, rows))
 }
 
 // Names after `normalize_header` (so `Time [s]` is `time_s`, `Speed [km/h]` is `speed_kmh`).
@@ -320,134 +405,193 @@ pub fn detect_delimiter(bytes: &[u8]) -> u8 {
     }
 }
 
-/// A cell of a `;`-separated file with a decimal comma (`12,5`) as a number text (`12.5`).
-fn decimal_comma(cell: &str) -> std::borrow::Cow<'_, str> {
-    if cell.contains(',') && !cell.contains('.') && cell.matches(',').count() == 1 {
-        std::borrow::Cow::Owned(cell.replace(',', "."))
-    } else {
-        std::borrow::Cow::Borrowed(cell)
+/// A number in a `;`- or tab-separated file, where `12,5` is 12.5 (a decimal comma; parsed
+/// from a copy on the stack, no allocation).
+fn parse_decimal_comma(text: &str) -> Option<f64> {
+    let bytes = text.as_bytes();
+    let comma = bytes.iter().position(|&b| b == b',');
+    match comma {
+        Some(at) if !bytes.contains(&b'.') && !bytes[at + 1..].contains(&b',') && bytes.len() <= 64 => {
+            let mut copy = [0u8; 64];
+            copy[..bytes.len()].copy_from_slice(bytes);
+            copy[at] = b'.';
+            std::str::from_utf8(&copy[..bytes.len()]).ok()?.parse().ok()
+        }
+        _ => text.parse().ok(),
     }
 }
 
-pub(crate) fn from_table(table: Table, name: &str, source: &str, columns: &DriveColumns) -> Result<MeasuredDrive> {
-    from_rows(table.headers, table.rows.into_iter().map(Ok), name, source, columns)
+/// A cell as the row loop sees it (borrowed: nothing is copied per row).
+#[derive(Debug, Clone, Copy)]
+enum CellRef<'a> {
+    Number(f64),
+    Text(&'a str),
+    /// Text of a file whose separator is `;` or a tab: a comma may be the decimal mark.
+    DecimalComma(&'a str),
+    Empty,
 }
 
-/// A measured drive from its header and its rows as they come (see [`csv_rows`]).
-pub(crate) fn from_rows(
-    headers: Vec<String>,
-    rows_in: impl Iterator<Item = RowItem>,
-    name: &str,
-    source: &str,
-    columns: &DriveColumns,
-) -> Result<MeasuredDrive> {
-    let headers = &headers;
-    let (time_col, time_unit) = match &columns.time {
-        Some(n) => (named(headers, n, source, "time")?, columns.time_unit.unwrap_or(TimeUnit::Seconds)),
-        None => {
-            if let Some(c) = find(headers, TIME_S) {
-                (c, columns.time_unit.unwrap_or(TimeUnit::Seconds))
-            } else if let Some(c) = find(headers, TIME_MS) {
-                (c, columns.time_unit.unwrap_or(TimeUnit::Milliseconds))
-            } else if let Some(c) = find(headers, TIMESTAMP) {
-                (c, columns.time_unit.unwrap_or(TimeUnit::Timestamp))
-            } else {
-                return Err(Error::input(
-                    source,
-                    "line 1",
-                    format!(
-                        "a time column (time_s, Time [s], time_ms, timestamp, ... or {}), found: {}",
-                        columns.named_by.hint("time"),
-                        headers.join(",")
-                    ),
-                ));
-            }
-        }
-    };
-    let (speed_col, speed_unit) = match &columns.speed {
-        Some(n) => (named(headers, n, source, "speed")?, columns.speed_unit.unwrap_or(SpeedUnit::Kmh)),
-        None => {
-            if let Some(c) = find(headers, SPEED_MPS) {
-                (c, columns.speed_unit.unwrap_or(SpeedUnit::Mps))
-            } else if let Some(c) = find(headers, SPEED_MPH) {
-                (c, columns.speed_unit.unwrap_or(SpeedUnit::Mph))
-            } else if let Some(c) = find(headers, SPEED_KMH) {
-                (c, columns.speed_unit.unwrap_or(SpeedUnit::Kmh))
-            } else {
-                return Err(Error::input(
-                    source,
-                    "line 1",
-                    format!(
-                        "a speed column (speed_kmh, Speed [km/h], speed_mps, speed_mph, v_kmh, ... or {}), found: {}",
-                        columns.named_by.hint("speed"),
-                        headers.join(",")
-                    ),
-                ));
-            }
-        }
-    };
-    let optional = |flag: &Option<String>, names: &[&str], what: &str| -> Result<Option<usize>> {
-        match flag {
-            Some(n) => named(headers, n, source, what).map(Some),
-            None => Ok(find(headers, names)),
-        }
-    };
-    let lat_col = optional(&columns.lat, LAT, "latitude")?;
-    let lon_col = optional(&columns.lon, LON, "longitude")?;
-    let ele_col = optional(&columns.elevation, ELEVATION, "elevation")?;
-    let position = lat_col.zip(lon_col);
-
-    struct Row {
-        line: usize,
-        t: f64,
-        v: f64,
-        lat: f64,
-        lon: f64,
-        ele: f64,
+impl CellRef<'_> {
+    /// The cell as a finite number, if it is one.
+    #[inline]
+    fn number(self) -> Option<f64> {
+        let value = match self {
+            CellRef::Number(v) => Some(v),
+            CellRef::Text(s) => s.parse().ok(),
+            CellRef::DecimalComma(s) => parse_decimal_comma(s),
+            CellRef::Empty => None,
+        };
+        value.filter(|v: &f64| v.is_finite())
     }
-    let mut rows: Vec<Row> = Vec::with_capacity(rows_in.size_hint().0);
-    let mut clamped = 0usize;
-    let mut skipped_empty = 0usize;
-    let mut missing_ele = 0usize;
-    for item in rows_in {
-        let (line, cells) = item?;
-        if cells.iter().all(|c| matches!(c, Cell::Empty)) {
-            skipped_empty += 1;
-            continue;
-        }
-        let header = |col: usize| headers.get(col).map(String::as_str).unwrap_or("?");
-        let number = |col: usize, required: bool| -> Result<Option<f64>> {
-            match cells.get(col).unwrap_or(&Cell::Empty) {
-                Cell::Number(v) if v.is_finite() => Ok(Some(*v)),
-                Cell::Text(s) => match s.trim().parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(Some(v)),
-                    _ => Err(Error::input(
+}
+
+/// Where the quantities are: the columns found by header detection, with their units.
+struct Layout {
+    time_col: usize,
+    time_unit: TimeUnit,
+    speed_col: usize,
+    speed_unit: SpeedUnit,
+    position: Option<(usize, usize)>,
+    ele_col: Option<usize>,
+}
+
+impl Layout {
+    /// Header detection: the flags' names, else the header conventions above.
+    fn detect(headers: &[String], source: &str, columns: &DriveColumns) -> Result<Layout> {
+        let (time_col, time_unit) = match &columns.time {
+            Some(n) => (named(headers, n, source, "time")?, columns.time_unit.unwrap_or(TimeUnit::Seconds)),
+            None => {
+                if let Some(c) = find(headers, TIME_S) {
+                    (c, columns.time_unit.unwrap_or(TimeUnit::Seconds))
+                } else if let Some(c) = find(headers, TIME_MS) {
+                    (c, columns.time_unit.unwrap_or(TimeUnit::Milliseconds))
+                } else if let Some(c) = find(headers, TIMESTAMP) {
+                    (c, columns.time_unit.unwrap_or(TimeUnit::Timestamp))
+                } else {
+                    return Err(Error::input(
                         source,
-                        format!("line {line}"),
-                        format!("{} = {s:?}: expected a number", header(col)),
-                    )),
-                },
-                Cell::Empty if !required => Ok(None),
-                _ => Err(Error::input(
-                    source,
-                    format!("line {line}"),
-                    format!("{}: expected a finite number", header(col)),
-                )),
+                        "line 1",
+                        format!(
+                            "a time column (time_s, Time [s], time_ms, timestamp, ... or {}), found: {}",
+                            columns.named_by.hint("time"),
+                            headers.join(",")
+                        ),
+                    ));
+                }
             }
         };
-        let t = match time_unit {
-            TimeUnit::Seconds => number(time_col, true)?.unwrap_or(0.0),
-            TimeUnit::Milliseconds => number(time_col, true)?.unwrap_or(0.0) * 1e-3,
-            TimeUnit::Timestamp => match cells.get(time_col).unwrap_or(&Cell::Empty) {
-                Cell::Number(v) => *v,
-                Cell::Text(s) => parse_timestamp(s.trim()).ok_or_else(|| {
+        let (speed_col, speed_unit) = match &columns.speed {
+            Some(n) => (named(headers, n, source, "speed")?, columns.speed_unit.unwrap_or(SpeedUnit::Kmh)),
+            None => {
+                if let Some(c) = find(headers, SPEED_MPS) {
+                    (c, columns.speed_unit.unwrap_or(SpeedUnit::Mps))
+                } else if let Some(c) = find(headers, SPEED_MPH) {
+                    (c, columns.speed_unit.unwrap_or(SpeedUnit::Mph))
+                } else if let Some(c) = find(headers, SPEED_KMH) {
+                    (c, columns.speed_unit.unwrap_or(SpeedUnit::Kmh))
+                } else {
+                    return Err(Error::input(
+                        source,
+                        "line 1",
+                        format!(
+                            "a speed column (speed_kmh, Speed [km/h], speed_mps, speed_mph, v_kmh, ... or {}), found: {}",
+                            columns.named_by.hint("speed"),
+                            headers.join(",")
+                        ),
+                    ));
+                }
+            }
+        };
+        let optional = |flag: &Option<String>, names: &[&str], what: &str| -> Result<Option<usize>> {
+            match flag {
+                Some(n) => named(headers, n, source, what).map(Some),
+                None => Ok(find(headers, names)),
+            }
+        };
+        let lat_col = optional(&columns.lat, LAT, "latitude")?;
+        let lon_col = optional(&columns.lon, LON, "longitude")?;
+        let ele_col = optional(&columns.elevation, ELEVATION, "elevation")?;
+        Ok(Layout { time_col, time_unit, speed_col, speed_unit, position: lat_col.zip(lon_col), ele_col })
+    }
+}
+
+/// A drive's samples as read, one column per quantity (struct of arrays: 20 bytes per row,
+/// 24 with elevation; positions go to the map thinner, not into a column).
+struct Samples {
+    /// 1-based line (row) of each sample, for messages.
+    line: Vec<u32>,
+    t: Vec<f64>,
+    v: Vec<f64>,
+    ele: Vec<f32>,
+    has_ele: bool,
+    map: MapThinner,
+    clamped: usize,
+    skipped_empty: usize,
+    missing_ele: usize,
+}
+
+impl Samples {
+    fn new(layout: &Layout) -> Samples {
+        Samples {
+            line: Vec::new(),
+            t: Vec::new(),
+            v: Vec::new(),
+            ele: Vec::new(),
+            has_ele: layout.ele_col.is_some(),
+            map: MapThinner::new(),
+            clamped: 0,
+            skipped_empty: 0,
+            missing_ele: 0,
+        }
+    }
+
+    /// Parses one row (`cell(col)` gives its fields) into the columns; errors name the line
+    /// and are built only on the error path.
+    fn push<'c>(
+        &mut self,
+        layout: &Layout,
+        headers: &[String],
+        source: &str,
+        line: usize,
+        cell: impl Fn(usize) -> CellRef<'c>,
+    ) -> Result<()> {
+        if self.t.len() >= crate::limits::MAX_POINTS {
+            return Err(Error::input(
+                source,
+                format!("line {line}"),
+                format!("a drive of at most {} rows", crate::limits::MAX_POINTS),
+            ));
+        }
+        let header = |col: usize| headers.get(col).map(String::as_str).unwrap_or("?");
+        let bad = |col: usize| -> Error {
+            match cell(col) {
+                CellRef::Text(s) | CellRef::DecimalComma(s) => {
+                    Error::input(source, format!("line {line}"), format!("{} = {s:?}: expected a number", header(col)))
+                }
+                _ => Error::input(source, format!("line {line}"), format!("{}: expected a finite number", header(col))),
+            }
+        };
+        let required = |col: usize| -> Result<f64> { cell(col).number().ok_or_else(|| bad(col)) };
+        let optional = |col: usize| -> Result<Option<f64>> {
+            match cell(col) {
+                CellRef::Empty => Ok(None),
+                c => c.number().map(Some).ok_or_else(|| bad(col)),
+            }
+        };
+        let time_col = layout.time_col;
+        let t = match layout.time_unit {
+            TimeUnit::Seconds => required(time_col)?,
+            TimeUnit::Milliseconds => required(time_col)? * 1e-3,
+            TimeUnit::Timestamp => match cell(time_col) {
+                CellRef::Number(v) if v.is_finite() => v,
+                CellRef::Text(s) | CellRef::DecimalComma(s) => parse_timestamp(s).ok_or_else(|| {
                     Error::input(
                         source,
                         format!("line {line}"),
                         format!("{} = {s:?}: expected an ISO 8601 date-time or Unix seconds", header(time_col)),
                     )
                 })?,
-                Cell::Empty => {
+                _ => {
                     return Err(Error::input(
                         source,
                         format!("line {line}"),
@@ -456,7 +600,8 @@ pub(crate) fn from_rows(
                 }
             },
         };
-        let mut v = number(speed_col, true)?.unwrap_or(0.0) * speed_unit.to_mps();
+        let (speed_col, speed_unit) = (layout.speed_col, layout.speed_unit);
+        let mut v = required(speed_col)? * speed_unit.to_mps();
         if v < 0.0 {
             if v < crate::cycle::NEGATIVE_NOISE_KMH * MPS_PER_KMH {
                 return Err(Error::input(
@@ -465,156 +610,227 @@ pub(crate) fn from_rows(
                     format!("{} = {}: expected a speed >= 0", header(speed_col), v / speed_unit.to_mps()),
                 ));
             }
-            clamped += 1;
+            self.clamped += 1;
             v = 0.0;
         }
-        let (mut lat, mut lon) = (f64::NAN, f64::NAN);
-        if let Some((la, lo)) = position {
-            if let (Some(a), Some(o)) = (number(la, false)?, number(lo, false)?) {
-                if a.abs() > 90.0 || o.abs() > 180.0 {
-                    return Err(Error::input(
-                        source,
-                        format!("line {line}"),
-                        format!("lat {a}, lon {o}: expected degrees in range"),
-                    ));
-                }
-                lat = a;
-                lon = o;
-            }
-        }
-        let ele = match ele_col {
-            Some(c) => number(c, false)?.unwrap_or_else(|| {
-                missing_ele += 1;
-                f64::NAN
-            }),
-            None => f64::NAN,
-        };
-        rows.push(Row { line, t, v, lat, lon, ele });
-    }
-    if rows.len() < 2 {
-        return Err(Error::input(source, "", "at least two data rows"));
-    }
-    let mut warnings = Vec::new();
-    if skipped_empty > 0 {
-        warnings.push(format!("{source}: {skipped_empty} empty rows skipped"));
-    }
-    if clamped > 0 {
-        warnings.push(format!("{source}: {clamped} small negative speeds clamped to 0"));
-    }
-    if missing_ele > 0 {
-        warnings.push(format!("{source}: {missing_ele} rows without elevation: filled over distance"));
-    }
-    // Out of order: sort (stable, so equal times keep their file order).
-    let out_of_order = rows.windows(2).filter(|w| w[1].t < w[0].t).count();
-    if out_of_order > 0 {
-        rows.sort_by(|a, b| a.t.total_cmp(&b.t));
-        warnings.push(format!("{source}: {out_of_order} rows out of time order: sorted by time"));
-    }
-    // Duplicates: merge into the first, averaging speed.
-    let mut merged: Vec<Row> = Vec::with_capacity(rows.len());
-    let mut duplicates = 0usize;
-    let mut group = 1.0;
-    for row in rows {
-        if let Some(last) = merged.last_mut()
-            && row.t == last.t
+        if let Some((la, lo)) = layout.position
+            && let (Some(a), Some(o)) = (optional(la)?, optional(lo)?)
         {
-            duplicates += 1;
-            last.v = (last.v * group + row.v) / (group + 1.0);
-            group += 1.0;
-            if last.ele.is_nan() {
-                last.ele = row.ele;
+            if a.abs() > 90.0 || o.abs() > 180.0 {
+                return Err(Error::input(
+                    source,
+                    format!("line {line}"),
+                    format!("lat {a}, lon {o}: expected degrees in range"),
+                ));
             }
-            continue;
+            self.map.push(a, o);
         }
-        group = 1.0;
-        merged.push(row);
+        if let Some(c) = layout.ele_col {
+            let ele = optional(c)?.unwrap_or(f64::NAN);
+            if ele.is_nan() {
+                self.missing_ele += 1;
+            }
+            self.ele.push(ele as f32);
+        }
+        self.line.push(u32::try_from(line).unwrap_or(u32::MAX));
+        self.t.push(t);
+        self.v.push(v);
+        Ok(())
     }
-    if duplicates > 0 {
-        warnings.push(format!("{source}: {duplicates} rows with a repeated time merged (speeds averaged)"));
+
+    /// Room for `rows` rows in the columns the drive has.
+    fn reserve(&mut self, rows: usize) {
+        let more = rows.saturating_sub(self.t.len());
+        self.line.reserve_exact(more);
+        self.t.reserve_exact(more);
+        self.v.reserve_exact(more);
+        if self.has_ele {
+            self.ele.reserve_exact(more);
+        }
     }
-    if merged.len() < 2 {
-        return Err(Error::input(source, "", "at least two distinct times"));
+
+    /// Applies `order` (a permutation of the rows) to every column.
+    fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(column: &mut Vec<T>, order: &[u32]) {
+            if column.len() == order.len() {
+                let sorted: Vec<T> = order.iter().map(|&k| column[k as usize]).collect();
+                *column = sorted;
+            }
+        }
+        apply(&mut self.line, order);
+        apply(&mut self.t, order);
+        apply(&mut self.v, order);
+        apply(&mut self.ele, order);
     }
-    // Gaps.
-    let standstill = STANDSTILL_KMH * MPS_PER_KMH;
-    let (mut standstill_gaps, mut standstill_s, mut moving_gaps) = (0usize, 0.0, 0usize);
-    let mut time_s = Vec::with_capacity(merged.len());
-    let mut speed_mps = Vec::with_capacity(merged.len());
-    let mut lat_deg = Vec::with_capacity(merged.len());
-    let mut lon_deg = Vec::with_capacity(merged.len());
-    let mut elevation_m = Vec::with_capacity(merged.len());
-    let t0 = merged[0].t;
-    for k in 0..merged.len() {
-        let row = &merged[k];
-        if k > 0 {
-            let prev = &merged[k - 1];
-            let gap = row.t - prev.t;
-            if gap > columns.max_gap_s {
-                if prev.v < standstill && row.v < standstill {
-                    // Bridge at standstill: hold zero from just after the previous sample to
-                    // just before this one.
-                    standstill_gaps += 1;
-                    standstill_s += gap;
-                    for t in [prev.t + 1e-3 * gap, row.t - 1e-3 * gap] {
-                        time_s.push(t - t0);
-                        speed_mps.push(0.0);
-                        lat_deg.push(prev.lat);
-                        lon_deg.push(prev.lon);
-                        elevation_m.push(prev.ele);
+
+    /// Copies row `from` to row `to` in every column the drive has (not the line numbers).
+    fn copy_row(&mut self, from: usize, to: usize) {
+        self.t[to] = self.t[from];
+        self.v[to] = self.v[from];
+        if self.has_ele {
+            self.ele[to] = self.ele[from];
+        }
+    }
+
+    /// Repairs the time base in place (sort, merge duplicates, bridge gaps; see the module
+    /// doc) and returns the drive.
+    fn finish(mut self, name: &str, source: &str, columns: &DriveColumns) -> Result<MeasuredDrive> {
+        if self.t.len() < 2 {
+            return Err(Error::input(source, "", "at least two data rows"));
+        }
+        let mut warnings = Vec::new();
+        if self.skipped_empty > 0 {
+            warnings.push(format!("{source}: {} empty rows skipped", self.skipped_empty));
+        }
+        if self.clamped > 0 {
+            warnings.push(format!("{source}: {} small negative speeds clamped to 0", self.clamped));
+        }
+        if self.missing_ele > 0 {
+            warnings.push(format!("{source}: {} rows without elevation: filled over distance", self.missing_ele));
+        }
+        // Out of order: sort (stable, so equal times keep their file order).
+        let out_of_order = self.t.windows(2).filter(|w| w[1] < w[0]).count();
+        if out_of_order > 0 {
+            let mut order: Vec<u32> = (0..self.t.len() as u32).collect();
+            order.sort_by(|&a, &b| self.t[a as usize].total_cmp(&self.t[b as usize]));
+            self.permute(&order);
+            warnings.push(format!("{source}: {out_of_order} rows out of time order: sorted by time"));
+        }
+        // Duplicates: merge into the first, averaging speed (compacted in place).
+        let mut duplicates = 0usize;
+        let mut group = 1.0;
+        let mut w = 0usize;
+        for r in 1..self.t.len() {
+            if self.t[r] == self.t[w] {
+                duplicates += 1;
+                self.v[w] = (self.v[w] * group + self.v[r]) / (group + 1.0);
+                group += 1.0;
+                if self.has_ele && self.ele[w].is_nan() {
+                    self.ele[w] = self.ele[r];
+                }
+                continue;
+            }
+            group = 1.0;
+            w += 1;
+            if w != r {
+                self.line[w] = self.line[r];
+                self.copy_row(r, w);
+            }
+        }
+        let n = w + 1;
+        self.t.truncate(n);
+        self.v.truncate(n);
+        self.ele.truncate(n);
+        self.line.truncate(n);
+        if duplicates > 0 {
+            warnings.push(format!("{source}: {duplicates} rows with a repeated time merged (speeds averaged)"));
+        }
+        if n < 2 {
+            return Err(Error::input(source, "", "at least two distinct times"));
+        }
+        // Gaps: check them all first, then insert the standstill bridges in place.
+        let standstill = STANDSTILL_KMH * MPS_PER_KMH;
+        let bridged = |t: &[f64], v: &[f64], k: usize| {
+            t[k] - t[k - 1] > columns.max_gap_s && v[k - 1] < standstill && v[k] < standstill
+        };
+        let (mut standstill_gaps, mut standstill_s, mut moving_gaps) = (0usize, 0.0, 0usize);
+        for k in 1..n {
+            let gap = self.t[k] - self.t[k - 1];
+            if gap <= columns.max_gap_s {
+                continue;
+            }
+            if bridged(&self.t, &self.v, k) {
+                standstill_gaps += 1;
+                standstill_s += gap;
+            } else if gap <= columns.max_moving_gap_s {
+                moving_gaps += 1;
+            } else {
+                return Err(Error::input(
+                    source,
+                    format!("line {}", self.line[k]),
+                    format!(
+                        "a gap of {gap:.1} s while moving ({:.1} -> {:.1} km/h): expected gaps at standstill or up to {} s",
+                        self.v[k - 1] / MPS_PER_KMH,
+                        self.v[k] / MPS_PER_KMH,
+                        columns.max_moving_gap_s
+                    ),
+                ));
+            }
+        }
+        // The line numbers were for the messages above only.
+        drop(std::mem::take(&mut self.line));
+        let t0 = self.t[0];
+        if standstill_gaps > 0 {
+            // Bridge at standstill: hold zero from just after the previous sample to just
+            // before the next one (two samples per gap), moving rows back to front.
+            let total = n + 2 * standstill_gaps;
+            self.t.resize(total, f64::NAN);
+            self.v.resize(total, f64::NAN);
+            if self.has_ele {
+                self.ele.resize(total, f32::NAN);
+            }
+            let mut dst = total;
+            for k in (0..n).rev() {
+                // Decide before row k moves: rows below k are still in place.
+                let bridge = k > 0 && bridged(&self.t, &self.v, k);
+                let (prev_t, this_t) = (if k > 0 { self.t[k - 1] } else { 0.0 }, self.t[k]);
+                dst -= 1;
+                if dst != k {
+                    self.copy_row(k, dst);
+                }
+                if bridge {
+                    let gap = this_t - prev_t;
+                    for t in [this_t - 1e-3 * gap, prev_t + 1e-3 * gap] {
+                        dst -= 1;
+                        self.copy_row(k - 1, dst);
+                        self.t[dst] = t;
+                        self.v[dst] = 0.0;
                     }
-                } else if gap <= columns.max_moving_gap_s {
-                    moving_gaps += 1;
-                } else {
-                    return Err(Error::input(
-                        source,
-                        format!("line {}", row.line),
-                        format!(
-                            "a gap of {gap:.1} s while moving ({:.1} -> {:.1} km/h): expected gaps at standstill or up to {} s",
-                            prev.v / MPS_PER_KMH,
-                            row.v / MPS_PER_KMH,
-                            columns.max_moving_gap_s
-                        ),
-                    ));
                 }
             }
+            warnings.push(format!(
+                "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
+            ));
         }
-        time_s.push(row.t - t0);
-        speed_mps.push(row.v);
-        lat_deg.push(row.lat);
-        lon_deg.push(row.lon);
-        elevation_m.push(row.ele);
+        if moving_gaps > 0 {
+            warnings.push(format!(
+                "{source}: {moving_gaps} gaps while moving (up to {} s) bridged by linear interpolation",
+                columns.max_moving_gap_s
+            ));
+        }
+        for t in &mut self.t {
+            *t -= t0;
+        }
+        let has_elevation = self.has_ele && self.ele.iter().any(|v| v.is_finite());
+        Ok(MeasuredDrive {
+            name: name.to_string(),
+            source: source.to_string(),
+            time_s: self.t,
+            speed_mps: self.v,
+            track: self.map.finish(),
+            elevation_m: has_elevation.then_some(self.ele),
+            warnings,
+        })
     }
-    if standstill_gaps > 0 {
-        warnings.push(format!(
-            "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
-        ));
-    }
-    if moving_gaps > 0 {
-        warnings.push(format!(
-            "{source}: {moving_gaps} gaps while moving (up to {} s) bridged by linear interpolation",
-            columns.max_moving_gap_s
-        ));
-    }
-    let has_position = lat_deg.iter().any(|v| v.is_finite());
-    let has_elevation = elevation_m.iter().any(|v| v.is_finite());
-    Ok(MeasuredDrive {
-        name: name.to_string(),
-        source: source.to_string(),
-        time_s,
-        speed_mps,
-        lat_deg: has_position.then(|| lat_deg.clone()),
-        lon_deg: has_position.then_some(lon_deg),
-        elevation_m: has_elevation.then_some(elevation_m),
-        warnings,
-    })
 }
 
 /// ISO 8601 date-time (`2007-05-17 08:02:07`, `2007-05-17T08:02:07Z`, with offset) or Unix
 /// seconds -> Unix seconds. Without an offset the time is taken as UTC (only differences
-/// matter).
+/// matter). The common shapes are parsed directly (they are on every row of a 10 Hz log).
 fn parse_timestamp(text: &str) -> Option<f64> {
     if let Ok(v) = text.parse::<f64>() {
         return v.is_finite().then_some(v);
+    }
+    let bytes = text.as_bytes();
+    if bytes.len() <= 40 {
+        let mut copy = [0u8; 40];
+        copy[..bytes.len()].copy_from_slice(bytes);
+        if copy[10] == b' ' {
+            copy[10] = b'T';
+        }
+        if let Some(t) = crate::ingest::gpx::fast_time(&copy[..bytes.len()]) {
+            return Some(t);
+        }
     }
     use time::format_description::well_known::Rfc3339;
     if let Ok(t) = time::OffsetDateTime::parse(text, &Rfc3339) {
@@ -636,8 +852,7 @@ mod tests {
     use super::*;
 
     fn drive(text: &str) -> Result<MeasuredDrive> {
-        let (headers, rows) = csv_rows(text.as_bytes(), "d.csv")?;
-        from_rows(headers, rows, "d", "d.csv", &DriveColumns::default())
+        from_csv_reader(text.as_bytes(), text.len() as u64, "d", "d.csv", &DriveColumns::default())
     }
 
     #[test]
@@ -658,9 +873,11 @@ mod tests {
         assert!(d.warnings.iter().any(|w| w.contains("sorted")), "{:?}", d.warnings);
         assert!(d.warnings.iter().any(|w| w.contains("merged")), "{:?}", d.warnings);
         assert!(d.warnings.iter().any(|w| w.contains("bridged at standstill")), "{:?}", d.warnings);
-        // Standstill kept through the gap.
+        // Standstill kept through the gap: two bridge samples just inside it.
         let k = d.time_s.iter().position(|&t| t > 10.0).unwrap();
         assert_eq!(d.speed_mps[k], 0.0);
+        assert_eq!(d.time_s.len(), 8);
+        assert!((d.time_s[4] - 3.017).abs() < 1e-9 && (d.time_s[5] - 19.983).abs() < 1e-9, "{:?}", d.time_s);
     }
 
     #[test]
@@ -670,6 +887,7 @@ mod tests {
             ("time_s,speed_mps\n0,10\n1,10\n", 10.0),
             ("t_s,v_kmh\n0,36\n1,36\n", 10.0),
             ("Time (s)\tSpeed (m/s)\n0\t10\n1\t10\n", 10.0),
+            ("\u{feff}time_s, speed_kmh \n 0 , 36 \n1,36\n", 10.0),
             ("timestamp,Speed [mph]\n2024-01-01T00:00:00Z,10\n2024-01-01T00:00:01Z,10\n", 4.4704),
         ] {
             let d = drive(text).unwrap_or_else(|e| panic!("{text:?}: {e}"));
@@ -679,6 +897,9 @@ mod tests {
         assert_eq!(normalize_header("Speed [km/h]"), "speed_kmh");
         assert_eq!(normalize_header(" Time [s] "), "time_s");
         assert_eq!(detect_delimiter(b"a;b;c\n1,2;3;4"), b';');
+        assert_eq!(parse_decimal_comma("12,5"), Some(12.5));
+        assert_eq!(parse_decimal_comma("12.5"), Some(12.5));
+        assert_eq!(parse_decimal_comma("1,2,5"), None);
     }
 
     #[test]
@@ -688,6 +909,31 @@ mod tests {
         let err = drive("time,rpm\n0,1\n").unwrap_err().to_string();
         assert!(err.contains("line 1") && err.contains("speed column"), "{err}");
         let err = drive("time_s,speed_kmh\n0,1\nx,2\n").unwrap_err().to_string();
-        assert!(err.contains("line 3"), "{err}");
+        assert!(err.contains("line 3") && err.contains("\"x\""), "{err}");
+        let err = drive("time_s,speed_kmh,lat,lon\n0,1,95,0\n1,2,0,0\n").unwrap_err().to_string();
+        assert!(err.contains("line 2") && err.contains("degrees"), "{err}");
+    }
+
+    #[test]
+    fn map_track_is_thinned_while_read_and_keeps_both_ends() {
+        let mut thinner = MapThinner::new();
+        let n = 10 * MAP_POINTS + 7;
+        for k in 0..n {
+            thinner.push(k as f64 * 1e-5, 0.0);
+        }
+        let track = thinner.finish().unwrap();
+        assert!(
+            track.lat_deg.len() >= MAP_POINTS && track.lat_deg.len() <= 2 * MAP_POINTS + 1,
+            "{}",
+            track.lat_deg.len()
+        );
+        assert_eq!(track.lat_deg[0], 0.0);
+        assert_eq!(*track.lat_deg.last().unwrap(), (n - 1) as f64 * 1e-5);
+        // Evenly spaced: every kept index is a multiple of one stride.
+        let step = track.lat_deg[1] - track.lat_deg[0];
+        assert!(track.lat_deg.windows(2).rev().skip(1).all(|w| ((w[1] - w[0]) - step).abs() < 1e-9));
+        assert_eq!(MapThinner::new().finish(), None);
+        let d = drive("time_s,speed_kmh,lat,lon\n0,0,48.1,16.3\n1,5,,\n2,5,48.2,16.4\n").unwrap();
+        assert_eq!(d.track.unwrap().lat_deg, vec![48.1, 48.2]);
     }
 }

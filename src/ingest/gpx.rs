@@ -130,11 +130,58 @@ impl GpxRoute {
     }
 }
 
-/// Reads a GPX file (see the module documentation for the two readers).
+/// Reads a GPX file (see the module documentation for the two readers). Files larger than
+/// [`CRATE_MAX_BYTES`] are streamed from disk through the tolerant reader (never held whole:
+/// a 2-million-point track is 130 MB of XML); smaller ones, and UTF-16 files (transcoded
+/// first), are read whole and parsed by [`parse_gpx`].
 pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
-    let bytes = crate::error::read_input_file(path)?;
+    use std::io::Read as _;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    parse_gpx(&bytes, &path.display().to_string(), &name)
+    let source = path.display().to_string();
+    let size = crate::error::check_regular_file(path)?;
+    let cannot = |err: std::io::Error| Error::input_file(path, "", format!("cannot read file ({err})"));
+    let mut file = std::fs::File::open(path).map_err(cannot)?;
+    let mut head = [0u8; 2];
+    let got = file.read(&mut head).map_err(cannot)?;
+    let utf16 = got == 2 && (head == [0xFF, 0xFE] || head == [0xFE, 0xFF]);
+    if size as usize <= CRATE_MAX_BYTES || utf16 {
+        drop(file);
+        let bytes = crate::error::read_input_file(path)?;
+        return parse_gpx(&bytes, &source, &name);
+    }
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    let input = std::io::BufReader::with_capacity(1 << 16, file.take(crate::limits::MAX_INPUT_FILE_BYTES + 1));
+    // Line numbers are counted only for a message (the file is read again up to the error).
+    let line_at = |pos: u64| -> usize {
+        let Ok(file) = std::fs::File::open(path) else { return 0 };
+        let mut lines = 1usize;
+        let mut reader = std::io::BufReader::new(file.take(pos));
+        let mut buffer = [0u8; 1 << 16];
+        while let Ok(n) = reader.read(&mut buffer) {
+            if n == 0 {
+                break;
+            }
+            lines += buffer[..n].iter().filter(|&&b| b == b'\n').count();
+        }
+        lines
+    };
+    let scanned = scan(input, &source, &line_at)?;
+    let reason = format!(
+        "a large file ({} KiB) is read in one fast streaming pass instead of the strict parser used up to {} KiB",
+        size / 1024,
+        CRATE_MAX_BYTES / 1024
+    );
+    let reader = if scanned.max_depth > CRATE_MAX_DEPTH {
+        GpxReader::Tolerant {
+            reason: format!(
+                "elements are nested {} levels deep (the strict parser takes up to {CRATE_MAX_DEPTH})",
+                scanned.max_depth
+            ),
+        }
+    } else {
+        GpxReader::Tolerant { reason }
+    };
+    assemble(&source, &name, scanned.version, scanned.has_namespace, reader, scanned.collected, scanned.skipped)
 }
 
 /// Parses GPX bytes; `source` names the file in messages, `stem` is the fallback route name.
@@ -145,7 +192,7 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     // UTF-16 files (with a byte-order mark) are transcoded to UTF-8 first.
     let transcoded = utf16_to_utf8(bytes).transpose().map_err(|what| Error::input(source, "", what))?;
     let bytes = transcoded.as_deref().unwrap_or(bytes);
-    let scanned = scan(bytes, source)?;
+    let scanned = scan(bytes, source, &|pos| line_of(bytes, pos))?;
     let (reader, collected) = if scanned.max_depth > CRATE_MAX_DEPTH {
         let reason = format!(
             "elements are nested {} levels deep (the strict parser takes up to {CRATE_MAX_DEPTH})",
@@ -192,60 +239,79 @@ fn utf16_to_utf8(bytes: &[u8]) -> Option<std::result::Result<Vec<u8>, String>> {
 #[derive(Debug, Default)]
 struct Collected {
     metadata_name: Option<String>,
-    tracks: Vec<CollectedPart>,
-    routes: Vec<CollectedPart>,
+    tracks: PartPoints,
+    routes: PartPoints,
     waypoints: usize,
 }
 
+/// All tracks' (or all routes') points in file order in one vector, as the route stage takes
+/// them: the chosen kind moves into [`GpxRoute`] without a copy.
 #[derive(Debug, Default)]
-struct CollectedPart {
-    name: Option<String>,
-    type_: Option<String>,
-    /// Segments (one for a route).
-    segments: Vec<Vec<RawPoint>>,
+struct PartPoints {
+    parts: Vec<GpxPart>,
+    /// Points, `part` set to the index in `parts`.
+    points: Vec<GpxPoint>,
+    /// Where each segment (track segment, or route) starts in `points`, in order; empty
+    /// segments start where the next one does.
+    segment_starts: Vec<usize>,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
-struct RawPoint {
-    lat_deg: f64,
-    lon_deg: f64,
-    elevation_m: Option<f64>,
-    unix_time_s: Option<f64>,
+impl PartPoints {
+    fn start_part(&mut self) {
+        self.parts.push(GpxPart { first_point: self.points.len(), ..GpxPart::default() });
+    }
+
+    fn start_segment(&mut self) {
+        self.segment_starts.push(self.points.len());
+    }
+
+    fn push(&mut self, mut point: GpxPoint) {
+        point.part = self.parts.len().saturating_sub(1) as u32;
+        self.points.push(point);
+    }
+}
+
+/// A point with lat/lon only (what the start tag gives).
+fn bare_point(lat_deg: f64, lon_deg: f64) -> GpxPoint {
+    GpxPoint { lat_deg, lon_deg, elevation_m: None, unix_time_s: None, part: 0 }
 }
 
 fn from_crate(doc: &::gpx::Gpx) -> Collected {
     let point = |w: &::gpx::Waypoint| {
         let p = w.point();
-        RawPoint {
-            lat_deg: p.y(),
-            lon_deg: p.x(),
+        GpxPoint {
             elevation_m: w.elevation.filter(|e| e.is_finite() && e.abs() < 20_000.0),
             unix_time_s: w.time.map(|t| {
                 let t: time::OffsetDateTime = t.into();
                 t.unix_timestamp_nanos() as f64 * 1e-9
             }),
+            ..bare_point(p.y(), p.x())
         }
     };
+    let mut tracks = PartPoints::default();
+    for t in &doc.tracks {
+        tracks.start_part();
+        if let Some(part) = tracks.parts.last_mut() {
+            (part.name, part.type_) = (t.name.clone(), t.type_.clone());
+        }
+        for segment in &t.segments {
+            tracks.start_segment();
+            segment.points.iter().for_each(|w| tracks.push(point(w)));
+        }
+    }
+    let mut routes = PartPoints::default();
+    for r in &doc.routes {
+        routes.start_part();
+        if let Some(part) = routes.parts.last_mut() {
+            (part.name, part.type_) = (r.name.clone(), r.type_.clone());
+        }
+        routes.start_segment();
+        r.points.iter().for_each(|w| routes.push(point(w)));
+    }
     Collected {
         metadata_name: doc.metadata.as_ref().and_then(|m| m.name.clone()),
-        tracks: doc
-            .tracks
-            .iter()
-            .map(|t| CollectedPart {
-                name: t.name.clone(),
-                type_: t.type_.clone(),
-                segments: t.segments.iter().map(|s| s.points.iter().map(point).collect()).collect(),
-            })
-            .collect(),
-        routes: doc
-            .routes
-            .iter()
-            .map(|r| CollectedPart {
-                name: r.name.clone(),
-                type_: r.type_.clone(),
-                segments: vec![r.points.iter().map(point).collect()],
-            })
-            .collect(),
+        tracks,
+        routes,
         waypoints: doc.waypoints.len(),
     }
 }
@@ -259,11 +325,10 @@ fn assemble(
     collected: Collected,
     skipped: BTreeMap<String, usize>,
 ) -> Result<GpxRoute> {
-    let count = |parts: &[CollectedPart]| parts.iter().flat_map(|p| &p.segments).map(Vec::len).sum::<usize>();
-    let track_points = count(&collected.tracks);
-    let route_points = count(&collected.routes);
+    let track_points = collected.tracks.points.len();
+    let route_points = collected.routes.points.len();
     let mut warnings = Vec::new();
-    let (from, parts) = if track_points >= 2 {
+    let (from, chosen) = if track_points >= 2 {
         if route_points > 0 {
             warnings.push(format!("{source}: {route_points} route points (rte) ignored: the track is used"));
         }
@@ -291,26 +356,18 @@ fn assemble(
             ),
         ));
     };
-    crate::limits::check_points(track_points.max(route_points), source)?;
-    let mut points = Vec::with_capacity(track_points.max(route_points));
-    let mut out_parts = Vec::with_capacity(parts.len());
-    let mut segment_starts = Vec::new();
+    crate::limits::check_points(chosen.points.len(), source)?;
+    let PartPoints { parts: out_parts, mut points, segment_starts: all_starts } = chosen;
+    points.shrink_to_fit();
+    // Segments that hold points; an empty one starts where the next one does (or at the end).
+    let mut segment_starts = Vec::with_capacity(all_starts.len());
     let mut empty_segments = 0usize;
-    for (index, part) in parts.into_iter().enumerate() {
-        out_parts.push(GpxPart { name: part.name, type_: part.type_, first_point: points.len() });
-        for segment in part.segments {
-            if segment.is_empty() {
-                empty_segments += 1;
-                continue;
-            }
-            segment_starts.push(points.len());
-            points.extend(segment.into_iter().map(|p| GpxPoint {
-                lat_deg: p.lat_deg,
-                lon_deg: p.lon_deg,
-                elevation_m: p.elevation_m,
-                unix_time_s: p.unix_time_s,
-                part: index as u32,
-            }));
+    for (k, &start) in all_starts.iter().enumerate() {
+        let end = all_starts.get(k + 1).copied().unwrap_or(points.len());
+        if end == start {
+            empty_segments += 1;
+        } else {
+            segment_starts.push(start);
         }
     }
     if empty_segments > 0 {
@@ -405,8 +462,10 @@ fn line_of(bytes: &[u8], pos: u64) -> usize {
 }
 
 /// The streaming pass: validation plus tolerant point collection (see the module docs).
-fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
-    let mut reader = quick_xml::NsReader::from_reader(bytes);
+/// `input` is any buffered byte stream (bytes in memory, or a file streamed from disk);
+/// `line_at` turns a byte position into a line number for messages (error path only).
+fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> usize) -> Result<Scanned> {
+    let mut reader = quick_xml::NsReader::from_reader(input);
     reader.config_mut().check_end_names = true;
     reader.config_mut().expand_empty_elements = true;
     let mut buf = Vec::new();
@@ -422,20 +481,20 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
     let mut seen_root = false;
     let mut text = String::new();
     let mut point_kind = PointKind::Trk;
-    let mut point = RawPoint::default();
+    let mut point = bare_point(0.0, 0.0);
     let mut bad_times = 0usize;
     let mut empty_ele = 0usize;
     let mut sentinel_ele = 0usize;
     let mut lossy_text = 0usize;
-    let err_at = |reader: &quick_xml::NsReader<&[u8]>, what: String| {
-        Error::input(source, format!("line {}", line_of(bytes, reader.buffer_position())), what)
+    let err_at = |reader: &quick_xml::NsReader<R>, what: String| {
+        Error::input(source, format!("line {}", line_at(reader.buffer_position())), what)
     };
     loop {
         buf.clear();
         let event = match reader.read_event_into(&mut buf) {
             Ok(event) => event,
             Err(err) => {
-                let line = line_of(bytes, reader.error_position());
+                let line = line_at(reader.error_position());
                 return Err(Error::input(source, format!("line {line}"), format!("well-formed XML ({err})")));
             }
         };
@@ -499,17 +558,16 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                         // GPX 1.0 has name directly under gpx.
                         (Some(Tag::Gpx), b"name") => Some(Tag::MetadataName),
                         (Some(Tag::Gpx), b"trk") => {
-                            collected.tracks.push(CollectedPart::default());
+                            collected.tracks.start_part();
                             Some(Tag::Trk)
                         }
                         (Some(Tag::Gpx), b"rte") => {
-                            collected.routes.push(CollectedPart { segments: vec![Vec::new()], ..Default::default() });
+                            collected.routes.start_part();
+                            collected.routes.start_segment();
                             Some(Tag::Rte)
                         }
                         (Some(Tag::Trk), b"trkseg") => {
-                            if let Some(track) = collected.tracks.last_mut() {
-                                track.segments.push(Vec::new());
-                            }
+                            collected.tracks.start_segment();
                             Some(Tag::Trkseg)
                         }
                         (Some(Tag::Trk | Tag::Rte), b"name") => Some(Tag::PartName),
@@ -562,8 +620,8 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                     Tag::PartName | Tag::PartType => {
                         let value = Some(text.trim().to_string());
                         let part = match stack.last() {
-                            Some(Tag::Trk) => collected.tracks.last_mut(),
-                            _ => collected.routes.last_mut(),
+                            Some(Tag::Trk) => collected.tracks.parts.last_mut(),
+                            _ => collected.routes.parts.last_mut(),
                         };
                         if let Some(part) = part {
                             if tag == Tag::PartName {
@@ -597,16 +655,8 @@ fn scan(bytes: &[u8], source: &str) -> Result<Scanned> {
                     },
                     Tag::Point => match point_kind {
                         PointKind::Wpt => collected.waypoints += 1,
-                        PointKind::Trk => {
-                            if let Some(segment) = collected.tracks.last_mut().and_then(|t| t.segments.last_mut()) {
-                                segment.push(point);
-                            }
-                        }
-                        PointKind::Rte => {
-                            if let Some(segment) = collected.routes.last_mut().and_then(|r| r.segments.last_mut()) {
-                                segment.push(point);
-                            }
-                        }
+                        PointKind::Trk => collected.tracks.push(point),
+                        PointKind::Rte => collected.routes.push(point),
                     },
                     _ => {}
                 }
@@ -704,10 +754,7 @@ fn wants_text(tag: Option<&Tag>) -> bool {
     matches!(tag, Some(Tag::MetadataName | Tag::PartName | Tag::PartType | Tag::Ele | Tag::Time))
 }
 
-fn check_attribute_prefixes(
-    reader: &quick_xml::NsReader<&[u8]>,
-    start: &BytesStart,
-) -> std::result::Result<(), String> {
+fn check_attribute_prefixes<R>(reader: &quick_xml::NsReader<R>, start: &BytesStart) -> std::result::Result<(), String> {
     for attr in start.attributes().with_checks(true) {
         let attr = attr.map_err(|err| format!("well-formed attributes ({err})"))?;
         let key = attr.key;
@@ -735,7 +782,7 @@ fn attribute(start: &BytesStart, name: &[u8]) -> std::result::Result<Option<Stri
     Ok(None)
 }
 
-fn read_lat_lon(start: &BytesStart) -> std::result::Result<RawPoint, String> {
+fn read_lat_lon(start: &BytesStart) -> std::result::Result<GpxPoint, String> {
     let element = || String::from_utf8_lossy(start.name().as_ref()).into_owned();
     let (mut lat, mut lon) = (None, None);
     for attr in start.attributes().with_checks(true) {
@@ -761,12 +808,7 @@ fn read_lat_lon(start: &BytesStart) -> std::result::Result<RawPoint, String> {
     }
     let missing =
         |name: &str| format!("<{}> without a {name} attribute: expected lat and lon on every point", element());
-    Ok(RawPoint {
-        lat_deg: lat.ok_or_else(|| missing("lat"))?,
-        lon_deg: lon.ok_or_else(|| missing("lon"))?,
-        elevation_m: None,
-        unix_time_s: None,
-    })
+    Ok(bare_point(lat.ok_or_else(|| missing("lat"))?, lon.ok_or_else(|| missing("lon"))?))
 }
 
 /// xsd:dateTime (RFC 3339, or without an offset meaning UTC) -> s since the Unix epoch.
@@ -776,7 +818,7 @@ fn parse_time(text: &str) -> Option<f64> {
     fast_time(text.as_bytes()).or_else(|| slow_time(text))
 }
 
-fn fast_time(b: &[u8]) -> Option<f64> {
+pub(crate) fn fast_time(b: &[u8]) -> Option<f64> {
     let digits = |r: std::ops::Range<usize>| -> Option<i64> {
         let part = b.get(r)?;
         let mut v = 0i64;

@@ -225,19 +225,38 @@ pub fn simulate(
     check_mode(vehicle, mode)?;
     crate::limits::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
     let drive = PreparedDrive::new(cycle, options.dt_s);
+    simulate_prepared(vehicle, scenario, mode, &drive, options)
+}
+
+/// [`simulate`] on a drive already prepared (resampled and gridded once for all the runs on
+/// it: a days-long drive's step series is then held once, not once per run).
+pub fn simulate_prepared(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    mode: Mode,
+    drive: &PreparedDrive,
+    options: &SimOptions,
+) -> Result<(RunResult, Option<Trace>)> {
+    check_mode(vehicle, mode)?;
+    if (drive.dt_s - options.dt_s).abs() > 1e-12 {
+        return Err(Error::Model(format!(
+            "drive prepared at a {} s step, run asked for {} s",
+            drive.dt_s, options.dt_s
+        )));
+    }
     let prepared = Prepared::new(vehicle, scenario);
     let (totals, trace) = if let (true, Some(buckets)) = (options.keep_trace, options.chart_buckets) {
         let mut recorder = ChartRecorder::new(drive.target_mps.len(), buckets, false);
-        let totals = run(&prepared, scenario, mode, &drive, &mut recorder);
+        let totals = run(&prepared, scenario, mode, drive, &mut recorder);
         (totals, Some(recorder.finish()))
     } else if options.keep_trace {
         let mut recorder = TraceRecorder::new(drive.target_mps.len(), options.trace_every);
-        let totals = run(&prepared, scenario, mode, &drive, &mut recorder);
+        let totals = run(&prepared, scenario, mode, drive, &mut recorder);
         (totals, Some(recorder.trace))
     } else {
-        (run(&prepared, scenario, mode, &drive, &mut NoRecord), None)
+        (run(&prepared, scenario, mode, drive, &mut NoRecord), None)
     };
-    Ok((result_from_totals(vehicle, scenario, mode, &cycle.name, &totals), trace))
+    Ok((result_from_totals(vehicle, scenario, mode, &drive.name, &totals), trace))
 }
 
 /// Refuses modes the vehicle cannot drive (ICE and hybrid modes need an engine).

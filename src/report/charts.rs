@@ -64,6 +64,9 @@ impl Series {
     }
 
     /// Builds a series from two columns, `xs[k] * x_scale` against `ys[k] * y_scale`.
+    /// Columns longer than [`ENVELOPE_POINTS`] (a days-long drive's speed or a long route's
+    /// grade) are reduced to their min/max envelope over buckets while the series is built, so
+    /// a chart never holds a copy of a column it draws a thousand points of.
     pub fn from_columns(
         label: impl Into<String>,
         rgb: (u8, u8, u8),
@@ -72,7 +75,13 @@ impl Series {
         ys: &[f64],
         y_scale: f64,
     ) -> Series {
-        let points = xs.iter().zip(ys).map(|(&x, &y)| (x * x_scale, y * y_scale)).collect();
+        let n = xs.len().min(ys.len());
+        let points = if n > ENVELOPE_POINTS {
+            let (ex, ey) = min_max_envelope(&xs[..n], &ys[..n], ENVELOPE_POINTS / 2);
+            ex.iter().zip(&ey).map(|(&x, &y)| (x * x_scale, y * y_scale)).collect()
+        } else {
+            xs.iter().zip(ys).map(|(&x, &y)| (x * x_scale, y * y_scale)).collect()
+        };
         Series::new(label, rgb, points)
     }
 
@@ -148,15 +157,58 @@ pub struct Chart {
     pub points_drawn: usize,
 }
 
+/// Longest series kept as it is by [`Series::from_columns`]: far more than any chart draws
+/// (charts keep at most a few hundred points after LTTB), few enough to cost nothing.
+pub const ENVELOPE_POINTS: usize = 8_000;
+
+/// The min/max envelope of `y` over `x` in `buckets` buckets of consecutive samples: each
+/// bucket gives its first and last x with its minimum and maximum in the order they occur, so
+/// every peak survives (at most 2 x `buckets` points; shorter inputs are copied as they are).
+/// Non-finite samples are skipped.
+pub fn min_max_envelope(x: &[f64], y: &[f64], buckets: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len().min(y.len());
+    let size = n.div_ceil(buckets.max(1));
+    if size <= 2 {
+        return (x[..n].to_vec(), y[..n].to_vec());
+    }
+    let (mut xs, mut ys) = (Vec::with_capacity(2 * buckets + 2), Vec::with_capacity(2 * buckets + 2));
+    for start in (0..n).step_by(size) {
+        let end = (start + size).min(n);
+        let (mut lo, mut hi) = (None::<usize>, None::<usize>);
+        for k in start..end {
+            if !(y[k].is_finite() && x[k].is_finite()) {
+                continue;
+            }
+            if lo.is_none_or(|l| y[k] < y[l]) {
+                lo = Some(k);
+            }
+            if hi.is_none_or(|h| y[k] > y[h]) {
+                hi = Some(k);
+            }
+        }
+        let (Some(lo), Some(hi)) = (lo, hi) else { continue };
+        let (first, second) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        xs.extend([x[start], x[end - 1]]);
+        ys.extend([y[first], y[second]]);
+    }
+    (xs, ys)
+}
+
 /// Largest-triangle-three-buckets decimation (Steinarsson 2013): keeps the first and last
 /// point and, from each of `threshold - 2` equal buckets, the point spanning the largest
 /// triangle with the previously kept point and the next bucket's mean. Non-finite points are
 /// dropped first. Returns the input unchanged when it is already short enough.
 pub fn lttb(points: &[(f64, f64)], threshold: usize) -> Vec<(f64, f64)> {
-    let finite: Vec<(f64, f64)> = points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+    let is_finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    // Copied only when something must be dropped.
+    let finite: std::borrow::Cow<'_, [(f64, f64)]> = if points.iter().all(is_finite) {
+        std::borrow::Cow::Borrowed(points)
+    } else {
+        std::borrow::Cow::Owned(points.iter().copied().filter(is_finite).collect())
+    };
     let n = finite.len();
     if threshold >= n || threshold < 3 {
-        return finite;
+        return finite.into_owned();
     }
     let mut out = Vec::with_capacity(threshold);
     out.push(finite[0]);

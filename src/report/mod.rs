@@ -50,12 +50,56 @@ pub struct RouteView {
     pub grade: Vec<f64>,
     /// Route length (geodesic), m.
     pub length_m: f64,
+    /// The facts of the full-resolution profile, kept by [`RouteView::thinned`] (ascent and
+    /// descent depend on the resolution); `None`: computed from the profile as it is.
+    pub profile_facts: Option<RouteFacts>,
 }
+
+/// Most track points and most profile samples a report's view keeps (the map and the profile
+/// charts are 900 px wide): a days-long drive or a 2-million-point track is drawn from this.
+pub const VIEW_POINTS: usize = 20_000;
 
 impl RouteView {
     /// Length, height differences, ascent and descent (thesis Table 9's height rows), from the
-    /// cleaned profile.
+    /// cleaned profile at full resolution.
     pub fn facts(&self) -> RouteFacts {
+        self.profile_facts.unwrap_or_else(|| self.profile_facts_now())
+    }
+
+    /// The view reduced to about `max_points` track points and profile samples, for drawing:
+    /// the facts are taken first at full resolution; the profile keeps, from each bucket of
+    /// consecutive samples, its ends and the minimum and maximum of height and grade (every
+    /// peak survives); the track keeps every n-th point and both points of every change of
+    /// street class. Short views are returned as they are.
+    pub fn thinned(mut self, max_points: usize) -> RouteView {
+        self.profile_facts = Some(self.facts());
+        let m = self.profile_distance_m.len().min(self.elevation_m.len()).min(self.grade.len());
+        if m > max_points {
+            let keep = envelope_indices(&[&self.elevation_m, &self.grade], m, (max_points / 6).max(1));
+            for column in [&mut self.profile_distance_m, &mut self.elevation_m, &mut self.grade] {
+                *column = keep.iter().map(|&k| column[k]).collect();
+            }
+        }
+        let n = self.lat_deg.len().min(self.lon_deg.len()).min(self.street_class.len());
+        if n > max_points {
+            let stride = n.div_ceil(max_points / 2).max(1);
+            let class = &self.street_class;
+            let keep: Vec<usize> = (0..n)
+                .filter(|&k| {
+                    k % stride == 0
+                        || k == n - 1
+                        || (k > 0 && class[k] != class[k - 1])
+                        || (k + 1 < n && class[k + 1] != class[k])
+                })
+                .collect();
+            self.lat_deg = keep.iter().map(|&k| self.lat_deg[k]).collect();
+            self.lon_deg = keep.iter().map(|&k| self.lon_deg[k]).collect();
+            self.street_class = keep.iter().map(|&k| self.street_class[k]).collect();
+        }
+        self
+    }
+
+    fn profile_facts_now(&self) -> RouteFacts {
         let (mut ascent, mut descent) = (0.0, 0.0);
         for pair in self.elevation_m.windows(2) {
             let dh = pair[1] - pair[0];
@@ -785,7 +829,7 @@ fn class_color(idx: usize) -> (u8, u8, u8) {
 
 fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> {
     let (target_t, target_v) =
-        min_max_envelope(&drive.cycle.time_s, &drive.cycle.speed_mps, crate::model::CHART_BUCKETS);
+        charts::min_max_envelope(&drive.cycle.time_s, &drive.cycle.speed_mps, crate::model::CHART_BUCKETS);
     // The actual traces first and the target last as a thin dark dashed line on top: the
     // target stays readable without covering the traces.
     let mut speed = LineChart::new("time in s", "speed in km/h");
@@ -811,32 +855,33 @@ fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> 
     Ok(DriveSection { id: format!("drive-{}", idx + 1), label: drive.label.clone(), speed, soc, runs })
 }
 
-/// A series reduced to each of `buckets` stretches' minimum and maximum in order (at the
-/// stretch's first and last x), the chart recorder's rule for data already in memory; short
-/// series are returned as they are.
-fn min_max_envelope(x: &[f64], y: &[f64], buckets: usize) -> (Vec<f64>, Vec<f64>) {
-    let n = x.len().min(y.len());
-    let size = n.div_ceil(buckets.max(1));
-    if size <= 2 {
-        return (x[..n].to_vec(), y[..n].to_vec());
-    }
-    let (mut xs, mut ys) = (Vec::with_capacity(2 * buckets + 2), Vec::with_capacity(2 * buckets + 2));
+/// Sample indices that keep, for each of `buckets` stretches of `n` samples, the stretch's
+/// first and last sample and each series' minimum and maximum, in order.
+fn envelope_indices(series: &[&[f64]], n: usize, buckets: usize) -> Vec<usize> {
+    let size = n.div_ceil(buckets.max(1)).max(1);
+    let mut keep = Vec::with_capacity(buckets * (2 + 2 * series.len()));
+    let mut stretch = Vec::with_capacity(2 + 2 * series.len());
     for start in (0..n).step_by(size) {
         let end = (start + size).min(n);
-        let (mut lo, mut hi) = (start, start);
-        for k in start..end {
-            if y[k] < y[lo] {
-                lo = k;
+        stretch.clear();
+        stretch.extend([start, end - 1]);
+        for y in series {
+            let (mut lo, mut hi) = (start, start);
+            for k in start..end {
+                if y[k] < y[lo] {
+                    lo = k;
+                }
+                if y[k] > y[hi] {
+                    hi = k;
+                }
             }
-            if y[k] > y[hi] {
-                hi = k;
-            }
+            stretch.extend([lo, hi]);
         }
-        let (first, second) = if lo <= hi { (lo, hi) } else { (hi, lo) };
-        xs.extend([x[start], x[end - 1]]);
-        ys.extend([y[first], y[second]]);
+        stretch.sort_unstable();
+        stretch.dedup();
+        keep.extend_from_slice(&stretch);
     }
-    (xs, ys)
+    keep
 }
 
 fn small(mut chart: LineChart) -> LineChart {

@@ -23,7 +23,7 @@ use std::path::Path;
 use geo::{Distance, Geodesic, Point};
 use serde::Serialize;
 
-use crate::cycle::{Cycle, DriveKind, GradeProfile, interpolate_clamped};
+use crate::cycle::{Cycle, DriveKind, GradeProfile};
 use crate::error::{Error, Result};
 use crate::ingest::{GpxRoute, MeasuredDrive};
 use crate::scenario::Grid;
@@ -288,32 +288,51 @@ pub struct CleanedElevation {
 /// resampled to `grid_step_m`, smoothed over `smoothing_window_m`; grade sin(alpha) from the
 /// smoothed profile by central differences over a baseline of `smoothing_window_m`. NaN marks a missing value; all missing gives a
 /// flat profile at 0 m.
-pub fn clean_elevation(distance_m: &[f64], elevation_m: &[f64], options: &RouteOptions) -> CleanedElevation {
-    let n = distance_m.len();
-    let length = distance_m.last().copied().unwrap_or(0.0);
-    let mut ele: Vec<f64> = elevation_m.to_vec();
-    let spikes = reject_spikes(distance_m, &mut ele, options);
-    // Known points only, for interpolation over distance (fills gaps, holds the ends).
-    let (mut xs, mut ys) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for k in 0..n {
-        if ele[k].is_finite() {
-            xs.push(distance_m[k]);
-            ys.push(ele[k]);
-        }
-    }
+pub fn clean_elevation<E: Copy + Into<f64>>(
+    distance_m: &[f64],
+    elevation_m: &[E],
+    options: &RouteOptions,
+) -> CleanedElevation {
+    // Nothing per point is copied (a days-long drive has tens of millions of points): spikes
+    // are flags, and the known points are read in place.
+    let n = distance_m.len().min(elevation_m.len());
+    let length = distance_m.get(n.wrapping_sub(1)).copied().unwrap_or(0.0);
+    let ele = |k: usize| -> f64 { elevation_m[k].into() };
+    let spike = spike_flags(distance_m, elevation_m, options);
+    let spikes = spike.iter().filter(|&&s| s).count();
+    let known = |k: usize| !spike[k] && ele(k).is_finite();
     let step = options.grid_step_m;
     let nodes = ((length / step).ceil() as usize).max(1) + 1;
-    let grid: Vec<f64> = (0..nodes).map(|i| (i as f64 * step).min(length)).collect();
-    // Linear resample in one forward sweep (xs is sorted).
+    let grid = |i: usize| (i as f64 * step).min(length);
+    // Linear resample over the known points in one forward sweep (distance is sorted): `below`
+    // is the last known point before x (or the first known one), `above` the next known one.
     let mut raw = Vec::with_capacity(nodes);
-    let mut cursor = 0usize;
-    for &x in &grid {
-        while cursor + 1 < xs.len() && xs[cursor + 1] < x {
-            cursor += 1;
+    let next_known = |from: usize| (from..n).find(|&k| known(k));
+    let mut below = next_known(0);
+    let mut above = below.and_then(|k| next_known(k + 1));
+    for i in 0..nodes {
+        let x = grid(i);
+        let Some(mut b) = below else {
+            raw.push(0.0);
+            continue;
+        };
+        while let Some(a) = above
+            && distance_m[a] < x
+        {
+            b = a;
+            above = next_known(a + 1);
         }
-        raw.push(if xs.is_empty() { 0.0 } else { interpolate_window(&xs, &ys, cursor, x) });
+        below = Some(b);
+        raw.push(match above {
+            _ if x <= distance_m[b] => ele(b),
+            None => ele(b),
+            Some(a) if distance_m[a] <= x => ele(a),
+            Some(a) => ele(b) + (ele(a) - ele(b)) * ((x - distance_m[b]) / (distance_m[a] - distance_m[b])),
+        });
     }
+    drop(spike);
     let smooth = moving_average(&raw, step, options.smoothing_window_m);
+    drop(raw);
     // Slope over a baseline as long as the smoothing window (a second, difference-based
     // smoothing: a 1-step difference of a box average still carries the noise of the points
     // entering and leaving the window).
@@ -321,12 +340,12 @@ pub fn clean_elevation(distance_m: &[f64], elevation_m: &[f64], options: &RouteO
     let mut grade = Vec::with_capacity(nodes);
     for i in 0..nodes {
         let (a, b) = (i.saturating_sub(half), (i + half).min(nodes - 1));
-        let dx = grid[b] - grid[a];
+        let dx = grid(b) - grid(a);
         let tan = if dx > 0.0 { (smooth[b] - smooth[a]) / dx } else { 0.0 };
         grade.push(tan / (1.0 + tan * tan).sqrt());
     }
     // GradeProfile needs strictly increasing distance: a zero-length route has two nodes at 0.
-    let mut distance = grid;
+    let mut distance: Vec<f64> = (0..nodes).map(grid).collect();
     let mut smooth = smooth;
     if nodes >= 2 && distance[nodes - 1] <= distance[nodes - 2] {
         distance.pop();
@@ -336,38 +355,34 @@ pub fn clean_elevation(distance_m: &[f64], elevation_m: &[f64], options: &RouteO
     CleanedElevation { elevation_m: smooth, grade: GradeProfile { distance_m: distance, grade }, spikes }
 }
 
-fn interpolate_window(xs: &[f64], ys: &[f64], cursor: usize, x: f64) -> f64 {
-    let lo = cursor.min(xs.len() - 1);
-    let hi = (cursor + 2).min(xs.len());
-    interpolate_clamped(&xs[lo..hi], &ys[lo..hi], x)
-}
-
 /// Hampel filter over distance: a value further than `spike_threshold_m` and 3 scaled MADs
-/// from the median of its neighbours within +-`spike_window_m` (at most 32 each side) is set
-/// to NaN. Returns the number of spikes.
-fn reject_spikes(distance_m: &[f64], ele: &mut [f64], options: &RouteOptions) -> usize {
+/// from the median of its neighbours within +-`spike_window_m` (at most 32 each side) is a
+/// spike. Returns a flag per point (the neighbours are always the original values).
+fn spike_flags<E: Copy + Into<f64>>(distance_m: &[f64], elevation_m: &[E], options: &RouteOptions) -> Vec<bool> {
     const MAX_SIDE: usize = 32;
-    let n = ele.len();
-    let original = ele.to_vec();
+    let n = distance_m.len().min(elevation_m.len());
+    let value = |k: usize| -> f64 { elevation_m[k].into() };
+    let mut flags = vec![false; n];
     let mut window = Vec::with_capacity(2 * MAX_SIDE + 1);
-    let mut spikes = 0;
     for i in 0..n {
-        if !original[i].is_finite() {
+        let here = value(i);
+        if !here.is_finite() {
             continue;
         }
         window.clear();
         let lo = i.saturating_sub(MAX_SIDE);
         let hi = (i + MAX_SIDE + 1).min(n);
         for j in lo..hi {
-            if j != i && original[j].is_finite() && (distance_m[j] - distance_m[i]).abs() <= options.spike_window_m {
-                window.push(original[j]);
+            let there = value(j);
+            if j != i && there.is_finite() && (distance_m[j] - distance_m[i]).abs() <= options.spike_window_m {
+                window.push(there);
             }
         }
         if window.len() < 2 {
             continue;
         }
         let median = median_of(&mut window);
-        let deviation = (original[i] - median).abs();
+        let deviation = (here - median).abs();
         if deviation <= options.spike_threshold_m {
             continue;
         }
@@ -376,11 +391,10 @@ fn reject_spikes(distance_m: &[f64], ele: &mut [f64], options: &RouteOptions) ->
         }
         let mad = median_of(&mut window) * 1.4826;
         if deviation > 3.0 * mad {
-            ele[i] = f64::NAN;
-            spikes += 1;
+            flags[i] = true;
         }
     }
-    spikes
+    flags
 }
 
 fn median_of(values: &mut [f64]) -> f64 {
@@ -498,7 +512,8 @@ pub fn measured_cycle(drive: &MeasuredDrive, options: &RouteOptions) -> Result<C
 }
 
 /// [`measured_cycle`] consuming the drive: its time and speed columns become the cycle's
-/// without a copy and its positions are freed first (days-long drives: hundreds of MB).
+/// without a copy, and its elevation column is freed once the grade is built (days-long
+/// drives: hundreds of MB).
 pub fn measured_cycle_owned(drive: MeasuredDrive, options: &RouteOptions) -> Result<Cycle> {
     validate_options(options, &drive.source)?;
     let MeasuredDrive { name, source, time_s, speed_mps, elevation_m, warnings, .. } = drive;
@@ -509,7 +524,7 @@ pub fn measured_cycle_owned(drive: MeasuredDrive, options: &RouteOptions) -> Res
 /// Grade over travelled distance from the drive's elevation (flat without one).
 fn with_measured_grade(
     mut cycle: Cycle,
-    elevation: Option<&[f64]>,
+    elevation: Option<&[f32]>,
     warnings: &[String],
     options: &RouteOptions,
 ) -> Result<Cycle> {

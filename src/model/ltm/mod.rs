@@ -446,6 +446,18 @@ pub fn simulate(
             "electric (the LTM models a battery electric drivetrain only)",
         ));
     }
+    crate::limits::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
+    let drive = PreparedDrive::new(cycle, options.dt_s);
+    simulate_prepared(vehicle, scenario, &drive, options)
+}
+
+/// [`simulate`] (electric mode) on a drive already prepared for all the runs on it.
+pub fn simulate_prepared(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    drive: &PreparedDrive,
+    options: &SimOptions,
+) -> Result<(RunResult, Option<Trace>)> {
     let Some(drivetrain) = &vehicle.ltm else {
         return Err(Error::input(
             format!("vehicle {}", vehicle.name),
@@ -453,21 +465,25 @@ pub fn simulate(
             "an [ltm] section with the drivetrain data for --model ltm (see `vehicles show leaf-ze0`)",
         ));
     };
+    if (drive.dt_s - options.dt_s).abs() > 1e-12 {
+        return Err(Error::Model(format!(
+            "drive prepared at a {} s step, run asked for {} s",
+            drive.dt_s, options.dt_s
+        )));
+    }
     let prepared = PreparedLtm::new(vehicle, scenario, drivetrain)?;
-    crate::limits::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
-    let drive = PreparedDrive::new(cycle, options.dt_s);
     let (totals, trace) = if let (true, Some(buckets)) = (options.keep_trace, options.chart_buckets) {
         let mut recorder = LtmChartRecorder(ChartRecorder::new(drive.target_mps.len(), buckets, true));
-        let totals = run(&prepared, scenario, &drive, &mut recorder);
+        let totals = run(&prepared, scenario, drive, &mut recorder);
         (totals, Some(recorder.0.finish()))
     } else if options.keep_trace {
         let mut recorder = LtmTraceRecorder::new(drive.target_mps.len(), options.trace_every);
-        let totals = run(&prepared, scenario, &drive, &mut recorder);
+        let totals = run(&prepared, scenario, drive, &mut recorder);
         (totals, Some(recorder.trace))
     } else {
-        (run(&prepared, scenario, &drive, &mut NoRecord), None)
+        (run(&prepared, scenario, drive, &mut NoRecord), None)
     };
-    Ok((result_from_totals(vehicle, scenario, &prepared, &cycle.name, &totals), trace))
+    Ok((result_from_totals(vehicle, scenario, &prepared, &drive.name, &totals), trace))
 }
 
 /// Turns raw sums into the reported figures (same fields as the AVM, plus `ltm`).
