@@ -93,3 +93,45 @@ fn main_job_streams_a_long_measured_drive_into_a_small_page() {
     let csv = std::fs::read_to_string(out.join("long_drive/results.csv")).unwrap();
     assert!(csv.lines().count() >= 6, "{csv}");
 }
+
+#[test]
+fn a_drive_of_several_days_runs_end_to_end_in_a_bounded_page() {
+    // 1 Hz for 60 h (beyond the former 48 h limit), semicolon-separated with decimal commas,
+    // moving along a line with a hill: the streamed reader, the raised limits, the thinned map
+    // and profile, and the charts' envelopes in one run.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("three_days.csv");
+    let mut file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    file.write_all(b"Time [s];Speed [km/h];Latitude;Longitude;Altitude [m]\n").unwrap();
+    let rows = 60 * 3600;
+    let mut distance_m = 0.0;
+    for k in 0..rows {
+        let phase = (k % 600) as f64 / 600.0;
+        let v_kmh = if phase < 0.85 { 70.0 * (phase * std::f64::consts::PI / 0.85).sin() } else { 0.0 };
+        distance_m += v_kmh / 3.6;
+        let lat = 47.0 + distance_m / 111_000.0 * 0.01;
+        let ele = 300.0 + 40.0 * (distance_m / 20_000.0).sin();
+        writeln!(
+            file,
+            "{k};{};{};16,5;{}",
+            format!("{v_kmh:.2}").replace('.', ","),
+            format!("{lat:.6}").replace('.', ","),
+            format!("{ele:.1}").replace('.', ",")
+        )
+        .unwrap();
+    }
+    drop(file);
+    let out = dir.path().join("reports");
+    let output = run(&[path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    let page = std::fs::read_to_string(out.join("three_days/index.html")).unwrap();
+    assert!(page.len() < 3_000_000, "page of {} bytes", page.len());
+    assert!(page.contains("<svg"), "no charts");
+    let csv = std::fs::read_to_string(out.join("three_days/results.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "distance_km").expect("distance_km column");
+    let ice = csv.lines().find(|l| l.contains(",ice,")).expect("an ICE row");
+    let km: f64 = ice.split(',').nth(col).unwrap().parse().unwrap();
+    // The drive's own distance (the ICE run follows the whole trace).
+    assert!((km - distance_m / 1000.0).abs() < 0.02 * distance_m / 1000.0, "{km} km vs {} km", distance_m / 1000.0);
+}

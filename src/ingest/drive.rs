@@ -936,4 +936,33 @@ mod tests {
         let d = drive("time_s,speed_kmh,lat,lon\n0,0,48.1,16.3\n1,5,,\n2,5,48.2,16.4\n").unwrap();
         assert_eq!(d.track.unwrap().lat_deg, vec![48.1, 48.2]);
     }
+
+    #[test]
+    fn columns_are_sized_from_the_file_not_grown_by_doubling() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("long.csv");
+        let mut text = String::from("time_s,speed_kmh,lat,lon,elevation_m\n");
+        let rows = 50_000;
+        for k in 0..rows {
+            text.push_str(&format!(
+                "{:.1},{:.1},48.{:06},16.3,{:.1}\n",
+                k as f64 / 10.0,
+                (k % 500) as f64 / 10.0,
+                k,
+                200.0
+            ));
+        }
+        std::fs::write(&path, text).unwrap();
+        let d = load_csv(&path, &DriveColumns::default()).unwrap();
+        assert_eq!(d.time_s.len(), rows);
+        for (name, len, capacity) in [
+            ("time", d.time_s.len(), d.time_s.capacity()),
+            ("speed", d.speed_mps.len(), d.speed_mps.capacity()),
+            ("elevation", rows, d.elevation_m.as_ref().unwrap().capacity()),
+        ] {
+            assert!(capacity as f64 <= len as f64 * 1.1 + 32.0, "{name}: {capacity} slots for {len} rows");
+        }
+        let track = d.track.unwrap();
+        assert!(track.lat_deg.len() <= 2 * MAP_POINTS + 1 && track.lat_deg.len() >= MAP_POINTS);
+    }
 }

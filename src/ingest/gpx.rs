@@ -1029,4 +1029,38 @@ mod tests {
         assert_eq!(route.points.len(), 3);
         assert_eq!(route.parts.len(), 2);
     }
+
+    #[test]
+    fn large_files_are_streamed_from_disk_with_the_same_points_and_line_numbers() {
+        let mut text = String::from(
+            "<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"t\" xmlns=\"http://www.topografix.com/GPX/1/1\">\n",
+        );
+        for (track, points) in [("first", 4000), ("second", 3000)] {
+            text.push_str(&format!("<trk><name>{track}</name>\n<trkseg></trkseg>\n<trkseg>\n"));
+            for k in 0..points {
+                let (lat, lon) = (35.0 + k as f64 * 1e-5, 137.0 + k as f64 * 2e-5);
+                text.push_str(&format!("<trkpt lat=\"{lat:.7}\" lon=\"{lon:.7}\"><ele>{}</ele></trkpt>\n", k % 50));
+            }
+            text.push_str("</trkseg></trk>\n");
+        }
+        text.push_str("</gpx>\n");
+        assert!(text.len() > CRATE_MAX_BYTES, "{} bytes: not a large file", text.len());
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("big.gpx");
+        std::fs::write(&path, &text).unwrap();
+        let streamed = load_gpx(&path).unwrap();
+        let in_memory = parse_gpx(text.as_bytes(), &path.display().to_string(), "big").unwrap();
+        assert_eq!(streamed.points, in_memory.points);
+        assert_eq!(streamed.parts, in_memory.parts);
+        assert_eq!(streamed.segment_starts, vec![0, 4000]);
+        assert_eq!(streamed.points.len(), 7000);
+        assert_eq!(streamed.points[4000].part, 1);
+        assert!(streamed.warnings.iter().any(|w| w.contains("2 empty track segment")), "{:?}", streamed.warnings);
+        // An error deep in the streamed file names its line.
+        let bad = text.replacen("lat=\"35.0300000\"", "lat=\"95\"", 1);
+        std::fs::write(&path, &bad).unwrap();
+        let line = bad.lines().position(|l| l.contains("lat=\"95\"")).unwrap() + 1;
+        let err = load_gpx(&path).unwrap_err().to_string();
+        assert!(err.contains(&format!("line {line}")) && err.contains("lat=\"95\""), "{err} (line {line})");
+    }
 }

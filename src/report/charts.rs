@@ -879,4 +879,23 @@ mod tests {
         assert_eq!(tick_label(0.5, 0.35), "0.5");
         assert_eq!(thin_polyline(&[(0.0, 0.0), (0.1, 0.0), (5.0, 0.0), (5.1, 0.0)], 1.0).len(), 3);
     }
+
+    #[test]
+    fn long_columns_become_an_envelope_that_keeps_every_peak() {
+        let n = 1_000_000;
+        let xs: Vec<f64> = (0..n).map(|k| k as f64 * 0.1).collect();
+        let mut ys: Vec<f64> = (0..n).map(|k| (k as f64 * 1e-3).sin()).collect();
+        ys[123_457] = 7.5;
+        ys[876_543] = -4.25;
+        ys[5] = f64::NAN;
+        let series = Series::from_columns("v", (0, 0, 0), &xs, 1.0, &ys, 2.0);
+        assert!(series.points.len() <= ENVELOPE_POINTS, "{}", series.points.len());
+        let max = series.points.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        let min = series.points.iter().map(|p| p.1).fold(f64::MAX, f64::min);
+        assert_eq!((max, min), (15.0, -8.5));
+        assert!(series.points.iter().all(|p| p.0.is_finite() && p.1.is_finite()));
+        assert_eq!(series.points.last().unwrap().0, xs[n - 1]);
+        let short = Series::from_columns("v", (0, 0, 0), &xs[..100], 1.0, &ys[..100], 1.0);
+        assert_eq!(short.points.len(), 100);
+    }
 }

@@ -1221,3 +1221,46 @@ fn run_json(input: &ReportInput) -> anyhow::Result<Vec<u8>> {
     bytes.push(b'\n');
     Ok(bytes)
 }
+
+#[cfg(test)]
+mod view_tests {
+    use super::*;
+
+    #[test]
+    fn a_thinned_view_keeps_its_facts_peaks_and_class_changes() {
+        let n = 300_000;
+        let mut view =
+            RouteView { class_names: vec!["a".into(), "b".into()], length_m: n as f64, ..RouteView::default() };
+        for k in 0..n {
+            let x = k as f64;
+            view.lat_deg.push(35.0 + x * 1e-6);
+            view.lon_deg.push(137.0);
+            view.street_class.push(usize::from((k / 1000) % 7 == 3 || k == 200_001));
+            view.profile_distance_m.push(x);
+            view.elevation_m.push(100.0 + 30.0 * (x / 5000.0).sin() + if k == 77_777 { 12.0 } else { 0.0 });
+            view.grade.push(0.03 * (x / 700.0).cos() + if k == 150_001 { 0.2 } else { 0.0 });
+        }
+        let facts = view.facts();
+        let thin = view.clone().thinned(VIEW_POINTS);
+        assert_eq!(thin.facts(), facts);
+        assert!(thin.is_drawable());
+        assert!(thin.profile_distance_m.len() <= VIEW_POINTS + 6, "{}", thin.profile_distance_m.len());
+        let max = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max);
+        assert_eq!(max(&thin.elevation_m), max(&view.elevation_m));
+        assert_eq!(max(&thin.grade), max(&view.grade));
+        assert!(thin.profile_distance_m.windows(2).all(|w| w[0] < w[1]));
+        // Every change of street class survives (both sides), so the map colours the same stretches.
+        let changes = |v: &RouteView| {
+            v.street_class
+                .windows(2)
+                .zip(v.lat_deg.windows(2))
+                .filter(|(c, _)| c[0] != c[1])
+                .map(|(_, l)| l[1])
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(changes(&thin), changes(&view));
+        assert!(thin.lat_deg.len() < 2 * VIEW_POINTS, "{}", thin.lat_deg.len());
+        let small = RouteView { lat_deg: vec![1.0, 2.0], ..RouteView::default() };
+        assert_eq!(small.clone().thinned(VIEW_POINTS).lat_deg, small.lat_deg);
+    }
+}
