@@ -38,10 +38,15 @@ pub fn open_file(path: &std::path::Path) -> Result<std::fs::File> {
 }
 
 /// A CSV field as a number: `None` when it is not one (the caller names the line and field).
-/// Parses the bytes in place: no string is built per field.
+/// Parses the bytes in place (no string is built per field): the fast-float parser on the
+/// field with ASCII blanks trimmed, and Rust's own parser (Unicode blanks trimmed) only for
+/// what that refuses, so every number Rust reads is still read, bit for bit the same.
 #[inline]
 pub fn parse_number(field: &[u8]) -> Option<f64> {
-    std::str::from_utf8(field).ok()?.trim().parse().ok()
+    match fast_float2::parse::<f64, _>(field.trim_ascii()) {
+        Ok(value) => Some(value),
+        Err(_) => std::str::from_utf8(field).ok()?.trim().parse().ok(),
+    }
 }
 
 /// The 1-based line of a record (0 when unknown).
@@ -96,5 +101,21 @@ mod tests {
         assert_eq!(required_columns(&headers, "x.csv", ["time_s", "speed_kmh"]).unwrap(), [0, 1]);
         let err = required_columns(&headers, "x.csv", ["test", "fastsim_wh"]).unwrap_err().to_string();
         assert!(err.contains("x.csv: line 1") && err.contains("test and fastsim_wh"), "{err}");
+    }
+
+    #[test]
+    fn numbers_parse_like_rust_does() {
+        for text in
+            ["0", "12.5", " 12.5 ", "+3", "-0.25", "1e3", "2.5E-2", ".5", "5.", "00017", "1.7976931348623157e308"]
+        {
+            assert_eq!(parse_number(text.as_bytes()), text.trim().parse::<f64>().ok(), "{text:?}");
+        }
+        // Unicode blanks: Rust's trim after the fast parser refuses.
+        assert_eq!(parse_number("\u{a0}7\u{a0}".as_bytes()), Some(7.0));
+        for text in ["", "x", "1,5", "0x10", "1.2.3", "--1", "7 km"] {
+            assert_eq!(parse_number(text.as_bytes()), None, "{text:?}");
+        }
+        assert!(parse_number(b"inf").is_some_and(f64::is_infinite));
+        assert!(parse_number(b"NaN").is_some_and(f64::is_nan));
     }
 }

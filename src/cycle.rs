@@ -281,22 +281,25 @@ impl Cycle {
     /// Errors name the line.
     pub fn from_csv_path(path: &Path, kind: DriveKind) -> Result<Cycle> {
         let file = crate::csv_input::open_file(path)?;
+        let size_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let source = path.display().to_string();
         let (reader, headers) = crate::csv_input::stream_with_header(file, &source)?;
-        Cycle::from_csv_reader(reader, &headers, &name, &source, kind)
+        Cycle::from_csv_reader(reader, size_bytes, &headers, &name, &source, kind)
     }
 
     /// Parses `time_s,speed_kmh` CSV text; `source` names it in errors.
     pub fn from_csv_bytes(bytes: &[u8], name: &str, source: &str, kind: DriveKind) -> Result<Cycle> {
         let (reader, headers) = crate::csv_input::reader_with_header(bytes, source)?;
-        Cycle::from_csv_reader(reader, &headers, name, source, kind)
+        Cycle::from_csv_reader(reader, bytes.len() as u64, &headers, name, source, kind)
     }
 
-    /// The row loop: one reused byte record, numbers parsed in place, no allocation per row
-    /// beyond the two growing columns.
+    /// The row loop: one reused byte record, numbers parsed in place, no allocation per row;
+    /// the two columns are sized from `size_bytes` (the input's length) once the first 1,000
+    /// rows show the bytes per row, instead of growing by doubling.
     fn from_csv_reader<R: std::io::Read>(
         mut reader: csv::Reader<R>,
+        size_bytes: u64,
         headers: &csv::StringRecord,
         name: &str,
         source: &str,
@@ -315,6 +318,20 @@ impl Cycle {
                 Ok(false) => break,
                 Ok(true) => {}
                 Err(err) => return Err(crate::csv_input::row_error(source)(err)),
+            }
+            if time_s.len() >= crate::limits::MAX_POINTS {
+                return Err(Error::input(
+                    source,
+                    format!("line {}", record_line(&record)),
+                    format!("a trace of at most {} rows", crate::limits::MAX_POINTS),
+                ));
+            }
+            if time_s.len() == 1000 && size_bytes > 0 {
+                let read = record.position().map(|p| p.byte()).unwrap_or(0).max(1);
+                let rows = (size_bytes as f64 / read as f64 * 1000.0 * 1.02) as usize + 16;
+                let rows = rows.min(crate::limits::MAX_POINTS);
+                time_s.reserve_exact(rows.saturating_sub(time_s.len()));
+                speed_mps.reserve_exact(rows.saturating_sub(speed_mps.len()));
             }
             let (t, v_kmh) = match (
                 parse_number(record.get(time_col).unwrap_or(b"")),

@@ -415,9 +415,9 @@ fn parse_decimal_comma(text: &str) -> Option<f64> {
             let mut copy = [0u8; 64];
             copy[..bytes.len()].copy_from_slice(bytes);
             copy[at] = b'.';
-            std::str::from_utf8(&copy[..bytes.len()]).ok()?.parse().ok()
+            crate::csv_input::parse_number(&copy[..bytes.len()])
         }
-        _ => text.parse().ok(),
+        _ => crate::csv_input::parse_number(bytes),
     }
 }
 
@@ -437,7 +437,7 @@ impl CellRef<'_> {
     fn number(self) -> Option<f64> {
         let value = match self {
             CellRef::Number(v) => Some(v),
-            CellRef::Text(s) => s.parse().ok(),
+            CellRef::Text(s) => crate::csv_input::parse_number(s.as_bytes()),
             CellRef::DecimalComma(s) => parse_decimal_comma(s),
             CellRef::Empty => None,
         };
