@@ -61,7 +61,14 @@ def measure(args, cwd=None):
     return wall, usage.ru_maxrss / 1024.0, proc.returncode, err.decode(errors="replace")[-400:]
 
 
+LAST_STDERR = [""]
+
+
 def median_of(repeats, args, cwd=None, before=None):
+    """Median wall time and peak memory of `repeats` runs. Exit 1 (some runs failed or were
+    cut short, e.g. an EV's battery on a long route) is accepted; the last run's stderr is kept
+    in LAST_STDERR so the caller can say how many (a change that makes runs fail fast would
+    otherwise look like a speed-up)."""
     walls, mems = [], []
     for _ in range(repeats):
         if before:
@@ -69,6 +76,7 @@ def median_of(repeats, args, cwd=None, before=None):
         wall, mem, code, err = measure(args, cwd)
         if code not in (0, 1):
             sys.exit(f"failed ({code}): {' '.join(map(str, args))}\n{err}")
+        LAST_STDERR[0] = err
         walls.append(wall)
         mems.append(mem)
     return statistics.median(walls), max(mems)
@@ -251,6 +259,8 @@ def bench_portfolio(tmp, scales, repeats):
         out = tmp / f"p{s}-out"
         runs = n_routes * 4 * seeds * 5
         t, m = median_of(repeats, [str(EXE), "portfolio", str(manifest), "--force"], cwd=tmp)
+        summary = [l for l in LAST_STDERR[0].splitlines() if "failed or incomplete" in l]
+        print(f"  {s}x: {summary[-1].strip() if summary else 'no summary line on stderr'}")
         rt, rm = median_of(repeats, [str(EXE), "portfolio", str(manifest)], cwd=tmp)
         rows.append((s, f"{runs:,} runs", t, m))
         reruns.append((s, rt, rm, t))

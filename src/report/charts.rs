@@ -655,8 +655,13 @@ pub fn route_map(
             root.draw(&Circle::new(s, 9, RGBColor(20, 140, 60).filled())).map_err(draw_err)?;
             root.draw(&Circle::new(s, 4, WHITE.filled())).map_err(draw_err)?;
             let font = ("sans-serif", 14).into_font().color(&BLACK);
-            root.draw(&Text::new("start", (s.0 - 56, s.1 - 26), font.clone())).map_err(draw_err)?;
-            root.draw(&Text::new("finish", (f.0 + 14, f.1 + 2), font)).map_err(draw_err)?;
+            // Labels beside the marks, on the side that keeps them inside the map (about 8 px
+            // per character at 14 px).
+            let width_px = w as i32;
+            let start_x = if s.0 - 56 < 4 { s.0 + 14 } else { s.0 - 56 };
+            let finish_x = if f.0 + 14 + 50 > width_px - 4 { f.0 - 14 - 50 } else { f.0 + 14 };
+            root.draw(&Text::new("start", (start_x, s.1 - 26), font.clone())).map_err(draw_err)?;
+            root.draw(&Text::new("finish", (finish_x, f.1 + 2), font)).map_err(draw_err)?;
         }
         // Scale bar: a round length near a fifth of the width.
         let target_m = (w / 5.0) / scale;
