@@ -61,6 +61,20 @@ fn chart_traces_are_bounded_and_keep_the_extremes_while_results_stay_exact() {
     assert!(chart.len() <= 2 * CHART_BUCKETS && chart.motor_torque_nm.len() == chart.len());
 }
 
+/// Runs the main job on `path` (a drive CSV) into `reports/` beside it; it must succeed.
+/// Returns the page, results.csv and stderr; the page must stay small (charts and views are
+/// bounded whatever the drive's length).
+fn bounded_report(path: &std::path::Path) -> (String, String, String) {
+    let out = path.parent().unwrap().join("reports");
+    let output = run(&[path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    let folder = out.join(path.file_stem().unwrap());
+    let page = std::fs::read_to_string(folder.join("index.html")).unwrap();
+    assert!(page.len() < 3_000_000, "page of {} bytes", page.len());
+    let csv = std::fs::read_to_string(folder.join("results.csv")).unwrap();
+    (page, csv, stderr(&output))
+}
+
 #[test]
 fn main_job_streams_a_long_measured_drive_into_a_small_page() {
     let dir = tempfile::tempdir().unwrap();
@@ -81,16 +95,9 @@ fn main_job_streams_a_long_measured_drive_into_a_small_page() {
         }
     }
     drop(file);
-    let out = dir.path().join("reports");
-    let output = run(&[path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
-    let page = std::fs::read_to_string(out.join("long_drive/index.html")).unwrap();
-    // Charts are drawn from bounded traces: the page does not grow with the drive.
-    assert!(page.len() < 3_000_000, "page of {} bytes", page.len());
+    let (page, csv, warnings) = bounded_report(&path);
     assert!(page.contains("RWD"));
-    let warnings = stderr(&output);
     assert!(warnings.contains("bridged at standstill") && warnings.contains("merged"), "{warnings}");
-    let csv = std::fs::read_to_string(out.join("long_drive/results.csv")).unwrap();
     assert!(csv.lines().count() >= 6, "{csv}");
 }
 
@@ -121,13 +128,8 @@ fn a_drive_of_several_days_runs_end_to_end_in_a_bounded_page() {
         .unwrap();
     }
     drop(file);
-    let out = dir.path().join("reports");
-    let output = run(&[path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
-    let page = std::fs::read_to_string(out.join("three_days/index.html")).unwrap();
-    assert!(page.len() < 3_000_000, "page of {} bytes", page.len());
+    let (page, csv, _) = bounded_report(&path);
     assert!(page.contains("<svg"), "no charts");
-    let csv = std::fs::read_to_string(out.join("three_days/results.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let col = header.iter().position(|h| *h == "distance_km").expect("distance_km column");
     let ice = csv.lines().find(|l| l.contains(",ice,")).expect("an ICE row");
