@@ -367,3 +367,33 @@ fn measured_reference_drives_load_with_gaps_at_standstill() {
     }
     assert!(checked > 0);
 }
+
+#[test]
+#[ignore = "needs ../shared/reference"]
+fn large_reference_gpx_files_stream_to_the_points_the_in_memory_reader_finds() {
+    // Files above the strict parser's size are streamed from disk (never held whole): they must
+    // give exactly what the tolerant reader finds on the same bytes in memory.
+    let folder = crate::util::reference("gpx");
+    let mut streamed = 0;
+    for entry in std::fs::read_dir(folder).unwrap() {
+        let path = entry.unwrap().path();
+        let bytes = std::fs::read(&path).unwrap();
+        let is_gpx = matches!(path.extension().and_then(|e| e.to_str()), Some("gpx" | "xml"));
+        if !is_gpx || bytes.len() <= routes2report::ingest::gpx::CRATE_MAX_BYTES || bytes.starts_with(&[0xFF, 0xFE]) {
+            continue;
+        }
+        let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let from_disk = ingest::gpx::load_gpx(&path);
+        let in_memory = ingest::gpx::parse_gpx(&bytes, &path.display().to_string(), &stem);
+        match (from_disk, in_memory) {
+            (Ok(a), Ok(b)) => {
+                assert_eq!(a.points, b.points, "{}", path.display());
+                assert_eq!((a.parts, a.segment_starts, a.warnings), (b.parts, b.segment_starts, b.warnings));
+            }
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+            (a, b) => panic!("{}: streamed {:?} vs in memory {:?}", path.display(), a.is_ok(), b.is_ok()),
+        }
+        streamed += 1;
+    }
+    assert!(streamed >= 3, "only {streamed} large reference GPX files");
+}

@@ -129,6 +129,22 @@ pub fn recorded_drive(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Meas
         ));
     }
     cleaning.span_s = kept.last().map(|k| k.t_s).unwrap_or(0.0);
+    // The span decides the sample count: checked before sampling allocates it (a route whose
+    // points carry creation dates months apart is not a drive to sample every second).
+    let samples = cleaning.span_s / options.step_s + 1.0;
+    if crate::limits::check_drive_duration(cleaning.span_s, &gpx.source).is_err()
+        || samples > crate::limits::MAX_POINTS as f64
+    {
+        return Err(Error::input(
+            &gpx.source,
+            "time",
+            format!(
+                "timestamps of a recorded drive, spanning at most {} h (these span {:.1} days); --profile p1 (or p2-p4) drives the track with a synthetic speed profile instead",
+                crate::limits::MAX_DRIVE_DURATION_S / 3600.0,
+                cleaning.span_s / 86_400.0
+            ),
+        ));
+    }
     let (time_s, distance_m, lat, lon, ele) = sample(&kept, options.step_s);
     let speed_mps = smooth_speed(&time_s, &distance_m, options);
     let has_elevation = ele.iter().any(|e| e.is_finite());
@@ -332,5 +348,16 @@ mod tests {
     fn mostly_untimed_tracks_have_no_recorded_speed() {
         let pts: Vec<_> = (0..10).map(|k| (48.0 + k as f64 * 1e-4, 16.0, (k < 3).then_some(k as f64))).collect();
         assert!(!has_recorded_speed(&track(&pts)));
+    }
+
+    #[test]
+    fn timestamps_months_apart_are_refused_before_sampling() {
+        // Three points a few hundred metres apart, stamped 180 days apart (route points with
+        // creation dates): 15.5 million 1 s samples would be allocated without the check.
+        let day = 86_400.0;
+        let gpx =
+            track(&[(48.0, 16.0, Some(0.0)), (48.001, 16.0, Some(90.0 * day)), (48.002, 16.0, Some(180.0 * day))]);
+        let err = recorded_drive(&gpx, &RecordedOptions::default()).unwrap_err().to_string();
+        assert!(err.contains("180.0 days") && err.contains("--profile p1"), "{err}");
     }
 }
