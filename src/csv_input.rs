@@ -11,6 +11,40 @@ pub fn reader_with_header<'a>(bytes: &'a [u8], source: &str) -> Result<(csv::Rea
     Ok((reader, headers))
 }
 
+/// Longest CSV line accepted, bytes (1 MiB): a streamed file is read a record at a time, and
+/// the csv crate holds a whole record, so one endless line would otherwise fill memory.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
+/// A byte stream that fails (with a message naming the limit) once more than
+/// [`MAX_LINE_BYTES`] pass without a line break.
+pub struct LineGuard<R> {
+    inner: R,
+    since_newline: usize,
+}
+
+impl<R: std::io::Read> LineGuard<R> {
+    pub fn new(inner: R) -> Self {
+        LineGuard { inner, since_newline: 0 }
+    }
+}
+
+impl<R: std::io::Read> std::io::Read for LineGuard<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        match buf[..n].iter().rposition(|&b| b == b'\n') {
+            Some(last) => self.since_newline = n - last - 1,
+            None => self.since_newline += n,
+        }
+        if self.since_newline > MAX_LINE_BYTES {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("a line longer than {} MiB (expected one row per line)", MAX_LINE_BYTES >> 20),
+            ));
+        }
+        Ok(n)
+    }
+}
+
 /// A CSV reader over any byte stream (read in one pass, never held whole; the csv crate drops
 /// a leading byte-order mark), the header trimmed, and the header. Fields are not trimmed by
 /// the reader: [`parse_number`] trims while parsing (one pass over each field, not two).
@@ -27,6 +61,14 @@ pub fn row_error(source: &str) -> impl Fn(csv::Error) -> Error + '_ {
         let line = err.position().map(|p| p.line()).unwrap_or(0);
         Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
     }
+}
+
+/// A record that could not be read from a streaming `reader`, as bad input naming its line:
+/// the error's own position, else (a failed read, such as an endless line) the line the
+/// reader had reached.
+pub fn read_error<R: std::io::Read>(reader: &csv::Reader<R>, source: &str, err: csv::Error) -> Error {
+    let line = err.position().map(|p| p.line()).unwrap_or_else(|| reader.position().line());
+    Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
 }
 
 /// Opens a CSV file for one streaming pass (exit 2 naming the file when it cannot be read).

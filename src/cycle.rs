@@ -284,6 +284,7 @@ impl Cycle {
         let size_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let source = path.display().to_string();
+        let file = crate::csv_input::LineGuard::new(file);
         let (reader, headers) = crate::csv_input::stream_with_header(file, &source)?;
         Cycle::from_csv_reader(reader, size_bytes, &headers, &name, &source, kind)
     }
@@ -317,7 +318,7 @@ impl Cycle {
             match reader.read_byte_record(&mut record) {
                 Ok(false) => break,
                 Ok(true) => {}
-                Err(err) => return Err(crate::csv_input::row_error(source)(err)),
+                Err(err) => return Err(crate::csv_input::read_error(&reader, source, err)),
             }
             if time_s.len() >= crate::limits::MAX_POINTS {
                 return Err(Error::input(

@@ -158,6 +158,17 @@ fn sizes_from_input_are_checked_before_allocating() {
         &["simulate", "--cycle", long.to_str().unwrap(), "--vehicle", "leaf-ze0", "--step-s", "0.001"],
     );
     assert_bad_input(&out, &["long.csv", "simulation steps"]);
+    // One endless line in a streamed CSV: refused at that line, not held in memory.
+    let endless = dir.path().join("endless.csv");
+    std::fs::write(&endless, format!("time_s,speed_kmh,elevation_m\n0,0,1\n1,{},1\n", "9".repeat(2 << 20))).unwrap();
+    let plain = dir.path().join("endless_plain.csv");
+    std::fs::write(&plain, format!("time_s,speed_kmh\n0,0\n1,{}\n", "9".repeat(2 << 20))).unwrap();
+    for args in
+        [vec![endless.to_str().unwrap()], vec!["simulate", "--cycle", plain.to_str().unwrap(), "--vehicle", "leaf-ze0"]]
+    {
+        let out = run_in(dir.path(), &args);
+        assert_bad_input(&out, &["endless", "line 3", "longer than 1 MiB"]);
+    }
     // A spreadsheet with one far cell: refused with its range.
     let out = run_in(dir.path(), &[root().join("fixtures/hardening/far-cell.xlsx").to_str().unwrap()]);
     assert_bad_input(&out, &["far-cell.xlsx", "A1:XFD1048576"]);

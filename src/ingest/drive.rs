@@ -229,7 +229,7 @@ pub fn from_csv_reader<R: std::io::Read>(
     columns: &DriveColumns,
 ) -> Result<MeasuredDrive> {
     use std::io::BufRead as _;
-    let mut input = std::io::BufReader::with_capacity(1 << 16, input);
+    let mut input = std::io::BufReader::with_capacity(1 << 16, crate::csv_input::LineGuard::new(input));
     // The separator from the header line (the first 64 KiB are enough for any header).
     let head = input.fill_buf().map_err(|err| Error::input(source, "line 1", format!("cannot read ({err})")))?;
     let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(head);
@@ -255,7 +255,7 @@ pub fn from_csv_reader<R: std::io::Read>(
         match reader.read_byte_record(&mut record) {
             Ok(false) => break,
             Ok(true) => {}
-            Err(err) => return Err(crate::csv_input::row_error(source)(err)),
+            Err(err) => return Err(crate::csv_input::read_error(&reader, source, err)),
         }
         rows += 1;
         if rows == 1000 && size_bytes > 0 {
