@@ -18,9 +18,9 @@ pub const MAX_INPUT_FILE_BYTES: u64 = 256 * 1024 * 1024;
 /// drive logged at 10 Hz with a dozen columns is about 1.5 GB of CSV.
 pub const MAX_STREAMED_FILE_BYTES: u64 = 4 * 1024 * 1024 * 1024;
 
-/// (The longest line of a streamed CSV is `csv_input::MAX_LINE_BYTES`, 1 MiB: the reader holds
-/// one record at a time.)
-///
+// The longest line of a streamed CSV is `csv_input::MAX_LINE_BYTES` (1 MiB): the reader holds
+// one record at a time.
+
 /// Longest drive, s (14 days): the time span of a cycle, measured drive or synthetic profile.
 /// A drive is kept as about 16 bytes per sample and simulated with charts decimated while the
 /// run goes, so its length costs memory only for the drive itself (issue 14).
