@@ -17,6 +17,11 @@
 //! [`STANDSTILL_KMH`]) is bridged at standstill (loggers such as the CMAP ones drop samples
 //! while the car stands); a gap whose edges move is bridged linearly up to
 //! `max_moving_gap_s` and refused beyond (the drive would be invented).
+//!
+//! Memory (issue 14): a CSV is streamed from disk, each row parsed from its byte fields into
+//! column arrays (`Samples`: 20-24 bytes per row) sized from the file's length; the repairs
+//! above work in place; positions are thinned for the map while read ([`MapThinner`]), so a
+//! days-long 10 Hz drive of 10 million rows is about 0.25 GB while it is read.
 
 use std::path::Path;
 
