@@ -32,7 +32,7 @@ pub fn resolve_drive_with_region(args: &RunArgs) -> Result<(Cycle, Option<crate:
         return Err(Error::input("--drive", "0", "a drive number from 1"));
     }
     let options = drive_options(args)?;
-    let (loaded, index) =
+    let (mut loaded, index) =
         drive::load_one(std::path::Path::new(&args.cycle), &options, args.drive - 1).map_err(|err| match err {
             // A name that is neither a file nor a cycle: say it about the flag.
             Error::Input { source_name, location, expected } if source_name == args.cycle && location.is_empty() => {
@@ -40,7 +40,8 @@ pub fn resolve_drive_with_region(args: &RunArgs) -> Result<(Cycle, Option<crate:
             }
             other => other,
         })?;
-    let mut cycle = loaded.drives[index].cycle().clone();
+    // Moved out, not copied (a days-long drive is hundreds of MB).
+    let mut cycle = loaded.take_drive_runs().swap_remove(index).cycle;
     for warning in &loaded.warnings {
         if !cycle.warnings.contains(warning) {
             cycle.warnings.push(warning.clone());
@@ -185,12 +186,33 @@ pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let mode: Mode = sim.mode.parse()?;
     let args = &sim.run;
     let (vehicle, cycle, scenario) = prepare_run(&sim.vehicle, args)?;
-    let options =
-        SimOptions { dt_s: args.step_s, keep_trace: sim.trace.is_some(), trace_every: 1, chart_buckets: None };
-    let (result, trace) = run_model(model, &vehicle, &scenario, mode, &cycle, &options)?;
-    if let (Some(path), Some(trace)) = (&sim.trace, &trace) {
-        crate::output::write_atomic(path, &crate::output::trace_csv(trace))?;
-    }
+    let result = match &sim.trace {
+        None => {
+            let options = SimOptions { dt_s: args.step_s, ..SimOptions::default() };
+            run_model(model, &vehicle, &scenario, mode, &cycle, &options)?.0
+        }
+        // The trace is written while the run goes (nothing per step is held), into a temporary
+        // file that replaces `path` only when the run and the writing both succeed.
+        Some(path) => crate::output::write_atomic_with(path, |file| {
+            let out = std::io::BufWriter::with_capacity(1 << 16, file);
+            let dt_s = args.step_s;
+            let written = |err| crate::error::Error::output(path, err);
+            match model {
+                ModelKind::Avm => {
+                    let mut writer = crate::output::TraceCsvWriter::new(out, false);
+                    let result = avm::simulate_recorded(&vehicle, &scenario, mode, &cycle, dt_s, &mut writer)?;
+                    writer.finish().map_err(written)?;
+                    Ok(result)
+                }
+                ModelKind::Ltm => {
+                    let mut writer = crate::output::TraceCsvWriter::new(out, true);
+                    let result = ltm::simulate_recorded(&vehicle, &scenario, mode, &cycle, dt_s, &mut writer)?;
+                    writer.finish().map_err(written)?;
+                    Ok(result)
+                }
+            }
+        })?,
+    };
     match args.format {
         OutputFormat::Json => println!("{}", serde_json::to_string_pretty(&result)?),
         OutputFormat::Table => print!("{}", result_table(&result)),

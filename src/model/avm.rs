@@ -228,6 +228,24 @@ pub fn simulate(
     simulate_prepared(vehicle, scenario, mode, &drive, options)
 }
 
+/// [`simulate`] with every step handed to `recorder` (`simulate --trace` writes the trace
+/// CSV while the run goes).
+pub fn simulate_recorded<R: Recorder<StepRecord>>(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    mode: Mode,
+    cycle: &Cycle,
+    dt_s: f64,
+    recorder: &mut R,
+) -> Result<RunResult> {
+    check_mode(vehicle, mode)?;
+    crate::limits::check_cycle(cycle, dt_s)?;
+    let drive = PreparedDrive::new(cycle, dt_s);
+    let prepared = Prepared::new(vehicle, scenario);
+    let totals = run(&prepared, scenario, mode, &drive, recorder);
+    Ok(result_from_totals(vehicle, scenario, mode, &drive.name, &totals))
+}
+
 /// [`simulate`] on a drive already prepared (resampled and gridded once for all the runs on
 /// it: a days-long drive's step series is then held once, not once per run).
 pub fn simulate_prepared(

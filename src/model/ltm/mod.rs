@@ -362,7 +362,8 @@ impl LtmStep {
     /// The step in the AVM's record layout (the EV has no engine, no engine charging and no
     /// fuel: those columns are zero).
     #[inline]
-    fn as_step_record(&self) -> StepRecord {
+    /// The step as the AVM records it (the LTM's own columns left out).
+    pub fn as_step_record(&self) -> StepRecord {
         let s = self;
         StepRecord {
             time_s: s.time_s,
@@ -449,6 +450,37 @@ pub fn simulate(
     crate::limits::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
     let drive = PreparedDrive::new(cycle, options.dt_s);
     simulate_prepared(vehicle, scenario, &drive, options)
+}
+
+/// [`simulate`] with every step handed to `recorder` (`simulate --trace` writes the trace
+/// CSV while the run goes).
+pub fn simulate_recorded<R: Recorder<LtmStep>>(
+    vehicle: &Vehicle,
+    scenario: &Scenario,
+    mode: Mode,
+    cycle: &Cycle,
+    dt_s: f64,
+    recorder: &mut R,
+) -> Result<RunResult> {
+    if mode != Mode::Electric {
+        return Err(Error::input(
+            "--mode",
+            mode.as_str(),
+            "electric (the LTM models a battery electric drivetrain only)",
+        ));
+    }
+    let Some(drivetrain) = &vehicle.ltm else {
+        return Err(Error::input(
+            format!("vehicle {}", vehicle.name),
+            "ltm",
+            "an [ltm] section with the drivetrain data for --model ltm (see `vehicles show leaf-ze0`)",
+        ));
+    };
+    let prepared = PreparedLtm::new(vehicle, scenario, drivetrain)?;
+    crate::limits::check_cycle(cycle, dt_s)?;
+    let drive = PreparedDrive::new(cycle, dt_s);
+    let totals = run(&prepared, scenario, &drive, recorder);
+    Ok(result_from_totals(vehicle, scenario, &prepared, &drive.name, &totals))
 }
 
 /// [`simulate`] (electric mode) on a drive already prepared for all the runs on it.
