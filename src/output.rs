@@ -339,27 +339,11 @@ impl<W: Write> TraceCsvWriter<W> {
     }
 }
 
+/// A step's values in [`TRACE_COLUMNS`] order: the model's signal order, without the two
+/// derived ones (total energy, speed error).
 fn step_values(s: &crate::model::StepRecord) -> [f64; 18] {
-    [
-        s.time_s,
-        s.target_speed_mps,
-        s.speed_mps,
-        s.distance_m,
-        s.grade,
-        s.controller_output,
-        s.drive_force_n,
-        s.wheel_power_w,
-        s.engine_power_w,
-        s.motor_power_w,
-        s.recuperation_power_w,
-        s.charging_power_w,
-        s.aux_power_w,
-        s.battery_power_w,
-        s.fuel_rate_kg_per_s,
-        s.soc,
-        s.battery_energy_j,
-        s.fuel_energy_j,
-    ]
+    let all = crate::model::signals(s);
+    std::array::from_fn(|k| all[k])
 }
 
 impl<W: Write> crate::model::Recorder<crate::model::StepRecord> for TraceCsvWriter<W> {

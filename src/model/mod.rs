@@ -532,9 +532,10 @@ impl Trace {
 /// Number of per-step columns of a [`Trace`] (without the LTM's operating points).
 const SIGNALS: usize = 20;
 
-/// One step's values in the order of [`Trace::columns_mut`].
+/// One step's values in the order of [`Trace::columns_mut`] (the first 18 are also the trace
+/// CSV's columns, `output::TRACE_COLUMNS`).
 #[inline(always)]
-fn signals(s: &StepRecord) -> [f64; SIGNALS] {
+pub(crate) fn signals(s: &StepRecord) -> [f64; SIGNALS] {
     [
         s.time_s,
         s.target_speed_mps,
