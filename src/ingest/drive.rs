@@ -184,7 +184,7 @@ impl MapThinner {
         if !(lat_deg.is_finite() && lon_deg.is_finite()) {
             return;
         }
-        if self.seen.is_multiple_of(self.stride) {
+        if self.seen % self.stride == 0 {
             self.track.lat_deg.push(lat_deg);
             self.track.lon_deg.push(lon_deg);
             if self.track.lat_deg.len() >= 2 * MAP_POINTS {
@@ -206,7 +206,7 @@ impl MapThinner {
     /// The thinned track with the last position appended; `None` when no position was valid.
     pub fn finish(mut self) -> Option<MapTrack> {
         let (lat, lon) = self.last?;
-        if !(self.seen - 1).is_multiple_of(self.stride) {
+        if (self.seen - 1) % self.stride != 0 {
             self.track.lat_deg.push(lat);
             self.track.lon_deg.push(lon);
         }
