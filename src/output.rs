@@ -28,18 +28,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// [`write_atomic`] for content produced while `fill` runs (a trace written as the run goes):
-/// `fill` writes into the temporary file; when it fails, the temporary file is removed and
-/// `path` is untouched.
+/// `fill` writes into the temporary file `.NAME.tmp-HOST-PID-XXXXXX` beside `path`; when it
+/// fails, the temporary file is removed and `path` is untouched. A killed run's leftover (a
+/// half-written trace can be gigabytes) is removed by the next write of the same name
+/// ([`clean_stale`]).
 pub fn write_atomic_with<T>(path: &Path, fill: impl FnOnce(&mut std::fs::File) -> Result<T>) -> Result<T> {
-    let dir = match path.parent() {
-        Some(parent) if !parent.as_os_str().is_empty() => parent,
-        _ => Path::new("."),
-    };
-    std::fs::create_dir_all(dir).map_err(|err| Error::output(dir, err))?;
+    let (dir, name) = parent_and_name(path);
+    std::fs::create_dir_all(&dir).map_err(|err| Error::output(&dir, err))?;
+    if !inside_staging(&dir) {
+        clean_stale(&dir, &name);
+    }
     let mut file = tempfile::Builder::new()
-        .prefix(".routes2report-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
+        .prefix(&sibling_prefix(&name, "tmp"))
+        .tempfile_in(&dir)
         .map_err(|err| Error::output(path, err))?;
     let value = fill(file.as_file_mut())?;
     // Temp files are created private (0600); a result file is an ordinary file (0644).
@@ -100,18 +101,22 @@ pub fn resolve_target(target: &Path) -> std::io::Result<PathBuf> {
 pub fn temp_dir_beside(target: &Path) -> Result<tempfile::TempDir> {
     let (parent, name) = parent_and_name(target);
     std::fs::create_dir_all(&parent).map_err(|err| Error::output(&parent, err))?;
-    // Inside a folder that is itself being staged (a portfolio's route reports) there is
-    // nothing stale to find: skip the scan (it would cost O(routes) per route).
-    let inside_staging = parent
-        .components()
-        .any(|c| c.as_os_str().to_str().is_some_and(|text| text.starts_with('.') && text.contains(".tmp-")));
-    if !inside_staging {
+    if !inside_staging(&parent) {
         clean_stale(&parent, &name);
     }
     tempfile::Builder::new()
         .prefix(&sibling_prefix(&name, "tmp"))
         .tempdir_in(&parent)
         .map_err(|err| Error::output(target, format!("cannot create a temporary folder ({err})")))
+}
+
+/// Whether `folder` lies inside a folder that is itself being staged (a portfolio's route
+/// reports): nothing stale can be there, so the scan is skipped (it would cost O(routes) per
+/// route).
+fn inside_staging(folder: &Path) -> bool {
+    folder
+        .components()
+        .any(|c| c.as_os_str().to_str().is_some_and(|text| text.starts_with('.') && text.contains(".tmp-")))
 }
 
 fn parent_and_name(target: &Path) -> (PathBuf, String) {
@@ -440,6 +445,16 @@ mod tests {
         assert_eq!(err.exit_code(), 2);
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "previous");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporary file left behind");
+        // A killed run's half-written temporary file (a process that is gone) is removed by
+        // the next write of the same name; another name's is left alone.
+        let leftover = dir.path().join(format!(".trace.csv.tmp-{}-4000000001-aBcDeF", host_name()));
+        let other = dir.path().join(format!(".other.csv.tmp-{}-4000000001-aBcDeF", host_name()));
+        std::fs::write(&leftover, "half").unwrap();
+        std::fs::write(&other, "half").unwrap();
+        write_atomic(&path, b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+        assert!(!leftover.exists(), "stale temporary file kept");
+        assert!(other.exists());
     }
 
     #[test]
