@@ -101,6 +101,37 @@ impl EnergyChannel {
 }
 
 impl D3Test {
+    /// A made-up test for unit tests: the traces given, constant voltage and current, no
+    /// optional channels (one constructor instead of one struct literal per test module).
+    #[cfg(test)]
+    pub(crate) fn made_up(time_s: Vec<f64>, speed_mps: Vec<f64>, voltage_v: f64, current_a: f64) -> D3Test {
+        let n = time_s.len();
+        D3Test {
+            id: "1".into(),
+            cycle: "X".into(),
+            source: "made-up".into(),
+            columns: D3Columns {
+                time: "t".into(),
+                speed: "v".into(),
+                voltage: "u".into(),
+                current: "i".into(),
+                soc: None,
+                phase: None,
+                tractive: None,
+            },
+            time_s,
+            speed_mps,
+            voltage_v: vec![voltage_v; n],
+            current_a: vec![current_a; n],
+            initial_soc_pct: None,
+            soc_pct: Vec::new(),
+            phase: Vec::new(),
+            tractive_n: Vec::new(),
+            energy_channel: None,
+            warnings: Vec::new(),
+        }
+    }
+
     /// Battery power V·I at each sample, W (positive = discharge).
     pub fn battery_power_w(&self) -> Vec<f64> {
         self.voltage_v.iter().zip(&self.current_a).map(|(v, i)| v * i).collect()

@@ -568,31 +568,7 @@ mod tests {
             time_s.push(t);
             speed_mps.push(v);
         }
-        let n = time_s.len();
-        D3Test {
-            id: "1".into(),
-            cycle: "X".into(),
-            source: "synthetic".into(),
-            columns: d3::D3Columns {
-                time: "t".into(),
-                speed: "v".into(),
-                voltage: "u".into(),
-                current: "i".into(),
-                soc: None,
-                phase: None,
-                tractive: None,
-            },
-            time_s,
-            speed_mps,
-            voltage_v: vec![380.0; n],
-            current_a: vec![1.0; n],
-            initial_soc_pct: Some(80.0),
-            soc_pct: Vec::new(),
-            phase: Vec::new(),
-            tractive_n: Vec::new(),
-            energy_channel: None,
-            warnings: Vec::new(),
-        }
+        D3Test { initial_soc_pct: Some(80.0), ..D3Test::made_up(time_s, speed_mps, 380.0, 1.0) }
     }
 
     #[test]

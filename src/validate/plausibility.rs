@@ -251,31 +251,7 @@ mod tests {
                 0.0
             });
         }
-        let n = t.len();
-        D3Test {
-            id: "1".into(),
-            cycle: "X".into(),
-            source: "made-up".into(),
-            columns: d3::D3Columns {
-                time: "t".into(),
-                speed: "v".into(),
-                voltage: "u".into(),
-                current: "i".into(),
-                soc: None,
-                phase: None,
-                tractive: None,
-            },
-            time_s: t,
-            speed_mps: v,
-            voltage_v: vec![400.0; n],
-            current_a: vec![power_w / 400.0; n],
-            initial_soc_pct: None,
-            soc_pct: Vec::new(),
-            phase: Vec::new(),
-            tractive_n: Vec::new(),
-            energy_channel: None,
-            warnings: Vec::new(),
-        }
+        D3Test::made_up(t, v, 400.0, power_w / 400.0)
     }
 
     #[test]
