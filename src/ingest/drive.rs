@@ -28,6 +28,9 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::units::{MPS_PER_KMH, MPS_PER_MPH};
 
+/// Elevations at or beyond this magnitude are no-fix sentinels and count as missing, m.
+pub const MAX_ABS_ELEVATION_M: f64 = 20_000.0;
+
 /// Speeds below this count as standstill at the edges of a gap, km/h.
 pub const STANDSTILL_KMH: f64 = 1.0;
 
@@ -631,7 +634,9 @@ impl Samples {
             self.map.push(a, o);
         }
         if let Some(c) = layout.ele_col {
-            let ele = optional(c)?.unwrap_or(f64::NAN);
+            // Beyond +-20 km is a logger's no-fix sentinel (-32768, 99999), as in GPX: missing.
+            // (It also keeps every value finite in single precision.)
+            let ele = optional(c)?.filter(|e| e.abs() < MAX_ABS_ELEVATION_M).unwrap_or(f64::NAN);
             if ele.is_nan() {
                 self.missing_ele += 1;
             }
@@ -868,6 +873,11 @@ mod tests {
         let d = drive("time_ms,speed_mps,ele\n0,0,10\n500,2,11\n").unwrap();
         assert_eq!(d.time_s, vec![0.0, 0.5]);
         assert_eq!(d.elevation_m.unwrap(), vec![10.0, 11.0]);
+        // No-fix sentinels (and values past f32's range) are missing, never infinite.
+        let d = drive("time_s,speed_mps,ele\n0,0,10\n1,2,-32768\n2,2,1e300\n3,2,12\n").unwrap();
+        let ele = d.elevation_m.unwrap();
+        assert!(ele[0] == 10.0 && ele[1].is_nan() && ele[2].is_nan() && ele[3] == 12.0, "{ele:?}");
+        assert!(d.warnings.iter().any(|w| w.contains("2 rows without elevation")), "{:?}", d.warnings);
     }
 
     #[test]

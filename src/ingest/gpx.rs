@@ -280,7 +280,7 @@ fn from_crate(doc: &::gpx::Gpx) -> Collected {
     let point = |w: &::gpx::Waypoint| {
         let p = w.point();
         GpxPoint {
-            elevation_m: w.elevation.filter(|e| e.is_finite() && e.abs() < 20_000.0),
+            elevation_m: w.elevation.filter(|e| e.is_finite() && e.abs() < crate::ingest::drive::MAX_ABS_ELEVATION_M),
             unix_time_s: w.time.map(|t| {
                 let t: time::OffsetDateTime = t.into();
                 t.unix_timestamp_nanos() as f64 * 1e-9
@@ -637,7 +637,9 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
                             empty_ele += 1;
                         } else {
                             match value.parse::<f64>() {
-                                Ok(e) if e.is_finite() && e.abs() < 20_000.0 => point.elevation_m = Some(e),
+                                Ok(e) if e.is_finite() && e.abs() < crate::ingest::drive::MAX_ABS_ELEVATION_M => {
+                                    point.elevation_m = Some(e)
+                                }
                                 // Sentinels such as -32768 or 99999 for "no fix": missing.
                                 Ok(e) if e.is_finite() => sentinel_ele += 1,
                                 _ => {
