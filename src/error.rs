@@ -57,7 +57,10 @@ pub fn escape_controls(text: &str) -> std::borrow::Cow<'_, str> {
 /// A number for a message: finite values as Rust prints them, anything else in words (a
 /// message never shows `NaN` or `inf`).
 pub fn number_text(value: f64) -> String {
-    if value.is_finite() {
+    if value.is_finite() && value.abs() >= 1e15 {
+        // A hostile value stays readable in a one-line message (`2.8e302`, not 300 digits).
+        format!("{value:.3e}")
+    } else if value.is_finite() {
         format!("{value}")
     } else if value.is_nan() {
         "not a number".to_string()
@@ -180,6 +183,8 @@ mod tests {
         assert!(matches!(escape_controls("plain"), std::borrow::Cow::Borrowed(_)));
         assert_eq!(number_text(f64::NAN), "not a number");
         assert_eq!(number_text(1.5), "1.5");
+        assert_eq!(number_text(1e12), "1000000000000");
+        assert_eq!(number_text(2.7777e302), "2.778e302");
     }
 
     #[test]
