@@ -6,8 +6,8 @@
 use std::hint::black_box;
 use std::path::PathBuf;
 
-use routes2report::cli::ReportArgs;
-use routes2report::job::{Plan, build_input};
+use routes2report::drive::{DriveOptions, ProfileChoice};
+use routes2report::job::{Plan, PlanRequest, build_input};
 use routes2report::report;
 
 fn main() {
@@ -19,19 +19,11 @@ fn nagoya() -> PathBuf {
 }
 
 fn plan(profile: &str) -> Plan {
-    let args = ReportArgs {
-        inputs: vec![nagoya()],
-        vehicles: Vec::new(),
-        modes: Vec::new(),
-        profile: Some(profile.to_string()),
-        seed: None,
-        out: PathBuf::from("reports"),
-        scenario: None,
-        grid: None,
-        grid_kg_per_kwh: None,
-        drive: Default::default(),
+    let request = PlanRequest {
+        drive: DriveOptions { profiles: ProfileChoice::parse(Some(profile)), ..DriveOptions::default() },
+        ..PlanRequest::default()
     };
-    Plan::from_args(&args).expect("default plan")
+    Plan::new(&request).expect("default plan")
 }
 
 #[divan::bench(args = ["p1", "all"], sample_count = 10)]

@@ -40,19 +40,28 @@ pub struct ReportArgs {
     /// Output folder.
     #[arg(long, default_value = "reports")]
     pub out: PathBuf,
-    /// Scenario preset (test-cycle, real-drive) or TOML file; default: real-drive for every
-    /// file, test-cycle for a cycle given by name.
-    #[arg(long)]
-    pub scenario: Option<String>,
-    /// Grid mix for the selected CO2 figure: japan, austria or a country code (de, nl, ...);
-    /// default: the route's country, else japan.
-    #[arg(long)]
-    pub grid: Option<String>,
-    /// Grid CO2 factor, kg CO2-eq per kWh (overrides --grid).
-    #[arg(long = "grid-kg-per-kwh")]
-    pub grid_kg_per_kwh: Option<f64>,
+    #[command(flatten)]
+    pub run: RunFlags,
     #[command(flatten)]
     pub drive: DriveArgs,
+}
+
+impl ReportArgs {
+    /// The main job's request in library terms (vehicle and mode names, drive options, the run
+    /// flags), checked by [`crate::job::Plan::new`].
+    pub fn plan_request(&self) -> crate::error::Result<crate::job::PlanRequest> {
+        Ok(crate::job::PlanRequest {
+            vehicles: self.vehicles.clone(),
+            modes: self.modes.clone(),
+            drive: crate::drive::DriveOptions {
+                profiles: crate::drive::ProfileChoice::parse(self.profile.as_deref()),
+                seed: self.seed,
+                columns: self.drive.columns()?,
+                join_distance_m: self.drive.join_distance()?,
+            },
+            overrides: self.run.overrides()?,
+        })
+    }
 }
 
 /// How files are read as drives: the flags of every command that reads a drive.
@@ -253,14 +262,12 @@ pub struct SimulateArgs {
     pub run: RunArgs,
 }
 
-/// The drive, scenario and parameter flags shared by `simulate` and `compare`.
-#[derive(Debug, Clone, Args)]
-pub struct RunArgs {
-    /// Cycle name (nedc, a name on the search path), a time_s,speed_kmh CSV, a GPX route or a
-    /// measured drive.
-    #[arg(long)]
-    pub cycle: String,
-    /// Scenario preset (test-cycle, real-drive) or TOML file; default by drive kind.
+/// The scenario and parameter flags of every command that runs the model (the main job,
+/// `simulate`, `compare`): parsed into one [`crate::overrides::RunOverrides`].
+#[derive(Debug, Clone, Default, Args)]
+pub struct RunFlags {
+    /// Scenario preset (test-cycle, real-drive) or TOML file; default: real-drive for every
+    /// file, test-cycle for a cycle given by name.
     #[arg(long)]
     pub scenario: Option<String>,
     /// Small auxiliary consumers, W.
@@ -275,7 +282,8 @@ pub struct RunArgs {
     /// Initial state of charge, %.
     #[arg(long = "soc0")]
     pub soc0_pct: Option<f64>,
-    /// Grid mix for the selected CO2 figure: japan, austria or a country code (de, nl, ...).
+    /// Grid mix for the selected CO2 figure: japan, austria or a country code (de, nl, ...);
+    /// default: the drive's country, else the scenario's.
     #[arg(long)]
     pub grid: Option<String>,
     /// Grid CO2 factor, kg CO2-eq per kWh (overrides --grid).
@@ -299,6 +307,40 @@ pub struct RunArgs {
     /// PI driver integral gain.
     #[arg(long = "i-gain")]
     pub i_gain: Option<f64>,
+}
+
+impl RunFlags {
+    /// The flags as the library's run overrides (non-finite numbers refused).
+    pub fn overrides(&self) -> crate::error::Result<crate::overrides::RunOverrides> {
+        let overrides = crate::overrides::RunOverrides {
+            scenario: self.scenario.clone(),
+            soc0_pct: self.soc0_pct,
+            aux_w: self.aux_w,
+            ac_w: self.ac_w,
+            big_w: self.big_w,
+            grid: self.grid.clone(),
+            grid_kg_per_kwh: self.grid_kg_per_kwh,
+            eta_ep: self.eta_ep,
+            be_g_per_kwh: self.be_g_per_kwh,
+            rec_max_kw: self.rec_max_kw,
+            mass_kg: self.mass_kg,
+            p_gain: self.p_gain,
+            i_gain: self.i_gain,
+        };
+        overrides.check_finite()?;
+        Ok(overrides)
+    }
+}
+
+/// The drive, scenario and parameter flags shared by `simulate` and `compare`.
+#[derive(Debug, Clone, Args)]
+pub struct RunArgs {
+    /// Cycle name (nedc, a name on the search path), a time_s,speed_kmh CSV, a GPX route or a
+    /// measured drive.
+    #[arg(long)]
+    pub cycle: String,
+    #[command(flatten)]
+    pub flags: RunFlags,
     /// Simulation step, s.
     #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
     pub step_s: f64,

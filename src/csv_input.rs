@@ -75,7 +75,7 @@ pub fn read_error<R: std::io::Read>(reader: &csv::Reader<R>, source: &str, err: 
 pub fn open_file(path: &std::path::Path) -> Result<std::fs::File> {
     // Regular files of at most the stated size only (a device or FIFO is never read); the
     // file is streamed, so the streaming limit applies (the row limit bounds what is kept).
-    crate::error::check_regular_file_up_to(path, crate::limits::MAX_STREAMED_FILE_BYTES)?;
+    crate::input_file::check_regular_file_up_to(path, crate::limits::MAX_STREAMED_FILE_BYTES)?;
     std::fs::File::open(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))
 }
 

@@ -15,9 +15,11 @@ use crate::units::{kmh_to_mps, mps_to_kmh};
 /// Speed below which a sample counts as standing still, km/h (as in the reference data's key
 /// figures: an interval is idle when both ends are below it).
 pub const IDLE_SPEED_KMH: f64 = 0.1;
-/// Measured traces carry small negative noise (about -0.16 km/h in the ANL JC08 dyno run);
-/// speeds down to this are clamped to zero with a warning, lower ones are refused.
-pub const NEGATIVE_NOISE_KMH: f64 = -1.0;
+pub use crate::ingest::NEGATIVE_NOISE_KMH;
+
+/// Simulation time step used by the thesis, s (section 3.1): the step cycles and profiles are
+/// resampled to for the models.
+pub const DEFAULT_STEP_S: f64 = 0.1;
 
 /// Where a drive came from; decides the default scenario (test cycle or real drive).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

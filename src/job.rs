@@ -6,9 +6,9 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use crate::cli::ReportArgs;
 use crate::drive::{self, DriveOptions, LoadedInput};
 use crate::error::{Error, Result};
+use crate::overrides::RunOverrides;
 use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
 use crate::profile::DEFAULT_SEED;
 use crate::report::{self, DriveRuns, ReportInput, Run};
@@ -29,13 +29,29 @@ pub struct Plan {
     /// `--scenario`: the preset or file every drive runs under (default: the drive layer's rule).
     pub scenario: Option<Scenario>,
     pub grid: Option<Grid>,
+    /// The run flags as given (applied to every drive's scenario; listed on the page).
+    pub overrides: RunOverrides,
+    /// Whether `--scenario` named a file (its grid then wins over the drive's country).
+    pub scenario_file: bool,
     pub step_s: f64,
     pub warnings: Vec<String>,
 }
 
+/// What the main job is asked to run, before it is checked: vehicle and mode names, how inputs
+/// become drives, and the run flags (the command line's `ReportArgs` in library terms).
+#[derive(Debug, Clone, Default)]
+pub struct PlanRequest {
+    pub vehicles: Vec<String>,
+    pub modes: Vec<String>,
+    pub drive: DriveOptions,
+    pub overrides: RunOverrides,
+}
+
 impl Plan {
-    /// Resolves vehicles and modes and checks the flags (exit 2 on anything wrong).
-    pub fn from_args(args: &ReportArgs) -> Result<Plan> {
+    /// Resolves vehicles and modes and checks the flags (exit 2 on anything wrong); the vehicle
+    /// flags of `overrides` are applied to every vehicle here, the scenario flags per input in
+    /// [`scenario_for`].
+    pub fn new(args: &PlanRequest) -> Result<Plan> {
         let names: Vec<String> = if args.vehicles.is_empty() {
             DEFAULT_VEHICLES.iter().map(|s| s.to_string()).collect()
         } else {
@@ -43,7 +59,8 @@ impl Plan {
         };
         let mut vehicles = Vec::new();
         for name in &names {
-            let vehicle = Vehicle::resolve(name)?;
+            let mut vehicle = Vehicle::resolve(name)?;
+            args.overrides.apply_to_vehicle(&mut vehicle)?;
             if vehicles.iter().any(|v: &Vehicle| v.name == vehicle.name) {
                 return Err(Error::input(
                     "--vehicle",
@@ -78,36 +95,51 @@ impl Plan {
         if modes.iter().all(Vec::is_empty) {
             return Err(Error::input("--mode", args.modes.join(","), "a mode at least one of the vehicles can drive"));
         }
-        let drive = DriveOptions {
-            profiles: drive::ProfileChoice::parse(args.profile.as_deref()),
-            seed: args.seed,
-            columns: args.drive.columns()?,
-            join_distance_m: args.drive.join_distance()?,
-        };
-        let scenario = args.scenario.as_deref().map(Scenario::resolve).transpose()?;
-        let grid = crate::scenario::grid_from_flags(args.grid.as_deref(), args.grid_kg_per_kwh)?;
-        Ok(Plan { vehicles, modes, drive, scenario, grid, step_s: DEFAULT_STEP_S, warnings })
+        let scenario = args.overrides.base_scenario()?;
+        let grid = args.overrides.grid()?;
+        // The scenario flags are checked once here (on the preset they would apply to), so a bad
+        // `--soc0` is refused before any input is read.
+        let mut check = scenario.clone().unwrap_or_else(Scenario::real_drive);
+        args.overrides.apply_to_scenario(&mut check)?;
+        Ok(Plan {
+            vehicles,
+            modes,
+            drive: args.drive.clone(),
+            scenario,
+            grid,
+            overrides: args.overrides.clone(),
+            scenario_file: args.overrides.scenario.as_deref().is_some_and(|s| Path::new(s).is_file()),
+            step_s: DEFAULT_STEP_S,
+            warnings,
+        })
     }
 }
 
 /// The scenario for a loaded input: `--scenario`, else the drive layer's rule (files are
 /// real drives, named cycles test cycles); the grid of the flag, else of a scenario file,
-/// else of the region, else the default.
-pub fn scenario_for(loaded: &LoadedInput, plan: &Plan) -> Scenario {
+/// else of the region, else the default; then the run flags (loads, SoC0, gains).
+pub fn scenario_for(loaded: &LoadedInput, plan: &Plan) -> Result<Scenario> {
     let real = loaded.drives.iter().any(|d| drive::default_real_drive(d.cycle()));
     let mut scenario = match &plan.scenario {
         Some(s) => s.clone(),
         None if real => Scenario::real_drive(),
         None => Scenario::test_cycle(),
     };
-    scenario.grid = plan.grid.or(loaded.region_grid).unwrap_or(scenario.grid);
-    scenario
+    // A scenario file states its grid: it wins over the drive's country (a preset does not).
+    let region = if plan.scenario_file { None } else { loaded.region_grid };
+    let grid = plan.grid.or(region).unwrap_or(scenario.grid);
+    plan.overrides.apply_to_scenario(&mut scenario)?;
+    scenario.grid = grid;
+    Ok(scenario)
 }
 
 /// Why the scenario's grid mix is the one used, for the page.
 pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
     if plan.grid.is_some() {
         return "chosen with --grid / --grid-kg-per-kwh".to_string();
+    }
+    if plan.scenario_file {
+        return "the grid of the --scenario file".to_string();
     }
     let start = loaded.route.as_ref().and_then(|r| Some((*r.lat_deg.first()?, *r.lon_deg.first()?)));
     match (loaded.region_grid, start) {
@@ -133,11 +165,11 @@ pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
 /// run).
 pub fn simulate_all(loaded: &mut LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
     let options = SimOptions::for_charts(plan.step_s);
-    let mut drives = loaded.take_drive_runs();
+    let mut drives = crate::report::DriveRuns::take_from(loaded);
     let prepared: Vec<avm::PreparedDrive> = drives
         .iter()
         .map(|drive| {
-            crate::limits::check_cycle(&drive.cycle, options.dt_s)?;
+            crate::model::check_cycle(&drive.cycle, options.dt_s)?;
             Ok(avm::PreparedDrive::new(&drive.cycle, options.dt_s))
         })
         .collect::<Result<_>>()?;
@@ -166,6 +198,17 @@ pub fn simulate_all(loaded: &mut LoadedInput, plan: &Plan, scenario: &Scenario) 
 /// The ambiguity choices behind a run, in words, with the values used.
 pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
     let mut out = Vec::new();
+    let flags = plan.overrides.flags();
+    if !flags.is_empty() {
+        out.push(format!(
+            "Run flags: {} (initial SoC {} %, small auxiliary consumers {} W, air conditioning {} W, other big consumers {} W)",
+            flags.join(" "),
+            scenario.initial_soc_pct,
+            scenario.small_consumers_w,
+            scenario.air_conditioning_w,
+            scenario.big_consumers_w
+        ));
+    }
     for v in &plan.vehicles {
         out.push(format!(
             "{}: battery base load P_Bat,0 = {} W (thesis section 4.1.3 says 250 W, Table 3 lists 300 W; field battery_base_load_w)",
@@ -255,7 +298,7 @@ pub fn now_rfc3339() -> String {
 /// Reads one input and runs every model on it: everything the report shows, nothing written.
 pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {
     let mut loaded = drive::load(path, &plan.drive)?;
-    let scenario = scenario_for(&loaded, plan);
+    let scenario = scenario_for(&loaded, plan)?;
     let grid_reason = grid_reason(&loaded, plan);
     let uses_profiles = loaded.uses_profiles();
     let profile_arg = if loaded.drives.iter().any(|d| d.profile.is_some()) {
@@ -331,7 +374,7 @@ pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) ->
     let options = SimOptions::for_charts(plan.step_s);
     let mut thesis_scenario = scenario.clone();
     thesis_scenario.ltm_aux_loads = false;
-    crate::limits::check_cycle(&drive.cycle, options.dt_s)?;
+    crate::model::check_cycle(&drive.cycle, options.dt_s)?;
     let prepared_drive = crate::model::avm::PreparedDrive::new(&drive.cycle, options.dt_s);
     let (result, trace) = ltm::simulate_prepared(vehicle, &thesis_scenario, &prepared_drive, &options)?;
     let trace = trace.ok_or_else(|| Error::Model("the LTM returned no trace although one was requested".into()))?;

@@ -126,17 +126,6 @@ pub fn check_grid(length_m: f64, step_m: f64, source: &str) -> Result<()> {
     ))
 }
 
-/// The step count and the grade grid of simulating `cycle` at `dt_s`, checked before the
-/// models allocate them.
-pub fn check_cycle(cycle: &crate::cycle::Cycle, dt_s: f64) -> Result<()> {
-    simulation_steps(cycle.duration_s(), dt_s, &cycle.source)?;
-    if let Some(grade) = &cycle.grade {
-        let end = grade.distance_m.last().copied().unwrap_or(0.0);
-        check_grid(end, grade.lookup_step_m(crate::model::avm::GRADE_STEP_M), &cycle.source)?;
-    }
-    Ok(())
-}
-
 /// Refuses a drive that never moves (it covers less than [`MIN_DRIVE_DISTANCE_M`], trapezoid
 /// rule): consumption per distance would be undefined (NaN) in every output.
 pub fn check_moves(time_s: &[f64], speed_mps: &[f64], source: &str) -> Result<()> {

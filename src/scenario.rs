@@ -12,7 +12,8 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result, read_input_text};
+use crate::error::{Error, Result};
+use crate::input_file::read_input_text;
 use crate::vehicle::toml_error;
 
 /// Electricity generation mix for the well-to-wheel CO2 of battery energy (Table 1), a country

@@ -11,7 +11,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result, read_input_text};
+use crate::error::{Error, Result};
+use crate::input_file::read_input_text;
 
 /// Optional coast-down road load `F = f0 + f1 v + f2 v²` (N, v in m/s), as EPA and Argonne
 /// publish it. When present it replaces the drag and rolling terms of thesis Eqs. 6-7 (grade

@@ -3,6 +3,7 @@
 mod cli;
 mod drives;
 mod hardening;
+mod layers;
 mod ltm;
 mod portfolio;
 mod report;

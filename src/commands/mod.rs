@@ -3,6 +3,7 @@
 
 mod catalog;
 mod compare;
+pub mod portfolio;
 pub mod profile;
 pub mod report;
 pub mod simulate;
@@ -27,8 +28,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             catalog::vehicle_from_coastdown(&args)
         }
         Some(Command::Study(args)) => study::run(&args),
-        Some(Command::Portfolio(args)) => crate::portfolio::run_command(&args),
-        Some(Command::Merge(args)) => crate::portfolio::merge_command(&args),
+        Some(Command::Portfolio(args)) => portfolio::run(&args),
+        Some(Command::Merge(args)) => portfolio::merge(&args),
         Some(Command::Scenario { name }) => catalog::scenario_show(&name),
         Some(Command::Validate(args)) => validate::run(&args),
         Some(Command::Completions { shell }) => {

@@ -30,7 +30,7 @@ pub fn report_one(path: &Path, plan: &Plan, out_dir: &Path, folder_name: &str) -
 /// input, 1 otherwise); with several, every failure is printed, the others are written, and
 /// the exit code is the worst one.
 pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
-    let plan = Plan::from_args(args)?;
+    let plan = Plan::new(&args.plan_request()?)?;
     let mut used: HashSet<String> = HashSet::new();
     let mut worst: u8 = 0;
     for path in &args.inputs {

@@ -3,6 +3,7 @@
 use std::process::ExitCode;
 
 use crate::cli::{LtmArgs, OutputFormat, RunArgs, SimulateArgs};
+use crate::overrides::RunOverrides;
 use crate::cycle::Cycle;
 use crate::drive::{self, DriveOptions, ProfileChoice};
 use crate::error::{Error, Result};
@@ -41,30 +42,13 @@ pub fn resolve_drive_with_region(args: &RunArgs) -> Result<(Cycle, Option<crate:
             other => other,
         })?;
     // Moved out, not copied (a days-long drive is hundreds of MB).
-    let mut cycle = loaded.take_drive_runs().swap_remove(index).cycle;
+    let mut cycle = crate::report::DriveRuns::take_from(&mut loaded).swap_remove(index).cycle;
     for warning in &loaded.warnings {
         if !cycle.warnings.contains(warning) {
             cycle.warnings.push(warning.clone());
         }
     }
     Ok((cycle, loaded.region_grid))
-}
-
-/// Applies the parameter flags to a vehicle (and re-validates it).
-pub fn apply_vehicle_overrides(vehicle: &mut Vehicle, args: &RunArgs) -> Result<()> {
-    if let Some(eta) = args.eta_ep {
-        vehicle.electric_path_efficiency = eta;
-    }
-    if let Some(be) = args.be_g_per_kwh {
-        vehicle.specific_fuel_consumption_g_per_kwh = be;
-    }
-    if let Some(rec) = args.rec_max_kw {
-        vehicle.max_recuperation_power_kw = rec;
-    }
-    if let Some(mass) = args.mass_kg {
-        vehicle.mass_kg = mass;
-    }
-    vehicle.validate("command line")
 }
 
 /// Applies the LTM flags: map files, inverter losses, auxiliary loads. Map files given on the
@@ -123,35 +107,15 @@ pub fn run_model(
     }
 }
 
-/// The scenario for a drive: the flag's preset or file, else by drive kind; then the flags.
-pub fn scenario_for(args: &RunArgs, cycle: &Cycle) -> Result<Scenario> {
-    let mut scenario = match &args.scenario {
-        Some(arg) => Scenario::resolve(arg)?,
+/// The scenario for a drive: the flag's preset or file, else by drive kind; then the run flags
+/// (the same [`RunOverrides`] the main job applies).
+pub fn scenario_for(overrides: &RunOverrides, cycle: &Cycle) -> Result<Scenario> {
+    let mut scenario = match overrides.base_scenario()? {
+        Some(s) => s,
         None if drive::default_real_drive(cycle) => Scenario::real_drive(),
         None => Scenario::test_cycle(),
     };
-    if let Some(w) = args.aux_w {
-        scenario.small_consumers_w = w;
-    }
-    if let Some(w) = args.ac_w {
-        scenario.air_conditioning_w = w;
-    }
-    if let Some(w) = args.big_w {
-        scenario.big_consumers_w = w;
-    }
-    if let Some(pct) = args.soc0_pct {
-        scenario.initial_soc_pct = pct;
-    }
-    if let Some(grid) = crate::scenario::grid_from_flags(args.grid.as_deref(), args.grid_kg_per_kwh)? {
-        scenario.grid = grid;
-    }
-    if let Some(p) = args.p_gain {
-        scenario.driver.p = p;
-    }
-    if let Some(i) = args.i_gain {
-        scenario.driver.i = i;
-    }
-    scenario.validate("command line")?;
+    overrides.apply_to_scenario(&mut scenario)?;
     Ok(scenario)
 }
 
@@ -161,16 +125,16 @@ pub fn prepare_run(vehicle_arg: &str, args: &RunArgs) -> anyhow::Result<(Vehicle
     if !(args.step_s.is_finite() && args.step_s > 0.0 && args.step_s <= 1.0) {
         return Err(Error::input("--step-s", args.step_s.to_string(), "a step in (0, 1] s").into());
     }
+    let overrides = args.flags.overrides()?;
     let mut vehicle = Vehicle::resolve(vehicle_arg)?;
-    apply_vehicle_overrides(&mut vehicle, args)?;
+    overrides.apply_to_vehicle(&mut vehicle)?;
     let (cycle, region) = resolve_drive_with_region(args)?;
     super::print_warnings(&cycle.warnings);
-    let mut scenario = scenario_for(args, &cycle)?;
+    let mut scenario = scenario_for(&overrides, &cycle)?;
     // A file without a grid flag: the drive's country (as the main job does); cycles by name
     // keep the scenario's grid.
-    if args.grid.is_none()
-        && args.grid_kg_per_kwh.is_none()
-        && args.scenario.is_none()
+    if !overrides.sets_grid()
+        && overrides.scenario.is_none()
         && drive::default_real_drive(&cycle)
         && let Some(grid) = region
     {
@@ -199,13 +163,13 @@ pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
             let written = |err| crate::error::Error::output(path, err);
             match model {
                 ModelKind::Avm => {
-                    let mut writer = crate::output::TraceCsvWriter::new(out, false);
+                    let mut writer = crate::results::trace_csv::TraceCsvWriter::new(out, false);
                     let result = avm::simulate_recorded(&vehicle, &scenario, mode, &cycle, dt_s, &mut writer)?;
                     writer.finish().map_err(written)?;
                     Ok(result)
                 }
                 ModelKind::Ltm => {
-                    let mut writer = crate::output::TraceCsvWriter::new(out, true);
+                    let mut writer = crate::results::trace_csv::TraceCsvWriter::new(out, true);
                     let result = ltm::simulate_recorded(&vehicle, &scenario, mode, &cycle, dt_s, &mut writer)?;
                     writer.finish().map_err(written)?;
                     Ok(result)

@@ -23,7 +23,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     let mut inputs = Vec::new();
     let (entries, source) = match (&args.tests, &args.d3) {
         (Some(manifest), _) => {
-            inputs.push((manifest.display().to_string(), sha256_hex(&crate::error::read_input_file(manifest)?)));
+            inputs.push((manifest.display().to_string(), sha256_hex(&crate::input_file::read_input_file(manifest)?)));
             (manifest::read(manifest)?, manifest.display().to_string())
         }
         (None, Some(dir)) => (manifest::folder_entries(dir)?, dir.display().to_string()),
@@ -35,7 +35,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     let mut seen = std::collections::HashSet::new();
     for path in files {
         if seen.insert(path) {
-            inputs.push((path.display().to_string(), sha256_hex(&crate::error::read_input_file(path)?)));
+            inputs.push((path.display().to_string(), sha256_hex(&crate::input_file::read_input_file(path)?)));
         }
     }
     let mut printed = std::collections::HashSet::new();
@@ -46,7 +46,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    let fastsim_bytes = args.fastsim.as_deref().map(crate::error::read_input_file).transpose()?;
+    let fastsim_bytes = args.fastsim.as_deref().map(crate::input_file::read_input_file).transpose()?;
     let mut fastsim = None;
     if let (Some(path), Some(bytes)) = (&args.fastsim, &fastsim_bytes) {
         inputs.push((path.display().to_string(), sha256_hex(bytes)));

@@ -11,7 +11,8 @@ use super::{Drive, DriveOptions, LoadedInput, Trace, file_stem};
 use crate::cycle::{Cycle, DriveKind};
 use crate::error::{Error, Result};
 use crate::ingest::{self, DriveColumns, Input, InputKind, MeasuredDrive};
-use crate::report::{self, SourceFile};
+use crate::ingest::source::SourceFile;
+use crate::route::view::{self, RouteView};
 use crate::route::{RouteOptions, measured_cycle_owned, region_of};
 
 /// Reads a measured drive (CSV/XLSX/XLS/ODS).
@@ -49,7 +50,7 @@ pub fn load(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     // The map view first (thinned), then the drive's columns move into the cycle.
     let positions = measured_positions(&measured);
     let cycle = measured_cycle_owned(measured, &RouteOptions::default())?;
-    let view = positions.map(|p| measured_view(p, &cycle).thinned(report::VIEW_POINTS));
+    let view = positions.map(|p| measured_view(p, &cycle).thinned(view::VIEW_POINTS));
     let provenance = vec![
         ("Drive source".to_string(), format!("measured drive {drive_source}")),
         ("Speed profile".to_string(), "the drive's own speed trace, resampled to the step".to_string()),
@@ -123,7 +124,7 @@ fn measured_positions(drive: &MeasuredDrive) -> Option<(Vec<f64>, Vec<f64>, f64)
 /// A measured drive with coordinates drawn like a route: its positions (one class, "measured
 /// drive") and the height recovered from the cleaned grade, h(s) = h0 + ∫ sin α ds, starting
 /// at the first recorded elevation.
-pub fn measured_view((lat_deg, lon_deg, h0): (Vec<f64>, Vec<f64>, f64), cycle: &Cycle) -> report::RouteView {
+pub fn measured_view((lat_deg, lon_deg, h0): (Vec<f64>, Vec<f64>, f64), cycle: &Cycle) -> RouteView {
     let distance = cycle.key_data().distance_m;
     let (profile_distance_m, grade) = match &cycle.grade {
         Some(g) => (g.distance_m.clone(), g.grade.clone()),
@@ -138,7 +139,7 @@ pub fn measured_view((lat_deg, lon_deg, h0): (Vec<f64>, Vec<f64>, f64), cycle: &
         elevation_m.push(h);
     }
     let n = lat_deg.len();
-    report::RouteView {
+    RouteView {
         lat_deg,
         lon_deg,
         street_class: vec![0; n],

@@ -34,7 +34,8 @@ use crate::cycle::Cycle;
 use crate::error::{Error, Result};
 use crate::ingest::{DriveColumns, InputKind};
 use crate::profile::SyntheticProfile;
-use crate::report::{self, SourceFile};
+use crate::ingest::source::SourceFile;
+use crate::route::view::RouteView;
 use crate::route::Route;
 use crate::scenario::Grid;
 
@@ -156,7 +157,7 @@ pub struct LoadedInput {
     pub drives: Vec<Drive>,
     /// GPX inputs: the route of each drive (part group), in order.
     pub routes: Vec<Route>,
-    pub route: Option<report::RouteView>,
+    pub route: Option<RouteView>,
     /// Grid mix of the input's region, when known.
     pub region_grid: Option<Grid>,
     pub notes: Vec<String>,
@@ -167,38 +168,6 @@ pub struct LoadedInput {
 }
 
 impl LoadedInput {
-    /// One empty [`report::DriveRuns`] per drive, in drive order, for the runs to be filed into.
-    pub fn empty_drive_runs(&self) -> Vec<report::DriveRuns> {
-        self.drives
-            .iter()
-            .map(|d| report::DriveRuns {
-                label: d.label.clone(),
-                column: d.column.clone(),
-                profile: d.profile.clone(),
-                cycle: d.cycle().clone(),
-                runs: Vec::new(),
-            })
-            .collect()
-    }
-
-    /// Moves the drives out into empty [`report::DriveRuns`] (no copy of a long drive's
-    /// trace); the input keeps its other fields.
-    pub fn take_drive_runs(&mut self) -> Vec<report::DriveRuns> {
-        std::mem::take(&mut self.drives)
-            .into_iter()
-            .map(|d| report::DriveRuns {
-                label: d.label,
-                column: d.column,
-                profile: d.profile,
-                cycle: match d.trace {
-                    Trace::Synthetic(built) => built.cycle,
-                    Trace::Plain(cycle) => cycle,
-                },
-                runs: Vec::new(),
-            })
-            .collect()
-    }
-
     /// Whether any drive is a synthetic profile (then the seed and profile flags matter).
     pub fn uses_profiles(&self) -> bool {
         self.drives.iter().any(|d| matches!(d.trace, Trace::Synthetic(_)))
@@ -224,7 +193,7 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     }
     // Something that exists but is no regular file (a device, a FIFO): refused, never read.
     if arg.exists() && !arg.is_file() {
-        crate::error::check_regular_file(arg)?;
+        crate::input_file::check_regular_file(arg)?;
     }
     if arg.is_file() {
         return match InputKind::of(arg) {

@@ -15,7 +15,8 @@ use super::{Drive, DriveOptions, LoadedInput, Trace, file_stem, profile_labels};
 use crate::error::{Error, Result};
 use crate::ingest::gpx::{GpxPart, GpxRoute, load_gpx, parse_gpx};
 use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
-use crate::report::{self, SourceFile};
+use crate::ingest::source::SourceFile;
+use crate::route::view::{self, RouteView};
 use crate::route::sidecar::Sidecar;
 use crate::route::{ClassSource, Route, RouteOptions, geodesic_m};
 
@@ -188,7 +189,7 @@ fn build(
         if index == 0 {
             describe_route(&route, &mut out);
             out.region_grid = route.region;
-            out.route = Some(route_view(&route).thinned(report::VIEW_POINTS));
+            out.route = Some(route_view(&route).thinned(view::VIEW_POINTS));
             if let Some(note) = &route.note {
                 out.notes.push(note.clone());
             }
@@ -365,7 +366,7 @@ fn describe_route(route: &Route, out: &mut LoadedInput) {
 
 /// The report's view of a route: track points with their street class, and the cleaned
 /// height profile with its grade on the route stage's uniform grid.
-pub fn route_view(route: &Route) -> report::RouteView {
+pub fn route_view(route: &Route) -> RouteView {
     let mut class_names: Vec<String> = Vec::new();
     for range in &route.classes {
         if !class_names.contains(&range.class) {
@@ -380,7 +381,7 @@ pub fn route_view(route: &Route) -> report::RouteView {
             range.and_then(|r| class_names.iter().position(|n| *n == r.class)).unwrap_or(0)
         })
         .collect();
-    report::RouteView {
+    RouteView {
         lat_deg: route.lat_deg.clone(),
         lon_deg: route.lon_deg.clone(),
         street_class,

@@ -28,8 +28,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::units::{MPS_PER_KMH, MPS_PER_MPH};
 
-/// Elevations at or beyond this magnitude are no-fix sentinels and count as missing, m.
-pub const MAX_ABS_ELEVATION_M: f64 = 20_000.0;
+pub use super::MAX_ABS_ELEVATION_M;
 
 /// Speeds below this count as standstill at the edges of a gap, km/h.
 pub const STANDSTILL_KMH: f64 = 1.0;
@@ -611,7 +610,7 @@ impl Samples {
         let (speed_col, speed_unit) = (layout.speed_col, layout.speed_unit);
         let mut v = required(speed_col)? * speed_unit.to_mps();
         if v < 0.0 {
-            if v < crate::cycle::NEGATIVE_NOISE_KMH * MPS_PER_KMH {
+            if v < super::NEGATIVE_NOISE_KMH * MPS_PER_KMH {
                 return Err(Error::input(
                     source,
                     format!("line {line}"),

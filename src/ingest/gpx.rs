@@ -138,7 +138,7 @@ pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
     use std::io::Read as _;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let source = path.display().to_string();
-    let size = crate::error::check_regular_file(path)?;
+    let size = crate::input_file::check_regular_file(path)?;
     let cannot = |err: std::io::Error| Error::input_file(path, "", format!("cannot read file ({err})"));
     let mut file = std::fs::File::open(path).map_err(cannot)?;
     let mut head = [0u8; 2];
@@ -146,7 +146,7 @@ pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
     let utf16 = got == 2 && (head == [0xFF, 0xFE] || head == [0xFE, 0xFF]);
     if size as usize <= CRATE_MAX_BYTES || utf16 {
         drop(file);
-        let bytes = crate::error::read_input_file(path)?;
+        let bytes = crate::input_file::read_input_file(path)?;
         return parse_gpx(&bytes, &source, &name);
     }
     let file = std::fs::File::open(path).map_err(cannot)?;
@@ -280,7 +280,7 @@ fn from_crate(doc: &::gpx::Gpx) -> Collected {
     let point = |w: &::gpx::Waypoint| {
         let p = w.point();
         GpxPoint {
-            elevation_m: w.elevation.filter(|e| e.is_finite() && e.abs() < crate::ingest::drive::MAX_ABS_ELEVATION_M),
+            elevation_m: w.elevation.filter(|e| e.is_finite() && e.abs() < super::MAX_ABS_ELEVATION_M),
             unix_time_s: w.time.map(|t| {
                 let t: time::OffsetDateTime = t.into();
                 t.unix_timestamp_nanos() as f64 * 1e-9
@@ -637,7 +637,7 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
                             empty_ele += 1;
                         } else {
                             match value.parse::<f64>() {
-                                Ok(e) if e.is_finite() && e.abs() < crate::ingest::drive::MAX_ABS_ELEVATION_M => {
+                                Ok(e) if e.is_finite() && e.abs() < super::MAX_ABS_ELEVATION_M => {
                                     point.elevation_m = Some(e)
                                 }
                                 // Sentinels such as -32768 or 99999 for "no fix": missing.

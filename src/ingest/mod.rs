@@ -15,9 +15,18 @@
 //! }
 //! ```
 
+/// Elevations at or beyond this magnitude are no-fix sentinels and count as missing, m (GPX
+/// and measured drives alike).
+pub const MAX_ABS_ELEVATION_M: f64 = 20_000.0;
+
+/// Measured traces carry small negative noise (about -0.16 km/h in the ANL JC08 dyno run);
+/// speeds down to this are clamped to zero with a warning, lower ones are refused, km/h.
+pub const NEGATIVE_NOISE_KMH: f64 = -1.0;
+
 pub mod drive;
 pub mod gpx;
 pub mod sheet;
+pub mod source;
 
 use std::path::Path;
 

@@ -61,7 +61,7 @@ impl Bounded {
 
 /// The first sheet of the workbook at `path` as a range; `source` names the file in errors.
 pub fn first_sheet_range(path: &Path, source: &str) -> Result<Range<Data>> {
-    crate::error::check_regular_file(path)?;
+    crate::input_file::check_regular_file(path)?;
     let mut workbook = calamine::open_workbook_auto(path)
         .map_err(|err| Error::input(source, "", format!("a readable XLSX/XLS/ODS workbook ({err})")))?;
     let first = workbook.sheet_names().first().cloned();

@@ -223,7 +223,7 @@ pub fn simulate(
     options: &SimOptions,
 ) -> Result<(RunResult, Option<Trace>)> {
     check_mode(vehicle, mode)?;
-    crate::limits::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
+    crate::model::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
     let drive = PreparedDrive::new(cycle, options.dt_s);
     simulate_prepared(vehicle, scenario, mode, &drive, options)
 }
@@ -239,7 +239,7 @@ pub fn simulate_recorded<R: Recorder<StepRecord>>(
     recorder: &mut R,
 ) -> Result<RunResult> {
     check_mode(vehicle, mode)?;
-    crate::limits::check_cycle(cycle, dt_s)?;
+    crate::model::check_cycle(cycle, dt_s)?;
     let drive = PreparedDrive::new(cycle, dt_s);
     let prepared = Prepared::new(vehicle, scenario);
     let totals = run(&prepared, scenario, mode, &drive, recorder);

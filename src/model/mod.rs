@@ -15,8 +15,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::scenario::Grid;
 
-/// Simulation time step used by the thesis, s (section 3.1).
-pub const DEFAULT_STEP_S: f64 = 0.1;
+pub use crate::cycle::DEFAULT_STEP_S;
 
 /// Power-split mode (thesis section 3.2.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, PartialOrd, Ord)]
@@ -533,7 +532,7 @@ impl Trace {
 const SIGNALS: usize = 20;
 
 /// One step's values in the order of [`Trace::columns_mut`] (the first 18 are also the trace
-/// CSV's columns, `output::TRACE_COLUMNS`).
+/// CSV's columns, `results::trace_csv::TRACE_COLUMNS`).
 #[inline(always)]
 pub(crate) fn signals(s: &StepRecord) -> [f64; SIGNALS] {
     [
@@ -703,6 +702,17 @@ impl Recorder<StepRecord> for ChartRecorder {
     fn record(&mut self, step: &StepRecord) {
         self.step(step, None);
     }
+}
+
+/// The step count and the grade grid of simulating `cycle` at `dt_s`, checked before the
+/// models allocate them.
+pub fn check_cycle(cycle: &crate::cycle::Cycle, dt_s: f64) -> Result<()> {
+    crate::limits::simulation_steps(cycle.duration_s(), dt_s, &cycle.source)?;
+    if let Some(grade) = &cycle.grade {
+        let end = grade.distance_m.last().copied().unwrap_or(0.0);
+        crate::limits::check_grid(end, grade.lookup_step_m(avm::GRADE_STEP_M), &cycle.source)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

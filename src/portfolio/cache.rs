@@ -89,7 +89,7 @@ impl Meta {
     /// Reads `DIR/portfolio.json`.
     pub fn read(dir: &Path) -> Result<Meta> {
         let path = dir.join(META_FILE);
-        let text = crate::error::read_input_text(&path)?;
+        let text = crate::input_file::read_input_text(&path)?;
         serde_json::from_str(&text).map_err(|err| {
             Error::input_file(
                 &path,
@@ -169,7 +169,7 @@ pub fn link_tree(from: &Path, to: &Path) -> std::io::Result<()> {
 fn refused(path: &Path, meta: &std::fs::Metadata) -> std::io::Error {
     std::io::Error::new(
         std::io::ErrorKind::InvalidData,
-        format!("{}: {} (only folders and regular files are taken)", path.display(), crate::error::file_kind(meta)),
+        format!("{}: {} (only folders and regular files are taken)", path.display(), crate::input_file::file_kind(meta)),
     )
 }
 

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::error::{Error, Result, read_input_text};
+use crate::error::{Error, Result};
+use crate::input_file::read_input_text;
 use crate::ingest::{ColumnsNamedBy, DriveColumns, SpeedUnit, TimeUnit};
 use crate::model::Mode;
 use crate::scenario::{Grid, Scenario};

@@ -196,7 +196,7 @@ pub fn merge(dirs: &[PathBuf], manifest: Option<&Path>, out: &Path) -> Result<(M
             }
         }
         let results = dir.join("results.parquet");
-        crate::error::check_regular_file(&results)?;
+        crate::input_file::check_regular_file(&results)?;
         // The Parquet reader is a large dependency: a file it chokes on is bad input (one line),
         // not a crash and not a panic message.
         let hook = std::panic::take_hook();
@@ -241,7 +241,7 @@ pub fn merge(dirs: &[PathBuf], manifest: Option<&Path>, out: &Path) -> Result<(M
                     return Err(bad_shard(
                         dir,
                         "routes",
-                        format!("a folder (this is {})", crate::error::file_kind(&routes_meta)),
+                        format!("a folder (this is {})", crate::input_file::file_kind(&routes_meta)),
                     ));
                 }
                 link_tree(&dir.join(&relative), &out.join(&relative)).map_err(|err| {

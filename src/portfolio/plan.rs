@@ -159,7 +159,7 @@ pub fn portable_text(manifest_path: &Path, text: &str) -> String {
 /// `<stem>.toml` when there is one (the drive depends on both). Read through the bounded input
 /// reader: a device, FIFO or oversized file is an error, never an unbounded read.
 pub fn route_content_hash(route: &RouteEntry) -> std::result::Result<String, String> {
-    let bytes = crate::error::read_input_file(&route.path).map_err(|err| match err {
+    let bytes = crate::input_file::read_input_file(&route.path).map_err(|err| match err {
         Error::Input { expected, .. } => format!("{}: {expected}", route.id),
         other => format!("{}: {other}", route.id),
     })?;
@@ -167,7 +167,7 @@ pub fn route_content_hash(route: &RouteEntry) -> std::result::Result<String, Str
     hasher.update(&bytes);
     if is_gpx(&route.path) {
         let sidecar = route.path.with_extension("toml");
-        if let Ok(side) = crate::error::read_input_file(&sidecar) {
+        if let Ok(side) = crate::input_file::read_input_file(&sidecar) {
             hasher.update(b"\nsidecar\n");
             hasher.update(&side);
         }

@@ -127,7 +127,7 @@ fn page_input(
     seeds.sort_unstable();
     seeds.dedup();
     let (first_seed, first) = first;
-    let mut drives = first.empty_drive_runs();
+    let mut drives = crate::report::DriveRuns::empty_for(first);
     // The seed drawn per drive.
     let mut representative: Vec<Option<u64>> = vec![first_seed; drives.len()];
     if seeds.len() > 1 {
@@ -221,6 +221,8 @@ fn page_input(
         },
         scenario: None,
         grid: Some(scenario.grid),
+        overrides: crate::overrides::RunOverrides::default(),
+        scenario_file: false,
         step_s,
         warnings: Vec::new(),
     };

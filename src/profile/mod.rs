@@ -153,7 +153,7 @@ fn fixed() -> StopMode {
     StopMode::Fixed
 }
 fn default_step() -> f64 {
-    crate::model::DEFAULT_STEP_S
+    crate::cycle::DEFAULT_STEP_S
 }
 
 const PRESETS: [(&str, &str); 4] = [
@@ -198,7 +198,7 @@ impl ProfileSpec {
         }
         let path = std::path::Path::new(arg);
         if path.is_file() {
-            let text = crate::error::read_input_text(path)?;
+            let text = crate::input_file::read_input_text(path)?;
             return ProfileSpec::parse(&text, arg);
         }
         Err(Error::input(

@@ -21,119 +21,18 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use serde::Serialize;
-use sha2::{Digest, Sha256};
 
 use crate::cycle::{Cycle, KeyData};
+use crate::drive::{LoadedInput, Trace as DriveTrace};
 use crate::error::Result;
 use crate::model::{Mode, RunResult, Trace};
 use crate::scenario::{Grid, Scenario};
 use crate::units::mps_to_kmh;
 use crate::vehicle::Vehicle;
 use charts::{Chart, LegendEntry, LineChart, Marker, Series, TrackPart, palette};
-use tables::{RouteFacts, RunRow, Table};
-
-/// The route geometry a report draws, filled from the route stage's `Route` (or from a
-/// measured drive with coordinates): the track points in order, and the height profile over
-/// distance (on any grid, e.g. the route stage's uniform cleaning grid).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct RouteView {
-    pub lat_deg: Vec<f64>,
-    pub lon_deg: Vec<f64>,
-    /// Index into `class_names` for each track point (the class of the stretch from there on).
-    pub street_class: Vec<usize>,
-    pub class_names: Vec<String>,
-    /// Distance of the height-profile samples from the start, m.
-    pub profile_distance_m: Vec<f64>,
-    /// Cleaned elevation at each profile sample, m.
-    pub elevation_m: Vec<f64>,
-    /// sin(α) at each profile sample.
-    pub grade: Vec<f64>,
-    /// Route length (geodesic), m.
-    pub length_m: f64,
-    /// The facts of the full-resolution profile, kept by [`RouteView::thinned`] (ascent and
-    /// descent depend on the resolution); `None`: computed from the profile as it is.
-    pub profile_facts: Option<RouteFacts>,
-}
-
-/// Most track points and most profile samples a report's view keeps (the map and the profile
-/// charts are 900 px wide): a days-long drive or a 2-million-point track is drawn from this.
-pub const VIEW_POINTS: usize = 20_000;
-
-impl RouteView {
-    /// Length, height differences, ascent and descent (thesis Table 9's height rows), from the
-    /// cleaned profile at full resolution.
-    pub fn facts(&self) -> RouteFacts {
-        self.profile_facts.unwrap_or_else(|| self.profile_facts_now())
-    }
-
-    /// The view reduced to about `max_points` track points and profile samples, for drawing:
-    /// the facts are taken first at full resolution; the profile keeps, from each bucket of
-    /// consecutive samples, its ends and the minimum and maximum of height and grade (every
-    /// peak survives); the track keeps every n-th point and both points of every change of
-    /// street class. Short views are returned as they are.
-    pub fn thinned(mut self, max_points: usize) -> RouteView {
-        self.profile_facts = Some(self.facts());
-        let m = self.profile_distance_m.len().min(self.elevation_m.len()).min(self.grade.len());
-        if m > max_points {
-            let keep = envelope_indices(&[&self.elevation_m, &self.grade], m, (max_points / 6).max(1));
-            for column in [&mut self.profile_distance_m, &mut self.elevation_m, &mut self.grade] {
-                *column = keep.iter().map(|&k| column[k]).collect();
-            }
-        }
-        let n = self.lat_deg.len().min(self.lon_deg.len()).min(self.street_class.len());
-        if n > max_points {
-            let stride = n.div_ceil(max_points / 2).max(1);
-            let class = &self.street_class;
-            let keep: Vec<usize> = (0..n)
-                .filter(|&k| {
-                    k % stride == 0
-                        || k == n - 1
-                        || (k > 0 && class[k] != class[k - 1])
-                        || (k + 1 < n && class[k + 1] != class[k])
-                })
-                .collect();
-            self.lat_deg = keep.iter().map(|&k| self.lat_deg[k]).collect();
-            self.lon_deg = keep.iter().map(|&k| self.lon_deg[k]).collect();
-            self.street_class = keep.iter().map(|&k| self.street_class[k]).collect();
-        }
-        self
-    }
-
-    fn profile_facts_now(&self) -> RouteFacts {
-        let (mut ascent, mut descent) = (0.0, 0.0);
-        for pair in self.elevation_m.windows(2) {
-            let dh = pair[1] - pair[0];
-            if dh > 0.0 {
-                ascent += dh;
-            } else {
-                descent -= dh;
-            }
-        }
-        let max = self.elevation_m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let min = self.elevation_m.iter().copied().fold(f64::INFINITY, f64::min);
-        RouteFacts {
-            length_m: self.length_m,
-            max_height_difference_m: if max >= min { max - min } else { 0.0 },
-            start_finish_height_m: match (self.elevation_m.first(), self.elevation_m.last()) {
-                (Some(a), Some(b)) => b - a,
-                _ => 0.0,
-            },
-            ascent_m: ascent,
-            descent_m: descent,
-        }
-    }
-
-    fn is_drawable(&self) -> bool {
-        let n = self.lat_deg.len();
-        let m = self.profile_distance_m.len();
-        n >= 2
-            && self.lon_deg.len() == n
-            && self.street_class.len() == n
-            && m >= 2
-            && self.elevation_m.len() == m
-            && self.grade.len() == m
-    }
-}
+use tables::{RunRow, Table};
+pub use crate::ingest::source::SourceFile;
+pub use crate::route::view::{RouteFacts, RouteView, VIEW_POINTS, envelope_indices};
 
 /// One simulated run: vehicle, result and the per-step trace.
 #[derive(Debug, Clone)]
@@ -155,41 +54,37 @@ pub struct DriveRuns {
     pub runs: Vec<Run>,
 }
 
-/// The input file of a report and its hash.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SourceFile {
-    pub path: String,
-    pub sha256: String,
-    pub size_bytes: u64,
-}
-
-impl SourceFile {
-    /// Hashes a file (SHA-256 of its bytes).
-    /// Streams the file through the hash (inputs can be gigabytes: never held whole).
-    pub fn read(path: &Path) -> Result<SourceFile> {
-        use std::io::Read as _;
-        let mut file = crate::csv_input::open_file(path)?;
-        let mut hasher = Sha256::new();
-        let mut buffer = vec![0u8; 1 << 16];
-        let mut size_bytes = 0u64;
-        loop {
-            let n = file
-                .read(&mut buffer)
-                .map_err(|err| crate::error::Error::input_file(path, "", format!("cannot read file ({err})")))?;
-            if n == 0 {
-                break;
-            }
-            hasher.update(&buffer[..n]);
-            size_bytes += n as u64;
-        }
-        let sha256 = hasher.finalize().iter().map(|b| format!("{b:02x}")).collect();
-        Ok(SourceFile { path: path.display().to_string(), sha256, size_bytes })
+impl DriveRuns {
+    /// One empty [`DriveRuns`] per drive, in drive order, for the runs to be filed into.
+    pub fn empty_for(input: &LoadedInput) -> Vec<DriveRuns> {
+        input.drives
+            .iter()
+            .map(|d| DriveRuns {
+                label: d.label.clone(),
+                column: d.column.clone(),
+                profile: d.profile.clone(),
+                cycle: d.cycle().clone(),
+                runs: Vec::new(),
+            })
+            .collect()
     }
 
-    pub fn from_bytes(path: &str, bytes: &[u8]) -> SourceFile {
-        let digest = Sha256::digest(bytes);
-        let sha256 = digest.iter().map(|b| format!("{b:02x}")).collect();
-        SourceFile { path: path.to_string(), sha256, size_bytes: bytes.len() as u64 }
+    /// Moves the drives out into empty [`DriveRuns`] (no copy of a long drive's
+    /// trace); the input keeps its other fields.
+    pub fn take_from(input: &mut LoadedInput) -> Vec<DriveRuns> {
+        std::mem::take(&mut input.drives)
+            .into_iter()
+            .map(|d| DriveRuns {
+                label: d.label,
+                column: d.column,
+                profile: d.profile,
+                cycle: match d.trace {
+                    DriveTrace::Synthetic(built) => built.cycle,
+                    DriveTrace::Plain(cycle) => cycle,
+                },
+                runs: Vec::new(),
+            })
+            .collect()
     }
 }
 
@@ -282,7 +177,7 @@ impl SeedSpread {
             }
         }
         let medians: Vec<((&str, Mode), f64)> =
-            groups.iter().map(|(k, v)| (*k, crate::study::Spread::of(v).median)).collect();
+            groups.iter().map(|(k, v)| (*k, crate::stats::Spread::of(v).median)).collect();
         let score = |seed: u64| -> f64 {
             runs.iter()
                 .filter(|r| r.0 == seed)
@@ -307,7 +202,7 @@ impl SeedSpread {
             }
         }
         let cell = |values: Vec<f64>, digits: usize| -> String {
-            let spread = crate::study::Spread::of(&values);
+            let spread = crate::stats::Spread::of(&values);
             format!(
                 "{} [{} – {}]",
                 tables::num(spread.median, digits),
@@ -855,35 +750,6 @@ fn drive_section(idx: usize, drive: &DriveRuns) -> anyhow::Result<DriveSection> 
     Ok(DriveSection { id: format!("drive-{}", idx + 1), label: drive.label.clone(), speed, soc, runs })
 }
 
-/// Sample indices that keep, for each of `buckets` stretches of `n` samples, the stretch's
-/// first and last sample and each series' minimum and maximum, in order.
-fn envelope_indices(series: &[&[f64]], n: usize, buckets: usize) -> Vec<usize> {
-    let size = n.div_ceil(buckets.max(1)).max(1);
-    let mut keep = Vec::with_capacity(buckets * (2 + 2 * series.len()));
-    let mut stretch = Vec::with_capacity(2 + 2 * series.len());
-    for start in (0..n).step_by(size) {
-        let end = (start + size).min(n);
-        stretch.clear();
-        stretch.extend([start, end - 1]);
-        for y in series {
-            let (mut lo, mut hi) = (start, start);
-            for k in start..end {
-                if y[k] < y[lo] {
-                    lo = k;
-                }
-                if y[k] > y[hi] {
-                    hi = k;
-                }
-            }
-            stretch.extend([lo, hi]);
-        }
-        stretch.sort_unstable();
-        stretch.dedup();
-        keep.extend_from_slice(&stretch);
-    }
-    keep
-}
-
 fn small(mut chart: LineChart) -> LineChart {
     chart.size_px = (900, 240);
     chart.max_points = RUN_CHART_POINTS;
@@ -1081,11 +947,11 @@ fn ltm_section(cmp: &LtmComparison) -> anyhow::Result<LtmSection> {
 }
 
 /// `results.csv` and `results.parquet`: one row per drive x vehicle x mode (and model), in
-/// the one results schema the portfolio writes too ([`crate::portfolio::results`],
+/// the one results schema the portfolio writes too ([`crate::results`],
 /// docs/results-schema.md): `route` is the input as given, with its path and SHA-256,
 /// `report` this folder's page, control error in %.
 fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
-    use crate::portfolio::results::{self, Row};
+    use crate::results::{self, Row};
     let mut records: Vec<(&DriveRuns, &RunResult, &str)> = Vec::new();
     for drive in &input.drives {
         for run in &drive.runs {
@@ -1220,47 +1086,4 @@ fn run_json(input: &ReportInput) -> anyhow::Result<Vec<u8>> {
     let mut bytes = serde_json::to_vec_pretty(&doc)?;
     bytes.push(b'\n');
     Ok(bytes)
-}
-
-#[cfg(test)]
-mod view_tests {
-    use super::*;
-
-    #[test]
-    fn a_thinned_view_keeps_its_facts_peaks_and_class_changes() {
-        let n = 300_000;
-        let mut view =
-            RouteView { class_names: vec!["a".into(), "b".into()], length_m: n as f64, ..RouteView::default() };
-        for k in 0..n {
-            let x = k as f64;
-            view.lat_deg.push(35.0 + x * 1e-6);
-            view.lon_deg.push(137.0);
-            view.street_class.push(usize::from((k / 1000) % 7 == 3 || k == 200_001));
-            view.profile_distance_m.push(x);
-            view.elevation_m.push(100.0 + 30.0 * (x / 5000.0).sin() + if k == 77_777 { 12.0 } else { 0.0 });
-            view.grade.push(0.03 * (x / 700.0).cos() + if k == 150_001 { 0.2 } else { 0.0 });
-        }
-        let facts = view.facts();
-        let thin = view.clone().thinned(VIEW_POINTS);
-        assert_eq!(thin.facts(), facts);
-        assert!(thin.is_drawable());
-        assert!(thin.profile_distance_m.len() <= VIEW_POINTS + 6, "{}", thin.profile_distance_m.len());
-        let max = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max);
-        assert_eq!(max(&thin.elevation_m), max(&view.elevation_m));
-        assert_eq!(max(&thin.grade), max(&view.grade));
-        assert!(thin.profile_distance_m.windows(2).all(|w| w[0] < w[1]));
-        // Every change of street class survives (both sides), so the map colours the same stretches.
-        let changes = |v: &RouteView| {
-            v.street_class
-                .windows(2)
-                .zip(v.lat_deg.windows(2))
-                .filter(|(c, _)| c[0] != c[1])
-                .map(|(_, l)| l[1])
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(changes(&thin), changes(&view));
-        assert!(thin.lat_deg.len() < 2 * VIEW_POINTS, "{}", thin.lat_deg.len());
-        let small = RouteView { lat_deg: vec![1.0, 2.0], ..RouteView::default() };
-        assert_eq!(small.clone().thinned(VIEW_POINTS).lat_deg, small.lat_deg);
-    }
 }

@@ -91,15 +91,7 @@ pub struct RunRow<'a> {
     pub result: &'a RunResult,
 }
 
-/// Route facts shown under the key data (thesis Table 9's height rows).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RouteFacts {
-    pub length_m: f64,
-    pub max_height_difference_m: f64,
-    pub start_finish_height_m: f64,
-    pub ascent_m: f64,
-    pub descent_m: f64,
-}
+pub use crate::route::view::RouteFacts;
 
 /// Formats with `decimals`, or "n/a" when not finite.
 pub fn num(value: f64, decimals: usize) -> String {

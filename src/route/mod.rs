@@ -15,6 +15,7 @@
 
 pub mod sidecar;
 pub mod street_class;
+pub mod view;
 
 pub use street_class::StreetClass;
 

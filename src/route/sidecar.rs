@@ -61,7 +61,7 @@ fn grid_opt<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Optio
 
 impl Sidecar {
     pub fn load(path: &Path) -> Result<Sidecar> {
-        let text = crate::error::read_input_text(path)?;
+        let text = crate::input_file::read_input_text(path)?;
         Sidecar::parse(&text, &path.display().to_string())
     }
 

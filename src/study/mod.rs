@@ -17,12 +17,13 @@
 //! (stops at fixed spacing). A seed switches to random stops (the route stage's
 //! `stops = "random"`). Monte Carlo: with `samples > 1` every cell on a synthetic drive runs
 //! once per seed (`seed, seed + 1, ...`, default first seed 1) and reports the median and the
-//! 5th and 95th percentile ([`Spread`]).
+//! 5th and 95th percentile ([`Spread`](crate::stats::Spread)).
 
 pub mod defs;
 pub mod figures;
 pub mod render;
 
+pub use crate::stats::Spread;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -696,42 +697,6 @@ impl RunOut {
     }
 }
 
-/// Median and 5th / 95th percentile of a cell's runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Spread {
-    pub median: f64,
-    pub p5: f64,
-    pub p95: f64,
-    pub n: usize,
-}
-
-/// Percentile `q` (0..1) of sorted values, linear between order statistics (Hyndman-Fan type 7).
-pub fn percentile(sorted: &[f64], q: f64) -> f64 {
-    match sorted.len() {
-        0 => f64::NAN,
-        1 => sorted[0],
-        n => {
-            let h = q.clamp(0.0, 1.0) * (n - 1) as f64;
-            let lo = h.floor() as usize;
-            let hi = (lo + 1).min(n - 1);
-            sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
-        }
-    }
-}
-
-impl Spread {
-    pub fn of(values: &[f64]) -> Spread {
-        let mut sorted: Vec<f64> = values.to_vec();
-        sorted.sort_by(f64::total_cmp);
-        Spread {
-            median: percentile(&sorted, 0.5),
-            p5: percentile(&sorted, 0.05),
-            p95: percentile(&sorted, 0.95),
-            n: sorted.len(),
-        }
-    }
-}
-
 /// The result of one cell: its runs (one per seed), or why there are none.
 #[derive(Debug, Clone)]
 pub enum Cell {
@@ -1061,20 +1026,6 @@ fn traced_runs(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn percentiles_interpolate_between_order_statistics() {
-        let values: Vec<f64> = (1..=11).map(f64::from).collect();
-        let s = Spread::of(&values);
-        assert_eq!(s.median, 6.0);
-        assert!((s.p5 - 1.5).abs() < 1e-12, "{}", s.p5);
-        assert!((s.p95 - 10.5).abs() < 1e-12, "{}", s.p95);
-        let one = Spread::of(&[3.0]);
-        assert_eq!((one.median, one.p5, one.p95, one.n), (3.0, 3.0, 3.0, 1));
-        let unordered = Spread::of(&[4.0, 1.0, 3.0, 2.0]);
-        assert_eq!(unordered.median, 2.5);
-        assert!(Spread::of(&[]).median.is_nan());
-    }
 
     #[test]
     fn seeds_only_multiply_synthetic_drives() {

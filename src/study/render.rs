@@ -146,7 +146,7 @@ fn paired_pct(table: &TableDef, value: &Cell, base: &Cell, options: &StudyOption
         };
         let changes: Vec<f64> =
             a.iter().zip(b).map(|(x, y)| pct_change(metric.value(x, options), metric.value(y, options))).collect();
-        let spread = super::Spread::of(&changes);
+        let spread = crate::stats::Spread::of(&changes);
         let text = format!("{} [{} – {}]", fmt_pct(spread.median), fmt_pct(spread.p5), fmt_pct(spread.p95));
         if in_paren { paren.push(text) } else { main.push(text) }
     }

@@ -22,7 +22,8 @@
 use std::path::Path;
 
 use crate::cycle::NEGATIVE_NOISE_KMH;
-use crate::error::{Error, Result, read_input_text};
+use crate::error::{Error, Result};
+use crate::input_file::read_input_text;
 use crate::units::{MPS_PER_KMH, MPS_PER_MPH};
 
 /// One dynamometer test: the measured signals for t >= 0, SI units.

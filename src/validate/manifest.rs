@@ -25,7 +25,8 @@ use serde::Deserialize;
 
 use super::Role;
 use super::d3::{self, D3Test};
-use crate::error::{Error, Result, read_input_text};
+use crate::error::{Error, Result};
+use crate::input_file::read_input_text;
 
 /// One test to validate, with the role the manifest gave it (if any).
 #[derive(Debug, Clone)]

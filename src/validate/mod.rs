@@ -493,7 +493,7 @@ impl FastsimResults {
 
     /// Reads the results file; errors name the line and column.
     pub fn from_path(path: &Path) -> Result<FastsimResults> {
-        let bytes = crate::error::read_input_file(path)?;
+        let bytes = crate::input_file::read_input_file(path)?;
         Self::from_csv_bytes(&bytes, &path.display().to_string())
     }
 

@@ -18,7 +18,8 @@
 
 use std::path::Path;
 
-use crate::error::{Error, Result, read_input_text};
+use crate::error::{Error, Result};
+use crate::input_file::read_input_text;
 
 /// One strictly increasing axis. Uniform axes are located by an index computation, others by a
 /// binary search.

@@ -447,7 +447,7 @@ pub fn simulate(
             "electric (the LTM models a battery electric drivetrain only)",
         ));
     }
-    crate::limits::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
+    crate::model::check_cycle(cycle, options.dt_s)?; // step count and grade grid before allocating
     let drive = PreparedDrive::new(cycle, options.dt_s);
     simulate_prepared(vehicle, scenario, &drive, options)
 }
@@ -477,7 +477,7 @@ pub fn simulate_recorded<R: Recorder<LtmStep>>(
         ));
     };
     let prepared = PreparedLtm::new(vehicle, scenario, drivetrain)?;
-    crate::limits::check_cycle(cycle, dt_s)?;
+    crate::model::check_cycle(cycle, dt_s)?;
     let drive = PreparedDrive::new(cycle, dt_s);
     let totals = run(&prepared, scenario, &drive, recorder);
     Ok(result_from_totals(vehicle, scenario, &prepared, &drive.name, &totals))

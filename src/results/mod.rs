@@ -9,6 +9,8 @@ use polars::prelude::*;
 use crate::error::{Error, Result};
 use crate::model::RunResult;
 
+pub mod trace_csv;
+
 /// Outcome of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {

@@ -1,0 +1,350 @@
+//! The layers of ARCHITECTURE.md, kept by test (the way rust-analyzer's tidy tests keep its
+//! rules): every `crate::` path in `src/` (outside `#[cfg(test)]` modules and comments) is an
+//! import edge from the file's module to the module it names. An edge may point down a layer or
+//! stay inside one; an edge up a layer fails, and so does any circle between modules (checked
+//! on the modules two levels deep, so `ingest::drive <-> ingest::gpx` is a circle too). Each
+//! failure names the file and line.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+/// The layers, lowest first; each top-level module of `src/` belongs to exactly one.
+/// The same table is printed in ARCHITECTURE.md ("Layers").
+const LAYERS: &[(&str, &[&str])] = &[
+    ("foundation", &["units", "error", "limits", "suggest", "output", "stats", "text"]),
+    ("input reading", &["csv_input", "ingest"]),
+    ("parameters and route", &["vehicle", "grid_factors", "scenario", "cycle", "route", "profile"]),
+    ("drive", &["drive"]),
+    ("model", &["model"]),
+    ("outputs", &["results", "report"]),
+    ("jobs", &["plan", "job", "portfolio", "study", "validate"]),
+    ("commands", &["cli", "commands", "lib", "main"]),
+];
+
+/// One import: from module path `from` (file `file`, line `line`) to the module path `to`.
+#[derive(Debug, Clone)]
+struct Edge {
+    from: Vec<String>,
+    to: Vec<String>,
+    file: String,
+    line: usize,
+}
+
+fn layer_of(top: &str) -> Option<usize> {
+    LAYERS.iter().position(|(_, modules)| modules.contains(&top))
+}
+
+/// The module path of a source file relative to `src/` (`ingest/gpx.rs` -> `[ingest, gpx]`).
+fn module_path(relative: &Path) -> Vec<String> {
+    let mut parts: Vec<String> = relative.iter().map(|p| p.to_string_lossy().into_owned()).collect();
+    if let Some(last) = parts.last_mut() {
+        *last = last.trim_end_matches(".rs").to_string();
+    }
+    if parts.last().is_some_and(|p| p == "mod") {
+        parts.pop();
+    }
+    parts
+}
+
+/// The source without comments and without the `#[cfg(test)] mod ... { }` block (tests may use
+/// any layer). String contents are kept: a `crate::` inside a string literal is rare enough in
+/// this code base that the test names it if it appears.
+fn code_lines(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut in_tests = false;
+    let mut pending_cfg_test = false;
+    let mut depth: i64 = 0;
+    for raw in text.lines() {
+        let line = match raw.find("//") {
+            Some(i) => &raw[..i],
+            None => raw,
+        };
+        let trimmed = line.trim();
+        if !in_tests && pending_cfg_test && trimmed.starts_with("mod ") && trimmed.ends_with('{') {
+            in_tests = true;
+            depth = 0;
+        }
+        if trimmed == "#[cfg(test)]" {
+            pending_cfg_test = true;
+        } else if !trimmed.is_empty() {
+            pending_cfg_test = false;
+        }
+        if in_tests {
+            depth += line.matches('{').count() as i64 - line.matches('}').count() as i64;
+            if depth <= 0 {
+                in_tests = false;
+            }
+            out.push(String::new());
+            continue;
+        }
+        out.push(line.to_string());
+    }
+    out
+}
+
+/// The paths a `crate::` occurrence names: `crate::a::b::C` gives `[a, b, C]`; a group
+/// `crate::{a::b, c}` gives each member.
+fn paths_after(text: &str) -> Vec<Vec<String>> {
+    let segments = |s: &str| -> Vec<String> {
+        s.split("::")
+            .map(|seg| seg.trim().chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect::<String>())
+            .take_while(|seg| !seg.is_empty())
+            .collect()
+    };
+    let text = text.trim_start();
+    if let Some(group) = text.strip_prefix('{') {
+        let mut members = Vec::new();
+        let (mut depth, mut current) = (0, String::new());
+        for c in group.chars() {
+            match c {
+                '{' => depth += 1,
+                '}' if depth == 0 => {
+                    members.push(current.clone());
+                    break;
+                }
+                '}' => depth -= 1,
+                ',' if depth == 0 => {
+                    members.push(std::mem::take(&mut current));
+                    continue;
+                }
+                _ => {}
+            }
+            current.push(c);
+        }
+        members.iter().map(|m| segments(m)).filter(|p| !p.is_empty()).collect()
+    } else {
+        let end = text.find(|c: char| !(c.is_alphanumeric() || c == '_' || c == ':')).unwrap_or(text.len());
+        let path = segments(&text[..end]);
+        if path.is_empty() { Vec::new() } else { vec![path] }
+    }
+}
+
+/// Every import edge of the source tree at `src`.
+fn edges(src: &Path) -> Vec<Edge> {
+    let mut files = Vec::new();
+    collect_rs(src, &mut files);
+    let mut out = Vec::new();
+    for file in files {
+        let relative = file.strip_prefix(src).unwrap().to_path_buf();
+        let from = module_path(&relative);
+        let text = std::fs::read_to_string(&file).unwrap();
+        let lines = code_lines(&text);
+        let joined = lines.join("\n");
+        for (offset, _) in joined.match_indices("crate::") {
+            let line = joined[..offset].matches('\n').count() + 1;
+            for to in paths_after(&joined[offset + "crate::".len()..]) {
+                out.push(Edge { from: from.clone(), to, file: format!("src/{}", relative.display()), line });
+            }
+        }
+        // `super::x` inside a nested module names a sibling: an edge inside the same top-level
+        // module, kept for the circle check.
+        if from.len() >= 2 {
+            for (offset, _) in joined.match_indices("super::") {
+                if joined[..offset].ends_with("super::") || joined[..offset].ends_with(':') {
+                    continue;
+                }
+                let line = joined[..offset].matches('\n').count() + 1;
+                let parent = &from[..from.len() - 1];
+                for rest in paths_after(&joined[offset + "super::".len()..]) {
+                    let mut to = parent.to_vec();
+                    to.extend(rest);
+                    out.push(Edge { from: from.clone(), to, file: format!("src/{}", relative.display()), line });
+                }
+            }
+        }
+    }
+    out
+}
+
+fn collect_rs(dir: &Path, out: &mut Vec<PathBuf>) {
+    let mut entries: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    entries.sort();
+    for path in entries {
+        if path.is_dir() {
+            collect_rs(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The node of a module path for the circle check: its first two segments when the second is a
+/// module of the tree (a file or folder), else the first.
+fn node(path: &[String], modules: &BTreeSet<Vec<String>>) -> String {
+    if path.len() >= 2 && modules.contains(&path[..2].to_vec()) {
+        format!("{}::{}", path[0], path[1])
+    } else {
+        path[0].clone()
+    }
+}
+
+/// The rule violations of the tree at `src`: upward edges and circles, one line each.
+fn violations(src: &Path) -> Vec<String> {
+    let all = edges(src);
+    let mut problems = Vec::new();
+    let mut modules: BTreeSet<Vec<String>> = BTreeSet::new();
+    let mut files = Vec::new();
+    collect_rs(src, &mut files);
+    for file in &files {
+        let path = module_path(file.strip_prefix(src).unwrap());
+        for depth in 1..=path.len() {
+            modules.insert(path[..depth].to_vec());
+        }
+    }
+    for top in modules.iter().filter(|m| m.len() == 1) {
+        if layer_of(&top[0]).is_none() {
+            problems.push(format!("src/{}: module `{}` is in no layer (add it to LAYERS and ARCHITECTURE.md)", top[0], top[0]));
+        }
+    }
+    // Upward edges between top-level modules.
+    for edge in &all {
+        let (from, to) = (&edge.from[0], &edge.to[0]);
+        if from == to || !modules.contains(&vec![to.clone()]) {
+            continue;
+        }
+        if let (Some(a), Some(b)) = (layer_of(from), layer_of(to)) {
+            if b > a {
+                problems.push(format!(
+                    "{}:{}: `{from}` ({}) imports `crate::{}` ({}): an import up a layer",
+                    edge.file,
+                    edge.line,
+                    LAYERS[a].0,
+                    edge.to.join("::"),
+                    LAYERS[b].0
+                ));
+            }
+        }
+    }
+    // Circles between nodes (modules two levels deep).
+    let mut graph: BTreeMap<String, BTreeMap<String, (String, usize)>> = BTreeMap::new();
+    for edge in &all {
+        if !modules.contains(&vec![edge.to[0].clone()]) {
+            continue;
+        }
+        let (a, b) = (node(&edge.from, &modules), node(&edge.to, &modules));
+        if a != b && !b.starts_with(&format!("{a}::")) && !a.starts_with(&format!("{b}::")) {
+            graph.entry(a).or_default().entry(b).or_insert((edge.file.clone(), edge.line));
+        }
+    }
+    for cycle in circles(&graph) {
+        let steps: Vec<String> = cycle
+            .windows(2)
+            .map(|w| {
+                let (file, line) = &graph[&w[0]][&w[1]];
+                format!("{} -> {} ({file}:{line})", w[0], w[1])
+            })
+            .collect();
+        problems.push(format!("import circle: {}", steps.join(", ")));
+    }
+    problems
+}
+
+/// One circle per strongly connected component with more than one node (Tarjan's algorithm),
+/// as a closed walk `[a, b, ..., a]`.
+fn circles(graph: &BTreeMap<String, BTreeMap<String, (String, usize)>>) -> Vec<Vec<String>> {
+    let nodes: BTreeSet<&String> = graph.keys().chain(graph.values().flat_map(|m| m.keys())).collect();
+    let mut out = Vec::new();
+    let mut done: BTreeSet<String> = BTreeSet::new();
+    for start in nodes {
+        if done.contains(start) {
+            continue;
+        }
+        // Breadth-first search for the shortest way back to `start`.
+        let mut previous: BTreeMap<String, String> = BTreeMap::new();
+        let mut queue = std::collections::VecDeque::from([start.clone()]);
+        let mut found = None;
+        while let Some(n) = queue.pop_front() {
+            for next in graph.get(&n).map(|m| m.keys().cloned().collect::<Vec<_>>()).unwrap_or_default() {
+                if &next == start {
+                    found = Some(n.clone());
+                    break;
+                }
+                if !previous.contains_key(&next) {
+                    previous.insert(next.clone(), n.clone());
+                    queue.push_back(next);
+                }
+            }
+            if found.is_some() {
+                break;
+            }
+        }
+        if let Some(last) = found {
+            let mut walk = vec![start.clone()];
+            let mut n = last;
+            let mut back = vec![n.clone()];
+            while &n != start {
+                match previous.get(&n) {
+                    Some(p) if p != start => {
+                        back.push(p.clone());
+                        n = p.clone();
+                    }
+                    _ => break,
+                }
+            }
+            back.reverse();
+            walk.extend(back);
+            walk.push(start.clone());
+            for n in &walk {
+                done.insert(n.clone());
+            }
+            out.push(walk);
+        }
+    }
+    out
+}
+
+#[test]
+fn imports_point_down_the_layers_and_close_no_circle() {
+    let src = crate::util::root().join("src");
+    let problems = violations(&src);
+    assert!(problems.is_empty(), "{} layer rule violation(s):\n{}", problems.len(), problems.join("\n"));
+}
+
+#[test]
+fn architecture_md_lists_the_same_layers() {
+    let text = std::fs::read_to_string(crate::util::root().join("ARCHITECTURE.md")).unwrap();
+    for (name, modules) in LAYERS {
+        let row = text
+            .lines()
+            .find(|l| l.trim_start().starts_with('|') && l.contains(&format!("| {name} |")))
+            .unwrap_or_else(|| panic!("ARCHITECTURE.md has no layer row `| {name} |`"));
+        for module in *modules {
+            if ["lib", "main", "stats", "text", "plan"].contains(module) && !crate::util::root().join(format!("src/{module}.rs")).exists() && !crate::util::root().join(format!("src/{module}")).exists() {
+                continue;
+            }
+            assert!(row.contains(&format!("`{module}`")), "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}");
+        }
+    }
+}
+
+/// A test of the test: a small tree with an upward import and a circle is refused, with the
+/// file and line named; the same tree without them passes.
+#[test]
+fn the_layer_check_catches_an_upward_import_and_a_circle() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("src");
+    let write = |rel: &str, text: &str| {
+        let path = src.join(rel);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, text).unwrap();
+    };
+    write("lib.rs", "pub mod units;\npub mod model;\npub mod ingest;\n");
+    write("units.rs", "pub const G: f64 = 9.81;\n");
+    write("model/mod.rs", "use crate::units::G;\n// use crate::report::X; (a comment is no import)\n");
+    write("ingest/mod.rs", "pub mod gpx;\npub mod drive;\n");
+    write("ingest/gpx.rs", "use crate::units::G;\n");
+    write("ingest/drive.rs", "use super::gpx;\n#[cfg(test)]\nmod tests {\n    use crate::model::X;\n}\n");
+    assert_eq!(violations(&src), Vec::<String>::new());
+
+    // Up a layer: units (foundation) imports the model.
+    write("units.rs", "pub const G: f64 = 9.81;\nfn f() { let _ = crate::model::step(); }\n");
+    // A circle inside one layer: ingest::gpx uses ingest::drive, which uses ingest::gpx.
+    write("ingest/gpx.rs", "use crate::{units::G, ingest::drive::Samples};\n");
+    let problems = violations(&src);
+    assert!(
+        problems.iter().any(|p| p.starts_with("src/units.rs:2:") && p.contains("crate::model::step") && p.contains("up a layer")),
+        "{problems:?}"
+    );
+    assert!(problems.iter().any(|p| p.contains("import circle") && p.contains("ingest::gpx") && p.contains("ingest::drive")), "{problems:?}");
+    assert_eq!(problems.len(), 2, "{problems:?}");
+}
