@@ -531,7 +531,6 @@ const BUILT_IN_SCHEDULES: [(&str, &str); 4] = [
 pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
     let source_name = format!("built-in {name}");
     let mut unit_mps = None;
-    let mut title = String::new();
     let mut source = String::new();
     let mut speeds = Vec::new();
     for (k, line) in text.lines().enumerate() {
@@ -540,8 +539,6 @@ pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
             let comment = comment.trim();
             if let Some(s) = comment.strip_prefix("Source:") {
                 source = s.trim().trim_end_matches('.').to_string();
-            } else if title.is_empty() {
-                title = comment.to_string();
             }
             continue;
         }
@@ -570,7 +567,6 @@ pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
     }
     let time_s = (0..speeds.len()).map(|k| k as f64).collect();
     let label = if source.is_empty() { "built-in".to_string() } else { format!("built-in ({source})") };
-    let _ = title;
     Cycle::new(name, label, DriveKind::StandardCycle, time_s, speeds)
 }
 

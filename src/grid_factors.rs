@@ -26,11 +26,15 @@ pub struct GridFactor {
 
 const EMBER: &str = "Ember, Yearly electricity data, carbon intensity of generation (life-cycle)";
 const THESIS: &str = "thesis Table 1 (well-to-wheel)";
+/// Japanese grid mix, kg CO2-eq per kWh, well-to-wheel (thesis Table 1).
+pub const THESIS_JAPAN_KG_PER_KWH: f64 = 0.506;
+/// Austrian grid mix, kg CO2-eq per kWh, well-to-wheel (thesis Table 1).
+pub const THESIS_AUSTRIA_KG_PER_KWH: f64 = 0.219;
 
 /// The table (one row per country).
 pub const FACTORS: &[GridFactor] = &[
-    GridFactor { code: "jp", country: "Japan", kg_per_kwh: 0.506, year: 2022, source: THESIS },
-    GridFactor { code: "at", country: "Austria", kg_per_kwh: 0.219, year: 2022, source: THESIS },
+    GridFactor { code: "jp", country: "Japan", kg_per_kwh: THESIS_JAPAN_KG_PER_KWH, year: 2022, source: THESIS },
+    GridFactor { code: "at", country: "Austria", kg_per_kwh: THESIS_AUSTRIA_KG_PER_KWH, year: 2022, source: THESIS },
     GridFactor { code: "de", country: "Germany", kg_per_kwh: 0.381, year: 2023, source: EMBER },
     GridFactor { code: "nl", country: "Netherlands", kg_per_kwh: 0.268, year: 2023, source: EMBER },
     GridFactor { code: "be", country: "Belgium", kg_per_kwh: 0.138, year: 2023, source: EMBER },

@@ -288,12 +288,7 @@ pub fn command_line() -> String {
         .join(" ")
 }
 
-/// The time of the run for the report header (RFC 3339, whole seconds).
-pub fn now_rfc3339() -> String {
-    let now = time::OffsetDateTime::now_utc();
-    let now = now.replace_nanosecond(0).unwrap_or(now);
-    now.format(&time::format_description::well_known::Rfc3339).unwrap_or_else(|_| now.unix_timestamp().to_string())
-}
+pub use crate::output::now_rfc3339;
 
 /// Reads one input and runs every model on it: everything the report shows, nothing written.
 pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {

@@ -262,6 +262,13 @@ pub fn clean_stale(parent: &Path, name: &str) {
     }
 }
 
+/// The time of a run for report headers and run metadata (RFC 3339, UTC, whole seconds).
+pub fn now_rfc3339() -> String {
+    let now = time::OffsetDateTime::now_utc();
+    let now = now.replace_nanosecond(0).unwrap_or(now);
+    now.format(&time::format_description::well_known::Rfc3339).unwrap_or_else(|_| now.unix_timestamp().to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -99,12 +99,9 @@ impl RunOverrides {
             }
         };
         text("--scenario", self.scenario.clone());
-        for (flag, value) in [
-            ("--soc0", self.soc0_pct),
-            ("--aux-w", self.aux_w),
-            ("--ac-w", self.ac_w),
-            ("--big-w", self.big_w),
-        ] {
+        for (flag, value) in
+            [("--soc0", self.soc0_pct), ("--aux-w", self.aux_w), ("--ac-w", self.ac_w), ("--big-w", self.big_w)]
+        {
             text(flag, value.map(|v| crate::error::number_text(v)));
         }
         text("--grid", self.grid.clone());
@@ -154,7 +151,8 @@ mod tests {
 
     #[test]
     fn flags_apply_to_scenario_and_vehicle_and_are_listed() {
-        let overrides = RunOverrides { soc0_pct: Some(50.0), aux_w: Some(300.0), mass_kg: Some(2000.0), ..Default::default() };
+        let overrides =
+            RunOverrides { soc0_pct: Some(50.0), aux_w: Some(300.0), mass_kg: Some(2000.0), ..Default::default() };
         let mut scenario = Scenario::real_drive();
         overrides.apply_to_scenario(&mut scenario).unwrap();
         assert_eq!((scenario.initial_soc_pct, scenario.small_consumers_w), (50.0, 300.0));

@@ -60,8 +60,8 @@ impl Grid {
     /// table; the user's figure).
     pub fn co2_kg_per_kwh(self) -> f64 {
         match self {
-            Grid::Japan => 0.506,
-            Grid::Austria => 0.219,
+            Grid::Japan => crate::grid_factors::THESIS_JAPAN_KG_PER_KWH,
+            Grid::Austria => crate::grid_factors::THESIS_AUSTRIA_KG_PER_KWH,
             Grid::Country(code) => crate::grid_factors::by_code(code).map(|f| f.kg_per_kwh).unwrap_or(f64::NAN),
             Grid::Custom { g_per_mwh } => g_per_mwh as f64 * 1e-6,
         }
@@ -272,6 +272,12 @@ pub struct Scenario {
     #[serde(default)]
     pub ltm_aux_loads: bool,
 }
+
+/// The auxiliary loads at their top stages (thesis Table 2): small consumers, air conditioning,
+/// other big consumers, W. The speed study's and the steady-state curves' "full auxiliary power".
+pub const FULL_AUX_LOADS_W: (f64, f64, f64) = (750.0, 3000.0, 1500.0);
+/// The sum of [`FULL_AUX_LOADS_W`], W.
+pub const FULL_AUX_W: f64 = FULL_AUX_LOADS_W.0 + FULL_AUX_LOADS_W.1 + FULL_AUX_LOADS_W.2;
 
 impl Scenario {
     /// Standardised test cycle conditions (Table 2, thesis-tables.md).

@@ -11,13 +11,13 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first; each top-level module of `src/` belongs to exactly one.
 /// The same table is printed in ARCHITECTURE.md ("Layers").
 const LAYERS: &[(&str, &[&str])] = &[
-    ("foundation", &["units", "error", "limits", "suggest", "output", "stats", "text"]),
-    ("input reading", &["csv_input", "ingest"]),
-    ("parameters and route", &["vehicle", "grid_factors", "scenario", "cycle", "route", "profile"]),
+    ("foundation", &["units", "error", "limits", "suggest", "output", "stats"]),
+    ("input reading", &["input_file", "csv_input", "ingest"]),
+    ("parameters and route", &["vehicle", "grid_factors", "scenario", "overrides", "cycle", "route", "profile"]),
     ("drive", &["drive"]),
     ("model", &["model"]),
     ("outputs", &["results", "report"]),
-    ("jobs", &["plan", "job", "portfolio", "study", "validate"]),
+    ("jobs", &["job", "portfolio", "study", "validate"]),
     ("commands", &["cli", "commands", "lib", "main"]),
 ];
 
@@ -309,9 +309,11 @@ fn architecture_md_lists_the_same_layers() {
             .find(|l| l.trim_start().starts_with('|') && l.contains(&format!("| {name} |")))
             .unwrap_or_else(|| panic!("ARCHITECTURE.md has no layer row `| {name} |`"));
         for module in *modules {
-            if ["lib", "main", "stats", "text", "plan"].contains(module) && !crate::util::root().join(format!("src/{module}.rs")).exists() && !crate::util::root().join(format!("src/{module}")).exists() {
-                continue;
-            }
+            let root = crate::util::root().join("src");
+            assert!(
+                root.join(format!("{module}.rs")).is_file() || root.join(module).join("mod.rs").is_file(),
+                "LAYERS names `{module}`, which is not a module of src/"
+            );
             assert!(row.contains(&format!("`{module}`")), "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}");
         }
     }
@@ -346,5 +348,7 @@ fn the_layer_check_catches_an_upward_import_and_a_circle() {
         "{problems:?}"
     );
     assert!(problems.iter().any(|p| p.contains("import circle") && p.contains("ingest::gpx") && p.contains("ingest::drive")), "{problems:?}");
-    assert_eq!(problems.len(), 2, "{problems:?}");
+    // The upward import also closes a circle with the model's own import of units.
+    assert!(problems.iter().any(|p| p.contains("import circle") && p.contains("units -> model")), "{problems:?}");
+    assert_eq!(problems.len(), 3, "{problems:?}");
 }

@@ -624,6 +624,29 @@ fn nagoya_report_with_the_defaults() {
     assert_eq!(csv.lines().filter(|l| l.contains(",ltm,leaf-ze0,")).count(), 2, "{csv}");
 }
 
+/// The README's overrides work on the main job (issue 20: one run plan for every command): the
+/// runs start from 50 % SoC with 300 W small consumers, and the page says so.
+#[test]
+fn main_job_takes_the_run_flags_and_the_page_states_them() {
+    let out = out_dir();
+    let output = report_of(&[&nagoya(), "--soc0", "50", "--aux-w", "300"], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("nagoya/run.json")).unwrap()).unwrap();
+    assert_eq!(json["scenario"]["initial_soc_pct"], 50.0);
+    assert_eq!(json["scenario"]["small_consumers_w"], 300.0);
+    for result in json["results"].as_array().unwrap().iter().filter(|r| r["model"] == "avm") {
+        assert_eq!(result["soc_start_pct"], 50.0, "{result}");
+    }
+    let html = std::fs::read_to_string(out.path().join("nagoya/index.html")).unwrap();
+    assert!(html.contains("--soc0 50 --aux-w 300"), "the page names the flags");
+    assert!(html.contains("initial SoC 50 %") && html.contains("small auxiliary consumers 300 W"), "and their effect");
+    // A bad value is refused before anything is read, naming the flag.
+    let bad = report_of(&[&nagoya(), "--soc0", "150"], out.path());
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
+    assert!(stderr(&bad).contains("soc"), "{}", stderr(&bad));
+}
+
 #[test]
 fn nagoya_all_profiles_stays_small_and_adds_profile_tables() {
     let out = out_dir();

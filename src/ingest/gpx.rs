@@ -123,11 +123,6 @@ impl GpxRoute {
     pub fn has_elevation(&self) -> bool {
         self.points.iter().all(|p| p.elevation_m.is_some())
     }
-
-    /// True when every point has a timestamp.
-    pub fn has_times(&self) -> bool {
-        self.points.iter().all(|p| p.unix_time_s.is_some())
-    }
 }
 
 /// Reads a GPX file (see the module documentation for the two readers). Files larger than

@@ -303,70 +303,120 @@ impl RunResult {
     }
 }
 
-/// Per-step signals of a run, struct of arrays (SI units, names carry them).
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
-pub struct Trace {
-    pub time_s: Vec<f64>,
-    pub target_speed_mps: Vec<f64>,
-    pub speed_mps: Vec<f64>,
-    pub distance_m: Vec<f64>,
-    /// sin(α).
-    pub grade: Vec<f64>,
-    /// PI output in [-1, 1].
-    pub controller_output: Vec<f64>,
-    pub drive_force_n: Vec<f64>,
-    /// Drive force x speed (negative while braking).
-    pub wheel_power_w: Vec<f64>,
-    pub engine_power_w: Vec<f64>,
-    pub motor_power_w: Vec<f64>,
-    /// Braking power taken by the generator.
-    pub recuperation_power_w: Vec<f64>,
-    /// Engine power used for charging.
-    pub charging_power_w: Vec<f64>,
-    pub aux_power_w: Vec<f64>,
-    /// Battery power, Eq. 10 (positive = discharging).
-    pub battery_power_w: Vec<f64>,
-    pub fuel_rate_kg_per_s: Vec<f64>,
-    /// State of charge, 0..1.
-    pub soc: Vec<f64>,
-    /// Cumulative battery energy, J.
-    pub battery_energy_j: Vec<f64>,
-    /// Cumulative fuel chemical energy, J.
-    pub fuel_energy_j: Vec<f64>,
-    /// Battery plus fuel energy, J (derived; its own column so that a chart trace keeps its
-    /// own extremes rather than a sum of two separately decimated columns).
-    pub total_energy_j: Vec<f64>,
-    /// Target minus actual speed, m/s (derived, kept for the same reason).
-    pub speed_error_mps: Vec<f64>,
-    /// LTM operating point: motor speed, rpm (empty for the AVM).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub motor_speed_rpm: Vec<f64>,
-    /// LTM operating point: motor torque, N m, negative while generating (empty for the AVM).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub motor_torque_nm: Vec<f64>,
+/// The one list of trace signals (issue 20): the recorded per-step signals and the two derived
+/// ones, each a column of [`Trace`]. [`StepRecord`], [`Trace`], the column order, the chart
+/// recorder's buckets and the trace CSV's header (`results::trace_csv`) are all generated from
+/// this list, so a new signal is one line here.
+macro_rules! trace_signals {
+    (
+        recorded { $( $(#[$rdoc:meta])* $rec:ident, )* }
+        derived { $( $(#[$ddoc:meta])* $der:ident = |$s:ident| $expr:expr, )* }
+    ) => {
+        /// One step's signals, handed to the recorder.
+        #[derive(Debug, Clone, Copy, Default)]
+        pub struct StepRecord {
+            $( $(#[$rdoc])* pub $rec: f64, )*
+        }
+
+        /// Per-step signals of a run, struct of arrays (SI units, names carry them).
+        #[derive(Debug, Clone, PartialEq, Default, Serialize)]
+        pub struct Trace {
+            $( $(#[$rdoc])* pub $rec: Vec<f64>, )*
+            $( $(#[$ddoc])* pub $der: Vec<f64>, )*
+            /// LTM operating point: motor speed, rpm (empty for the AVM).
+            #[serde(skip_serializing_if = "Vec::is_empty")]
+            pub motor_speed_rpm: Vec<f64>,
+            /// LTM operating point: motor torque, N m, negative while generating (empty for the AVM).
+            #[serde(skip_serializing_if = "Vec::is_empty")]
+            pub motor_torque_nm: Vec<f64>,
+        }
+
+        /// Number of recorded signals.
+        pub const RECORDED: usize = [ $( stringify!($rec), )* ].len();
+        /// Names of the recorded signals, in order (the trace CSV's columns).
+        pub const RECORDED_SIGNALS: [&str; RECORDED] = [ $( stringify!($rec), )* ];
+        /// Number of per-step columns of a [`Trace`] (recorded and derived, without the LTM's
+        /// operating points).
+        const SIGNALS: usize = RECORDED + [ $( stringify!($der), )* ].len();
+
+        /// One step's values in [`Trace::columns`] order: the recorded signals, then the derived.
+        #[inline(always)]
+        pub(crate) fn signals(s: &StepRecord) -> [f64; SIGNALS] {
+            [ $( s.$rec, )* $( { let $s = s; $expr }, )* ]
+        }
+
+        /// One step's recorded values in [`RECORDED_SIGNALS`] order.
+        #[inline(always)]
+        pub fn recorded_values(s: &StepRecord) -> [f64; RECORDED] {
+            [ $( s.$rec, )* ]
+        }
+
+        impl Trace {
+            /// The per-step columns in [`signals`] order.
+            fn columns_mut(&mut self) -> [&mut Vec<f64>; SIGNALS] {
+                [ $( &mut self.$rec, )* $( &mut self.$der, )* ]
+            }
+
+            /// The per-step columns in [`signals`] order.
+            fn columns(&self) -> [&Vec<f64>; SIGNALS] {
+                [ $( &self.$rec, )* $( &self.$der, )* ]
+            }
+
+            /// The recorded columns in [`RECORDED_SIGNALS`] order.
+            pub fn recorded_columns(&self) -> [&Vec<f64>; RECORDED] {
+                [ $( &self.$rec, )* ]
+            }
+
+            /// An empty trace with room for `n` samples.
+            pub fn with_capacity(n: usize) -> Trace {
+                Trace {
+                    $( $rec: Vec::with_capacity(n), )*
+                    $( $der: Vec::with_capacity(n), )*
+                    motor_speed_rpm: Vec::new(),
+                    motor_torque_nm: Vec::new(),
+                }
+            }
+        }
+    };
 }
 
-/// One step's signals, handed to the recorder.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct StepRecord {
-    pub time_s: f64,
-    pub target_speed_mps: f64,
-    pub speed_mps: f64,
-    pub distance_m: f64,
-    pub grade: f64,
-    pub controller_output: f64,
-    pub drive_force_n: f64,
-    pub wheel_power_w: f64,
-    pub engine_power_w: f64,
-    pub motor_power_w: f64,
-    pub recuperation_power_w: f64,
-    pub charging_power_w: f64,
-    pub aux_power_w: f64,
-    pub battery_power_w: f64,
-    pub fuel_rate_kg_per_s: f64,
-    pub soc: f64,
-    pub battery_energy_j: f64,
-    pub fuel_energy_j: f64,
+trace_signals! {
+    recorded {
+        time_s,
+        target_speed_mps,
+        speed_mps,
+        distance_m,
+        /// sin(α).
+        grade,
+        /// PI output in [-1, 1].
+        controller_output,
+        drive_force_n,
+        /// Drive force x speed (negative while braking).
+        wheel_power_w,
+        engine_power_w,
+        motor_power_w,
+        /// Braking power taken by the generator.
+        recuperation_power_w,
+        /// Engine power used for charging.
+        charging_power_w,
+        aux_power_w,
+        /// Battery power, Eq. 10 (positive = discharging).
+        battery_power_w,
+        fuel_rate_kg_per_s,
+        /// State of charge, 0..1.
+        soc,
+        /// Cumulative battery energy, J.
+        battery_energy_j,
+        /// Cumulative fuel chemical energy, J.
+        fuel_energy_j,
+    }
+    derived {
+        /// Battery plus fuel energy, J (derived; its own column so that a chart trace keeps its
+        /// own extremes rather than a sum of two separately decimated columns).
+        total_energy_j = |s| s.battery_energy_j + s.fuel_energy_j,
+        /// Target minus actual speed, m/s (derived, kept for the same reason).
+        speed_error_mps = |s| s.target_speed_mps - s.speed_mps,
+    }
 }
 
 /// Receives every step of a model's loop; [`NoRecord`] makes an untraced loop free of any
@@ -413,110 +463,15 @@ impl Decimator {
 impl Trace {
     /// Appends one step's signals (the operating-point columns are the LTM's to fill).
     pub fn push(&mut self, s: &StepRecord) {
-        self.time_s.push(s.time_s);
-        self.target_speed_mps.push(s.target_speed_mps);
-        self.speed_mps.push(s.speed_mps);
-        self.distance_m.push(s.distance_m);
-        self.grade.push(s.grade);
-        self.controller_output.push(s.controller_output);
-        self.drive_force_n.push(s.drive_force_n);
-        self.wheel_power_w.push(s.wheel_power_w);
-        self.engine_power_w.push(s.engine_power_w);
-        self.motor_power_w.push(s.motor_power_w);
-        self.recuperation_power_w.push(s.recuperation_power_w);
-        self.charging_power_w.push(s.charging_power_w);
-        self.aux_power_w.push(s.aux_power_w);
-        self.battery_power_w.push(s.battery_power_w);
-        self.fuel_rate_kg_per_s.push(s.fuel_rate_kg_per_s);
-        self.soc.push(s.soc);
-        self.battery_energy_j.push(s.battery_energy_j);
-        self.fuel_energy_j.push(s.fuel_energy_j);
-        self.total_energy_j.push(s.battery_energy_j + s.fuel_energy_j);
-        self.speed_error_mps.push(s.target_speed_mps - s.speed_mps);
-    }
-
-    /// The per-step columns in [`signals`] order.
-    fn columns_mut(&mut self) -> [&mut Vec<f64>; SIGNALS] {
-        [
-            &mut self.time_s,
-            &mut self.target_speed_mps,
-            &mut self.speed_mps,
-            &mut self.distance_m,
-            &mut self.grade,
-            &mut self.controller_output,
-            &mut self.drive_force_n,
-            &mut self.wheel_power_w,
-            &mut self.engine_power_w,
-            &mut self.motor_power_w,
-            &mut self.recuperation_power_w,
-            &mut self.charging_power_w,
-            &mut self.aux_power_w,
-            &mut self.battery_power_w,
-            &mut self.fuel_rate_kg_per_s,
-            &mut self.soc,
-            &mut self.battery_energy_j,
-            &mut self.fuel_energy_j,
-            &mut self.total_energy_j,
-            &mut self.speed_error_mps,
-        ]
+        for (column, value) in self.columns_mut().into_iter().zip(signals(s)) {
+            column.push(value);
+        }
     }
 
     /// Approximate heap size, bytes (for the scale benchmarks and tests).
     pub fn heap_bytes(&self) -> usize {
-        let columns = [
-            &self.time_s,
-            &self.target_speed_mps,
-            &self.speed_mps,
-            &self.distance_m,
-            &self.grade,
-            &self.controller_output,
-            &self.drive_force_n,
-            &self.wheel_power_w,
-            &self.engine_power_w,
-            &self.motor_power_w,
-            &self.recuperation_power_w,
-            &self.charging_power_w,
-            &self.aux_power_w,
-            &self.battery_power_w,
-            &self.fuel_rate_kg_per_s,
-            &self.soc,
-            &self.battery_energy_j,
-            &self.fuel_energy_j,
-            &self.total_energy_j,
-            &self.speed_error_mps,
-            &self.motor_speed_rpm,
-            &self.motor_torque_nm,
-        ];
-        columns.iter().map(|c| c.capacity()).sum::<usize>() * std::mem::size_of::<f64>()
-    }
-
-    /// An empty trace with room for `n` samples.
-    pub fn with_capacity(n: usize) -> Trace {
-        let v = || Vec::with_capacity(n);
-        Trace {
-            time_s: v(),
-            target_speed_mps: v(),
-            speed_mps: v(),
-            distance_m: v(),
-            grade: v(),
-            controller_output: v(),
-            drive_force_n: v(),
-            wheel_power_w: v(),
-            engine_power_w: v(),
-            motor_power_w: v(),
-            recuperation_power_w: v(),
-            charging_power_w: v(),
-            aux_power_w: v(),
-            battery_power_w: v(),
-            fuel_rate_kg_per_s: v(),
-            soc: v(),
-            battery_energy_j: v(),
-            fuel_energy_j: v(),
-            total_energy_j: v(),
-            speed_error_mps: v(),
-            motor_speed_rpm: Vec::new(),
-            motor_torque_nm: Vec::new(),
-        }
+        let columns: usize = self.columns().iter().map(|c| c.capacity()).sum();
+        (columns + self.motor_speed_rpm.capacity() + self.motor_torque_nm.capacity()) * std::mem::size_of::<f64>()
     }
 
     pub fn len(&self) -> usize {
@@ -526,37 +481,6 @@ impl Trace {
     pub fn is_empty(&self) -> bool {
         self.time_s.is_empty()
     }
-}
-
-/// Number of per-step columns of a [`Trace`] (without the LTM's operating points).
-const SIGNALS: usize = 20;
-
-/// One step's values in the order of [`Trace::columns_mut`] (the first 18 are also the trace
-/// CSV's columns, `results::trace_csv::TRACE_COLUMNS`).
-#[inline(always)]
-pub(crate) fn signals(s: &StepRecord) -> [f64; SIGNALS] {
-    [
-        s.time_s,
-        s.target_speed_mps,
-        s.speed_mps,
-        s.distance_m,
-        s.grade,
-        s.controller_output,
-        s.drive_force_n,
-        s.wheel_power_w,
-        s.engine_power_w,
-        s.motor_power_w,
-        s.recuperation_power_w,
-        s.charging_power_w,
-        s.aux_power_w,
-        s.battery_power_w,
-        s.fuel_rate_kg_per_s,
-        s.soc,
-        s.battery_energy_j,
-        s.fuel_energy_j,
-        s.battery_energy_j + s.fuel_energy_j,
-        s.target_speed_mps - s.speed_mps,
-    ]
 }
 
 /// Records a trace for charts while the run goes, in memory bounded by the bucket count.

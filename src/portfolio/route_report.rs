@@ -66,11 +66,7 @@ pub struct RouteReportInput<'a> {
     pub step_s: f64,
 }
 
-fn now_rfc3339() -> String {
-    let now = time::OffsetDateTime::now_utc();
-    let now = now.replace_nanosecond(0).unwrap_or(now);
-    now.format(&time::format_description::well_known::Rfc3339).unwrap_or_else(|_| now.unix_timestamp().to_string())
-}
+use crate::output::now_rfc3339;
 
 /// Renders the route's report pages under `dir`. Returns, for each of `input.rows`, the page
 /// that shows it, relative to `dir` (empty when none does, e.g. a failed run).

@@ -25,9 +25,8 @@ pub const MIN_SPEED_KMH: f64 = 5.0;
 pub const MAX_SPEED_KMH: f64 = 160.0;
 /// Speed step of the curves, km/h.
 pub const STEP_KMH: f64 = 1.0;
-/// Full auxiliary power of thesis Table 2: 750 W small consumers, 3000 W air conditioning and
-/// 1500 W other big consumers at their top stages.
-pub const FULL_AUX_W: f64 = 5250.0;
+/// Full auxiliary power of thesis Table 2 (`scenario::FULL_AUX_W`).
+pub use crate::scenario::FULL_AUX_W;
 
 /// Consumption over constant speed for one vehicle, mode and auxiliary power.
 #[derive(Debug, Clone, PartialEq)]

@@ -299,11 +299,6 @@ pub fn drive_label(profile: &str) -> String {
     }
 }
 
-/// The unit of a value column (`""` for text columns).
-pub fn unit_of(column: &str) -> &'static str {
-    VALUE_COLUMNS.iter().find(|(name, _)| *name == column).map(|(_, unit)| *unit).unwrap_or("")
-}
-
 /// Builds the DataFrame of the rows (in the given order).
 pub fn to_frame(rows: &[Row]) -> Result<DataFrame> {
     let mut columns: Vec<Column> = Vec::with_capacity(2 + TEXT_COLUMNS.len() + VALUE_COLUMNS.len());
@@ -401,12 +396,6 @@ pub fn write_results(dir: &Path, rows: &[Row]) -> Result<()> {
     crate::output::write_atomic(&dir.join("results.parquet"), &parquet_bytes(&mut frame)?)?;
     crate::output::write_atomic(&dir.join("results.csv"), &csv_bytes(&mut frame)?)?;
     Ok(())
-}
-
-/// Writes only `results.csv` of the rows into `dir`.
-pub fn write_results_csv(dir: &Path, rows: &[Row]) -> Result<()> {
-    let mut frame = to_frame(rows)?;
-    crate::output::write_atomic(&dir.join("results.csv"), &csv_bytes(&mut frame)?)
 }
 
 #[cfg(test)]

@@ -2,28 +2,11 @@
 
 use std::io::Write;
 
-/// The columns of a per-step trace CSV (`simulate --trace`), in order; the LTM adds
-/// [`LTM_TRACE_COLUMNS`].
-pub const TRACE_COLUMNS: [&str; 18] = [
-    "time_s",
-    "target_speed_mps",
-    "speed_mps",
-    "distance_m",
-    "grade",
-    "controller_output",
-    "drive_force_n",
-    "wheel_power_w",
-    "engine_power_w",
-    "motor_power_w",
-    "recuperation_power_w",
-    "charging_power_w",
-    "aux_power_w",
-    "battery_power_w",
-    "fuel_rate_kg_per_s",
-    "soc",
-    "battery_energy_j",
-    "fuel_energy_j",
-];
+use crate::model::{RECORDED, recorded_values};
+
+/// The columns of a per-step trace CSV (`simulate --trace`), in order: the model's recorded
+/// signals (one list, `model::RECORDED_SIGNALS`); the LTM adds [`LTM_TRACE_COLUMNS`].
+pub const TRACE_COLUMNS: [&str; RECORDED] = crate::model::RECORDED_SIGNALS;
 
 /// The LTM's operating points, after [`TRACE_COLUMNS`].
 pub const LTM_TRACE_COLUMNS: [&str; 2] = ["motor_speed_rpm", "motor_torque_nm"];
@@ -84,25 +67,18 @@ impl<W: Write> TraceCsvWriter<W> {
     }
 }
 
-/// A step's values in [`TRACE_COLUMNS`] order: the model's signal order, without the two
-/// derived ones (total energy, speed error).
-fn step_values(s: &crate::model::StepRecord) -> [f64; 18] {
-    let all = crate::model::signals(s);
-    std::array::from_fn(|k| all[k])
-}
-
 impl<W: Write> crate::model::Recorder<crate::model::StepRecord> for TraceCsvWriter<W> {
     fn record(&mut self, step: &crate::model::StepRecord) {
-        self.row(&step_values(step));
+        self.row(&recorded_values(step));
     }
 }
 
 impl<W: Write> crate::model::Recorder<crate::model::ltm::LtmStep> for TraceCsvWriter<W> {
     fn record(&mut self, step: &crate::model::ltm::LtmStep) {
-        let mut values = [0.0; 20];
-        values[..18].copy_from_slice(&step_values(&step.as_step_record()));
-        values[18] = step.motor_speed_rpm;
-        values[19] = step.motor_torque_nm;
+        let mut values = [0.0; RECORDED + LTM_TRACE_COLUMNS.len()];
+        values[..RECORDED].copy_from_slice(&recorded_values(&step.as_step_record()));
+        values[RECORDED] = step.motor_speed_rpm;
+        values[RECORDED + 1] = step.motor_torque_nm;
         self.row(&values);
     }
 }
@@ -114,26 +90,7 @@ mod tests {
     /// The trace as the in-memory recorder keeps it, formatted in the CSV's column order.
     fn csv_of(trace: &crate::model::Trace, ltm: bool) -> String {
         let t = trace;
-        let mut columns: Vec<&Vec<f64>> = vec![
-            &t.time_s,
-            &t.target_speed_mps,
-            &t.speed_mps,
-            &t.distance_m,
-            &t.grade,
-            &t.controller_output,
-            &t.drive_force_n,
-            &t.wheel_power_w,
-            &t.engine_power_w,
-            &t.motor_power_w,
-            &t.recuperation_power_w,
-            &t.charging_power_w,
-            &t.aux_power_w,
-            &t.battery_power_w,
-            &t.fuel_rate_kg_per_s,
-            &t.soc,
-            &t.battery_energy_j,
-            &t.fuel_energy_j,
-        ];
+        let mut columns: Vec<&Vec<f64>> = t.recorded_columns().to_vec();
         let mut header: Vec<&str> = TRACE_COLUMNS.to_vec();
         if ltm {
             columns.extend([&t.motor_speed_rpm, &t.motor_torque_nm]);

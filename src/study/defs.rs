@@ -58,8 +58,8 @@ pub const AUX_LEVELS: [(&str, f64, f64, f64); 5] = [
     ("750 + 4500 W", 750.0, 3000.0, 1500.0),
 ];
 
-/// Full auxiliary power of the speed study (Table 2 maxima: 750 W + 3000 W AC + 1500 W).
-pub const FULL_AUX: (f64, f64, f64) = (750.0, 3000.0, 1500.0);
+/// Full auxiliary power of the speed study (Table 2 maxima, `scenario::FULL_AUX_LOADS_W`).
+pub const FULL_AUX: (f64, f64, f64) = crate::scenario::FULL_AUX_LOADS_W;
 
 fn drive_axes(drives: &[DriveId]) -> Vec<Axis> {
     drives.iter().enumerate().map(|(k, d)| Axis::new(d.label(), k as f64)).collect()

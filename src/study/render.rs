@@ -8,7 +8,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::figures;
-use super::{Cell, DriveId, FigureDef, Metric, Part, StudyOptions, StudyOutcome, TableDef};
+use super::{Cell, DriveId, FigureDef, Metric, Part, StudyOptions, StudyOutcome, TableDef, TraceSignal};
 use crate::error::{Error, Result};
 use crate::report::charts::{self, Chart, LineChart, Marker, Series, palette};
 use crate::report::tables::{Row, Table};
@@ -381,160 +381,222 @@ fn lines(x_label: &str, y_label: &str, series: Vec<(String, Vec<(f64, f64)>)>, m
 
 /// Draws a figure; `None` when its table has no available data.
 pub fn figure(outcome: &StudyOutcome, def: &FigureDef) -> Result<Option<Figure>> {
-    let options = &outcome.options;
     match def {
         FigureDef::ColourMap { table, metric, reference, title, x_label, y_label } => {
-            let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let Some(base) = cells[reference.0][reference.1].median(*metric, options) else {
-                return Ok(None);
-            };
-            let values: Vec<Vec<Option<f64>>> = cells
-                .iter()
-                .map(|row| row.iter().map(|cell| cell.median(*metric, options).map(|v| pct_change(v, base))).collect())
-                .collect();
-            let xs: Vec<f64> = t.cols.iter().map(|a| a.value).collect();
-            let ys: Vec<f64> = t.rows.iter().map(|a| a.value).collect();
-            let chart = figures::colour_map(x_label, y_label, &xs, &ys, &values)?;
-            let extremes = values
-                .iter()
-                .flatten()
-                .flatten()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |m, &v| (m.0.min(v), m.1.max(v)));
-            let caption = format!(
-                "{} runs; change from {} to {} against the centre ({}, {}: {} kWh/100 km).",
-                t.rows.len() * t.cols.len(),
-                fmt_pct(extremes.0),
-                fmt_pct(extremes.1),
-                t.rows[reference.0].label,
-                t.cols[reference.1].label,
-                fmt_number(base, 2)
-            );
-            Ok(Some(Figure { title: title.clone(), chart, caption }))
+            colour_map_figure(outcome, table, metric, reference, title, x_label, y_label)
         }
         FigureDef::Lines { table, metric, title, x_label, saving } => {
-            let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let series: Vec<(String, Vec<(f64, f64)>)> = t
-                .rows
-                .iter()
-                .enumerate()
-                .filter_map(|(r, axis)| {
-                    let first = cells[r][0].median(*metric, options);
-                    let points: Vec<(f64, f64)> = t
-                        .cols
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(c, col)| {
-                            let v = cells[r][c].median(*metric, options)?;
-                            let y = if *saving { -pct_change(v, first?) } else { v };
-                            Some((col.value, y))
-                        })
-                        .collect();
-                    (!points.is_empty()).then(|| (axis.label.clone(), points))
-                })
-                .collect();
-            if series.is_empty() {
-                return Ok(None);
-            }
-            let y_label =
-                if *saving { format!("saving of the {}, %", metric.label(options)) } else { metric.label(options) };
-            let chart = lines(x_label, &y_label, series, false)?;
-            Ok(Some(Figure { title: title.clone(), chart, caption: String::new() }))
+            lines_figure(outcome, table, metric, title, x_label, saving)
         }
         FigureDef::LinesOverRows { table, metric, title, x_label } => {
-            let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let series = column_series(t, |r, c| Some((t.rows[r].value, cells[r][c].median(*metric, options)?)));
-            if series.is_empty() {
-                return Ok(None);
-            }
-            let minima: Vec<String> = series
-                .iter()
-                .filter_map(|(label, points)| {
-                    let min = points.iter().filter(|p| p.1.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1))?;
-                    Some(format!("{label}: {} at {}", fmt_number(min.1, 2), fmt_number(min.0, 0)))
-                })
-                .collect();
-            let chart = lines(x_label, &metric.label(options), series, true)?;
-            let caption = format!("rings: minimum of each line ({})", minima.join("; "));
-            Ok(Some(Figure { title: title.clone(), chart, caption }))
+            lines_over_rows_figure(outcome, table, metric, title, x_label)
         }
         FigureDef::SavingBars { table, metrics, reference_row, title } => {
-            let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let groups: Vec<String> = t.cols.iter().map(|a| a.label.clone()).collect();
-            let mut series = Vec::new();
-            for metric in metrics {
-                for (r, axis) in t.rows.iter().enumerate() {
-                    if r == *reference_row {
-                        continue;
-                    }
-                    let values: Vec<Option<f64>> = (0..t.cols.len())
-                        .map(|c| {
-                            let v = cells[r][c].median(*metric, options)?;
-                            let base = cells[*reference_row][c].median(*metric, options)?;
-                            Some(-pct_change(v, base))
-                        })
-                        .collect();
-                    let label = if metrics.len() > 1 {
-                        format!("{}, {}", axis.label, metric.label(options).split(',').next().unwrap_or_default())
-                    } else {
-                        axis.label.clone()
-                    };
-                    series.push((label, values));
-                }
-            }
-            if series.iter().all(|s| s.1.iter().all(Option::is_none)) {
-                return Ok(None);
-            }
-            let y_label = format!("saving against {}, %", t.rows[*reference_row].label);
-            let chart = figures::bar_chart(&y_label, &groups, &series)?;
-            Ok(Some(Figure { title: title.clone(), chart, caption: String::new() }))
+            saving_bars_figure(outcome, table, metrics, reference_row, title)
         }
         FigureDef::Traces { cells, signals, window_s, title, y_label } => {
-            let mut series = Vec::new();
-            for &(t, r, c) in cells {
-                let Some(trace) = outcome.traces.get(&(t, r, c)) else { continue };
-                let table = &outcome.def.tables[t];
-                let cell_label = match (table.rows.len(), table.cols.len()) {
-                    (1, _) => table.cols[c].label.clone(),
-                    (_, 1) => table.rows[r].label.clone(),
-                    _ => format!("{}, {}", table.rows[r].label, table.cols[c].label),
-                };
-                for &signal in signals {
-                    let points: Vec<(f64, f64)> = (0..trace.len())
-                        .filter(|&k| (window_s.0..=window_s.1).contains(&trace.time_s[k]))
-                        .map(|k| (trace.time_s[k], signal.at(trace, k)))
-                        .collect();
-                    let label = if cells.len() > 1 && signals.len() > 1 {
-                        format!("{cell_label}: {}", signal.label())
-                    } else if cells.len() > 1 {
-                        cell_label.clone()
-                    } else {
-                        format!("{} ({cell_label})", signal.label())
-                    };
-                    series.push((label, points));
-                }
-            }
-            if series.is_empty() {
-                return Ok(None);
-            }
-            let chart = lines("time, s", y_label, series, false)?;
-            let caption = format!("traced runs, {:.0}-{:.0} s, 0.1 s steps drawn decimated", window_s.0, window_s.1);
-            Ok(Some(Figure { title: title.clone(), chart, caption }))
+            traces_figure(outcome, cells, signals, window_s, title, y_label)
         }
-        FigureDef::Scatter { table, x, y, title } => {
-            let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
-            let mut series =
-                column_series(t, |r, c| Some((cells[r][c].median(*x, options)?, cells[r][c].median(*y, options)?)));
-            for (_, points) in &mut series {
-                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        FigureDef::Scatter { table, x, y, title } => scatter_figure(outcome, table, x, y, title),
+    }
+}
+
+fn colour_map_figure(
+    outcome: &StudyOutcome,
+    table: &usize,
+    metric: &Metric,
+    reference: &(usize, usize),
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+) -> Result<Option<Figure>> {
+    let options = &outcome.options;
+    let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
+    let Some(base) = cells[reference.0][reference.1].median(*metric, options) else {
+        return Ok(None);
+    };
+    let values: Vec<Vec<Option<f64>>> = cells
+        .iter()
+        .map(|row| row.iter().map(|cell| cell.median(*metric, options).map(|v| pct_change(v, base))).collect())
+        .collect();
+    let xs: Vec<f64> = t.cols.iter().map(|a| a.value).collect();
+    let ys: Vec<f64> = t.rows.iter().map(|a| a.value).collect();
+    let chart = figures::colour_map(x_label, y_label, &xs, &ys, &values)?;
+    let extremes =
+        values.iter().flatten().flatten().fold((f64::INFINITY, f64::NEG_INFINITY), |m, &v| (m.0.min(v), m.1.max(v)));
+    let caption = format!(
+        "{} runs; change from {} to {} against the centre ({}, {}: {} kWh/100 km).",
+        t.rows.len() * t.cols.len(),
+        fmt_pct(extremes.0),
+        fmt_pct(extremes.1),
+        t.rows[reference.0].label,
+        t.cols[reference.1].label,
+        fmt_number(base, 2)
+    );
+    Ok(Some(Figure { title: title.to_string(), chart, caption }))
+}
+
+fn lines_figure(
+    outcome: &StudyOutcome,
+    table: &usize,
+    metric: &Metric,
+    title: &str,
+    x_label: &str,
+    saving: &bool,
+) -> Result<Option<Figure>> {
+    let options = &outcome.options;
+    let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
+    let series: Vec<(String, Vec<(f64, f64)>)> = t
+        .rows
+        .iter()
+        .enumerate()
+        .filter_map(|(r, axis)| {
+            let first = cells[r][0].median(*metric, options);
+            let points: Vec<(f64, f64)> = t
+                .cols
+                .iter()
+                .enumerate()
+                .filter_map(|(c, col)| {
+                    let v = cells[r][c].median(*metric, options)?;
+                    let y = if *saving { -pct_change(v, first?) } else { v };
+                    Some((col.value, y))
+                })
+                .collect();
+            (!points.is_empty()).then(|| (axis.label.clone(), points))
+        })
+        .collect();
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let y_label = if *saving { format!("saving of the {}, %", metric.label(options)) } else { metric.label(options) };
+    let chart = lines(x_label, &y_label, series, false)?;
+    Ok(Some(Figure { title: title.to_string(), chart, caption: String::new() }))
+}
+
+fn lines_over_rows_figure(
+    outcome: &StudyOutcome,
+    table: &usize,
+    metric: &Metric,
+    title: &str,
+    x_label: &str,
+) -> Result<Option<Figure>> {
+    let options = &outcome.options;
+    let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
+    let series = column_series(t, |r, c| Some((t.rows[r].value, cells[r][c].median(*metric, options)?)));
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let minima: Vec<String> = series
+        .iter()
+        .filter_map(|(label, points)| {
+            let min = points.iter().filter(|p| p.1.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1))?;
+            Some(format!("{label}: {} at {}", fmt_number(min.1, 2), fmt_number(min.0, 0)))
+        })
+        .collect();
+    let chart = lines(x_label, &metric.label(options), series, true)?;
+    let caption = format!("rings: minimum of each line ({})", minima.join("; "));
+    Ok(Some(Figure { title: title.to_string(), chart, caption }))
+}
+
+fn saving_bars_figure(
+    outcome: &StudyOutcome,
+    table: &usize,
+    metrics: &[Metric],
+    reference_row: &usize,
+    title: &str,
+) -> Result<Option<Figure>> {
+    let options = &outcome.options;
+    let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
+    let groups: Vec<String> = t.cols.iter().map(|a| a.label.clone()).collect();
+    let mut series = Vec::new();
+    for metric in metrics {
+        for (r, axis) in t.rows.iter().enumerate() {
+            if r == *reference_row {
+                continue;
             }
-            if series.is_empty() {
-                return Ok(None);
-            }
-            let chart = lines(&x.label(options), &y.label(options), series, false)?;
-            let caption = format!("one point per {}, joined in order of the x value", t.corner.to_lowercase());
-            Ok(Some(Figure { title: title.clone(), chart, caption }))
+            let values: Vec<Option<f64>> = (0..t.cols.len())
+                .map(|c| {
+                    let v = cells[r][c].median(*metric, options)?;
+                    let base = cells[*reference_row][c].median(*metric, options)?;
+                    Some(-pct_change(v, base))
+                })
+                .collect();
+            let label = if metrics.len() > 1 {
+                format!("{}, {}", axis.label, metric.label(options).split(',').next().unwrap_or_default())
+            } else {
+                axis.label.clone()
+            };
+            series.push((label, values));
         }
     }
+    if series.iter().all(|s| s.1.iter().all(Option::is_none)) {
+        return Ok(None);
+    }
+    let y_label = format!("saving against {}, %", t.rows[*reference_row].label);
+    let chart = figures::bar_chart(&y_label, &groups, &series)?;
+    Ok(Some(Figure { title: title.to_string(), chart, caption: String::new() }))
+}
+
+fn traces_figure(
+    outcome: &StudyOutcome,
+    cells: &[(usize, usize, usize)],
+    signals: &[TraceSignal],
+    window_s: &(f64, f64),
+    title: &str,
+    y_label: &str,
+) -> Result<Option<Figure>> {
+    let mut series = Vec::new();
+    for &(t, r, c) in cells {
+        let Some(trace) = outcome.traces.get(&(t, r, c)) else { continue };
+        let table = &outcome.def.tables[t];
+        let cell_label = match (table.rows.len(), table.cols.len()) {
+            (1, _) => table.cols[c].label.clone(),
+            (_, 1) => table.rows[r].label.clone(),
+            _ => format!("{}, {}", table.rows[r].label, table.cols[c].label),
+        };
+        for &signal in signals {
+            let points: Vec<(f64, f64)> = (0..trace.len())
+                .filter(|&k| (window_s.0..=window_s.1).contains(&trace.time_s[k]))
+                .map(|k| (trace.time_s[k], signal.at(trace, k)))
+                .collect();
+            let label = if cells.len() > 1 && signals.len() > 1 {
+                format!("{cell_label}: {}", signal.label())
+            } else if cells.len() > 1 {
+                cell_label.clone()
+            } else {
+                format!("{} ({cell_label})", signal.label())
+            };
+            series.push((label, points));
+        }
+    }
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let chart = lines("time, s", y_label, series, false)?;
+    let caption = format!("traced runs, {:.0}-{:.0} s, 0.1 s steps drawn decimated", window_s.0, window_s.1);
+    Ok(Some(Figure { title: title.to_string(), chart, caption }))
+}
+
+fn scatter_figure(
+    outcome: &StudyOutcome,
+    table: &usize,
+    x: &Metric,
+    y: &Metric,
+    title: &str,
+) -> Result<Option<Figure>> {
+    let options = &outcome.options;
+    let (t, cells) = (&outcome.def.tables[*table], &outcome.cells[*table]);
+    let mut series =
+        column_series(t, |r, c| Some((cells[r][c].median(*x, options)?, cells[r][c].median(*y, options)?)));
+    for (_, points) in &mut series {
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let chart = lines(&x.label(options), &y.label(options), series, false)?;
+    let caption = format!("one point per {}, joined in order of the x value", t.corner.to_lowercase());
+    Ok(Some(Figure { title: title.to_string(), chart, caption }))
 }
 
 #[derive(Debug, Clone, Serialize)]

@@ -33,6 +33,7 @@
 //! loads set to 0 W, since the dyno data cannot tell the battery management's base load from
 //! the 12-V consumers. The recuperation limit, masses and road load stay as given.
 
+use super::least_squares::NormalEquations;
 use std::fmt;
 use std::str::FromStr;
 
@@ -713,110 +714,31 @@ pub const TOTAL_WEIGHT: f64 = 1000.0;
 
 /// Bounded linear least squares over one set of windows; the solution and the objective.
 fn bounded_least_squares(inputs: &[FitInput]) -> Option<([f64; 4], f64)> {
-    // Normal equations G c = b, each test weighted by 1 / its duration (equal weight per test);
-    // columns scaled to kW so that G is well conditioned.
-    let mut g = [[0.0f64; 4]; 4];
-    let mut b = [0.0f64; 4];
-    let mut yy = 0.0;
+    // Normal equations, each test weighted by 1 / its duration (equal weight per test);
+    // columns scaled to kW so that they are well conditioned.
+    let mut eq = NormalEquations::<4>::default();
     for input in inputs {
         // The test's energy total as one more row, relative to the measured energy.
         if input.measured_j.abs() > 0.0 && TOTAL_WEIGHT > 0.0 {
             let m = input.measured_j;
             let x =
                 [input.duration_s * 1e3 / m, input.motor_j / m, -input.recuperated_j / m, input.square_w2s * 1e-3 / m];
-            for r in 0..4 {
-                for c in 0..4 {
-                    g[r][c] += TOTAL_WEIGHT * x[r] * x[c];
-                }
-                b[r] += TOTAL_WEIGHT * x[r];
-            }
-            yy += TOTAL_WEIGHT;
+            eq.add(TOTAL_WEIGHT, &x, 1.0);
         }
         let total: f64 = input.windows.iter().map(|w| w.dt_s).sum();
         if total <= 0.0 {
             continue;
         }
         for w in &input.windows {
-            let weight = w.dt_s / total;
             let x = [1.0, w.motor_w * 1e-3, -w.recuperated_w * 1e-3, w.square_w2 * 1e-6];
-            let y = w.measured_w * 1e-3;
-            for r in 0..4 {
-                for c in 0..4 {
-                    g[r][c] += weight * x[r] * x[c];
-                }
-                b[r] += weight * x[r] * y;
-            }
-            yy += weight * y * y;
+            eq.add(w.dt_s / total, &x, w.measured_w * 1e-3);
         }
     }
-    // Bounds in the scaled unknowns: P_0 in kW, 1/η_t, η_r, q in W/kW² = kW/kW² x 1e3... q x
-    // (P_kW)² gives kW when q is in kW/kW²; the column is W² x 1e-6 = kW², so c3 is in kW/kW².
+    // Bounds in the scaled unknowns: P_0 in kW, 1/η_t, η_r, and q in kW/kW² (its column is
+    // W² x 1e-6 = kW², so q x P_kW² gives kW).
     let lower = [0.0, 1.0 / ETA_MAX, ETA_MIN, 0.0];
     let upper = [MAX_LOAD_W * 1e-3, 1.0 / ETA_MIN, ETA_MAX, MAX_QUADRATIC_W_PER_KW2 * 1e-3];
-    let objective = |c: &[f64; 4]| -> f64 {
-        let mut v = yy;
-        for r in 0..4 {
-            v -= 2.0 * b[r] * c[r];
-            for k in 0..4 {
-                v += c[r] * g[r][k] * c[k];
-            }
-        }
-        v
-    };
-    let mut best: Option<([f64; 4], f64)> = None;
-    // Each parameter free (0), at its lower (1) or upper (2) bound: 3^4 active sets.
-    for code in 0..81usize {
-        let mut state = [0usize; 4];
-        let mut rest = code;
-        for s in &mut state {
-            *s = rest % 3;
-            rest /= 3;
-        }
-        let mut c = [0.0f64; 4];
-        let free: Vec<usize> = (0..4).filter(|&k| state[k] == 0).collect();
-        for k in 0..4 {
-            c[k] = match state[k] {
-                1 => lower[k],
-                2 => upper[k],
-                _ => 0.0,
-            };
-        }
-        if !free.is_empty() {
-            // Reduced system over the free unknowns.
-            let n = free.len();
-            let mut a = vec![vec![0.0f64; n + 1]; n];
-            for (i, &r) in free.iter().enumerate() {
-                let mut rhs = b[r];
-                for k in 0..4 {
-                    if state[k] != 0 {
-                        rhs -= g[r][k] * c[k];
-                    }
-                }
-                for (j, &col) in free.iter().enumerate() {
-                    a[i][j] = g[r][col];
-                }
-                a[i][n] = rhs;
-            }
-            let Some(solution) = solve(a) else { continue };
-            let mut feasible = true;
-            for (i, &k) in free.iter().enumerate() {
-                let v = solution[i];
-                let tol = 1e-12 * (upper[k] - lower[k]);
-                if !(v >= lower[k] - tol && v <= upper[k] + tol) {
-                    feasible = false;
-                }
-                c[k] = v.clamp(lower[k], upper[k]);
-            }
-            if !feasible {
-                continue;
-            }
-        }
-        let value = objective(&c);
-        if best.as_ref().is_none_or(|(_, v)| value < *v - 1e-15 * v.abs()) {
-            best = Some((c, value));
-        }
-    }
-    best
+    eq.minimise(&lower, &upper)
 }
 
 fn series_parameters(params: &Params) -> Vec<FittedParameter> {
@@ -847,37 +769,6 @@ fn series_parameters(params: &Params) -> Vec<FittedParameter> {
             true,
         ),
     ]
-}
-
-/// Gaussian elimination with partial pivoting on an augmented matrix; `None` when singular.
-fn solve(mut a: Vec<Vec<f64>>) -> Option<Vec<f64>> {
-    let n = a.len();
-    let scale = a.iter().flat_map(|row| row[..n].iter()).fold(0.0f64, |m, v| m.max(v.abs()));
-    if scale <= 0.0 {
-        return None;
-    }
-    for col in 0..n {
-        let pivot = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[pivot][col].abs() <= 1e-10 * scale {
-            return None;
-        }
-        a.swap(col, pivot);
-        for row in col + 1..n {
-            let f = a[row][col] / a[col][col];
-            for k in col..=n {
-                a[row][k] -= f * a[col][k];
-            }
-        }
-    }
-    let mut x = vec![0.0; n];
-    for row in (0..n).rev() {
-        let mut v = a[row][n];
-        for k in row + 1..n {
-            v -= a[row][k] * x[k];
-        }
-        x[row] = v / a[row][row];
-    }
-    Some(x)
 }
 
 /// The `energy` and `idle` methods: one η for traction and recuperation, no quadratic term.

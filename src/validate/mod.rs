@@ -25,6 +25,7 @@
 
 pub mod calibrate;
 pub mod d3;
+pub mod least_squares;
 pub mod manifest;
 pub mod plausibility;
 pub mod report;

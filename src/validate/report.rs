@@ -304,7 +304,68 @@ fn mae_text(value: Option<(f64, usize)>) -> String {
 
 /// The HTML page.
 pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, String)]) -> Result<String> {
-    let rows: Vec<Row> = validation
+    let rows = test_rows(validation);
+    let tests = &validation.tests;
+    let holdout = || tests.iter().filter(|t| t.role == super::Role::Holdout);
+    let summary = context! {
+        avm => mae_text(mean_abs_error(tests.iter().map(|t| Some(t.avm)))),
+        avm_calibrated => mae_text(mean_abs_error(tests.iter().map(|t| t.avm_calibrated))),
+        avm_calibrated_holdout => mae_text(mean_abs_error(holdout().map(|t| t.avm_calibrated))),
+        ltm => mae_text(mean_abs_error(tests.iter().map(|t| t.ltm))),
+        fastsim => mae_text(mean_abs_error(tests.iter().map(|t| t.fastsim))),
+    };
+    let calibration = calibration_context(validation);
+    let vehicle = &validation.vehicle;
+    let road_load = road_load_text(vehicle);
+    let mut plots = Vec::with_capacity(tests.len());
+    for t in tests {
+        plots.push(context! { id => t.id.clone(), cycle => t.cycle.clone(), power => power_chart(t)?, energy => energy_chart(t)? });
+    }
+    let (fastsim_note, ltm_note) = (fastsim_note(validation), ltm_note(validation));
+    let mut env =
+        crate::report::html::environment().map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
+    env.add_template(TEMPLATE_NAME, TEMPLATE).map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
+    let template = env.get_template(TEMPLATE_NAME).map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
+    template
+        .render(context! {
+            tool_version => tool_version,
+            vehicle_name => vehicle.name.clone(),
+            vehicle_description => vehicle.description.clone(),
+            mass_kg => fmt(vehicle.mass_kg, 1),
+            inertia_factor => vehicle.inertia_factor,
+            road_load => road_load,
+            eta => vehicle.electric_path_efficiency,
+            base_load_w => vehicle.battery_base_load_w,
+            rec_max_kw => vehicle.max_recuperation_power_kw,
+            scenario_name => validation.scenario.name.clone(),
+            aux_w => validation.scenario.aux_total_w(),
+            dt_s => validation.dt_s,
+            goal_pct => GOAL_PCT,
+            rows => rows,
+            summary => summary,
+            calibration => calibration,
+            ltm_note => ltm_note,
+            has_ltm => tests.iter().any(|t| t.ltm.is_some()),
+            has_fastsim => validation.fastsim_source.is_some(),
+            has_calibration => validation.calibration.is_ok(),
+            fastsim_note => fastsim_note,
+            plots => plots,
+            has_phases => tests.iter().any(|t| !t.phases.is_empty()),
+            flagged => tests.iter().filter(|t| t.plausibility.worst().is_some()).map(|t| context! {
+                id => t.id.clone(),
+                cycle => t.cycle.clone(),
+                status => t.plausibility.status(),
+                flags => t.plausibility.flags.iter().map(|f| f.text.clone()).collect::<Vec<_>>(),
+            }).collect::<Vec<_>>(),
+            inputs => inputs.iter().map(|(path, hash)| context! { path => path, sha256 => hash }).collect::<Vec<_>>(),
+            attribution => ANL_ATTRIBUTION,
+        })
+        .map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))
+}
+
+/// One row per test for the page's table.
+fn test_rows(validation: &Validation) -> Vec<Row> {
+    validation
         .tests
         .iter()
         .map(|t| Row {
@@ -328,17 +389,13 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
             plausibility: plausibility_row(t),
             phases: phase_rows(t),
         })
-        .collect();
-    let tests = &validation.tests;
-    let holdout = || tests.iter().filter(|t| t.role == super::Role::Holdout);
-    let summary = context! {
-        avm => mae_text(mean_abs_error(tests.iter().map(|t| Some(t.avm)))),
-        avm_calibrated => mae_text(mean_abs_error(tests.iter().map(|t| t.avm_calibrated))),
-        avm_calibrated_holdout => mae_text(mean_abs_error(holdout().map(|t| t.avm_calibrated))),
-        ltm => mae_text(mean_abs_error(tests.iter().map(|t| t.ltm))),
-        fastsim => mae_text(mean_abs_error(tests.iter().map(|t| t.fastsim))),
-    };
-    let calibration = match &validation.calibration {
+        .collect()
+}
+
+/// The calibration section: fitted parameters, bounds, residuals (or why there is none).
+fn calibration_context(validation: &Validation) -> minijinja::Value {
+    let holdout = || validation.tests.iter().filter(|t| t.role == super::Role::Holdout);
+    match &validation.calibration {
         Ok(cal) => context! {
             ok => true,
             status => cal.status(),
@@ -387,9 +444,12 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
             rms_pct => fmt(cal.fit_rms_error_pct, 2),
         },
         Err(reason) => context! { ok => false, status => "not_calibrated", reason => reason.clone() },
-    };
-    let vehicle = &validation.vehicle;
-    let road_load = match &vehicle.road_load {
+    }
+}
+
+/// The road-load model the vehicle file gives, in words.
+fn road_load_text(vehicle: &crate::vehicle::Vehicle) -> String {
+    match &vehicle.road_load {
         Some(r) => format!(
             "coast-down road load F = {} N + {} N/(m/s) v + {} N/(m/s)² v² (replaces c_d, A and f_r)",
             r.f0_n, r.f1_n_per_mps, r.f2_n_per_mps2
@@ -398,21 +458,25 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
             "drag and rolling resistance: c_d {}, A {} m², f_r {} (thesis Eqs. 6-7)",
             vehicle.drag_coefficient, vehicle.frontal_area_m2, vehicle.rolling_resistance_coefficient
         ),
-    };
-    let mut plots = Vec::with_capacity(tests.len());
-    for t in tests {
-        plots.push(context! { id => t.id.clone(), cycle => t.cycle.clone(), power => power_chart(t)?, energy => energy_chart(t)? });
     }
-    let fastsim_note = match &validation.fastsim_source {
+}
+
+/// Where the FASTSim column came from, or why it is empty.
+fn fastsim_note(validation: &Validation) -> String {
+    match &validation.fastsim_source {
         Some(f) => format!(
             "FASTSim results read from {}{}",
             f.source,
             if f.vehicle.is_empty() { String::new() } else { format!(" (vehicle: {})", f.vehicle) }
         ),
         None => "FASTSim not run: no --fastsim results file given (bench/fastsim_validation.py writes one)".to_string(),
-    };
-    // The report module's environment (strict undefined, its partials) plus this page.
-    let ltm_note = if tests.iter().any(|t| t.ltm.is_some()) {
+    }
+}
+
+/// What the LTM column ran with, or why it is empty.
+fn ltm_note(validation: &Validation) -> String {
+    let (tests, vehicle) = (&validation.tests, &validation.vehicle);
+    if tests.iter().any(|t| t.ltm.is_some()) {
         format!(
             "{LTM_NOTE}, {}",
             if validation.ltm_aux_loads {
@@ -427,46 +491,7 @@ pub fn html(validation: &Validation, tool_version: &str, inputs: &[(String, Stri
         )
     } else {
         LTM_REASON.to_string()
-    };
-    let mut env =
-        crate::report::html::environment().map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
-    env.add_template(TEMPLATE_NAME, TEMPLATE).map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
-    let template = env.get_template(TEMPLATE_NAME).map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))?;
-    template
-        .render(context! {
-            tool_version => tool_version,
-            vehicle_name => vehicle.name.clone(),
-            vehicle_description => vehicle.description.clone(),
-            mass_kg => fmt(vehicle.mass_kg, 1),
-            inertia_factor => vehicle.inertia_factor,
-            road_load => road_load,
-            eta => vehicle.electric_path_efficiency,
-            base_load_w => vehicle.battery_base_load_w,
-            rec_max_kw => vehicle.max_recuperation_power_kw,
-            scenario_name => validation.scenario.name.clone(),
-            aux_w => validation.scenario.aux_total_w(),
-            dt_s => validation.dt_s,
-            goal_pct => GOAL_PCT,
-            rows => rows,
-            summary => summary,
-            calibration => calibration,
-            ltm_note => ltm_note,
-            has_ltm => tests.iter().any(|t| t.ltm.is_some()),
-            has_fastsim => validation.fastsim_source.is_some(),
-            has_calibration => validation.calibration.is_ok(),
-            fastsim_note => fastsim_note,
-            plots => plots,
-            has_phases => tests.iter().any(|t| !t.phases.is_empty()),
-            flagged => tests.iter().filter(|t| t.plausibility.worst().is_some()).map(|t| context! {
-                id => t.id.clone(),
-                cycle => t.cycle.clone(),
-                status => t.plausibility.status(),
-                flags => t.plausibility.flags.iter().map(|f| f.text.clone()).collect::<Vec<_>>(),
-            }).collect::<Vec<_>>(),
-            inputs => inputs.iter().map(|(path, hash)| context! { path => path, sha256 => hash }).collect::<Vec<_>>(),
-            attribution => ANL_ATTRIBUTION,
-        })
-        .map_err(|err| Error::Model(format!("{TEMPLATE_NAME}: {err:#}")))
+    }
 }
 
 /// Line colours: measured (ink), then the models in the order of [`super::PowerSeries::lines`].
