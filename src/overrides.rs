@@ -53,17 +53,12 @@ impl RunOverrides {
 
     /// Applies the scenario flags (loads, SoC0, grid, driver gains) to `scenario` and checks it.
     pub fn apply_to_scenario(&self, scenario: &mut Scenario) -> Result<()> {
-        let set = |slot: &mut f64, value: Option<f64>| {
-            if let Some(v) = value {
-                *slot = v;
-            }
-        };
-        set(&mut scenario.small_consumers_w, self.aux_w);
-        set(&mut scenario.air_conditioning_w, self.ac_w);
-        set(&mut scenario.big_consumers_w, self.big_w);
-        set(&mut scenario.initial_soc_pct, self.soc0_pct);
-        set(&mut scenario.driver.p, self.p_gain);
-        set(&mut scenario.driver.i, self.i_gain);
+        set_if_given(&mut scenario.small_consumers_w, self.aux_w);
+        set_if_given(&mut scenario.air_conditioning_w, self.ac_w);
+        set_if_given(&mut scenario.big_consumers_w, self.big_w);
+        set_if_given(&mut scenario.initial_soc_pct, self.soc0_pct);
+        set_if_given(&mut scenario.driver.p, self.p_gain);
+        set_if_given(&mut scenario.driver.i, self.i_gain);
         if let Some(grid) = self.grid()? {
             scenario.grid = grid;
         }
@@ -72,15 +67,10 @@ impl RunOverrides {
 
     /// Applies the vehicle flags (η_ep, b_e, charging power, mass) to `vehicle` and checks it.
     pub fn apply_to_vehicle(&self, vehicle: &mut Vehicle) -> Result<()> {
-        let set = |slot: &mut f64, value: Option<f64>| {
-            if let Some(v) = value {
-                *slot = v;
-            }
-        };
-        set(&mut vehicle.electric_path_efficiency, self.eta_ep);
-        set(&mut vehicle.specific_fuel_consumption_g_per_kwh, self.be_g_per_kwh);
-        set(&mut vehicle.max_recuperation_power_kw, self.rec_max_kw);
-        set(&mut vehicle.mass_kg, self.mass_kg);
+        set_if_given(&mut vehicle.electric_path_efficiency, self.eta_ep);
+        set_if_given(&mut vehicle.specific_fuel_consumption_g_per_kwh, self.be_g_per_kwh);
+        set_if_given(&mut vehicle.max_recuperation_power_kw, self.rec_max_kw);
+        set_if_given(&mut vehicle.mass_kg, self.mass_kg);
         vehicle.validate("command line")
     }
 
@@ -142,6 +132,13 @@ impl RunOverrides {
             }
         }
         Ok(())
+    }
+}
+
+/// Writes a given flag's value into the parameter it overrides.
+fn set_if_given(slot: &mut f64, value: Option<f64>) {
+    if let Some(v) = value {
+        *slot = v;
     }
 }
 

@@ -513,17 +513,7 @@ pub struct TrackPart {
     pub points_m: Vec<(f64, f64)>,
 }
 
-/// Mean Earth radius used for the map's local projection, m.
-const EARTH_RADIUS_M: f64 = 6_371_008.8;
-
-/// Local equirectangular projection around (`lat0_deg`, `lon0_deg`): metres east and north.
-/// Adequate for drawing a city route (distortion below 0.1 % over 20 km); distances in the
-/// tables come from the route stage's geodesic lengths, not from this.
-pub fn project_m(lat_deg: f64, lon_deg: f64, lat0_deg: f64, lon0_deg: f64) -> (f64, f64) {
-    let x = (lon_deg - lon0_deg).to_radians() * lat0_deg.to_radians().cos() * EARTH_RADIUS_M;
-    let y = (lat_deg - lat0_deg).to_radians() * EARTH_RADIUS_M;
-    (x, y)
-}
+pub use crate::route::view::{EARTH_RADIUS_M, project_m};
 
 /// Keeps points at least `min_step` apart (plus the last), a cheap decimation for polylines
 /// drawn at a known scale.

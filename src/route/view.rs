@@ -49,8 +49,8 @@ impl RouteView {
     /// The view reduced to about `max_points` track points and profile samples, for drawing:
     /// the facts are taken first at full resolution; the profile keeps, from each bucket of
     /// consecutive samples, its ends and the minimum and maximum of height and grade (every
-    /// peak survives); the track keeps every n-th point and both points of every change of
-    /// street class. Short views are returned as they are.
+    /// peak survives); the track is simplified by Ramer-Douglas-Peucker (`geo`) to about
+    /// half the points and keeps both points of every change of street class. Short views are returned as they are.
     pub fn thinned(mut self, max_points: usize) -> RouteView {
         self.profile_facts = Some(self.facts());
         let m = self.profile_distance_m.len().min(self.elevation_m.len()).min(self.grade.len());
@@ -62,16 +62,8 @@ impl RouteView {
         }
         let n = self.lat_deg.len().min(self.lon_deg.len()).min(self.street_class.len());
         if n > max_points {
-            let stride = n.div_ceil(max_points / 2).max(1);
-            let class = &self.street_class;
-            let keep: Vec<usize> = (0..n)
-                .filter(|&k| {
-                    k % stride == 0
-                        || k == n - 1
-                        || (k > 0 && class[k] != class[k - 1])
-                        || (k + 1 < n && class[k + 1] != class[k])
-                })
-                .collect();
+            let keep =
+                simplified_track(&self.lat_deg[..n], &self.lon_deg[..n], &self.street_class[..n], max_points / 2);
             self.lat_deg = keep.iter().map(|&k| self.lat_deg[k]).collect();
             self.lon_deg = keep.iter().map(|&k| self.lon_deg[k]).collect();
             self.street_class = keep.iter().map(|&k| self.street_class[k]).collect();
@@ -115,6 +107,66 @@ impl RouteView {
             && self.elevation_m.len() == m
             && self.grade.len() == m
     }
+}
+
+/// Mean Earth radius of the local projection, m (IUGG).
+pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
+
+/// Local equirectangular projection around (`lat0_deg`, `lon0_deg`): metres east and north.
+/// Adequate for drawing a route and for simplifying it (distortion below 0.1 % over 20 km);
+/// distances in tables come from the route stage's geodesic lengths, not from this.
+pub fn project_m(lat_deg: f64, lon_deg: f64, lat0_deg: f64, lon0_deg: f64) -> (f64, f64) {
+    let x = (lon_deg - lon0_deg).to_radians() * lat0_deg.to_radians().cos() * EARTH_RADIUS_M;
+    let y = (lat_deg - lat0_deg).to_radians() * EARTH_RADIUS_M;
+    (x, y)
+}
+
+/// Most points handed to the Ramer-Douglas-Peucker search: longer tracks are first cut to
+/// this by an even stride (at 250,000 points a 1,000 km drive keeps a point every 4 m,
+/// far below a pixel of the map), so the search costs the same for any recording.
+const SIMPLIFY_INPUT_POINTS: usize = 250_000;
+
+/// Indices of the track points to draw: Ramer-Douglas-Peucker (`geo::SimplifyIdx`) with the
+/// smallest tolerance, found by bisection, that keeps at most `target` points, plus both
+/// points of every change of street class (the map colours by class).
+fn simplified_track(lat_deg: &[f64], lon_deg: &[f64], class: &[usize], target: usize) -> Vec<usize> {
+    use geo::{Coord, LineString, SimplifyIdx};
+    let n = lat_deg.len();
+    let stride = n.div_ceil(SIMPLIFY_INPUT_POINTS).max(1);
+    let base: Vec<usize> = (0..n).filter(|&k| k % stride == 0 || k == n - 1).collect();
+    let (lat0, lon0) = (lat_deg[0], lon_deg[0]);
+    let line: LineString<f64> = base
+        .iter()
+        .map(|&k| {
+            let (x, y) = project_m(lat_deg[k], lon_deg[k], lat0, lon0);
+            Coord { x, y }
+        })
+        .collect();
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    let mut best = line.simplify_idx(hi);
+    while best.len() > target.max(2) && hi < 1e7 {
+        lo = hi;
+        hi *= 4.0;
+        best = line.simplify_idx(hi);
+    }
+    for _ in 0..24 {
+        let mid = 0.5 * (lo + hi);
+        let kept = line.simplify_idx(mid);
+        if kept.len() <= target.max(2) {
+            best = kept;
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+        if hi - lo < 0.01 {
+            break;
+        }
+    }
+    let mut keep: Vec<usize> = best.into_iter().map(|i| base[i]).collect();
+    keep.extend((1..n).filter(|&k| class[k] != class[k - 1]).flat_map(|k| [k - 1, k]));
+    keep.sort_unstable();
+    keep.dedup();
+    keep
 }
 
 /// Sample indices that keep, for each of `buckets` stretches of `n` samples, the stretch's
@@ -186,5 +238,33 @@ mod tests {
         assert!(thin.lat_deg.len() < 2 * VIEW_POINTS, "{}", thin.lat_deg.len());
         let small = RouteView { lat_deg: vec![1.0, 2.0], ..RouteView::default() };
         assert_eq!(small.clone().thinned(VIEW_POINTS).lat_deg, small.lat_deg);
+    }
+
+    /// The map keeps the track's shape: every corner of a zigzag survives the thinning
+    /// (Ramer-Douglas-Peucker keeps the points furthest from the simplified line), although
+    /// no corner lies on an even stride.
+    #[test]
+    fn a_thinned_track_keeps_its_corners() {
+        let n = 200_000;
+        let corner = |k: usize| k % 10_000 == 7;
+        let mut view = RouteView { class_names: vec!["a".into()], ..RouteView::default() };
+        let (mut lat, mut lon, mut north) = (35.0, 137.0, true);
+        for k in 0..n {
+            view.lat_deg.push(lat);
+            view.lon_deg.push(lon);
+            view.street_class.push(0);
+            if corner(k) {
+                north = !north;
+            }
+            lat += if north { 1e-6 } else { 0.0 };
+            lon += if north { 0.0 } else { 1e-6 };
+        }
+        let thin = view.clone().thinned(VIEW_POINTS);
+        assert!(thin.lat_deg.len() <= VIEW_POINTS / 2, "{}", thin.lat_deg.len());
+        for k in (0..n).filter(|&k| corner(k)) {
+            let kept =
+                thin.lat_deg.iter().zip(&thin.lon_deg).any(|(&a, &b)| a == view.lat_deg[k] && b == view.lon_deg[k]);
+            assert!(kept, "corner at point {k} dropped");
+        }
     }
 }

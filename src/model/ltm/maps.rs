@@ -177,7 +177,8 @@ impl EfficiencyMap {
 
     /// Parses map CSV text; `source` names it in errors.
     pub fn from_csv_str(text: &str, source: &str) -> Result<EfficiencyMap> {
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let records = csv_records(text, source)?;
+        let mut lines = records.iter().map(|(line, record)| (*line, record));
         let Some((_, header)) = lines.next() else {
             return Err(Error::input(
                 source,
@@ -185,7 +186,7 @@ impl EfficiencyMap {
                 "a header: speed_rpm,torque_nm,efficiency_pct or speed_rpm\\torque_nm,T1,T2,...",
             ));
         };
-        let cells: Vec<&str> = header.split(',').map(str::trim).collect();
+        let cells: Vec<&str> = header.iter().collect();
         let first = cells[0].to_ascii_lowercase();
         let (speed, torque, mut raw) = if matches!(first.as_str(), "speed_rpm\\torque_nm" | "speed_rpm/torque_nm") {
             read_wide(source, &cells, lines)?
@@ -198,7 +199,8 @@ impl EfficiencyMap {
                 source,
                 "line 1",
                 format!(
-                    "header {header:?}: expected speed_rpm,torque_nm,efficiency_pct (long) or speed_rpm\\torque_nm followed by torque nodes in N m (wide)"
+                    "header {:?}: expected speed_rpm,torque_nm,efficiency_pct (long) or speed_rpm\\torque_nm followed by torque nodes in N m (wide)",
+                    cells.join(",")
                 ),
             ));
         };
@@ -273,15 +275,39 @@ fn check_efficiency(source: &str, line: usize, value: f64) -> Result<f64> {
 
 type RawMap = (Vec<f64>, Vec<f64>, Vec<f64>);
 
-fn read_wide<'a>(source: &str, header: &[&str], lines: impl Iterator<Item = (usize, &'a str)>) -> Result<RawMap> {
+/// The map's non-empty records with their line numbers (the `csv` crate: quoted cells and
+/// CRLF line ends read as the rest; cells trimmed; rows may differ in length, checked by the
+/// readers with the line named).
+fn csv_records(text: &str, source: &str) -> Result<Vec<(usize, csv::StringRecord)>> {
+    let mut reader =
+        csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut out = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|err| {
+            let line = err.position().map(|p| p.line()).unwrap_or(0);
+            Error::input(source, format!("line {line}"), format!("{err}: expected comma-separated cells"))
+        })?;
+        let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
+        if record.iter().all(str::is_empty) {
+            continue;
+        }
+        out.push((line, record));
+    }
+    Ok(out)
+}
+
+fn read_wide<'a>(
+    source: &str,
+    header: &[&str],
+    lines: impl Iterator<Item = (usize, &'a csv::StringRecord)>,
+) -> Result<RawMap> {
     let torque: Vec<f64> =
         header[1..].iter().map(|cell| parse_number(source, 1, "torque node", cell)).collect::<Result<_>>()?;
     Axis::new(torque.clone()).map_err(|e| Error::input(source, "line 1", format!("torque nodes: expected {e}")))?;
     let mut speed = Vec::new();
     let mut values = Vec::new();
-    for (index, line) in lines {
-        let number = index + 1;
-        let cells: Vec<&str> = line.split(',').collect();
+    for (number, line) in lines {
+        let cells: Vec<&str> = line.iter().collect();
         if cells.len() != torque.len() + 1 {
             return Err(Error::input(
                 source,
@@ -312,13 +338,16 @@ fn read_wide<'a>(source: &str, header: &[&str], lines: impl Iterator<Item = (usi
     Ok((speed, torque, values))
 }
 
-fn read_long<'a>(source: &str, header: &[&str], lines: impl Iterator<Item = (usize, &'a str)>) -> Result<RawMap> {
+fn read_long<'a>(
+    source: &str,
+    header: &[&str],
+    lines: impl Iterator<Item = (usize, &'a csv::StringRecord)>,
+) -> Result<RawMap> {
     let column = |name: &str| header.iter().position(|c| *c == name).unwrap_or(0);
     let (cs, ct, ce) = (column("speed_rpm"), column("torque_nm"), column("efficiency_pct"));
     let mut rows: Vec<(f64, f64, f64, usize)> = Vec::new();
-    for (index, line) in lines {
-        let number = index + 1;
-        let cells: Vec<&str> = line.split(',').collect();
+    for (number, line) in lines {
+        let cells: Vec<&str> = line.iter().collect();
         if cells.len() != 3 {
             return Err(Error::input(source, format!("line {number}"), format!("3 cells, found {}", cells.len())));
         }
