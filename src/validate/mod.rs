@@ -357,42 +357,26 @@ fn run_avm(
     Ok((result, sampled, trace))
 }
 
+/// A test run with the thesis defaults, before the calibration.
+struct PreparedTest {
+    test: D3Test,
+    cycle: Cycle,
+    scenario: Scenario,
+    result: RunResult,
+    sampled: Sampled,
+    role: Role,
+    plausibility: Plausibility,
+    fit_input: Option<calibrate::FitInput>,
+}
+
 /// Runs the validation over already-read tests. A test's role comes from the manifest when it
 /// says one, else from `fit_cycles`.
 pub fn validate(tests: Vec<SelectedTest>, options: &ValidationOptions) -> Result<Validation> {
     let fit_cycles: Vec<String> = options.fit_cycles.iter().map(|c| d3::cycle_label(c)).collect();
-    struct Prepared {
-        test: D3Test,
-        cycle: Cycle,
-        scenario: Scenario,
-        result: RunResult,
-        sampled: Sampled,
-        role: Role,
-        plausibility: Plausibility,
-        fit_input: Option<calibrate::FitInput>,
-    }
     let mut prepared = Vec::with_capacity(tests.len());
-    for SelectedTest { test, role } in tests {
-        let cycle = cycle_of(&test)?;
-        let mut scenario = options.scenario.clone();
-        scenario.initial_soc_pct = test.initial_soc_pct.unwrap_or(FALLBACK_SOC_PCT);
-        let (result, sampled, trace) = run_avm(&options.vehicle, &scenario, &cycle, &test, options.dt_s)?;
-        let role = role.unwrap_or(if fit_cycles.contains(&test.cycle) { Role::Fit } else { Role::Holdout });
-        let plausibility = plausibility::check(&test, &options.vehicle, scenario.air_density_kg_per_m3);
-        let fit_input = (role == Role::Fit).then(|| {
-            calibrate::FitInput::new(
-                &test,
-                &result,
-                &trace,
-                cycle.time_s[0],
-                &options.vehicle,
-                &scenario,
-                plausibility.clone(),
-            )
-        });
-        prepared.push(Prepared { test, cycle, scenario, result, sampled, role, plausibility, fit_input });
+    for selected in tests {
+        prepared.push(prepare_test(selected, options, &fit_cycles)?);
     }
-
     let fit_inputs: Vec<calibrate::FitInput> = prepared.iter_mut().filter_map(|p| p.fit_input.take()).collect();
     let calibration = if fit_inputs.is_empty() {
         Err(format!(
@@ -402,70 +386,7 @@ pub fn validate(tests: Vec<SelectedTest>, options: &ValidationOptions) -> Result
     } else {
         calibrate::fit(&fit_inputs, &fit_cycles, options.fit_method, options.vehicle.motor_power_kw * 1e3)
     };
-
-    let mut results = Vec::with_capacity(prepared.len());
-    for p in prepared {
-        let distance_m = p.test.distance_m();
-        let distance_km = distance_m / 1000.0;
-        if distance_km <= 0.0 {
-            return Err(Error::input(&p.test.source, "", "a test that drives (distance > 0)"));
-        }
-        let measured_wh = p.test.dc_energy_j() / 3600.0;
-        let avm_wh = p.result.battery_kwh * 1000.0;
-        let (avm_calibrated, calibrated_power) = match &calibration {
-            Ok(cal) => {
-                let (vehicle, scenario) = cal.apply(&options.vehicle, &p.scenario);
-                let (result, power, _) = run_avm(&vehicle, &scenario, &p.cycle, &p.test, options.dt_s)?;
-                (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
-            }
-            Err(_) => (None, Sampled::default()),
-        };
-        let (ltm_figure, ltm_power) = if options.vehicle.ltm.is_some() {
-            let (result, power) =
-                run_ltm(&options.vehicle, &p.scenario, &p.cycle, &p.test, options.dt_s, options.ltm_aux_loads)?;
-            (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
-        } else {
-            (None, Sampled::default())
-        };
-        let fastsim = options
-            .fastsim
-            .as_ref()
-            .and_then(|f| f.wh_for(&p.test.id))
-            .map(|wh| ModelFigure::new(wh, measured_wh, distance_km));
-        let measured = measured_sampled(&p.test);
-        let phases = phase_figures(&p.test, &measured, &p.sampled, &calibrated_power, &ltm_power);
-        let power = PowerSeries::new(
-            &p.test.time_s,
-            vec![
-                ("measured (V·I)", measured),
-                ("AVM thesis defaults", p.sampled),
-                ("AVM calibrated", calibrated_power),
-                ("LTM", ltm_power),
-            ],
-        );
-        results.push(TestResult {
-            id: p.test.id.clone(),
-            cycle: p.test.cycle.clone(),
-            source: p.test.source.clone(),
-            columns: p.test.columns.clone(),
-            warnings: p.test.warnings.clone(),
-            role: p.role,
-            duration_s: p.cycle.duration_s(),
-            distance_km,
-            initial_soc_pct: p.scenario.initial_soc_pct,
-            measured_wh,
-            measured_wh_per_km: measured_wh / distance_km,
-            measured_idle_w: idle_power_w(&p.test).map(|(w, _)| w),
-            avm: ModelFigure::new(avm_wh, measured_wh, distance_km),
-            avm_run: p.result,
-            avm_calibrated,
-            ltm: ltm_figure,
-            fastsim,
-            power,
-            plausibility: p.plausibility,
-            phases,
-        });
-    }
+    let results = prepared.into_iter().map(|p| test_result(p, options, &calibration)).collect::<Result<Vec<_>>>()?;
     Ok(Validation {
         vehicle: options.vehicle.clone(),
         scenario: options.scenario.clone(),
@@ -474,6 +395,98 @@ pub fn validate(tests: Vec<SelectedTest>, options: &ValidationOptions) -> Result
         fastsim_source: options.fastsim.clone(),
         dt_s: options.dt_s,
         ltm_aux_loads: options.ltm_aux_loads,
+    })
+}
+
+/// One test with the thesis defaults: its run, role, energy balance and (fit tests) what the
+/// calibration needs.
+fn prepare_test(selected: SelectedTest, options: &ValidationOptions, fit_cycles: &[String]) -> Result<PreparedTest> {
+    let SelectedTest { test, role } = selected;
+    let cycle = cycle_of(&test)?;
+    let mut scenario = options.scenario.clone();
+    scenario.initial_soc_pct = test.initial_soc_pct.unwrap_or(FALLBACK_SOC_PCT);
+    let (result, sampled, trace) = run_avm(&options.vehicle, &scenario, &cycle, &test, options.dt_s)?;
+    let role = role.unwrap_or(if fit_cycles.contains(&test.cycle) { Role::Fit } else { Role::Holdout });
+    let plausibility = plausibility::check(&test, &options.vehicle, scenario.air_density_kg_per_m3);
+    let fit_input = (role == Role::Fit).then(|| {
+        calibrate::FitInput::new(
+            &test,
+            &result,
+            &trace,
+            cycle.time_s[0],
+            &options.vehicle,
+            &scenario,
+            plausibility.clone(),
+        )
+    });
+    Ok(PreparedTest { test, cycle, scenario, result, sampled, role, plausibility, fit_input })
+}
+
+/// A test's row: measured against the thesis defaults, the calibrated AVM, the LTM and FASTSim.
+fn test_result(
+    p: PreparedTest,
+    options: &ValidationOptions,
+    calibration: &std::result::Result<calibrate::Calibration, String>,
+) -> Result<TestResult> {
+    let distance_m = p.test.distance_m();
+    let distance_km = distance_m / 1000.0;
+    if distance_km <= 0.0 {
+        return Err(Error::input(&p.test.source, "", "a test that drives (distance > 0)"));
+    }
+    let measured_wh = p.test.dc_energy_j() / 3600.0;
+    let avm_wh = p.result.battery_kwh * 1000.0;
+    let (avm_calibrated, calibrated_power) = match calibration {
+        Ok(cal) => {
+            let (vehicle, scenario) = cal.apply(&options.vehicle, &p.scenario);
+            let (result, power, _) = run_avm(&vehicle, &scenario, &p.cycle, &p.test, options.dt_s)?;
+            (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
+        }
+        Err(_) => (None, Sampled::default()),
+    };
+    let (ltm_figure, ltm_power) = if options.vehicle.ltm.is_some() {
+        let (result, power) =
+            run_ltm(&options.vehicle, &p.scenario, &p.cycle, &p.test, options.dt_s, options.ltm_aux_loads)?;
+        (Some(ModelFigure::new(result.battery_kwh * 1000.0, measured_wh, distance_km)), power)
+    } else {
+        (None, Sampled::default())
+    };
+    let fastsim = options
+        .fastsim
+        .as_ref()
+        .and_then(|f| f.wh_for(&p.test.id))
+        .map(|wh| ModelFigure::new(wh, measured_wh, distance_km));
+    let measured = measured_sampled(&p.test);
+    let phases = phase_figures(&p.test, &measured, &p.sampled, &calibrated_power, &ltm_power);
+    let power = PowerSeries::new(
+        &p.test.time_s,
+        vec![
+            ("measured (V·I)", measured),
+            ("AVM thesis defaults", p.sampled),
+            ("AVM calibrated", calibrated_power),
+            ("LTM", ltm_power),
+        ],
+    );
+    Ok(TestResult {
+        id: p.test.id.clone(),
+        cycle: p.test.cycle.clone(),
+        source: p.test.source.clone(),
+        columns: p.test.columns.clone(),
+        warnings: p.test.warnings.clone(),
+        role: p.role,
+        duration_s: p.cycle.duration_s(),
+        distance_km,
+        initial_soc_pct: p.scenario.initial_soc_pct,
+        measured_wh,
+        measured_wh_per_km: measured_wh / distance_km,
+        measured_idle_w: idle_power_w(&p.test).map(|(w, _)| w),
+        avm: ModelFigure::new(avm_wh, measured_wh, distance_km),
+        avm_run: p.result,
+        avm_calibrated,
+        ltm: ltm_figure,
+        fastsim,
+        power,
+        plausibility: p.plausibility,
+        phases,
     })
 }
 

@@ -151,6 +151,14 @@ pub fn check(test: &D3Test, vehicle: &Vehicle, air_density_kg_per_m3: f64) -> Pl
     out.tractive_j = (!test.tractive_n.is_empty()).then_some(tractive_j);
     out.channel = test.energy_channel.as_ref().map(|c| (c.name.clone(), c.energy_j(&test.time_s)));
 
+    out.flags = flags_of(&out, accelerating, dead_current);
+    out
+}
+
+/// The flags of a test's energy balance (impossible first, then suspect), each saying why.
+/// `accelerating`: samples while the car accelerates; `dead_current`: those of them with a
+/// battery power of about zero.
+fn flags_of(out: &Plausibility, accelerating: usize, dead_current: usize) -> Vec<Flag> {
     let wh_km = |j: f64| format!("{:.1} Wh/km", out.per_km(j));
     let mut flags = Vec::new();
     if out.road_load_j > out.measured_net_j {
@@ -225,8 +233,7 @@ pub fn check(test: &D3Test, vehicle: &Vehicle, air_density_kg_per_m3: f64) -> Pl
             ),
         });
     }
-    out.flags = flags;
-    out
+    flags
 }
 
 #[cfg(test)]
