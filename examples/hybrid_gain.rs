@@ -1,58 +1,103 @@
 //! Chooses the hybrid threshold gain by the criterion stated in ARCHITECTURE.md: the smallest
-//! gain (m/s of threshold per SoC point) with which hybrid mode holds the SoC to hold
-//! (start SoC, at most the charging ceiling) within ±3 points at the end of every drive of the
-//! set: NEDC, the JC08 stand-in (when the reference data exist) and the four Nagoya profiles,
-//! from SoC0 = 30, 50, 70, 90 and 100 % (from 100 % the SoC to hold is the ceiling, so the
-//! threshold must let the battery run down to it). A small gain switches the engine smoothly; a large one
-//! makes the threshold a bang-bang switch.
+//! gain (m/s of threshold per SoC point) of the candidate set with which hybrid mode ends every
+//! drive of the set within ±3 points of its initial SoC (section 3.2.4: the threshold is
+//! lowered below and lifted above the initial SoC), from SoC0 = 30, 50, 70 and 90 %. The set:
+//! NEDC, the JC08 stand-in (when the reference data exist), the four Nagoya profiles and the
+//! timed car drives of the GPX reference corpus (their recorded speed). From SoC0 = 100 % the
+//! engine cannot charge (ceiling 90 %), so those runs are printed, not judged. Timed drives
+//! that are not car drives (hikes, rides) are printed as well, with why they cannot be held.
+//! A small gain switches the engine smoothly; a large one makes the threshold a bang-bang switch.
 //!
 //! Usage: `cargo run --release --example hybrid_gain [-- GAIN ...]`
+//! (`HYBRID_GAIN_VERBOSE=1` prints every run)
+
+use std::path::Path;
 
 use routes2report::cycle::{Cycle, DriveKind};
+use routes2report::drive::{self, DriveOptions};
 use routes2report::model::Mode;
 use routes2report::model::avm::{NoRecord, Prepared, PreparedDrive, run};
-use routes2report::profile::{ProfileSpec, build};
-use routes2report::route::Route;
 use routes2report::scenario::Scenario;
 use routes2report::vehicle::Vehicle;
 
 const JC08: &str = "../shared/reference/measured/anl_d3/2013_nissan_leaf/61403100_jc08_time_speed_kmh.csv";
-const SOC0_PCT: [f64; 5] = [30.0, 50.0, 70.0, 90.0, 100.0];
+const GPX: &str = "../shared/reference/gpx";
+/// The corpus's car drives with timestamps (its README's car list, minus the two without time).
+const CAR_DRIVES: [&str; 4] =
+    ["gpxpy__around-visnjan-with-car.gpx", "gpsbabel__f90g-sample.gpx", "graphhopper__test1.gpx", "gpsbabel__sbn-v13.gpx"];
+const SOC0_PCT: [f64; 4] = [30.0, 50.0, 70.0, 90.0];
 const TOLERANCE_PCT: f64 = 3.0;
 
+struct Case {
+    name: String,
+    drive: PreparedDrive,
+    scenario: Scenario,
+    judged: bool,
+    km: f64,
+    climb_m: f64,
+}
+
+fn case(name: String, cycle: &Cycle, scenario: Scenario, judged: bool) -> Case {
+    let km = cycle.key_data().distance_m / 1e3;
+    let climb_m = cycle.grade.as_ref().map_or(0.0, |g| {
+        g.distance_m.windows(2).zip(&g.grade).map(|(d, s)| (d[1] - d[0]) * s.max(0.0)).sum()
+    });
+    Case { name, drive: PreparedDrive::new(cycle, 0.1), scenario, judged, km, climb_m }
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut drives: Vec<(String, Cycle, Scenario)> = vec![("NEDC".into(), Cycle::nedc(), Scenario::test_cycle())];
-    match Cycle::from_csv_path(std::path::Path::new(JC08), DriveKind::StandardCycle) {
-        Ok(cycle) => drives.push(("JC08 stand-in".into(), cycle, Scenario::test_cycle())),
+    let mut cases = vec![case("NEDC".into(), &Cycle::nedc(), Scenario::test_cycle(), true)];
+    match Cycle::from_csv_path(Path::new(JC08), DriveKind::StandardCycle) {
+        Ok(cycle) => cases.push(case("JC08 stand-in".into(), &cycle, Scenario::test_cycle(), true)),
         Err(e) => eprintln!("JC08 stand-in skipped: {e}"),
     }
-    let route = Route::load(std::path::Path::new("routes/nagoya.gpx"))?;
     for preset in ["p1", "p2", "p3", "p4"] {
-        let profile = build(&route, &ProfileSpec::resolve(preset)?, 1)?;
-        drives.push((format!("Nagoya {preset}"), profile.cycle, Scenario::real_drive()));
+        let options = DriveOptions { profiles: drive::ProfileChoice::Named(vec![preset.into()]), ..Default::default() };
+        let cycle = drive::first_cycle("nagoya", &options)?;
+        cases.push(case(format!("Nagoya {preset}"), &cycle, Scenario::real_drive(), true));
+    }
+    let mut files: Vec<_> = std::fs::read_dir(GPX).map(|d| d.flatten().map(|e| e.path()).collect()).unwrap_or_default();
+    files.sort();
+    for path in files.iter().filter(|p| p.extension().is_some_and(|e| e == "gpx")) {
+        let file = path.file_name().unwrap_or_default().to_string_lossy().to_string();
+        let Ok(input) = drive::load(path, &DriveOptions::default()) else { continue };
+        for (i, d) in input.drives.iter().enumerate() {
+            if !matches!(d.trace, drive::Trace::Plain(_)) || d.cycle().key_data().distance_m < 500.0 {
+                continue; // synthetic profiles of untimed files; GPS jitter at one place
+            }
+            let car = CAR_DRIVES.contains(&file.as_str());
+            cases.push(case(format!("{file}#{i}"), d.cycle(), Scenario::real_drive(), car));
+        }
     }
     let gains: Vec<f64> = {
         let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse()).collect::<Result<_, _>>()?;
         if args.is_empty() { vec![0.5, 1.0, 2.0, 3.0, 5.0, 10.0, 20.0] } else { args }
     };
+    let verbose = std::env::var_os("HYBRID_GAIN_VERBOSE").is_some();
     let vehicle = Vehicle::resolve("x5-40e")?;
+    println!("judged drives: {}", cases.iter().filter(|c| c.judged).map(|c| c.name.as_str()).collect::<Vec<_>>().join(", "));
     println!("gain_mps_per_pct  worst_soc_deviation_pts  worst_case");
     let mut chosen = None;
     for &gain in &gains {
         let mut worst = (0.0f64, String::new());
-        for (name, cycle, base) in &drives {
-            for soc0 in SOC0_PCT {
-                let mut scenario = Scenario { initial_soc_pct: soc0, ..base.clone() };
+        for c in &cases {
+            for soc0 in SOC0_PCT.iter().copied().chain([100.0]) {
+                let mut scenario = Scenario { initial_soc_pct: soc0, ..c.scenario.clone() };
                 scenario.hybrid.gain_mps_per_pct = gain;
-                let hold_pct = soc0.min(scenario.hybrid.charge_ceiling_soc_pct);
-                let drive = PreparedDrive::new(cycle, 0.1);
-                let totals = run(&Prepared::new(&vehicle, &scenario), &scenario, Mode::Hybrid, &drive, &mut NoRecord);
-                let dev = totals.soc_end * 100.0 - hold_pct;
-                if std::env::var_os("HYBRID_GAIN_VERBOSE").is_some() {
-                    println!("    {gain} {name} soc0 {soc0}: {dev:+.2}");
+                let totals = run(&Prepared::new(&vehicle, &scenario), &scenario, Mode::Hybrid, &c.drive, &mut NoRecord);
+                let dev = totals.soc_end * 100.0 - soc0;
+                if verbose {
+                    println!(
+                        "    gain {gain} {} ({:.1} km, {:.0} h, climb {:.0} m{}) SoC0 {soc0}: {dev:+.2}",
+                        c.name,
+                        c.km,
+                        totals.duration_s / 3600.0,
+                        c.climb_m,
+                        if c.judged { "" } else { ", not judged" }
+                    );
                 }
-                if dev.abs() > worst.0.abs() {
-                    worst = (dev, format!("{name}, SoC0 {soc0} %"));
+                if c.judged && soc0 < 100.0 && dev.abs() > worst.0.abs() {
+                    worst = (dev, format!("{}, SoC0 {soc0} %", c.name));
                 }
             }
         }

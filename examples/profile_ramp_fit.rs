@@ -1,71 +1,97 @@
-//! Fits the one parameter of the fixed-distance ramps (`[ramps] distance_m`) to thesis Table 10,
-//! which is the specification of the synthetic profiles P1-P4, and compares with the
-//! constant-acceleration reading.
+//! Fits the synthetic profiles' ramps to thesis Table 10 (the specification of P1-P4) within
+//! accelerations a car drives (addendum to section 5.1: "about 1-3 m/s²"), and prints the
+//! readings that do not fit.
 //!
-//! Criterion: the ramp distance (on a 2 m grid) that minimises the largest relative duration
-//! error over the four profiles on `routes/nagoya.gpx`. Prints durations and idle shares.
+//! Criterion: the constant acceleration and deceleration (`[ramps] mode = "limited"`), each on a
+//! 0.1 m/s² grid within [1, 3] m/s², that minimise the largest relative duration error over the
+//! four profiles on `routes/nagoya.gpx`. The bounds hold at stops and at street-class changes
+//! alike. Also prints the bounds' extremes (the shortest and longest profiles plausible ramps
+//! give), the earlier fixed-distance ramps and the largest target acceleration of each.
 //!
 //! Usage: `cargo run --release --example profile_ramp_fit`
 
+use routes2report::cycle::Cycle;
 use routes2report::profile::{ProfileSpec, RampMode, build};
 use routes2report::route::Route;
 
 /// Thesis Table 10: duration, s, and idle share, %.
 const TABLE_10: [(&str, f64, f64); 4] =
     [("p1", 879.0, 15.9), ("p2", 1351.0, 42.3), ("p3", 652.0, 19.0), ("p4", 1271.0, 11.2)];
+/// Plausible ramps, m/s² (addendum to section 5.1).
+const BOUNDS: (f64, f64) = (1.0, 3.0);
 
-fn durations(route: &Route, set: impl Fn(&mut ProfileSpec)) -> Result<Vec<(f64, f64)>, Box<dyn std::error::Error>> {
+/// (duration s, idle %, largest target acceleration m/s², largest deceleration m/s²) per profile.
+type Row = Vec<(f64, f64, f64, f64)>;
+
+fn profiles(route: &Route, set: impl Fn(&mut ProfileSpec)) -> Result<Row, Box<dyn std::error::Error>> {
     let mut out = Vec::new();
     for (name, _, _) in TABLE_10 {
         let mut spec = ProfileSpec::resolve(name)?;
         set(&mut spec);
         let built = build(route, &spec, 1)?;
-        out.push((built.key_data.duration_s, built.key_data.idle_share * 100.0));
+        let (t, v) = (&built.cycle.time_s, &built.cycle.speed_mps);
+        let a = (1..t.len()).map(|k| (v[k] - v[k - 1]) / (t[k] - t[k - 1]));
+        let (max_a, max_d) = a.fold((0.0f64, 0.0f64), |(p, n), a| (p.max(a), n.max(-a)));
+        out.push((built.key_data.duration_s, built.key_data.idle_share * 100.0, max_a, max_d));
     }
     Ok(out)
 }
 
-fn worst_error(result: &[(f64, f64)]) -> f64 {
-    result.iter().zip(TABLE_10).map(|((d, _), (_, t, _))| (d / t - 1.0).abs()).fold(0.0, f64::max)
+fn worst_error(result: &Row) -> f64 {
+    result.iter().zip(TABLE_10).map(|((d, ..), (_, t, _))| (d / t - 1.0).abs()).fold(0.0, f64::max)
 }
 
-fn print(label: &str, result: &[(f64, f64)]) {
-    print!("{label:<34}");
-    for ((d, idle), (_, t, ti)) in result.iter().zip(TABLE_10) {
-        print!("  {d:>5.0} s ({:+5.1} %) idle {idle:>4.1} % ({:+4.1})", (d / t - 1.0) * 100.0, idle - ti);
+fn print(label: &str, result: &Row) {
+    print!("{label:<36}");
+    for ((d, idle, a, dec), (_, t, ti)) in result.iter().zip(TABLE_10) {
+        print!(
+            "  {d:>5.0} s ({:+5.1} %) idle {idle:>4.1} % ({:+4.1}) a {a:.2}/-{dec:.2}",
+            (d / t - 1.0) * 100.0,
+            idle - ti
+        );
     }
     println!();
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let route = Route::load(std::path::Path::new("routes/nagoya.gpx"))?;
-    print("Table 10", &TABLE_10.iter().map(|(_, d, i)| (*d, *i)).collect::<Vec<_>>());
-    let constant = durations(&route, |s| {
+fn limited(accel: f64, decel: f64) -> impl Fn(&mut ProfileSpec) {
+    move |s: &mut ProfileSpec| {
         s.ramps.mode = RampMode::Limited;
-        s.ramps.accel_mps2 = 1.5;
-        s.ramps.decel_mps2 = 2.0;
-    })?;
-    print("constant accel 1.5 / 2.0 m/s²", &constant);
-    let mut best = (f64::INFINITY, 0.0);
-    for step in 1..=150 {
-        let ramp_m = step as f64 * 2.0;
-        let result = durations(&route, |s| {
-            s.ramps.mode = RampMode::Distance;
-            s.ramps.distance_m = ramp_m;
-        })?;
-        if step % 10 == 0 {
-            print(&format!("distance ramps, L = {ramp_m} m"), &result);
-        }
-        let worst = worst_error(&result);
-        if worst < best.0 {
-            best = (worst, ramp_m);
+        s.ramps.accel_mps2 = accel;
+        s.ramps.decel_mps2 = decel;
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // The standard cycles' largest accelerations (1 Hz schedules), for the bounds' context.
+    for name in Cycle::built_in_names() {
+        let Some(cycle) = Cycle::built_in(name) else { continue };
+        let (t, v) = (&cycle.time_s, &cycle.speed_mps);
+        let a = (1..t.len()).filter(|&k| t[k] > t[k - 1]).map(|k| (v[k] - v[k - 1]) / (t[k] - t[k - 1]));
+        let (max_a, max_d) = a.fold((0.0f64, 0.0f64), |(p, n), a| (p.max(a), n.max(-a)));
+        println!("{name:<8} largest acceleration {max_a:.2} m/s², deceleration {max_d:.2} m/s²");
+    }
+    let route = Route::load(std::path::Path::new("routes/nagoya.gpx"))?;
+    print("Table 10", &TABLE_10.iter().map(|(_, d, i)| (*d, *i, 0.0, 0.0)).collect());
+    print("fixed-distance ramps, L = 24 m", &profiles(&route, |s| {
+        s.ramps.mode = RampMode::Distance;
+        s.ramps.distance_m = 24.0;
+    })?);
+    print("ramps left to the driver (jumps)", &profiles(&route, |s| s.ramps.mode = RampMode::Driver)?);
+    print(&format!("fastest plausible: {} / -{} m/s²", BOUNDS.1, BOUNDS.1), &profiles(&route, limited(BOUNDS.1, BOUNDS.1))?);
+    print(&format!("slowest plausible: {} / -{} m/s²", BOUNDS.0, BOUNDS.0), &profiles(&route, limited(BOUNDS.0, BOUNDS.0))?);
+    let steps = ((BOUNDS.1 - BOUNDS.0) / 0.1).round() as usize;
+    let mut best = (f64::INFINITY, 0.0, 0.0);
+    for i in 0..=steps {
+        for j in 0..=steps {
+            let (a, d) = (BOUNDS.0 + 0.1 * i as f64, BOUNDS.0 + 0.1 * j as f64);
+            let worst = worst_error(&profiles(&route, limited(a, d))?);
+            if worst < best.0 - 1e-12 {
+                best = (worst, a, d);
+            }
         }
     }
-    let result = durations(&route, |s| {
-        s.ramps.mode = RampMode::Distance;
-        s.ramps.distance_m = best.1;
-    })?;
-    print(&format!("best: L = {} m", best.1), &result);
-    println!("largest duration error at L = {} m: {:.1} %", best.1, best.0 * 100.0);
+    let (_, a, d) = best;
+    print(&format!("best: {a:.1} / -{d:.1} m/s²"), &profiles(&route, limited(a, d))?);
+    println!("largest duration error at {a:.1} / -{d:.1} m/s²: {:.1} %", best.0 * 100.0);
     Ok(())
 }

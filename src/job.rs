@@ -216,6 +216,7 @@ pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
         ));
     }
     let h = &scenario.hybrid;
+    let vehicle_has_engine_limit = plan.vehicles.iter().any(|v| v.max_engine_charging_power_kw.is_some());
     out.push(format!(
         "Hybrid and plug-in engine threshold (section 3.2.4 gives the rule in words): v_th = base + gain x (SoC - SoC_ref), \
          hybrid base {} m/s (min {} m/s), plug-in minimum {} m/s raised only above the start SoC, max {} m/s, gain {} m/s per %",
@@ -241,15 +242,15 @@ pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
             .to_string(),
     );
     out.push(format!(
-        "Hybrid and plug-in SoC (sections 3.2.4, 5.4.3): the engine never charges above {} % SoC; both modes hold the \
-         start SoC (at most that ceiling){}; recuperation limited by the EM's power and the battery's charging power, \
-         engine charging by the EM and its own limit",
+        "Hybrid and plug-in SoC (sections 3.2.4, 5.4.3): the threshold is referred to the {} SoC; the engine never \
+         charges above {} % SoC{}; recuperation and engine charging limited by the EM's power and {}",
+        match h.threshold_reference {
+            crate::scenario::ThresholdReference::Initial => "initial",
+            crate::scenario::ThresholdReference::Held => "held (start, at most the ceiling)",
+        },
         h.charge_ceiling_soc_pct,
-        if h.charge_only_below_hold {
-            " and the engine charges only below it"
-        } else {
-            "; the engine charges up to the ceiling"
-        }
+        if h.charge_only_below_hold { " and only below the held start SoC" } else { "" },
+        if vehicle_has_engine_limit { "their own limits" } else { "one limit, the battery's maximum charging power" }
     ));
     out.push(format!(
         "Consumption over constant speed from the AVM's steady state on a flat road; auxiliary levels 350 W (test cycle), \

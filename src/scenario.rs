@@ -159,11 +159,14 @@ pub fn grid_from_flags(grid: Option<&str>, kg_per_kwh: Option<f64>) -> Result<Op
 }
 
 /// Rule for the speed above which the engine takes over in hybrid and plug-in mode
-/// (thesis section 3.2.4). The thesis says the threshold "depends on the SoC", is lowered below
-/// the initial SoC and lifted above it (hybrid), and for plug-in "is minimum at 10 m/s" with a
-/// controller that only raises it. Our reading: a proportional rule
+/// (thesis section 3.2.4). The thesis says the threshold "depends on the SoC": "if the battery
+/// is lower than the initial SoC, the velocity threshold is lowered", "if the SoC exceeds the
+/// initial SoC ... this threshold is lifted" (hybrid), and for plug-in it "is minimum at
+/// 10 m/s" with a controller that lifts it "if the SoC raises above the initial SoC but doesn't
+/// lower it". Our reading: a proportional rule
 /// `v_th = base + gain * (SoC - SoC_ref)`, clamped to `[min, max]`, where plug-in mode uses only
-/// the positive part of the SoC deviation and a minimum of `plugin_min_speed_mps`.
+/// the positive part of the SoC deviation and a minimum of `plugin_min_speed_mps`, and SoC_ref
+/// is the initial SoC ([`ThresholdReference::Initial`], the thesis's reading).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HybridStrategy {
@@ -171,29 +174,44 @@ pub struct HybridStrategy {
     pub hybrid_base_speed_mps: f64,
     /// Lowest threshold in hybrid mode, m/s.
     pub hybrid_min_speed_mps: f64,
-    /// Plug-in mode's minimum (and base) threshold, m/s (thesis: 10 m/s).
+    /// Plug-in mode's minimum (and base) threshold, m/s (thesis section 3.2.4: 10 m/s).
     pub plugin_min_speed_mps: f64,
     /// Highest threshold in either mode, m/s.
     pub max_speed_mps: f64,
-    /// Threshold change per percentage point of SoC deviation, m/s per %.
+    /// Threshold change per percentage point of SoC deviation, m/s per % (chosen by the
+    /// criterion in ARCHITECTURE.md, `examples/hybrid_gain.rs`).
     pub gain_mps_per_pct: f64,
     /// Charging ceiling: the engine does not charge the battery above this SoC, % (thesis
-    /// Section 5.4.3: 90 %, to keep capacity free for recuperation). The hybrid mode's SoC to
-    /// hold is the start SoC, at most this ceiling. Recuperation is not affected.
+    /// Section 5.4.3: 90 %, to keep capacity free for recuperation). Recuperation is not
+    /// affected, and the threshold does not refer to it (addendum to section 5.1).
     #[serde(default = "default_charge_ceiling_soc_pct")]
     pub charge_ceiling_soc_pct: f64,
-    /// The engine charges (minimum-power rule) only while the SoC is below the SoC the mode
-    /// holds (start SoC, at most the ceiling), not all the way up to the ceiling. Our reading
-    /// of "the hybrid mode controls the power train operation in a way to keep a constant SoC"
-    /// (section 3.2.4): charging above the held SoC only to spend it again electrically costs
-    /// 1/η_ep² per joule in the AVM, whose b_e does not reward the engine's better operating
-    /// point. `false` charges up to the ceiling.
-    #[serde(default = "default_true")]
+    /// The SoC the threshold is referred to (section 3.2.4). Default: the initial SoC, as the
+    /// thesis says; `held` is the earlier reading min(SoC0, ceiling).
+    #[serde(default)]
+    pub threshold_reference: ThresholdReference,
+    /// The engine charges (minimum-power rule of section 3.2.4) only while the SoC is below the
+    /// SoC the mode holds (start SoC, at most the ceiling), not all the way up to the ceiling.
+    /// Not the thesis's reading (default `false`): section 3.2.4 lets the SoC rise "due to too
+    /// much recharging from the ICE" and answers it with the lifted threshold, and section
+    /// 5.4.3 stops the engine's charging only at the ceiling. `true` is the earlier reading of
+    /// "keep a constant SoC" (charging above the held SoC only to spend it again costs
+    /// 1/η_ep² per joule in the AVM).
+    #[serde(default)]
     pub charge_only_below_hold: bool,
 }
 
-fn default_true() -> bool {
-    true
+/// What the hybrid and plug-in threshold's SoC deviation is measured from (section 3.2.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ThresholdReference {
+    /// The initial SoC (section 3.2.4: "lower than the initial SoC", "exceeds the initial
+    /// SoC"); with SoC0 = 100 % the plug-in threshold stays at 10 m/s while the SoC falls.
+    #[default]
+    Initial,
+    /// min(SoC0, charging ceiling): lifts the threshold by gain x 10 points from SoC0 = 100 %
+    /// (not the thesis's reading, kept to show its effect; ARCHITECTURE.md).
+    Held,
 }
 
 fn default_charge_ceiling_soc_pct() -> f64 {
@@ -207,9 +225,40 @@ impl Default for HybridStrategy {
             hybrid_min_speed_mps: 0.0,
             plugin_min_speed_mps: 10.0,
             max_speed_mps: 40.0,
-            gain_mps_per_pct: 2.0,
+            gain_mps_per_pct: 20.0,
             charge_ceiling_soc_pct: default_charge_ceiling_soc_pct(),
-            charge_only_below_hold: true,
+            threshold_reference: ThresholdReference::Initial,
+            charge_only_below_hold: false,
+        }
+    }
+}
+
+impl HybridStrategy {
+    /// The SoC the threshold refers to, fraction, for an initial SoC (fraction).
+    pub fn threshold_soc(&self, initial_soc: f64) -> f64 {
+        match self.threshold_reference {
+            ThresholdReference::Initial => initial_soc,
+            ThresholdReference::Held => initial_soc.min(self.charge_ceiling_soc_pct / 100.0),
+        }
+    }
+
+    /// The SoC up to which the engine charges, fraction: the ceiling, or with
+    /// `charge_only_below_hold` the held SoC min(SoC0, ceiling).
+    pub fn charge_to_soc(&self, initial_soc: f64) -> f64 {
+        let ceiling = self.charge_ceiling_soc_pct / 100.0;
+        if self.charge_only_below_hold { initial_soc.min(ceiling) } else { ceiling }
+    }
+
+    /// Velocity threshold of section 3.2.4, m/s, for the SoC's deviation from the reference
+    /// in percentage points: hybrid lowered below and lifted above it, plug-in lifted only and
+    /// never below `plugin_min_speed_mps`.
+    #[inline]
+    pub fn threshold_mps(&self, plugin: bool, deviation_pct: f64) -> f64 {
+        if plugin {
+            (self.plugin_min_speed_mps + self.gain_mps_per_pct * deviation_pct.max(0.0)).min(self.max_speed_mps)
+        } else {
+            (self.hybrid_base_speed_mps + self.gain_mps_per_pct * deviation_pct)
+                .clamp(self.hybrid_min_speed_mps, self.max_speed_mps)
         }
     }
 }

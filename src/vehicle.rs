@@ -145,13 +145,14 @@ pub struct Vehicle {
     pub engine_min_power_kw: f64,
     /// Net battery capacity C_Bat, kWh (Tables 5-6).
     pub battery_capacity_kwh: f64,
-    /// Maximum recuperation (battery charging) power P_rec,max, kW (Tables 5-6).
+    /// Maximum charging power of the battery P_rec,max, kW (Tables 5-6): limits recuperation
+    /// and the engine's charging alike (section 3.2.4).
     pub max_recuperation_power_kw: f64,
-    /// Largest power the engine may charge the battery with through the EM, kW (minimum-power
-    /// rule, section 3.2.4). The thesis gives the battery's maximum charging power (Table 5:
-    /// 20 kW) for recuperation; it is kept as a field of its own so that the recuperation
-    /// study (section 5.4.7) and `--rec-max-kw` vary recuperation only. Absent: the same as
-    /// `max_recuperation_power_kw`.
+    /// A separate limit for the engine's charging through the EM, kW (minimum-power rule,
+    /// section 3.2.4). Not the thesis's reading: "the maximum charging power of the battery"
+    /// (Table 5: 20 kW) is one limit for every flow into the battery, recuperation and engine
+    /// charging alike (addendum to section 5.1), so the recuperation study's 0 kW (section
+    /// 5.4.7) charges nothing. Absent (the default): the battery's `max_recuperation_power_kw`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_engine_charging_power_kw: Option<f64>,
     /// Efficiency of the whole electrical path η_ep (Table 3: 85 %), fraction.

@@ -11,8 +11,8 @@
 //!
 //! Choices where the thesis is silent are parameters of [`Scenario`] and are listed in
 //! ARCHITECTURE.md: braking force limited by tyre friction only (not by Eq. 3), ICE-mode drive
-//! force limited by the engine power, engine off while braking in hybrid modes, ICE charging
-//! limited like recuperation by the maximum charging power, the drive ends when the battery is
+//! force limited by the engine power, engine off while braking in hybrid modes, recuperation
+//! and engine charging limited by one battery charging power, the drive ends when the battery is
 //! empty and no engine can take over.
 
 use crate::cycle::{Cycle, UniformGrade};
@@ -21,7 +21,7 @@ use crate::model::{
     ChartRecorder, Decimator, EnergyBreakdown, Mode, ModelKind, RunResult, SimOptions, StepRecord, Trace,
 };
 pub use crate::model::{NoRecord, Recorder};
-use crate::scenario::Scenario;
+use crate::scenario::{DriverGains, HybridStrategy, Scenario};
 use crate::units::{GRAVITY_MPS2, g_per_kwh_to_kg_per_j, j_to_kwh, kwh_to_j, l_per_h_to_kg_per_s};
 use crate::vehicle::Vehicle;
 
@@ -47,7 +47,8 @@ pub struct Prepared {
     pub engine_power_w: f64,
     pub engine_min_power_w: f64,
     pub max_recuperation_power_w: f64,
-    /// Engine charging limit through the EM, W (section 3.2.4).
+    /// Engine charging limit through the EM, W (section 3.2.4): the battery's maximum charging
+    /// power unless a separate engine limit is given (not the thesis's reading).
     pub max_engine_charging_power_w: f64,
     /// η_ep and 1/η_ep (Eq. 10).
     pub eta: f64,
@@ -329,6 +330,298 @@ pub fn result_from_totals(
     result
 }
 
+/// Per-run constants of the power split (section 3.2.4) and of Eqs. 9-10, derived once.
+#[derive(Debug, Clone, Copy)]
+struct SplitRules {
+    strategy: HybridStrategy,
+    /// Small plus big consumers, W (Table 2).
+    aux_w: f64,
+    /// Time-dependent battery term of Eq. 10 with every consumer fed electrically, W.
+    electric_fixed_w: f64,
+    /// The same with the small consumers fed by the running engine (hybrid modes), W.
+    engine_on_fixed_w: f64,
+    /// Battery base load in ICE mode (off unless `battery_base_load_in_ice_mode`), W.
+    ice_fixed_w: f64,
+    /// ṁ_0 at standstill in ICE mode (no start/stop unless switched off), kg/s.
+    ice_idle_fuel_kg_per_s: f64,
+    /// Recuperation limit: the EM's power and the battery's maximum charging power, W.
+    recuperation_limit_w: f64,
+    /// Engine charging limit: the EM's power and the same battery limit (or the separate
+    /// engine limit of [`Vehicle::max_engine_charging_power_kw`]), W.
+    engine_charging_limit_w: f64,
+    /// The engine charges only below this SoC (the ceiling of section 5.4.3 or the held SoC).
+    charge_to_soc: f64,
+}
+
+impl SplitRules {
+    fn new(p: &Prepared, scenario: &Scenario) -> SplitRules {
+        let aux_w = p.small_aux_w + p.big_aux_w;
+        let ice_base = if scenario.battery_base_load_in_ice_mode { p.battery_base_w } else { 0.0 };
+        SplitRules {
+            strategy: scenario.hybrid,
+            aux_w,
+            electric_fixed_w: (p.battery_base_w + aux_w) * p.inv_eta,
+            engine_on_fixed_w: (p.battery_base_w + p.big_aux_w) * p.inv_eta,
+            ice_fixed_w: ice_base * p.inv_eta,
+            ice_idle_fuel_kg_per_s: if scenario.ice_idles_at_standstill { p.idle_fuel_kg_per_s } else { 0.0 },
+            recuperation_limit_w: p.max_recuperation_power_w.min(p.motor_power_w),
+            engine_charging_limit_w: p.max_engine_charging_power_w.min(p.motor_power_w),
+            charge_to_soc: scenario.hybrid.charge_to_soc(scenario.initial_soc_pct / 100.0),
+        }
+    }
+}
+
+/// The part of the power split that changes during a run: the active mode (the automatic
+/// switch to hybrid, section 3.2.4) and the SoC the threshold refers to.
+#[derive(Debug, Clone, Copy)]
+struct SplitState {
+    active: Mode,
+    power_limit_w: f64,
+    threshold_soc: f64,
+    /// SoC below which the run switches to hybrid; −∞ when the rule is off or done.
+    auto_switch_soc: f64,
+}
+
+impl SplitState {
+    fn new(p: &Prepared, scenario: &Scenario, mode: Mode) -> SplitState {
+        let auto_switch_soc = match scenario.auto_hybrid_below_soc_pct {
+            // The scenario carries the rule: real-drive conditions switch it on, test-cycle
+            // conditions off (section 3.2.4); the drive's kind only picks the default scenario.
+            Some(pct) if p.has_engine && matches!(mode, Mode::Electric | Mode::Plugin) => pct / 100.0,
+            _ => f64::NEG_INFINITY,
+        };
+        SplitState {
+            active: mode,
+            power_limit_w: p.power_limit_w(mode),
+            threshold_soc: scenario.hybrid.threshold_soc(scenario.initial_soc_pct / 100.0),
+            auto_switch_soc,
+        }
+    }
+
+    /// Automatic switch to hybrid below 10 % SoC on real drives (section 3.2.4); the hybrid
+    /// mode then refers its threshold to the switching SoC. True when it switched now.
+    #[inline]
+    fn switch_below(&mut self, p: &Prepared, soc: f64) -> bool {
+        if soc >= self.auto_switch_soc {
+            return false;
+        }
+        self.active = Mode::Hybrid;
+        self.power_limit_w = p.power_limit_w(Mode::Hybrid);
+        self.threshold_soc = self.auto_switch_soc;
+        self.auto_switch_soc = f64::NEG_INFINITY;
+        true
+    }
+}
+
+/// The PI driver of Eq. 1 with its integrator state.
+#[derive(Debug, Clone, Copy)]
+struct Driver {
+    gains: DriverGains,
+    integral_m: f64,
+}
+
+impl Driver {
+    /// u = P e + I Ts Σ e (forward-Euler integrator, Eq. 1), limited to [-1, 1]; with
+    /// anti-windup the integrator stops while saturated and the error pushes further.
+    #[inline(always)]
+    fn output(&mut self, error_mps: f64, dt: f64) -> f64 {
+        let raw = self.gains.p * error_mps + self.gains.i * self.integral_m;
+        let u = raw.clamp(-1.0, 1.0);
+        if !self.gains.anti_windup || raw == u || (raw > u && error_mps < 0.0) || (raw < u && error_mps > 0.0) {
+            self.integral_m += dt * error_mps;
+        }
+        u
+    }
+}
+
+/// One step of the vehicle's motion (Eqs. 2-8).
+#[derive(Debug, Clone, Copy)]
+struct Motion {
+    force_n: f64,
+    resistance_n: f64,
+    next_speed_mps: f64,
+    mean_speed_mps: f64,
+    /// F_D v̄: with the mean speed, Σ F v̄ dt equals ΔE_kin + Σ R v̄ dt exactly.
+    wheel_power_w: f64,
+}
+
+impl Motion {
+    /// Maximum drive force (Eq. 2 friction, Eq. 3 power at speed), equation of motion (Eq. 4,
+    /// explicit Euler). A vehicle that stops does not roll backwards: the force stops it.
+    #[inline(always)]
+    fn step(p: &Prepared, u: f64, speed: f64, sin_alpha: f64, power_limit_w: f64, dt: f64) -> Motion {
+        let max_force =
+            if u > 0.0 && p.friction_force_n * speed > power_limit_w { power_limit_w / speed } else { p.friction_force_n };
+        let mut force_n = u * max_force;
+        let resistance_n = p.resistance_n(speed, sin_alpha);
+        let mut next_speed_mps = speed + (force_n - resistance_n) * p.inv_mass_inertia_per_kg * dt;
+        if next_speed_mps < 0.0 {
+            next_speed_mps = 0.0;
+            force_n = resistance_n - p.mass_inertia_kg * speed / dt;
+        }
+        let mean_speed_mps = 0.5 * (speed + next_speed_mps);
+        Motion { force_n, resistance_n, next_speed_mps, mean_speed_mps, wheel_power_w: force_n * mean_speed_mps }
+    }
+
+    #[inline(always)]
+    fn traction_w(&self) -> f64 {
+        self.wheel_power_w.max(0.0)
+    }
+
+    #[inline(always)]
+    fn braking_w(&self) -> f64 {
+        (-self.wheel_power_w).max(0.0)
+    }
+}
+
+/// Power flows of one step (section 3.2.4, Eq. 10's terms), W.
+#[derive(Debug, Clone, Copy, Default)]
+struct Flows {
+    engine_w: f64,
+    motor_w: f64,
+    recuperation_w: f64,
+    /// Engine power charging the battery through the EM (minimum-power rule).
+    charging_w: f64,
+    /// P_Bat of Eq. 10 (positive = drawn).
+    battery_w: f64,
+    /// The time-dependent part of `battery_w`.
+    fixed_battery_w: f64,
+    engine_running: bool,
+}
+
+impl Flows {
+    /// Everything from the battery (electric mode, and the hybrid modes with the engine off):
+    /// traction through the EM, recuperation up to its limit, Eq. 10.
+    #[inline(always)]
+    fn electric(p: &Prepared, rules: &SplitRules, traction_w: f64, braking_w: f64) -> Flows {
+        let recuperation_w = braking_w.min(rules.recuperation_limit_w);
+        Flows {
+            motor_w: traction_w,
+            recuperation_w,
+            fixed_battery_w: rules.electric_fixed_w,
+            battery_w: rules.electric_fixed_w + traction_w * p.inv_eta - recuperation_w * p.eta,
+            ..Flows::default()
+        }
+    }
+
+    /// The engine drives and feeds the small consumers; the EM boosts above the engine's power,
+    /// and below the engine's minimum power the EM charges the surplus (section 3.2.4), within
+    /// the battery's charging limit and only below `charge_to_soc`, never past it in one step.
+    #[inline(always)]
+    fn engine_on(p: &Prepared, rules: &SplitRules, traction_w: f64, soc: f64, dt: f64) -> Flows {
+        let demand_w = traction_w + p.small_aux_w;
+        let (engine_w, motor_w, charging_w) = if demand_w > p.engine_power_w {
+            (p.engine_power_w, demand_w - p.engine_power_w, 0.0)
+        } else if demand_w < p.engine_min_power_w && soc < rules.charge_to_soc {
+            let to_limit_soc_w = (rules.charge_to_soc - soc) * p.battery_capacity_j / dt * p.inv_eta;
+            let charging_w = (p.engine_min_power_w - demand_w).min(rules.engine_charging_limit_w).min(to_limit_soc_w);
+            (demand_w + charging_w, 0.0, charging_w)
+        } else {
+            (demand_w, 0.0, 0.0)
+        };
+        Flows {
+            engine_w,
+            motor_w,
+            charging_w,
+            fixed_battery_w: rules.engine_on_fixed_w,
+            battery_w: rules.engine_on_fixed_w + motor_w * p.inv_eta - charging_w * p.eta,
+            engine_running: true,
+            recuperation_w: 0.0,
+        }
+    }
+
+    /// The power split of section 3.2.4 for the active mode.
+    #[inline(always)]
+    fn split(p: &Prepared, rules: &SplitRules, state: &SplitState, motion: &Motion, soc: f64, dt: f64) -> Flows {
+        let (traction_w, braking_w) = (motion.traction_w(), motion.braking_w());
+        match state.active {
+            Mode::Electric => Flows::electric(p, rules, traction_w, braking_w),
+            // All traction and all auxiliaries from the engine (Eq. 9); no start/stop.
+            Mode::Ice => Flows {
+                engine_w: traction_w + rules.aux_w,
+                fixed_battery_w: rules.ice_fixed_w,
+                battery_w: rules.ice_fixed_w,
+                engine_running: true,
+                ..Flows::default()
+            },
+            Mode::Hybrid | Mode::Plugin => {
+                let deviation_pct = (soc - state.threshold_soc) * 100.0;
+                let threshold = rules.strategy.threshold_mps(state.active == Mode::Plugin, deviation_pct);
+                let engine_on =
+                    traction_w > 0.0 && (motion.mean_speed_mps > threshold || traction_w > p.motor_power_w);
+                if engine_on {
+                    Flows::engine_on(p, rules, traction_w, soc, dt)
+                } else {
+                    Flows::electric(p, rules, traction_w, braking_w)
+                }
+            }
+        }
+    }
+
+    /// Calibration terms (validate; both 0 by default, leaving Eq. 10 as it is): a recuperation
+    /// efficiency apart from η_ep and a loss growing with the square of the power.
+    #[inline(always)]
+    fn add_calibration_terms(&mut self, p: &Prepared) {
+        self.battery_w += self.recuperation_w * p.recuperation_eta_offset
+            + p.quadratic_loss_per_w * (self.motor_w * self.motor_w + self.recuperation_w * self.recuperation_w);
+    }
+
+    /// SoC after the step (Eq. 10 integrated); a full battery takes no more charge (the
+    /// brakes take the rest of the recuperation, the engine stops charging).
+    #[inline(always)]
+    fn next_soc(&mut self, p: &Prepared, soc: f64, dt: f64) -> f64 {
+        let next_soc = soc - self.battery_w * dt * p.inv_battery_capacity_per_j;
+        if next_soc <= 1.0 || self.battery_w >= 0.0 {
+            return next_soc;
+        }
+        let excess_w = (next_soc - 1.0) * p.battery_capacity_j / dt;
+        self.battery_w += excess_w;
+        let mech_excess_w = excess_w * p.inv_eta;
+        if self.recuperation_w > 0.0 {
+            self.recuperation_w = (self.recuperation_w - mech_excess_w).max(0.0);
+        } else {
+            self.charging_w = (self.charging_w - mech_excess_w).max(0.0);
+            self.engine_w -= mech_excess_w.min(self.engine_w);
+        }
+        1.0
+    }
+
+    /// Fuel mass flow, Eq. 9: ṁ_0 + b_e (P_aux + P_charge + F_D v), with P_aux and P_charge the
+    /// part of the engine output that is not traction, kg/s.
+    #[inline(always)]
+    fn fuel_rate_kg_per_s(&self, p: &Prepared, rules: &SplitRules, active: Mode) -> f64 {
+        if !self.engine_running {
+            0.0
+        } else if active == Mode::Ice {
+            rules.ice_idle_fuel_kg_per_s + p.sfc_kg_per_j * self.engine_w
+        } else {
+            p.idle_fuel_kg_per_s + p.sfc_kg_per_j * self.engine_w
+        }
+    }
+}
+
+impl Totals {
+    /// Adds one step's energies (J), fuel (kg) and control-error integrals (m).
+    #[inline(always)]
+    fn add_step(&mut self, p: &Prepared, step: &StepRecord, motion: &Motion, flows: &Flows, dt: f64) {
+        let grade_force_n = p.weight_n * step.grade;
+        self.battery_j += flows.battery_w * dt;
+        self.fuel_kg += step.fuel_rate_kg_per_s * dt;
+        self.wheel_traction_j += motion.traction_w() * dt;
+        self.wheel_braking_j += motion.braking_w() * dt;
+        self.recuperated_j += flows.recuperation_w * dt;
+        self.engine_j += flows.engine_w * dt;
+        self.motor_j += flows.motor_w * dt;
+        self.engine_charging_j += flows.charging_w * dt;
+        self.aux_j += step.aux_power_w * dt;
+        self.battery_base_j += if flows.fixed_battery_w > 0.0 { p.battery_base_w * dt } else { 0.0 };
+        self.road_load_j += (motion.resistance_n - grade_force_n) * motion.mean_speed_mps * dt;
+        self.grade_j += grade_force_n * motion.mean_speed_mps * dt;
+        self.error_integral_m += (step.target_speed_mps - step.speed_mps).abs() * dt;
+        self.target_integral_m += step.target_speed_mps.abs() * dt;
+    }
+}
+
 /// The fixed-step loop. Allocation-free; `recorder` sees every step.
 pub fn run<R: Recorder<StepRecord>>(
     p: &Prepared,
@@ -339,41 +632,11 @@ pub fn run<R: Recorder<StepRecord>>(
 ) -> Totals {
     let dt = drive.dt_s;
     let target = drive.target_mps.as_slice();
-    let grade = &drive.grade;
-    let kp = scenario.driver.p;
-    let ki = scenario.driver.i;
-    let anti_windup = scenario.driver.anti_windup;
-    let strategy = scenario.hybrid;
-    let soc_start = scenario.initial_soc_pct / 100.0;
-    let mut auto_switch_soc = match scenario.auto_hybrid_below_soc_pct {
-        // The scenario carries the rule: real-drive conditions switch it on, test-cycle
-        // conditions off (section 3.2.4); the drive's kind only picks the default scenario.
-        Some(pct) if p.has_engine && matches!(mode, Mode::Electric | Mode::Plugin) => pct / 100.0,
-        _ => f64::NEG_INFINITY,
-    };
-    let ice_idle_fuel = if scenario.ice_idles_at_standstill { p.idle_fuel_kg_per_s } else { 0.0 };
-    let ice_battery_base = if scenario.battery_base_load_in_ice_mode { p.battery_base_w } else { 0.0 };
-    let aux_w = p.small_aux_w + p.big_aux_w;
-    // Battery-side time-dependent term of Eq. 10 with everything fed electrically.
-    let electric_fixed_w = (p.battery_base_w + aux_w) * p.inv_eta;
-    // Same with the small consumers fed by the running engine (hybrid modes).
-    let hybrid_engine_on_fixed_w = (p.battery_base_w + p.big_aux_w) * p.inv_eta;
-
-    // Charging ceiling (Section 5.4.3): the engine never charges above it, and the hybrid
-    // mode holds the start SoC but at most the ceiling (from SoC0 = 100 % it drives on the
-    // battery until the SoC is below the ceiling).
-    let charge_ceiling = strategy.charge_ceiling_soc_pct / 100.0;
-    // Recuperation: limited by the EM's power and the battery's maximum charging power
-    // (addendum to section 5.1); engine charging by the EM and its own limit.
-    let recuperation_limit_w = p.max_recuperation_power_w.min(p.motor_power_w);
-    let engine_charging_limit_w = p.max_engine_charging_power_w.min(p.motor_power_w);
-
-    let mut active = mode;
-    let mut power_limit_w = p.power_limit_w(active);
-    let mut soc_ref = soc_start.min(charge_ceiling);
+    let rules = SplitRules::new(p, scenario);
+    let mut state = SplitState::new(p, scenario, mode);
+    let mut driver = Driver { gains: scenario.driver, integral_m: 0.0 };
     let mut speed = target.first().copied().unwrap_or(0.0);
-    let mut integral = 0.0;
-    let mut soc = soc_start;
+    let mut soc = scenario.initial_soc_pct / 100.0;
     let mut totals =
         Totals { completed: true, initial_kinetic_j: 0.5 * p.mass_inertia_kg * speed * speed, ..Totals::default() };
     let mut distance = 0.0;
@@ -381,179 +644,48 @@ pub fn run<R: Recorder<StepRecord>>(
     let mut k = 0;
     while k < steps {
         let target_now = target[k];
-        // PI driver, thesis Eq. 1: u = P e + I Ts Σ e (forward-Euler integrator), limited to [-1, 1].
-        let error = target_now - speed;
-        let raw = kp * error + ki * integral;
-        let u = raw.clamp(-1.0, 1.0);
-        if !anti_windup || raw == u || (raw > u && error < 0.0) || (raw < u && error > 0.0) {
-            integral += dt * error;
-        }
-        let sin_alpha = grade.at(distance);
-        // Maximum drive force, Eqs. 2-3: friction limit, power limit P_max / v at speed.
-        let max_force = if u > 0.0 && p.friction_force_n * speed > power_limit_w {
-            power_limit_w / speed
-        } else {
-            p.friction_force_n
-        };
-        let mut force = u * max_force;
-        let resistance = p.resistance_n(speed, sin_alpha);
-        // Equation of motion, Eq. 4 (explicit Euler).
-        let mut next_speed = speed + (force - resistance) * p.inv_mass_inertia_per_kg * dt;
-        if next_speed < 0.0 {
-            // The vehicle stops; it does not roll backwards. The force is what stops it exactly.
-            next_speed = 0.0;
-            force = resistance - p.mass_inertia_kg * speed / dt;
-        }
-        let mean_speed = 0.5 * (speed + next_speed);
-        // With the mean speed, Σ F v̄ dt equals ΔE_kin + Σ R v̄ dt exactly (energy closes).
-        let wheel_power = force * mean_speed;
-        let traction = wheel_power.max(0.0);
-        let braking = (-wheel_power).max(0.0);
-
-        // Power split, thesis section 3.2.4.
-        let mut recuperation = 0.0;
-        let mut charging = 0.0;
-        let mut engine_power = 0.0;
-        let mut motor_power = 0.0;
-        let mut engine_running = false;
-        let battery_power;
-        let fixed_battery_w;
-        match active {
-            Mode::Electric => {
-                motor_power = traction;
-                recuperation = braking.min(recuperation_limit_w);
-                fixed_battery_w = electric_fixed_w;
-                battery_power = fixed_battery_w + motor_power * p.inv_eta - recuperation * p.eta;
-            }
-            Mode::Ice => {
-                // All traction and all auxiliaries from the engine (Eq. 9); no start/stop.
-                engine_power = traction + aux_w;
-                fixed_battery_w = ice_battery_base * p.inv_eta;
-                battery_power = fixed_battery_w;
-                engine_running = true;
-            }
-            Mode::Hybrid | Mode::Plugin => {
-                let deviation_pct = (soc - soc_ref) * 100.0;
-                let threshold = if active == Mode::Hybrid {
-                    (strategy.hybrid_base_speed_mps + strategy.gain_mps_per_pct * deviation_pct)
-                        .clamp(strategy.hybrid_min_speed_mps, strategy.max_speed_mps)
-                } else {
-                    (strategy.plugin_min_speed_mps + strategy.gain_mps_per_pct * deviation_pct.max(0.0))
-                        .min(strategy.max_speed_mps)
-                };
-                let engine_on = traction > 0.0 && (mean_speed > threshold || traction > p.motor_power_w);
-                if engine_on {
-                    // The engine drives and feeds the small consumers; the EM boosts above the
-                    // engine's power and charges when the demand is below its minimum power.
-                    let demand = traction + p.small_aux_w;
-                    if demand > p.engine_power_w {
-                        engine_power = p.engine_power_w;
-                        motor_power = demand - p.engine_power_w;
-                    } else {
-                        let charge_to = if strategy.charge_only_below_hold { soc_ref } else { charge_ceiling };
-                        if demand < p.engine_min_power_w && soc < charge_to {
-                            // Minimum-power rule (section 3.2.4), stopped at the held SoC or the
-                            // ceiling: never more than the step needs to reach it.
-                            let to_ceiling_w = (charge_to - soc) * p.battery_capacity_j / dt * p.inv_eta;
-                            charging = (p.engine_min_power_w - demand).min(engine_charging_limit_w).min(to_ceiling_w);
-                        }
-                        engine_power = demand + charging;
-                    }
-                    fixed_battery_w = hybrid_engine_on_fixed_w;
-                    battery_power = fixed_battery_w + motor_power * p.inv_eta - charging * p.eta;
-                    engine_running = true;
-                } else {
-                    motor_power = traction;
-                    recuperation = braking.min(recuperation_limit_w);
-                    fixed_battery_w = electric_fixed_w;
-                    battery_power = fixed_battery_w + motor_power * p.inv_eta - recuperation * p.eta;
-                }
-            }
-        }
-        // Calibration terms (validate; both 0 by default, leaving Eq. 10 as it is): a recuperation
-        // efficiency apart from η_ep and a loss growing with the square of the power.
-        let battery_power = battery_power
-            + recuperation * p.recuperation_eta_offset
-            + p.quadratic_loss_per_w * (motor_power * motor_power + recuperation * recuperation);
-        let mut battery_power = battery_power;
-        // SoC, Eq. 10 integrated; a full battery takes no more charge (brakes take the rest).
-        let mut next_soc = soc - battery_power * dt * p.inv_battery_capacity_per_j;
-        if next_soc > 1.0 && battery_power < 0.0 {
-            let excess_w = (next_soc - 1.0) * p.battery_capacity_j / dt;
-            battery_power += excess_w;
-            let mech_excess_w = excess_w * p.inv_eta;
-            if recuperation > 0.0 {
-                recuperation = (recuperation - mech_excess_w).max(0.0);
-            } else {
-                charging = (charging - mech_excess_w).max(0.0);
-                engine_power -= mech_excess_w.min(engine_power);
-            }
-            next_soc = 1.0;
-        }
+        let u = driver.output(target_now - speed, dt);
+        let sin_alpha = drive.grade.at(distance);
+        let motion = Motion::step(p, u, speed, sin_alpha, state.power_limit_w, dt);
+        let mut flows = Flows::split(p, &rules, &state, &motion, soc, dt);
+        flows.add_calibration_terms(p);
+        let next_soc = flows.next_soc(p, soc, dt);
         if next_soc < 0.0 {
             // Battery empty: the drive ends here (the engine, if any, was not asked to take over).
             totals.completed = false;
             break;
         }
-        // Fuel mass flow, Eq. 9: ṁ_0 + b_e (P_aux + P_charge + F_D v), with P_aux and P_charge
-        // the part of the engine output that is not traction.
-        let fuel_rate = if !engine_running {
-            0.0
-        } else if active == Mode::Ice {
-            ice_idle_fuel + p.sfc_kg_per_j * engine_power
-        } else {
-            p.idle_fuel_kg_per_s + p.sfc_kg_per_j * engine_power
-        };
-
-        // Bookkeeping.
-        totals.battery_j += battery_power * dt;
-        totals.fuel_kg += fuel_rate * dt;
-        totals.wheel_traction_j += traction * dt;
-        totals.wheel_braking_j += braking * dt;
-        totals.recuperated_j += recuperation * dt;
-        totals.engine_j += engine_power * dt;
-        totals.motor_j += motor_power * dt;
-        totals.engine_charging_j += charging * dt;
-        totals.aux_j += aux_w * dt;
-        totals.battery_base_j += if fixed_battery_w > 0.0 { p.battery_base_w * dt } else { 0.0 };
-        totals.road_load_j += (resistance - p.weight_n * sin_alpha) * mean_speed * dt;
-        totals.grade_j += p.weight_n * sin_alpha * mean_speed * dt;
-        totals.error_integral_m += error.abs() * dt;
-        totals.target_integral_m += target_now.abs() * dt;
-
-        let time_s = k as f64 * dt;
-        recorder.record(&StepRecord {
-            time_s,
+        let mut step = StepRecord {
+            time_s: k as f64 * dt,
             target_speed_mps: target_now,
             speed_mps: speed,
             distance_m: distance,
             grade: sin_alpha,
             controller_output: u,
-            drive_force_n: force,
-            wheel_power_w: wheel_power,
-            engine_power_w: engine_power,
-            motor_power_w: motor_power,
-            recuperation_power_w: recuperation,
-            charging_power_w: charging,
-            aux_power_w: aux_w,
-            battery_power_w: battery_power,
-            fuel_rate_kg_per_s: fuel_rate,
+            drive_force_n: motion.force_n,
+            wheel_power_w: motion.wheel_power_w,
+            engine_power_w: flows.engine_w,
+            motor_power_w: flows.motor_w,
+            recuperation_power_w: flows.recuperation_w,
+            charging_power_w: flows.charging_w,
+            aux_power_w: rules.aux_w,
+            battery_power_w: flows.battery_w,
+            fuel_rate_kg_per_s: flows.fuel_rate_kg_per_s(p, &rules, state.active),
             soc,
-            battery_energy_j: totals.battery_j,
-            fuel_energy_j: totals.fuel_kg * p.fuel_energy_j_per_kg,
-        });
+            battery_energy_j: 0.0,
+            fuel_energy_j: 0.0,
+        };
+        totals.add_step(p, &step, &motion, &flows, dt);
+        step.battery_energy_j = totals.battery_j;
+        step.fuel_energy_j = totals.fuel_kg * p.fuel_energy_j_per_kg;
+        recorder.record(&step);
 
-        distance += mean_speed * dt;
-        speed = next_speed;
+        distance += motion.mean_speed_mps * dt;
+        speed = motion.next_speed_mps;
         soc = next_soc;
         k += 1;
-        // Automatic switch to hybrid below 10 % SoC on real drives (section 3.2.4).
-        if soc < auto_switch_soc {
-            active = Mode::Hybrid;
-            power_limit_w = p.power_limit_w(active);
-            soc_ref = auto_switch_soc;
+        if state.switch_below(p, soc) {
             totals.switched_at_s = Some(k as f64 * dt);
-            auto_switch_soc = f64::NEG_INFINITY;
         }
     }
     totals.distance_m = distance;
@@ -739,25 +871,63 @@ mod tests {
     fn hybrid_engine_runs_at_least_at_minimum_power_and_charges() {
         let vehicle = x5();
         let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
-        let (result, trace) = traced(&vehicle, &scenario, Mode::Hybrid, &constant_cycle(80.0, 300.0));
-        // 80 km/h needs about 15 kW: above the 10 m/s threshold the engine drives, and while the
-        // battery's base load has pulled the SoC below the 50 % it holds, the engine runs at its
-        // 30 kW minimum power and charges with the difference (section 3.2.4).
+        let strategy = scenario.hybrid;
+        let (result, trace) = traced(&vehicle, &scenario, Mode::Hybrid, &constant_cycle(80.0, 600.0));
+        // 80 km/h needs about 15 kW: above the threshold the engine drives at its 30 kW minimum
+        // power and charges the battery with the difference (section 3.2.4), within the
+        // battery's charging limit and below the ceiling.
+        let ceiling = strategy.charge_ceiling_soc_pct / 100.0;
         let mut charged_steps = 0;
         for k in 0..trace.len() {
             if trace.charging_power_w[k] > 0.0 {
                 charged_steps += 1;
-                assert!(trace.soc[k] < 0.5);
+                assert!(trace.soc[k] < ceiling);
                 let at_min = (trace.engine_power_w[k] - vehicle.engine_min_power_kw * 1e3).abs() < 1e-6;
                 let at_limit = (trace.charging_power_w[k] - vehicle.max_recuperation_power_kw * 1e3).abs() < 1e-6;
-                let to_hold = trace.soc[k] > 0.499;
-                assert!(at_min || at_limit || to_hold, "step {k}: engine {} W", trace.engine_power_w[k]);
+                assert!(at_min || at_limit, "step {k}: engine {} W", trace.engine_power_w[k]);
             }
         }
         assert!(charged_steps > 0);
         assert!(result.energy.engine_charging_kwh > 0.0);
-        assert!((result.soc_end_pct - 50.0).abs() < 0.5, "{}", result.soc_end_pct);
+        // The charging lifts the SoC until the lifted threshold reaches the cruise speed:
+        // v = base + gain (SoC − SoC0), so SoC_end = SoC0 + (v − base) / gain; the engine and
+        // the battery then take turns within one step's SoC change of it.
+        let v = kmh_to_mps(80.0);
+        let equilibrium_pct = 50.0 + (v - strategy.hybrid_base_speed_mps) / strategy.gain_mps_per_pct;
+        assert!((result.soc_end_pct - equilibrium_pct).abs() < 0.01, "{} vs {equilibrium_pct}", result.soc_end_pct);
         assert!(result.fuel_kg > 0.0);
+    }
+
+    #[test]
+    fn plugin_threshold_stays_at_its_minimum_from_a_full_battery() {
+        // Section 3.2.4 refers the threshold to the initial SoC: from SoC0 = 100 % the SoC never
+        // exceeds it, so the plug-in threshold stays at 10 m/s and the battery drives every
+        // step below it (done-when of issue 22).
+        let vehicle = x5();
+        let scenario = Scenario::test_cycle();
+        assert_eq!(scenario.initial_soc_pct, 100.0);
+        let (result, trace) = traced(&vehicle, &scenario, Mode::Plugin, &Cycle::nedc());
+        let threshold = scenario.hybrid.plugin_min_speed_mps;
+        let mut electric_steps = 0;
+        for k in 0..trace.len() - 1 {
+            let mean_speed = 0.5 * (trace.speed_mps[k] + trace.speed_mps[k + 1]);
+            let traction = trace.wheel_power_w[k] > 0.0;
+            if traction && mean_speed < threshold - 1e-9 && trace.wheel_power_w[k] < vehicle.motor_power_kw * 1e3 {
+                electric_steps += 1;
+                assert_eq!(trace.engine_power_w[k], 0.0, "step {k}: engine on below 10 m/s");
+                assert!(trace.motor_power_w[k] > 0.0 && trace.battery_power_w[k] > 0.0, "step {k}");
+            }
+            if traction && mean_speed > threshold + 1e-9 {
+                assert!(trace.engine_power_w[k] > 0.0, "step {k}: engine off above 10 m/s");
+            }
+        }
+        assert!(electric_steps > 1000, "{electric_steps}");
+        // The held-SoC reading (min(SoC0, 90 %)) lifts the threshold by 20 m/s at the start and
+        // drives far more on the battery.
+        let mut held = scenario.clone();
+        held.hybrid.threshold_reference = crate::scenario::ThresholdReference::Held;
+        let held = run_with(&vehicle, &held, Mode::Plugin, &Cycle::nedc());
+        assert!(held.battery_kwh > result.battery_kwh + 0.2, "{} vs {}", held.battery_kwh, result.battery_kwh);
     }
 
     #[test]
@@ -809,62 +979,88 @@ mod tests {
         simulate(vehicle, scenario, mode, cycle, &SimOptions::default()).unwrap().0
     }
 
+    /// Total energy (battery + fuel), kWh: the thesis's EC rate's numerator.
+    fn total_kwh(r: &RunResult) -> f64 {
+        r.energy_kwh
+    }
+
     #[test]
-    fn plugin_never_uses_more_fuel_than_ice_mode() {
+    fn electrified_modes_need_less_energy_than_ice_on_cycles() {
+        // What the thesis's model promises (section 3.2.4, Fig. 17): the hybrid modes recover
+        // braking energy and drive slowly on the battery, so on the standard cycles they need
+        // less total energy (battery + fuel) than ICE mode, from any start SoC and under both
+        // load presets. The JC08 stand-in and the synthetic profiles P1-P4 are checked in tests/.
+        // HWFET, a highway cycle with one stop, is the exception: from a SoC below 90 % the
+        // minimum-power rule cycles energy through the battery (1 − η² of every joule lost) and
+        // the electrified modes need up to 4.1 % more (ARCHITECTURE.md).
         let vehicle = x5();
-        // Drives with stops and braking, from any start SoC; a steady cruise from a charged
-        // battery (the plug-in's use: "the battery uses external energy, which has to be
-        // charged in beforehand"). A steady cruise from a held low SoC is the one case where
-        // the electrified modes pay: see `steady_cruise_with_held_soc_pays_the_battery_loads`.
-        let cases = [
-            (Cycle::nedc(), vec![20.0, 30.0, 50.0, 70.0, 90.0, 100.0]),
-            (city_then_highway_cycle(), vec![20.0, 30.0, 50.0, 70.0, 90.0, 100.0]),
-            (constant_cycle(80.0, 900.0), vec![100.0]),
-            (constant_cycle(130.0, 600.0), vec![100.0]),
-        ];
-        for (cycle, socs) in cases {
+        for name in ["nedc", "wltc3b", "udds", "us06", "hwfet"] {
+            let cycle = Cycle::built_in(name).unwrap();
             for base in [Scenario::test_cycle(), Scenario::real_drive()] {
-                for &soc0 in &socs {
+                for soc0 in [30.0, 50.0, 70.0, 90.0, 100.0] {
                     let scenario = Scenario { initial_soc_pct: soc0, ..base.clone() };
                     let ice = run_with(&vehicle, &scenario, Mode::Ice, &cycle);
-                    let plugin = run_with(&vehicle, &scenario, Mode::Plugin, &cycle);
-                    // 0.1 % for the integration: the two modes' speed traces differ by their
-                    // power limits.
-                    assert!(
-                        plugin.fuel_kg <= ice.fuel_kg * 1.001,
-                        "{} {} SoC0 {soc0}: plug-in {} kg > ICE {} kg",
-                        cycle.name,
-                        scenario.name,
-                        plugin.fuel_kg,
-                        ice.fuel_kg
-                    );
+                    for mode in [Mode::Plugin, Mode::Hybrid] {
+                        let r = run_with(&vehicle, &scenario, mode, &cycle);
+                        let ratio = total_kwh(&r) / total_kwh(&ice);
+                        let what = format!("{name} {} SoC0 {soc0}: {mode} {ratio:.4} of ICE", scenario.name);
+                        if name == "hwfet" {
+                            assert!(ratio < 1.05, "{what}");
+                        } else {
+                            assert!(ratio < 0.95, "{what}");
+                        }
+                    }
                 }
             }
         }
     }
 
-    /// On a steady cruise with the SoC held (no stops, no braking), the hybrid modes draw the
-    /// battery base load and the big consumers from the battery, and the engine charges them
-    /// back at 1/η² per joule, while ICE mode feeds the big consumers directly and has no
-    /// battery base load (ARCHITECTURE.md). Analytically the extra fuel rate is
-    /// b_e ((P_base + P_big) / η² - P_big).
+    /// On a steady cruise (no stops, no braking) the hybrid modes have nothing to recover: they
+    /// draw the battery base load and the big consumers from the battery, and at 80 km/h (about
+    /// 15 kW) the engine runs at its 30 kW minimum power and charges the difference, which the
+    /// battery spends again when the lifted threshold turns the engine off: every joule cycled
+    /// costs 1 − η² of it, and the AVM's constant b_e gives the better operating point no
+    /// credit. Measured (real-drive loads, SoC0 50 %): plug-in and hybrid +14 % against ICE
+    /// (ARCHITECTURE.md). With the SoC held exactly (`charge_only_below_hold`, not the thesis's
+    /// reading) only the auxiliaries' detour is left, analytically
+    /// b_e ((P_base + P_big) / η² − P_big) more fuel.
     #[test]
-    fn steady_cruise_with_held_soc_pays_the_battery_loads() {
+    fn steady_cruise_pays_the_battery_detour_of_the_auxiliaries() {
         let vehicle = x5();
-        let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::real_drive() };
+        let mut scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::real_drive() };
         let cycle = constant_cycle(80.0, 900.0);
-        let p = Prepared::new(&vehicle, &scenario);
         let ice = run_with(&vehicle, &scenario, Mode::Ice, &cycle);
+        for mode in [Mode::Plugin, Mode::Hybrid] {
+            let r = run_with(&vehicle, &scenario, mode, &cycle);
+            let extra = total_kwh(&r) / total_kwh(&ice) - 1.0;
+            assert!(extra > 0.12 && extra < 0.16, "{mode}: {:+.2} % against ICE", 100.0 * extra);
+        }
+        // Above the engine's minimum power (about 125 km/h) nothing is cycled: the battery
+        // detour of the auxiliaries alone costs a few percent.
+        let fast = constant_cycle(130.0, 900.0);
+        let ice_fast = run_with(&vehicle, &scenario, Mode::Ice, &fast);
+        let plugin_fast = run_with(&vehicle, &scenario, Mode::Plugin, &fast);
+        let extra = total_kwh(&plugin_fast) / total_kwh(&ice_fast) - 1.0;
+        assert!(extra > 0.0 && extra < 0.03, "130 km/h: {:+.2} %", 100.0 * extra);
+
+        scenario.hybrid.charge_only_below_hold = true;
+        let p = Prepared::new(&vehicle, &scenario);
         let plugin = run_with(&vehicle, &scenario, Mode::Plugin, &cycle);
         let big_w = scenario.air_conditioning_w + scenario.big_consumers_w;
         let expected_kg =
             p.sfc_kg_per_j * ((vehicle.battery_base_load_w + big_w) / (p.eta * p.eta) - big_w) * plugin.duration_s;
         let extra_kg = plugin.fuel_kg - ice.fuel_kg;
-        assert!((extra_kg - expected_kg).abs() < 0.05 * expected_kg, "extra {extra_kg} kg vs {expected_kg} kg");
+        // The start (the PI driver reaching 80 km/h in both modes) is the only difference.
+        assert!((extra_kg - expected_kg).abs() < 0.01 * expected_kg, "extra {extra_kg} kg vs {expected_kg} kg");
     }
 
     #[test]
     fn more_recuperation_power_never_costs_energy() {
+        // Addendum to section 5.1: more recuperation power never raises the total energy
+        // (battery + fuel). In electric mode the battery limit acts on recuperation only; in
+        // the hybrid modes it also limits the engine's charging, so the engine's limit is held
+        // at the X5's 20 kW here to vary recuperation alone (the one-limit effect on engine
+        // charging is `one_battery_limit_also_limits_engine_charging`).
         let vehicle = x5();
         for cycle in [Cycle::nedc(), city_then_highway_cycle(), hard_braking_cycle()] {
             for mode in [Mode::Electric, Mode::Hybrid, Mode::Plugin] {
@@ -874,6 +1070,7 @@ mod tests {
                     for limit_kw in [0.0, 10.0, 20.0, 40.0, 60.0, 80.0, 10_000.0] {
                         let mut v = vehicle.clone();
                         v.max_recuperation_power_kw = limit_kw;
+                        v.max_engine_charging_power_kw = Some(vehicle.max_recuperation_power_kw);
                         let r = run_with(&v, &scenario, mode, &cycle);
                         if let Some(prev) = &previous {
                             let what = format!("{} {mode} SoC0 {soc0} at {limit_kw} kW", cycle.name);
@@ -896,59 +1093,118 @@ mod tests {
         }
     }
 
+    /// The one battery limit (section 3.2.4, addendum) also limits what the engine charges;
+    /// the AVM counts engine charging as a loss (2.5 J of fuel per joule, 0.85 J stored), so in
+    /// the hybrid modes below the ceiling a higher limit can cost energy. Measured: NEDC,
+    /// plug-in, SoC0 30 %: +13.7 % from 0 to 10 kW (ARCHITECTURE.md). Electric mode and runs
+    /// that stay above the ceiling are monotonic.
     #[test]
-    fn no_engine_charging_above_the_ceiling() {
+    fn one_battery_limit_also_limits_engine_charging() {
         let vehicle = x5();
-        let ceiling = Scenario::test_cycle().hybrid.charge_ceiling_soc_pct / 100.0;
-        for mode in [Mode::Hybrid, Mode::Plugin] {
-            for cycle in [Cycle::nedc(), city_then_highway_cycle(), constant_cycle(80.0, 1800.0)] {
-                let scenario = Scenario { initial_soc_pct: 100.0, ..Scenario::real_drive() };
-                let (result, trace) = traced(&vehicle, &scenario, mode, &cycle);
-                for k in 0..trace.len() {
-                    if trace.charging_power_w[k] > 0.0 {
-                        assert!(trace.soc[k] < ceiling, "{mode} {}: charging at SoC {}", cycle.name, trace.soc[k]);
-                    }
-                }
-                // The SoC never climbs back above the ceiling by engine charging.
-                assert!(result.soc_end_pct <= 100.0);
+        let scenario = Scenario { initial_soc_pct: 30.0, ..Scenario::test_cycle() };
+        let with = |kw: f64| {
+            let mut v = vehicle.clone();
+            v.max_recuperation_power_kw = kw;
+            run_with(&v, &scenario, Mode::Plugin, &Cycle::nedc())
+        };
+        let (none, some) = (with(0.0), with(10.0));
+        assert_eq!(none.energy.engine_charging_kwh, 0.0);
+        assert!(some.energy.engine_charging_kwh > 0.0);
+        let rise = some.energy_kwh / none.energy_kwh - 1.0;
+        assert!(rise > 0.10 && rise < 0.17, "{:+.1} %", 100.0 * rise);
+        // From a full battery under test-cycle loads the engine never charges on these cycles
+        // (the SoC stays above 90 %): monotonic like electric mode.
+        let full = Scenario { initial_soc_pct: 100.0, ..Scenario::test_cycle() };
+        for mode in [Mode::Plugin, Mode::Hybrid] {
+            let mut previous = f64::INFINITY;
+            for kw in [0.0, 20.0, 40.0, 60.0, 80.0] {
+                let mut v = vehicle.clone();
+                v.max_recuperation_power_kw = kw;
+                let r = run_with(&v, &full, mode, &Cycle::nedc());
+                assert!(r.energy_kwh <= previous * (1.0 + 1e-9), "{mode} at {kw} kW");
+                previous = r.energy_kwh;
             }
         }
     }
 
+    #[test]
+    fn zero_battery_charging_power_charges_nothing() {
+        // The recuperation study's 0 kW (section 5.4.7) is the battery's limit: neither
+        // recuperation nor the engine can charge (done-when of issue 22).
+        let mut vehicle = x5();
+        vehicle.max_recuperation_power_kw = 0.0;
+        for mode in [Mode::Hybrid, Mode::Plugin] {
+            for soc0 in [30.0, 50.0, 89.0] {
+                let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::real_drive() };
+                let (r, trace) = traced(&vehicle, &scenario, mode, &city_then_highway_cycle());
+                assert_eq!(r.energy.engine_charging_kwh, 0.0, "{mode} SoC0 {soc0}");
+                assert_eq!(r.energy.recuperated_kwh, 0.0, "{mode} SoC0 {soc0}");
+                assert!(trace.battery_power_w.iter().all(|&w| w >= 0.0), "{mode} SoC0 {soc0}: the battery charged");
+            }
+        }
+        // The separate engine limit (not the thesis's reading) lets the engine charge anyway.
+        vehicle.max_engine_charging_power_kw = Some(20.0);
+        let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::real_drive() };
+        let r = run_with(&vehicle, &scenario, Mode::Hybrid, &city_then_highway_cycle());
+        assert!(r.energy.engine_charging_kwh > 0.0);
+    }
+
+    #[test]
+    fn no_engine_charging_above_the_ceiling() {
+        let vehicle = x5();
+        let ceiling = Scenario::test_cycle().hybrid.charge_ceiling_soc_pct / 100.0;
+        let mut charged = 0;
+        for mode in [Mode::Hybrid, Mode::Plugin] {
+            for cycle in [Cycle::nedc(), city_then_highway_cycle(), constant_cycle(80.0, 1800.0)] {
+                for soc0 in [85.0, 89.5, 100.0] {
+                    let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::real_drive() };
+                    let (_, trace) = traced(&vehicle, &scenario, mode, &cycle);
+                    for k in 0..trace.len() - 1 {
+                        if trace.charging_power_w[k] > 0.0 {
+                            charged += 1;
+                            let what = format!("{mode} {} SoC0 {soc0} step {k}", cycle.name);
+                            assert!(trace.soc[k] < ceiling, "{what}: charging at SoC {}", trace.soc[k]);
+                            // The step's charge never carries the SoC past the ceiling.
+                            assert!(trace.soc[k + 1] <= ceiling + 1e-12, "{what}: to SoC {}", trace.soc[k + 1]);
+                        }
+                    }
+                }
+            }
+        }
+        assert!(charged > 0, "the engine charged below the ceiling somewhere");
+    }
+
     /// The threshold gain's criterion (ARCHITECTURE.md, `examples/hybrid_gain.rs`): the smallest
-    /// gain of the candidate set with which hybrid mode ends every drive within ±3 SoC points of
-    /// the SoC to hold (the start SoC, at most the 90 % ceiling). NEDC from a full battery is
-    /// the hardest case: the threshold must let the SoC run down to the ceiling; the next
-    /// smaller candidate (1 m/s per %) ends it 3.1 points above.
+    /// gain of the candidate set with which hybrid mode ends every drive of the set within ±3
+    /// points of its initial SoC (section 3.2.4), from SoC0 30-90 %. NEDC is the hardest case:
+    /// its last deceleration from 120 km/h recuperates about 2 points after the threshold has
+    /// done its work; the next smaller candidate (10 m/s per %) ends it 3.8 points above. From
+    /// SoC0 = 100 % the engine cannot charge (ceiling 90 %): the SoC ends between the ceiling
+    /// less the tolerance and the start.
     #[test]
     fn hybrid_mode_holds_the_start_soc() {
         let vehicle = x5();
         let default_gain = Scenario::test_cycle().hybrid.gain_mps_per_pct;
         for cycle in [Cycle::nedc(), city_then_highway_cycle(), constant_cycle(80.0, 900.0)] {
             for soc0 in [30.0, 50.0, 70.0, 90.0, 100.0] {
-                // A steady 80 km/h cruise from a full battery stops draining it where the raised
-                // threshold falls to 80 km/h (about 96 %): no drive of the criterion's set.
-                if cycle.name == "const" && soc0 > 90.0 {
-                    continue;
-                }
                 for base in [Scenario::test_cycle(), Scenario::real_drive()] {
                     let scenario = Scenario { initial_soc_pct: soc0, ..base };
-                    let hold = soc0.min(scenario.hybrid.charge_ceiling_soc_pct);
                     let r = run_with(&vehicle, &scenario, Mode::Hybrid, &cycle);
-                    assert!(
-                        (r.soc_end_pct - hold).abs() <= 3.0,
-                        "{} SoC0 {soc0}: ends at {}",
-                        cycle.name,
-                        r.soc_end_pct
-                    );
+                    let what = format!("{} {} SoC0 {soc0}: ends at {}", cycle.name, scenario.name, r.soc_end_pct);
+                    if soc0 < 100.0 {
+                        assert!((r.soc_end_pct - soc0).abs() <= 3.0, "{what}");
+                    } else {
+                        let ceiling = scenario.hybrid.charge_ceiling_soc_pct;
+                        assert!(r.soc_end_pct >= ceiling - 3.0 && r.soc_end_pct <= 100.0, "{what}");
+                    }
                 }
             }
         }
-        let mut weaker = Scenario { initial_soc_pct: 100.0, ..Scenario::test_cycle() };
-        weaker.hybrid.gain_mps_per_pct = 1.0;
-        assert!(default_gain > 1.0);
+        let mut weaker = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
+        weaker.hybrid.gain_mps_per_pct = 10.0;
+        assert!(default_gain > 10.0);
         let r = run_with(&vehicle, &weaker, Mode::Hybrid, &Cycle::nedc());
-        assert!((r.soc_end_pct - 90.0).abs() > 3.0, "gain 1 holds too: {}", r.soc_end_pct);
+        assert!((r.soc_end_pct - 50.0).abs() > 3.0, "gain 10 holds too: {}", r.soc_end_pct);
     }
 
     #[test]
