@@ -1,12 +1,16 @@
 //! Fits the synthetic profiles' ramps to thesis Table 10 (the specification of P1-P4) within
-//! accelerations a car drives (addendum to section 5.1: "about 1-3 m/s²"), and prints the
-//! readings that do not fit.
+//! accelerations a car drives (addendum to section 5.1: "about 1-3 m/s²",
+//! `profile::ORDINARY_ACCEL_BOUNDS_MPS2`), and prints the readings that do not fit.
 //!
-//! Criterion: the constant acceleration and deceleration (`[ramps] mode = "limited"`), each on a
-//! 0.1 m/s² grid within [1, 3] m/s², that minimise the largest relative duration error over the
-//! four profiles on `routes/nagoya.gpx`. The bounds hold at stops and at street-class changes
-//! alike. Also prints the bounds' extremes (the shortest and longest profiles plausible ramps
-//! give), the earlier fixed-distance ramps and the largest target acceleration of each.
+//! The default rule (`[ramps] mode = "distance"`): a ramp towards a class speed v takes the
+//! acceleration v² / (2 L), bounded to [1, 3] m/s², at stops and at street-class changes alike.
+//! Criterion: the ramp length L (1 m grid, 4-150 m) that minimises the root mean square of the
+//! four profiles' relative duration errors on `routes/nagoya.gpx`. Also prints the constant
+//! accelerations (`mode = "limited"`, 0.1 m/s² grid within the bounds) that minimise the
+//! largest error, the bounds' extremes (the shortest and longest profiles plausible ramps give:
+//! no ramp within the bounds is faster than 3 m/s², so a profile longer than Table 10 at
+//! 3 / -3 m/s² cannot be met), the earlier unbounded 24 m ramps and the largest target
+//! acceleration of each.
 //!
 //! Usage: `cargo run --release --example profile_ramp_fit`
 
@@ -35,6 +39,21 @@ fn profiles(route: &Route, set: impl Fn(&mut ProfileSpec)) -> Result<Row, Box<dy
         out.push((built.key_data.duration_s, built.key_data.idle_share * 100.0, max_a, max_d));
     }
     Ok(out)
+}
+
+fn rms_error(result: &Row) -> f64 {
+    let sum: f64 = result.iter().zip(TABLE_10).map(|((d, ..), (_, t, _))| (d / t - 1.0).powi(2)).sum();
+    (sum / result.len() as f64).sqrt()
+}
+
+fn bounded_distance(length_m: f64) -> impl Fn(&mut ProfileSpec) {
+    move |s: &mut ProfileSpec| {
+        s.ramps.mode = RampMode::Distance;
+        s.ramps.distance_m = length_m;
+        s.ramps.min_accel_mps2 = BOUNDS.0;
+        s.ramps.accel_mps2 = BOUNDS.1;
+        s.ramps.decel_mps2 = BOUNDS.1;
+    }
 }
 
 fn worst_error(result: &Row) -> f64 {
@@ -72,9 +91,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let route = Route::load(std::path::Path::new("routes/nagoya.gpx"))?;
     print("Table 10", &TABLE_10.iter().map(|(_, d, i)| (*d, *i, 0.0, 0.0)).collect());
-    print("fixed-distance ramps, L = 24 m", &profiles(&route, |s| {
+    print("unbounded 24 m ramps (before)", &profiles(&route, |s| {
         s.ramps.mode = RampMode::Distance;
         s.ramps.distance_m = 24.0;
+        s.ramps.min_accel_mps2 = 0.05;
+        s.ramps.accel_mps2 = 50.0;
+        s.ramps.decel_mps2 = 50.0;
     })?);
     print("ramps left to the driver (jumps)", &profiles(&route, |s| s.ramps.mode = RampMode::Driver)?);
     print(&format!("fastest plausible: {} / -{} m/s²", BOUNDS.1, BOUNDS.1), &profiles(&route, limited(BOUNDS.1, BOUNDS.1))?);
@@ -93,5 +115,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (_, a, d) = best;
     print(&format!("best: {a:.1} / -{d:.1} m/s²"), &profiles(&route, limited(a, d))?);
     println!("largest duration error at {a:.1} / -{d:.1} m/s²: {:.1} %", best.0 * 100.0);
+    let mut best_l = (f64::INFINITY, 0.0);
+    for l in 4..=150 {
+        let rms = rms_error(&profiles(&route, bounded_distance(l as f64))?);
+        if rms < best_l.0 - 1e-12 {
+            best_l = (rms, l as f64);
+        }
+    }
+    let (rms, l) = best_l;
+    let fitted = profiles(&route, bounded_distance(l))?;
+    print(&format!("bounded distance, best L = {l} m"), &fitted);
+    println!(
+        "bounded distance ramps, L = {l} m: rms duration error {:.1} %, largest {:.1} %",
+        rms * 100.0,
+        worst_error(&fitted) * 100.0
+    );
     Ok(())
 }

@@ -320,6 +320,22 @@ pub struct Scenario {
     /// is one reason it reads lower than the AVM; on makes the comparison like for like.
     #[serde(default)]
     pub ltm_aux_loads: bool,
+    /// Preview of the look-up-table model's feed-forward, s: the feed-forward's acceleration
+    /// term takes the target's mean slope over this window ahead, m λ (v(t + w) − v(t)) / w,
+    /// instead of the slope of one step. One step (0.1 s) is the plain derivative, which
+    /// turns a measured trace's 10 Hz speed noise into alternating drive and brake torque
+    /// (10 Hz Argonne JC08: 4 % more energy than its 1 Hz block means); a dynamometer driver
+    /// follows the trace a second ahead within a ±2 km/h band, not its noise (ARCHITECTURE.md,
+    /// `examples/ltm_jitter.rs`). Section 3.3 names the feed-forward but not its filter.
+    #[serde(default = "default_ltm_feed_forward_window_s")]
+    pub ltm_feed_forward_window_s: f64,
+}
+
+/// The LTM feed-forward's preview window, s (see [`Scenario::ltm_feed_forward_window_s`]).
+pub const LTM_FEED_FORWARD_WINDOW_S: f64 = 1.0;
+
+fn default_ltm_feed_forward_window_s() -> f64 {
+    LTM_FEED_FORWARD_WINDOW_S
 }
 
 impl Scenario {
@@ -339,6 +355,7 @@ impl Scenario {
             ice_idles_at_standstill: true,
             battery_base_load_in_ice_mode: false,
             ltm_aux_loads: false,
+            ltm_feed_forward_window_s: LTM_FEED_FORWARD_WINDOW_S,
         }
     }
 
@@ -421,6 +438,13 @@ impl Scenario {
         }
         if !(self.air_density_kg_per_m3.is_finite() && self.air_density_kg_per_m3 > 0.0) {
             return Err(Error::input(source, "air_density_kg_per_m3", "expected a number > 0"));
+        }
+        if !(self.ltm_feed_forward_window_s.is_finite() && (0.0..=10.0).contains(&self.ltm_feed_forward_window_s)) {
+            return Err(Error::input(
+                source,
+                "ltm_feed_forward_window_s",
+                format!("ltm_feed_forward_window_s = {}: expected 0 to 10 s", self.ltm_feed_forward_window_s),
+            ));
         }
         let h = &self.hybrid;
         if !(h.hybrid_min_speed_mps <= h.hybrid_base_speed_mps

@@ -310,6 +310,14 @@ mod fuzz_entries;
 
 #[test]
 fn fuzz_corpus_replays_without_panics() {
-    let count = fuzz_entries::replay_all(&root().join("fixtures/fuzz"));
-    assert!(count >= 9, "the corpus has seeds for every target ({count})");
+    let counts = fuzz_entries::replay_all(&root().join("fixtures/fuzz"));
+    assert_eq!(counts.len(), 9, "every fuzz target replayed: {counts:?}");
+    assert!(counts.iter().all(|&(_, n)| n >= 1), "every target has a seed: {counts:?}");
+}
+
+#[test]
+#[should_panic(expected = "No such file")]
+fn fuzz_replay_fails_on_a_missing_corpus_folder() {
+    let empty = tempfile::tempdir().unwrap();
+    fuzz_entries::replay_all(empty.path());
 }

@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first; each top-level module of `src/` belongs to exactly one.
 /// The same table is printed in ARCHITECTURE.md ("Layers").
 const LAYERS: &[(&str, &[&str])] = &[
-    ("foundation", &["units", "error", "limits", "suggest", "output", "stats", "text"]),
+    ("foundation", &["units", "error", "input_file", "limits", "suggest", "output", "stats", "text"]),
     ("input reading", &["csv_input", "ingest"]),
-    ("parameters and route", &["vehicle", "grid_factors", "scenario", "cycle", "route", "profile"]),
+    ("parameters and route", &["vehicle", "grid_factors", "scenario", "overrides", "cycle", "route", "profile"]),
     ("drive", &["drive"]),
     ("model", &["model"]),
     ("outputs", &["results", "report"]),
@@ -219,6 +219,12 @@ fn violations(src: &Path) -> Vec<String> {
     let mut graph: BTreeMap<String, BTreeMap<String, (String, usize)>> = BTreeMap::new();
     for edge in &all {
         if !modules.contains(&vec![edge.to[0].clone()]) {
+            continue;
+        }
+        // An import up a layer is reported above; it does not count again as part of a circle.
+        if let (Some(la), Some(lb)) = (layer_of(&edge.from[0]), layer_of(&edge.to[0]))
+            && lb > la
+        {
             continue;
         }
         let (a, b) = (node(&edge.from, &modules), node(&edge.to, &modules));

@@ -255,11 +255,32 @@ fn nagoya_route_matches_the_thesis_description_and_table_10() {
             k.max_speed_kmh,
             built.stops.len()
         );
-        // Issue 11: durations within 5 %, idle shares within 3 points (ramps over 24 m,
-        // fitted to this table by examples/profile_ramp_fit.rs).
-        assert!((k.idle_share - idle).abs() < 0.03, "{name}: idle {}", k.idle_share);
-        assert!((k.duration_s / duration - 1.0).abs() < 0.05, "{name}: duration {}", k.duration_s);
+        // Issue 22: ramps bounded to 1-3 m/s², L = 21 m fitted to this table
+        // (examples/profile_ramp_fit.rs). P1, P2 and P4 within 5 %; P3 cannot be: even 3 m/s² on
+        // every ramp (the fastest the bounds allow) gives 693 s (+6.3 %), the documented
+        // exception (src/profiles/p3.toml, ARCHITECTURE.md). Measured 885 / 1362 / 693 / 1232 s:
+        // each duration is held to 0.5 % of its measured value so a change shows.
+        let measured = match name {
+            "p1" => 885.0,
+            "p2" => 1362.0,
+            "p3" => 693.0,
+            _ => 1232.0,
+        };
+        assert!((k.duration_s / measured - 1.0).abs() < 0.005, "{name}: duration {} vs {measured}", k.duration_s);
+        if name == "p3" {
+            assert!(k.duration_s / duration - 1.0 > 0.05, "P3 is the documented exception: {}", k.duration_s);
+        } else {
+            assert!((k.duration_s / duration - 1.0).abs() < 0.05, "{name}: duration {}", k.duration_s);
+        }
+        assert!((k.idle_share - idle).abs() < 0.015, "{name}: idle {}", k.idle_share);
     }
+    // The fastest plausible ramps (3 / -3 m/s² everywhere) still miss P3 by more than 5 %.
+    let mut fastest = ProfileSpec::preset("p3").unwrap();
+    fastest.ramps.mode = profile::RampMode::Limited;
+    fastest.ramps.accel_mps2 = profile::ORDINARY_ACCEL_BOUNDS_MPS2.1;
+    fastest.ramps.decel_mps2 = profile::ORDINARY_ACCEL_BOUNDS_MPS2.1;
+    let built = profile::build(&route, &fastest, 1).unwrap();
+    assert!(built.key_data.duration_s > 652.0 * 1.05, "{}", built.key_data.duration_s);
 }
 
 #[test]
@@ -396,4 +417,76 @@ fn large_reference_gpx_files_stream_to_the_points_the_in_memory_reader_finds() {
         streamed += 1;
     }
     assert!(streamed >= 3, "only {streamed} large reference GPX files");
+}
+
+/// Issue 22: no synthetic-profile target asks for more than the accelerations of ordinary
+/// driving (`profile::ORDINARY_ACCEL_BOUNDS_MPS2`, 1-3 m/s²), at stops and at street-class
+/// changes, on P1-P4 and their random-stop variants (five seeds each).
+#[test]
+fn synthetic_profiles_stay_within_ordinary_accelerations() {
+    let route = Route::load(&repo("routes/nagoya.gpx")).unwrap();
+    let (_, max) = profile::ORDINARY_ACCEL_BOUNDS_MPS2;
+    for name in ["p1", "p2", "p3", "p4", "p1-random", "p2-random", "p3-random", "p4-random"] {
+        let spec = ProfileSpec::preset(name).unwrap();
+        let seeds: &[u64] = if name.ends_with("random") { &[1, 2, 3, 4, 5] } else { &[1] };
+        for &seed in seeds {
+            let built = profile::build(&route, &spec, seed).unwrap();
+            let (t, v) = (&built.cycle.time_s, &built.cycle.speed_mps);
+            let (mut max_a, mut max_d) = (0.0f64, 0.0f64);
+            for k in 1..t.len() {
+                let a = (v[k] - v[k - 1]) / (t[k] - t[k - 1]);
+                max_a = max_a.max(a);
+                max_d = max_d.max(-a);
+            }
+            eprintln!("{name} seed {seed}: largest target acceleration {max_a:.2} m/s², deceleration {max_d:.2} m/s²");
+            assert!(max_a <= max + 1e-6, "{name} seed {seed}: {max_a} m/s²");
+            assert!(max_d <= max + 1e-6, "{name} seed {seed}: -{max_d} m/s²");
+            // The ramps are used (the bound is reached from 50 km/h up), not a creep.
+            assert!(max_a > 0.9 * max && max_d > 0.9 * max, "{name} seed {seed}: {max_a} / -{max_d}");
+        }
+    }
+}
+
+/// What the thesis's model promises (section 3.2.4, Fig. 17): on the synthetic profiles the
+/// plug-in and hybrid modes need less total energy (battery + fuel) than ICE mode, from any
+/// start SoC, under both load presets. (NEDC, WLTC, UDDS, US06: `avm::tests`.)
+#[test]
+fn electrified_modes_need_less_energy_than_ice_on_the_synthetic_profiles() {
+    use routes2report::model::{Mode, SimOptions, avm};
+    use routes2report::scenario::Scenario;
+    let route = Route::load(&repo("routes/nagoya.gpx")).unwrap();
+    let vehicle = routes2report::vehicle::Vehicle::resolve("x5-40e").unwrap();
+    for name in ["p1", "p2", "p3", "p4"] {
+        let cycle = profile::build(&route, &ProfileSpec::preset(name).unwrap(), 1).unwrap().cycle;
+        for base in [Scenario::real_drive(), Scenario::test_cycle()] {
+            for soc0 in [30.0, 50.0, 70.0, 90.0, 100.0] {
+                let scenario = Scenario { initial_soc_pct: soc0, ..base.clone() };
+                let run = |mode| avm::simulate(&vehicle, &scenario, mode, &cycle, &SimOptions::default()).unwrap().0;
+                let ice = run(Mode::Ice).energy_kwh;
+                for mode in [Mode::Plugin, Mode::Hybrid] {
+                    let ratio = run(mode).energy_kwh / ice;
+                    assert!(ratio < 0.95, "{name} {} SoC0 {soc0}: {mode} {ratio:.4} of ICE", scenario.name);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+#[ignore = "needs ../shared/reference"]
+fn electrified_modes_need_less_energy_than_ice_on_the_jc08_stand_in() {
+    use routes2report::cycle::{Cycle, DriveKind};
+    use routes2report::model::{Mode, SimOptions, avm};
+    use routes2report::scenario::Scenario;
+    let cycle = Cycle::from_csv_path(&crate::util::jc08(), DriveKind::StandardCycle).unwrap();
+    let vehicle = routes2report::vehicle::Vehicle::resolve("x5-40e").unwrap();
+    for soc0 in [30.0, 50.0, 70.0, 90.0, 100.0] {
+        let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::test_cycle() };
+        let run = |mode| avm::simulate(&vehicle, &scenario, mode, &cycle, &SimOptions::default()).unwrap().0;
+        let ice = run(Mode::Ice).energy_kwh;
+        for mode in [Mode::Plugin, Mode::Hybrid] {
+            let ratio = run(mode).energy_kwh / ice;
+            assert!(ratio < 0.95, "JC08 SoC0 {soc0}: {mode} {ratio:.4} of ICE");
+        }
+    }
 }

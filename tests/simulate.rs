@@ -15,23 +15,33 @@ fn json_contract_has_every_field() {
     crate::util::assert_result_contract(&json);
     assert_eq!(json["model"], "avm");
     assert_eq!(json["mode"], "hybrid");
-    assert!(json["co2_kg"]["japan"].as_f64().unwrap() > json["co2_kg"]["austria"].as_f64().unwrap() - 1.0);
+    // Section 3.2.7 and Table 1: CO2 = battery kWh x grid factor + fuel kg x 3.908; the two
+    // mixes differ by the battery's energy times (0.506 - 0.219) kg/kWh, to round-off.
+    let (battery, fuel) = (json["battery_kwh"].as_f64().unwrap(), json["fuel_kg"].as_f64().unwrap());
+    let (japan, austria) = (json["co2_kg"]["japan"].as_f64().unwrap(), json["co2_kg"]["austria"].as_f64().unwrap());
+    assert!((japan - (battery * 0.506 + fuel * 3.908)).abs() < 1e-9, "{japan} vs {battery} kWh, {fuel} kg");
+    assert!((austria - (battery * 0.219 + fuel * 3.908)).abs() < 1e-9, "{austria} vs {battery} kWh, {fuel} kg");
+    assert!(fuel > 0.0, "hybrid mode burns fuel");
     assert_eq!(json["completed"], true);
     let energy = json["battery_kwh"].as_f64().unwrap() + json["fuel_l"].as_f64().unwrap() * 9.2;
     assert!((energy - json["energy_kwh"].as_f64().unwrap()).abs() < 1e-9);
 }
 
-/// Thesis Table 11: simulated values within 3 %.
-fn assert_near(value: f64, thesis: f64, what: &str) {
+/// Thesis Table 11: the simulated value within `tolerance` of the thesis's simulated value,
+/// and within 0.2 % of what this model gave when the tolerance was set (`measured`: Leaf JC08
+/// 12.59, NEDC 13.86 kWh/100 km, X5 ICE JC08 7.43 l/100 km), so a drift of the model shows
+/// long before it leaves the thesis's band.
+fn assert_near(value: f64, thesis: f64, measured: f64, tolerance: f64, what: &str) {
     let deviation = (value - thesis) / thesis;
     eprintln!("{what}: {value:.3} vs thesis {thesis} ({:+.2} %)", deviation * 100.0);
-    assert!(deviation.abs() < 0.03, "{what}: {value} vs {thesis}");
+    assert!(deviation.abs() < tolerance, "{what}: {value} vs {thesis}");
+    assert!((value / measured - 1.0).abs() < 0.002, "{what}: {value} vs {measured} before");
 }
 
 #[test]
 fn table_11_leaf_nedc() {
     let json = simulate_json(&["--cycle", "nedc", "--vehicle", "leaf-ze0", "--mode", "electric"]);
-    assert_near(json["kwh_per_100km"].as_f64().unwrap(), 13.65, "Leaf NEDC kWh/100 km");
+    assert_near(json["kwh_per_100km"].as_f64().unwrap(), 13.65, 13.86, 0.02, "Leaf NEDC kWh/100 km");
 }
 
 #[test]
@@ -49,7 +59,7 @@ fn table_11_leaf_jc08() {
         "--scenario",
         "test-cycle",
     ]);
-    assert_near(json["kwh_per_100km"].as_f64().unwrap(), 12.37, "Leaf JC08 kWh/100 km");
+    assert_near(json["kwh_per_100km"].as_f64().unwrap(), 12.37, 12.59, 0.02, "Leaf JC08 kWh/100 km");
 }
 
 #[test]
@@ -66,7 +76,23 @@ fn table_11_x5_ice_jc08() {
         "--scenario",
         "test-cycle",
     ]);
-    assert_near(json["l_per_100km"].as_f64().unwrap(), 7.43, "X5 ICE JC08 l/100 km");
+    assert_near(json["l_per_100km"].as_f64().unwrap(), 7.43, 7.43, 0.005, "X5 ICE JC08 l/100 km");
+}
+
+/// Issue 22, done when: from SoC0 100 % the plug-in mode's threshold stays at 10 m/s (it is
+/// referred to the initial SoC, which the SoC never exceeds), so the battery drives the slow
+/// parts and the engine never charges above the 90 % ceiling.
+#[test]
+fn plugin_nedc_from_a_full_battery_draws_the_battery() {
+    let json = simulate_json(&["--cycle", "nedc", "--vehicle", "x5-40e", "--mode", "plugin"]);
+    assert_eq!(json["soc_start_pct"], 100.0);
+    let battery = json["battery_kwh"].as_f64().unwrap();
+    let soc_end = json["soc_end_pct"].as_f64().unwrap();
+    eprintln!("NEDC plug-in from 100 %: battery {battery:.3} kWh, SoC end {soc_end:.2} %");
+    assert!(battery > 0.1, "{battery} kWh");
+    // SoC = 100 % - battery / 6.8 kWh (Eq. 10 integrated; no charging from outside).
+    assert!((soc_end - (100.0 - battery / 6.8 * 100.0)).abs() < 1e-6, "{soc_end} vs {battery} kWh");
+    assert!(json["fuel_kg"].as_f64().unwrap() > 0.0);
 }
 
 #[test]

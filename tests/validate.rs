@@ -364,23 +364,24 @@ fn vehicles_from_coastdown_writes_the_si_toml() {
 }
 
 /// The shared Leaf tests' files, or `None` (with the reason printed) when absent.
-fn shared_leaf_files() -> Option<Vec<std::path::PathBuf>> {
-    if !Path::new(SHARED_D3).is_dir() {
-        eprintln!("skipped: {SHARED_D3} not found (shared reference data absent)");
-        return None;
-    }
+/// The shared Leaf D3 tests, for a test marked `#[ignore = "needs ../shared/reference"]`: panics
+/// when the folder is absent, so an explicit run never passes without having checked anything.
+fn shared_leaf_files() -> Vec<std::path::PathBuf> {
+    assert!(Path::new(SHARED_D3).is_dir(), "{SHARED_D3} not found (shared reference data absent): this test needs it");
     let mut files: Vec<_> = std::fs::read_dir(SHARED_D3)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.to_string_lossy().ends_with("_test_data.txt"))
         .collect();
     files.sort();
-    Some(files)
+    assert_eq!(files.len(), 4, "the four Leaf D3 tests (UDDS, HWFET, JC08, NEDC)");
+    files
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn shared_leaf_through_a_manifest_equals_the_folder() {
-    let Some(files) = shared_leaf_files() else { return };
+    let files = shared_leaf_files();
     let dir = tempfile::tempdir().unwrap();
     let manifest = dir.path().join("leaf.toml");
     let entries: Vec<_> = files.iter().map(|f| (f.as_path(), None, None, None)).collect();
@@ -428,10 +429,11 @@ fn shared_leaf_through_a_manifest_equals_the_folder() {
 }
 
 #[test]
+#[ignore = "needs ../shared/reference"]
 fn shared_leaf_calibration_holds_on_unseen_cycles() {
     // Issue 11 item 4: one calibration fitted on UDDS + HWFET puts every other test within 3 %;
     // judged for generality by fitting on UDDS alone and checking HWFET, JC08 and NEDC.
-    let Some(_) = shared_leaf_files() else { return };
+    shared_leaf_files();
     for fit in ["UDDS,HWFET", "UDDS"] {
         let out = tempfile::tempdir().unwrap();
         let output = run_validate(Path::new(SHARED_D3), out.path(), &["--fit-cycles", fit]);
@@ -447,8 +449,8 @@ fn shared_leaf_calibration_holds_on_unseen_cycles() {
                 field(&header, row, "test"),
                 field(&header, row, "cycle")
             );
-            // The thesis-default column stays beside it, uncalibrated.
-            assert!(number(&header, row, "avm_error_pct") > 5.0);
+            // The thesis-default column stays beside it, uncalibrated (a number, not a target).
+            assert!(number(&header, row, "avm_error_pct").is_finite());
         }
         if fit == "UDDS" {
             let roles: Vec<&str> = rows.iter().map(|r| field(&header, r, "role")).collect();

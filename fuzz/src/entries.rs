@@ -99,8 +99,10 @@ pub fn portfolio_json(data: &[u8]) {
     check(routes2report::portfolio::cache::Meta::read(Path::new(&dir)));
 }
 
-/// Runs every file under `root/<target>/` through its entry; returns the number of inputs.
-pub fn replay_all(root: &Path) -> usize {
+/// Runs every file under `root/<target>/` through its entry; returns the number of inputs per
+/// target, in the order of the targets. A target's folder that is missing or holds no input
+/// panics: a replay that checked nothing must not pass.
+pub fn replay_all(root: &Path) -> Vec<(&'static str, usize)> {
     let targets: [(&str, fn(&[u8])); 9] = [
         ("gpx", gpx),
         ("drive_csv", drive_csv),
@@ -112,17 +114,19 @@ pub fn replay_all(root: &Path) -> usize {
         ("d3", d3),
         ("portfolio_json", portfolio_json),
     ];
-    let mut count = 0;
+    let mut counts = Vec::with_capacity(targets.len());
     for (name, entry) in targets {
-        let Ok(files) = std::fs::read_dir(root.join(name)) else { continue };
+        let folder = root.join(name);
+        let files = std::fs::read_dir(&folder).unwrap_or_else(|e| panic!("{}: {e}", folder.display()));
         let mut files: Vec<PathBuf> = files.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect();
         files.sort();
-        for file in files {
-            let bytes = std::fs::read(&file).expect("fixture");
+        assert!(!files.is_empty(), "{}: no corpus input for target {name}", folder.display());
+        for file in &files {
+            let bytes = std::fs::read(file).expect("fixture");
             let outcome = std::panic::catch_unwind(|| entry(&bytes));
             assert!(outcome.is_ok(), "{name}: {} panicked", file.display());
-            count += 1;
         }
+        counts.push((name, files.len()));
     }
-    count
+    counts
 }

@@ -1035,13 +1035,18 @@ mod tests {
             let extra = total_kwh(&r) / total_kwh(&ice) - 1.0;
             assert!(extra > 0.12 && extra < 0.16, "{mode}: {:+.2} % against ICE", 100.0 * extra);
         }
-        // Above the engine's minimum power (about 125 km/h) nothing is cycled: the battery
-        // detour of the auxiliaries alone costs a few percent.
+        // Above the engine's minimum power (about 125 km/h) nothing is cycled and the engine
+        // cannot charge: the battery feeds its base load and the big consumers (1/η = 1.18 J
+        // per joule instead of 2.49 J of fuel through b_e) and its SoC falls, so the total is
+        // within a few percent of ICE mode (measured −0.95 %), bought with the battery's charge.
         let fast = constant_cycle(130.0, 900.0);
         let ice_fast = run_with(&vehicle, &scenario, Mode::Ice, &fast);
-        let plugin_fast = run_with(&vehicle, &scenario, Mode::Plugin, &fast);
-        let extra = total_kwh(&plugin_fast) / total_kwh(&ice_fast) - 1.0;
-        assert!(extra > 0.0 && extra < 0.03, "130 km/h: {:+.2} %", 100.0 * extra);
+        for mode in [Mode::Plugin, Mode::Hybrid] {
+            let r = run_with(&vehicle, &scenario, mode, &fast);
+            let extra = total_kwh(&r) / total_kwh(&ice_fast) - 1.0;
+            assert!(extra.abs() < 0.03, "{mode} 130 km/h: {:+.2} %", 100.0 * extra);
+            assert!(r.soc_end_pct < 50.0 - 1.0, "{mode} 130 km/h: SoC {}", r.soc_end_pct);
+        }
 
         scenario.hybrid.charge_only_below_hold = true;
         let p = Prepared::new(&vehicle, &scenario);

@@ -62,33 +62,50 @@ pub enum StopMode {
     Random,
 }
 
+/// The accelerations of ordinary driving, m/s² (lower, upper): the bounds every ramp of the
+/// default rule keeps, at stops and at street-class changes alike. Sources: the addendum to
+/// thesis section 5.1 ("about 1-3 m/s²": the thesis's profiles were driven by its car model),
+/// thesis section 4.3.2 (the NEDC's maximum of 1.04 m/s², criticised as "very low"), and the
+/// built-in schedules' largest 1 Hz accelerations/decelerations: WLTC 3b 1.67/1.50, UDDS
+/// 1.48/1.48, HWFET 1.43/1.48, US06 (the aggressive cycle) 3.76/3.08 m/s²
+/// (`examples/profile_ramp_fit.rs` prints them).
+pub const ORDINARY_ACCEL_BOUNDS_MPS2: (f64, f64) = (1.0, 3.0);
+
 /// How speed changes are shaped.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ramps {
     pub mode: RampMode,
-    /// Acceleration limit, m/s^2 (`limited` only).
+    /// Acceleration, m/s²: the constant acceleration (`limited`), or the upper bound of the
+    /// speed-dependent one (`distance`).
     #[serde(default = "default_accel")]
     pub accel_mps2: f64,
-    /// Deceleration limit (positive), m/s^2 (`limited` only).
+    /// Deceleration (positive), m/s²: as `accel_mps2` for braking.
     #[serde(default = "default_decel")]
     pub decel_mps2: f64,
-    /// Length of a ramp from or to standstill, m (`distance` only): every speed change to a
-    /// class speed v takes a constant acceleration of v^2 / (2 L), so a start or a stop always
-    /// takes L metres whatever the speed.
+    /// Lower bound of the `distance` mode's acceleration and deceleration, m/s².
+    #[serde(default = "default_min_accel")]
+    pub min_accel_mps2: f64,
+    /// Length of a ramp from or to standstill, m (`distance` only): a speed change towards a
+    /// class speed v takes the constant acceleration v² / (2 L), bounded to
+    /// [`min_accel_mps2`, `accel_mps2`] (braking: [`min_accel_mps2`, `decel_mps2`]), so a start
+    /// or a stop takes L metres wherever the bounds allow it.
     #[serde(default = "default_ramp_distance")]
     pub distance_m: f64,
 }
 
 fn default_accel() -> f64 {
-    1.5
+    ORDINARY_ACCEL_BOUNDS_MPS2.1
 }
 fn default_decel() -> f64 {
-    2.0
+    ORDINARY_ACCEL_BOUNDS_MPS2.1
 }
-/// Fitted to thesis Table 10 (the four profiles' durations): see `examples/profile_ramp_fit.rs`
-/// and ARCHITECTURE.md.
-pub const FITTED_RAMP_DISTANCE_M: f64 = 24.0;
+fn default_min_accel() -> f64 {
+    ORDINARY_ACCEL_BOUNDS_MPS2.0
+}
+/// Fitted to thesis Table 10 (the four profiles' durations) within the bounds of ordinary
+/// driving: see `examples/profile_ramp_fit.rs` and ARCHITECTURE.md.
+pub const FITTED_RAMP_DISTANCE_M: f64 = 21.0;
 fn default_ramp_distance() -> f64 {
     FITTED_RAMP_DISTANCE_M
 }
@@ -99,22 +116,24 @@ pub enum RampMode {
     /// Constant-acceleration limits (`accel_mps2`, `decel_mps2`).
     Limited,
     /// Ramps over a fixed distance (`distance_m`), the reading of the thesis's profiles built
-    /// over distance in Excel (section 3.2.1).
+    /// over distance in Excel (section 3.2.1), with the acceleration bounded to the range of
+    /// ordinary driving (`min_accel_mps2` .. `accel_mps2` / `decel_mps2`).
     Distance,
     /// No ramps: the target jumps and the driver model decides.
     Driver,
 }
 
 impl Default for Ramps {
-    /// Ramps over a fixed distance, fitted to Table 10. The thesis builds its profiles over
-    /// distance (Excel, section 3.2.1); of the two readings, fixed acceleration and fixed ramp
-    /// distance, only the second reproduces Table 10's pattern (Profile 4 loses more time per
-    /// stop than Profile 1, Profile 3 less): the time lost per stop is 2 L / v.
+    /// Bounded fixed-distance ramps, L fitted to Table 10. The thesis builds its profiles over
+    /// distance (Excel, section 3.2.1); a fixed ramp distance loses 2 L / v per stop, more on
+    /// slow profiles (Table 10's pattern: Profile 4 loses more time per stop than Profile 1,
+    /// Profile 3 less), and the bounds keep every ramp within 1-3 m/s².
     fn default() -> Self {
         Ramps {
             mode: RampMode::Distance,
             accel_mps2: default_accel(),
             decel_mps2: default_decel(),
+            min_accel_mps2: default_min_accel(),
             distance_m: default_ramp_distance(),
         }
     }
@@ -125,7 +144,10 @@ impl Ramps {
     pub fn describe(&self) -> String {
         match self.mode {
             RampMode::Limited => format!("ramps {} / -{} m/s²", self.accel_mps2, self.decel_mps2),
-            RampMode::Distance => format!("ramps over {} m to and from standstill", self.distance_m),
+            RampMode::Distance => format!(
+                "ramps over {} m to and from standstill, {} to {} / -{} m/s²",
+                self.distance_m, self.min_accel_mps2, self.accel_mps2, self.decel_mps2
+            ),
             RampMode::Driver => "ramps left to the driver model".to_string(),
         }
     }
@@ -240,11 +262,14 @@ impl ProfileSpec {
                 format!("{}: expected 1..1000 m", self.ramps.distance_m),
             ));
         }
-        if self.ramps.mode == RampMode::Limited {
-            for (name, v) in [("ramps.accel_mps2", self.ramps.accel_mps2), ("ramps.decel_mps2", self.ramps.decel_mps2)]
-            {
-                if !(v.is_finite() && v > 0.05 && v <= 10.0) {
-                    return Err(Error::input(source, name, format!("{v}: expected 0.05..10 m/s^2")));
+        if self.ramps.mode != RampMode::Driver {
+            for (name, v) in [
+                ("ramps.accel_mps2", self.ramps.accel_mps2),
+                ("ramps.decel_mps2", self.ramps.decel_mps2),
+                ("ramps.min_accel_mps2", self.ramps.min_accel_mps2),
+            ] {
+                if !(v.is_finite() && (0.05..=50.0).contains(&v)) {
+                    return Err(Error::input(source, name, format!("{v}: expected 0.05..50 m/s^2")));
                 }
             }
         }
@@ -399,7 +424,7 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
     let mut v = cap;
     match spec.ramps.mode {
         RampMode::Limited => limit_ramps(&mut v, dx, spec.ramps.accel_mps2, spec.ramps.decel_mps2),
-        RampMode::Distance => distance_ramps(&mut v, dx, spec.ramps.distance_m),
+        RampMode::Distance => distance_ramps(&mut v, dx, &spec.ramps),
         RampMode::Driver => {}
     }
     // Distance -> time at the nodes (dwell as a second node at the same distance).
@@ -480,18 +505,23 @@ pub fn limit_ramps(v: &mut [f64], dx: f64, accel_mps2: f64, decel_mps2: f64) {
     }
 }
 
-/// Ramps over a fixed distance: forward and backward passes with
-/// v_i^2 <= v_{i-1}^2 + cap_i^2 dx / L (and the same backwards), i.e. the constant acceleration
-/// cap^2 / (2 L) that reaches the class speed cap from standstill in L metres. A change between
-/// two class speeds takes the same acceleration, hence less than L.
-pub fn distance_ramps(v: &mut [f64], dx: f64, ramp_m: f64) {
-    let k = dx / ramp_m;
+/// Ramps over a fixed distance, bounded: forward and backward passes with
+/// v_i² <= v_{i-1}² + 2 a_i dx (and the same backwards with the deceleration), where
+/// a_i = cap_i² / (2 L) clamped to [`min_accel_mps2`, `accel_mps2`] (`decel_mps2` backwards):
+/// the constant acceleration that reaches the class speed cap from standstill in L metres, as
+/// far as ordinary driving allows. A change between two class speeds takes the acceleration
+/// of the node's class speed, hence less than L.
+pub fn distance_ramps(v: &mut [f64], dx: f64, ramps: &Ramps) {
+    let inv_2l = 0.5 / ramps.distance_m;
+    let accel = |cap: f64, max: f64| (cap * cap * inv_2l).clamp(ramps.min_accel_mps2, max.max(ramps.min_accel_mps2));
     let caps = v.to_vec();
     for i in 1..v.len() {
-        v[i] = v[i].min((v[i - 1] * v[i - 1] + caps[i] * caps[i] * k).sqrt());
+        let a = accel(caps[i], ramps.accel_mps2);
+        v[i] = v[i].min((v[i - 1] * v[i - 1] + 2.0 * a * dx).sqrt());
     }
     for i in (0..v.len().saturating_sub(1)).rev() {
-        v[i] = v[i].min((v[i + 1] * v[i + 1] + caps[i] * caps[i] * k).sqrt());
+        let d = accel(caps[i], ramps.decel_mps2);
+        v[i] = v[i].min((v[i + 1] * v[i + 1] + 2.0 * d * dx).sqrt());
     }
 }
 
@@ -586,29 +616,40 @@ mod tests {
 
     #[test]
     fn distance_ramps_take_the_ramp_distance_at_any_speed() {
-        // One stop in the middle of a 4 km stretch, for three class speeds: the stop costs
-        // 2 L / v of driving time beyond cruising (accelerating and braking over L each) plus
-        // its dwell, and the acceleration is v^2 / (2 L).
-        for speed_kmh in [30.0, 50.0, 80.0] {
-            let mut spec = ProfileSpec::preset("p1").unwrap();
-            spec.ramps = Ramps { mode: RampMode::Distance, distance_m: 60.0, ..Ramps::default() };
-            spec.classes = vec![StreetClass {
-                name: "main".into(),
-                speed_kmh,
-                stop_spacing_m: Some(4000.0),
-                stop_duration_s: 10.0,
-            }];
-            let route = straight_route(&[(0.0, 4000.0, "main")]);
-            let profile = build(&route, &spec, 1).unwrap();
-            let v = kmh_to_mps(speed_kmh);
-            // Each ramp costs L / v beyond cruising: one at the start, one at the finish, two
-            // at the stop.
-            let expected_s = 4000.0 / v + 4.0 * 60.0 / v + 10.0;
-            let got = profile.key_data.duration_s;
-            assert!((got - expected_s).abs() < 0.01 * expected_s, "{speed_kmh} km/h: {got} s vs {expected_s} s");
-            let (t, s) = (&profile.cycle.time_s, &profile.cycle.speed_mps);
-            let max_a = (1..t.len()).map(|k| (s[k] - s[k - 1]) / (t[k] - t[k - 1])).fold(0.0, f64::max);
-            assert!(max_a <= v * v / 120.0 * 1.02, "{speed_kmh} km/h: {max_a} m/s²");
+        // One stop in the middle of a 4 km stretch, for three class speeds: a ramp at the
+        // acceleration a = v² / (2 L) bounded to [lo, hi] costs v / (2 a) of driving time beyond
+        // cruising (= L / v when unbounded), four ramps (start, stop, restart, finish) plus
+        // the dwell; the largest acceleration is a.
+        let bounds = [(0.05, 50.0), ORDINARY_ACCEL_BOUNDS_MPS2];
+        for (lo, hi) in bounds {
+            for speed_kmh in [30.0, 50.0, 80.0] {
+                let mut spec = ProfileSpec::preset("p1").unwrap();
+                spec.ramps = Ramps {
+                    mode: RampMode::Distance,
+                    distance_m: 60.0,
+                    min_accel_mps2: lo,
+                    accel_mps2: hi,
+                    decel_mps2: hi,
+                    ..Ramps::default()
+                };
+                spec.classes = vec![StreetClass {
+                    name: "main".into(),
+                    speed_kmh,
+                    stop_spacing_m: Some(4000.0),
+                    stop_duration_s: 10.0,
+                }];
+                let route = straight_route(&[(0.0, 4000.0, "main")]);
+                let profile = build(&route, &spec, 1).unwrap();
+                let v = kmh_to_mps(speed_kmh);
+                let a = (v * v / 120.0).clamp(lo, hi);
+                let expected_s = 4000.0 / v + 4.0 * v / (2.0 * a) + 10.0;
+                let got = profile.key_data.duration_s;
+                let what = format!("{speed_kmh} km/h, bounds {lo}-{hi}");
+                assert!((got - expected_s).abs() < 0.002 * expected_s, "{what}: {got} s vs {expected_s} s");
+                let (t, s) = (&profile.cycle.time_s, &profile.cycle.speed_mps);
+                let max_a = (1..t.len()).map(|k| (s[k] - s[k - 1]) / (t[k] - t[k - 1])).fold(0.0, f64::max);
+                assert!(max_a <= a * (1.0 + 1e-6) && max_a > 0.98 * a, "{what}: {max_a} m/s² vs {a}");
+            }
         }
     }
 

@@ -567,7 +567,226 @@ pub fn result_from_totals(
     result
 }
 
-/// The fixed-step loop. Allocation-free; `sink` sees every step.
+/// Per-run constants of the LTM loop, derived once.
+#[derive(Debug, Clone, Copy)]
+struct LoopConstants {
+    dt: f64,
+    inv_dt: f64,
+    eta_gear: f64,
+    inv_eta_gear: f64,
+    /// Wheel force per N m of motor torque, motoring (× η_gear) and generating (÷ η_gear).
+    force_per_nm_motoring: f64,
+    force_per_nm_generating: f64,
+    inv_friction_force: f64,
+    inv_capacity: f64,
+    /// Steps of the feed-forward's preview window (at least one).
+    preview_steps: usize,
+}
+
+impl LoopConstants {
+    fn new(p: &PreparedLtm, scenario: &Scenario, dt: f64) -> LoopConstants {
+        let eta_gear = p.gear_efficiency;
+        LoopConstants {
+            dt,
+            inv_dt: 1.0 / dt,
+            eta_gear,
+            inv_eta_gear: 1.0 / eta_gear,
+            force_per_nm_motoring: p.ratio_per_radius * eta_gear,
+            force_per_nm_generating: p.ratio_per_radius / eta_gear,
+            inv_friction_force: 1.0 / p.base.friction_force_n,
+            inv_capacity: 1.0 / p.battery_capacity_j,
+            preview_steps: ((scenario.ltm_feed_forward_window_s / dt).round() as usize).max(1),
+        }
+    }
+}
+
+/// The LTM's two-degree-of-freedom driver (section 3.3): a feed-forward from the target speed
+/// plus the PI feedback of Eq. 1.
+#[derive(Debug, Clone, Copy)]
+struct LtmDriver {
+    kp: f64,
+    ki: f64,
+    anti_windup: bool,
+    integral_m: f64,
+}
+
+impl LtmDriver {
+    /// Feed-forward (section 3.3): inertia and resistances at the target speed, as a share of
+    /// the available drive force (or, when negative, of the friction-limited brake force). The
+    /// inertia term takes the target's mean slope over the preview window ahead
+    /// ([`Scenario::ltm_feed_forward_window_s`]); a standing target asks for nothing (the
+    /// brakes hold the car).
+    #[inline(always)]
+    fn feed_forward_share(
+        p: &PreparedLtm,
+        c: &LoopConstants,
+        target: &[f64],
+        k: usize,
+        sin_alpha: f64,
+        drive_force_max: f64,
+    ) -> f64 {
+        let b = &p.base;
+        let (target_now, target_next) = (target[k], target[k + 1]);
+        if target_now <= 0.0 && target_next <= 0.0 {
+            return 0.0;
+        }
+        let ahead = (k + c.preview_steps).min(target.len() - 1);
+        let slope = (target[ahead] - target_now) * c.inv_dt / (ahead - k) as f64;
+        let feed_forward_n = b.mass_inertia_kg * slope + b.resistance_n(target_now, sin_alpha);
+        if feed_forward_n >= 0.0 {
+            if drive_force_max > 0.0 { feed_forward_n / drive_force_max } else { 1.0 }
+        } else {
+            feed_forward_n * c.inv_friction_force
+        }
+    }
+
+    /// PI feedback, Eq. 1, added to the feed-forward share, with the AVM's anti-windup rule;
+    /// limited to [-1, 1].
+    #[inline(always)]
+    fn output(&mut self, share_ff: f64, error_mps: f64, dt: f64) -> f64 {
+        let raw = share_ff + self.kp * error_mps + self.ki * self.integral_m;
+        let u = raw.clamp(-1.0, 1.0);
+        if !self.anti_windup || raw == u || (raw > u && error_mps < 0.0) || (raw < u && error_mps > 0.0) {
+            self.integral_m += dt * error_mps;
+        }
+        u
+    }
+}
+
+/// One step of the vehicle's motion (Eq. 4) with the wheel force split between the motor and
+/// the friction brakes.
+#[derive(Debug, Clone, Copy)]
+struct LtmMotion {
+    /// Total wheel force, N.
+    force_n: f64,
+    resistance_n: f64,
+    next_speed_mps: f64,
+    mean_speed_mps: f64,
+    /// The motor's share of the wheel force, N (negative while generating).
+    motor_force_n: f64,
+}
+
+impl LtmMotion {
+    /// Equation of motion (explicit Euler) and the motor/brake split: the motor drives within
+    /// the N-T curve (also at the step's mean speed), generates within the regeneration power
+    /// and the N-T curve, and the friction brakes take the rest; a vehicle that stops does not
+    /// roll back (the brakes hold it, the motor is off).
+    #[inline(always)]
+    fn step(p: &PreparedLtm, c: &LoopConstants, u: f64, speed: f64, sin_alpha: f64, drive_force_max: f64) -> LtmMotion {
+        let b = &p.base;
+        let mut force_n = if u >= 0.0 { u * drive_force_max } else { u * b.friction_force_n };
+        let resistance_n = b.resistance_n(speed, sin_alpha);
+        let mut next_speed_mps = speed + (force_n - resistance_n) * b.inv_mass_inertia_per_kg * c.dt;
+        let mut stopping = false;
+        if next_speed_mps <= 0.0 {
+            // The vehicle stops (or stands) and does not roll back: the force that stops it exactly.
+            next_speed_mps = 0.0;
+            force_n = resistance_n - b.mass_inertia_kg * speed * c.inv_dt;
+            stopping = true;
+        }
+        let mut mean_speed_mps = 0.5 * (speed + next_speed_mps);
+        let motor_force_n = if stopping && force_n >= 0.0 {
+            0.0
+        } else if force_n >= 0.0 {
+            let mut motor = force_n.min(drive_force_max);
+            // The N-T curve also holds at the step's mean speed (constant-power region).
+            let limit = p.available_torque_nm(mean_speed_mps * p.ratio_per_radius) * c.force_per_nm_motoring;
+            if motor > limit {
+                force_n -= motor - limit;
+                motor = limit;
+                next_speed_mps = (speed + (force_n - resistance_n) * b.inv_mass_inertia_per_kg * c.dt).max(0.0);
+                mean_speed_mps = 0.5 * (speed + next_speed_mps);
+            }
+            motor
+        } else {
+            let regen_cap = if speed > 0.0 {
+                (p.regen_max_power_w / speed)
+                    .min(p.available_torque_nm(speed * p.ratio_per_radius) * c.force_per_nm_generating)
+            } else {
+                0.0
+            };
+            force_n.max(-regen_cap)
+        };
+        LtmMotion { force_n, resistance_n, next_speed_mps, mean_speed_mps, motor_force_n }
+    }
+}
+
+/// The motor's operating point and its electrical side for one step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Electrical {
+    rpm: f64,
+    torque_nm: f64,
+    shaft_w: f64,
+    dc_w: f64,
+    motor_loss_w: f64,
+    inverter_loss_w: f64,
+    recuperation_w: f64,
+    clamps: u64,
+}
+
+impl Electrical {
+    /// Torque and shaft power from the motor force through the gear, DC power from the loss
+    /// maps; regeneration only when it charges and the battery can take it (otherwise the
+    /// friction brakes take the whole braking force and `motion.motor_force_n` becomes 0).
+    #[inline(always)]
+    fn of(p: &PreparedLtm, c: &LoopConstants, motion: &mut LtmMotion, soc: f64) -> Electrical {
+        let rpm = motion.mean_speed_mps * p.rpm_per_mps;
+        let wheel_motor_w = motion.motor_force_n * motion.mean_speed_mps;
+        let (torque_nm, shaft_w) = if motion.motor_force_n >= 0.0 {
+            (motion.motor_force_n / c.force_per_nm_motoring, wheel_motor_w * c.inv_eta_gear)
+        } else {
+            (motion.motor_force_n / c.force_per_nm_generating, wheel_motor_w * c.eta_gear)
+        };
+        let (dc_w, motor_loss_w, inverter_loss_w, clamps) = p.dc_power_w(rpm, torque_nm, shaft_w);
+        let mut e = Electrical { rpm, torque_nm, shaft_w, dc_w, motor_loss_w, inverter_loss_w, recuperation_w: 0.0, clamps };
+        if torque_nm < 0.0 {
+            let full = soc - (dc_w + p.aux_w) * c.dt * c.inv_capacity > 1.0;
+            if dc_w >= 0.0 || full {
+                motion.motor_force_n = 0.0;
+                e = Electrical { rpm, clamps, ..Electrical::default() };
+            } else {
+                e.recuperation_w = -wheel_motor_w;
+            }
+        }
+        e
+    }
+}
+
+impl LtmTotals {
+    /// Adds one step's energies (J) and control-error integrals (m).
+    #[inline(always)]
+    fn add_step(&mut self, p: &PreparedLtm, m: &LtmMotion, e: &Electrical, sin_alpha: f64, error_mps: f64, target_mps: f64, dt: f64) {
+        let b = &p.base;
+        let wheel_w = m.force_n * m.mean_speed_mps;
+        let wheel_motor_w = m.motor_force_n * m.mean_speed_mps;
+        let friction_force_n = m.force_n - m.motor_force_n;
+        self.map_clamps += e.clamps;
+        self.battery_j += (e.dc_w + p.aux_w) * dt;
+        self.aux_j += p.aux_w * dt;
+        self.wheel_traction_j += wheel_motor_w.max(0.0) * dt;
+        self.wheel_braking_j += (-wheel_w).max(0.0) * dt;
+        self.recuperated_j += e.recuperation_w * dt;
+        self.friction_j -= friction_force_n * m.mean_speed_mps * dt;
+        self.motor_shaft_j += e.shaft_w.max(0.0) * dt;
+        if e.torque_nm > 0.0 {
+            self.motoring_dc_j += e.dc_w * dt;
+            self.max_motor_torque_nm = self.max_motor_torque_nm.max(e.torque_nm);
+        } else if e.torque_nm < 0.0 {
+            self.regenerated_dc_j -= e.dc_w * dt;
+            self.max_generator_torque_nm = self.max_generator_torque_nm.max(-e.torque_nm);
+        }
+        self.motor_loss_j += e.motor_loss_w * dt;
+        self.inverter_loss_j += e.inverter_loss_w * dt;
+        self.gear_loss_j += (e.shaft_w - wheel_motor_w).abs() * dt;
+        self.road_load_j += (m.resistance_n - b.weight_n * sin_alpha) * m.mean_speed_mps * dt;
+        self.grade_j += b.weight_n * sin_alpha * m.mean_speed_mps * dt;
+        self.error_integral_m += error_mps.abs() * dt;
+        self.target_integral_m += target_mps.abs() * dt;
+    }
+}
+
+/// The fixed-step loop: driver (feed-forward + PI), motion and motor/brake split, motor and
+/// inverter maps, battery. Allocation-free; `sink` sees every step.
 pub fn run<S: Recorder<LtmStep>>(
     p: &PreparedLtm,
     scenario: &Scenario,
@@ -575,23 +794,11 @@ pub fn run<S: Recorder<LtmStep>>(
     sink: &mut S,
 ) -> LtmTotals {
     let b = &p.base;
-    let dt = drive.dt_s;
-    let inv_dt = 1.0 / dt;
+    let c = LoopConstants::new(p, scenario, drive.dt_s);
     let target = drive.target_mps.as_slice();
-    let grade = &drive.grade;
-    let kp = scenario.driver.p;
-    let ki = scenario.driver.i;
-    let anti_windup = scenario.driver.anti_windup;
-    let eta_gear = p.gear_efficiency;
-    let inv_eta_gear = 1.0 / eta_gear;
-    // Wheel force per N m of motor torque, motoring and generating.
-    let force_per_nm_motoring = p.ratio_per_radius * eta_gear;
-    let force_per_nm_generating = p.ratio_per_radius * inv_eta_gear;
-    let inv_friction_force = 1.0 / b.friction_force_n;
-    let inv_capacity = 1.0 / p.battery_capacity_j;
-
+    let mut driver =
+        LtmDriver { kp: scenario.driver.p, ki: scenario.driver.i, anti_windup: scenario.driver.anti_windup, integral_m: 0.0 };
     let mut speed = target.first().copied().unwrap_or(0.0);
-    let mut integral = 0.0;
     let mut soc = scenario.initial_soc_pct / 100.0;
     let mut distance = 0.0;
     let mut totals = LtmTotals {
@@ -602,150 +809,45 @@ pub fn run<S: Recorder<LtmStep>>(
     let steps = target.len().saturating_sub(1);
     let mut k = 0;
     while k < steps {
-        let target_now = target[k];
-        let target_next = target[k + 1];
-        let sin_alpha = grade.at(distance);
-        let omega = speed * p.ratio_per_radius;
-        let drive_force_max = p.available_torque_nm(omega) * force_per_nm_motoring;
-
-        // Feed-forward (section 3.3): inertia and resistances at the target speed, as a share of
-        // the available drive force (or, when negative, of the friction-limited brake force).
-        // A standing target asks for nothing (the brakes hold the car).
-        let feed_forward_n = if target_now > 0.0 || target_next > 0.0 {
-            b.mass_inertia_kg * (target_next - target_now) * inv_dt + b.resistance_n(target_now, sin_alpha)
-        } else {
-            0.0
-        };
-        let share_ff = if feed_forward_n >= 0.0 {
-            if drive_force_max > 0.0 { feed_forward_n / drive_force_max } else { 1.0 }
-        } else {
-            feed_forward_n * inv_friction_force
-        };
-        // PI feedback, Eq. 1, with the AVM's anti-windup rule.
-        let error = target_now - speed;
-        let raw = share_ff + kp * error + ki * integral;
-        let u = raw.clamp(-1.0, 1.0);
-        if !anti_windup || raw == u || (raw > u && error < 0.0) || (raw < u && error > 0.0) {
-            integral += dt * error;
-        }
-        let mut force = if u >= 0.0 { u * drive_force_max } else { u * b.friction_force_n };
-        let resistance = b.resistance_n(speed, sin_alpha);
-        let mut next_speed = speed + (force - resistance) * b.inv_mass_inertia_per_kg * dt;
-        let mut stopping = false;
-        if next_speed <= 0.0 {
-            // The vehicle stops (or stands) and does not roll back: the force that stops it exactly.
-            next_speed = 0.0;
-            force = resistance - b.mass_inertia_kg * speed * inv_dt;
-            stopping = true;
-        }
-        let mut mean_speed = 0.5 * (speed + next_speed);
-
-        // Split the wheel force between motor and friction brakes.
-        let mut motor_force;
-        if stopping && force >= 0.0 {
-            // The brakes hold the stopping or standing vehicle; the motor is off.
-            motor_force = 0.0;
-        } else if force >= 0.0 {
-            motor_force = force.min(drive_force_max);
-            // The N-T curve also holds at the step's mean speed (constant-power region).
-            let limit = p.available_torque_nm(mean_speed * p.ratio_per_radius) * force_per_nm_motoring;
-            if motor_force > limit {
-                force -= motor_force - limit;
-                motor_force = limit;
-                next_speed = (speed + (force - resistance) * b.inv_mass_inertia_per_kg * dt).max(0.0);
-                mean_speed = 0.5 * (speed + next_speed);
-            }
-        } else {
-            let regen_cap = if speed > 0.0 {
-                (p.regen_max_power_w / speed).min(p.available_torque_nm(omega) * force_per_nm_generating)
-            } else {
-                0.0
-            };
-            motor_force = force.max(-regen_cap);
-        }
-        let rpm = mean_speed * p.rpm_per_mps;
-        let wheel_motor_w = motor_force * mean_speed;
-        let (mut torque, mut shaft_w) = if motor_force >= 0.0 {
-            (motor_force / force_per_nm_motoring, wheel_motor_w * inv_eta_gear)
-        } else {
-            (motor_force / force_per_nm_generating, wheel_motor_w * eta_gear)
-        };
-        let (mut dc_w, mut motor_loss, mut inverter_loss, clamps) = p.dc_power_w(rpm, torque, shaft_w);
-        totals.map_clamps += clamps;
-        let mut recuperation_w = 0.0;
-        if torque < 0.0 {
-            // Regeneration only when it charges and the battery can take it.
-            let full = soc - (dc_w + p.aux_w) * dt * inv_capacity > 1.0;
-            if dc_w >= 0.0 || full {
-                motor_force = 0.0;
-                torque = 0.0;
-                shaft_w = 0.0;
-                dc_w = 0.0;
-                motor_loss = 0.0;
-                inverter_loss = 0.0;
-            } else {
-                recuperation_w = -wheel_motor_w;
-            }
-        }
-        let friction_force = force - motor_force;
-        let wheel_motor_w = motor_force * mean_speed;
-        let battery_w = dc_w + p.aux_w;
-        let next_soc = soc - battery_w * dt * inv_capacity;
+        let sin_alpha = drive.grade.at(distance);
+        let drive_force_max = p.available_torque_nm(speed * p.ratio_per_radius) * c.force_per_nm_motoring;
+        let share_ff = LtmDriver::feed_forward_share(p, &c, target, k, sin_alpha, drive_force_max);
+        let error = target[k] - speed;
+        let u = driver.output(share_ff, error, c.dt);
+        let mut motion = LtmMotion::step(p, &c, u, speed, sin_alpha, drive_force_max);
+        let e = Electrical::of(p, &c, &mut motion, soc);
+        let battery_w = e.dc_w + p.aux_w;
+        let next_soc = soc - battery_w * c.dt * c.inv_capacity;
         if next_soc < 0.0 {
             totals.completed = false;
             break;
         }
-
-        // Bookkeeping.
-        let wheel_w = force * mean_speed;
-        totals.battery_j += battery_w * dt;
-        totals.aux_j += p.aux_w * dt;
-        totals.wheel_traction_j += wheel_motor_w.max(0.0) * dt;
-        totals.wheel_braking_j += (-wheel_w).max(0.0) * dt;
-        totals.recuperated_j += recuperation_w * dt;
-        totals.friction_j -= friction_force * mean_speed * dt;
-        totals.motor_shaft_j += shaft_w.max(0.0) * dt;
-        if torque > 0.0 {
-            totals.motoring_dc_j += dc_w * dt;
-            totals.max_motor_torque_nm = totals.max_motor_torque_nm.max(torque);
-        } else if torque < 0.0 {
-            totals.regenerated_dc_j -= dc_w * dt;
-            totals.max_generator_torque_nm = totals.max_generator_torque_nm.max(-torque);
-        }
-        totals.motor_loss_j += motor_loss * dt;
-        totals.inverter_loss_j += inverter_loss * dt;
-        totals.gear_loss_j += (shaft_w - wheel_motor_w).abs() * dt;
-        totals.road_load_j += (resistance - b.weight_n * sin_alpha) * mean_speed * dt;
-        totals.grade_j += b.weight_n * sin_alpha * mean_speed * dt;
-        totals.error_integral_m += error.abs() * dt;
-        totals.target_integral_m += target_now.abs() * dt;
-
+        totals.add_step(p, &motion, &e, sin_alpha, error, target[k], c.dt);
         sink.record(&LtmStep {
-            time_s: k as f64 * dt,
-            target_speed_mps: target_now,
+            time_s: k as f64 * c.dt,
+            target_speed_mps: target[k],
             speed_mps: speed,
             distance_m: distance,
             grade: sin_alpha,
             controller_output: u,
-            drive_force_n: force,
-            wheel_power_w: wheel_w,
-            motor_power_w: shaft_w,
-            recuperation_power_w: recuperation_w,
+            drive_force_n: motion.force_n,
+            wheel_power_w: motion.force_n * motion.mean_speed_mps,
+            motor_power_w: e.shaft_w,
+            recuperation_power_w: e.recuperation_w,
             aux_power_w: p.aux_w,
             battery_power_w: battery_w,
             soc,
             battery_energy_j: totals.battery_j,
-            motor_speed_rpm: rpm,
-            motor_torque_nm: torque,
+            motor_speed_rpm: e.rpm,
+            motor_torque_nm: e.torque_nm,
         });
-
-        distance += mean_speed * dt;
-        speed = next_speed;
+        distance += motion.mean_speed_mps * c.dt;
+        speed = motion.next_speed_mps;
         soc = next_soc;
         k += 1;
     }
     totals.distance_m = distance;
-    totals.duration_s = k as f64 * dt;
+    totals.duration_s = k as f64 * c.dt;
     totals.soc_end = soc;
     totals.final_kinetic_j = 0.5 * b.mass_inertia_kg * speed * speed;
     totals
@@ -899,6 +1001,55 @@ mod tests {
         }
         let peak = d.motor_loss.peak_efficiency.unwrap();
         assert!(best <= peak + 1e-9 && best > peak - 0.005, "best node {best} vs calibrated peak {peak}");
+    }
+
+    /// NEDC on a 10 Hz grid with a deterministic ±0.15 km/h jitter while moving (the size of a
+    /// dynamometer trace's noise).
+    fn jittered_nedc() -> Cycle {
+        let speed_10hz = Cycle::nedc().resample(0.1);
+        let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+        let speed: Vec<f64> = speed_10hz
+            .iter()
+            .map(|&v| {
+                state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                let unit = (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+                if v > 0.0 { (v + unit * 0.15 / 3.6).max(0.0) } else { 0.0 }
+            })
+            .collect();
+        let time_s = (0..speed.len()).map(|k| k as f64 * 0.1).collect();
+        Cycle::new("nedc-jitter", "test", DriveKind::StandardCycle, time_s, speed).unwrap()
+    }
+
+    /// Issue 22, item 6: the one-step derivative of the target in the feed-forward amplifies
+    /// speed jitter (NEDC + ±0.15 km/h: −4.6 % km/kWh against the clean cycle, the AVM without
+    /// feed-forward −2.7 %); the default 1 s preview brings the LTM's sensitivity to the AVM's
+    /// (−2.2 %) and moves the clean cycle by 0.13 % only.
+    #[test]
+    fn feed_forward_preview_keeps_speed_jitter_from_costing_energy() {
+        let vehicle = leaf();
+        let (clean, noisy) = (Cycle::nedc(), jittered_nedc());
+        let km_per_kwh = |scenario: &Scenario, cycle: &Cycle, ltm_model: bool| {
+            let options = SimOptions::default();
+            let r = if ltm_model {
+                simulate(&vehicle, scenario, Mode::Electric, cycle, &options)
+            } else {
+                crate::model::avm::simulate(&vehicle, scenario, Mode::Electric, cycle, &options)
+            };
+            r.unwrap().0.km_per_kwh
+        };
+        let change = |scenario: &Scenario, ltm_model: bool| {
+            100.0 * (km_per_kwh(scenario, &noisy, ltm_model) / km_per_kwh(scenario, &clean, ltm_model) - 1.0)
+        };
+        let default = Scenario::test_cycle();
+        assert_eq!(default.ltm_feed_forward_window_s, crate::scenario::LTM_FEED_FORWARD_WINDOW_S);
+        let one_step = Scenario { ltm_feed_forward_window_s: 0.1, ..Scenario::test_cycle() };
+        let (avm, ltm_preview, ltm_one_step) = (change(&default, false), change(&default, true), change(&one_step, true));
+        assert!(ltm_one_step < avm - 1.0, "one-step feed-forward {ltm_one_step:+.2} % vs AVM {avm:+.2} %");
+        assert!(ltm_preview > avm - 0.5, "1 s preview {ltm_preview:+.2} % vs AVM {avm:+.2} %");
+        assert!(ltm_preview > -3.0 && ltm_one_step < -4.0, "{ltm_preview:+.2} / {ltm_one_step:+.2} %");
+        // On the clean cycle the preview changes little.
+        let shift = km_per_kwh(&default, &clean, true) / km_per_kwh(&one_step, &clean, true) - 1.0;
+        assert!(shift.abs() < 0.003, "{:+.3} %", 100.0 * shift);
     }
 
     #[test]
