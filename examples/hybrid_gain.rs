@@ -23,8 +23,12 @@ use routes2report::vehicle::Vehicle;
 const JC08: &str = "../shared/reference/measured/anl_d3/2013_nissan_leaf/61403100_jc08_time_speed_kmh.csv";
 const GPX: &str = "../shared/reference/gpx";
 /// The corpus's car drives with timestamps (its README's car list, minus the two without time).
-const CAR_DRIVES: [&str; 4] =
-    ["gpxpy__around-visnjan-with-car.gpx", "gpsbabel__f90g-sample.gpx", "graphhopper__test1.gpx", "gpsbabel__sbn-v13.gpx"];
+const CAR_DRIVES: [&str; 4] = [
+    "gpxpy__around-visnjan-with-car.gpx",
+    "gpsbabel__f90g-sample.gpx",
+    "graphhopper__test1.gpx",
+    "gpsbabel__sbn-v13.gpx",
+];
 const SOC0_PCT: [f64; 4] = [30.0, 50.0, 70.0, 90.0];
 const TOLERANCE_PCT: f64 = 3.0;
 
@@ -39,9 +43,10 @@ struct Case {
 
 fn case(name: String, cycle: &Cycle, scenario: Scenario, judged: bool) -> Case {
     let km = cycle.key_data().distance_m / 1e3;
-    let climb_m = cycle.grade.as_ref().map_or(0.0, |g| {
-        g.distance_m.windows(2).zip(&g.grade).map(|(d, s)| (d[1] - d[0]) * s.max(0.0)).sum()
-    });
+    let climb_m = cycle
+        .grade
+        .as_ref()
+        .map_or(0.0, |g| g.distance_m.windows(2).zip(&g.grade).map(|(d, s)| (d[1] - d[0]) * s.max(0.0)).sum());
     Case { name, drive: PreparedDrive::new(cycle, 0.1), scenario, judged, km, climb_m }
 }
 
@@ -75,7 +80,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let verbose = std::env::var_os("HYBRID_GAIN_VERBOSE").is_some();
     let vehicle = Vehicle::resolve("x5-40e")?;
-    println!("judged drives: {}", cases.iter().filter(|c| c.judged).map(|c| c.name.as_str()).collect::<Vec<_>>().join(", "));
+    println!(
+        "judged drives: {}",
+        cases.iter().filter(|c| c.judged).map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+    );
     println!("gain_mps_per_pct  worst_soc_deviation_pts  worst_case");
     let mut chosen = None;
     for &gain in &gains {

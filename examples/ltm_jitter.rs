@@ -80,7 +80,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for window in WINDOWS_S {
             let scenario = Scenario { ltm_feed_forward_window_s: window, ..Scenario::test_cycle() };
             let (a, b) = (km_per_kwh(&vehicle, &scenario, noisy, true), km_per_kwh(&vehicle, &scenario, smooth, true));
-            println!("  LTM preview {window:>4.1} s      {a:>6.3} vs {b:>6.3} km/kWh ({:+.2} %)", (a / b - 1.0) * 100.0);
+            println!(
+                "  LTM preview {window:>4.1} s      {a:>6.3} vs {b:>6.3} km/kWh ({:+.2} %)",
+                (a / b - 1.0) * 100.0
+            );
         }
     }
     Ok(())

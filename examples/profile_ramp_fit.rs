@@ -91,16 +91,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let route = Route::load(std::path::Path::new("routes/nagoya.gpx"))?;
     print("Table 10", &TABLE_10.iter().map(|(_, d, i)| (*d, *i, 0.0, 0.0)).collect());
-    print("unbounded 24 m ramps (before)", &profiles(&route, |s| {
-        s.ramps.mode = RampMode::Distance;
-        s.ramps.distance_m = 24.0;
-        s.ramps.min_accel_mps2 = 0.05;
-        s.ramps.accel_mps2 = 50.0;
-        s.ramps.decel_mps2 = 50.0;
-    })?);
+    print(
+        "unbounded 24 m ramps (before)",
+        &profiles(&route, |s| {
+            s.ramps.mode = RampMode::Distance;
+            s.ramps.distance_m = 24.0;
+            s.ramps.min_accel_mps2 = 0.05;
+            s.ramps.accel_mps2 = 50.0;
+            s.ramps.decel_mps2 = 50.0;
+        })?,
+    );
     print("ramps left to the driver (jumps)", &profiles(&route, |s| s.ramps.mode = RampMode::Driver)?);
-    print(&format!("fastest plausible: {} / -{} m/s²", BOUNDS.1, BOUNDS.1), &profiles(&route, limited(BOUNDS.1, BOUNDS.1))?);
-    print(&format!("slowest plausible: {} / -{} m/s²", BOUNDS.0, BOUNDS.0), &profiles(&route, limited(BOUNDS.0, BOUNDS.0))?);
+    print(
+        &format!("fastest plausible: {} / -{} m/s²", BOUNDS.1, BOUNDS.1),
+        &profiles(&route, limited(BOUNDS.1, BOUNDS.1))?,
+    );
+    print(
+        &format!("slowest plausible: {} / -{} m/s²", BOUNDS.0, BOUNDS.0),
+        &profiles(&route, limited(BOUNDS.0, BOUNDS.0))?,
+    );
     let steps = ((BOUNDS.1 - BOUNDS.0) / 0.1).round() as usize;
     let mut best = (f64::INFINITY, 0.0, 0.0);
     for i in 0..=steps {

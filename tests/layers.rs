@@ -193,7 +193,10 @@ fn violations(src: &Path) -> Vec<String> {
     }
     for top in modules.iter().filter(|m| m.len() == 1) {
         if layer_of(&top[0]).is_none() {
-            problems.push(format!("src/{}: module `{}` is in no layer (add it to LAYERS and ARCHITECTURE.md)", top[0], top[0]));
+            problems.push(format!(
+                "src/{}: module `{}` is in no layer (add it to LAYERS and ARCHITECTURE.md)",
+                top[0], top[0]
+            ));
         }
     }
     // Upward edges between top-level modules.
@@ -315,10 +318,16 @@ fn architecture_md_lists_the_same_layers() {
             .find(|l| l.trim_start().starts_with('|') && l.contains(&format!("| {name} |")))
             .unwrap_or_else(|| panic!("ARCHITECTURE.md has no layer row `| {name} |`"));
         for module in *modules {
-            if ["lib", "main", "stats", "text", "plan"].contains(module) && !crate::util::root().join(format!("src/{module}.rs")).exists() && !crate::util::root().join(format!("src/{module}")).exists() {
+            if ["lib", "main", "stats", "text", "plan"].contains(module)
+                && !crate::util::root().join(format!("src/{module}.rs")).exists()
+                && !crate::util::root().join(format!("src/{module}")).exists()
+            {
                 continue;
             }
-            assert!(row.contains(&format!("`{module}`")), "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}");
+            assert!(
+                row.contains(&format!("`{module}`")),
+                "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}"
+            );
         }
     }
 }
@@ -348,9 +357,16 @@ fn the_layer_check_catches_an_upward_import_and_a_circle() {
     write("ingest/gpx.rs", "use crate::{units::G, ingest::drive::Samples};\n");
     let problems = violations(&src);
     assert!(
-        problems.iter().any(|p| p.starts_with("src/units.rs:2:") && p.contains("crate::model::step") && p.contains("up a layer")),
+        problems
+            .iter()
+            .any(|p| p.starts_with("src/units.rs:2:") && p.contains("crate::model::step") && p.contains("up a layer")),
         "{problems:?}"
     );
-    assert!(problems.iter().any(|p| p.contains("import circle") && p.contains("ingest::gpx") && p.contains("ingest::drive")), "{problems:?}");
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.contains("import circle") && p.contains("ingest::gpx") && p.contains("ingest::drive")),
+        "{problems:?}"
+    );
     assert_eq!(problems.len(), 2, "{problems:?}");
 }

@@ -450,8 +450,11 @@ impl Motion {
     /// explicit Euler). A vehicle that stops does not roll backwards: the force stops it.
     #[inline(always)]
     fn step(p: &Prepared, u: f64, speed: f64, sin_alpha: f64, power_limit_w: f64, dt: f64) -> Motion {
-        let max_force =
-            if u > 0.0 && p.friction_force_n * speed > power_limit_w { power_limit_w / speed } else { p.friction_force_n };
+        let max_force = if u > 0.0 && p.friction_force_n * speed > power_limit_w {
+            power_limit_w / speed
+        } else {
+            p.friction_force_n
+        };
         let mut force_n = u * max_force;
         let resistance_n = p.resistance_n(speed, sin_alpha);
         let mut next_speed_mps = speed + (force_n - resistance_n) * p.inv_mass_inertia_per_kg * dt;
@@ -547,8 +550,7 @@ impl Flows {
             Mode::Hybrid | Mode::Plugin => {
                 let deviation_pct = (soc - state.threshold_soc) * 100.0;
                 let threshold = rules.strategy.threshold_mps(state.active == Mode::Plugin, deviation_pct);
-                let engine_on =
-                    traction_w > 0.0 && (motion.mean_speed_mps > threshold || traction_w > p.motor_power_w);
+                let engine_on = traction_w > 0.0 && (motion.mean_speed_mps > threshold || traction_w > p.motor_power_w);
                 if engine_on {
                     Flows::engine_on(p, rules, traction_w, soc, dt)
                 } else {

@@ -344,11 +344,49 @@ impl SyntheticProfile {
     }
 }
 
+/// A route stretch with its class: (start m, end m, index into the class names, class).
+type ClassRange = (f64, f64, usize, StreetClass);
+
+/// The speed over the distance grid: node spacing, ramped speed, class index and dwell per node.
+struct DistanceProfile {
+    dx: f64,
+    speed_mps: Vec<f64>,
+    node_class: Vec<u16>,
+    dwell_s: Vec<f64>,
+}
+
+/// The profile over time at its nodes (a dwell is a second node at the same distance).
+struct TimeNodes {
+    time_s: Vec<f64>,
+    speed_mps: Vec<f64>,
+    /// Grid node of each time node (distance = index x dx).
+    node: Vec<u32>,
+    duration_s: f64,
+}
+
 /// Builds the synthetic profile of `route` with `spec` (see the module docs); `seed` drives
 /// random stops (ignored for fixed stops).
 pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticProfile> {
     spec.validate(&spec.name)?;
     let length = route.length_m();
+    check_route(route, length)?;
+    let (class_names, range_class) = class_table(route, spec)?;
+    let stops = place_stops(&range_class, spec.stops, seed);
+    let profile = speed_over_distance(&range_class, &stops, spec, length);
+    let nodes = time_nodes(&profile);
+    let step = spec.step_s;
+    crate::limits::simulation_steps(nodes.duration_s, step, &route.source)?; // before allocating (limits.rs)
+    let (time_s, speed_mps, distance_m, street_class) = sample_uniformly(&profile, &nodes, step, length);
+    crate::limits::check_moves(&time_s, &speed_mps, &route.source)?;
+    let mut cycle = Cycle::new(route.name.clone(), route.source.clone(), DriveKind::SyntheticRoute, time_s, speed_mps)?
+        .with_grade(route.grade.clone());
+    cycle.warnings = route.warnings.clone();
+    let key_data = cycle.key_data();
+    Ok(SyntheticProfile { cycle, distance_m, street_class, class_names, key_data, stops, spec: spec.clone(), seed })
+}
+
+/// A profile needs a route of 10 m to `MAX_ROUTE_M` with street class ranges.
+fn check_route(route: &Route, length: f64) -> Result<()> {
     if !(length >= 10.0) {
         return Err(Error::input(
             &route.source,
@@ -370,9 +408,14 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
     if route.classes.is_empty() {
         return Err(Error::input(&route.source, "", "street class ranges covering the route"));
     }
-    // Class table for this route.
+    Ok(())
+}
+
+/// The class table of this route: the class names in order of appearance and each range with
+/// its class (the profile's definition, else the route sidecar's).
+fn class_table(route: &Route, spec: &ProfileSpec) -> Result<(Vec<String>, Vec<ClassRange>)> {
     let mut class_names: Vec<String> = Vec::new();
-    let mut range_class: Vec<(f64, f64, usize, StreetClass)> = Vec::new();
+    let mut range_class: Vec<ClassRange> = Vec::new();
     for range in &route.classes {
         let Some(class) = spec.class(&range.class, route) else {
             let known: Vec<&str> = spec.classes.iter().map(|c| c.name.as_str()).collect();
@@ -391,9 +434,12 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         };
         range_class.push((range.start_m, range.end_m, index, class.clone()));
     }
-    let stops = place_stops(&range_class, spec.stops, seed);
+    Ok((class_names, range_class))
+}
 
-    // 1 m grid: speed caps.
+/// Speed caps on the distance grid (class speeds, the slower class at a boundary, standstill at
+/// the ends and the stops), then the ramps of `spec.ramps`.
+fn speed_over_distance(range_class: &[ClassRange], stops: &[Stop], spec: &ProfileSpec, length: f64) -> DistanceProfile {
     let nodes = ((length / GRID_M).ceil() as usize).min(MAX_NODES) + 1;
     let dx = length / (nodes - 1) as f64;
     let mut cap = vec![0.0f64; nodes];
@@ -415,11 +461,11 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
     }
     cap[0] = 0.0;
     cap[nodes - 1] = 0.0;
-    let mut dwell = vec![0.0f64; nodes];
-    for stop in &stops {
+    let mut dwell_s = vec![0.0f64; nodes];
+    for stop in stops {
         let i = ((stop.distance_m / dx).round() as usize).clamp(1, nodes - 2);
         cap[i] = 0.0;
-        dwell[i] += stop.duration_s;
+        dwell_s[i] += stop.duration_s;
     }
     let mut v = cap;
     match spec.ramps.mode {
@@ -427,31 +473,52 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         RampMode::Distance => distance_ramps(&mut v, dx, &spec.ramps),
         RampMode::Driver => {}
     }
-    // Distance -> time at the nodes (dwell as a second node at the same distance).
-    let mut nt = Vec::with_capacity(nodes + stops.len());
-    let mut nv = Vec::with_capacity(nodes + stops.len());
-    // Node index of each time point (distance = index * dx).
-    let mut nd: Vec<u32> = Vec::with_capacity(nodes + stops.len());
+    DistanceProfile { dx, speed_mps: v, node_class, dwell_s }
+}
+
+/// Distance -> time at the nodes: constant acceleration between grid nodes,
+/// dt = 2 dx / (v0 + v1); a dwell adds a second node at the same distance.
+fn time_nodes(profile: &DistanceProfile) -> TimeNodes {
+    let (v, dx) = (&profile.speed_mps, profile.dx);
+    let capacity = v.len() + profile.dwell_s.iter().filter(|&&d| d > 0.0).count();
+    let mut nodes = TimeNodes {
+        time_s: Vec::with_capacity(capacity),
+        speed_mps: Vec::with_capacity(capacity),
+        node: Vec::with_capacity(capacity),
+        duration_s: 0.0,
+    };
     let mut t = 0.0;
-    for i in 0..nodes {
+    for i in 0..v.len() {
         if i > 0 {
             let sum = v[i - 1] + v[i];
             // Two consecutive standstill nodes (driver mode, adjacent stops): creep at 0.5 m/s.
             t += 2.0 * dx / sum.max(1.0);
         }
-        nt.push(t);
-        nv.push(v[i]);
-        nd.push(i as u32);
-        if dwell[i] > 0.0 {
-            t += dwell[i];
-            nt.push(t);
-            nv.push(v[i]);
-            nd.push(i as u32);
+        nodes.time_s.push(t);
+        nodes.speed_mps.push(v[i]);
+        nodes.node.push(i as u32);
+        if profile.dwell_s[i] > 0.0 {
+            t += profile.dwell_s[i];
+            nodes.time_s.push(t);
+            nodes.speed_mps.push(v[i]);
+            nodes.node.push(i as u32);
         }
     }
-    // Uniform time step.
-    let step = spec.step_s;
-    crate::limits::simulation_steps(t, step, &route.source)?; // before allocating (limits.rs)
+    nodes.duration_s = t;
+    nodes
+}
+
+/// Samples the time nodes on the uniform step: speed linear in time, distance by the
+/// constant-acceleration formula; ends exactly at the finish, standing.
+fn sample_uniformly(
+    profile: &DistanceProfile,
+    nodes: &TimeNodes,
+    step: f64,
+    length: f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<u16>) {
+    let (nt, nv, nd, dx) = (&nodes.time_s, &nodes.speed_mps, &nodes.node, profile.dx);
+    let last_node = profile.node_class.len() - 1;
+    let t = nodes.duration_s;
     let samples = (t / step).floor() as usize + 1;
     let mut time_s = Vec::with_capacity(samples + 1);
     let mut speed_mps = Vec::with_capacity(samples + 1);
@@ -476,21 +543,15 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         time_s.push(tk);
         speed_mps.push(vk.max(0.0));
         distance_m.push(dk);
-        street_class.push(node_class[((dk / dx) as usize).min(nodes - 1)]);
+        street_class.push(profile.node_class[((dk / dx) as usize).min(last_node)]);
     }
-    // End exactly at the finish, standing.
     if time_s.last().is_some_and(|&last| t - last > 1e-9) {
         time_s.push(time_s.len() as f64 * step);
         speed_mps.push(0.0);
         distance_m.push(length);
-        street_class.push(node_class[nodes - 1]);
+        street_class.push(profile.node_class[last_node]);
     }
-    crate::limits::check_moves(&time_s, &speed_mps, &route.source)?;
-    let mut cycle = Cycle::new(route.name.clone(), route.source.clone(), DriveKind::SyntheticRoute, time_s, speed_mps)?
-        .with_grade(route.grade.clone());
-    cycle.warnings = route.warnings.clone();
-    let key_data = cycle.key_data();
-    Ok(SyntheticProfile { cycle, distance_m, street_class, class_names, key_data, stops, spec: spec.clone(), seed })
+    (time_s, speed_mps, distance_m, street_class)
 }
 
 /// Forward (acceleration) and backward (deceleration) passes over the speed caps:

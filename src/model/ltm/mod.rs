@@ -738,7 +738,8 @@ impl Electrical {
             (motion.motor_force_n / c.force_per_nm_generating, wheel_motor_w * c.eta_gear)
         };
         let (dc_w, motor_loss_w, inverter_loss_w, clamps) = p.dc_power_w(rpm, torque_nm, shaft_w);
-        let mut e = Electrical { rpm, torque_nm, shaft_w, dc_w, motor_loss_w, inverter_loss_w, recuperation_w: 0.0, clamps };
+        let mut e =
+            Electrical { rpm, torque_nm, shaft_w, dc_w, motor_loss_w, inverter_loss_w, recuperation_w: 0.0, clamps };
         if torque_nm < 0.0 {
             let full = soc - (dc_w + p.aux_w) * c.dt * c.inv_capacity > 1.0;
             if dc_w >= 0.0 || full {
@@ -755,7 +756,16 @@ impl Electrical {
 impl LtmTotals {
     /// Adds one step's energies (J) and control-error integrals (m).
     #[inline(always)]
-    fn add_step(&mut self, p: &PreparedLtm, m: &LtmMotion, e: &Electrical, sin_alpha: f64, error_mps: f64, target_mps: f64, dt: f64) {
+    fn add_step(
+        &mut self,
+        p: &PreparedLtm,
+        m: &LtmMotion,
+        e: &Electrical,
+        sin_alpha: f64,
+        error_mps: f64,
+        target_mps: f64,
+        dt: f64,
+    ) {
         let b = &p.base;
         let wheel_w = m.force_n * m.mean_speed_mps;
         let wheel_motor_w = m.motor_force_n * m.mean_speed_mps;
@@ -796,8 +806,12 @@ pub fn run<S: Recorder<LtmStep>>(
     let b = &p.base;
     let c = LoopConstants::new(p, scenario, drive.dt_s);
     let target = drive.target_mps.as_slice();
-    let mut driver =
-        LtmDriver { kp: scenario.driver.p, ki: scenario.driver.i, anti_windup: scenario.driver.anti_windup, integral_m: 0.0 };
+    let mut driver = LtmDriver {
+        kp: scenario.driver.p,
+        ki: scenario.driver.i,
+        anti_windup: scenario.driver.anti_windup,
+        integral_m: 0.0,
+    };
     let mut speed = target.first().copied().unwrap_or(0.0);
     let mut soc = scenario.initial_soc_pct / 100.0;
     let mut distance = 0.0;
@@ -1043,7 +1057,8 @@ mod tests {
         let default = Scenario::test_cycle();
         assert_eq!(default.ltm_feed_forward_window_s, crate::scenario::LTM_FEED_FORWARD_WINDOW_S);
         let one_step = Scenario { ltm_feed_forward_window_s: 0.1, ..Scenario::test_cycle() };
-        let (avm, ltm_preview, ltm_one_step) = (change(&default, false), change(&default, true), change(&one_step, true));
+        let (avm, ltm_preview, ltm_one_step) =
+            (change(&default, false), change(&default, true), change(&one_step, true));
         assert!(ltm_one_step < avm - 1.0, "one-step feed-forward {ltm_one_step:+.2} % vs AVM {avm:+.2} %");
         assert!(ltm_preview > avm - 0.5, "1 s preview {ltm_preview:+.2} % vs AVM {avm:+.2} %");
         assert!(ltm_preview > -3.0 && ltm_one_step < -4.0, "{ltm_preview:+.2} / {ltm_one_step:+.2} %");
