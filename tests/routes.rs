@@ -490,3 +490,32 @@ fn electrified_modes_need_less_energy_than_ice_on_the_jc08_stand_in() {
         }
     }
 }
+
+/// Section 3.2.4: hybrid mode holds its initial SoC within ±3 points on the drives that allow
+/// it: the timed car drives of the GPX reference corpus (their recorded speed and grade), from
+/// SoC0 30-90 % (the gain's criterion, ARCHITECTURE.md; measured within 0.6 points).
+#[test]
+#[ignore = "needs ../shared/reference"]
+fn hybrid_holds_the_start_soc_on_the_timed_car_drives() {
+    use routes2report::drive::{self, DriveOptions};
+    use routes2report::model::{Mode, SimOptions, avm};
+    use routes2report::scenario::Scenario;
+    let vehicle = routes2report::vehicle::Vehicle::resolve("x5-40e").unwrap();
+    for file in [
+        "gpxpy__around-visnjan-with-car.gpx",
+        "gpsbabel__f90g-sample.gpx",
+        "graphhopper__test1.gpx",
+        "gpsbabel__sbn-v13.gpx",
+    ] {
+        let path = crate::util::reference(&format!("gpx/{file}"));
+        let input = drive::load(&path, &DriveOptions::default()).unwrap();
+        let cycle = input.drives[0].cycle();
+        assert!(cycle.key_data().distance_m > 2000.0, "{file}: a drive");
+        for soc0 in [30.0, 50.0, 70.0, 90.0] {
+            let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::real_drive() };
+            let r = avm::simulate(&vehicle, &scenario, Mode::Hybrid, cycle, &SimOptions::default()).unwrap().0;
+            assert!(r.completed, "{file}");
+            assert!((r.soc_end_pct - soc0).abs() <= 1.0, "{file} SoC0 {soc0}: ends at {:.2} %", r.soc_end_pct);
+        }
+    }
+}

@@ -735,9 +735,10 @@ mod tests {
         let expected_w =
             (vehicle.battery_base_load_w + scenario.aux_total_w() + wheel_w) / vehicle.electric_path_efficiency;
         let last = trace.len() - 1;
-        assert!((trace.speed_mps[last] - v).abs() < 1e-3, "speed {}", trace.speed_mps[last]);
+        // After 600 s the PI loop has settled (slow pole I/P, about 10 s): an identity to round-off.
+        assert!((trace.speed_mps[last] - v).abs() < 1e-6, "speed {}", trace.speed_mps[last]);
         let rel = (trace.battery_power_w[last] - expected_w).abs() / expected_w;
-        assert!(rel < 1e-3, "battery {} W vs {} W", trace.battery_power_w[last], expected_w);
+        assert!(rel < 1e-6, "battery {} W vs {} W", trace.battery_power_w[last], expected_w);
 
         // ICE mode: Eq. 9 at steady state.
         let vehicle = x5();
@@ -746,7 +747,7 @@ mod tests {
         let expected_kg_s =
             p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
         let rel = (trace.fuel_rate_kg_per_s[last] - expected_kg_s).abs() / expected_kg_s;
-        assert!(rel < 1e-3, "fuel {} vs {}", trace.fuel_rate_kg_per_s[last], expected_kg_s);
+        assert!(rel < 1e-6, "fuel {} vs {}", trace.fuel_rate_kg_per_s[last], expected_kg_s);
     }
 
     #[test]
@@ -1218,8 +1219,12 @@ mod tests {
     fn relative_control_error_is_small_on_nedc() {
         let (result, _) =
             simulate(&leaf(), &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
-        assert!(result.relative_control_error > 0.0 && result.relative_control_error < 0.01);
-        assert!((result.distance_km - 11.01).abs() < 0.1);
+        // Eq. 11 measured 0.394 % (the thesis reports 0.27 % on JC08 for the AVM's driver); the
+        // car covers the cycle's 11.022 km within 0.1 %.
+        let e = result.relative_control_error;
+        assert!(e > 0.0035 && e < 0.0045, "{e}");
+        let cycle_km = Cycle::nedc().key_data().distance_m / 1e3;
+        assert!((result.distance_km / cycle_km - 1.0).abs() < 0.001, "{} vs {cycle_km}", result.distance_km);
     }
 
     #[test]
