@@ -193,7 +193,10 @@ fn violations(src: &Path) -> Vec<String> {
     }
     for top in modules.iter().filter(|m| m.len() == 1) {
         if layer_of(&top[0]).is_none() {
-            problems.push(format!("src/{}: module `{}` is in no layer (add it to LAYERS and ARCHITECTURE.md)", top[0], top[0]));
+            problems.push(format!(
+                "src/{}: module `{}` is in no layer (add it to LAYERS and ARCHITECTURE.md)",
+                top[0], top[0]
+            ));
         }
     }
     // Upward edges between top-level modules.
@@ -219,6 +222,12 @@ fn violations(src: &Path) -> Vec<String> {
     let mut graph: BTreeMap<String, BTreeMap<String, (String, usize)>> = BTreeMap::new();
     for edge in &all {
         if !modules.contains(&vec![edge.to[0].clone()]) {
+            continue;
+        }
+        // An import up a layer is reported above; it does not count again as part of a circle.
+        if let (Some(la), Some(lb)) = (layer_of(&edge.from[0]), layer_of(&edge.to[0]))
+            && lb > la
+        {
             continue;
         }
         let (a, b) = (node(&edge.from, &modules), node(&edge.to, &modules));
@@ -344,11 +353,18 @@ fn the_layer_check_catches_an_upward_import_and_a_circle() {
     write("ingest/gpx.rs", "use crate::{units::G, ingest::drive::Samples};\n");
     let problems = violations(&src);
     assert!(
-        problems.iter().any(|p| p.starts_with("src/units.rs:2:") && p.contains("crate::model::step") && p.contains("up a layer")),
+        problems
+            .iter()
+            .any(|p| p.starts_with("src/units.rs:2:") && p.contains("crate::model::step") && p.contains("up a layer")),
         "{problems:?}"
     );
-    assert!(problems.iter().any(|p| p.contains("import circle") && p.contains("ingest::gpx") && p.contains("ingest::drive")), "{problems:?}");
-    // The upward import also closes a circle with the model's own import of units.
-    assert!(problems.iter().any(|p| p.contains("import circle") && p.contains("units -> model")), "{problems:?}");
-    assert_eq!(problems.len(), 3, "{problems:?}");
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.contains("import circle") && p.contains("ingest::gpx") && p.contains("ingest::drive")),
+        "{problems:?}"
+    );
+    // The upward import is reported once, not a second time as a circle with the model's own
+    // import of units.
+    assert_eq!(problems.len(), 2, "{problems:?}");
 }
