@@ -162,7 +162,9 @@ fn collect_rs(dir: &Path, out: &mut Vec<PathBuf>) {
     for path in entries {
         if path.is_dir() {
             collect_rs(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
+        } else if path.extension().is_some_and(|e| e == "rs") && !path.ends_with("tests.rs") {
+            // A `tests.rs` file is a `#[cfg(test)] mod tests;` moved out of its module: test
+            // code, which may use any layer.
             out.push(path);
         }
     }

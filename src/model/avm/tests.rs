@@ -1,0 +1,537 @@
+//! Unit tests of the AVM loop (analytic identities, energy balance, limits), kept beside the
+//! module in their own file.
+
+use super::*;
+use crate::cycle::{DriveKind, GradeProfile};
+use crate::units::kmh_to_mps;
+
+fn constant_cycle(speed_kmh: f64, duration_s: f64) -> Cycle {
+    let n = duration_s as usize + 1;
+    let time_s: Vec<f64> = (0..n).map(|k| k as f64).collect();
+    Cycle::new("const", "test", DriveKind::StandardCycle, time_s, vec![kmh_to_mps(speed_kmh); n]).unwrap()
+}
+
+fn traced(vehicle: &Vehicle, scenario: &Scenario, mode: Mode, cycle: &Cycle) -> (RunResult, Trace) {
+    let options = SimOptions { keep_trace: true, ..SimOptions::default() };
+    let (result, trace) = simulate(vehicle, scenario, mode, cycle, &options).unwrap();
+    (result, trace.unwrap())
+}
+
+fn leaf() -> Vehicle {
+    Vehicle::resolve("leaf-ze0").unwrap()
+}
+
+fn x5() -> Vehicle {
+    Vehicle::resolve("x5-40e").unwrap()
+}
+
+#[test]
+fn constant_speed_steady_state_is_resistance_power_over_efficiency() {
+    let vehicle = leaf();
+    let scenario = Scenario::test_cycle();
+    let cycle = constant_cycle(60.0, 600.0);
+    let (_, trace) = traced(&vehicle, &scenario, Mode::Electric, &cycle);
+    let p = Prepared::new(&vehicle, &scenario);
+    let v = kmh_to_mps(60.0);
+    let wheel_w = p.resistance_n(v, 0.0) * v;
+    let expected_w =
+        (vehicle.battery_base_load_w + scenario.aux_total_w() + wheel_w) / vehicle.electric_path_efficiency;
+    let last = trace.len() - 1;
+    // After 600 s the PI loop has settled (slow pole I/P, about 10 s): an identity to round-off.
+    assert!((trace.speed_mps[last] - v).abs() < 1e-6, "speed {}", trace.speed_mps[last]);
+    let rel = (trace.battery_power_w[last] - expected_w).abs() / expected_w;
+    assert!(rel < 1e-6, "battery {} W vs {} W", trace.battery_power_w[last], expected_w);
+
+    // ICE mode: Eq. 9 at steady state.
+    let vehicle = x5();
+    let (_, trace) = traced(&vehicle, &scenario, Mode::Ice, &cycle);
+    let p = Prepared::new(&vehicle, &scenario);
+    let expected_kg_s =
+        p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
+    let rel = (trace.fuel_rate_kg_per_s[last] - expected_kg_s).abs() / expected_kg_s;
+    assert!(rel < 1e-6, "fuel {} vs {}", trace.fuel_rate_kg_per_s[last], expected_kg_s);
+}
+
+#[test]
+fn standstill_consumes_only_time_dependent_terms() {
+    let scenario = Scenario::real_drive();
+    let cycle = constant_cycle(0.0, 300.0);
+    let vehicle = leaf();
+    let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+    let expected_j =
+        (vehicle.battery_base_load_w + scenario.aux_total_w()) / vehicle.electric_path_efficiency * 300.0;
+    assert!((kwh_to_j(result.battery_kwh) - expected_j).abs() < 1e-6 * expected_j);
+    assert_eq!(result.distance_km, 0.0);
+    assert_eq!(result.fuel_kg, 0.0);
+
+    let vehicle = x5();
+    let (result, _) = simulate(&vehicle, &scenario, Mode::Ice, &cycle, &SimOptions::default()).unwrap();
+    let p = Prepared::new(&vehicle, &scenario);
+    let expected_kg = (p.idle_fuel_kg_per_s + p.sfc_kg_per_j * scenario.aux_total_w()) * 300.0;
+    assert!((result.fuel_kg - expected_kg).abs() < 1e-9, "{} vs {}", result.fuel_kg, expected_kg);
+    assert_eq!(result.battery_kwh, 0.0);
+}
+
+fn hard_braking_cycle() -> Cycle {
+    // 0 -> 100 km/h in 20 s, hold, then 100 -> 0 in 6 s (about 4.6 m/s²).
+    let time_s = vec![0.0, 20.0, 60.0, 66.0, 80.0];
+    let speed = [0.0, 100.0, 100.0, 0.0, 0.0].map(kmh_to_mps).to_vec();
+    Cycle::new("brake", "test", DriveKind::StandardCycle, time_s, speed).unwrap()
+}
+
+#[test]
+fn recuperation_never_exceeds_its_limit() {
+    let vehicle = leaf();
+    let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
+    let (result, trace) = traced(&vehicle, &scenario, Mode::Electric, &hard_braking_cycle());
+    let limit_w = vehicle.max_recuperation_power_kw * 1e3;
+    let max_rec = trace.recuperation_power_w.iter().cloned().fold(0.0, f64::max);
+    assert!(max_rec <= limit_w + 1e-9, "{max_rec}");
+    assert!((max_rec - limit_w).abs() < 1.0, "hard braking should reach the limit: {max_rec}");
+    assert!(result.energy.friction_brake_kwh > 0.0);
+    // Recuperation is also limited by the electric machine (addendum to section 5.1): with
+    // both limits far above the braking power, nothing goes to the friction brakes.
+    let mut machine_limited = vehicle.clone();
+    machine_limited.max_recuperation_power_kw = 10_000.0;
+    let (_, trace) = traced(&machine_limited, &scenario, Mode::Electric, &hard_braking_cycle());
+    let max_rec = trace.recuperation_power_w.iter().cloned().fold(0.0, f64::max);
+    assert!(max_rec <= vehicle.motor_power_kw * 1e3 + 1e-9, "{max_rec}");
+    let mut unlimited = machine_limited.clone();
+    unlimited.motor_power_kw = 10_000.0;
+    let (result, _) =
+        simulate(&unlimited, &scenario, Mode::Electric, &hard_braking_cycle(), &SimOptions::default()).unwrap();
+    assert!(result.energy.friction_brake_kwh.abs() < 1e-12);
+}
+
+#[test]
+fn energy_bookkeeping_closes() {
+    let vehicle = leaf();
+    let scenario = Scenario::real_drive();
+    let grade =
+        GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.03, -0.03, 0.0] };
+    let cycle = Cycle::nedc().with_grade(grade);
+    let options = SimOptions::default();
+    let drive = PreparedDrive::new(&cycle, options.dt_s);
+    let p = Prepared::new(&vehicle, &scenario);
+    let totals = run(&p, &scenario, Mode::Electric, &drive, &mut NoRecord);
+    // Mechanics: wheel energy = Δ kinetic energy + road load + grade.
+    let wheel_net = totals.wheel_traction_j - totals.wheel_braking_j;
+    let mech = totals.final_kinetic_j - totals.initial_kinetic_j + totals.road_load_j + totals.grade_j;
+    assert!((wheel_net - mech).abs() < 1e-9 * totals.wheel_traction_j, "{wheel_net} vs {mech}");
+    // Battery, Eq. 10 summed: fixed terms and traction over η minus recuperation times η.
+    let fixed = (totals.battery_base_j + totals.aux_j) / p.eta;
+    let battery = fixed + totals.motor_j / p.eta - totals.recuperated_j * p.eta;
+    assert!((totals.battery_j - battery).abs() < 1e-9 * totals.battery_j.abs());
+    // The ICE mode's fuel energy sums Eq. 9's terms.
+    let totals = run(&Prepared::new(&x5(), &scenario), &scenario, Mode::Ice, &drive, &mut NoRecord);
+    let p = Prepared::new(&x5(), &scenario);
+    let fuel = p.idle_fuel_kg_per_s * totals.duration_s + p.sfc_kg_per_j * totals.engine_j;
+    assert!((totals.fuel_kg - fuel).abs() < 1e-9 * fuel);
+}
+
+#[test]
+fn soc_stays_within_bounds_and_empty_battery_ends_the_drive() {
+    let mut vehicle = leaf();
+    vehicle.battery_capacity_kwh = 0.5;
+    let scenario = Scenario::test_cycle();
+    let (result, _) =
+        simulate(&vehicle, &scenario, Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+    assert!(!result.completed);
+    assert!(result.soc_end_pct >= 0.0 && result.soc_end_pct < 5.0, "{}", result.soc_end_pct);
+    assert!(result.distance_km > 0.5 && result.distance_km < 11.0);
+
+    // A long descent with a full battery: SoC never exceeds 100 %.
+    let grade = GradeProfile { distance_m: vec![0.0, 20_000.0], grade: vec![-0.06, -0.06] };
+    let cycle = constant_cycle(50.0, 1200.0).with_grade(grade);
+    let (result, trace) = traced(&vehicle, &Scenario::test_cycle(), Mode::Electric, &cycle);
+    assert!(trace.soc.iter().all(|&s| (0.0..=1.0).contains(&s)));
+    assert!(result.soc_end_pct <= 100.0);
+    assert!(result.energy.friction_brake_kwh > 0.0, "a full battery cannot take the descent's energy");
+}
+
+#[test]
+fn power_limits_hold() {
+    let vehicle = x5();
+    let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
+    let wltc_like = hard_braking_cycle();
+    for mode in Mode::ALL {
+        let (_, trace) = traced(&vehicle, &scenario, mode, &wltc_like);
+        let limit_w = Prepared::new(&vehicle, &scenario).power_limit_w(mode);
+        for k in 0..trace.len() {
+            let v = trace.speed_mps[k];
+            if v > 1.0 && trace.drive_force_n[k] > 0.0 {
+                assert!(
+                    trace.drive_force_n[k] * v <= limit_w * (1.0 + 1e-9),
+                    "{mode}: {} W",
+                    trace.drive_force_n[k] * v
+                );
+            }
+        }
+        assert!(trace.engine_power_w.iter().all(|&pw| pw <= vehicle.engine_power_kw * 1e3 + 1e-6));
+        assert!(trace.controller_output.iter().all(|u| (-1.0..=1.0).contains(u)));
+    }
+}
+
+#[test]
+fn hybrid_engine_runs_at_least_at_minimum_power_and_charges() {
+    let vehicle = x5();
+    let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
+    let strategy = scenario.hybrid;
+    let (result, trace) = traced(&vehicle, &scenario, Mode::Hybrid, &constant_cycle(80.0, 600.0));
+    // 80 km/h needs about 15 kW: above the threshold the engine drives at its 30 kW minimum
+    // power and charges the battery with the difference (section 3.2.4), within the
+    // battery's charging limit and below the ceiling.
+    let ceiling = strategy.charge_ceiling_soc_pct / 100.0;
+    let mut charged_steps = 0;
+    for k in 0..trace.len() {
+        if trace.charging_power_w[k] > 0.0 {
+            charged_steps += 1;
+            assert!(trace.soc[k] < ceiling);
+            let at_min = (trace.engine_power_w[k] - vehicle.engine_min_power_kw * 1e3).abs() < 1e-6;
+            let at_limit = (trace.charging_power_w[k] - vehicle.max_recuperation_power_kw * 1e3).abs() < 1e-6;
+            assert!(at_min || at_limit, "step {k}: engine {} W", trace.engine_power_w[k]);
+        }
+    }
+    assert!(charged_steps > 0);
+    assert!(result.energy.engine_charging_kwh > 0.0);
+    // The charging lifts the SoC until the lifted threshold reaches the cruise speed:
+    // v = base + gain (SoC − SoC0), so SoC_end = SoC0 + (v − base) / gain; the engine and
+    // the battery then take turns within one step's SoC change of it.
+    let v = kmh_to_mps(80.0);
+    let equilibrium_pct = 50.0 + (v - strategy.hybrid_base_speed_mps) / strategy.gain_mps_per_pct;
+    assert!((result.soc_end_pct - equilibrium_pct).abs() < 0.01, "{} vs {equilibrium_pct}", result.soc_end_pct);
+    assert!(result.fuel_kg > 0.0);
+}
+
+#[test]
+fn plugin_threshold_stays_at_its_minimum_from_a_full_battery() {
+    // Section 3.2.4 refers the threshold to the initial SoC: from SoC0 = 100 % the SoC never
+    // exceeds it, so the plug-in threshold stays at 10 m/s and the battery drives every
+    // step below it (done-when of issue 22).
+    let vehicle = x5();
+    let scenario = Scenario::test_cycle();
+    assert_eq!(scenario.initial_soc_pct, 100.0);
+    let (result, trace) = traced(&vehicle, &scenario, Mode::Plugin, &Cycle::nedc());
+    let threshold = scenario.hybrid.plugin_min_speed_mps;
+    let mut electric_steps = 0;
+    for k in 0..trace.len() - 1 {
+        let mean_speed = 0.5 * (trace.speed_mps[k] + trace.speed_mps[k + 1]);
+        let traction = trace.wheel_power_w[k] > 0.0;
+        if traction && mean_speed < threshold - 1e-9 && trace.wheel_power_w[k] < vehicle.motor_power_kw * 1e3 {
+            electric_steps += 1;
+            assert_eq!(trace.engine_power_w[k], 0.0, "step {k}: engine on below 10 m/s");
+            assert!(trace.motor_power_w[k] > 0.0 && trace.battery_power_w[k] > 0.0, "step {k}");
+        }
+        if traction && mean_speed > threshold + 1e-9 {
+            assert!(trace.engine_power_w[k] > 0.0, "step {k}: engine off above 10 m/s");
+        }
+    }
+    assert!(electric_steps > 1000, "{electric_steps}");
+    // The held-SoC reading (min(SoC0, 90 %)) lifts the threshold by 20 m/s at the start and
+    // drives far more on the battery.
+    let mut held = scenario.clone();
+    held.hybrid.threshold_reference = crate::scenario::ThresholdReference::Held;
+    let held = run_with(&vehicle, &held, Mode::Plugin, &Cycle::nedc());
+    assert!(held.battery_kwh > result.battery_kwh + 0.2, "{} vs {}", held.battery_kwh, result.battery_kwh);
+}
+
+#[test]
+fn automatic_switch_to_hybrid_under_real_drive_conditions_only() {
+    let vehicle = x5();
+    let cycle = Cycle::nedc();
+    let real = Scenario { initial_soc_pct: 11.0, ..Scenario::real_drive() };
+    let (result, _) = simulate(&vehicle, &real, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+    assert!(result.completed);
+    assert!(result.switched_to_hybrid_at_s.is_some());
+    assert!(result.fuel_kg > 0.0);
+    let test = Scenario { initial_soc_pct: 11.0, ..Scenario::test_cycle() };
+    let (result, _) = simulate(&vehicle, &test, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+    assert!(result.switched_to_hybrid_at_s.is_none());
+    assert!(!result.completed);
+    // A battery electric vehicle never switches.
+    let (result, _) = simulate(
+        &leaf(),
+        &Scenario { initial_soc_pct: 5.0, ..real },
+        Mode::Electric,
+        &cycle,
+        &SimOptions::default(),
+    )
+    .unwrap();
+    assert!(result.switched_to_hybrid_at_s.is_none());
+}
+
+/// A city drive: 12 stop-and-go blocks to 50 km/h, then 10 minutes at 100 km/h.
+fn city_then_highway_cycle() -> Cycle {
+    let mut time_s = vec![0.0];
+    let mut speed = vec![0.0];
+    let mut t = 0.0;
+    for _ in 0..12 {
+        for (dt, v) in [(10.0, 50.0), (40.0, 50.0), (8.0, 0.0), (20.0, 0.0)] {
+            t += dt;
+            time_s.push(t);
+            speed.push(kmh_to_mps(v));
+        }
+    }
+    for (dt, v) in [(20.0, 100.0), (600.0, 100.0), (15.0, 0.0), (10.0, 0.0)] {
+        t += dt;
+        time_s.push(t);
+        speed.push(kmh_to_mps(v));
+    }
+    Cycle::new("city-highway", "test", DriveKind::StandardCycle, time_s, speed).unwrap()
+}
+
+fn run_with(vehicle: &Vehicle, scenario: &Scenario, mode: Mode, cycle: &Cycle) -> RunResult {
+    simulate(vehicle, scenario, mode, cycle, &SimOptions::default()).unwrap().0
+}
+
+/// Total energy (battery + fuel), kWh: the thesis's EC rate's numerator.
+fn total_kwh(r: &RunResult) -> f64 {
+    r.energy_kwh
+}
+
+#[test]
+fn electrified_modes_need_less_energy_than_ice_on_cycles() {
+    // What the thesis's model promises (section 3.2.4, Fig. 17): the hybrid modes recover
+    // braking energy and drive slowly on the battery, so on the standard cycles they need
+    // less total energy (battery + fuel) than ICE mode, from any start SoC and under both
+    // load presets. The JC08 stand-in and the synthetic profiles P1-P4 are checked in tests/.
+    // HWFET, a highway cycle with one stop, is the exception: from a SoC below 90 % the
+    // minimum-power rule cycles energy through the battery (1 − η² of every joule lost) and
+    // the electrified modes need up to 4.1 % more (ARCHITECTURE.md).
+    let vehicle = x5();
+    for name in ["nedc", "wltc3b", "udds", "us06", "hwfet"] {
+        let cycle = Cycle::built_in(name).unwrap();
+        for base in [Scenario::test_cycle(), Scenario::real_drive()] {
+            for soc0 in [30.0, 50.0, 70.0, 90.0, 100.0] {
+                let scenario = Scenario { initial_soc_pct: soc0, ..base.clone() };
+                let ice = run_with(&vehicle, &scenario, Mode::Ice, &cycle);
+                for mode in [Mode::Plugin, Mode::Hybrid] {
+                    let r = run_with(&vehicle, &scenario, mode, &cycle);
+                    let ratio = total_kwh(&r) / total_kwh(&ice);
+                    let what = format!("{name} {} SoC0 {soc0}: {mode} {ratio:.4} of ICE", scenario.name);
+                    if name == "hwfet" {
+                        assert!(ratio < 1.05, "{what}");
+                    } else {
+                        assert!(ratio < 0.95, "{what}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// On a steady cruise (no stops, no braking) the hybrid modes have nothing to recover: they
+/// draw the battery base load and the big consumers from the battery, and at 80 km/h (about
+/// 15 kW) the engine runs at its 30 kW minimum power and charges the difference, which the
+/// battery spends again when the lifted threshold turns the engine off: every joule cycled
+/// costs 1 − η² of it, and the AVM's constant b_e gives the better operating point no
+/// credit. Measured (real-drive loads, SoC0 50 %): plug-in and hybrid +14 % against ICE
+/// (ARCHITECTURE.md). With the SoC held exactly (`charge_only_below_hold`, not the thesis's
+/// reading) only the auxiliaries' detour is left, analytically
+/// b_e ((P_base + P_big) / η² − P_big) more fuel.
+#[test]
+fn steady_cruise_pays_the_battery_detour_of_the_auxiliaries() {
+    let vehicle = x5();
+    let mut scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::real_drive() };
+    let cycle = constant_cycle(80.0, 900.0);
+    let ice = run_with(&vehicle, &scenario, Mode::Ice, &cycle);
+    for mode in [Mode::Plugin, Mode::Hybrid] {
+        let r = run_with(&vehicle, &scenario, mode, &cycle);
+        let extra = total_kwh(&r) / total_kwh(&ice) - 1.0;
+        assert!(extra > 0.12 && extra < 0.16, "{mode}: {:+.2} % against ICE", 100.0 * extra);
+    }
+    // Above the engine's minimum power (about 125 km/h) nothing is cycled and the engine
+    // cannot charge: the battery feeds its base load and the big consumers (1/η = 1.18 J
+    // per joule instead of 2.49 J of fuel through b_e) and its SoC falls, so the total is
+    // within a few percent of ICE mode (measured −0.95 %), bought with the battery's charge.
+    let fast = constant_cycle(130.0, 900.0);
+    let ice_fast = run_with(&vehicle, &scenario, Mode::Ice, &fast);
+    for mode in [Mode::Plugin, Mode::Hybrid] {
+        let r = run_with(&vehicle, &scenario, mode, &fast);
+        let extra = total_kwh(&r) / total_kwh(&ice_fast) - 1.0;
+        assert!(extra.abs() < 0.03, "{mode} 130 km/h: {:+.2} %", 100.0 * extra);
+        assert!(r.soc_end_pct < 50.0 - 1.0, "{mode} 130 km/h: SoC {}", r.soc_end_pct);
+    }
+
+    scenario.hybrid.charge_only_below_hold = true;
+    let p = Prepared::new(&vehicle, &scenario);
+    let plugin = run_with(&vehicle, &scenario, Mode::Plugin, &cycle);
+    let big_w = scenario.air_conditioning_w + scenario.big_consumers_w;
+    let expected_kg =
+        p.sfc_kg_per_j * ((vehicle.battery_base_load_w + big_w) / (p.eta * p.eta) - big_w) * plugin.duration_s;
+    let extra_kg = plugin.fuel_kg - ice.fuel_kg;
+    // The start (the PI driver reaching 80 km/h in both modes) is the only difference.
+    assert!((extra_kg - expected_kg).abs() < 0.01 * expected_kg, "extra {extra_kg} kg vs {expected_kg} kg");
+}
+
+#[test]
+fn more_recuperation_power_never_costs_energy() {
+    // Addendum to section 5.1: more recuperation power never raises the total energy
+    // (battery + fuel). In electric mode the battery limit acts on recuperation only; in
+    // the hybrid modes it also limits the engine's charging, so the engine's limit is held
+    // at the X5's 20 kW here to vary recuperation alone (the one-limit effect on engine
+    // charging is `one_battery_limit_also_limits_engine_charging`).
+    let vehicle = x5();
+    for cycle in [Cycle::nedc(), city_then_highway_cycle(), hard_braking_cycle()] {
+        for mode in [Mode::Electric, Mode::Hybrid, Mode::Plugin] {
+            for soc0 in [30.0, 60.0, 100.0] {
+                let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::test_cycle() };
+                let mut previous: Option<RunResult> = None;
+                for limit_kw in [0.0, 10.0, 20.0, 40.0, 60.0, 80.0, 10_000.0] {
+                    let mut v = vehicle.clone();
+                    v.max_recuperation_power_kw = limit_kw;
+                    v.max_engine_charging_power_kw = Some(vehicle.max_recuperation_power_kw);
+                    let r = run_with(&v, &scenario, mode, &cycle);
+                    if let Some(prev) = &previous {
+                        let what = format!("{} {mode} SoC0 {soc0} at {limit_kw} kW", cycle.name);
+                        if prev.completed && r.completed {
+                            assert!(
+                                r.energy_kwh <= prev.energy_kwh * (1.0 + 1e-9) + 1e-9,
+                                "{what}: {} kWh after {} kWh",
+                                r.energy_kwh,
+                                prev.energy_kwh
+                            );
+                        } else {
+                            // An emptied battery: more recuperation drives at least as far.
+                            assert!(r.completed || r.distance_km >= prev.distance_km - 1e-9, "{what}");
+                        }
+                    }
+                    previous = Some(r);
+                }
+            }
+        }
+    }
+}
+
+/// The one battery limit (section 3.2.4, addendum) also limits what the engine charges;
+/// the AVM counts engine charging as a loss (2.5 J of fuel per joule, 0.85 J stored), so in
+/// the hybrid modes below the ceiling a higher limit can cost energy. Measured: NEDC,
+/// plug-in, SoC0 30 %: +13.7 % from 0 to 10 kW (ARCHITECTURE.md). Electric mode and runs
+/// that stay above the ceiling are monotonic.
+#[test]
+fn one_battery_limit_also_limits_engine_charging() {
+    let vehicle = x5();
+    let scenario = Scenario { initial_soc_pct: 30.0, ..Scenario::test_cycle() };
+    let with = |kw: f64| {
+        let mut v = vehicle.clone();
+        v.max_recuperation_power_kw = kw;
+        run_with(&v, &scenario, Mode::Plugin, &Cycle::nedc())
+    };
+    let (none, some) = (with(0.0), with(10.0));
+    assert_eq!(none.energy.engine_charging_kwh, 0.0);
+    assert!(some.energy.engine_charging_kwh > 0.0);
+    let rise = some.energy_kwh / none.energy_kwh - 1.0;
+    assert!(rise > 0.10 && rise < 0.17, "{:+.1} %", 100.0 * rise);
+    // From a full battery under test-cycle loads the engine never charges on these cycles
+    // (the SoC stays above 90 %): monotonic like electric mode.
+    let full = Scenario { initial_soc_pct: 100.0, ..Scenario::test_cycle() };
+    for mode in [Mode::Plugin, Mode::Hybrid] {
+        let mut previous = f64::INFINITY;
+        for kw in [0.0, 20.0, 40.0, 60.0, 80.0] {
+            let mut v = vehicle.clone();
+            v.max_recuperation_power_kw = kw;
+            let r = run_with(&v, &full, mode, &Cycle::nedc());
+            assert!(r.energy_kwh <= previous * (1.0 + 1e-9), "{mode} at {kw} kW");
+            previous = r.energy_kwh;
+        }
+    }
+}
+
+#[test]
+fn zero_battery_charging_power_charges_nothing() {
+    // The recuperation study's 0 kW (section 5.4.7) is the battery's limit: neither
+    // recuperation nor the engine can charge (done-when of issue 22).
+    let mut vehicle = x5();
+    vehicle.max_recuperation_power_kw = 0.0;
+    for mode in [Mode::Hybrid, Mode::Plugin] {
+        for soc0 in [30.0, 50.0, 89.0] {
+            let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::real_drive() };
+            let (r, trace) = traced(&vehicle, &scenario, mode, &city_then_highway_cycle());
+            assert_eq!(r.energy.engine_charging_kwh, 0.0, "{mode} SoC0 {soc0}");
+            assert_eq!(r.energy.recuperated_kwh, 0.0, "{mode} SoC0 {soc0}");
+            assert!(trace.battery_power_w.iter().all(|&w| w >= 0.0), "{mode} SoC0 {soc0}: the battery charged");
+        }
+    }
+    // The separate engine limit (not the thesis's reading) lets the engine charge anyway.
+    vehicle.max_engine_charging_power_kw = Some(20.0);
+    let scenario = Scenario { initial_soc_pct: 50.0, ..Scenario::real_drive() };
+    let r = run_with(&vehicle, &scenario, Mode::Hybrid, &city_then_highway_cycle());
+    assert!(r.energy.engine_charging_kwh > 0.0);
+}
+
+#[test]
+fn no_engine_charging_above_the_ceiling() {
+    let vehicle = x5();
+    let ceiling = Scenario::test_cycle().hybrid.charge_ceiling_soc_pct / 100.0;
+    let mut charged = 0;
+    for mode in [Mode::Hybrid, Mode::Plugin] {
+        for cycle in [Cycle::nedc(), city_then_highway_cycle(), constant_cycle(80.0, 1800.0)] {
+            for soc0 in [85.0, 89.5, 100.0] {
+                let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::real_drive() };
+                let (_, trace) = traced(&vehicle, &scenario, mode, &cycle);
+                for k in 0..trace.len() - 1 {
+                    if trace.charging_power_w[k] > 0.0 {
+                        charged += 1;
+                        let what = format!("{mode} {} SoC0 {soc0} step {k}", cycle.name);
+                        assert!(trace.soc[k] < ceiling, "{what}: charging at SoC {}", trace.soc[k]);
+                        // The step's charge never carries the SoC past the ceiling.
+                        assert!(trace.soc[k + 1] <= ceiling + 1e-12, "{what}: to SoC {}", trace.soc[k + 1]);
+                    }
+                }
+            }
+        }
+    }
+    assert!(charged > 0, "the engine charged below the ceiling somewhere");
+}
+
+/// The threshold gain's criterion (ARCHITECTURE.md, `examples/hybrid_gain.rs`): the smallest
+/// gain of the candidate set with which hybrid mode ends every drive of the set within ±3
+/// points of its initial SoC (section 3.2.4), from SoC0 30-90 %. NEDC is the hardest case:
+/// its last deceleration from 120 km/h recuperates about 2 points after the threshold has
+/// done its work; the next smaller candidate (10 m/s per %) ends it 3.8 points above. From
+/// SoC0 = 100 % the engine cannot charge (ceiling 90 %): the SoC ends between the ceiling
+/// less the tolerance and the start.
+#[test]
+fn hybrid_mode_holds_the_start_soc() {
+    let vehicle = x5();
+    let default_gain = Scenario::test_cycle().hybrid.gain_mps_per_pct;
+    for cycle in [Cycle::nedc(), city_then_highway_cycle(), constant_cycle(80.0, 900.0)] {
+        for soc0 in [30.0, 50.0, 70.0, 90.0, 100.0] {
+            for base in [Scenario::test_cycle(), Scenario::real_drive()] {
+                let scenario = Scenario { initial_soc_pct: soc0, ..base };
+                let r = run_with(&vehicle, &scenario, Mode::Hybrid, &cycle);
+                let what = format!("{} {} SoC0 {soc0}: ends at {}", cycle.name, scenario.name, r.soc_end_pct);
+                if soc0 < 100.0 {
+                    assert!((r.soc_end_pct - soc0).abs() <= 3.0, "{what}");
+                } else {
+                    let ceiling = scenario.hybrid.charge_ceiling_soc_pct;
+                    assert!(r.soc_end_pct >= ceiling - 3.0 && r.soc_end_pct <= 100.0, "{what}");
+                }
+            }
+        }
+    }
+    let mut weaker = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
+    weaker.hybrid.gain_mps_per_pct = 10.0;
+    assert!(default_gain > 10.0);
+    let r = run_with(&vehicle, &weaker, Mode::Hybrid, &Cycle::nedc());
+    assert!((r.soc_end_pct - 50.0).abs() > 3.0, "gain 10 holds too: {}", r.soc_end_pct);
+}
+
+#[test]
+fn relative_control_error_is_small_on_nedc() {
+    let (result, _) =
+        simulate(&leaf(), &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+    // Eq. 11 measured 0.394 % (the thesis reports 0.27 % on JC08 for the AVM's driver); the
+    // car covers the cycle's 11.022 km within 0.1 %.
+    let e = result.relative_control_error;
+    assert!(e > 0.0035 && e < 0.0045, "{e}");
+    let cycle_km = Cycle::nedc().key_data().distance_m / 1e3;
+    assert!((result.distance_km / cycle_km - 1.0).abs() < 0.001, "{} vs {cycle_km}", result.distance_km);
+}
+
+#[test]
+fn bev_refuses_engine_modes() {
+    let err =
+        simulate(&leaf(), &Scenario::test_cycle(), Mode::Ice, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("electric"));
+}
