@@ -1,7 +1,7 @@
 #!/bin/bash
 # Shell emulation of the Kubernetes and CI-matrix recipes: runs the exact shell commands of
-# deploy/kubernetes/*.yaml and deploy/ci-matrix/nightly.yml (read from those files, not copied)
-# the way the scheduler would, and checks that the merged results.csv, results.parquet and
+# deploy/kubernetes/*.yaml and deploy/ci-matrix/nightly.yml as the README shows them (read from
+# README.md, and checked to be the files' own, not copied) the way the scheduler would, and checks that the merged results.csv, results.parquet and
 # index.html are byte-identical with an unsharded run.
 # - Kubernetes: the 8 indexed pods run at once in one shared folder (the volume), with
 #   JOB_COMPLETION_INDEX set; then the merge Job's command, twice (reports/last rotates).
@@ -33,6 +33,16 @@ block_after() {
 }
 # The command of the `- run:` step that contains $1.
 run_step() { grep -m1 -- "- run: .*$1" "$2" | sed 's/^[[:space:]]*- run: //'; }
+# The fenced sh block of README.md whose first line is "# $1" (without that line): the
+# commands the README shows, which are the ones run below.
+readme_block() {
+    awk -v head="# $1" '
+        /^```sh$/ { inside = 1; first = 1; next }
+        /^```$/ { if (take) exit; inside = 0; next }
+        inside && first { first = 0; if ($0 == head) take = 1; next }
+        inside && take { print }
+    ' "$repo/README.md"
+}
 
 checkout() { # a fresh "checkout": the manifest and routes under nightly/
     mkdir -p "$1/nightly"
@@ -45,6 +55,12 @@ same() { cmp -s "$1" "$2"; }
 k8s="$here/kubernetes"
 shard_cmd=$(block_after '^ *- \|' "$k8s/nightly-job.yaml")
 merge_cmd=$(block_after '^ *- \|' "$k8s/merge-job.yaml")
+check "kubernetes: README shows the pod command of nightly-job.yaml" \
+    test "$(readme_block deploy/kubernetes/nightly-job.yaml)" = "$shard_cmd"
+check "kubernetes: README shows the command of merge-job.yaml" \
+    test "$(readme_block deploy/kubernetes/merge-job.yaml)" = "$merge_cmd"
+shard_cmd=$(readme_block deploy/kubernetes/nightly-job.yaml)
+merge_cmd=$(readme_block deploy/kubernetes/merge-job.yaml)
 completions=$(sed -n 's/^ *completions: *\([0-9]*\).*/\1/p' "$k8s/nightly-job.yaml")
 vol="$work/k8s-volume"
 checkout "$vol"
@@ -71,6 +87,10 @@ check "kubernetes: second merge compares against reports/last" grep -q "Changes 
 wf="$here/ci-matrix/nightly.yml"
 shard_step=$(run_step 'portfolio' "$wf")
 merge_step=$(run_step 'merge' "$wf")
+check "ci matrix: README shows the shard and merge steps" \
+    test "$(readme_block deploy/ci-matrix/nightly.yml)" = "$shard_step"$'\n'"$merge_step"
+shard_step=$(readme_block deploy/ci-matrix/nightly.yml | sed -n 1p)
+merge_step=$(readme_block deploy/ci-matrix/nightly.yml | sed -n 2p)
 shards=$(sed -n 's/.*matrix: { shard: \[\([0-9, ]*\)\] }.*/\1/p' "$wf" | tr -d ',')
 store="$work/artifacts"
 mkdir -p "$store"

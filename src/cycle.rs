@@ -220,6 +220,9 @@ impl Cycle {
             if !time_s[k].is_finite() || !speed_mps[k].is_finite() || speed_mps[k] < 0.0 {
                 return Err(Error::input(&source, format!("sample {}", k + 1), "finite time and speed >= 0"));
             }
+            if speed_mps[k] > crate::limits::MAX_SPEED_MPS {
+                crate::limits::SPEED_KMH.check(speed_mps[k] * 3.6, &source, format!("sample {} speed", k + 1))?;
+            }
             if k > 0 && time_s[k] <= time_s[k - 1] {
                 return Err(Error::input(
                     &source,
@@ -553,7 +556,7 @@ pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
                     return Err(Error::input(
                         &source_name,
                         format!("line {}", k + 1),
-                        format!("unit {other:?}: expected 0.1 mph or 0.1 km/h"),
+                        format!("unit {}: expected 0.1 mph or 0.1 km/h", crate::text::quote(other)),
                     ));
                 }
             });
@@ -563,7 +566,7 @@ pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
             .ok_or_else(|| Error::input(&source_name, format!("line {}", k + 1), "a unit line before the speeds"))?;
         for value in line.split_whitespace() {
             let v: u32 = value.parse().map_err(|_| {
-                Error::input(&source_name, format!("line {}", k + 1), format!("{value:?}: expected an integer speed"))
+                Error::input(&source_name, format!("line {}", k + 1), format!("{}: expected an integer speed", crate::text::quote(value)))
             })?;
             speeds.push(v as f64 * unit);
         }
@@ -703,7 +706,7 @@ fn field_error<const N: usize>(record: &csv::ByteRecord, source: &str, fields: [
         let text = String::from_utf8_lossy(raw);
         match crate::csv_input::parse_number(raw) {
             None => {
-                return Error::input(source, format!("line {line}"), format!("{what} = {text:?}: expected a number"));
+                return Error::input(source, format!("line {line}"), format!("{what} = {}: expected a number", crate::text::quote(&text)));
             }
             Some(v) if !v.is_finite() => {
                 return Error::input(

@@ -35,6 +35,7 @@ pub mod scenario;
 pub mod stats;
 pub mod study;
 pub mod suggest;
+pub mod text;
 pub mod units;
 pub mod validate;
 pub mod vehicle;

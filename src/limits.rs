@@ -185,6 +185,113 @@ pub fn check_file_length_up_to(length: u64, limit: u64, source: &str) -> Result<
     ))
 }
 
+/// Most drives one input file may split into (GPX parts further apart than the join distance):
+/// each drive is a row group of the page with its own charts (about 0.3-0.4 MB of HTML and
+/// its runs' memory), so a file of 10,000 short drives would need gigabytes. Beyond this the
+/// file is refused (exit 2): split it, or raise `--join-distance-m`.
+pub const MAX_DRIVES_PER_FILE: usize = 100;
+
+/// Longest header line of a tab- or comma-separated input, bytes (64 KiB: a few thousand
+/// column names); a file of NUL bytes is one "line" and is refused before it is split.
+pub const MAX_HEADER_LINE_BYTES: usize = 64 * 1024;
+
+/// Refuses an input that splits into more than [`MAX_DRIVES_PER_FILE`] drives.
+pub fn check_drives(count: usize, source: &str) -> Result<()> {
+    if count <= MAX_DRIVES_PER_FILE {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        "drives",
+        format!(
+            "at most {MAX_DRIVES_PER_FILE} drives in one file (MAX_DRIVES_PER_FILE; this one splits into {count}: split the file or raise --join-distance-m)"
+        ),
+    ))
+}
+
+/// Refuses a header line longer than [`MAX_HEADER_LINE_BYTES`].
+pub fn check_header_line(length: usize, source: &str) -> Result<()> {
+    if length <= MAX_HEADER_LINE_BYTES {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        "line 1",
+        format!("a header line of at most {MAX_HEADER_LINE_BYTES} bytes (MAX_HEADER_LINE_BYTES; this one is {length})"),
+    ))
+}
+
+/// A plausibility bound on a physical input: a value outside `[min, max]` is a broken file,
+/// a broken channel or a unit mistake, refused with exit 2 naming the bound, before it can turn
+/// into NaN or inf in a result. The README lists them; change them here only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// The constant's name, as messages and the README say it.
+    pub name: &'static str,
+    pub min: f64,
+    pub max: f64,
+    /// The unit of `min` and `max` (and of the value checked).
+    pub unit: &'static str,
+}
+
+impl Bound {
+    /// `value` (in [`Bound::unit`]) inside the bound, else an input error at `location`.
+    pub fn check(&self, value: f64, source: &str, location: impl Into<String>) -> Result<()> {
+        if value.is_finite() && value >= self.min && value <= self.max {
+            return Ok(());
+        }
+        Err(Error::input(
+            source,
+            location,
+            format!(
+                "{} {}: expected a value in [{}, {}] {} (plausibility bound {}, src/limits.rs)",
+                crate::error::number_text(value),
+                self.unit,
+                crate::error::number_text(self.min),
+                crate::error::number_text(self.max),
+                self.unit,
+                self.name
+            ),
+        ))
+    }
+}
+
+/// Speed of any drive (cycle, measured or recorded drive, D3 test), km/h: the fastest road
+/// cars reach about 490 km/h.
+pub const SPEED_KMH: Bound = Bound { name: "SPEED_KMH", min: 0.0, max: 500.0, unit: "km/h" };
+
+/// The same bound in m/s, for checks on SI columns.
+pub const MAX_SPEED_MPS: f64 = 500.0 / 3.6;
+
+/// Vehicle (test) mass, kg: from a light quadricycle to a 60 t truck.
+pub const VEHICLE_MASS_KG: Bound = Bound { name: "VEHICLE_MASS_KG", min: 100.0, max: 60_000.0, unit: "kg" };
+
+/// Road-load coefficients `F = f0 + f1 v + f2 v²` (SI, from a vehicle file or converted from
+/// coast-down A, B, C): f0 and f2 not negative (a negative f2 pushes the car ever faster), f1
+/// may be slightly negative as published coast-down fits are.
+pub const ROAD_LOAD_F0_N: Bound = Bound { name: "ROAD_LOAD_F0_N", min: 0.0, max: 20_000.0, unit: "N" };
+pub const ROAD_LOAD_F1_N_PER_MPS: Bound =
+    Bound { name: "ROAD_LOAD_F1_N_PER_MPS", min: -500.0, max: 2_000.0, unit: "N/(m/s)" };
+pub const ROAD_LOAD_F2_N_PER_MPS2: Bound =
+    Bound { name: "ROAD_LOAD_F2_N_PER_MPS2", min: 0.0, max: 100.0, unit: "N/(m/s)^2" };
+
+/// Checks road-load coefficients against their bounds; `fields` name them as the input does
+/// (`road_load.f0_n`, or the coast-down flags).
+pub fn check_road_load(f0_n: f64, f1_n_per_mps: f64, f2_n_per_mps2: f64, fields: [&str; 3], source: &str) -> Result<()> {
+    ROAD_LOAD_F0_N.check(f0_n, source, fields[0])?;
+    ROAD_LOAD_F1_N_PER_MPS.check(f1_n_per_mps, source, fields[1])?;
+    ROAD_LOAD_F2_N_PER_MPS2.check(f2_n_per_mps2, source, fields[2])
+}
+
+/// Battery voltage and current magnitude of a measured test (traction batteries run at up to
+/// about 900 V and some hundred amperes; beyond this a channel is broken).
+pub const BATTERY_VOLTAGE_V: Bound = Bound { name: "BATTERY_VOLTAGE_V", min: -2000.0, max: 2000.0, unit: "V" };
+pub const BATTERY_CURRENT_A: Bound = Bound { name: "BATTERY_CURRENT_A", min: -5000.0, max: 5000.0, unit: "A" };
+
+/// Elevation, m: beyond +-20 km a value is a receiver's no-fix sentinel and counts as missing
+/// (`ingest::MAX_ABS_ELEVATION_M`, the same number).
+pub const ELEVATION_M: Bound = Bound { name: "ELEVATION_M", min: -20_000.0, max: 20_000.0, unit: "m" };
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -207,5 +314,22 @@ mod tests {
         let err = check_sheet_range(1_048_576, 16_384, "A1:XFD1048576", "d.xlsx").unwrap_err().to_string();
         assert!(err.contains("A1:XFD1048576") && err.contains("1048576 x 16384"), "{err}");
         assert!(check_file_length(MAX_INPUT_FILE_BYTES + 1, "f").is_err());
+        assert!(check_drives(MAX_DRIVES_PER_FILE, "r.gpx").is_ok());
+        let err = check_drives(10_000, "r.gpx").unwrap_err().to_string();
+        assert!(err.contains("MAX_DRIVES_PER_FILE") && err.contains("10000"), "{err}");
+        assert!(check_header_line(MAX_HEADER_LINE_BYTES + 1, "t.txt").is_err());
+    }
+
+    #[test]
+    fn plausibility_bounds_name_themselves() {
+        assert!(SPEED_KMH.check(120.0, "d.csv", "line 3").is_ok());
+        let err = SPEED_KMH.check(1e308, "d.csv", "line 3").unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        let text = err.to_string();
+        assert!(text.contains("SPEED_KMH") && text.contains("[0, 500] km/h") && text.contains("line 3"), "{text}");
+        assert!(VEHICLE_MASS_KG.check(f64::NAN, "v", "mass_kg").is_err());
+        assert!(ROAD_LOAD_F2_N_PER_MPS2.check(-0.1, "v", "f2").is_err());
+        assert!((MAX_SPEED_MPS * 3.6 - SPEED_KMH.max).abs() < 1e-9);
+        assert_eq!(ELEVATION_M.max, crate::ingest::MAX_ABS_ELEVATION_M);
     }
 }

@@ -78,7 +78,12 @@ impl CoastdownUs {
                 return Err(Error::input(source, flag, format!("{value}: expected a finite number")));
             }
         }
-        Ok(())
+        // Plausibility bounds (src/limits.rs) on the converted values: 1e308 lb or a negative C
+        // would give a vehicle whose runs are NaN or inf.
+        crate::limits::VEHICLE_MASS_KG.check(self.mass_kg(), source, "--test-weight-lb (as kg)")?;
+        let r = self.road_load();
+        let flags = ["--a-lbf (as N)", "--b-lbf-per-mph (as N/(m/s))", "--c-lbf-per-mph2 (as N/(m/s)^2)"];
+        crate::limits::check_road_load(r.f0_n, r.f1_n_per_mps, r.f2_n_per_mps2, flags, source)
     }
 
     /// The base vehicle with this test mass and road load, as TOML with the conversion stated.
@@ -343,16 +348,10 @@ impl Vehicle {
         if let Some(ltm) = &self.ltm {
             ltm.validate(source)?;
         }
-        if let Some(road_load) = &self.road_load {
-            for (field, value) in [
-                ("road_load.f0_n", road_load.f0_n),
-                ("road_load.f1_n_per_mps", road_load.f1_n_per_mps),
-                ("road_load.f2_n_per_mps2", road_load.f2_n_per_mps2),
-            ] {
-                if !value.is_finite() {
-                    return Err(Error::input(source, field, format!("{field} = {value}: expected a finite number")));
-                }
-            }
+        crate::limits::VEHICLE_MASS_KG.check(self.mass_kg, source, "mass_kg")?;
+        if let Some(r) = &self.road_load {
+            let fields = ["road_load.f0_n", "road_load.f1_n_per_mps", "road_load.f2_n_per_mps2"];
+            crate::limits::check_road_load(r.f0_n, r.f1_n_per_mps, r.f2_n_per_mps2, fields, source)?;
         }
         Ok(())
     }
@@ -368,8 +367,9 @@ pub fn toml_error(source: &str, text: &str, err: &toml::de::Error) -> Error {
         Some(span) => format!("line {}", text[..span.start.min(text.len())].matches('\n').count() + 1),
         None => String::new(),
     };
-    let message = err.message().replace('\n', " ");
-    Error::input(source, location, message.trim().to_string())
+    // The toml crate's message can quote a whole value (a 20 MiB string): bounded here.
+    let message = crate::text::bounded(err.message().trim(), 400).into_owned();
+    Error::input(source, location, message)
 }
 
 #[cfg(test)]

@@ -313,3 +313,242 @@ fn fuzz_corpus_replays_without_panics() {
     let count = fuzz_entries::replay_all(&root().join("fixtures/fuzz"));
     assert!(count >= 9, "the corpus has seeds for every target ({count})");
 }
+
+// --- Issue #24: the nightly path publishes no broken night, merges only what it can prove, and
+// bounds every message and every count.
+
+/// Every file under `dir` with its bytes (the state of an output folder).
+fn tree(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(folder) = stack.pop() {
+        for entry in std::fs::read_dir(&folder).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                out.insert(path.strip_prefix(dir).unwrap().display().to_string(), read(path));
+            }
+        }
+    }
+    out
+}
+
+/// Runs the binary in `dir` with every file it writes limited to `kib` KiB (RLIMIT_FSIZE, with
+/// SIGXFSZ ignored): a write beyond it fails (EFBIG) as on a full disk, without privileges.
+fn run_on_a_full_disk(dir: &Path, kib: u64, args: &[&str]) -> Output {
+    Command::new("bash")
+        .arg("-c")
+        .arg(format!("ulimit -f {kib} && trap '' XFSZ && exec \"$0\" \"$@\""))
+        .arg(env!("CARGO_BIN_EXE_routes2report"))
+        .args(args)
+        .current_dir(dir)
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("bash runs")
+}
+
+/// Exit 3 with one line naming what could not be written, and no panic.
+fn assert_write_failure(out: &Output) {
+    let err = stderr(out);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert_eq!(err.lines().filter(|l| l.starts_with("error")).count(), 1, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// Names in `dir` that start with a dot (temporary folders left behind).
+fn hidden_entries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect()
+}
+
+#[test]
+fn a_full_disk_keeps_the_previous_output_and_exits_3() {
+    let ws = workspace();
+    let first = run_in(ws.path(), &["portfolio", "nightly/portfolio.toml", "--out", "night"]);
+    assert_eq!(first.status.code(), Some(1), "{}", stderr(&first));
+    let before = tree(&ws.path().join("night"));
+    // Route pages are larger than 16 KiB: the first page write fails.
+    let full = run_on_a_full_disk(ws.path(), 16, &["portfolio", "nightly/portfolio.toml", "--out", "night", "--force"]);
+    assert_write_failure(&full);
+    assert!(tree(&ws.path().join("night")) == before, "the previous folder is untouched");
+    assert!(hidden_entries(ws.path()).is_empty(), "{:?}", hidden_entries(ws.path()));
+    // A fresh folder on a full disk: nothing appears.
+    let fresh = run_on_a_full_disk(ws.path(), 16, &["portfolio", "nightly/portfolio.toml", "--out", "fresh"]);
+    assert_write_failure(&fresh);
+    assert!(!ws.path().join("fresh").exists());
+
+    // Shards and merge: a shard that cannot write keeps its previous folder; a merge that cannot
+    // write publishes nothing.
+    shards(ws.path(), &[0, 1, 2]);
+    let shard_before = tree(&ws.path().join("shards/shard-0"));
+    let args = ["portfolio", "nightly/portfolio.toml", "--shard", "0/3", "--out", "shards/shard-0", "--force"];
+    assert_write_failure(&run_on_a_full_disk(ws.path(), 16, &args));
+    assert!(tree(&ws.path().join("shards/shard-0")) == shard_before, "the previous shard folder is untouched");
+    let dirs = ["merge", "shards/shard-0", "shards/shard-1", "shards/shard-2", "--out", "merged"];
+    assert_write_failure(&run_on_a_full_disk(ws.path(), 16, &dirs));
+    assert!(!ws.path().join("merged").exists());
+    assert_eq!(merge(ws.path(), "merged").status.code(), Some(1), "with room it merges");
+}
+
+#[test]
+fn reuse_recomputes_a_deleted_or_edited_page_and_changed_columns() {
+    let ws = workspace();
+    let manifest = |unit: &str| {
+        let text = format!(
+            "output = \"cols\"\nvehicles = [\"leaf-ze0\"]\n[[route]]\npath = \"drives/highway.csv\"\nspeed_unit = \"{unit}\"\n"
+        );
+        std::fs::write(ws.path().join("nightly/cols.toml"), text).unwrap();
+    };
+    let run = || run_in(ws.path(), &["portfolio", "nightly/cols.toml"]);
+    let distance = || {
+        let csv = String::from_utf8(read(ws.path().join("nightly/cols/results.csv"))).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let col = header.iter().position(|h| *h == "distance_km").expect("distance_km");
+        csv.lines().nth(1).unwrap().split(',').nth(col).unwrap().to_string()
+    };
+    manifest("kmh");
+    assert!(stderr(&run()).contains("0 reused"));
+    let kmh = distance();
+    assert!(stderr(&run()).contains("1 reused"), "unchanged: reused");
+    // The unit changes the drive: recomputed, not the old numbers.
+    manifest("mps");
+    let out = run();
+    assert!(stderr(&out).contains("0 reused"), "{}", stderr(&out));
+    let mps: f64 = distance().parse().unwrap();
+    assert!((mps / kmh.parse::<f64>().unwrap() - 3.6).abs() < 1e-6, "{kmh} km vs {mps} km");
+    // A deleted page is recomputed (and stays there on later nights); so is an edited one.
+    let folder = std::fs::read_dir(ws.path().join("nightly/cols/routes")).unwrap().next().unwrap().unwrap().path();
+    std::fs::remove_file(folder.join("index.html")).unwrap();
+    assert!(stderr(&run()).contains("0 reused"));
+    assert!(folder.join("index.html").is_file(), "the page is back");
+    assert!(stderr(&run()).contains("1 reused"));
+    std::fs::write(folder.join("index.html"), "<p>edited</p>").unwrap();
+    assert!(stderr(&run()).contains("0 reused"));
+    assert!(String::from_utf8(read(folder.join("index.html"))).unwrap().len() > 100);
+    let sums = String::from_utf8(read(folder.join("SHA256SUMS"))).unwrap();
+    assert!(sums.lines().any(|l| l.ends_with("  index.html")), "{sums}");
+}
+
+#[test]
+fn a_shard_with_a_forged_identity_or_page_is_refused() {
+    let ws = workspace();
+    shards(ws.path(), &[0, 1, 2]);
+    assert_eq!(merge(ws.path(), "night-1").status.code(), Some(1));
+    // What is published is copied, never hard-linked.
+    #[cfg(unix)]
+    for (name, _) in tree(&ws.path().join("night-1")) {
+        use std::os::unix::fs::MetadataExt;
+        assert_eq!(std::fs::metadata(ws.path().join("night-1").join(&name)).unwrap().nlink(), 1, "{name}");
+    }
+    // A route changes, its shard is not rerun, and tonight's identity is pasted into it.
+    let hills = ws.path().join("nightly/drives/hills.csv");
+    std::fs::write(&hills, std::fs::read_to_string(&hills).unwrap().replace("120,70", "120,75")).unwrap();
+    let stale = shard_with(ws.path(), "drives/hills.csv");
+    let rerun: Vec<usize> = (0..3).filter(|i| *i != stale).collect();
+    shards(ws.path(), &rerun);
+    let current = String::from_utf8(read(ws.path().join(format!("shards/shard-{}/portfolio.json", rerun[0])))).unwrap();
+    let identity_of = |text: &str| text.split("\"input_identity\": \"").nth(1).unwrap()[..64].to_string();
+    let tonight = identity_of(&current);
+    edit_meta(ws.path(), stale, |t| t.replace(&identity_of(&t), &tonight));
+    let out = merge(ws.path(), "night-2");
+    assert_bad_input(&out, &[&format!("shards/shard-{stale}"), "run_key", "stale"]);
+    assert!(!ws.path().join("night-2").exists());
+    shards(ws.path(), &[stale]);
+    assert_eq!(merge(ws.path(), "night-2").status.code(), Some(1), "{}", stderr(&merge(ws.path(), "night-2")));
+
+    // An edited page, a missing page, an extra file: refused, naming the route folder.
+    let victim = shard_with(ws.path(), "drives/city.csv");
+    let routes = ws.path().join(format!("shards/shard-{victim}/routes"));
+    let folder = std::fs::read_dir(&routes).unwrap().map(|e| e.unwrap().path()).find(|p| p.join("index.html").is_file());
+    let folder = folder.expect("a route folder with a page");
+    let page = folder.join("index.html");
+    let original = read(page.clone());
+    std::fs::write(&page, b"<p>forged</p>").unwrap();
+    assert_bad_input(&merge(ws.path(), "m1"), &[&format!("shard-{victim}"), "differ from SHA256SUMS"]);
+    std::fs::remove_file(&page).unwrap();
+    assert_bad_input(&merge(ws.path(), "m2"), &[&format!("shard-{victim}"), "missing: index.html"]);
+    std::fs::write(&page, &original).unwrap();
+    std::fs::write(folder.join("extra.html"), b"x").unwrap();
+    assert_bad_input(&merge(ws.path(), "m3"), &["not recorded: extra.html"]);
+    std::fs::remove_file(folder.join("extra.html")).unwrap();
+    assert_eq!(merge(ws.path(), "m4").status.code(), Some(1));
+}
+
+#[test]
+fn ids_of_routes_outside_the_manifest_folder_are_relative_and_readable() {
+    let ws = workspace();
+    let city = ws.path().join("nightly/drives/city.csv");
+    std::fs::create_dir_all(ws.path().join("m")).unwrap();
+    let text = format!("output = \"out\"\nroutes = [{:?}]\nvehicles = [\"leaf-ze0\"]\n", city.display().to_string());
+    std::fs::write(ws.path().join("m/portfolio.toml"), text).unwrap();
+    let out = run_in(ws.path(), &["portfolio", "m/portfolio.toml"]);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{}", stderr(&out));
+    let csv = String::from_utf8(read(ws.path().join("m/out/results.csv"))).unwrap();
+    assert!(csv.contains(",../nightly/drives/city.csv,"), "{csv}");
+    assert!(!csv.contains("//") && !csv.contains(&ws.path().display().to_string()), "{csv}");
+}
+
+#[test]
+fn messages_are_bounded_and_terminal_output_is_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 512 KiB header line without a speed column, a 1 MiB latitude: each message stays one
+    // short line.
+    let header = format!("time_s,{}\n0,1\n1,2\n", "x".repeat(512 << 10));
+    std::fs::write(dir.path().join("wide.csv"), header).unwrap();
+    let out = run_in(dir.path(), &["wide.csv"]);
+    assert_bad_input(&out, &["wide.csv", "line 1", "a speed column"]);
+    assert!(stderr(&out).len() < 1024, "{} bytes", stderr(&out).len());
+    let gpx = format!("<gpx version=\"1.1\"><trk><trkseg><trkpt lat=\"{}\" lon=\"1\"/></trkseg></trk></gpx>", "9".repeat(1 << 20));
+    std::fs::write(dir.path().join("wide.gpx"), gpx).unwrap();
+    let out = run_in(dir.path(), &["wide.gpx"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).len() < 1024, "{} bytes", stderr(&out).len());
+    // A track name with terminal controls, printed by `profile`.
+    let evil = "<gpx version=\"1.1\"><trk><name>evil\u{1b}[2J\r</name><trkseg><trkpt lat=\"35\" lon=\"137\"/><trkpt lat=\"35.01\" lon=\"137\"/></trkseg></trk></gpx>";
+    std::fs::write(dir.path().join("evil.gpx"), evil).unwrap();
+    let out = run_in(dir.path(), &["profile", "evil.gpx", "--out", "p.csv"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = crate::util::stdout(&out);
+    assert!(!text.contains('\u{1b}') && !text.contains('\r') && text.contains("evil\\e[2J"), "{text:?}");
+}
+
+#[test]
+fn counts_and_numbers_from_input_are_bounded() {
+    let dir = tempfile::tempdir().unwrap();
+    // 150 drives in one file (tracks 50 km apart): refused naming the bound.
+    let mut gpx = String::from("<gpx version=\"1.1\">");
+    for k in 0..150 {
+        let lat = -75.0 + k as f64;
+        gpx.push_str(&format!("<trk><trkseg><trkpt lat=\"{lat}\" lon=\"137\"/><trkpt lat=\"{}\" lon=\"137\"/></trkseg></trk>", lat + 0.01));
+    }
+    gpx.push_str("</gpx>");
+    std::fs::write(dir.path().join("many.gpx"), gpx).unwrap();
+    assert_bad_input(&run_in(dir.path(), &["many.gpx"]), &["many.gpx", "MAX_DRIVES_PER_FILE", "150"]);
+    // A recorded track at 36,000 km/h (10 km per second).
+    let mut fast = String::from("<gpx version=\"1.1\"><trk><trkseg>");
+    for k in 0..40 {
+        fast.push_str(&format!(
+            "<trkpt lat=\"{}\" lon=\"137\"><time>2026-01-01T00:00:{k:02}Z</time></trkpt>",
+            30.0 + k as f64 * 0.09
+        ));
+    }
+    fast.push_str("</trkseg></trk></gpx>");
+    std::fs::write(dir.path().join("fast.gpx"), fast).unwrap();
+    assert_bad_input(&run_in(dir.path(), &["fast.gpx"]), &["fast.gpx", "SPEED_KMH"]);
+    // A speed of 1e308 in a measured drive; a coast-down of 1e308 lb or a negative C.
+    std::fs::write(dir.path().join("huge.csv"), "time_s,speed_kmh\n0,0\n1,1e308\n2,0\n").unwrap();
+    assert_bad_input(&run_in(dir.path(), &["huge.csv"]), &["huge.csv", "SPEED_KMH"]);
+    let coast = |w: &str, c: &str| {
+        run_in(
+            dir.path(),
+            &["vehicles", "from-coastdown", "--base", "leaf-ze0", "--test-weight-lb", w, "--a-lbf", "30", "--b-lbf-per-mph", "0.1", "--c-lbf-per-mph2", c],
+        )
+    };
+    assert_bad_input(&coast("1e308", "0.02"), &["--test-weight-lb", "VEHICLE_MASS_KG"]);
+    assert_bad_input(&coast("3300", "-0.02"), &["--c-lbf-per-mph2", "ROAD_LOAD_F2_N_PER_MPS2"]);
+    assert!(coast("3300", "0.02").status.success());
+}

@@ -1,7 +1,8 @@
 # Merges tonight's shards into reports/<date>, compares with reports/last when it exists, then
 # points reports/last at tonight (a new link renamed over the old one). Exit 1 of merge (some
 # routes failed; the output is complete) rotates and succeeds; exit 2 (a stale or missing shard)
-# fails the Job and leaves reports/last alone.
+# or 3 (the output could not be written) fails the Job and leaves reports/last alone. Only the
+# 8 shards of the Indexed Job (shard-0 .. shard-7) are merged: other folders in shards/ are ignored.
 apiVersion: batch/v1
 kind: Job
 metadata: { name: routes2report-merge }
@@ -17,6 +18,6 @@ spec:
           command: ["bash", "-c"]
           args:
             - |
-              night=$(date +%F); mkdir -p reports; b=(); if [ -e reports/last/results.parquet ]; then b=(--baseline reports/last); fi; routes2report merge shards/shard-* --manifest nightly/portfolio.toml --out reports/$night "${b[@]}"; s=$?; if [ $s -le 1 ]; then ln -sfn $night reports/.last.new && mv -T reports/.last.new reports/last && exit 0; fi; exit $s
+              night=$(date +%F); mkdir -p reports; s=(); for i in $(seq 0 7); do s+=(shards/shard-$i); done; b=(); if [ -e reports/last/results.parquet ]; then b=(--baseline reports/last); fi; routes2report merge "${s[@]}" --manifest nightly/portfolio.toml --out reports/$night "${b[@]}"; r=$?; if [ $r -le 1 ]; then ln -sfn $night reports/.last.new && mv -T reports/.last.new reports/last && exit 0; fi; exit $r
           volumeMounts: [{ name: data, mountPath: /data }]
       volumes: [{ name: data, persistentVolumeClaim: { claimName: routes2report-data } }]

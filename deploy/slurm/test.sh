@@ -1,12 +1,16 @@
 #!/bin/bash
 # Tests the Slurm recipe for real: brings up a single-node Slurm (munged, slurmctld, slurmd as
-# background processes of this script, a minimal slurm.conf, no systemd), submits the nightly
-# array and the merge exactly as deploy/slurm/submit.sh does, and checks that
-#   1. night 1 (no reports/last yet) merges to results.csv, results.parquet and index.html
-#      byte-identical with an unsharded run, and reports/last then points at night 1;
+# background processes of this script, a minimal slurm.conf with the CPUs of this machine, no
+# systemd), and runs the README's lines themselves: the submit block is extracted from
+# README.md (and must equal deploy/slurm/submit.sh's), every line of the README's excerpts of
+# nightly.sbatch and merge.sbatch must be a line of those files. Then it checks that
+#   1. night 1 (no reports/last yet; CPUs per task = this machine's) merges to results.csv,
+#      results.parquet and index.html byte-identical with an unsharded run, reports/last then
+#      points at night 1, and the merge job is COMPLETED although fixture routes fail;
 #   2. night 2 compares against reports/last (the baseline section) and rotates last;
-#   3. a stale shard (a route changed, its shard not rerun) is refused with exit 2 naming the
-#      shard, and reports/last is left alone.
+#   3. night 3 with fewer shards ignores the shard folders of the earlier nights;
+#   4. a stale shard (a route changed, its shard not rerun) is refused with exit 2 naming the
+#      shard, the merge job is FAILED, and reports/last is left alone.
 # Usage: deploy/slurm/test.sh PATH/TO/routes2report   (.ci/run: after `cargo test --release`)
 # Needs the Debian packages slurm-wlm and munge; skips, saying why, when they are missing.
 set -u
@@ -106,39 +110,76 @@ routes = ["drives/*.csv", "tracks/*.gpx"]
 vehicles = ["x5-40e", "leaf-ze0"]
 modes = ["ice", "electric", "hybrid", "plugin"]
 TOML
+ln -s "$repo/deploy" "$site/deploy"
 cd "$site"
 "$bin" portfolio nightly/portfolio.toml --out reference >/dev/null 2>"$work/log/reference.err"
 export ROUTES2REPORT="$bin" MANIFEST=nightly/portfolio.toml
 
+# --- the README's lines -----------------------------------------------------------------
+# The fenced bash block of README.md whose first line starts with $1 (without that line).
+readme_block() {
+    awk -v pat="$1" '
+        /^```bash$/ { inside = 1; first = 1; next }
+        /^```$/ { if (take) exit; inside = 0; next }
+        inside && first { first = 0; if (index($0, pat) == 1) take = 1; next }
+        inside && take { print }
+    ' "$repo/README.md"
+}
+submit_lines=$(readme_block "# deploy/slurm/submit.sh")
+check "README shows the submit lines" test -n "$submit_lines"
+check "README's submit lines are deploy/slurm/submit.sh's" test "$submit_lines" = \
+    "$(sed -n '/^# --- README: submit ---$/,/^# --- end ---$/p' "$repo/deploy/slurm/submit.sh" | sed '1d;$d')"
+for file in nightly.sbatch merge.sbatch; do
+    excerpt=$(readme_block "# deploy/slurm/$file")
+    missing=0
+    while IFS= read -r line; do
+        [ -z "$line" ] && continue
+        grep -qFx -- "$line" "$repo/deploy/slurm/$file" || { missing=1; echo "slurm recipe: not in $file: $line"; }
+    done <<<"$excerpt"
+    check "README's $file lines are the file's" test -n "$excerpt" -a "$missing" -eq 0
+done
+
 wait_for_queue() { # the array and the merge ran (or the limit passed)
-    for _ in $(seq 150); do
+    for _ in $(seq 300); do
         [ -z "$(squeue -h 2>/dev/null)" ] && return 0
         sleep 1
     done
     return 1
 }
-night() { # night NAME: submit the recipe as documented and wait for it
-    NIGHT=$1 bash "$repo/deploy/slurm/submit.sh" --array=0-2 --cpus-per-task=1 >/dev/null && wait_for_queue
+# night NAME SHARDS: the README's submit lines as written, with this machine's CPUs per task;
+# prints the merge job's id.
+night() {
+    NIGHT=$1 SHARDS=$2 CPUS=$(nproc) bash -euc "$submit_lines" | tail -n 1
+    wait_for_queue
 }
+job_state() { scontrol show job "$1" 2>/dev/null | grep -o 'JobState=[A-Z_]*' | cut -d= -f2; }
 same() { cmp -s "$1" "$2"; }
 
-night night-1
+merge_job=$(night night-1 3)
 check "night 1 ran to the end" test -f reports/night-1/results.csv
 for f in results.csv results.parquet index.html portfolio.json; do
     check "night 1 $f byte-identical with the unsharded run" same reports/night-1/$f reference/$f
 done
 check "reports/last points at night 1" test "$(readlink reports/last)" = night-1
+check "the merge job of a night with failed routes is COMPLETED" test "$(job_state "$merge_job")" = COMPLETED
 
-night night-2
+night night-2 3 >/dev/null
 check "night 2 compared against reports/last" grep -q "Changes against the baseline" reports/night-2/index.html
 check "reports/last rotated to night 2" test "$(readlink reports/last)" = night-2
 
+# Fewer shards: shards/shard-2 of the earlier nights stays on disk and must not matter.
+night night-3 2 >/dev/null
+check "night 3 with 2 shards ignores the old shard-2 folder" same reports/night-3/results.csv reference/results.csv
+check "reports/last rotated to night 3" test "$(readlink reports/last)" = night-3
+
 # A changed route whose shard is not rerun: merge alone must refuse, naming the shard.
 sed -i 's/^120,70/120,75/' nightly/drives/hills.csv
-sbatch --parsable --wait "$repo/deploy/slurm/merge.sbatch" >/dev/null 2>&1
-merge_log=$(ls -t shards/slurm-merge-*.log | head -n 1)
-check "a stale shard is refused with exit 2 naming it" grep -qE "shards/shard-[0-9]: portfolio.json: input_identity: shard [0-9]/3 .*stale" "$merge_log"
-check "reports/last left at night 2" test "$(readlink reports/last)" = night-2
+stale_job=$(SHARDS=2 NIGHT=night-4 sbatch --parsable --export=ALL deploy/slurm/merge.sbatch)
+wait_for_queue
+merge_log=shards/slurm-merge-${stale_job}.log
+check "a stale shard is refused with exit 2 naming it" grep -qE "shards/shard-[0-9]: portfolio.json: input_identity: shard [0-9]/2 .*stale" "$merge_log"
+check "the refused merge job is FAILED" test "$(job_state "$stale_job")" = FAILED
+check "reports/last left at night 3" test "$(readlink reports/last)" = night-3
 
 if [ "$failed" -gt 0 ]; then
     echo "slurm recipe: logs:"; tail -n 5 shards/*.log "$work"/log/*.log 2>/dev/null

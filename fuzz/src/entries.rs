@@ -8,11 +8,17 @@ use std::path::{Path, PathBuf};
 
 use routes2report::error::Error;
 
-/// The contract for a reader's outcome: Ok, or an input error with a one-line message.
+/// Longest message a reader may give, bytes (whatever the input's size: a reader quotes at most
+/// a few hundred characters of it, `routes2report::text`).
+pub const MAX_MESSAGE_BYTES: usize = 1024;
+
+/// The contract for a reader's outcome: Ok, or an input error with a one-line message of at
+/// most [`MAX_MESSAGE_BYTES`].
 fn check<T>(result: Result<T, Error>) {
     if let Err(err) = result {
         let text = err.to_string();
         assert!(!text.contains('\n') && !text.contains('\r') && !text.contains('\u{1b}'), "{text:?}");
+        assert!(text.len() <= MAX_MESSAGE_BYTES, "a message of {} bytes: {:?}...", text.len(), &text[..text.floor_char_boundary(300)]);
         assert_eq!(err.exit_code(), 2, "bad bytes are bad input: {text}");
     }
 }

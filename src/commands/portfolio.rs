@@ -21,7 +21,7 @@ fn finish_message(out: &Path, rows: &[Row], meta: &Meta, reused: Option<usize>) 
         meta.routes.len(),
         if report_failed > 0 { format!(", {report_failed} reports failed") } else { String::new() }
     );
-    println!("{}", out.join("index.html").display());
+    println!("{}", crate::text::terminal(&out.join("index.html").display().to_string()));
     if failed > 0 || report_failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS }
 }
 
@@ -66,7 +66,9 @@ pub fn run(args: &PortfolioArgs) -> anyhow::Result<ExitCode> {
         Some(baseline) if !out.join(META_FILE).is_file() => cache::Cache::load(baseline),
         _ => cache::Cache::load(&out),
     };
-    let (rows, routes, stats) = pool.install(|| run_stage::execute(&plan, &cache, staging.path(), args.force));
+    // A page that cannot be written stops the run here (exit 3): the staging folder is removed
+    // and the previous output stays as it was.
+    let (rows, routes, stats) = pool.install(|| run_stage::execute(&plan, &cache, staging.path(), args.force))?;
     let meta = Meta {
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         manifest: plan.manifest.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),

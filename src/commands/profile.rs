@@ -7,6 +7,7 @@ use crate::cli::ProfileArgs;
 use crate::cycle::{Cycle, KeyData};
 use crate::drive::{self, DriveOptions, ProfileChoice, Trace};
 use crate::error::{Error, Result};
+use crate::text::terminal;
 use crate::profile::{self, SyntheticProfile};
 use crate::route::Route;
 
@@ -62,7 +63,8 @@ pub fn run(args: &ProfileArgs) -> anyhow::Result<ExitCode> {
     if groups > 1 {
         println!(
             "drives in the file: {groups} (writing drive {}: {}; --drive N picks another)",
-            args.drive, chosen.label
+            args.drive,
+            terminal(&chosen.label)
         );
     }
     match &chosen.trace {
@@ -78,25 +80,30 @@ pub fn run(args: &ProfileArgs) -> anyhow::Result<ExitCode> {
                 print_route(route);
                 println!("profile: recorded (the track's own timing)");
             } else {
-                println!("measured drive: {} ({})", cycle.name, cycle.source);
+                println!("measured drive: {} ({})", terminal(&cycle.name), terminal(&cycle.source));
             }
             print!("{}", key_data_text(&cycle.key_data()));
         }
     }
     for note in &loaded.notes {
-        println!("note: {note}");
+        println!("note: {}", terminal(note));
     }
     Ok(ExitCode::SUCCESS)
 }
 
 fn print_route(route: &Route) {
-    println!("route: {} ({}; read by {})", route.name, route.source, route.reader);
+    println!(
+        "route: {} ({}; read by {})",
+        terminal(&route.name),
+        terminal(&route.source),
+        terminal(&route.reader.to_string())
+    );
     println!(
         "length: {:.0} m, largest height difference: {:.1} m, ascent {:.1} m, descent {:.1} m",
         route.totals.length_m, route.totals.height_difference_m, route.totals.ascent_m, route.totals.descent_m
     );
     let classes: Vec<String> = route.class_lengths().iter().map(|(n, m)| format!("{n} {:.0} m", m)).collect();
-    println!("street classes: {}", classes.join(", "));
+    println!("street classes: {}", terminal(&classes.join(", ")));
 }
 
 fn print_synthetic(built: &SyntheticProfile) {
@@ -105,7 +112,7 @@ fn print_synthetic(built: &SyntheticProfile) {
         profile::StopMode::Random => format!("random, seed {}", built.seed),
     };
     let ramps = built.spec.ramps.describe();
-    println!("profile: {} (stops at {stops}; {ramps})", built.spec.name);
+    println!("profile: {} (stops at {stops}; {})", terminal(&built.spec.name), terminal(&ramps));
     println!("stops: {} ({:.0} s)", built.stops.len(), built.stop_time_s());
     print!("{}", key_data_text(&built.key_data));
 }

@@ -11,6 +11,7 @@ use crate::error::Error;
 use crate::output::write_atomic;
 use crate::report::write::{sanitize_name, write_report_dir};
 use crate::scenario::Scenario;
+use crate::text::terminal;
 use crate::validate::{self, FastsimResults, ValidationOptions, manifest, report};
 use crate::vehicle::Vehicle;
 
@@ -79,7 +80,13 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
 
     for t in &validation.tests {
         for flag in &t.plausibility.flags {
-            eprintln!("warning: {} ({}): {}: {}", t.id, t.cycle, flag.severity.as_str(), flag.text);
+            eprintln!(
+                "warning: {} ({}): {}: {}",
+                terminal(&t.id),
+                terminal(&t.cycle),
+                flag.severity.as_str(),
+                terminal(&flag.text)
+            );
         }
     }
     match &validation.calibration {
@@ -87,7 +94,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             eprintln!(
                 "calibrated ({}) on {}: eta_traction {:.4}, eta_recuperation {:.4}, recuperation limit {:.0} kW, quadratic loss {:.3} W/kW2, time-dependent load {:.1} W; fit_status {}",
                 cal.method,
-                cal.fit_tests.join(", "),
+                terminal(&cal.fit_tests.join(", ")),
                 cal.electric_path_efficiency,
                 cal.recuperation_efficiency,
                 cal.recuperation_limit_kw,
@@ -107,7 +114,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
                 );
             }
         }
-        Err(reason) => eprintln!("not calibrated: {reason}"),
+        Err(reason) => eprintln!("not calibrated: {}", terminal(&reason.to_string())),
     }
     println!(
         "{:<10} {:<6} {:<8} {:>9} {:>10} {:>8} {:>8} {:>8} {:>8}",
@@ -120,8 +127,8 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             .unwrap_or_else(|| ("-".into(), "-".into()));
         println!(
             "{:<10} {:<6} {:<8} {:>9.3} {:>10.1} {:>8.1} {:>8} {:>8} {:>8}",
-            t.id,
-            t.cycle,
+            terminal(&t.id),
+            terminal(&t.cycle),
             t.role.as_str(),
             t.distance_km,
             t.measured_wh_per_km,
@@ -131,8 +138,8 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             cal_err
         );
     }
-    println!("{}", csv_path.display());
-    println!("{}", html_path.display());
+    println!("{}", terminal(&csv_path.display().to_string()));
+    println!("{}", terminal(&html_path.display().to_string()));
     Ok(ExitCode::SUCCESS)
 }
 

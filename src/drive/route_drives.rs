@@ -139,6 +139,7 @@ fn build(
     let (gpx_source, gpx_name) = (gpx.source.clone(), gpx.name.clone());
     let (gpx_reader, gpx_warnings) = (gpx.reader.to_string(), gpx.warnings.clone());
     let pieces = split(gpx, options.join_distance_m);
+    crate::limits::check_drives(pieces.drives.len(), &gpx_source)?;
     if pieces.drives.is_empty() {
         return Err(Error::input(
             &gpx_source,

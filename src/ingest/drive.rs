@@ -371,7 +371,7 @@ fn named(headers: &[String], name: &str, source: &str, what: &str) -> Result<usi
         .position(|h| h.eq_ignore_ascii_case(name))
         .or_else(|| headers.iter().position(|h| normalize_header(h) == wanted))
         .ok_or_else(|| {
-            Error::input(source, "line 1", format!("a {what} column named {name:?}, found: {}", headers.join(",")))
+            Error::input(source, "line 1", format!("a {what} column named {}, found: {}", crate::text::quote(name), crate::text::list(headers, ",")))
         })
 }
 
@@ -481,7 +481,7 @@ impl Layout {
                         format!(
                             "a time column (time_s, Time [s], time_ms, timestamp, ... or {}), found: {}",
                             columns.named_by.hint("time"),
-                            headers.join(",")
+                            crate::text::list(headers, ",")
                         ),
                     ));
                 }
@@ -503,7 +503,7 @@ impl Layout {
                         format!(
                             "a speed column (speed_kmh, Speed [km/h], speed_mps, speed_mph, v_kmh, ... or {}), found: {}",
                             columns.named_by.hint("speed"),
-                            headers.join(",")
+                            crate::text::list(headers, ",")
                         ),
                     ));
                 }
@@ -569,11 +569,11 @@ impl Samples {
                 format!("a drive of at most {} rows", crate::limits::MAX_POINTS),
             ));
         }
-        let header = |col: usize| headers.get(col).map(String::as_str).unwrap_or("?");
+        let header = |col: usize| crate::text::bounded(headers.get(col).map(String::as_str).unwrap_or("?"), 80);
         let bad = |col: usize| -> Error {
             match cell(col) {
                 CellRef::Text(s) | CellRef::DecimalComma(s) => {
-                    Error::input(source, format!("line {line}"), format!("{} = {s:?}: expected a number", header(col)))
+                    Error::input(source, format!("line {line}"), format!("{} = {}: expected a number", header(col), crate::text::quote(s)))
                 }
                 _ => Error::input(source, format!("line {line}"), format!("{}: expected a finite number", header(col))),
             }
@@ -595,7 +595,7 @@ impl Samples {
                     Error::input(
                         source,
                         format!("line {line}"),
-                        format!("{} = {s:?}: expected an ISO 8601 date-time or Unix seconds", header(time_col)),
+                        format!("{} = {}: expected an ISO 8601 date-time or Unix seconds", header(time_col), crate::text::quote(s)),
                     )
                 })?,
                 _ => {

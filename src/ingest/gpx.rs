@@ -764,7 +764,7 @@ fn check_attribute_prefixes<R>(reader: &quick_xml::NsReader<R>, start: &BytesSta
             continue;
         }
         if let (ResolveResult::Unknown(prefix), _) = reader.resolve_attribute(key) {
-            return Err(format!("a declared namespace prefix (\"{}\" is not bound)", String::from_utf8_lossy(&prefix)));
+            return Err(format!("a declared namespace prefix ({} is not bound)", crate::text::quote_bytes(&prefix)));
         }
     }
     Ok(())
@@ -785,7 +785,7 @@ fn attribute(start: &BytesStart, name: &[u8]) -> std::result::Result<Option<Stri
 }
 
 fn read_lat_lon(start: &BytesStart) -> std::result::Result<GpxPoint, String> {
-    let element = || String::from_utf8_lossy(start.name().as_ref()).into_owned();
+    let element = || crate::text::bounded(&String::from_utf8_lossy(start.name().as_ref()), 80).into_owned();
     let (mut lat, mut lon) = (None, None);
     for attr in start.attributes().with_checks(true) {
         let attr = attr.map_err(|err| format!("well-formed attributes ({err})"))?;
@@ -802,8 +802,9 @@ fn read_lat_lon(start: &BytesStart) -> std::result::Result<GpxPoint, String> {
             Ok(v) if v.is_finite() && v.abs() <= limit => *slot = Some(v),
             _ => {
                 return Err(format!(
-                    "<{}> {name}=\"{text}\": expected a number in [-{limit}, {limit}] degrees",
-                    element()
+                    "<{}> {name}={}: expected a number in [-{limit}, {limit}] degrees",
+                    element(),
+                    crate::text::quote(&text)
                 ));
             }
         }

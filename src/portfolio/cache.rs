@@ -1,10 +1,12 @@
 //! Run keys, the portfolio's metadata file (`portfolio.json`) and the cache of a previous output.
 //!
 //! A run key is the SHA-256 of everything a run's numbers depend on: tool version, model and
-//! step, the route file's content hash, the profile (name, or the profile file's hash), the
+//! step, the route file's content hash and id, the drive options (every column setting and
+//! unit, the gap rules, the join distance: [`super::plan::Plan::drive_key`]), the profile (name, or the profile file's hash), the
 //! seed, the fully resolved scenario, the fully resolved vehicle and the mode. A run whose key
 //! is found in the previous output's `results.parquet` is reused instead of recomputed. A route's
-//! report is reused (hard-linked) when the keys of all its runs and the report version match.
+//! report is reused (copied, after its files are checked against the route folder's
+//! `SHA256SUMS`: [`super::pages`]) when the keys of all its runs and the report version match.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -150,91 +152,9 @@ impl Cache {
     }
 }
 
-/// Deepest folder nesting [`link_tree`] follows (a report is two levels deep).
-pub const MAX_LINK_DEPTH: usize = 8;
-
-/// Recreates the tree `from` under `to` with hard links (copies where links fail, e.g. across
-/// file systems). The source stays untouched. The source is untrusted (a previous output, a
-/// shard folder): `from` itself and everything in it must be real folders and regular files:
-/// a symbolic link, device, FIFO or socket anywhere is refused (an `InvalidData` error naming
-/// it), nothing is followed out of the tree, and nesting stops at [`MAX_LINK_DEPTH`].
-pub fn link_tree(from: &Path, to: &Path) -> std::io::Result<()> {
-    let meta = std::fs::symlink_metadata(from)?;
-    if !meta.file_type().is_dir() {
-        return Err(refused(from, &meta));
-    }
-    link_tree_at(from, to, 0)
-}
-
-fn refused(path: &Path, meta: &std::fs::Metadata) -> std::io::Error {
-    std::io::Error::new(
-        std::io::ErrorKind::InvalidData,
-        format!("{}: {} (only folders and regular files are taken)", path.display(), crate::input_file::file_kind(meta)),
-    )
-}
-
-fn link_tree_at(from: &Path, to: &Path, depth: usize) -> std::io::Result<()> {
-    if depth > MAX_LINK_DEPTH {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("{}: folders nested deeper than {MAX_LINK_DEPTH} levels", from.display()),
-        ));
-    }
-    std::fs::create_dir_all(to)?;
-    for entry in std::fs::read_dir(from)? {
-        let entry = entry?;
-        let source = entry.path();
-        let target = to.join(entry.file_name());
-        // Not following links: the entry's own type.
-        let meta = std::fs::symlink_metadata(&source)?;
-        let kind = meta.file_type();
-        if kind.is_dir() {
-            link_tree_at(&source, &target, depth + 1)?;
-        } else if kind.is_file() {
-            if std::fs::hard_link(&source, &target).is_err() {
-                copy_regular(&source, &target)?;
-            }
-        } else {
-            return Err(refused(&source, &meta));
-        }
-    }
-    Ok(())
-}
-
-/// Copies a regular file, refusing anything else (checked on the opened file, so a swap of
-/// the path for a link or device after the check is caught).
-fn copy_regular(source: &Path, target: &Path) -> std::io::Result<()> {
-    let mut file = std::fs::File::open(source)?;
-    let meta = file.metadata()?;
-    if !meta.is_file() {
-        return Err(refused(source, &meta));
-    }
-    let mut out = std::fs::File::create(target)?;
-    std::io::copy(&mut file, &mut out)?;
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[cfg(unix)]
-    #[test]
-    fn link_tree_takes_only_folders_and_regular_files() {
-        let dir = tempfile::tempdir().unwrap();
-        let from = dir.path().join("from");
-        std::fs::create_dir_all(from.join("sub")).unwrap();
-        std::fs::write(from.join("sub/index.html"), b"page").unwrap();
-        link_tree(&from, &dir.path().join("to")).unwrap();
-        assert_eq!(std::fs::read(dir.path().join("to/sub/index.html")).unwrap(), b"page");
-        std::os::unix::fs::symlink("/etc", from.join("sub/etc")).unwrap();
-        let err = link_tree(&from, &dir.path().join("to2")).unwrap_err();
-        assert_eq!(err.kind(), std::io::ErrorKind::InvalidData);
-        assert!(err.to_string().contains("a symbolic link"), "{err}");
-        assert!(!dir.path().join("to2/sub/etc").exists());
-        std::os::unix::fs::symlink("/etc", dir.path().join("linked")).unwrap();
-        assert!(link_tree(&dir.path().join("linked"), &dir.path().join("to3")).is_err());
-    }
 
     #[test]
     fn keys_change_with_every_input() {

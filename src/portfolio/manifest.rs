@@ -4,13 +4,14 @@
 //! Paths and globs are relative to the manifest's folder. Unknown fields are refused with the
 //! line; a value that does not parse names its field (and line where the value has a span).
 
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, number_text};
 use crate::input_file::read_input_text;
+use crate::text::quote;
 use crate::ingest::{ColumnsNamedBy, DriveColumns, SpeedUnit, TimeUnit};
 use crate::model::Mode;
 use crate::scenario::{Grid, Scenario};
@@ -79,12 +80,12 @@ impl RawRouteTable {
         };
         if let Some(unit) = &self.time_unit {
             columns.time_unit = Some(TimeUnit::parse(unit).ok_or_else(|| {
-                Error::input(source, format!("{field}.time_unit"), format!("{unit:?}: one of s, ms, timestamp"))
+                Error::input(source, format!("{field}.time_unit"), format!("{}: one of s, ms, timestamp", quote(unit)))
             })?);
         }
         if let Some(unit) = &self.speed_unit {
             columns.speed_unit = Some(SpeedUnit::parse(unit).ok_or_else(|| {
-                Error::input(source, format!("{field}.speed_unit"), format!("{unit:?}: one of kmh, mps, mph"))
+                Error::input(source, format!("{field}.speed_unit"), format!("{}: one of kmh, mps, mph", quote(unit)))
             })?);
         }
         Ok(columns)
@@ -189,23 +190,13 @@ impl ScenarioSpec {
 /// A route entry after glob expansion.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RouteEntry {
-    /// Path relative to the manifest folder, with `/` separators (the route's id).
+    /// Path relative to the manifest folder, with `/` separators, `../` for a file outside it
+    /// (the route's id: [`relative_id`]).
     pub id: String,
     /// Path to open.
     pub path: PathBuf,
     /// Measured-drive column names and units (`[[route]]` tables; header convention otherwise).
     pub columns: DriveColumns,
-}
-
-impl RouteEntry {
-    /// The column settings as text for the run key (empty for the header convention).
-    pub fn columns_key(&self) -> String {
-        let c = &self.columns;
-        if c.time.is_none() && c.speed.is_none() && c.time_unit.is_none() && c.speed_unit.is_none() {
-            return String::new();
-        }
-        format!(" columns {:?} {:?} {:?} {:?}", c.time, c.time_unit, c.speed, c.speed_unit)
-    }
 }
 
 /// A vehicle entry: a built-in name or a file (read at plan time, failures become run errors).
@@ -247,14 +238,270 @@ fn has_glob_chars(pattern: &str) -> bool {
     pattern.contains(['*', '?', '['])
 }
 
-/// Relative id of `path` under `base`, with `/` separators.
-fn relative_id(path: &Path, base: &Path) -> String {
-    // `./` parts do not change the file: drop them so the id does not depend on the spelling.
-    let clean =
-        |p: &Path| -> PathBuf { p.components().filter(|c| !matches!(c, std::path::Component::CurDir)).collect() };
-    let (path, base) = (clean(path), clean(base));
-    let rel = path.strip_prefix(&base).unwrap_or(&path);
-    rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect::<Vec<_>>().join("/")
+/// `path` made absolute (against the working directory) with `.` parts dropped and `..` parts
+/// resolved lexically (links are not followed: the id is a function of the spelling's meaning,
+/// not of the machine's folders).
+fn normalized(path: &Path) -> PathBuf {
+    let path = if path.as_os_str().is_empty() { Path::new(".") } else { path };
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut out = PathBuf::new();
+    for part in absolute.components() {
+        match part {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if !out.pop() {
+                    out.push(part.as_os_str());
+                }
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
+}
+
+/// The id of the route file `path` of a manifest in folder `base`: the path relative to `base`
+/// with `/` separators, `.` dropped, `..` resolved; a file outside `base` gets leading `..`
+/// parts (`../data/a.csv`): never an absolute path, so ids (and results, and merges) do not
+/// depend on where the folders lie or on the working directory, and the id opens the file
+/// from the manifest's folder.
+pub fn relative_id(path: &Path, base: &Path) -> String {
+    let (path, base) = (normalized(path), normalized(base));
+    let from: Vec<Component> = base.components().collect();
+    let to: Vec<Component> = path.components().collect();
+    let common = from.iter().zip(&to).take_while(|(a, b)| a == b).count();
+    let mut parts: Vec<String> = Vec::new();
+    if common == 0 {
+        // No common root (another drive on Windows): the path's own parts, without the root.
+        parts.extend(to.iter().filter(|c| matches!(c, Component::Normal(_))).map(|c| c.as_os_str().to_string_lossy().into_owned()));
+        return parts.join("/");
+    }
+    parts.extend(std::iter::repeat_n("..".to_string(), from.len() - common));
+    parts.extend(to[common..].iter().map(|c| c.as_os_str().to_string_lossy().into_owned()));
+    parts.join("/")
+}
+
+/// What every part of the parsing needs: the manifest's name, text and folder.
+struct Parse<'a> {
+    source: String,
+    text: &'a str,
+    base: PathBuf,
+}
+
+impl Parse<'_> {
+    /// `field (line N)` for a value with a span.
+    fn at(&self, span: std::ops::Range<usize>, field: String) -> String {
+        format!("{field} ({})", line_of(self.text, span.start))
+    }
+
+    fn err(&self, location: impl Into<String>, expected: impl Into<String>) -> Error {
+        Error::input(&self.source, location, expected)
+    }
+
+    /// A path of the manifest resolved against its folder.
+    fn resolve(&self, relative: &str) -> String {
+        self.base.join(relative).to_string_lossy().into_owned()
+    }
+
+    /// `routes` and `[[route]]` tables, globs expanded, sorted by id, each id once.
+    fn routes(&self, raw: &RawManifest) -> Result<Vec<RouteEntry>> {
+        if raw.routes.is_empty() && raw.route_tables.is_empty() {
+            return Err(self.err("routes", "at least one route file or glob pattern"));
+        }
+        let mut entries: Vec<(&Spanned<String>, String, DriveColumns)> = Vec::new();
+        for (idx, entry) in raw.routes.iter().enumerate() {
+            let columns = DriveColumns { named_by: ColumnsNamedBy::Manifest, ..DriveColumns::default() };
+            entries.push((entry, self.at(entry.span(), format!("routes[{idx}]")), columns));
+        }
+        for (idx, table) in raw.route_tables.iter().enumerate() {
+            let field = self.at(table.path.span(), format!("route[{idx}]"));
+            let columns = table.columns(&self.source, &field)?;
+            entries.push((&table.path, field, columns));
+        }
+        let mut routes: Vec<RouteEntry> = Vec::new();
+        for (entry, field, columns) in entries {
+            self.expand(entry.get_ref(), &field, columns, &mut routes)?;
+        }
+        routes.sort_by(|a, b| a.id.cmp(&b.id));
+        routes.dedup_by(|a, b| a.id == b.id);
+        Ok(routes)
+    }
+
+    /// One route entry: a literal path, or a glob that must match at least one file.
+    fn expand(&self, pattern: &str, field: &str, columns: DriveColumns, routes: &mut Vec<RouteEntry>) -> Result<()> {
+        let joined = self.base.join(pattern);
+        if !has_glob_chars(pattern) {
+            // A literal path that does not exist is a failed route (reported, the rest run).
+            routes.push(RouteEntry { id: relative_id(&joined, &self.base), path: joined, columns });
+            return Ok(());
+        }
+        let joined_text = joined.to_string_lossy().into_owned();
+        let paths = glob::glob(&joined_text)
+            .map_err(|err| self.err(field, format!("{}: a valid glob pattern ({})", quote(pattern), err.msg)))?;
+        let mut matched = 0usize;
+        for found in paths {
+            let found = found.map_err(|err| self.err(field, format!("a readable folder ({err})")))?;
+            if found.is_file() {
+                matched += 1;
+                routes.push(RouteEntry { id: relative_id(&found, &self.base), path: found, columns: columns.clone() });
+            }
+        }
+        if matched == 0 {
+            return Err(self.err(field, format!("{}: a pattern that matches at least one file", quote(pattern))));
+        }
+        Ok(())
+    }
+
+    /// `vehicles` (default: the main job's), each once.
+    fn vehicles(&self, raw: &RawManifest) -> Result<Vec<VehicleEntry>> {
+        let entries: Vec<Spanned<String>> = if raw.vehicles.is_empty() {
+            crate::job::DEFAULT_VEHICLES.iter().map(|n| Spanned::new(0..0, n.to_string())).collect()
+        } else {
+            raw.vehicles.clone()
+        };
+        let mut vehicles: Vec<VehicleEntry> = Vec::new();
+        for (idx, entry) in entries.iter().enumerate() {
+            let label = entry.get_ref().clone();
+            let field = self.at(entry.span(), format!("vehicles[{idx}]"));
+            if label.trim().is_empty() {
+                return Err(self.err(field, "a built-in vehicle name or a .toml path"));
+            }
+            let arg =
+                if crate::vehicle::Vehicle::built_in_toml(&label).is_some() { label.clone() } else { self.resolve(&label) };
+            if vehicles.iter().any(|v| v.label == label) {
+                return Err(self.err(field, format!("{} listed once", quote(&label))));
+            }
+            vehicles.push(VehicleEntry { label, arg });
+        }
+        Ok(vehicles)
+    }
+
+    /// `modes` (empty: every mode a vehicle can drive), each once.
+    fn modes(&self, raw: &RawManifest) -> Result<Vec<Mode>> {
+        let mut modes = Vec::new();
+        for (idx, entry) in raw.modes.iter().enumerate() {
+            let mode: Mode = entry.get_ref().parse().map_err(|_| {
+                let names = ["ice", "electric", "hybrid", "plugin"];
+                self.err(
+                    self.at(entry.span(), format!("modes[{idx}]")),
+                    format!(
+                        "{}: {}one of ice, electric, hybrid, plugin",
+                        quote(entry.get_ref()),
+                        crate::suggest::did_you_mean(entry.get_ref(), &names)
+                    ),
+                )
+            })?;
+            if !modes.contains(&mode) {
+                modes.push(mode);
+            }
+        }
+        Ok(modes)
+    }
+
+    /// `profiles` (default p1), files resolved against the manifest, each once.
+    fn profiles(&self, raw: &RawManifest) -> Result<Vec<String>> {
+        let mut profiles = Vec::new();
+        for (idx, entry) in raw.profiles.iter().enumerate() {
+            let name = entry.get_ref().trim();
+            if name.is_empty() {
+                return Err(self.err(
+                    self.at(entry.span(), format!("profiles[{idx}]")),
+                    "a profile preset (p1..p4) or a .toml path",
+                ));
+            }
+            let arg = if name.ends_with(".toml") { self.resolve(name) } else { name.to_string() };
+            if !profiles.contains(&arg) {
+                profiles.push(arg);
+            }
+        }
+        if profiles.is_empty() {
+            profiles.push("p1".to_string());
+        }
+        Ok(profiles)
+    }
+
+    /// `[[scenarios]]` (default: one `auto`), each validated for both drive kinds.
+    fn scenarios(&self, raw: &RawManifest) -> Result<Vec<ScenarioSpec>> {
+        let mut scenarios: Vec<ScenarioSpec> = Vec::new();
+        for (idx, raw_s) in raw.scenarios.iter().enumerate() {
+            let spec = self.scenario(idx, raw_s, &scenarios)?;
+            scenarios.push(spec);
+        }
+        if scenarios.is_empty() {
+            scenarios.push(ScenarioSpec::auto());
+        }
+        Ok(scenarios)
+    }
+
+    fn scenario(&self, idx: usize, raw_s: &RawScenario, earlier: &[ScenarioSpec]) -> Result<ScenarioSpec> {
+        let field = |name: &str, span: std::ops::Range<usize>| self.at(span, format!("scenarios[{idx}].{name}"));
+        let name = raw_s.name.get_ref().trim().to_string();
+        if name.is_empty() || earlier.iter().any(|s| s.name == name) {
+            return Err(self.err(field("name", raw_s.name.span()), "a non-empty name used by one scenario only"));
+        }
+        let scenario_base = match &raw_s.base {
+            None => ScenarioBase::Auto,
+            Some(b) if b.get_ref() == "auto" => ScenarioBase::Auto,
+            Some(b) => {
+                let arg = if b.get_ref().ends_with(".toml") { self.resolve(b.get_ref()) } else { b.get_ref().clone() };
+                let preset = Scenario::resolve(&arg).map_err(|err| match err {
+                    Error::Input { .. } if !arg.ends_with(".toml") => self.err(
+                        field("base", b.span()),
+                        format!("{}: auto, test-cycle, real-drive or a scenario .toml file", quote(b.get_ref())),
+                    ),
+                    other => other,
+                })?;
+                ScenarioBase::Fixed(preset)
+            }
+        };
+        let grid = match &raw_s.grid {
+            None => None,
+            Some(g) => Some(g.get_ref().parse::<Grid>().map_err(|_| {
+                self.err(field("grid", g.span()), format!("{}: japan or austria", quote(g.get_ref())))
+            })?),
+        };
+        let spec = ScenarioSpec {
+            name: name.clone(),
+            base: scenario_base,
+            base_from_file: raw_s.base.as_ref().is_some_and(|b| b.get_ref().ends_with(".toml")),
+            small_consumers_w: raw_s.small_consumers_w,
+            air_conditioning_w: raw_s.air_conditioning_w,
+            big_consumers_w: raw_s.big_consumers_w,
+            grid,
+            initial_soc_pct: raw_s.initial_soc_pct,
+        };
+        for real in [true, false] {
+            spec.resolve(real, None).validate(&self.source).map_err(|err| match err {
+                Error::Input { location, expected, .. } => {
+                    self.err(format!("scenarios[{idx}] ({}).{location}", quote_plain(&name)), expected)
+                }
+                other => other,
+            })?;
+        }
+        Ok(spec)
+    }
+
+    /// `change_threshold_pct`, `step_s` and `output`.
+    fn settings(&self, raw: &RawManifest) -> Result<(f64, f64, PathBuf)> {
+        let change_threshold_pct = raw.change_threshold_pct.unwrap_or(DEFAULT_CHANGE_THRESHOLD_PCT);
+        if !(change_threshold_pct.is_finite() && change_threshold_pct >= 0.0) {
+            return Err(self.err("change_threshold_pct", format!("{}: a number >= 0 (%)", number_text(change_threshold_pct))));
+        }
+        let step_s = raw.step_s.unwrap_or(crate::model::DEFAULT_STEP_S);
+        if !(step_s.is_finite() && step_s > 0.0 && step_s <= 1.0) {
+            return Err(self.err("step_s", format!("{}: a step in (0, 1] s", number_text(step_s))));
+        }
+        let output = match &raw.output {
+            Some(o) if o.trim().is_empty() => return Err(self.err("output", "a folder path")),
+            Some(o) => self.base.join(o),
+            None => self.base.join("portfolio"),
+        };
+        Ok((change_threshold_pct, step_s, output))
+    }
+}
+
+/// A name inside a location: escaped and bounded, without quotes.
+fn quote_plain(name: &str) -> String {
+    crate::text::bounded(name, 80).into_owned()
 }
 
 impl Manifest {
@@ -272,126 +519,11 @@ impl Manifest {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::new(),
         };
-        let at = |span: std::ops::Range<usize>, field: String| format!("{field} ({})", line_of(text, span.start));
-
-        if raw.routes.is_empty() && raw.route_tables.is_empty() {
-            return Err(Error::input(&source, "routes", "at least one route file or glob pattern"));
-        }
-        let mut routes: Vec<RouteEntry> = Vec::new();
-        let mut entries: Vec<(&Spanned<String>, String, DriveColumns)> = Vec::new();
-        for (idx, entry) in raw.routes.iter().enumerate() {
-            let columns = DriveColumns { named_by: ColumnsNamedBy::Manifest, ..DriveColumns::default() };
-            entries.push((entry, at(entry.span(), format!("routes[{idx}]")), columns));
-        }
-        for (idx, table) in raw.route_tables.iter().enumerate() {
-            let field = at(table.path.span(), format!("route[{idx}]"));
-            let columns = table.columns(&source, &field)?;
-            entries.push((&table.path, field, columns));
-        }
-        for (entry, field, columns) in entries {
-            let pattern = entry.get_ref();
-            let joined = base.join(pattern);
-            if has_glob_chars(pattern) {
-                let joined_text = joined.to_string_lossy().into_owned();
-                let paths = glob::glob(&joined_text).map_err(|err| {
-                    Error::input(&source, &field, format!("{pattern:?}: a valid glob pattern ({})", err.msg))
-                })?;
-                let mut matched = 0usize;
-                for found in paths {
-                    let found =
-                        found.map_err(|err| Error::input(&source, &field, format!("a readable folder ({err})")))?;
-                    if found.is_file() {
-                        matched += 1;
-                        routes.push(RouteEntry {
-                            id: relative_id(&found, &base),
-                            path: found,
-                            columns: columns.clone(),
-                        });
-                    }
-                }
-                if matched == 0 {
-                    return Err(Error::input(
-                        &source,
-                        &field,
-                        format!("{pattern:?}: a pattern that matches at least one file"),
-                    ));
-                }
-            } else {
-                // A literal path that does not exist is a failed route (reported, the rest run).
-                routes.push(RouteEntry { id: relative_id(&joined, &base), path: joined, columns });
-            }
-        }
-        routes.sort_by(|a, b| a.id.cmp(&b.id));
-        routes.dedup_by(|a, b| a.id == b.id);
-
-        let mut vehicles: Vec<VehicleEntry> = Vec::new();
-        let vehicle_entries: Vec<Spanned<String>> = if raw.vehicles.is_empty() {
-            crate::job::DEFAULT_VEHICLES.iter().map(|n| Spanned::new(0..0, n.to_string())).collect()
-        } else {
-            raw.vehicles.clone()
-        };
-        for (idx, entry) in vehicle_entries.iter().enumerate() {
-            let label = entry.get_ref().clone();
-            if label.trim().is_empty() {
-                return Err(Error::input(
-                    &source,
-                    at(entry.span(), format!("vehicles[{idx}]")),
-                    "a built-in vehicle name or a .toml path",
-                ));
-            }
-            let arg = if crate::vehicle::Vehicle::built_in_toml(&label).is_some() {
-                label.clone()
-            } else {
-                base.join(&label).to_string_lossy().into_owned()
-            };
-            if vehicles.iter().any(|v| v.label == label) {
-                return Err(Error::input(
-                    &source,
-                    at(entry.span(), format!("vehicles[{idx}]")),
-                    format!("{label:?} listed once"),
-                ));
-            }
-            vehicles.push(VehicleEntry { label, arg });
-        }
-
-        let mut modes = Vec::new();
-        for (idx, entry) in raw.modes.iter().enumerate() {
-            let mode: Mode = entry.get_ref().parse().map_err(|_| {
-                Error::input(
-                    &source,
-                    at(entry.span(), format!("modes[{idx}]")),
-                    format!(
-                        "{:?}: {}one of ice, electric, hybrid, plugin",
-                        entry.get_ref(),
-                        crate::suggest::did_you_mean(entry.get_ref(), &["ice", "electric", "hybrid", "plugin"])
-                    ),
-                )
-            })?;
-            if !modes.contains(&mode) {
-                modes.push(mode);
-            }
-        }
-
-        let mut profiles = Vec::new();
-        for (idx, entry) in raw.profiles.iter().enumerate() {
-            let name = entry.get_ref().trim();
-            if name.is_empty() {
-                return Err(Error::input(
-                    &source,
-                    at(entry.span(), format!("profiles[{idx}]")),
-                    "a profile preset (p1..p4) or a .toml path",
-                ));
-            }
-            let arg =
-                if name.ends_with(".toml") { base.join(name).to_string_lossy().into_owned() } else { name.to_string() };
-            if !profiles.contains(&arg) {
-                profiles.push(arg);
-            }
-        }
-        if profiles.is_empty() {
-            profiles.push("p1".to_string());
-        }
-
+        let parse = Parse { source, text, base };
+        let routes = parse.routes(&raw)?;
+        let vehicles = parse.vehicles(&raw)?;
+        let modes = parse.modes(&raw)?;
+        let profiles = parse.profiles(&raw)?;
         let mut seeds: Vec<Option<u64>> = Vec::new();
         for seed in &raw.seeds {
             if !seeds.contains(&Some(*seed)) {
@@ -401,87 +533,8 @@ impl Manifest {
         if seeds.is_empty() {
             seeds.push(None);
         }
-
-        let mut scenarios = Vec::new();
-        for (idx, raw_s) in raw.scenarios.iter().enumerate() {
-            let field = |name: &str, span: std::ops::Range<usize>| at(span, format!("scenarios[{idx}].{name}"));
-            let name = raw_s.name.get_ref().trim().to_string();
-            if name.is_empty() || scenarios.iter().any(|s: &ScenarioSpec| s.name == name) {
-                return Err(Error::input(
-                    &source,
-                    field("name", raw_s.name.span()),
-                    "a non-empty name used by one scenario only",
-                ));
-            }
-            let scenario_base = match &raw_s.base {
-                None => ScenarioBase::Auto,
-                Some(b) if b.get_ref() == "auto" => ScenarioBase::Auto,
-                Some(b) => {
-                    let arg = if b.get_ref().ends_with(".toml") {
-                        base.join(b.get_ref()).to_string_lossy().into_owned()
-                    } else {
-                        b.get_ref().clone()
-                    };
-                    let preset = Scenario::resolve(&arg).map_err(|err| match err {
-                        Error::Input { .. } if !arg.ends_with(".toml") => Error::input(
-                            &source,
-                            field("base", b.span()),
-                            format!("{:?}: auto, test-cycle, real-drive or a scenario .toml file", b.get_ref()),
-                        ),
-                        other => other,
-                    })?;
-                    ScenarioBase::Fixed(preset)
-                }
-            };
-            let grid = match &raw_s.grid {
-                None => None,
-                Some(g) => Some(g.get_ref().parse::<Grid>().map_err(|_| {
-                    Error::input(&source, field("grid", g.span()), format!("{:?}: japan or austria", g.get_ref()))
-                })?),
-            };
-            let base_from_file = raw_s.base.as_ref().is_some_and(|b| b.get_ref().ends_with(".toml"));
-            let spec = ScenarioSpec {
-                name: name.clone(),
-                base: scenario_base,
-                base_from_file,
-                small_consumers_w: raw_s.small_consumers_w,
-                air_conditioning_w: raw_s.air_conditioning_w,
-                big_consumers_w: raw_s.big_consumers_w,
-                grid,
-                initial_soc_pct: raw_s.initial_soc_pct,
-            };
-            for real in [true, false] {
-                spec.resolve(real, None).validate(&source).map_err(|err| match err {
-                    Error::Input { location, expected, .. } => {
-                        Error::input(&source, format!("scenarios[{idx}] ({name}).{location}"), expected)
-                    }
-                    other => other,
-                })?;
-            }
-            scenarios.push(spec);
-        }
-        if scenarios.is_empty() {
-            scenarios.push(ScenarioSpec::auto());
-        }
-
-        let change_threshold_pct = raw.change_threshold_pct.unwrap_or(DEFAULT_CHANGE_THRESHOLD_PCT);
-        if !(change_threshold_pct.is_finite() && change_threshold_pct >= 0.0) {
-            return Err(Error::input(
-                &source,
-                "change_threshold_pct",
-                format!("{change_threshold_pct}: a number >= 0 (%)"),
-            ));
-        }
-        let step_s = raw.step_s.unwrap_or(crate::model::DEFAULT_STEP_S);
-        if !(step_s.is_finite() && step_s > 0.0 && step_s <= 1.0) {
-            return Err(Error::input(&source, "step_s", format!("{step_s}: a step in (0, 1] s")));
-        }
-        let output = match &raw.output {
-            Some(o) if o.trim().is_empty() => return Err(Error::input(&source, "output", "a folder path")),
-            Some(o) => base.join(o),
-            None => base.join("portfolio"),
-        };
-
+        let scenarios = parse.scenarios(&raw)?;
+        let (change_threshold_pct, step_s, output) = parse.settings(&raw)?;
         use sha2::Digest;
         let sha256 = hex(&sha2::Sha256::digest(text.as_bytes()));
         Ok(Manifest {
@@ -546,6 +599,17 @@ mod tests {
         let err =
             parse("routes = [\"a.csv\"]\n[[scenarios]]\nname = \"x\"\ngrid = \"mars\"\n").unwrap_err().to_string();
         assert!(err.contains("scenarios[0].grid (line 4)"), "{err}");
+    }
+
+    #[test]
+    fn ids_of_files_outside_the_manifest_folder_are_relative() {
+        assert_eq!(relative_id(Path::new("/data/night/m/drives/a.csv"), Path::new("/data/night/m")), "drives/a.csv");
+        assert_eq!(relative_id(Path::new("/data/x/a.csv"), Path::new("/data/night/m")), "../../x/a.csv");
+        assert_eq!(relative_id(Path::new("m/./sub/../a.csv"), Path::new("m")), "a.csv");
+        assert_eq!(relative_id(Path::new("../x/a.csv"), Path::new("")), "../x/a.csv");
+        assert_eq!(relative_id(Path::new("./a.csv"), Path::new("")), "a.csv");
+        let m = parse("routes = [\"/srv/data/a.csv\"]\n").unwrap();
+        assert!(!m.routes[0].id.starts_with('/') && m.routes[0].id.ends_with("srv/data/a.csv"), "{}", m.routes[0].id);
     }
 
     #[test]

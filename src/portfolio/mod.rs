@@ -13,6 +13,7 @@ pub mod index;
 pub mod manifest;
 pub mod merge;
 pub mod plan;
+pub mod pages;
 pub mod plots;
 pub use crate::results;
 pub mod route_report;

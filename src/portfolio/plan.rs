@@ -119,6 +119,10 @@ pub struct Plan {
     pub shard: Option<Shard>,
     /// Profile text for the run key (the name, or the file's SHA-256).
     pub profile_keys: Vec<(String, String)>,
+    /// Each scenario's text for the run key (resolved for both drive kinds).
+    pub scenario_keys: Vec<String>,
+    /// Each vehicle's text for the run key (its resolved TOML), or its load error.
+    pub vehicle_keys: Vec<std::result::Result<String, String>>,
 }
 
 /// A folder name that cannot leave the output folder: the report's sanitised file stem, then
@@ -265,7 +269,68 @@ impl Plan {
                 (p.clone(), key)
             })
             .collect();
-        Plan { manifest, vehicles, units, total_runs: index, skipped, shard, profile_keys }
+        let scenario_keys = manifest.scenarios.iter().map(|s| s.key_text()).collect();
+        let vehicle_keys =
+            vehicles.iter().map(|v| v.vehicle.as_ref().map(|v| v.to_toml()).map_err(|e| e.clone())).collect();
+        Plan { manifest, vehicles, units, total_runs: index, skipped, shard, profile_keys, scenario_keys, vehicle_keys }
+    }
+
+    /// How the route of `unit` becomes drives with `seed`: the manifest's profiles (GPX), the
+    /// route's column settings and units, the drive layer's splitting options. The run key
+    /// holds every part of it that can change a result ([`Plan::drive_key`]).
+    pub fn drive_options(&self, unit: &RouteUnit, seed: Option<u64>) -> crate::drive::DriveOptions {
+        crate::drive::DriveOptions {
+            profiles: crate::drive::ProfileChoice::Named(if unit.gpx {
+                self.manifest.profiles.clone()
+            } else {
+                Vec::new()
+            }),
+            seed,
+            columns: unit.route.columns.clone(),
+            ..crate::drive::DriveOptions::default()
+        }
+    }
+
+    /// The drive options of a unit as text for the run key: every column setting and unit,
+    /// the gap rules and the join distance (the profile and seed are keyed on their own).
+    pub fn drive_key(&self, unit: &RouteUnit) -> String {
+        let options = self.drive_options(unit, None);
+        let c = &options.columns;
+        format!(
+            "time {:?} {:?} speed {:?} {:?} lat {:?} lon {:?} elevation {:?} max_gap_s {:?} max_moving_gap_s {:?} join_distance_m {:?}",
+            c.time,
+            c.time_unit,
+            c.speed,
+            c.speed_unit,
+            c.lat,
+            c.lon,
+            c.elevation,
+            c.max_gap_s,
+            c.max_moving_gap_s,
+            options.join_distance_m
+        )
+    }
+
+    /// The run keys of a unit's runs (empty where the route or the vehicle could not be read),
+    /// from the route's content hash: what `portfolio` records and `merge` recomputes.
+    pub fn run_keys(&self, unit: &RouteUnit, route_sha: &std::result::Result<String, String>) -> Vec<String> {
+        let drive_key = self.drive_key(unit);
+        unit.runs
+            .iter()
+            .map(|run| match (route_sha, &self.vehicle_keys[run.vehicle]) {
+                // The file name is part of the key: a cycle's name (and so its region) comes from it.
+                (Ok(sha), Ok(vehicle_key)) => super::cache::run_key(
+                    self.manifest.step_s,
+                    &format!("{sha} {}\n[drive] {drive_key}", unit.route.id),
+                    run.profile.as_deref().map(|p| self.profile_key(p)).unwrap_or("-"),
+                    run.seed,
+                    &self.scenario_keys[run.scenario],
+                    vehicle_key,
+                    run.mode,
+                ),
+                _ => String::new(),
+            })
+            .collect()
     }
 
     /// The input identity of the whole portfolio (all shards): SHA-256 over the tool version,

@@ -8,13 +8,15 @@ use std::io::IsTerminal;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use super::cache::{Cache, RouteMeta, link_tree, report_key, run_key};
+use super::cache::{Cache, RouteMeta, report_key};
+use super::pages::{self, CopyError};
 use super::plan::{Plan, RouteUnit};
 use super::results::Row;
 use super::route_report::{self, ComputedRun, RouteReportInput};
 use crate::drive::LoadedInput;
+use crate::error::Error;
 use crate::model::{SimOptions, avm};
 
 /// What came out of one route.
@@ -23,6 +25,9 @@ pub struct UnitOutcome {
     pub route: RouteMeta,
     /// Runs taken from the previous output.
     pub reused: usize,
+    /// The route's pages could not be written (disk full, read-only, permission): the whole
+    /// run publishes nothing (exit 3).
+    pub write_error: Option<Error>,
 }
 
 /// Counts of a whole run, for the log and the index.
@@ -41,9 +46,8 @@ struct Context<'a> {
     /// The output folder being built.
     out: &'a Path,
     force: bool,
-    scenario_keys: Vec<String>,
-    /// The resolved vehicle's TOML, or its load error.
-    vehicle_keys: Vec<std::result::Result<String, String>>,
+    /// Set by the first write failure: the other workers stop taking routes.
+    abort: AtomicBool,
 }
 
 /// Progress on stderr: a bar on a terminal, a plain line per route otherwise.
@@ -71,12 +75,12 @@ impl Progress {
         match &self.bar {
             Some(bar) => {
                 bar.inc(unit.runs.len() as u64);
-                bar.set_message(unit.route.id.clone());
+                bar.set_message(crate::text::terminal(&unit.route.id).into_owned());
             }
             None => eprintln!(
                 "portfolio: [{done}/{}] {}: {} runs, {} reused, {} failed{}",
                 self.units,
-                unit.route.id,
+                crate::text::terminal(&unit.route.id),
                 unit.runs.len(),
                 outcome.reused,
                 failed,
@@ -92,20 +96,14 @@ impl Progress {
     }
 }
 
-/// Runs every unit of the plan, writing reports under `out/routes/`; rows in plan order.
-pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>, Vec<RouteMeta>, RunStats) {
-    let ctx = Context {
-        plan,
-        cache,
-        out,
-        force,
-        scenario_keys: plan.manifest.scenarios.iter().map(|s| s.key_text()).collect(),
-        vehicle_keys: plan
-            .vehicles
-            .iter()
-            .map(|v| v.vehicle.as_ref().map(|v| v.to_toml()).map_err(|e| e.clone()))
-            .collect(),
-    };
+/// What a whole run gives: rows in plan order, the routes' metadata, the counts.
+pub type Executed = (Vec<Row>, Vec<RouteMeta>, RunStats);
+
+/// Runs every unit of the plan, writing reports under `out/routes/`; rows in plan order. A
+/// route whose pages cannot be written stops the run: the error (exit 3) is returned and the
+/// caller publishes nothing.
+pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> crate::error::Result<Executed> {
+    let ctx = Context { plan, cache, out, force, abort: AtomicBool::new(false) };
     let progress = Progress::new(plan.shard_runs(), plan.units.len());
     // One long-lived job per worker thread, each taking the next route from a shared counter.
     // Not a `par_iter` over routes: a worker that blocks inside a route (polars and the report
@@ -119,6 +117,9 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
         for _ in 0..workers {
             scope.spawn(|_| {
                 loop {
+                    if ctx.abort.load(Ordering::Relaxed) {
+                        break;
+                    }
                     let idx = next.fetch_add(1, Ordering::Relaxed);
                     let Some(unit) = plan.units.get(idx) else {
                         break;
@@ -126,6 +127,9 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
                     let outcome = catch_unwind(AssertUnwindSafe(|| run_unit(&ctx, unit))).unwrap_or_else(|_| {
                         failed_unit(&ctx, unit, "internal error while running this route (a bug: please report it)")
                     });
+                    if outcome.write_error.is_some() {
+                        ctx.abort.store(true, Ordering::Relaxed);
+                    }
                     progress.unit_done(unit, &outcome);
                     if let Ok(mut slot) = slots[idx].lock() {
                         *slot = Some(outcome);
@@ -134,6 +138,11 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
             });
         }
     });
+    if ctx.abort.load(Ordering::Relaxed) {
+        progress.finish();
+        let mut done: Vec<UnitOutcome> = slots.into_iter().filter_map(|s| s.into_inner().ok().flatten()).collect();
+        return Err(slots_error(&mut done).unwrap_or_else(|| Error::Model("the run stopped (a bug)".into())));
+    }
     let outcomes: Vec<UnitOutcome> = slots
         .into_iter()
         .zip(&plan.units)
@@ -157,13 +166,26 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> (Vec<Row>
         rows.extend(outcome.rows);
         routes.push(outcome.route);
     }
-    (rows, routes, stats)
+    Ok((rows, routes, stats))
+}
+
+/// The first write failure of the outcomes, if any.
+fn slots_error(outcomes: &mut [UnitOutcome]) -> Option<Error> {
+    outcomes.iter_mut().find_map(|o| o.write_error.take())
+}
+
+/// Whether a report failure is a failed write (an [`Error::Output`] or an I/O error anywhere in
+/// its chain) rather than a route the page could not be drawn for.
+fn is_write_failure(err: &anyhow::Error) -> bool {
+    err.chain().any(|cause| {
+        matches!(cause.downcast_ref::<Error>(), Some(Error::Output { .. })) || cause.is::<std::io::Error>()
+    })
 }
 
 /// Every run of a unit failed with `message` (a caught panic: fault isolation holds for bugs).
 fn failed_unit(ctx: &Context<'_>, unit: &RouteUnit, message: &str) -> UnitOutcome {
     let rows = labels(ctx, unit, &Err(String::new())).into_iter().map(|r| r.failed(message)).collect();
-    UnitOutcome { rows, route: route_meta(unit, "", "", ""), reused: 0 }
+    UnitOutcome { rows, route: route_meta(unit, "", "", ""), reused: 0, write_error: None }
 }
 
 fn route_meta(unit: &RouteUnit, report: &str, key: &str, error: &str) -> RouteMeta {
@@ -176,25 +198,14 @@ fn route_meta(unit: &RouteUnit, report: &str, key: &str, error: &str) -> RouteMe
     }
 }
 
-/// The labelled rows of a unit (status failed until filled), with their run keys.
+/// The labelled rows of a unit (status failed until filled), with their run keys
+/// ([`Plan::run_keys`]).
 fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<String, String>) -> Vec<Row> {
     let plan = ctx.plan;
     unit.runs
         .iter()
-        .map(|run| {
-            let key = match (route_sha, &ctx.vehicle_keys[run.vehicle]) {
-                // The file name is part of the key: a cycle's name (and so its region) comes from it.
-                (Ok(sha), Ok(vehicle_key)) => run_key(
-                    plan.manifest.step_s,
-                    &format!("{sha} {}", unit.route.id),
-                    run.profile.as_deref().map(|p| plan.profile_key(p)).unwrap_or("-"),
-                    run.seed,
-                    &ctx.scenario_keys[run.scenario],
-                    vehicle_key,
-                    run.mode,
-                ),
-                _ => String::new(),
-            };
+        .zip(plan.run_keys(unit, route_sha))
+        .map(|(run, key)| {
             Row::new(
                 run.index as u32,
                 plan.run_id(unit, run),
@@ -218,66 +229,113 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
 fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
     let plan = ctx.plan;
     let route_sha = route_hash(unit);
-    let mut rows = labels(ctx, unit, &route_sha);
+    let rows = labels(ctx, unit, &route_sha);
     let keys: Vec<&str> = rows.iter().map(|r| r.run_key()).collect();
     let reports = plan.manifest.reports;
     let rkey = if reports { report_key(route_report::REPORT_VERSION, &keys) } else { String::new() };
     let cached: Vec<Option<&Row>> =
         rows.iter().map(|r| if ctx.force { None } else { ctx.cache.row(r.run_key()) }).collect();
-    let all_cached = cached.iter().all(Option::is_some);
-
-    // Everything unchanged: take the rows and (hard-link) the previous report.
-    if all_cached && !ctx.force {
-        let previous_report = if reports {
-            ctx.cache.report(&unit.folder, &rkey).filter(|meta| {
-                let relative = Path::new("routes").join(&meta.folder);
-                link_tree(&ctx.cache.dir.join(&relative), &ctx.out.join(&relative)).is_ok()
-            })
-        } else {
-            None
-        };
-        if !reports || previous_report.is_some() {
-            let report = previous_report.map(|m| m.report.clone()).unwrap_or_default();
-            // The cached rows keep their report links (the pages were linked over above).
-            let rows: Vec<Row> = rows
-                .iter()
-                .zip(&cached)
-                .map(|(labels, cached)| {
-                    let mut row = cached.map(|c| c.reused_as(labels)).unwrap_or_else(|| labels.clone());
-                    if !reports {
-                        row.set_report("");
-                    }
-                    row
-                })
-                .collect();
-            let reused = rows.len();
-            return UnitOutcome { rows, route: route_meta(unit, &report, &rkey, ""), reused };
+    if cached.iter().all(Option::is_some) && !ctx.force {
+        match reuse(ctx, unit, &rows, &cached, &rkey) {
+            Ok(Some(outcome)) => return outcome,
+            Ok(None) => {}
+            Err(err) => {
+                return UnitOutcome { rows, route: route_meta(unit, "", &rkey, ""), reused: 0, write_error: Some(err) };
+            }
         }
     }
+    let source = RouteSource::new(plan, unit);
+    let mut done = compute(ctx, unit, &source, rows, &cached, &route_sha);
+    let mut route = route_meta(unit, "", &rkey, "");
+    let mut write_error = None;
+    // A route none of whose runs produced a result has nothing to report: its errors are on the
+    // index's failure list.
+    if reports && !done.computed.is_empty() {
+        if let Err(err) = render_report(ctx, unit, &source, &mut done, &mut route) {
+            write_error = Some(err);
+        }
+    }
+    UnitOutcome { rows: done.rows, route, reused: done.reused, write_error }
+}
 
-    // Compute what is needed: everything when the report must be rendered (it needs the
-    // results), else only what is not cached. The route is
-    // read once per seed: one drive per profile (a measured drive or cycle has one).
-    // Traces only for charts, and in this pass only when every run is drawn (one seed); with
-    // several seeds the page draws the representative seed, traced when it is rendered.
+/// Everything unchanged: the cached rows and a copy of the previous report, when its folder
+/// still holds exactly the files it recorded (a deleted or edited page is recomputed).
+/// `Ok(None)`: recompute; `Err`: the copy could not be written.
+fn reuse(
+    ctx: &Context<'_>,
+    unit: &RouteUnit,
+    rows: &[Row],
+    cached: &[Option<&Row>],
+    rkey: &str,
+) -> crate::error::Result<Option<UnitOutcome>> {
+    let reports = ctx.plan.manifest.reports;
+    let mut report = String::new();
+    if reports {
+        let Some(meta) = ctx.cache.report(&unit.folder, rkey) else {
+            return Ok(None);
+        };
+        let prefix = format!("routes/{}/", unit.folder);
+        let mut pages: Vec<&str> = cached.iter().flatten().filter_map(|r| r.report().strip_prefix(&prefix)).collect();
+        pages.extend(meta.report.strip_prefix(&prefix));
+        let from = pages::route_dir(&ctx.cache.dir, &unit.folder);
+        match pages::copy_verified(&from, &pages::route_dir(ctx.out, &unit.folder), &pages) {
+            Ok(_) => {}
+            Err(CopyError::Invalid(_)) => return Ok(None),
+            Err(CopyError::Write(err)) => return Err(err),
+        }
+        report = meta.report.clone();
+    }
+    // The cached rows keep their report links (the pages were copied over above).
+    let rows: Vec<Row> = rows
+        .iter()
+        .zip(cached)
+        .map(|(labels, cached)| {
+            let mut row = cached.map(|c| c.reused_as(labels)).unwrap_or_else(|| labels.clone());
+            if !reports {
+                row.set_report("");
+            }
+            row
+        })
+        .collect();
+    let reused = rows.len();
+    Ok(Some(UnitOutcome { rows, route: route_meta(unit, &report, rkey, ""), reused, write_error: None }))
+}
+
+/// The runs of a route, computed (or, without reports, partly reused).
+struct Computed<'a> {
+    rows: Vec<Row>,
+    computed: Vec<ComputedRun<'a>>,
+    first_loaded: Option<(Option<u64>, LoadedInput)>,
+    reused: usize,
+}
+
+/// Computes what is needed: everything when the report must be rendered (it needs the
+/// results), else only what is not cached. Seed by seed: the route is read once (GPX), each
+/// seed's profiles are built, its runs done, and its drives dropped again, except the first
+/// seed's (the page's route view and provenance); the page rebuilds the representative seeds'
+/// drives it draws. Memory stays at one seed's drives whatever the number of seeds. Traces only
+/// for charts, and in this pass only when every run is drawn (one seed).
+fn compute<'a>(
+    ctx: &Context<'a>,
+    unit: &'a RouteUnit,
+    source: &RouteSource<'a>,
+    mut rows: Vec<Row>,
+    cached: &[Option<&Row>],
+    route_sha: &std::result::Result<String, String>,
+) -> Computed<'a> {
+    let plan = ctx.plan;
+    let reports = plan.manifest.reports;
     let seeds: Vec<Option<u64>> = unit.runs.iter().map(|r| r.seed).collect();
     let options = if reports && route_report::trace_in_first_pass(&seeds) {
         SimOptions::for_charts(plan.manifest.step_s)
     } else {
         SimOptions { dt_s: plan.manifest.step_s, ..SimOptions::default() }
     };
-    // Seed by seed: the route is read once (GPX), each seed's profiles are built, its runs
-    // done, and its drives dropped again, except the first seed's (the page's route view and
-    // provenance); the page rebuilds the representative seeds' drives it draws. Memory stays
-    // at one seed's drives whatever the number of seeds.
-    let mut source = RouteSource::new(plan, unit);
-    let mut first_loaded: Option<(Option<u64>, LoadedInput)> = None;
-    let mut computed: Vec<ComputedRun> = Vec::new();
-    let mut reused = 0usize;
+    let mut done = Computed { rows: Vec::new(), computed: Vec::new(), first_loaded: None, reused: 0 };
     let mut seeds_in_order: Vec<Option<u64>> = Vec::new();
-    for run in &unit.runs {
-        if !seeds_in_order.contains(&run.seed) {
-            seeds_in_order.push(run.seed);
+    for seed in seeds {
+        if !seeds_in_order.contains(&seed) {
+            seeds_in_order.push(seed);
         }
     }
     for seed in seeds_in_order {
@@ -286,101 +344,125 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
             if let (false, Some(cached)) = (reports, cached[k]) {
                 rows[k] = cached.reused_as(&rows[k]);
                 rows[k].set_report("");
-                reused += 1;
+                done.reused += 1;
                 continue;
             }
-            if let Err(err) = &route_sha {
-                rows[k] = rows[k].clone().failed(err);
+            let failed = |rows: &mut Vec<Row>, err: &str| rows[k] = rows[k].clone().failed(err);
+            if let Err(err) = route_sha {
+                failed(&mut rows, err);
                 continue;
             }
             let vehicle = match &plan.vehicles[run.vehicle].vehicle {
                 Ok(v) => v,
                 Err(err) => {
-                    rows[k] = rows[k].clone().failed(err);
+                    failed(&mut rows, err);
                     continue;
                 }
             };
             let input = match this_seed.get_or_insert_with(|| source.load(seed)) {
                 Ok(input) => &*input,
                 Err(err) => {
-                    rows[k] = rows[k].clone().failed(err);
+                    failed(&mut rows, err);
                     continue;
                 }
             };
-            // The drive of the run's profile (GPX: on the file's first drive; others have one drive).
-            let drive = run
-                .profile
-                .as_ref()
-                .and_then(|p| {
-                    input
-                        .drives
-                        .iter()
-                        .position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str()))
-                })
-                .unwrap_or(0);
-            let Some(cycle) = input.drives.get(drive).map(|d| d.cycle()) else {
-                rows[k] =
-                    rows[k].clone().failed("internal error: drive missing for the profile (a bug: please report it)");
-                continue;
-            };
-            let scenario = plan.manifest.scenarios[run.scenario].resolve(cycle.kind.is_real_drive(), input.region_grid);
-            match avm::simulate(vehicle, &scenario, run.mode, cycle, &options) {
-                Ok((result, trace)) => {
-                    rows[k] = rows[k].clone().with_result(&result);
-                    computed.push(ComputedRun {
-                        row: k,
-                        scenario_index: run.scenario,
-                        seed: run.seed,
-                        drive,
-                        vehicle,
-                        vehicle_index: run.vehicle,
-                        scenario,
-                        result,
-                        trace,
-                    });
+            match run_one(plan, run, k, vehicle, input, &options) {
+                Ok(computed) => {
+                    rows[k] = rows[k].clone().with_result(&computed.result);
+                    done.computed.push(computed);
                 }
-                Err(err) => rows[k] = rows[k].clone().failed(&plan.portable(&err.to_string())),
+                Err(err) => failed(&mut rows, &err),
             }
         }
-        if first_loaded.is_none()
+        if done.first_loaded.is_none()
             && let Some(Ok(input)) = this_seed
         {
-            first_loaded = Some((seed, input));
+            done.first_loaded = Some((seed, input));
         }
     }
+    done.rows = rows;
+    done
+}
 
-    let mut route = route_meta(unit, "", &rkey, "");
-    // A route none of whose runs produced a result has nothing to report: its errors are on the
-    // index's failure list.
-    if reports && !computed.is_empty() {
-        let folder = ctx.out.join("routes").join(&unit.folder);
-        let reload = |seed: Option<u64>| source.load_again(seed);
-        let input = RouteReportInput {
-            rows: &rows,
-            first: first_loaded.as_ref().map(|(seed, l)| (*seed, l)),
-            reload: &reload,
-            runs: computed,
-            scenario_names: plan.manifest.scenarios.iter().map(|s| s.name.as_str()).collect(),
-            profiles: &plan.manifest.profiles,
-            step_s: plan.manifest.step_s,
-        };
-        // Traces are moved into the report and end with this call.
-        match route_report::render(input, &folder) {
-            Ok(pages) => {
-                for (row, page) in rows.iter_mut().zip(&pages) {
-                    if !page.is_empty() {
-                        row.set_report(&format!("routes/{}/{page}", unit.folder));
-                    }
+/// One run on its drive (GPX: the run's profile on the file's first drive; others have one
+/// drive).
+fn run_one<'a>(
+    plan: &Plan,
+    run: &super::plan::RunSpec,
+    row: usize,
+    vehicle: &'a crate::vehicle::Vehicle,
+    input: &LoadedInput,
+    options: &SimOptions,
+) -> std::result::Result<ComputedRun<'a>, String> {
+    let drive = run
+        .profile
+        .as_ref()
+        .and_then(|p| {
+            input.drives.iter().position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str()))
+        })
+        .unwrap_or(0);
+    let Some(cycle) = input.drives.get(drive).map(|d| d.cycle()) else {
+        return Err("internal error: drive missing for the profile (a bug: please report it)".to_string());
+    };
+    let scenario = plan.manifest.scenarios[run.scenario].resolve(cycle.kind.is_real_drive(), input.region_grid);
+    let (result, trace) =
+        avm::simulate(vehicle, &scenario, run.mode, cycle, options).map_err(|err| plan.portable(&err.to_string()))?;
+    Ok(ComputedRun {
+        row,
+        scenario_index: run.scenario,
+        seed: run.seed,
+        drive,
+        vehicle,
+        vehicle_index: run.vehicle,
+        scenario,
+        result,
+        trace,
+    })
+}
+
+/// Renders the route's pages and records their hashes (`SHA256SUMS`). A page that cannot be
+/// drawn is the route's report error (exit 1); a page that cannot be written is returned
+/// (exit 3, nothing is published).
+fn render_report(
+    ctx: &Context<'_>,
+    unit: &RouteUnit,
+    source: &RouteSource<'_>,
+    done: &mut Computed<'_>,
+    route: &mut RouteMeta,
+) -> crate::error::Result<()> {
+    let plan = ctx.plan;
+    let folder = pages::route_dir(ctx.out, &unit.folder);
+    let reload = |seed: Option<u64>| source.load_again(seed);
+    let input = RouteReportInput {
+        rows: &done.rows,
+        first: done.first_loaded.as_ref().map(|(seed, l)| (*seed, l)),
+        reload: &reload,
+        runs: std::mem::take(&mut done.computed),
+        scenario_names: plan.manifest.scenarios.iter().map(|s| s.name.as_str()).collect(),
+        profiles: &plan.manifest.profiles,
+        step_s: plan.manifest.step_s,
+    };
+    // Traces are moved into the report and end with this call.
+    match route_report::render(input, &folder) {
+        Ok(page_list) => {
+            for (row, page) in done.rows.iter_mut().zip(&page_list) {
+                if !page.is_empty() {
+                    row.set_report(&format!("routes/{}/{page}", unit.folder));
                 }
-                route.report = rows.iter().map(|r| r.report()).find(|r| !r.is_empty()).unwrap_or("").to_string();
             }
-            Err(err) => {
-                route.report_error = format!("{err:#}").replace('\n', " ");
-                let _ = std::fs::remove_dir_all(&folder);
-            }
+            route.report = done.rows.iter().map(|r| r.report()).find(|r| !r.is_empty()).unwrap_or("").to_string();
+            pages::record(&folder)
+        }
+        Err(err) if is_write_failure(&err) => {
+            let _ = std::fs::remove_dir_all(&folder);
+            Err(Error::output(&folder, format!("{err:#}").replace('\n', " ")))
+        }
+        Err(err) => {
+            route.report_error = format!("{err:#}").replace('\n', " ");
+            let _ = std::fs::remove_dir_all(&folder);
+            Ok(())
         }
     }
-    UnitOutcome { rows, route, reused }
 }
 
 /// SHA-256 of the route file (and its sidecar): [`super::plan::route_content_hash`], which
@@ -401,27 +483,14 @@ impl<'a> RouteSource<'a> {
         RouteSource { plan, unit }
     }
 
-    fn drive_options(&self, seed: Option<u64>) -> crate::drive::DriveOptions {
-        crate::drive::DriveOptions {
-            profiles: crate::drive::ProfileChoice::Named(if self.unit.gpx {
-                self.plan.manifest.profiles.clone()
-            } else {
-                Vec::new()
-            }),
-            seed,
-            columns: self.unit.route.columns.clone(),
-            ..crate::drive::DriveOptions::default()
-        }
-    }
-
     /// The route's drives with `seed`.
-    fn load(&mut self, seed: Option<u64>) -> std::result::Result<LoadedInput, String> {
+    fn load(&self, seed: Option<u64>) -> std::result::Result<LoadedInput, String> {
         self.load_again(seed)
     }
 
     /// The same, for the page (which only reads).
     fn load_again(&self, seed: Option<u64>) -> std::result::Result<LoadedInput, String> {
-        crate::drive::load(&self.unit.route.path, &self.drive_options(seed))
+        crate::drive::load(&self.unit.route.path, &self.plan.drive_options(self.unit, seed))
             .map_err(|err| self.plan.portable(&err.to_string()))
     }
 }

@@ -224,7 +224,7 @@ impl D3Columns {
         names.extend(self.soc.iter().cloned());
         names.extend(self.phase.iter().cloned());
         names.extend(self.tractive.iter().cloned());
-        names.join(", ")
+        crate::text::list(&names, ", ")
     }
 }
 
@@ -369,21 +369,22 @@ fn power_factor(unit: &str) -> Option<f64> {
 /// Parses D3 text; `source` names it in errors, `id` and `cycle` label the test.
 /// Largest battery voltage and current magnitude a D3 test may show (traction batteries run
 /// at up to about 900 V and some hundred amperes; beyond this a channel is broken).
-pub const MAX_ABS_VOLTAGE_V: f64 = 2000.0;
-pub const MAX_ABS_CURRENT_A: f64 = 5000.0;
+pub const MAX_ABS_VOLTAGE_V: f64 = crate::limits::BATTERY_VOLTAGE_V.max;
+pub const MAX_ABS_CURRENT_A: f64 = crate::limits::BATTERY_CURRENT_A.max;
 
 pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Test> {
     let mut lines = text.lines().enumerate();
     let Some((_, header_line)) = lines.next() else {
         return Err(Error::input(source, "line 1", "a tab-separated header line (Time[sec], Dyno_Speed[mph], ...)"));
     };
+    crate::limits::check_header_line(header_line.len(), source)?;
     let raw_headers: Vec<&str> = header_line.split('\t').map(str::trim).collect();
     let headers: Vec<HeaderName> = raw_headers.iter().map(|h| split_header(h)).collect();
     let missing = |what: &str| {
         Error::input(
             source,
             "line 1",
-            format!("a tab-separated header with a {what} column, found: {}", raw_headers.join(", ")),
+            format!("a tab-separated header with a {what} column, found: {}", crate::text::list(&raw_headers, ", ")),
         )
     };
     let time_col = find_column(&headers, |n| n.starts_with("time"), |_| true).ok_or_else(|| missing("time"))?;
@@ -490,7 +491,7 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
                 _ => Err(Error::input(
                     source,
                     format!("line {line_no}"),
-                    format!("{} = {text:?}: expected a finite number", raw_headers[col]),
+                    format!("{} = {}: expected a finite number", crate::text::bounded(raw_headers[col], 80), crate::text::quote(text)),
                 )),
             }
         };
@@ -508,6 +509,10 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
             ));
         }
         let mut speed = number(speed_col)? * speed_to_mps;
+        if speed > crate::limits::MAX_SPEED_MPS {
+            let at = format!("line {line_no}: {}", crate::text::bounded(raw_headers[speed_col], 80));
+            crate::limits::SPEED_KMH.check(speed * 3.6, source, at)?;
+        }
         if speed < 0.0 {
             if speed < noise_floor_mps {
                 return Err(Error::input(
