@@ -397,9 +397,12 @@ fn a_full_disk_keeps_the_previous_output_and_exits_3() {
 #[test]
 fn reuse_recomputes_a_deleted_or_edited_page_and_changed_columns() {
     let ws = workspace();
+    // A measured drive at 1 s steps: up to 40 and back to standstill in two minutes.
+    let rows: String = (0..=120).map(|t: i32| format!("{t},{}\n", 40 - (t - 60).abs() * 2 / 3)).collect();
+    std::fs::write(ws.path().join("nightly/drives/steady.csv"), format!("time_s,speed_kmh\n{rows}")).unwrap();
     let manifest = |unit: &str| {
         let text = format!(
-            "output = \"cols\"\nvehicles = [\"leaf-ze0\"]\n[[route]]\npath = \"drives/highway.csv\"\nspeed_unit = \"{unit}\"\n"
+            "output = \"cols\"\nvehicles = [\"leaf-ze0\"]\n[[route]]\npath = \"drives/steady.csv\"\nspeed_unit = \"{unit}\"\n"
         );
         std::fs::write(ws.path().join("nightly/cols.toml"), text).unwrap();
     };
@@ -419,7 +422,8 @@ fn reuse_recomputes_a_deleted_or_edited_page_and_changed_columns() {
     let out = run();
     assert!(stderr(&out).contains("0 reused"), "{}", stderr(&out));
     let mps: f64 = distance().parse().unwrap();
-    assert!((mps / kmh.parse::<f64>().unwrap() - 3.6).abs() < 1e-6, "{kmh} km vs {mps} km");
+    // The simulated distance: the vehicle follows 144 km/h peaks a little behind.
+    assert!((mps / kmh.parse::<f64>().unwrap() - 3.6).abs() < 0.05, "{kmh} km vs {mps} km");
     // A deleted page is recomputed (and stays there on later nights); so is an edited one.
     let folder = std::fs::read_dir(ws.path().join("nightly/cols/routes")).unwrap().next().unwrap().unwrap().path();
     std::fs::remove_file(folder.join("index.html")).unwrap();
@@ -508,7 +512,7 @@ fn messages_are_bounded_and_terminal_output_is_escaped() {
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).len() < 1024, "{} bytes", stderr(&out).len());
     // A track name with terminal controls, printed by `profile`.
-    let evil = "<gpx version=\"1.1\"><trk><name>evil\u{1b}[2J\r</name><trkseg><trkpt lat=\"35\" lon=\"137\"/><trkpt lat=\"35.01\" lon=\"137\"/></trkseg></trk></gpx>";
+    let evil = "<gpx version=\"1.1\"><trk><name>evil\u{1b}[2J\r</name><trkseg><trkpt lat=\"35\" lon=\"137\"/><trkpt lat=\"35.004\" lon=\"137\"/></trkseg></trk></gpx>";
     std::fs::write(dir.path().join("evil.gpx"), evil).unwrap();
     let out = run_in(dir.path(), &["profile", "evil.gpx", "--out", "p.csv"]);
     assert!(out.status.success(), "{}", stderr(&out));
@@ -519,21 +523,21 @@ fn messages_are_bounded_and_terminal_output_is_escaped() {
 #[test]
 fn counts_and_numbers_from_input_are_bounded() {
     let dir = tempfile::tempdir().unwrap();
-    // 150 drives in one file (tracks 50 km apart): refused naming the bound.
+    // 150 drives in one file (tracks of 450 m, 110 km apart): refused naming the bound.
     let mut gpx = String::from("<gpx version=\"1.1\">");
     for k in 0..150 {
         let lat = -75.0 + k as f64;
-        gpx.push_str(&format!("<trk><trkseg><trkpt lat=\"{lat}\" lon=\"137\"/><trkpt lat=\"{}\" lon=\"137\"/></trkseg></trk>", lat + 0.01));
+        gpx.push_str(&format!("<trk><trkseg><trkpt lat=\"{lat}\" lon=\"137\"/><trkpt lat=\"{}\" lon=\"137\"/></trkseg></trk>", lat + 0.004));
     }
     gpx.push_str("</gpx>");
     std::fs::write(dir.path().join("many.gpx"), gpx).unwrap();
     assert_bad_input(&run_in(dir.path(), &["many.gpx"]), &["many.gpx", "MAX_DRIVES_PER_FILE", "150"]);
-    // A recorded track at 36,000 km/h (10 km per second).
+    // A recorded track at 3,200 km/h (890 m per second, within the join distance).
     let mut fast = String::from("<gpx version=\"1.1\"><trk><trkseg>");
     for k in 0..40 {
         fast.push_str(&format!(
             "<trkpt lat=\"{}\" lon=\"137\"><time>2026-01-01T00:00:{k:02}Z</time></trkpt>",
-            30.0 + k as f64 * 0.09
+            30.0 + k as f64 * 0.008
         ));
     }
     fast.push_str("</trkseg></trk></gpx>");
