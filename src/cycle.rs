@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::text::quote;
 use crate::units::{kmh_to_mps, mps_to_kmh};
 
 /// Speed below which a sample counts as standing still, km/h (as in the reference data's key
@@ -556,7 +557,7 @@ pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
                     return Err(Error::input(
                         &source_name,
                         format!("line {}", k + 1),
-                        format!("unit {}: expected 0.1 mph or 0.1 km/h", crate::text::quote(other)),
+                        format!("unit {}: expected 0.1 mph or 0.1 km/h", quote(other)),
                     ));
                 }
             });
@@ -566,7 +567,11 @@ pub fn schedule_cycle(name: &str, text: &str) -> Result<Cycle> {
             .ok_or_else(|| Error::input(&source_name, format!("line {}", k + 1), "a unit line before the speeds"))?;
         for value in line.split_whitespace() {
             let v: u32 = value.parse().map_err(|_| {
-                Error::input(&source_name, format!("line {}", k + 1), format!("{}: expected an integer speed", crate::text::quote(value)))
+                Error::input(
+                    &source_name,
+                    format!("line {}", k + 1),
+                    format!("{}: expected an integer speed", quote(value)),
+                )
             })?;
             speeds.push(v as f64 * unit);
         }
@@ -706,7 +711,11 @@ fn field_error<const N: usize>(record: &csv::ByteRecord, source: &str, fields: [
         let text = String::from_utf8_lossy(raw);
         match crate::csv_input::parse_number(raw) {
             None => {
-                return Error::input(source, format!("line {line}"), format!("{what} = {}: expected a number", crate::text::quote(&text)));
+                return Error::input(
+                    source,
+                    format!("line {line}"),
+                    format!("{what} = {}: expected a number", quote(&text)),
+                );
             }
             Some(v) if !v.is_finite() => {
                 return Error::input(

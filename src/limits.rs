@@ -277,7 +277,13 @@ pub const ROAD_LOAD_F2_N_PER_MPS2: Bound =
 
 /// Checks road-load coefficients against their bounds; `fields` name them as the input does
 /// (`road_load.f0_n`, or the coast-down flags).
-pub fn check_road_load(f0_n: f64, f1_n_per_mps: f64, f2_n_per_mps2: f64, fields: [&str; 3], source: &str) -> Result<()> {
+pub fn check_road_load(
+    f0_n: f64,
+    f1_n_per_mps: f64,
+    f2_n_per_mps2: f64,
+    fields: [&str; 3],
+    source: &str,
+) -> Result<()> {
     ROAD_LOAD_F0_N.check(f0_n, source, fields[0])?;
     ROAD_LOAD_F1_N_PER_MPS.check(f1_n_per_mps, source, fields[1])?;
     ROAD_LOAD_F2_N_PER_MPS2.check(f2_n_per_mps2, source, fields[2])

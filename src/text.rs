@@ -178,7 +178,8 @@ mod tests {
     fn bounded_keeps_short_text_and_cuts_long_text() {
         assert!(matches!(bounded("plain", 100), Cow::Borrowed(_)));
         assert_eq!(bounded("a\u{1b}b", 100), "a\\eb");
-        let cut = bounded(&"\u{1}".repeat(100_000), 500);
+        let controls = "\u{1}".repeat(100_000);
+        let cut = bounded(&controls, 500);
         assert!(cut.len() <= 500, "{}", cut.len());
         assert!(cut.ends_with("(100000 bytes in all)"), "{cut}");
         assert_eq!(truncate_owned("é".repeat(10), 5), "éé... (20 bytes in all)");

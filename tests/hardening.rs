@@ -467,7 +467,8 @@ fn a_shard_with_a_forged_identity_or_page_is_refused() {
     // An edited page, a missing page, an extra file: refused, naming the route folder.
     let victim = shard_with(ws.path(), "drives/city.csv");
     let routes = ws.path().join(format!("shards/shard-{victim}/routes"));
-    let folder = std::fs::read_dir(&routes).unwrap().map(|e| e.unwrap().path()).find(|p| p.join("index.html").is_file());
+    let folder =
+        std::fs::read_dir(&routes).unwrap().map(|e| e.unwrap().path()).find(|p| p.join("index.html").is_file());
     let folder = folder.expect("a route folder with a page");
     let page = folder.join("index.html");
     let original = read(page.clone());
@@ -506,7 +507,10 @@ fn messages_are_bounded_and_terminal_output_is_escaped() {
     let out = run_in(dir.path(), &["wide.csv"]);
     assert_bad_input(&out, &["wide.csv", "line 1", "a speed column"]);
     assert!(stderr(&out).len() < 1024, "{} bytes", stderr(&out).len());
-    let gpx = format!("<gpx version=\"1.1\"><trk><trkseg><trkpt lat=\"{}\" lon=\"1\"/></trkseg></trk></gpx>", "9".repeat(1 << 20));
+    let gpx = format!(
+        "<gpx version=\"1.1\"><trk><trkseg><trkpt lat=\"{}\" lon=\"1\"/></trkseg></trk></gpx>",
+        "9".repeat(1 << 20)
+    );
     std::fs::write(dir.path().join("wide.gpx"), gpx).unwrap();
     let out = run_in(dir.path(), &["wide.gpx"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
@@ -527,7 +531,10 @@ fn counts_and_numbers_from_input_are_bounded() {
     let mut gpx = String::from("<gpx version=\"1.1\">");
     for k in 0..150 {
         let lat = -75.0 + k as f64;
-        gpx.push_str(&format!("<trk><trkseg><trkpt lat=\"{lat}\" lon=\"137\"/><trkpt lat=\"{}\" lon=\"137\"/></trkseg></trk>", lat + 0.004));
+        gpx.push_str(&format!(
+            "<trk><trkseg><trkpt lat=\"{lat}\" lon=\"137\"/><trkpt lat=\"{}\" lon=\"137\"/></trkseg></trk>",
+            lat + 0.004
+        ));
     }
     gpx.push_str("</gpx>");
     std::fs::write(dir.path().join("many.gpx"), gpx).unwrap();
@@ -549,7 +556,20 @@ fn counts_and_numbers_from_input_are_bounded() {
     let coast = |w: &str, c: &str| {
         run_in(
             dir.path(),
-            &["vehicles", "from-coastdown", "--base", "leaf-ze0", "--test-weight-lb", w, "--a-lbf", "30", "--b-lbf-per-mph", "0.1", "--c-lbf-per-mph2", c],
+            &[
+                "vehicles",
+                "from-coastdown",
+                "--base",
+                "leaf-ze0",
+                "--test-weight-lb",
+                w,
+                "--a-lbf",
+                "30",
+                "--b-lbf-per-mph",
+                "0.1",
+                "--c-lbf-per-mph2",
+                c,
+            ],
         )
     };
     assert_bad_input(&coast("1e308", "0.02"), &["--test-weight-lb", "VEHICLE_MASS_KG"]);

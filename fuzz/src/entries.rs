@@ -18,7 +18,12 @@ fn check<T>(result: Result<T, Error>) {
     if let Err(err) = result {
         let text = err.to_string();
         assert!(!text.contains('\n') && !text.contains('\r') && !text.contains('\u{1b}'), "{text:?}");
-        assert!(text.len() <= MAX_MESSAGE_BYTES, "a message of {} bytes: {:?}...", text.len(), &text[..text.floor_char_boundary(300)]);
+        assert!(
+            text.len() <= MAX_MESSAGE_BYTES,
+            "a message of {} bytes: {:?}...",
+            text.len(),
+            &text[..text.floor_char_boundary(300)]
+        );
         assert_eq!(err.exit_code(), 2, "bad bytes are bad input: {text}");
     }
 }
@@ -93,7 +98,8 @@ pub fn manifest_toml(data: &[u8]) {
 /// Argonne D3 test text.
 pub fn d3(data: &[u8]) {
     if let Some(text) = text(data) {
-        check(routes2report::validate::d3::parse_d3(text, "fuzz_test_data.txt", "fuzz", "udds"));
+        let test = routes2report::validate::d3::parse_d3(text, "fuzz_test_data.txt", "fuzz", "udds");
+        check(test.and_then(|t| routes2report::validate::d3::check_plausible(&t, "fuzz_test_data.txt")));
     }
 }
 

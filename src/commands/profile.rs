@@ -7,9 +7,9 @@ use crate::cli::ProfileArgs;
 use crate::cycle::{Cycle, KeyData};
 use crate::drive::{self, DriveOptions, ProfileChoice, Trace};
 use crate::error::{Error, Result};
-use crate::text::terminal;
 use crate::profile::{self, SyntheticProfile};
 use crate::route::Route;
+use crate::text::terminal;
 
 /// The drive options of `profile` (one profile: the default's or the flag's).
 pub fn drive_options(args: &ProfileArgs) -> Result<DriveOptions> {

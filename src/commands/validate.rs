@@ -75,9 +75,15 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
         files.push(("fastsim.csv", bytes));
     }
     write_output(&args.out, &files)?;
-    let csv_path = args.out.join("validation.csv");
-    let html_path = args.out.join("index.html");
+    print_summary(&validation);
+    println!("{}", terminal(&args.out.join("validation.csv").display().to_string()));
+    println!("{}", terminal(&args.out.join("index.html").display().to_string()));
+    Ok(ExitCode::SUCCESS)
+}
 
+/// The plausibility warnings, the calibration and one table row per test, on the terminal
+/// (every name from the input escaped).
+fn print_summary(validation: &validate::Validation) {
     for t in &validation.tests {
         for flag in &t.plausibility.flags {
             eprintln!(
@@ -138,9 +144,6 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             cal_err
         );
     }
-    println!("{}", terminal(&csv_path.display().to_string()));
-    println!("{}", terminal(&html_path.display().to_string()));
-    Ok(ExitCode::SUCCESS)
 }
 
 /// An error in % with its sign and two decimals ("+0.00" rather than "-0.00").

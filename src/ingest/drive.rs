@@ -26,6 +26,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::text::{bounded, list, quote};
 use crate::units::{MPS_PER_KMH, MPS_PER_MPH};
 
 pub use super::MAX_ABS_ELEVATION_M;
@@ -371,7 +372,11 @@ fn named(headers: &[String], name: &str, source: &str, what: &str) -> Result<usi
         .position(|h| h.eq_ignore_ascii_case(name))
         .or_else(|| headers.iter().position(|h| normalize_header(h) == wanted))
         .ok_or_else(|| {
-            Error::input(source, "line 1", format!("a {what} column named {}, found: {}", crate::text::quote(name), crate::text::list(headers, ",")))
+            Error::input(
+                source,
+                "line 1",
+                format!("a {what} column named {}, found: {}", quote(name), list(headers, ",")),
+            )
         })
 }
 
@@ -481,7 +486,7 @@ impl Layout {
                         format!(
                             "a time column (time_s, Time [s], time_ms, timestamp, ... or {}), found: {}",
                             columns.named_by.hint("time"),
-                            crate::text::list(headers, ",")
+                            list(headers, ",")
                         ),
                     ));
                 }
@@ -503,7 +508,7 @@ impl Layout {
                         format!(
                             "a speed column (speed_kmh, Speed [km/h], speed_mps, speed_mph, v_kmh, ... or {}), found: {}",
                             columns.named_by.hint("speed"),
-                            crate::text::list(headers, ",")
+                            list(headers, ",")
                         ),
                     ));
                 }
@@ -569,12 +574,14 @@ impl Samples {
                 format!("a drive of at most {} rows", crate::limits::MAX_POINTS),
             ));
         }
-        let header = |col: usize| crate::text::bounded(headers.get(col).map(String::as_str).unwrap_or("?"), 80);
+        let header = |col: usize| bounded(headers.get(col).map(String::as_str).unwrap_or("?"), 80);
         let bad = |col: usize| -> Error {
             match cell(col) {
-                CellRef::Text(s) | CellRef::DecimalComma(s) => {
-                    Error::input(source, format!("line {line}"), format!("{} = {}: expected a number", header(col), crate::text::quote(s)))
-                }
+                CellRef::Text(s) | CellRef::DecimalComma(s) => Error::input(
+                    source,
+                    format!("line {line}"),
+                    format!("{} = {}: expected a number", header(col), quote(s)),
+                ),
                 _ => Error::input(source, format!("line {line}"), format!("{}: expected a finite number", header(col))),
             }
         };
@@ -595,7 +602,7 @@ impl Samples {
                     Error::input(
                         source,
                         format!("line {line}"),
-                        format!("{} = {}: expected an ISO 8601 date-time or Unix seconds", header(time_col), crate::text::quote(s)),
+                        format!("{} = {}: expected an ISO 8601 date-time or Unix seconds", header(time_col), quote(s)),
                     )
                 })?,
                 _ => {

@@ -10,11 +10,11 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::{Error, Result, number_text};
-use crate::input_file::read_input_text;
-use crate::text::quote;
 use crate::ingest::{ColumnsNamedBy, DriveColumns, SpeedUnit, TimeUnit};
+use crate::input_file::read_input_text;
 use crate::model::Mode;
 use crate::scenario::{Grid, Scenario};
+use crate::text::quote;
 use crate::vehicle::toml_error;
 
 /// Default threshold above which a change against the baseline is listed, %.
@@ -272,7 +272,11 @@ pub fn relative_id(path: &Path, base: &Path) -> String {
     let mut parts: Vec<String> = Vec::new();
     if common == 0 {
         // No common root (another drive on Windows): the path's own parts, without the root.
-        parts.extend(to.iter().filter(|c| matches!(c, Component::Normal(_))).map(|c| c.as_os_str().to_string_lossy().into_owned()));
+        parts.extend(
+            to.iter()
+                .filter(|c| matches!(c, Component::Normal(_)))
+                .map(|c| c.as_os_str().to_string_lossy().into_owned()),
+        );
         return parts.join("/");
     }
     parts.extend(std::iter::repeat_n("..".to_string(), from.len() - common));
@@ -365,8 +369,11 @@ impl Parse<'_> {
             if label.trim().is_empty() {
                 return Err(self.err(field, "a built-in vehicle name or a .toml path"));
             }
-            let arg =
-                if crate::vehicle::Vehicle::built_in_toml(&label).is_some() { label.clone() } else { self.resolve(&label) };
+            let arg = if crate::vehicle::Vehicle::built_in_toml(&label).is_some() {
+                label.clone()
+            } else {
+                self.resolve(&label)
+            };
             if vehicles.iter().any(|v| v.label == label) {
                 return Err(self.err(field, format!("{} listed once", quote(&label))));
             }
@@ -453,12 +460,13 @@ impl Parse<'_> {
                 ScenarioBase::Fixed(preset)
             }
         };
-        let grid = match &raw_s.grid {
-            None => None,
-            Some(g) => Some(g.get_ref().parse::<Grid>().map_err(|_| {
-                self.err(field("grid", g.span()), format!("{}: japan or austria", quote(g.get_ref())))
-            })?),
-        };
+        let grid =
+            match &raw_s.grid {
+                None => None,
+                Some(g) => Some(g.get_ref().parse::<Grid>().map_err(|_| {
+                    self.err(field("grid", g.span()), format!("{}: japan or austria", quote(g.get_ref())))
+                })?),
+            };
         let spec = ScenarioSpec {
             name: name.clone(),
             base: scenario_base,
@@ -484,7 +492,9 @@ impl Parse<'_> {
     fn settings(&self, raw: &RawManifest) -> Result<(f64, f64, PathBuf)> {
         let change_threshold_pct = raw.change_threshold_pct.unwrap_or(DEFAULT_CHANGE_THRESHOLD_PCT);
         if !(change_threshold_pct.is_finite() && change_threshold_pct >= 0.0) {
-            return Err(self.err("change_threshold_pct", format!("{}: a number >= 0 (%)", number_text(change_threshold_pct))));
+            return Err(
+                self.err("change_threshold_pct", format!("{}: a number >= 0 (%)", number_text(change_threshold_pct)))
+            );
         }
         let step_s = raw.step_s.unwrap_or(crate::model::DEFAULT_STEP_S);
         if !(step_s.is_finite() && step_s > 0.0 && step_s <= 1.0) {

@@ -261,10 +261,8 @@ impl ShardFolder<'_> {
         let [index, count] = self.index_count();
         let dir = self.dir;
         let shard_rows = read_shard_rows(dir)?;
-        let keys: Vec<(&RouteUnit, Vec<String>)> = units
-            .iter()
-            .map(|u| (*u, self.plan.run_keys(u, &super::plan::route_content_hash(&u.route))))
-            .collect();
+        let keys: Vec<(&RouteUnit, Vec<String>)> =
+            units.iter().map(|u| (*u, self.plan.run_keys(u, &super::plan::route_content_hash(&u.route)))).collect();
         for row in &shard_rows {
             let at = |what: &str| format!("results.parquet: run {}{what}", row.run);
             let found = keys.iter().find_map(|(u, k)| {
@@ -324,7 +322,11 @@ impl ShardFolder<'_> {
             match pages::copy_verified(&pages::route_dir(dir, &unit.folder), &target, &wanted) {
                 Ok(_) => {}
                 Err(CopyError::Invalid(why)) => {
-                    return Err(bad_shard(dir, prefix.trim_end_matches('/'), format!("the route's report pages as recorded ({why})")));
+                    return Err(bad_shard(
+                        dir,
+                        prefix.trim_end_matches('/'),
+                        format!("the route's report pages as recorded ({why})"),
+                    ));
                 }
                 Err(CopyError::Write(err)) => return Err(err),
             }

@@ -128,10 +128,8 @@ pub fn copy_verified(from: &Path, to: &Path, pages: &[&str]) -> std::result::Res
     present.retain(|f| f != SUMS_FILE);
     let recorded: Vec<&String> = sums.keys().collect();
     if present.iter().collect::<Vec<_>>() != recorded {
-        let missing: Vec<&str> =
-            sums.keys().filter(|f| !present.contains(f)).map(String::as_str).take(3).collect();
-        let extra: Vec<&str> =
-            present.iter().filter(|f| !sums.contains_key(*f)).map(String::as_str).take(3).collect();
+        let missing: Vec<&str> = sums.keys().filter(|f| !present.contains(f)).map(String::as_str).take(3).collect();
+        let extra: Vec<&str> = present.iter().filter(|f| !sums.contains_key(*f)).map(String::as_str).take(3).collect();
         return Err(CopyError::Invalid(format!(
             "{}: the files do not match {SUMS_FILE} (missing: {}; not recorded: {})",
             from.display(),

@@ -398,7 +398,10 @@ fn run_one<'a>(
         .profile
         .as_ref()
         .and_then(|p| {
-            input.drives.iter().position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str()))
+            input
+                .drives
+                .iter()
+                .position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str()))
         })
         .unwrap_or(0);
     let Some(cycle) = input.drives.get(drive).map(|d| d.cycle()) else {

@@ -24,6 +24,7 @@ use std::path::Path;
 use crate::cycle::NEGATIVE_NOISE_KMH;
 use crate::error::{Error, Result};
 use crate::input_file::read_input_text;
+use crate::text::{bounded, quote};
 use crate::units::{MPS_PER_KMH, MPS_PER_MPH};
 
 /// One dynamometer test: the measured signals for t >= 0, SI units.
@@ -297,12 +298,32 @@ pub fn cycle_label(token: &str) -> String {
     }
 }
 
-/// Reads a D3 test file; the cycle and id come from the file name.
+/// Reads a D3 test file; the cycle and id come from the file name. The header line is bounded
+/// before it is split, and every speed is checked against its plausibility bound
+/// ([`check_plausible`]).
 pub fn read_d3_file(path: &Path) -> Result<D3Test> {
     let text = read_input_text(path)?;
+    let source = path.display().to_string();
+    let header_length = text.find('\n').unwrap_or(text.len());
+    crate::limits::check_header_line(header_length, &source)?;
     let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let (id, cycle) = id_and_cycle_from_file_name(&file_name);
-    parse_d3(&text, &path.display().to_string(), &id, &cycle)
+    let test = parse_d3(&text, &source, &id, &cycle)?;
+    check_plausible(&test, &source)?;
+    Ok(test)
+}
+
+/// Refuses a test whose speed leaves [`crate::limits::SPEED_KMH`] (a dyno speed of 1e308 would
+/// be fitted and give NaN or inf in `validation.csv`), naming the sample.
+pub fn check_plausible(test: &D3Test, source: &str) -> Result<()> {
+    match test.speed_mps.iter().position(|&v| v > crate::limits::MAX_SPEED_MPS) {
+        Some(k) => crate::limits::SPEED_KMH.check(
+            test.speed_mps[k] * 3.6,
+            source,
+            format!("sample {} (t = {} s) speed", k + 1, crate::error::number_text(test.time_s[k])),
+        ),
+        None => Ok(()),
+    }
 }
 
 /// A header entry split into its lower-case name (non-alphanumerics as `_`) and unit.
@@ -377,7 +398,6 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
     let Some((_, header_line)) = lines.next() else {
         return Err(Error::input(source, "line 1", "a tab-separated header line (Time[sec], Dyno_Speed[mph], ...)"));
     };
-    crate::limits::check_header_line(header_line.len(), source)?;
     let raw_headers: Vec<&str> = header_line.split('\t').map(str::trim).collect();
     let headers: Vec<HeaderName> = raw_headers.iter().map(|h| split_header(h)).collect();
     let missing = |what: &str| {
@@ -491,7 +511,7 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
                 _ => Err(Error::input(
                     source,
                     format!("line {line_no}"),
-                    format!("{} = {}: expected a finite number", crate::text::bounded(raw_headers[col], 80), crate::text::quote(text)),
+                    format!("{} = {}: expected a finite number", bounded(raw_headers[col], 80), quote(text)),
                 )),
             }
         };
@@ -509,10 +529,6 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
             ));
         }
         let mut speed = number(speed_col)? * speed_to_mps;
-        if speed > crate::limits::MAX_SPEED_MPS {
-            let at = format!("line {line_no}: {}", crate::text::bounded(raw_headers[speed_col], 80));
-            crate::limits::SPEED_KMH.check(speed * 3.6, source, at)?;
-        }
         if speed < 0.0 {
             if speed < noise_floor_mps {
                 return Err(Error::input(
