@@ -68,7 +68,9 @@ pub fn run(args: &PortfolioArgs) -> anyhow::Result<ExitCode> {
     };
     // A page that cannot be written stops the run here (exit 3): the staging folder is removed
     // and the previous output stays as it was.
-    let (rows, routes, stats) = pool.install(|| run_stage::execute(&plan, &cache, staging.path(), args.force))?;
+    let (rows, routes, stats) = pool
+        .install(|| run_stage::execute(&plan, &cache, staging.path(), args.force))
+        .map_err(|err| staging.published(err))?;
     let meta = Meta {
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         manifest: plan.manifest.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
@@ -91,7 +93,8 @@ pub fn merge(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         check_baseline(baseline)?;
     }
     let staging = Staging::new(&args.out)?;
-    let (meta, rows) = merge::merge(&args.dirs, args.manifest.as_deref(), staging.path())?;
+    let (meta, rows) =
+        merge::merge(&args.dirs, args.manifest.as_deref(), staging.path()).map_err(|err| staging.published(err))?;
     staging.finish(&meta, &rows, args.baseline.as_deref())?;
     Ok(finish_message(&args.out, &rows, &meta, None))
 }

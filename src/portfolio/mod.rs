@@ -58,6 +58,20 @@ impl Staging {
         self.temp.path()
     }
 
+    /// An output error named by the path it would have had in the published folder (not the
+    /// temporary folder's, which is gone when the error is printed): a path relative to the
+    /// output, or one inside the temporary folder, becomes the same path under the target.
+    pub fn published(&self, err: Error) -> Error {
+        match err {
+            Error::Output { path, message } => {
+                let path = Path::new(&path);
+                let relative = path.strip_prefix(self.temp.path()).unwrap_or(path);
+                Error::output(&self.target.join(relative), message)
+            }
+            other => other,
+        }
+    }
+
     /// Writes results, metadata and index, then swaps the folder into place.
     pub fn finish(self, meta: &Meta, rows: &[Row], baseline: Option<&Path>) -> Result<()> {
         let dir = self.temp.path();

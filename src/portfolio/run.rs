@@ -182,6 +182,26 @@ fn is_write_failure(err: &anyhow::Error) -> bool {
     })
 }
 
+/// The error of a page that could not be written, named by its path relative to the output
+/// (`routes/<route>/index.html`; the command puts the output folder in front) with the cause
+/// (`File too large`, `No space left on device`), not the temporary folder's path.
+fn write_error(err: &anyhow::Error, folder: &str) -> Error {
+    let mut path = Path::new("routes").join(folder);
+    let mut cause = format!("{err:#}").replace('\n', " ");
+    for link in err.chain() {
+        if let Some(Error::Output { path: file, message }) = link.downcast_ref::<Error>() {
+            path.extend(Path::new(file).file_name());
+            cause = message.split("; the previous").next().unwrap_or(message).to_string();
+            break;
+        }
+        if let Some(io) = link.downcast_ref::<std::io::Error>() {
+            cause = format!("cannot write ({io})");
+            break;
+        }
+    }
+    Error::output(&path, format!("{cause}: nothing was published, the previous output is kept"))
+}
+
 /// Every run of a unit failed with `message` (a caught panic: fault isolation holds for bugs).
 fn failed_unit(ctx: &Context<'_>, unit: &RouteUnit, message: &str) -> UnitOutcome {
     let rows = labels(ctx, unit, &Err(String::new())).into_iter().map(|r| r.failed(message)).collect();
@@ -458,7 +478,7 @@ fn render_report(
         }
         Err(err) if is_write_failure(&err) => {
             let _ = std::fs::remove_dir_all(&folder);
-            Err(Error::output(&folder, format!("{err:#}").replace('\n', " ")))
+            Err(write_error(&err, &unit.folder))
         }
         Err(err) => {
             route.report_error = format!("{err:#}").replace('\n', " ");
