@@ -394,6 +394,49 @@ fn a_full_disk_keeps_the_previous_output_and_exits_3() {
     assert_eq!(merge(ws.path(), "merged").status.code(), Some(1), "with room it merges");
 }
 
+/// A tmpfs of `kib` KiB mounted on `dir` (a real full disk: ENOSPC), unmounted on drop; `None`
+/// where mounting is not allowed (no privileges), with a note.
+struct Tmpfs(std::path::PathBuf);
+
+impl Tmpfs {
+    fn mount(dir: &Path, kib: u64) -> Option<Tmpfs> {
+        std::fs::create_dir_all(dir).unwrap();
+        let options = format!("size={kib}k");
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &options, "tmpfs"])
+            .arg(dir)
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if !ok {
+            eprintln!("note: cannot mount a tmpfs here (no privileges): the ENOSPC part is left out");
+        }
+        ok.then(|| Tmpfs(dir.to_path_buf()))
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).output();
+    }
+}
+
+#[test]
+fn a_portfolio_on_a_full_tmpfs_keeps_the_previous_output_and_exits_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let disk = dir.path().join("disk");
+    // Room for one night's output (about 1.8 MB: three route pages of about 0.6 MB) and not two.
+    let Some(_mounted) = Tmpfs::mount(&disk, 2600) else { return };
+    copy_tree(&root().join("fixtures/portfolio"), &disk.join("nightly"));
+    let first = run_in(&disk, &["portfolio", "nightly/portfolio.toml", "--out", "night"]);
+    assert_eq!(first.status.code(), Some(1), "{}", stderr(&first));
+    let before = tree(&disk.join("night"));
+    let full = run_in(&disk, &["portfolio", "nightly/portfolio.toml", "--out", "night", "--force"]);
+    assert_write_failure(&full);
+    assert!(stderr(&full).contains("No space left on device"), "{}", stderr(&full));
+    assert!(tree(&disk.join("night")) == before, "the previous folder is untouched");
+    assert!(hidden_entries(&disk).is_empty(), "{:?}", hidden_entries(&disk));
+}
+
 #[test]
 fn reuse_recomputes_a_deleted_or_edited_page_and_changed_columns() {
     let ws = workspace();

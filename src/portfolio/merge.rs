@@ -1,5 +1,5 @@
 //! `merge DIR...`: combines shard folders of one manifest into one portfolio output with the
-//! same results and index page as an unsharded run (rows in plan order, reports linked from the
+//! same results and index page as an unsharded run (rows in plan order, reports copied from the
 //! shards).
 //!
 //! A shard folder is untrusted input (it may come from another machine, an artefact store, a
