@@ -565,6 +565,13 @@ fn messages_are_bounded_and_terminal_output_is_escaped() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = crate::util::stdout(&out);
     assert!(!text.contains('\u{1b}') && !text.contains('\r') && text.contains("evil\\e[2J"), "{text:?}");
+    // A cycle file whose name holds a terminal control, in `simulate`'s table.
+    let name = "evil\u{1b}[2J.csv";
+    std::fs::write(dir.path().join(name), "time_s,speed_kmh\n0,0\n10,30\n20,0\n").unwrap();
+    let out = run_in(dir.path(), &["simulate", "--cycle", name, "--vehicle", "leaf-ze0"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = crate::util::stdout(&out);
+    assert!(!text.contains('\u{1b}') && text.contains("\\e[2J"), "{text:?}");
 }
 
 #[test]

@@ -127,7 +127,8 @@ pub fn run(compare: &CompareArgs) -> anyhow::Result<ExitCode> {
 fn table(c: &Comparison) -> String {
     let mut out = String::new();
     let details = c.ltm.ltm.as_ref();
-    out.push_str(&format!("AVM vs LTM: {} on {} (scenario {})\n", c.vehicle, c.cycle, c.scenario));
+    let name = |text: &str| crate::text::terminal(text).into_owned();
+    out.push_str(&format!("AVM vs LTM: {} on {} (scenario {})\n", name(&c.vehicle), name(&c.cycle), name(&c.scenario)));
     if let Some(d) = details {
         out.push_str(&format!(
             "LTM: motor maps {}; inverter {}; auxiliary loads {}\n",

@@ -194,9 +194,9 @@ pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
 pub fn result_table(r: &RunResult) -> String {
     let rows: Vec<(&str, String)> = vec![
         ("model", r.model.as_str().to_string()),
-        ("vehicle", r.vehicle.clone()),
+        ("vehicle", crate::text::terminal(&r.vehicle).into_owned()),
         ("mode", r.mode.to_string()),
-        ("cycle", r.cycle.clone()),
+        ("cycle", crate::text::terminal(&r.cycle).into_owned()),
         ("scenario", r.scenario.clone()),
         ("completed", r.completed.to_string()),
         ("distance", format!("{:.3} km", r.distance_km)),
