@@ -421,7 +421,7 @@ impl Drop for Tmpfs {
 }
 
 #[test]
-fn a_portfolio_on_a_full_tmpfs_keeps_the_previous_output_and_exits_3() {
+fn a_portfolio_on_a_full_or_read_only_tmpfs_keeps_the_previous_output_and_exits_3() {
     let dir = tempfile::tempdir().unwrap();
     let disk = dir.path().join("disk");
     // Room for one night's output (about 1.8 MB: three route pages of about 0.6 MB) and not two.
@@ -435,6 +435,12 @@ fn a_portfolio_on_a_full_tmpfs_keeps_the_previous_output_and_exits_3() {
     assert!(stderr(&full).contains("No space left on device"), "{}", stderr(&full));
     assert!(tree(&disk.join("night")) == before, "the previous folder is untouched");
     assert!(hidden_entries(&disk).is_empty(), "{:?}", hidden_entries(&disk));
+    // The same file system read-only (a permission or read-only failure, not a route failure).
+    let remount = Command::new("mount").args(["-o", "remount,ro"]).arg(&disk).output().unwrap();
+    assert!(remount.status.success(), "{}", String::from_utf8_lossy(&remount.stderr));
+    let read_only = run_in(&disk, &["portfolio", "nightly/portfolio.toml", "--out", "night", "--force"]);
+    assert_write_failure(&read_only);
+    assert!(tree(&disk.join("night")) == before, "the previous folder is untouched");
 }
 
 #[test]
