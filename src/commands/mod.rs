@@ -71,6 +71,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 /// several stages or profiles raised alike is printed once.
 pub fn print_warnings(warnings: &[String]) {
     for warning in crate::report::unique_lines(warnings) {
-        eprintln!("warning: {}", crate::error::escape_controls(&warning));
+        // Escaped and bounded like every message (a warning may quote input, e.g. a GPX <type>).
+        eprintln!("warning: {}", crate::text::bounded(&warning, crate::text::MAX_MESSAGE_BYTES));
     }
 }

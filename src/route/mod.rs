@@ -473,9 +473,9 @@ fn classes_from_types(gpx: &GpxRoute, distance_m: &[f64], warnings: &mut Vec<Str
         let unknown: Vec<&str> = gpx.parts.iter().filter_map(|p| p.type_.as_deref()).collect();
         if !unknown.is_empty() {
             warnings.push(format!(
-                "{}: <type> {:?} is not a street class (small, main, highway): default class {DEFAULT_CLASS:?} used",
+                "{}: <type> {} is not a street class (small, main, highway): default class {DEFAULT_CLASS:?} used",
                 gpx.source,
-                unknown.first().copied().unwrap_or_default()
+                crate::text::quote(unknown.first().copied().unwrap_or_default())
             ));
         }
         return None;

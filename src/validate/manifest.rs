@@ -27,6 +27,7 @@ use super::Role;
 use super::d3::{self, D3Test};
 use crate::error::{Error, Result};
 use crate::input_file::read_input_text;
+use crate::text::quote;
 
 /// One test to validate, with the role the manifest gave it (if any).
 #[derive(Debug, Clone)]
@@ -73,7 +74,7 @@ fn parse_role(text: &str, source: &str, location: &str) -> Result<Option<Role>> 
         "" => Ok(None),
         "fit" => Ok(Some(Role::Fit)),
         "holdout" | "hold-out" | "hold_out" => Ok(Some(Role::Holdout)),
-        other => Err(Error::input(source, location, format!("role = {other:?}: expected fit or holdout"))),
+        other => Err(Error::input(source, location, format!("role = {}: expected fit or holdout", quote(other)))),
     }
 }
 
@@ -138,7 +139,10 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<Entry>> {
                     Error::input(
                         source,
                         &location,
-                        format!("phases = {phases_text:?}: expected phase numbers separated by ';' (e.g. 1;2) or empty for all"),
+                        format!(
+                            "phases = {}: expected phase numbers separated by ';' (e.g. 1;2) or empty for all",
+                            quote(&phases_text)
+                        ),
                     )
                 })?);
             }
@@ -207,7 +211,7 @@ pub fn load(entries: &[Entry], manifest_source: &str) -> Result<Vec<SelectedTest
             return Err(Error::input(
                 manifest_source,
                 &entry.location,
-                format!("id {:?} twice: expected a distinct id per test (give id = ...)", selected.test.id),
+                format!("id {} twice: expected a distinct id per test (give id = ...)", quote(&selected.test.id)),
             ));
         }
     }
