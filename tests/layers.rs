@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first; each top-level module of `src/` belongs to exactly one.
 /// The same table is printed in ARCHITECTURE.md ("Layers").
 const LAYERS: &[(&str, &[&str])] = &[
-    ("foundation", &["units", "error", "limits", "suggest", "output", "stats"]),
+    ("foundation", &["units", "error", "text", "limits", "suggest", "output", "stats"]),
     ("input reading", &["input_file", "csv_input", "ingest"]),
     ("parameters and route", &["vehicle", "grid_factors", "scenario", "overrides", "cycle", "route", "profile"]),
     ("drive", &["drive"]),

@@ -21,7 +21,7 @@ fn finish_message(out: &Path, rows: &[Row], meta: &Meta, reused: Option<usize>) 
         meta.routes.len(),
         if report_failed > 0 { format!(", {report_failed} reports failed") } else { String::new() }
     );
-    println!("{}", out.join("index.html").display());
+    println!("{}", crate::text::terminal(&out.join("index.html").display().to_string()));
     if failed > 0 || report_failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS }
 }
 
@@ -66,7 +66,11 @@ pub fn run(args: &PortfolioArgs) -> anyhow::Result<ExitCode> {
         Some(baseline) if !out.join(META_FILE).is_file() => cache::Cache::load(baseline),
         _ => cache::Cache::load(&out),
     };
-    let (rows, routes, stats) = pool.install(|| run_stage::execute(&plan, &cache, staging.path(), args.force));
+    // A page that cannot be written stops the run here (exit 3): the staging folder is removed
+    // and the previous output stays as it was.
+    let (rows, routes, stats) = pool
+        .install(|| run_stage::execute(&plan, &cache, staging.path(), args.force))
+        .map_err(|err| staging.published(err))?;
     let meta = Meta {
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         manifest: plan.manifest.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
@@ -89,7 +93,8 @@ pub fn merge(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         check_baseline(baseline)?;
     }
     let staging = Staging::new(&args.out)?;
-    let (meta, rows) = merge::merge(&args.dirs, args.manifest.as_deref(), staging.path())?;
+    let (meta, rows) =
+        merge::merge(&args.dirs, args.manifest.as_deref(), staging.path()).map_err(|err| staging.published(err))?;
     staging.finish(&meta, &rows, args.baseline.as_deref())?;
     Ok(finish_message(&args.out, &rows, &meta, None))
 }

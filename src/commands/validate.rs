@@ -11,6 +11,7 @@ use crate::error::Error;
 use crate::output::write_atomic;
 use crate::report::write::{sanitize_name, write_report_dir};
 use crate::scenario::Scenario;
+use crate::text::terminal;
 use crate::validate::{self, FastsimResults, ValidationOptions, manifest, report};
 use crate::vehicle::Vehicle;
 
@@ -74,12 +75,24 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
         files.push(("fastsim.csv", bytes));
     }
     write_output(&args.out, &files)?;
-    let csv_path = args.out.join("validation.csv");
-    let html_path = args.out.join("index.html");
+    print_summary(&validation);
+    println!("{}", terminal(&args.out.join("validation.csv").display().to_string()));
+    println!("{}", terminal(&args.out.join("index.html").display().to_string()));
+    Ok(ExitCode::SUCCESS)
+}
 
+/// The plausibility warnings, the calibration and one table row per test, on the terminal
+/// (every name from the input escaped).
+fn print_summary(validation: &validate::Validation) {
     for t in &validation.tests {
         for flag in &t.plausibility.flags {
-            eprintln!("warning: {} ({}): {}: {}", t.id, t.cycle, flag.severity.as_str(), flag.text);
+            eprintln!(
+                "warning: {} ({}): {}: {}",
+                terminal(&t.id),
+                terminal(&t.cycle),
+                flag.severity.as_str(),
+                terminal(&flag.text)
+            );
         }
     }
     match &validation.calibration {
@@ -87,7 +100,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             eprintln!(
                 "calibrated ({}) on {}: eta_traction {:.4}, eta_recuperation {:.4}, recuperation limit {:.0} kW, quadratic loss {:.3} W/kW2, time-dependent load {:.1} W; fit_status {}",
                 cal.method,
-                cal.fit_tests.join(", "),
+                terminal(&cal.fit_tests.join(", ")),
                 cal.electric_path_efficiency,
                 cal.recuperation_efficiency,
                 cal.recuperation_limit_kw,
@@ -107,7 +120,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
                 );
             }
         }
-        Err(reason) => eprintln!("not calibrated: {reason}"),
+        Err(reason) => eprintln!("not calibrated: {}", terminal(&reason.to_string())),
     }
     println!(
         "{:<10} {:<6} {:<8} {:>9} {:>10} {:>8} {:>8} {:>8} {:>8}",
@@ -120,8 +133,8 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             .unwrap_or_else(|| ("-".into(), "-".into()));
         println!(
             "{:<10} {:<6} {:<8} {:>9.3} {:>10.1} {:>8.1} {:>8} {:>8} {:>8}",
-            t.id,
-            t.cycle,
+            terminal(&t.id),
+            terminal(&t.cycle),
             t.role.as_str(),
             t.distance_km,
             t.measured_wh_per_km,
@@ -131,9 +144,6 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             cal_err
         );
     }
-    println!("{}", csv_path.display());
-    println!("{}", html_path.display());
-    Ok(ExitCode::SUCCESS)
 }
 
 /// An error in % with its sign and two decimals ("+0.00" rather than "-0.00").

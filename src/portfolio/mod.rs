@@ -12,6 +12,7 @@ pub mod cache;
 pub mod index;
 pub mod manifest;
 pub mod merge;
+pub mod pages;
 pub mod plan;
 pub mod plots;
 pub use crate::results;
@@ -55,6 +56,20 @@ impl Staging {
     /// The folder to write into.
     pub fn path(&self) -> &Path {
         self.temp.path()
+    }
+
+    /// An output error named by the path it would have had in the published folder (not the
+    /// temporary folder's, which is gone when the error is printed): a path relative to the
+    /// output, or one inside the temporary folder, becomes the same path under the target.
+    pub fn published(&self, err: Error) -> Error {
+        match err {
+            Error::Output { path, message } => {
+                let path = Path::new(&path);
+                let relative = path.strip_prefix(self.temp.path()).unwrap_or(path);
+                Error::output(&self.target.join(relative), message)
+            }
+            other => other,
+        }
     }
 
     /// Writes results, metadata and index, then swaps the folder into place.

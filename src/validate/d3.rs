@@ -24,6 +24,7 @@ use std::path::Path;
 use crate::cycle::NEGATIVE_NOISE_KMH;
 use crate::error::{Error, Result};
 use crate::input_file::read_input_text;
+use crate::text::{bounded, quote};
 use crate::units::{MPS_PER_KMH, MPS_PER_MPH};
 
 /// One dynamometer test: the measured signals for t >= 0, SI units.
@@ -224,7 +225,7 @@ impl D3Columns {
         names.extend(self.soc.iter().cloned());
         names.extend(self.phase.iter().cloned());
         names.extend(self.tractive.iter().cloned());
-        names.join(", ")
+        crate::text::list(&names, ", ")
     }
 }
 
@@ -297,12 +298,32 @@ pub fn cycle_label(token: &str) -> String {
     }
 }
 
-/// Reads a D3 test file; the cycle and id come from the file name.
+/// Reads a D3 test file; the cycle and id come from the file name. The header line is bounded
+/// before it is split, and every speed is checked against its plausibility bound
+/// ([`check_plausible`]).
 pub fn read_d3_file(path: &Path) -> Result<D3Test> {
     let text = read_input_text(path)?;
+    let source = path.display().to_string();
+    let header_length = text.find('\n').unwrap_or(text.len());
+    crate::limits::check_header_line(header_length, &source)?;
     let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let (id, cycle) = id_and_cycle_from_file_name(&file_name);
-    parse_d3(&text, &path.display().to_string(), &id, &cycle)
+    let test = parse_d3(&text, &source, &id, &cycle)?;
+    check_plausible(&test, &source)?;
+    Ok(test)
+}
+
+/// Refuses a test whose speed leaves [`crate::limits::SPEED_KMH`] (a dyno speed of 1e308 would
+/// be fitted and give NaN or inf in `validation.csv`), naming the sample.
+pub fn check_plausible(test: &D3Test, source: &str) -> Result<()> {
+    match test.speed_mps.iter().position(|&v| v > crate::limits::MAX_SPEED_MPS) {
+        Some(k) => crate::limits::SPEED_KMH.check(
+            test.speed_mps[k] * 3.6,
+            source,
+            format!("sample {} (t = {} s) speed", k + 1, crate::error::number_text(test.time_s[k])),
+        ),
+        None => Ok(()),
+    }
 }
 
 /// A header entry split into its lower-case name (non-alphanumerics as `_`) and unit.
@@ -369,8 +390,8 @@ fn power_factor(unit: &str) -> Option<f64> {
 /// Parses D3 text; `source` names it in errors, `id` and `cycle` label the test.
 /// Largest battery voltage and current magnitude a D3 test may show (traction batteries run
 /// at up to about 900 V and some hundred amperes; beyond this a channel is broken).
-pub const MAX_ABS_VOLTAGE_V: f64 = 2000.0;
-pub const MAX_ABS_CURRENT_A: f64 = 5000.0;
+pub const MAX_ABS_VOLTAGE_V: f64 = crate::limits::BATTERY_VOLTAGE_V.max;
+pub const MAX_ABS_CURRENT_A: f64 = crate::limits::BATTERY_CURRENT_A.max;
 
 pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Test> {
     let mut lines = text.lines().enumerate();
@@ -383,7 +404,7 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
         Error::input(
             source,
             "line 1",
-            format!("a tab-separated header with a {what} column, found: {}", raw_headers.join(", ")),
+            format!("a tab-separated header with a {what} column, found: {}", crate::text::list(&raw_headers, ", ")),
         )
     };
     let time_col = find_column(&headers, |n| n.starts_with("time"), |_| true).ok_or_else(|| missing("time"))?;
@@ -490,7 +511,7 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
                 _ => Err(Error::input(
                     source,
                     format!("line {line_no}"),
-                    format!("{} = {text:?}: expected a finite number", raw_headers[col]),
+                    format!("{} = {}: expected a finite number", bounded(raw_headers[col], 80), quote(text)),
                 )),
             }
         };
