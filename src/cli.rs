@@ -168,8 +168,18 @@ pub enum Command {
 #[derive(Debug, Clone, Args)]
 pub struct ValidateArgs {
     /// Folder of D3 test files named <id>_<cycle>_test_data.txt (tab-separated, 10 Hz).
-    #[arg(long = "d3", required_unless_present = "tests", conflicts_with = "tests")]
+    #[arg(long = "d3", required_unless_present_any = ["tests", "epa"], conflicts_with_all = ["tests", "epa"])]
     pub d3: Option<PathBuf>,
+    /// EPA Test Car List (CSV): every test vehicle's fuel model fitted on its FTP bags (and
+    /// HWFET) and judged on the tests it has not seen; writes epa-validation.csv and index.html.
+    #[arg(long = "epa", conflicts_with = "tests")]
+    pub epa: Option<PathBuf>,
+    /// With --epa: only vehicles whose make contains this text (case-insensitive).
+    #[arg(long, requires = "epa")]
+    pub make: Option<String>,
+    /// With --epa: only vehicles whose model contains this text (case-insensitive).
+    #[arg(long, requires = "epa")]
+    pub model: Option<String>,
     /// Manifest of tests (TOML or CSV: file, phases, cycle, role fit/holdout, id) that picks
     /// cycles out of multi-phase D3 files by their Phase_# column; paths relative to it.
     #[arg(long = "tests")]
@@ -209,6 +219,39 @@ pub enum VehiclesAction {
     /// Write a vehicle TOML in SI from coast-down data in the units EPA and ANL D3 sheets use
     /// (test weight in lb, target coefficients A, B, C in lbf, lbf/mph, lbf/mph²).
     FromCoastdown(FromCoastdownArgs),
+    /// Write a vehicle TOML for one test vehicle of the EPA Test Car List: test mass, road
+    /// load, engine power and powertrain from the list, the fuel model fitted on the vehicle's
+    /// own FTP bags and HWFET (under the conditions `simulate --cycle NAME` uses).
+    FromEpa(FromEpaArgs),
+    /// List the test vehicles of an EPA Test Car List whose year, make, model or id contain
+    /// every word of TEXT, with their ids for `vehicles from-epa`.
+    Search {
+        /// Words to look for, e.g. "2016 X5 40e".
+        text: String,
+        /// EPA Test Car List (CSV).
+        #[arg(long)]
+        epa: PathBuf,
+    },
+}
+
+/// Arguments of `vehicles from-epa`.
+#[derive(Debug, Clone, Args)]
+pub struct FromEpaArgs {
+    /// EPA Test Car List (CSV).
+    pub file: PathBuf,
+    /// The list's `Test Vehicle ID`.
+    #[arg(long = "vehicle-id")]
+    pub vehicle_id: String,
+    /// The list's `Test Veh Configuration #` (needed when the id has several).
+    #[arg(long)]
+    pub config: Option<String>,
+    /// Battery, motor and electric-path efficiency from this vehicle (built-in name or TOML
+    /// file) instead of the stated defaults (hybrids and plug-ins; the list has neither).
+    #[arg(long = "electric-from")]
+    pub electric_from: Option<String>,
+    /// Write to this file (atomically) instead of stdout.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `vehicles from-coastdown`.

@@ -81,7 +81,14 @@ impl Plan {
         let mut modes = Vec::new();
         for vehicle in &vehicles {
             let chosen: Vec<Mode> = if requested.is_empty() {
-                if vehicle.has_engine() { Mode::ALL.to_vec() } else { vec![Mode::Electric] }
+                use crate::vehicle::Powertrain;
+                match vehicle.powertrain {
+                    Some(Powertrain::Conventional) => vec![Mode::Ice],
+                    Some(Powertrain::Hybrid) => vec![Mode::Hybrid, Mode::Ice],
+                    Some(Powertrain::Electric) => vec![Mode::Electric],
+                    _ if vehicle.has_engine() => Mode::ALL.to_vec(),
+                    _ => vec![Mode::Electric],
+                }
             } else {
                 let ok: Vec<Mode> =
                     requested.iter().copied().filter(|&m| avm::check_mode(vehicle, m).is_ok()).collect();

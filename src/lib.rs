@@ -17,6 +17,7 @@ pub mod commands;
 pub mod csv_input;
 pub mod cycle;
 pub mod drive;
+pub mod epa;
 pub mod error;
 pub mod grid_factors;
 pub mod ingest;

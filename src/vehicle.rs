@@ -180,12 +180,49 @@ pub struct Vehicle {
     /// a `validate` calibration fitted it.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub quadratic_loss_w_per_kw2: f64,
+    /// Rise of the specific fuel consumption with the engine's power (Willans-line curvature:
+    /// higher engine speeds and enrichment at high load), as a fraction of b_e at the rated
+    /// power `engine_power_kw`: fuel = ṁ_0 + b_e (1 + k P/P_rated) P. 0 (the thesis's Eq. 9)
+    /// unless `vehicles from-epa` wrote it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub fuel_consumption_rise_at_rated_power: f64,
+    /// What the powertrain is (conventional, hybrid, plug-in, electric), when a file says so:
+    /// the main job then runs only the modes it has (a conventional car only `ice`). Absent:
+    /// every mode the engine allows, as for the thesis vehicles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub powertrain: Option<Powertrain>,
     /// Coast-down road load; when given it replaces c_d, A and f_r in the resistance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub road_load: Option<RoadLoad>,
     /// Drivetrain data for the look-up-table model (`--model ltm`); the AVM ignores it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ltm: Option<drivetrain::Drivetrain>,
+}
+
+/// The kind of powertrain a vehicle file declares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Powertrain {
+    /// Combustion engine only: `ice` mode.
+    Conventional,
+    /// Charge-sustaining hybrid: `ice` and `hybrid` modes.
+    Hybrid,
+    /// Plug-in hybrid: every mode.
+    PlugIn,
+    /// Battery electric: `electric` mode.
+    Electric,
+}
+
+impl Powertrain {
+    /// The name used in files and tables.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Powertrain::Conventional => "conventional",
+            Powertrain::Hybrid => "hybrid",
+            Powertrain::PlugIn => "plug-in",
+            Powertrain::Electric => "electric",
+        }
+    }
 }
 
 const BUILT_IN_TOML: &[(&str, &str)] = &[
@@ -328,6 +365,14 @@ impl Vehicle {
                 source,
                 "quadratic_loss_w_per_kw2",
                 format!("quadratic_loss_w_per_kw2 = {}: expected a number >= 0", self.quadratic_loss_w_per_kw2),
+            ));
+        }
+        let rise = self.fuel_consumption_rise_at_rated_power;
+        if !(rise.is_finite() && rise >= 0.0) || (rise > 0.0 && self.engine_power_kw <= 0.0) {
+            return Err(Error::input(
+                source,
+                "fuel_consumption_rise_at_rated_power",
+                format!("fuel_consumption_rise_at_rated_power = {rise}: expected a number >= 0 (and an engine_power_kw > 0)"),
             ));
         }
         if self.engine_min_power_kw > self.engine_power_kw {

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 const LAYERS: &[(&str, &[&str])] = &[
     ("foundation", &["units", "error", "limits", "suggest", "output", "stats", "text"]),
     ("input reading", &["csv_input", "ingest"]),
-    ("parameters and route", &["vehicle", "grid_factors", "scenario", "cycle", "route", "profile"]),
+    ("parameters and route", &["vehicle", "epa", "grid_factors", "scenario", "cycle", "route", "profile"]),
     ("drive", &["drive"]),
     ("model", &["model"]),
     ("outputs", &["results", "report"]),

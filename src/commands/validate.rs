@@ -146,7 +146,7 @@ fn signed(error_pct: f64) -> String {
 /// `write_report_dir`) when its name is a plain folder name; otherwise file by file, each
 /// atomically. A copy of the FASTSim results goes inside, so a folder written over the file it
 /// was read from keeps it.
-fn write_output(out: &Path, files: &[(&str, &[u8])]) -> crate::error::Result<()> {
+pub(super) fn write_output(out: &Path, files: &[(&str, &[u8])]) -> crate::error::Result<()> {
     let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     if !name.is_empty() && name == sanitize_name(&name) {
         let parent = match out.parent() {

@@ -56,6 +56,9 @@ pub struct Prepared {
     pub inv_battery_capacity_per_j: f64,
     /// b_e,spec, kg/J (Eq. 9).
     pub sfc_kg_per_j: f64,
+    /// Rise of b_e per W of engine power, 1/W (0 unless the vehicle file gives
+    /// `fuel_consumption_rise_at_rated_power`; the thesis's Eq. 9 has none).
+    pub sfc_rise_per_w: f64,
     /// ṁ_0, kg/s (Eq. 9).
     pub idle_fuel_kg_per_s: f64,
     /// P_Bat,0, W (Eq. 10).
@@ -109,6 +112,11 @@ impl Prepared {
             battery_capacity_j: battery_j,
             inv_battery_capacity_per_j: 1.0 / battery_j,
             sfc_kg_per_j: g_per_kwh_to_kg_per_j(vehicle.specific_fuel_consumption_g_per_kwh),
+            sfc_rise_per_w: if vehicle.engine_power_kw > 0.0 {
+                vehicle.fuel_consumption_rise_at_rated_power / (vehicle.engine_power_kw * 1e3)
+            } else {
+                0.0
+            },
             idle_fuel_kg_per_s: l_per_h_to_kg_per_s(vehicle.engine_idle_fuel_l_per_h, vehicle.fuel_density_kg_per_l),
             battery_base_w: vehicle.battery_base_load_w,
             recuperation_eta_offset: vehicle
@@ -497,12 +505,14 @@ pub fn run<R: Recorder<StepRecord>>(
         }
         // Fuel mass flow, Eq. 9: ṁ_0 + b_e (P_aux + P_charge + F_D v), with P_aux and P_charge
         // the part of the engine output that is not traction.
+        // The optional rise of b_e with the engine's power (0 for the thesis vehicles).
+        let power_fuel = p.sfc_kg_per_j * engine_power * (1.0 + p.sfc_rise_per_w * engine_power);
         let fuel_rate = if !engine_running {
             0.0
         } else if active == Mode::Ice {
-            ice_idle_fuel + p.sfc_kg_per_j * engine_power
+            ice_idle_fuel + power_fuel
         } else {
-            p.idle_fuel_kg_per_s + p.sfc_kg_per_j * engine_power
+            p.idle_fuel_kg_per_s + power_fuel
         };
 
         // Bookkeeping.

@@ -25,6 +25,9 @@
 
 pub mod calibrate;
 pub mod d3;
+pub mod epa;
+pub mod epa_report;
+pub mod epa_vehicle;
 pub mod manifest;
 pub mod plausibility;
 pub mod report;
