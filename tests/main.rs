@@ -2,6 +2,7 @@
 
 mod cli;
 mod drives;
+mod epa;
 mod hardening;
 mod layers;
 mod ltm;
