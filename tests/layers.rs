@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first; each top-level module of `src/` belongs to exactly one.
 /// The same table is printed in ARCHITECTURE.md ("Layers").
 const LAYERS: &[(&str, &[&str])] = &[
-    ("foundation", &["units", "error", "limits", "suggest", "output", "stats", "text"]),
+    ("foundation", &["units", "error", "limits", "suggest", "output", "stats", "text", "input_file"]),
     ("input reading", &["csv_input", "ingest"]),
-    ("parameters and route", &["vehicle", "epa", "grid_factors", "scenario", "cycle", "route", "profile"]),
+    ("parameters and route", &["vehicle", "epa", "overrides", "grid_factors", "scenario", "cycle", "route", "profile"]),
     ("drive", &["drive"]),
     ("model", &["model"]),
     ("outputs", &["results", "report"]),
@@ -219,6 +219,12 @@ fn violations(src: &Path) -> Vec<String> {
     let mut graph: BTreeMap<String, BTreeMap<String, (String, usize)>> = BTreeMap::new();
     for edge in &all {
         if !modules.contains(&vec![edge.to[0].clone()]) {
+            continue;
+        }
+        // An edge up a layer is reported above; a circle through it is the same fault.
+        if let (Some(from), Some(to)) = (layer_of(&edge.from[0]), layer_of(&edge.to[0]))
+            && to > from
+        {
             continue;
         }
         let (a, b) = (node(&edge.from, &modules), node(&edge.to, &modules));
