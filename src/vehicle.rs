@@ -186,6 +186,12 @@ pub struct Vehicle {
     /// unless `vehicles from-epa` wrote it.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub fuel_consumption_rise_at_rated_power: f64,
+    /// `ice` mode as the equivalent of a hybrid's charge-sustaining tests: the share of the
+    /// wheel's braking energy that comes back as engine work (fuel saved = b_e x share x
+    /// braking energy, counted while braking). 0 (the thesis's ice mode) unless `vehicles
+    /// from-epa` fitted a hybrid or plug-in.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub ice_mode_recuperation_share: f64,
     /// What the powertrain is (conventional, hybrid, plug-in, electric), when a file says so:
     /// the main job then runs only the modes it has (a conventional car only `ice`). Absent:
     /// every mode the engine allows, as for the thesis vehicles.
@@ -372,7 +378,17 @@ impl Vehicle {
             return Err(Error::input(
                 source,
                 "fuel_consumption_rise_at_rated_power",
-                format!("fuel_consumption_rise_at_rated_power = {rise}: expected a number >= 0 (and an engine_power_kw > 0)"),
+                format!(
+                    "fuel_consumption_rise_at_rated_power = {rise}: expected a number >= 0 (and an engine_power_kw > 0)"
+                ),
+            ));
+        }
+        let share = self.ice_mode_recuperation_share;
+        if !(0.0..=1.0).contains(&share) {
+            return Err(Error::input(
+                source,
+                "ice_mode_recuperation_share",
+                format!("ice_mode_recuperation_share = {share}: expected a fraction in [0, 1]"),
             ));
         }
         if self.engine_min_power_kw > self.engine_power_kw {

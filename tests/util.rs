@@ -54,16 +54,9 @@ pub fn optional_jc08() -> Option<PathBuf> {
     optional_reference(JC08)
 }
 
-/// The binary under test: `ROUTES2REPORT_TEST_BIN` when set (several worktrees sharing one
-/// target folder overwrite each other's `target/release/routes2report`; a copy of one's own
-/// build keeps a run honest), else the one cargo built.
-pub fn bin() -> std::ffi::OsString {
-    std::env::var_os("ROUTES2REPORT_TEST_BIN").unwrap_or_else(|| env!("CARGO_BIN_EXE_routes2report").into())
-}
-
 /// Runs the binary with `args` in the repository root.
 pub fn run(args: &[&str]) -> Output {
-    Command::new(bin())
+    Command::new(env!("CARGO_BIN_EXE_routes2report"))
         .args(args)
         .current_dir(root())
         .env_remove("RUST_BACKTRACE")
@@ -128,7 +121,7 @@ pub fn assert_result_contract(json: &serde_json::Value) {
 /// Runs the binary in `dir` (not the repository root), without the environment's cycle and
 /// reference folders (stderr is not a terminal: plain log lines).
 pub fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(bin())
+    Command::new(env!("CARGO_BIN_EXE_routes2report"))
         .args(args)
         .current_dir(dir)
         .env_remove("RUST_BACKTRACE")

@@ -256,6 +256,7 @@ pub fn base_vehicle(tv: &TestVehicle, electric: Option<&Vehicle>) -> Result<Vehi
         recuperation_efficiency: None,
         quadratic_loss_w_per_kw2: 0.0,
         fuel_consumption_rise_at_rated_power: 0.0,
+        ice_mode_recuperation_share: 0.0,
         powertrain: Some(powertrain),
         road_load: Some(coast.road_load()),
         ltm: None,

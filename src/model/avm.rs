@@ -59,6 +59,9 @@ pub struct Prepared {
     /// Rise of b_e per W of engine power, 1/W (0 unless the vehicle file gives
     /// `fuel_consumption_rise_at_rated_power`; the thesis's Eq. 9 has none).
     pub sfc_rise_per_w: f64,
+    /// Fuel saved per J of wheel braking in ice mode, kg/J (b_e x `ice_mode_recuperation_share`;
+    /// 0 unless a from-epa hybrid file gives it).
+    pub ice_recuperation_credit_kg_per_j: f64,
     /// ṁ_0, kg/s (Eq. 9).
     pub idle_fuel_kg_per_s: f64,
     /// P_Bat,0, W (Eq. 10).
@@ -117,6 +120,8 @@ impl Prepared {
             } else {
                 0.0
             },
+            ice_recuperation_credit_kg_per_j: g_per_kwh_to_kg_per_j(vehicle.specific_fuel_consumption_g_per_kwh)
+                * vehicle.ice_mode_recuperation_share,
             idle_fuel_kg_per_s: l_per_h_to_kg_per_s(vehicle.engine_idle_fuel_l_per_h, vehicle.fuel_density_kg_per_l),
             battery_base_w: vehicle.battery_base_load_w,
             recuperation_eta_offset: vehicle
@@ -510,7 +515,7 @@ pub fn run<R: Recorder<StepRecord>>(
         let fuel_rate = if !engine_running {
             0.0
         } else if active == Mode::Ice {
-            ice_idle_fuel + power_fuel
+            ice_idle_fuel + power_fuel - p.ice_recuperation_credit_kg_per_j * braking
         } else {
             p.idle_fuel_kg_per_s + power_fuel
         };

@@ -35,6 +35,15 @@ use crate::vehicle::{Powertrain, Vehicle};
 /// k = 0, −0.2 % with 0.5, +0.4 % with 1.0, 2011 gasoline cars of the 2013 and 2016 lists).
 pub const RISE_AT_RATED_POWER: f64 = 0.5;
 
+/// The share of the wheel's braking energy an `extended` hybrid or plug-in gets back as engine
+/// work in `ice` mode (its charge-sustaining tests recuperate; `ice` mode cannot). Chosen on the
+/// lists' hybrids as the share with which the FTP bags predict their HWFET without bias in a
+/// kinematic estimate (median error −14 % with 0, −4 % with 0.3, −0.2 % with 0.4, +3 % with
+/// 0.5; 134 hybrids), so for hybrids the HWFET is no independent hold-out, US06 is. In the
+/// AVM: HWFET from the FTP bags, 157 hybrids and plug-ins of both lists, p90 |error| 36-39 %
+/// without it, 26-27 % with it.
+pub const HYBRID_RECUPERATION_SHARE: f64 = 0.4;
+
 /// Litres per US gallon (exact) and metres per mile (exact).
 pub const L_PER_GALLON: f64 = 3.785411784;
 pub const M_PER_MILE: f64 = 1609.344;
@@ -151,6 +160,8 @@ pub struct Features {
     pub time_s: f64,
     pub engine_j: f64,
     pub engine_sq_j_w: f64,
+    /// Σ max(0, −P_wheel) dt: the wheel's braking energy, J.
+    pub braking_j: f64,
     pub distance_m: f64,
 }
 
@@ -167,6 +178,7 @@ impl Recorder<StepRecord> for FeatureRecorder {
         self.features.time_s += self.dt_s;
         self.features.engine_j += p * self.dt_s;
         self.features.engine_sq_j_w += p * p * self.dt_s;
+        self.features.braking_j += (-step.wheel_power_w).max(0.0) * self.dt_s;
     }
 }
 
@@ -196,6 +208,10 @@ impl Form {
             Form::Thesis => "thesis",
             Form::Extended => "extended",
         }
+    }
+    fn recuperation_share(self, vehicle: &Vehicle) -> f64 {
+        let hybrid = vehicle.powertrain.is_some_and(|p| matches!(p, Powertrain::Hybrid | Powertrain::PlugIn));
+        if self == Form::Extended && hybrid { HYBRID_RECUPERATION_SHARE } else { 0.0 }
     }
     fn rise(self) -> f64 {
         match self {
@@ -270,6 +286,8 @@ pub struct Fit {
     pub idle_fuel_l_per_h: f64,
     pub sfc_g_per_kwh: f64,
     pub rise_at_rated_power: f64,
+    /// `ice_mode_recuperation_share` (hybrids and plug-ins in the extended form).
+    pub recuperation_share: f64,
     /// Extra fuel of a cold start (FTP bag 1 over bag 3's phase driven warm), g.
     pub cold_start_g: f64,
     pub predictions: Vec<Prediction>,
@@ -285,6 +303,7 @@ impl Fit {
             idle_fuel_l_per_h: f64::NAN,
             sfc_g_per_kwh: f64::NAN,
             rise_at_rated_power: form.rise(),
+            recuperation_share: 0.0,
             cold_start_g: f64::NAN,
             predictions: Vec::new(),
         }
@@ -296,6 +315,7 @@ impl Fit {
         v.engine_idle_fuel_l_per_h = self.idle_fuel_l_per_h;
         v.specific_fuel_consumption_g_per_kwh = self.sfc_g_per_kwh;
         v.fuel_consumption_rise_at_rated_power = self.rise_at_rated_power;
+        v.ice_mode_recuperation_share = self.recuperation_share;
         v
     }
 }
@@ -309,7 +329,8 @@ fn predicted(f: &Features, x: f64, m0: f64, be: f64, density: f64) -> f64 {
 pub fn fit(vehicle: &Vehicle, measured: &[Measured], features: &[Features], form: Form, set: FitSet) -> Fit {
     let rise_per_w = form.rise() / (vehicle.engine_power_kw * 1e3);
     let density = vehicle.fuel_density_kg_per_l;
-    let x = |f: &Features| f.engine_j + rise_per_w * f.engine_sq_j_w;
+    let share = form.recuperation_share(vehicle);
+    let x = |f: &Features| f.engine_j + rise_per_w * f.engine_sq_j_w - share * f.braking_j;
     let cold_apart = form == Form::Extended;
     let warm: Vec<&Measured> =
         measured.iter().filter(|m| set.uses(m.kind) && !(cold_apart && m.kind == TestKind::Bag1)).collect();
@@ -351,6 +372,12 @@ pub fn fit(vehicle: &Vehicle, measured: &[Measured], features: &[Features], form
             "hybrid: an ice-mode equivalent of the charge-sustaining tests (the engine's parameters include recuperation and engine-off)",
         );
     }
+    if share > 0.0 {
+        reason = join(
+            &reason,
+            &format!("{share} of the braking energy credited as engine work (ice_mode_recuperation_share)"),
+        );
+    }
     let predictions = measured
         .iter()
         .map(|m| {
@@ -384,6 +411,7 @@ pub fn fit(vehicle: &Vehicle, measured: &[Measured], features: &[Features], form
         idle_fuel_l_per_h: m0 / density * 3600.0,
         sfc_g_per_kwh: be * 3.6e9,
         rise_at_rated_power: form.rise(),
+        recuperation_share: share,
         cold_start_g: if cold_apart { cold_g } else { 0.0 },
         predictions,
     }

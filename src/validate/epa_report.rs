@@ -13,7 +13,7 @@ use crate::vehicle::Powertrain;
 const TEMPLATE: &str = include_str!("../../templates/epa_validation.html.j2");
 
 /// CSV columns.
-pub const COLUMNS: [&str; 20] = [
+pub const COLUMNS: [&str; 21] = [
     "vehicle_id",
     "config",
     "model_year",
@@ -31,6 +31,7 @@ pub const COLUMNS: [&str; 20] = [
     "idle_fuel_l_per_h",
     "sfc_g_per_kwh",
     "rise_at_rated_power",
+    "ice_recuperation_share",
     "cold_start_g",
     "fit_status",
     "reason",
@@ -62,6 +63,7 @@ pub fn csv(results: &[VehicleResult]) -> Result<Vec<u8>> {
                 num(fit.idle_fuel_l_per_h, 4),
                 num(fit.sfc_g_per_kwh, 2),
                 num(fit.rise_at_rated_power, 2),
+                num(fit.recuperation_share, 2),
                 num(fit.cold_start_g, 2),
                 fit.status.to_string(),
                 fit.reason.clone(),
@@ -230,6 +232,7 @@ pub fn html(results: &[VehicleResult], source: &str, tool_version: &str, filter:
             source => source, version => tool_version, filter => filter, vehicles => results.len(),
             distributions => dists, statuses => status_counts(results),
             rise => crate::validate::epa::RISE_AT_RATED_POWER,
+            share => crate::validate::epa::HYBRID_RECUPERATION_SHARE,
         })
         .map_err(|e| Error::Model(format!("rendering the EPA validation page: {e}")))
 }
