@@ -458,6 +458,9 @@ impl Cycle {
         if lower == "nedc" {
             return Some(Cycle::nedc());
         }
+        if matches!(lower.as_str(), "ftp" | "ftp75" | "ftp-75") {
+            return Some(Cycle::ftp());
+        }
         let key = match lower.as_str() {
             "wltc" | "wltc3b" | "wltc-3b" | "wltc_3b" | "wltc_class3b" | "wltc-class3b" => "wltc3b",
             "udds" | "ftp72" | "ftp-72" | "la4" | "la-4" => "udds",
@@ -468,6 +471,29 @@ impl Cycle {
         let (_, text) = BUILT_IN_SCHEDULES.iter().find(|(k, _)| *k == key)?;
         // The embedded schedules are checked by unit tests.
         Some(schedule_cycle(key, text).expect("built-in schedule is valid"))
+    }
+
+    /// FTP-75 as driven for the EPA's fuel economy: the UDDS (bags 1 and 2), then its first
+    /// 505 s again (bag 3), 1874 s, 17.8 km. The 10-minute engine-off soak between bag 2 and
+    /// bag 3 is left out (the AVM's ice mode would idle through it).
+    pub fn ftp() -> Cycle {
+        let udds = Cycle::built_in("udds").expect("built-in UDDS");
+        let bag_end = udds.time_s.iter().position(|&t| t >= 505.0).unwrap_or(0);
+        let end = udds.time_s[udds.time_s.len() - 1];
+        let mut time_s = udds.time_s.clone();
+        let mut speed_mps = udds.speed_mps.clone();
+        for k in 1..=bag_end {
+            time_s.push(end + udds.time_s[k]);
+            speed_mps.push(udds.speed_mps[k]);
+        }
+        Cycle::new(
+            "ftp",
+            "built-in UDDS + bag 3 (US EPA FTP-75, soak left out)",
+            DriveKind::StandardCycle,
+            time_s,
+            speed_mps,
+        )
+        .expect("built-in FTP is valid")
     }
 
     /// Names of the built-in cycles.
@@ -621,6 +647,10 @@ mod tests {
             assert!((key.max_speed_kmh - max_kmh).abs() < 0.1, "{name} {}", key.max_speed_kmh);
         }
         assert_eq!(Cycle::built_in_names().len(), 5);
+        // FTP-75 without the soak: UDDS then its first 505 s.
+        let ftp = Cycle::built_in("ftp").unwrap().key_data();
+        assert!((ftp.duration_s - 1874.0).abs() < 1e-9, "{}", ftp.duration_s);
+        assert!((ftp.distance_m / 1000.0 - 17.77).abs() < 0.05, "{}", ftp.distance_m);
         assert!(Cycle::built_in("wltc3b").unwrap().source.contains("Technical Regulation No. 15"));
     }
 

@@ -1,6 +1,7 @@
 //! `vehicles from-epa`, `vehicles search --epa` and `validate --epa`: the EPA Test Car List as
 //! a catalogue of vehicles with fuel models fitted on their own certification tests.
 
+use std::io::Write as _;
 use std::process::ExitCode;
 
 use crate::cli::{FromEpaArgs, ValidateArgs};
@@ -11,6 +12,7 @@ use crate::vehicle::Vehicle;
 
 /// `vehicles from-epa FILE --vehicle-id ID [--config N] [--out X.toml]`.
 pub fn from_epa(args: &FromEpaArgs) -> anyhow::Result<ExitCode> {
+    let mut out = std::io::stdout().lock();
     let list = EpaList::read(&args.file)?;
     let tv = list.find(&args.vehicle_id, args.config.as_deref())?;
     let electric = args.electric_from.as_deref().map(Vehicle::resolve).transpose()?;
@@ -27,15 +29,16 @@ pub fn from_epa(args: &FromEpaArgs) -> anyhow::Result<ExitCode> {
     match &args.out {
         Some(path) => {
             crate::output::write_atomic(path, text.as_bytes())?;
-            println!("{}", path.display());
+            writeln!(out, "{}", path.display())?;
         }
-        None => print!("{text}"),
+        None => write!(out, "{text}")?,
     }
     Ok(ExitCode::SUCCESS)
 }
 
 /// `vehicles search TEXT --epa FILE`: one line per matching test vehicle.
 pub fn search(text: &str, file: &std::path::Path) -> anyhow::Result<ExitCode> {
+    let mut out = std::io::stdout().lock();
     let list = EpaList::read(file)?;
     let found = list.search(text);
     if found.is_empty() {
@@ -46,10 +49,11 @@ pub fn search(text: &str, file: &std::path::Path) -> anyhow::Result<ExitCode> {
         )
         .into());
     }
-    println!(
+    writeln!(
+        out,
         "{:<18} {:>6} {:<13} {:<11} {:>6}  {:<40} tests",
         "vehicle-id", "config", "powertrain", "fuel", "hp", "vehicle"
-    );
+    )?;
     for tv in found {
         let r = tv.first();
         let tests: Vec<&str> = tv
@@ -64,7 +68,8 @@ pub fn search(text: &str, file: &std::path::Path) -> anyhow::Result<ExitCode> {
                 crate::epa::Procedure::Other => "other",
             })
             .collect();
-        println!(
+        writeln!(
+            out,
             "{:<18} {:>6} {:<13} {:<11} {:>6}  {:<40} {}",
             tv.id,
             tv.config,
@@ -73,15 +78,16 @@ pub fn search(text: &str, file: &std::path::Path) -> anyhow::Result<ExitCode> {
             r.rated_hp,
             crate::error::escape_controls(&tv.label()),
             tests.join(",")
-        );
+        )?;
     }
-    println!();
-    println!("`routes2report vehicles from-epa {} --vehicle-id ID [--config N] --out car.toml`", file.display());
+    writeln!(out)?;
+    writeln!(out, "`routes2report vehicles from-epa {} --vehicle-id ID [--config N] --out car.toml`", file.display())?;
     Ok(ExitCode::SUCCESS)
 }
 
 /// `validate --epa FILE [--make M] [--model M]`: every (matching) vehicle fitted and checked.
 pub fn validate(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
+    let mut out = std::io::stdout().lock();
     let Some(file) = &args.epa else { return Err(Error::input("validate", "--epa", "an EPA Test Car List").into()) };
     let list = EpaList::read(file)?;
     let contains = |hay: &str, needle: &Option<String>| {
@@ -103,12 +109,14 @@ pub fn validate(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     let name = file.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let html = epa_report::html(&results, &name, env!("CARGO_PKG_VERSION"), &filter)?;
     super::validate::write_output(&args.out, &[("epa-validation.csv", &csv), ("index.html", html.as_bytes())])?;
-    println!(
+    writeln!(
+        out,
         "{:<28} {:<10} {:<9} {:<9} {:>5} {:>9} {:>9} {:>9}",
         "group", "fit set", "hold-out", "form", "n", "median|e|", "p90|e|", "median e"
-    );
+    )?;
     for d in epa_report::distributions(&results) {
-        println!(
+        writeln!(
+            out,
             "{:<28} {:<10} {:<9} {:<9} {:>5} {:>8.2}% {:>8.2}% {:>+8.2}%",
             d.group.as_str().split(" (").next().unwrap_or(""),
             d.set.as_str(),
@@ -118,9 +126,9 @@ pub fn validate(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
             d.median_abs_pct,
             d.p90_abs_pct,
             d.median_pct
-        );
+        )?;
     }
-    println!("{}", args.out.join("epa-validation.csv").display());
-    println!("{}", args.out.join("index.html").display());
+    writeln!(out, "{}", args.out.join("epa-validation.csv").display())?;
+    writeln!(out, "{}", args.out.join("index.html").display())?;
     Ok(ExitCode::SUCCESS)
 }
