@@ -119,6 +119,12 @@ pub fn vehicle_toml(tv: &TestVehicle, vehicle: &Vehicle, fit: &Fit, electric_fro
         let _ = writeln!(h, "#   simulate --cycle {name} --mode ice: {got:.3} vs {what} {want:.3}");
         let _ = writeln!(h, "# residual {name} {err:+.3} %");
     }
+    assumptions(&mut h, tv, vehicle, electric_from);
+    Ok(format!("{h}{}", vehicle.to_toml()))
+}
+
+/// The header's last lines: what was assumed (inertia, placeholders, battery and motor).
+fn assumptions(h: &mut String, tv: &TestVehicle, vehicle: &Vehicle, electric_from: Option<&str>) {
     let _ =
         writeln!(h, "# Assumed: inertia factor 1.03 (as leaf-2013-d3); c_d, A, f_r unused while road_load is given;");
     match (tv.powertrain(), electric_from) {
@@ -146,5 +152,4 @@ pub fn vehicle_toml(tv: &TestVehicle, vehicle: &Vehicle, fit: &Fit, electric_fro
             );
         }
     }
-    Ok(format!("{h}{}", vehicle.to_toml()))
 }
