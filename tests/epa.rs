@@ -120,6 +120,10 @@ fn validate_epa_writes_csv_and_page() {
     let holdout = rows.iter().filter(|l| l.starts_with("MU-CONV-1,") && l.contains(",ftp,hwfet,holdout,")).count();
     assert_eq!(holdout, 2, "thesis and extended forms: {csv}");
     assert!(rows.iter().any(|l| l.starts_with("MU-EV-1,") && l.contains("not_fitted")), "{csv}");
+    // A US06 row is a hold-out test of both fit sets.
+    let us06 = rows.iter().filter(|l| l.starts_with("MU-CONV-2,0,") && l.contains(",us06,holdout,")).count();
+    assert_eq!(us06, 4, "two forms x two fit sets: {csv}");
+    assert!(stdout(&output).lines().any(|l| l.contains("ftp+hwfet") && l.contains("us06")), "{}", stdout(&output));
     let page = std::fs::read_to_string(out.join("index.html")).unwrap();
     assert!(page.contains("conventional gasoline") && page.contains("90th percentile"), "{page}");
     // --make/--model pick vehicles.
