@@ -190,12 +190,9 @@ pub fn read_list_bytes(bytes: &[u8], source: &str) -> Result<Vec<TestRow>> {
         crate::csv_input::column(&headers, name)
             .ok_or_else(|| Error::input(source, "line 1", format!("a column \"{name}\" (an EPA Test Car List header)")))
     };
-    let text_idx = TEXT_COLUMNS.map(|c| find(c));
-    let req_idx = REQUIRED_NUMBERS.map(|c| find(c));
-    let opt_idx = OPTIONAL_NUMBERS.map(|c| find(c));
-    let text_idx: Vec<usize> = text_idx.into_iter().collect::<Result<_>>()?;
-    let req_idx: Vec<usize> = req_idx.into_iter().collect::<Result<_>>()?;
-    let opt_idx: Vec<usize> = opt_idx.into_iter().collect::<Result<_>>()?;
+    let text_idx: Vec<usize> = TEXT_COLUMNS.iter().map(|c| find(c)).collect::<Result<_>>()?;
+    let req_idx: Vec<usize> = REQUIRED_NUMBERS.iter().map(|c| find(c)).collect::<Result<_>>()?;
+    let opt_idx: Vec<usize> = OPTIONAL_NUMBERS.iter().map(|c| find(c)).collect::<Result<_>>()?;
     let unit_idx = crate::csv_input::column(&headers, "FE_UNIT");
     let category_idx = crate::csv_input::column(&headers, "Test Category");
     let mut rows = Vec::new();
