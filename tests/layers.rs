@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 const LAYERS: &[(&str, &[&str])] = &[
     ("foundation", &["units", "error", "text", "limits", "suggest", "output", "stats"]),
     ("input reading", &["input_file", "csv_input", "ingest"]),
-    ("parameters and route", &["vehicle", "grid_factors", "scenario", "overrides", "cycle", "route", "profile"]),
+    ("parameters and route", &["vehicle", "epa", "grid_factors", "scenario", "overrides", "cycle", "route", "profile"]),
     ("drive", &["drive"]),
     ("model", &["model"]),
     ("outputs", &["results", "report"]),

@@ -57,6 +57,12 @@ pub struct Prepared {
     pub inv_battery_capacity_per_j: f64,
     /// b_e,spec, kg/J (Eq. 9).
     pub sfc_kg_per_j: f64,
+    /// Rise of b_e per W of engine power, 1/W (0 unless the vehicle file gives
+    /// `fuel_consumption_rise_at_rated_power`; the thesis's Eq. 9 has none).
+    pub sfc_rise_per_w: f64,
+    /// Fuel saved per J of wheel braking in ice mode, kg/J (b_e x `ice_mode_recuperation_share`;
+    /// 0 unless a from-epa hybrid file gives it).
+    pub ice_recuperation_credit_kg_per_j: f64,
     /// ṁ_0, kg/s (Eq. 9).
     pub idle_fuel_kg_per_s: f64,
     /// P_Bat,0, W (Eq. 10).
@@ -110,6 +116,13 @@ impl Prepared {
             battery_capacity_j: battery_j,
             inv_battery_capacity_per_j: 1.0 / battery_j,
             sfc_kg_per_j: g_per_kwh_to_kg_per_j(vehicle.specific_fuel_consumption_g_per_kwh),
+            sfc_rise_per_w: if vehicle.engine_power_kw > 0.0 {
+                vehicle.fuel_consumption_rise_at_rated_power / (vehicle.engine_power_kw * 1e3)
+            } else {
+                0.0
+            },
+            ice_recuperation_credit_kg_per_j: g_per_kwh_to_kg_per_j(vehicle.specific_fuel_consumption_g_per_kwh)
+                * vehicle.ice_mode_recuperation_share,
             idle_fuel_kg_per_s: l_per_h_to_kg_per_s(vehicle.engine_idle_fuel_l_per_h, vehicle.fuel_density_kg_per_l),
             battery_base_w: vehicle.battery_base_load_w,
             recuperation_eta_offset: vehicle
@@ -591,13 +604,17 @@ impl Flows {
     /// Fuel mass flow, Eq. 9: ṁ_0 + b_e (P_aux + P_charge + F_D v), with P_aux and P_charge the
     /// part of the engine output that is not traction, kg/s.
     #[inline(always)]
-    fn fuel_rate_kg_per_s(&self, p: &Prepared, rules: &SplitRules, active: Mode) -> f64 {
+    /// The optional rise of b_e with the engine's power and the ICE-mode recuperation credit
+    /// (`braking_w`: the wheel's braking power) are 0 for the thesis vehicles (fitted vehicles
+    /// from the EPA list, `vehicles from-epa`).
+    fn fuel_rate_kg_per_s(&self, p: &Prepared, rules: &SplitRules, active: Mode, braking_w: f64) -> f64 {
+        let power_fuel = p.sfc_kg_per_j * self.engine_w * (1.0 + p.sfc_rise_per_w * self.engine_w);
         if !self.engine_running {
             0.0
         } else if active == Mode::Ice {
-            rules.ice_idle_fuel_kg_per_s + p.sfc_kg_per_j * self.engine_w
+            rules.ice_idle_fuel_kg_per_s + power_fuel - p.ice_recuperation_credit_kg_per_j * braking_w
         } else {
-            p.idle_fuel_kg_per_s + p.sfc_kg_per_j * self.engine_w
+            p.idle_fuel_kg_per_s + power_fuel
         }
     }
 }
@@ -672,7 +689,7 @@ pub fn run<R: Recorder<StepRecord>>(
             charging_power_w: flows.charging_w,
             aux_power_w: rules.aux_w,
             battery_power_w: flows.battery_w,
-            fuel_rate_kg_per_s: flows.fuel_rate_kg_per_s(p, &rules, state.active),
+            fuel_rate_kg_per_s: flows.fuel_rate_kg_per_s(p, &rules, state.active, motion.braking_w()),
             soc,
             battery_energy_j: 0.0,
             fuel_energy_j: 0.0,
