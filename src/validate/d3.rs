@@ -387,199 +387,282 @@ fn power_factor(unit: &str) -> Option<f64> {
     }
 }
 
-/// Parses D3 text; `source` names it in errors, `id` and `cycle` label the test.
 /// Largest battery voltage and current magnitude a D3 test may show (traction batteries run
 /// at up to about 900 V and some hundred amperes; beyond this a channel is broken).
 pub const MAX_ABS_VOLTAGE_V: f64 = crate::limits::BATTERY_VOLTAGE_V.max;
 pub const MAX_ABS_CURRENT_A: f64 = crate::limits::BATTERY_CURRENT_A.max;
 
-pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Test> {
-    let mut lines = text.lines().enumerate();
-    let Some((_, header_line)) = lines.next() else {
-        return Err(Error::input(source, "line 1", "a tab-separated header line (Time[sec], Dyno_Speed[mph], ...)"));
-    };
-    let raw_headers: Vec<&str> = header_line.split('\t').map(str::trim).collect();
-    let headers: Vec<HeaderName> = raw_headers.iter().map(|h| split_header(h)).collect();
-    let missing = |what: &str| {
-        Error::input(
-            source,
-            "line 1",
-            format!("a tab-separated header with a {what} column, found: {}", crate::text::list(&raw_headers, ", ")),
-        )
-    };
-    let time_col = find_column(&headers, |n| n.starts_with("time"), |_| true).ok_or_else(|| missing("time"))?;
-    let speed_col = find_column(&headers, |n| n.contains("speed") || n.contains("spd"), |n| n.contains("dyno"))
-        .ok_or_else(|| missing("speed (e.g. Dyno_Speed[mph])"))?;
-    let is_battery = |n: &str| n.contains("batt") || n.starts_with("ess_") || n.contains("_ess_");
-    let voltage_col = find_column(&headers, |n| is_battery(n) && n.contains("volt"), |n| n.contains("hv"))
-        .ok_or_else(|| missing("battery voltage (e.g. HV_Battery_Voltage[V])"))?;
-    let current_col = find_column(&headers, |n| is_battery(n) && n.contains("curr"), |n| n.contains("hv"))
-        .ok_or_else(|| missing("battery current (e.g. HV_Battery_Current[A])"))?;
-    let soc_col = find_column(&headers, |n| is_battery(n) && n.contains("soc"), |n| n.contains("hv"));
-    let phase_col = find_column(&headers, |n| n.starts_with("phase"), |_| true);
-    let tractive_col =
-        find_column(&headers, |n| n.contains("tractive") || n.contains("effort"), |n| n.contains("dyno"))
-            .filter(|&c| headers[c].unit == "n");
-    // An energy channel (cumulative) or, failing that, a power channel of the battery.
-    let energy_col = find_column(&headers, |n| is_battery(n) && n.contains("energy"), |n| n.contains("hv"))
-        .and_then(|c| energy_factor(&headers[c].unit).map(|f| (c, ChannelKind::Energy, f)))
-        .or_else(|| {
-            find_column(&headers, |n| is_battery(n) && n.contains("power"), |n| n.contains("hv"))
-                .and_then(|c| power_factor(&headers[c].unit).map(|f| (c, ChannelKind::Power, f)))
-        });
+/// Where a D3 file's channels are, read from its header line.
+struct D3Layout {
+    raw_headers: Vec<String>,
+    time_col: usize,
+    speed_col: usize,
+    speed_to_mps: f64,
+    voltage_col: usize,
+    current_col: usize,
+    soc_col: Option<usize>,
+    phase_col: Option<usize>,
+    tractive_col: Option<usize>,
+    /// An energy channel (cumulative) or, failing that, a power channel, with its factor to SI.
+    energy_col: Option<(usize, ChannelKind, f64)>,
+    /// Fields a row needs at least.
+    needed: usize,
+}
 
-    let speed_unit = &headers[speed_col].unit;
-    let Some(speed_to_mps) = speed_factor(speed_unit) else {
-        return Err(Error::input(
-            source,
-            "line 1",
-            format!("speed column {} in [mph], [km/h] or [m/s], found [{speed_unit}]", raw_headers[speed_col]),
-        ));
-    };
-    for (col, wanted) in
-        [(time_col, &["s", "sec", "secs", "seconds"][..]), (voltage_col, &["v"][..]), (current_col, &["a"][..])]
-    {
-        if !wanted.contains(&headers[col].unit.as_str()) {
+impl D3Layout {
+    /// The channels by name (`Dyno_Speed[mph]`, `HV_Battery_Voltage[V]`, ...) with their units
+    /// checked; errors name the header.
+    fn from_header(header: &[&str], source: &str) -> Result<D3Layout> {
+        let headers: Vec<HeaderName> = header.iter().map(|h| split_header(h)).collect();
+        let missing = |what: &str| {
+            Error::input(
+                source,
+                "line 1",
+                format!("a tab-separated header with a {what} column, found: {}", crate::text::list(header, ", ")),
+            )
+        };
+        let time_col = find_column(&headers, |n| n.starts_with("time"), |_| true).ok_or_else(|| missing("time"))?;
+        let speed_col = find_column(&headers, |n| n.contains("speed") || n.contains("spd"), |n| n.contains("dyno"))
+            .ok_or_else(|| missing("speed (e.g. Dyno_Speed[mph])"))?;
+        let is_battery = |n: &str| n.contains("batt") || n.starts_with("ess_") || n.contains("_ess_");
+        let battery = |what: &str| find_column(&headers, |n| is_battery(n) && n.contains(what), |n| n.contains("hv"));
+        let voltage_col = battery("volt").ok_or_else(|| missing("battery voltage (e.g. HV_Battery_Voltage[V])"))?;
+        let current_col = battery("curr").ok_or_else(|| missing("battery current (e.g. HV_Battery_Current[A])"))?;
+        let tractive_col =
+            find_column(&headers, |n| n.contains("tractive") || n.contains("effort"), |n| n.contains("dyno"))
+                .filter(|&c| headers[c].unit == "n");
+        let energy_col = battery("energy")
+            .and_then(|c| energy_factor(&headers[c].unit).map(|f| (c, ChannelKind::Energy, f)))
+            .or_else(|| {
+                battery("power").and_then(|c| power_factor(&headers[c].unit).map(|f| (c, ChannelKind::Power, f)))
+            });
+        let speed_unit = &headers[speed_col].unit;
+        let Some(speed_to_mps) = speed_factor(speed_unit) else {
             return Err(Error::input(
                 source,
                 "line 1",
-                format!("column {} in [{}], found [{}]", raw_headers[col], wanted[0].to_uppercase(), headers[col].unit),
+                format!("speed column {} in [mph], [km/h] or [m/s], found [{speed_unit}]", header[speed_col]),
             ));
-        }
-    }
-    let needed = [time_col, speed_col, voltage_col, current_col]
-        .into_iter()
-        .chain(soc_col)
-        .chain(phase_col)
-        .chain(tractive_col)
-        .chain(energy_col.map(|(c, _, _)| c))
-        .max()
-        .unwrap_or(0)
-        + 1;
-    let mut raw_phase: Vec<f64> = Vec::new();
-
-    let mut test = D3Test {
-        id: id.to_string(),
-        cycle: cycle.to_string(),
-        source: source.to_string(),
-        columns: D3Columns {
-            time: raw_headers[time_col].to_string(),
-            speed: raw_headers[speed_col].to_string(),
-            voltage: raw_headers[voltage_col].to_string(),
-            current: raw_headers[current_col].to_string(),
-            soc: soc_col.map(|c| raw_headers[c].to_string()),
-            phase: phase_col.map(|c| raw_headers[c].to_string()),
-            tractive: tractive_col.map(|c| raw_headers[c].to_string()),
-        },
-        time_s: Vec::new(),
-        speed_mps: Vec::new(),
-        voltage_v: Vec::new(),
-        current_a: Vec::new(),
-        initial_soc_pct: None,
-        soc_pct: Vec::new(),
-        phase: Vec::new(),
-        tractive_n: Vec::new(),
-        energy_channel: energy_col.map(|(c, kind, _)| EnergyChannel {
-            name: raw_headers[c].to_string(),
-            kind,
-            values: Vec::new(),
-        }),
-        warnings: Vec::new(),
-    };
-    let noise_floor_mps = NEGATIVE_NOISE_KMH * MPS_PER_KMH;
-    let mut clamped = 0usize;
-    let mut most_negative_mps = 0.0f64;
-    let mut fields: Vec<&str> = Vec::with_capacity(headers.len());
-    for (index, line) in lines {
-        let line_no = index + 1;
-        if line.trim().is_empty() {
-            continue;
-        }
-        fields.clear();
-        fields.extend(line.split('\t').map(str::trim));
-        if fields.len() < needed {
-            return Err(Error::input(
-                source,
-                format!("line {line_no}"),
-                format!("{needed} tab-separated fields or more, found {}", fields.len()),
-            ));
-        }
-        let number = |col: usize| -> Result<f64> {
-            let text = fields[col];
-            match text.parse::<f64>() {
-                Ok(value) if value.is_finite() => Ok(value),
-                _ => Err(Error::input(
-                    source,
-                    format!("line {line_no}"),
-                    format!("{} = {}: expected a finite number", bounded(raw_headers[col], 80), quote(text)),
-                )),
-            }
         };
-        let t = number(time_col)?;
-        if t < 0.0 {
+        for (col, wanted) in
+            [(time_col, &["s", "sec", "secs", "seconds"][..]), (voltage_col, &["v"][..]), (current_col, &["a"][..])]
+        {
+            if !wanted.contains(&headers[col].unit.as_str()) {
+                return Err(Error::input(
+                    source,
+                    "line 1",
+                    format!("column {} in [{}], found [{}]", header[col], wanted[0].to_uppercase(), headers[col].unit),
+                ));
+            }
+        }
+        let mut layout = D3Layout {
+            raw_headers: header.iter().map(|h| h.to_string()).collect(),
+            time_col,
+            speed_col,
+            speed_to_mps,
+            voltage_col,
+            current_col,
+            soc_col: battery("soc"),
+            phase_col: find_column(&headers, |n| n.starts_with("phase"), |_| true),
+            tractive_col,
+            energy_col,
+            needed: 0,
+        };
+        layout.needed = [time_col, speed_col, voltage_col, current_col]
+            .into_iter()
+            .chain(layout.soc_col)
+            .chain(layout.phase_col)
+            .chain(tractive_col)
+            .chain(energy_col.map(|(c, _, _)| c))
+            .max()
+            .unwrap_or(0)
+            + 1;
+        Ok(layout)
+    }
+
+    /// A test with no samples yet, naming the columns it reads.
+    fn empty_test(&self, id: &str, cycle: &str, source: &str) -> D3Test {
+        let name = |c: usize| self.raw_headers[c].clone();
+        D3Test {
+            id: id.to_string(),
+            cycle: cycle.to_string(),
+            source: source.to_string(),
+            columns: D3Columns {
+                time: name(self.time_col),
+                speed: name(self.speed_col),
+                voltage: name(self.voltage_col),
+                current: name(self.current_col),
+                soc: self.soc_col.map(name),
+                phase: self.phase_col.map(name),
+                tractive: self.tractive_col.map(name),
+            },
+            time_s: Vec::new(),
+            speed_mps: Vec::new(),
+            voltage_v: Vec::new(),
+            current_a: Vec::new(),
+            initial_soc_pct: None,
+            soc_pct: Vec::new(),
+            phase: Vec::new(),
+            tractive_n: Vec::new(),
+            energy_channel: self.energy_col.map(|(c, kind, _)| EnergyChannel {
+                name: name(c),
+                kind,
+                values: Vec::new(),
+            }),
+            warnings: Vec::new(),
+        }
+    }
+}
+
+/// What the row loop counts beside the samples.
+#[derive(Default)]
+struct RowCounts {
+    raw_phase: Vec<f64>,
+    clamped: usize,
+    most_negative_mps: f64,
+}
+
+/// Parses D3 text (tab-separated, one header line); `source` names it in errors, `id` and
+/// `cycle` label the test. Rows are read by the `csv` crate (tab delimiter, no quoting, cells
+/// trimmed) with their line numbers.
+pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Test> {
+    let mut reader = csv::ReaderBuilder::new()
+        .delimiter(b'\t')
+        .has_headers(false)
+        .flexible(true)
+        .quoting(false)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut records = reader.records();
+    let record_error = |err: csv::Error| {
+        let line = err.position().map(|p| p.line()).unwrap_or(0);
+        Error::input(source, format!("line {line}"), format!("cannot read the row ({err})"))
+    };
+    let header = match records.next() {
+        Some(record) => record.map_err(record_error)?,
+        None => {
+            return Err(Error::input(
+                source,
+                "line 1",
+                "a tab-separated header line (Time[sec], Dyno_Speed[mph], ...)",
+            ));
+        }
+    };
+    let layout = D3Layout::from_header(&header.iter().collect::<Vec<_>>(), source)?;
+    let mut test = layout.empty_test(id, cycle, source);
+    let mut counts = RowCounts::default();
+    for record in records {
+        let record = record.map_err(record_error)?;
+        if record.iter().all(str::is_empty) {
             continue;
         }
-        if let Some(&previous) = test.time_s.last()
-            && t <= previous
-        {
+        let line_no = record.position().map(|p| p.line() as usize).unwrap_or(0);
+        read_row(&layout, &record, line_no, source, &mut test, &mut counts)?;
+    }
+    finish_test(test, &layout, counts, source)
+}
+
+/// One row into the test's columns: time (negative times skipped, then strictly increasing),
+/// speed (small negative noise clamped), voltage and current within their bounds, the optional
+/// channels.
+fn read_row(
+    layout: &D3Layout,
+    fields: &csv::StringRecord,
+    line_no: usize,
+    source: &str,
+    test: &mut D3Test,
+    counts: &mut RowCounts,
+) -> Result<()> {
+    let headers = &layout.raw_headers;
+    if fields.len() < layout.needed {
+        return Err(Error::input(
+            source,
+            format!("line {line_no}"),
+            format!("{} tab-separated fields or more, found {}", layout.needed, fields.len()),
+        ));
+    }
+    let number = |col: usize| -> Result<f64> {
+        let text = &fields[col];
+        match text.parse::<f64>() {
+            Ok(value) if value.is_finite() => Ok(value),
+            _ => Err(Error::input(
+                source,
+                format!("line {line_no}"),
+                format!("{} = {}: expected a finite number", bounded(&headers[col], 80), quote(text)),
+            )),
+        }
+    };
+    let t = number(layout.time_col)?;
+    if t < 0.0 {
+        return Ok(());
+    }
+    if let Some(&previous) = test.time_s.last()
+        && t <= previous
+    {
+        return Err(Error::input(
+            source,
+            format!("line {line_no}"),
+            format!("{} = {t} after {previous}: expected strictly increasing time", headers[layout.time_col]),
+        ));
+    }
+    let mut speed = number(layout.speed_col)? * layout.speed_to_mps;
+    if speed < 0.0 {
+        if speed < NEGATIVE_NOISE_KMH * MPS_PER_KMH {
             return Err(Error::input(
                 source,
                 format!("line {line_no}"),
-                format!("{} = {t} after {previous}: expected strictly increasing time", raw_headers[time_col]),
+                format!(
+                    "{} = {}: expected a speed >= 0 (noise down to {NEGATIVE_NOISE_KMH} km/h is clamped)",
+                    headers[layout.speed_col],
+                    quote(&fields[layout.speed_col])
+                ),
             ));
         }
-        let mut speed = number(speed_col)? * speed_to_mps;
-        if speed < 0.0 {
-            if speed < noise_floor_mps {
-                return Err(Error::input(
-                    source,
-                    format!("line {line_no}"),
-                    format!(
-                        "{} = {}: expected a speed >= 0 (noise down to {NEGATIVE_NOISE_KMH} km/h is clamped)",
-                        raw_headers[speed_col], fields[speed_col]
-                    ),
-                ));
-            }
-            clamped += 1;
-            most_negative_mps = most_negative_mps.min(speed);
-            speed = 0.0;
-        }
-        test.time_s.push(t);
-        test.speed_mps.push(speed);
-        let voltage = number(voltage_col)?;
-        let current = number(current_col)?;
-        // Within what a traction battery can show, so that V x I and its integral stay finite.
-        for (value, col, limit, unit) in
-            [(voltage, voltage_col, MAX_ABS_VOLTAGE_V, "V"), (current, current_col, MAX_ABS_CURRENT_A, "A")]
-        {
-            if value.abs() > limit {
-                return Err(Error::input(
-                    source,
-                    format!("line {line_no}"),
-                    format!("{} = {}: expected at most {limit} {unit} in magnitude", raw_headers[col], fields[col]),
-                ));
-            }
-        }
-        test.voltage_v.push(voltage);
-        test.current_a.push(current);
-        if let Some(col) = soc_col {
-            let soc = number(col)?;
-            if test.initial_soc_pct.is_none() && soc > 0.0 && soc <= 100.0 {
-                test.initial_soc_pct = Some(soc);
-            }
-            test.soc_pct.push(soc);
-        }
-        if let Some(col) = phase_col {
-            raw_phase.push(number(col)?);
-        }
-        if let Some(col) = tractive_col {
-            test.tractive_n.push(number(col)?);
-        }
-        if let (Some((col, _, factor)), Some(channel)) = (energy_col, test.energy_channel.as_mut()) {
-            channel.values.push(number(col)? * factor);
+        counts.clamped += 1;
+        counts.most_negative_mps = counts.most_negative_mps.min(speed);
+        speed = 0.0;
+    }
+    test.time_s.push(t);
+    test.speed_mps.push(speed);
+    let voltage = number(layout.voltage_col)?;
+    let current = number(layout.current_col)?;
+    // Within what a traction battery can show, so that V x I and its integral stay finite.
+    for (value, col, limit, unit) in
+        [(voltage, layout.voltage_col, MAX_ABS_VOLTAGE_V, "V"), (current, layout.current_col, MAX_ABS_CURRENT_A, "A")]
+    {
+        if value.abs() > limit {
+            return Err(Error::input(
+                source,
+                format!("line {line_no}"),
+                format!("{} = {}: expected at most {limit} {unit} in magnitude", headers[col], quote(&fields[col])),
+            ));
         }
     }
-    test.phase = assign_phases(&raw_phase);
+    test.voltage_v.push(voltage);
+    test.current_a.push(current);
+    if let Some(col) = layout.soc_col {
+        let soc = number(col)?;
+        if test.initial_soc_pct.is_none() && soc > 0.0 && soc <= 100.0 {
+            test.initial_soc_pct = Some(soc);
+        }
+        test.soc_pct.push(soc);
+    }
+    if let Some(col) = layout.phase_col {
+        counts.raw_phase.push(number(col)?);
+    }
+    if let Some(col) = layout.tractive_col {
+        test.tractive_n.push(number(col)?);
+    }
+    if let (Some((col, _, factor)), Some(channel)) = (layout.energy_col, test.energy_channel.as_mut()) {
+        channel.values.push(number(col)? * factor);
+    }
+    Ok(())
+}
+
+/// Phases assigned, the whole test checked (two samples, a battery that delivers energy), and
+/// the warnings of the row loop and of the current's sign added.
+fn finish_test(mut test: D3Test, layout: &D3Layout, counts: RowCounts, source: &str) -> Result<D3Test> {
+    test.phase = assign_phases(&counts.raw_phase);
     if test.time_s.len() < 2 {
         return Err(Error::input(source, "", "at least two samples with time >= 0"));
     }
@@ -588,14 +671,15 @@ pub fn parse_d3(text: &str, source: &str, id: &str, cycle: &str) -> Result<D3Tes
     if test.current_a.iter().all(|&i| i == 0.0) || !test.dc_energy_j().is_finite() {
         return Err(Error::input(
             source,
-            raw_headers[current_col],
+            &layout.raw_headers[layout.current_col],
             "a battery current that is not zero throughout (the measured DC energy is 0: nothing to validate)",
         ));
     }
-    if clamped > 0 {
+    if counts.clamped > 0 {
         test.warnings.push(format!(
-            "{source}: {clamped} negative speed samples (down to {:.3} km/h) clamped to 0",
-            most_negative_mps / MPS_PER_KMH
+            "{source}: {} negative speed samples (down to {:.3} km/h) clamped to 0",
+            counts.clamped,
+            counts.most_negative_mps / MPS_PER_KMH
         ));
     }
     if let Some(warning) = sign_warning(&test) {
