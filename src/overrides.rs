@@ -89,30 +89,16 @@ impl RunOverrides {
             }
         };
         text("--scenario", self.scenario.clone());
-        for (flag, value) in
-            [("--soc0", self.soc0_pct), ("--aux-w", self.aux_w), ("--ac-w", self.ac_w), ("--big-w", self.big_w)]
-        {
-            text(flag, value.map(|v| crate::error::number_text(v)));
-        }
         text("--grid", self.grid.clone());
-        for (flag, value) in [
-            ("--grid-kg-per-kwh", self.grid_kg_per_kwh),
-            ("--eta-ep", self.eta_ep),
-            ("--be", self.be_g_per_kwh),
-            ("--rec-max-kw", self.rec_max_kw),
-            ("--mass-kg", self.mass_kg),
-            ("--p-gain", self.p_gain),
-            ("--i-gain", self.i_gain),
-        ] {
-            text(flag, value.map(|v| crate::error::number_text(v)));
+        for (flag, value) in self.numeric_flags() {
+            text(flag, value.map(crate::error::number_text));
         }
         out
     }
 
-    /// Refuses a flag value that is not a finite number, naming the flag (the scenario and
-    /// vehicle checks then bound the ranges).
-    pub fn check_finite(&self) -> Result<()> {
-        for (flag, value) in [
+    /// The numeric flags with their values, in the order the page lists them.
+    fn numeric_flags(&self) -> [(&'static str, Option<f64>); 11] {
+        [
             ("--soc0", self.soc0_pct),
             ("--aux-w", self.aux_w),
             ("--ac-w", self.ac_w),
@@ -124,7 +110,13 @@ impl RunOverrides {
             ("--mass-kg", self.mass_kg),
             ("--p-gain", self.p_gain),
             ("--i-gain", self.i_gain),
-        ] {
+        ]
+    }
+
+    /// Refuses a flag value that is not a finite number, naming the flag (the scenario and
+    /// vehicle checks then bound the ranges).
+    pub fn check_finite(&self) -> Result<()> {
+        for (flag, value) in self.numeric_flags() {
             if let Some(v) = value
                 && !v.is_finite()
             {
