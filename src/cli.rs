@@ -126,6 +126,8 @@ pub enum Command {
     Profile(ProfileArgs),
     /// List the built-in cycles with their key data.
     Cycles,
+    /// List the grid CO2 factors (`--grid` codes): country, factor, year and source.
+    Grids,
     /// List the built-in vehicles, or print one as editable TOML.
     Vehicles {
         #[command(subcommand)]
@@ -282,8 +284,9 @@ pub struct RunFlags {
     /// Initial state of charge, %.
     #[arg(long = "soc0")]
     pub soc0_pct: Option<f64>,
-    /// Grid mix for the selected CO2 figure: japan, austria or a country code (de, nl, ...);
-    /// default: the drive's country, else the scenario's.
+    /// Grid mix for the selected CO2 figure: a country code (de, fr, jp, ...: Ember data), the
+    /// thesis's japan or austria, see `routes2report grids`; default: the drive's country,
+    /// else the scenario's.
     #[arg(long)]
     pub grid: Option<String>,
     /// Grid CO2 factor, kg CO2-eq per kWh (overrides --grid).
@@ -307,6 +310,16 @@ pub struct RunFlags {
     /// PI driver integral gain.
     #[arg(long = "i-gain")]
     pub i_gain: Option<f64>,
+    /// Charger and battery efficiency, wall to battery (fraction; default 0.86): CO2 on a
+    /// country's grid counts the energy drawn from the grid.
+    #[arg(long = "charging-efficiency")]
+    pub charging_efficiency: Option<f64>,
+    /// Price of one kWh from the grid (any currency): the report ranks the options by cost.
+    #[arg(long = "price-kwh")]
+    pub price_kwh: Option<f64>,
+    /// Price of one litre of fuel (same currency as --price-kwh).
+    #[arg(long = "price-l")]
+    pub price_l: Option<f64>,
 }
 
 impl RunFlags {
@@ -326,6 +339,9 @@ impl RunFlags {
             mass_kg: self.mass_kg,
             p_gain: self.p_gain,
             i_gain: self.i_gain,
+            charging_efficiency: self.charging_efficiency,
+            price_kwh: self.price_kwh,
+            price_l: self.price_l,
         };
         overrides.check_finite()?;
         Ok(overrides)

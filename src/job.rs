@@ -351,6 +351,7 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
         ltm: None,
         seed_spread: None,
         grid_reason,
+        prices: report::Prices { per_kwh: plan.overrides.price_kwh, per_l: plan.overrides.price_l },
     };
     let mut input = input;
     input.ltm = ltm_comparison(plan, &scenario, &input.drives)?;

@@ -38,6 +38,12 @@ pub struct RunOverrides {
     /// PI driver gains (Eq. 1).
     pub p_gain: Option<f64>,
     pub i_gain: Option<f64>,
+    /// Wall-to-battery efficiency for the CO2 of data grids (scenario `charging_efficiency`).
+    pub charging_efficiency: Option<f64>,
+    /// Price of a kWh drawn from the grid and of a litre of fuel (any currency), for the
+    /// report's cost ranking; not a model input.
+    pub price_kwh: Option<f64>,
+    pub price_l: Option<f64>,
 }
 
 impl RunOverrides {
@@ -64,6 +70,7 @@ impl RunOverrides {
         set(&mut scenario.initial_soc_pct, self.soc0_pct);
         set(&mut scenario.driver.p, self.p_gain);
         set(&mut scenario.driver.i, self.i_gain);
+        set(&mut scenario.charging_efficiency, self.charging_efficiency);
         if let Some(grid) = self.grid()? {
             scenario.grid = grid;
         }
@@ -116,6 +123,9 @@ impl RunOverrides {
             ("--mass-kg", self.mass_kg),
             ("--p-gain", self.p_gain),
             ("--i-gain", self.i_gain),
+            ("--charging-efficiency", self.charging_efficiency),
+            ("--price-kwh", self.price_kwh),
+            ("--price-l", self.price_l),
         ] {
             text(flag, value.map(|v| crate::error::number_text(v)));
         }
@@ -137,11 +147,21 @@ impl RunOverrides {
             ("--mass-kg", self.mass_kg),
             ("--p-gain", self.p_gain),
             ("--i-gain", self.i_gain),
+            ("--charging-efficiency", self.charging_efficiency),
+            ("--price-kwh", self.price_kwh),
+            ("--price-l", self.price_l),
         ] {
             if let Some(v) = value
                 && !v.is_finite()
             {
                 return Err(Error::input(flag, crate::error::number_text(v), "a finite number"));
+            }
+        }
+        for (flag, value) in [("--price-kwh", self.price_kwh), ("--price-l", self.price_l)] {
+            if let Some(v) = value
+                && !(0.0..=1e6).contains(&v)
+            {
+                return Err(Error::input(flag, crate::error::number_text(v), "a price from 0 to 1e6 per unit"));
             }
         }
         Ok(())

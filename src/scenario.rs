@@ -16,14 +16,15 @@ use crate::error::{Error, Result};
 use crate::input_file::read_input_text;
 use crate::vehicle::toml_error;
 
-/// Electricity generation mix for the well-to-wheel CO2 of battery energy (Table 1), a country
-/// of the grid-factor table ([`crate::grid_factors`]), or a factor of the user's
-/// (`--grid-kg-per-kwh`). Serialised as its `--grid` text (`japan`, `de`, `0.35`).
+/// Electricity generation mix for the CO2 of battery energy: the thesis's named factors
+/// (Table 1, on battery energy), a country of the grid-factor table ([`crate::grid_factors`],
+/// Ember data, on the energy drawn from the grid), or a factor of the user's
+/// (`--grid-kg-per-kwh`, on grid energy). Serialised as its `--grid` text (`japan`, `de`, `0.35`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Grid {
-    /// 0.506 kg CO2-eq/kWh (Table 1).
+    /// 0.506 kg CO2-eq/kWh (Table 1, thesis basis).
     Japan,
-    /// 0.219 kg CO2-eq/kWh (Table 1).
+    /// 0.219 kg CO2-eq/kWh (Table 1, thesis basis).
     Austria,
     /// A row of the country table (its lower-case ISO code).
     Country(&'static str),
@@ -46,60 +47,68 @@ impl Grid {
         Ok(Grid::Custom { g_per_mwh: (kg_per_kwh * 1e6).round() as u32 })
     }
 
-    /// The grid of a country code or name, when the table has it (`jp`, `at` are the thesis's).
+    /// The grid of a country code or name, when the table has it (Ember's row; the thesis's
+    /// factors are the named grids `japan` and `austria`).
     pub fn country(code: &str) -> Option<Grid> {
         let row = crate::grid_factors::by_code(code)?;
-        Some(match row.code {
-            "jp" => Grid::Japan,
-            "at" => Grid::Austria,
-            code => Grid::Country(code),
-        })
+        Some(Grid::Country(row.code))
     }
 
-    /// Well-to-wheel CO2 of electrical energy, kg CO2-eq per kWh (thesis Table 1; the country
-    /// table; the user's figure).
-    pub fn co2_kg_per_kwh(self) -> f64 {
+    /// The factor with its source and year.
+    pub fn factor(self) -> crate::grid_factors::GridFactor {
+        use crate::grid_factors::{GridFactor, THESIS_AUSTRIA, THESIS_JAPAN};
         match self {
-            Grid::Japan => 0.506,
-            Grid::Austria => 0.219,
-            Grid::Country(code) => crate::grid_factors::by_code(code).map(|f| f.kg_per_kwh).unwrap_or(f64::NAN),
-            Grid::Custom { g_per_mwh } => g_per_mwh as f64 * 1e-6,
+            Grid::Japan => THESIS_JAPAN,
+            Grid::Austria => THESIS_AUSTRIA,
+            Grid::Country(code) => crate::grid_factors::by_code(code).copied().unwrap_or(GridFactor {
+                code: "unknown",
+                country: "unknown",
+                kg_per_kwh: f64::NAN,
+                year: 0,
+                source: "none",
+                per_grid_kwh: true,
+            }),
+            Grid::Custom { g_per_mwh } => GridFactor {
+                code: "custom",
+                country: "given",
+                kg_per_kwh: g_per_mwh as f64 * 1e-6,
+                year: 0,
+                source: "--grid-kg-per-kwh",
+                per_grid_kwh: true,
+            },
         }
+    }
+
+    /// CO2 of electrical energy, kg CO2-eq per kWh (thesis Table 1; the country table; the
+    /// user's figure).
+    pub fn co2_kg_per_kwh(self) -> f64 {
+        self.factor().kg_per_kwh
+    }
+
+    /// Whether the factor applies to the energy drawn from the grid (charging losses count):
+    /// true for the data rows and a user's factor, false for the thesis's (battery energy).
+    pub fn per_grid_kwh(self) -> bool {
+        self.factor().per_grid_kwh
     }
 
     pub fn as_str(self) -> &'static str {
-        match self {
-            Grid::Japan => "japan",
-            Grid::Austria => "austria",
-            Grid::Country(code) => crate::grid_factors::by_code(code).map(|f| f.code).unwrap_or("unknown"),
-            Grid::Custom { .. } => "custom",
-        }
+        self.factor().code
     }
 
     /// Words for the page: the mix, its factor and where the factor comes from.
     pub fn describe(self) -> String {
+        let f = self.factor();
         match self {
-            Grid::Japan | Grid::Austria | Grid::Country(_) => {
-                let code = if self == Grid::Japan {
-                    "jp"
-                } else if self == Grid::Austria {
-                    "at"
-                } else {
-                    self.as_str()
-                };
-                match crate::grid_factors::by_code(code) {
-                    Some(f) => format!(
-                        "{} ({}): {:.3} kg CO2-eq/kWh ({}, {})",
-                        f.country,
-                        f.code.to_uppercase(),
-                        f.kg_per_kwh,
-                        f.source,
-                        f.year
-                    ),
-                    None => format!("{self}: {:.3} kg CO2-eq/kWh", self.co2_kg_per_kwh()),
-                }
-            }
-            Grid::Custom { .. } => format!("{:.3} kg CO2-eq/kWh (given with --grid-kg-per-kwh)", self.co2_kg_per_kwh()),
+            Grid::Custom { .. } => format!("{:.3} kg CO2-eq/kWh (given with --grid-kg-per-kwh)", f.kg_per_kwh),
+            Grid::Japan | Grid::Austria => format!("{}: {:.3} kg CO2-eq/kWh ({})", f.country, f.kg_per_kwh, f.source),
+            _ => format!(
+                "{} ({}): {:.3} kg CO2-eq/kWh ({}{})",
+                f.country,
+                f.code.to_uppercase(),
+                f.kg_per_kwh,
+                f.source,
+                if f.year > 0 { format!(", {}", f.year) } else { String::new() }
+            ),
         }
     }
 }
@@ -131,8 +140,8 @@ impl FromStr for Grid {
     fn from_str(text: &str) -> Result<Self> {
         let lower = text.trim().to_ascii_lowercase();
         match lower.as_str() {
-            "japan" | "jp" => return Ok(Grid::Japan),
-            "austria" | "at" => return Ok(Grid::Austria),
+            "japan" | "thesis-japan" => return Ok(Grid::Japan),
+            "austria" | "thesis-austria" => return Ok(Grid::Austria),
             _ => {}
         }
         if let Some(grid) = Grid::country(&lower) {
@@ -144,7 +153,10 @@ impl FromStr for Grid {
         Err(Error::input(
             "--grid",
             text,
-            "japan, austria, a country code of the grid table (de, nl, fr, us, ...) or a factor in kg/kWh",
+            format!(
+                "a factor in kg/kWh or one of the grids (`routes2report grids` lists them with their factors): {}",
+                crate::grid_factors::valid_codes()
+            ),
         ))
     }
 }
@@ -271,6 +283,19 @@ pub struct Scenario {
     /// is one reason it reads lower than the AVM; on makes the comparison like for like.
     #[serde(default)]
     pub ltm_aux_loads: bool,
+    /// Charger and battery efficiency from the wall to the battery's DC energy (fraction): the
+    /// CO2 of a data grid counts the energy drawn from the grid, battery kWh / this. 0.86 is
+    /// FASTSim's wall-to-battery default; the thesis's factors apply to battery energy as in
+    /// the thesis.
+    #[serde(default = "default_charging_efficiency")]
+    pub charging_efficiency: f64,
+}
+
+/// FASTSim's charger-plus-battery efficiency, wall to battery.
+pub const DEFAULT_CHARGING_EFFICIENCY: f64 = 0.86;
+
+fn default_charging_efficiency() -> f64 {
+    DEFAULT_CHARGING_EFFICIENCY
 }
 
 impl Scenario {
@@ -290,6 +315,7 @@ impl Scenario {
             ice_idles_at_standstill: true,
             battery_base_load_in_ice_mode: false,
             ltm_aux_loads: false,
+            charging_efficiency: DEFAULT_CHARGING_EFFICIENCY,
         }
     }
 
@@ -342,6 +368,13 @@ impl Scenario {
 
     /// Range checks; errors name the field.
     pub fn validate(&self, source: &str) -> Result<()> {
+        if !(self.charging_efficiency.is_finite() && self.charging_efficiency > 0.3 && self.charging_efficiency <= 1.0) {
+            return Err(Error::input(
+                source,
+                "charging_efficiency",
+                format!("charging_efficiency = {}: expected a fraction above 0.3 up to 1", self.charging_efficiency),
+            ));
+        }
         for (field, value, max) in [
             ("small_consumers_w", self.small_consumers_w, 10_000.0),
             ("air_conditioning_w", self.air_conditioning_w, 10_000.0),

@@ -54,7 +54,7 @@ fn broken_route_is_reported_and_the_rest_finish() {
 
     let index = index_page(ws.path().join("out/index.html"));
     let failures = index.find("Failures (5)").expect("failures listed");
-    assert!(failures < index.find("All runs").unwrap(), "failures on top");
+    assert!(failures < index.find("Summary per route").unwrap(), "failures on top");
     assert!(index.contains("leaf-ze0: ice, hybrid, plugin not run"), "skip rule stated");
     assert!(
         index.contains("<svg")

@@ -365,6 +365,7 @@ fn input_with_route(title: &str) -> ReportInput {
         ltm: None,
         seed_spread: None,
         grid_reason: String::new(),
+        prices: Default::default(),
     }
 }
 

@@ -7,6 +7,25 @@ use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
 /// Lists the built-in cycles with key data (thesis Tables 7-8 layout).
+/// `grids`: every `--grid` code with its factor, year and source (the thesis's named factors
+/// first, then the country rows).
+pub fn grids() -> anyhow::Result<ExitCode> {
+    use crate::grid_factors::{THESIS_AUSTRIA, THESIS_JAPAN, factors};
+    println!("{:<8} {:<34} {:>10} {:>6}  basis", "code", "country", "g/kWh", "year");
+    for f in [THESIS_JAPAN, THESIS_AUSTRIA].iter().chain(factors()) {
+        println!(
+            "{:<8} {:<34} {:>10.1} {:>6}  {}",
+            f.code,
+            f.country,
+            f.kg_per_kwh * 1000.0,
+            if f.year > 0 { f.year.to_string() } else { "-".into() },
+            if f.per_grid_kwh { "per kWh from the grid (battery kWh / charging efficiency)" } else { "per battery kWh (thesis)" }
+        );
+    }
+    println!("source of the country rows: {}", crate::grid_factors::EMBER);
+    Ok(ExitCode::SUCCESS)
+}
+
 pub fn cycles() -> anyhow::Result<ExitCode> {
     println!(
         "{:<8} {:>10} {:>12} {:>14} {:>14} {:>8}  source",

@@ -22,6 +22,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Profile(args)) => profile::run(&args),
         Some(Command::Compare(args)) => compare::run(&args),
         Some(Command::Cycles) => catalog::cycles(),
+        Some(Command::Grids) => catalog::grids(),
         Some(Command::Vehicles { action: None }) => catalog::vehicles(),
         Some(Command::Vehicles { action: Some(VehiclesAction::Show { name }) }) => catalog::vehicle_show(&name),
         Some(Command::Vehicles { action: Some(VehiclesAction::FromCoastdown(args)) }) => {

@@ -154,6 +154,9 @@ pub struct Co2Kg {
     pub battery_kwh: f64,
     #[serde(skip)]
     pub fuel_co2_kg: f64,
+    /// Wall-to-battery efficiency: a data grid's factor applies to battery kWh / this.
+    #[serde(skip)]
+    pub charging_efficiency: f64,
 }
 
 impl Co2Kg {
@@ -166,15 +169,24 @@ impl Co2Kg {
             austria: battery_kwh * Grid::Austria.co2_kg_per_kwh() + fuel,
             battery_kwh,
             fuel_co2_kg: fuel,
+            charging_efficiency: crate::scenario::DEFAULT_CHARGING_EFFICIENCY,
         }
     }
 
-    /// CO2 on `grid`: battery kWh x the grid's factor + fuel kg x the fuel's factor.
+    /// The electricity the grid factor applies to, kWh: the battery's net energy on the
+    /// thesis's basis (Japan, Austria), the energy drawn from the grid (battery kWh / charging
+    /// efficiency) on a data grid or a user's factor.
+    pub fn electricity_kwh(&self, grid: Grid) -> f64 {
+        if grid.per_grid_kwh() { self.battery_kwh / self.charging_efficiency } else { self.battery_kwh }
+    }
+
+    /// CO2 on `grid`: the electricity ([`Co2Kg::electricity_kwh`]) x the grid's factor + fuel
+    /// kg x the fuel's factor.
     pub fn for_grid(&self, grid: Grid) -> f64 {
         match grid {
             Grid::Japan => self.japan,
             Grid::Austria => self.austria,
-            other => self.battery_kwh * other.co2_kg_per_kwh() + self.fuel_co2_kg,
+            other => self.electricity_kwh(other) * other.co2_kg_per_kwh() + self.fuel_co2_kg,
         }
     }
 }
@@ -225,11 +237,19 @@ pub struct RunResult {
     /// Battery plus fuel energy.
     pub energy_kwh: f64,
     pub kwh_per_100km: f64,
+    /// Net battery energy per distance, kWh/100 km (electricity only).
+    pub battery_kwh_per_100km: f64,
     pub l_per_100km: f64,
     pub km_per_kwh: f64,
     pub co2_kg: Co2Kg,
     /// Grid mix of the scenario, and CO2 with it.
     pub grid: Grid,
+    /// The grid's factor, its source and year.
+    pub grid_factor: crate::grid_factors::GridFactor,
+    /// Wall-to-battery efficiency of the scenario (used on data grids).
+    pub charging_efficiency: f64,
+    /// The electricity the factor applies to, kWh ([`Co2Kg::electricity_kwh`]).
+    pub grid_kwh: f64,
     pub co2_selected_kg: f64,
     /// CO2 on the scenario's grid per distance, g CO2-eq/km.
     pub co2_g_per_km: f64,
@@ -267,7 +287,10 @@ impl RunResult {
         let fuel_energy_kwh = fuel_l * vehicle.fuel_energy_density_kwh_per_l;
         let energy_kwh = battery_kwh + fuel_energy_kwh;
         let per_100km = |value: f64| if distance_km > 0.0 { value / distance_km * 100.0 } else { f64::NAN };
-        let co2_kg = Co2Kg::from_energy(battery_kwh, fuel_kg, vehicle.fuel_co2_kg_per_kg);
+        let co2_kg = Co2Kg {
+            charging_efficiency: scenario.charging_efficiency,
+            ..Co2Kg::from_energy(battery_kwh, fuel_kg, vehicle.fuel_co2_kg_per_kg)
+        };
         RunResult {
             model,
             vehicle: vehicle.name.clone(),
@@ -282,6 +305,7 @@ impl RunResult {
             fuel_energy_kwh,
             energy_kwh,
             kwh_per_100km: per_100km(energy_kwh),
+            battery_kwh_per_100km: per_100km(battery_kwh),
             l_per_100km: per_100km(fuel_l),
             km_per_kwh: if energy_kwh > 0.0 { distance_km / energy_kwh } else { f64::NAN },
             co2_selected_kg: co2_kg.for_grid(scenario.grid),
@@ -290,8 +314,11 @@ impl RunResult {
             } else {
                 f64::NAN
             },
+            grid_kwh: co2_kg.electricity_kwh(scenario.grid),
             co2_kg,
             grid: scenario.grid,
+            grid_factor: scenario.grid.factor(),
+            charging_efficiency: scenario.charging_efficiency,
             soc_start_pct: scenario.initial_soc_pct,
             soc_end_pct: scenario.initial_soc_pct,
             relative_control_error: 0.0,

@@ -250,5 +250,6 @@ fn page_input(
         ltm: None,
         seed_spread: (seeds.len() > 1).then_some(spread),
         grid_reason: crate::job::grid_reason(first, &plan),
+        prices: Default::default(),
     })
 }

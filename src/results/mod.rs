@@ -9,7 +9,10 @@ use polars::prelude::*;
 use crate::error::{Error, Result};
 use crate::model::RunResult;
 
+pub mod flow;
 pub mod trace_csv;
+
+pub use flow::{EnergyFlow, FLOW_COLUMNS};
 
 /// Outcome of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,7 +46,7 @@ impl Status {
 /// Names of the text columns, in table order after `run` (`seed` sits after `profile`).
 /// One schema for the main job's `results.csv` / `results.parquet` and the portfolio's
 /// (docs/results-schema.md): same names, same meanings.
-pub const TEXT_COLUMNS: [&str; 16] = [
+pub const TEXT_COLUMNS: [&str; 17] = [
     "run_id",
     "route",
     "source_path",
@@ -53,6 +56,7 @@ pub const TEXT_COLUMNS: [&str; 16] = [
     "profile",
     "scenario",
     "grid",
+    "grid_source",
     "model",
     "vehicle",
     "mode",
@@ -63,10 +67,11 @@ pub const TEXT_COLUMNS: [&str; 16] = [
 ];
 
 /// Text columns that are null (not an empty string) when they do not apply.
-const NULLABLE_TEXT: [&str; 7] = ["source_path", "source_sha256", "report", "profile", "error", "run_key", "grid"];
+const NULLABLE_TEXT: [&str; 8] =
+    ["source_path", "source_sha256", "report", "profile", "error", "run_key", "grid", "grid_source"];
 
 /// Names of the number columns, in table order after the text columns, with their units.
-pub const VALUE_COLUMNS: [(&str, &str); 17] = [
+pub const VALUE_COLUMNS: [(&str, &str); 31] = [
     ("distance_km", "km"),
     ("duration_s", "s"),
     ("battery_kwh", "kWh"),
@@ -84,7 +89,28 @@ pub const VALUE_COLUMNS: [(&str, &str); 17] = [
     ("soc_end_pct", "%"),
     ("control_error_pct", "%"),
     ("co2_g_per_km", "g CO2-eq/km"),
+    ("battery_kwh_per_100km", "kWh/100 km"),
+    ("fuel_l_per_100km", "l/100 km"),
+    ("grid_kg_per_kwh", "kg CO2-eq/kWh"),
+    ("grid_year", "year"),
+    ("charging_efficiency", "1"),
+    ("grid_kwh", "kWh"),
+    ("flow_road_load_kwh", "kWh"),
+    ("flow_grade_kwh", "kWh"),
+    ("flow_kinetic_kwh", "kWh"),
+    ("flow_friction_brakes_kwh", "kWh"),
+    ("flow_aux_kwh", "kWh"),
+    ("flow_battery_base_kwh", "kWh"),
+    ("flow_engine_losses_kwh", "kWh"),
+    ("flow_drivetrain_losses_kwh", "kWh"),
 ];
+
+/// Index of `battery_kwh_per_100km` in [`Row::values`].
+pub const BATTERY_KWH_PER_100KM: usize = 17;
+/// Index of `fuel_l_per_100km` in [`Row::values`].
+pub const FUEL_L_PER_100KM: usize = 18;
+/// Index of the first flow column ([`FLOW_COLUMNS`], in order) in [`Row::values`].
+pub const FLOW_FIRST: usize = 23;
 
 /// Index of `distance_km` in [`Row::values`].
 pub const DISTANCE_KM: usize = 0;
@@ -109,13 +135,14 @@ const T_DRIVE: usize = 5;
 const T_PROFILE: usize = 6;
 const T_SCENARIO: usize = 7;
 const T_GRID: usize = 8;
-const T_MODEL: usize = 9;
-const T_VEHICLE: usize = 10;
-const T_MODE: usize = 11;
-const T_STATUS: usize = 12;
-const T_ERROR: usize = 13;
-const T_RUN_KEY: usize = 14;
-const T_TOOL: usize = 15;
+const T_GRID_SOURCE: usize = 9;
+const T_MODEL: usize = 10;
+const T_VEHICLE: usize = 11;
+const T_MODE: usize = 12;
+const T_STATUS: usize = 13;
+const T_ERROR: usize = 14;
+const T_RUN_KEY: usize = 15;
+const T_TOOL: usize = 16;
 
 /// One run's row.
 #[derive(Debug, Clone, PartialEq)]
@@ -237,6 +264,7 @@ impl Row {
     /// Fills the row from a model result.
     pub fn with_result(mut self, r: &RunResult) -> Row {
         self.text[T_GRID] = r.grid.as_str().to_string();
+        self.text[T_GRID_SOURCE] = r.grid_factor.source.to_string();
         self.text[T_MODEL] = r.model.as_str().to_string();
         if r.completed {
             self.text[T_STATUS] = Status::Ok.as_str().to_string();
@@ -245,6 +273,8 @@ impl Row {
             self.text[T_ERROR] =
                 format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", r.distance_km, r.duration_s);
         }
+        let flow = EnergyFlow::of(r);
+        let part = |k: usize| flow.parts[k].kwh;
         self.values = [
             r.distance_km,
             r.duration_s,
@@ -263,6 +293,20 @@ impl Row {
             r.soc_end_pct,
             r.relative_control_error * 100.0,
             r.co2_g_per_km,
+            r.battery_kwh_per_100km,
+            r.l_per_100km,
+            r.grid_factor.kg_per_kwh,
+            if r.grid_factor.year > 0 { r.grid_factor.year as f64 } else { f64::NAN },
+            if r.grid.per_grid_kwh() { r.charging_efficiency } else { f64::NAN },
+            r.grid_kwh,
+            part(0),
+            part(1),
+            part(2),
+            part(3),
+            part(4),
+            part(5),
+            part(6),
+            part(7),
         ]
         .map(|v| if v.is_finite() { Some(v) } else { None });
         self
@@ -351,7 +395,7 @@ pub fn units_metadata() -> Vec<(String, String)> {
 
 /// Names the schema of the results files (docs/results-schema.md); bumped when a column's
 /// name or meaning changes.
-pub const SCHEMA_VERSION: &str = "routes2report results 2";
+pub const SCHEMA_VERSION: &str = "routes2report results 3";
 
 /// `results.parquet` bytes (polars defaults, zstd; no column statistics: the file is small and
 /// read whole), with the units as key-value metadata ([`units_metadata`]). The bytes depend
@@ -377,19 +421,33 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
     let column = |name: &str| frame.column(name).map_err(|_| bad(format!("column {name} missing")));
     let run_col = column("run")?.u32().map_err(|err| bad(err.to_string()))?.clone();
     let seed_col = column("seed")?.u64().map_err(|err| bad(err.to_string()))?.clone();
+    // Columns added by a later schema (issue 25: grid source, per-100-km, flow) read as
+    // missing from an older file; the others must be there.
+    let added = |name: &str| name == "grid_source" || VALUE_COLUMNS[BATTERY_KWH_PER_100KM..].iter().any(|c| c.0 == name);
     let mut text_cols = Vec::new();
     for name in TEXT_COLUMNS {
-        text_cols.push(column(name)?.str().map_err(|err| bad(err.to_string()))?.clone());
+        text_cols.push(match frame.column(name) {
+            Ok(c) => Some(c.str().map_err(|err| bad(err.to_string()))?.clone()),
+            Err(_) if added(name) => None,
+            Err(_) => return Err(bad(format!("column {name} missing"))),
+        });
     }
     let mut value_cols = Vec::new();
     for (name, _) in VALUE_COLUMNS {
-        value_cols.push(column(name)?.f64().map_err(|err| bad(err.to_string()))?.clone());
+        value_cols.push(match frame.column(name) {
+            Ok(c) => Some(c.f64().map_err(|err| bad(err.to_string()))?.clone()),
+            Err(_) if added(name) => None,
+            Err(_) => return Err(bad(format!("column {name} missing"))),
+        });
     }
     let mut rows = Vec::with_capacity(n);
     for k in 0..n {
         let run = run_col.get(k).ok_or_else(|| bad(format!("row {k}: run missing")))?;
-        let text: [String; N_TEXT] = std::array::from_fn(|c| text_cols[c].get(k).unwrap_or("").to_string());
-        let values: [Option<f64>; N_VALUES] = std::array::from_fn(|c| value_cols[c].get(k));
+        let text: [String; N_TEXT] = std::array::from_fn(|c| {
+            text_cols[c].as_ref().and_then(|col| col.get(k)).unwrap_or("").to_string()
+        });
+        let values: [Option<f64>; N_VALUES] =
+            std::array::from_fn(|c| value_cols[c].as_ref().and_then(|col| col.get(k)));
         rows.push(Row { run, text, seed: seed_col.get(k), values });
     }
     Ok(rows)

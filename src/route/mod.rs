@@ -643,8 +643,8 @@ mod tests {
         assert_eq!(class_for_type("Motorway"), Some("highway"));
         assert_eq!(class_for_type("main_street"), Some("main"));
         assert_eq!(class_for_type("hiking"), None);
-        assert_eq!(region_of(35.157, 136.926), Some(Grid::Japan));
-        assert_eq!(region_of(48.2, 16.37), Some(Grid::Austria));
+        assert_eq!(region_of(35.157, 136.926), Some(Grid::Country("jp")));
+        assert_eq!(region_of(48.2, 16.37), Some(Grid::Country("at")));
         assert_eq!(region_of(51.3, 12.4), Some(Grid::Country("de")));
         assert_eq!(region_of(0.0, -30.0), None);
     }
