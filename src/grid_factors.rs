@@ -161,7 +161,7 @@ mod tests {
             assert!(by_code(code).is_some(), "{code}");
         }
         for f in factors() {
-            assert!(f.kg_per_kwh > 0.0 && f.kg_per_kwh < 1.2, "{f:?}");
+            assert!(f.kg_per_kwh >= 0.0 && f.kg_per_kwh < 1.5, "{f:?}");
         }
         assert_eq!(by_code("Germany").unwrap().code, "de");
         assert_eq!(factors().len(), ember::COUNT);

@@ -682,7 +682,9 @@ fn script_in_a_gpx_name_shows_as_text() {
     assert!(html.contains("&lt;script&gt;alert(&quot;gpx&quot;)&lt;&#x2f;script&gt; Ring"), "it shows as text");
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("vienna-b/run.json")).unwrap()).unwrap();
-    assert_eq!(json["grid"], "austria", "a route in Vienna takes the Austrian mix");
+    assert_eq!(json["grid"], "at", "a route in Vienna takes Austria's Ember factor (not the thesis's)");
+    assert_eq!(json["grid_factor"]["year"], 2025);
+    assert!(json["grid_factor"]["source"].as_str().unwrap().starts_with("Ember"));
 }
 
 #[test]
@@ -706,7 +708,7 @@ fn measured_drive_with_positions_gets_a_track() {
         serde_json::from_slice(&std::fs::read(out.join("ring_drive/run.json")).unwrap()).unwrap();
     assert_eq!(json["scenario"]["name"], "real-drive", "a measured drive is a real drive");
     assert_eq!(json["drives"][0]["column"], "RWD");
-    assert_eq!(json["grid"], "austria");
+    assert_eq!(json["grid"], "at");
 }
 
 #[test]
@@ -875,4 +877,291 @@ fn report_results_use_the_one_results_schema_with_units() {
     let fraction = json["results"][0]["relative_control_error"].as_f64().unwrap();
     assert!((error - fraction * 100.0).abs() < 1e-9, "control error in %: {error} vs {fraction}");
     assert_eq!(frame.column("error").unwrap().null_count(), frame.height(), "no error: null, not \"\"");
+}
+
+/// A measured drive of 5 minutes starting at (lat, lon): 30 km/h northwards.
+fn measured_drive_at(dir: &Path, name: &str, lat0: f64, lon: f64) -> PathBuf {
+    let csv = dir.join(format!("{name}.csv"));
+    let mut text = String::from("time_s,speed_kmh,lat,lon,elevation_m\n");
+    let mut lat = lat0;
+    for k in 0..300 {
+        let v = if (20..280).contains(&k) { 30.0 } else { 0.0 };
+        lat += v / 3.6 / 111_000.0;
+        text.push_str(&format!("{k},{v},{lat:.7},{lon:.7},50\n"));
+    }
+    std::fs::write(&csv, text).unwrap();
+    csv
+}
+
+fn results_column(dir: &Path, name: &str) -> Vec<String> {
+    let mut reader = csv::Reader::from_path(dir.join("results.csv")).unwrap();
+    let idx = reader.headers().unwrap().iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    reader.records().map(|r| r.unwrap()[idx].to_string()).collect()
+}
+
+/// Issue 25: drives in Seoul, Toronto, Strasbourg and Helsinki carry their countries' Ember
+/// factors (value, source, year) in results.csv, run.json and on the page, with the charging
+/// losses counted; battery and fuel per 100 km are columns of their own. The country is given
+/// with --grid here and also taken from the drive's start: the location lookup is issue 21's
+/// (country boundaries); this test prints where the lookup in place puts each city.
+#[test]
+fn ember_factors_of_four_cities_reach_results_json_and_page() {
+    let dir = out_dir();
+    for (city, lat, lon, code, g_per_kwh, year) in [
+        ("seoul", 37.5665, 126.9780, "kr", 415.5, 2024),
+        ("toronto", 43.6532, -79.3832, "ca", 185.3, 2024),
+        ("strasbourg", 48.5734, 7.7521, "fr", 41.8, 2025),
+        ("helsinki", 60.1699, 24.9384, "fi", 56.8, 2025),
+    ] {
+        let csv = measured_drive_at(dir.path(), city, lat, lon);
+        for by_flag in [true, false] {
+            let out = dir.path().join(format!("out-{city}-{by_flag}"));
+            let mut args = vec![csv.to_str().unwrap(), "--vehicle", "leaf-ze0", "--vehicle", "x5-40e", "--mode", "electric", "--mode", "ice"];
+            if by_flag {
+                args.extend_from_slice(&["--grid", code]);
+            }
+            let output = report_of(&args, &out);
+            assert!(output.status.success(), "{}", stderr(&output));
+            let folder = out.join(city);
+            let grid = results_column(&folder, "grid");
+            let found = grid[0].clone();
+            if !by_flag && found != code {
+                eprintln!("{city}: the location lookup in place finds {found}, not {code} (issue 21)");
+            }
+            let row = routes2report::grid_factors::by_code(&found).expect("a country row");
+            assert!(results_column(&folder, "grid_source").iter().all(|s| s.starts_with("Ember")), "{city}");
+            for (k, factor) in results_column(&folder, "grid_kg_per_kwh").iter().enumerate() {
+                assert_eq!(factor.parse::<f64>().unwrap(), row.kg_per_kwh, "{city} row {k}");
+            }
+            assert!(results_column(&folder, "grid_year").iter().all(|y| y.parse::<f64>().unwrap() == row.year as f64));
+            if by_flag {
+                assert_eq!(found, code);
+                assert!((row.kg_per_kwh * 1000.0 - g_per_kwh).abs() < 0.05 && row.year == year, "{row:?}");
+            }
+            // CO2 of electricity = battery kWh / 0.86 x factor; battery and fuel per 100 km.
+            let battery = results_column(&folder, "battery_kwh").iter().map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>();
+            let co2 = results_column(&folder, "co2_selected_kg").iter().map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>();
+            let modes = results_column(&folder, "mode");
+            let per100 = results_column(&folder, "battery_kwh_per_100km");
+            let fuel100 = results_column(&folder, "fuel_l_per_100km");
+            for k in 0..modes.len() {
+                if modes[k] == "electric" {
+                    let expected = battery[k] / 0.86 * row.kg_per_kwh;
+                    assert!((co2[k] - expected).abs() < 1e-9 * expected.max(1e-9), "{city}: {} vs {expected}", co2[k]);
+                    assert!(per100[k].parse::<f64>().unwrap() > 5.0 && fuel100[k].parse::<f64>().unwrap() == 0.0);
+                } else {
+                    assert!(fuel100[k].parse::<f64>().unwrap() > 3.0, "{city}: ICE fuel per 100 km");
+                }
+            }
+            let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
+            assert_eq!(json["grid_factor"]["code"], found.as_str());
+            assert_eq!(json["grid_factor"]["year"], row.year);
+            assert_eq!(json["charging_efficiency"], 0.86);
+            assert_eq!(json["results"][0]["grid_factor"]["source"], json["grid_factor"]["source"]);
+            let html = std::fs::read_to_string(folder.join("index.html")).unwrap();
+            let html = html.replace("&#x2f;", "/");
+            let header = &html[..html.find("</header>").unwrap()];
+            assert!(header.contains(&format!("{:.3} kg CO2-eq/kWh", row.kg_per_kwh)), "{city}: factor in the header");
+            assert!(header.contains(&row.year.to_string()) && header.contains("Ember"), "{city}: year and source");
+            assert!(!section(&html, "timeseries").contains("(Japan)"), "{city}: no thesis grids in the run lines");
+        }
+    }
+}
+
+#[test]
+fn grids_lists_the_codes_and_a_bad_grid_names_them() {
+    let output = run(&["grids"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    assert!(text.lines().count() > 200, "every country row");
+    assert!(text.contains("japan") && text.contains("per battery kWh (thesis)"));
+    assert!(text.lines().any(|l| l.starts_with("fr ") && l.contains("41.8") && l.contains("2025")), "{text}");
+    let bad = run(&["nedc", "--grid", "xx", "--out", out_dir().path().to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(2));
+    let message = stderr(&bad);
+    assert!(message.contains("routes2report grids") && message.contains("japan, austria, ") && message.contains(" fr,"), "{message}");
+}
+
+/// The visible text of an HTML fragment (tags dropped, the few entities the templates write
+/// decoded).
+fn text_of(html: &str) -> String {
+    let mut out = String::new();
+    let mut in_tag = false;
+    for c in html.chars() {
+        match c {
+            '<' => in_tag = true,
+            '>' => {
+                in_tag = false;
+                out.push(' ');
+            }
+            _ if !in_tag => out.push(c),
+            _ => {}
+        }
+    }
+    out.replace("&#x2f;", "/").replace("&amp;", "&").replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", "\"")
+}
+
+/// The cells of each row of the table with `id` (header row first).
+fn table_cells(html: &str, id: &str) -> Vec<Vec<String>> {
+    let start = html.find(&format!("id=\"{id}\"")).unwrap_or_else(|| panic!("table {id} missing"));
+    let table = &html[start..start + html[start..].find("</table>").unwrap()];
+    let table = &table[table.find("<thead").unwrap_or(0)..];
+    table
+        .split("<tr")
+        .skip(1)
+        .map(|row| {
+            let mut cells = Vec::new();
+            let mut rest = row;
+            while let Some(open) = rest.find("<t") {
+                let after = &rest[open..];
+                let Some(gt) = after.find('>') else { break };
+                let Some(close) = after.find("</t") else { break };
+                cells.push(text_of(&after[gt + 1..close]).trim().to_string());
+                rest = &after[close + 3..];
+            }
+            cells
+        })
+        .filter(|cells| !cells.is_empty())
+        .collect()
+}
+
+/// Words of letters, digits and inner hyphens ("leaf-ze0", "Drive", "SDP1").
+fn words(text: &str) -> Vec<String> {
+    text.split(|c: char| !(c.is_alphanumeric() || c == '-'))
+        .map(|w| w.trim_matches('-'))
+        .filter(|w| w.chars().any(char::is_alphabetic))
+        .map(str::to_string)
+        .collect()
+}
+
+/// Issue 25's "done when", in a real browser: on the Nagoya page the verdict names the run with
+/// the lowest CO2 (from run.json); each energy-flow table closes to its run's total within
+/// 0.1 % (as printed, and against run.json); at 1280 px no table is cut (each fits its box or
+/// sits in a scroll container, and the page itself never scrolls sideways; measured in the
+/// browser by a script added to a copy of the page); printed to PDF, no word of a table is
+/// broken (every word pdftotext finds that is not a word of the page is a piece of one: none
+/// may be). Screenshots and the PDF are kept in target/tmp (verdict-1280.png, verdict-360.png,
+/// verdict-print.pdf).
+#[test]
+#[ignore = "needs chromium and poppler-utils (pdftotext); .ci/run runs it"]
+fn verdict_flow_and_layout_in_headless_chromium() {
+    let browser = browser_or_fail(true);
+    let out = out_dir();
+    let output = report_of(&[&nagoya()], out.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let folder = out.path().join("nagoya");
+    let html = std::fs::read_to_string(folder.join("index.html")).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
+    let avm: Vec<&serde_json::Value> =
+        json["results"].as_array().unwrap().iter().filter(|r| r["model"] == "avm").collect();
+    let label = |r: &serde_json::Value| -> String {
+        let mode = match r["mode"].as_str().unwrap() {
+            "ice" => "ice",
+            "electric" => "all electric",
+            "hybrid" => "hybrid",
+            "plugin" => "plug-in hybrid",
+            other => panic!("mode {other}"),
+        };
+        format!("{} {mode}", r["vehicle"].as_str().unwrap())
+    };
+    let lowest = avm.iter().min_by(|a, b| a["co2_selected_kg"].as_f64().unwrap().total_cmp(&b["co2_selected_kg"].as_f64().unwrap())).unwrap();
+
+    // The verdict, as the browser shows it.
+    let profile = out_dir();
+    let dom = headless(&browser, profile.path()).arg("--dump-dom").arg(format!("file://{}", folder.join("index.html").display())).output().unwrap();
+    let dom = String::from_utf8_lossy(&dom.stdout).to_string();
+    let verdict = text_of(section(&dom, "verdict"));
+    let co2_line = verdict.split("Lowest CO2").nth(1).expect("a CO2 verdict line");
+    let co2_line = &co2_line[..co2_line.find("Lowest energy").unwrap_or(co2_line.len())];
+    assert!(co2_line.contains(&format!("{}, ", label(lowest))), "the verdict names {}: {co2_line}", label(lowest));
+    assert!(dom.find("id=\"verdict\"").unwrap() < dom.find("id=\"glance\"").unwrap(), "the verdict comes first");
+
+    // The energy flow closes to each run's total (printed figures and run.json).
+    let rows = table_cells(&html, "flow-1");
+    let header = &rows[0];
+    let total_row = rows.iter().find(|r| r[0].starts_with("Total energy")).expect("a total row");
+    let parts: Vec<&Vec<String>> = rows[1..].iter().take_while(|r| !r[0].starts_with("Total energy")).collect();
+    assert!(parts.len() >= 8, "{parts:?}");
+    for col in 1..header.len() {
+        let sum: f64 = parts.iter().map(|r| r[col].parse::<f64>().unwrap()).sum();
+        let total: f64 = total_row[col].parse().unwrap();
+        assert!((sum - total).abs() <= 0.001 * total.abs(), "{}: parts {sum} vs total {total}", header[col]);
+        let run = avm.iter().find(|r| label(r) == header[col]).unwrap_or_else(|| panic!("run {}", header[col]));
+        let exact = run["energy_kwh"].as_f64().unwrap();
+        assert!((sum - exact).abs() <= 0.001 * exact.abs(), "{}: parts {sum} vs run.json {exact}", header[col]);
+    }
+
+    // No table cut at 1280 px: measured by the browser on a copy of the page with a checker.
+    let checker = r#"<script>
+addEventListener("load", function () {
+  var bad = [];
+  document.querySelectorAll("table").forEach(function (t) {
+    var box = t.parentElement, scrolls = false;
+    for (var e = t.parentElement; e && e !== document.body; e = e.parentElement) {
+      var o = getComputedStyle(e).overflowX;
+      if (o === "auto" || o === "scroll") { scrolls = true; box = e; break; }
+    }
+    var fits = t.scrollWidth <= box.clientWidth + 1;
+    if (!fits && !scrolls) bad.push((t.closest("[id]") || t).id + " " + t.scrollWidth + ">" + box.clientWidth);
+  });
+  if (document.documentElement.scrollWidth > innerWidth + 1) bad.push("page " + document.documentElement.scrollWidth);
+  var pre = document.createElement("pre"); pre.id = "layout-check";
+  pre.textContent = "LAYOUT:" + (bad.length ? bad.join("; ") : "ok") + ":END";
+  document.body.appendChild(pre);
+});
+</script></body>"#;
+    let checked = folder.join("checked.html");
+    std::fs::write(&checked, html.replace("</body>", checker)).unwrap();
+    for width in [1280, 360] {
+        let profile = out_dir();
+        let dom = headless(&browser, profile.path())
+            .arg(format!("--window-size={width},2000"))
+            .arg("--virtual-time-budget=3000")
+            .arg("--dump-dom")
+            .arg(format!("file://{}", checked.display()))
+            .output()
+            .unwrap();
+        let dom = String::from_utf8_lossy(&dom.stdout);
+        let result = dom
+            .split("<pre id=\"layout-check\">LAYOUT:")
+            .nth(1)
+            .and_then(|r| r.split(":END").next())
+            .expect("the checker ran");
+        assert_eq!(result, "ok", "at {width} px");
+        let shot = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("verdict-{width}.png"));
+        let profile = out_dir();
+        headless(&browser, profile.path())
+            .arg(format!("--screenshot={}", shot.display()))
+            .arg(format!("--window-size={width},3000"))
+            .arg("--hide-scrollbars")
+            .arg(format!("file://{}", folder.join("index.html").display()))
+            .output()
+            .unwrap();
+    }
+
+    // Printed: no word of a table broken.
+    let pdf = Path::new(env!("CARGO_TARGET_TMPDIR")).join("verdict-print.pdf");
+    let _ = std::fs::remove_file(&pdf);
+    let profile = out_dir();
+    headless(&browser, profile.path())
+        .arg(format!("--print-to-pdf={}", pdf.display()))
+        .arg("--no-pdf-header-footer")
+        .arg(format!("file://{}", folder.join("index.html").display()))
+        .output()
+        .unwrap();
+    let text = Command::new("pdftotext").arg(&pdf).arg("-").output().expect("pdftotext runs");
+    let text = String::from_utf8_lossy(&text.stdout).replace('\u{fb01}', "fi").replace('\u{fb02}', "fl");
+    let page_words: std::collections::HashSet<String> =
+        words(&text_of(&html)).into_iter().chain(["page", "of", "routes2report"].map(String::from)).collect();
+    let mut table_words: std::collections::HashSet<String> = std::collections::HashSet::new();
+    for (idx, _) in html.match_indices("<table") {
+        let end = idx + html[idx..].find("</table>").unwrap();
+        table_words.extend(words(&text_of(&html[idx..end])));
+    }
+    let broken: Vec<String> = words(&text)
+        .into_iter()
+        .filter(|w| !page_words.contains(w))
+        .filter(|w| table_words.iter().any(|t| t.len() > w.len() && t.contains(w.as_str())))
+        .collect();
+    assert!(broken.is_empty(), "pieces of table words in the PDF: {broken:?}");
 }

@@ -38,7 +38,7 @@ struct ReportFailureView<'a> {
 /// Failures and baseline changes listed on the page at most (the rest: in the results files).
 pub const LIST_LIMIT: usize = 200;
 /// Points per route and series in the portfolio plots at most.
-pub const PLOT_POINTS: usize = 41;
+pub const PLOT_POINTS: usize = 21;
 
 /// One route x scenario x vehicle x mode: the spread of its runs over profiles and seeds.
 #[derive(Serialize)]
@@ -315,7 +315,7 @@ mod tests {
         ];
         let mut rows = Vec::new();
         let mut routes = Vec::new();
-        let mut size_of = |n_seeds: u64, rows: &mut Vec<Row>, routes: &mut Vec<RouteMeta>| -> (usize, usize) {
+        let size_of = |n_seeds: u64, rows: &mut Vec<Row>, routes: &mut Vec<RouteMeta>| -> (usize, usize) {
             rows.clear();
             routes.clear();
             for route in 0..20 {
@@ -376,13 +376,14 @@ mod tests {
             };
             (rows.len(), render(&meta, rows, None, None).unwrap().len())
         };
-        let (small_runs, small) = size_of(5, &mut rows, &mut routes);
+        let (small_runs, small) = size_of(50, &mut rows, &mut routes);
         let (big_runs, big) = size_of(250, &mut rows, &mut routes);
         assert_eq!(big_runs, 100_000);
         eprintln!("index.html: {small} bytes at {small_runs} runs, {big} bytes at {big_runs} runs");
         assert!(big < 1_500_000, "{big} bytes at 100,000 runs");
-        // Per run, the page grows by less than 5 bytes (failures are capped, groups fixed).
+        // From 20,000 to 100,000 runs the page grows by less than a byte per run: failures and
+        // changes are capped, the groups and the plots' points do not grow with the seeds.
         let per_run = (big as f64 - small as f64) / (big_runs - small_runs) as f64;
-        assert!(per_run < 5.0, "{per_run} bytes per run");
+        assert!(per_run < 1.0, "{per_run} bytes per run");
     }
 }

@@ -116,3 +116,43 @@ impl EnergyFlow {
         self.parts.iter().map(|p| p.kwh).sum()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cycle::Cycle;
+    use crate::model::{Mode, SimOptions, avm};
+    use crate::scenario::Scenario;
+    use crate::vehicle::Vehicle;
+
+    /// The parts add up to the total energy, the parts other than the remainder are the
+    /// model's own sums, and the remainder (drivetrain and battery losses) is a plausible loss:
+    /// non-negative, and nothing at all in ICE mode (the battery is unused there).
+    #[test]
+    fn parts_sum_to_the_total_on_every_mode() {
+        let x5 = Vehicle::resolve("x5-40e").unwrap();
+        let leaf = Vehicle::resolve("leaf-ze0").unwrap();
+        for (vehicle, mode) in
+            [(&leaf, Mode::Electric), (&x5, Mode::Ice), (&x5, Mode::Electric), (&x5, Mode::Hybrid), (&x5, Mode::Plugin)]
+        {
+            for scenario in [Scenario::test_cycle(), Scenario::real_drive()] {
+                let (r, _) = avm::simulate(vehicle, &scenario, mode, &Cycle::nedc(), &SimOptions::default()).unwrap();
+                let flow = EnergyFlow::of(&r);
+                let what = format!("{} {mode:?} {}", vehicle.name, scenario.name);
+                assert!((flow.sum_kwh() - r.energy_kwh).abs() <= 1e-9 * r.energy_kwh.abs().max(1.0), "{what}");
+                assert_eq!(flow.parts.len(), FLOW_COLUMNS.len());
+                assert_eq!(flow.parts[0].kwh, r.energy.road_load_kwh);
+                assert_eq!(flow.parts[4].kwh, r.energy.aux_kwh);
+                let losses = flow.parts[7].kwh;
+                assert!(losses >= -1e-9, "{what}: drivetrain losses {losses}");
+                assert!(losses < 0.35 * r.energy_kwh.max(1e-9), "{what}: drivetrain losses {losses} of {}", r.energy_kwh);
+                if mode == Mode::Ice {
+                    assert!(losses.abs() < 1e-6, "{what}: {losses}");
+                    assert!(flow.parts[6].kwh > 0.5 * r.energy_kwh, "{what}: engine losses");
+                }
+                // A drive from stop to stop ends with no kinetic energy to speak of.
+                assert!(flow.parts[2].kwh.abs() < 1e-3, "{what}: {}", flow.parts[2].kwh);
+            }
+        }
+    }
+}

@@ -491,7 +491,7 @@ mod tests {
         assert_eq!(csv.lines().count(), 4);
         assert!(
             csv.lines().next().unwrap().starts_with(
-                "run,run_id,route,source_path,source_sha256,report,drive,profile,seed,scenario,grid,model,vehicle,mode,status"
+                "run,run_id,route,source_path,source_sha256,report,drive,profile,seed,scenario,grid,grid_source,model,vehicle,mode,status"
             ),
             "{csv}"
         );
