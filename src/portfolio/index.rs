@@ -214,7 +214,13 @@ pub fn render(meta: &Meta, rows: &[Row], reused: Option<usize>, baseline: Option
         let points_drawn = series.iter().map(|s| s.points.len()).sum();
         Ok(Chart { svg: strip_chart(unit, &routes, &series)?, legend, points_drawn })
     };
-    let consumption = chart("kWh/100 km", series_of(rows, &routes, |r| r.value(KWH_PER_100KM)))?;
+    // Electricity and fuel on axes of their own (issue 25: one kWh axis put an engine's fuel
+    // energy at 104 beside battery-electric cars at 20).
+    let consumption = chart(
+        "battery kWh/100 km",
+        series_of(rows, &routes, |r| r.value(BATTERY_KWH_PER_100KM).filter(|v| v.abs() > 1e-9)),
+    )?;
+    let fuel = chart("fuel l/100 km", series_of(rows, &routes, |r| r.value(L_PER_100KM).filter(|v| *v > 1e-9)))?;
     let co2 = chart("g CO2-eq/km", series_of(rows, &routes, co2_g_per_km))?;
     let failed_runs = rows.iter().filter(|r| r.status() != Status::Ok).count();
     let failures: Vec<FailureView> = rows
@@ -287,6 +293,7 @@ pub fn render(meta: &Meta, rows: &[Row], reused: Option<usize>, baseline: Option
             baseline => baseline_view,
             skipped => &meta.skipped,
             consumption => consumption,
+            fuel => fuel,
             co2 => co2,
             groups => group_views,
         })

@@ -194,7 +194,7 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
 
     let mut drives = Vec::new();
     for (idx, drive) in input.drives.iter().enumerate() {
-        drives.push(drive_section(idx, drive, input.scenario.grid)?);
+        drives.push(drive_section(idx, drive, input.scenario.grid, &input.vehicles)?);
     }
 
     let mut thesis_tables = Vec::new();
@@ -269,6 +269,9 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
         ));
     }
     provenance_facts.extend(input.provenance.iter().map(|(k, v)| fact(k, v.clone())));
+    for detail in unique_lines(&input.warnings).into_iter().filter(|w| is_reader_detail(w)) {
+        provenance_facts.push(fact("Reader", detail));
+    }
 
     Ok(Page {
         title: input.title.clone(),
@@ -279,7 +282,7 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
         flows: super::flow::flow_sections(input),
         glance: glance(input),
         notes: input.notes.clone(),
-        warnings: unique_lines(&input.warnings),
+        warnings: unique_lines(&input.warnings).into_iter().filter(|w| !is_reader_detail(w)).collect(),
         route,
         key_data: tables::key_data(&key, facts.as_ref().filter(|_| key.len() == 1)),
         drives,
@@ -297,6 +300,14 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
             documents: input.documents.clone(),
         },
     })
+}
+
+/// Whether a warning is about how the file was read (nothing a reader of the page can act on):
+/// it goes to the provenance, not to the warnings at the top (issue 25).
+fn is_reader_detail(warning: &str) -> bool {
+    ["read by the tolerant reader", "has no GPX namespace", "route points (rte) ignored", "track point(s) ignored"]
+        .iter()
+        .any(|needle| warning.contains(needle))
 }
 
 /// The scenario and its loads in one line for the page header.

@@ -89,7 +89,12 @@ fn class_color(idx: usize) -> (u8, u8, u8) {
     CLASS[idx % CLASS.len()]
 }
 
-pub(super) fn drive_section(idx: usize, drive: &DriveRuns, grid: Grid) -> anyhow::Result<DriveSection> {
+pub(super) fn drive_section(
+    idx: usize,
+    drive: &DriveRuns,
+    grid: Grid,
+    vehicles: &[crate::vehicle::Vehicle],
+) -> anyhow::Result<DriveSection> {
     let (target_t, target_v) =
         charts::min_max_envelope(&drive.cycle.time_s, &drive.cycle.speed_mps, crate::model::CHART_BUCKETS);
     // The actual traces first and the target last as a thin dark dashed line on top: the
@@ -112,7 +117,15 @@ pub(super) fn drive_section(idx: usize, drive: &DriveRuns, grid: Grid) -> anyhow
     let soc = charts::line_chart(&soc)?;
     let mut runs = Vec::new();
     for (k, run) in drive.runs.iter().enumerate() {
-        runs.push(run_section(idx, k, &run.result, &run.trace, grid)?);
+        let mut section = run_section(idx, k, &run.result, &run.trace, grid)?;
+        let vehicle = vehicles.iter().find(|v| v.name == run.result.vehicle);
+        let (margin, _) = super::verdict::uncertainty_of(vehicle);
+        section.summary.push_str(&format!(
+            "; energy ±{:.0} % ({})",
+            margin * 100.0,
+            if margin < super::verdict::THESIS_DEFAULT_UNCERTAINTY { "calibrated" } else { "thesis defaults, not calibrated" }
+        ));
+        runs.push(section);
     }
     Ok(DriveSection { id: format!("drive-{}", idx + 1), label: drive.label.clone(), speed, soc, runs })
 }
