@@ -11,6 +11,7 @@
 //! Rendering is a pure function of its input (apart from the date the caller puts in), and
 //! no number in a table depends on the drawing decimation.
 
+pub mod along;
 pub mod charts;
 mod files;
 pub mod flow;

@@ -121,6 +121,8 @@ pub struct Page {
     pub verdict: Option<super::verdict::Verdict>,
     /// Where the energy goes, per drive.
     pub flows: Vec<super::flow::FlowSection>,
+    /// Where along each drive the energy goes.
+    pub along: Vec<super::along::AlongSection>,
     pub glance: Vec<GlanceRow>,
     pub notes: Vec<String>,
     pub warnings: Vec<String>,
@@ -280,6 +282,7 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
         header,
         verdict: super::verdict::verdict(input, input.prices),
         flows: super::flow::flow_sections(input),
+        along: super::along::along_sections(&input.drives)?,
         glance: glance(input),
         notes: input.notes.clone(),
         warnings: unique_lines(&input.warnings).into_iter().filter(|w| !is_reader_detail(w)).collect(),
