@@ -18,16 +18,53 @@ pub struct Cli {
     pub report: ReportArgs,
 }
 
+/// A name as given (a built-in name, or a file for vehicles), with the built-in names offered by
+/// the shell completions (issue 25: they offered file names for `--vehicle`, `--mode`, `--grid`).
+/// Nothing is refused here: the library resolves the name and says what it expected.
+#[derive(Clone)]
+pub struct BuiltInNames(fn() -> Vec<&'static str>);
+
+impl clap::builder::TypedValueParser for BuiltInNames {
+    type Value = String;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<String, clap::Error> {
+        clap::builder::StringValueParser::new().parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        Some(Box::new((self.0)().into_iter().map(clap::builder::PossibleValue::new)))
+    }
+}
+
+fn vehicle_names() -> Vec<&'static str> {
+    crate::vehicle::Vehicle::built_in_names()
+}
+
+fn mode_names() -> Vec<&'static str> {
+    vec!["ice", "electric", "hybrid", "plugin"]
+}
+
+fn grid_names() -> Vec<&'static str> {
+    let mut names = vec![crate::grid_factors::THESIS_JAPAN.code, crate::grid_factors::THESIS_AUSTRIA.code];
+    names.extend(crate::grid_factors::factors().iter().map(|f| f.code));
+    names
+}
+
 /// Arguments of the main job (a report per input).
 #[derive(Debug, Clone, Args)]
 pub struct ReportArgs {
     /// GPX routes or measured drives (CSV, XLSX).
     pub inputs: Vec<PathBuf>,
     /// Vehicles to run (built-in name or TOML file); default: the thesis vehicles leaf-ze0 and x5-40e.
-    #[arg(long = "vehicle")]
+    #[arg(long = "vehicle", value_parser = BuiltInNames(vehicle_names), hide_possible_values = true)]
     pub vehicles: Vec<String>,
     /// Modes to run (ice, electric, hybrid, plugin); default: all the vehicle can drive.
-    #[arg(long = "mode")]
+    #[arg(long = "mode", value_parser = BuiltInNames(mode_names), hide_possible_values = true)]
     pub modes: Vec<String>,
     /// Speed profile for GPX routes: recorded (the track's own timing), p1..p4, pN-random, a
     /// profile TOML file, a comma-separated list, or all; default: recorded when the track has
@@ -249,10 +286,10 @@ pub enum OutputFormat {
 #[derive(Debug, Clone, Args)]
 pub struct SimulateArgs {
     /// Vehicle: built-in name or TOML file.
-    #[arg(long)]
+    #[arg(long, value_parser = BuiltInNames(vehicle_names), hide_possible_values = true)]
     pub vehicle: String,
     /// Mode: ice, electric, hybrid, plugin (default: electric).
-    #[arg(long, default_value = "electric")]
+    #[arg(long, default_value = "electric", value_parser = BuiltInNames(mode_names), hide_possible_values = true)]
     pub mode: String,
     /// Model: avm (averaged value model) or ltm (look-up-table EV model).
     #[arg(long, default_value = "avm")]
@@ -287,7 +324,7 @@ pub struct RunFlags {
     /// Grid mix for the selected CO2 figure: a country code (de, fr, jp, ...: Ember data), the
     /// thesis's japan or austria, see `routes2report grids`; default: the drive's country,
     /// else the scenario's.
-    #[arg(long)]
+    #[arg(long, value_parser = BuiltInNames(grid_names), hide_possible_values = true)]
     pub grid: Option<String>,
     /// Grid CO2 factor, kg CO2-eq per kWh (overrides --grid).
     #[arg(long = "grid-kg-per-kwh")]

@@ -3,10 +3,11 @@
 
 use crate::util::{assert_bad_input, run, stderr, stdout};
 
-const SUBCOMMANDS: [&str; 12] = [
+const SUBCOMMANDS: [&str; 13] = [
     "simulate",
     "profile",
     "cycles",
+    "grids",
     "vehicles",
     "portfolio",
     "merge",
@@ -92,4 +93,18 @@ fn the_tool_and_the_parser_share_one_error_prefix() {
     for sub in ["simulate", "portfolio", "validate", "completions"] {
         assert!(missing.contains(sub), "the missing-input error lists every subcommand: {missing}");
     }
+}
+
+/// Issue 25: the completions offer the built-in names for --vehicle, --mode and --grid (they
+/// offered file names), while any file or name is still accepted and resolved by the tool.
+#[test]
+fn completions_offer_built_in_names() {
+    let output = run(&["completions", "bash"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let script = stdout(&output);
+    for name in ["leaf-ze0", "x5-40e", "plugin", "hybrid", "austria", "fr"] {
+        assert!(script.contains(name), "bash completion offers {name}");
+    }
+    let fish = stdout(&run(&["completions", "fish"]));
+    assert!(fish.contains("leaf-ze0") && fish.contains("electric"), "fish too");
 }

@@ -1165,3 +1165,26 @@ addEventListener("load", function () {
         .collect();
     assert!(broken.is_empty(), "pieces of table words in the PDF: {broken:?}");
 }
+
+/// Issue 25: an edited scenario's `grid` is honoured in the main job (the drive's country does
+/// not override it), as in a portfolio.
+#[test]
+fn a_scenario_files_grid_wins_over_the_drives_country() {
+    let dir = out_dir();
+    let csv = measured_drive_at(dir.path(), "vienna", 48.2000, 16.3700);
+    let preset = run(&["scenario", "real-drive"]);
+    assert!(preset.status.success(), "{}", stderr(&preset));
+    let text = stdout(&preset);
+    let grid_line = text.lines().find(|l| l.starts_with("grid =")).expect("a grid line").to_string();
+    let edited = text.replace(&grid_line, "grid = \"de\"");
+    let scenario = dir.path().join("mine.toml");
+    std::fs::write(&scenario, edited).unwrap();
+    let out = dir.path().join("out");
+    let output =
+        report_of(&[csv.to_str().unwrap(), "--vehicle", "leaf-ze0", "--scenario", scenario.to_str().unwrap()], &out);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("vienna/run.json")).unwrap()).unwrap();
+    assert_eq!(json["grid"], "de", "the scenario file's grid, not Austria's");
+    assert_eq!(results_column(&out.join("vienna"), "grid"), vec!["de"]);
+}
