@@ -251,7 +251,9 @@ fn co2_on_any_grid_is_battery_times_factor_plus_fuel() {
         ]);
         let battery = json["battery_kwh"].as_f64().unwrap();
         let fuel = json["fuel_kg"].as_f64().unwrap();
-        let expected = battery * 0.35 + fuel * 3.908;
+        // A user's factor applies to the electricity drawn from the grid: battery kWh / 0.86
+        // (the default charging efficiency, issue 25).
+        let expected = battery / 0.86 * 0.35 + fuel * 3.908;
         let got = json["co2_selected_kg"].as_f64().unwrap();
         assert!((got - expected).abs() < 1e-9 + 1e-9 * expected.abs(), "{vehicle}: {got} vs {expected}");
         let per_km = json["co2_g_per_km"].as_f64().unwrap();

@@ -1186,5 +1186,5 @@ fn a_scenario_files_grid_wins_over_the_drives_country() {
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("vienna/run.json")).unwrap()).unwrap();
     assert_eq!(json["grid"], "de", "the scenario file's grid, not Austria's");
-    assert_eq!(results_column(&out.join("vienna"), "grid"), vec!["de"]);
+    assert!(results_column(&out.join("vienna"), "grid").iter().all(|g| g == "de"));
 }

@@ -9,7 +9,7 @@
 use serde::Serialize;
 
 use super::charts::{self, Chart, LineChart, Series, palette};
-use super::page::run_label;
+use super::tables::run_label;
 use super::{DriveRuns, Run};
 
 /// One drive's energy along the way.
@@ -91,7 +91,7 @@ pub fn along_sections(drives: &[DriveRuns]) -> anyhow::Result<Vec<AlongSection>>
     for (idx, drive) in drives.iter().enumerate() {
         let Some(first) = drive.runs.first() else { continue };
         let piece_m = piece_length_m(first.result.distance_km * 1000.0);
-        let mut chart = LineChart::new("distance in km", "energy in kWh/km (battery + fuel)");
+        let mut chart = LineChart::new("distance in km", "kWh/km");
         chart.size_px = (900, 260);
         let mut stretches = Vec::new();
         for (k, run) in drive.runs.iter().enumerate() {

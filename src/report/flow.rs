@@ -8,8 +8,7 @@
 use serde::Serialize;
 
 use super::charts::{Chart, LegendEntry, css_color, xml_escape};
-use super::page::run_label;
-use super::tables::{Row, Table};
+use super::tables::{Row, Table, run_label};
 use super::{DriveRuns, ReportInput};
 use crate::model::RunResult;
 use crate::results::EnergyFlow;
@@ -173,8 +172,10 @@ fn flow_section(input: &ReportInput, idx: usize, drive: &DriveRuns) -> FlowSecti
 /// Stacked horizontal bars, one per run: positive parts from zero to the right, negative
 /// parts to the left; every segment has a hover title with its value and share.
 pub fn flow_chart(labels: &[String], bars: &[(String, Vec<f64>)]) -> Chart {
-    let (width, label_w, bar_h, gap, top, bottom) = (900.0, 210.0, 24.0, 12.0, 12.0, 40.0);
-    let height = top + bottom + bars.len() as f64 * (bar_h + gap);
+    // The run's name sits above its bar (full width: it stays readable when a phone scales the
+    // chart down and the page enlarges the chart text).
+    let (width, label_w, label_h, bar_h, gap, top, bottom) = (900.0, 20.0, 26.0, 22.0, 10.0, 8.0, 40.0);
+    let height = top + bottom + bars.len() as f64 * (label_h + bar_h + gap);
     let max_pos = bars.iter().map(|b| b.1.iter().filter(|v| **v > 0.0).sum::<f64>()).fold(0.0, f64::max);
     let max_neg = bars.iter().map(|b| -b.1.iter().filter(|v| **v < 0.0).sum::<f64>()).fold(0.0, f64::max);
     let span = (max_pos + max_neg).max(1e-9);
@@ -205,13 +206,15 @@ pub fn flow_chart(labels: &[String], bars: &[(String, Vec<f64>)]) -> Chart {
         height - 4.0
     ));
     for (k, (label, values)) in bars.iter().enumerate() {
-        let y = top + k as f64 * (bar_h + gap);
+        let y0 = top + k as f64 * (label_h + bar_h + gap);
+        let y = y0 + label_h;
         let total: f64 = values.iter().sum();
         svg.push_str(&format!(
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\" fill=\"#1d232b\">{}</text>",
-            label_w - 8.0,
-            y + bar_h * 0.68,
-            xml_escape(label)
+            "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#1d232b\">{} · {:.3} kWh</text>",
+            label_w,
+            y0 + label_h - 7.0,
+            xml_escape(label),
+            total
         ));
         let (mut pos, mut neg) = (0.0, 0.0);
         for (i, &v) in values.iter().enumerate() {

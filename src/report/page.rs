@@ -2,9 +2,10 @@
 
 use serde::Serialize;
 
-use super::charts::{Chart, LegendEntry};
-use super::sections::{drive_section, ltm_section, route_section, steady_section};
-use super::tables::{self, RunRow, Table};
+use super::sections::{
+    ChartBlock, DriveSection, LtmSection, RouteSection, drive_section, ltm_section, route_section, steady_section,
+};
+use super::tables::{self, RunRow, Table, run_label};
 use super::{ReportInput, RouteView, unique_lines};
 use crate::cycle::KeyData;
 use crate::model::{Mode, RunResult};
@@ -19,9 +20,6 @@ pub(super) fn run_rows(input: &ReportInput) -> Vec<RunRow<'_>> {
         .collect()
 }
 
-pub(super) fn run_label(r: &RunResult) -> String {
-    format!("{} {}", r.vehicle, r.mode.thesis_label().to_lowercase())
-}
 
 #[derive(Debug, Serialize)]
 pub struct Fact {
@@ -60,46 +58,10 @@ pub struct GlanceRow {
     pub cards: Vec<Glance>,
 }
 
-#[derive(Debug, Serialize)]
-pub struct ChartBlock {
-    pub title: String,
-    pub caption: String,
-    pub chart: Chart,
-}
 
-#[derive(Debug, Serialize)]
-pub struct RouteSection {
-    pub map: Chart,
-    pub classes: Vec<LegendEntry>,
-    pub height: Chart,
-    pub grade: Chart,
-}
 
-#[derive(Debug, Serialize)]
-pub struct RunSection {
-    pub id: String,
-    pub title: String,
-    pub summary: String,
-    pub charts: Vec<ChartBlock>,
-}
 
-#[derive(Debug, Serialize)]
-pub struct DriveSection {
-    pub id: String,
-    pub label: String,
-    pub speed: Chart,
-    pub soc: Chart,
-    pub runs: Vec<RunSection>,
-}
 
-#[derive(Debug, Serialize)]
-pub struct LtmSection {
-    pub drive: String,
-    pub table: Table,
-    pub battery: Chart,
-    pub map: Option<Chart>,
-    pub notes: Vec<String>,
-}
 
 #[derive(Debug, Serialize)]
 pub struct Provenance {

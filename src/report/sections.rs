@@ -1,13 +1,55 @@
 //! The route, drive, run, constant-speed and LTM sections of the page (charts and tables).
 
-use super::charts::{self, LegendEntry, LineChart, Marker, Series, TrackPart, palette};
-use super::page::{ChartBlock, DriveSection, LtmSection, RouteSection, RunSection, run_label};
-use super::tables::{self, RunRow, Table};
+use serde::Serialize;
+
+use super::charts::{self, Chart, LegendEntry, LineChart, Marker, Series, TrackPart, palette};
+use super::tables::{self, RunRow, Table, run_label};
 use super::{DriveRuns, LtmComparison, ReportInput, RouteView, steady};
 use super::verdict::sig3;
 use crate::model::{Mode, RunResult, Trace};
 use crate::scenario::Grid;
 use crate::units::mps_to_kmh;
+
+#[derive(Debug, Serialize)]
+pub struct ChartBlock {
+    pub title: String,
+    pub caption: String,
+    pub chart: Chart,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RouteSection {
+    pub map: Chart,
+    pub classes: Vec<LegendEntry>,
+    pub height: Chart,
+    pub grade: Chart,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RunSection {
+    pub id: String,
+    pub title: String,
+    pub summary: String,
+    pub charts: Vec<ChartBlock>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct DriveSection {
+    pub id: String,
+    pub label: String,
+    pub speed: Chart,
+    pub soc: Chart,
+    pub runs: Vec<RunSection>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct LtmSection {
+    pub drive: String,
+    pub table: Table,
+    pub battery: Chart,
+    pub map: Option<Chart>,
+    pub notes: Vec<String>,
+}
 
 /// Points per series in the per-run time-series charts (there are many of them).
 const RUN_CHART_POINTS: usize = 320;

@@ -93,6 +93,11 @@ pub struct RunRow<'a> {
 
 pub use crate::route::view::RouteFacts;
 
+/// A run's name on the page: vehicle and mode ("x5-40e plug-in hybrid").
+pub fn run_label(r: &RunResult) -> String {
+    format!("{} {}", r.vehicle, r.mode.thesis_label().to_lowercase())
+}
+
 /// Formats with `decimals`, or "n/a" when not finite.
 pub fn num(value: f64, decimals: usize) -> String {
     if value.is_finite() { format!("{value:.decimals$}") } else { "n/a".to_string() }

@@ -9,8 +9,7 @@
 use serde::Serialize;
 
 use super::ReportInput;
-use super::page::run_label;
-use super::tables::{Row, Table};
+use super::tables::{Row, Table, run_label};
 use crate::scenario::Grid;
 use crate::vehicle::Vehicle;
 
