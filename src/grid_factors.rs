@@ -81,6 +81,11 @@ pub fn valid_codes() -> String {
     codes.join(", ")
 }
 
+/// Japanese grid mix, kg CO2-eq per kWh, well-to-wheel (thesis Table 1).
+pub const THESIS_JAPAN_KG_PER_KWH: f64 = THESIS_JAPAN.kg_per_kwh;
+/// Austrian grid mix, kg CO2-eq per kWh, well-to-wheel (thesis Table 1).
+pub const THESIS_AUSTRIA_KG_PER_KWH: f64 = THESIS_AUSTRIA.kg_per_kwh;
+
 /// (code, lat min, lat max, lon min, lon max), degrees; first match wins, smallest first.
 const BOXES: &[(&str, f64, f64, f64, f64)] = &[
     ("lu", 49.44, 50.19, 5.73, 6.53),

@@ -171,11 +171,14 @@ pub fn grid_from_flags(grid: Option<&str>, kg_per_kwh: Option<f64>) -> Result<Op
 }
 
 /// Rule for the speed above which the engine takes over in hybrid and plug-in mode
-/// (thesis section 3.2.4). The thesis says the threshold "depends on the SoC", is lowered below
-/// the initial SoC and lifted above it (hybrid), and for plug-in "is minimum at 10 m/s" with a
-/// controller that only raises it. Our reading: a proportional rule
+/// (thesis section 3.2.4). The thesis says the threshold "depends on the SoC": "if the battery
+/// is lower than the initial SoC, the velocity threshold is lowered", "if the SoC exceeds the
+/// initial SoC ... this threshold is lifted" (hybrid), and for plug-in it "is minimum at
+/// 10 m/s" with a controller that lifts it "if the SoC raises above the initial SoC but doesn't
+/// lower it". Our reading: a proportional rule
 /// `v_th = base + gain * (SoC - SoC_ref)`, clamped to `[min, max]`, where plug-in mode uses only
-/// the positive part of the SoC deviation and a minimum of `plugin_min_speed_mps`.
+/// the positive part of the SoC deviation and a minimum of `plugin_min_speed_mps`, and SoC_ref
+/// is the initial SoC ([`ThresholdReference::Initial`], the thesis's reading).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HybridStrategy {
@@ -183,29 +186,44 @@ pub struct HybridStrategy {
     pub hybrid_base_speed_mps: f64,
     /// Lowest threshold in hybrid mode, m/s.
     pub hybrid_min_speed_mps: f64,
-    /// Plug-in mode's minimum (and base) threshold, m/s (thesis: 10 m/s).
+    /// Plug-in mode's minimum (and base) threshold, m/s (thesis section 3.2.4: 10 m/s).
     pub plugin_min_speed_mps: f64,
     /// Highest threshold in either mode, m/s.
     pub max_speed_mps: f64,
-    /// Threshold change per percentage point of SoC deviation, m/s per %.
+    /// Threshold change per percentage point of SoC deviation, m/s per % (chosen by the
+    /// criterion in ARCHITECTURE.md, `examples/hybrid_gain.rs`).
     pub gain_mps_per_pct: f64,
     /// Charging ceiling: the engine does not charge the battery above this SoC, % (thesis
-    /// Section 5.4.3: 90 %, to keep capacity free for recuperation). The hybrid mode's SoC to
-    /// hold is the start SoC, at most this ceiling. Recuperation is not affected.
+    /// Section 5.4.3: 90 %, to keep capacity free for recuperation). Recuperation is not
+    /// affected, and the threshold does not refer to it (addendum to section 5.1).
     #[serde(default = "default_charge_ceiling_soc_pct")]
     pub charge_ceiling_soc_pct: f64,
-    /// The engine charges (minimum-power rule) only while the SoC is below the SoC the mode
-    /// holds (start SoC, at most the ceiling), not all the way up to the ceiling. Our reading
-    /// of "the hybrid mode controls the power train operation in a way to keep a constant SoC"
-    /// (section 3.2.4): charging above the held SoC only to spend it again electrically costs
-    /// 1/η_ep² per joule in the AVM, whose b_e does not reward the engine's better operating
-    /// point. `false` charges up to the ceiling.
-    #[serde(default = "default_true")]
+    /// The SoC the threshold is referred to (section 3.2.4). Default: the initial SoC, as the
+    /// thesis says; `held` is the earlier reading min(SoC0, ceiling).
+    #[serde(default)]
+    pub threshold_reference: ThresholdReference,
+    /// The engine charges (minimum-power rule of section 3.2.4) only while the SoC is below the
+    /// SoC the mode holds (start SoC, at most the ceiling), not all the way up to the ceiling.
+    /// Not the thesis's reading (default `false`): section 3.2.4 lets the SoC rise "due to too
+    /// much recharging from the ICE" and answers it with the lifted threshold, and section
+    /// 5.4.3 stops the engine's charging only at the ceiling. `true` is the earlier reading of
+    /// "keep a constant SoC" (charging above the held SoC only to spend it again costs
+    /// 1/η_ep² per joule in the AVM).
+    #[serde(default)]
     pub charge_only_below_hold: bool,
 }
 
-fn default_true() -> bool {
-    true
+/// What the hybrid and plug-in threshold's SoC deviation is measured from (section 3.2.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ThresholdReference {
+    /// The initial SoC (section 3.2.4: "lower than the initial SoC", "exceeds the initial
+    /// SoC"); with SoC0 = 100 % the plug-in threshold stays at 10 m/s while the SoC falls.
+    #[default]
+    Initial,
+    /// min(SoC0, charging ceiling): lifts the threshold by gain x 10 points from SoC0 = 100 %
+    /// (not the thesis's reading, kept to show its effect; ARCHITECTURE.md).
+    Held,
 }
 
 fn default_charge_ceiling_soc_pct() -> f64 {
@@ -219,9 +237,40 @@ impl Default for HybridStrategy {
             hybrid_min_speed_mps: 0.0,
             plugin_min_speed_mps: 10.0,
             max_speed_mps: 40.0,
-            gain_mps_per_pct: 2.0,
+            gain_mps_per_pct: 20.0,
             charge_ceiling_soc_pct: default_charge_ceiling_soc_pct(),
-            charge_only_below_hold: true,
+            threshold_reference: ThresholdReference::Initial,
+            charge_only_below_hold: false,
+        }
+    }
+}
+
+impl HybridStrategy {
+    /// The SoC the threshold refers to, fraction, for an initial SoC (fraction).
+    pub fn threshold_soc(&self, initial_soc: f64) -> f64 {
+        match self.threshold_reference {
+            ThresholdReference::Initial => initial_soc,
+            ThresholdReference::Held => initial_soc.min(self.charge_ceiling_soc_pct / 100.0),
+        }
+    }
+
+    /// The SoC up to which the engine charges, fraction: the ceiling, or with
+    /// `charge_only_below_hold` the held SoC min(SoC0, ceiling).
+    pub fn charge_to_soc(&self, initial_soc: f64) -> f64 {
+        let ceiling = self.charge_ceiling_soc_pct / 100.0;
+        if self.charge_only_below_hold { initial_soc.min(ceiling) } else { ceiling }
+    }
+
+    /// Velocity threshold of section 3.2.4, m/s, for the SoC's deviation from the reference
+    /// in percentage points: hybrid lowered below and lifted above it, plug-in lifted only and
+    /// never below `plugin_min_speed_mps`.
+    #[inline]
+    pub fn threshold_mps(&self, plugin: bool, deviation_pct: f64) -> f64 {
+        if plugin {
+            (self.plugin_min_speed_mps + self.gain_mps_per_pct * deviation_pct.max(0.0)).min(self.max_speed_mps)
+        } else {
+            (self.hybrid_base_speed_mps + self.gain_mps_per_pct * deviation_pct)
+                .clamp(self.hybrid_min_speed_mps, self.max_speed_mps)
         }
     }
 }
@@ -289,6 +338,15 @@ pub struct Scenario {
     /// the thesis.
     #[serde(default = "default_charging_efficiency")]
     pub charging_efficiency: f64,
+    /// Preview of the look-up-table model's feed-forward, s: the feed-forward's acceleration
+    /// term takes the target's mean slope over this window ahead, m λ (v(t + w) − v(t)) / w,
+    /// instead of the slope of one step. One step (0.1 s) is the plain derivative, which
+    /// turns a measured trace's 10 Hz speed noise into alternating drive and brake torque
+    /// (10 Hz Argonne JC08: 4 % more energy than its 1 Hz block means); a dynamometer driver
+    /// follows the trace a second ahead within a ±2 km/h band, not its noise (ARCHITECTURE.md,
+    /// `examples/ltm_jitter.rs`). Section 3.3 names the feed-forward but not its filter.
+    #[serde(default = "default_ltm_feed_forward_window_s")]
+    pub ltm_feed_forward_window_s: f64,
 }
 
 /// FASTSim's charger-plus-battery efficiency, wall to battery.
@@ -297,6 +355,19 @@ pub const DEFAULT_CHARGING_EFFICIENCY: f64 = 0.86;
 fn default_charging_efficiency() -> f64 {
     DEFAULT_CHARGING_EFFICIENCY
 }
+
+/// The LTM feed-forward's preview window, s (see [`Scenario::ltm_feed_forward_window_s`]).
+pub const LTM_FEED_FORWARD_WINDOW_S: f64 = 1.0;
+
+fn default_ltm_feed_forward_window_s() -> f64 {
+    LTM_FEED_FORWARD_WINDOW_S
+}
+
+/// The auxiliary loads at their top stages (thesis Table 2): small consumers, air conditioning,
+/// other big consumers, W. The speed study's and the steady-state curves' "full auxiliary power".
+pub const FULL_AUX_LOADS_W: (f64, f64, f64) = (750.0, 3000.0, 1500.0);
+/// The sum of [`FULL_AUX_LOADS_W`], W.
+pub const FULL_AUX_W: f64 = FULL_AUX_LOADS_W.0 + FULL_AUX_LOADS_W.1 + FULL_AUX_LOADS_W.2;
 
 impl Scenario {
     /// Standardised test cycle conditions (Table 2, thesis-tables.md).
@@ -316,6 +387,7 @@ impl Scenario {
             battery_base_load_in_ice_mode: false,
             ltm_aux_loads: false,
             charging_efficiency: DEFAULT_CHARGING_EFFICIENCY,
+            ltm_feed_forward_window_s: LTM_FEED_FORWARD_WINDOW_S,
         }
     }
 
@@ -405,6 +477,13 @@ impl Scenario {
         }
         if !(self.air_density_kg_per_m3.is_finite() && self.air_density_kg_per_m3 > 0.0) {
             return Err(Error::input(source, "air_density_kg_per_m3", "expected a number > 0"));
+        }
+        if !(self.ltm_feed_forward_window_s.is_finite() && (0.0..=10.0).contains(&self.ltm_feed_forward_window_s)) {
+            return Err(Error::input(
+                source,
+                "ltm_feed_forward_window_s",
+                format!("ltm_feed_forward_window_s = {}: expected 0 to 10 s", self.ltm_feed_forward_window_s),
+            ));
         }
         let h = &self.hybrid;
         if !(h.hybrid_min_speed_mps <= h.hybrid_base_speed_mps

@@ -11,13 +11,13 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first; each top-level module of `src/` belongs to exactly one.
 /// The same table is printed in ARCHITECTURE.md ("Layers").
 const LAYERS: &[(&str, &[&str])] = &[
-    ("foundation", &["units", "error", "limits", "suggest", "output", "stats", "text"]),
-    ("input reading", &["csv_input", "ingest"]),
-    ("parameters and route", &["vehicle", "grid_factors", "scenario", "cycle", "route", "profile"]),
+    ("foundation", &["units", "error", "limits", "suggest", "output", "stats"]),
+    ("input reading", &["input_file", "csv_input", "ingest"]),
+    ("parameters and route", &["vehicle", "grid_factors", "scenario", "overrides", "cycle", "route", "profile"]),
     ("drive", &["drive"]),
     ("model", &["model"]),
     ("outputs", &["results", "report"]),
-    ("jobs", &["plan", "job", "portfolio", "study", "validate"]),
+    ("jobs", &["job", "portfolio", "study", "validate"]),
     ("commands", &["cli", "commands", "lib", "main"]),
 ];
 
@@ -162,7 +162,9 @@ fn collect_rs(dir: &Path, out: &mut Vec<PathBuf>) {
     for path in entries {
         if path.is_dir() {
             collect_rs(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
+        } else if path.extension().is_some_and(|e| e == "rs") && !path.ends_with("tests.rs") {
+            // A `tests.rs` file is a `#[cfg(test)] mod tests;` moved out of its module: test
+            // code, which may use any layer.
             out.push(path);
         }
     }
@@ -193,7 +195,10 @@ fn violations(src: &Path) -> Vec<String> {
     }
     for top in modules.iter().filter(|m| m.len() == 1) {
         if layer_of(&top[0]).is_none() {
-            problems.push(format!("src/{}: module `{}` is in no layer (add it to LAYERS and ARCHITECTURE.md)", top[0], top[0]));
+            problems.push(format!(
+                "src/{}: module `{}` is in no layer (add it to LAYERS and ARCHITECTURE.md)",
+                top[0], top[0]
+            ));
         }
     }
     // Upward edges between top-level modules.
@@ -219,6 +224,12 @@ fn violations(src: &Path) -> Vec<String> {
     let mut graph: BTreeMap<String, BTreeMap<String, (String, usize)>> = BTreeMap::new();
     for edge in &all {
         if !modules.contains(&vec![edge.to[0].clone()]) {
+            continue;
+        }
+        // An import up a layer is reported above; it does not count again as part of a circle.
+        if let (Some(la), Some(lb)) = (layer_of(&edge.from[0]), layer_of(&edge.to[0]))
+            && lb > la
+        {
             continue;
         }
         let (a, b) = (node(&edge.from, &modules), node(&edge.to, &modules));
@@ -309,9 +320,11 @@ fn architecture_md_lists_the_same_layers() {
             .find(|l| l.trim_start().starts_with('|') && l.contains(&format!("| {name} |")))
             .unwrap_or_else(|| panic!("ARCHITECTURE.md has no layer row `| {name} |`"));
         for module in *modules {
-            if ["lib", "main", "stats", "text", "plan"].contains(module) && !crate::util::root().join(format!("src/{module}.rs")).exists() && !crate::util::root().join(format!("src/{module}")).exists() {
-                continue;
-            }
+            let root = crate::util::root().join("src");
+            assert!(
+                root.join(format!("{module}.rs")).is_file() || root.join(module).join("mod.rs").is_file(),
+                "LAYERS names `{module}`, which is not a module of src/"
+            );
             assert!(row.contains(&format!("`{module}`")), "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}");
         }
     }
@@ -342,9 +355,18 @@ fn the_layer_check_catches_an_upward_import_and_a_circle() {
     write("ingest/gpx.rs", "use crate::{units::G, ingest::drive::Samples};\n");
     let problems = violations(&src);
     assert!(
-        problems.iter().any(|p| p.starts_with("src/units.rs:2:") && p.contains("crate::model::step") && p.contains("up a layer")),
+        problems
+            .iter()
+            .any(|p| p.starts_with("src/units.rs:2:") && p.contains("crate::model::step") && p.contains("up a layer")),
         "{problems:?}"
     );
-    assert!(problems.iter().any(|p| p.contains("import circle") && p.contains("ingest::gpx") && p.contains("ingest::drive")), "{problems:?}");
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.contains("import circle") && p.contains("ingest::gpx") && p.contains("ingest::drive")),
+        "{problems:?}"
+    );
+    // The upward import is reported once, not a second time as a circle with the model's own
+    // import of units.
     assert_eq!(problems.len(), 2, "{problems:?}");
 }

@@ -567,7 +567,236 @@ pub fn result_from_totals(
     result
 }
 
-/// The fixed-step loop. Allocation-free; `sink` sees every step.
+/// Per-run constants of the LTM loop, derived once.
+#[derive(Debug, Clone, Copy)]
+struct LoopConstants {
+    dt: f64,
+    inv_dt: f64,
+    eta_gear: f64,
+    inv_eta_gear: f64,
+    /// Wheel force per N m of motor torque, motoring (× η_gear) and generating (÷ η_gear).
+    force_per_nm_motoring: f64,
+    force_per_nm_generating: f64,
+    inv_friction_force: f64,
+    inv_capacity: f64,
+    /// Steps of the feed-forward's preview window (at least one).
+    preview_steps: usize,
+}
+
+impl LoopConstants {
+    fn new(p: &PreparedLtm, scenario: &Scenario, dt: f64) -> LoopConstants {
+        let eta_gear = p.gear_efficiency;
+        LoopConstants {
+            dt,
+            inv_dt: 1.0 / dt,
+            eta_gear,
+            inv_eta_gear: 1.0 / eta_gear,
+            force_per_nm_motoring: p.ratio_per_radius * eta_gear,
+            force_per_nm_generating: p.ratio_per_radius / eta_gear,
+            inv_friction_force: 1.0 / p.base.friction_force_n,
+            inv_capacity: 1.0 / p.battery_capacity_j,
+            preview_steps: ((scenario.ltm_feed_forward_window_s / dt).round() as usize).max(1),
+        }
+    }
+}
+
+/// The LTM's two-degree-of-freedom driver (section 3.3): a feed-forward from the target speed
+/// plus the PI feedback of Eq. 1.
+#[derive(Debug, Clone, Copy)]
+struct LtmDriver {
+    kp: f64,
+    ki: f64,
+    anti_windup: bool,
+    integral_m: f64,
+}
+
+impl LtmDriver {
+    /// Feed-forward (section 3.3): inertia and resistances at the target speed, as a share of
+    /// the available drive force (or, when negative, of the friction-limited brake force). The
+    /// inertia term takes the target's mean slope over the preview window ahead
+    /// ([`Scenario::ltm_feed_forward_window_s`]); a standing target asks for nothing (the
+    /// brakes hold the car).
+    #[inline(always)]
+    fn feed_forward_share(
+        p: &PreparedLtm,
+        c: &LoopConstants,
+        target: &[f64],
+        k: usize,
+        sin_alpha: f64,
+        drive_force_max: f64,
+    ) -> f64 {
+        let b = &p.base;
+        let (target_now, target_next) = (target[k], target[k + 1]);
+        if target_now <= 0.0 && target_next <= 0.0 {
+            return 0.0;
+        }
+        let ahead = (k + c.preview_steps).min(target.len() - 1);
+        let slope = (target[ahead] - target_now) * c.inv_dt / (ahead - k) as f64;
+        let feed_forward_n = b.mass_inertia_kg * slope + b.resistance_n(target_now, sin_alpha);
+        if feed_forward_n >= 0.0 {
+            if drive_force_max > 0.0 { feed_forward_n / drive_force_max } else { 1.0 }
+        } else {
+            feed_forward_n * c.inv_friction_force
+        }
+    }
+
+    /// PI feedback, Eq. 1, added to the feed-forward share, with the AVM's anti-windup rule;
+    /// limited to [-1, 1].
+    #[inline(always)]
+    fn output(&mut self, share_ff: f64, error_mps: f64, dt: f64) -> f64 {
+        let raw = share_ff + self.kp * error_mps + self.ki * self.integral_m;
+        let u = raw.clamp(-1.0, 1.0);
+        if !self.anti_windup || raw == u || (raw > u && error_mps < 0.0) || (raw < u && error_mps > 0.0) {
+            self.integral_m += dt * error_mps;
+        }
+        u
+    }
+}
+
+/// One step of the vehicle's motion (Eq. 4) with the wheel force split between the motor and
+/// the friction brakes.
+#[derive(Debug, Clone, Copy)]
+struct LtmMotion {
+    /// Total wheel force, N.
+    force_n: f64,
+    resistance_n: f64,
+    next_speed_mps: f64,
+    mean_speed_mps: f64,
+    /// The motor's share of the wheel force, N (negative while generating).
+    motor_force_n: f64,
+}
+
+impl LtmMotion {
+    /// Equation of motion (explicit Euler) and the motor/brake split: the motor drives within
+    /// the N-T curve (also at the step's mean speed), generates within the regeneration power
+    /// and the N-T curve, and the friction brakes take the rest; a vehicle that stops does not
+    /// roll back (the brakes hold it, the motor is off).
+    #[inline(always)]
+    fn step(p: &PreparedLtm, c: &LoopConstants, u: f64, speed: f64, sin_alpha: f64, drive_force_max: f64) -> LtmMotion {
+        let b = &p.base;
+        let mut force_n = if u >= 0.0 { u * drive_force_max } else { u * b.friction_force_n };
+        let resistance_n = b.resistance_n(speed, sin_alpha);
+        let mut next_speed_mps = speed + (force_n - resistance_n) * b.inv_mass_inertia_per_kg * c.dt;
+        let mut stopping = false;
+        if next_speed_mps <= 0.0 {
+            // The vehicle stops (or stands) and does not roll back: the force that stops it exactly.
+            next_speed_mps = 0.0;
+            force_n = resistance_n - b.mass_inertia_kg * speed * c.inv_dt;
+            stopping = true;
+        }
+        let mut mean_speed_mps = 0.5 * (speed + next_speed_mps);
+        let motor_force_n = if stopping && force_n >= 0.0 {
+            0.0
+        } else if force_n >= 0.0 {
+            let mut motor = force_n.min(drive_force_max);
+            // The N-T curve also holds at the step's mean speed (constant-power region).
+            let limit = p.available_torque_nm(mean_speed_mps * p.ratio_per_radius) * c.force_per_nm_motoring;
+            if motor > limit {
+                force_n -= motor - limit;
+                motor = limit;
+                next_speed_mps = (speed + (force_n - resistance_n) * b.inv_mass_inertia_per_kg * c.dt).max(0.0);
+                mean_speed_mps = 0.5 * (speed + next_speed_mps);
+            }
+            motor
+        } else {
+            let regen_cap = if speed > 0.0 {
+                (p.regen_max_power_w / speed)
+                    .min(p.available_torque_nm(speed * p.ratio_per_radius) * c.force_per_nm_generating)
+            } else {
+                0.0
+            };
+            force_n.max(-regen_cap)
+        };
+        LtmMotion { force_n, resistance_n, next_speed_mps, mean_speed_mps, motor_force_n }
+    }
+}
+
+/// The motor's operating point and its electrical side for one step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Electrical {
+    rpm: f64,
+    torque_nm: f64,
+    shaft_w: f64,
+    dc_w: f64,
+    motor_loss_w: f64,
+    inverter_loss_w: f64,
+    recuperation_w: f64,
+    clamps: u64,
+}
+
+impl Electrical {
+    /// Torque and shaft power from the motor force through the gear, DC power from the loss
+    /// maps; regeneration only when it charges and the battery can take it (otherwise the
+    /// friction brakes take the whole braking force and `motion.motor_force_n` becomes 0).
+    #[inline(always)]
+    fn of(p: &PreparedLtm, c: &LoopConstants, motion: &mut LtmMotion, soc: f64) -> Electrical {
+        let rpm = motion.mean_speed_mps * p.rpm_per_mps;
+        let wheel_motor_w = motion.motor_force_n * motion.mean_speed_mps;
+        let (torque_nm, shaft_w) = if motion.motor_force_n >= 0.0 {
+            (motion.motor_force_n / c.force_per_nm_motoring, wheel_motor_w * c.inv_eta_gear)
+        } else {
+            (motion.motor_force_n / c.force_per_nm_generating, wheel_motor_w * c.eta_gear)
+        };
+        let (dc_w, motor_loss_w, inverter_loss_w, clamps) = p.dc_power_w(rpm, torque_nm, shaft_w);
+        let mut e =
+            Electrical { rpm, torque_nm, shaft_w, dc_w, motor_loss_w, inverter_loss_w, recuperation_w: 0.0, clamps };
+        if torque_nm < 0.0 {
+            let full = soc - (dc_w + p.aux_w) * c.dt * c.inv_capacity > 1.0;
+            if dc_w >= 0.0 || full {
+                motion.motor_force_n = 0.0;
+                e = Electrical { rpm, clamps, ..Electrical::default() };
+            } else {
+                e.recuperation_w = -wheel_motor_w;
+            }
+        }
+        e
+    }
+}
+
+impl LtmTotals {
+    /// Adds one step's energies (J) and control-error integrals (m).
+    #[inline(always)]
+    fn add_step(
+        &mut self,
+        p: &PreparedLtm,
+        m: &LtmMotion,
+        e: &Electrical,
+        sin_alpha: f64,
+        error_mps: f64,
+        target_mps: f64,
+        dt: f64,
+    ) {
+        let b = &p.base;
+        let wheel_w = m.force_n * m.mean_speed_mps;
+        let wheel_motor_w = m.motor_force_n * m.mean_speed_mps;
+        let friction_force_n = m.force_n - m.motor_force_n;
+        self.map_clamps += e.clamps;
+        self.battery_j += (e.dc_w + p.aux_w) * dt;
+        self.aux_j += p.aux_w * dt;
+        self.wheel_traction_j += wheel_motor_w.max(0.0) * dt;
+        self.wheel_braking_j += (-wheel_w).max(0.0) * dt;
+        self.recuperated_j += e.recuperation_w * dt;
+        self.friction_j -= friction_force_n * m.mean_speed_mps * dt;
+        self.motor_shaft_j += e.shaft_w.max(0.0) * dt;
+        if e.torque_nm > 0.0 {
+            self.motoring_dc_j += e.dc_w * dt;
+            self.max_motor_torque_nm = self.max_motor_torque_nm.max(e.torque_nm);
+        } else if e.torque_nm < 0.0 {
+            self.regenerated_dc_j -= e.dc_w * dt;
+            self.max_generator_torque_nm = self.max_generator_torque_nm.max(-e.torque_nm);
+        }
+        self.motor_loss_j += e.motor_loss_w * dt;
+        self.inverter_loss_j += e.inverter_loss_w * dt;
+        self.gear_loss_j += (e.shaft_w - wheel_motor_w).abs() * dt;
+        self.road_load_j += (m.resistance_n - b.weight_n * sin_alpha) * m.mean_speed_mps * dt;
+        self.grade_j += b.weight_n * sin_alpha * m.mean_speed_mps * dt;
+        self.error_integral_m += error_mps.abs() * dt;
+        self.target_integral_m += target_mps.abs() * dt;
+    }
+}
+
+/// The fixed-step loop: driver (feed-forward + PI), motion and motor/brake split, motor and
+/// inverter maps, battery. Allocation-free; `sink` sees every step.
 pub fn run<S: Recorder<LtmStep>>(
     p: &PreparedLtm,
     scenario: &Scenario,
@@ -575,23 +804,15 @@ pub fn run<S: Recorder<LtmStep>>(
     sink: &mut S,
 ) -> LtmTotals {
     let b = &p.base;
-    let dt = drive.dt_s;
-    let inv_dt = 1.0 / dt;
+    let c = LoopConstants::new(p, scenario, drive.dt_s);
     let target = drive.target_mps.as_slice();
-    let grade = &drive.grade;
-    let kp = scenario.driver.p;
-    let ki = scenario.driver.i;
-    let anti_windup = scenario.driver.anti_windup;
-    let eta_gear = p.gear_efficiency;
-    let inv_eta_gear = 1.0 / eta_gear;
-    // Wheel force per N m of motor torque, motoring and generating.
-    let force_per_nm_motoring = p.ratio_per_radius * eta_gear;
-    let force_per_nm_generating = p.ratio_per_radius * inv_eta_gear;
-    let inv_friction_force = 1.0 / b.friction_force_n;
-    let inv_capacity = 1.0 / p.battery_capacity_j;
-
+    let mut driver = LtmDriver {
+        kp: scenario.driver.p,
+        ki: scenario.driver.i,
+        anti_windup: scenario.driver.anti_windup,
+        integral_m: 0.0,
+    };
     let mut speed = target.first().copied().unwrap_or(0.0);
-    let mut integral = 0.0;
     let mut soc = scenario.initial_soc_pct / 100.0;
     let mut distance = 0.0;
     let mut totals = LtmTotals {
@@ -602,488 +823,49 @@ pub fn run<S: Recorder<LtmStep>>(
     let steps = target.len().saturating_sub(1);
     let mut k = 0;
     while k < steps {
-        let target_now = target[k];
-        let target_next = target[k + 1];
-        let sin_alpha = grade.at(distance);
-        let omega = speed * p.ratio_per_radius;
-        let drive_force_max = p.available_torque_nm(omega) * force_per_nm_motoring;
-
-        // Feed-forward (section 3.3): inertia and resistances at the target speed, as a share of
-        // the available drive force (or, when negative, of the friction-limited brake force).
-        // A standing target asks for nothing (the brakes hold the car).
-        let feed_forward_n = if target_now > 0.0 || target_next > 0.0 {
-            b.mass_inertia_kg * (target_next - target_now) * inv_dt + b.resistance_n(target_now, sin_alpha)
-        } else {
-            0.0
-        };
-        let share_ff = if feed_forward_n >= 0.0 {
-            if drive_force_max > 0.0 { feed_forward_n / drive_force_max } else { 1.0 }
-        } else {
-            feed_forward_n * inv_friction_force
-        };
-        // PI feedback, Eq. 1, with the AVM's anti-windup rule.
-        let error = target_now - speed;
-        let raw = share_ff + kp * error + ki * integral;
-        let u = raw.clamp(-1.0, 1.0);
-        if !anti_windup || raw == u || (raw > u && error < 0.0) || (raw < u && error > 0.0) {
-            integral += dt * error;
-        }
-        let mut force = if u >= 0.0 { u * drive_force_max } else { u * b.friction_force_n };
-        let resistance = b.resistance_n(speed, sin_alpha);
-        let mut next_speed = speed + (force - resistance) * b.inv_mass_inertia_per_kg * dt;
-        let mut stopping = false;
-        if next_speed <= 0.0 {
-            // The vehicle stops (or stands) and does not roll back: the force that stops it exactly.
-            next_speed = 0.0;
-            force = resistance - b.mass_inertia_kg * speed * inv_dt;
-            stopping = true;
-        }
-        let mut mean_speed = 0.5 * (speed + next_speed);
-
-        // Split the wheel force between motor and friction brakes.
-        let mut motor_force;
-        if stopping && force >= 0.0 {
-            // The brakes hold the stopping or standing vehicle; the motor is off.
-            motor_force = 0.0;
-        } else if force >= 0.0 {
-            motor_force = force.min(drive_force_max);
-            // The N-T curve also holds at the step's mean speed (constant-power region).
-            let limit = p.available_torque_nm(mean_speed * p.ratio_per_radius) * force_per_nm_motoring;
-            if motor_force > limit {
-                force -= motor_force - limit;
-                motor_force = limit;
-                next_speed = (speed + (force - resistance) * b.inv_mass_inertia_per_kg * dt).max(0.0);
-                mean_speed = 0.5 * (speed + next_speed);
-            }
-        } else {
-            let regen_cap = if speed > 0.0 {
-                (p.regen_max_power_w / speed).min(p.available_torque_nm(omega) * force_per_nm_generating)
-            } else {
-                0.0
-            };
-            motor_force = force.max(-regen_cap);
-        }
-        let rpm = mean_speed * p.rpm_per_mps;
-        let wheel_motor_w = motor_force * mean_speed;
-        let (mut torque, mut shaft_w) = if motor_force >= 0.0 {
-            (motor_force / force_per_nm_motoring, wheel_motor_w * inv_eta_gear)
-        } else {
-            (motor_force / force_per_nm_generating, wheel_motor_w * eta_gear)
-        };
-        let (mut dc_w, mut motor_loss, mut inverter_loss, clamps) = p.dc_power_w(rpm, torque, shaft_w);
-        totals.map_clamps += clamps;
-        let mut recuperation_w = 0.0;
-        if torque < 0.0 {
-            // Regeneration only when it charges and the battery can take it.
-            let full = soc - (dc_w + p.aux_w) * dt * inv_capacity > 1.0;
-            if dc_w >= 0.0 || full {
-                motor_force = 0.0;
-                torque = 0.0;
-                shaft_w = 0.0;
-                dc_w = 0.0;
-                motor_loss = 0.0;
-                inverter_loss = 0.0;
-            } else {
-                recuperation_w = -wheel_motor_w;
-            }
-        }
-        let friction_force = force - motor_force;
-        let wheel_motor_w = motor_force * mean_speed;
-        let battery_w = dc_w + p.aux_w;
-        let next_soc = soc - battery_w * dt * inv_capacity;
+        let sin_alpha = drive.grade.at(distance);
+        let drive_force_max = p.available_torque_nm(speed * p.ratio_per_radius) * c.force_per_nm_motoring;
+        let share_ff = LtmDriver::feed_forward_share(p, &c, target, k, sin_alpha, drive_force_max);
+        let error = target[k] - speed;
+        let u = driver.output(share_ff, error, c.dt);
+        let mut motion = LtmMotion::step(p, &c, u, speed, sin_alpha, drive_force_max);
+        let e = Electrical::of(p, &c, &mut motion, soc);
+        let battery_w = e.dc_w + p.aux_w;
+        let next_soc = soc - battery_w * c.dt * c.inv_capacity;
         if next_soc < 0.0 {
             totals.completed = false;
             break;
         }
-
-        // Bookkeeping.
-        let wheel_w = force * mean_speed;
-        totals.battery_j += battery_w * dt;
-        totals.aux_j += p.aux_w * dt;
-        totals.wheel_traction_j += wheel_motor_w.max(0.0) * dt;
-        totals.wheel_braking_j += (-wheel_w).max(0.0) * dt;
-        totals.recuperated_j += recuperation_w * dt;
-        totals.friction_j -= friction_force * mean_speed * dt;
-        totals.motor_shaft_j += shaft_w.max(0.0) * dt;
-        if torque > 0.0 {
-            totals.motoring_dc_j += dc_w * dt;
-            totals.max_motor_torque_nm = totals.max_motor_torque_nm.max(torque);
-        } else if torque < 0.0 {
-            totals.regenerated_dc_j -= dc_w * dt;
-            totals.max_generator_torque_nm = totals.max_generator_torque_nm.max(-torque);
-        }
-        totals.motor_loss_j += motor_loss * dt;
-        totals.inverter_loss_j += inverter_loss * dt;
-        totals.gear_loss_j += (shaft_w - wheel_motor_w).abs() * dt;
-        totals.road_load_j += (resistance - b.weight_n * sin_alpha) * mean_speed * dt;
-        totals.grade_j += b.weight_n * sin_alpha * mean_speed * dt;
-        totals.error_integral_m += error.abs() * dt;
-        totals.target_integral_m += target_now.abs() * dt;
-
+        totals.add_step(p, &motion, &e, sin_alpha, error, target[k], c.dt);
         sink.record(&LtmStep {
-            time_s: k as f64 * dt,
-            target_speed_mps: target_now,
+            time_s: k as f64 * c.dt,
+            target_speed_mps: target[k],
             speed_mps: speed,
             distance_m: distance,
             grade: sin_alpha,
             controller_output: u,
-            drive_force_n: force,
-            wheel_power_w: wheel_w,
-            motor_power_w: shaft_w,
-            recuperation_power_w: recuperation_w,
+            drive_force_n: motion.force_n,
+            wheel_power_w: motion.force_n * motion.mean_speed_mps,
+            motor_power_w: e.shaft_w,
+            recuperation_power_w: e.recuperation_w,
             aux_power_w: p.aux_w,
             battery_power_w: battery_w,
             soc,
             battery_energy_j: totals.battery_j,
-            motor_speed_rpm: rpm,
-            motor_torque_nm: torque,
+            motor_speed_rpm: e.rpm,
+            motor_torque_nm: e.torque_nm,
         });
-
-        distance += mean_speed * dt;
-        speed = next_speed;
+        distance += motion.mean_speed_mps * c.dt;
+        speed = motion.next_speed_mps;
         soc = next_soc;
         k += 1;
     }
     totals.distance_m = distance;
-    totals.duration_s = k as f64 * dt;
+    totals.duration_s = k as f64 * c.dt;
     totals.soc_end = soc;
     totals.final_kinetic_j = 0.5 * b.mass_inertia_kg * speed * speed;
     totals
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::cycle::{DriveKind, GradeProfile};
-    use crate::units::kmh_to_mps;
-
-    fn leaf() -> Vehicle {
-        Vehicle::resolve("leaf-ze0").unwrap()
-    }
-
-    fn constant_cycle(speed_kmh: f64, duration_s: f64) -> Cycle {
-        let n = duration_s as usize + 1;
-        let time_s: Vec<f64> = (0..n).map(|k| k as f64).collect();
-        Cycle::new("const", "test", DriveKind::StandardCycle, time_s, vec![kmh_to_mps(speed_kmh); n]).unwrap()
-    }
-
-    /// Full-power launch to 150 km/h, hold, hard stop: the N-T curve and the regeneration limit bind.
-    fn launch_cycle() -> Cycle {
-        let time_s = vec![0.0, 1.0, 2.0, 40.0, 60.0, 66.0, 80.0];
-        let speed = [0.0, 0.0, 150.0, 150.0, 100.0, 0.0, 0.0].map(kmh_to_mps).to_vec();
-        Cycle::new("launch", "test", DriveKind::StandardCycle, time_s, speed).unwrap()
-    }
-
-    fn traced(vehicle: &Vehicle, scenario: &Scenario, cycle: &Cycle) -> (RunResult, Trace) {
-        let options = SimOptions { keep_trace: true, ..SimOptions::default() };
-        let (result, trace) = simulate(vehicle, scenario, Mode::Electric, cycle, &options).unwrap();
-        (result, trace.unwrap())
-    }
-
-    fn prepared(vehicle: &Vehicle, scenario: &Scenario) -> PreparedLtm {
-        PreparedLtm::new(vehicle, scenario, vehicle.ltm.as_ref().unwrap()).unwrap()
-    }
-
-    #[test]
-    fn n_t_limit_is_never_exceeded() {
-        let vehicle = leaf();
-        let scenario = Scenario { initial_soc_pct: 60.0, ..Scenario::test_cycle() };
-        let d = vehicle.ltm.as_ref().unwrap();
-        for cycle in [launch_cycle(), Cycle::nedc()] {
-            let (result, trace) = traced(&vehicle, &scenario, &cycle);
-            let mut at_limit = 0;
-            for k in 0..trace.len() {
-                let omega = trace.motor_speed_rpm[k] * RAD_PER_S_PER_RPM;
-                let limit = d.max_torque_nm(omega);
-                let torque = trace.motor_torque_nm[k];
-                assert!(
-                    torque.abs() <= limit * (1.0 + 1e-12) + 1e-12,
-                    "step {k}: {torque} N m > {limit} N m at {omega} rad/s"
-                );
-                assert!(torque * omega <= d.motor_max_power_kw * 1e3 * (1.0 + 1e-12));
-                if torque >= 0.999 * limit {
-                    at_limit += 1;
-                }
-            }
-            if cycle.name == "launch" {
-                assert!(at_limit > 100, "the launch should run on the N-T curve: {at_limit} steps");
-                let details = result.ltm.unwrap();
-                assert!((details.max_motor_torque_nm - d.motor_max_torque_nm).abs() < 1e-9);
-            }
-            assert!(trace.controller_output.iter().all(|u| (-1.0..=1.0).contains(u)));
-            // Regeneration stays within its wheel-power limit.
-            let max_rec = trace.recuperation_power_w.iter().cloned().fold(0.0, f64::max);
-            assert!(max_rec <= d.regen_max_power_kw * 1e3 * (1.0 + 1e-12), "{max_rec}");
-        }
-    }
-
-    #[test]
-    fn energy_bookkeeping_closes() {
-        let vehicle = leaf();
-        let mut scenario = Scenario { initial_soc_pct: 80.0, ..Scenario::real_drive() };
-        scenario.ltm_aux_loads = true;
-        let grade =
-            GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.04, -0.05, 0.0] };
-        for cycle in [Cycle::nedc().with_grade(grade), launch_cycle()] {
-            let p = prepared(&vehicle, &scenario);
-            let drive = PreparedDrive::new(&cycle, 0.1);
-            let t = run(&p, &scenario, &drive, &mut NoRecord);
-            assert!(t.completed);
-            // Mechanics: net wheel work (motor + friction brakes) = Δ kinetic energy + road load + grade.
-            let wheel_net = t.wheel_traction_j - t.recuperated_j - t.friction_j;
-            let mech = t.final_kinetic_j - t.initial_kinetic_j + t.road_load_j + t.grade_j;
-            assert!((wheel_net - mech).abs() < 1e-9 * t.wheel_traction_j, "{}: {wheel_net} vs {mech}", cycle.name);
-            // Braking work is split between generator and friction brakes.
-            assert!((t.wheel_braking_j - t.recuperated_j - t.friction_j).abs() < 1e-6 * t.wheel_braking_j);
-            // Battery: motor wheel work + gear + motor + inverter losses + DC loads.
-            let battery =
-                t.wheel_traction_j - t.recuperated_j + t.gear_loss_j + t.motor_loss_j + t.inverter_loss_j + t.aux_j;
-            assert!((t.battery_j - battery).abs() < 1e-9 * t.motoring_dc_j, "{} vs {battery}", t.battery_j);
-            assert!((t.battery_j - (t.motoring_dc_j - t.regenerated_dc_j + t.aux_j)).abs() < 1e-9 * t.motoring_dc_j);
-            assert!((t.aux_j - p.aux_w * t.duration_s).abs() < 1e-6 * t.aux_j);
-            assert!(t.regenerated_dc_j > 0.0 && t.motor_loss_j > 0.0 && t.inverter_loss_j > 0.0 && t.gear_loss_j > 0.0);
-            // SoC follows the battery energy.
-            let soc = scenario.initial_soc_pct / 100.0 - t.battery_j / p.battery_capacity_j;
-            assert!((t.soc_end - soc).abs() < 1e-9);
-        }
-    }
-
-    #[test]
-    fn constant_speed_equals_the_hand_calculation_from_the_map() {
-        let vehicle = leaf();
-        let scenario = Scenario::test_cycle();
-        let d = vehicle.ltm.as_ref().unwrap();
-        let p = prepared(&vehicle, &scenario);
-        for speed_kmh in [30.0, 50.0, 100.0] {
-            let cycle = constant_cycle(speed_kmh, 600.0);
-            let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-            let v = kmh_to_mps(speed_kmh);
-            // By hand: road load -> wheel torque -> motor torque and speed -> map losses.
-            let force = p.base.resistance_n(v, 0.0);
-            let torque = force * d.wheel_dynamic_radius_m / (d.gear_ratio * d.gear_efficiency);
-            let rpm = v / d.wheel_dynamic_radius_m * d.gear_ratio * 60.0 / (2.0 * std::f64::consts::PI);
-            let (motor_loss, clamped) = p.motor_motoring.at(rpm, torque);
-            assert!(!clamped);
-            let i = &d.inverter;
-            let current = torque * i.phase_current_a_per_nm;
-            let inverter_loss = i.standby_w + i.linear_w_per_a * current + i.resistance_ohm * current * current;
-            let dc_w = force * v / d.gear_efficiency + motor_loss + inverter_loss;
-            let expected_kwh = j_to_kwh(dc_w * 600.0);
-            assert!(
-                (result.battery_kwh - expected_kwh).abs() < 1e-9 * expected_kwh,
-                "{speed_kmh} km/h: {} vs {expected_kwh}",
-                result.battery_kwh
-            );
-            assert!((result.distance_km - v * 0.6).abs() < 1e-9);
-            assert_eq!(result.relative_control_error, 0.0);
-            // The map reproduces the loss model it was generated from to within the interpolation error.
-            let s = result.ltm.as_ref().unwrap().loss_model_scale.unwrap();
-            let model_loss = s * d.motor_loss.shape_w(rpm / d.motor_max_speed_rpm, torque / d.motor_max_torque_nm);
-            assert!((motor_loss - model_loss).abs() < 0.02 * model_loss, "{motor_loss} vs {model_loss}");
-        }
-    }
-
-    #[test]
-    fn generated_map_peaks_at_the_calibrated_efficiency() {
-        let vehicle = leaf();
-        let d = vehicle.ltm.as_ref().unwrap();
-        let (grid, scale) = generated_motor_losses(d);
-        assert!(scale.unwrap() > 0.0);
-        let mut best: f64 = 0.0;
-        for (i, &rpm) in grid.speed.nodes().iter().enumerate() {
-            for (j, &torque) in grid.torque.nodes().iter().enumerate() {
-                if rpm > 0.0 && torque > 0.0 && torque <= d.max_torque_nm(rpm * RAD_PER_S_PER_RPM) {
-                    best = best.max(efficiency_from_loss(rpm, torque, grid.node(i, j)));
-                }
-            }
-        }
-        let peak = d.motor_loss.peak_efficiency.unwrap();
-        assert!(best <= peak + 1e-9 && best > peak - 0.005, "best node {best} vs calibrated peak {peak}");
-    }
-
-    #[test]
-    fn feed_forward_driver_follows_nedc_closer_than_the_avm() {
-        let vehicle = leaf();
-        let scenario = Scenario::test_cycle();
-        let cycle = Cycle::nedc();
-        let (ltm, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-        let (avm, _) =
-            crate::model::avm::simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-        eprintln!(
-            "relative control error NEDC: LTM {:.5} %, AVM {:.5} %",
-            ltm.relative_control_error * 100.0,
-            avm.relative_control_error * 100.0
-        );
-        assert!(ltm.relative_control_error < avm.relative_control_error);
-        assert!((ltm.distance_km - avm.distance_km).abs() < 0.05);
-        // Without the feed-forward share (PI only) the same loop lags like the AVM.
-        assert!(avm.relative_control_error > 1e-3);
-    }
-
-    #[test]
-    fn switches_change_the_result_the_right_way() {
-        let vehicle = leaf();
-        let scenario = Scenario::test_cycle();
-        let cycle = Cycle::nedc();
-        let base = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap().0;
-        let mut no_inverter = vehicle.clone();
-        no_inverter.ltm.as_mut().unwrap().inverter_losses = false;
-        let without = simulate(&no_inverter, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap().0;
-        assert!(without.km_per_kwh > base.km_per_kwh);
-        assert_eq!(without.ltm.as_ref().unwrap().inverter_loss_kwh, 0.0);
-        let with_aux = Scenario { ltm_aux_loads: true, ..scenario.clone() };
-        let aux = simulate(&vehicle, &with_aux, Mode::Electric, &cycle, &SimOptions::default()).unwrap().0;
-        let expected_aux_kwh = j_to_kwh((with_aux.aux_total_w() + vehicle.battery_base_load_w) * aux.duration_s);
-        assert!((aux.battery_kwh - base.battery_kwh - expected_aux_kwh).abs() < 1e-9);
-        assert_eq!(base.model, ModelKind::Ltm);
-        assert_eq!(base.fuel_kg, 0.0);
-    }
-
-    #[test]
-    fn drivetrain_round_trips_through_toml_and_is_validated() {
-        let vehicle = leaf();
-        let again = Vehicle::from_toml_str(&vehicle.to_toml(), "round-trip").unwrap();
-        assert_eq!(vehicle, again);
-        let text =
-            Vehicle::built_in_toml("leaf-ze0").unwrap().replace("gear_efficiency = 0.97", "gear_efficiency = 1.5");
-        let err = Vehicle::from_toml_str(&text, "bad.toml").unwrap_err().to_string();
-        assert!(err.contains("bad.toml") && err.contains("ltm.gear_efficiency"), "{err}");
-        let text = Vehicle::built_in_toml("leaf-ze0")
-            .unwrap()
-            .replace("constant_w = 100.0", "constant_w = 100.0\nspare_w = 1.0");
-        let err = Vehicle::from_toml_str(&text, "typo.toml").unwrap_err().to_string();
-        assert!(err.contains("typo.toml") && err.contains("line") && err.contains("spare_w"), "{err}");
-    }
-
-    #[test]
-    fn standstill_draws_nothing_without_aux() {
-        let vehicle = leaf();
-        let (result, _) = simulate(
-            &vehicle,
-            &Scenario::test_cycle(),
-            Mode::Electric,
-            &constant_cycle(0.0, 100.0),
-            &SimOptions::default(),
-        )
-        .unwrap();
-        assert_eq!(result.battery_kwh, 0.0);
-        assert!(result.km_per_kwh.is_nan());
-    }
-
-    #[test]
-    fn wrong_mode_or_missing_drivetrain_is_an_input_error() {
-        let vehicle = leaf();
-        let err = simulate(&vehicle, &Scenario::test_cycle(), Mode::Hybrid, &Cycle::nedc(), &SimOptions::default())
-            .unwrap_err();
-        assert_eq!(err.exit_code(), 2);
-        assert!(err.to_string().contains("electric"), "{err}");
-        let x5 = Vehicle::resolve("x5-40e").unwrap();
-        let err =
-            simulate(&x5, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
-        assert_eq!(err.exit_code(), 2);
-        assert!(err.to_string().contains("[ltm]"), "{err}");
-    }
-
-    #[test]
-    fn full_battery_takes_no_regeneration() {
-        let vehicle = leaf();
-        let scenario = Scenario::test_cycle();
-        let grade = GradeProfile { distance_m: vec![0.0, 20_000.0], grade: vec![-0.06, -0.06] };
-        let cycle = constant_cycle(50.0, 600.0).with_grade(grade);
-        let (result, trace) = traced(&vehicle, &scenario, &cycle);
-        assert!(trace.soc.iter().all(|&s| (0.0..=1.0).contains(&s)));
-        assert!(result.energy.friction_brake_kwh > 0.0);
-        let half = Scenario { initial_soc_pct: 50.0, ..scenario };
-        let (charged, _) = traced(&vehicle, &half, &cycle);
-        assert!(charged.battery_kwh < 0.0 && charged.soc_end_pct > 50.0);
-    }
-
-    /// The digitised Leaf maps of the shared reference data load through the CSV path; their
-    /// efficiencies are compared with the generated default at the maps' own nodes inside the
-    /// N-T envelope.
-    #[test]
-    #[ignore = "needs ../shared/reference"]
-    fn reference_leaf_maps_load_and_compare_with_the_generated_default() {
-        let folder =
-            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/vehicles/nissan_leaf_maps"));
-        assert!(folder.exists(), "reference maps {} not found: this test needs them", folder.display());
-        let vehicle = leaf();
-        let d = vehicle.ltm.as_ref().unwrap();
-        let (generated, _) = generated_motor_losses(d);
-        let motor = EfficiencyMap::from_csv_file(&folder.join("leaf_motor_efficiency_motoring.csv")).unwrap();
-        let regen = EfficiencyMap::from_csv_file(&folder.join("leaf_motor_efficiency_regen.csv")).unwrap();
-        let inverter = EfficiencyMap::from_csv_file(&folder.join("leaf_inverter_efficiency_motoring.csv")).unwrap();
-        assert_eq!((motor.grid.speed.len(), motor.grid.torque.len()), (15, 15));
-        assert!(
-            motor.filled_cells > 50 && inverter.filled_cells > 50,
-            "the maps mark the outside of the envelope with 0"
-        );
-        let inside = |rpm: f64, torque: f64| torque <= d.max_torque_nm(rpm * RAD_PER_S_PER_RPM);
-        let (mut sum, mut sum_abs, mut n) = (0.0, 0.0, 0);
-        let (mut interior_sum, mut interior_n) = (0.0, 0);
-        for (i, &rpm) in motor.grid.speed.nodes().iter().enumerate() {
-            for (j, &torque) in motor.grid.torque.nodes().iter().enumerate() {
-                if inside(rpm, torque) {
-                    let ours = efficiency_from_loss(rpm, torque, generated.at(rpm, torque).0);
-                    let diff = ours - motor.grid.node(i, j);
-                    sum += diff;
-                    sum_abs += diff.abs();
-                    n += 1;
-                    // Without the lowest speed row and torque column (flat, implausible values).
-                    if i > 0 && j > 0 {
-                        interior_sum += diff;
-                        interior_n += 1;
-                    }
-                    // The "regenerative" map is the motoring map minus 15 points (NOTES.md).
-                    assert!((motor.grid.node(i, j) - regen.grid.node(i, j) - 0.15).abs() < 1e-9);
-                }
-            }
-        }
-        let (mean, mean_abs) = (sum / n as f64 * 100.0, sum_abs / n as f64 * 100.0);
-        eprintln!(
-            "motor map: generated minus reference over {n} nodes: mean {mean:+.2} points, mean |diff| {mean_abs:.2} points; without the lowest speed row and torque column ({interior_n} nodes): mean {:+.2} points",
-            interior_sum / interior_n as f64 * 100.0
-        );
-        assert!(n > 100 && mean_abs < 10.0, "mean |diff| {mean_abs}");
-
-        // Inverter: the loss model's efficiency (AC out / DC in) at the reference map's nodes.
-        let p = prepared(&vehicle, &Scenario::test_cycle());
-        let (mut sum, mut sum_abs, mut n) = (0.0, 0.0, 0);
-        for (i, &rpm) in inverter.grid.speed.nodes().iter().enumerate() {
-            for (j, &torque) in inverter.grid.torque.nodes().iter().enumerate() {
-                if inside(rpm, torque) {
-                    let ac = rpm * RAD_PER_S_PER_RPM * torque + generated.at(rpm, torque).0;
-                    let ours = ac / (ac + p.inverter_loss_w(rpm, torque).0);
-                    let diff = ours - inverter.grid.node(i, j);
-                    sum += diff;
-                    sum_abs += diff.abs();
-                    n += 1;
-                }
-            }
-        }
-        let (mean, mean_abs) = (sum / n as f64 * 100.0, sum_abs / n as f64 * 100.0);
-        eprintln!(
-            "inverter map: loss model minus reference over {n} nodes: mean {mean:+.2} points, mean |diff| {mean_abs:.2} points"
-        );
-        assert!(n > 100 && mean_abs < 10.0, "mean |diff| {mean_abs}");
-
-        // The whole model runs on the reference maps.
-        let mut with_maps = vehicle.clone();
-        with_maps.ltm.as_mut().unwrap().maps = MapFiles {
-            motor_motoring_csv: Some(folder.join("leaf_motor_efficiency_motoring.csv")),
-            motor_generating_csv: Some(folder.join("leaf_motor_efficiency_regen.csv")),
-            inverter_motoring_csv: Some(folder.join("leaf_inverter_efficiency_motoring.csv")),
-            inverter_generating_csv: Some(folder.join("leaf_inverter_efficiency_regen.csv")),
-        };
-        let (result, _) =
-            simulate(&with_maps, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default())
-                .unwrap();
-        let details = result.ltm.as_ref().unwrap();
-        eprintln!(
-            "NEDC with the reference maps: {:.3} km/kWh, {} clamped look-ups",
-            result.km_per_kwh, details.map_clamps
-        );
-        assert!(details.map_clamps > 0, "the reference maps start at 203 rpm and 4.4 N m");
-        assert!(result.km_per_kwh > 5.0 && result.km_per_kwh < 12.0);
-    }
-}
+mod tests;
