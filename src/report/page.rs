@@ -106,6 +106,61 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
     let rows = run_rows(input);
     let facts = input.route.as_ref().filter(|r| r.is_drawable()).map(RouteView::facts);
     let key: Vec<(String, KeyData)> = input.drives.iter().map(|d| (d.label.clone(), d.cycle.key_data())).collect();
+    let header = header_facts(input, &key, facts.as_ref());
+
+    let route = match input.route.as_ref().filter(|r| r.is_drawable()) {
+        Some(view) => Some(route_section(view)?),
+        None => None,
+    };
+
+    let mut drives = Vec::new();
+    for (idx, drive) in input.drives.iter().enumerate() {
+        drives.push(drive_section(idx, drive, input.scenario.grid, &input.vehicles)?);
+    }
+
+    let thesis_tables = thesis_tables(input, &rows);
+
+    let (steady, steady_minima) = steady_section(input)?;
+    let ltm = match &input.ltm {
+        Some(cmp) => Some(ltm_section(cmp)?),
+        None => None,
+    };
+
+    let provenance_facts = provenance_facts(input);
+
+    Ok(Page {
+        title: input.title.clone(),
+        generated_at: input.generated_at.clone(),
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        header,
+        verdict: super::verdict::verdict(input, input.prices),
+        flows: super::flow::flow_sections(input),
+        along: super::along::along_sections(&input.drives)?,
+        glance: glance(input),
+        notes: input.notes.clone(),
+        warnings: unique_lines(&input.warnings).into_iter().filter(|w| !is_reader_detail(w)).collect(),
+        route,
+        key_data: tables::key_data(&key, facts.as_ref().filter(|_| key.len() == 1)),
+        drives,
+        results: tables::results(&rows),
+        thesis_tables,
+        steady,
+        steady_minima,
+        ltm,
+        seed_spread: input.seed_spread.as_ref().map(|spread| spread.table(input.scenario.grid)),
+        provenance: Provenance {
+            facts: provenance_facts,
+            vehicles: input.vehicles.iter().map(|v| (v.name.clone(), v.to_toml())).collect(),
+            scenario_toml: input.scenario.to_toml(),
+            choices: input.choices.clone(),
+            documents: input.documents.clone(),
+        },
+    })
+}
+
+/// The header's facts: route, length (the trip total for several drives), file, tool, runs,
+/// scenario and the grid factor with its source, year and basis.
+fn header_facts(input: &ReportInput, key: &[(String, KeyData)], facts: Option<&super::RouteFacts>) -> Vec<Fact> {
     let length_m = if key.len() > 1 {
         key.iter().map(|k| k.1.distance_m).sum()
     } else {
@@ -150,24 +205,18 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
             }
         ),
     ));
+    header
+}
 
-    let route = match input.route.as_ref().filter(|r| r.is_drawable()) {
-        Some(view) => Some(route_section(view)?),
-        None => None,
-    };
-
-    let mut drives = Vec::new();
-    for (idx, drive) in input.drives.iter().enumerate() {
-        drives.push(drive_section(idx, drive, input.scenario.grid, &input.vehicles)?);
-    }
-
+/// The thesis-style comparison tables (Tables 12-14, 18-20) the runs allow.
+fn thesis_tables(input: &ReportInput, rows: &[RunRow<'_>]) -> Vec<Table> {
     let mut thesis_tables = Vec::new();
     let vehicle_names: Vec<&str> = input.vehicles.iter().map(|v| v.name.as_str()).collect();
-    if let Some(table) = tables::vehicle_comparison(&rows, &vehicle_names, input.scenario.grid) {
+    if let Some(table) = tables::vehicle_comparison(rows, &vehicle_names, input.scenario.grid) {
         thesis_tables.push(table);
     }
     for vehicle in &vehicle_names {
-        if let Some((ec, co2)) = tables::mode_comparison(&rows, vehicle) {
+        if let Some((ec, co2)) = tables::mode_comparison(rows, vehicle) {
             thesis_tables.push(ec);
             thesis_tables.push(co2);
         }
@@ -178,20 +227,19 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
         for (other_profile, what) in [("p2", "Traffic"), ("p3", "Speed"), ("p4", "Speed")] {
             if let Some(&(other, _)) = columns.iter().find(|c| c.1 == Some(other_profile)) {
                 for vehicle in &vehicle_names {
-                    if let Some(table) = tables::profile_comparison(&rows, vehicle, base, other, what) {
+                    if let Some(table) = tables::profile_comparison(rows, vehicle, base, other, what) {
                         thesis_tables.push(table);
                     }
                 }
             }
         }
     }
+    thesis_tables
+}
 
-    let (steady, steady_minima) = steady_section(input)?;
-    let ltm = match &input.ltm {
-        Some(cmp) => Some(ltm_section(cmp)?),
-        None => None,
-    };
-
+/// The provenance facts: profile, seed, step, scenario, loads, input, drives, the input
+/// stages' lines and the reader's details.
+fn provenance_facts(input: &ReportInput) -> Vec<Fact> {
     let mut provenance_facts = vec![
         fact("Profile", input.profile_arg.clone()),
         fact(
@@ -236,35 +284,7 @@ pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
     for detail in unique_lines(&input.warnings).into_iter().filter(|w| is_reader_detail(w)) {
         provenance_facts.push(fact("Reader", detail));
     }
-
-    Ok(Page {
-        title: input.title.clone(),
-        generated_at: input.generated_at.clone(),
-        tool_version: env!("CARGO_PKG_VERSION").to_string(),
-        header,
-        verdict: super::verdict::verdict(input, input.prices),
-        flows: super::flow::flow_sections(input),
-        along: super::along::along_sections(&input.drives)?,
-        glance: glance(input),
-        notes: input.notes.clone(),
-        warnings: unique_lines(&input.warnings).into_iter().filter(|w| !is_reader_detail(w)).collect(),
-        route,
-        key_data: tables::key_data(&key, facts.as_ref().filter(|_| key.len() == 1)),
-        drives,
-        results: tables::results(&rows),
-        thesis_tables,
-        steady,
-        steady_minima,
-        ltm,
-        seed_spread: input.seed_spread.as_ref().map(|spread| spread.table(input.scenario.grid)),
-        provenance: Provenance {
-            facts: provenance_facts,
-            vehicles: input.vehicles.iter().map(|v| (v.name.clone(), v.to_toml())).collect(),
-            scenario_toml: input.scenario.to_toml(),
-            choices: input.choices.clone(),
-            documents: input.documents.clone(),
-        },
-    })
+    provenance_facts
 }
 
 /// Whether a warning is about how the file was read (nothing a reader of the page can act on):
