@@ -32,8 +32,7 @@ pub struct GridFactor {
 
 /// The source of the country rows, as the page and the results name it.
 /// No commas: the text is a CSV cell that naive readers split.
-pub const EMBER: &str =
-    "Ember yearly electricity data via Our World in Data (carbon intensity of electricity generation; life-cycle; release 2026-04-29)";
+pub const EMBER: &str = "Ember yearly electricity data via Our World in Data (carbon intensity of electricity generation; life-cycle; release 2026-04-29)";
 const THESIS: &str = "thesis Table 1 (well-to-wheel; on battery energy)";
 
 /// The thesis's Japanese factor (Table 1: 506 g CO2-eq/kWh).

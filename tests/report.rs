@@ -939,7 +939,17 @@ fn ember_factors_of_four_cities_reach_results_json_and_page() {
         let csv = measured_drive_at(dir.path(), city, lat, lon);
         for by_flag in [true, false] {
             let out = dir.path().join(format!("out-{city}-{by_flag}"));
-            let mut args = vec![csv.to_str().unwrap(), "--vehicle", "leaf-ze0", "--vehicle", "x5-40e", "--mode", "electric", "--mode", "ice"];
+            let mut args = vec![
+                csv.to_str().unwrap(),
+                "--vehicle",
+                "leaf-ze0",
+                "--vehicle",
+                "x5-40e",
+                "--mode",
+                "electric",
+                "--mode",
+                "ice",
+            ];
             if by_flag {
                 args.extend_from_slice(&["--grid", code]);
             }
@@ -962,8 +972,12 @@ fn ember_factors_of_four_cities_reach_results_json_and_page() {
                 assert!((row.kg_per_kwh * 1000.0 - g_per_kwh).abs() < 0.05 && row.year == year, "{row:?}");
             }
             // CO2 of electricity = battery kWh / 0.86 x factor; battery and fuel per 100 km.
-            let battery = results_column(&folder, "battery_kwh").iter().map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>();
-            let co2 = results_column(&folder, "co2_selected_kg").iter().map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>();
+            let battery =
+                results_column(&folder, "battery_kwh").iter().map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>();
+            let co2 = results_column(&folder, "co2_selected_kg")
+                .iter()
+                .map(|v| v.parse::<f64>().unwrap())
+                .collect::<Vec<_>>();
             let modes = results_column(&folder, "mode");
             let per100 = results_column(&folder, "battery_kwh_per_100km");
             let fuel100 = results_column(&folder, "fuel_l_per_100km");
@@ -976,7 +990,8 @@ fn ember_factors_of_four_cities_reach_results_json_and_page() {
                     assert!(fuel100[k].parse::<f64>().unwrap() > 3.0, "{city}: ICE fuel per 100 km");
                 }
             }
-            let json: serde_json::Value = serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
+            let json: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(folder.join("run.json")).unwrap()).unwrap();
             assert_eq!(json["grid_factor"]["code"], found.as_str());
             assert_eq!(json["grid_factor"]["year"], row.year);
             assert_eq!(json["charging_efficiency"], 0.86);
@@ -1002,7 +1017,10 @@ fn grids_lists_the_codes_and_a_bad_grid_names_them() {
     let bad = run(&["nedc", "--grid", "xx", "--out", out_dir().path().to_str().unwrap()]);
     assert_eq!(bad.status.code(), Some(2));
     let message = stderr(&bad);
-    assert!(message.contains("routes2report grids") && message.contains("japan, austria, ") && message.contains(" fr,"), "{message}");
+    assert!(
+        message.contains("routes2report grids") && message.contains("japan, austria, ") && message.contains(" fr,"),
+        "{message}"
+    );
 }
 
 /// The visible text of an HTML fragment (tags dropped, the few entities the templates write
@@ -1087,11 +1105,18 @@ fn verdict_flow_and_layout_in_headless_chromium() {
         };
         format!("{} {mode}", r["vehicle"].as_str().unwrap())
     };
-    let lowest = avm.iter().min_by(|a, b| a["co2_selected_kg"].as_f64().unwrap().total_cmp(&b["co2_selected_kg"].as_f64().unwrap())).unwrap();
+    let lowest = avm
+        .iter()
+        .min_by(|a, b| a["co2_selected_kg"].as_f64().unwrap().total_cmp(&b["co2_selected_kg"].as_f64().unwrap()))
+        .unwrap();
 
     // The verdict, as the browser shows it.
     let profile = out_dir();
-    let dom = headless(&browser, profile.path()).arg("--dump-dom").arg(format!("file://{}", folder.join("index.html").display())).output().unwrap();
+    let dom = headless(&browser, profile.path())
+        .arg("--dump-dom")
+        .arg(format!("file://{}", folder.join("index.html").display()))
+        .output()
+        .unwrap();
     let dom = String::from_utf8_lossy(&dom.stdout).to_string();
     let verdict = text_of(section(&dom, "verdict"));
     let co2_line = verdict.split("Lowest CO2").nth(1).expect("a CO2 verdict line");
@@ -1206,8 +1231,41 @@ fn a_scenario_files_grid_wins_over_the_drives_country() {
     let output =
         report_of(&[csv.to_str().unwrap(), "--vehicle", "leaf-ze0", "--scenario", scenario.to_str().unwrap()], &out);
     assert!(output.status.success(), "{}", stderr(&output));
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("vienna/run.json")).unwrap()).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("vienna/run.json")).unwrap()).unwrap();
     assert_eq!(json["grid"], "de", "the scenario file's grid, not Austria's");
     assert!(results_column(&out.join("vienna"), "grid").iter().all(|g| g == "de"));
+}
+
+/// Issue 25: a file with several drives shows the trip's total length and ranks the options on
+/// the whole trip; the route facts (one route) are not repeated in every drive's column.
+#[test]
+fn several_drives_show_the_trip_total() {
+    let out = out_dir();
+    let output = report_of(
+        &[
+            &fixture("gpx/selfmade_three-routes.gpx"),
+            "--vehicle",
+            "leaf-ze0",
+            "--vehicle",
+            "x5-40e",
+            "--mode",
+            "electric",
+            "--mode",
+            "ice",
+        ],
+        out.path(),
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let html = std::fs::read_to_string(out.path().join("selfmade_three-routes/index.html")).unwrap();
+    let header = &html[..html.find("</header>").unwrap()];
+    assert!(header.contains("in 3 drives (trip total)"), "trip length in the header");
+    let verdict = section(&html, "verdict");
+    assert!(verdict.contains("On the whole trip (3 drives summed)"), "{verdict}");
+    assert!(verdict.contains("less than the next"), "a comparison: {verdict}");
+    assert!(!section(&html, "drive").contains("Route length"), "no route facts repeated per drive");
+    assert_eq!(
+        html.matches("id=\"flow-").count() - html.matches("id=\"flow-drive-").count(),
+        3,
+        "a flow table per drive"
+    );
 }

@@ -115,7 +115,8 @@ fn groups<'a>(rows: &'a [Row], report_of: &dyn Fn(&str) -> &'a str) -> Vec<Group
             let first = m[0];
             let ok: Vec<&&Row> = m.iter().filter(|r| r.status() == Status::Ok).collect();
             let of = |idx: usize| -> Vec<f64> { ok.iter().filter_map(|r| r.value(idx)).collect() };
-            let mut profiles: Vec<&str> = m.iter().map(|r| if r.profile().is_empty() { "-" } else { r.profile() }).collect();
+            let mut profiles: Vec<&str> =
+                m.iter().map(|r| if r.profile().is_empty() { "-" } else { r.profile() }).collect();
             profiles.sort_unstable();
             profiles.dedup();
             let mut seeds: Vec<u64> = m.iter().filter_map(|r| r.seed).collect();
@@ -257,19 +258,19 @@ pub fn render(meta: &Meta, rows: &[Row], reused: Option<usize>, baseline: Option
             largest.truncate(LIST_LIMIT);
             largest
         }
-            .into_iter()
-            .map(|c| ChangeView {
-                run_id: &c.run_id,
-                report: &c.report,
-                metric: c.metric,
-                before: format!("{:.3}", c.before),
-                after: format!("{:.3}", c.after),
-                change: if c.change_pct.is_finite() { format!("{:+.2}", c.change_pct) } else { "from 0".into() },
-                before_v: format!("{}", c.before),
-                after_v: format!("{}", c.after),
-                change_v: if c.change_pct.is_finite() { format!("{}", c.change_pct) } else { "1e308".into() },
-            })
-            .collect(),
+        .into_iter()
+        .map(|c| ChangeView {
+            run_id: &c.run_id,
+            report: &c.report,
+            metric: c.metric,
+            before: format!("{:.3}", c.before),
+            after: format!("{:.3}", c.after),
+            change: if c.change_pct.is_finite() { format!("{:+.2}", c.change_pct) } else { "from 0".into() },
+            before_v: format!("{}", c.before),
+            after_v: format!("{}", c.after),
+            change_v: if c.change_pct.is_finite() { format!("{}", c.change_pct) } else { "1e308".into() },
+        })
+        .collect(),
     });
     let ok = rows.iter().filter(|r| r.status() == Status::Ok).count();
     let env = crate::report::html::environment().map_err(|err| Error::Model(format!("index template: {err:#}")))?;

@@ -122,7 +122,8 @@ mod tests {
 
     #[test]
     fn the_climb_is_named_with_its_shares() {
-        let mut pieces: Vec<(f64, f64, f64, f64)> = (0..20).map(|k| (k as f64 * 500.0, (k + 1) as f64 * 500.0, 0.1, 0.0)).collect();
+        let mut pieces: Vec<(f64, f64, f64, f64)> =
+            (0..20).map(|k| (k as f64 * 500.0, (k + 1) as f64 * 500.0, 0.1, 0.0)).collect();
         pieces[12].2 = 0.5;
         pieces[13].2 = 0.5;
         pieces[12].3 = 0.05;

@@ -157,4 +157,3 @@ pub(super) fn run_json(input: &ReportInput) -> anyhow::Result<Vec<u8>> {
     bytes.push(b'\n');
     Ok(bytes)
 }
-

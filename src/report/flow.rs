@@ -104,7 +104,13 @@ pub fn rounded_to_total(values: &[f64], unit: f64) -> Vec<f64> {
 
 /// The flow of every drive.
 pub fn flow_sections(input: &ReportInput) -> Vec<FlowSection> {
-    input.drives.iter().enumerate().filter(|(_, d)| !d.runs.is_empty()).map(|(k, d)| flow_section(input, k, d)).collect()
+    input
+        .drives
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| !d.runs.is_empty())
+        .map(|(k, d)| flow_section(input, k, d))
+        .collect()
 }
 
 fn flow_section(input: &ReportInput, idx: usize, drive: &DriveRuns) -> FlowSection {
@@ -165,8 +171,14 @@ fn flow_section(input: &ReportInput, idx: usize, drive: &DriveRuns) -> FlowSecti
                 .into(),
         ],
     };
-    let bars: Vec<(String, Vec<f64>)> = runs.iter().zip(&columns).map(|((r, _), c)| (run_label(r), c.clone())).collect();
-    FlowSection { id: format!("flow-drive-{}", idx + 1), label: drive.label.clone(), table, chart: flow_chart(&labels, &bars) }
+    let bars: Vec<(String, Vec<f64>)> =
+        runs.iter().zip(&columns).map(|((r, _), c)| (run_label(r), c.clone())).collect();
+    FlowSection {
+        id: format!("flow-drive-{}", idx + 1),
+        label: drive.label.clone(),
+        table,
+        chart: flow_chart(&labels, &bars),
+    }
 }
 
 /// Stacked horizontal bars, one per run: positive parts from zero to the right, negative

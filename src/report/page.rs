@@ -20,7 +20,6 @@ pub(super) fn run_rows(input: &ReportInput) -> Vec<RunRow<'_>> {
         .collect()
 }
 
-
 #[derive(Debug, Serialize)]
 pub struct Fact {
     pub label: String,
@@ -36,7 +35,6 @@ fn fact(label: &str, value: impl Into<String>) -> Fact {
 fn code_fact(label: &str, value: impl Into<String>) -> Fact {
     Fact { label: label.to_string(), value: value.into(), code: true }
 }
-
 
 /// A headline card of one run: the figure in the mode's own unit first (l/100 km for ICE,
 /// kWh/100 km for electric, both for the hybrid and plug-in modes of a PHEV).
@@ -57,11 +55,6 @@ pub struct GlanceRow {
     pub label: String,
     pub cards: Vec<Glance>,
 }
-
-
-
-
-
 
 #[derive(Debug, Serialize)]
 pub struct Provenance {
@@ -100,7 +93,6 @@ pub struct Page {
     pub seed_spread: Option<Table>,
     pub provenance: Provenance,
 }
-
 
 pub(super) fn page(input: &ReportInput) -> anyhow::Result<Page> {
     let rows = run_rows(input);
@@ -361,4 +353,3 @@ fn glance_card(r: &RunResult, grid: Grid) -> Glance {
         ),
     }
 }
-

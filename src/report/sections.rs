@@ -4,8 +4,8 @@ use serde::Serialize;
 
 use super::charts::{self, Chart, LegendEntry, LineChart, Marker, Series, TrackPart, palette};
 use super::tables::{self, RunRow, Table, run_label};
-use super::{DriveRuns, LtmComparison, ReportInput, RouteView, steady};
 use super::verdict::sig3;
+use super::{DriveRuns, LtmComparison, ReportInput, RouteView, steady};
 use crate::model::{Mode, RunResult, Trace};
 use crate::scenario::Grid;
 use crate::units::mps_to_kmh;
@@ -165,7 +165,11 @@ pub(super) fn drive_section(
         section.summary.push_str(&format!(
             "; energy ±{:.0} % ({})",
             margin * 100.0,
-            if margin < super::verdict::THESIS_DEFAULT_UNCERTAINTY { "calibrated" } else { "thesis defaults, not calibrated" }
+            if margin < super::verdict::THESIS_DEFAULT_UNCERTAINTY {
+                "calibrated"
+            } else {
+                "thesis defaults, not calibrated"
+            }
         ));
         runs.push(section);
     }
@@ -367,4 +371,3 @@ pub(super) fn ltm_section(cmp: &LtmComparison) -> anyhow::Result<LtmSection> {
     };
     Ok(LtmSection { drive: cmp.drive.clone(), table, battery, map, notes: cmp.notes.clone() })
 }
-

@@ -175,7 +175,11 @@ pub fn verdict(input: &ReportInput, prices: Prices) -> Option<Verdict> {
         lines.push(VerdictLine {
             criterion: "Lowest fuel".into(),
             best: none[0].to_string(),
-            text: format!("{} burn{} no fuel on this drive.{of_burners}", none.join(", "), if none.len() == 1 { "s" } else { "" }),
+            text: format!(
+                "{} burn{} no fuel on this drive.{of_burners}",
+                none.join(", "),
+                if none.len() == 1 { "s" } else { "" }
+            ),
         });
     } else {
         lines.extend(criterion_line("Lowest fuel", &burners, |o| Some(o.fuel_l), "l", margin));
@@ -290,7 +294,11 @@ fn ranking(options: &[OptionTotal], grid: Grid, prices: Prices, eff: f64) -> Tab
                 if o.fuel_l > 1e-9 { sig3(o.per_100km(o.fuel_l)) } else { "–".into() },
                 sig3(o.per_100km(o.co2_kg) * 10.0),
                 sig3(o.co2_kg),
-                if k == 0 { "best".into() } else { format!("+{:.0} %", (o.co2_kg - best_co2) / best_co2.abs() * 100.0) },
+                if k == 0 {
+                    "best".into()
+                } else {
+                    format!("+{:.0} %", (o.co2_kg - best_co2) / best_co2.abs() * 100.0)
+                },
             ];
             if with_cost {
                 cells.push(o.cost(prices, eff).map(|c| sig3(o.per_100km(c))).unwrap_or_else(|| "no price".into()));

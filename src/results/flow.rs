@@ -145,7 +145,11 @@ mod tests {
                 assert_eq!(flow.parts[4].kwh, r.energy.aux_kwh);
                 let losses = flow.parts[7].kwh;
                 assert!(losses >= -1e-9, "{what}: drivetrain losses {losses}");
-                assert!(losses < 0.35 * r.energy_kwh.max(1e-9), "{what}: drivetrain losses {losses} of {}", r.energy_kwh);
+                assert!(
+                    losses < 0.35 * r.energy_kwh.max(1e-9),
+                    "{what}: drivetrain losses {losses} of {}",
+                    r.energy_kwh
+                );
                 if mode == Mode::Ice {
                     assert!(losses.abs() < 1e-6, "{what}: {losses}");
                     assert!(flow.parts[6].kwh > 0.5 * r.energy_kwh, "{what}: engine losses");
