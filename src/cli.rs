@@ -18,16 +18,53 @@ pub struct Cli {
     pub report: ReportArgs,
 }
 
+/// A name as given (a built-in name, or a file for vehicles), with the built-in names offered by
+/// the shell completions (issue 25: they offered file names for `--vehicle`, `--mode`, `--grid`).
+/// Nothing is refused here: the library resolves the name and says what it expected.
+#[derive(Clone)]
+pub struct BuiltInNames(fn() -> Vec<&'static str>);
+
+impl clap::builder::TypedValueParser for BuiltInNames {
+    type Value = String;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<String, clap::Error> {
+        clap::builder::StringValueParser::new().parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        Some(Box::new((self.0)().into_iter().map(clap::builder::PossibleValue::new)))
+    }
+}
+
+fn vehicle_names() -> Vec<&'static str> {
+    crate::vehicle::Vehicle::built_in_names()
+}
+
+fn mode_names() -> Vec<&'static str> {
+    vec!["ice", "electric", "hybrid", "plugin"]
+}
+
+fn grid_names() -> Vec<&'static str> {
+    let mut names = vec![crate::grid_factors::THESIS_JAPAN.code, crate::grid_factors::THESIS_AUSTRIA.code];
+    names.extend(crate::grid_factors::factors().iter().map(|f| f.code));
+    names
+}
+
 /// Arguments of the main job (a report per input).
 #[derive(Debug, Clone, Args)]
 pub struct ReportArgs {
     /// GPX routes or measured drives (CSV, XLSX).
     pub inputs: Vec<PathBuf>,
     /// Vehicles to run (built-in name or TOML file); default: the thesis vehicles leaf-ze0 and x5-40e.
-    #[arg(long = "vehicle")]
+    #[arg(long = "vehicle", value_parser = BuiltInNames(vehicle_names), hide_possible_values = true)]
     pub vehicles: Vec<String>,
     /// Modes to run (ice, electric, hybrid, plugin); default: all the vehicle can drive.
-    #[arg(long = "mode")]
+    #[arg(long = "mode", value_parser = BuiltInNames(mode_names), hide_possible_values = true)]
     pub modes: Vec<String>,
     /// Speed profile for GPX routes: recorded (the track's own timing), p1..p4, pN-random, a
     /// profile TOML file, a comma-separated list, or all; default: recorded when the track has
@@ -126,6 +163,8 @@ pub enum Command {
     Profile(ProfileArgs),
     /// List the built-in cycles with their key data.
     Cycles,
+    /// List the grid CO2 factors (`--grid` codes): country, factor, year and source.
+    Grids,
     /// List the built-in vehicles, or print one as editable TOML.
     Vehicles {
         #[command(subcommand)]
@@ -290,10 +329,10 @@ pub enum OutputFormat {
 #[derive(Debug, Clone, Args)]
 pub struct SimulateArgs {
     /// Vehicle: built-in name or TOML file.
-    #[arg(long)]
+    #[arg(long, value_parser = BuiltInNames(vehicle_names), hide_possible_values = true)]
     pub vehicle: String,
     /// Mode: ice, electric, hybrid, plugin (default: electric).
-    #[arg(long, default_value = "electric")]
+    #[arg(long, default_value = "electric", value_parser = BuiltInNames(mode_names), hide_possible_values = true)]
     pub mode: String,
     /// Model: avm (averaged value model) or ltm (look-up-table EV model).
     #[arg(long, default_value = "avm")]
@@ -325,9 +364,10 @@ pub struct RunFlags {
     /// Initial state of charge, %.
     #[arg(long = "soc0")]
     pub soc0_pct: Option<f64>,
-    /// Grid mix for the selected CO2 figure: japan, austria or a country code (de, nl, ...);
-    /// default: the drive's country, else the scenario's.
-    #[arg(long)]
+    /// Grid mix for the selected CO2 figure: a country code (de, fr, jp, ...: Ember data), the
+    /// thesis's japan or austria, see `routes2report grids`; default: the drive's country,
+    /// else the scenario's.
+    #[arg(long, value_parser = BuiltInNames(grid_names), hide_possible_values = true)]
     pub grid: Option<String>,
     /// Grid CO2 factor, kg CO2-eq per kWh (overrides --grid).
     #[arg(long = "grid-kg-per-kwh")]
@@ -350,6 +390,16 @@ pub struct RunFlags {
     /// PI driver integral gain.
     #[arg(long = "i-gain")]
     pub i_gain: Option<f64>,
+    /// Charger and battery efficiency, wall to battery (fraction; default 0.86): CO2 on a
+    /// country's grid counts the energy drawn from the grid.
+    #[arg(long = "charging-efficiency")]
+    pub charging_efficiency: Option<f64>,
+    /// Price of one kWh from the grid (any currency): the report ranks the options by cost.
+    #[arg(long = "price-kwh")]
+    pub price_kwh: Option<f64>,
+    /// Price of one litre of fuel (same currency as --price-kwh).
+    #[arg(long = "price-l")]
+    pub price_l: Option<f64>,
 }
 
 impl RunFlags {
@@ -369,6 +419,9 @@ impl RunFlags {
             mass_kg: self.mass_kg,
             p_gain: self.p_gain,
             i_gain: self.i_gain,
+            charging_efficiency: self.charging_efficiency,
+            price_kwh: self.price_kwh,
+            price_l: self.price_l,
         };
         overrides.check_finite()?;
         Ok(overrides)
