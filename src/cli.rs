@@ -58,6 +58,8 @@ impl ReportArgs {
                 seed: self.seed,
                 columns: self.drive.columns()?,
                 join_distance_m: self.drive.join_distance()?,
+                parking_pause_s: self.drive.parking_pause()?,
+                street_class: self.drive.street_class.clone(),
             },
             overrides: self.run.overrides()?,
         })
@@ -83,6 +85,14 @@ pub struct DriveArgs {
     /// continues one drive, m; a larger gap starts a new drive.
     #[arg(long = "join-distance-m", default_value_t = crate::drive::DEFAULT_JOIN_DISTANCE_M)]
     pub join_distance_m: f64,
+    /// GPX tracks: a standstill or a recording pause longer than this ends a drive (a parking
+    /// stop), s.
+    #[arg(long = "parking-pause-s", default_value_t = crate::drive::DEFAULT_PARKING_PAUSE_S)]
+    pub parking_pause_s: f64,
+    /// GPX routes: the street class where neither a sidecar nor the file says one (small,
+    /// main, highway, or a class of the profile).
+    #[arg(long = "street-class")]
+    pub street_class: Option<String>,
 }
 
 impl DriveArgs {
@@ -103,6 +113,15 @@ impl DriveArgs {
             );
         }
         Ok(columns)
+    }
+
+    /// The parking pause, checked.
+    pub fn parking_pause(&self) -> crate::error::Result<f64> {
+        let p = self.parking_pause_s;
+        if !(p.is_finite() && p > 0.0) {
+            return Err(crate::error::Error::input("--parking-pause-s", p.to_string(), "a duration > 0 s"));
+        }
+        Ok(p)
     }
 
     /// The join distance, checked.

@@ -1,5 +1,5 @@
 //! Grid-mix CO2 factors by country: kg CO2-eq per kWh of electricity, with source and year,
-//! and the rough country boxes that pick one from a route's coordinates (issue 12).
+//! and the country of a route's coordinates (issues 12 and 21).
 //!
 //! Japan and Austria keep the thesis's Table 1 values (well-to-wheel, the thesis's basis), so
 //! the thesis's results are unchanged. The other rows are life-cycle carbon intensities of
@@ -9,9 +9,11 @@
 //! the current Ember release before relying on them, and pass `--grid-kg-per-kwh` for a
 //! figure of your own.
 //!
-//! Countries are found by bounding boxes, smallest first (a few countries have two boxes to
-//! follow their shape). Near borders a box can claim a neighbour's town; the page always
-//! says which factor was used and why, and `--grid CODE` or `--grid-kg-per-kwh` overrides.
+//! Countries are found from real boundaries (issue 21): OpenStreetMap's country polygons as
+//! shipped by the `country-boundaries` crate (ODbL, © OpenStreetMap contributors; simplified
+//! so that settlements and major roads lie on the right side of a border). A point outside
+//! every country (at sea) has none, and a country without a row has no factor: the page says
+//! so and the scenario's grid is used; `--grid CODE` or `--grid-kg-per-kwh` overrides.
 
 /// One country of the table.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,44 +69,24 @@ pub const FACTORS: &[GridFactor] = &[
     GridFactor { code: "au", country: "Australia", kg_per_kwh: 0.548, year: 2023, source: EMBER },
 ];
 
-/// (code, lat min, lat max, lon min, lon max), degrees; first match wins, smallest first.
-const BOXES: &[(&str, f64, f64, f64, f64)] = &[
-    ("lu", 49.44, 50.19, 5.73, 6.53),
-    ("nl", 50.75, 51.37, 5.60, 6.20),
-    ("nl", 51.37, 53.56, 3.36, 7.23),
-    ("be", 49.49, 51.37, 2.54, 6.41),
-    ("ch", 45.82, 47.81, 5.96, 10.49),
-    ("si", 45.42, 46.88, 13.38, 15.70),
-    ("at", 46.37, 47.60, 9.53, 13.00),
-    ("at", 46.37, 49.02, 13.00, 17.16),
-    ("sk", 47.73, 49.61, 17.16, 22.57),
-    ("cz", 48.55, 51.06, 12.09, 18.86),
-    ("dk", 54.56, 57.75, 8.07, 15.20),
-    ("hu", 45.74, 48.59, 16.11, 22.90),
-    ("hr", 42.39, 46.55, 13.49, 19.45),
-    ("pt", 36.96, 42.15, -9.53, -6.19),
-    ("ie", 51.42, 55.39, -10.48, -5.99),
-    ("de", 47.27, 55.06, 5.87, 15.04),
-    ("pl", 49.00, 54.84, 14.12, 24.15),
-    ("gb", 49.90, 58.70, -8.20, 1.80),
-    ("fr", 41.33, 51.09, -5.14, 9.56),
-    ("it", 36.60, 47.10, 6.60, 18.50),
-    ("es", 36.00, 43.80, -9.30, 3.30),
-    ("gr", 34.80, 41.75, 19.40, 28.30),
-    ("se", 55.30, 69.10, 11.10, 24.20),
-    ("no", 57.90, 71.20, 4.60, 31.10),
-    ("fi", 59.80, 70.10, 20.50, 31.60),
-    ("jp", 24.00, 46.00, 122.00, 146.00),
-    ("kr", 33.10, 38.60, 125.10, 129.60),
-    ("us", 24.50, 49.40, -124.80, -66.90),
-    ("mx", 14.50, 32.70, -118.40, -86.70),
-    ("ca", 41.70, 83.10, -141.00, -52.60),
-    ("us", 51.00, 71.50, -180.00, -129.90),
-    ("cn", 18.20, 53.60, 73.50, 134.80),
-    ("in", 6.70, 35.50, 68.10, 97.40),
-    ("au", -43.70, -10.70, 113.30, 153.60),
-    ("br", -33.80, 5.30, -74.00, -34.80),
-];
+/// The country boundaries: OpenStreetMap data (© OpenStreetMap contributors, ODbL), as shipped
+/// by the `country-boundaries` crate (its 60 x 30 raster: the smallest file, the same
+/// precision; one query per drive). Parsed once per process.
+fn boundaries() -> Option<&'static country_boundaries::CountryBoundaries> {
+    static BOUNDARIES: std::sync::OnceLock<Option<country_boundaries::CountryBoundaries>> = std::sync::OnceLock::new();
+    BOUNDARIES
+        .get_or_init(|| country_boundaries::CountryBoundaries::from_reader(country_boundaries::BOUNDARIES_ODBL_60X30).ok())
+        .as_ref()
+}
+
+/// ISO 3166-1 alpha-2 code (lower case) of the country containing the point, from the
+/// boundaries; `None` outside every country (at sea) or for an invalid position.
+pub fn country_code_at(lat_deg: f64, lon_deg: f64) -> Option<String> {
+    let position = country_boundaries::LatLon::new(lat_deg, lon_deg).ok()?;
+    let ids = boundaries()?.ids(position);
+    // Smallest region first (US-TX before US): the first id without a subdivision part.
+    ids.iter().find(|id| id.len() == 2 && !id.contains('-')).map(|id| id.to_ascii_lowercase())
+}
 
 /// The table row of a country code (case-insensitive) or English name.
 pub fn by_code(code: &str) -> Option<&'static GridFactor> {
@@ -112,12 +94,10 @@ pub fn by_code(code: &str) -> Option<&'static GridFactor> {
     FACTORS.iter().find(|f| f.code == lower || f.country.eq_ignore_ascii_case(&lower))
 }
 
-/// The country whose box contains the point, if any.
+/// The table row of the country containing the point ([`country_code_at`]), if the table has
+/// one.
 pub fn country_at(lat_deg: f64, lon_deg: f64) -> Option<&'static GridFactor> {
-    BOXES
-        .iter()
-        .find(|(_, la0, la1, lo0, lo1)| (*la0..=*la1).contains(&lat_deg) && (*lo0..=*lo1).contains(&lon_deg))
-        .and_then(|(code, ..)| by_code(code))
+    country_code_at(lat_deg, lon_deg).and_then(|code| by_code(&code))
 }
 
 #[cfg(test)]
@@ -137,17 +117,21 @@ mod tests {
             (48.86, 2.35, "fr"),   // Paris
             (45.16, 13.86, "hr"),  // Istria (the corpus's Visnjan drive)
             (41.88, -87.63, "us"), // Chicago
+            (37.57, 126.98, "kr"), // Seoul (a box gave Japan)
+            (43.65, -79.38, "ca"), // Toronto (a box gave the US)
+            (48.58, 7.75, "fr"),   // Strasbourg (a box gave Germany)
+            (60.17, 24.94, "fi"),  // Helsinki (a box gave Norway)
+            (47.70, 8.69, "de"),   // Büsingen, the German exclave in Switzerland
         ] {
             assert_eq!(country_at(lat, lon).map(|f| f.code), Some(code), "{lat} {lon}");
         }
-        assert!(country_at(0.0, -30.0).is_none());
+        assert!(country_at(0.0, -30.0).is_none() && country_code_at(0.0, -30.0).is_none());
+        assert_eq!(country_code_at(-1.29, 36.82).as_deref(), Some("ke")); // Nairobi: a country without a row
+        assert!(country_at(-1.29, 36.82).is_none());
     }
 
     #[test]
-    fn every_box_names_a_table_row_and_factors_are_plausible() {
-        for (code, ..) in BOXES {
-            assert!(by_code(code).is_some(), "{code}");
-        }
+    fn factors_are_plausible() {
         for f in FACTORS {
             assert!(f.kg_per_kwh > 0.0 && f.kg_per_kwh < 1.2, "{f:?}");
         }

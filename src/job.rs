@@ -143,11 +143,19 @@ pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
     }
     let start = loaded.route.as_ref().and_then(|r| Some((*r.lat_deg.first()?, *r.lon_deg.first()?)));
     match (loaded.region_grid, start) {
-        (Some(_), Some((lat, lon))) => format!("the country of the drive's start at {lat:.3}° N, {lon:.3}° E"),
+        (Some(_), Some((lat, lon))) => format!(
+            "the country of the drive's start at {lat:.3}° N, {lon:.3}° E (OpenStreetMap boundaries, © OpenStreetMap contributors)"
+        ),
         (Some(_), None) => "the grid the thesis uses with this cycle".to_string(),
         (None, Some((lat, lon))) => format!(
-            "no country of the grid table found at the drive's start ({lat:.3}° N, {lon:.3}° E): the {} default; \
-             pass --grid-kg-per-kwh or --grid",
+            "{}: the {} default; pass --grid-kg-per-kwh or --grid",
+            match crate::grid_factors::country_code_at(lat, lon) {
+                Some(code) => format!(
+                    "the drive starts in {} ({lat:.3}° N, {lon:.3}° E, OpenStreetMap boundaries), which the grid table has no factor for",
+                    code.to_ascii_uppercase()
+                ),
+                None => format!("the drive's start ({lat:.3}° N, {lon:.3}° E) lies outside every country (OpenStreetMap boundaries)"),
+            },
             if plan.scenario.is_some() { "scenario's" } else { "thesis's" }
         ),
         (None, None) => format!(

@@ -23,6 +23,8 @@ pub fn drive_options(args: &ProfileArgs) -> Result<DriveOptions> {
         seed: args.seed,
         columns: args.columns.columns()?,
         join_distance_m: args.columns.join_distance()?,
+        parking_pause_s: args.columns.parking_pause()?,
+        street_class: args.columns.street_class.clone(),
     })
 }
 

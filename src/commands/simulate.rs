@@ -18,6 +18,8 @@ pub fn drive_options(args: &RunArgs) -> Result<DriveOptions> {
         seed: args.seed,
         columns: args.columns.columns()?,
         join_distance_m: args.columns.join_distance()?,
+        parking_pause_s: args.columns.parking_pause()?,
+        street_class: args.columns.street_class.clone(),
     })
 }
 

@@ -43,6 +43,10 @@ use crate::scenario::Grid;
 /// (about a city block to a motorway junction; anything larger is a different drive).
 pub const DEFAULT_JOIN_DISTANCE_M: f64 = 1000.0;
 
+/// Default parking pause: a standstill or a recording pause longer than this ends a drive, s
+/// (longer than a long red light or a level crossing, shorter than a stop at a shop).
+pub const DEFAULT_PARKING_PAUSE_S: f64 = 300.0;
+
 /// Which speed profiles a GPX route is driven with.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ProfileChoice {
@@ -102,6 +106,10 @@ pub struct DriveOptions {
     pub columns: DriveColumns,
     /// Largest gap between GPX parts joined into one drive, m.
     pub join_distance_m: f64,
+    /// A standstill or recording pause longer than this ends a GPX track's drive, s.
+    pub parking_pause_s: f64,
+    /// Street class of GPX routes where nothing says one (`None`: [`crate::route::DEFAULT_CLASS`]).
+    pub street_class: Option<String>,
 }
 
 impl Default for DriveOptions {
@@ -111,6 +119,8 @@ impl Default for DriveOptions {
             seed: None,
             columns: DriveColumns::default(),
             join_distance_m: DEFAULT_JOIN_DISTANCE_M,
+            parking_pause_s: DEFAULT_PARKING_PAUSE_S,
+            street_class: None,
         }
     }
 }

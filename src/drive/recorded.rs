@@ -1,21 +1,22 @@
 //! Recorded drives from GPX timestamps: the speed a logger actually drove, as profile
-//! `recorded` (issue 12).
+//! `recorded` (issues 12 and 21).
 //!
-//! The speed comes from the timestamps and the geodesic distance between points, cleaned for
-//! what real loggers do (GPX corpus README): points without a time are skipped, repeated
-//! timestamps keep their first point, time going backwards drops the point, a point that
-//! would need more than `max_speed_mps` to reach is a jump and dropped (a lasting jump is
-//! accepted after `jump_reset_points` points), GPS jitter at standstill is removed by counting
-//! distance only once the position has left a `jitter_radius_m` circle around the last
-//! counted position, and long pauses stay in the drive as standstill (the drive lasts as long
-//! as the recording). The distance over time is then sampled at `step_s` and differentiated;
-//! a centred moving average over `smoothing_s` removes the 1 m / 1 s quantisation.
-//! Everything cleaned is counted in [`Cleaning`] and said in the report.
+//! The timestamps are cleaned for what real loggers do (GPX corpus README): points without a
+//! time are skipped, repeated timestamps keep their first point, a single timestamp out of
+//! line with both neighbours (an hour ahead, a day behind) is dropped alone, and whatever
+//! still goes backwards is dropped. Speed and position then come from the fixes through the
+//! route stage's Kalman/RTS smoother ([`crate::route::filter`]): fixes that need an impossible
+//! acceleration (multipath jumps, a fix kilometres off) are rejected, dropouts and sparse
+//! logging are bridged by the motion model, a device's own `<speed>` is preferred when most
+//! fixes have one, standstill wander is no speed. Heights come from the fixes' altitudes,
+//! smoothed over distance to road grades ([`crate::route::filter::smooth_heights`]). Long
+//! pauses inside a drive stay as standstill (a parking stop has already ended the drive,
+//! `route_drives`). Everything cleaned is counted in [`Cleaning`] and said in the report.
 
-use crate::cycle::Cycle;
+use crate::cycle::{Cycle, DriveKind};
 use crate::error::{Error, Result};
 use crate::ingest::{GpxRoute, MeasuredDrive};
-use crate::route::{RouteOptions, geodesic_m, measured_cycle};
+use crate::route::filter::{self, FilterOptions, Fix, HeightOptions, SpeedSource};
 
 /// Profile name of the recorded speed.
 pub const PROFILE_NAME: &str = "recorded";
@@ -23,32 +24,11 @@ pub const PROFILE_NAME: &str = "recorded";
 /// Share of points that must carry a timestamp for a track to count as recorded ("most").
 pub const MIN_TIMED_SHARE: f64 = 0.8;
 
-/// Cleaning parameters (defaults documented in ARCHITECTURE.md's table of readings).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Cleaning and filter parameters (defaults documented in ARCHITECTURE.md's table of readings).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RecordedOptions {
-    /// Faster than this between two points is a GPS jump, m/s (250 km/h).
-    pub max_speed_mps: f64,
-    /// After this many consecutive points beyond a jump, the new position is accepted.
-    pub jump_reset_points: usize,
-    /// Positions within this radius of the last counted one add no distance (standstill
-    /// jitter), m.
-    pub jitter_radius_m: f64,
-    /// Sampling step of the recorded trace, s.
-    pub step_s: f64,
-    /// Width of the centred moving average over the speed, s.
-    pub smoothing_s: f64,
-}
-
-impl Default for RecordedOptions {
-    fn default() -> Self {
-        RecordedOptions {
-            max_speed_mps: 250.0 / 3.6,
-            jump_reset_points: 10,
-            jitter_radius_m: 5.0,
-            step_s: 1.0,
-            smoothing_s: 3.0,
-        }
-    }
+    pub filter: FilterOptions,
+    pub heights: HeightOptions,
 }
 
 /// What the cleaning did, for the report.
@@ -57,14 +37,23 @@ pub struct Cleaning {
     pub points: usize,
     pub without_time: usize,
     pub repeated_time: usize,
+    /// Single timestamps out of line with both neighbours, dropped alone.
+    pub time_outliers: usize,
     pub backwards: usize,
+    /// Fixes rejected by the filter's gate (impossible acceleration).
     pub jumps: usize,
-    /// Distance the jitter filter did not count, m.
-    pub jitter_removed_m: f64,
+    /// Output nodes whose acceleration was limited.
+    pub limited: usize,
     /// Longest time between two kept points, s.
     pub longest_pause_s: f64,
     /// Time span of the kept points, s.
     pub span_s: f64,
+    pub speed_source: Option<SpeedSource>,
+    /// Height nodes whose grade was limited, and altitude spikes rejected.
+    pub grade_limited: usize,
+    pub height_spikes: usize,
+    /// Whether the fixes had altitudes.
+    pub has_heights: bool,
 }
 
 impl Cleaning {
@@ -78,18 +67,37 @@ impl Cleaning {
         };
         count(self.without_time, "points without time skipped");
         count(self.repeated_time, "repeated timestamps merged (first point kept)");
+        count(self.time_outliers, "single timestamps out of line with their neighbours dropped");
         count(self.backwards, "points with time going backwards dropped");
-        count(self.jumps, &format!("jumps faster than {:.0} km/h dropped", options.max_speed_mps * 3.6));
-        parts.push(format!(
-            "standstill jitter within {} m ignored ({:.0} m not counted)",
-            options.jitter_radius_m, self.jitter_removed_m
-        ));
+        count(self.jumps, "fixes needing an impossible acceleration rejected");
+        count(self.limited, &format!("speed nodes limited to {} m/s²", options.filter.max_accel_mps2));
+        let f = &options.filter;
+        parts.push(match self.speed_source {
+            Some(SpeedSource::Device) => "speed: the device's own <speed>, Kalman/RTS-smoothed".to_string(),
+            _ => format!(
+                "speed: constant-acceleration Kalman filter with RTS smoothing of the positions ({} m fix error, jerk {} m²/s⁵, gate {} sigma)",
+                f.position_sigma_m, f.jerk_psd, f.gate_sigma
+            ),
+        });
+        parts.push(format!("below {} m/s standstill", f.standstill_mps));
         parts.push(format!("longest pause {:.0} s kept as standstill", self.longest_pause_s));
-        parts.push(format!(
-            "speed from geodesic distance over time, sampled every {} s, {} s moving average",
-            options.step_s, options.smoothing_s
-        ));
         parts.join("; ")
+    }
+
+    /// Where the heights came from, for the page.
+    pub fn describe_heights(&self, options: &RecordedOptions) -> String {
+        if !self.has_heights {
+            return "none in the recording: flat road".to_string();
+        }
+        let h = &options.heights;
+        format!(
+            "GPS altitude of the fixes: {} spikes rejected, averaged per {} m of travelled distance, smoothed over {} m, grade limited to {:.0} % ({} nodes limited)",
+            self.height_spikes,
+            h.grid_step_m,
+            h.smoothing_window_m,
+            h.max_grade * 100.0,
+            self.grade_limited
+        )
     }
 }
 
@@ -101,37 +109,55 @@ pub fn has_recorded_speed(gpx: &GpxRoute) -> bool {
 
 /// The recorded drive of a (timed) GPX drive as a measured-drive cycle with its grade.
 pub fn recorded_cycle(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Cycle, Cleaning)> {
-    let (drive, cleaning) = recorded_drive(gpx, options)?;
-    let mut cycle = measured_cycle(&drive, &RouteOptions::default())?;
+    let (drive, mut cleaning, ele) = recorded_parts(gpx, options)?;
+    let mut cycle =
+        Cycle::new(drive.name.clone(), drive.source.clone(), DriveKind::MeasuredDrive, drive.time_s, drive.speed_mps)?;
+    crate::limits::check_moves(&cycle.time_s, &cycle.speed_mps, &cycle.source)?;
+    let mut travelled = Vec::with_capacity(cycle.time_s.len());
+    let mut total = 0.0;
+    for k in 0..cycle.time_s.len() {
+        if k > 0 {
+            total += 0.5 * (cycle.speed_mps[k] + cycle.speed_mps[k - 1]) * (cycle.time_s[k] - cycle.time_s[k - 1]);
+        }
+        travelled.push(total);
+    }
+    crate::limits::check_grid(total, options.heights.grid_step_m, &cycle.source)?;
+    cleaning.has_heights = ele.iter().any(|e| e.is_finite());
+    if cleaning.has_heights
+        && let Some(heights) = filter::smooth_heights(&travelled, &ele, &options.heights)
+    {
+        cleaning.grade_limited = heights.limited;
+        cleaning.height_spikes = heights.spikes;
+        cycle = cycle.with_grade(heights.grade);
+    } else {
+        cleaning.has_heights = false;
+        cycle.warnings.push(format!("{}: no elevation in the recording: the drive is treated as flat", gpx.source));
+    }
     cycle.name = format!("{} (recorded)", gpx.name);
     cycle.source = format!("{} (recorded speed from the GPX timestamps)", gpx.source);
     Ok((cycle, cleaning))
 }
 
-/// A kept point: time since the first kept point, counted distance, position, elevation.
-struct Kept {
-    t_s: f64,
-    s_m: f64,
-    lat: f64,
-    lon: f64,
-    ele: f64,
-}
-
 /// The recorded speed trace of a timed GPX drive (see the module doc for the cleaning).
 pub fn recorded_drive(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(MeasuredDrive, Cleaning)> {
+    let (drive, cleaning, _) = recorded_parts(gpx, options)?;
+    Ok((drive, cleaning))
+}
+
+fn recorded_parts(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(MeasuredDrive, Cleaning, Vec<f64>)> {
     let mut cleaning = Cleaning { points: gpx.points.len(), ..Cleaning::default() };
-    let kept = clean_points(gpx, options, &mut cleaning);
-    if kept.len() < 2 || kept.last().map(|k| k.t_s).unwrap_or(0.0) <= 0.0 {
+    let fixes = clean_points(gpx, &mut cleaning);
+    if fixes.len() < 2 || fixes.last().map(|k| k.t_s).unwrap_or(0.0) <= 0.0 {
         return Err(Error::input(
             &gpx.source,
             "time",
             "at least two points with increasing timestamps for the recorded speed",
         ));
     }
-    cleaning.span_s = kept.last().map(|k| k.t_s).unwrap_or(0.0);
-    // The span decides the sample count: checked before sampling allocates it (a route whose
+    cleaning.span_s = fixes.last().map(|k| k.t_s).unwrap_or(0.0);
+    // The span decides the node count: checked before the filter allocates it (a route whose
     // points carry creation dates months apart is not a drive to sample every second).
-    let samples = cleaning.span_s / options.step_s + 1.0;
+    let samples = cleaning.span_s / options.filter.step_s + fixes.len() as f64;
     if crate::limits::check_drive_duration(cleaning.span_s, &gpx.source).is_err()
         || samples > crate::limits::MAX_POINTS as f64
     {
@@ -145,142 +171,77 @@ pub fn recorded_drive(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Meas
             ),
         ));
     }
-    let (time_s, distance_m, lat, lon, ele) = sample(&kept, options.step_s);
-    let speed_mps = smooth_speed(&time_s, &distance_m, options);
-    let has_elevation = ele.iter().any(|e| e.is_finite());
+    let smoothed = filter::smooth(&fixes, &options.filter);
+    drop(fixes);
+    cleaning.jumps = smoothed.rejected;
+    cleaning.limited = smoothed.limited;
+    cleaning.speed_source = Some(smoothed.speed_source);
     let mut map = crate::ingest::drive::MapThinner::new();
-    lat.iter().zip(&lon).for_each(|(&a, &o)| map.push(a, o));
+    smoothed.lat_deg.iter().zip(&smoothed.lon_deg).for_each(|(&a, &o)| map.push(a, o));
+    let has_elevation = smoothed.ele_m.iter().any(|e| e.is_finite());
     let drive = MeasuredDrive {
         name: gpx.name.clone(),
         source: gpx.source.clone(),
-        time_s,
-        speed_mps,
+        time_s: smoothed.time_s,
+        speed_mps: smoothed.speed_mps,
         track: map.finish(),
-        elevation_m: has_elevation.then(|| ele.iter().map(|&e| e as f32).collect()),
+        elevation_m: has_elevation.then(|| smoothed.ele_m.iter().map(|&e| e as f32).collect()),
         warnings: Vec::new(),
     };
-    Ok((drive, cleaning))
+    Ok((drive, cleaning, smoothed.ele_m))
 }
 
-fn clean_points(gpx: &GpxRoute, options: &RecordedOptions, cleaning: &mut Cleaning) -> Vec<Kept> {
-    let mut kept: Vec<Kept> = Vec::with_capacity(gpx.points.len());
+/// The timed points as fixes with strictly increasing times (module doc).
+fn clean_points(gpx: &GpxRoute, cleaning: &mut Cleaning) -> Vec<Fix> {
+    let timed: Vec<(usize, f64)> = gpx
+        .points
+        .iter()
+        .enumerate()
+        .filter_map(|(k, p)| p.unix_time_s.filter(|t| t.is_finite()).map(|t| (k, t)))
+        .collect();
+    cleaning.without_time = gpx.points.len() - timed.len();
+    // A timestamp out of line with both neighbours, which agree with each other, is the outlier.
+    let outlier = |j: usize| -> bool {
+        if j == 0 || j + 1 >= timed.len() {
+            return false;
+        }
+        let (before, here, after) = (timed[j - 1].1, timed[j].1, timed[j + 1].1);
+        after > before && (here < before || here > after)
+    };
+    let mut fixes: Vec<Fix> = Vec::with_capacity(timed.len());
     let mut t0 = None;
-    // Last counted position (jitter anchor) and the run of points beyond a jump.
-    let mut anchor = (0.0, 0.0);
-    let mut beyond_jump = 0usize;
-    for point in &gpx.points {
-        let Some(t) = point.unix_time_s.filter(|t| t.is_finite()) else {
-            cleaning.without_time += 1;
+    for (j, &(k, t)) in timed.iter().enumerate() {
+        if outlier(j) {
+            cleaning.time_outliers += 1;
             continue;
+        }
+        let point = &gpx.points[k];
+        let fix = |t_s: f64| Fix {
+            t_s,
+            lat_deg: point.lat_deg,
+            lon_deg: point.lon_deg,
+            ele_m: point.elevation_m.unwrap_or(f64::NAN),
+            speed_mps: point.speed_mps.unwrap_or(f64::NAN),
         };
-        let ele = point.elevation_m.unwrap_or(f64::NAN);
         let Some(start) = t0 else {
             t0 = Some(t);
-            anchor = (point.lat_deg, point.lon_deg);
-            kept.push(Kept { t_s: 0.0, s_m: 0.0, lat: point.lat_deg, lon: point.lon_deg, ele });
+            fixes.push(fix(0.0));
             continue;
         };
         let t_rel = t - start;
-        let last = kept.last().expect("one point kept");
-        if t_rel == last.t_s {
+        let last = fixes.last().map(|f| f.t_s).unwrap_or(0.0);
+        if t_rel == last {
             cleaning.repeated_time += 1;
             continue;
         }
-        if t_rel < last.t_s {
+        if t_rel < last {
             cleaning.backwards += 1;
             continue;
         }
-        let step_m = geodesic_m(last.lat, last.lon, point.lat_deg, point.lon_deg);
-        let dt = t_rel - last.t_s;
-        if step_m / dt > options.max_speed_mps && beyond_jump < options.jump_reset_points {
-            beyond_jump += 1;
-            cleaning.jumps += 1;
-            continue;
-        }
-        beyond_jump = 0;
-        let from_anchor = geodesic_m(anchor.0, anchor.1, point.lat_deg, point.lon_deg);
-        let s_m = if from_anchor > options.jitter_radius_m {
-            anchor = (point.lat_deg, point.lon_deg);
-            last.s_m + from_anchor
-        } else {
-            cleaning.jitter_removed_m += step_m;
-            last.s_m
-        };
-        cleaning.longest_pause_s = cleaning.longest_pause_s.max(dt);
-        kept.push(Kept { t_s: t_rel, s_m, lat: point.lat_deg, lon: point.lon_deg, ele });
+        cleaning.longest_pause_s = cleaning.longest_pause_s.max(t_rel - last);
+        fixes.push(fix(t_rel));
     }
-    kept
-}
-
-type Sampled = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
-
-/// Distance, position and elevation at every `step_s` from 0 to the last kept time (linear
-/// between kept points; the last sample is the last point).
-fn sample(kept: &[Kept], step_s: f64) -> Sampled {
-    let span = kept.last().map(|k| k.t_s).unwrap_or(0.0);
-    let n = (span / step_s).floor() as usize + 1;
-    let mut out: Sampled = (
-        Vec::with_capacity(n + 1),
-        Vec::with_capacity(n + 1),
-        Vec::with_capacity(n + 1),
-        Vec::with_capacity(n + 1),
-        Vec::with_capacity(n + 1),
-    );
-    let mut j = 0usize;
-    let mut push = |t: f64, j: usize| {
-        let (a, b) = (&kept[j], &kept[(j + 1).min(kept.len() - 1)]);
-        let w = if b.t_s > a.t_s { ((t - a.t_s) / (b.t_s - a.t_s)).clamp(0.0, 1.0) } else { 0.0 };
-        let lerp = |x: f64, y: f64| x + w * (y - x);
-        out.0.push(t);
-        out.1.push(lerp(a.s_m, b.s_m));
-        out.2.push(lerp(a.lat, b.lat));
-        out.3.push(lerp(a.lon, b.lon));
-        out.4.push(if a.ele.is_finite() && b.ele.is_finite() {
-            lerp(a.ele, b.ele)
-        } else if a.ele.is_finite() {
-            a.ele
-        } else {
-            b.ele
-        });
-    };
-    for k in 0..n {
-        let t = k as f64 * step_s;
-        while j + 1 < kept.len() - 1 && kept[j + 1].t_s <= t {
-            j += 1;
-        }
-        push(t, j);
-    }
-    if span - (n - 1) as f64 * step_s > 1e-9 {
-        push(span, kept.len() - 2);
-    }
-    out
-}
-
-/// Speed from distance over time: central differences, then a centred moving average; never
-/// negative, zero at both ends (a recording starts and ends at standstill as far as the
-/// model is concerned only when the logger says so, so the ends keep their speed).
-fn smooth_speed(time_s: &[f64], distance_m: &[f64], options: &RecordedOptions) -> Vec<f64> {
-    let n = time_s.len();
-    let mut raw = vec![0.0; n];
-    for k in 0..n {
-        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-        let dt = time_s[b] - time_s[a];
-        raw[k] = if dt > 0.0 { ((distance_m[b] - distance_m[a]) / dt).max(0.0) } else { 0.0 };
-    }
-    let half = ((options.smoothing_s / options.step_s) / 2.0).floor() as usize;
-    if half == 0 {
-        return raw;
-    }
-    let mut prefix = vec![0.0; n + 1];
-    for k in 0..n {
-        prefix[k + 1] = prefix[k] + raw[k];
-    }
-    (0..n)
-        .map(|k| {
-            let (a, b) = (k.saturating_sub(half), (k + half + 1).min(n));
-            (prefix[b] - prefix[a]) / (b - a) as f64
-        })
-        .collect()
+    fixes
 }
 
 #[cfg(test)]
@@ -318,7 +279,10 @@ mod tests {
         let gpx = track(&pts);
         assert!(has_recorded_speed(&gpx));
         let (drive, cleaning) = recorded_drive(&gpx, &RecordedOptions::default()).unwrap();
-        assert_eq!((cleaning.without_time, cleaning.repeated_time, cleaning.backwards, cleaning.jumps), (1, 1, 1, 1));
+        assert_eq!(
+            (cleaning.without_time, cleaning.repeated_time, cleaning.time_outliers, cleaning.backwards, cleaning.jumps),
+            (1, 1, 1, 0, 1)
+        );
         assert!((cleaning.span_s - 100.0).abs() < 1e-9);
         let mid = &drive.speed_mps[5..95];
         let (lo, hi) = mid.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
@@ -338,8 +302,7 @@ mod tests {
             pts.push((48.0, 16.0, Some(k as f64)));
         }
         let (drive, cleaning) = recorded_drive(&track(&pts), &RecordedOptions::default()).unwrap();
-        assert!(drive.speed_mps.iter().all(|&v| v == 0.0));
-        assert!(cleaning.jitter_removed_m > 100.0);
+        assert!(drive.speed_mps.iter().all(|&v| v == 0.0), "{:?}", drive.speed_mps);
         assert!((cleaning.longest_pause_s - 301.0).abs() < 1e-9);
         assert!((drive.time_s.last().unwrap() - 419.0).abs() < 1e-9);
     }

@@ -45,73 +45,310 @@ pub fn load_built_in(name: &str, gpx_text: &str, sidecar_text: &str, options: &D
     build(gpx, Some((sidecar, "built-in routes/nagoya.toml".to_string())), Some(file), "nagoya".into(), options)
 }
 
-/// A GPX file split into drives.
+/// How a GPX file is cut into drives (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SplitOptions {
+    /// Untimed tracks: the largest gap that continues a drive, m.
+    pub join_distance_m: f64,
+    /// Timed tracks: a standstill or a recording pause longer than this ends a drive, s.
+    pub parking_pause_s: f64,
+    /// A standstill: the fixes stay within this radius of where the car stopped, m.
+    pub standstill_radius_m: f64,
+    /// Faster than this between two fixes is impossible for a car, m/s.
+    pub max_speed_mps: f64,
+    /// A recording pause longer than the parking pause continues the drive only when the car
+    /// covered the gap at least this fast (it was driving while the logger was off), m/s.
+    pub min_gap_speed_mps: f64,
+    /// A recording pause longer than this always ends the drive, s.
+    pub max_bridged_gap_s: f64,
+    /// Points looked ahead for the end of an outlier (a fix or a few off the road).
+    pub outlier_points: usize,
+}
+
+impl SplitOptions {
+    pub fn new(join_distance_m: f64, parking_pause_s: f64) -> SplitOptions {
+        SplitOptions {
+            join_distance_m,
+            parking_pause_s,
+            standstill_radius_m: 25.0,
+            max_speed_mps: 250.0 / 3.6,
+            min_gap_speed_mps: 10.0 / 3.6,
+            max_bridged_gap_s: 1800.0,
+            outlier_points: 3,
+        }
+    }
+}
+
+/// Why a drive ended where it did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cut {
+    /// Untimed points further apart than the join distance, m.
+    Gap(f64),
+    /// A standstill or a recording pause longer than the parking pause, s.
+    Parked(f64),
+    /// The next fix is on another (local solar) day.
+    NewDay,
+    /// A step no car can drive, m.
+    Jump(f64),
+    /// A new route (`<rte>`) that does not start where the previous one ended, m.
+    NewRoute(f64),
+}
+
+impl Cut {
+    fn describe(&self) -> String {
+        match self {
+            Cut::Gap(m) => format!("gap of {:.1} km", m / 1000.0),
+            Cut::Parked(s) => format!("parked {}", duration_text(*s)),
+            Cut::NewDay => "new day".to_string(),
+            Cut::Jump(m) => format!("impossible jump of {:.1} km", m / 1000.0),
+            Cut::NewRoute(m) => format!("next route {:.1} km away", m / 1000.0),
+        }
+    }
+}
+
+fn duration_text(s: f64) -> String {
+    if s >= 3600.0 { format!("{:.1} h", s / 3600.0) } else { format!("{:.0} min", s / 60.0) }
+}
+
+/// A GPX file split into drives, with what was removed.
 #[derive(Debug, Clone)]
 pub struct Split {
     pub drives: Vec<GpxRoute>,
-    /// (gap m, bridged) per boundary between parts or jump, in file order.
+    /// Gaps between parts bridged by a straight line, m.
     pub bridged_m: Vec<f64>,
-    pub split_m: Vec<f64>,
+    /// Why each drive after the first began.
+    pub cuts: Vec<Cut>,
+    /// Pieces too short to drive, dropped.
     pub dropped: usize,
+    /// Single outlier fixes (or a few in a row) dropped.
+    pub outliers: usize,
+    /// Distance not driven because of what was removed (outlier detours, short pieces), m.
+    pub removed_m: f64,
+    /// Time not driven: parking standstills cut out, short pieces, s.
+    pub removed_s: f64,
 }
 
-/// Splits `gpx` into drives at gaps longer than `join_distance_m` (see the module doc). A file
-/// that is one drive moves into it whole (no copy of a 2-million-point track).
-pub fn split(gpx: GpxRoute, join_distance_m: f64) -> Split {
+impl Split {
+    /// One line for the page: what was removed, in km and s.
+    pub fn removed_text(&self) -> Option<String> {
+        if self.outliers == 0 && self.dropped == 0 && self.removed_s <= 0.0 && self.removed_m <= 0.0 {
+            return None;
+        }
+        Some(format!(
+            "removed: {} outlier fix(es), {} piece(s) too short to drive; {:.2} km and {:.0} s not driven",
+            self.outliers,
+            self.dropped,
+            self.removed_m / 1000.0,
+            self.removed_s
+        ))
+    }
+}
+
+fn step_m(a: &crate::ingest::GpxPoint, b: &crate::ingest::GpxPoint) -> f64 {
+    geodesic_m(a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg)
+}
+
+/// Local solar day of a fix (longitude/15 hours from UTC): a day boundary without a time zone.
+fn solar_day(t_s: f64, lon_deg: f64) -> i64 {
+    ((t_s + lon_deg / 15.0 * 3600.0) / 86_400.0).floor() as i64
+}
+
+/// Splits `gpx` into drives (module doc). A file that is one drive with nothing removed moves
+/// into it whole (no copy of a 2-million-point track).
+pub fn split(gpx: GpxRoute, options: &SplitOptions) -> Split {
     let n = gpx.points.len();
     let starts: std::collections::HashSet<usize> = gpx.segment_starts.iter().copied().collect();
+    let part_starts: std::collections::HashSet<usize> = gpx.parts.iter().map(|p| p.first_point).collect();
+    let timed = recorded::has_recorded_speed(&gpx);
+    let mut keep = vec![true; n];
     let mut pieces: Vec<(usize, usize)> = Vec::new();
-    let (mut bridged_m, mut split_m) = (Vec::new(), Vec::new());
-    let mut begin = 0usize;
-    for k in 1..n {
-        let (a, b) = (&gpx.points[k - 1], &gpx.points[k]);
-        let gap = geodesic_m(a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg);
-        if gap > join_distance_m {
-            split_m.push(gap);
-            pieces.push((begin, k));
-            begin = k;
-        } else if starts.contains(&k) && gap > 1.0 {
-            bridged_m.push(gap);
+    let mut out = Split {
+        drives: Vec::new(),
+        bridged_m: Vec::new(),
+        cuts: Vec::new(),
+        dropped: 0,
+        outliers: 0,
+        removed_m: 0.0,
+        removed_s: 0.0,
+    };
+    let time = |k: usize| gpx.points[k].unix_time_s.filter(|t| t.is_finite());
+    // Whether the step from point a to point b is possible for a car.
+    let possible = |a: usize, b: usize| -> bool {
+        let d = step_m(&gpx.points[a], &gpx.points[b]);
+        match (time(a), time(b)) {
+            (Some(ta), Some(tb)) if timed => d <= options.join_distance_m.min(50.0) || (tb > ta && d / (tb - ta) <= options.max_speed_mps),
+            _ => d <= options.join_distance_m,
         }
+    };
+    let mut begin = 0usize;
+    let mut last = 0usize; // last kept point of the current drive
+    // Standstill anchor (timed tracks): first fix of the current standstill candidate.
+    let mut anchor = 0usize;
+    let mut k = 1usize;
+    let cut = |out: &mut Split, pieces: &mut Vec<(usize, usize)>, begin: &mut usize, at: usize, why: Cut| {
+        pieces.push((*begin, at));
+        out.cuts.push(why);
+        *begin = at;
+    };
+    while k < n {
+        let (a, b) = (&gpx.points[last], &gpx.points[k]);
+        let gap = step_m(a, b);
+        if gpx.from == crate::ingest::PointsFrom::Route {
+            // Route points are one planned drive: their gaps are the route. A new route joins
+            // when it starts where the previous one ended.
+            if part_starts.contains(&k) && gap > options.join_distance_m {
+                cut(&mut out, &mut pieces, &mut begin, k, Cut::NewRoute(gap));
+            } else if part_starts.contains(&k) && gap > 1.0 {
+                out.bridged_m.push(gap);
+            }
+            last = k;
+            k += 1;
+            continue;
+        }
+        if !possible(last, k) {
+            // An outlier: a later point within reach of the last kept one.
+            let back = (k + 1..(k + 1 + options.outlier_points).min(n)).find(|&j| possible(last, j));
+            if let Some(j) = back {
+                let mut path = step_m(&gpx.points[last], &gpx.points[k]);
+                for i in k + 1..=j {
+                    path += step_m(&gpx.points[i - 1], &gpx.points[i]);
+                }
+                let detour = path - step_m(&gpx.points[last], &gpx.points[j]);
+                for flag in keep.iter_mut().take(j).skip(k) {
+                    *flag = false;
+                }
+                out.outliers += j - k;
+                out.removed_m += detour.max(0.0);
+                k = j;
+                continue;
+            }
+            cut(&mut out, &mut pieces, &mut begin, k, if timed { Cut::Jump(gap) } else { Cut::Gap(gap) });
+            last = k;
+            anchor = k;
+            k += 1;
+            continue;
+        }
+        if timed && let (Some(ta), Some(tb)) = (time(last), time(k)) {
+            let dt = tb - ta;
+            let new_day = solar_day(ta, a.lon_deg) != solar_day(tb, b.lon_deg) && dt > 60.0;
+            let parked_gap = dt > options.parking_pause_s
+                && (gap / dt < options.min_gap_speed_mps || dt > options.max_bridged_gap_s);
+            if new_day || parked_gap {
+                out.removed_s += dt;
+                cut(&mut out, &mut pieces, &mut begin, k, if new_day { Cut::NewDay } else { Cut::Parked(dt) });
+                last = k;
+                anchor = k;
+                k += 1;
+                continue;
+            }
+            // A standstill with the logger on: fixes within the radius of where the car stopped.
+            if step_m(&gpx.points[anchor], b) > options.standstill_radius_m {
+                if let (Some(t_anchor), Some(t_last)) = (time(anchor), time(last))
+                    && t_last - t_anchor > options.parking_pause_s
+                {
+                    // Parked from `anchor` to `last`: the drive ends at the arrival, the next
+                    // one starts at the departure; the standing fixes between go.
+                    for flag in keep.iter_mut().take(last).skip(anchor + 1) {
+                        *flag = false;
+                    }
+                    out.removed_s += t_last - t_anchor;
+                    if anchor > begin {
+                        cut(&mut out, &mut pieces, &mut begin, last, Cut::Parked(t_last - t_anchor));
+                    } else {
+                        begin = last;
+                    }
+                }
+                anchor = k;
+            }
+        }
+        if starts.contains(&k) && gap > 1.0 {
+            out.bridged_m.push(gap);
+        }
+        last = k;
+        k += 1;
+    }
+    // A parking standstill at the end of the recording is no driving either.
+    if timed
+        && let (Some(t_anchor), Some(t_last)) = (time(anchor), time(last))
+        && t_last - t_anchor > options.parking_pause_s
+        && anchor >= begin
+    {
+        for flag in keep.iter_mut().take(n).skip(anchor + 1) {
+            *flag = false;
+        }
+        out.removed_s += t_last - t_anchor;
     }
     pieces.push((begin, n));
-    let mut dropped = 0usize;
-    if pieces.len() == 1 {
-        let length: f64 =
-            gpx.points.windows(2).map(|w| geodesic_m(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg)).sum();
+    let all_kept = keep.iter().all(|&k| k);
+    let length_of = |piece: &GpxRoute| -> f64 { piece.points.windows(2).map(|w| step_m(&w[0], &w[1])).sum() };
+    let span_of = |piece: &GpxRoute| -> f64 {
+        let times: Vec<f64> = piece.points.iter().filter_map(|p| p.unix_time_s).collect();
+        times.last().zip(times.first()).map(|(b, a)| b - a).unwrap_or(0.0)
+    };
+    if pieces.len() == 1 && all_kept {
+        let length = length_of(&gpx);
         if gpx.points.len() < 2 || length < MIN_DRIVE_M {
-            return Split { drives: Vec::new(), bridged_m, split_m, dropped: 1 };
+            out.dropped = 1;
+            return out;
         }
         let mut whole = gpx;
         whole.warnings.clear();
-        return Split { drives: vec![whole], bridged_m, split_m, dropped };
+        out.drives.push(whole);
+        return out;
     }
-    let mut drives = Vec::new();
+    let mut cuts = std::mem::take(&mut out.cuts).into_iter();
+    let mut first = true;
     for (from, to) in pieces {
-        let piece = sub_route(&gpx, from, to);
-        let length: f64 =
-            piece.points.windows(2).map(|w| geodesic_m(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg)).sum();
+        let why = if first { None } else { cuts.next() };
+        first = false;
+        let piece = sub_route(&gpx, from, to, &keep);
+        let length = length_of(&piece);
         if piece.points.len() < 2 || length < MIN_DRIVE_M {
-            dropped += 1;
+            out.dropped += 1;
+            out.removed_m += length;
+            out.removed_s += span_of(&piece);
         } else {
-            drives.push(piece);
+            if let Some(why) = why
+                && !out.drives.is_empty()
+            {
+                out.cuts.push(why);
+            }
+            out.drives.push(piece);
         }
     }
-    Split { drives, bridged_m, split_m, dropped }
+    out
 }
 
 /// Points `from..to` of `gpx` as a route of their own, named by the part they start in.
-fn sub_route(gpx: &GpxRoute, from: usize, to: usize) -> GpxRoute {
+fn sub_route(gpx: &GpxRoute, from: usize, to: usize, keep: &[bool]) -> GpxRoute {
     let first_part = gpx.points.get(from).map(|p| p.part).unwrap_or(0);
     let last_part = gpx.points.get(to.saturating_sub(1)).map(|p| p.part).unwrap_or(first_part);
     let parts: Vec<GpxPart> = (first_part..=last_part)
         .filter_map(|p| gpx.parts.get(p as usize))
         .map(|part| GpxPart { first_point: part.first_point.saturating_sub(from), ..part.clone() })
+        .collect::<Vec<_>>();
+    // Index in the piece of each original point (dropped points map to the next kept one).
+    let mut new_index = Vec::with_capacity(to - from + 1);
+    let mut points = Vec::with_capacity(to - from);
+    for (k, p) in gpx.points[from..to].iter().enumerate() {
+        new_index.push(points.len());
+        if keep.get(from + k).copied().unwrap_or(true) {
+            points.push(crate::ingest::GpxPoint { part: p.part - first_part, ..*p });
+        }
+    }
+    new_index.push(points.len());
+    let parts: Vec<GpxPart> = parts
+        .into_iter()
+        .map(|part| GpxPart { first_point: new_index[part.first_point.min(to - from)], ..part })
         .collect();
-    let points =
-        gpx.points[from..to].iter().map(|p| crate::ingest::GpxPoint { part: p.part - first_part, ..*p }).collect();
-    let mut segment_starts: Vec<usize> =
-        gpx.segment_starts.iter().filter(|&&s| s > from && s < to).map(|&s| s - from).collect();
+    let mut segment_starts: Vec<usize> = gpx
+        .segment_starts
+        .iter()
+        .filter(|&&s| s > from && s < to)
+        .map(|&s| new_index[s - from])
+        .filter(|&s| s > 0 && s < points.len())
+        .collect();
+    segment_starts.dedup();
     segment_starts.insert(0, 0);
     let name = parts.first().and_then(|p| p.name.clone()).filter(|n| !n.trim().is_empty());
     GpxRoute {
@@ -138,7 +375,8 @@ fn build(
 ) -> Result<LoadedInput> {
     let (gpx_source, gpx_name) = (gpx.source.clone(), gpx.name.clone());
     let (gpx_reader, gpx_warnings) = (gpx.reader.to_string(), gpx.warnings.clone());
-    let pieces = split(gpx, options.join_distance_m);
+    let split_options = SplitOptions::new(options.join_distance_m, options.parking_pause_s);
+    let pieces = split(gpx, &split_options);
     if pieces.drives.is_empty() {
         return Err(Error::input(
             &gpx_source,
@@ -160,7 +398,10 @@ fn build(
         documents: Vec::new(),
         warnings: gpx_warnings,
     };
-    out.provenance.push(("Drives in the file".to_string(), split_text(&pieces, options.join_distance_m)));
+    out.provenance.push(("Drives in the file".to_string(), split_text(&pieces, &split_options)));
+    if let Some(removed) = pieces.removed_text() {
+        out.warnings.push(format!("{gpx_source}: {removed}"));
+    }
     if !pieces.bridged_m.is_empty() {
         out.warnings.push(format!(
             "{}: {} gap(s) between parts bridged by a straight line (largest {:.0} m, join distance {:.0} m)",
@@ -169,9 +410,6 @@ fn build(
             pieces.bridged_m.iter().copied().fold(0.0, f64::max),
             options.join_distance_m
         ));
-    }
-    if pieces.dropped > 0 {
-        out.warnings.push(format!("{}: {} piece(s) shorter than {MIN_DRIVE_M} m dropped", gpx_source, pieces.dropped));
     }
     let seed = options.seed.unwrap_or(DEFAULT_SEED);
     for (index, mut piece) in pieces.drives.into_iter().enumerate() {
@@ -250,6 +488,7 @@ fn piece_drives(
             let ropts = RecordedOptions::default();
             let (cycle, cleaning) = recorded::recorded_cycle(piece, &ropts)?;
             out.provenance.push((format!("Recorded speed {column}"), cleaning.describe(&ropts)));
+            out.provenance.push((format!("Recorded heights {column}"), cleaning.describe_heights(&ropts)));
             note_cleaning(out, &column, &cleaning);
             out.warnings.extend(cycle.warnings.iter().cloned());
             out.drives.push(Drive {
@@ -282,24 +521,31 @@ fn piece_drives(
 }
 
 fn note_cleaning(out: &mut LoadedInput, column: &str, cleaning: &Cleaning) {
-    let faults = cleaning.without_time + cleaning.repeated_time + cleaning.backwards + cleaning.jumps;
+    let faults =
+        cleaning.without_time + cleaning.repeated_time + cleaning.time_outliers + cleaning.backwards + cleaning.jumps;
     if faults > 0 {
         out.notes.push(format!(
-            "{column}: the recording was cleaned: {} without time, {} repeated timestamps, {} backward steps, {} jumps",
-            cleaning.without_time, cleaning.repeated_time, cleaning.backwards, cleaning.jumps
+            "{column}: the recording was cleaned: {} without time, {} repeated timestamps, {} timestamps out of line, {} backward steps, {} fixes needing an impossible acceleration",
+            cleaning.without_time, cleaning.repeated_time, cleaning.time_outliers, cleaning.backwards, cleaning.jumps
         ));
     }
 }
 
-fn split_text(pieces: &Split, join_m: f64) -> String {
+fn split_text(pieces: &Split, options: &SplitOptions) -> String {
     let mut text = format!(
-        "{} drive(s); parts and points joined across gaps up to {join_m:.0} m ({} bridged)",
+        "{} drive(s): route points are one planned drive; tracks end at a standstill or recording pause longer than {:.0} s, a new day or a step faster than {:.0} km/h, and continue across gaps covered at road speed (untimed tracks: gaps up to {:.0} m, {} bridged)",
         pieces.drives.len(),
+        options.parking_pause_s,
+        options.max_speed_mps * 3.6,
+        options.join_distance_m,
         pieces.bridged_m.len()
     );
-    if !pieces.split_m.is_empty() {
-        let gaps: Vec<String> = pieces.split_m.iter().map(|g| format!("{:.1} km", g / 1000.0)).collect();
-        text.push_str(&format!("; new drive after gap(s) of {}", gaps.join(", ")));
+    if !pieces.cuts.is_empty() {
+        let cuts: Vec<String> = pieces.cuts.iter().map(Cut::describe).collect();
+        text.push_str(&format!("; new drive after: {}", cuts.join(", ")));
+    }
+    if let Some(removed) = pieces.removed_text() {
+        text.push_str(&format!("; {removed}"));
     }
     text
 }
@@ -420,13 +666,13 @@ mod tests {
         let b: Vec<(f64, f64)> = (0..=10).map(|k| (48.011 + k as f64 * 0.001, 16.0)).collect();
         let c: Vec<(f64, f64)> = (0..=10).map(|k| (48.051 + k as f64 * 0.001, 16.0)).collect();
         let file = gpx(&[("A", &a), ("B", &b), ("C", &c)]);
-        let pieces = split(file.clone(), 1000.0);
+        let pieces = split(file.clone(), &SplitOptions::new(1000.0, 300.0));
         assert_eq!(pieces.drives.len(), 2);
         assert_eq!(pieces.drives[0].name, "A");
         assert_eq!(pieces.drives[1].name, "C");
         assert_eq!(pieces.drives[0].points.len(), 22);
         assert_eq!(pieces.bridged_m.len(), 1);
-        assert!((pieces.split_m[0] - 3336.0).abs() < 10.0, "{:?}", pieces.split_m);
+        assert!(matches!(pieces.cuts[0], Cut::Gap(m) if (m - 3336.0).abs() < 10.0), "{:?}", pieces.cuts);
         // No step inside a drive is longer than the join distance.
         for d in &pieces.drives {
             for w in d.points.windows(2) {
@@ -434,6 +680,6 @@ mod tests {
             }
         }
         // A larger join distance keeps one drive.
-        assert_eq!(split(file, 5000.0).drives.len(), 1);
+        assert_eq!(split(file, &SplitOptions::new(5000.0, 300.0)).drives.len(), 1);
     }
 }

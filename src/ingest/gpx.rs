@@ -55,9 +55,14 @@ pub struct GpxPoint {
     pub elevation_m: Option<f64>,
     /// Timestamp, s since 1970-01-01 UTC, when the file has one.
     pub unix_time_s: Option<f64>,
+    /// The device's own speed (GPX 1.0 `<speed>`), m/s, when the file has one.
+    pub speed_mps: Option<f64>,
     /// Index into [`GpxRoute::parts`]: the track or route the point belongs to.
     pub part: u32,
 }
+
+/// A device speed above this is no speed (a sentinel or garbage) and counts as missing, m/s.
+pub const MAX_DEVICE_SPEED_MPS: f64 = 150.0;
 
 /// A track or route of the file (the unit `<type>` and `<name>` belong to).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -268,7 +273,7 @@ impl PartPoints {
 
 /// A point with lat/lon only (what the start tag gives).
 fn bare_point(lat_deg: f64, lon_deg: f64) -> GpxPoint {
-    GpxPoint { lat_deg, lon_deg, elevation_m: None, unix_time_s: None, part: 0 }
+    GpxPoint { lat_deg, lon_deg, elevation_m: None, unix_time_s: None, speed_mps: None, part: 0 }
 }
 
 fn from_crate(doc: &::gpx::Gpx) -> Collected {
@@ -280,6 +285,7 @@ fn from_crate(doc: &::gpx::Gpx) -> Collected {
                 let t: time::OffsetDateTime = t.into();
                 t.unix_timestamp_nanos() as f64 * 1e-9
             }),
+            speed_mps: w.speed.filter(|v| v.is_finite() && (0.0..=crate::ingest::gpx::MAX_DEVICE_SPEED_MPS).contains(v)),
             ..bare_point(p.y(), p.x())
         }
     };
@@ -432,6 +438,7 @@ enum Tag {
     Point,
     Ele,
     Time,
+    Speed,
     /// A known element whose content is not needed (kept for depth bookkeeping).
     Other,
 }
@@ -578,6 +585,7 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
                         }
                         (Some(Tag::Point), b"ele") => Some(Tag::Ele),
                         (Some(Tag::Point), b"time") => Some(Tag::Time),
+                        (Some(Tag::Point), b"speed") => Some(Tag::Speed),
                         (Some(Tag::Point | Tag::Trk | Tag::Rte | Tag::Metadata | Tag::Gpx), b"extensions") => None,
                         (Some(Tag::Point | Tag::Trk | Tag::Rte | Tag::Metadata | Tag::Gpx | Tag::Trkseg), _) => {
                             Some(Tag::Other)
@@ -645,6 +653,13 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
                                 }
                             }
                         }
+                    }
+                    Tag::Speed => {
+                        point.speed_mps = text
+                            .trim()
+                            .parse::<f64>()
+                            .ok()
+                            .filter(|v| v.is_finite() && (0.0..=MAX_DEVICE_SPEED_MPS).contains(v))
                     }
                     Tag::Time => match parse_time(text.trim()) {
                         Some(t) => point.unix_time_s = Some(t),
@@ -748,7 +763,7 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
 }
 
 fn wants_text(tag: Option<&Tag>) -> bool {
-    matches!(tag, Some(Tag::MetadataName | Tag::PartName | Tag::PartType | Tag::Ele | Tag::Time))
+    matches!(tag, Some(Tag::MetadataName | Tag::PartName | Tag::PartType | Tag::Ele | Tag::Time | Tag::Speed))
 }
 
 fn check_attribute_prefixes<R>(reader: &quick_xml::NsReader<R>, start: &BytesStart) -> std::result::Result<(), String> {

@@ -13,6 +13,7 @@
 //!   the GPX ([`sidecar`]), else from the GPX `<type>` of each track/route, else the stated
 //!   default class [`DEFAULT_CLASS`] for the whole route.
 
+pub mod filter;
 pub mod sidecar;
 pub mod street_class;
 pub mod view;
@@ -359,7 +360,7 @@ pub fn clean_elevation<E: Copy + Into<f64>>(
 /// Hampel filter over distance: a value further than `spike_threshold_m` and 3 scaled MADs
 /// from the median of its neighbours within +-`spike_window_m` (at most 32 each side) is a
 /// spike. Returns a flag per point (the neighbours are always the original values).
-fn spike_flags<E: Copy + Into<f64>>(distance_m: &[f64], elevation_m: &[E], options: &RouteOptions) -> Vec<bool> {
+pub(crate) fn spike_flags<E: Copy + Into<f64>>(distance_m: &[f64], elevation_m: &[E], options: &RouteOptions) -> Vec<bool> {
     const MAX_SIDE: usize = 32;
     let n = distance_m.len().min(elevation_m.len());
     let value = |k: usize| -> f64 { elevation_m[k].into() };
