@@ -81,6 +81,15 @@ pub struct DriveArgs {
     /// Measured drives: unit of the speed column (kmh, mps, mph).
     #[arg(long = "speed-unit")]
     pub speed_unit: Option<String>,
+    /// Measured drives: name of the latitude column (default: by header, e.g. lat, Latitude [deg]).
+    #[arg(long = "lat-col")]
+    pub lat_col: Option<String>,
+    /// Measured drives: name of the longitude column (default: by header, e.g. lon, lng).
+    #[arg(long = "lon-col")]
+    pub lon_col: Option<String>,
+    /// Measured drives: name of the elevation column (default: by header, e.g. elevation_m, alt).
+    #[arg(long = "ele-col")]
+    pub ele_col: Option<String>,
     /// GPX: largest gap between tracks, segments or routes (or between two points) that still
     /// continues one drive, m; a larger gap starts a new drive.
     #[arg(long = "join-distance-m", default_value_t = crate::drive::DEFAULT_JOIN_DISTANCE_M)]
@@ -100,8 +109,14 @@ impl DriveArgs {
     pub fn columns(&self) -> crate::error::Result<crate::ingest::DriveColumns> {
         use crate::error::Error;
         use crate::ingest::{DriveColumns, SpeedUnit, TimeUnit};
-        let mut columns =
-            DriveColumns { time: self.time_col.clone(), speed: self.speed_col.clone(), ..DriveColumns::default() };
+        let mut columns = DriveColumns {
+            time: self.time_col.clone(),
+            speed: self.speed_col.clone(),
+            lat: self.lat_col.clone(),
+            lon: self.lon_col.clone(),
+            elevation: self.ele_col.clone(),
+            ..DriveColumns::default()
+        };
         if let Some(unit) = &self.time_unit {
             columns.time_unit = Some(
                 TimeUnit::parse(unit).ok_or_else(|| Error::input("--time-unit", unit, "one of: s, ms, timestamp"))?,

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::ingest::DriveColumns;
 use crate::units::{kmh_to_mps, mps_to_kmh};
 
 /// Speed below which a sample counts as standing still, km/h (as in the reference data's key
@@ -279,104 +280,31 @@ impl Cycle {
         out
     }
 
-    /// Reads a `time_s,speed_kmh` CSV (extra columns are ignored) in one streaming pass.
+    /// Reads a cycle or trace from CSV through the one time/speed reader of the project
+    /// ([`crate::ingest::drive`], issue 20): the same columns, units, separators, sorting,
+    /// duplicate and gap rules as every measured drive, whatever the other columns. The only
+    /// difference is the kind's: a standard cycle's rows are the schedule's breakpoints, so a
+    /// gap while moving is the schedule's straight line ([`DriveColumns::for_kind`]).
     /// Errors name the line.
     pub fn from_csv_path(path: &Path, kind: DriveKind) -> Result<Cycle> {
-        let file = crate::csv_input::open_file(path)?;
-        let size_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
-        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        let source = path.display().to_string();
-        let file = crate::csv_input::LineGuard::new(file);
-        let (reader, headers) = crate::csv_input::stream_with_header(file, &source)?;
-        Cycle::from_csv_reader(reader, size_bytes, &headers, &name, &source, kind)
+        let drive = crate::ingest::drive::load_csv(path, &DriveColumns::for_kind(kind == DriveKind::StandardCycle))?;
+        Cycle::from_trace(drive, kind)
     }
 
-    /// Parses `time_s,speed_kmh` CSV text; `source` names it in errors.
+    /// Parses CSV text as [`Cycle::from_csv_path`] does; `source` names it in errors.
     pub fn from_csv_bytes(bytes: &[u8], name: &str, source: &str, kind: DriveKind) -> Result<Cycle> {
-        let (reader, headers) = crate::csv_input::reader_with_header(bytes, source)?;
-        Cycle::from_csv_reader(reader, bytes.len() as u64, &headers, name, source, kind)
+        let columns = DriveColumns::for_kind(kind == DriveKind::StandardCycle);
+        let drive = crate::ingest::drive::from_csv_reader(bytes, bytes.len() as u64, name, source, &columns)?;
+        Cycle::from_trace(drive, kind)
     }
 
-    /// The row loop: one reused byte record, numbers parsed in place, no allocation per row;
-    /// the two columns are sized from `size_bytes` (the input's length) once the first 1,000
-    /// rows show the bytes per row, instead of growing by doubling.
-    fn from_csv_reader<R: std::io::Read>(
-        mut reader: csv::Reader<R>,
-        size_bytes: u64,
-        headers: &csv::StringRecord,
-        name: &str,
-        source: &str,
-        kind: DriveKind,
-    ) -> Result<Cycle> {
-        use crate::csv_input::{parse_number, record_line};
-        let [time_col, speed_col] = crate::csv_input::required_columns(headers, source, ["time_s", "speed_kmh"])?;
-        let mut time_s = Vec::new();
-        let mut speed_mps = Vec::new();
-        let mut clamped = 0usize;
-        let mut most_negative = 0.0f64;
-        let mut record = csv::ByteRecord::new();
-        let mut prev_t = f64::NEG_INFINITY;
-        loop {
-            match reader.read_byte_record(&mut record) {
-                Ok(false) => break,
-                Ok(true) => {}
-                Err(err) => return Err(crate::csv_input::read_error(&reader, source, err)),
-            }
-            if time_s.len() >= crate::limits::MAX_POINTS {
-                return Err(Error::input(
-                    source,
-                    format!("line {}", record_line(&record)),
-                    format!("a trace of at most {} rows", crate::limits::MAX_POINTS),
-                ));
-            }
-            if time_s.len() == 1000 && size_bytes > 0 {
-                let read = record.position().map(|p| p.byte()).unwrap_or(0).max(1);
-                let rows = (size_bytes as f64 / read as f64 * 1000.0 * 1.02) as usize + 16;
-                let rows = rows.min(crate::limits::MAX_POINTS);
-                time_s.reserve_exact(rows.saturating_sub(time_s.len()));
-                speed_mps.reserve_exact(rows.saturating_sub(speed_mps.len()));
-            }
-            let (t, v_kmh) = match (
-                parse_number(record.get(time_col).unwrap_or(b"")),
-                parse_number(record.get(speed_col).unwrap_or(b"")),
-            ) {
-                (Some(t), Some(v)) if t.is_finite() && v.is_finite() => (t, v),
-                // The error path only: find the field and say what is wrong with it.
-                _ => return Err(field_error(&record, source, [(time_col, "time_s"), (speed_col, "speed_kmh")])),
-            };
-            let mut v_kmh = v_kmh;
-            if v_kmh < 0.0 {
-                if v_kmh < NEGATIVE_NOISE_KMH {
-                    return Err(Error::input(
-                        source,
-                        format!("line {}", record_line(&record)),
-                        format!(
-                            "speed_kmh = {v_kmh}: expected a speed >= 0 (noise down to {NEGATIVE_NOISE_KMH} km/h is clamped)"
-                        ),
-                    ));
-                }
-                clamped += 1;
-                most_negative = most_negative.min(v_kmh);
-                v_kmh = 0.0;
-            }
-            if t <= prev_t {
-                return Err(Error::input(
-                    source,
-                    format!("line {}", record_line(&record)),
-                    format!("time_s = {t} after {prev_t}: expected strictly increasing time"),
-                ));
-            }
-            prev_t = t;
-            time_s.push(t);
-            speed_mps.push(kmh_to_mps(v_kmh));
-        }
+    /// The time and speed of a read trace as a cycle (position and elevation columns are the
+    /// drive layer's business: a cycle by file is flat).
+    fn from_trace(drive: crate::ingest::MeasuredDrive, kind: DriveKind) -> Result<Cycle> {
+        let crate::ingest::MeasuredDrive { name, source, time_s, speed_mps, warnings, .. } = drive;
         let mut cycle = Cycle::new(name, source, kind, time_s, speed_mps)?;
-        crate::limits::check_moves(&cycle.time_s, &cycle.speed_mps, source)?;
-        if clamped > 0 {
-            cycle.warnings.push(format!(
-                "{source}: {clamped} negative speed samples (down to {most_negative} km/h) clamped to 0"
-            ));
-        }
+        crate::limits::check_moves(&cycle.time_s, &cycle.speed_mps, &cycle.source)?;
+        cycle.warnings = warnings;
         Ok(cycle)
     }
 
@@ -688,28 +616,4 @@ mod tests {
         assert_eq!(route.lookup_step_m(1.0), 5.0);
         assert!((route.uniform(1.0).at(7.5) - 0.015).abs() < 1e-12);
     }
-}
-
-/// The error for a row whose numeric fields do not all parse: names the line, the first bad
-/// field and its text.
-fn field_error<const N: usize>(record: &csv::ByteRecord, source: &str, fields: [(usize, &str); N]) -> Error {
-    let line = crate::csv_input::record_line(record);
-    for (col, what) in fields {
-        let raw = record.get(col).unwrap_or(b"");
-        let text = String::from_utf8_lossy(raw);
-        match crate::csv_input::parse_number(raw) {
-            None => {
-                return Error::input(source, format!("line {line}"), format!("{what} = {text:?}: expected a number"));
-            }
-            Some(v) if !v.is_finite() => {
-                return Error::input(
-                    source,
-                    format!("line {line}"),
-                    format!("{what} = {text}: expected a finite number"),
-                );
-            }
-            Some(_) => {}
-        }
-    }
-    Error::input(source, format!("line {line}"), "numeric fields")
 }

@@ -325,6 +325,8 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
             }
         }
     }
+    let mut notes = loaded.notes.clone();
+    notes.extend(trip_totals(&drives));
     let input = ReportInput {
         title: loaded.title.clone(),
         folder_name: folder_name.to_string(),
@@ -346,7 +348,7 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
         // depend on it, fixed ones do not.
         seed: uses_profiles.then(|| plan.drive.seed.unwrap_or(DEFAULT_SEED)),
         step_s: plan.step_s,
-        notes: loaded.notes.clone(),
+        notes,
         warnings,
         provenance: loaded.provenance.clone(),
         choices: choices(plan, &scenario),
@@ -358,6 +360,55 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
     let mut input = input;
     input.ltm = ltm_comparison(plan, &scenario, &input.drives)?;
     Ok(input)
+}
+
+/// The trip total of a file of several drives (issue 21): per profile, vehicle and mode the
+/// sum over the drives of distance, driving time, energy, fuel and CO2 (each drive starts
+/// with the scenario's SoC: the sums are of the drives as run). Nothing for one drive.
+pub fn trip_totals(drives: &[DriveRuns]) -> Vec<String> {
+    let parts = drives.iter().map(|d| d.part + 1).max().unwrap_or(1);
+    if parts < 2 {
+        return Vec::new();
+    }
+    // (profile, vehicle, mode) in first-seen order, with its sums.
+    let mut totals: Vec<((String, String, Mode), [f64; 6], usize)> = Vec::new();
+    for drive in drives {
+        let profile = drive.profile.clone().unwrap_or_else(|| "-".into());
+        for run in &drive.runs {
+            let r = &run.result;
+            let key = (profile.clone(), r.vehicle.clone(), r.mode);
+            let at = match totals.iter().position(|(k, ..)| *k == key) {
+                Some(at) => at,
+                None => {
+                    totals.push((key, [0.0; 6], 0));
+                    totals.len() - 1
+                }
+            };
+            let (_, sums, count) = &mut totals[at];
+            for (sum, value) in sums.iter_mut().zip([
+                r.distance_km,
+                r.duration_s,
+                r.battery_kwh,
+                r.fuel_l,
+                r.energy_kwh,
+                r.co2_selected_kg,
+            ]) {
+                *sum += value;
+            }
+            *count += 1;
+        }
+    }
+    totals
+        .into_iter()
+        .map(|((profile, vehicle, mode), [km, s, kwh, fuel, energy, co2], count)| {
+            format!(
+                "Trip total ({count} of {parts} drives, profile {profile}, {vehicle} {mode}): {km:.2} km in {:.2} h, \
+                 battery {kwh:.2} kWh, fuel {fuel:.2} l, energy {energy:.2} kWh ({:.1} kWh/100 km), CO2 {co2:.2} kg",
+                s / 3600.0,
+                if km > 0.0 { energy / km * 100.0 } else { f64::NAN }
+            )
+        })
+        .collect()
 }
 
 /// AVM vs LTM (thesis chapter 6) for the first vehicle that has LTM drivetrain data and ran

@@ -547,3 +547,199 @@ mod noisy_scan {
         }
     }
 }
+
+/// Issue 21, drives from what the file is: GPX text of timed track points `(lat, lon, unix s)`
+/// per track.
+fn timed_gpx(tracks: &[Vec<(f64, f64, i64)>]) -> String {
+    let mut xml = String::from(
+        r#"<?xml version="1.0"?><gpx version="1.1" creator="test" xmlns="http://www.topografix.com/GPX/1/1">"#,
+    );
+    for (k, points) in tracks.iter().enumerate() {
+        xml.push_str(&format!("<trk><name>T{}</name><trkseg>", k + 1));
+        for &(lat, lon, t) in points {
+            let stamp = time::OffsetDateTime::from_unix_timestamp(t)
+                .unwrap()
+                .format(&time::format_description::well_known::Rfc3339)
+                .unwrap();
+            xml.push_str(&format!(r#"<trkpt lat="{lat:.7}" lon="{lon:.7}"><time>{stamp}</time></trkpt>"#));
+        }
+        xml.push_str("</trkseg></trk>");
+    }
+    xml.push_str("</gpx>");
+    xml
+}
+
+/// A straight drive north from `lat0` at `speed_mps`, a fix every `every_s` from `t0` for `secs`.
+fn north(lat0: f64, t0: i64, speed_mps: f64, secs: i64, every_s: i64) -> Vec<(f64, f64, i64)> {
+    (0..=secs / every_s)
+        .map(|k| {
+            let s = speed_mps * (k * every_s) as f64;
+            (lat0 + s / 111_195.0, 11.0, t0 + k * every_s)
+        })
+        .collect()
+}
+
+fn load_text(dir: &Path, name: &str, text: &str) -> routes2report::drive::LoadedInput {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    routes2report::drive::load(&path, &routes2report::drive::DriveOptions::default()).unwrap()
+}
+
+fn drive_km(loaded: &routes2report::drive::LoadedInput, k: usize) -> f64 {
+    let c = loaded.drives[k].cycle();
+    routes2report::cycle::key_data_of(&c.time_s, &c.speed_mps).distance_m / 1000.0
+}
+
+#[test]
+fn drives_end_where_the_trip_ends_and_continue_across_driven_gaps() {
+    let dir = tempfile::tempdir().unwrap();
+    let t0 = 1_700_000_000;
+    // Logged every 60 s at 120 km/h: one drive of its full length (was "shorter than 10 m").
+    let sparse = load_text(dir.path(), "sparse.gpx", &timed_gpx(&[north(48.0, t0, 33.3, 1800, 60)]));
+    assert_eq!(sparse.drives.len(), 1);
+    assert!((drive_km(&sparse, 0) - 60.0).abs() < 1.0, "{}", drive_km(&sparse, 0));
+    // A logger that skipped 3 minutes while driving at 50 km/h: one drive.
+    let mut gap = north(48.0, t0, 13.9, 600, 1);
+    gap.retain(|p| !(300..480).contains(&(p.2 - t0)));
+    let gapped = load_text(dir.path(), "gapped.gpx", &timed_gpx(&[gap]));
+    assert_eq!(gapped.drives.len(), 1, "{:?}", gapped.provenance);
+    assert!((drive_km(&gapped, 0) - 8.34).abs() < 0.1, "{}", drive_km(&gapped, 0));
+    // One fix 11 km off: dropped alone, counted on the page.
+    let mut off = north(48.0, t0, 13.9, 600, 1);
+    off[300].0 += 0.1;
+    let outlier = load_text(dir.path(), "outlier.gpx", &timed_gpx(&[off]));
+    assert_eq!(outlier.drives.len(), 1);
+    assert!(outlier.provenance.iter().any(|(_, v)| v.contains("1 outlier fix")), "{:?}", outlier.provenance);
+    // One timestamp an hour ahead: dropped alone, the rest of the drive stays.
+    let mut ahead = north(48.0, t0, 13.9, 600, 1);
+    ahead[200].2 += 3600;
+    let ahead = load_text(dir.path(), "ahead.gpx", &timed_gpx(&[ahead]));
+    assert_eq!(ahead.drives.len(), 1, "{:?}", ahead.provenance);
+    assert!((drive_km(&ahead, 0) - 8.34).abs() < 0.1, "{}", drive_km(&ahead, 0));
+    // Parked an hour inside one track (the logger on): two drives, the hour not driven.
+    let mut parked = north(48.0, t0, 13.9, 600, 1);
+    let end = *parked.last().unwrap();
+    parked.extend((1..=3600).map(|k| (end.0, end.1, end.2 + k)));
+    parked.extend(north(end.0, end.2 + 3601, 13.9, 600, 1));
+    let parked = load_text(dir.path(), "parked.gpx", &timed_gpx(&[parked]));
+    assert_eq!(parked.drives.len(), 2, "{:?}", parked.provenance);
+    let span: f64 = parked.drives.iter().map(|d| d.cycle().duration_s()).sum();
+    assert!(span < 1300.0, "the parked hour is not driven: {span} s");
+    assert!(parked.provenance.iter().any(|(_, v)| v.contains("parked")), "{:?}", parked.provenance);
+    // Three tracks on three days: three drives.
+    let days: Vec<Vec<(f64, f64, i64)>> = (0..3).map(|d| north(48.0, t0 + d * 86_400, 13.9, 600, 1)).collect();
+    let days = load_text(dir.path(), "days.gpx", &timed_gpx(&days));
+    assert_eq!(days.drives.len(), 3, "{:?}", days.provenance);
+}
+
+#[test]
+fn a_planned_route_is_one_drive_of_its_full_length() {
+    // 300 route points 2 km apart (a router's export along a motorway): one drive, 598 km.
+    let dir = tempfile::tempdir().unwrap();
+    let mut xml = String::from(
+        r#"<?xml version="1.0"?><gpx version="1.1" creator="test" xmlns="http://www.topografix.com/GPX/1/1"><rte><name>I-65</name>"#,
+    );
+    for k in 0..300 {
+        xml.push_str(&format!(r#"<rtept lat="{:.6}" lon="-86.5"></rtept>"#, 34.0 + k as f64 * 2000.0 / 111_195.0));
+    }
+    xml.push_str("</rte></gpx>");
+    let loaded = load_text(dir.path(), "route.gpx", &xml);
+    assert_eq!(loaded.drives.len(), 1, "{:?}", loaded.provenance);
+    assert!((loaded.routes[0].length_m() / 1000.0 - 598.0).abs() < 2.0, "{}", loaded.routes[0].length_m());
+}
+
+#[test]
+fn every_drive_of_a_file_is_a_row_with_its_own_run_id() {
+    let dir = tempfile::tempdir().unwrap();
+    let t0 = 1_700_000_000;
+    let days: Vec<Vec<(f64, f64, i64)>> = (0..3).map(|d| north(48.0, t0 + d * 86_400, 13.9, 300, 1)).collect();
+    let path = dir.path().join("days.gpx");
+    std::fs::write(&path, timed_gpx(&days)).unwrap();
+    let out = dir.path().join("out");
+    let output = run(&[path.to_str().unwrap(), "--vehicle", "leaf-ze0", "--out", out.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let rows: Vec<_> = results(&out.join("days")).into_iter().filter(|r| r["model"] == "avm").collect();
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    let ids: std::collections::HashSet<&String> = rows.iter().map(|r| &r["run_id"]).collect();
+    assert_eq!(ids.len(), 3, "run_id unique per row: {rows:?}");
+    let page = std::fs::read_to_string(out.join("days/index.html")).unwrap();
+    assert!(page.contains("Trip total"), "a trip total on the page");
+    // The portfolio: a row per drive, unique ids.
+    let manifest = dir.path().join("portfolio.toml");
+    std::fs::write(&manifest, "routes = [\"days.gpx\"]\nvehicles = [\"leaf-ze0\"]\nprofiles = [\"recorded\"]\n").unwrap();
+    let pout = dir.path().join("pf");
+    let output = run(&["portfolio", manifest.to_str().unwrap(), "--out", pout.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let rows = results(&pout);
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    let ids: std::collections::HashSet<&String> = rows.iter().map(|r| &r["run_id"]).collect();
+    assert_eq!(ids.len(), 3, "{rows:?}");
+    assert!(rows.iter().all(|r| r["status"] == "ok"), "{rows:?}");
+}
+
+/// Issue 20 item 2: one time/speed reader. The same rows (out of order, a repeated time) in a
+/// bare `time_s,speed_kmh` file, with an elevation column, with `;` and decimal commas, and
+/// tab separated with units in brackets give the same drive; a moving gap gives the same error.
+#[test]
+fn the_same_rows_in_any_csv_layout_give_the_same_drive_or_the_same_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows: Vec<(f64, f64)> = vec![(0.0, 0.0), (1.0, 3.5), (3.0, 10.0), (2.0, 7.25), (3.0, 10.5), (4.0, 12.0), (5.0, 0.0)];
+    let layouts = |rows: &[(f64, f64)]| -> Vec<(&'static str, String)> {
+        let mut out = vec![
+            ("plain.csv", "time_s,speed_kmh\n".to_string()),
+            ("ele.csv", "time_s,speed_kmh,elevation_m\n".to_string()),
+            ("semi.csv", "time_s;speed_kmh\n".to_string()),
+            ("d3.txt", "Time[sec]\tDyno_Speed[km/h]\tOther[V]\n".to_string()),
+        ];
+        for &(t, v) in rows {
+            out[0].1.push_str(&format!("{t},{v}\n"));
+            out[1].1.push_str(&format!("{t},{v},100\n"));
+            out[2].1.push_str(&format!("{t};{}\n", v.to_string().replace('.', ",")));
+            out[3].1.push_str(&format!("{t}\t{v}\t1.5\n"));
+        }
+        out
+    };
+    let read = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        routes2report::drive::load(&path, &routes2report::drive::DriveOptions::default())
+            .map(|l| (l.drives[0].cycle().time_s.clone(), l.drives[0].cycle().speed_mps.clone()))
+            .map_err(|e| e.to_string().replace(&path.display().to_string(), "FILE"))
+    };
+    let results: Vec<_> = layouts(&rows).iter().map(|(name, text)| read(name, text)).collect();
+    assert!(results[0].is_ok(), "{:?}", results[0]);
+    for r in &results[1..] {
+        assert_eq!(r, &results[0]);
+    }
+    // A 10 s gap while moving: the same error naming the line, whatever the layout.
+    let gapped = vec![(0.0, 0.0), (1.0, 30.0), (11.0, 30.0), (12.0, 0.0)];
+    let errors: Vec<_> = layouts(&gapped).iter().map(|(name, text)| read(name, text)).collect();
+    let first = errors[0].clone().unwrap_err();
+    assert!(first.contains("line 4") && first.contains("gap"), "{first}");
+    for e in &errors[1..] {
+        assert_eq!(e.clone().unwrap_err(), first);
+    }
+}
+
+#[test]
+fn speed_units_come_from_the_column_name_also_when_named_by_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mps.csv");
+    std::fs::write(&path, "t,speed_mps,gps_kmh\n0,0,0\n1,10,36\n2,10,36\n3,0,0\n").unwrap();
+    let mut options = routes2report::drive::DriveOptions::default();
+    options.columns.time = Some("t".into());
+    options.columns.speed = Some("speed_mps".into());
+    let loaded = routes2report::drive::load(&path, &options).unwrap();
+    let max = loaded.drives[0].cycle().speed_mps.iter().copied().fold(0.0, f64::max);
+    assert!((max - 10.0).abs() < 1e-9, "speed_mps is m/s: {max}");
+}
+
+#[test]
+#[ignore = "needs ../shared/reference"]
+fn a_d3_txt_file_runs_as_a_measured_drive() {
+    let path = reference("measured/anl_d3/2013_nissan_leaf/61403013_udds_test_data.txt");
+    let json = run_json(&["simulate", "--cycle", path.to_str().unwrap(), "--vehicle", "leaf-ze0", "--format", "json"]);
+    let km = json["distance_km"].as_f64().unwrap();
+    // The UDDS is 11.99 km; the dyno run drives it (plus the soak before and after).
+    assert!((km - 11.99).abs() < 0.3, "{json}");
+}

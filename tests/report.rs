@@ -349,6 +349,7 @@ fn input_with_route(title: &str) -> ReportInput {
             label: "Profile 1".into(),
             column: "SDP1".into(),
             profile: Some("p1".into()),
+            part: 0,
             cycle,
             runs: vec![Run { result, trace: trace.unwrap() }],
         }],

@@ -1,16 +1,16 @@
 //! Measured drives from CSV and spreadsheets: one drive with its own speed trace.
 //!
-//! Every file is a drive whatever its column names (issue 12): a bare `time_s,speed_kmh`
-//! trace is read by the cycle reader (it accepts piecewise-linear breakpoints), everything
-//! else by the measured-drive reader with its header conventions or the named columns; both
-//! give a drive of kind `MeasuredDrive`, so the scenario rule treats them alike.
+//! Every file is a drive whatever its column names (issue 12), and every one is read by the one
+//! time/speed reader ([`crate::ingest::drive`], issue 20): a bare `time_s,speed_kmh` trace
+//! and the same rows with position or elevation columns, `;` or tabs give the same drive or
+//! the same error (sorting, duplicates, gaps, units).
 
 use std::path::Path;
 
 use super::{Drive, DriveOptions, LoadedInput, Trace, file_stem};
-use crate::cycle::{Cycle, DriveKind};
+use crate::cycle::Cycle;
 use crate::error::{Error, Result};
-use crate::ingest::{self, DriveColumns, Input, InputKind, MeasuredDrive};
+use crate::ingest::{self, Input, MeasuredDrive};
 use crate::ingest::source::SourceFile;
 use crate::route::view::{self, RouteView};
 use crate::route::{RouteOptions, measured_cycle_owned, region_of};
@@ -19,28 +19,6 @@ use crate::route::{RouteOptions, measured_cycle_owned, region_of};
 pub fn load(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     let source = SourceFile::read(path)?;
     let stem = file_stem(path);
-    let plain =
-        InputKind::of(path) == Some(InputKind::Csv) && names_nothing(&options.columns) && is_plain_trace_csv(path)?;
-    if plain {
-        let cycle = Cycle::from_csv_path(path, DriveKind::MeasuredDrive)?;
-        return Ok(LoadedInput {
-            title: stem.clone(),
-            stem,
-            source: Some(source),
-            routes: Vec::new(),
-            route: None,
-            region_grid: None,
-            notes: Vec::new(),
-            provenance: vec![
-                ("Drive source".to_string(), format!("speed trace {}", cycle.source)),
-                ("Speed profile".to_string(), "the file's own speed trace (time_s, speed_kmh)".to_string()),
-                ("Grade".to_string(), "flat (no elevation)".to_string()),
-            ],
-            documents: Vec::new(),
-            warnings: cycle.warnings.clone(),
-            drives: vec![drive(cycle)],
-        });
-    }
     let Input::Drive(measured) = ingest::load_input_with(path, &options.columns)? else {
         return Err(Error::input_file(path, "", "a measured drive"));
     };
@@ -78,11 +56,6 @@ pub fn load(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     })
 }
 
-/// No column named and no unit given: the header convention decides.
-fn names_nothing(c: &DriveColumns) -> bool {
-    c.time.is_none() && c.speed.is_none() && c.time_unit.is_none() && c.speed_unit.is_none()
-}
-
 fn drive(cycle: Cycle) -> Drive {
     Drive {
         label: "Measured drive".to_string(),
@@ -91,23 +64,6 @@ fn drive(cycle: Cycle) -> Drive {
         part: 0,
         trace: Trace::Plain(cycle),
     }
-}
-
-/// True when the CSV's header is exactly a bare trace: `time_s` and `speed_kmh`, comma
-/// separated, and nothing else (position or elevation columns make it a measured drive read
-/// with grade).
-pub fn is_plain_trace_csv(path: &Path) -> Result<bool> {
-    // Only the header line is read (drives can be gigabytes).
-    use std::io::{BufRead as _, Read as _};
-    let mut bytes = Vec::new();
-    std::io::BufReader::new(crate::csv_input::open_file(path)?.take(1 << 16))
-        .read_until(b'\n', &mut bytes)
-        .map_err(|err| Error::input_file(path, "line 1", format!("cannot read file ({err})")))?;
-    let first = bytes.split(|&b| b == b'\n').next().unwrap_or(&[]);
-    let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
-    let headers: Vec<String> =
-        String::from_utf8_lossy(first).split(',').map(|h| h.trim().trim_matches('"').to_ascii_lowercase()).collect();
-    Ok(headers.len() == 2 && headers.iter().any(|h| h == "time_s") && headers.iter().any(|h| h == "speed_kmh"))
 }
 
 /// The drive's positions for the map (thinned while it was read, `MapTrack`) and its first

@@ -219,6 +219,17 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     named::load(arg, options)
 }
 
+/// How many drives (GPX part groups, [`LoadedInput::routes`]) an input has, without building
+/// their profiles: a GPX file is read and split ([`route_drives`]), anything else is one
+/// drive. The portfolio plans a row per drive from it (issue 21). A file that cannot be read
+/// counts as one drive: its runs then fail with the reader's error.
+pub fn count_drives(arg: &Path, options: &DriveOptions) -> usize {
+    match InputKind::of(arg) {
+        Some(InputKind::Gpx) if arg.is_file() => route_drives::count_file(arg, options).unwrap_or(1).max(1),
+        _ => 1,
+    }
+}
+
 /// The drive number `index` (0-based) of an input, for commands that run one drive
 /// (`simulate`, `profile --drive N`, studies).
 pub fn load_one(arg: &Path, options: &DriveOptions, index: usize) -> Result<(LoadedInput, usize)> {

@@ -36,6 +36,12 @@ pub fn load_file(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     build(gpx, sidecar, Some(source), file_stem(path), options)
 }
 
+/// The number of drives of a GPX file (its split, nothing built).
+pub fn count_file(path: &Path, options: &DriveOptions) -> Result<usize> {
+    let gpx = load_gpx(path)?;
+    Ok(split(gpx, &SplitOptions::new(options.join_distance_m, options.parking_pause_s)).drives.len())
+}
+
 /// A built-in route (embedded GPX and sidecar).
 pub fn load_built_in(name: &str, gpx_text: &str, sidecar_text: &str, options: &DriveOptions) -> Result<LoadedInput> {
     let source = format!("built-in {name} (routes/nagoya.gpx, embedded)");
@@ -122,6 +128,8 @@ pub struct Split {
     pub dropped: usize,
     /// Single outlier fixes (or a few in a row) dropped.
     pub outliers: usize,
+    /// Single timestamps out of line with their neighbours, dropped.
+    pub time_outliers: usize,
     /// Distance not driven because of what was removed (outlier detours, short pieces), m.
     pub removed_m: f64,
     /// Time not driven: parking standstills cut out, short pieces, s.
@@ -131,12 +139,13 @@ pub struct Split {
 impl Split {
     /// One line for the page: what was removed, in km and s.
     pub fn removed_text(&self) -> Option<String> {
-        if self.outliers == 0 && self.dropped == 0 && self.removed_s <= 0.0 && self.removed_m <= 0.0 {
+        if self.outliers + self.time_outliers + self.dropped == 0 && self.removed_s <= 0.0 && self.removed_m <= 0.0 {
             return None;
         }
         Some(format!(
-            "removed: {} outlier fix(es), {} piece(s) too short to drive; {:.2} km and {:.0} s not driven",
+            "removed: {} outlier fix(es), {} timestamp(s) out of line, {} piece(s) too short to drive; {:.2} km and {:.0} s not driven",
             self.outliers,
+            self.time_outliers,
             self.dropped,
             self.removed_m / 1000.0,
             self.removed_s
@@ -151,6 +160,25 @@ fn step_m(a: &crate::ingest::GpxPoint, b: &crate::ingest::GpxPoint) -> f64 {
 /// Local solar day of a fix (longitude/15 hours from UTC): a day boundary without a time zone.
 fn solar_day(t_s: f64, lon_deg: f64) -> i64 {
     ((t_s + lon_deg / 15.0 * 3600.0) / 86_400.0).floor() as i64
+}
+
+/// Marks single timestamps out of line with both timed neighbours (which agree with each
+/// other) as dropped and counts them.
+fn mark_time_outliers(gpx: &GpxRoute, keep: &mut [bool], out: &mut Split) {
+    let timed: Vec<(usize, f64)> = gpx
+        .points
+        .iter()
+        .enumerate()
+        .filter_map(|(k, p)| p.unix_time_s.filter(|t| t.is_finite()).map(|t| (k, t)))
+        .collect();
+    for j in 1..timed.len().saturating_sub(1) {
+        let (before, (k, here), after) = (timed[j - 1].1, timed[j], timed[j + 1].1);
+        // Neither neighbour is itself an outlier already dropped.
+        if after > before && (here < before || here > after) && keep[timed[j - 1].0] {
+            keep[k] = false;
+            out.time_outliers += 1;
+        }
+    }
 }
 
 /// Splits `gpx` into drives (module doc). A file that is one drive with nothing removed moves
@@ -168,6 +196,7 @@ pub fn split(gpx: GpxRoute, options: &SplitOptions) -> Split {
         cuts: Vec::new(),
         dropped: 0,
         outliers: 0,
+        time_outliers: 0,
         removed_m: 0.0,
         removed_s: 0.0,
     };
@@ -180,6 +209,11 @@ pub fn split(gpx: GpxRoute, options: &SplitOptions) -> Split {
             _ => d <= options.join_distance_m,
         }
     };
+    // A single timestamp out of line with both neighbours, which agree with each other (an
+    // hour ahead, a day behind), is the outlier, not the points after it: dropped alone first.
+    if timed {
+        mark_time_outliers(&gpx, &mut keep, &mut out);
+    }
     let mut begin = 0usize;
     let mut last = 0usize; // last kept point of the current drive
     // Standstill anchor (timed tracks): first fix of the current standstill candidate.
@@ -191,6 +225,10 @@ pub fn split(gpx: GpxRoute, options: &SplitOptions) -> Split {
         *begin = at;
     };
     while k < n {
+        if !keep[k] {
+            k += 1;
+            continue;
+        }
         let (a, b) = (&gpx.points[last], &gpx.points[k]);
         let gap = step_m(a, b);
         if gpx.from == crate::ingest::PointsFrom::Route {

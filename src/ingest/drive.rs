@@ -135,6 +135,19 @@ impl Default for DriveColumns {
     }
 }
 
+impl DriveColumns {
+    /// The header convention with the gap rule of the input's kind: a measured drive's moving
+    /// gaps are bridged up to [`DriveColumns::max_moving_gap_s`] and refused beyond (the drive
+    /// would be invented); a standard cycle's rows are its schedule's breakpoints (piecewise
+    /// linear by definition, e.g. the Japanese 10-15 mode as 54 breakpoints), so any moving
+    /// gap is the schedule's straight line. Everything else (sorting, duplicates, units,
+    /// separators, errors) is the same for both (issue 20).
+    pub fn for_kind(standard_cycle: bool) -> DriveColumns {
+        let base = DriveColumns::default();
+        if standard_cycle { DriveColumns { max_moving_gap_s: f64::INFINITY, ..base } } else { base }
+    }
+}
+
 /// A measured drive: samples on its own (now strictly increasing) time base.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeasuredDrive {
@@ -355,9 +368,40 @@ const SPEED_KMH: &[&str] =
 const SPEED_MPS: &[&str] =
     &["speed_mps", "speed_ms", "speed_m_s", "v_mps", "v_ms", "velocity_mps", "vehicle_speed_mps", "gps_speed_mps"];
 const SPEED_MPH: &[&str] = &["speed_mph", "v_mph", "velocity_mph", "vehicle_speed_mph"];
-const LAT: &[&str] = &["lat", "latitude", "lat_deg"];
-const LON: &[&str] = &["lon", "lng", "long", "longitude", "lon_deg"];
+const LAT: &[&str] = &["lat", "latitude", "lat_deg", "latitude_deg"];
+const LON: &[&str] = &["lon", "lng", "long", "longitude", "lon_deg", "longitude_deg", "lng_deg"];
 const ELEVATION: &[&str] = &["elevation_m", "ele", "elevation", "altitude_m", "altitude", "alt_m", "alt", "height_m"];
+
+/// The unit a speed header states in its last word (`Dyno_Speed[mph]`, `speed_mps`,
+/// `Speed [m/s]`, `v (km/h)`), after [`normalize_header`].
+fn speed_unit_in(header: &str) -> Option<SpeedUnit> {
+    match normalize_header(header).rsplit('_').next()? {
+        "kmh" => Some(SpeedUnit::Kmh),
+        "mps" | "ms" => Some(SpeedUnit::Mps),
+        "mph" => Some(SpeedUnit::Mph),
+        _ => None,
+    }
+}
+
+/// The unit a time header states in its last word (`Time[sec]`, `time_ms`, `Time [s]`).
+fn time_unit_in(header: &str) -> Option<TimeUnit> {
+    match normalize_header(header).rsplit('_').next()? {
+        "s" | "sec" | "secs" | "seconds" => Some(TimeUnit::Seconds),
+        "ms" => Some(TimeUnit::Milliseconds),
+        _ => None,
+    }
+}
+
+/// The first header with one of the `words` in it and a unit in its last word (`Dyno_Speed[mph]`:
+/// the word `speed`, unit mph), for files whose columns the name tables do not list.
+fn find_with_unit<U>(headers: &[String], words: &[&str], unit: fn(&str) -> Option<U>) -> Option<(usize, U)> {
+    headers.iter().enumerate().find_map(|(k, h)| {
+        let normalized = normalize_header(h);
+        let mut parts: Vec<&str> = normalized.split('_').collect();
+        parts.pop();
+        if parts.iter().any(|p| words.contains(p)) { unit(h).map(|u| (k, u)) } else { None }
+    })
+}
 
 fn find(headers: &[String], names: &[&str]) -> Option<usize> {
     let normalized: Vec<String> = headers.iter().map(|h| normalize_header(h)).collect();
@@ -466,7 +510,10 @@ impl Layout {
     /// Header detection: the flags' names, else the header conventions above.
     fn detect(headers: &[String], source: &str, columns: &DriveColumns) -> Result<Layout> {
         let (time_col, time_unit) = match &columns.time {
-            Some(n) => (named(headers, n, source, "time")?, columns.time_unit.unwrap_or(TimeUnit::Seconds)),
+            Some(n) => {
+                let c = named(headers, n, source, "time")?;
+                (c, columns.time_unit.or_else(|| time_unit_in(&headers[c])).unwrap_or(TimeUnit::Seconds))
+            }
             None => {
                 if let Some(c) = find(headers, TIME_S) {
                     (c, columns.time_unit.unwrap_or(TimeUnit::Seconds))
@@ -474,6 +521,8 @@ impl Layout {
                     (c, columns.time_unit.unwrap_or(TimeUnit::Milliseconds))
                 } else if let Some(c) = find(headers, TIMESTAMP) {
                     (c, columns.time_unit.unwrap_or(TimeUnit::Timestamp))
+                } else if let Some((c, unit)) = find_with_unit(headers, &["time", "t", "elapsed", "zeit"], time_unit_in) {
+                    (c, columns.time_unit.unwrap_or(unit))
                 } else {
                     return Err(Error::input(
                         source,
@@ -488,7 +537,10 @@ impl Layout {
             }
         };
         let (speed_col, speed_unit) = match &columns.speed {
-            Some(n) => (named(headers, n, source, "speed")?, columns.speed_unit.unwrap_or(SpeedUnit::Kmh)),
+            Some(n) => {
+                let c = named(headers, n, source, "speed")?;
+                (c, columns.speed_unit.or_else(|| speed_unit_in(&headers[c])).unwrap_or(SpeedUnit::Kmh))
+            }
             None => {
                 if let Some(c) = find(headers, SPEED_MPS) {
                     (c, columns.speed_unit.unwrap_or(SpeedUnit::Mps))
@@ -496,6 +548,8 @@ impl Layout {
                     (c, columns.speed_unit.unwrap_or(SpeedUnit::Mph))
                 } else if let Some(c) = find(headers, SPEED_KMH) {
                     (c, columns.speed_unit.unwrap_or(SpeedUnit::Kmh))
+                } else if let Some((c, unit)) = find_with_unit(headers, &["speed", "velocity", "v"], speed_unit_in) {
+                    (c, columns.speed_unit.unwrap_or(unit))
                 } else {
                     return Err(Error::input(
                         source,
@@ -768,6 +822,8 @@ impl Samples {
         }
         // The line numbers were for the messages above only.
         drop(std::mem::take(&mut self.line));
+        // A schedule (standard cycle) is written as breakpoints: its gaps are no news.
+        let gaps_are_news = columns.max_moving_gap_s.is_finite();
         let t0 = self.t[0];
         if standstill_gaps > 0 {
             // Bridge at standstill: hold zero from just after the previous sample to just
@@ -797,11 +853,13 @@ impl Samples {
                     }
                 }
             }
-            warnings.push(format!(
-                "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
-            ));
+            if gaps_are_news {
+                warnings.push(format!(
+                    "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
+                ));
+            }
         }
-        if moving_gaps > 0 {
+        if moving_gaps > 0 && gaps_are_news {
             warnings.push(format!(
                 "{source}: {moving_gaps} gaps while moving (up to {} s) bridged by linear interpolation",
                 columns.max_moving_gap_s

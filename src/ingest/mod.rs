@@ -68,7 +68,9 @@ impl InputKind {
         let ext = path.extension()?.to_string_lossy().to_ascii_lowercase();
         match ext.as_str() {
             "gpx" | "xml" => Some(InputKind::Gpx),
-            "csv" => Some(InputKind::Csv),
+            // Tab- or `;`-separated text tables (Argonne D3 `.txt` files) are read as CSV: the
+            // separator is found from the header line.
+            "csv" | "txt" | "tsv" => Some(InputKind::Csv),
             "xlsx" | "xlsm" | "xls" | "ods" => Some(InputKind::Spreadsheet),
             _ => None,
         }

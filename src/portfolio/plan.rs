@@ -89,6 +89,8 @@ pub struct RunSpec {
     pub profile: Option<String>,
     /// Seed (GPX routes only, when the manifest lists seeds).
     pub seed: Option<u64>,
+    /// The drive of the file (0-based; GPX files split into several drives, issue 21).
+    pub part: usize,
     pub scenario: usize,
     pub vehicle: usize,
     pub mode: Mode,
@@ -102,6 +104,8 @@ pub struct RouteUnit {
     pub folder: String,
     /// GPX route (profiles and seeds apply) or a drive with its own speed trace.
     pub gpx: bool,
+    /// How many drives the file has (GPX: counted from its split; others 1).
+    pub drives: usize,
     pub runs: Vec<RunSpec>,
 }
 
@@ -228,26 +232,37 @@ impl Plan {
             } else {
                 vec![(None, None)]
             };
+            // Every drive of the file runs (issue 21): the file is read and split once here to
+            // count them (every shard plans every route, so the row numbers agree).
+            let parts = if gpx {
+                let options = crate::drive::DriveOptions { columns: route.columns.clone(), ..Default::default() };
+                crate::drive::count_drives(&route.path, &options)
+            } else {
+                1
+            };
             let mut runs = Vec::new();
-            for (profile, seed) in &drives {
-                for scenario in 0..manifest.scenarios.len() {
-                    for (vehicle, modes) in modes_per_vehicle.iter().enumerate() {
-                        for &mode in modes {
-                            runs.push(RunSpec {
-                                index,
-                                profile: profile.clone(),
-                                seed: *seed,
-                                scenario,
-                                vehicle,
-                                mode,
-                            });
-                            index += 1;
+            for part in 0..parts {
+                for (profile, seed) in &drives {
+                    for scenario in 0..manifest.scenarios.len() {
+                        for (vehicle, modes) in modes_per_vehicle.iter().enumerate() {
+                            for &mode in modes {
+                                runs.push(RunSpec {
+                                    index,
+                                    profile: profile.clone(),
+                                    seed: *seed,
+                                    part,
+                                    scenario,
+                                    vehicle,
+                                    mode,
+                                });
+                                index += 1;
+                            }
                         }
                     }
                 }
             }
             if shard.is_none_or(|s| s.holds(&route.id)) {
-                units.push(RouteUnit { folder: folder_name(&route.id), route: route.clone(), gpx, runs });
+                units.push(RouteUnit { folder: folder_name(&route.id), route: route.clone(), gpx, drives: parts, runs });
             }
         }
         let profile_keys = manifest
@@ -335,11 +350,12 @@ impl Plan {
         }
     }
 
-    /// The readable id of a run: route | profile | seed | scenario | vehicle | mode.
+    /// The readable id of a run: route | profile | seed | scenario | vehicle | mode; the route
+    /// is `route · drive N` when the file has several drives (unique per row, issue 21).
     pub fn run_id(&self, unit: &RouteUnit, run: &RunSpec) -> String {
         format!(
             "{} | {} | {} | {} | {} | {}",
-            unit.route.id,
+            crate::results::drive_name(&unit.route.id, run.part, unit.drives),
             run.profile.as_deref().map(Plan::profile_label).unwrap_or_else(|| "-".into()),
             run.seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
             self.manifest.scenarios[run.scenario].name,

@@ -187,7 +187,7 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
                 (Ok(sha), Ok(vehicle_key)) => run_key(
                     plan.manifest.step_s,
                     &format!("{sha} {}", unit.route.id),
-                    run.profile.as_deref().map(|p| plan.profile_key(p)).unwrap_or("-"),
+                    &profile_key(plan, run),
                     run.seed,
                     &ctx.scenario_keys[run.scenario],
                     vehicle_key,
@@ -210,8 +210,16 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
             // Relative to the manifest (the route's id), not as the manifest path was spelled on the
             // command line: shards started from other folders merge to identical bytes.
             .with_source_path(&unit.route.id)
+            .on_drive(&if unit.drives > 1 { format!("D{}", run.part + 1) } else { String::new() })
         })
         .collect()
+}
+
+/// The profile part of a run key: the profile's key, and the drive of a multi-drive file
+/// (a one-drive file's keys are what they were before files had several drives).
+fn profile_key(plan: &Plan, run: &super::plan::RunSpec) -> String {
+    let key = run.profile.as_deref().map(|p| plan.profile_key(p)).unwrap_or("-");
+    if run.part == 0 { key.to_string() } else { format!("{key} drive {}", run.part + 1) }
 }
 
 /// Runs (or reuses) all runs of one route and renders its report.
@@ -307,18 +315,14 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                     continue;
                 }
             };
-            // The drive of the run's profile (GPX: on the file's first drive; others have one drive).
-            let drive = run
-                .profile
-                .as_ref()
-                .and_then(|p| {
-                    input
-                        .drives
-                        .iter()
-                        .position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str()))
-                })
-                .unwrap_or(0);
-            let Some(cycle) = input.drives.get(drive).map(|d| d.cycle()) else {
+            // The drive of the run's profile on the run's drive of the file (others have one drive).
+            let drive = match &run.profile {
+                Some(p) => input.drives.iter().position(|d| {
+                    d.part == run.part && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str())
+                }),
+                None => Some(0),
+            };
+            let Some(cycle) = drive.and_then(|drive| input.drives.get(drive)).map(|d| d.cycle()) else {
                 rows[k] =
                     rows[k].clone().failed("internal error: drive missing for the profile (a bug: please report it)");
                 continue;
@@ -331,7 +335,7 @@ fn run_unit(ctx: &Context<'_>, unit: &RouteUnit) -> UnitOutcome {
                         row: k,
                         scenario_index: run.scenario,
                         seed: run.seed,
-                        drive,
+                        drive: drive.unwrap_or(0),
                         vehicle,
                         vehicle_index: run.vehicle,
                         scenario,

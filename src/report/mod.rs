@@ -50,6 +50,8 @@ pub struct DriveRuns {
     pub column: String,
     /// Profile preset or file, when the drive was synthesised.
     pub profile: Option<String>,
+    /// The drive of the file (GPX part group, 0-based).
+    pub part: usize,
     pub cycle: Cycle,
     pub runs: Vec<Run>,
 }
@@ -63,6 +65,7 @@ impl DriveRuns {
                 label: d.label.clone(),
                 column: d.column.clone(),
                 profile: d.profile.clone(),
+                part: d.part,
                 cycle: d.cycle().clone(),
                 runs: Vec::new(),
             })
@@ -78,6 +81,7 @@ impl DriveRuns {
                 label: d.label,
                 column: d.column,
                 profile: d.profile,
+                part: d.part,
                 cycle: match d.trace {
                     DriveTrace::Synthetic(built) => built.cycle,
                     DriveTrace::Plain(cycle) => cycle,
@@ -970,6 +974,9 @@ fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
         Some(source) => (source.path.as_str(), source.path.as_str(), source.sha256.as_str()),
         None => (input.title.as_str(), "", ""),
     };
+    // A file of several drives: the drive is part of the id (unique per row, issue 21), in the
+    // portfolio's form.
+    let drives = input.drives.iter().map(|d| d.part + 1).max().unwrap_or(1);
     let rows: Vec<Row> = records
         .iter()
         .enumerate()
@@ -977,7 +984,8 @@ fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
             let profile = drive.profile.as_deref().unwrap_or("");
             let seed = if drive.profile.is_some() { input.seed } else { None };
             let mut run_id = format!(
-                "{route} | {} | {} | {} | {} | {}",
+                "{} | {} | {} | {} | {} | {}",
+                crate::results::drive_name(route, drive.part, drives),
                 if profile.is_empty() { "-" } else { profile },
                 seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
                 r.scenario,

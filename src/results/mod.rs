@@ -398,6 +398,13 @@ pub fn write_results(dir: &Path, rows: &[Row]) -> Result<()> {
     Ok(())
 }
 
+/// A route's name in a `run_id` for one of its drives: the route alone for a one-drive file,
+/// else `route · drive N` (1-based), so every row's id is unique (issue 21); the main job and
+/// the portfolio write the same form.
+pub fn drive_name(route: &str, part: usize, drives: usize) -> String {
+    if drives > 1 { format!("{route} · drive {}", part + 1) } else { route.to_string() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
