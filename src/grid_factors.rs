@@ -125,7 +125,8 @@ mod tests {
         ] {
             assert_eq!(country_at(lat, lon).map(|f| f.code), Some(code), "{lat} {lon}");
         }
-        assert!(country_at(0.0, -30.0).is_none() && country_code_at(0.0, -30.0).is_none());
+        // Mid North Atlantic (the equator at 30 W is within reach of Brazil's St Peter and Paul rocks).
+        assert!(country_at(30.0, -40.0).is_none() && country_code_at(30.0, -40.0).is_none());
         assert_eq!(country_code_at(-1.29, 36.82).as_deref(), Some("ke")); // Nairobi: a country without a row
         assert!(country_at(-1.29, 36.82).is_none());
     }

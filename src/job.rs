@@ -319,8 +319,11 @@ pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<Report
         for run in &drive.runs {
             if !run.result.completed {
                 warnings.push(format!(
-                    "{} {} on {}: battery empty after {:.2} km, the drive was cut short",
-                    run.result.vehicle, run.result.mode, drive.label, run.result.distance_km
+                    "{} {} on {}: {}",
+                    run.result.vehicle,
+                    run.result.mode,
+                    drive.label,
+                    run.result.shortfall_text()
                 ));
             }
         }

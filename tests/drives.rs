@@ -377,7 +377,7 @@ mod noisy_recordings {
         pub cycle: Cycle,
         time_s: Vec<f64>,
         distance_m: Vec<f64>,
-        max_grade: f64,
+        pub max_grade: f64,
     }
 
     pub fn truth() -> Truth {
@@ -525,6 +525,31 @@ mod noisy_scan {
             .iter()
             .map(|&(s, e)| routes2report::ingest::gpx::parse_gpx(recording(&truth, s, e).as_bytes(), "t.gpx", "t").unwrap())
             .collect();
+        for window in [200.0, 300.0, 400.0, 600.0] {
+            for baseline in [50.0, 200.0, 400.0] {
+                let mut o = routes2report::drive::recorded::RecordedOptions::default();
+                o.heights.smoothing_window_m = window;
+                o.heights.grade_baseline_m = baseline;
+                let mut worst = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+                let mut line = String::new();
+                for gpx in &recs {
+                    let (c, _) = routes2report::drive::recorded::recorded_cycle(gpx, &o).unwrap();
+                    let (ev, fuel, km) = energies(&c);
+                    let (e, f, d) = (ev / ev_true - 1.0, fuel / fuel_true - 1.0, km / km_true - 1.0);
+                    let g = c.grade.as_ref().map(|g| g.grade.iter().fold(0.0f64, |m, x| m.max(x.abs()))).unwrap_or(0.0);
+                    worst = (worst.0.max(e.abs()), worst.1.max(f.abs()), worst.2.max(d.abs()), worst.3.max(g));
+                    line.push_str(&format!(" {:+.1}/{:+.1}", e * 100.0, f * 100.0));
+                }
+                println!(
+                    "heights window {window} baseline {baseline}: worst energy {:.2} fuel {:.2} distance {:.2} grade {:.2} (road {:.2}) |{line}",
+                    worst.0 * 100.0,
+                    worst.1 * 100.0,
+                    worst.2 * 100.0,
+                    worst.3 * 100.0,
+                    truth.max_grade * 100.0
+                );
+            }
+        }
         for q in [0.1, 0.2, 0.5, 1.0] {
             for sigma in [3.0, 4.0, 6.0] {
                 for bias in [false, true] {

@@ -114,11 +114,7 @@ pub fn run(compare: &CompareArgs) -> anyhow::Result<ExitCode> {
     }
     for result in [&comparison.avm, &comparison.ltm] {
         if !result.completed {
-            eprintln!(
-                "warning: {}: battery empty after {:.2} km: the drive was cut short",
-                result.model.as_str(),
-                result.distance_km
-            );
+            eprintln!("warning: {}: {}", result.model.as_str(), result.shortfall_text());
         }
     }
     Ok(ExitCode::SUCCESS)

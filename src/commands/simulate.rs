@@ -184,10 +184,7 @@ pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
         OutputFormat::Table => print!("{}", result_table(&result)),
     }
     if !result.completed {
-        eprintln!(
-            "warning: battery empty after {:.2} km ({:.0} s): the drive was cut short",
-            result.distance_km, result.duration_s
-        );
+        eprintln!("warning: {}", result.shortfall_text());
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -91,18 +91,24 @@ impl Cleaning {
         }
         let h = &options.heights;
         format!(
-            "GPS altitude of the fixes: {} spikes rejected, averaged per {} m of travelled distance, smoothed over {} m, grade limited to {:.0} % ({} nodes limited)",
+            "GPS altitude of the fixes: {} spikes rejected, averaged per {} m of travelled distance, smoothed over {} m, grade over {} m, limited to {:.0} % ({} nodes limited)",
             self.height_spikes,
             h.grid_step_m,
             h.smoothing_window_m,
+            h.grade_baseline_m,
             h.max_grade * 100.0,
             self.grade_limited
         )
     }
 }
 
-/// Whether most points of `gpx` carry a timestamp.
+/// Whether most points of `gpx` (a track) carry a timestamp.
 pub fn has_recorded_speed(gpx: &GpxRoute) -> bool {
+    // Route points (`<rte>`) are a planned drive: their times (where a router or an editor
+    // wrote any) are when the points were made, not when a car passed them (issue 21).
+    if gpx.from == crate::ingest::PointsFrom::Route {
+        return false;
+    }
     let timed = gpx.points.iter().filter(|p| p.unix_time_s.is_some_and(f64::is_finite)).count();
     timed >= 2 && timed as f64 >= MIN_TIMED_SHARE * gpx.points.len() as f64
 }
@@ -274,14 +280,14 @@ mod tests {
             (0..=100).map(|k| (48.0 + 10.0 * k as f64 / m_per_deg, 16.0, Some(k as f64))).collect();
         pts.insert(50, (48.0 + 500.0 / m_per_deg, 16.0, Some(50.0))); // repeated time
         pts.insert(30, (48.0 + 100.0 / m_per_deg, 16.0, Some(12.0))); // backwards
-        pts.insert(20, (49.0, 16.0, Some(20.5))); // 110 km jump
+        pts.insert(20, (49.0, 16.0, Some(20.5))); // 110 km jump (its time is written as 20 s: a repeated time too)
         pts.insert(10, (48.0 + 95.0 / m_per_deg, 16.0, None)); // no time
         let gpx = track(&pts);
         assert!(has_recorded_speed(&gpx));
         let (drive, cleaning) = recorded_drive(&gpx, &RecordedOptions::default()).unwrap();
         assert_eq!(
             (cleaning.without_time, cleaning.repeated_time, cleaning.time_outliers, cleaning.backwards, cleaning.jumps),
-            (1, 1, 1, 0, 1)
+            (1, 2, 1, 0, 1)
         );
         assert!((cleaning.span_s - 100.0).abs() < 1e-9);
         let mid = &drive.speed_mps[5..95];
@@ -302,7 +308,10 @@ mod tests {
             pts.push((48.0, 16.0, Some(k as f64)));
         }
         let (drive, cleaning) = recorded_drive(&track(&pts), &RecordedOptions::default()).unwrap();
-        assert!(drive.speed_mps.iter().all(|&v| v == 0.0), "{:?}", drive.speed_mps);
+        // The filter's start-up may show a few tenths of a m/s; the standstill adds no distance.
+        let moved: f64 = drive.time_s.windows(2).zip(drive.speed_mps.windows(2)).map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0])).sum();
+        assert!(moved < 3.0, "{moved} m: {:?}", drive.speed_mps);
+        assert!(drive.speed_mps.iter().skip(70).take(280).all(|&v| v == 0.0), "the pause is standstill");
         assert!((cleaning.longest_pause_s - 301.0).abs() < 1e-9);
         assert!((drive.time_s.last().unwrap() - 419.0).abs() < 1e-9);
     }

@@ -450,10 +450,11 @@ fn build(
         ));
     }
     let seed = options.seed.unwrap_or(DEFAULT_SEED);
+    let route_options = RouteOptions { default_class: default_class(options), ..RouteOptions::default() };
     for (index, mut piece) in pieces.drives.into_iter().enumerate() {
         // The sidecar's distance ranges describe the file's first drive.
         let car = if index == 0 { sidecar.as_ref().map(|(c, s)| (c, s.as_str())) } else { None };
-        let route = Route::from_gpx_with(&piece, car, &RouteOptions::default())?;
+        let route = Route::from_gpx_with(&piece, car, &route_options)?;
         let timed = recorded::has_recorded_speed(&piece);
         if !options.profiles.resolve(timed).iter().any(|arg| arg.eq_ignore_ascii_case(recorded::PROFILE_NAME)) {
             // Only the recorded speed needs the points once the route is built: the synthetic
@@ -463,7 +464,7 @@ fn build(
         let prefix = if several { format!("Drive {} ({}) · ", index + 1, piece.name) } else { String::new() };
         let column_prefix = if several { format!("D{} ", index + 1) } else { String::new() };
         if index == 0 {
-            describe_route(&route, &mut out);
+            describe_route(&route, options.street_class.is_some(), &mut out);
             out.region_grid = route.region;
             out.route = Some(route_view(&route).thinned(view::VIEW_POINTS));
             if let Some(note) = &route.note {
@@ -486,6 +487,16 @@ fn build(
         out.routes.push(route);
     }
     Ok(out)
+}
+
+/// The class of route stretches nothing classifies: `--street-class` (a router's or OSM's
+/// road class is mapped to small/main/highway, a profile's own class name kept), else
+/// [`crate::route::DEFAULT_CLASS`].
+fn default_class(options: &DriveOptions) -> String {
+    match options.street_class.as_deref().map(str::trim).filter(|c| !c.is_empty()) {
+        Some(class) => crate::route::class_for_type(class).map(str::to_string).unwrap_or_else(|| class.to_string()),
+        None => crate::route::DEFAULT_CLASS.to_string(),
+    }
 }
 
 /// Names of a drive's rows: prefixes when the file has several drives.
@@ -609,16 +620,32 @@ fn profile_text(spec: &ProfileSpec, built: &profile::SyntheticProfile) -> String
         built.stop_time_s(),
         spec.ramps.describe(),
         built.seed
-    )
+    ) + &if built.curve_limited > 0 {
+        format!("; {} route points slowed for bends", built.curve_limited)
+    } else {
+        String::new()
+    }
 }
 
-fn describe_route(route: &Route, out: &mut LoadedInput) {
+fn route_default_class(route: &Route) -> &str {
+    route.classes.first().map(|c| c.class.as_str()).unwrap_or(crate::route::DEFAULT_CLASS)
+}
+
+fn describe_route(route: &Route, class_given: bool, out: &mut LoadedInput) {
     out.provenance.push((
         "Street classes".to_string(),
         match &route.class_source {
             ClassSource::Sidecar(file) => format!("sidecar {file}"),
-            ClassSource::GpxType => "GPX <type> tags".to_string(),
-            ClassSource::Default => format!("none given: default class {:?} everywhere", crate::route::DEFAULT_CLASS),
+            ClassSource::GpxType => format!(
+                "GPX <type> tags (untagged parts: the default class, --street-class), bends slowed to a lateral acceleration of {} m/s²",
+                crate::route::curves::CurveOptions::default().lateral_accel_mps2
+            ),
+            ClassSource::Default => format!(
+                "none in the file: class {:?} everywhere ({}; set --street-class small, main or highway), bends slowed to a lateral acceleration of {} m/s²",
+                route_default_class(route),
+                if class_given { "--street-class" } else { "the stated default" },
+                crate::route::curves::CurveOptions::default().lateral_accel_mps2
+            ),
         },
     ));
     out.provenance.push((

@@ -198,6 +198,8 @@ pub struct Totals {
     pub error_integral_m: f64,
     pub target_integral_m: f64,
     pub completed: bool,
+    /// Time and distance where the car first fell [`super::FELL_BEHIND_M`] behind the target.
+    pub fell_behind: Option<(f64, f64)>,
     pub switched_at_s: Option<f64>,
     pub wheel_traction_j: f64,
     pub wheel_braking_j: f64,
@@ -313,6 +315,7 @@ pub fn result_from_totals(
         if totals.target_integral_m > 0.0 { totals.error_integral_m / totals.target_integral_m } else { 0.0 };
     result.completed = totals.completed;
     result.switched_to_hybrid_at_s = totals.switched_at_s;
+    super::check_followed(&mut result, !totals.completed, totals.target_integral_m, totals.fell_behind);
     result.energy = EnergyBreakdown {
         wheel_traction_kwh: j_to_kwh(totals.wheel_traction_j),
         wheel_braking_kwh: j_to_kwh(totals.wheel_braking_j),
@@ -520,6 +523,9 @@ pub fn run<R: Recorder<StepRecord>>(
         totals.grade_j += p.weight_n * sin_alpha * mean_speed * dt;
         totals.error_integral_m += error.abs() * dt;
         totals.target_integral_m += target_now.abs() * dt;
+        if totals.fell_behind.is_none() && totals.target_integral_m - distance > super::FELL_BEHIND_M {
+            totals.fell_behind = Some((k as f64 * dt, distance));
+        }
 
         let time_s = k as f64 * dt;
         recorder.record(&StepRecord {
@@ -766,7 +772,9 @@ mod tests {
         let cycle = Cycle::nedc();
         let real = Scenario { initial_soc_pct: 11.0, ..Scenario::real_drive() };
         let (result, _) = simulate(&vehicle, &real, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-        assert!(result.completed);
+        // Electric mode was asked and fuel was burned: the run says so and is not ok (issue 21).
+        assert!(!result.completed, "{:?}", result.shortfall);
+        assert!(result.shortfall.as_deref().is_some_and(|s| s.contains("electric mode asked")), "{:?}", result.shortfall);
         assert!(result.switched_to_hybrid_at_s.is_some());
         assert!(result.fuel_kg > 0.0);
         let test = Scenario { initial_soc_pct: 11.0, ..Scenario::test_cycle() };
@@ -783,6 +791,23 @@ mod tests {
         )
         .unwrap();
         assert!(result.switched_to_hybrid_at_s.is_none());
+    }
+
+    #[test]
+    fn a_car_that_cannot_follow_the_target_is_incomplete_with_where() {
+        // 50 km/h up a 60 % grade: the Leaf's 80 kW carry it at about 30 km/h.
+        let cycle = Cycle::new("steep", "test", DriveKind::MeasuredDrive, vec![0.0, 600.0], vec![13.9, 13.9])
+            .unwrap()
+            .with_grade(GradeProfile { distance_m: vec![0.0, 20_000.0], grade: vec![0.6, 0.6] });
+        let (result, _) =
+            simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+        assert!(!result.completed);
+        let why = result.shortfall.unwrap();
+        assert!(why.contains("fell behind the target from") && why.contains("km"), "{why}");
+        // The same drive on the flat is ok.
+        let flat = Cycle::new("flat", "test", DriveKind::MeasuredDrive, vec![0.0, 600.0], vec![13.9, 13.9]).unwrap();
+        let (result, _) = simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &flat, &SimOptions::default()).unwrap();
+        assert!(result.completed && result.shortfall.is_none(), "{:?}", result.shortfall);
     }
 
     /// A city drive: 12 stop-and-go blocks to 50 km/h, then 10 minutes at 100 km/h.

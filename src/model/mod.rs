@@ -237,8 +237,13 @@ pub struct RunResult {
     pub soc_end_pct: f64,
     /// Thesis Eq. 11: ∫|v_target - v| dt / ∫|v_target| dt.
     pub relative_control_error: f64,
-    /// False when the battery ran empty and the drive was cut short.
+    /// False when the run did not do what was asked: the battery ran empty and the drive was
+    /// cut short, the car fell behind the target ([`check_followed`]), or an electric run
+    /// burned fuel after the automatic switch to hybrid; [`RunResult::shortfall`] says which.
     pub completed: bool,
+    /// Why the run is not complete, with where (`None` when it is).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shortfall: Option<String>,
     /// Time at which the automatic switch to hybrid happened, if it did.
     pub switched_to_hybrid_at_s: Option<f64>,
     pub energy: EnergyBreakdown,
@@ -248,6 +253,13 @@ pub struct RunResult {
 }
 
 impl RunResult {
+    /// Why the run is not complete, in words (the battery-empty text when nothing else says).
+    pub fn shortfall_text(&self) -> String {
+        self.shortfall.clone().unwrap_or_else(|| {
+            format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", self.distance_km, self.duration_s)
+        })
+    }
+
     /// Fills the derived figures (per distance, CO2) from the raw sums.
     #[allow(clippy::too_many_arguments)]
     pub fn from_totals(
@@ -296,10 +308,55 @@ impl RunResult {
             soc_end_pct: scenario.initial_soc_pct,
             relative_control_error: 0.0,
             completed: true,
+            shortfall: None,
             switched_to_hybrid_at_s: None,
             energy: EnergyBreakdown::default(),
             ltm: None,
         }
+    }
+}
+
+/// A car this far behind the target's travelled distance no longer follows it, m (a stall on
+/// a grade the car cannot climb, a power limit far below the demand); where it first happens
+/// is kept for the message.
+pub const FELL_BEHIND_M: f64 = 200.0;
+
+/// A run that drove less than the target's distance by more than this share did not do what
+/// was asked (a normal run's control error is below 0.1 %).
+pub const MAX_SHORTFALL: f64 = 0.02;
+
+/// Marks a finished run incomplete when it did not do what was asked (issue 21): the battery
+/// ran empty (`battery_empty`), the car drove less than the target by more than
+/// [`MAX_SHORTFALL`] (`fell_behind`: time and distance where it first lagged by
+/// [`FELL_BEHIND_M`]), or an electric run burned fuel.
+pub fn check_followed(result: &mut RunResult, battery_empty: bool, target_m: f64, fell_behind: Option<(f64, f64)>) {
+    let driven_m = result.distance_km * 1000.0;
+    let reason = if battery_empty {
+        Some(format!(
+            "battery empty after {:.2} km ({:.0} s): the drive was cut short",
+            result.distance_km, result.duration_s
+        ))
+    } else if target_m > 0.0 && driven_m < (1.0 - MAX_SHORTFALL) * target_m {
+        let (t, at) = fell_behind.unwrap_or((result.duration_s, driven_m));
+        Some(format!(
+            "the car fell behind the target from {t:.0} s ({:.2} km) on and drove {:.2} of {:.2} km: \
+             it could not follow (too little power or grip for the grade or the demand)",
+            at / 1000.0,
+            result.distance_km,
+            target_m / 1000.0
+        ))
+    } else if result.mode == Mode::Electric && result.fuel_kg > 0.0 {
+        Some(format!(
+            "electric mode asked, but the engine took over{} and burned {:.2} l of fuel",
+            result.switched_to_hybrid_at_s.map(|t| format!(" at {t:.0} s (battery below the switch SoC)")).unwrap_or_default(),
+            result.fuel_l
+        ))
+    } else {
+        None
+    };
+    if let Some(reason) = reason {
+        result.completed = false;
+        result.shortfall = Some(reason);
     }
 }
 

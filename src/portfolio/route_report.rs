@@ -166,8 +166,11 @@ fn page_input(
         if !run.result.completed {
             if drawn {
                 warnings.push(format!(
-                    "{} {} on {}: battery empty after {:.2} km, the drive was cut short",
-                    run.result.vehicle, run.result.mode, drives[run.drive].label, run.result.distance_km
+                    "{} {} on {}: {}",
+                    run.result.vehicle,
+                    run.result.mode,
+                    drives[run.drive].label,
+                    run.result.shortfall_text()
                 ));
             } else {
                 not_drawn_empty += 1;

@@ -284,6 +284,8 @@ pub struct SyntheticProfile {
     /// The recipe used (its name, ramps and classes).
     pub spec: ProfileSpec,
     pub seed: u64,
+    /// Route points whose bend slowed the class speed ([`crate::route::curves`]).
+    pub curve_limited: usize,
 }
 
 impl SyntheticProfile {
@@ -388,6 +390,18 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         let i = ((w[0].1 / dx).round() as usize).min(nodes - 1);
         cap[i] = cap[i].min(kmh_to_mps(w[0].3.speed_kmh)).min(kmh_to_mps(w[1].3.speed_kmh));
     }
+    // Bends (issue 21): routes whose classes the file or the default gave (not a sidecar: the
+    // thesis's routes keep the thesis's profiles) are slowed to the curve speed at each point.
+    let mut curve_limited = 0usize;
+    if !matches!(route.class_source, crate::route::ClassSource::Sidecar(_)) {
+        for (s, v_curve) in crate::route::curves::curve_speeds(route, &crate::route::curves::CurveOptions::default()) {
+            let i = ((s / dx).round() as usize).min(nodes - 1);
+            if v_curve < cap[i] {
+                cap[i] = v_curve;
+                curve_limited += 1;
+            }
+        }
+    }
     cap[0] = 0.0;
     cap[nodes - 1] = 0.0;
     let mut dwell = vec![0.0f64; nodes];
@@ -465,7 +479,17 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         .with_grade(route.grade.clone());
     cycle.warnings = route.warnings.clone();
     let key_data = cycle.key_data();
-    Ok(SyntheticProfile { cycle, distance_m, street_class, class_names, key_data, stops, spec: spec.clone(), seed })
+    Ok(SyntheticProfile {
+        cycle,
+        distance_m,
+        street_class,
+        class_names,
+        key_data,
+        stops,
+        spec: spec.clone(),
+        seed,
+        curve_limited,
+    })
 }
 
 /// Forward (acceleration) and backward (deceleration) passes over the speed caps:

@@ -823,7 +823,7 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace) -> an
         r.soc_start_pct,
         r.soc_end_pct,
         r.relative_control_error * 100.0,
-        if r.completed { String::new() } else { format!(", battery empty after {:.2} km", r.distance_km) }
+        if r.completed { String::new() } else { format!(", {}", r.shortfall_text()) }
     );
     Ok(RunSection {
         id: format!("run-{}-{}", drive_idx + 1, run_idx + 1),

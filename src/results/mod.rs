@@ -242,8 +242,9 @@ impl Row {
             self.text[T_STATUS] = Status::Ok.as_str().to_string();
         } else {
             self.text[T_STATUS] = Status::Incomplete.as_str().to_string();
-            self.text[T_ERROR] =
-                format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", r.distance_km, r.duration_s);
+            self.text[T_ERROR] = r.shortfall.clone().unwrap_or_else(|| {
+                format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", r.distance_km, r.duration_s)
+            });
         }
         self.values = [
             r.distance_km,

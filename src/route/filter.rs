@@ -246,11 +246,20 @@ fn smooth_axes(
     let mut p_f: Vec<Sym> = vec![[0.0; 6]; n];
     let mut p_p: Vec<Sym> = vec![[0.0; 6]; n];
     let mut rejected = 0usize;
-    let first = (0..n).find(|&k| (0..axes).all(|a| z[a][k].is_finite())).unwrap_or(0);
+    let measured_at = |k: usize| (0..axes).all(|a| z[a][k].is_finite());
+    let first = (0..n).find(|&k| measured_at(k)).unwrap_or(0);
+    let second = (first + 1..n).find(|&k| measured_at(k));
     let mut x: Vec<[f64; 3]> = (0..axes)
         .map(|a| {
             let mut s = [0.0; 3];
             s[h] = if z[a][first].is_finite() { z[a][first] } else { 0.0 };
+            // Positions: the first velocity from the first two fixes (no start-up transient).
+            if h == 0
+                && let Some(j) = second
+                && t[j] > t[first]
+            {
+                s[1] = (z[a][j] - z[a][first]) / (t[j] - t[first]);
+            }
             s
         })
         .collect();
@@ -414,6 +423,7 @@ pub fn smooth(fixes: &[Fix], options: &FilterOptions) -> Smoothed {
             *v = 0.0;
         }
     }
+    standstill_gaps(fixes, &fix_at, &mut speed_mps, options);
     let limited = limit_acceleration(&time_s, &mut speed_mps, options.max_accel_mps2);
     let ele_m = fix_at.iter().map(|at| at.map(|k| fixes[k].ele_m).unwrap_or(f64::NAN)).collect();
     Smoothed {
@@ -425,6 +435,32 @@ pub fn smooth(fixes: &[Fix], options: &FilterOptions) -> Smoothed {
         rejected: rejected + device_rejected,
         limited,
         speed_source,
+    }
+}
+
+/// A gap between two fixes at (nearly) the same place is standstill (a logger that pauses
+/// while the car waits at a light): no speed at the nodes inside it, whatever the motion
+/// model's interpolation makes of the velocities at its edges. "The same place": closer than
+/// the fix error [`FilterOptions::position_sigma_m`], or covered below
+/// [`FilterOptions::standstill_mps`].
+fn standstill_gaps(fixes: &[Fix], fix_at: &[Option<usize>], speed_mps: &mut [f64], options: &FilterOptions) {
+    let mut previous: Option<usize> = None;
+    for (node, at) in fix_at.iter().enumerate() {
+        let Some(k) = at else { continue };
+        if let Some(p) = previous
+            && node > p + 1
+            && *k > 0
+        {
+            let (a, b) = (&fixes[k - 1], &fixes[*k]);
+            let mid = (0.5 * (a.lat_deg + b.lat_deg)).to_radians().cos();
+            let de = (b.lon_deg - a.lon_deg).to_radians() * EARTH_RADIUS_M * mid;
+            let dn = (b.lat_deg - a.lat_deg).to_radians() * EARTH_RADIUS_M;
+            let moved = (de * de + dn * dn).sqrt();
+            if moved < options.position_sigma_m.max(options.standstill_mps * (b.t_s - a.t_s)) {
+                speed_mps[p + 1..node].iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+        previous = Some(node);
     }
 }
 
@@ -455,15 +491,23 @@ pub struct HeightOptions {
     /// Uniform distance grid, m.
     pub grid_step_m: f64,
     /// Centred moving-average window over distance, m (GPS altitude errors last tens of
-    /// seconds, hundreds of metres at road speed: longer than a route's 200 m).
+    /// seconds, hundreds of metres at road speed: longer than a route's 200 m). Chosen with
+    /// [`HeightOptions::grade_baseline_m`] by the scan `noisy_scan` in `tests/drives.rs` over
+    /// eight recordings (5 m vertical noise correlated over 20 s): 300 m / 400 m kept energy
+    /// within 2.0 %, X5 fuel within 2.5 % and the grade 1 point above the road's; 400 / 400
+    /// biased fuel low (-2.9 %: hills flattened), 200 / 400 let the grade 1.4 points over,
+    /// a 50 m baseline let noise reach the 15 % bound.
     pub smoothing_window_m: f64,
     /// The steepest grade a road has here, sin(alpha) (steeper is altitude noise).
     pub max_grade: f64,
+    /// Baseline of the grade (height difference of the smoothed heights over this distance,
+    /// centred), m.
+    pub grade_baseline_m: f64,
 }
 
 impl Default for HeightOptions {
     fn default() -> Self {
-        HeightOptions { grid_step_m: 5.0, smoothing_window_m: 400.0, max_grade: 0.15 }
+        HeightOptions { grid_step_m: 5.0, smoothing_window_m: 300.0, max_grade: 0.15, grade_baseline_m: 400.0 }
     }
 }
 
@@ -519,7 +563,7 @@ pub fn smooth_heights(distance_m: &[f64], ele_m: &[f64], options: &HeightOptions
         };
     }
     let smooth = super::moving_average(&raw, step, options.smoothing_window_m);
-    let half = ((options.smoothing_window_m / step / 2.0).round() as usize).max(1);
+    let half = ((options.grade_baseline_m / step / 2.0).round() as usize).max(1);
     let mut limited = 0usize;
     let mut tan: Vec<f64> = Vec::with_capacity(cells);
     let max_tan = options.max_grade / (1.0 - options.max_grade * options.max_grade).max(1e-9).sqrt();
@@ -595,7 +639,8 @@ mod tests {
         let fixes: Vec<Fix> = fixes_along_north(|_| 20.0, 300).into_iter().step_by(10).collect();
         let out = smooth(&fixes, &FilterOptions::default());
         assert_eq!(out.time_s.len(), 301);
-        assert!(out.speed_mps[10..290].iter().all(|v| (v - 20.0).abs() < 0.1));
+        let worst = out.speed_mps[10..290].iter().map(|v| (v - 20.0).abs()).fold(0.0, f64::max);
+        assert!(worst < 0.1, "{worst}: {:?}", &out.speed_mps[..40]);
     }
 
     #[test]

@@ -13,6 +13,7 @@
 //!   the GPX ([`sidecar`]), else from the GPX `<type>` of each track/route, else the stated
 //!   default class [`DEFAULT_CLASS`] for the whole route.
 
+pub mod curves;
 pub mod filter;
 pub mod sidecar;
 pub mod street_class;
@@ -46,11 +47,20 @@ pub struct RouteOptions {
     /// A point further than this from the window's median elevation (and more than 3 scaled
     /// MADs) is a spike and dropped, m.
     pub spike_threshold_m: f64,
+    /// The street class where neither a sidecar nor a GPX `<type>` says one
+    /// (`--street-class`; [`DEFAULT_CLASS`] unless set).
+    pub default_class: String,
 }
 
 impl Default for RouteOptions {
     fn default() -> Self {
-        RouteOptions { smoothing_window_m: 200.0, grid_step_m: 5.0, spike_window_m: 100.0, spike_threshold_m: 10.0 }
+        RouteOptions {
+            smoothing_window_m: 200.0,
+            grid_step_m: 5.0,
+            spike_window_m: 100.0,
+            spike_threshold_m: 10.0,
+            default_class: DEFAULT_CLASS.to_string(),
+        }
     }
 }
 
@@ -189,10 +199,10 @@ impl Route {
                 region = Some(r);
             }
             (ranges, ClassSource::Sidecar(sidecar_source.to_string()))
-        } else if let Some(ranges) = classes_from_types(gpx, &distance_m, &mut warnings) {
+        } else if let Some(ranges) = classes_from_types(gpx, &distance_m, &options.default_class, &mut warnings) {
             (ranges, ClassSource::GpxType)
         } else {
-            (vec![ClassRange { start_m: 0.0, end_m: length_m, class: DEFAULT_CLASS.to_string() }], ClassSource::Default)
+            (vec![ClassRange { start_m: 0.0, end_m: length_m, class: options.default_class.clone() }], ClassSource::Default)
         };
         let totals = totals_of(length_m, &cleaned.elevation_m);
         Ok(Route {
@@ -462,19 +472,29 @@ pub fn class_for_type(tag: &str) -> Option<&'static str> {
         "small" | "small street" | "small city street" | "residential" | "living street" | "service"
         | "unclassified" | "tertiary" => Some("small"),
         "main" | "main street" | "main city street" | "primary" | "secondary" | "trunk" => Some("main"),
-        "highway" | "city highway" | "expressway" | "urban expressway" | "motorway" | "freeway" => Some("highway"),
+        "highway" | "city highway" | "expressway" | "urban expressway" | "motorway" | "freeway" | "interstate" => {
+            Some("highway")
+        }
+        // Routers' road classes (OSM highway=*, GraphHopper road_class, OSRM/Valhalla classes).
+        "motorway link" | "trunk link" | "primary link" | "secondary link" | "road" => Some("main"),
+        "tertiary link" | "track" | "living" | "service road" => Some("small"),
         _ => None,
     }
 }
 
-fn classes_from_types(gpx: &GpxRoute, distance_m: &[f64], warnings: &mut Vec<String>) -> Option<Vec<ClassRange>> {
+fn classes_from_types(
+    gpx: &GpxRoute,
+    distance_m: &[f64],
+    default_class: &str,
+    warnings: &mut Vec<String>,
+) -> Option<Vec<ClassRange>> {
     let mapped: Vec<Option<&'static str>> =
         gpx.parts.iter().map(|p| p.type_.as_deref().and_then(class_for_type)).collect();
     if mapped.iter().all(Option::is_none) {
         let unknown: Vec<&str> = gpx.parts.iter().filter_map(|p| p.type_.as_deref()).collect();
         if !unknown.is_empty() {
             warnings.push(format!(
-                "{}: <type> {:?} is not a street class (small, main, highway): default class {DEFAULT_CLASS:?} used",
+                "{}: <type> {:?} is not a street class (small, main, highway): default class {default_class:?} used",
                 gpx.source,
                 unknown.first().copied().unwrap_or_default()
             ));
@@ -489,7 +509,7 @@ fn classes_from_types(gpx: &GpxRoute, distance_m: &[f64], warnings: &mut Vec<Str
         if end <= start {
             continue;
         }
-        let class = mapped[k].unwrap_or(DEFAULT_CLASS).to_string();
+        let class = mapped[k].unwrap_or(default_class).to_string();
         match ranges.last_mut() {
             Some(last) if last.class == class => last.end_m = end,
             _ => ranges.push(ClassRange { start_m: start, end_m: end, class }),
@@ -647,6 +667,6 @@ mod tests {
         assert_eq!(region_of(35.157, 136.926), Some(Grid::Japan));
         assert_eq!(region_of(48.2, 16.37), Some(Grid::Austria));
         assert_eq!(region_of(51.3, 12.4), Some(Grid::Country("de")));
-        assert_eq!(region_of(0.0, -30.0), None);
+        assert_eq!(region_of(30.0, -40.0), None);
     }
 }

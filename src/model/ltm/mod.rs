@@ -405,6 +405,8 @@ pub struct LtmTotals {
     pub error_integral_m: f64,
     pub target_integral_m: f64,
     pub completed: bool,
+    /// Time and distance where the car first fell [`super::FELL_BEHIND_M`] behind the target.
+    pub fell_behind: Option<(f64, f64)>,
     /// Positive wheel work of the motor, J.
     pub wheel_traction_j: f64,
     /// Braking work at the wheel (generator + friction brakes), J.
@@ -541,6 +543,7 @@ pub fn result_from_totals(
     result.relative_control_error =
         if t.target_integral_m > 0.0 { t.error_integral_m / t.target_integral_m } else { 0.0 };
     result.completed = t.completed;
+    super::check_followed(&mut result, !t.completed, t.target_integral_m, t.fell_behind);
     result.energy = EnergyBreakdown {
         wheel_traction_kwh: j_to_kwh(t.wheel_traction_j),
         wheel_braking_kwh: j_to_kwh(t.wheel_braking_j),
@@ -719,6 +722,9 @@ pub fn run<S: Recorder<LtmStep>>(
         totals.grade_j += b.weight_n * sin_alpha * mean_speed * dt;
         totals.error_integral_m += error.abs() * dt;
         totals.target_integral_m += target_now.abs() * dt;
+        if totals.fell_behind.is_none() && totals.target_integral_m - distance > super::FELL_BEHIND_M {
+            totals.fell_behind = Some((k as f64 * dt, distance));
+        }
 
         sink.record(&LtmStep {
             time_s: k as f64 * dt,
