@@ -736,14 +736,26 @@ fn the_same_rows_in_any_csv_layout_give_the_same_drive_or_the_same_error() {
     for r in &results[1..] {
         assert_eq!(r, &results[0]);
     }
-    // A 10 s gap while moving: the same error naming the line, whatever the layout.
+    // A 10 s gap while moving: bridged the same way whatever the layout.
     let gapped = vec![(0.0, 0.0), (1.0, 30.0), (11.0, 30.0), (12.0, 0.0)];
-    let errors: Vec<_> = layouts(&gapped).iter().map(|(name, text)| read(name, text)).collect();
-    let first = errors[0].clone().unwrap_err();
-    assert!(first.contains("line 4") && first.contains("gap"), "{first}");
-    for e in &errors[1..] {
-        assert_eq!(e.clone().unwrap_err(), first);
+    let bridged: Vec<_> = layouts(&gapped).iter().map(|(name, text)| read(name, text)).collect();
+    assert!(bridged[0].is_ok(), "{:?}", bridged[0]);
+    for b in &bridged[1..] {
+        assert_eq!(b, &bridged[0]);
     }
+    // A speed that is no number: the same error naming the line and the field (the layouts
+    // that name the column alike).
+    let mut bad: Vec<(&str, String)> = layouts(&rows);
+    for (_, text) in bad.iter_mut() {
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        lines[3] = lines[3].replacen("10", "fast", 1);
+        *text = lines.join("\n") + "\n";
+    }
+    let errors: Vec<String> = bad.iter().map(|(name, text)| read(name, text).unwrap_err()).collect();
+    assert!(errors[0].contains("line 4") && errors[0].contains("\"fast\": expected a number"), "{}", errors[0]);
+    assert_eq!(errors[1], errors[0]);
+    assert_eq!(errors[2], errors[0]);
+    assert!(errors[3].contains("line 4") && errors[3].contains("\"fast\": expected a number"), "{}", errors[3]);
 }
 
 #[test]

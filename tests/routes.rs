@@ -157,7 +157,10 @@ fn fixture_expectation(name: &str) -> Result<(), &'static str> {
         | "selfmade_three-routes.gpx"
         | "selfmade_with-elevation.csv"
         | "selfmade_unordered-mph.csv"
-        | "selfmade_sheet-mps.xlsx" => Ok(()),
+        | "selfmade_sheet-mps.xlsx"
+        // One time/speed reader (issue 20): a moving gap is bridged linearly with a warning,
+        // in a measured drive as in a plain trace of breakpoints.
+        | "selfmade_moving-gap.csv" => Ok(()),
         "selfmade_entity-bomb.gpx" => Err("ENTITY"),
         "selfmade_unknown-entity.gpx" => Err("&undefined;"),
         "selfmade_truncated.gpx" => Err("truncated"),
@@ -165,7 +168,6 @@ fn fixture_expectation(name: &str) -> Result<(), &'static str> {
         "selfmade_lat-out-of-range.gpx" => Err("lat=\"91.5\""),
         "selfmade_missing-lon.gpx" => Err("without a lon"),
         "selfmade_waypoints-only.gpx" => Err("waypoints only"),
-        "selfmade_moving-gap.csv" => Err("while moving"),
         "selfmade_bad-number.csv" => Err("line 3"),
         "selfmade_no-speed-column.csv" => Err("speed column"),
         "selfmade_broken-sheet.xlsx" => Err("workbook"),

@@ -93,8 +93,14 @@ pub struct DriveColumns {
     pub elevation: Option<String>,
     /// Gaps longer than this are bridged (standstill) or refused (moving), s.
     pub max_gap_s: f64,
-    /// Moving gaps up to this long are bridged linearly, s.
+    /// Moving gaps up to this long are bridged linearly (with a warning naming how many and
+    /// the longest), longer ones refused, s. Unlimited by default: plain time/speed traces are
+    /// often written as breakpoints (the project's own fixtures have 105 s between two), and
+    /// the one reader takes every layout and kind alike (issue 20); a caller may set a limit.
     pub max_moving_gap_s: f64,
+    /// The rows are a standard cycle's schedule (breakpoints): its gaps are no news, no
+    /// warning about them.
+    pub schedule: bool,
     /// Where the user names columns, for the hint of a missing-column error.
     pub named_by: ColumnsNamedBy,
 }
@@ -129,22 +135,22 @@ impl Default for DriveColumns {
             lon: None,
             elevation: None,
             max_gap_s: 2.0,
-            max_moving_gap_s: 5.0,
+            max_moving_gap_s: f64::INFINITY,
+            schedule: false,
             named_by: ColumnsNamedBy::Flags,
         }
     }
 }
 
 impl DriveColumns {
-    /// The header convention with the gap rule of the input's kind: a measured drive's moving
-    /// gaps are bridged up to [`DriveColumns::max_moving_gap_s`] and refused beyond (the drive
-    /// would be invented); a standard cycle's rows are its schedule's breakpoints (piecewise
-    /// linear by definition, e.g. the Japanese 10-15 mode as 54 breakpoints), so any moving
-    /// gap is the schedule's straight line. Everything else (sorting, duplicates, units,
-    /// separators, errors) is the same for both (issue 20).
+    /// The header convention for an input of its kind: the rules (sorting, duplicates, gaps,
+    /// units, separators, errors) are the same for every kind, layout and other columns
+    /// (issue 20); only the warnings differ: a standard cycle's rows are its schedule's
+    /// breakpoints (piecewise linear by definition, e.g. the Japanese 10-15 mode as 54
+    /// breakpoints), so its gaps are no news, while a measured drive's bridged gaps are
+    /// counted in a warning.
     pub fn for_kind(standard_cycle: bool) -> DriveColumns {
-        let base = DriveColumns::default();
-        if standard_cycle { DriveColumns { max_moving_gap_s: f64::INFINITY, ..base } } else { base }
+        DriveColumns { schedule: standard_cycle, ..DriveColumns::default() }
     }
 }
 
@@ -797,6 +803,7 @@ impl Samples {
             t[k] - t[k - 1] > columns.max_gap_s && v[k - 1] < standstill && v[k] < standstill
         };
         let (mut standstill_gaps, mut standstill_s, mut moving_gaps) = (0usize, 0.0, 0usize);
+        let mut longest_moving_s = 0.0f64;
         for k in 1..n {
             let gap = self.t[k] - self.t[k - 1];
             if gap <= columns.max_gap_s {
@@ -807,6 +814,7 @@ impl Samples {
                 standstill_s += gap;
             } else if gap <= columns.max_moving_gap_s {
                 moving_gaps += 1;
+                longest_moving_s = longest_moving_s.max(gap);
             } else {
                 return Err(Error::input(
                     source,
@@ -823,7 +831,7 @@ impl Samples {
         // The line numbers were for the messages above only.
         drop(std::mem::take(&mut self.line));
         // A schedule (standard cycle) is written as breakpoints: its gaps are no news.
-        let gaps_are_news = columns.max_moving_gap_s.is_finite();
+        let gaps_are_news = !columns.schedule;
         let t0 = self.t[0];
         if standstill_gaps > 0 {
             // Bridge at standstill: hold zero from just after the previous sample to just
@@ -861,8 +869,7 @@ impl Samples {
         }
         if moving_gaps > 0 && gaps_are_news {
             warnings.push(format!(
-                "{source}: {moving_gaps} gaps while moving (up to {} s) bridged by linear interpolation",
-                columns.max_moving_gap_s
+                "{source}: {moving_gaps} gaps while moving (the longest {longest_moving_s:.1} s) bridged by linear interpolation"
             ));
         }
         for t in &mut self.t {
@@ -976,7 +983,13 @@ mod tests {
 
     #[test]
     fn moving_gap_is_refused_with_the_line() {
-        let err = drive("time_s,speed_kmh\n0,30\n1,30\n30,30\n").unwrap_err().to_string();
+        // A moving gap is bridged with a warning; refused where a caller limits it.
+        let bridged = drive("time_s,speed_kmh\n0,30\n1,30\n30,30\n").unwrap();
+        assert!(bridged.warnings.iter().any(|w| w.contains("longest 29.0 s")), "{:?}", bridged.warnings);
+        let limited = DriveColumns { max_moving_gap_s: 5.0, ..DriveColumns::default() };
+        let err = from_csv_reader(&b"time_s,speed_kmh\n0,30\n1,30\n30,30\n"[..], 0, "t", "t.csv", &limited)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("line 4") && err.contains("moving"), "{err}");
         let err = drive("time,rpm\n0,1\n").unwrap_err().to_string();
         assert!(err.contains("line 1") && err.contains("speed column"), "{err}");
