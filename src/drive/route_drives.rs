@@ -184,148 +184,212 @@ fn mark_time_outliers(gpx: &GpxRoute, keep: &mut [bool], out: &mut Split) {
 /// Splits `gpx` into drives (module doc). A file that is one drive with nothing removed moves
 /// into it whole (no copy of a 2-million-point track).
 pub fn split(gpx: GpxRoute, options: &SplitOptions) -> Split {
-    let n = gpx.points.len();
-    let starts: std::collections::HashSet<usize> = gpx.segment_starts.iter().copied().collect();
-    let part_starts: std::collections::HashSet<usize> = gpx.parts.iter().map(|p| p.first_point).collect();
-    let timed = recorded::has_recorded_speed(&gpx);
-    let mut keep = vec![true; n];
-    let mut pieces: Vec<(usize, usize)> = Vec::new();
-    let mut out = Split {
-        drives: Vec::new(),
-        bridged_m: Vec::new(),
-        cuts: Vec::new(),
-        dropped: 0,
-        outliers: 0,
-        time_outliers: 0,
-        removed_m: 0.0,
-        removed_s: 0.0,
-    };
-    let time = |k: usize| gpx.points[k].unix_time_s.filter(|t| t.is_finite());
-    // Whether the step from point a to point b is possible for a car.
-    let possible = |a: usize, b: usize| -> bool {
-        let d = step_m(&gpx.points[a], &gpx.points[b]);
-        match (time(a), time(b)) {
-            (Some(ta), Some(tb)) if timed => d <= options.join_distance_m.min(50.0) || (tb > ta && d / (tb - ta) <= options.max_speed_mps),
-            _ => d <= options.join_distance_m,
-        }
-    };
+    let mut walk = Walk::new(&gpx, options);
     // A single timestamp out of line with both neighbours, which agree with each other (an
     // hour ahead, a day behind), is the outlier, not the points after it: dropped alone first.
-    if timed {
-        mark_time_outliers(&gpx, &mut keep, &mut out);
+    if walk.timed {
+        mark_time_outliers(&gpx, &mut walk.keep, &mut walk.out);
     }
-    let mut begin = 0usize;
-    let mut last = 0usize; // last kept point of the current drive
-    // Standstill anchor (timed tracks): first fix of the current standstill candidate.
-    let mut anchor = 0usize;
     let mut k = 1usize;
-    let cut = |out: &mut Split, pieces: &mut Vec<(usize, usize)>, begin: &mut usize, at: usize, why: Cut| {
-        pieces.push((*begin, at));
-        out.cuts.push(why);
-        *begin = at;
-    };
-    while k < n {
-        if !keep[k] {
-            k += 1;
-            continue;
+    while k < gpx.points.len() {
+        k = walk.step(k);
+    }
+    walk.finish();
+    let Walk { keep, pieces, out, .. } = walk;
+    assemble_pieces(gpx, pieces, &keep, out)
+}
+
+/// The walk over a file's points that decides where drives end (module doc).
+struct Walk<'a> {
+    gpx: &'a GpxRoute,
+    options: &'a SplitOptions,
+    timed: bool,
+    segment_starts: std::collections::HashSet<usize>,
+    part_starts: std::collections::HashSet<usize>,
+    /// Points kept (outliers and parked fixes are not).
+    keep: Vec<bool>,
+    /// (first, end) point of each drive so far.
+    pieces: Vec<(usize, usize)>,
+    out: Split,
+    /// First point of the current drive.
+    begin: usize,
+    /// Last kept point of the current drive.
+    last: usize,
+    /// Timed tracks: first fix of the current standstill candidate.
+    anchor: usize,
+}
+
+impl<'a> Walk<'a> {
+    fn new(gpx: &'a GpxRoute, options: &'a SplitOptions) -> Walk<'a> {
+        Walk {
+            gpx,
+            options,
+            timed: recorded::has_recorded_speed(gpx),
+            segment_starts: gpx.segment_starts.iter().copied().collect(),
+            part_starts: gpx.parts.iter().map(|p| p.first_point).collect(),
+            keep: vec![true; gpx.points.len()],
+            pieces: Vec::new(),
+            out: Split {
+                drives: Vec::new(),
+                bridged_m: Vec::new(),
+                cuts: Vec::new(),
+                dropped: 0,
+                outliers: 0,
+                time_outliers: 0,
+                removed_m: 0.0,
+                removed_s: 0.0,
+            },
+            begin: 0,
+            last: 0,
+            anchor: 0,
         }
-        let (a, b) = (&gpx.points[last], &gpx.points[k]);
-        let gap = step_m(a, b);
-        if gpx.from == crate::ingest::PointsFrom::Route {
+    }
+
+    fn time(&self, k: usize) -> Option<f64> {
+        self.gpx.points[k].unix_time_s.filter(|t| t.is_finite())
+    }
+
+    fn step_m(&self, a: usize, b: usize) -> f64 {
+        step_m(&self.gpx.points[a], &self.gpx.points[b])
+    }
+
+    /// Whether the step from point `a` to point `b` is possible for a car.
+    fn possible(&self, a: usize, b: usize) -> bool {
+        let d = self.step_m(a, b);
+        match (self.time(a), self.time(b)) {
+            (Some(ta), Some(tb)) if self.timed => {
+                d <= self.options.join_distance_m.min(50.0) || (tb > ta && d / (tb - ta) <= self.options.max_speed_mps)
+            }
+            _ => d <= self.options.join_distance_m,
+        }
+    }
+
+    /// Ends the current drive before point `at` and starts the next one there.
+    fn cut(&mut self, at: usize, why: Cut) {
+        self.pieces.push((self.begin, at));
+        self.out.cuts.push(why);
+        self.begin = at;
+    }
+
+    /// Handles point `k`; returns the next point to look at.
+    fn step(&mut self, k: usize) -> usize {
+        if !self.keep[k] {
+            return k + 1;
+        }
+        let gap = self.step_m(self.last, k);
+        if self.gpx.from == crate::ingest::PointsFrom::Route {
             // Route points are one planned drive: their gaps are the route. A new route joins
             // when it starts where the previous one ended.
-            if part_starts.contains(&k) && gap > options.join_distance_m {
-                cut(&mut out, &mut pieces, &mut begin, k, Cut::NewRoute(gap));
-            } else if part_starts.contains(&k) && gap > 1.0 {
-                out.bridged_m.push(gap);
+            if self.part_starts.contains(&k) && gap > self.options.join_distance_m {
+                self.cut(k, Cut::NewRoute(gap));
+            } else if self.part_starts.contains(&k) && gap > 1.0 {
+                self.out.bridged_m.push(gap);
             }
-            last = k;
-            k += 1;
-            continue;
+            self.last = k;
+            return k + 1;
         }
-        if !possible(last, k) {
-            // An outlier: a later point within reach of the last kept one.
-            let back = (k + 1..(k + 1 + options.outlier_points).min(n)).find(|&j| possible(last, j));
-            if let Some(j) = back {
-                let mut path = step_m(&gpx.points[last], &gpx.points[k]);
-                for i in k + 1..=j {
-                    path += step_m(&gpx.points[i - 1], &gpx.points[i]);
-                }
-                let detour = path - step_m(&gpx.points[last], &gpx.points[j]);
-                for flag in keep.iter_mut().take(j).skip(k) {
-                    *flag = false;
-                }
-                out.outliers += j - k;
-                out.removed_m += detour.max(0.0);
-                k = j;
-                continue;
-            }
-            cut(&mut out, &mut pieces, &mut begin, k, if timed { Cut::Jump(gap) } else { Cut::Gap(gap) });
-            last = k;
-            anchor = k;
-            k += 1;
-            continue;
+        if !self.possible(self.last, k) {
+            return self.impossible(k, gap);
         }
-        if timed && let (Some(ta), Some(tb)) = (time(last), time(k)) {
-            let dt = tb - ta;
-            let new_day = solar_day(ta, a.lon_deg) != solar_day(tb, b.lon_deg) && dt > 60.0;
-            let parked_gap = dt > options.parking_pause_s
-                && (gap / dt < options.min_gap_speed_mps || dt > options.max_bridged_gap_s);
-            if new_day || parked_gap {
-                out.removed_s += dt;
-                cut(&mut out, &mut pieces, &mut begin, k, if new_day { Cut::NewDay } else { Cut::Parked(dt) });
-                last = k;
-                anchor = k;
-                k += 1;
-                continue;
-            }
-            // A standstill with the logger on: fixes within the radius of where the car stopped.
-            if step_m(&gpx.points[anchor], b) > options.standstill_radius_m {
-                if let (Some(t_anchor), Some(t_last)) = (time(anchor), time(last))
-                    && t_last - t_anchor > options.parking_pause_s
-                {
-                    // Parked from `anchor` to `last`: the drive ends at the arrival, the next
-                    // one starts at the departure; the standing fixes between go.
-                    for flag in keep.iter_mut().take(last).skip(anchor + 1) {
-                        *flag = false;
-                    }
-                    out.removed_s += t_last - t_anchor;
-                    if anchor > begin {
-                        cut(&mut out, &mut pieces, &mut begin, last, Cut::Parked(t_last - t_anchor));
-                    } else {
-                        begin = last;
-                    }
-                }
-                anchor = k;
-            }
+        if self.timed && self.timed_step(k, gap) {
+            return k + 1;
         }
-        if starts.contains(&k) && gap > 1.0 {
-            out.bridged_m.push(gap);
+        if self.segment_starts.contains(&k) && gap > 1.0 {
+            self.out.bridged_m.push(gap);
         }
-        last = k;
-        k += 1;
+        self.last = k;
+        k + 1
     }
-    // A parking standstill at the end of the recording is no driving either.
-    if timed
-        && let (Some(t_anchor), Some(t_last)) = (time(anchor), time(last))
-        && t_last - t_anchor > options.parking_pause_s
-        && anchor >= begin
-    {
-        for flag in keep.iter_mut().take(n).skip(anchor + 1) {
-            *flag = false;
+
+    /// Point `k` cannot be reached from the last kept one: an outlier when a later point within
+    /// [`SplitOptions::outlier_points`] can (dropped, its detour counted), else a jump or gap
+    /// that ends the drive.
+    fn impossible(&mut self, k: usize, gap: f64) -> usize {
+        let n = self.gpx.points.len();
+        let back = (k + 1..(k + 1 + self.options.outlier_points).min(n)).find(|&j| self.possible(self.last, j));
+        if let Some(j) = back {
+            let mut path = self.step_m(self.last, k);
+            for i in k + 1..=j {
+                path += self.step_m(i - 1, i);
+            }
+            let detour = path - self.step_m(self.last, j);
+            self.keep[k..j].iter_mut().for_each(|flag| *flag = false);
+            self.out.outliers += j - k;
+            self.out.removed_m += detour.max(0.0);
+            return j;
         }
-        out.removed_s += t_last - t_anchor;
+        self.cut(k, if self.timed { Cut::Jump(gap) } else { Cut::Gap(gap) });
+        self.last = k;
+        self.anchor = k;
+        k + 1
     }
-    pieces.push((begin, n));
-    let all_kept = keep.iter().all(|&k| k);
+
+    /// Timed tracks: a new day or a parking pause ends the drive at point `k` (returns true,
+    /// `k` handled); a standstill longer than the parking pause that `k` leaves ends it at the
+    /// departure.
+    fn timed_step(&mut self, k: usize, gap: f64) -> bool {
+        let (Some(ta), Some(tb)) = (self.time(self.last), self.time(k)) else {
+            return false;
+        };
+        let (a, b) = (&self.gpx.points[self.last], &self.gpx.points[k]);
+        let o = self.options;
+        let dt = tb - ta;
+        let new_day = solar_day(ta, a.lon_deg) != solar_day(tb, b.lon_deg) && dt > 60.0;
+        let parked_gap = dt > o.parking_pause_s && (gap / dt < o.min_gap_speed_mps || dt > o.max_bridged_gap_s);
+        if new_day || parked_gap {
+            self.out.removed_s += dt;
+            self.cut(k, if new_day { Cut::NewDay } else { Cut::Parked(dt) });
+            self.last = k;
+            self.anchor = k;
+            return true;
+        }
+        // A standstill with the logger on: fixes within the radius of where the car stopped.
+        if self.step_m(self.anchor, k) > o.standstill_radius_m {
+            if let (Some(t_anchor), Some(t_last)) = (self.time(self.anchor), self.time(self.last))
+                && t_last - t_anchor > o.parking_pause_s
+            {
+                // Parked from `anchor` to `last`: the drive ends at the arrival, the next one
+                // starts at the departure; the standing fixes between go.
+                let (anchor, last) = (self.anchor, self.last);
+                self.keep.iter_mut().take(last).skip(anchor + 1).for_each(|flag| *flag = false);
+                self.out.removed_s += t_last - t_anchor;
+                if anchor > self.begin {
+                    self.cut(last, Cut::Parked(t_last - t_anchor));
+                } else {
+                    self.begin = last;
+                }
+            }
+            self.anchor = k;
+        }
+        false
+    }
+
+    /// The last drive: a parking standstill at the end of the recording is no driving either.
+    fn finish(&mut self) {
+        let n = self.gpx.points.len();
+        if self.timed
+            && let (Some(t_anchor), Some(t_last)) = (self.time(self.anchor), self.time(self.last))
+            && t_last - t_anchor > self.options.parking_pause_s
+            && self.anchor >= self.begin
+        {
+            self.keep[(self.anchor + 1).min(n)..].iter_mut().for_each(|flag| *flag = false);
+            self.out.removed_s += t_last - t_anchor;
+        }
+        self.pieces.push((self.begin, n));
+    }
+}
+
+/// The pieces of a walk as drives: pieces shorter than [`MIN_DRIVE_M`] dropped and counted, the
+/// cuts kept for the drives that remain.
+fn assemble_pieces(gpx: GpxRoute, pieces: Vec<(usize, usize)>, keep: &[bool], mut out: Split) -> Split {
     let length_of = |piece: &GpxRoute| -> f64 { piece.points.windows(2).map(|w| step_m(&w[0], &w[1])).sum() };
     let span_of = |piece: &GpxRoute| -> f64 {
-        let times: Vec<f64> = piece.points.iter().filter_map(|p| p.unix_time_s).collect();
-        times.last().zip(times.first()).map(|(b, a)| b - a).unwrap_or(0.0)
+        let mut times = piece.points.iter().filter_map(|p| p.unix_time_s);
+        let first = times.next();
+        first.zip(times.last()).map(|(a, b)| b - a).unwrap_or(0.0)
     };
-    if pieces.len() == 1 && all_kept {
-        let length = length_of(&gpx);
-        if gpx.points.len() < 2 || length < MIN_DRIVE_M {
+    if pieces.len() == 1 && keep.iter().all(|&k| k) {
+        if gpx.points.len() < 2 || length_of(&gpx) < MIN_DRIVE_M {
             out.dropped = 1;
             return out;
         }
@@ -335,11 +399,9 @@ pub fn split(gpx: GpxRoute, options: &SplitOptions) -> Split {
         return out;
     }
     let mut cuts = std::mem::take(&mut out.cuts).into_iter();
-    let mut first = true;
-    for (from, to) in pieces {
-        let why = if first { None } else { cuts.next() };
-        first = false;
-        let piece = sub_route(&gpx, from, to, &keep);
+    for (index, (from, to)) in pieces.into_iter().enumerate() {
+        let why = if index == 0 { None } else { cuts.next() };
+        let piece = sub_route(&gpx, from, to, keep);
         let length = length_of(&piece);
         if piece.points.len() < 2 || length < MIN_DRIVE_M {
             out.dropped += 1;

@@ -297,7 +297,18 @@ fn smooth_axes(
         }
         p_f[k] = p;
     }
-    // Backward Rauch-Tung-Striebel pass (states, and the smoothed velocity variance).
+    let (x_s, var_v) = rts_pass(t, &x_f, &x_p, &p_f, &p_p, init);
+    (x_s, var_v, rejected)
+}
+
+/// Filtered states and covariances of a forward pass (per axis and node) and its predictions.
+type States = Vec<Vec<[f64; 3]>>;
+
+/// The backward Rauch-Tung-Striebel pass over a forward pass's filtered (`x_f`, `p_f`) and
+/// predicted (`x_p`, `p_p`) states: the smoothed states and the smoothed velocity variance.
+fn rts_pass(t: &[f64], x_f: &States, x_p: &States, p_f: &[Sym], p_p: &[Sym], init: Sym) -> (States, Vec<f64>) {
+    let n = t.len();
+    let axes = x_f.len();
     let mut x_s = x_f.clone();
     let mut var_v = vec![0.0; n];
     let mut p_s = p_f.last().copied().unwrap_or(init);
@@ -341,7 +352,7 @@ fn smooth_axes(
             x_s[a][k] = s;
         }
     }
-    (x_s, var_v, rejected)
+    (x_s, var_v)
 }
 
 /// Smooths a recording's fixes (see the module doc). `fixes` must have strictly increasing
