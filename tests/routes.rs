@@ -77,7 +77,7 @@ fn every_valid_corpus_file_loads_and_every_malformed_one_is_refused() {
         .filter(|p| p.extension().is_some_and(|e| e != "md"))
         .collect();
     files.sort();
-    let (mut loaded, mut refused_no_route, mut refused_malformed, mut tolerant) = (0, 0, 0, 0);
+    let (mut loaded, mut refused_no_route, mut refused_malformed) = (0, 0, 0);
     for path in &files {
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         if corpus.malformed.contains(&name) {
@@ -109,10 +109,7 @@ fn every_valid_corpus_file_loads_and_every_malformed_one_is_refused() {
         let input = result.unwrap_or_else(|err| panic!("{name}: valid file refused: {err}"));
         let Input::Route(gpx) = input else { panic!("{name}: not a route") };
         assert_eq!(gpx.points.len(), points, "{name}: points (track or route, whichever is used)");
-        if matches!(gpx.reader, GpxReader::Tolerant { .. }) {
-            tolerant += 1;
-            assert!(gpx.warnings.iter().any(|w| w.contains("tolerant reader")), "{name}: says which path read it");
-        }
+        assert_eq!(gpx.reader, GpxReader::Streaming, "{name}: one pass per file");
         let route =
             Route::from_gpx(&gpx, Some(path), &RouteOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(route.length_m() >= 0.0 && route.grade.grade.iter().all(|g| g.is_finite() && g.abs() < 1.0), "{name}");
@@ -122,7 +119,7 @@ fn every_valid_corpus_file_loads_and_every_malformed_one_is_refused() {
         loaded += 1;
     }
     eprintln!(
-        "corpus: {loaded} valid files loaded ({tolerant} by the tolerant reader), {refused_no_route} valid files without a drivable track or route refused, {refused_malformed} malformed refused"
+        "corpus: {loaded} valid files loaded, {refused_no_route} valid files without a drivable track or route refused, {refused_malformed} malformed refused"
     );
     assert_eq!(loaded + refused_no_route + refused_malformed, files.len());
     assert!(refused_malformed >= 1 && loaded >= 1);
@@ -374,7 +371,7 @@ fn measured_reference_drives_load_with_gaps_at_standstill() {
 #[ignore = "needs ../shared/reference"]
 fn large_reference_gpx_files_stream_to_the_points_the_in_memory_reader_finds() {
     // Files above the strict parser's size are streamed from disk (never held whole): they must
-    // give exactly what the tolerant reader finds on the same bytes in memory.
+    // give exactly what the same pass finds on the same bytes in memory.
     let folder = crate::util::reference("gpx");
     let mut streamed = 0;
     for entry in std::fs::read_dir(folder).unwrap() {

@@ -30,7 +30,7 @@ fn text(data: &[u8]) -> Option<&str> {
     std::str::from_utf8(data).ok()
 }
 
-/// GPX: the streaming validation pass, the gpx crate and the tolerant reader.
+/// GPX: the one streaming validating pass.
 pub fn gpx(data: &[u8]) {
     check(routes2report::ingest::gpx::parse_gpx(data, "fuzz.gpx", "fuzz"));
 }

@@ -1,20 +1,16 @@
-//! GPX 1.0 / 1.1 ingestion: the `gpx` crate first, a tolerant streaming reader second.
+//! GPX 1.0 / 1.1 ingestion: one streaming pass per file (issue 20: no second parse).
 //!
-//! Every file is first streamed once with quick-xml ([`scan`]). That pass checks what must hold
+//! Every file is streamed once with quick-xml ([`scan`]). That pass checks what must hold
 //! for any file we accept - well-formed XML, bound namespace prefixes, a `<gpx>` root in the GPX
 //! 1.0 / 1.1 namespace (or none), no DTD entity declarations and no unknown entity references
 //! (quick-xml never expands custom entities, so an entity bomb is an error, not a memory
 //! explosion), nesting below [`MAX_DEPTH`], lat/lon present, numeric and in range on every
-//! `trkpt`, `rtept` and `wpt`, numeric `<ele>` - and collects the points, skipping every
-//! element it does not know (counted, reported as a warning).
-//!
-//! If that pass accepts the file, nesting is shallow ([`CRATE_MAX_DEPTH`]) and the file is not
-//! large ([`CRATE_MAX_BYTES`]), the `gpx` crate reads it; its result is used when it succeeds. The crate refuses some valid real files for
-//! schema strictness only (GPX 1.0 `course`/`speed`/`url` where it does not expect them, `time`
-//! or `color` on a track, `extensions` inside `trkseg`, a byte-order mark, a version such as
-//! "Unknown"); then the tolerant pass's points are used and a warning says so, with the crate's
-//! message and what was skipped. Deeply nested files never reach the crate (it is slow on
-//! them).
+//! `trkpt`, `rtept` and `wpt`, numeric `<ele>` - and collects the points (with `<time>`,
+//! `<ele>` and the device's `<speed>`), skipping every element it does not know (counted; all
+//! but extensions named in a warning). The `gpx` crate, which used to read small files a
+//! second time, refused valid real files for schema strictness only (GPX 1.0 `course`/`speed`
+//! where it did not expect them, `extensions` inside `trkseg`, a byte-order mark) and added
+//! nothing the pass does not collect.
 //!
 //! Points: all tracks and all their segments joined in file order; if the file has no track
 //! with at least two points, all routes (`rte`/`rtept`) joined in order. Waypoints only is an
@@ -32,13 +28,8 @@ use crate::error::{Error, Result};
 /// Elements nested deeper than this are refused (well-formed files from devices and apps stay
 /// below 20; the bound keeps the parser's name stack small for adversarial input).
 pub const MAX_DEPTH: usize = 262_144;
-/// Files nested deeper than this skip the `gpx` crate (it takes seconds on a 50,000-deep
-/// nesting) and are read by the tolerant reader alone.
-pub const CRATE_MAX_DEPTH: usize = 64;
-/// Files larger than this are read by the streaming reader alone: the `gpx` crate (xml-rs)
-/// needs about 150 ms per MB here, which would break the route stage's budget (a 2 MB file
-/// well under 100 ms from bytes to speed profile); the streaming pass has already validated
-/// and collected everything the route stage uses.
+/// Files up to this size are read whole before the pass (UTF-16 files always: they are
+/// transcoded first); larger ones are streamed from disk, never held whole.
 pub const CRATE_MAX_BYTES: usize = 256 * 1024;
 
 const GPX10_NS: &[u8] = b"http://www.topografix.com/GPX/1/0";
@@ -81,20 +72,17 @@ pub enum PointsFrom {
     Route,
 }
 
-/// Which reader produced the points.
+/// Which reader produced the points: the one streaming pass (issue 20: one parse per file).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum GpxReader {
-    /// The `gpx` crate read the file.
-    Crate,
-    /// The tolerant streaming reader; `reason` says why the crate did not.
-    Tolerant { reason: String },
+    /// The streaming pass validated the file and collected its points.
+    Streaming,
 }
 
 impl fmt::Display for GpxReader {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            GpxReader::Crate => f.write_str("gpx crate"),
-            GpxReader::Tolerant { .. } => f.write_str("tolerant reader"),
+            GpxReader::Streaming => f.write_str("streaming GPX reader (one validating pass)"),
         }
     }
 }
@@ -118,7 +106,7 @@ pub struct GpxRoute {
     pub segment_starts: Vec<usize>,
     /// Number of waypoints in the file (not used for the route).
     pub waypoints: usize,
-    /// Elements the tolerant pass skipped, by qualified name, with counts.
+    /// Elements the pass skipped, by qualified name, with counts.
     pub skipped: BTreeMap<String, usize>,
     pub warnings: Vec<String>,
 }
@@ -131,7 +119,7 @@ impl GpxRoute {
 }
 
 /// Reads a GPX file (see the module documentation for the two readers). Files larger than
-/// [`CRATE_MAX_BYTES`] are streamed from disk through the tolerant reader (never held whole:
+/// [`CRATE_MAX_BYTES`] are streamed from disk through the same pass (never held whole:
 /// a 2-million-point track is 130 MB of XML); smaller ones, and UTF-16 files (transcoded
 /// first), are read whole and parsed by [`parse_gpx`].
 pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
@@ -166,21 +154,7 @@ pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
         lines
     };
     let scanned = scan(input, &source, &line_at)?;
-    let reason = format!(
-        "a large file ({} KiB) is read in one fast streaming pass instead of the strict parser used up to {} KiB",
-        size / 1024,
-        CRATE_MAX_BYTES / 1024
-    );
-    let reader = if scanned.max_depth > CRATE_MAX_DEPTH {
-        GpxReader::Tolerant {
-            reason: format!(
-                "elements are nested {} levels deep (the strict parser takes up to {CRATE_MAX_DEPTH})",
-                scanned.max_depth
-            ),
-        }
-    } else {
-        GpxReader::Tolerant { reason }
-    };
+    let reader = GpxReader::Streaming;
     assemble(&source, &name, scanned.version, scanned.has_namespace, reader, scanned.collected, scanned.skipped)
 }
 
@@ -193,27 +167,7 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     let transcoded = utf16_to_utf8(bytes).transpose().map_err(|what| Error::input(source, "", what))?;
     let bytes = transcoded.as_deref().unwrap_or(bytes);
     let scanned = scan(bytes, source, &|pos| line_of(bytes, pos))?;
-    let (reader, collected) = if scanned.max_depth > CRATE_MAX_DEPTH {
-        let reason = format!(
-            "elements are nested {} levels deep (the strict parser takes up to {CRATE_MAX_DEPTH})",
-            scanned.max_depth
-        );
-        (GpxReader::Tolerant { reason }, scanned.collected)
-    } else if bytes.len() > CRATE_MAX_BYTES {
-        let reason = format!(
-            "a large file ({} KiB) is read in one fast streaming pass instead of the strict parser used up to {} KiB",
-            bytes.len() / 1024,
-            CRATE_MAX_BYTES / 1024
-        );
-        (GpxReader::Tolerant { reason }, scanned.collected)
-    } else {
-        match ::gpx::read(bytes) {
-            Ok(doc) => (GpxReader::Crate, from_crate(&doc)),
-            Err(err) => {
-                (GpxReader::Tolerant { reason: format!("the strict GPX parser refused it ({err})") }, scanned.collected)
-            }
-        }
-    };
+    let (reader, collected) = (GpxReader::Streaming, scanned.collected);
     assemble(source, stem, scanned.version, scanned.has_namespace, reader, collected, scanned.skipped)
 }
 
@@ -276,47 +230,6 @@ fn bare_point(lat_deg: f64, lon_deg: f64) -> GpxPoint {
     GpxPoint { lat_deg, lon_deg, elevation_m: None, unix_time_s: None, speed_mps: None, part: 0 }
 }
 
-fn from_crate(doc: &::gpx::Gpx) -> Collected {
-    let point = |w: &::gpx::Waypoint| {
-        let p = w.point();
-        GpxPoint {
-            elevation_m: w.elevation.filter(|e| e.is_finite() && e.abs() < super::MAX_ABS_ELEVATION_M),
-            unix_time_s: w.time.map(|t| {
-                let t: time::OffsetDateTime = t.into();
-                t.unix_timestamp_nanos() as f64 * 1e-9
-            }),
-            speed_mps: w.speed.filter(|v| v.is_finite() && (0.0..=crate::ingest::gpx::MAX_DEVICE_SPEED_MPS).contains(v)),
-            ..bare_point(p.y(), p.x())
-        }
-    };
-    let mut tracks = PartPoints::default();
-    for t in &doc.tracks {
-        tracks.start_part();
-        if let Some(part) = tracks.parts.last_mut() {
-            (part.name, part.type_) = (t.name.clone(), t.type_.clone());
-        }
-        for segment in &t.segments {
-            tracks.start_segment();
-            segment.points.iter().for_each(|w| tracks.push(point(w)));
-        }
-    }
-    let mut routes = PartPoints::default();
-    for r in &doc.routes {
-        routes.start_part();
-        if let Some(part) = routes.parts.last_mut() {
-            (part.name, part.type_) = (r.name.clone(), r.type_.clone());
-        }
-        routes.start_segment();
-        r.points.iter().for_each(|w| routes.push(point(w)));
-    }
-    Collected {
-        metadata_name: doc.metadata.as_ref().and_then(|m| m.name.clone()),
-        tracks,
-        routes,
-        waypoints: doc.waypoints.len(),
-    }
-}
-
 fn assemble(
     source: &str,
     stem: &str,
@@ -377,13 +290,14 @@ fn assemble(
     if !has_namespace {
         warnings.push(format!("{source}: root <gpx> has no GPX namespace; read as GPX {version}"));
     }
-    if let GpxReader::Tolerant { reason } = &reader {
-        let mut line = format!("{source}: read by the tolerant reader: {reason}");
-        if !skipped.is_empty() {
-            let list: Vec<String> = skipped.iter().map(|(name, n)| format!("{n} x <{name}>")).collect();
-            line.push_str(&format!("; elements not used: {}", list.join(", ")));
-        }
-        warnings.push(line);
+    // Extensions are device data the model has no use for; anything else skipped is named.
+    let unused: Vec<String> = skipped
+        .iter()
+        .filter(|(name, _)| !name.ends_with("extensions"))
+        .map(|(name, n)| format!("{n} x <{name}>"))
+        .collect();
+    if !unused.is_empty() {
+        warnings.push(format!("{source}: elements not used: {}", unused.join(", ")));
     }
     let with_ele = points.iter().filter(|p| p.elevation_m.is_some()).count();
     if with_ele == 0 {
@@ -419,7 +333,6 @@ fn assemble(
 struct Scanned {
     version: String,
     has_namespace: bool,
-    max_depth: usize,
     collected: Collected,
     skipped: BTreeMap<String, usize>,
 }
@@ -463,7 +376,7 @@ fn line_of(bytes: &[u8], pos: u64) -> usize {
     bytes[..end].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
-/// The streaming pass: validation plus tolerant point collection (see the module docs).
+/// The streaming pass: validation plus point collection (see the module docs).
 /// `input` is any buffered byte stream (bytes in memory, or a file streamed from disk);
 /// `line_at` turns a byte position into a line number for messages (error path only).
 fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> usize) -> Result<Scanned> {
@@ -471,26 +384,7 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
     reader.config_mut().check_end_names = true;
     reader.config_mut().expand_empty_elements = true;
     let mut buf = Vec::new();
-    let mut stack: Vec<Tag> = Vec::new();
-    // Depth inside an unknown element being skipped (0 = not skipping).
-    let mut skip_depth = 0usize;
-    let mut depth = 0usize;
-    let mut max_depth = 0usize;
-    let mut collected = Collected::default();
-    let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
-    let mut version = String::new();
-    let mut has_namespace = false;
-    let mut seen_root = false;
-    let mut text = String::new();
-    let mut point_kind = PointKind::Trk;
-    let mut point = bare_point(0.0, 0.0);
-    let mut bad_times = 0usize;
-    let mut empty_ele = 0usize;
-    let mut sentinel_ele = 0usize;
-    let mut lossy_text = 0usize;
-    let err_at = |reader: &quick_xml::NsReader<R>, what: String| {
-        Error::input(source, format!("line {}", line_at(reader.buffer_position())), what)
-    };
+    let mut scanner = Scanner::new(source, line_at);
     loop {
         buf.clear();
         let event = match reader.read_event_into(&mut buf) {
@@ -501,224 +395,29 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
             }
         };
         match event {
-            Event::Start(start) => {
-                let ns = match reader.resolve_element(start.name()).0 {
-                    ResolveResult::Bound(n) if n.as_ref() == GPX10_NS || n.as_ref() == GPX11_NS => Ns::Gpx,
-                    ResolveResult::Bound(n) => Ns::Other(n.as_ref().to_vec()),
-                    ResolveResult::Unbound => Ns::Unbound,
-                    ResolveResult::Unknown(prefix) => Ns::Unknown(prefix),
-                };
-                depth += 1;
-                max_depth = max_depth.max(depth);
-                if depth > MAX_DEPTH {
-                    return Err(err_at(&reader, format!("elements nested at most {MAX_DEPTH} deep")));
-                }
-                if let Ns::Unknown(prefix) = &ns {
-                    return Err(err_at(
-                        &reader,
-                        format!("a declared namespace prefix (\"{}\" is not bound)", String::from_utf8_lossy(prefix)),
-                    ));
-                }
-                // Attributes with unbound prefixes are namespace errors too.
-                if start.attributes_raw().contains(&b':') {
-                    check_attribute_prefixes(&reader, &start).map_err(|what| err_at(&reader, what))?;
-                }
-                if skip_depth > 0 {
-                    skip_depth += 1;
-                    continue;
-                }
-                let gpx_ns = matches!(ns, Ns::Gpx | Ns::Unbound);
-                let local = start.local_name();
-                let local = local.as_ref();
-                let parent = stack.last().copied();
-                let tag = if !seen_root {
-                    if local != b"gpx" {
-                        return Err(err_at(
-                            &reader,
-                            format!("a <gpx> root element, found <{}>", String::from_utf8_lossy(start.name().as_ref())),
-                        ));
-                    }
-                    match &ns {
-                        Ns::Gpx => has_namespace = true,
-                        Ns::Other(n) => {
-                            return Err(err_at(
-                                &reader,
-                                format!("the GPX 1.0 or 1.1 namespace on <gpx>, found {}", String::from_utf8_lossy(n)),
-                            ));
-                        }
-                        _ => has_namespace = false,
-                    }
-                    seen_root = true;
-                    version = attribute(&start, b"version").map_err(|what| err_at(&reader, what))?.unwrap_or_default();
-                    Some(Tag::Gpx)
-                } else if !gpx_ns {
-                    None
-                } else {
-                    match (parent, local) {
-                        (Some(Tag::Gpx), b"metadata") => Some(Tag::Metadata),
-                        (Some(Tag::Metadata), b"name") => Some(Tag::MetadataName),
-                        // GPX 1.0 has name directly under gpx.
-                        (Some(Tag::Gpx), b"name") => Some(Tag::MetadataName),
-                        (Some(Tag::Gpx), b"trk") => {
-                            collected.tracks.start_part();
-                            Some(Tag::Trk)
-                        }
-                        (Some(Tag::Gpx), b"rte") => {
-                            collected.routes.start_part();
-                            collected.routes.start_segment();
-                            Some(Tag::Rte)
-                        }
-                        (Some(Tag::Trk), b"trkseg") => {
-                            collected.tracks.start_segment();
-                            Some(Tag::Trkseg)
-                        }
-                        (Some(Tag::Trk | Tag::Rte), b"name") => Some(Tag::PartName),
-                        (Some(Tag::Trk | Tag::Rte), b"type") => Some(Tag::PartType),
-                        (Some(Tag::Trkseg), b"trkpt") | (Some(Tag::Rte), b"rtept") | (Some(Tag::Gpx), b"wpt") => {
-                            point_kind = match local {
-                                b"trkpt" => PointKind::Trk,
-                                b"rtept" => PointKind::Rte,
-                                _ => PointKind::Wpt,
-                            };
-                            point = read_lat_lon(&start).map_err(|what| err_at(&reader, what))?;
-                            Some(Tag::Point)
-                        }
-                        (Some(Tag::Point), b"ele") => Some(Tag::Ele),
-                        (Some(Tag::Point), b"time") => Some(Tag::Time),
-                        (Some(Tag::Point), b"speed") => Some(Tag::Speed),
-                        (Some(Tag::Point | Tag::Trk | Tag::Rte | Tag::Metadata | Tag::Gpx), b"extensions") => None,
-                        (Some(Tag::Point | Tag::Trk | Tag::Rte | Tag::Metadata | Tag::Gpx | Tag::Trkseg), _) => {
-                            Some(Tag::Other)
-                        }
-                        _ => None,
-                    }
-                };
-                match tag {
-                    Some(tag) => {
-                        text.clear();
-                        stack.push(tag);
-                    }
-                    None => {
-                        let qname = start.name();
-                        let name = String::from_utf8_lossy(qname.as_ref());
-                        match skipped.get_mut(name.as_ref()) {
-                            Some(count) => *count += 1,
-                            None => {
-                                skipped.insert(name.into_owned(), 1);
-                            }
-                        }
-                        skip_depth = 1;
-                    }
-                }
-            }
-            Event::End(_) => {
-                depth = depth.saturating_sub(1);
-                if skip_depth > 0 {
-                    skip_depth -= 1;
-                    continue;
-                }
-                let Some(tag) = stack.pop() else { continue };
-                match tag {
-                    Tag::MetadataName => collected.metadata_name = Some(text.trim().to_string()),
-                    Tag::PartName | Tag::PartType => {
-                        let value = Some(text.trim().to_string());
-                        let part = match stack.last() {
-                            Some(Tag::Trk) => collected.tracks.parts.last_mut(),
-                            _ => collected.routes.parts.last_mut(),
-                        };
-                        if let Some(part) = part {
-                            if tag == Tag::PartName {
-                                part.name = value;
-                            } else {
-                                part.type_ = value;
-                            }
-                        }
-                    }
-                    Tag::Ele => {
-                        let value = text.trim();
-                        if value.is_empty() {
-                            empty_ele += 1;
-                        } else {
-                            match value.parse::<f64>() {
-                                Ok(e) if e.is_finite() && e.abs() < super::MAX_ABS_ELEVATION_M => {
-                                    point.elevation_m = Some(e)
-                                }
-                                // Sentinels such as -32768 or 99999 for "no fix": missing.
-                                Ok(e) if e.is_finite() => sentinel_ele += 1,
-                                _ => {
-                                    return Err(err_at(
-                                        &reader,
-                                        format!("<ele>{value}</ele>: expected an elevation in metres (a number)"),
-                                    ));
-                                }
-                            }
-                        }
-                    }
-                    Tag::Speed => {
-                        point.speed_mps = text
-                            .trim()
-                            .parse::<f64>()
-                            .ok()
-                            .filter(|v| v.is_finite() && (0.0..=MAX_DEVICE_SPEED_MPS).contains(v))
-                    }
-                    Tag::Time => match parse_time(text.trim()) {
-                        Some(t) => point.unix_time_s = Some(t),
-                        None => bad_times += 1,
-                    },
-                    Tag::Point => match point_kind {
-                        PointKind::Wpt => collected.waypoints += 1,
-                        PointKind::Trk => collected.tracks.push(point),
-                        PointKind::Rte => collected.routes.push(point),
-                    },
-                    _ => {}
-                }
-                text.clear();
-            }
+            Event::Start(start) => scanner.start(&reader, &start)?,
+            Event::End(_) => scanner.end(&reader)?,
             Event::Text(t) => {
-                if skip_depth == 0 && wants_text(stack.last()) {
+                if scanner.wants_text() {
                     match t.xml_content() {
-                        Ok(s) => text.push_str(&s),
+                        Ok(s) => scanner.text.push_str(&s),
                         // Names in a legacy encoding (ISO-8859-1 files): kept lossily.
                         Err(_) => {
-                            lossy_text += 1;
-                            text.push_str(&String::from_utf8_lossy(t.as_ref()));
+                            scanner.lossy_text += 1;
+                            scanner.text.push_str(&String::from_utf8_lossy(t.as_ref()));
                         }
                     }
                 }
             }
             Event::CData(t) => {
-                if skip_depth == 0 && wants_text(stack.last()) {
-                    text.push_str(&String::from_utf8_lossy(t.as_ref()));
+                if scanner.wants_text() {
+                    scanner.text.push_str(&String::from_utf8_lossy(t.as_ref()));
                 }
             }
-            Event::GeneralRef(r) => {
-                let resolved = if r.is_char_ref() {
-                    match r.resolve_char_ref() {
-                        Ok(Some(c)) => c.to_string(),
-                        _ => return Err(err_at(&reader, "a valid character reference".to_string())),
-                    }
-                } else {
-                    let name = r.decode().map_err(|err| err_at(&reader, format!("UTF-8 text ({err})")))?;
-                    match quick_xml::escape::resolve_predefined_entity(&name) {
-                        Some(s) => s.to_string(),
-                        None => {
-                            return Err(err_at(
-                                &reader,
-                                format!(
-                                    "only the predefined XML entities (&{name}; is not one; custom entities are not expanded)"
-                                ),
-                            ));
-                        }
-                    }
-                };
-                if skip_depth == 0 && wants_text(stack.last()) {
-                    text.push_str(&resolved);
-                }
-            }
+            Event::GeneralRef(r) => scanner.general_ref(&reader, &r)?,
             Event::DocType(doctype) => {
-                let body = String::from_utf8_lossy(doctype.as_ref());
-                if body.contains("<!ENTITY") {
-                    return Err(err_at(
+                if String::from_utf8_lossy(doctype.as_ref()).contains("<!ENTITY") {
+                    return Err(scanner.err_at(
                         &reader,
                         "no DTD entity declarations (<!ENTITY ...> is not supported, entities are never expanded)"
                             .to_string(),
@@ -726,10 +425,13 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
                 }
             }
             Event::Eof => {
-                if depth > 0 {
-                    return Err(err_at(
+                if scanner.depth > 0 {
+                    return Err(scanner.err_at(
                         &reader,
-                        format!("well-formed XML (the file ends inside an element, {depth} still open: truncated?)"),
+                        format!(
+                            "well-formed XML (the file ends inside an element, {} still open: truncated?)",
+                            scanner.depth
+                        ),
                     ));
                 }
                 break;
@@ -737,29 +439,299 @@ fn scan<R: std::io::BufRead>(input: R, source: &str, line_at: &dyn Fn(u64) -> us
             _ => {}
         }
     }
-    if !seen_root {
-        return Err(Error::input(source, "", "a <gpx> root element (no element found)"));
+    scanner.finish()
+}
+
+/// The state of the streaming pass ([`scan`]): the open elements, what is collected, and the
+/// counts of what was skipped.
+struct Scanner<'a> {
+    source: &'a str,
+    line_at: &'a dyn Fn(u64) -> usize,
+    stack: Vec<Tag>,
+    /// Depth inside an unknown element being skipped (0 = not skipping).
+    skip_depth: usize,
+    depth: usize,
+    collected: Collected,
+    skipped: BTreeMap<String, usize>,
+    version: String,
+    has_namespace: bool,
+    seen_root: bool,
+    text: String,
+    point_kind: PointKind,
+    point: GpxPoint,
+    bad_times: usize,
+    empty_ele: usize,
+    sentinel_ele: usize,
+    lossy_text: usize,
+}
+
+impl<'a> Scanner<'a> {
+    fn new(source: &'a str, line_at: &'a dyn Fn(u64) -> usize) -> Scanner<'a> {
+        Scanner {
+            source,
+            line_at,
+            stack: Vec::new(),
+            skip_depth: 0,
+            depth: 0,
+            collected: Collected::default(),
+            skipped: BTreeMap::new(),
+            version: String::new(),
+            has_namespace: false,
+            seen_root: false,
+            text: String::new(),
+            point_kind: PointKind::Trk,
+            point: bare_point(0.0, 0.0),
+            bad_times: 0,
+            empty_ele: 0,
+            sentinel_ele: 0,
+            lossy_text: 0,
+        }
     }
-    let mut scanned = Scanned {
-        version: if version.is_empty() { "1.1".to_string() } else { version },
-        has_namespace,
-        max_depth,
-        collected,
-        skipped,
-    };
-    if bad_times > 0 {
-        *scanned.skipped.entry("time (unparsable)".to_string()).or_insert(0) += bad_times;
+
+    fn err_at<R>(&self, reader: &quick_xml::NsReader<R>, what: String) -> Error {
+        Error::input(self.source, format!("line {}", (self.line_at)(reader.buffer_position())), what)
     }
-    if empty_ele > 0 {
-        *scanned.skipped.entry("ele (empty)".to_string()).or_insert(0) += empty_ele;
+
+    /// Whether the text at hand belongs to an element whose content is read.
+    fn wants_text(&self) -> bool {
+        self.skip_depth == 0 && wants_text(self.stack.last())
     }
-    if lossy_text > 0 {
-        *scanned.skipped.entry("text (not UTF-8, kept lossily)".to_string()).or_insert(0) += lossy_text;
+
+    /// A start tag: namespace and depth checks, then what the element means.
+    fn start<R>(&mut self, reader: &quick_xml::NsReader<R>, start: &BytesStart) -> Result<()> {
+        let ns = match reader.resolve_element(start.name()).0 {
+            ResolveResult::Bound(n) if n.as_ref() == GPX10_NS || n.as_ref() == GPX11_NS => Ns::Gpx,
+            ResolveResult::Bound(n) => Ns::Other(n.as_ref().to_vec()),
+            ResolveResult::Unbound => Ns::Unbound,
+            ResolveResult::Unknown(prefix) => Ns::Unknown(prefix),
+        };
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return Err(self.err_at(reader, format!("elements nested at most {MAX_DEPTH} deep")));
+        }
+        if let Ns::Unknown(prefix) = &ns {
+            return Err(self.err_at(
+                reader,
+                format!("a declared namespace prefix (\"{}\" is not bound)", String::from_utf8_lossy(prefix)),
+            ));
+        }
+        // Attributes with unbound prefixes are namespace errors too.
+        if start.attributes_raw().contains(&b':') {
+            check_attribute_prefixes(reader, start).map_err(|what| self.err_at(reader, what))?;
+        }
+        if self.skip_depth > 0 {
+            self.skip_depth += 1;
+            return Ok(());
+        }
+        let tag = if !self.seen_root {
+            Some(self.root(reader, start, &ns)?)
+        } else if !matches!(ns, Ns::Gpx | Ns::Unbound) {
+            None
+        } else {
+            self.child(reader, start)?
+        };
+        match tag {
+            Some(tag) => {
+                self.text.clear();
+                self.stack.push(tag);
+            }
+            None => {
+                let qname = start.name();
+                let name = String::from_utf8_lossy(qname.as_ref());
+                match self.skipped.get_mut(name.as_ref()) {
+                    Some(count) => *count += 1,
+                    None => {
+                        self.skipped.insert(name.into_owned(), 1);
+                    }
+                }
+                self.skip_depth = 1;
+            }
+        }
+        Ok(())
     }
-    if sentinel_ele > 0 {
-        *scanned.skipped.entry("ele (beyond +-20 km: no-fix sentinel)".to_string()).or_insert(0) += sentinel_ele;
+
+    /// The root element: `<gpx>` in the GPX 1.0 / 1.1 namespace or none.
+    fn root<R>(&mut self, reader: &quick_xml::NsReader<R>, start: &BytesStart, ns: &Ns) -> Result<Tag> {
+        if start.local_name().as_ref() != b"gpx" {
+            return Err(self.err_at(
+                reader,
+                format!("a <gpx> root element, found <{}>", String::from_utf8_lossy(start.name().as_ref())),
+            ));
+        }
+        match ns {
+            Ns::Gpx => self.has_namespace = true,
+            Ns::Other(n) => {
+                return Err(self.err_at(
+                    reader,
+                    format!("the GPX 1.0 or 1.1 namespace on <gpx>, found {}", String::from_utf8_lossy(n)),
+                ));
+            }
+            _ => self.has_namespace = false,
+        }
+        self.seen_root = true;
+        self.version = attribute(start, b"version").map_err(|what| self.err_at(reader, what))?.unwrap_or_default();
+        Ok(Tag::Gpx)
     }
-    Ok(scanned)
+
+    /// An element inside the root: its meaning from its parent (`None`: skipped).
+    fn child<R>(&mut self, reader: &quick_xml::NsReader<R>, start: &BytesStart) -> Result<Option<Tag>> {
+        let local = start.local_name();
+        let local = local.as_ref();
+        let collected = &mut self.collected;
+        Ok(match (self.stack.last().copied(), local) {
+            (Some(Tag::Gpx), b"metadata") => Some(Tag::Metadata),
+            (Some(Tag::Metadata), b"name") => Some(Tag::MetadataName),
+            // GPX 1.0 has name directly under gpx.
+            (Some(Tag::Gpx), b"name") => Some(Tag::MetadataName),
+            (Some(Tag::Gpx), b"trk") => {
+                collected.tracks.start_part();
+                Some(Tag::Trk)
+            }
+            (Some(Tag::Gpx), b"rte") => {
+                collected.routes.start_part();
+                collected.routes.start_segment();
+                Some(Tag::Rte)
+            }
+            (Some(Tag::Trk), b"trkseg") => {
+                collected.tracks.start_segment();
+                Some(Tag::Trkseg)
+            }
+            (Some(Tag::Trk | Tag::Rte), b"name") => Some(Tag::PartName),
+            (Some(Tag::Trk | Tag::Rte), b"type") => Some(Tag::PartType),
+            (Some(Tag::Trkseg), b"trkpt") | (Some(Tag::Rte), b"rtept") | (Some(Tag::Gpx), b"wpt") => {
+                self.point_kind = match local {
+                    b"trkpt" => PointKind::Trk,
+                    b"rtept" => PointKind::Rte,
+                    _ => PointKind::Wpt,
+                };
+                self.point = read_lat_lon(start).map_err(|what| self.err_at(reader, what))?;
+                Some(Tag::Point)
+            }
+            (Some(Tag::Point), b"ele") => Some(Tag::Ele),
+            (Some(Tag::Point), b"time") => Some(Tag::Time),
+            (Some(Tag::Point), b"speed") => Some(Tag::Speed),
+            (Some(Tag::Point | Tag::Trk | Tag::Rte | Tag::Metadata | Tag::Gpx), b"extensions") => None,
+            (Some(Tag::Point | Tag::Trk | Tag::Rte | Tag::Metadata | Tag::Gpx | Tag::Trkseg), _) => Some(Tag::Other),
+            _ => None,
+        })
+    }
+
+    /// An end tag: the element's text goes where it belongs.
+    fn end<R>(&mut self, reader: &quick_xml::NsReader<R>) -> Result<()> {
+        self.depth = self.depth.saturating_sub(1);
+        if self.skip_depth > 0 {
+            self.skip_depth -= 1;
+            return Ok(());
+        }
+        let Some(tag) = self.stack.pop() else { return Ok(()) };
+        match tag {
+            Tag::MetadataName => self.collected.metadata_name = Some(self.text.trim().to_string()),
+            Tag::PartName | Tag::PartType => {
+                let value = Some(self.text.trim().to_string());
+                let part = match self.stack.last() {
+                    Some(Tag::Trk) => self.collected.tracks.parts.last_mut(),
+                    _ => self.collected.routes.parts.last_mut(),
+                };
+                if let Some(part) = part {
+                    if tag == Tag::PartName {
+                        part.name = value;
+                    } else {
+                        part.type_ = value;
+                    }
+                }
+            }
+            Tag::Ele => self.elevation(reader)?,
+            Tag::Speed => {
+                self.point.speed_mps = self
+                    .text
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite() && (0.0..=MAX_DEVICE_SPEED_MPS).contains(v))
+            }
+            Tag::Time => match parse_time(self.text.trim()) {
+                Some(t) => self.point.unix_time_s = Some(t),
+                None => self.bad_times += 1,
+            },
+            Tag::Point => match self.point_kind {
+                PointKind::Wpt => self.collected.waypoints += 1,
+                PointKind::Trk => self.collected.tracks.push(self.point),
+                PointKind::Rte => self.collected.routes.push(self.point),
+            },
+            _ => {}
+        }
+        self.text.clear();
+        Ok(())
+    }
+
+    /// `<ele>`: a number in metres; empty or a no-fix sentinel counts as missing.
+    fn elevation<R>(&mut self, reader: &quick_xml::NsReader<R>) -> Result<()> {
+        let value = self.text.trim();
+        if value.is_empty() {
+            self.empty_ele += 1;
+            return Ok(());
+        }
+        match value.parse::<f64>() {
+            Ok(e) if e.is_finite() && e.abs() < super::MAX_ABS_ELEVATION_M => self.point.elevation_m = Some(e),
+            // Sentinels such as -32768 or 99999 for "no fix": missing.
+            Ok(e) if e.is_finite() => self.sentinel_ele += 1,
+            _ => {
+                return Err(
+                    self.err_at(reader, format!("<ele>{value}</ele>: expected an elevation in metres (a number)"))
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// A character or entity reference: predefined entities only (custom ones never expand).
+    fn general_ref<R>(&mut self, reader: &quick_xml::NsReader<R>, r: &quick_xml::events::BytesRef) -> Result<()> {
+        let resolved = if r.is_char_ref() {
+            match r.resolve_char_ref() {
+                Ok(Some(c)) => c.to_string(),
+                _ => return Err(self.err_at(reader, "a valid character reference".to_string())),
+            }
+        } else {
+            let name = r.decode().map_err(|err| self.err_at(reader, format!("UTF-8 text ({err})")))?;
+            match quick_xml::escape::resolve_predefined_entity(&name) {
+                Some(s) => s.to_string(),
+                None => {
+                    return Err(self.err_at(
+                        reader,
+                        format!("only the predefined XML entities (&{name}; is not one; custom entities are not expanded)"),
+                    ));
+                }
+            }
+        };
+        if self.wants_text() {
+            self.text.push_str(&resolved);
+        }
+        Ok(())
+    }
+
+    /// The pass's result, with the skipped counts.
+    fn finish(self) -> Result<Scanned> {
+        if !self.seen_root {
+            return Err(Error::input(self.source, "", "a <gpx> root element (no element found)"));
+        }
+        let mut scanned = Scanned {
+            version: if self.version.is_empty() { "1.1".to_string() } else { self.version },
+            has_namespace: self.has_namespace,
+            collected: self.collected,
+            skipped: self.skipped,
+        };
+        for (count, what) in [
+            (self.bad_times, "time (unparsable)"),
+            (self.empty_ele, "ele (empty)"),
+            (self.lossy_text, "text (not UTF-8, kept lossily)"),
+            (self.sentinel_ele, "ele (beyond +-20 km: no-fix sentinel)"),
+        ] {
+            if count > 0 {
+                *scanned.skipped.entry(what.to_string()).or_insert(0) += count;
+            }
+        }
+        Ok(scanned)
+    }
 }
 
 fn wants_text(tag: Option<&Tag>) -> bool {
@@ -908,9 +880,9 @@ mod tests {
  </trk></gpx>"#;
 
     #[test]
-    fn reads_a_track_with_the_crate() {
+    fn reads_a_track_in_one_pass() {
         let route = parse_gpx(TRACK.as_bytes(), "t.gpx", "t").unwrap();
-        assert_eq!(route.reader, GpxReader::Crate);
+        assert_eq!(route.reader, GpxReader::Streaming);
         assert_eq!(route.points.len(), 3);
         assert_eq!(route.segment_starts, vec![0, 2]);
         assert_eq!(route.name, "A & B");
@@ -920,18 +892,15 @@ mod tests {
     }
 
     #[test]
-    fn tolerant_reader_takes_gpx10_extras_and_says_so() {
+    fn gpx10_extras_are_read_or_named() {
         let text = TRACK
             .replace("<ele>11</ele>", "<ele>11</ele><course>12</course><speed>3</speed>")
             .replace("<trkseg>", "<trkseg><extensions><x>1</x></extensions>");
         let route = parse_gpx(text.as_bytes(), "t.gpx", "t").unwrap();
-        assert!(matches!(route.reader, GpxReader::Tolerant { .. }), "{:?}", route.reader);
         assert_eq!(route.points.len(), 3);
-        assert!(
-            route.warnings.iter().any(|w| w.contains("tolerant") && w.contains("extensions")),
-            "{:?}",
-            route.warnings
-        );
+        // GPX 1.0's <speed> is the device's speed; unknown elements are named.
+        assert_eq!(route.points[1].speed_mps, Some(3.0));
+        assert!(route.warnings.iter().any(|w| w.contains("not used") && w.contains("<x>")), "{:?}", route.warnings);
     }
 
     #[test]
@@ -979,7 +948,6 @@ mod tests {
         text.push_str(&"</a>".repeat(depth));
         text.push_str("</extensions></trkpt><trkpt lat=\"1.001\" lon=\"1\"/></trkseg></trk></gpx>");
         let route = parse_gpx(text.as_bytes(), "deep.gpx", "deep").unwrap();
-        assert!(matches!(route.reader, GpxReader::Tolerant { .. }));
         assert_eq!(route.points.len(), 2);
     }
 

@@ -569,7 +569,7 @@ mod tests {
         Route {
             name: "test".into(),
             source: "test.gpx".into(),
-            reader: "gpx crate".into(),
+            reader: "streaming GPX reader".into(),
             region: None,
             note: None,
             lat_deg: vec![0.0, 0.0],

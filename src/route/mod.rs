@@ -107,7 +107,7 @@ pub struct Route {
     pub name: String,
     /// File path as given.
     pub source: String,
-    /// Which reader read the GPX ("gpx crate", "tolerant reader").
+    /// Which reader read the GPX (the one streaming pass).
     pub reader: String,
     /// Region by location (Japan, Austria) for the default grid mix; `None` elsewhere.
     pub region: Option<Grid>,
