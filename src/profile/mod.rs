@@ -708,6 +708,37 @@ mod tests {
     }
 
     #[test]
+    fn bends_of_an_untagged_route_are_taken_at_the_lateral_acceleration_bound() {
+        // 1 km east, a right-angle corner, 1 km north (a point every 10 m), no stops.
+        let m_per_deg = 111_195.0;
+        let (mut lat, mut lon) = (Vec::new(), Vec::new());
+        for k in 0..=100 {
+            lat.push(0.0);
+            lon.push(k as f64 * 10.0 / m_per_deg);
+        }
+        for k in 1..=100 {
+            lat.push(k as f64 * 10.0 / m_per_deg);
+            lon.push(1000.0 / m_per_deg);
+        }
+        let mut route = straight_route(&[(0.0, 2000.0, "highway")]);
+        route.distance_m = crate::route::cumulative_distance(&lat, &lon);
+        (route.lat_deg, route.lon_deg) = (lat, lon);
+        let profile = build(&route, &ProfileSpec::preset("p1").unwrap(), 1).unwrap();
+        let near = |d: f64| profile.distance_m.iter().position(|&x| x >= d).unwrap();
+        // The chord of ±50 m across the corner gives R = 35 m: sqrt(3 x 35) = 10.3 m/s at the
+        // corner's node (the 0.1 s samples around it, on ramps over 24 m, read up to 0.5 more).
+        let corner = profile.cycle.speed_mps[near(990.0)..near(1010.0)].iter().copied().fold(f64::MAX, f64::min);
+        assert!(corner < 10.9 && corner > 9.5, "{corner}");
+        let straight = profile.cycle.speed_mps[near(400.0)];
+        assert!((straight - kmh_to_mps(80.0)).abs() < 0.1, "the straight keeps the class speed: {straight}");
+        assert!(profile.curve_limited > 0);
+        // A sidecar's route keeps the thesis's profile.
+        route.class_source = ClassSource::Sidecar("x.toml".into());
+        let thesis = build(&route, &ProfileSpec::preset("p1").unwrap(), 1).unwrap();
+        assert_eq!(thesis.curve_limited, 0);
+    }
+
+    #[test]
     fn unknown_class_is_an_input_error() {
         let route = straight_route(&[(0.0, 1000.0, "gravel")]);
         let err = build(&route, &ProfileSpec::preset("p1").unwrap(), 1).unwrap_err().to_string();
