@@ -273,7 +273,7 @@ pub fn from_csv_reader<R: std::io::Read>(
         .iter()
         .map(|h| h.trim_start_matches('\u{feff}').to_string())
         .collect();
-    let layout = Layout::detect(&headers, source, columns)?;
+    let mut layout = Layout::detect(&headers, source, columns)?;
     let mut samples = Samples::new(&layout);
     let mut record = csv::ByteRecord::new();
     let mut rows = 0usize;
@@ -290,6 +290,13 @@ pub fn from_csv_reader<R: std::io::Read>(
             samples.reserve(estimate.min(crate::limits::MAX_POINTS + 1));
         }
         let line = crate::csv_input::record_line(&record) as usize;
+        // A units row under the header (`s`, `km/h`): the columns' units, not data.
+        if rows == 1 {
+            let text = |col: usize| record.get(col).and_then(|b| std::str::from_utf8(b).ok()).unwrap_or("");
+            if layout.units_row(text(layout.time_col), text(layout.speed_col), columns) {
+                continue;
+            }
+        }
         if record.iter().all(|f| f.trim_ascii().is_empty()) {
             samples.skipped_empty += 1;
             continue;
@@ -321,7 +328,7 @@ pub fn load_spreadsheet(path: &Path, columns: &DriveColumns) -> Result<MeasuredD
         .iter()
         .map(|c| c.to_string().trim().to_string())
         .collect();
-    let layout = Layout::detect(&headers, &source, columns)?;
+    let mut layout = Layout::detect(&headers, &source, columns)?;
     let mut samples = Samples::new(&layout);
     let start_row = range.start().map(|(r, _)| r as usize).unwrap_or(0) + 1;
     for (k, row) in rows.enumerate() {
@@ -337,6 +344,15 @@ pub fn load_spreadsheet(path: &Path, columns: &DriveColumns) -> Result<MeasuredD
             Some(Data::Error(_)) => CellRef::Text("#ERROR"),
             Some(Data::Empty) | None => CellRef::Empty,
         };
+        if k == 0 {
+            let text = |col: usize| match row.get(col) {
+                Some(Data::String(s)) => s.as_str(),
+                _ => "",
+            };
+            if layout.units_row(text(layout.time_col), text(layout.speed_col), columns) {
+                continue;
+            }
+        }
         if (0..row.len()).all(|c| matches!(cell(c), CellRef::Empty)) {
             samples.skipped_empty += 1;
             continue;
@@ -513,6 +529,24 @@ struct Layout {
 }
 
 impl Layout {
+    /// The first data row as a units row (`s` / `ms` and `km/h` / `m/s` / `mph` under the
+    /// header, as spreadsheet exports write them): true when both cells are units, which then
+    /// apply where no flag gave one.
+    fn units_row(&mut self, time: &str, speed: &str, columns: &DriveColumns) -> bool {
+        let clean = |t: &str| t.trim().trim_matches(|c| matches!(c, '[' | ']' | '(' | ')')).to_string();
+        let (Some(time_unit), Some(speed_unit)) = (TimeUnit::parse(&clean(time)), SpeedUnit::parse(&clean(speed)))
+        else {
+            return false;
+        };
+        if columns.time_unit.is_none() {
+            self.time_unit = time_unit;
+        }
+        if columns.speed_unit.is_none() {
+            self.speed_unit = speed_unit;
+        }
+        true
+    }
+
     /// Header detection: the flags' names, else the header conventions above.
     fn detect(headers: &[String], source: &str, columns: &DriveColumns) -> Result<Layout> {
         let (time_col, time_unit) = match &columns.time {
@@ -979,6 +1013,14 @@ mod tests {
         assert_eq!(parse_decimal_comma("12,5"), Some(12.5));
         assert_eq!(parse_decimal_comma("12.5"), Some(12.5));
         assert_eq!(parse_decimal_comma("1,2,5"), None);
+    }
+
+    #[test]
+    fn a_units_row_under_the_header_gives_the_units() {
+        let d = drive("time,speed\ns,m/s\n0,0\n1,10\n2,0\n").unwrap();
+        assert_eq!(d.speed_mps, vec![0.0, 10.0, 0.0]);
+        let d = drive("Time;Speed\n[ms];[mph]\n0;0\n1000;10\n2000;0\n").unwrap();
+        assert!((d.speed_mps[1] - 4.4704).abs() < 1e-9 && (d.time_s[2] - 2.0).abs() < 1e-12, "{d:?}");
     }
 
     #[test]
