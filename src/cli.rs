@@ -95,6 +95,8 @@ impl ReportArgs {
                 seed: self.seed,
                 columns: self.drive.columns()?,
                 join_distance_m: self.drive.join_distance()?,
+                parking_pause_s: self.drive.parking_pause()?,
+                street_class: self.drive.street_class.clone(),
             },
             overrides: self.run.overrides()?,
         })
@@ -116,10 +118,27 @@ pub struct DriveArgs {
     /// Measured drives: unit of the speed column (kmh, mps, mph).
     #[arg(long = "speed-unit")]
     pub speed_unit: Option<String>,
+    /// Measured drives: name of the latitude column (default: by header, e.g. lat, Latitude [deg]).
+    #[arg(long = "lat-col")]
+    pub lat_col: Option<String>,
+    /// Measured drives: name of the longitude column (default: by header, e.g. lon, lng).
+    #[arg(long = "lon-col")]
+    pub lon_col: Option<String>,
+    /// Measured drives: name of the elevation column (default: by header, e.g. elevation_m, alt).
+    #[arg(long = "ele-col")]
+    pub ele_col: Option<String>,
     /// GPX: largest gap between tracks, segments or routes (or between two points) that still
     /// continues one drive, m; a larger gap starts a new drive.
     #[arg(long = "join-distance-m", default_value_t = crate::drive::DEFAULT_JOIN_DISTANCE_M)]
     pub join_distance_m: f64,
+    /// GPX tracks: a standstill or a recording pause longer than this ends a drive (a parking
+    /// stop), s.
+    #[arg(long = "parking-pause-s", default_value_t = crate::drive::DEFAULT_PARKING_PAUSE_S)]
+    pub parking_pause_s: f64,
+    /// GPX routes: the street class where neither a sidecar nor the file says one (small,
+    /// main, highway, or a class of the profile).
+    #[arg(long = "street-class")]
+    pub street_class: Option<String>,
 }
 
 impl DriveArgs {
@@ -127,8 +146,14 @@ impl DriveArgs {
     pub fn columns(&self) -> crate::error::Result<crate::ingest::DriveColumns> {
         use crate::error::Error;
         use crate::ingest::{DriveColumns, SpeedUnit, TimeUnit};
-        let mut columns =
-            DriveColumns { time: self.time_col.clone(), speed: self.speed_col.clone(), ..DriveColumns::default() };
+        let mut columns = DriveColumns {
+            time: self.time_col.clone(),
+            speed: self.speed_col.clone(),
+            lat: self.lat_col.clone(),
+            lon: self.lon_col.clone(),
+            elevation: self.ele_col.clone(),
+            ..DriveColumns::default()
+        };
         if let Some(unit) = &self.time_unit {
             columns.time_unit = Some(
                 TimeUnit::parse(unit).ok_or_else(|| Error::input("--time-unit", unit, "one of: s, ms, timestamp"))?,
@@ -140,6 +165,15 @@ impl DriveArgs {
             );
         }
         Ok(columns)
+    }
+
+    /// The parking pause, checked.
+    pub fn parking_pause(&self) -> crate::error::Result<f64> {
+        let p = self.parking_pause_s;
+        if !(p.is_finite() && p > 0.0) {
+            return Err(crate::error::Error::input("--parking-pause-s", p.to_string(), "a duration > 0 s"));
+        }
+        Ok(p)
     }
 
     /// The join distance, checked.

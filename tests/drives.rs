@@ -51,7 +51,7 @@ fn recorded_gpx_speed_is_the_default_and_lasts_the_recording() {
     assert!((duration - span).abs() < 0.03 * span, "duration {duration} vs time span {span}");
     assert!(rows.iter().all(|r| r["scenario"].starts_with("real-drive")), "a file is a real drive: {rows:?}");
     let page = std::fs::read_to_string(dir.path().join("gpsbabel__sbn-v13/index.html")).unwrap();
-    assert!(page.contains("Recorded speed") && page.contains("standstill jitter"), "the page says what was cleaned");
+    assert!(page.contains("Recorded speed") && page.contains("Kalman"), "the page says what was cleaned");
     // simulate and profile agree; --profile p1 still gives the synthetic drive.
     let json = run_json(&["simulate", "--cycle", path.to_str().unwrap(), "--vehicle", "leaf-ze0", "--format", "json"]);
     assert!((json["duration_s"].as_f64().unwrap() - span).abs() < 0.03 * span, "{json}");
@@ -325,4 +325,460 @@ fn three_routes_report() -> tempfile::TempDir {
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     dir
+}
+
+/// Issue 21: recordings of a known drive, made as a phone makes them, give the drive's energy
+/// and distance. The drive: WLTC class 3b laid along a winding road with hills (at most about
+/// 7.5 % grade), exact at 1 Hz. The recordings: 3 m horizontal and 5 m vertical noise
+/// correlated over 20 s (first-order Gauss-Markov), white 1 m on top, five multipath jumps of
+/// 20-60 m lasting 1-4 s, three dropouts of 6-15 s; and sparse variants logging every 5 s and
+/// every 10 s. Seeded (ChaCha8), so the test is deterministic.
+mod noisy_recordings {
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, Normal};
+    use routes2report::cycle::{Cycle, DriveKind, GradeProfile};
+    use routes2report::drive::{DriveOptions, load};
+    use routes2report::model::{Mode, SimOptions, avm};
+    use routes2report::scenario::Scenario;
+    use routes2report::vehicle::Vehicle;
+
+    const R: f64 = 6_371_008.8;
+    const LAT0: f64 = 47.3;
+    const LON0: f64 = 11.4;
+
+    fn height(s: f64) -> f64 {
+        600.0 + 20.0 * (std::f64::consts::TAU * s / 2500.0).sin() + 4.0 * (std::f64::consts::TAU * s / 1000.0 + 0.5).sin()
+    }
+
+    fn heading(s: f64) -> f64 {
+        0.8 * (std::f64::consts::TAU * s / 2000.0).sin() + 0.25 * (std::f64::consts::TAU * s / 600.0 + 1.0).sin()
+    }
+
+    /// The road: position (east, north) per metre of distance.
+    fn road(length_m: f64) -> Vec<(f64, f64)> {
+        let n = length_m.ceil() as usize + 2;
+        let mut out = Vec::with_capacity(n);
+        let (mut x, mut y) = (0.0, 0.0);
+        for k in 0..n {
+            out.push((x, y));
+            let th = heading(k as f64 + 0.5);
+            x += th.sin();
+            y += th.cos();
+        }
+        out
+    }
+
+    fn at(road: &[(f64, f64)], s: f64) -> (f64, f64) {
+        let k = (s.floor() as usize).min(road.len() - 2);
+        let w = s - k as f64;
+        (road[k].0 + w * (road[k + 1].0 - road[k].0), road[k].1 + w * (road[k + 1].1 - road[k].1))
+    }
+
+    pub struct Truth {
+        pub cycle: Cycle,
+        time_s: Vec<f64>,
+        distance_m: Vec<f64>,
+        pub max_grade: f64,
+    }
+
+    pub fn truth() -> Truth {
+        let wltc = Cycle::built_in("wltc").expect("built-in WLTC 3b");
+        let mut distance_m = vec![0.0];
+        for k in 1..wltc.time_s.len() {
+            let ds = 0.5 * (wltc.speed_mps[k] + wltc.speed_mps[k - 1]) * (wltc.time_s[k] - wltc.time_s[k - 1]);
+            distance_m.push(distance_m[k - 1] + ds);
+        }
+        let length = *distance_m.last().unwrap();
+        let grid: Vec<f64> = (0..=(length / 5.0).ceil() as usize).map(|k| k as f64 * 5.0).collect();
+        let grade: Vec<f64> = grid
+            .iter()
+            .map(|&s| {
+                let tan = (height(s + 0.5) - height(s - 0.5)) / 1.0;
+                tan / (1.0 + tan * tan).sqrt()
+            })
+            .collect();
+        let max_grade = grade.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+        let cycle = Cycle::new("wltc-road", "test", DriveKind::MeasuredDrive, wltc.time_s.clone(), wltc.speed_mps.clone())
+            .unwrap()
+            .with_grade(GradeProfile { distance_m: grid, grade });
+        Truth { time_s: wltc.time_s.clone(), distance_m, cycle, max_grade }
+    }
+
+    /// First-order Gauss-Markov noise at 1 Hz: sigma, correlation time tau.
+    fn markov(rng: &mut ChaCha8Rng, n: usize, sigma: f64, tau_s: f64) -> Vec<f64> {
+        let phi = (-1.0 / tau_s).exp();
+        let normal = Normal::new(0.0, 1.0).unwrap();
+        let mut v = sigma * normal.sample(rng);
+        (0..n)
+            .map(|_| {
+                v = phi * v + (1.0 - phi * phi).sqrt() * sigma * normal.sample(rng);
+                v
+            })
+            .collect()
+    }
+
+    pub fn recording(truth: &Truth, seed: u64, every_s: usize) -> String {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = truth.time_s.len();
+        let road = road(*truth.distance_m.last().unwrap());
+        let (nx, ny, nz) = (markov(&mut rng, n, 3.0, 20.0), markov(&mut rng, n, 3.0, 20.0), markov(&mut rng, n, 5.0, 20.0));
+        let white = Normal::new(0.0, 1.0).unwrap();
+        let mut jump = vec![(0.0, 0.0); n];
+        for _ in 0..5 {
+            let (start, len) = (rng.random_range(100..n - 100), rng.random_range(1..=4));
+            let (size, dir) = (rng.random_range(20.0..60.0), rng.random_range(0.0..std::f64::consts::TAU));
+            for j in jump.iter_mut().skip(start).take(len) {
+                *j = (size * dir.sin(), size * dir.cos());
+            }
+        }
+        let mut dropped = vec![false; n];
+        for _ in 0..3 {
+            let (start, len) = (rng.random_range(100..n - 100), rng.random_range(6..=15));
+            dropped.iter_mut().skip(start).take(len).for_each(|d| *d = true);
+        }
+        let mut xml = String::from(
+            r#"<?xml version="1.0"?><gpx version="1.1" creator="test" xmlns="http://www.topografix.com/GPX/1/1"><trk><name>wltc</name><trkseg>"#,
+        );
+        for k in 0..n {
+            if (dropped[k] || k % every_s != 0) && k + 1 != n {
+                continue;
+            }
+            let (x, y) = at(&road, truth.distance_m[k]);
+            let x = x + nx[k] + jump[k].0 + white.sample(&mut rng);
+            let y = y + ny[k] + jump[k].1 + white.sample(&mut rng);
+            let ele = height(truth.distance_m[k]) + nz[k] + white.sample(&mut rng);
+            let lat = LAT0 + (y / R).to_degrees();
+            let lon = LON0 + (x / (R * LAT0.to_radians().cos())).to_degrees();
+            let t = time::OffsetDateTime::from_unix_timestamp(1_700_000_000 + truth.time_s[k] as i64).unwrap();
+            let stamp = t.format(&time::format_description::well_known::Rfc3339).unwrap();
+            xml.push_str(&format!(
+                r#"<trkpt lat="{lat:.7}" lon="{lon:.7}"><ele>{ele:.1}</ele><time>{stamp}</time></trkpt>"#
+            ));
+        }
+        xml.push_str("</trkseg></trk></gpx>");
+        xml
+    }
+
+    pub fn energies(cycle: &Cycle) -> (f64, f64, f64) {
+        let scenario = Scenario::real_drive();
+        let options = SimOptions::default();
+        let vehicles = Vehicle::built_ins();
+        let leaf = vehicles.iter().find(|v| v.name == "leaf-ze0").unwrap();
+        let x5 = vehicles.iter().find(|v| v.name == "x5-40e").unwrap();
+        let (ev, _) = avm::simulate(leaf, &scenario, Mode::Electric, cycle, &options).unwrap();
+        let (ice, _) = avm::simulate(x5, &scenario, Mode::Ice, cycle, &options).unwrap();
+        assert!(ev.completed && ice.completed);
+        (ev.energy_kwh, ice.fuel_l, ev.distance_km)
+    }
+
+    #[test]
+    fn noisy_recordings_give_the_drives_energy_and_distance() {
+        let truth = truth();
+        assert!(truth.max_grade > 0.06 && truth.max_grade < 0.08, "{}", truth.max_grade);
+        let (ev_true, fuel_true, km_true) = energies(&truth.cycle);
+        let dir = tempfile::tempdir().unwrap();
+        let mut report = Vec::new();
+        for (seed, every) in [(1u64, 1usize), (2, 1), (3, 1), (4, 5), (5, 10)] {
+            let path = dir.path().join(format!("rec-{seed}-{every}.gpx"));
+            std::fs::write(&path, recording(&truth, seed, every)).unwrap();
+            let loaded = load(&path, &DriveOptions::default()).unwrap();
+            assert_eq!(loaded.drives.len(), 1, "one drive: {:?}", loaded.provenance);
+            let cycle = loaded.drives[0].cycle();
+            let (ev, fuel, km) = energies(cycle);
+            let accel = cycle
+                .time_s
+                .windows(2)
+                .zip(cycle.speed_mps.windows(2))
+                .map(|(t, v)| ((v[1] - v[0]) / (t[1] - t[0])).abs())
+                .fold(0.0f64, f64::max);
+            let grade = cycle.grade.as_ref().map(|g| g.grade.iter().fold(0.0f64, |m, x| m.max(x.abs()))).unwrap_or(0.0);
+            let line = format!(
+                "seed {seed} every {every} s: energy {:+.2} %, fuel {:+.2} %, distance {:+.2} %, max accel {accel:.2} m/s², max grade {:.2} % (road {:.2} %)",
+                (ev / ev_true - 1.0) * 100.0,
+                (fuel / fuel_true - 1.0) * 100.0,
+                (km / km_true - 1.0) * 100.0,
+                grade * 100.0,
+                truth.max_grade * 100.0
+            );
+            println!("{line}");
+            report.push((line, ev / ev_true - 1.0, fuel / fuel_true - 1.0, km / km_true - 1.0, accel, grade));
+        }
+        for (line, ev, fuel, km, accel, grade) in &report {
+            assert!(ev.abs() <= 0.03 && fuel.abs() <= 0.03, "{line}");
+            assert!(km.abs() <= 0.015, "{line}");
+            assert!(*accel <= 4.0, "{line}");
+            assert!(*grade <= truth.max_grade + 0.02, "{line}");
+        }
+    }
+}
+
+/// How the filter's defaults were chosen (`cargo test --release -- noisy_scan --ignored
+/// --nocapture`): jerk spectral density x fix sigma x bias correction over eight recordings;
+/// per recording energy / fuel / distance error in %.
+mod noisy_scan {
+    #[test]
+    #[ignore = "parameter scan, prints a table"]
+    fn scan() {
+        use super::noisy_recordings::*;
+        let truth = truth();
+        let (ev_true, fuel_true, km_true) = energies(&truth.cycle);
+        let recs: Vec<_> = [(1u64, 1usize), (2, 1), (3, 1), (4, 5), (5, 10), (6, 1), (7, 5), (8, 3)]
+            .iter()
+            .map(|&(s, e)| routes2report::ingest::gpx::parse_gpx(recording(&truth, s, e).as_bytes(), "t.gpx", "t").unwrap())
+            .collect();
+        for window in [200.0, 300.0, 400.0, 600.0] {
+            for baseline in [50.0, 200.0, 400.0] {
+                let mut o = routes2report::drive::recorded::RecordedOptions::default();
+                o.heights.smoothing_window_m = window;
+                o.heights.grade_baseline_m = baseline;
+                let mut worst = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+                let mut line = String::new();
+                for gpx in &recs {
+                    let (c, _) = routes2report::drive::recorded::recorded_cycle(gpx, &o).unwrap();
+                    let (ev, fuel, km) = energies(&c);
+                    let (e, f, d) = (ev / ev_true - 1.0, fuel / fuel_true - 1.0, km / km_true - 1.0);
+                    let g = c.grade.as_ref().map(|g| g.grade.iter().fold(0.0f64, |m, x| m.max(x.abs()))).unwrap_or(0.0);
+                    worst = (worst.0.max(e.abs()), worst.1.max(f.abs()), worst.2.max(d.abs()), worst.3.max(g));
+                    line.push_str(&format!(" {:+.1}/{:+.1}", e * 100.0, f * 100.0));
+                }
+                println!(
+                    "heights window {window} baseline {baseline}: worst energy {:.2} fuel {:.2} distance {:.2} grade {:.2} (road {:.2}) |{line}",
+                    worst.0 * 100.0,
+                    worst.1 * 100.0,
+                    worst.2 * 100.0,
+                    worst.3 * 100.0,
+                    truth.max_grade * 100.0
+                );
+            }
+        }
+        for q in [0.1, 0.2, 0.5, 1.0] {
+            for sigma in [3.0, 4.0, 6.0] {
+                for bias in [false, true] {
+                    let mut o = routes2report::drive::recorded::RecordedOptions::default();
+                    o.filter.jerk_psd = q;
+                    o.filter.position_sigma_m = sigma;
+                    o.filter.speed_bias_correction = bias;
+                    let mut worst = (0.0f64, 0.0f64, 0.0f64);
+                    let mut line = String::new();
+                    for gpx in &recs {
+                        let (c, _) = routes2report::drive::recorded::recorded_cycle(gpx, &o).unwrap();
+                        let (ev, fuel, km) = energies(&c);
+                        let (e, f, d) = (ev / ev_true - 1.0, fuel / fuel_true - 1.0, km / km_true - 1.0);
+                        worst = (worst.0.max(e.abs()), worst.1.max(f.abs()), worst.2.max(d.abs()));
+                        line.push_str(&format!(" {:+.1}/{:+.1}/{:+.1}", e * 100.0, f * 100.0, d * 100.0));
+                    }
+                    println!("q {q} sigma {sigma} bias {bias}: worst {:.2} {:.2} {:.2} |{line}", worst.0 * 100.0, worst.1 * 100.0, worst.2 * 100.0);
+                }
+            }
+        }
+    }
+}
+
+/// Issue 21, drives from what the file is: GPX text of timed track points `(lat, lon, unix s)`
+/// per track.
+fn timed_gpx(tracks: &[Vec<(f64, f64, i64)>]) -> String {
+    let mut xml = String::from(
+        r#"<?xml version="1.0"?><gpx version="1.1" creator="test" xmlns="http://www.topografix.com/GPX/1/1">"#,
+    );
+    for (k, points) in tracks.iter().enumerate() {
+        xml.push_str(&format!("<trk><name>T{}</name><trkseg>", k + 1));
+        for &(lat, lon, t) in points {
+            let stamp = time::OffsetDateTime::from_unix_timestamp(t)
+                .unwrap()
+                .format(&time::format_description::well_known::Rfc3339)
+                .unwrap();
+            xml.push_str(&format!(r#"<trkpt lat="{lat:.7}" lon="{lon:.7}"><time>{stamp}</time></trkpt>"#));
+        }
+        xml.push_str("</trkseg></trk>");
+    }
+    xml.push_str("</gpx>");
+    xml
+}
+
+/// A straight drive north from `lat0` at `speed_mps`, a fix every `every_s` from `t0` for `secs`.
+fn north(lat0: f64, t0: i64, speed_mps: f64, secs: i64, every_s: i64) -> Vec<(f64, f64, i64)> {
+    (0..=secs / every_s)
+        .map(|k| {
+            let s = speed_mps * (k * every_s) as f64;
+            (lat0 + s / 111_195.0, 11.0, t0 + k * every_s)
+        })
+        .collect()
+}
+
+fn load_text(dir: &Path, name: &str, text: &str) -> routes2report::drive::LoadedInput {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    routes2report::drive::load(&path, &routes2report::drive::DriveOptions::default()).unwrap()
+}
+
+fn drive_km(loaded: &routes2report::drive::LoadedInput, k: usize) -> f64 {
+    let c = loaded.drives[k].cycle();
+    routes2report::cycle::key_data_of(&c.time_s, &c.speed_mps).distance_m / 1000.0
+}
+
+#[test]
+fn drives_end_where_the_trip_ends_and_continue_across_driven_gaps() {
+    let dir = tempfile::tempdir().unwrap();
+    let t0 = 1_700_000_000;
+    // Logged every 60 s at 120 km/h: one drive of its full length (was "shorter than 10 m").
+    let sparse = load_text(dir.path(), "sparse.gpx", &timed_gpx(&[north(48.0, t0, 33.3, 1800, 60)]));
+    assert_eq!(sparse.drives.len(), 1);
+    assert!((drive_km(&sparse, 0) - 60.0).abs() < 1.0, "{}", drive_km(&sparse, 0));
+    // A logger that skipped 3 minutes while driving at 50 km/h: one drive.
+    let mut gap = north(48.0, t0, 13.9, 600, 1);
+    gap.retain(|p| !(300..480).contains(&(p.2 - t0)));
+    let gapped = load_text(dir.path(), "gapped.gpx", &timed_gpx(&[gap]));
+    assert_eq!(gapped.drives.len(), 1, "{:?}", gapped.provenance);
+    assert!((drive_km(&gapped, 0) - 8.34).abs() < 0.1, "{}", drive_km(&gapped, 0));
+    // One fix 11 km off: dropped alone, counted on the page.
+    let mut off = north(48.0, t0, 13.9, 600, 1);
+    off[300].0 += 0.1;
+    let outlier = load_text(dir.path(), "outlier.gpx", &timed_gpx(&[off]));
+    assert_eq!(outlier.drives.len(), 1);
+    assert!(outlier.provenance.iter().any(|(_, v)| v.contains("1 outlier fix")), "{:?}", outlier.provenance);
+    // One timestamp an hour ahead: dropped alone, the rest of the drive stays.
+    let mut ahead = north(48.0, t0, 13.9, 600, 1);
+    ahead[200].2 += 3600;
+    let ahead = load_text(dir.path(), "ahead.gpx", &timed_gpx(&[ahead]));
+    assert_eq!(ahead.drives.len(), 1, "{:?}", ahead.provenance);
+    assert!((drive_km(&ahead, 0) - 8.34).abs() < 0.1, "{}", drive_km(&ahead, 0));
+    // Parked an hour inside one track (the logger on): two drives, the hour not driven.
+    let mut parked = north(48.0, t0, 13.9, 600, 1);
+    let end = *parked.last().unwrap();
+    parked.extend((1..=3600).map(|k| (end.0, end.1, end.2 + k)));
+    parked.extend(north(end.0, end.2 + 3601, 13.9, 600, 1));
+    let parked = load_text(dir.path(), "parked.gpx", &timed_gpx(&[parked]));
+    assert_eq!(parked.drives.len(), 2, "{:?}", parked.provenance);
+    let span: f64 = parked.drives.iter().map(|d| d.cycle().duration_s()).sum();
+    assert!(span < 1300.0, "the parked hour is not driven: {span} s");
+    assert!(parked.provenance.iter().any(|(_, v)| v.contains("parked")), "{:?}", parked.provenance);
+    // Three tracks on three days: three drives.
+    let days: Vec<Vec<(f64, f64, i64)>> = (0..3).map(|d| north(48.0, t0 + d * 86_400, 13.9, 600, 1)).collect();
+    let days = load_text(dir.path(), "days.gpx", &timed_gpx(&days));
+    assert_eq!(days.drives.len(), 3, "{:?}", days.provenance);
+}
+
+#[test]
+fn a_planned_route_is_one_drive_of_its_full_length() {
+    // 300 route points 2 km apart (a router's export along a motorway): one drive, 598 km.
+    let dir = tempfile::tempdir().unwrap();
+    let mut xml = String::from(
+        r#"<?xml version="1.0"?><gpx version="1.1" creator="test" xmlns="http://www.topografix.com/GPX/1/1"><rte><name>I-65</name>"#,
+    );
+    for k in 0..300 {
+        xml.push_str(&format!(r#"<rtept lat="{:.6}" lon="-86.5"></rtept>"#, 34.0 + k as f64 * 2000.0 / 111_195.0));
+    }
+    xml.push_str("</rte></gpx>");
+    let loaded = load_text(dir.path(), "route.gpx", &xml);
+    assert_eq!(loaded.drives.len(), 1, "{:?}", loaded.provenance);
+    assert!((loaded.routes[0].length_m() / 1000.0 - 598.0).abs() < 2.0, "{}", loaded.routes[0].length_m());
+}
+
+#[test]
+fn every_drive_of_a_file_is_a_row_with_its_own_run_id() {
+    let dir = tempfile::tempdir().unwrap();
+    let t0 = 1_700_000_000;
+    let days: Vec<Vec<(f64, f64, i64)>> = (0..3).map(|d| north(48.0, t0 + d * 86_400, 13.9, 300, 1)).collect();
+    let path = dir.path().join("days.gpx");
+    std::fs::write(&path, timed_gpx(&days)).unwrap();
+    let out = dir.path().join("out");
+    let output = run(&[path.to_str().unwrap(), "--vehicle", "leaf-ze0", "--out", out.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let rows: Vec<_> = results(&out.join("days")).into_iter().filter(|r| r["model"] == "avm").collect();
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    let ids: std::collections::HashSet<&String> = rows.iter().map(|r| &r["run_id"]).collect();
+    assert_eq!(ids.len(), 3, "run_id unique per row: {rows:?}");
+    let page = std::fs::read_to_string(out.join("days/index.html")).unwrap();
+    assert!(page.contains("Trip total"), "a trip total on the page");
+    // The portfolio: a row per drive, unique ids.
+    let manifest = dir.path().join("portfolio.toml");
+    std::fs::write(&manifest, "routes = [\"days.gpx\"]\nvehicles = [\"leaf-ze0\"]\nprofiles = [\"recorded\"]\n").unwrap();
+    let pout = dir.path().join("pf");
+    let output = run(&["portfolio", manifest.to_str().unwrap(), "--out", pout.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let rows = results(&pout);
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    let ids: std::collections::HashSet<&String> = rows.iter().map(|r| &r["run_id"]).collect();
+    assert_eq!(ids.len(), 3, "{rows:?}");
+    assert!(rows.iter().all(|r| r["status"] == "ok"), "{rows:?}");
+}
+
+/// Issue 20 item 2: one time/speed reader. The same rows (out of order, a repeated time) in a
+/// bare `time_s,speed_kmh` file, with an elevation column, with `;` and decimal commas, and
+/// tab separated with units in brackets give the same drive; a moving gap gives the same error.
+#[test]
+fn the_same_rows_in_any_csv_layout_give_the_same_drive_or_the_same_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows: Vec<(f64, f64)> = vec![(0.0, 0.0), (1.0, 3.5), (3.0, 10.0), (2.0, 7.25), (3.0, 10.5), (4.0, 12.0), (5.0, 0.0)];
+    let layouts = |rows: &[(f64, f64)]| -> Vec<(&'static str, String)> {
+        let mut out = vec![
+            ("plain.csv", "time_s,speed_kmh\n".to_string()),
+            ("ele.csv", "time_s,speed_kmh,elevation_m\n".to_string()),
+            ("semi.csv", "time_s;speed_kmh\n".to_string()),
+            ("d3.txt", "Time[sec]\tDyno_Speed[km/h]\tOther[V]\n".to_string()),
+        ];
+        for &(t, v) in rows {
+            out[0].1.push_str(&format!("{t},{v}\n"));
+            out[1].1.push_str(&format!("{t},{v},100\n"));
+            out[2].1.push_str(&format!("{t};{}\n", v.to_string().replace('.', ",")));
+            out[3].1.push_str(&format!("{t}\t{v}\t1.5\n"));
+        }
+        out
+    };
+    let read = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        routes2report::drive::load(&path, &routes2report::drive::DriveOptions::default())
+            .map(|l| (l.drives[0].cycle().time_s.clone(), l.drives[0].cycle().speed_mps.clone()))
+            .map_err(|e| e.to_string().replace(&path.display().to_string(), "FILE"))
+    };
+    let results: Vec<_> = layouts(&rows).iter().map(|(name, text)| read(name, text)).collect();
+    assert!(results[0].is_ok(), "{:?}", results[0]);
+    for r in &results[1..] {
+        assert_eq!(r, &results[0]);
+    }
+    // A 10 s gap while moving: bridged the same way whatever the layout.
+    let gapped = vec![(0.0, 0.0), (1.0, 30.0), (11.0, 30.0), (12.0, 0.0)];
+    let bridged: Vec<_> = layouts(&gapped).iter().map(|(name, text)| read(name, text)).collect();
+    assert!(bridged[0].is_ok(), "{:?}", bridged[0]);
+    for b in &bridged[1..] {
+        assert_eq!(b, &bridged[0]);
+    }
+    // A speed that is no number: the same error naming the line and the field (the layouts
+    // that name the column alike).
+    let mut bad: Vec<(&str, String)> = layouts(&rows);
+    for (_, text) in bad.iter_mut() {
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        lines[3] = lines[3].replacen("10", "fast", 1);
+        *text = lines.join("\n") + "\n";
+    }
+    let errors: Vec<String> = bad.iter().map(|(name, text)| read(name, text).unwrap_err()).collect();
+    assert!(errors[0].contains("line 4") && errors[0].contains("\"fast\": expected a number"), "{}", errors[0]);
+    assert_eq!(errors[1], errors[0]);
+    assert_eq!(errors[2], errors[0]);
+    assert!(errors[3].contains("line 4") && errors[3].contains("\"fast\": expected a number"), "{}", errors[3]);
+}
+
+#[test]
+fn speed_units_come_from_the_column_name_also_when_named_by_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mps.csv");
+    std::fs::write(&path, "t,speed_mps,gps_kmh\n0,0,0\n1,10,36\n2,10,36\n3,0,0\n").unwrap();
+    let mut options = routes2report::drive::DriveOptions::default();
+    options.columns.time = Some("t".into());
+    options.columns.speed = Some("speed_mps".into());
+    let loaded = routes2report::drive::load(&path, &options).unwrap();
+    let max = loaded.drives[0].cycle().speed_mps.iter().copied().fold(0.0, f64::max);
+    assert!((max - 10.0).abs() < 1e-9, "speed_mps is m/s: {max}");
+}
+
+#[test]
+#[ignore = "needs ../shared/reference"]
+fn a_d3_txt_file_runs_as_a_measured_drive() {
+    let path = reference("measured/anl_d3/2013_nissan_leaf/61403013_udds_test_data.txt");
+    let json = run_json(&["simulate", "--cycle", path.to_str().unwrap(), "--vehicle", "leaf-ze0", "--format", "json"]);
+    let km = json["distance_km"].as_f64().unwrap();
+    // The UDDS is 11.99 km; the dyno run drives it (plus the soak before and after).
+    assert!((km - 11.99).abs() < 0.3, "{json}");
 }

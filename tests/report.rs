@@ -349,6 +349,7 @@ fn input_with_route(title: &str) -> ReportInput {
             label: "Profile 1".into(),
             column: "SDP1".into(),
             profile: Some("p1".into()),
+            part: 0,
             cycle,
             runs: vec![Run { result, trace: trace.unwrap() }],
         }],
@@ -925,8 +926,8 @@ fn results_column(dir: &Path, name: &str) -> Vec<String> {
 /// Issue 25: drives in Seoul, Toronto, Strasbourg and Helsinki carry their countries' Ember
 /// factors (value, source, year) in results.csv, run.json and on the page, with the charging
 /// losses counted; battery and fuel per 100 km are columns of their own. The country is given
-/// with --grid here and also taken from the drive's start: the location lookup is issue 21's
-/// (country boundaries); this test prints where the lookup in place puts each city.
+/// with --grid and also taken from the drive's start (OpenStreetMap boundaries, issue 21): both
+/// give the city's own country.
 #[test]
 fn ember_factors_of_four_cities_reach_results_json_and_page() {
     let dir = out_dir();
@@ -958,19 +959,14 @@ fn ember_factors_of_four_cities_reach_results_json_and_page() {
             let folder = out.join(city);
             let grid = results_column(&folder, "grid");
             let found = grid[0].clone();
-            if !by_flag && found != code {
-                eprintln!("{city}: the location lookup in place finds {found}, not {code} (issue 21)");
-            }
+            assert_eq!(found, code, "{city} (by flag: {by_flag})");
             let row = routes2report::grid_factors::by_code(&found).expect("a country row");
             assert!(results_column(&folder, "grid_source").iter().all(|s| s.starts_with("Ember")), "{city}");
             for (k, factor) in results_column(&folder, "grid_kg_per_kwh").iter().enumerate() {
                 assert_eq!(factor.parse::<f64>().unwrap(), row.kg_per_kwh, "{city} row {k}");
             }
             assert!(results_column(&folder, "grid_year").iter().all(|y| y.parse::<f64>().unwrap() == row.year as f64));
-            if by_flag {
-                assert_eq!(found, code);
-                assert!((row.kg_per_kwh * 1000.0 - g_per_kwh).abs() < 0.05 && row.year == year, "{row:?}");
-            }
+            assert!((row.kg_per_kwh * 1000.0 - g_per_kwh).abs() < 0.05 && row.year == year, "{row:?}");
             // CO2 of electricity = battery kWh / 0.86 x factor; battery and fuel per 100 km.
             let battery =
                 results_column(&folder, "battery_kwh").iter().map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>();

@@ -18,6 +18,8 @@ pub fn drive_options(args: &RunArgs) -> Result<DriveOptions> {
         seed: args.seed,
         columns: args.columns.columns()?,
         join_distance_m: args.columns.join_distance()?,
+        parking_pause_s: args.columns.parking_pause()?,
+        street_class: args.columns.street_class.clone(),
     })
 }
 
@@ -182,10 +184,7 @@ pub fn run(sim: &SimulateArgs) -> anyhow::Result<ExitCode> {
         OutputFormat::Table => print!("{}", result_table(&result)),
     }
     if !result.completed {
-        eprintln!(
-            "warning: battery empty after {:.2} km ({:.0} s): the drive was cut short",
-            result.distance_km, result.duration_s
-        );
+        eprintln!("warning: {}", result.shortfall_text());
     }
     Ok(ExitCode::SUCCESS)
 }

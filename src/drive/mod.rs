@@ -43,6 +43,10 @@ use crate::scenario::Grid;
 /// (about a city block to a motorway junction; anything larger is a different drive).
 pub const DEFAULT_JOIN_DISTANCE_M: f64 = 1000.0;
 
+/// Default parking pause: a standstill or a recording pause longer than this ends a drive, s
+/// (longer than a long red light or a level crossing, shorter than a stop at a shop).
+pub const DEFAULT_PARKING_PAUSE_S: f64 = 300.0;
+
 /// Which speed profiles a GPX route is driven with.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ProfileChoice {
@@ -102,6 +106,10 @@ pub struct DriveOptions {
     pub columns: DriveColumns,
     /// Largest gap between GPX parts joined into one drive, m.
     pub join_distance_m: f64,
+    /// A standstill or recording pause longer than this ends a GPX track's drive, s.
+    pub parking_pause_s: f64,
+    /// Street class of GPX routes where nothing says one (`None`: [`crate::route::DEFAULT_CLASS`]).
+    pub street_class: Option<String>,
 }
 
 impl Default for DriveOptions {
@@ -111,6 +119,8 @@ impl Default for DriveOptions {
             seed: None,
             columns: DriveColumns::default(),
             join_distance_m: DEFAULT_JOIN_DISTANCE_M,
+            parking_pause_s: DEFAULT_PARKING_PAUSE_S,
+            street_class: None,
         }
     }
 }
@@ -207,6 +217,17 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
         return route_drives::load_built_in(&name, gpx, sidecar, options);
     }
     named::load(arg, options)
+}
+
+/// How many drives (GPX part groups, [`LoadedInput::routes`]) an input has, without building
+/// their profiles: a GPX file is read and split ([`route_drives`]), anything else is one
+/// drive. The portfolio plans a row per drive from it (issue 21). A file that cannot be read
+/// counts as one drive: its runs then fail with the reader's error.
+pub fn count_drives(arg: &Path, options: &DriveOptions) -> usize {
+    match InputKind::of(arg) {
+        Some(InputKind::Gpx) if arg.is_file() => route_drives::count_file(arg, options).unwrap_or(1).max(1),
+        _ => 1,
+    }
 }
 
 /// The drive number `index` (0-based) of an input, for commands that run one drive

@@ -94,8 +94,14 @@ pub struct DriveColumns {
     pub elevation: Option<String>,
     /// Gaps longer than this are bridged (standstill) or refused (moving), s.
     pub max_gap_s: f64,
-    /// Moving gaps up to this long are bridged linearly, s.
+    /// Moving gaps up to this long are bridged linearly (with a warning naming how many and
+    /// the longest), longer ones refused, s. Unlimited by default: plain time/speed traces are
+    /// often written as breakpoints (the project's own fixtures have 105 s between two), and
+    /// the one reader takes every layout and kind alike (issue 20); a caller may set a limit.
     pub max_moving_gap_s: f64,
+    /// The rows are a standard cycle's schedule (breakpoints): its gaps are no news, no
+    /// warning about them.
+    pub schedule: bool,
     /// Where the user names columns, for the hint of a missing-column error.
     pub named_by: ColumnsNamedBy,
 }
@@ -130,9 +136,22 @@ impl Default for DriveColumns {
             lon: None,
             elevation: None,
             max_gap_s: 2.0,
-            max_moving_gap_s: 5.0,
+            max_moving_gap_s: f64::INFINITY,
+            schedule: false,
             named_by: ColumnsNamedBy::Flags,
         }
+    }
+}
+
+impl DriveColumns {
+    /// The header convention for an input of its kind: the rules (sorting, duplicates, gaps,
+    /// units, separators, errors) are the same for every kind, layout and other columns
+    /// (issue 20); only the warnings differ: a standard cycle's rows are its schedule's
+    /// breakpoints (piecewise linear by definition, e.g. the Japanese 10-15 mode as 54
+    /// breakpoints), so its gaps are no news, while a measured drive's bridged gaps are
+    /// counted in a warning.
+    pub fn for_kind(standard_cycle: bool) -> DriveColumns {
+        DriveColumns { schedule: standard_cycle, ..DriveColumns::default() }
     }
 }
 
@@ -255,7 +274,7 @@ pub fn from_csv_reader<R: std::io::Read>(
         .iter()
         .map(|h| h.trim_start_matches('\u{feff}').to_string())
         .collect();
-    let layout = Layout::detect(&headers, source, columns)?;
+    let mut layout = Layout::detect(&headers, source, columns)?;
     let mut samples = Samples::new(&layout);
     let mut record = csv::ByteRecord::new();
     let mut rows = 0usize;
@@ -272,6 +291,13 @@ pub fn from_csv_reader<R: std::io::Read>(
             samples.reserve(estimate.min(crate::limits::MAX_POINTS + 1));
         }
         let line = crate::csv_input::record_line(&record) as usize;
+        // A units row under the header (`s`, `km/h`): the columns' units, not data.
+        if rows == 1 {
+            let text = |col: usize| record.get(col).and_then(|b| std::str::from_utf8(b).ok()).unwrap_or("");
+            if layout.units_row(text(layout.time_col), text(layout.speed_col), columns) {
+                continue;
+            }
+        }
         if record.iter().all(|f| f.trim_ascii().is_empty()) {
             samples.skipped_empty += 1;
             continue;
@@ -303,7 +329,7 @@ pub fn load_spreadsheet(path: &Path, columns: &DriveColumns) -> Result<MeasuredD
         .iter()
         .map(|c| c.to_string().trim().to_string())
         .collect();
-    let layout = Layout::detect(&headers, &source, columns)?;
+    let mut layout = Layout::detect(&headers, &source, columns)?;
     let mut samples = Samples::new(&layout);
     let start_row = range.start().map(|(r, _)| r as usize).unwrap_or(0) + 1;
     for (k, row) in rows.enumerate() {
@@ -319,6 +345,15 @@ pub fn load_spreadsheet(path: &Path, columns: &DriveColumns) -> Result<MeasuredD
             Some(Data::Error(_)) => CellRef::Text("#ERROR"),
             Some(Data::Empty) | None => CellRef::Empty,
         };
+        if k == 0 {
+            let text = |col: usize| match row.get(col) {
+                Some(Data::String(s)) => s.as_str(),
+                _ => "",
+            };
+            if layout.units_row(text(layout.time_col), text(layout.speed_col), columns) {
+                continue;
+            }
+        }
         if (0..row.len()).all(|c| matches!(cell(c), CellRef::Empty)) {
             samples.skipped_empty += 1;
             continue;
@@ -356,9 +391,40 @@ const SPEED_KMH: &[&str] =
 const SPEED_MPS: &[&str] =
     &["speed_mps", "speed_ms", "speed_m_s", "v_mps", "v_ms", "velocity_mps", "vehicle_speed_mps", "gps_speed_mps"];
 const SPEED_MPH: &[&str] = &["speed_mph", "v_mph", "velocity_mph", "vehicle_speed_mph"];
-const LAT: &[&str] = &["lat", "latitude", "lat_deg"];
-const LON: &[&str] = &["lon", "lng", "long", "longitude", "lon_deg"];
+const LAT: &[&str] = &["lat", "latitude", "lat_deg", "latitude_deg"];
+const LON: &[&str] = &["lon", "lng", "long", "longitude", "lon_deg", "longitude_deg", "lng_deg"];
 const ELEVATION: &[&str] = &["elevation_m", "ele", "elevation", "altitude_m", "altitude", "alt_m", "alt", "height_m"];
+
+/// The unit a speed header states in its last word (`Dyno_Speed[mph]`, `speed_mps`,
+/// `Speed [m/s]`, `v (km/h)`), after [`normalize_header`].
+fn speed_unit_in(header: &str) -> Option<SpeedUnit> {
+    match normalize_header(header).rsplit('_').next()? {
+        "kmh" => Some(SpeedUnit::Kmh),
+        "mps" | "ms" => Some(SpeedUnit::Mps),
+        "mph" => Some(SpeedUnit::Mph),
+        _ => None,
+    }
+}
+
+/// The unit a time header states in its last word (`Time[sec]`, `time_ms`, `Time [s]`).
+fn time_unit_in(header: &str) -> Option<TimeUnit> {
+    match normalize_header(header).rsplit('_').next()? {
+        "s" | "sec" | "secs" | "seconds" => Some(TimeUnit::Seconds),
+        "ms" => Some(TimeUnit::Milliseconds),
+        _ => None,
+    }
+}
+
+/// The first header with one of the `words` in it and a unit in its last word (`Dyno_Speed[mph]`:
+/// the word `speed`, unit mph), for files whose columns the name tables do not list.
+fn find_with_unit<U>(headers: &[String], words: &[&str], unit: fn(&str) -> Option<U>) -> Option<(usize, U)> {
+    headers.iter().enumerate().find_map(|(k, h)| {
+        let normalized = normalize_header(h);
+        let mut parts: Vec<&str> = normalized.split('_').collect();
+        parts.pop();
+        if parts.iter().any(|p| words.contains(p)) { unit(h).map(|u| (k, u)) } else { None }
+    })
+}
 
 fn find(headers: &[String], names: &[&str]) -> Option<usize> {
     let normalized: Vec<String> = headers.iter().map(|h| normalize_header(h)).collect();
@@ -468,10 +534,31 @@ struct Layout {
 }
 
 impl Layout {
+    /// The first data row as a units row (`s` / `ms` and `km/h` / `m/s` / `mph` under the
+    /// header, as spreadsheet exports write them): true when both cells are units, which then
+    /// apply where no flag gave one.
+    fn units_row(&mut self, time: &str, speed: &str, columns: &DriveColumns) -> bool {
+        let clean = |t: &str| t.trim().trim_matches(|c| matches!(c, '[' | ']' | '(' | ')')).to_string();
+        let (Some(time_unit), Some(speed_unit)) = (TimeUnit::parse(&clean(time)), SpeedUnit::parse(&clean(speed)))
+        else {
+            return false;
+        };
+        if columns.time_unit.is_none() {
+            self.time_unit = time_unit;
+        }
+        if columns.speed_unit.is_none() {
+            self.speed_unit = speed_unit;
+        }
+        true
+    }
+
     /// Header detection: the flags' names, else the header conventions above.
     fn detect(headers: &[String], source: &str, columns: &DriveColumns) -> Result<Layout> {
         let (time_col, time_unit) = match &columns.time {
-            Some(n) => (named(headers, n, source, "time")?, columns.time_unit.unwrap_or(TimeUnit::Seconds)),
+            Some(n) => {
+                let c = named(headers, n, source, "time")?;
+                (c, columns.time_unit.or_else(|| time_unit_in(&headers[c])).unwrap_or(TimeUnit::Seconds))
+            }
             None => {
                 if let Some(c) = find(headers, TIME_S) {
                     (c, columns.time_unit.unwrap_or(TimeUnit::Seconds))
@@ -479,6 +566,8 @@ impl Layout {
                     (c, columns.time_unit.unwrap_or(TimeUnit::Milliseconds))
                 } else if let Some(c) = find(headers, TIMESTAMP) {
                     (c, columns.time_unit.unwrap_or(TimeUnit::Timestamp))
+                } else if let Some((c, unit)) = find_with_unit(headers, &["time", "t", "elapsed", "zeit"], time_unit_in) {
+                    (c, columns.time_unit.unwrap_or(unit))
                 } else {
                     return Err(Error::input(
                         source,
@@ -493,7 +582,10 @@ impl Layout {
             }
         };
         let (speed_col, speed_unit) = match &columns.speed {
-            Some(n) => (named(headers, n, source, "speed")?, columns.speed_unit.unwrap_or(SpeedUnit::Kmh)),
+            Some(n) => {
+                let c = named(headers, n, source, "speed")?;
+                (c, columns.speed_unit.or_else(|| speed_unit_in(&headers[c])).unwrap_or(SpeedUnit::Kmh))
+            }
             None => {
                 if let Some(c) = find(headers, SPEED_MPS) {
                     (c, columns.speed_unit.unwrap_or(SpeedUnit::Mps))
@@ -501,6 +593,8 @@ impl Layout {
                     (c, columns.speed_unit.unwrap_or(SpeedUnit::Mph))
                 } else if let Some(c) = find(headers, SPEED_KMH) {
                     (c, columns.speed_unit.unwrap_or(SpeedUnit::Kmh))
+                } else if let Some((c, unit)) = find_with_unit(headers, &["speed", "velocity", "v"], speed_unit_in) {
+                    (c, columns.speed_unit.unwrap_or(unit))
                 } else {
                     return Err(Error::input(
                         source,
@@ -750,6 +844,7 @@ impl Samples {
             t[k] - t[k - 1] > columns.max_gap_s && v[k - 1] < standstill && v[k] < standstill
         };
         let (mut standstill_gaps, mut standstill_s, mut moving_gaps) = (0usize, 0.0, 0usize);
+        let mut longest_moving_s = 0.0f64;
         for k in 1..n {
             let gap = self.t[k] - self.t[k - 1];
             if gap <= columns.max_gap_s {
@@ -760,6 +855,7 @@ impl Samples {
                 standstill_s += gap;
             } else if gap <= columns.max_moving_gap_s {
                 moving_gaps += 1;
+                longest_moving_s = longest_moving_s.max(gap);
             } else {
                 return Err(Error::input(
                     source,
@@ -775,6 +871,8 @@ impl Samples {
         }
         // The line numbers were for the messages above only.
         drop(std::mem::take(&mut self.line));
+        // A schedule (standard cycle) is written as breakpoints: its gaps are no news.
+        let gaps_are_news = !columns.schedule;
         let t0 = self.t[0];
         if standstill_gaps > 0 {
             // Bridge at standstill: hold zero from just after the previous sample to just
@@ -804,14 +902,15 @@ impl Samples {
                     }
                 }
             }
-            warnings.push(format!(
-                "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
-            ));
+            if gaps_are_news {
+                warnings.push(format!(
+                    "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
+                ));
+            }
         }
-        if moving_gaps > 0 {
+        if moving_gaps > 0 && gaps_are_news {
             warnings.push(format!(
-                "{source}: {moving_gaps} gaps while moving (up to {} s) bridged by linear interpolation",
-                columns.max_moving_gap_s
+                "{source}: {moving_gaps} gaps while moving (the longest {longest_moving_s:.1} s) bridged by linear interpolation"
             ));
         }
         for t in &mut self.t {
@@ -924,8 +1023,22 @@ mod tests {
     }
 
     #[test]
+    fn a_units_row_under_the_header_gives_the_units() {
+        let d = drive("time,speed\ns,m/s\n0,0\n1,10\n2,0\n").unwrap();
+        assert_eq!(d.speed_mps, vec![0.0, 10.0, 0.0]);
+        let d = drive("Time;Speed\n[ms];[mph]\n0;0\n1000;10\n2000;0\n").unwrap();
+        assert!((d.speed_mps[1] - 4.4704).abs() < 1e-9 && (d.time_s[2] - 2.0).abs() < 1e-12, "{d:?}");
+    }
+
+    #[test]
     fn moving_gap_is_refused_with_the_line() {
-        let err = drive("time_s,speed_kmh\n0,30\n1,30\n30,30\n").unwrap_err().to_string();
+        // A moving gap is bridged with a warning; refused where a caller limits it.
+        let bridged = drive("time_s,speed_kmh\n0,30\n1,30\n30,30\n").unwrap();
+        assert!(bridged.warnings.iter().any(|w| w.contains("longest 29.0 s")), "{:?}", bridged.warnings);
+        let limited = DriveColumns { max_moving_gap_s: 5.0, ..DriveColumns::default() };
+        let err = from_csv_reader(&b"time_s,speed_kmh\n0,30\n1,30\n30,30\n"[..], 0, "t", "t.csv", &limited)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("line 4") && err.contains("moving"), "{err}");
         let err = drive("time,rpm\n0,1\n").unwrap_err().to_string();
         assert!(err.contains("line 1") && err.contains("speed column"), "{err}");

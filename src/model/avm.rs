@@ -212,6 +212,8 @@ pub struct Totals {
     pub error_integral_m: f64,
     pub target_integral_m: f64,
     pub completed: bool,
+    /// Time and distance where the car first fell [`super::FELL_BEHIND_M`] behind the target.
+    pub fell_behind: Option<(f64, f64)>,
     pub switched_at_s: Option<f64>,
     pub wheel_traction_j: f64,
     pub wheel_braking_j: f64,
@@ -327,6 +329,7 @@ pub fn result_from_totals(
         if totals.target_integral_m > 0.0 { totals.error_integral_m / totals.target_integral_m } else { 0.0 };
     result.completed = totals.completed;
     result.switched_to_hybrid_at_s = totals.switched_at_s;
+    super::check_followed(&mut result, !totals.completed, totals.target_integral_m, totals.fell_behind);
     result.energy = EnergyBreakdown {
         wheel_traction_kwh: j_to_kwh(totals.wheel_traction_j),
         wheel_braking_kwh: j_to_kwh(totals.wheel_braking_j),
@@ -695,6 +698,9 @@ pub fn run<R: Recorder<StepRecord>>(
             fuel_energy_j: 0.0,
         };
         totals.add_step(p, &step, &motion, &flows, dt);
+        if totals.fell_behind.is_none() && totals.target_integral_m - distance > super::FELL_BEHIND_M {
+            totals.fell_behind = Some((k as f64 * dt, distance));
+        }
         step.battery_energy_j = totals.battery_j;
         step.fuel_energy_j = totals.fuel_kg * p.fuel_energy_j_per_kg;
         recorder.record(&step);

@@ -241,6 +241,7 @@ fn labels(ctx: &Context<'_>, unit: &RouteUnit, route_sha: &std::result::Result<S
             // Relative to the manifest (the route's id), not as the manifest path was spelled on the
             // command line: shards started from other folders merge to identical bytes.
             .with_source_path(&unit.route.id)
+            .on_drive(&if unit.drives > 1 { format!("D{}", run.part + 1) } else { String::new() })
         })
         .collect()
 }
@@ -404,8 +405,8 @@ fn compute<'a>(
     done
 }
 
-/// One run on its drive (GPX: the run's profile on the file's first drive; others have one
-/// drive).
+/// One run on its drive (GPX: the run's profile on the run's drive of the file; others have
+/// one drive).
 fn run_one<'a>(
     plan: &Plan,
     run: &super::plan::RunSpec,
@@ -414,17 +415,15 @@ fn run_one<'a>(
     input: &LoadedInput,
     options: &SimOptions,
 ) -> std::result::Result<ComputedRun<'a>, String> {
-    let drive = run
-        .profile
-        .as_ref()
-        .and_then(|p| {
-            input
-                .drives
-                .iter()
-                .position(|d| d.part == 0 && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str()))
-        })
-        .unwrap_or(0);
-    let Some(cycle) = input.drives.get(drive).map(|d| d.cycle()) else {
+    // The drive of the run's profile on the run's drive of the file (others have one drive).
+    let drive = match &run.profile {
+        Some(p) => input
+            .drives
+            .iter()
+            .position(|d| d.part == run.part && d.profile.as_deref() == Some(p.to_ascii_lowercase().as_str())),
+        None => Some(0),
+    };
+    let Some((drive, cycle)) = drive.and_then(|k| input.drives.get(k).map(|d| (k, d.cycle()))) else {
         return Err("internal error: drive missing for the profile (a bug: please report it)".to_string());
     };
     let scenario = plan.manifest.scenarios[run.scenario].resolve(cycle.kind.is_real_drive(), input.region_grid);

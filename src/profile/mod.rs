@@ -309,6 +309,8 @@ pub struct SyntheticProfile {
     /// The recipe used (its name, ramps and classes).
     pub spec: ProfileSpec,
     pub seed: u64,
+    /// Route points whose bend slowed the class speed ([`crate::route::curves`]).
+    pub curve_limited: usize,
 }
 
 impl SyntheticProfile {
@@ -372,7 +374,7 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
     check_route(route, length)?;
     let (class_names, range_class) = class_table(route, spec)?;
     let stops = place_stops(&range_class, spec.stops, seed);
-    let profile = speed_over_distance(&range_class, &stops, spec, length);
+    let (profile, curve_limited) = speed_over_distance(route, &range_class, &stops, spec, length);
     let nodes = time_nodes(&profile);
     let step = spec.step_s;
     crate::limits::simulation_steps(nodes.duration_s, step, &route.source)?; // before allocating (limits.rs)
@@ -382,7 +384,17 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         .with_grade(route.grade.clone());
     cycle.warnings = route.warnings.clone();
     let key_data = cycle.key_data();
-    Ok(SyntheticProfile { cycle, distance_m, street_class, class_names, key_data, stops, spec: spec.clone(), seed })
+    Ok(SyntheticProfile {
+        cycle,
+        distance_m,
+        street_class,
+        class_names,
+        key_data,
+        stops,
+        spec: spec.clone(),
+        seed,
+        curve_limited,
+    })
 }
 
 /// A profile needs a route of 10 m to `MAX_ROUTE_M` with street class ranges.
@@ -437,9 +449,16 @@ fn class_table(route: &Route, spec: &ProfileSpec) -> Result<(Vec<String>, Vec<Cl
     Ok((class_names, range_class))
 }
 
-/// Speed caps on the distance grid (class speeds, the slower class at a boundary, standstill at
-/// the ends and the stops), then the ramps of `spec.ramps`.
-fn speed_over_distance(range_class: &[ClassRange], stops: &[Stop], spec: &ProfileSpec, length: f64) -> DistanceProfile {
+/// Speed caps on the distance grid (class speeds, the slower class at a boundary, the curve
+/// speed in bends, standstill at the ends and the stops), then the ramps of `spec.ramps`; and
+/// how many route points a bend slowed.
+fn speed_over_distance(
+    route: &Route,
+    range_class: &[ClassRange],
+    stops: &[Stop],
+    spec: &ProfileSpec,
+    length: f64,
+) -> (DistanceProfile, usize) {
     let nodes = ((length / GRID_M).ceil() as usize).min(MAX_NODES) + 1;
     let dx = length / (nodes - 1) as f64;
     let mut cap = vec![0.0f64; nodes];
@@ -459,6 +478,18 @@ fn speed_over_distance(range_class: &[ClassRange], stops: &[Stop], spec: &Profil
         let i = ((w[0].1 / dx).round() as usize).min(nodes - 1);
         cap[i] = cap[i].min(kmh_to_mps(w[0].3.speed_kmh)).min(kmh_to_mps(w[1].3.speed_kmh));
     }
+    // Bends (issue 21): routes whose classes the file or the default gave (not a sidecar: the
+    // thesis's routes keep the thesis's profiles) are slowed to the curve speed at each point.
+    let mut curve_limited = 0usize;
+    if !matches!(route.class_source, crate::route::ClassSource::Sidecar(_)) {
+        for (s, v_curve) in crate::route::curves::curve_speeds(route, &crate::route::curves::CurveOptions::default()) {
+            let i = ((s / dx).round() as usize).min(nodes - 1);
+            if v_curve < cap[i] {
+                cap[i] = v_curve;
+                curve_limited += 1;
+            }
+        }
+    }
     cap[0] = 0.0;
     cap[nodes - 1] = 0.0;
     let mut dwell_s = vec![0.0f64; nodes];
@@ -473,7 +504,7 @@ fn speed_over_distance(range_class: &[ClassRange], stops: &[Stop], spec: &Profil
         RampMode::Distance => distance_ramps(&mut v, dx, &spec.ramps),
         RampMode::Driver => {}
     }
-    DistanceProfile { dx, speed_mps: v, node_class, dwell_s }
+    (DistanceProfile { dx, speed_mps: v, node_class, dwell_s }, curve_limited)
 }
 
 /// Distance -> time at the nodes: constant acceleration between grid nodes,
@@ -636,7 +667,7 @@ mod tests {
         Route {
             name: "test".into(),
             source: "test.gpx".into(),
-            reader: "gpx crate".into(),
+            reader: "streaming GPX reader".into(),
             region: None,
             note: None,
             lat_deg: vec![0.0, 0.0],
@@ -783,6 +814,37 @@ mod tests {
         assert!(profile.key_data.duration_s < limited.key_data.duration_s);
         let max_jump = profile.cycle.speed_mps.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
         assert!(max_jump / spec.step_s > 10.0, "{max_jump}");
+    }
+
+    #[test]
+    fn bends_of_an_untagged_route_are_taken_at_the_lateral_acceleration_bound() {
+        // 1 km east, a right-angle corner, 1 km north (a point every 10 m), no stops.
+        let m_per_deg = 111_195.0;
+        let (mut lat, mut lon) = (Vec::new(), Vec::new());
+        for k in 0..=100 {
+            lat.push(0.0);
+            lon.push(k as f64 * 10.0 / m_per_deg);
+        }
+        for k in 1..=100 {
+            lat.push(k as f64 * 10.0 / m_per_deg);
+            lon.push(1000.0 / m_per_deg);
+        }
+        let mut route = straight_route(&[(0.0, 2000.0, "highway")]);
+        route.distance_m = crate::route::cumulative_distance(&lat, &lon);
+        (route.lat_deg, route.lon_deg) = (lat, lon);
+        let profile = build(&route, &ProfileSpec::preset("p1").unwrap(), 1).unwrap();
+        let near = |d: f64| profile.distance_m.iter().position(|&x| x >= d).unwrap();
+        // The chord of ±50 m across the corner gives R = 35 m: sqrt(3 x 35) = 10.3 m/s at the
+        // corner's node (the 0.1 s samples around it, on ramps over 24 m, read up to 0.5 more).
+        let corner = profile.cycle.speed_mps[near(990.0)..near(1010.0)].iter().copied().fold(f64::MAX, f64::min);
+        assert!(corner < 10.9 && corner > 9.5, "{corner}");
+        let straight = profile.cycle.speed_mps[near(400.0)];
+        assert!((straight - kmh_to_mps(80.0)).abs() < 0.1, "the straight keeps the class speed: {straight}");
+        assert!(profile.curve_limited > 0);
+        // A sidecar's route keeps the thesis's profile.
+        route.class_source = ClassSource::Sidecar("x.toml".into());
+        let thesis = build(&route, &ProfileSpec::preset("p1").unwrap(), 1).unwrap();
+        assert_eq!(thesis.curve_limited, 0);
     }
 
     #[test]

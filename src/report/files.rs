@@ -32,6 +32,9 @@ pub(super) fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec
         Some(source) => (source.path.as_str(), source.path.as_str(), source.sha256.as_str()),
         None => (input.title.as_str(), "", ""),
     };
+    // A file of several drives: the drive is part of the id (unique per row, issue 21), in the
+    // portfolio's form.
+    let drives = input.drives.iter().map(|d| d.part + 1).max().unwrap_or(1);
     let rows: Vec<Row> = records
         .iter()
         .enumerate()
@@ -39,7 +42,8 @@ pub(super) fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec
             let profile = drive.profile.as_deref().unwrap_or("");
             let seed = if drive.profile.is_some() { input.seed } else { None };
             let mut run_id = format!(
-                "{route} | {} | {} | {} | {} | {}",
+                "{} | {} | {} | {} | {} | {}",
+                crate::results::drive_name(route, drive.part, drives),
                 if profile.is_empty() { "-" } else { profile },
                 seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
                 r.scenario,

@@ -53,6 +53,8 @@ pub struct DriveRuns {
     pub column: String,
     /// Profile preset or file, when the drive was synthesised.
     pub profile: Option<String>,
+    /// The drive of the file (GPX part group, 0-based).
+    pub part: usize,
     pub cycle: Cycle,
     pub runs: Vec<Run>,
 }
@@ -66,6 +68,7 @@ impl DriveRuns {
                 label: d.label.clone(),
                 column: d.column.clone(),
                 profile: d.profile.clone(),
+                part: d.part,
                 cycle: d.cycle().clone(),
                 runs: Vec::new(),
             })
@@ -81,6 +84,7 @@ impl DriveRuns {
                 label: d.label,
                 column: d.column,
                 profile: d.profile,
+                part: d.part,
                 cycle: match d.trace {
                     DriveTrace::Synthetic(built) => built.cycle,
                     DriveTrace::Plain(cycle) => cycle,

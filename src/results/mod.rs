@@ -270,8 +270,9 @@ impl Row {
             self.text[T_STATUS] = Status::Ok.as_str().to_string();
         } else {
             self.text[T_STATUS] = Status::Incomplete.as_str().to_string();
-            self.text[T_ERROR] =
-                format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", r.distance_km, r.duration_s);
+            self.text[T_ERROR] = r.shortfall.clone().unwrap_or_else(|| {
+                format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", r.distance_km, r.duration_s)
+            });
         }
         let flow = EnergyFlow::of(r);
         let part = |k: usize| flow.parts[k].kwh;
@@ -454,6 +455,13 @@ pub fn write_results(dir: &Path, rows: &[Row]) -> Result<()> {
     crate::output::write_atomic(&dir.join("results.parquet"), &parquet_bytes(&mut frame)?)?;
     crate::output::write_atomic(&dir.join("results.csv"), &csv_bytes(&mut frame)?)?;
     Ok(())
+}
+
+/// A route's name in a `run_id` for one of its drives: the route alone for a one-drive file,
+/// else `route · drive N` (1-based), so every row's id is unique (issue 21); the main job and
+/// the portfolio write the same form.
+pub fn drive_name(route: &str, part: usize, drives: usize) -> String {
+    if drives > 1 { format!("{route} · drive {}", part + 1) } else { route.to_string() }
 }
 
 #[cfg(test)]

@@ -241,7 +241,9 @@ fn automatic_switch_to_hybrid_under_real_drive_conditions_only() {
     let cycle = Cycle::nedc();
     let real = Scenario { initial_soc_pct: 11.0, ..Scenario::real_drive() };
     let (result, _) = simulate(&vehicle, &real, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-    assert!(result.completed);
+    // Electric mode was asked and fuel was burned: the run says so and is not ok (issue 21).
+    assert!(!result.completed, "{:?}", result.shortfall);
+    assert!(result.shortfall.as_deref().is_some_and(|s| s.contains("electric mode asked")), "{:?}", result.shortfall);
     assert!(result.switched_to_hybrid_at_s.is_some());
     assert!(result.fuel_kg > 0.0);
     let test = Scenario { initial_soc_pct: 11.0, ..Scenario::test_cycle() };
@@ -258,6 +260,22 @@ fn automatic_switch_to_hybrid_under_real_drive_conditions_only() {
     )
     .unwrap();
     assert!(result.switched_to_hybrid_at_s.is_none());
+}
+
+#[test]
+fn a_car_that_cannot_follow_the_target_is_incomplete_with_where() {
+    // 50 km/h up a 60 % grade: the Leaf's 80 kW carry it at about 30 km/h.
+    let cycle = Cycle::new("steep", "test", DriveKind::MeasuredDrive, vec![0.0, 600.0], vec![13.9, 13.9])
+        .unwrap()
+        .with_grade(GradeProfile { distance_m: vec![0.0, 20_000.0], grade: vec![0.6, 0.6] });
+    let (result, _) = simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+    assert!(!result.completed);
+    let why = result.shortfall.unwrap();
+    assert!(why.contains("fell behind the target from") && why.contains("km"), "{why}");
+    // The same drive on the flat is ok.
+    let flat = Cycle::new("flat", "test", DriveKind::MeasuredDrive, vec![0.0, 600.0], vec![13.9, 13.9]).unwrap();
+    let (result, _) = simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &flat, &SimOptions::default()).unwrap();
+    assert!(result.completed && result.shortfall.is_none(), "{:?}", result.shortfall);
 }
 
 /// A city drive: 12 stop-and-go blocks to 50 km/h, then 10 minutes at 100 km/h.
