@@ -566,7 +566,8 @@ impl Layout {
                     (c, columns.time_unit.unwrap_or(TimeUnit::Milliseconds))
                 } else if let Some(c) = find(headers, TIMESTAMP) {
                     (c, columns.time_unit.unwrap_or(TimeUnit::Timestamp))
-                } else if let Some((c, unit)) = find_with_unit(headers, &["time", "t", "elapsed", "zeit"], time_unit_in) {
+                } else if let Some((c, unit)) = find_with_unit(headers, &["time", "t", "elapsed", "zeit"], time_unit_in)
+                {
                     (c, columns.time_unit.unwrap_or(unit))
                 } else {
                     return Err(Error::input(
@@ -798,15 +799,68 @@ impl Samples {
         if self.missing_ele > 0 {
             warnings.push(format!("{source}: {} rows without elevation: filled over distance", self.missing_ele));
         }
-        // Out of order: sort (stable, so equal times keep their file order).
+        let out_of_order = self.sort_by_time();
+        if out_of_order > 0 {
+            warnings.push(format!("{source}: {out_of_order} rows out of time order: sorted by time"));
+        }
+        let duplicates = self.merge_duplicates();
+        if duplicates > 0 {
+            warnings.push(format!("{source}: {duplicates} rows with a repeated time merged (speeds averaged)"));
+        }
+        if self.t.len() < 2 {
+            return Err(Error::input(source, "", "at least two distinct times"));
+        }
+        let gaps = self.check_gaps(source, columns)?;
+        // The line numbers were for the messages above only.
+        drop(std::mem::take(&mut self.line));
+        // A schedule (standard cycle) is written as breakpoints: its gaps are no news.
+        let gaps_are_news = !columns.schedule;
+        if gaps.standstill > 0 {
+            self.bridge_standstill_gaps(gaps.standstill, columns.max_gap_s);
+            if gaps_are_news {
+                warnings.push(format!(
+                    "{source}: {} time gaps (total {:.0} s) with standstill at both edges bridged at standstill",
+                    gaps.standstill, gaps.standstill_s
+                ));
+            }
+        }
+        if gaps.moving > 0 && gaps_are_news {
+            warnings.push(format!(
+                "{source}: {} gaps while moving (the longest {:.1} s) bridged by linear interpolation",
+                gaps.moving, gaps.longest_moving_s
+            ));
+        }
+        let t0 = self.t[0];
+        for t in &mut self.t {
+            *t -= t0;
+        }
+        let has_elevation = self.has_ele && self.ele.iter().any(|v| v.is_finite());
+        Ok(MeasuredDrive {
+            name: name.to_string(),
+            source: source.to_string(),
+            time_s: self.t,
+            speed_mps: self.v,
+            track: self.map.finish(),
+            elevation_m: has_elevation.then_some(self.ele),
+            warnings,
+        })
+    }
+
+    /// Sorts rows out of time order (stable, so equal times keep their file order); the number
+    /// of rows that were out of order.
+    fn sort_by_time(&mut self) -> usize {
         let out_of_order = self.t.windows(2).filter(|w| w[1] < w[0]).count();
         if out_of_order > 0 {
             let mut order: Vec<u32> = (0..self.t.len() as u32).collect();
             order.sort_by(|&a, &b| self.t[a as usize].total_cmp(&self.t[b as usize]));
             self.permute(&order);
-            warnings.push(format!("{source}: {out_of_order} rows out of time order: sorted by time"));
         }
-        // Duplicates: merge into the first, averaging speed (compacted in place).
+        out_of_order
+    }
+
+    /// Merges rows of a repeated time into the first, averaging speed (compacted in place); the
+    /// number of rows merged away.
+    fn merge_duplicates(&mut self) -> usize {
         let mut duplicates = 0usize;
         let mut group = 1.0;
         let mut w = 0usize;
@@ -832,30 +886,31 @@ impl Samples {
         self.v.truncate(n);
         self.ele.truncate(n);
         self.line.truncate(n);
-        if duplicates > 0 {
-            warnings.push(format!("{source}: {duplicates} rows with a repeated time merged (speeds averaged)"));
-        }
-        if n < 2 {
-            return Err(Error::input(source, "", "at least two distinct times"));
-        }
-        // Gaps: check them all first, then insert the standstill bridges in place.
+        duplicates
+    }
+
+    /// Whether the gap before row `k` is bridged at standstill (longer than the sample gap,
+    /// standing at both edges).
+    fn standstill_gap(&self, k: usize, max_gap_s: f64) -> bool {
         let standstill = STANDSTILL_KMH * MPS_PER_KMH;
-        let bridged = |t: &[f64], v: &[f64], k: usize| {
-            t[k] - t[k - 1] > columns.max_gap_s && v[k - 1] < standstill && v[k] < standstill
-        };
-        let (mut standstill_gaps, mut standstill_s, mut moving_gaps) = (0usize, 0.0, 0usize);
-        let mut longest_moving_s = 0.0f64;
-        for k in 1..n {
+        self.t[k] - self.t[k - 1] > max_gap_s && self.v[k - 1] < standstill && self.v[k] < standstill
+    }
+
+    /// Counts the gaps longer than a sample step; a moving gap beyond `max_moving_gap_s` is an
+    /// error naming its line.
+    fn check_gaps(&self, source: &str, columns: &DriveColumns) -> Result<GapCounts> {
+        let mut gaps = GapCounts::default();
+        for k in 1..self.t.len() {
             let gap = self.t[k] - self.t[k - 1];
             if gap <= columns.max_gap_s {
                 continue;
             }
-            if bridged(&self.t, &self.v, k) {
-                standstill_gaps += 1;
-                standstill_s += gap;
+            if self.standstill_gap(k, columns.max_gap_s) {
+                gaps.standstill += 1;
+                gaps.standstill_s += gap;
             } else if gap <= columns.max_moving_gap_s {
-                moving_gaps += 1;
-                longest_moving_s = longest_moving_s.max(gap);
+                gaps.moving += 1;
+                gaps.longest_moving_s = gaps.longest_moving_s.max(gap);
             } else {
                 return Err(Error::input(
                     source,
@@ -869,64 +924,48 @@ impl Samples {
                 ));
             }
         }
-        // The line numbers were for the messages above only.
-        drop(std::mem::take(&mut self.line));
-        // A schedule (standard cycle) is written as breakpoints: its gaps are no news.
-        let gaps_are_news = !columns.schedule;
-        let t0 = self.t[0];
-        if standstill_gaps > 0 {
-            // Bridge at standstill: hold zero from just after the previous sample to just
-            // before the next one (two samples per gap), moving rows back to front.
-            let total = n + 2 * standstill_gaps;
-            self.t.resize(total, f64::NAN);
-            self.v.resize(total, f64::NAN);
-            if self.has_ele {
-                self.ele.resize(total, f32::NAN);
-            }
-            let mut dst = total;
-            for k in (0..n).rev() {
-                // Decide before row k moves: rows below k are still in place.
-                let bridge = k > 0 && bridged(&self.t, &self.v, k);
-                let (prev_t, this_t) = (if k > 0 { self.t[k - 1] } else { 0.0 }, self.t[k]);
-                dst -= 1;
-                if dst != k {
-                    self.copy_row(k, dst);
-                }
-                if bridge {
-                    let gap = this_t - prev_t;
-                    for t in [this_t - 1e-3 * gap, prev_t + 1e-3 * gap] {
-                        dst -= 1;
-                        self.copy_row(k - 1, dst);
-                        self.t[dst] = t;
-                        self.v[dst] = 0.0;
-                    }
-                }
-            }
-            if gaps_are_news {
-                warnings.push(format!(
-                    "{source}: {standstill_gaps} time gaps (total {standstill_s:.0} s) with standstill at both edges bridged at standstill"
-                ));
-            }
-        }
-        if moving_gaps > 0 && gaps_are_news {
-            warnings.push(format!(
-                "{source}: {moving_gaps} gaps while moving (the longest {longest_moving_s:.1} s) bridged by linear interpolation"
-            ));
-        }
-        for t in &mut self.t {
-            *t -= t0;
-        }
-        let has_elevation = self.has_ele && self.ele.iter().any(|v| v.is_finite());
-        Ok(MeasuredDrive {
-            name: name.to_string(),
-            source: source.to_string(),
-            time_s: self.t,
-            speed_mps: self.v,
-            track: self.map.finish(),
-            elevation_m: has_elevation.then_some(self.ele),
-            warnings,
-        })
+        Ok(gaps)
     }
+
+    /// Bridges the `count` standstill gaps: zero speed held from just after the previous sample
+    /// to just before the next one (two samples per gap), rows moved back to front in place.
+    fn bridge_standstill_gaps(&mut self, count: usize, max_gap_s: f64) {
+        let n = self.t.len();
+        let total = n + 2 * count;
+        self.t.resize(total, f64::NAN);
+        self.v.resize(total, f64::NAN);
+        if self.has_ele {
+            self.ele.resize(total, f32::NAN);
+        }
+        let mut dst = total;
+        for k in (0..n).rev() {
+            // Decide before row k moves: rows below k are still in place.
+            let bridge = k > 0 && self.standstill_gap(k, max_gap_s);
+            let (prev_t, this_t) = (if k > 0 { self.t[k - 1] } else { 0.0 }, self.t[k]);
+            dst -= 1;
+            if dst != k {
+                self.copy_row(k, dst);
+            }
+            if bridge {
+                let gap = this_t - prev_t;
+                for t in [this_t - 1e-3 * gap, prev_t + 1e-3 * gap] {
+                    dst -= 1;
+                    self.copy_row(k - 1, dst);
+                    self.t[dst] = t;
+                    self.v[dst] = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// The gaps of a drive's time base, by kind.
+#[derive(Debug, Default)]
+struct GapCounts {
+    standstill: usize,
+    standstill_s: f64,
+    moving: usize,
+    longest_moving_s: f64,
 }
 
 /// ISO 8601 date-time (`2007-05-17 08:02:07`, `2007-05-17T08:02:07Z`, with offset) or Unix
@@ -963,140 +1002,4 @@ fn parse_timestamp(text: &str) -> Option<f64> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn drive(text: &str) -> Result<MeasuredDrive> {
-        from_csv_reader(text.as_bytes(), text.len() as u64, "d", "d.csv", &DriveColumns::default())
-    }
-
-    #[test]
-    fn units_by_header() {
-        let d = drive("timestamp,speed_mph\n2007-05-17 08:02:07,0\n2007-05-17 08:02:08,10\n").unwrap();
-        assert_eq!(d.time_s, vec![0.0, 1.0]);
-        assert!((d.speed_mps[1] - 4.4704).abs() < 1e-9);
-        let d = drive("time_ms,speed_mps,ele\n0,0,10\n500,2,11\n").unwrap();
-        assert_eq!(d.time_s, vec![0.0, 0.5]);
-        assert_eq!(d.elevation_m.unwrap(), vec![10.0, 11.0]);
-        // No-fix sentinels (and values past f32's range) are missing, never infinite.
-        let d = drive("time_s,speed_mps,ele\n0,0,10\n1,2,-32768\n2,2,1e300\n3,2,12\n").unwrap();
-        let ele = d.elevation_m.unwrap();
-        assert!(ele[0] == 10.0 && ele[1].is_nan() && ele[2].is_nan() && ele[3] == 12.0, "{ele:?}");
-        assert!(d.warnings.iter().any(|w| w.contains("2 rows without elevation")), "{:?}", d.warnings);
-    }
-
-    #[test]
-    fn irregular_time_bases_are_repaired_with_warnings() {
-        let d = drive("time_s,speed_kmh\n0,0\n2,10\n1,5\n1,7\n3,0\n20,0\n21,3\n").unwrap();
-        assert_eq!(d.time_s[..4], [0.0, 1.0, 2.0, 3.0]);
-        assert!((d.speed_mps[1] - 6.0 / 3.6).abs() < 1e-9);
-        assert!(d.warnings.iter().any(|w| w.contains("sorted")), "{:?}", d.warnings);
-        assert!(d.warnings.iter().any(|w| w.contains("merged")), "{:?}", d.warnings);
-        assert!(d.warnings.iter().any(|w| w.contains("bridged at standstill")), "{:?}", d.warnings);
-        // Standstill kept through the gap: two bridge samples just inside it.
-        let k = d.time_s.iter().position(|&t| t > 10.0).unwrap();
-        assert_eq!(d.speed_mps[k], 0.0);
-        assert_eq!(d.time_s.len(), 8);
-        assert!((d.time_s[4] - 3.017).abs() < 1e-9 && (d.time_s[5] - 19.983).abs() < 1e-9, "{:?}", d.time_s);
-    }
-
-    #[test]
-    fn common_header_spellings_and_semicolons_are_recognised() {
-        for (text, v_mps) in [
-            ("Time [s];Speed [km/h]\n0;36,0\n1;36,0\n", 10.0),
-            ("time_s,speed_mps\n0,10\n1,10\n", 10.0),
-            ("t_s,v_kmh\n0,36\n1,36\n", 10.0),
-            ("Time (s)\tSpeed (m/s)\n0\t10\n1\t10\n", 10.0),
-            ("\u{feff}time_s, speed_kmh \n 0 , 36 \n1,36\n", 10.0),
-            ("timestamp,Speed [mph]\n2024-01-01T00:00:00Z,10\n2024-01-01T00:00:01Z,10\n", 4.4704),
-        ] {
-            let d = drive(text).unwrap_or_else(|e| panic!("{text:?}: {e}"));
-            assert!((d.speed_mps[1] - v_mps).abs() < 1e-9, "{text:?}: {:?}", d.speed_mps);
-            assert_eq!(d.time_s, vec![0.0, 1.0], "{text:?}");
-        }
-        assert_eq!(normalize_header("Speed [km/h]"), "speed_kmh");
-        assert_eq!(normalize_header(" Time [s] "), "time_s");
-        assert_eq!(detect_delimiter(b"a;b;c\n1,2;3;4"), b';');
-        assert_eq!(parse_decimal_comma("12,5"), Some(12.5));
-        assert_eq!(parse_decimal_comma("12.5"), Some(12.5));
-        assert_eq!(parse_decimal_comma("1,2,5"), None);
-    }
-
-    #[test]
-    fn a_units_row_under_the_header_gives_the_units() {
-        let d = drive("time,speed\ns,m/s\n0,0\n1,10\n2,0\n").unwrap();
-        assert_eq!(d.speed_mps, vec![0.0, 10.0, 0.0]);
-        let d = drive("Time;Speed\n[ms];[mph]\n0;0\n1000;10\n2000;0\n").unwrap();
-        assert!((d.speed_mps[1] - 4.4704).abs() < 1e-9 && (d.time_s[2] - 2.0).abs() < 1e-12, "{d:?}");
-    }
-
-    #[test]
-    fn moving_gap_is_refused_with_the_line() {
-        // A moving gap is bridged with a warning; refused where a caller limits it.
-        let bridged = drive("time_s,speed_kmh\n0,30\n1,30\n30,30\n").unwrap();
-        assert!(bridged.warnings.iter().any(|w| w.contains("longest 29.0 s")), "{:?}", bridged.warnings);
-        let limited = DriveColumns { max_moving_gap_s: 5.0, ..DriveColumns::default() };
-        let err = from_csv_reader(&b"time_s,speed_kmh\n0,30\n1,30\n30,30\n"[..], 0, "t", "t.csv", &limited)
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("line 4") && err.contains("moving"), "{err}");
-        let err = drive("time,rpm\n0,1\n").unwrap_err().to_string();
-        assert!(err.contains("line 1") && err.contains("speed column"), "{err}");
-        let err = drive("time_s,speed_kmh\n0,1\nx,2\n").unwrap_err().to_string();
-        assert!(err.contains("line 3") && err.contains("\"x\""), "{err}");
-        let err = drive("time_s,speed_kmh,lat,lon\n0,1,95,0\n1,2,0,0\n").unwrap_err().to_string();
-        assert!(err.contains("line 2") && err.contains("degrees"), "{err}");
-    }
-
-    #[test]
-    fn map_track_is_thinned_while_read_and_keeps_both_ends() {
-        let mut thinner = MapThinner::new();
-        let n = 10 * MAP_POINTS + 7;
-        for k in 0..n {
-            thinner.push(k as f64 * 1e-5, 0.0);
-        }
-        let track = thinner.finish().unwrap();
-        assert!(
-            track.lat_deg.len() >= MAP_POINTS && track.lat_deg.len() <= 2 * MAP_POINTS + 1,
-            "{}",
-            track.lat_deg.len()
-        );
-        assert_eq!(track.lat_deg[0], 0.0);
-        assert_eq!(*track.lat_deg.last().unwrap(), (n - 1) as f64 * 1e-5);
-        // Evenly spaced: every kept index is a multiple of one stride.
-        let step = track.lat_deg[1] - track.lat_deg[0];
-        assert!(track.lat_deg.windows(2).rev().skip(1).all(|w| ((w[1] - w[0]) - step).abs() < 1e-9));
-        assert_eq!(MapThinner::new().finish(), None);
-        let d = drive("time_s,speed_kmh,lat,lon\n0,0,48.1,16.3\n1,5,,\n2,5,48.2,16.4\n").unwrap();
-        assert_eq!(d.track.unwrap().lat_deg, vec![48.1, 48.2]);
-    }
-
-    #[test]
-    fn columns_are_sized_from_the_file_not_grown_by_doubling() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("long.csv");
-        let mut text = String::from("time_s,speed_kmh,lat,lon,elevation_m\n");
-        let rows = 50_000;
-        for k in 0..rows {
-            text.push_str(&format!(
-                "{:.1},{:.1},48.{:06},16.3,{:.1}\n",
-                k as f64 / 10.0,
-                (k % 500) as f64 / 10.0,
-                k,
-                200.0
-            ));
-        }
-        std::fs::write(&path, text).unwrap();
-        let d = load_csv(&path, &DriveColumns::default()).unwrap();
-        assert_eq!(d.time_s.len(), rows);
-        for (name, len, capacity) in [
-            ("time", d.time_s.len(), d.time_s.capacity()),
-            ("speed", d.speed_mps.len(), d.speed_mps.capacity()),
-            ("elevation", rows, d.elevation_m.as_ref().unwrap().capacity()),
-        ] {
-            assert!(capacity as f64 <= len as f64 * 1.1 + 32.0, "{name}: {capacity} slots for {len} rows");
-        }
-        let track = d.track.unwrap();
-        assert!(track.lat_deg.len() <= 2 * MAP_POINTS + 1 && track.lat_deg.len() >= MAP_POINTS);
-    }
-}
+mod tests;
