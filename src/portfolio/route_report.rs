@@ -107,56 +107,56 @@ pub fn render(input: RouteReportInput<'_>, dir: &Path) -> anyhow::Result<Vec<Str
     Ok(pages)
 }
 
-/// The report input of one scenario's page: the representative seed's runs per drive (traced),
-/// every seed's results as the spread.
-fn page_input(
-    first: (Option<u64>, &LoadedInput),
+/// The seed drawn per drive of a Monte Carlo page ([`SeedSpread::representative`]), each
+/// drive's cycle (its stops) rebuilt from that seed for the page.
+fn draw_representatives(
+    first_seed: Option<u64>,
+    first: &LoadedInput,
     reload: &dyn Fn(Option<u64>) -> std::result::Result<LoadedInput, String>,
-    members: Vec<ComputedRun<'_>>,
-    profiles: &[String],
-    step_s: f64,
-    only_page: bool,
-) -> anyhow::Result<ReportInput> {
-    let mut other_seeds: Vec<(Option<u64>, LoadedInput)> = Vec::new();
-    let scenario = members[0].scenario.clone();
-    let mut seeds: Vec<Option<u64>> = members.iter().map(|r| r.seed).collect();
-    seeds.sort_unstable();
-    seeds.dedup();
-    let (first_seed, first) = first;
-    let mut drives = crate::report::DriveRuns::empty_for(first);
-    // The seed drawn per drive.
+    members: &[ComputedRun<'_>],
+    drives: &mut [crate::report::DriveRuns],
+) -> anyhow::Result<Vec<Option<u64>>> {
     let mut representative: Vec<Option<u64>> = vec![first_seed; drives.len()];
-    if seeds.len() > 1 {
-        for (d, slot) in representative.iter_mut().enumerate() {
-            let candidates: Vec<(u64, &RunResult)> =
-                members.iter().filter(|r| r.drive == d).map(|r| (r.seed.unwrap_or(0), &r.result)).collect();
-            if let Some(seed) = SeedSpread::representative(&candidates) {
-                *slot = members.iter().find(|r| r.drive == d && r.seed.unwrap_or(0) == seed).and_then(|r| r.seed);
-            }
-        }
-        // Each drive's cycle (its stops) is the representative seed's, rebuilt for the page.
-        for (d, seed) in representative.iter().enumerate() {
-            if *seed != first_seed && !other_seeds.iter().any(|(s, _)| s == seed) {
-                let loaded = reload(*seed).map_err(Error::Model)?;
-                other_seeds.push((*seed, loaded));
-            }
-            let loaded = if *seed == first_seed {
-                first
-            } else {
-                other_seeds.iter().find(|(s, _)| s == seed).map(|(_, l)| l).unwrap_or(first)
-            };
-            if let Some(drive) = loaded.drives.get(d) {
-                drives[d].cycle = drive.cycle().clone();
-                drives[d].label =
-                    format!("{} (seed {})", drives[d].label, seed.map(|s| s.to_string()).unwrap_or_default());
-            }
+    for (d, slot) in representative.iter_mut().enumerate() {
+        let candidates: Vec<(u64, &RunResult)> =
+            members.iter().filter(|r| r.drive == d).map(|r| (r.seed.unwrap_or(0), &r.result)).collect();
+        if let Some(seed) = SeedSpread::representative(&candidates) {
+            *slot = members.iter().find(|r| r.drive == d && r.seed.unwrap_or(0) == seed).and_then(|r| r.seed);
         }
     }
+    let mut other_seeds: Vec<(Option<u64>, LoadedInput)> = Vec::new();
+    for (d, seed) in representative.iter().enumerate() {
+        if *seed != first_seed && !other_seeds.iter().any(|(s, _)| s == seed) {
+            let loaded = reload(*seed).map_err(Error::Model)?;
+            other_seeds.push((*seed, loaded));
+        }
+        let loaded = if *seed == first_seed {
+            first
+        } else {
+            other_seeds.iter().find(|(s, _)| s == seed).map(|(_, l)| l).unwrap_or(first)
+        };
+        if let Some(drive) = loaded.drives.get(d) {
+            drives[d].cycle = drive.cycle().clone();
+            drives[d].label = format!("{} (seed {})", drives[d].label, seed.map(|s| s.to_string()).unwrap_or_default());
+        }
+    }
+    Ok(representative)
+}
+
+/// The page's vehicles with their modes (in run order), the warnings of runs that did not do
+/// what was asked (drawn runs by name, the other seeds' counted), and every seed's results for
+/// the spread (`multi_seed`).
+fn vehicles_and_warnings(
+    members: &[ComputedRun<'_>],
+    representative: &[Option<u64>],
+    drives: &[crate::report::DriveRuns],
+    multi_seed: bool,
+) -> (Vec<(usize, Vehicle, Vec<Mode>)>, Vec<String>, SeedSpread) {
     let mut vehicles: Vec<(usize, Vehicle, Vec<Mode>)> = Vec::new();
-    let mut warnings = first.warnings.clone();
+    let mut warnings = Vec::new();
     let mut spread = SeedSpread::default();
     let mut not_drawn_empty = 0usize;
-    for run in &members {
+    for run in members {
         match vehicles.iter_mut().find(|(idx, _, _)| *idx == run.vehicle_index) {
             Some((_, _, modes)) if !modes.contains(&run.result.mode) => modes.push(run.result.mode),
             Some(_) => {}
@@ -176,15 +176,41 @@ fn page_input(
                 not_drawn_empty += 1;
             }
         }
-        if seeds.len() > 1 {
+        if multi_seed {
             spread.runs.push((drives[run.drive].column.clone(), run.seed.unwrap_or(0), run.result.clone()));
         }
     }
     if not_drawn_empty > 0 {
-        warnings.push(format!(
-            "{not_drawn_empty} runs of other seeds ran the battery empty and were cut short (see the spread over seeds)"
-        ));
+        warnings.push(format!("{not_drawn_empty} runs of other seeds did not complete (see the spread over seeds)"));
     }
+    (vehicles, warnings, spread)
+}
+
+/// The report input of one scenario's page: the representative seed's runs per drive (traced),
+/// every seed's results as the spread.
+fn page_input(
+    first: (Option<u64>, &LoadedInput),
+    reload: &dyn Fn(Option<u64>) -> std::result::Result<LoadedInput, String>,
+    members: Vec<ComputedRun<'_>>,
+    profiles: &[String],
+    step_s: f64,
+    only_page: bool,
+) -> anyhow::Result<ReportInput> {
+    let scenario = members[0].scenario.clone();
+    let mut seeds: Vec<Option<u64>> = members.iter().map(|r| r.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let (first_seed, first) = first;
+    let mut drives = crate::report::DriveRuns::empty_for(first);
+    let representative = if seeds.len() > 1 {
+        draw_representatives(first_seed, first, reload, &members, &mut drives)?
+    } else {
+        vec![first_seed; drives.len()]
+    };
+    let (vehicles, run_warnings, mut spread) =
+        vehicles_and_warnings(&members, &representative, &drives, seeds.len() > 1);
+    let mut warnings = first.warnings.clone();
+    warnings.extend(run_warnings);
     for run in members {
         if representative.get(run.drive) != Some(&run.seed) {
             continue;

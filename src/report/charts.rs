@@ -577,40 +577,8 @@ pub fn route_map(
     {
         let root: DrawingArea<SVGBackend, Shift> = SVGBackend::with_string(&mut svg, size_px).into_drawing_area();
         root.fill(&RGBColor(248, 249, 251)).map_err(draw_err)?;
-        if let Some((lat0, lon0)) = origin_deg {
-            // Inverse of the local projection: pixel -> metres -> degrees.
-            let m_per_deg_lat = EARTH_RADIUS_M.to_radians();
-            let m_per_deg_lon = m_per_deg_lat * lat0.to_radians().cos().max(1e-6);
-            let lat_of_py = |py: f64| lat0 + (cy - (py - h * 0.5) / scale) / m_per_deg_lat;
-            let lon_of_px = |px: f64| lon0 + (cx + (px - w * 0.5) / scale) / m_per_deg_lon;
-            let (lat_lo, lat_hi) = (lat_of_py(h), lat_of_py(0.0));
-            let (lon_lo, lon_hi) = (lon_of_px(0.0), lon_of_px(w));
-            let grid_style = RGBColor(214, 219, 226).stroke_width(1);
-            let label_font = ("sans-serif", 12).into_font().color(&RGBColor(110, 118, 128));
-            let step = grid_step_deg(lat_hi - lat_lo, 5.0);
-            let mut lat = (lat_lo / step).ceil() * step;
-            while lat < lat_hi {
-                let py = (h * 0.5 - ((lat - lat0) * m_per_deg_lat - cy) * scale).round() as i32;
-                root.draw(&PathElement::new(vec![(0, py), (w as i32, py)], grid_style)).map_err(draw_err)?;
-                // Labels clear of the longitude labels (top) and the scale bar (bottom).
-                if py > 30 && py < h as i32 - 40 {
-                    root.draw(&Text::new(degree_label(lat, step, 'N', 'S'), (4, py - 14), label_font.clone()))
-                        .map_err(draw_err)?;
-                }
-                lat += step;
-            }
-            let step = grid_step_deg(lon_hi - lon_lo, 6.0);
-            let mut lon = (lon_lo / step).ceil() * step;
-            while lon < lon_hi {
-                let px = (w * 0.5 + ((lon - lon0) * m_per_deg_lon - cx) * scale).round() as i32;
-                root.draw(&PathElement::new(vec![(px, 0), (px, h as i32)], grid_style)).map_err(draw_err)?;
-                // Labels clear of the north arrow (top right).
-                if px < w as i32 - 110 {
-                    root.draw(&Text::new(degree_label(lon, step, 'E', 'W'), (px + 3, 3), label_font.clone()))
-                        .map_err(draw_err)?;
-                }
-                lon += step;
-            }
+        if let Some(origin) = origin_deg {
+            draw_graticule(&root, origin, MapFrame { w, h, scale, cx, cy })?;
         }
         for part in parts {
             let px: Vec<(i32, i32)> = part.points_m.iter().map(|&p| to_px(p)).collect();
@@ -622,60 +590,123 @@ pub fn route_map(
         let first = parts.iter().find_map(|p| p.points_m.first().copied());
         let last = parts.iter().rev().find_map(|p| p.points_m.last().copied());
         if let (Some(start), Some(finish)) = (first, last) {
-            let s = to_px(start);
-            let f_true = to_px(finish);
-            // A loop: set the finish flag off to the lower right, with a leader line.
-            let close = (s.0 - f_true.0).abs().max((s.1 - f_true.1).abs()) < 26;
-            let f = if close { (f_true.0 + 34, f_true.1 + 30) } else { f_true };
-            if close {
-                root.draw(&PathElement::new(vec![f_true, f], BLACK.stroke_width(1))).map_err(draw_err)?;
-            }
-            // Finish: a chequered 3 x 3 flag square with a black border.
-            let cell = 6;
-            for row in 0..3 {
-                for col in 0..3 {
-                    let color = if (row + col) % 2 == 0 { BLACK } else { WHITE };
-                    let (x, y) = (f.0 - 9 + col * cell, f.1 - 9 + row * cell);
-                    root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], color.filled())).map_err(draw_err)?;
-                }
-            }
-            root.draw(&Rectangle::new([(f.0 - 10, f.1 - 10), (f.0 + 10, f.1 + 10)], BLACK.stroke_width(2)))
-                .map_err(draw_err)?;
-            // Start: a green disc with a white ring.
-            root.draw(&Circle::new(s, 9, RGBColor(20, 140, 60).filled())).map_err(draw_err)?;
-            root.draw(&Circle::new(s, 4, WHITE.filled())).map_err(draw_err)?;
-            let font = ("sans-serif", 14).into_font().color(&BLACK);
-            // Labels beside the marks, on the side that keeps them inside the map (about 8 px
-            // per character at 14 px).
-            let width_px = w as i32;
-            let start_x = if s.0 - 56 < 4 { s.0 + 14 } else { s.0 - 56 };
-            let finish_x = if f.0 + 14 + 50 > width_px - 4 { f.0 - 14 - 50 } else { f.0 + 14 };
-            root.draw(&Text::new("start", (start_x, s.1 - 26), font.clone())).map_err(draw_err)?;
-            root.draw(&Text::new("finish", (finish_x, f.1 + 2), font)).map_err(draw_err)?;
+            draw_start_finish(&root, to_px(start), to_px(finish), w as i32)?;
         }
-        // Scale bar: a round length near a fifth of the width.
-        let target_m = (w / 5.0) / scale;
-        let bar_m = nice_length(target_m);
-        let bar_px = (bar_m * scale).round() as i32;
-        let (bx, by) = (16, h as i32 - 18);
-        root.draw(&PathElement::new(
-            vec![(bx, by - 5), (bx, by), (bx + bar_px, by), (bx + bar_px, by - 5)],
-            BLACK.stroke_width(2),
-        ))
-        .map_err(draw_err)?;
-        let label = if bar_m >= 1000.0 { format!("{} km", bar_m / 1000.0) } else { format!("{bar_m} m") };
-        root.draw(&Text::new(label, (bx + bar_px + 6, by - 12), ("sans-serif", 13).into_font().color(&BLACK)))
-            .map_err(draw_err)?;
-        // North arrow.
-        let (nx, ny) = (w as i32 - 24, 18);
-        root.draw(&PathElement::new(vec![(nx, ny + 26), (nx, ny)], BLACK.stroke_width(2))).map_err(draw_err)?;
-        root.draw(&Polygon::new(vec![(nx - 5, ny + 8), (nx, ny - 2), (nx + 5, ny + 8)], BLACK.filled()))
-            .map_err(draw_err)?;
-        root.draw(&Text::new("N", (nx - 18, ny + 4), ("sans-serif", 13).into_font().color(&BLACK)))
-            .map_err(draw_err)?;
+        draw_scale_and_north(&root, w, h, scale)?;
         root.present().map_err(draw_err)?;
     }
     Ok(Chart { svg, legend: Vec::new(), points_drawn: drawn })
+}
+
+/// The map's pixel frame: size, metres per pixel and the centre of the drawn metres.
+#[derive(Debug, Clone, Copy)]
+struct MapFrame {
+    w: f64,
+    h: f64,
+    scale: f64,
+    cx: f64,
+    cy: f64,
+}
+
+/// Latitude and longitude lines with their labels, from the local projection around `origin`.
+fn draw_graticule(root: &DrawingArea<SVGBackend, Shift>, (lat0, lon0): (f64, f64), frame: MapFrame) -> Result<()> {
+    let MapFrame { w, h, scale, cx, cy } = frame;
+    // Inverse of the local projection: pixel -> metres -> degrees.
+    let m_per_deg_lat = EARTH_RADIUS_M.to_radians();
+    let m_per_deg_lon = m_per_deg_lat * lat0.to_radians().cos().max(1e-6);
+    let lat_of_py = |py: f64| lat0 + (cy - (py - h * 0.5) / scale) / m_per_deg_lat;
+    let lon_of_px = |px: f64| lon0 + (cx + (px - w * 0.5) / scale) / m_per_deg_lon;
+    let (lat_lo, lat_hi) = (lat_of_py(h), lat_of_py(0.0));
+    let (lon_lo, lon_hi) = (lon_of_px(0.0), lon_of_px(w));
+    let grid_style = RGBColor(214, 219, 226).stroke_width(1);
+    let label_font = ("sans-serif", 12).into_font().color(&RGBColor(110, 118, 128));
+    let step = grid_step_deg(lat_hi - lat_lo, 5.0);
+    let mut lat = (lat_lo / step).ceil() * step;
+    while lat < lat_hi {
+        let py = (h * 0.5 - ((lat - lat0) * m_per_deg_lat - cy) * scale).round() as i32;
+        root.draw(&PathElement::new(vec![(0, py), (w as i32, py)], grid_style)).map_err(draw_err)?;
+        // Labels clear of the longitude labels (top) and the scale bar (bottom).
+        if py > 30 && py < h as i32 - 40 {
+            root.draw(&Text::new(degree_label(lat, step, 'N', 'S'), (4, py - 14), label_font.clone()))
+                .map_err(draw_err)?;
+        }
+        lat += step;
+    }
+    let step = grid_step_deg(lon_hi - lon_lo, 6.0);
+    let mut lon = (lon_lo / step).ceil() * step;
+    while lon < lon_hi {
+        let px = (w * 0.5 + ((lon - lon0) * m_per_deg_lon - cx) * scale).round() as i32;
+        root.draw(&PathElement::new(vec![(px, 0), (px, h as i32)], grid_style)).map_err(draw_err)?;
+        // Labels clear of the north arrow (top right).
+        if px < w as i32 - 110 {
+            root.draw(&Text::new(degree_label(lon, step, 'E', 'W'), (px + 3, 3), label_font.clone()))
+                .map_err(draw_err)?;
+        }
+        lon += step;
+    }
+    Ok(())
+}
+
+/// The start (a green disc) and finish (a chequered flag, set off with a leader on a loop)
+/// marks with their labels, inside a map `width_px` wide.
+fn draw_start_finish(
+    root: &DrawingArea<SVGBackend, Shift>,
+    s: (i32, i32),
+    f_true: (i32, i32),
+    width_px: i32,
+) -> Result<()> {
+    // A loop: set the finish flag off to the lower right, with a leader line.
+    let close = (s.0 - f_true.0).abs().max((s.1 - f_true.1).abs()) < 26;
+    let f = if close { (f_true.0 + 34, f_true.1 + 30) } else { f_true };
+    if close {
+        root.draw(&PathElement::new(vec![f_true, f], BLACK.stroke_width(1))).map_err(draw_err)?;
+    }
+    // Finish: a chequered 3 x 3 flag square with a black border.
+    let cell = 6;
+    for row in 0..3 {
+        for col in 0..3 {
+            let color = if (row + col) % 2 == 0 { BLACK } else { WHITE };
+            let (x, y) = (f.0 - 9 + col * cell, f.1 - 9 + row * cell);
+            root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], color.filled())).map_err(draw_err)?;
+        }
+    }
+    root.draw(&Rectangle::new([(f.0 - 10, f.1 - 10), (f.0 + 10, f.1 + 10)], BLACK.stroke_width(2)))
+        .map_err(draw_err)?;
+    // Start: a green disc with a white ring.
+    root.draw(&Circle::new(s, 9, RGBColor(20, 140, 60).filled())).map_err(draw_err)?;
+    root.draw(&Circle::new(s, 4, WHITE.filled())).map_err(draw_err)?;
+    let font = ("sans-serif", 14).into_font().color(&BLACK);
+    // Labels beside the marks, on the side that keeps them inside the map (about 8 px
+    // per character at 14 px).
+    let start_x = if s.0 - 56 < 4 { s.0 + 14 } else { s.0 - 56 };
+    let finish_x = if f.0 + 14 + 50 > width_px - 4 { f.0 - 14 - 50 } else { f.0 + 14 };
+    root.draw(&Text::new("start", (start_x, s.1 - 26), font.clone())).map_err(draw_err)?;
+    root.draw(&Text::new("finish", (finish_x, f.1 + 2), font)).map_err(draw_err)?;
+    Ok(())
+}
+
+/// The scale bar (a round length near a fifth of the width) and the north arrow.
+fn draw_scale_and_north(root: &DrawingArea<SVGBackend, Shift>, w: f64, h: f64, scale: f64) -> Result<()> {
+    // Scale bar: a round length near a fifth of the width.
+    let target_m = (w / 5.0) / scale;
+    let bar_m = nice_length(target_m);
+    let bar_px = (bar_m * scale).round() as i32;
+    let (bx, by) = (16, h as i32 - 18);
+    root.draw(&PathElement::new(
+        vec![(bx, by - 5), (bx, by), (bx + bar_px, by), (bx + bar_px, by - 5)],
+        BLACK.stroke_width(2),
+    ))
+    .map_err(draw_err)?;
+    let label = if bar_m >= 1000.0 { format!("{} km", bar_m / 1000.0) } else { format!("{bar_m} m") };
+    root.draw(&Text::new(label, (bx + bar_px + 6, by - 12), ("sans-serif", 13).into_font().color(&BLACK)))
+        .map_err(draw_err)?;
+    // North arrow.
+    let (nx, ny) = (w as i32 - 24, 18);
+    root.draw(&PathElement::new(vec![(nx, ny + 26), (nx, ny)], BLACK.stroke_width(2))).map_err(draw_err)?;
+    root.draw(&Polygon::new(vec![(nx - 5, ny + 8), (nx, ny - 2), (nx + 5, ny + 8)], BLACK.filled()))
+        .map_err(draw_err)?;
+    root.draw(&Text::new("N", (nx - 18, ny + 4), ("sans-serif", 13).into_font().color(&BLACK))).map_err(draw_err)?;
+    Ok(())
 }
 
 /// Colour ramp for efficiencies from `lo` (dark blue) to `hi` (yellow), five stops.
