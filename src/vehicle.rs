@@ -356,29 +356,7 @@ impl Vehicle {
                 format!("inertia_factor = {}: expected a number >= 1", self.inertia_factor),
             ));
         }
-        if !(self.electric_path_efficiency > 0.0 && self.electric_path_efficiency <= 1.0) {
-            return Err(Error::input(
-                source,
-                "electric_path_efficiency",
-                format!("electric_path_efficiency = {}: expected a fraction in (0, 1]", self.electric_path_efficiency),
-            ));
-        }
-        if let Some(eta) = self.recuperation_efficiency
-            && !(eta > 0.0 && eta <= 1.0)
-        {
-            return Err(Error::input(
-                source,
-                "recuperation_efficiency",
-                format!("recuperation_efficiency = {eta}: expected a fraction in (0, 1]"),
-            ));
-        }
-        if !(self.quadratic_loss_w_per_kw2.is_finite() && self.quadratic_loss_w_per_kw2 >= 0.0) {
-            return Err(Error::input(
-                source,
-                "quadratic_loss_w_per_kw2",
-                format!("quadratic_loss_w_per_kw2 = {}: expected a number >= 0", self.quadratic_loss_w_per_kw2),
-            ));
-        }
+        self.validate_efficiencies(source)?;
         let rise = self.fuel_consumption_rise_at_rated_power;
         if !(rise.is_finite() && rise >= 0.0) || (rise > 0.0 && self.engine_power_kw <= 0.0) {
             return Err(Error::input(
@@ -414,6 +392,36 @@ impl Vehicle {
         if let Some(r) = &self.road_load {
             let fields = ["road_load.f0_n", "road_load.f1_n_per_mps", "road_load.f2_n_per_mps2"];
             crate::limits::check_road_load(r.f0_n, r.f1_n_per_mps, r.f2_n_per_mps2, fields, source)?;
+        }
+        Ok(())
+    }
+}
+
+impl Vehicle {
+    /// The drivetrain efficiencies are fractions, the quadratic loss term is not negative.
+    fn validate_efficiencies(&self, source: &str) -> Result<()> {
+        if !(self.electric_path_efficiency > 0.0 && self.electric_path_efficiency <= 1.0) {
+            return Err(Error::input(
+                source,
+                "electric_path_efficiency",
+                format!("electric_path_efficiency = {}: expected a fraction in (0, 1]", self.electric_path_efficiency),
+            ));
+        }
+        if let Some(eta) = self.recuperation_efficiency
+            && !(eta > 0.0 && eta <= 1.0)
+        {
+            return Err(Error::input(
+                source,
+                "recuperation_efficiency",
+                format!("recuperation_efficiency = {eta}: expected a fraction in (0, 1]"),
+            ));
+        }
+        if !(self.quadratic_loss_w_per_kw2.is_finite() && self.quadratic_loss_w_per_kw2 >= 0.0) {
+            return Err(Error::input(
+                source,
+                "quadratic_loss_w_per_kw2",
+                format!("quadratic_loss_w_per_kw2 = {}: expected a number >= 0", self.quadratic_loss_w_per_kw2),
+            ));
         }
         Ok(())
     }

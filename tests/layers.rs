@@ -370,3 +370,107 @@ fn the_layer_check_catches_an_upward_import_and_a_circle() {
     // import of units.
     assert_eq!(problems.len(), 2, "{problems:?}");
 }
+
+/// A source line without string and char literals and without its `//` comment, for counting
+/// braces (multi-line strings are rare enough here that a stray brace in one would be named).
+fn without_literals(line: &str) -> String {
+    let mut out = String::with_capacity(line.len());
+    let mut chars = line.chars().peekable();
+    let mut in_string = false;
+    while let Some(c) = chars.next() {
+        if in_string {
+            match c {
+                '\\' => {
+                    chars.next();
+                }
+                '"' => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        match c {
+            '"' => in_string = true,
+            '/' if chars.peek() == Some(&'/') => break,
+            '\'' => {
+                // A char literal ('{', '\'', '\n') is skipped; a lifetime ('a) is kept.
+                let rest: String = chars.clone().take(4).collect();
+                if let Some(end) = rest.char_indices().skip(1).find(|(_, c)| *c == '\'').map(|(i, _)| i)
+                    && (end == 1 || rest.starts_with('\\'))
+                {
+                    for _ in 0..=end {
+                        chars.next();
+                    }
+                } else {
+                    out.push(c);
+                }
+            }
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// Every `fn` of `text` with its first line (1-based) and its length in lines.
+fn function_lengths(text: &str) -> Vec<(String, usize, usize)> {
+    let lines: Vec<String> = text.lines().map(without_literals).collect();
+    let mut out = Vec::new();
+    for (start, line) in lines.iter().enumerate() {
+        let trimmed = line.trim_start();
+        let Some(pos) = trimmed.find("fn ") else { continue };
+        let head = &trimmed[..pos];
+        let is_fn = head.split_whitespace().all(|w| {
+            ["pub", "pub(crate)", "pub(super)", "const", "async", "unsafe", "extern"].contains(&w) || w.starts_with("pub(")
+        });
+        if !is_fn || trimmed.trim_end().ends_with(';') {
+            continue;
+        }
+        let name: String = trimmed[pos + 3..].chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+        let (mut depth, mut opened) = (0i64, false);
+        for (k, l) in lines.iter().enumerate().skip(start) {
+            if l.contains('{') {
+                opened = true;
+            }
+            depth += l.matches('{').count() as i64 - l.matches('}').count() as i64;
+            if opened && depth <= 0 {
+                out.push((name.clone(), start + 1, k - start + 1));
+                break;
+            }
+            if !opened && l.trim_end().ends_with(';') {
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// Issue 20: functions a reader can hold (at most 100 lines) and files of at most 1,000
+/// lines in `src/` (a module's unit tests may sit in its own `tests.rs`, which is exempt).
+#[test]
+fn no_function_over_100_lines_and_no_file_over_1000() {
+    let src = crate::util::root().join("src");
+    let mut files = Vec::new();
+    collect_rs(&src, &mut files);
+    let mut problems = Vec::new();
+    for file in files {
+        let text = std::fs::read_to_string(&file).unwrap();
+        let name = format!("src/{}", file.strip_prefix(&src).unwrap().display());
+        let lines = text.lines().count();
+        if lines > 1000 {
+            problems.push(format!("{name}: {lines} lines (at most 1,000: split it by responsibility)"));
+        }
+        for (function, line, length) in function_lengths(&text) {
+            if length > 100 {
+                problems.push(format!("{name}:{line}: fn {function} is {length} lines (at most 100)"));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+#[test]
+fn the_length_check_sees_a_long_function_and_ignores_braces_in_strings() {
+    let body: String = (0..120).map(|k| format!("    let x{k} = \"{{\";\n")).collect();
+    let text = format!("pub fn long() {{\n{body}}}\n\nfn short() -> char {{\n    '{{'\n}}\n");
+    let found = function_lengths(&text);
+    assert_eq!(found, vec![("long".to_string(), 1, 122), ("short".to_string(), 124, 3)]);
+}

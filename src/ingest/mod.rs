@@ -27,6 +27,7 @@ pub mod drive;
 pub mod gpx;
 pub mod sheet;
 pub mod source;
+pub mod timestamp;
 
 use std::path::Path;
 
