@@ -199,12 +199,7 @@ fn recorded_parts(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Measured
 
 /// The timed points as fixes with strictly increasing times (module doc).
 fn clean_points(gpx: &GpxRoute, cleaning: &mut Cleaning) -> Vec<Fix> {
-    let timed: Vec<(usize, f64)> = gpx
-        .points
-        .iter()
-        .enumerate()
-        .filter_map(|(k, p)| p.unix_time_s.filter(|t| t.is_finite()).map(|t| (k, t)))
-        .collect();
+    let timed = gpx.timed_points();
     cleaning.without_time = gpx.points.len() - timed.len();
     // A timestamp out of line with both neighbours, which agree with each other, is the outlier.
     let outlier = |j: usize| -> bool {

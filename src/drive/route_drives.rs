@@ -165,12 +165,7 @@ fn solar_day(t_s: f64, lon_deg: f64) -> i64 {
 /// Marks single timestamps out of line with both timed neighbours (which agree with each
 /// other) as dropped and counts them.
 fn mark_time_outliers(gpx: &GpxRoute, keep: &mut [bool], out: &mut Split) {
-    let timed: Vec<(usize, f64)> = gpx
-        .points
-        .iter()
-        .enumerate()
-        .filter_map(|(k, p)| p.unix_time_s.filter(|t| t.is_finite()).map(|t| (k, t)))
-        .collect();
+    let timed = gpx.timed_points();
     for j in 1..timed.len().saturating_sub(1) {
         let (before, (k, here), after) = (timed[j - 1].1, timed[j], timed[j + 1].1);
         // Neither neighbour is itself an outlier already dropped.

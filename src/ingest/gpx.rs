@@ -116,6 +116,15 @@ impl GpxRoute {
     pub fn has_elevation(&self) -> bool {
         self.points.iter().all(|p| p.elevation_m.is_some())
     }
+
+    /// The points with a finite timestamp: (index into `points`, Unix time in s).
+    pub fn timed_points(&self) -> Vec<(usize, f64)> {
+        self.points
+            .iter()
+            .enumerate()
+            .filter_map(|(k, p)| p.unix_time_s.filter(|t| t.is_finite()).map(|t| (k, t)))
+            .collect()
+    }
 }
 
 /// Reads a GPX file (see the module documentation for the two readers). Files larger than

@@ -25,22 +25,7 @@ const PALETTE: [(u8, u8, u8); 8] = [
     (0, 0, 0),
 ];
 
-/// Round tick step for a span (1, 2 or 5 times a power of ten), about `n` ticks.
-fn tick_step(span: f64, n: f64) -> f64 {
-    let raw = (span / n).max(f64::MIN_POSITIVE);
-    let power = 10f64.powf(raw.log10().floor());
-    let m = raw / power;
-    let nice = if m <= 1.0 {
-        1.0
-    } else if m <= 2.0 {
-        2.0
-    } else if m <= 5.0 {
-        5.0
-    } else {
-        10.0
-    };
-    nice * power
-}
+use crate::report::charts::tick_step;
 
 fn chart_error(err: impl std::fmt::Display) -> Error {
     Error::Model(format!("portfolio plot: {err}"))

@@ -812,6 +812,24 @@ fn thin_px(points: &[(i32, i32)]) -> Vec<(i32, i32)> {
     out
 }
 
+/// Round tick step for a span (1, 2 or 5 times a power of ten), about `n` ticks (the
+/// energy-flow bars and the portfolio plots).
+pub fn tick_step(span: f64, n: f64) -> f64 {
+    let raw = (span / n).max(f64::MIN_POSITIVE);
+    let power = 10f64.powf(raw.log10().floor());
+    let m = raw / power;
+    let nice = if m <= 1.0 {
+        1.0
+    } else if m <= 2.0 {
+        2.0
+    } else if m <= 5.0 {
+        5.0
+    } else {
+        10.0
+    };
+    nice * power
+}
+
 /// 1, 2 or 5 times a power of ten, at most `length`.
 fn nice_length(length: f64) -> f64 {
     if !(length.is_finite() && length > 0.0) {

@@ -199,7 +199,7 @@ pub fn flow_chart(labels: &[String], bars: &[(String, Vec<f64>)]) -> Chart {
     );
     svg.push_str(&format!("<rect width=\"{width}\" height=\"{height}\" fill=\"#fff\"/>"));
     // Axis ticks.
-    let step = nice_step(span / 6.0);
+    let step = crate::report::charts::tick_step(span, 6.0);
     let mut tick = -(max_neg / step).floor() * step;
     let axis_y = height - bottom + 4.0;
     while tick <= max_pos + 1e-9 {
@@ -262,21 +262,6 @@ pub fn flow_chart(labels: &[String], bars: &[(String, Vec<f64>)]) -> Chart {
         .map(|(i, l)| LegendEntry { label: l.clone(), color: css_color(COLORS[i % COLORS.len()]), dashed: false })
         .collect();
     Chart { svg, legend, points_drawn: bars.len() * labels.len() }
-}
-
-fn nice_step(raw: f64) -> f64 {
-    let power = 10f64.powf(raw.max(1e-9).log10().floor());
-    let m = raw / power;
-    let nice = if m <= 1.0 {
-        1.0
-    } else if m <= 2.0 {
-        2.0
-    } else if m <= 5.0 {
-        5.0
-    } else {
-        10.0
-    };
-    nice * power
 }
 
 fn trim_number(v: f64) -> String {
