@@ -90,14 +90,7 @@ impl ReportArgs {
         Ok(crate::job::PlanRequest {
             vehicles: self.vehicles.clone(),
             modes: self.modes.clone(),
-            drive: crate::drive::DriveOptions {
-                profiles: crate::drive::ProfileChoice::parse(self.profile.as_deref()),
-                seed: self.seed,
-                columns: self.drive.columns()?,
-                join_distance_m: self.drive.join_distance()?,
-                parking_pause_s: self.drive.parking_pause()?,
-                street_class: self.drive.street_class.clone(),
-            },
+            drive: self.drive.drive_options(crate::drive::ProfileChoice::parse(self.profile.as_deref()), self.seed)?,
             overrides: self.run.overrides()?,
         })
     }
@@ -139,6 +132,10 @@ pub struct DriveArgs {
     /// main, highway, or a class of the profile).
     #[arg(long = "street-class")]
     pub street_class: Option<String>,
+    /// GPX: a folder of SRTM .hgt tiles (N35E136.hgt, ...) whose terrain heights replace the
+    /// file's elevations (or give heights to a track without them).
+    #[arg(long = "dem", value_name = "DIR")]
+    pub dem: Option<std::path::PathBuf>,
 }
 
 impl DriveArgs {
@@ -165,6 +162,23 @@ impl DriveArgs {
             );
         }
         Ok(columns)
+    }
+
+    /// The drive-layer options of these flags with the command's profile choice and seed.
+    pub fn drive_options(
+        &self,
+        profiles: crate::drive::ProfileChoice,
+        seed: Option<u64>,
+    ) -> crate::error::Result<crate::drive::DriveOptions> {
+        Ok(crate::drive::DriveOptions {
+            profiles,
+            seed,
+            columns: self.columns()?,
+            join_distance_m: self.join_distance()?,
+            parking_pause_s: self.parking_pause()?,
+            street_class: self.street_class.clone(),
+            dem: self.dem.clone(),
+        })
     }
 
     /// The parking pause, checked.

@@ -782,3 +782,38 @@ fn a_d3_txt_file_runs_as_a_measured_drive() {
     // The UDDS is 11.99 km; the dyno run drives it (plus the soak before and after).
     assert!((km - 11.99).abs() < 0.3, "{json}");
 }
+
+/// Issue 21, `--dem`: a route without `<ele>` gets its heights from SRTM tiles the test writes
+/// (a 3 x 3 tile rising 3,000 m per half degree eastwards, about 6.6 %): the page says where
+/// the heights came from, and the climb costs the Leaf more than the flat file does.
+#[test]
+fn terrain_tiles_give_heights_to_a_route_without_elevation() {
+    let dir = tempfile::tempdir().unwrap();
+    let tiles = dir.path().join("tiles");
+    std::fs::create_dir(&tiles).unwrap();
+    let heights: [i16; 9] = [0, 3000, 6000, 0, 3000, 6000, 0, 3000, 6000];
+    std::fs::write(tiles.join("N35E136.hgt"), heights.iter().flat_map(|h| h.to_be_bytes()).collect::<Vec<u8>>())
+        .unwrap();
+    // 2 km east along 35.5 N, a point every 100 m, no elevations.
+    let points: String = (0..=20)
+        .map(|k| format!("<rtept lat=\"35.5\" lon=\"{:.6}\"/>", 136.2 + k as f64 * 100.0 / 90_640.0))
+        .collect();
+    std::fs::write(dir.path().join("climb.gpx"), format!("<gpx version=\"1.1\"><rte>{points}</rte></gpx>")).unwrap();
+    let energy = |extra: &[&str], out: &str| {
+        let mut args = vec!["climb.gpx", "--vehicle", "leaf-ze0", "--out", out];
+        args.extend_from_slice(extra);
+        let output = run_in(dir.path(), &args);
+        assert!(output.status.success(), "{}", stderr(&output));
+        let folder = dir.path().join(out).join("climb");
+        let page = std::fs::read_to_string(folder.join("index.html")).unwrap();
+        let rows = results(&folder);
+        (num(&rows[0], "battery_kwh"), page)
+    };
+    let (flat, flat_page) = energy(&[], "flat");
+    let (climb, climb_page) = energy(&["--dem", tiles.to_str().unwrap()], "dem");
+    assert!(climb_page.contains("SRTM tiles") && !flat_page.contains("SRTM tiles"));
+    // 2 km at 6.6 % lifts the 1.6 t Leaf by about 130 m: 0.6 kWh at the wheel.
+    assert!(climb > flat + 0.3, "{climb} vs {flat}");
+    // A folder that is not there is refused naming the flag.
+    assert_bad_input(&run_in(dir.path(), &["climb.gpx", "--dem", "no-such-folder"]), &["--dem", "no-such-folder"]);
+}

@@ -19,14 +19,7 @@ pub fn drive_options(args: &ProfileArgs) -> Result<DriveOptions> {
         }
         choice => choice,
     };
-    Ok(DriveOptions {
-        profiles,
-        seed: args.seed,
-        columns: args.columns.columns()?,
-        join_distance_m: args.columns.join_distance()?,
-        parking_pause_s: args.columns.parking_pause()?,
-        street_class: args.columns.street_class.clone(),
-    })
+    args.columns.drive_options(profiles, args.seed)
 }
 
 /// Key data as printed by `profile` (one `name: value` line each).

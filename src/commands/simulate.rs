@@ -3,24 +3,17 @@
 use std::process::ExitCode;
 
 use crate::cli::{LtmArgs, OutputFormat, RunArgs, SimulateArgs};
-use crate::overrides::RunOverrides;
 use crate::cycle::Cycle;
 use crate::drive::{self, DriveOptions, ProfileChoice};
 use crate::error::{Error, Result};
 use crate::model::{Mode, ModelKind, RunResult, SimOptions, avm, ltm};
+use crate::overrides::RunOverrides;
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
 /// The drive options of `--cycle` (profile, seed, columns, join distance).
 pub fn drive_options(args: &RunArgs) -> Result<DriveOptions> {
-    Ok(DriveOptions {
-        profiles: ProfileChoice::parse(args.profile.as_deref()),
-        seed: args.seed,
-        columns: args.columns.columns()?,
-        join_distance_m: args.columns.join_distance()?,
-        parking_pause_s: args.columns.parking_pause()?,
-        street_class: args.columns.street_class.clone(),
-    })
+    args.columns.drive_options(ProfileChoice::parse(args.profile.as_deref()), args.seed)
 }
 
 /// Resolves `--cycle` through the drive layer: drive number `--drive` (from 1) of the file,

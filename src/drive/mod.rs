@@ -110,6 +110,8 @@ pub struct DriveOptions {
     pub parking_pause_s: f64,
     /// Street class of GPX routes where nothing says one (`None`: [`crate::route::DEFAULT_CLASS`]).
     pub street_class: Option<String>,
+    /// A folder of SRTM `.hgt` tiles whose heights replace the GPX file's (`--dem`).
+    pub dem: Option<std::path::PathBuf>,
 }
 
 impl Default for DriveOptions {
@@ -121,6 +123,7 @@ impl Default for DriveOptions {
             join_distance_m: DEFAULT_JOIN_DISTANCE_M,
             parking_pause_s: DEFAULT_PARKING_PAUSE_S,
             street_class: None,
+            dem: None,
         }
     }
 }

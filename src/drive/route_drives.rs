@@ -25,7 +25,11 @@ pub const MIN_DRIVE_M: f64 = 10.0;
 
 /// A GPX file with its sidecar `<stem>.toml` when there is one.
 pub fn load_file(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
-    let gpx = load_gpx(path)?;
+    let mut gpx = load_gpx(path)?;
+    let heights = match &options.dem {
+        Some(dir) => Some(terrain_heights(&mut gpx, dir)?),
+        None => None,
+    };
     let sidecar_path = path.with_extension("toml");
     let sidecar = if sidecar_path.is_file() {
         Some((Sidecar::load(&sidecar_path)?, sidecar_path.display().to_string()))
@@ -33,7 +37,31 @@ pub fn load_file(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
         None
     };
     let source = SourceFile::read(path)?;
-    build(gpx, sidecar, Some(source), file_stem(path), options)
+    let mut loaded = build(gpx, sidecar, Some(source), file_stem(path), options)?;
+    if let Some(text) = heights {
+        loaded.provenance.push(("Heights".to_string(), text));
+    }
+    Ok(loaded)
+}
+
+/// Replaces the points' elevations by the terrain model's where a tile covers them; what was
+/// done, for the page.
+fn terrain_heights(gpx: &mut GpxRoute, dir: &Path) -> Result<String> {
+    let mut dem = crate::route::dem::Dem::open(dir)?;
+    let (mut from_dem, mut had_ele) = (0usize, 0usize);
+    for point in &mut gpx.points {
+        had_ele += usize::from(point.elevation_m.is_some());
+        if let Some(h) = dem.height_m(point.lat_deg, point.lon_deg)? {
+            point.elevation_m = Some(h);
+            from_dem += 1;
+        }
+    }
+    let n = gpx.points.len();
+    Ok(format!(
+        "terrain model: SRTM tiles from {} for {from_dem} of {n} points (the file had elevations at {had_ele}); \
+         the rest keep the file's",
+        dir.display()
+    ))
 }
 
 /// The number of drives of a GPX file (its split, nothing built).

@@ -14,6 +14,7 @@
 //!   default class [`DEFAULT_CLASS`] for the whole route.
 
 pub mod curves;
+pub mod dem;
 pub mod filter;
 pub mod sidecar;
 pub mod street_class;
