@@ -120,6 +120,10 @@ pub struct DriveArgs {
     /// Measured drives: name of the elevation column (default: by header, e.g. elevation_m, alt).
     #[arg(long = "ele-col")]
     pub ele_col: Option<String>,
+    /// Spreadsheet drives (XLSX, XLSB, XLS, ODS): the sheet to read, by name or number from 1
+    /// (default: the first).
+    #[arg(long = "sheet")]
+    pub sheet: Option<String>,
     /// GPX: largest gap between tracks, segments or routes (or between two points) that still
     /// continues one drive, m; a larger gap starts a new drive.
     #[arg(long = "join-distance-m", default_value_t = crate::drive::DEFAULT_JOIN_DISTANCE_M)]
@@ -149,6 +153,7 @@ impl DriveArgs {
             lat: self.lat_col.clone(),
             lon: self.lon_col.clone(),
             elevation: self.ele_col.clone(),
+            sheet: self.sheet.clone(),
             ..DriveColumns::default()
         };
         if let Some(unit) = &self.time_unit {

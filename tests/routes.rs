@@ -168,6 +168,8 @@ fn fixture_expectation(name: &str) -> Result<(), &'static str> {
         "selfmade_bad-number.csv" => Err("line 3"),
         "selfmade_no-speed-column.csv" => Err("speed column"),
         "selfmade_broken-sheet.xlsx" => Err("workbook"),
+        // Its first sheet is notes; the drive is on the second (`--sheet`).
+        "selfmade_two-sheets.xlsx" => Err("a time column"),
         other => panic!("fixture {other} has no expectation: add it to fixture_expectation"),
     }
 }
@@ -517,4 +519,23 @@ fn hybrid_holds_the_start_soc_on_the_timed_car_drives() {
             assert!((r.soc_end_pct - soc0).abs() <= 1.0, "{file} SoC0 {soc0}: ends at {:.2} %", r.soc_end_pct);
         }
     }
+}
+
+/// Issue 21: `--sheet` picks a spreadsheet's sheet by name or number; an unknown sheet is
+/// refused listing the workbook's sheets.
+#[test]
+fn the_sheet_flag_reads_the_named_sheet() {
+    let file = "fixtures/drives/selfmade_two-sheets.xlsx";
+    let base = ["simulate", "--cycle", file, "--vehicle", "leaf-ze0", "--format", "json"];
+    for sheet in ["drive", "2", "DRIVE"] {
+        let (code, stdout, stderr) = run(&[&base[..], &["--sheet", sheet]].concat());
+        assert_eq!(code, 0, "--sheet {sheet}: {stderr}");
+        let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        assert!((json["distance_km"].as_f64().unwrap() - 0.136).abs() < 0.01, "{json}");
+    }
+    let (code, _, stderr) = run(&[&base[..], &["--sheet", "nope"]].concat());
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--sheet") && stderr.contains("notes, drive"), "{stderr}");
+    let (code, _, stderr) = run(&base);
+    assert_eq!(code, 2, "the first sheet holds notes: {stderr}");
 }

@@ -92,6 +92,9 @@ pub struct DriveColumns {
     pub lat: Option<String>,
     pub lon: Option<String>,
     pub elevation: Option<String>,
+    /// Spreadsheets: the sheet to read, by name or 1-based number (`--sheet`; the first when
+    /// `None`).
+    pub sheet: Option<String>,
     /// Gaps longer than this are bridged (standstill) or refused (moving), s.
     pub max_gap_s: f64,
     /// Moving gaps up to this long are bridged linearly (with a warning naming how many and
@@ -135,6 +138,7 @@ impl Default for DriveColumns {
             lat: None,
             lon: None,
             elevation: None,
+            sheet: None,
             max_gap_s: 2.0,
             max_moving_gap_s: f64::INFINITY,
             schedule: false,
@@ -320,8 +324,8 @@ pub fn load_spreadsheet(path: &Path, columns: &DriveColumns) -> Result<MeasuredD
     use calamine::Data;
     let source = path.display().to_string();
     // Streamed within the sheet limits before the dense range is built (ingest::sheet).
-    let range = crate::ingest::sheet::first_sheet_range(path, &source)?;
-    let source = format!("{source}: sheet 1");
+    let (range, sheet) = crate::ingest::sheet::sheet_range(path, &source, columns.sheet.as_deref())?;
+    let source = format!("{source}: sheet {sheet}");
     let mut rows = range.rows();
     let headers: Vec<String> = rows
         .next()
@@ -693,13 +697,19 @@ impl Samples {
             TimeUnit::Milliseconds => required(time_col)? * 1e-3,
             TimeUnit::Timestamp => match cell(time_col) {
                 CellRef::Number(v) if v.is_finite() => v,
-                CellRef::Text(s) | CellRef::DecimalComma(s) => super::timestamp::parse_timestamp(s).ok_or_else(|| {
-                    Error::input(
-                        source,
-                        format!("line {line}"),
-                        format!("{} = {}: expected an ISO 8601 date-time or Unix seconds", header(time_col), quote(s)),
-                    )
-                })?,
+                CellRef::Text(s) | CellRef::DecimalComma(s) => {
+                    super::timestamp::parse_timestamp(s).ok_or_else(|| {
+                        Error::input(
+                            source,
+                            format!("line {line}"),
+                            format!(
+                                "{} = {}: expected an ISO 8601 date-time or Unix seconds",
+                                header(time_col),
+                                quote(s)
+                            ),
+                        )
+                    })?
+                }
                 _ => {
                     return Err(Error::input(
                         source,

@@ -59,13 +59,29 @@ impl Bounded {
     }
 }
 
-/// The first sheet of the workbook at `path` as a range; `source` names the file in errors.
-pub fn first_sheet_range(path: &Path, source: &str) -> Result<Range<Data>> {
+/// A sheet of the workbook at `path` as a range, with the label the messages use: `sheet`
+/// names it by name or 1-based number (the first when `None`); `source` names the file.
+pub fn sheet_range(path: &Path, source: &str, sheet: Option<&str>) -> Result<(Range<Data>, String)> {
     crate::input_file::check_regular_file(path)?;
     let mut workbook = calamine::open_workbook_auto(path)
         .map_err(|err| Error::input(source, "", format!("a readable XLSX/XLS/ODS workbook ({err})")))?;
-    let first = workbook.sheet_names().first().cloned();
-    let unreadable = |err: String| Error::input(source, "sheet 1", format!("a readable sheet ({err})"));
+    let names = workbook.sheet_names();
+    let index = match sheet {
+        None => 0,
+        Some(wanted) => pick_sheet(&names, wanted).ok_or_else(|| {
+            Error::input(
+                "--sheet",
+                crate::text::quote(wanted),
+                format!("a sheet of {source} by name or number: {}", crate::text::list(&names, ", ")),
+            )
+        })?,
+    };
+    let label = match names.get(index) {
+        Some(name) if sheet.is_some() => crate::text::quote(name),
+        _ => (index + 1).to_string(),
+    };
+    let first = names.get(index).cloned();
+    let unreadable = |err: String| Error::input(source, format!("sheet {label}"), format!("a readable sheet ({err})"));
     let mut bounded = Bounded::new();
     match (&mut workbook, &first) {
         (Sheets::Xlsx(xlsx), Some(name)) => {
@@ -81,13 +97,23 @@ pub fn first_sheet_range(path: &Path, source: &str) -> Result<Range<Data>> {
             }
         }
         _ => {
-            return workbook
-                .worksheet_range_at(0)
+            let range = workbook
+                .worksheet_range_at(index)
                 .ok_or_else(|| Error::input(source, "", "a workbook with at least one sheet"))?
-                .map_err(|err| unreadable(err.to_string()));
+                .map_err(|err| unreadable(err.to_string()))?;
+            return Ok((range, label));
         }
     }
-    Ok(Range::from_sparse(bounded.cells))
+    Ok((Range::from_sparse(bounded.cells), label))
+}
+
+/// The index of the sheet `wanted` names: a 1-based number or a name (case-insensitive).
+fn pick_sheet(names: &[String], wanted: &str) -> Option<usize> {
+    let wanted = wanted.trim();
+    if let Ok(n) = wanted.parse::<usize>() {
+        return (1..=names.len()).contains(&n).then(|| n - 1);
+    }
+    names.iter().position(|n| n.eq_ignore_ascii_case(wanted))
 }
 
 #[cfg(test)]
