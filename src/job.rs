@@ -150,6 +150,10 @@ pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
     }
     let start = loaded.route.as_ref().and_then(|r| Some((*r.lat_deg.first()?, *r.lon_deg.first()?)));
     match (loaded.region_grid, start) {
+        // A grid the start's country does not give came from the route's sidecar (`region`).
+        (Some(grid), Some((lat, lon))) if crate::route::region_of(lat, lon) != Some(grid) => {
+            "the region of the route's sidecar file (`region`)".to_string()
+        }
         (Some(_), Some((lat, lon))) => format!(
             "the country of the drive's start at {lat:.3}° N, {lon:.3}° E (OpenStreetMap boundaries, © OpenStreetMap contributors)"
         ),

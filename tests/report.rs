@@ -609,6 +609,8 @@ fn nagoya_report_with_the_defaults() {
         assert!(route.contains(&format!("</span>{class}</li>")), "class {class} in the legend");
     }
     assert!(html.to_lowercase().contains("approximation"), "the page says the route is an approximation");
+    // The grid is the sidecar's thesis region, and the page says so (not "the start's country").
+    assert!(html.contains("region of the route&#x27;s sidecar") || html.contains("region of the route's sidecar"));
     let provenance = section(&html, "provenance");
     assert!(provenance.contains("sidecar"), "street class source in the provenance");
     assert!(
