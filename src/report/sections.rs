@@ -192,7 +192,6 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace, grid:
         .push(Series::from_columns("total", (30, 30, 30), &t.time_s, 1.0, &t.total_energy_j, j_to_kwh).dashed());
     energy.zero_line = true;
 
-    let negative = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| -x).collect() };
     let mut power = small(LineChart::new("time in s", "power in kW"));
     power.series.push(Series::from_columns("ICE", palette(1), &t.time_s, 1.0, &t.engine_power_w, 1e-3));
     power.series.push(Series::from_columns("EM", palette(0), &t.time_s, 1.0, &t.motor_power_w, 1e-3));
@@ -201,8 +200,8 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace, grid:
         palette(2),
         &t.time_s,
         1.0,
-        &negative(&t.recuperation_power_w),
-        1e-3,
+        &t.recuperation_power_w,
+        -1e-3,
     ));
     power.series.push(Series::from_columns("auxiliary", palette(6), &t.time_s, 1.0, &t.aux_power_w, 1e-3).dashed());
     if t.charging_power_w.iter().any(|&p| p > 0.0) {
@@ -211,8 +210,8 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace, grid:
             palette(3),
             &t.time_s,
             1.0,
-            &negative(&t.charging_power_w),
-            1e-3,
+            &t.charging_power_w,
+            -1e-3,
         ));
     }
     power.zero_line = true;
