@@ -140,6 +140,14 @@ pub struct DriveArgs {
     /// file's elevations (or give heights to a track without them).
     #[arg(long = "dem", value_name = "DIR")]
     pub dem: Option<std::path::PathBuf>,
+    /// GPX: an OpenStreetMap map (.osm.pbf or .osm) the route is matched to: street classes,
+    /// posted limits, traffic signals and the road's length; untimed routes then drive
+    /// profile `map` by default.
+    #[arg(long = "osm", value_name = "FILE")]
+    pub osm: Option<std::path::PathBuf>,
+    /// The user's own class speeds, km/h, e.g. highway=120,main=60,small=30 (every profile).
+    #[arg(long = "class-speed", value_name = "CLASS=KMH,...")]
+    pub class_speed: Option<String>,
 }
 
 impl DriveArgs {
@@ -183,6 +191,11 @@ impl DriveArgs {
             parking_pause_s: self.parking_pause()?,
             street_class: self.street_class.clone(),
             dem: self.dem.clone(),
+            osm: self.osm.clone(),
+            class_speeds: match &self.class_speed {
+                Some(text) => crate::drive::parse_class_speeds(text)?,
+                None => Default::default(),
+            },
         })
     }
 

@@ -15,6 +15,29 @@ pub const MPS_PER_KMH: f64 = 1.0 / 3.6;
 /// Metres per second per mile per hour (exact international mile).
 pub const MPS_PER_MPH: f64 = 0.44704;
 
+/// Mean Earth radius, m (IUGG mean radius R1): local metric charts and map matching.
+pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
+/// Kilometres per hour per international mile per hour.
+pub const KMH_PER_MPH: f64 = 1.609_344;
+
+/// A north-south distance as degrees of latitude (spherical Earth).
+#[inline]
+pub fn m_to_deg_lat(distance_m: f64) -> f64 {
+    (distance_m / EARTH_RADIUS_M).to_degrees()
+}
+
+/// An east-west distance at latitude `lat_deg` as degrees of longitude (spherical Earth).
+#[inline]
+pub fn m_to_deg_lon(distance_m: f64, lat_deg: f64) -> f64 {
+    (distance_m / (EARTH_RADIUS_M * lat_deg.to_radians().cos().max(1e-6))).to_degrees()
+}
+
+/// mph -> km/h.
+#[inline]
+pub fn mph_to_kmh(speed_mph: f64) -> f64 {
+    speed_mph * KMH_PER_MPH
+}
+
 /// km/h -> m/s.
 #[inline]
 pub fn kmh_to_mps(speed_kmh: f64) -> f64 {

@@ -352,6 +352,8 @@ fn input_with_route(title: &str) -> ReportInput {
             part: 0,
             cycle,
             runs: vec![Run { result, trace: trace.unwrap() }],
+            speed_source: routes2report::profile::SpeedSource::ThesisClasses,
+            speed_limit_kmh: Vec::new(),
         }],
         scenario,
         vehicles: vec![leaf],

@@ -22,6 +22,7 @@
 mod builtin;
 mod measured;
 mod named;
+mod on_map;
 pub mod recorded;
 mod route_drives;
 
@@ -72,13 +73,21 @@ impl ProfileChoice {
 
     /// The profile names for a route with or without a recorded speed.
     pub fn resolve(&self, has_recorded: bool) -> Vec<String> {
+        self.resolve_on(has_recorded, None)
+    }
+
+    /// The profile names for a route with or without a recorded speed and road facts
+    /// (`Some("map")` or `Some("router")`: an untimed route drives the road's own speeds by
+    /// default, and `all` adds them to p1..p4).
+    pub fn resolve_on(&self, has_recorded: bool, road_profile: Option<&str>) -> Vec<String> {
         let presets = || ["p1", "p2", "p3", "p4"].iter().map(|s| s.to_string());
         match self {
             ProfileChoice::Auto if has_recorded => vec![recorded::PROFILE_NAME.to_string()],
-            ProfileChoice::Auto => vec!["p1".to_string()],
+            ProfileChoice::Auto => vec![road_profile.unwrap_or("p1").to_string()],
             ProfileChoice::All => {
                 let mut out: Vec<String> =
                     if has_recorded { vec![recorded::PROFILE_NAME.to_string()] } else { Vec::new() };
+                out.extend(road_profile.map(str::to_string));
                 out.extend(presets());
                 out
             }
@@ -89,8 +98,10 @@ impl ProfileChoice {
     /// Words for the report header.
     pub fn describe(&self) -> String {
         match self {
-            ProfileChoice::Auto => "auto (recorded speed when the track has times, else p1)".to_string(),
-            ProfileChoice::All => "all (recorded when available, p1..p4)".to_string(),
+            ProfileChoice::Auto => {
+                "auto (recorded speed when the track has times, else map or router speeds when known, else p1)".to_string()
+            }
+            ProfileChoice::All => "all (recorded when available, map or router when known, p1..p4)".to_string(),
             ProfileChoice::Named(list) => list.join(","),
         }
     }
@@ -112,6 +123,34 @@ pub struct DriveOptions {
     pub street_class: Option<String>,
     /// A folder of SRTM `.hgt` tiles whose heights replace the GPX file's (`--dem`).
     pub dem: Option<std::path::PathBuf>,
+    /// An OpenStreetMap file GPX drives are matched to (`--osm`).
+    pub osm: Option<std::path::PathBuf>,
+    /// The user's class speeds, km/h (`--class-speed`), applied to every profile.
+    pub class_speeds: std::collections::BTreeMap<String, f64>,
+}
+
+/// Parses `--class-speed highway=120,main=60,small=30` (km/h per class name).
+pub fn parse_class_speeds(text: &str) -> Result<std::collections::BTreeMap<String, f64>> {
+    let mut out = std::collections::BTreeMap::new();
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let parsed = item.split_once('=').and_then(|(name, kmh)| {
+            let kmh: f64 = kmh.trim().parse().ok()?;
+            let name = name.trim();
+            (!name.is_empty() && kmh.is_finite() && kmh > 0.0 && kmh <= 300.0).then(|| (name.to_ascii_lowercase(), kmh))
+        });
+        let Some((name, kmh)) = parsed else {
+            return Err(Error::input(
+                "--class-speed",
+                crate::text::quote(item),
+                "CLASS=KMH pairs separated by commas, e.g. highway=120,main=60,small=30 (speeds in (0, 300] km/h)",
+            ));
+        };
+        out.insert(name, kmh);
+    }
+    if out.is_empty() {
+        return Err(Error::input("--class-speed", crate::text::quote(text), "at least one CLASS=KMH pair"));
+    }
+    Ok(out)
 }
 
 impl Default for DriveOptions {
@@ -124,6 +163,8 @@ impl Default for DriveOptions {
             parking_pause_s: DEFAULT_PARKING_PAUSE_S,
             street_class: None,
             dem: None,
+            osm: None,
+            class_speeds: Default::default(),
         }
     }
 }
@@ -152,6 +193,17 @@ pub struct Drive {
 }
 
 impl Drive {
+    /// Where this drive's speeds came from (the results' `speed_source`).
+    pub fn speed_source(&self) -> crate::profile::SpeedSource {
+        use crate::cycle::DriveKind;
+        use crate::profile::SpeedSource;
+        match &self.trace {
+            Trace::Synthetic(built) => built.speed_source,
+            Trace::Plain(cycle) if cycle.kind == DriveKind::StandardCycle => SpeedSource::Cycle,
+            Trace::Plain(_) => SpeedSource::Recorded,
+        }
+    }
+
     pub fn cycle(&self) -> &Cycle {
         match &self.trace {
             Trace::Synthetic(built) => &built.cycle,
@@ -271,6 +323,11 @@ pub fn profile_labels(name: &str) -> (String, String) {
     let lower = name.to_ascii_lowercase();
     if lower == recorded::PROFILE_NAME {
         return ("Recorded".to_string(), "REC".to_string());
+    }
+    match lower.as_str() {
+        "map" => return ("Map speeds".to_string(), "MAP".to_string()),
+        "router" => return ("Router speeds".to_string(), "ROUTER".to_string()),
+        _ => {}
     }
     let (base, random) = match lower.strip_suffix("-random") {
         Some(base) => (base.to_string(), true),

@@ -563,12 +563,27 @@ fn build(
     }
     let seed = options.seed.unwrap_or(DEFAULT_SEED);
     let route_options = RouteOptions { default_class: default_class(options), ..RouteOptions::default() };
-    for (index, mut piece) in pieces.drives.into_iter().enumerate() {
+    let road_map = match &options.osm {
+        Some(path) => Some(super::on_map::read_map_for(path, &pieces.drives)?),
+        None => None,
+    };
+    let graph = road_map.as_ref().map(crate::route::matching::RoadGraph::new);
+    let mut on_map = super::on_map::Coverage::default();
+    for (index, piece) in pieces.drives.into_iter().enumerate() {
         // The sidecar's distance ranges describe the file's first drive.
         let car = if index == 0 { sidecar.as_ref().map(|(c, s)| (c, s.as_str())) } else { None };
-        let route = Route::from_gpx_with(&piece, car, &route_options)?;
         let timed = recorded::has_recorded_speed(&piece);
-        if !options.profiles.resolve(timed).iter().any(|arg| arg.eq_ignore_ascii_case(recorded::PROFILE_NAME)) {
+        let (mut piece, route) = match (&graph, &road_map) {
+            (Some(graph), Some(map)) => {
+                super::on_map::route_on_map(piece, car, &route_options, (graph, map), timed, &mut on_map)?
+            }
+            _ => {
+                let route = Route::from_gpx_with(&piece, car, &route_options)?;
+                (piece, route)
+            }
+        };
+        let road_profile = super::on_map::road_profile(&route);
+        if !options.profiles.resolve_on(timed, road_profile).iter().any(|arg| arg.eq_ignore_ascii_case(recorded::PROFILE_NAME)) {
             // Only the recorded speed needs the points once the route is built: the synthetic
             // profiles drive the route (a 2-million-point track is 110 MB nothing else needs).
             piece.points = Vec::new();
@@ -597,6 +612,9 @@ fn build(
             ));
         }
         out.routes.push(route);
+    }
+    if let Some(map) = &road_map {
+        on_map.finish(map, &mut out)?;
     }
     Ok(out)
 }
@@ -629,7 +647,7 @@ fn piece_drives(
     seed: u64,
 ) -> Result<()> {
     let (index, prefix, column_prefix) = (naming.index, naming.prefix, naming.column_prefix);
-    let profiles = options.profiles.resolve(timed);
+    let profiles = options.profiles.resolve_on(timed, super::on_map::road_profile(route));
     let is_recorded = |arg: &str| arg.eq_ignore_ascii_case(recorded::PROFILE_NAME);
     for arg in profiles {
         let (label, column) = profile_labels(&arg);
@@ -661,7 +679,8 @@ fn piece_drives(
             });
             continue;
         }
-        let spec = ProfileSpec::resolve(&arg)?;
+        let mut spec = ProfileSpec::resolve(&arg)?;
+        spec.class_speed_kmh.extend(options.class_speeds.iter().map(|(k, v)| (k.clone(), *v)));
         if index == 0
             && let Ok(text) = toml::to_string(&spec)
         {
@@ -752,6 +771,11 @@ fn describe_route(route: &Route, class_given: bool, out: &mut LoadedInput) {
                 "GPX <type> tags (untagged parts: the default class, --street-class), bends slowed to a lateral acceleration of {} m/s²",
                 crate::route::curves::CurveOptions::default().lateral_accel_mps2
             ),
+            ClassSource::Map(file) => format!(
+                "OpenStreetMap {file} (matched; unmatched stretches: the default class), bends slowed to a lateral acceleration of {} m/s²",
+                crate::route::curves::CurveOptions::default().lateral_accel_mps2
+            ),
+            ClassSource::Router(format) => format!("{format} road classes"),
             ClassSource::Default => format!(
                 "none in the file: class {:?} everywhere ({}; set --street-class small, main or highway), bends slowed to a lateral acceleration of {} m/s²",
                 route_default_class(route),

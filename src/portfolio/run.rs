@@ -389,7 +389,8 @@ fn compute<'a>(
             };
             match run_one(plan, run, k, vehicle, input, &options) {
                 Ok(computed) => {
-                    rows[k] = rows[k].clone().with_result(&computed.result);
+                    let source = input.drives.get(computed.drive).map(|d| d.speed_source().as_str()).unwrap_or("");
+                    rows[k] = rows[k].clone().with_speed_source(source).with_result(&computed.result);
                     done.computed.push(computed);
                 }
                 Err(err) => failed(&mut rows, &err),

@@ -29,6 +29,10 @@
 //! Classes and their parameters are data: the presets `p1`..`p4` are thesis Table 9 (TOML
 //! files in `src/profiles/`), and any TOML file with the same layout can be passed instead.
 
+pub mod road;
+
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 use crate::cycle::{Cycle, DriveKind, KeyData};
@@ -169,6 +173,58 @@ pub struct ProfileSpec {
     pub step_s: f64,
     #[serde(rename = "class")]
     pub classes: Vec<StreetClass>,
+    /// Drive the road's own speeds (`[road]`: a matched map's limits or a router's speeds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub road: Option<road::RoadRule>,
+    /// The user's own class speeds, km/h (`[class_speed_kmh]` table, `--class-speed`): they
+    /// replace the class's `speed_kmh` (and, in a road profile, the road's speed on that class).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub class_speed_kmh: BTreeMap<String, f64>,
+}
+
+/// Where a drive's speeds came from (the results' `speed_source`, the page's "holds for").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpeedSource {
+    /// A recording's own speed (GPX times, a measured drive).
+    Recorded,
+    /// A standard test cycle's schedule.
+    Cycle,
+    /// A matched map's posted limits (`map`).
+    Map,
+    /// A router export's speeds (`router`).
+    Router,
+    /// The user's class speeds (`--class-speed`, `[class_speed_kmh]`).
+    User,
+    /// The thesis's class speeds on classes the route says (sidecar, GPX `<type>`, map, router).
+    ThesisClasses,
+    /// The thesis's class speeds on the default class everywhere.
+    Default,
+}
+
+impl SpeedSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SpeedSource::Recorded => "recorded",
+            SpeedSource::Cycle => "cycle",
+            SpeedSource::Map => "map",
+            SpeedSource::Router => "router",
+            SpeedSource::User => "user",
+            SpeedSource::ThesisClasses => "thesis classes",
+            SpeedSource::Default => "default",
+        }
+    }
+
+    /// Of a synthetic profile of `spec` on `route`.
+    pub fn of(spec: &ProfileSpec, route: &Route) -> SpeedSource {
+        match (&spec.road, &route.class_source) {
+            (Some(rule), _) if rule.speeds == road::RoadSpeeds::Router => SpeedSource::Router,
+            (Some(_), _) => SpeedSource::Map,
+            _ if !spec.class_speed_kmh.is_empty() => SpeedSource::User,
+            (None, crate::route::ClassSource::Default) => SpeedSource::Default,
+            (None, _) => SpeedSource::ThesisClasses,
+        }
+    }
 }
 
 fn fixed() -> StopMode {
@@ -192,9 +248,22 @@ impl ProfileSpec {
         PRESETS.map(|(n, _)| n)
     }
 
-    /// A built-in preset by name (`p1`..`p4`, optionally `-random`).
+    /// A built-in preset by name (`p1`..`p4`, optionally `-random`; `map` and `router`: the
+    /// road's own speeds, with Profile 1's classes where the road says nothing).
     pub fn preset(name: &str) -> Option<ProfileSpec> {
         let lower = name.to_ascii_lowercase();
+        if let Some((speeds, description)) = match lower.as_str() {
+            "map" => Some((road::RoadSpeeds::Map, "the posted limits and traffic controls of a matched OpenStreetMap map")),
+            "router" => Some((road::RoadSpeeds::Router, "the router file's own speeds")),
+            _ => None,
+        } {
+            let mut spec = ProfileSpec::preset("p1")?;
+            spec.name = lower.clone();
+            spec.description = description.to_string();
+            spec.stops = StopMode::Random;
+            spec.road = Some(road::RoadRule::new(speeds));
+            return Some(spec);
+        }
         let (base, random) = match lower.strip_suffix("-random") {
             Some(base) => (base, true),
             None => (lower.as_str(), false),
@@ -227,10 +296,10 @@ impl ProfileSpec {
             "--profile",
             arg,
             format!(
-                "{}a preset (p1, p2, p3, p4, or p1-random .. p4-random) or a profile TOML file",
+                "{}a preset (p1, p2, p3, p4, p1-random .. p4-random, map, router) or a profile TOML file",
                 crate::suggest::did_you_mean(
                     arg,
-                    &["p1", "p2", "p3", "p4", "p1-random", "p2-random", "p3-random", "p4-random"]
+                    &["p1", "p2", "p3", "p4", "p1-random", "p2-random", "p3-random", "p4-random", "map", "router"]
                 )
             ),
         ))
@@ -249,6 +318,14 @@ impl ProfileSpec {
         }
         for class in &self.classes {
             class.validate(source)?;
+        }
+        if let Some(rule) = &self.road {
+            rule.validate(source)?;
+        }
+        for (name, &kmh) in &self.class_speed_kmh {
+            if !(kmh.is_finite() && kmh > 0.0 && kmh <= 300.0) {
+                return Err(Error::input(source, format!("class_speed_kmh.{name}"), format!("{kmh}: expected a speed in (0, 300] km/h")));
+            }
         }
         if !(self.step_s.is_finite() && self.step_s >= 0.01 && self.step_s <= 1.0) {
             return Err(Error::input(source, "step_s", format!("{}: expected a step in [0.01, 1] s", self.step_s)));
@@ -311,6 +388,10 @@ pub struct SyntheticProfile {
     pub seed: u64,
     /// Route points whose bend slowed the class speed ([`crate::route::curves`]).
     pub curve_limited: usize,
+    /// The posted limit at each sample, km/h (NaN where unknown; empty when the route has no
+    /// road facts).
+    pub speed_limit_kmh: Vec<f32>,
+    pub speed_source: SpeedSource,
 }
 
 impl SyntheticProfile {
@@ -324,23 +405,33 @@ impl SyntheticProfile {
         self.stops.iter().map(|s| s.duration_s).sum::<f64>() + 0.0
     }
 
-    /// CSV with columns `time_s,speed_kmh,distance_m,grade,street_class`.
+    /// The posted limit at sample `k`, km/h, where the road says one.
+    pub fn limit_at(&self, k: usize) -> Option<f64> {
+        self.speed_limit_kmh.get(k).map(|&l| l as f64).filter(|l| l.is_finite())
+    }
+
+    /// CSV with columns `time_s,speed_kmh,distance_m,grade,street_class,speed_limit_kmh`
+    /// (the limit empty where the road says none).
     pub fn to_csv(&self) -> Vec<u8> {
         use std::fmt::Write;
         let grade = self.cycle.grade.as_ref();
-        let mut out = String::with_capacity(self.cycle.time_s.len() * 40);
-        out.push_str("time_s,speed_kmh,distance_m,grade,street_class\n");
+        let mut out = String::with_capacity(self.cycle.time_s.len() * 46);
+        out.push_str("time_s,speed_kmh,distance_m,grade,street_class,speed_limit_kmh\n");
         for k in 0..self.cycle.time_s.len() {
             let g = grade.map(|g| g.at(self.distance_m[k])).unwrap_or(0.0);
-            let _ = writeln!(
+            let _ = write!(
                 out,
-                "{:.1},{:.3},{:.2},{:.6},{}",
+                "{:.1},{:.3},{:.2},{:.6},{},",
                 self.cycle.time_s[k],
-                self.cycle.speed_mps[k] * 3.6,
+                crate::units::mps_to_kmh(self.cycle.speed_mps[k]),
                 self.distance_m[k],
                 g,
                 self.class_at(k)
             );
+            if let Some(limit) = self.limit_at(k) {
+                let _ = write!(out, "{limit:.1}");
+            }
+            out.push('\n');
         }
         out.into_bytes()
     }
@@ -355,6 +446,8 @@ struct DistanceProfile {
     speed_mps: Vec<f64>,
     node_class: Vec<u16>,
     dwell_s: Vec<f64>,
+    /// Posted limit per node, km/h (NaN unknown; empty without road facts).
+    node_limit_kmh: Vec<f32>,
 }
 
 /// The profile over time at its nodes (a dwell is a second node at the same distance).
@@ -373,12 +466,17 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
     let length = route.length_m();
     check_route(route, length)?;
     let (class_names, range_class) = class_table(route, spec)?;
-    let stops = place_stops(&range_class, spec.stops, seed);
-    let (profile, curve_limited) = speed_over_distance(route, &range_class, &stops, spec, length);
+    let (stops, slow_points) = match (&spec.road, &route.road) {
+        (Some(rule), Some(road)) => road::road_stops(road, rule, seed),
+        (Some(_), None) => return Err(road_profile_needs_road(route, spec)),
+        (None, _) => (place_stops(&range_class, spec.stops, seed), Vec::new()),
+    };
+    let (mut profile, curve_limited) = speed_over_distance(route, &range_class, (&stops, &slow_points), spec, length);
     let nodes = time_nodes(&profile);
     let step = spec.step_s;
     crate::limits::simulation_steps(nodes.duration_s, step, &route.source)?; // before allocating (limits.rs)
     let (time_s, speed_mps, distance_m, street_class) = sample_uniformly(&profile, &nodes, step, length);
+    let speed_limit_kmh = limits_per_sample(&mut profile, &distance_m);
     crate::limits::check_moves(&time_s, &speed_mps, &route.source)?;
     let mut cycle = Cycle::new(route.name.clone(), route.source.clone(), DriveKind::SyntheticRoute, time_s, speed_mps)?
         .with_grade(route.grade.clone());
@@ -394,7 +492,28 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         spec: spec.clone(),
         seed,
         curve_limited,
+        speed_limit_kmh,
+        speed_source: SpeedSource::of(spec, route),
     })
+}
+
+/// The error for `--profile map`/`router` on a route without road facts.
+fn road_profile_needs_road(route: &Route, spec: &ProfileSpec) -> Error {
+    let what = match spec.road.as_ref().map(|r| r.speeds) {
+        Some(road::RoadSpeeds::Router) => "a router file (GraphHopper, OSRM or Valhalla export) for profile router",
+        _ => "a road map for profile map (--osm FILE.osm.pbf) or a router file",
+    };
+    Error::input(&route.source, format!("--profile {}", spec.name), what)
+}
+
+/// The node limits looked up at each sample's distance (moved out of the distance profile).
+fn limits_per_sample(profile: &mut DistanceProfile, distance_m: &[f64]) -> Vec<f32> {
+    let limits = std::mem::take(&mut profile.node_limit_kmh);
+    if limits.is_empty() {
+        return limits;
+    }
+    let last = limits.len() - 1;
+    distance_m.iter().map(|&d| limits[((d / profile.dx) as usize).min(last)]).collect()
 }
 
 /// A profile needs a route of 10 m to `MAX_ROUTE_M` with street class ranges.
@@ -444,7 +563,11 @@ fn class_table(route: &Route, spec: &ProfileSpec) -> Result<(Vec<String>, Vec<Cl
                 class_names.len() - 1
             }
         };
-        range_class.push((range.start_m, range.end_m, index, class.clone()));
+        let mut class = class.clone();
+        if let Some(&kmh) = spec.class_speed_kmh.get(&class.name) {
+            class.speed_kmh = kmh;
+        }
+        range_class.push((range.start_m, range.end_m, index, class));
     }
     Ok((class_names, range_class))
 }
@@ -455,7 +578,7 @@ fn class_table(route: &Route, spec: &ProfileSpec) -> Result<(Vec<String>, Vec<Cl
 fn speed_over_distance(
     route: &Route,
     range_class: &[ClassRange],
-    stops: &[Stop],
+    (stops, slow_points): (&[Stop], &[(f64, f64)]),
     spec: &ProfileSpec,
     length: f64,
 ) -> (DistanceProfile, usize) {
@@ -477,6 +600,14 @@ fn speed_over_distance(
     for w in range_class.windows(2) {
         let i = ((w[0].1 / dx).round() as usize).min(nodes - 1);
         cap[i] = cap[i].min(kmh_to_mps(w[0].3.speed_kmh)).min(kmh_to_mps(w[1].3.speed_kmh));
+    }
+    let node_limit_kmh = match &route.road {
+        Some(road_info) => road_caps(road_info, spec, dx, &mut cap),
+        None => Vec::new(),
+    };
+    for &(s, v) in slow_points {
+        let i = ((s / dx).round() as usize).min(nodes - 1);
+        cap[i] = cap[i].min(v);
     }
     // Bends (issue 21): routes whose classes the file or the default gave (not a sidecar: the
     // thesis's routes keep the thesis's profiles) are slowed to the curve speed at each point.
@@ -504,7 +635,30 @@ fn speed_over_distance(
         RampMode::Distance => distance_ramps(&mut v, dx, &spec.ramps),
         RampMode::Driver => {}
     }
-    (DistanceProfile { dx, speed_mps: v, node_class, dwell_s }, curve_limited)
+    (DistanceProfile { dx, speed_mps: v, node_class, dwell_s, node_limit_kmh }, curve_limited)
+}
+
+/// A road profile's target speeds replace the class caps where the road says one; the posted
+/// limit per node either way (for the CSV and the speed chart).
+fn road_caps(road_info: &crate::route::roads::RoadInfo, spec: &ProfileSpec, dx: f64, cap: &mut [f64]) -> Vec<f32> {
+    let mut limits = vec![f32::NAN; cap.len()];
+    let mut hint = 0usize;
+    for (i, c) in cap.iter_mut().enumerate() {
+        let x = i as f64 * dx;
+        match &spec.road {
+            Some(rule) => {
+                let (target, limit) = road::road_target(road_info, rule, &spec.class_speed_kmh, x, &mut hint);
+                if let Some(t) = target {
+                    *c = t;
+                }
+                limits[i] = limit.map(|l| l as f32).unwrap_or(f32::NAN);
+            }
+            None => {
+                limits[i] = road_info.stretch_at(x, &mut hint).and_then(|s| s.limit_kmh).map(|l| l as f32).unwrap_or(f32::NAN);
+            }
+        }
+    }
+    limits
 }
 
 /// Distance -> time at the nodes: constant acceleration between grid nodes,
@@ -691,6 +845,7 @@ mod tests {
                 end_elevation_m: 0.0,
             },
             warnings: Vec::new(),
+            road: None,
         }
     }
 

@@ -60,6 +60,7 @@ pub(super) fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec
                 Row::new(k as u32, run_id, route, sha, profile, seed, &r.scenario, &r.vehicle, r.mode.as_str(), "")
                     .with_source_path(path)
                     .on_drive(&drive.column)
+                    .with_speed_source(drive.speed_source.as_str())
                     .with_result(r);
             row.set_report("index.html");
             row

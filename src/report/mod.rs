@@ -57,6 +57,10 @@ pub struct DriveRuns {
     pub part: usize,
     pub cycle: Cycle,
     pub runs: Vec<Run>,
+    /// Where the drive's speeds came from.
+    pub speed_source: crate::profile::SpeedSource,
+    /// The posted limit per cycle sample, km/h (NaN unknown; empty without road facts).
+    pub speed_limit_kmh: Vec<f32>,
 }
 
 impl DriveRuns {
@@ -71,6 +75,11 @@ impl DriveRuns {
                 part: d.part,
                 cycle: d.cycle().clone(),
                 runs: Vec::new(),
+                speed_source: d.speed_source(),
+                speed_limit_kmh: match &d.trace {
+                    DriveTrace::Synthetic(built) => built.speed_limit_kmh.clone(),
+                    DriveTrace::Plain(_) => Vec::new(),
+                },
             })
             .collect()
     }
@@ -80,16 +89,22 @@ impl DriveRuns {
     pub fn take_from(input: &mut LoadedInput) -> Vec<DriveRuns> {
         std::mem::take(&mut input.drives)
             .into_iter()
-            .map(|d| DriveRuns {
-                label: d.label,
-                column: d.column,
-                profile: d.profile,
-                part: d.part,
-                cycle: match d.trace {
-                    DriveTrace::Synthetic(built) => built.cycle,
-                    DriveTrace::Plain(cycle) => cycle,
-                },
-                runs: Vec::new(),
+            .map(|d| {
+                let speed_source = d.speed_source();
+                let (cycle, speed_limit_kmh) = match d.trace {
+                    DriveTrace::Synthetic(built) => (built.cycle, built.speed_limit_kmh),
+                    DriveTrace::Plain(cycle) => (cycle, Vec::new()),
+                };
+                DriveRuns {
+                    label: d.label,
+                    column: d.column,
+                    profile: d.profile,
+                    part: d.part,
+                    cycle,
+                    runs: Vec::new(),
+                    speed_source,
+                    speed_limit_kmh,
+                }
             })
             .collect()
     }

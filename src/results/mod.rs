@@ -46,7 +46,7 @@ impl Status {
 /// Names of the text columns, in table order after `run` (`seed` sits after `profile`).
 /// One schema for the main job's `results.csv` / `results.parquet` and the portfolio's
 /// (docs/results-schema.md): same names, same meanings.
-pub const TEXT_COLUMNS: [&str; 17] = [
+pub const TEXT_COLUMNS: [&str; 18] = [
     "run_id",
     "route",
     "source_path",
@@ -64,11 +64,12 @@ pub const TEXT_COLUMNS: [&str; 17] = [
     "error",
     "run_key",
     "tool_version",
+    "speed_source",
 ];
 
 /// Text columns that are null (not an empty string) when they do not apply.
-const NULLABLE_TEXT: [&str; 8] =
-    ["source_path", "source_sha256", "report", "profile", "error", "run_key", "grid", "grid_source"];
+const NULLABLE_TEXT: [&str; 9] =
+    ["source_path", "source_sha256", "report", "profile", "error", "run_key", "grid", "grid_source", "speed_source"];
 
 /// Names of the number columns, in table order after the text columns, with their units.
 pub const VALUE_COLUMNS: [(&str, &str); 31] = [
@@ -143,6 +144,7 @@ const T_STATUS: usize = 13;
 const T_ERROR: usize = 14;
 const T_RUN_KEY: usize = 15;
 const T_TOOL: usize = 16;
+const T_SPEED_SOURCE: usize = 17;
 
 /// One run's row.
 #[derive(Debug, Clone, PartialEq)]
@@ -234,6 +236,17 @@ impl Row {
         text[T_RUN_KEY] = run_key.to_string();
         text[T_TOOL] = env!("CARGO_PKG_VERSION").to_string();
         Row { run, text, seed, values: [None; N_VALUES] }
+    }
+
+    /// Where the drive's speeds came from (`recorded`, `cycle`, `map`, `router`, `user`,
+    /// `thesis classes`, `default`).
+    pub fn with_speed_source(mut self, source: &str) -> Row {
+        self.text[T_SPEED_SOURCE] = source.to_string();
+        self
+    }
+
+    pub fn speed_source(&self) -> &str {
+        &self.text[T_SPEED_SOURCE]
     }
 
     /// The file the route was read from (when it differs from the route id).

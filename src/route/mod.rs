@@ -16,6 +16,9 @@
 pub mod curves;
 pub mod dem;
 pub mod filter;
+pub mod map_roads;
+pub mod matching;
+pub mod roads;
 pub mod sidecar;
 pub mod street_class;
 pub mod view;
@@ -84,6 +87,10 @@ pub enum ClassSource {
     GpxType,
     /// Nothing said anything: [`DEFAULT_CLASS`] everywhere.
     Default,
+    /// The roads of a matched OpenStreetMap file (path); unmatched stretches keep the default.
+    Map(String),
+    /// A router's export (format name): its road classes.
+    Router(String),
 }
 
 /// Route totals (report tables).
@@ -132,6 +139,8 @@ pub struct Route {
     pub class_definitions: Vec<StreetClass>,
     pub totals: RouteTotals,
     pub warnings: Vec<String>,
+    /// What the road says along the route (a matched map or a router file), over `distance_m`.
+    pub road: Option<roads::RoadInfo>,
 }
 
 impl Route {
@@ -224,7 +233,32 @@ impl Route {
             class_definitions,
             totals,
             warnings,
+            road: None,
         })
+    }
+
+    /// Takes the street classes from what the road says: each stretch with a class keeps it,
+    /// the rest (unmatched) keeps the route's default class.
+    pub fn apply_road(&mut self, road: roads::RoadInfo, default_class: &str) {
+        let mut classes: Vec<ClassRange> = Vec::new();
+        for s in &road.stretches {
+            let class = s.class.unwrap_or(default_class);
+            match classes.last_mut() {
+                Some(last) if last.class == class => last.end_m = s.end_m,
+                _ => classes.push(ClassRange { start_m: s.start_m, end_m: s.end_m, class: class.to_string() }),
+            }
+        }
+        if let Some(last) = classes.last_mut() {
+            last.end_m = self.length_m();
+        }
+        if !classes.is_empty() {
+            self.classes = classes;
+        }
+        self.class_source = match &road.source {
+            roads::RoadSource::Map(file) => ClassSource::Map(file.clone()),
+            roads::RoadSource::Router(format) => ClassSource::Router(format.clone()),
+        };
+        self.road = Some(road);
     }
 
     /// Route length, m.
