@@ -6,6 +6,7 @@ mod epa;
 mod hardening;
 mod layers;
 mod ltm;
+mod osm;
 mod portfolio;
 mod report;
 mod routes;

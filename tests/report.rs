@@ -354,6 +354,7 @@ fn input_with_route(title: &str) -> ReportInput {
             runs: vec![Run { result, trace: trace.unwrap() }],
             speed_source: routes2report::profile::SpeedSource::ThesisClasses,
             speed_limit_kmh: Vec::new(),
+            speed_note: String::new(),
         }],
         scenario,
         vehicles: vec![leaf],

@@ -33,11 +33,11 @@ pub use route_drives::route_view;
 
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
+use crate::ingest::source::SourceFile;
 use crate::ingest::{DriveColumns, InputKind};
 use crate::profile::SyntheticProfile;
-use crate::ingest::source::SourceFile;
-use crate::route::view::RouteView;
 use crate::route::Route;
+use crate::route::view::RouteView;
 use crate::scenario::Grid;
 
 /// Default largest gap between two parts of a GPX file that still joins them into one drive, m
@@ -99,7 +99,8 @@ impl ProfileChoice {
     pub fn describe(&self) -> String {
         match self {
             ProfileChoice::Auto => {
-                "auto (recorded speed when the track has times, else map or router speeds when known, else p1)".to_string()
+                "auto (recorded speed when the track has times, else map or router speeds when known, else p1)"
+                    .to_string()
             }
             ProfileChoice::All => "all (recorded when available, map or router when known, p1..p4)".to_string(),
             ProfileChoice::Named(list) => list.join(","),
@@ -201,6 +202,17 @@ impl Drive {
             Trace::Synthetic(built) => built.speed_source,
             Trace::Plain(cycle) if cycle.kind == DriveKind::StandardCycle => SpeedSource::Cycle,
             Trace::Plain(_) => SpeedSource::Recorded,
+        }
+    }
+
+    /// Where this drive's speeds came from, in words (the verdict's "holds for").
+    pub fn speed_note(&self) -> String {
+        match &self.trace {
+            Trace::Synthetic(built) => built.speed_note.clone(),
+            Trace::Plain(cycle) if cycle.kind == crate::cycle::DriveKind::StandardCycle => {
+                "speeds: the cycle's schedule".to_string()
+            }
+            Trace::Plain(_) => "speeds: as recorded".to_string(),
         }
     }
 

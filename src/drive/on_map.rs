@@ -62,7 +62,10 @@ impl Coverage {
             return Err(Error::input(
                 &map.source,
                 "",
-                format!("a map covering the route (no road of it is within 50 m of the route; the map covers {})", map.file_bounds.describe()),
+                format!(
+                    "a map covering the route (no road of it is within 50 m of the route; the map covers {})",
+                    map.file_bounds.describe()
+                ),
             ));
         }
         let share = self.matched_m / self.length_m.max(1e-9);

@@ -14,10 +14,10 @@ use super::recorded::{self, Cleaning, RecordedOptions};
 use super::{Drive, DriveOptions, LoadedInput, Trace, file_stem, profile_labels};
 use crate::error::{Error, Result};
 use crate::ingest::gpx::{GpxPart, GpxRoute, load_gpx, parse_gpx};
-use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
 use crate::ingest::source::SourceFile;
-use crate::route::view::{self, RouteView};
+use crate::profile::{self, DEFAULT_SEED, ProfileSpec};
 use crate::route::sidecar::Sidecar;
+use crate::route::view::{self, RouteView};
 use crate::route::{ClassSource, Route, RouteOptions, geodesic_m};
 
 /// Drives shorter than this are dropped (a stray point or two between real drives), m.
@@ -496,9 +496,8 @@ fn typical_step_speed_kmh(gpx: &GpxRoute) -> Option<f64> {
         .windows(2)
         .filter_map(|w| {
             let dt = w[1].unix_time_s? - w[0].unix_time_s?;
-            (dt > 0.0).then(|| {
-                crate::route::geodesic_m(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg) / dt * 3.6
-            })
+            (dt > 0.0)
+                .then(|| crate::route::geodesic_m(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg) / dt * 3.6)
         })
         .collect();
     if speeds.is_empty() {
@@ -583,7 +582,12 @@ fn build(
             }
         };
         let road_profile = super::on_map::road_profile(&route);
-        if !options.profiles.resolve_on(timed, road_profile).iter().any(|arg| arg.eq_ignore_ascii_case(recorded::PROFILE_NAME)) {
+        if !options
+            .profiles
+            .resolve_on(timed, road_profile)
+            .iter()
+            .any(|arg| arg.eq_ignore_ascii_case(recorded::PROFILE_NAME))
+        {
             // Only the recorded speed needs the points once the route is built: the synthetic
             // profiles drive the route (a 2-million-point track is 110 MB nothing else needs).
             piece.points = Vec::new();

@@ -36,7 +36,12 @@ pub struct GeoBox {
 impl GeoBox {
     /// The empty box (grows with [`GeoBox::include`]).
     pub fn empty() -> GeoBox {
-        GeoBox { min_lat_deg: f64::INFINITY, min_lon_deg: f64::INFINITY, max_lat_deg: -f64::INFINITY, max_lon_deg: -f64::INFINITY }
+        GeoBox {
+            min_lat_deg: f64::INFINITY,
+            min_lon_deg: f64::INFINITY,
+            max_lat_deg: -f64::INFINITY,
+            max_lon_deg: -f64::INFINITY,
+        }
     }
 
     /// The box around the points.
@@ -73,7 +78,10 @@ impl GeoBox {
     }
 
     pub fn contains(&self, lat_deg: f64, lon_deg: f64) -> bool {
-        lat_deg >= self.min_lat_deg && lat_deg <= self.max_lat_deg && lon_deg >= self.min_lon_deg && lon_deg <= self.max_lon_deg
+        lat_deg >= self.min_lat_deg
+            && lat_deg <= self.max_lat_deg
+            && lon_deg >= self.min_lon_deg
+            && lon_deg <= self.max_lon_deg
     }
 
     /// `lat 60.1-60.2, lon 24.9-25.0` for messages.
@@ -327,7 +335,10 @@ impl Collector {
                     Ok(k) => run.push(k as u32),
                     Err(_) => {
                         if run.len() >= 2 {
-                            self.ways.push((RawWay { id: way.id, tags: way.tags.clone(), refs: Vec::new() }, std::mem::take(&mut run)));
+                            self.ways.push((
+                                RawWay { id: way.id, tags: way.tags.clone(), refs: Vec::new() },
+                                std::mem::take(&mut run),
+                            ));
                         }
                         run.clear();
                     }
@@ -369,7 +380,15 @@ impl Collector {
                 nodes,
             });
         }
-        RoadMap { source: self.source, lat_deg: lat, lon_deg: lon, control, ways, file_bounds: self.file_bounds, area: self.area }
+        RoadMap {
+            source: self.source,
+            lat_deg: lat,
+            lon_deg: lon,
+            control,
+            ways,
+            file_bounds: self.file_bounds,
+            area: self.area,
+        }
     }
 }
 
@@ -381,10 +400,14 @@ pub fn read_road_map(path: &Path, area: &GeoBox) -> Result<RoadMap> {
     let mut head = [0u8; 64];
     let n = {
         use std::io::Read;
-        let mut f = std::fs::File::open(path).map_err(|e| Error::input(&source, "", format!("a readable map file ({e})")))?;
+        let mut f =
+            std::fs::File::open(path).map_err(|e| Error::input(&source, "", format!("a readable map file ({e})")))?;
         f.read(&mut head).map_err(|e| Error::input(&source, "", format!("a readable map file ({e})")))?
     };
-    let text = head[..n].iter().position(|b| !b.is_ascii_whitespace()).is_some_and(|k| head[k] == b'<' || head[k..].starts_with(&[0xEF, 0xBB, 0xBF]));
+    let text = head[..n]
+        .iter()
+        .position(|b| !b.is_ascii_whitespace())
+        .is_some_and(|k| head[k] == b'<' || head[k..].starts_with(&[0xEF, 0xBB, 0xBF]));
     if text { read_xml(path, &source, area) } else { read_pbf(path, &source, area) }
 }
 
@@ -407,7 +430,8 @@ fn read_pbf(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
         if batch.is_empty() {
             break;
         }
-        let contents: Vec<Result<BlockContent>> = batch.par_iter().map(|blob| decode_blob(blob, area, source)).collect();
+        let contents: Vec<Result<BlockContent>> =
+            batch.par_iter().map(|blob| decode_blob(blob, area, source)).collect();
         for content in contents {
             let content = content?;
             if let Some(b) = content.header_bounds {
@@ -435,14 +459,27 @@ fn read_pbf(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
 
 /// Decodes one blob: the header's box, or the block's nodes inside the area and drivable ways.
 fn decode_blob(blob: &osmpbf::Blob, area: &GeoBox, source: &str) -> Result<BlockContent> {
-    let mut out = BlockContent { nodes: Vec::new(), ways: Vec::new(), header_bounds: None, node_bounds: GeoBox::empty() };
+    let mut out =
+        BlockContent { nodes: Vec::new(), ways: Vec::new(), header_bounds: None, node_bounds: GeoBox::empty() };
     match blob.decode().map_err(|e| pbf_error(source, e))? {
         osmpbf::BlobDecode::OsmHeader(header) => {
             let features = header.required_features();
-            if let Some(f) = features.iter().find(|f| !matches!(f.as_str(), "OsmSchema-V0.6" | "DenseNodes" | "HistoricalInformation")) {
-                return Err(Error::input(source, "OSMHeader", format!("a PBF file without required feature {}", crate::text::quote(f))));
+            if let Some(f) = features
+                .iter()
+                .find(|f| !matches!(f.as_str(), "OsmSchema-V0.6" | "DenseNodes" | "HistoricalInformation"))
+            {
+                return Err(Error::input(
+                    source,
+                    "OSMHeader",
+                    format!("a PBF file without required feature {}", crate::text::quote(f)),
+                ));
             }
-            out.header_bounds = header.bbox().map(|b| GeoBox { min_lat_deg: b.bottom, min_lon_deg: b.left, max_lat_deg: b.top, max_lon_deg: b.right });
+            out.header_bounds = header.bbox().map(|b| GeoBox {
+                min_lat_deg: b.bottom,
+                min_lon_deg: b.left,
+                max_lat_deg: b.top,
+                max_lon_deg: b.right,
+            });
         }
         osmpbf::BlobDecode::OsmData(block) => {
             let mut bounds = GeoBox::empty();
@@ -451,7 +488,11 @@ fn decode_blob(blob: &osmpbf::Blob, area: &GeoBox, source: &str) -> Result<Block
                     let (lat, lon) = (node.lat(), node.lon());
                     bounds.include(lat, lon);
                     if area.contains(lat, lon) {
-                        let control = node.tags().find(|(k, _)| *k == "highway").map(|(_, v)| NodeControl::from_highway(v)).unwrap_or_default();
+                        let control = node
+                            .tags()
+                            .find(|(k, _)| *k == "highway")
+                            .map(|(_, v)| NodeControl::from_highway(v))
+                            .unwrap_or_default();
                         out.nodes.push((node.id(), lat, lon, control));
                     }
                 }
@@ -459,7 +500,11 @@ fn decode_blob(blob: &osmpbf::Blob, area: &GeoBox, source: &str) -> Result<Block
                     let (lat, lon) = (node.lat(), node.lon());
                     bounds.include(lat, lon);
                     if area.contains(lat, lon) {
-                        let control = node.tags().find(|(k, _)| *k == "highway").map(|(_, v)| NodeControl::from_highway(v)).unwrap_or_default();
+                        let control = node
+                            .tags()
+                            .find(|(k, _)| *k == "highway")
+                            .map(|(_, v)| NodeControl::from_highway(v))
+                            .unwrap_or_default();
                         out.nodes.push((node.id(), lat, lon, control));
                     }
                 }
@@ -508,13 +553,15 @@ fn read_xml(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
                     return Err(xml_error(source, position, "elements nested at most 64 deep"));
                 }
                 let attr = |name: &[u8]| -> Option<String> {
-                    e.attributes().flatten().find(|a| a.key.as_ref() == name).and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
+                    e.attributes()
+                        .flatten()
+                        .find(|a| a.key.as_ref() == name)
+                        .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
                 };
                 let number = |name: &[u8]| -> Result<f64> {
-                    attr(name)
-                        .and_then(|v| v.trim().parse::<f64>().ok())
-                        .filter(|v| v.is_finite())
-                        .ok_or_else(|| xml_error(source, position, format!("a number in attribute {}", String::from_utf8_lossy(name))))
+                    attr(name).and_then(|v| v.trim().parse::<f64>().ok()).filter(|v| v.is_finite()).ok_or_else(|| {
+                        xml_error(source, position, format!("a number in attribute {}", String::from_utf8_lossy(name)))
+                    })
                 };
                 match e.name().as_ref() {
                     b"node" => {
@@ -553,7 +600,9 @@ fn read_xml(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
                         }
                     }
                     b"bounds" => {
-                        if let (Ok(a), Ok(b), Ok(c), Ok(d)) = (number(b"minlat"), number(b"minlon"), number(b"maxlat"), number(b"maxlon")) {
+                        if let (Ok(a), Ok(b), Ok(c), Ok(d)) =
+                            (number(b"minlat"), number(b"minlon"), number(b"maxlat"), number(b"maxlon"))
+                        {
                             collector.file_bounds.include(a, b);
                             collector.file_bounds.include(c, d);
                         }

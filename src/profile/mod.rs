@@ -253,7 +253,9 @@ impl ProfileSpec {
     pub fn preset(name: &str) -> Option<ProfileSpec> {
         let lower = name.to_ascii_lowercase();
         if let Some((speeds, description)) = match lower.as_str() {
-            "map" => Some((road::RoadSpeeds::Map, "the posted limits and traffic controls of a matched OpenStreetMap map")),
+            "map" => {
+                Some((road::RoadSpeeds::Map, "the posted limits and traffic controls of a matched OpenStreetMap map"))
+            }
             "router" => Some((road::RoadSpeeds::Router, "the router file's own speeds")),
             _ => None,
         } {
@@ -324,7 +326,11 @@ impl ProfileSpec {
         }
         for (name, &kmh) in &self.class_speed_kmh {
             if !(kmh.is_finite() && kmh > 0.0 && kmh <= 300.0) {
-                return Err(Error::input(source, format!("class_speed_kmh.{name}"), format!("{kmh}: expected a speed in (0, 300] km/h")));
+                return Err(Error::input(
+                    source,
+                    format!("class_speed_kmh.{name}"),
+                    format!("{kmh}: expected a speed in (0, 300] km/h"),
+                ));
             }
         }
         if !(self.step_s.is_finite() && self.step_s >= 0.01 && self.step_s <= 1.0) {
@@ -392,6 +398,8 @@ pub struct SyntheticProfile {
     /// road facts).
     pub speed_limit_kmh: Vec<f32>,
     pub speed_source: SpeedSource,
+    /// Where the speeds came from, with shares of the length, for the verdict's "holds for".
+    pub speed_note: String,
 }
 
 impl SyntheticProfile {
@@ -494,7 +502,57 @@ pub fn build(route: &Route, spec: &ProfileSpec, seed: u64) -> Result<SyntheticPr
         curve_limited,
         speed_limit_kmh,
         speed_source: SpeedSource::of(spec, route),
+        speed_note: speed_note(spec, route),
     })
+}
+
+/// "speeds: the posted limits of the OpenStreetMap map on 92 % of the length (...)".
+pub fn speed_note(spec: &ProfileSpec, route: &Route) -> String {
+    let length = route.length_m().max(1e-9);
+    let pct = |m: f64| format!("{:.0} %", 100.0 * m / length);
+    let user = if spec.class_speed_kmh.is_empty() {
+        String::new()
+    } else {
+        let list: Vec<String> = spec.class_speed_kmh.iter().map(|(c, v)| format!("{c} {v} km/h")).collect();
+        format!("; the user's class speeds ({})", list.join(", "))
+    };
+    match (&spec.road, &route.road) {
+        (Some(rule), Some(road)) => {
+            let matched = road.matched_m();
+            let limits: Vec<String> = road
+                .limit_lengths()
+                .iter()
+                .filter(|(n, _)| *n != "none")
+                .map(|(n, m)| format!("{n} {}", pct(*m)))
+                .collect();
+            let what = match rule.speeds {
+                road::RoadSpeeds::Map => format!("{:.0} % of the posted limits of the map", rule.limit_share * 100.0),
+                road::RoadSpeeds::Router => "the router's speeds".to_string(),
+            };
+            format!(
+                "speeds: {what} on {} of the length ({}), class speeds of profile {} on the unmatched {}{user}",
+                pct(matched),
+                limits.join(", "),
+                spec.name,
+                pct(length - matched)
+            )
+        }
+        _ => {
+            let classes: Vec<String> = route.class_lengths().iter().map(|(c, m)| format!("{c} {}", pct(*m))).collect();
+            let from = match &route.class_source {
+                crate::route::ClassSource::Sidecar(_) => "the route's sidecar",
+                crate::route::ClassSource::GpxType => "the file's <type> tags",
+                crate::route::ClassSource::Map(_) => "the matched map",
+                crate::route::ClassSource::Router(_) => "the router file",
+                crate::route::ClassSource::Default => "no source (the default class everywhere)",
+            };
+            format!(
+                "speeds: profile {}'s class speeds on classes from {from} ({}){user}",
+                spec.name,
+                classes.join(", ")
+            )
+        }
+    }
 }
 
 /// The error for `--profile map`/`router` on a route without road facts.
@@ -654,7 +712,8 @@ fn road_caps(road_info: &crate::route::roads::RoadInfo, spec: &ProfileSpec, dx: 
                 limits[i] = limit.map(|l| l as f32).unwrap_or(f32::NAN);
             }
             None => {
-                limits[i] = road_info.stretch_at(x, &mut hint).and_then(|s| s.limit_kmh).map(|l| l as f32).unwrap_or(f32::NAN);
+                limits[i] =
+                    road_info.stretch_at(x, &mut hint).and_then(|s| s.limit_kmh).map(|l| l as f32).unwrap_or(f32::NAN);
             }
         }
     }

@@ -145,7 +145,11 @@ pub fn road_stops(road: &RoadInfo, rule: &RoadRule, seed: u64) -> (Vec<Stop>, Ve
                 // shift every later one when the probability changes.
                 let (red, wait): (f64, f64) = (rng.random(), rng.random());
                 if red < rule.signal_stop_probability {
-                    stops.push(Stop { distance_m: c.distance_m, duration_s: wait * rule.signal_red_s, class: "traffic signals".into() });
+                    stops.push(Stop {
+                        distance_m: c.distance_m,
+                        duration_s: wait * rule.signal_red_s,
+                        class: "traffic signals".into(),
+                    });
                 }
             }
             Control::Stop => {
@@ -209,8 +213,9 @@ mod tests {
 
     #[test]
     fn signals_stop_with_the_stated_probability_and_stop_signs_always() {
-        let controls: Vec<RoadControl> =
-            (0..4000).map(|k| RoadControl { distance_m: 10.0 + k as f64 * 0.2, control: Control::TrafficSignals }).collect();
+        let controls: Vec<RoadControl> = (0..4000)
+            .map(|k| RoadControl { distance_m: 10.0 + k as f64 * 0.2, control: Control::TrafficSignals })
+            .collect();
         let rule = RoadRule::new(RoadSpeeds::Map);
         let (stops, _) = road_stops(&road(controls), &rule, 7);
         // Binomial(4000, 0.5): sd 31.6; 5 sd either side.

@@ -31,11 +31,11 @@ use anyhow::Context as _;
 use crate::cycle::Cycle;
 use crate::drive::{LoadedInput, Trace as DriveTrace};
 use crate::error::Result;
+pub use crate::ingest::source::SourceFile;
 use crate::model::{RunResult, Trace};
+pub use crate::route::view::{RouteFacts, RouteView, VIEW_POINTS, envelope_indices};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
-pub use crate::ingest::source::SourceFile;
-pub use crate::route::view::{RouteFacts, RouteView, VIEW_POINTS, envelope_indices};
 
 /// One simulated run: vehicle, result and the per-step trace.
 #[derive(Debug, Clone)]
@@ -61,12 +61,15 @@ pub struct DriveRuns {
     pub speed_source: crate::profile::SpeedSource,
     /// The posted limit per cycle sample, km/h (NaN unknown; empty without road facts).
     pub speed_limit_kmh: Vec<f32>,
+    /// Where the speeds came from, in words with shares of the length.
+    pub speed_note: String,
 }
 
 impl DriveRuns {
     /// One empty [`DriveRuns`] per drive, in drive order, for the runs to be filed into.
     pub fn empty_for(input: &LoadedInput) -> Vec<DriveRuns> {
-        input.drives
+        input
+            .drives
             .iter()
             .map(|d| DriveRuns {
                 label: d.label.clone(),
@@ -80,6 +83,7 @@ impl DriveRuns {
                     DriveTrace::Synthetic(built) => built.speed_limit_kmh.clone(),
                     DriveTrace::Plain(_) => Vec::new(),
                 },
+                speed_note: d.speed_note(),
             })
             .collect()
     }
@@ -91,6 +95,7 @@ impl DriveRuns {
             .into_iter()
             .map(|d| {
                 let speed_source = d.speed_source();
+                let speed_note = d.speed_note();
                 let (cycle, speed_limit_kmh) = match d.trace {
                     DriveTrace::Synthetic(built) => (built.cycle, built.speed_limit_kmh),
                     DriveTrace::Plain(cycle) => (cycle, Vec::new()),
@@ -104,6 +109,7 @@ impl DriveRuns {
                     runs: Vec::new(),
                     speed_source,
                     speed_limit_kmh,
+                    speed_note,
                 }
             })
             .collect()
@@ -217,4 +223,3 @@ pub fn render(input: &ReportInput) -> anyhow::Result<Rendered> {
     let frame = files::results_frame(input).context("building the results table")?;
     Ok(Rendered { html, results_csv: frame.0, results_parquet: frame.1, run_json: files::run_json(input)? })
 }
-

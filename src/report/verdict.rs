@@ -207,7 +207,7 @@ pub fn verdict(input: &ReportInput, prices: Prices) -> Option<Verdict> {
             ", on the battery's energy as in the thesis".to_string()
         },
         if options.iter().any(|o| !o.completed) { " * the battery ran empty: cut short." } else { "" }
-    );
+    ) + &speed_notes(input);
     let uncertainty = {
         let mut groups: Vec<(&str, Vec<&str>)> = Vec::new();
         for v in &input.vehicles {
@@ -226,6 +226,17 @@ pub fn verdict(input: &ReportInput, prices: Prices) -> Option<Verdict> {
         )
     };
     Some(Verdict { scope, lines, ranking: ranking(&options, grid, prices, eff), conditions, uncertainty })
+}
+
+/// " Speeds: ..." for each distinct source of the drives' speeds (one sentence per note).
+fn speed_notes(input: &ReportInput) -> String {
+    let mut notes: Vec<&str> = Vec::new();
+    for d in &input.drives {
+        if !d.speed_note.is_empty() && !notes.contains(&d.speed_note.as_str()) {
+            notes.push(&d.speed_note);
+        }
+    }
+    notes.iter().map(|n| format!(" {}{}.", n[..1].to_uppercase(), &n[1..])).collect()
 }
 
 /// The sentence of one criterion: the best option, its figure, and the gap to the next.

@@ -432,7 +432,8 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
     let seed_col = column("seed")?.u64().map_err(|err| bad(err.to_string()))?.clone();
     // Columns added by a later schema (issue 25: grid source, per-100-km, flow) read as
     // missing from an older file; the others must be there.
-    let added = |name: &str| name == "grid_source" || VALUE_COLUMNS[BATTERY_KWH_PER_100KM..].iter().any(|c| c.0 == name);
+    let added =
+        |name: &str| name == "grid_source" || VALUE_COLUMNS[BATTERY_KWH_PER_100KM..].iter().any(|c| c.0 == name);
     let mut text_cols = Vec::new();
     for name in TEXT_COLUMNS {
         text_cols.push(match frame.column(name) {
@@ -452,9 +453,8 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
     let mut rows = Vec::with_capacity(n);
     for k in 0..n {
         let run = run_col.get(k).ok_or_else(|| bad(format!("row {k}: run missing")))?;
-        let text: [String; N_TEXT] = std::array::from_fn(|c| {
-            text_cols[c].as_ref().and_then(|col| col.get(k)).unwrap_or("").to_string()
-        });
+        let text: [String; N_TEXT] =
+            std::array::from_fn(|c| text_cols[c].as_ref().and_then(|col| col.get(k)).unwrap_or("").to_string());
         let values: [Option<f64>; N_VALUES] =
             std::array::from_fn(|c| value_cols[c].as_ref().and_then(|col| col.get(k)));
         rows.push(Row { run, text, seed: seed_col.get(k), values });

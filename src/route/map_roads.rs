@@ -11,7 +11,10 @@ use crate::ingest::GpxRoute;
 use crate::ingest::osm::{NodeControl, RoadMap};
 
 use super::matching::{MatchOptions, MatchedPath, RoadGraph, match_points};
-use super::roads::{Control, LimitSource, RoadControl, RoadInfo, RoadSource, RoadStretch, default_limit, parse_maxspeed, street_class_of_highway};
+use super::roads::{
+    Control, LimitSource, RoadControl, RoadInfo, RoadSource, RoadStretch, default_limit, parse_maxspeed,
+    street_class_of_highway,
+};
 
 /// Controls of one kind closer than this are one control (the nodes of one junction), m.
 pub const CONTROL_MERGE_M: f64 = 30.0;
@@ -90,7 +93,15 @@ pub fn road_info(matched: &MapMatch, map: &RoadMap, basis_m: &[f64], country: Op
         let (start_m, end_m) = (basis_m[k - 1], basis_m[k]);
         let Some(w) = path.way[k] else {
             unmatched_m += end_m - start_m;
-            stretches.push(RoadStretch { start_m, end_m, class: None, road_type: None, limit_kmh: None, limit_source: None, router_speed_kmh: None });
+            stretches.push(RoadStretch {
+                start_m,
+                end_m,
+                class: None,
+                road_type: None,
+                limit_kmh: None,
+                limit_source: None,
+                router_speed_kmh: None,
+            });
             continue;
         };
         let way = &map.ways[w as usize];
@@ -122,7 +133,12 @@ pub fn road_info(matched: &MapMatch, map: &RoadMap, basis_m: &[f64], country: Op
         if distance_m < 10.0 || distance_m > length - 10.0 {
             continue;
         }
-        if controls.iter().rev().take(4).any(|c| c.control == control && (distance_m - c.distance_m).abs() < CONTROL_MERGE_M) {
+        if controls
+            .iter()
+            .rev()
+            .take(4)
+            .any(|c| c.control == control && (distance_m - c.distance_m).abs() < CONTROL_MERGE_M)
+        {
             continue;
         }
         controls.push(RoadControl { distance_m, control });
@@ -137,4 +153,78 @@ pub fn road_info(matched: &MapMatch, map: &RoadMap, basis_m: &[f64], country: Op
     };
     info.merge_adjacent();
     info
+}
+
+/// A drive made on a map for tests and benchmarks: the shortest road path between two points
+/// as a planned route (a point every `spacing_m`) and as a 1 Hz phone-style recording (12 m/s,
+/// AR(1) position noise of 6 m with correlation 0.9 between fixes, seeded), with the truth.
+pub struct TestDrive {
+    pub planned_gpx: String,
+    pub phone_gpx: String,
+    /// The road path's length, m.
+    pub length_m: f64,
+    /// Street class lengths of the path, m.
+    pub class_lengths_m: Vec<(String, f64)>,
+    /// The path's segments: (lat1, lon1, lat2, lon2, class).
+    pub truth: Vec<(f64, f64, f64, f64, &'static str)>,
+}
+
+/// See [`TestDrive`]; `None` when the points have no road path between them.
+pub fn test_drive(map: &RoadMap, a: (f64, f64), b: (f64, f64), spacing_m: f64, seed: u64) -> Option<TestDrive> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let graph = RoadGraph::new(map);
+    let from = graph.nearest_node(a.0, a.1, 500.0)?;
+    let to = graph.nearest_node(b.0, b.1, 500.0)?;
+    let nodes = graph.shortest_path(from, to)?;
+    let lat: Vec<f64> = nodes.iter().map(|&(n, _)| map.lat_deg[n as usize]).collect();
+    let lon: Vec<f64> = nodes.iter().map(|&(n, _)| map.lon_deg[n as usize]).collect();
+    let along = super::cumulative_distance(&lat, &lon);
+    let length_m = *along.last()?;
+    let mut truth = Vec::new();
+    let mut class_lengths_m: Vec<(String, f64)> = Vec::new();
+    for k in 1..nodes.len() {
+        let class = nodes[k].1.map(|w| street_class_of_highway(&map.ways[w as usize].highway)).unwrap_or("small");
+        truth.push((lat[k - 1], lon[k - 1], lat[k], lon[k], class));
+        let len = along[k] - along[k - 1];
+        match class_lengths_m.iter_mut().find(|(c, _)| c == class) {
+            Some(e) => e.1 += len,
+            None => class_lengths_m.push((class.to_string(), len)),
+        }
+    }
+    let at = |s: f64| -> (f64, f64) {
+        let k = along.partition_point(|&d| d < s).clamp(1, along.len() - 1);
+        let span = along[k] - along[k - 1];
+        let w = if span > 0.0 { ((s - along[k - 1]) / span).clamp(0.0, 1.0) } else { 0.0 };
+        (lat[k - 1] + w * (lat[k] - lat[k - 1]), lon[k - 1] + w * (lon[k] - lon[k - 1]))
+    };
+    let mut planned = String::from(
+        "<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"routes2report test_drive\" xmlns=\"http://www.topografix.com/GPX/1/1\"><rte><name>map test drive</name>\n",
+    );
+    let count = (length_m / spacing_m).ceil().max(1.0) as usize;
+    for k in 0..=count {
+        let (la, lo) = at(length_m * k as f64 / count as f64);
+        planned.push_str(&format!("<rtept lat=\"{la:.7}\" lon=\"{lo:.7}\"/>\n"));
+    }
+    planned.push_str("</rte></gpx>\n");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let normal = Normal::new(0.0, 6.0 * (1.0f64 - 0.81).sqrt()).ok()?;
+    let (mut ex, mut ey) = (0.0f64, 0.0f64);
+    let mut phone = String::from(
+        "<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"routes2report test_drive\" xmlns=\"http://www.topografix.com/GPX/1/1\"><trk><name>phone recording</name><trkseg>\n",
+    );
+    let seconds = (length_m / 12.0).ceil() as usize;
+    for t in 0..=seconds {
+        let (la, lo) = at((t as f64 * 12.0).min(length_m));
+        ex = 0.9 * ex + normal.sample(&mut rng);
+        ey = 0.9 * ey + normal.sample(&mut rng);
+        let (la, lo) = (la + crate::units::m_to_deg_lat(ey), lo + crate::units::m_to_deg_lon(ex, la));
+        phone.push_str(&format!(
+            "<trkpt lat=\"{la:.7}\" lon=\"{lo:.7}\"><time>2024-05-01T10:{:02}:{:02}Z</time></trkpt>\n",
+            t / 60,
+            t % 60
+        ));
+    }
+    phone.push_str("</trkseg></trk></gpx>\n");
+    Some(TestDrive { planned_gpx: planned, phone_gpx: phone, length_m, class_lengths_m, truth })
 }

@@ -99,11 +99,7 @@ fn haversine_m(lat1: f64, lon1: f64, lat2: f64, lon2: f64) -> f64 {
 
 impl<'a> RoadGraph<'a> {
     pub fn new(map: &'a RoadMap) -> RoadGraph<'a> {
-        let mid_lat = if map.lat_deg.is_empty() {
-            0.0
-        } else {
-            0.5 * (map.area.min_lat_deg + map.area.max_lat_deg)
-        };
+        let mid_lat = if map.lat_deg.is_empty() { 0.0 } else { 0.5 * (map.area.min_lat_deg + map.area.max_lat_deg) };
         let cos0 = mid_lat.to_radians().cos().max(1e-6);
         let mut segments = Vec::new();
         for (w, way) in map.ways.iter().enumerate() {
@@ -159,7 +155,10 @@ impl<'a> RoadGraph<'a> {
         // The chart's x scale is exact at the map's middle latitude only: widen the query box.
         let scale = (lat.to_radians().cos() / self.lat0_cos).max(1e-6);
         let r = options.search_radius_m * (1.0 / scale).max(1.0) * 1.05;
-        let query = AABB::from_corners([p[0] - r, p[1] - options.search_radius_m * 1.05], [p[0] + r, p[1] + options.search_radius_m * 1.05]);
+        let query = AABB::from_corners(
+            [p[0] - r, p[1] - options.search_radius_m * 1.05],
+            [p[0] + r, p[1] + options.search_radius_m * 1.05],
+        );
         let cos_p = lat.to_radians().cos();
         let local = |la: f64, lo: f64| -> (f64, f64) {
             let k = crate::units::EARTH_RADIUS_M * std::f64::consts::PI / 180.0;
@@ -196,6 +195,53 @@ impl<'a> RoadGraph<'a> {
     }
 }
 
+impl RoadGraph<'_> {
+    /// The map node nearest a point (within `radius_m`), for building test drives.
+    pub fn nearest_node(&self, lat: f64, lon: f64, radius_m: f64) -> Option<u32> {
+        let options = MatchOptions { search_radius_m: radius_m, ..MatchOptions::default() };
+        let mut cands = Vec::new();
+        self.candidates(lat, lon, &options, &mut cands);
+        let c = cands.first()?;
+        let s = self.segments[c.segment as usize];
+        Some(if c.t < 0.5 { s.from } else { s.to })
+    }
+
+    /// The shortest legal road path between two nodes: each node with the way that reached it
+    /// (`None` for the first), or `None` when there is no path.
+    pub fn shortest_path(&self, from: u32, to: u32) -> Option<Vec<(u32, Option<u32>)>> {
+        let mut search = Search::new(self.map.lat_deg.len());
+        search.relax(from, 0.0, u32::MAX);
+        while let Some(HeapItem(d, node)) = search.heap.pop() {
+            if d > search.dist[node as usize] {
+                continue;
+            }
+            if node == to {
+                break;
+            }
+            let (lo, hi) = (self.first[node as usize] as usize, self.first[node as usize + 1] as usize);
+            for &si in &self.touching[lo..hi] {
+                let e = self.segments[si as usize];
+                let (next, allowed) = if e.from == node { (e.to, e.forward) } else { (e.from, e.backward) };
+                if allowed {
+                    search.relax(next, d + e.length_m, si);
+                }
+            }
+        }
+        if search.dist[to as usize].is_infinite() {
+            return None;
+        }
+        let mut nodes = Vec::new();
+        search.nodes_to(self, to, &mut nodes);
+        Some(
+            nodes
+                .iter()
+                .enumerate()
+                .map(|(i, &n)| (n, (i > 0).then(|| self.segments[search.via[n as usize] as usize].way)))
+                .collect(),
+        )
+    }
+}
+
 /// A position on a segment: fraction `t` from its `from` node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Candidate {
@@ -229,7 +275,12 @@ struct Search {
 
 impl Search {
     fn new(nodes: usize) -> Search {
-        Search { dist: vec![f64::INFINITY; nodes], via: vec![u32::MAX; nodes], touched: Vec::new(), heap: BinaryHeap::new() }
+        Search {
+            dist: vec![f64::INFINITY; nodes],
+            via: vec![u32::MAX; nodes],
+            touched: Vec::new(),
+            heap: BinaryHeap::new(),
+        }
     }
 
     fn reset(&mut self) {
@@ -354,7 +405,13 @@ struct Step {
 }
 
 /// Matches the points (`original_m` their distance along the input route) to the map.
-pub fn match_points(graph: &RoadGraph<'_>, lat_deg: &[f64], lon_deg: &[f64], original_m: &[f64], options: &MatchOptions) -> MatchedPath {
+pub fn match_points(
+    graph: &RoadGraph<'_>,
+    lat_deg: &[f64],
+    lon_deg: &[f64],
+    original_m: &[f64],
+    options: &MatchOptions,
+) -> MatchedPath {
     let n = lat_deg.len().min(lon_deg.len()).min(original_m.len());
     let mut search = Search::new(graph.map.lat_deg.len());
     let mut chains: Vec<Vec<Step>> = Vec::new();

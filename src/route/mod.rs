@@ -212,7 +212,10 @@ impl Route {
         } else if let Some(ranges) = classes_from_types(gpx, &distance_m, &options.default_class, &mut warnings) {
             (ranges, ClassSource::GpxType)
         } else {
-            (vec![ClassRange { start_m: 0.0, end_m: length_m, class: options.default_class.clone() }], ClassSource::Default)
+            (
+                vec![ClassRange { start_m: 0.0, end_m: length_m, class: options.default_class.clone() }],
+                ClassSource::Default,
+            )
         };
         let totals = totals_of(length_m, &cleaned.elevation_m);
         Ok(Route {
@@ -405,7 +408,11 @@ pub fn clean_elevation<E: Copy + Into<f64>>(
 /// Hampel filter over distance: a value further than `spike_threshold_m` and 3 scaled MADs
 /// from the median of its neighbours within +-`spike_window_m` (at most 32 each side) is a
 /// spike. Returns a flag per point (the neighbours are always the original values).
-pub(crate) fn spike_flags<E: Copy + Into<f64>>(distance_m: &[f64], elevation_m: &[E], options: &RouteOptions) -> Vec<bool> {
+pub(crate) fn spike_flags<E: Copy + Into<f64>>(
+    distance_m: &[f64],
+    elevation_m: &[E],
+    options: &RouteOptions,
+) -> Vec<bool> {
     const MAX_SIDE: usize = 32;
     let n = distance_m.len().min(elevation_m.len());
     let value = |k: usize| -> f64 { elevation_m[k].into() };

@@ -25,7 +25,9 @@ fn map(ways: &[(&str, Oneway, bool, Vec<(f64, f64)>)]) -> RoadMap {
     };
     let node_of = |m: &mut RoadMap, x: f64, y: f64| -> u32 {
         let (la, lo) = deg(x, y);
-        if let Some(k) = (0..m.lat_deg.len()).find(|&k| (m.lat_deg[k] - la).abs() < 1e-9 && (m.lon_deg[k] - lo).abs() < 1e-9) {
+        if let Some(k) =
+            (0..m.lat_deg.len()).find(|&k| (m.lat_deg[k] - la).abs() < 1e-9 && (m.lon_deg[k] - lo).abs() < 1e-9)
+        {
             return k as u32;
         }
         m.lat_deg.push(la);
@@ -112,7 +114,8 @@ fn a_sparse_planned_route_gets_the_road_length_of_a_winding_road() {
     // A winding road: a sine of amplitude 60 m and wavelength 400 m over 2 km, vertices every 10 m.
     let road: Vec<(f64, f64)> =
         (0..=200).map(|k| (k as f64 * 10.0, 60.0 * (k as f64 * 10.0 * std::f64::consts::TAU / 400.0).sin())).collect();
-    let road_length: f64 = road.windows(2).map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt()).sum();
+    let road_length: f64 =
+        road.windows(2).map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt()).sum();
     let m = map(&[("secondary", Oneway::Both, false, road.clone())]);
     // Route points every 30th vertex (300 m apart along x): the straight lines cut the bends.
     let pts: Vec<(f64, f64)> = road.iter().step_by(30).copied().chain(std::iter::once(road[200])).collect();
@@ -166,7 +169,8 @@ fn a_roundabout_is_driven_in_its_direction_and_gives_its_radius() {
     // Counter-clockwise from the west point to the east point: half the circle (via the south,
     // y < 0), about pi x 20 = 62.8 m (a 24-gon: 62.6 m).
     assert!((on_circle - std::f64::consts::PI * r).abs() < 2.0, "{by:?}");
-    let south = (0..p.lat_deg.len()).any(|k| p.way[k] == Some(1) && p.lat_deg[k] < LAT0 - crate::units::m_to_deg_lat(10.0));
+    let south =
+        (0..p.lat_deg.len()).any(|k| p.way[k] == Some(1) && p.lat_deg[k] < LAT0 - crate::units::m_to_deg_lat(10.0));
     assert!(south, "counter-clockwise from the west entry passes south of the centre");
 }
 
