@@ -93,9 +93,7 @@ pub const THESIS_AUSTRIA_KG_PER_KWH: f64 = THESIS_AUSTRIA.kg_per_kwh;
 fn boundaries() -> Option<&'static country_boundaries::CountryBoundaries> {
     static BOUNDARIES: std::sync::OnceLock<Option<country_boundaries::CountryBoundaries>> = std::sync::OnceLock::new();
     BOUNDARIES
-        .get_or_init(|| {
-            country_boundaries::CountryBoundaries::from_reader(country_boundaries::BOUNDARIES_ODBL_60X30).ok()
-        })
+        .get_or_init(|| country_boundaries::CountryBoundaries::from_reader(country_boundaries::BOUNDARIES_ODBL_60X30).ok())
         .as_ref()
 }
 

@@ -8,8 +8,8 @@ use rayon::prelude::*;
 
 use crate::drive::{self, DriveOptions, LoadedInput};
 use crate::error::{Error, Result};
-use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
 use crate::overrides::RunOverrides;
+use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
 use crate::profile::DEFAULT_SEED;
 use crate::report::{self, DriveRuns, ReportInput, Run};
 use crate::scenario::{Grid, Scenario};
@@ -165,9 +165,7 @@ pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
                     "the drive starts in {} ({lat:.3}° N, {lon:.3}° E, OpenStreetMap boundaries), which the grid table has no factor for",
                     code.to_ascii_uppercase()
                 ),
-                None => format!(
-                    "the drive's start ({lat:.3}° N, {lon:.3}° E) lies outside every country (OpenStreetMap boundaries)"
-                ),
+                None => format!("the drive's start ({lat:.3}° N, {lon:.3}° E) lies outside every country (OpenStreetMap boundaries)"),
             },
             if plan.scenario.is_some() { "scenario's" } else { "thesis's" }
         ),

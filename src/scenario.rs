@@ -440,8 +440,7 @@ impl Scenario {
 
     /// Range checks; errors name the field.
     pub fn validate(&self, source: &str) -> Result<()> {
-        if !(self.charging_efficiency.is_finite() && self.charging_efficiency > 0.3 && self.charging_efficiency <= 1.0)
-        {
+        if !(self.charging_efficiency.is_finite() && self.charging_efficiency > 0.3 && self.charging_efficiency <= 1.0) {
             return Err(Error::input(
                 source,
                 "charging_efficiency",

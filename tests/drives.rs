@@ -348,9 +348,7 @@ mod noisy_recordings {
     const LON0: f64 = 11.4;
 
     fn height(s: f64) -> f64 {
-        600.0
-            + 20.0 * (std::f64::consts::TAU * s / 2500.0).sin()
-            + 4.0 * (std::f64::consts::TAU * s / 1000.0 + 0.5).sin()
+        600.0 + 20.0 * (std::f64::consts::TAU * s / 2500.0).sin() + 4.0 * (std::f64::consts::TAU * s / 1000.0 + 0.5).sin()
     }
 
     fn heading(s: f64) -> f64 {
@@ -401,10 +399,9 @@ mod noisy_recordings {
             })
             .collect();
         let max_grade = grade.iter().fold(0.0f64, |m, g| m.max(g.abs()));
-        let cycle =
-            Cycle::new("wltc-road", "test", DriveKind::MeasuredDrive, wltc.time_s.clone(), wltc.speed_mps.clone())
-                .unwrap()
-                .with_grade(GradeProfile { distance_m: grid, grade });
+        let cycle = Cycle::new("wltc-road", "test", DriveKind::MeasuredDrive, wltc.time_s.clone(), wltc.speed_mps.clone())
+            .unwrap()
+            .with_grade(GradeProfile { distance_m: grid, grade });
         Truth { time_s: wltc.time_s.clone(), distance_m, cycle, max_grade }
     }
 
@@ -425,8 +422,7 @@ mod noisy_recordings {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let n = truth.time_s.len();
         let road = road(*truth.distance_m.last().unwrap());
-        let (nx, ny, nz) =
-            (markov(&mut rng, n, 3.0, 20.0), markov(&mut rng, n, 3.0, 20.0), markov(&mut rng, n, 5.0, 20.0));
+        let (nx, ny, nz) = (markov(&mut rng, n, 3.0, 20.0), markov(&mut rng, n, 3.0, 20.0), markov(&mut rng, n, 5.0, 20.0));
         let white = Normal::new(0.0, 1.0).unwrap();
         let mut jump = vec![(0.0, 0.0); n];
         for _ in 0..5 {
@@ -529,9 +525,7 @@ mod noisy_scan {
         let (ev_true, fuel_true, km_true) = energies(&truth.cycle);
         let recs: Vec<_> = [(1u64, 1usize), (2, 1), (3, 1), (4, 5), (5, 10), (6, 1), (7, 5), (8, 3)]
             .iter()
-            .map(|&(s, e)| {
-                routes2report::ingest::gpx::parse_gpx(recording(&truth, s, e).as_bytes(), "t.gpx", "t").unwrap()
-            })
+            .map(|&(s, e)| routes2report::ingest::gpx::parse_gpx(recording(&truth, s, e).as_bytes(), "t.gpx", "t").unwrap())
             .collect();
         for window in [200.0, 300.0, 400.0, 600.0] {
             for baseline in [50.0, 200.0, 400.0] {
@@ -574,12 +568,7 @@ mod noisy_scan {
                         worst = (worst.0.max(e.abs()), worst.1.max(f.abs()), worst.2.max(d.abs()));
                         line.push_str(&format!(" {:+.1}/{:+.1}/{:+.1}", e * 100.0, f * 100.0, d * 100.0));
                     }
-                    println!(
-                        "q {q} sigma {sigma} bias {bias}: worst {:.2} {:.2} {:.2} |{line}",
-                        worst.0 * 100.0,
-                        worst.1 * 100.0,
-                        worst.2 * 100.0
-                    );
+                    println!("q {q} sigma {sigma} bias {bias}: worst {:.2} {:.2} {:.2} |{line}", worst.0 * 100.0, worst.1 * 100.0, worst.2 * 100.0);
                 }
             }
         }
@@ -704,8 +693,7 @@ fn every_drive_of_a_file_is_a_row_with_its_own_run_id() {
     assert!(page.contains("Trip total"), "a trip total on the page");
     // The portfolio: a row per drive, unique ids.
     let manifest = dir.path().join("portfolio.toml");
-    std::fs::write(&manifest, "routes = [\"days.gpx\"]\nvehicles = [\"leaf-ze0\"]\nprofiles = [\"recorded\"]\n")
-        .unwrap();
+    std::fs::write(&manifest, "routes = [\"days.gpx\"]\nvehicles = [\"leaf-ze0\"]\nprofiles = [\"recorded\"]\n").unwrap();
     let pout = dir.path().join("pf");
     let output = run(&["portfolio", manifest.to_str().unwrap(), "--out", pout.to_str().unwrap()]);
     assert!(output.status.success(), "{}", stderr(&output));
@@ -722,8 +710,7 @@ fn every_drive_of_a_file_is_a_row_with_its_own_run_id() {
 #[test]
 fn the_same_rows_in_any_csv_layout_give_the_same_drive_or_the_same_error() {
     let dir = tempfile::tempdir().unwrap();
-    let rows: Vec<(f64, f64)> =
-        vec![(0.0, 0.0), (1.0, 3.5), (3.0, 10.0), (2.0, 7.25), (3.0, 10.5), (4.0, 12.0), (5.0, 0.0)];
+    let rows: Vec<(f64, f64)> = vec![(0.0, 0.0), (1.0, 3.5), (3.0, 10.0), (2.0, 7.25), (3.0, 10.5), (4.0, 12.0), (5.0, 0.0)];
     let layouts = |rows: &[(f64, f64)]| -> Vec<(&'static str, String)> {
         let mut out = vec![
             ("plain.csv", "time_s,speed_kmh\n".to_string()),
@@ -808,8 +795,9 @@ fn terrain_tiles_give_heights_to_a_route_without_elevation() {
     std::fs::write(tiles.join("N35E136.hgt"), heights.iter().flat_map(|h| h.to_be_bytes()).collect::<Vec<u8>>())
         .unwrap();
     // 2 km east along 35.5 N, a point every 100 m, no elevations.
-    let points: String =
-        (0..=20).map(|k| format!("<rtept lat=\"35.5\" lon=\"{:.6}\"/>", 136.2 + k as f64 * 100.0 / 90_640.0)).collect();
+    let points: String = (0..=20)
+        .map(|k| format!("<rtept lat=\"35.5\" lon=\"{:.6}\"/>", 136.2 + k as f64 * 100.0 / 90_640.0))
+        .collect();
     std::fs::write(dir.path().join("climb.gpx"), format!("<gpx version=\"1.1\"><rte>{points}</rte></gpx>")).unwrap();
     let energy = |extra: &[&str], out: &str| {
         let mut args = vec!["climb.gpx", "--vehicle", "leaf-ze0", "--out", out];

@@ -325,10 +325,7 @@ fn architecture_md_lists_the_same_layers() {
                 root.join(format!("{module}.rs")).is_file() || root.join(module).join("mod.rs").is_file(),
                 "LAYERS names `{module}`, which is not a module of src/"
             );
-            assert!(
-                row.contains(&format!("`{module}`")),
-                "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}"
-            );
+            assert!(row.contains(&format!("`{module}`")), "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}");
         }
     }
 }
@@ -422,8 +419,7 @@ fn function_lengths(text: &str) -> Vec<(String, usize, usize)> {
         let Some(pos) = trimmed.find("fn ") else { continue };
         let head = &trimmed[..pos];
         let is_fn = head.split_whitespace().all(|w| {
-            ["pub", "pub(crate)", "pub(super)", "const", "async", "unsafe", "extern"].contains(&w)
-                || w.starts_with("pub(")
+            ["pub", "pub(crate)", "pub(super)", "const", "async", "unsafe", "extern"].contains(&w) || w.starts_with("pub(")
         });
         if !is_fn || trimmed.trim_end().ends_with(';') {
             continue;

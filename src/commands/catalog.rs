@@ -19,11 +19,7 @@ pub fn grids() -> anyhow::Result<ExitCode> {
             f.country,
             f.kg_per_kwh * 1000.0,
             if f.year > 0 { f.year.to_string() } else { "-".into() },
-            if f.per_grid_kwh {
-                "per kWh from the grid (battery kWh / charging efficiency)"
-            } else {
-                "per battery kWh (thesis)"
-            }
+            if f.per_grid_kwh { "per kWh from the grid (battery kWh / charging efficiency)" } else { "per battery kWh (thesis)" }
         );
     }
     println!("source of the country rows: {}", crate::grid_factors::EMBER);

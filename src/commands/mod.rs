@@ -30,9 +30,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             catalog::vehicle_from_coastdown(&args)
         }
         Some(Command::Vehicles { action: Some(VehiclesAction::FromEpa(args)) }) => epa::from_epa(&args),
-        Some(Command::Vehicles { action: Some(VehiclesAction::Search { text, epa: file }) }) => {
-            epa::search(&text, &file)
-        }
+        Some(Command::Vehicles { action: Some(VehiclesAction::Search { text, epa: file }) }) => epa::search(&text, &file),
         Some(Command::Validate(args)) if args.epa.is_some() => epa::validate(&args),
         Some(Command::Study(args)) => study::run(&args),
         Some(Command::Portfolio(args)) => portfolio::run(&args),

@@ -10,8 +10,8 @@ use std::path::Path;
 use super::{Drive, DriveOptions, LoadedInput, Trace, file_stem};
 use crate::cycle::Cycle;
 use crate::error::{Error, Result};
-use crate::ingest::source::SourceFile;
 use crate::ingest::{self, Input, MeasuredDrive};
+use crate::ingest::source::SourceFile;
 use crate::route::view::{self, RouteView};
 use crate::route::{RouteOptions, measured_cycle_owned, region_of};
 

@@ -304,12 +304,7 @@ mod tests {
         }
         let (drive, cleaning) = recorded_drive(&track(&pts), &RecordedOptions::default()).unwrap();
         // The filter's start-up may show a few tenths of a m/s; the standstill adds no distance.
-        let moved: f64 = drive
-            .time_s
-            .windows(2)
-            .zip(drive.speed_mps.windows(2))
-            .map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0]))
-            .sum();
+        let moved: f64 = drive.time_s.windows(2).zip(drive.speed_mps.windows(2)).map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0])).sum();
         assert!(moved < 3.0, "{moved} m: {:?}", drive.speed_mps);
         assert!(drive.speed_mps.iter().skip(70).take(280).all(|&v| v == 0.0), "the pause is standstill");
         assert!((cleaning.longest_pause_s - 301.0).abs() < 1e-9);

@@ -45,3 +45,4 @@ impl SourceFile {
         SourceFile { path: path.to_string(), sha256, size_bytes: bytes.len() as u64 }
     }
 }
+

@@ -276,10 +276,7 @@ impl RunResult {
     /// Why the run is not complete, in words (the battery-empty text when nothing else says).
     pub fn shortfall_text(&self) -> String {
         self.shortfall.clone().unwrap_or_else(|| {
-            format!(
-                "battery empty after {:.2} km ({:.0} s): the drive was cut short",
-                self.distance_km, self.duration_s
-            )
+            format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", self.distance_km, self.duration_s)
         })
     }
 
@@ -378,10 +375,7 @@ pub fn check_followed(result: &mut RunResult, battery_empty: bool, target_m: f64
     } else if result.mode == Mode::Electric && result.fuel_kg > 0.0 {
         Some(format!(
             "electric mode asked, but the engine took over{} and burned {:.2} l of fuel",
-            result
-                .switched_to_hybrid_at_s
-                .map(|t| format!(" at {t:.0} s (battery below the switch SoC)"))
-                .unwrap_or_default(),
+            result.switched_to_hybrid_at_s.map(|t| format!(" at {t:.0} s (battery below the switch SoC)")).unwrap_or_default(),
             result.fuel_l
         ))
     } else {

@@ -266,13 +266,7 @@ impl Plan {
                 }
             }
             if shard.is_none_or(|s| s.holds(&route.id)) {
-                units.push(RouteUnit {
-                    folder: folder_name(&route.id),
-                    route: route.clone(),
-                    gpx,
-                    drives: parts,
-                    runs,
-                });
+                units.push(RouteUnit { folder: folder_name(&route.id), route: route.clone(), gpx, drives: parts, runs });
             }
         }
         let profile_keys = manifest

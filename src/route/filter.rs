@@ -396,7 +396,8 @@ pub fn smooth(fixes: &[Fix], options: &FilterOptions) -> Smoothed {
         smooth_axes(&time_s, &[east, north], 0, r, options.jerk_psd, options.gate_sigma, init);
     // Back to degrees: the smoothed chart positions relative to the first fix.
     let (lat0, lon0) = (fixes[0].lat_deg, fixes[0].lon_deg);
-    let lat_deg: Vec<f64> = states[1].iter().map(|s| lat0 + (s[0] / EARTH_RADIUS_M).to_degrees()).collect();
+    let lat_deg: Vec<f64> =
+        states[1].iter().map(|s| lat0 + (s[0] / EARTH_RADIUS_M).to_degrees()).collect();
     let lon_deg: Vec<f64> = states[0]
         .iter()
         .zip(&lat_deg)
@@ -436,7 +437,16 @@ pub fn smooth(fixes: &[Fix], options: &FilterOptions) -> Smoothed {
     standstill_gaps(fixes, &fix_at, &mut speed_mps, options);
     let limited = limit_acceleration(&time_s, &mut speed_mps, options.max_accel_mps2);
     let ele_m = fix_at.iter().map(|at| at.map(|k| fixes[k].ele_m).unwrap_or(f64::NAN)).collect();
-    Smoothed { time_s, speed_mps, lat_deg, lon_deg, ele_m, rejected: rejected + device_rejected, limited, speed_source }
+    Smoothed {
+        time_s,
+        speed_mps,
+        lat_deg,
+        lon_deg,
+        ele_m,
+        rejected: rejected + device_rejected,
+        limited,
+        speed_source,
+    }
 }
 
 /// A gap between two fixes at (nearly) the same place is standstill (a logger that pauses
@@ -657,18 +667,7 @@ mod tests {
     fn heights_are_limited_to_road_grades() {
         let x: Vec<f64> = (0..=1000).map(|k| k as f64 * 10.0).collect();
         // A 30 % "ramp" of noise between flat stretches.
-        let e: Vec<f64> = x
-            .iter()
-            .map(|&x| {
-                if (5000.0..5100.0).contains(&x) {
-                    (x - 5000.0) * 0.3
-                } else if x >= 5100.0 {
-                    30.0
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let e: Vec<f64> = x.iter().map(|&x| if (5000.0..5100.0).contains(&x) { (x - 5000.0) * 0.3 } else if x >= 5100.0 { 30.0 } else { 0.0 }).collect();
         let h = smooth_heights(&x, &e, &HeightOptions::default()).unwrap();
         assert!(h.grade.grade.iter().all(|g| g.abs() <= 0.15 + 1e-12));
         assert!(h.limited == 0 || h.grade.grade.iter().any(|g| g.abs() > 0.14));

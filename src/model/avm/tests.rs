@@ -46,7 +46,8 @@ fn constant_speed_steady_state_is_resistance_power_over_efficiency() {
     let vehicle = x5();
     let (_, trace) = traced(&vehicle, &scenario, Mode::Ice, &cycle);
     let p = Prepared::new(&vehicle, &scenario);
-    let expected_kg_s = p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
+    let expected_kg_s =
+        p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
     let rel = (trace.fuel_rate_kg_per_s[last] - expected_kg_s).abs() / expected_kg_s;
     assert!(rel < 1e-6, "fuel {} vs {}", trace.fuel_rate_kg_per_s[last], expected_kg_s);
 }
@@ -57,7 +58,8 @@ fn standstill_consumes_only_time_dependent_terms() {
     let cycle = constant_cycle(0.0, 300.0);
     let vehicle = leaf();
     let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-    let expected_j = (vehicle.battery_base_load_w + scenario.aux_total_w()) / vehicle.electric_path_efficiency * 300.0;
+    let expected_j =
+        (vehicle.battery_base_load_w + scenario.aux_total_w()) / vehicle.electric_path_efficiency * 300.0;
     assert!((kwh_to_j(result.battery_kwh) - expected_j).abs() < 1e-6 * expected_j);
     assert_eq!(result.distance_km, 0.0);
     assert_eq!(result.fuel_kg, 0.0);
@@ -105,7 +107,8 @@ fn recuperation_never_exceeds_its_limit() {
 fn energy_bookkeeping_closes() {
     let vehicle = leaf();
     let scenario = Scenario::real_drive();
-    let grade = GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.03, -0.03, 0.0] };
+    let grade =
+        GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.03, -0.03, 0.0] };
     let cycle = Cycle::nedc().with_grade(grade);
     let options = SimOptions::default();
     let drive = PreparedDrive::new(&cycle, options.dt_s);
@@ -131,7 +134,8 @@ fn soc_stays_within_bounds_and_empty_battery_ends_the_drive() {
     let mut vehicle = leaf();
     vehicle.battery_capacity_kwh = 0.5;
     let scenario = Scenario::test_cycle();
-    let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+    let (result, _) =
+        simulate(&vehicle, &scenario, Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
     assert!(!result.completed);
     assert!(result.soc_end_pct >= 0.0 && result.soc_end_pct < 5.0, "{}", result.soc_end_pct);
     assert!(result.distance_km > 0.5 && result.distance_km < 11.0);
@@ -247,9 +251,14 @@ fn automatic_switch_to_hybrid_under_real_drive_conditions_only() {
     assert!(result.switched_to_hybrid_at_s.is_none());
     assert!(!result.completed);
     // A battery electric vehicle never switches.
-    let (result, _) =
-        simulate(&leaf(), &Scenario { initial_soc_pct: 5.0, ..real }, Mode::Electric, &cycle, &SimOptions::default())
-            .unwrap();
+    let (result, _) = simulate(
+        &leaf(),
+        &Scenario { initial_soc_pct: 5.0, ..real },
+        Mode::Electric,
+        &cycle,
+        &SimOptions::default(),
+    )
+    .unwrap();
     assert!(result.switched_to_hybrid_at_s.is_none());
 }
 
@@ -259,15 +268,13 @@ fn a_car_that_cannot_follow_the_target_is_incomplete_with_where() {
     let cycle = Cycle::new("steep", "test", DriveKind::MeasuredDrive, vec![0.0, 600.0], vec![13.9, 13.9])
         .unwrap()
         .with_grade(GradeProfile { distance_m: vec![0.0, 20_000.0], grade: vec![0.6, 0.6] });
-    let (result, _) =
-        simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+    let (result, _) = simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &cycle, &SimOptions::default()).unwrap();
     assert!(!result.completed);
     let why = result.shortfall.unwrap();
     assert!(why.contains("fell behind the target from") && why.contains("km"), "{why}");
     // The same drive on the flat is ok.
     let flat = Cycle::new("flat", "test", DriveKind::MeasuredDrive, vec![0.0, 600.0], vec![13.9, 13.9]).unwrap();
-    let (result, _) =
-        simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &flat, &SimOptions::default()).unwrap();
+    let (result, _) = simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &flat, &SimOptions::default()).unwrap();
     assert!(result.completed && result.shortfall.is_none(), "{:?}", result.shortfall);
 }
 

@@ -70,7 +70,8 @@ fn energy_bookkeeping_closes() {
     let vehicle = leaf();
     let mut scenario = Scenario { initial_soc_pct: 80.0, ..Scenario::real_drive() };
     scenario.ltm_aux_loads = true;
-    let grade = GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.04, -0.05, 0.0] };
+    let grade =
+        GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.04, -0.05, 0.0] };
     for cycle in [Cycle::nedc().with_grade(grade), launch_cycle()] {
         let p = prepared(&vehicle, &scenario);
         let drive = PreparedDrive::new(&cycle, 0.1);
@@ -188,7 +189,8 @@ fn feed_forward_preview_keeps_speed_jitter_from_costing_energy() {
     let default = Scenario::test_cycle();
     assert_eq!(default.ltm_feed_forward_window_s, crate::scenario::LTM_FEED_FORWARD_WINDOW_S);
     let one_step = Scenario { ltm_feed_forward_window_s: 0.1, ..Scenario::test_cycle() };
-    let (avm, ltm_preview, ltm_one_step) = (change(&default, false), change(&default, true), change(&one_step, true));
+    let (avm, ltm_preview, ltm_one_step) =
+        (change(&default, false), change(&default, true), change(&one_step, true));
     assert!(ltm_one_step < avm - 1.0, "one-step feed-forward {ltm_one_step:+.2} % vs AVM {avm:+.2} %");
     assert!(ltm_preview > avm - 0.5, "1 s preview {ltm_preview:+.2} % vs AVM {avm:+.2} %");
     assert!(ltm_preview > -3.0 && ltm_one_step < -4.0, "{ltm_preview:+.2} / {ltm_one_step:+.2} %");
@@ -240,11 +242,13 @@ fn drivetrain_round_trips_through_toml_and_is_validated() {
     let vehicle = leaf();
     let again = Vehicle::from_toml_str(&vehicle.to_toml(), "round-trip").unwrap();
     assert_eq!(vehicle, again);
-    let text = Vehicle::built_in_toml("leaf-ze0").unwrap().replace("gear_efficiency = 0.97", "gear_efficiency = 1.5");
+    let text =
+        Vehicle::built_in_toml("leaf-ze0").unwrap().replace("gear_efficiency = 0.97", "gear_efficiency = 1.5");
     let err = Vehicle::from_toml_str(&text, "bad.toml").unwrap_err().to_string();
     assert!(err.contains("bad.toml") && err.contains("ltm.gear_efficiency"), "{err}");
-    let text =
-        Vehicle::built_in_toml("leaf-ze0").unwrap().replace("constant_w = 100.0", "constant_w = 100.0\nspare_w = 1.0");
+    let text = Vehicle::built_in_toml("leaf-ze0")
+        .unwrap()
+        .replace("constant_w = 100.0", "constant_w = 100.0\nspare_w = 1.0");
     let err = Vehicle::from_toml_str(&text, "typo.toml").unwrap_err().to_string();
     assert!(err.contains("typo.toml") && err.contains("line") && err.contains("spare_w"), "{err}");
 }
@@ -267,8 +271,8 @@ fn standstill_draws_nothing_without_aux() {
 #[test]
 fn wrong_mode_or_missing_drivetrain_is_an_input_error() {
     let vehicle = leaf();
-    let err =
-        simulate(&vehicle, &Scenario::test_cycle(), Mode::Hybrid, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
+    let err = simulate(&vehicle, &Scenario::test_cycle(), Mode::Hybrid, &Cycle::nedc(), &SimOptions::default())
+        .unwrap_err();
     assert_eq!(err.exit_code(), 2);
     assert!(err.to_string().contains("electric"), "{err}");
     let x5 = Vehicle::resolve("x5-40e").unwrap();
@@ -308,7 +312,10 @@ fn reference_leaf_maps_load_and_compare_with_the_generated_default() {
     let regen = EfficiencyMap::from_csv_file(&folder.join("leaf_motor_efficiency_regen.csv")).unwrap();
     let inverter = EfficiencyMap::from_csv_file(&folder.join("leaf_inverter_efficiency_motoring.csv")).unwrap();
     assert_eq!((motor.grid.speed.len(), motor.grid.torque.len()), (15, 15));
-    assert!(motor.filled_cells > 50 && inverter.filled_cells > 50, "the maps mark the outside of the envelope with 0");
+    assert!(
+        motor.filled_cells > 50 && inverter.filled_cells > 50,
+        "the maps mark the outside of the envelope with 0"
+    );
     let inside = |rpm: f64, torque: f64| torque <= d.max_torque_nm(rpm * RAD_PER_S_PER_RPM);
     let (mut sum, mut sum_abs, mut n) = (0.0, 0.0, 0);
     let (mut interior_sum, mut interior_n) = (0.0, 0);
@@ -367,9 +374,13 @@ fn reference_leaf_maps_load_and_compare_with_the_generated_default() {
         inverter_generating_csv: Some(folder.join("leaf_inverter_efficiency_regen.csv")),
     };
     let (result, _) =
-        simulate(&with_maps, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+        simulate(&with_maps, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default())
+            .unwrap();
     let details = result.ltm.as_ref().unwrap();
-    eprintln!("NEDC with the reference maps: {:.3} km/kWh, {} clamped look-ups", result.km_per_kwh, details.map_clamps);
+    eprintln!(
+        "NEDC with the reference maps: {:.3} km/kWh, {} clamped look-ups",
+        result.km_per_kwh, details.map_clamps
+    );
     assert!(details.map_clamps > 0, "the reference maps start at 203 rpm and 4.4 N m");
     assert!(result.km_per_kwh > 5.0 && result.km_per_kwh < 12.0);
 }
