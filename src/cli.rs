@@ -615,9 +615,13 @@ pub struct ProfileArgs {
     /// Seed for random traffic stops (default 1).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Output CSV.
+    /// Output file: CSV, or a timed GPX track with --format gpx (also chosen by a .gpx name).
     #[arg(long)]
     pub out: PathBuf,
+    /// Output format: csv (time, speed, distance, grade, class, limit per sample) or gpx (a
+    /// timed track of the profile on the route, class and limit per point).
+    #[arg(long, value_parser = ["csv", "gpx"])]
+    pub format: Option<String>,
     /// Which drive of a file with several (GPX parts far apart), from 1.
     #[arg(long, default_value_t = 1)]
     pub drive: usize,

@@ -395,3 +395,38 @@ fn helsinki_routes_and_phone_recordings_get_the_classes_of_the_roads_they_follow
     ]);
     assert_bad_input(&o, &["cut.osm.pbf", "OpenStreetMap PBF"]);
 }
+
+#[test]
+fn the_profile_as_a_gpx_track_shows_class_and_limit_and_reads_back_to_the_same_drive() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("m.osm");
+    write_map(
+        &map,
+        &[
+            ("motorway", &[("maxspeed", "110")], line(0.0, 3000.0, 0.0, 100.0)),
+            ("secondary", &[("maxspeed", "60")], line(3000.0, 4000.0, 0.0, 100.0)),
+        ],
+        &[],
+    );
+    let route = dir.path().join("r.gpx");
+    write_route(&route, &line(0.0, 4000.0, 5.0, 300.0));
+    let gpx = dir.path().join("p.gpx");
+    let o = run(&["profile", route.to_str().unwrap(), "--osm", map.to_str().unwrap(), "--out", gpx.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&gpx).unwrap();
+    assert!(text.contains("<type>highway</type>") && text.contains("<type>main</type>"), "classes per point");
+    assert!(text.contains("<cmt>speed_limit_kmh=110</cmt>") && text.contains("<cmt>speed_limit_kmh=60</cmt>"));
+    let csv = dir.path().join("p.csv");
+    let o = run(&["profile", route.to_str().unwrap(), "--osm", map.to_str().unwrap(), "--out", csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let synthetic = profile_rows(&csv);
+    // Read back by the project's own reader: a timed track, driven at its recorded speed.
+    let back = dir.path().join("back.csv");
+    let o = run(&["profile", gpx.to_str().unwrap(), "--out", back.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&back).unwrap();
+    let last: Vec<f64> = text.lines().last().unwrap().split(',').take(3).map(|v| v.parse().unwrap()).collect();
+    let (t, d) = (synthetic.last().unwrap().0, synthetic.last().unwrap().2);
+    assert!((last[0] - t).abs() <= 1.0, "duration {} s against {t} s", last[0]);
+    assert!((last[2] / d - 1.0).abs() < 0.02, "distance {} m against {d} m", last[2]);
+}

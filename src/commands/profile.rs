@@ -65,11 +65,24 @@ pub fn run(args: &ProfileArgs) -> anyhow::Result<ExitCode> {
     match &chosen.trace {
         Trace::Synthetic(built) => {
             let route = &loaded.routes[chosen.part];
-            crate::output::write_atomic(&args.out, &built.to_csv())?;
+            let gpx = match args.format.as_deref() {
+                Some(f) => f == "gpx",
+                None => args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("gpx")),
+            };
+            let bytes = if gpx { built.to_gpx(route)? } else { built.to_csv() };
+            crate::output::write_atomic(&args.out, &bytes)?;
             print_route(route);
             print_synthetic(built);
         }
         Trace::Plain(cycle) => {
+            if args.format.as_deref() == Some("gpx") {
+                return Err(Error::input(
+                    "--format",
+                    "gpx",
+                    "a synthetic profile (p1..p4, map, router): a recorded or measured drive is already its own track",
+                )
+                .into());
+            }
             crate::output::write_atomic(&args.out, &trace_csv(cycle))?;
             if let Some(route) = loaded.routes.get(chosen.part) {
                 print_route(route);

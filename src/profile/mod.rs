@@ -29,6 +29,7 @@
 //! Classes and their parameters are data: the presets `p1`..`p4` are thesis Table 9 (TOML
 //! files in `src/profiles/`), and any TOML file with the same layout can be passed instead.
 
+mod gpx_out;
 pub mod road;
 
 use std::collections::BTreeMap;

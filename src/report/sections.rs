@@ -131,6 +131,28 @@ fn class_color(idx: usize) -> (u8, u8, u8) {
     CLASS[idx % CLASS.len()]
 }
 
+/// The posted limit over time as a step line (one point per change), where the road says one.
+fn limit_series(drive: &DriveRuns) -> Option<Series> {
+    let (t, limits) = (&drive.cycle.time_s, &drive.speed_limit_kmh);
+    if limits.is_empty() || limits.len() != t.len() || !limits.iter().any(|l| l.is_finite()) {
+        return None;
+    }
+    let mut points: Vec<(f64, f64)> = Vec::new();
+    let mut last = f32::NAN;
+    for (k, &l) in limits.iter().enumerate() {
+        let value = if l.is_finite() { l } else { 0.0 };
+        if value != last {
+            if let Some(&(_, prev)) = points.last() {
+                points.push((t[k], prev));
+            }
+            points.push((t[k], value as f64));
+            last = value;
+        }
+    }
+    points.push((*t.last()?, last as f64));
+    Some(Series::new("posted limit (0: none known)", (200, 30, 30), points).stroke(1))
+}
+
 pub(super) fn drive_section(
     idx: usize,
     drive: &DriveRuns,
@@ -155,6 +177,9 @@ pub(super) fn drive_section(
     speed.series.push(
         Series::from_columns("target", (25, 28, 32), &target_t, 1.0, &target_v, mps_to_kmh(1.0)).stroke(1).dashed(),
     );
+    if let Some(limit) = limit_series(drive) {
+        speed.series.push(limit);
+    }
     let speed = charts::line_chart(&speed)?;
     let soc = charts::line_chart(&soc)?;
     let mut runs = Vec::new();
