@@ -1,7 +1,10 @@
-//! Chooses the hybrid threshold gain by the criterion stated in ARCHITECTURE.md: the smallest
-//! gain (m/s of threshold per SoC point) of the candidate set with which hybrid mode ends every
-//! drive of the set within ±3 points of its initial SoC (section 3.2.4: the threshold is
-//! lowered below and lifted above the initial SoC), from SoC0 = 30, 50, 70 and 90 %. The set:
+//! Chooses the threshold's lift gain (m/s per SoC point above the initial SoC, both hybrid
+//! modes) by the criterion stated in ARCHITECTURE.md: the smallest gain of the candidate set
+//! with which hybrid mode ends no drive of the set more than 3 points above its initial SoC
+//! (section 3.2.4: the threshold is lifted above the initial SoC "to save fuel"; the drift the
+//! lift answers is the engine's charging, upwards), from SoC0 = 30, 50, 70 and 90 %, with the
+//! lowering gain (below the initial SoC) at its default, the base threshold over
+//! the recuperation reserve between 100 % and the 90 % ceiling (issue 30). The set:
 //! NEDC, the JC08 stand-in (when the reference data exist), the four Nagoya profiles and the
 //! timed car drives of the GPX reference corpus (their recorded speed). From SoC0 = 100 % the
 //! engine cannot charge (ceiling 90 %), so those runs are printed, not judged. Timed drives
@@ -84,14 +87,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "judged drives: {}",
         cases.iter().filter(|c| c.judged).map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
     );
-    println!("gain_mps_per_pct  worst_soc_deviation_pts  worst_case");
+    println!("lift_gain_mps_per_pct  worst_rise_pts  worst_case  |  worst_fall_pts  worst_case");
     let mut chosen = None;
     for &gain in &gains {
         let mut worst = (0.0f64, String::new());
+        let mut fall = (0.0f64, String::new());
         for c in &cases {
             for soc0 in SOC0_PCT.iter().copied().chain([100.0]) {
                 let mut scenario = Scenario { initial_soc_pct: soc0, ..c.scenario.clone() };
-                scenario.hybrid.gain_mps_per_pct = gain;
+                scenario.hybrid.lift_gain_mps_per_pct = gain;
                 let totals = run(&Prepared::new(&vehicle, &scenario), &scenario, Mode::Hybrid, &c.drive, &mut NoRecord);
                 let dev = totals.soc_end * 100.0 - soc0;
                 if verbose {
@@ -104,19 +108,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         if c.judged { "" } else { ", not judged" }
                     );
                 }
-                if c.judged && soc0 < 100.0 && dev.abs() > worst.0.abs() {
+                if c.judged && soc0 < 100.0 && dev > worst.0 {
                     worst = (dev, format!("{}, SoC0 {soc0} %", c.name));
+                }
+                if c.judged && soc0 < 100.0 && dev < fall.0 {
+                    fall = (dev, format!("{}, SoC0 {soc0} %", c.name));
                 }
             }
         }
-        println!("{gain:>16}  {:>+23.2}  {}", worst.0, worst.1);
-        if chosen.is_none() && worst.0.abs() <= TOLERANCE_PCT {
+        println!("{gain:>21}  {:>+14.2}  {}  |  {:>+14.2}  {}", worst.0, worst.1, fall.0, fall.1);
+        if chosen.is_none() && worst.0 <= TOLERANCE_PCT {
             chosen = Some(gain);
         }
     }
     match chosen {
-        Some(g) => println!("smallest gain holding ±{TOLERANCE_PCT} points: {g} m/s per %"),
-        None => println!("no gain of the set holds ±{TOLERANCE_PCT} points"),
+        Some(g) => println!("smallest lift gain with no rise above {TOLERANCE_PCT} points: {g} m/s per %"),
+        None => println!("no gain of the set keeps the rise within {TOLERANCE_PCT} points"),
     }
     Ok(())
 }

@@ -8,8 +8,8 @@ use rayon::prelude::*;
 
 use crate::drive::{self, DriveOptions, LoadedInput};
 use crate::error::{Error, Result};
-use crate::overrides::RunOverrides;
 use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
+use crate::overrides::RunOverrides;
 use crate::profile::DEFAULT_SEED;
 use crate::report::{self, DriveRuns, ReportInput, Run};
 use crate::scenario::{Grid, Scenario};
@@ -165,7 +165,9 @@ pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
                     "the drive starts in {} ({lat:.3}° N, {lon:.3}° E, OpenStreetMap boundaries), which the grid table has no factor for",
                     code.to_ascii_uppercase()
                 ),
-                None => format!("the drive's start ({lat:.3}° N, {lon:.3}° E) lies outside every country (OpenStreetMap boundaries)"),
+                None => format!(
+                    "the drive's start ({lat:.3}° N, {lon:.3}° E) lies outside every country (OpenStreetMap boundaries)"
+                ),
             },
             if plan.scenario.is_some() { "scenario's" } else { "thesis's" }
         ),
@@ -238,8 +240,14 @@ pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
     let vehicle_has_engine_limit = plan.vehicles.iter().any(|v| v.max_engine_charging_power_kw.is_some());
     out.push(format!(
         "Hybrid and plug-in engine threshold (section 3.2.4 gives the rule in words): v_th = base + gain x (SoC - SoC_ref), \
-         hybrid base {} m/s (min {} m/s), plug-in minimum {} m/s raised only above the start SoC, max {} m/s, gain {} m/s per %",
-        h.hybrid_base_speed_mps, h.hybrid_min_speed_mps, h.plugin_min_speed_mps, h.max_speed_mps, h.gain_mps_per_pct
+         hybrid base {} m/s (min {} m/s), plug-in minimum {} m/s raised only above the start SoC, max {} m/s, gain {} m/s per % \
+         below the start SoC (hybrid), {} m/s per % above it",
+        h.hybrid_base_speed_mps,
+        h.hybrid_min_speed_mps,
+        h.plugin_min_speed_mps,
+        h.max_speed_mps,
+        h.gain_mps_per_pct,
+        h.lift_gain_mps_per_pct
     ));
     out.push(format!(
         "PI driver (Eq. 1): P = {}, I = {}, anti-windup {} (the thesis's block is silent on it)",

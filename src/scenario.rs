@@ -190,9 +190,24 @@ pub struct HybridStrategy {
     pub plugin_min_speed_mps: f64,
     /// Highest threshold in either mode, m/s.
     pub max_speed_mps: f64,
-    /// Threshold change per percentage point of SoC deviation, m/s per % (chosen by the
-    /// criterion in ARCHITECTURE.md, `examples/hybrid_gain.rs`).
+    /// Threshold change per percentage point of SoC below the reference (hybrid mode: "lowered,
+    /// to save electrical energy"), m/s per %. Default 1: the hybrid's base threshold (10 m/s) over the 10 points between a full battery and the 90 %
+    /// charging ceiling (section 3.2.4, Section 5.4.3), the band the thesis keeps free for
+    /// recuperation and in which only the threshold manages the SoC (the engine may not charge
+    /// there): from SoC0 = 100 % the threshold reaches 0 (the engine takes every traction
+    /// demand) where the engine's charging takes over, and the SoC is free to drift within the
+    /// band (the thesis's real-world drive lost about 2 points, section 5.1). The drift is
+    /// reported through the SoC-corrected fuel, not held by a stiffer controller
+    /// (ARCHITECTURE.md, issue 30; `examples/hybrid_cells.rs`, `examples/hybrid_gain.rs`).
     pub gain_mps_per_pct: f64,
+    /// Threshold change per percentage point of SoC above the reference (both modes: "lifted
+    /// to save fuel", the plug-in's controller "like in the hybrid mode"), m/s per %. Default
+    /// 20: the smallest gain of {0.5, 1, 2, 3, 5, 10, 20} with which hybrid mode ends every
+    /// judged drive within ±3 points of its start from SoC0 30-90 % (the drift there is the
+    /// engine's charging, upwards; `examples/hybrid_gain.rs`, ARCHITECTURE.md). It never acts
+    /// from SoC0 = 100 %.
+    #[serde(default = "default_lift_gain_mps_per_pct")]
+    pub lift_gain_mps_per_pct: f64,
     /// Charging ceiling: the engine does not charge the battery above this SoC, % (thesis
     /// Section 5.4.3: 90 %, to keep capacity free for recuperation). Recuperation is not
     /// affected, and the threshold does not refer to it (addendum to section 5.1).
@@ -230,6 +245,10 @@ fn default_charge_ceiling_soc_pct() -> f64 {
     90.0
 }
 
+fn default_lift_gain_mps_per_pct() -> f64 {
+    20.0
+}
+
 impl Default for HybridStrategy {
     fn default() -> Self {
         HybridStrategy {
@@ -237,7 +256,8 @@ impl Default for HybridStrategy {
             hybrid_min_speed_mps: 0.0,
             plugin_min_speed_mps: 10.0,
             max_speed_mps: 40.0,
-            gain_mps_per_pct: 20.0,
+            gain_mps_per_pct: 1.0,
+            lift_gain_mps_per_pct: default_lift_gain_mps_per_pct(),
             charge_ceiling_soc_pct: default_charge_ceiling_soc_pct(),
             threshold_reference: ThresholdReference::Initial,
             charge_only_below_hold: false,
@@ -267,10 +287,10 @@ impl HybridStrategy {
     #[inline]
     pub fn threshold_mps(&self, plugin: bool, deviation_pct: f64) -> f64 {
         if plugin {
-            (self.plugin_min_speed_mps + self.gain_mps_per_pct * deviation_pct.max(0.0)).min(self.max_speed_mps)
+            (self.plugin_min_speed_mps + self.lift_gain_mps_per_pct * deviation_pct.max(0.0)).min(self.max_speed_mps)
         } else {
-            (self.hybrid_base_speed_mps + self.gain_mps_per_pct * deviation_pct)
-                .clamp(self.hybrid_min_speed_mps, self.max_speed_mps)
+            let gain = if deviation_pct > 0.0 { self.lift_gain_mps_per_pct } else { self.gain_mps_per_pct };
+            (self.hybrid_base_speed_mps + gain * deviation_pct).clamp(self.hybrid_min_speed_mps, self.max_speed_mps)
         }
     }
 }
@@ -440,7 +460,8 @@ impl Scenario {
 
     /// Range checks; errors name the field.
     pub fn validate(&self, source: &str) -> Result<()> {
-        if !(self.charging_efficiency.is_finite() && self.charging_efficiency > 0.3 && self.charging_efficiency <= 1.0) {
+        if !(self.charging_efficiency.is_finite() && self.charging_efficiency > 0.3 && self.charging_efficiency <= 1.0)
+        {
             return Err(Error::input(
                 source,
                 "charging_efficiency",
@@ -491,12 +512,14 @@ impl Scenario {
             && h.hybrid_base_speed_mps <= h.max_speed_mps
             && h.gain_mps_per_pct.is_finite()
             && h.gain_mps_per_pct >= 0.0
+            && h.lift_gain_mps_per_pct.is_finite()
+            && h.lift_gain_mps_per_pct >= 0.0
             && (0.0..=100.0).contains(&h.charge_ceiling_soc_pct))
         {
             return Err(Error::input(
                 source,
                 "hybrid",
-                "expected hybrid_min_speed_mps <= hybrid_base_speed_mps <= max_speed_mps, plugin_min_speed_mps <= max_speed_mps, gain_mps_per_pct >= 0 and charge_ceiling_soc_pct 0 to 100",
+                "expected hybrid_min_speed_mps <= hybrid_base_speed_mps <= max_speed_mps, plugin_min_speed_mps <= max_speed_mps, gain_mps_per_pct and lift_gain_mps_per_pct >= 0 and charge_ceiling_soc_pct 0 to 100",
             ));
         }
         Ok(())

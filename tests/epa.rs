@@ -27,7 +27,10 @@ fn stated(text: &str, cycle: &str) -> (f64, f64) {
 }
 
 /// Writes the vehicle file of `id`, then checks that `simulate --cycle udds|hwfet --mode ice`
-/// reproduces the measured tests within the residuals the file states.
+/// reproduces the measured tests within the residuals the file states: the SoC-corrected
+/// figure, as the EPA's charge-sustaining results are (for a hybrid or plug-in the ice-mode
+/// recuperation credit left unspent at the end is stored energy; a conventional car's
+/// corrected figure is its raw one).
 fn reproduces(list: &str, id: &str, config: Option<&str>) -> String {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("car.toml");
@@ -42,7 +45,10 @@ fn reproduces(list: &str, id: &str, config: Option<&str>) -> String {
     for cycle in ["udds", "hwfet"] {
         let (residual, measured) = stated(&text, cycle);
         let json = run_json(&["simulate", "--vehicle", out_s, "--cycle", cycle, "--mode", "ice", "--format", "json"]);
-        let sim = json["l_per_100km"].as_f64().unwrap();
+        let sim = json["l_per_100km_soc_corrected"].as_f64().unwrap();
+        if text.contains("powertrain = \"conventional\"") {
+            assert_eq!(json["l_per_100km"].as_f64().unwrap(), sim, "{id} {cycle}");
+        }
         let error = (sim / measured - 1.0) * 100.0;
         assert!((error - residual).abs() < 0.01, "{id} {cycle}: {sim} vs {measured}: {error} % stated {residual} %");
     }
@@ -175,4 +181,46 @@ fn hwfet_from_ftp_over_both_lists() {
         let (n, median, p90) = (numbers[0], numbers[1], numbers[2]);
         assert!(n > 800.0 && median < median_max && p90 < p90_max, "{list}: {line}");
     }
+}
+
+/// Issue 30 item 3: a hybrid built from the EPA list (the 2016 Prius, fitted with the ice-mode
+/// recuperation credit of 0.4) never has a negative fuel rate on US06 (before the fix 122 s of
+/// it did), and its SoC-corrected fuel is at most its raw fuel (the credit left at the end is
+/// stored energy).
+#[test]
+#[ignore = "needs ../shared/reference"]
+fn epa_hybrid_on_us06_never_burns_negative_fuel() {
+    let list = reference(LIST_2016);
+    let dir = tempfile::tempdir().unwrap();
+    let car = dir.path().join("prius.toml");
+    let trace = dir.path().join("us06.csv");
+    let (car_s, trace_s) = (car.to_str().unwrap(), trace.to_str().unwrap());
+    let args = ["vehicles", "from-epa", list.to_str().unwrap(), "--vehicle-id", "16-ZV1H", "--config", "1"];
+    let output = run(&[&args[..], &["--out", car_s]].concat());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = std::fs::read_to_string(&car).unwrap();
+    assert!(text.contains("powertrain = \"hybrid\"") && text.contains("ice_mode_recuperation_share = 0.4"), "{text}");
+    let json = run_json(&[
+        "simulate",
+        "--vehicle",
+        car_s,
+        "--cycle",
+        "us06",
+        "--mode",
+        "ice",
+        "--format",
+        "json",
+        "--trace",
+        trace_s,
+    ]);
+    let csv = std::fs::read_to_string(&trace).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "fuel_rate_kg_per_s").expect("fuel rate column");
+    let rates: Vec<f64> = lines.map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect();
+    assert!(rates.len() > 5000, "{} steps", rates.len());
+    let negative = rates.iter().filter(|r| **r < 0.0).count();
+    assert_eq!(negative, 0, "{negative} steps with negative fuel");
+    let (raw, corrected) = (json["fuel_l"].as_f64().unwrap(), json["fuel_l_soc_corrected"].as_f64().unwrap());
+    assert!(corrected > 0.0 && corrected <= raw, "{corrected} vs {raw}");
 }

@@ -18,7 +18,7 @@
 use crate::cycle::{Cycle, UniformGrade};
 use crate::error::{Error, Result};
 use crate::model::{
-    ChartRecorder, Decimator, EnergyBreakdown, Mode, ModelKind, RunResult, SimOptions, StepRecord, Trace,
+    ChartRecorder, Decimator, EnergyBreakdown, Mode, ModelKind, RunResult, SimOptions, SocCorrection, StepRecord, Trace,
 };
 pub use crate::model::{NoRecord, Recorder};
 use crate::scenario::{DriverGains, HybridStrategy, Scenario};
@@ -61,7 +61,9 @@ pub struct Prepared {
     /// `fuel_consumption_rise_at_rated_power`; the thesis's Eq. 9 has none).
     pub sfc_rise_per_w: f64,
     /// Fuel saved per J of wheel braking in ice mode, kg/J (b_e x `ice_mode_recuperation_share`;
-    /// 0 unless a from-epa hybrid file gives it).
+    /// 0 unless a from-epa hybrid file gives it). The braking power it is earned on is limited
+    /// by the electric machine's power, and it is spent against the fuel of later steps, never
+    /// below zero ([`CreditStore`]).
     pub ice_recuperation_credit_kg_per_j: f64,
     /// ṁ_0, kg/s (Eq. 9).
     pub idle_fuel_kg_per_s: f64,
@@ -215,6 +217,10 @@ pub struct Totals {
     /// Time and distance where the car first fell [`super::FELL_BEHIND_M`] behind the target.
     pub fell_behind: Option<(f64, f64)>,
     pub switched_at_s: Option<f64>,
+    /// SoC at the automatic switch to hybrid (fraction): the charge-sustaining part starts there.
+    pub switched_at_soc: Option<f64>,
+    /// The `ice`-mode recuperation credit earned but not spent by the end, kg of fuel.
+    pub credit_left_kg: f64,
     pub wheel_traction_j: f64,
     pub wheel_braking_j: f64,
     pub recuperated_j: f64,
@@ -329,6 +335,7 @@ pub fn result_from_totals(
         if totals.target_integral_m > 0.0 { totals.error_integral_m / totals.target_integral_m } else { 0.0 };
     result.completed = totals.completed;
     result.switched_to_hybrid_at_s = totals.switched_at_s;
+    result.correct_for_soc(vehicle, scenario, &soc_correction(vehicle, mode, totals));
     super::check_followed(&mut result, !totals.completed, totals.target_integral_m, totals.fell_behind);
     result.energy = EnergyBreakdown {
         wheel_traction_kwh: j_to_kwh(totals.wheel_traction_j),
@@ -344,6 +351,67 @@ pub fn result_from_totals(
         grade_kwh: j_to_kwh(totals.grade_j),
     };
     result
+}
+
+/// Battery energy a run drew in charge-sustaining operation, J (negative: stored). The hybrid
+/// mode holds the SoC (section 3.2.4), so its whole net change is corrected; after the automatic
+/// switch to hybrid, the change since the switch; a plug-in run that ended above its start
+/// (its engine charged the battery) is corrected for that charge. A plug-in's depletion is the
+/// external energy it was charged with, counted as electricity as the thesis counts it, and
+/// electric and ICE runs have nothing to correct.
+pub fn charge_sustaining_drawn_j(vehicle: &Vehicle, mode: Mode, totals: &Totals) -> f64 {
+    match (mode, totals.switched_at_soc) {
+        (Mode::Hybrid, _) => totals.battery_j,
+        (_, Some(soc)) => (soc - totals.soc_end) * kwh_to_j(vehicle.battery_capacity_kwh),
+        (Mode::Plugin, None) => totals.battery_j.min(0.0),
+        _ => 0.0,
+    }
+}
+
+/// Fuel per joule of battery energy at the margin, kg/J: the engine makes a battery joule from
+/// 1/η_ep joules of output (Eq. 10) at b_e (Eq. 9; with the optional rise of b_e, its
+/// derivative b_e (1 + 2 k P / P_rated) at the engine's minimum power, where the
+/// minimum-power rule of section 3.2.4 charges).
+pub fn marginal_fuel_kg_per_battery_j(vehicle: &Vehicle) -> f64 {
+    if !vehicle.has_engine() {
+        return 0.0;
+    }
+    let rise = if vehicle.engine_power_kw > 0.0 {
+        2.0 * vehicle.fuel_consumption_rise_at_rated_power * vehicle.engine_min_power_kw / vehicle.engine_power_kw
+    } else {
+        0.0
+    };
+    g_per_kwh_to_kg_per_j(vehicle.specific_fuel_consumption_g_per_kwh) * (1.0 + rise) / vehicle.electric_path_efficiency
+}
+
+/// The charge-sustaining correction of a finished run, from its totals (nothing per step).
+pub fn soc_correction(vehicle: &Vehicle, mode: Mode, totals: &Totals) -> SocCorrection {
+    SocCorrection {
+        drawn_j: charge_sustaining_drawn_j(vehicle, mode, totals),
+        fuel_kg_per_j: marginal_fuel_kg_per_battery_j(vehicle),
+        credit_left_kg: totals.credit_left_kg,
+    }
+}
+
+/// The `ice`-mode recuperation credit of a fitted hybrid (`ice_mode_recuperation_share`): fuel
+/// earned on braking, with the braking power limited by the electric machine's (generator)
+/// power, stored and spent against the fuel of the same and later steps, so that no step's
+/// fuel rate is negative; what is left at the end is the stored energy the SoC correction
+/// takes off ([`Totals::credit_left_kg`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct CreditStore {
+    kg: f64,
+}
+
+impl CreditStore {
+    /// The step's fuel rate after the credit (kg/s, >= 0), given its rate without it.
+    #[inline(always)]
+    fn spend(&mut self, p: &Prepared, gross_kg_per_s: f64, braking_w: f64, dt: f64) -> f64 {
+        self.kg += p.ice_recuperation_credit_kg_per_j * braking_w.min(p.motor_power_w) * dt;
+        let spent = (self.kg / dt).min(gross_kg_per_s.max(0.0));
+        self.kg -= spent * dt;
+        gross_kg_per_s - spent
+    }
 }
 
 /// Per-run constants of the power split (section 3.2.4) and of Eqs. 9-10, derived once.
@@ -606,16 +674,24 @@ impl Flows {
 
     /// Fuel mass flow, Eq. 9: ṁ_0 + b_e (P_aux + P_charge + F_D v), with P_aux and P_charge the
     /// part of the engine output that is not traction, kg/s.
-    #[inline(always)]
     /// The optional rise of b_e with the engine's power and the ICE-mode recuperation credit
-    /// (`braking_w`: the wheel's braking power) are 0 for the thesis vehicles (fitted vehicles
-    /// from the EPA list, `vehicles from-epa`).
-    fn fuel_rate_kg_per_s(&self, p: &Prepared, rules: &SplitRules, active: Mode, braking_w: f64) -> f64 {
+    /// (`braking_w`: the wheel's braking power, stored in `credit`) are 0 for the thesis
+    /// vehicles (fitted vehicles from the EPA list, `vehicles from-epa`).
+    #[inline(always)]
+    fn fuel_rate_kg_per_s(
+        &self,
+        p: &Prepared,
+        rules: &SplitRules,
+        active: Mode,
+        braking_w: f64,
+        credit: &mut CreditStore,
+        dt: f64,
+    ) -> f64 {
         let power_fuel = p.sfc_kg_per_j * self.engine_w * (1.0 + p.sfc_rise_per_w * self.engine_w);
         if !self.engine_running {
             0.0
         } else if active == Mode::Ice {
-            rules.ice_idle_fuel_kg_per_s + power_fuel - p.ice_recuperation_credit_kg_per_j * braking_w
+            credit.spend(p, rules.ice_idle_fuel_kg_per_s + power_fuel, braking_w, dt)
         } else {
             p.idle_fuel_kg_per_s + power_fuel
         }
@@ -657,6 +733,7 @@ pub fn run<R: Recorder<StepRecord>>(
     let rules = SplitRules::new(p, scenario);
     let mut state = SplitState::new(p, scenario, mode);
     let mut driver = Driver { gains: scenario.driver, integral_m: 0.0 };
+    let mut credit = CreditStore::default();
     let mut speed = target.first().copied().unwrap_or(0.0);
     let mut soc = scenario.initial_soc_pct / 100.0;
     let mut totals =
@@ -692,7 +769,7 @@ pub fn run<R: Recorder<StepRecord>>(
             charging_power_w: flows.charging_w,
             aux_power_w: rules.aux_w,
             battery_power_w: flows.battery_w,
-            fuel_rate_kg_per_s: flows.fuel_rate_kg_per_s(p, &rules, state.active, motion.braking_w()),
+            fuel_rate_kg_per_s: flows.fuel_rate_kg_per_s(p, &rules, state.active, motion.braking_w(), &mut credit, dt),
             soc,
             battery_energy_j: 0.0,
             fuel_energy_j: 0.0,
@@ -711,11 +788,13 @@ pub fn run<R: Recorder<StepRecord>>(
         k += 1;
         if state.switch_below(p, soc) {
             totals.switched_at_s = Some(k as f64 * dt);
+            totals.switched_at_soc = Some(soc);
         }
     }
     totals.distance_m = distance;
     totals.duration_s = k as f64 * dt;
     totals.soc_end = soc;
+    totals.credit_left_kg = credit.kg;
     totals.final_kinetic_j = 0.5 * p.mass_inertia_kg * speed * speed;
     totals
 }

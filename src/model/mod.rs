@@ -253,6 +253,25 @@ pub struct RunResult {
     pub co2_selected_kg: f64,
     /// CO2 on the scenario's grid per distance, g CO2-eq/km.
     pub co2_g_per_km: f64,
+    /// Battery energy the charge-sustaining correction converts to fuel, kWh (positive: the
+    /// run drew it; [`RunResult::correct_for_soc`]). 0 for runs without a battery change to
+    /// correct (ICE, electric, a plug-in that depleted its battery).
+    pub soc_correction_kwh: f64,
+    /// Fuel per kWh of battery energy the correction uses: the run's marginal fuel b_e / η_ep
+    /// (Eq. 9 at the engine's charging point, Eq. 10's path efficiency), l/kWh.
+    pub soc_correction_l_per_kwh: f64,
+    /// Fuel corrected for the battery's net change in charge-sustaining operation (SAE J1711's
+    /// energy balance): `fuel_l + soc_correction_kwh x soc_correction_l_per_kwh`, l; equal to
+    /// `fuel_l` for runs without a battery change to correct.
+    pub fuel_l_soc_corrected: f64,
+    /// `fuel_l_soc_corrected` per distance, l/100 km.
+    pub l_per_100km_soc_corrected: f64,
+    /// Corrected fuel energy plus the battery energy left uncorrected (a plug-in's depletion),
+    /// kWh/100 km.
+    pub kwh_per_100km_soc_corrected: f64,
+    /// CO2 on the scenario's grid with the corrected fuel, kg CO2-eq, and per distance, g/km.
+    pub co2_selected_kg_soc_corrected: f64,
+    pub co2_g_per_km_soc_corrected: f64,
     pub soc_start_pct: f64,
     pub soc_end_pct: f64,
     /// Thesis Eq. 11: ∫|v_target - v| dt / ∫|v_target| dt.
@@ -276,7 +295,10 @@ impl RunResult {
     /// Why the run is not complete, in words (the battery-empty text when nothing else says).
     pub fn shortfall_text(&self) -> String {
         self.shortfall.clone().unwrap_or_else(|| {
-            format!("battery empty after {:.2} km ({:.0} s): the drive was cut short", self.distance_km, self.duration_s)
+            format!(
+                "battery empty after {:.2} km ({:.0} s): the drive was cut short",
+                self.distance_km, self.duration_s
+            )
         })
     }
 
@@ -327,6 +349,17 @@ impl RunResult {
                 f64::NAN
             },
             grid_kwh: co2_kg.electricity_kwh(scenario.grid),
+            soc_correction_kwh: 0.0,
+            soc_correction_l_per_kwh: 0.0,
+            fuel_l_soc_corrected: fuel_l,
+            l_per_100km_soc_corrected: per_100km(fuel_l),
+            kwh_per_100km_soc_corrected: per_100km(energy_kwh),
+            co2_selected_kg_soc_corrected: co2_kg.for_grid(scenario.grid),
+            co2_g_per_km_soc_corrected: if distance_km > 0.0 {
+                co2_kg.for_grid(scenario.grid) * 1000.0 / distance_km
+            } else {
+                f64::NAN
+            },
             co2_kg,
             grid: scenario.grid,
             grid_factor: scenario.grid.factor(),
@@ -340,6 +373,51 @@ impl RunResult {
             energy: EnergyBreakdown::default(),
             ltm: None,
         }
+    }
+}
+
+/// The charge-sustaining correction of a run (SAE J1711's net-energy-change correction in its
+/// energy form, as the EPA applies it to hybrids' charge-sustaining tests): the battery energy
+/// the run drew in charge-sustaining operation, and the fuel that puts it back.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SocCorrection {
+    /// Battery energy drawn in charge-sustaining operation, J (negative: stored).
+    pub drawn_j: f64,
+    /// Marginal fuel per joule of battery energy, kg/J.
+    pub fuel_kg_per_j: f64,
+    /// Fuel the run still owes or is owed that is not battery energy, kg (the `ice`-mode
+    /// recuperation credit left unspent at the end: subtracted).
+    pub credit_left_kg: f64,
+}
+
+impl RunResult {
+    /// Fills the `*_soc_corrected` figures: fuel + drawn x marginal fuel − unspent credit; the
+    /// battery energy not converted stays electricity (on the grid factor), the rest is fuel.
+    /// A run whose battery ends where it started is unchanged.
+    pub fn correct_for_soc(
+        &mut self,
+        vehicle: &crate::vehicle::Vehicle,
+        scenario: &crate::scenario::Scenario,
+        c: &SocCorrection,
+    ) {
+        let fuel_kg = self.fuel_kg + c.drawn_j * c.fuel_kg_per_j - c.credit_left_kg;
+        let drawn_kwh = crate::units::j_to_kwh(c.drawn_j);
+        let electricity_kwh = self.battery_kwh - drawn_kwh;
+        let fuel_l = fuel_kg / vehicle.fuel_density_kg_per_l;
+        let energy_kwh = electricity_kwh + fuel_l * vehicle.fuel_energy_density_kwh_per_l;
+        let co2 = Co2Kg {
+            charging_efficiency: scenario.charging_efficiency,
+            ..Co2Kg::from_energy(electricity_kwh, fuel_kg, vehicle.fuel_co2_kg_per_kg)
+        }
+        .for_grid(scenario.grid);
+        let per_100km = |value: f64| if self.distance_km > 0.0 { value / self.distance_km * 100.0 } else { f64::NAN };
+        self.soc_correction_kwh = drawn_kwh;
+        self.soc_correction_l_per_kwh = c.fuel_kg_per_j * crate::units::kwh_to_j(1.0) / vehicle.fuel_density_kg_per_l;
+        self.fuel_l_soc_corrected = fuel_l;
+        self.l_per_100km_soc_corrected = per_100km(fuel_l);
+        self.kwh_per_100km_soc_corrected = per_100km(energy_kwh);
+        self.co2_selected_kg_soc_corrected = co2;
+        self.co2_g_per_km_soc_corrected = per_100km(co2) * 10.0;
     }
 }
 
@@ -375,7 +453,10 @@ pub fn check_followed(result: &mut RunResult, battery_empty: bool, target_m: f64
     } else if result.mode == Mode::Electric && result.fuel_kg > 0.0 {
         Some(format!(
             "electric mode asked, but the engine took over{} and burned {:.2} l of fuel",
-            result.switched_to_hybrid_at_s.map(|t| format!(" at {t:.0} s (battery below the switch SoC)")).unwrap_or_default(),
+            result
+                .switched_to_hybrid_at_s
+                .map(|t| format!(" at {t:.0} s (battery below the switch SoC)"))
+                .unwrap_or_default(),
             result.fuel_l
         ))
     } else {

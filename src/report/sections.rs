@@ -238,7 +238,20 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace, grid:
     let summary = format!(
         "{} kWh/100 km battery{}, CO2 {} kg ({}), SoC {:.1} → {:.1} %, control error {:.2} %{}",
         sig3(r.battery_kwh_per_100km),
-        if r.fuel_l > 0.0 { format!(", {} l/100 km fuel", sig3(r.l_per_100km)) } else { String::new() },
+        if r.fuel_l > 0.0 || r.fuel_l_soc_corrected != r.fuel_l {
+            let corrected = if r.fuel_l_soc_corrected != r.fuel_l {
+                format!(
+                    " ({} l/100 km corrected for the battery's {:+.3} kWh)",
+                    sig3(r.l_per_100km_soc_corrected),
+                    -r.soc_correction_kwh
+                )
+            } else {
+                String::new()
+            };
+            format!(", {} l/100 km fuel{corrected}", sig3(r.l_per_100km))
+        } else {
+            String::new()
+        },
         sig3(r.co2_kg.for_grid(grid)),
         grid.as_str(),
         r.soc_start_pct,

@@ -172,6 +172,7 @@ pub fn results(rows: &[RunRow<'_>]) -> Table {
         "EC rate kWh/100 km",
         "km/kWh",
         "Fuel l/100 km",
+        "Fuel l/100 km SoC-corrected",
         "Battery kWh",
         "Fuel kWh",
         "CO2 Japan kg",
@@ -191,6 +192,7 @@ pub fn results(rows: &[RunRow<'_>]) -> Table {
                 mark(r, num(r.kwh_per_100km, 2)),
                 num(r.km_per_kwh, 3),
                 num(r.l_per_100km, 2),
+                soc_corrected(r),
                 num(r.battery_kwh, 3),
                 num(r.fuel_energy_kwh, 3),
                 num(r.co2_kg.japan, 3),
@@ -207,8 +209,29 @@ pub fn results(rows: &[RunRow<'_>]) -> Table {
         header: header.iter().map(|h| h.to_string()).collect(),
         rows: body,
         label_columns: 3,
-        notes: empty_note(rows),
+        notes: empty_note(rows).into_iter().chain(soc_corrected_note(rows)).collect(),
     }
+}
+
+/// The SoC-corrected fuel of a run that has one (hybrid, a plug-in's charge, after the
+/// automatic switch), "–" for runs with nothing to correct (ICE, electric, a depleting plug-in).
+fn soc_corrected(r: &RunResult) -> String {
+    if r.soc_correction_kwh != 0.0 || r.fuel_l_soc_corrected != r.fuel_l {
+        num(r.l_per_100km_soc_corrected, 2)
+    } else {
+        "–".into()
+    }
+}
+
+/// What the corrected column means, when a row has one.
+fn soc_corrected_note(rows: &[RunRow<'_>]) -> Option<String> {
+    rows.iter().any(|row| soc_corrected(row.result) != "–").then(|| {
+        "Fuel SoC-corrected: the fuel with the battery's net change in charge-sustaining operation put back \
+         at the run's own marginal fuel b_e / η_ep (SAE J1711's energy balance; a hybrid's whole change, a \
+         plug-in's net charge, the change after the automatic switch to hybrid); a plug-in's depletion stays \
+         electricity."
+            .to_string()
+    })
 }
 
 /// Drive columns in first-seen order.

@@ -71,7 +71,7 @@ const NULLABLE_TEXT: [&str; 8] =
     ["source_path", "source_sha256", "report", "profile", "error", "run_key", "grid", "grid_source"];
 
 /// Names of the number columns, in table order after the text columns, with their units.
-pub const VALUE_COLUMNS: [(&str, &str); 31] = [
+pub const VALUE_COLUMNS: [(&str, &str); 37] = [
     ("distance_km", "km"),
     ("duration_s", "s"),
     ("battery_kwh", "kWh"),
@@ -103,6 +103,12 @@ pub const VALUE_COLUMNS: [(&str, &str); 31] = [
     ("flow_battery_base_kwh", "kWh"),
     ("flow_engine_losses_kwh", "kWh"),
     ("flow_drivetrain_losses_kwh", "kWh"),
+    ("soc_correction_kwh", "kWh"),
+    ("fuel_l_soc_corrected", "l"),
+    ("fuel_l_per_100km_soc_corrected", "l/100 km"),
+    ("kwh_per_100km_soc_corrected", "kWh/100 km"),
+    ("co2_selected_kg_soc_corrected", "kg CO2-eq"),
+    ("co2_g_per_km_soc_corrected", "g CO2-eq/km"),
 ];
 
 /// Index of `battery_kwh_per_100km` in [`Row::values`].
@@ -111,6 +117,10 @@ pub const BATTERY_KWH_PER_100KM: usize = 17;
 pub const FUEL_L_PER_100KM: usize = 18;
 /// Index of the first flow column ([`FLOW_COLUMNS`], in order) in [`Row::values`].
 pub const FLOW_FIRST: usize = 23;
+
+/// Index of `fuel_l_soc_corrected` in [`Row::values`] (the SoC-corrected figures follow it:
+/// l/100 km, kWh/100 km, CO2 kg, CO2 g/km).
+pub const FUEL_L_SOC_CORRECTED: usize = 32;
 
 /// Index of `distance_km` in [`Row::values`].
 pub const DISTANCE_KM: usize = 0;
@@ -308,6 +318,12 @@ impl Row {
             part(5),
             part(6),
             part(7),
+            r.soc_correction_kwh,
+            r.fuel_l_soc_corrected,
+            r.l_per_100km_soc_corrected,
+            r.kwh_per_100km_soc_corrected,
+            r.co2_selected_kg_soc_corrected,
+            r.co2_g_per_km_soc_corrected,
         ]
         .map(|v| if v.is_finite() { Some(v) } else { None });
         self
@@ -391,7 +407,7 @@ pub fn units_metadata() -> Vec<(String, String)> {
 
 /// Names the schema of the results files (docs/results-schema.md); bumped when a column's
 /// name or meaning changes.
-pub const SCHEMA_VERSION: &str = "routes2report results 3";
+pub const SCHEMA_VERSION: &str = "routes2report results 4";
 
 /// `results.parquet` bytes (polars defaults, zstd; no column statistics: the file is small and
 /// read whole), with the units as key-value metadata ([`units_metadata`]). The bytes depend
@@ -417,9 +433,10 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
     let column = |name: &str| frame.column(name).map_err(|_| bad(format!("column {name} missing")));
     let run_col = column("run")?.u32().map_err(|err| bad(err.to_string()))?.clone();
     let seed_col = column("seed")?.u64().map_err(|err| bad(err.to_string()))?.clone();
-    // Columns added by a later schema (issue 25: grid source, per-100-km, flow) read as
-    // missing from an older file; the others must be there.
-    let added = |name: &str| name == "grid_source" || VALUE_COLUMNS[BATTERY_KWH_PER_100KM..].iter().any(|c| c.0 == name);
+    // Columns added by a later schema (issue 25: grid source, per-100-km, flow; issue 30: the
+    // SoC-corrected figures) read as missing from an older file; the others must be there.
+    let added =
+        |name: &str| name == "grid_source" || VALUE_COLUMNS[BATTERY_KWH_PER_100KM..].iter().any(|c| c.0 == name);
     let mut text_cols = Vec::new();
     for name in TEXT_COLUMNS {
         text_cols.push(match frame.column(name) {
@@ -439,9 +456,8 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
     let mut rows = Vec::with_capacity(n);
     for k in 0..n {
         let run = run_col.get(k).ok_or_else(|| bad(format!("row {k}: run missing")))?;
-        let text: [String; N_TEXT] = std::array::from_fn(|c| {
-            text_cols[c].as_ref().and_then(|col| col.get(k)).unwrap_or("").to_string()
-        });
+        let text: [String; N_TEXT] =
+            std::array::from_fn(|c| text_cols[c].as_ref().and_then(|col| col.get(k)).unwrap_or("").to_string());
         let values: [Option<f64>; N_VALUES] =
             std::array::from_fn(|c| value_cols[c].as_ref().and_then(|col| col.get(k)));
         rows.push(Row { run, text, seed: seed_col.get(k), values });

@@ -46,8 +46,7 @@ fn constant_speed_steady_state_is_resistance_power_over_efficiency() {
     let vehicle = x5();
     let (_, trace) = traced(&vehicle, &scenario, Mode::Ice, &cycle);
     let p = Prepared::new(&vehicle, &scenario);
-    let expected_kg_s =
-        p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
+    let expected_kg_s = p.idle_fuel_kg_per_s + p.sfc_kg_per_j * (scenario.aux_total_w() + p.resistance_n(v, 0.0) * v);
     let rel = (trace.fuel_rate_kg_per_s[last] - expected_kg_s).abs() / expected_kg_s;
     assert!(rel < 1e-6, "fuel {} vs {}", trace.fuel_rate_kg_per_s[last], expected_kg_s);
 }
@@ -58,8 +57,7 @@ fn standstill_consumes_only_time_dependent_terms() {
     let cycle = constant_cycle(0.0, 300.0);
     let vehicle = leaf();
     let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &cycle, &SimOptions::default()).unwrap();
-    let expected_j =
-        (vehicle.battery_base_load_w + scenario.aux_total_w()) / vehicle.electric_path_efficiency * 300.0;
+    let expected_j = (vehicle.battery_base_load_w + scenario.aux_total_w()) / vehicle.electric_path_efficiency * 300.0;
     assert!((kwh_to_j(result.battery_kwh) - expected_j).abs() < 1e-6 * expected_j);
     assert_eq!(result.distance_km, 0.0);
     assert_eq!(result.fuel_kg, 0.0);
@@ -107,8 +105,7 @@ fn recuperation_never_exceeds_its_limit() {
 fn energy_bookkeeping_closes() {
     let vehicle = leaf();
     let scenario = Scenario::real_drive();
-    let grade =
-        GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.03, -0.03, 0.0] };
+    let grade = GradeProfile { distance_m: vec![0.0, 3000.0, 6000.0, 11_000.0], grade: vec![0.0, 0.03, -0.03, 0.0] };
     let cycle = Cycle::nedc().with_grade(grade);
     let options = SimOptions::default();
     let drive = PreparedDrive::new(&cycle, options.dt_s);
@@ -134,8 +131,7 @@ fn soc_stays_within_bounds_and_empty_battery_ends_the_drive() {
     let mut vehicle = leaf();
     vehicle.battery_capacity_kwh = 0.5;
     let scenario = Scenario::test_cycle();
-    let (result, _) =
-        simulate(&vehicle, &scenario, Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
+    let (result, _) = simulate(&vehicle, &scenario, Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
     assert!(!result.completed);
     assert!(result.soc_end_pct >= 0.0 && result.soc_end_pct < 5.0, "{}", result.soc_end_pct);
     assert!(result.distance_km > 0.5 && result.distance_km < 11.0);
@@ -195,10 +191,10 @@ fn hybrid_engine_runs_at_least_at_minimum_power_and_charges() {
     assert!(charged_steps > 0);
     assert!(result.energy.engine_charging_kwh > 0.0);
     // The charging lifts the SoC until the lifted threshold reaches the cruise speed:
-    // v = base + gain (SoC − SoC0), so SoC_end = SoC0 + (v − base) / gain; the engine and
+    // v = base + lift gain (SoC − SoC0), so SoC_end = SoC0 + (v − base) / gain; the engine and
     // the battery then take turns within one step's SoC change of it.
     let v = kmh_to_mps(80.0);
-    let equilibrium_pct = 50.0 + (v - strategy.hybrid_base_speed_mps) / strategy.gain_mps_per_pct;
+    let equilibrium_pct = 50.0 + (v - strategy.hybrid_base_speed_mps) / strategy.lift_gain_mps_per_pct;
     assert!((result.soc_end_pct - equilibrium_pct).abs() < 0.01, "{} vs {equilibrium_pct}", result.soc_end_pct);
     assert!(result.fuel_kg > 0.0);
 }
@@ -251,14 +247,9 @@ fn automatic_switch_to_hybrid_under_real_drive_conditions_only() {
     assert!(result.switched_to_hybrid_at_s.is_none());
     assert!(!result.completed);
     // A battery electric vehicle never switches.
-    let (result, _) = simulate(
-        &leaf(),
-        &Scenario { initial_soc_pct: 5.0, ..real },
-        Mode::Electric,
-        &cycle,
-        &SimOptions::default(),
-    )
-    .unwrap();
+    let (result, _) =
+        simulate(&leaf(), &Scenario { initial_soc_pct: 5.0, ..real }, Mode::Electric, &cycle, &SimOptions::default())
+            .unwrap();
     assert!(result.switched_to_hybrid_at_s.is_none());
 }
 
@@ -268,13 +259,15 @@ fn a_car_that_cannot_follow_the_target_is_incomplete_with_where() {
     let cycle = Cycle::new("steep", "test", DriveKind::MeasuredDrive, vec![0.0, 600.0], vec![13.9, 13.9])
         .unwrap()
         .with_grade(GradeProfile { distance_m: vec![0.0, 20_000.0], grade: vec![0.6, 0.6] });
-    let (result, _) = simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &cycle, &SimOptions::default()).unwrap();
+    let (result, _) =
+        simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &cycle, &SimOptions::default()).unwrap();
     assert!(!result.completed);
     let why = result.shortfall.unwrap();
     assert!(why.contains("fell behind the target from") && why.contains("km"), "{why}");
     // The same drive on the flat is ok.
     let flat = Cycle::new("flat", "test", DriveKind::MeasuredDrive, vec![0.0, 600.0], vec![13.9, 13.9]).unwrap();
-    let (result, _) = simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &flat, &SimOptions::default()).unwrap();
+    let (result, _) =
+        simulate(&leaf(), &Scenario::real_drive(), Mode::Electric, &flat, &SimOptions::default()).unwrap();
     assert!(result.completed && result.shortfall.is_none(), "{:?}", result.shortfall);
 }
 
@@ -502,37 +495,32 @@ fn no_engine_charging_above_the_ceiling() {
     assert!(charged > 0, "the engine charged below the ceiling somewhere");
 }
 
-/// The threshold gain's criterion (ARCHITECTURE.md, `examples/hybrid_gain.rs`): the smallest
-/// gain of the candidate set with which hybrid mode ends every drive of the set within ±3
-/// points of its initial SoC (section 3.2.4), from SoC0 30-90 %. NEDC is the hardest case:
-/// its last deceleration from 120 km/h recuperates about 2 points after the threshold has
-/// done its work; the next smaller candidate (10 m/s per %) ends it 3.8 points above. From
-/// SoC0 = 100 % the engine cannot charge (ceiling 90 %): the SoC ends between the ceiling
-/// less the tolerance and the start.
+/// The threshold gain's reading (issue 30, ARCHITECTURE.md): the base threshold over the
+/// 10 points between a full battery and the charging ceiling, so that from SoC0 = 100 % the
+/// threshold reaches 0 at the ceiling, where the engine's charging takes over. The SoC then
+/// uses the band the thesis keeps free for recuperation: it stays within it on the test
+/// cycles, the friction brakes take less of the braking energy than with a stiff controller
+/// (20 m/s per %, the earlier default, holds the SoC at 99.5-100 % and sends half the braking
+/// energy to the brakes), and the fuel corrected for the battery's change is lower: the stiff
+/// controller's cost is not the battery it saves.
 #[test]
-fn hybrid_mode_holds_the_start_soc() {
+fn hybrid_threshold_spans_the_recuperation_reserve() {
     let vehicle = x5();
-    let default_gain = Scenario::test_cycle().hybrid.gain_mps_per_pct;
-    for cycle in [Cycle::nedc(), city_then_highway_cycle(), constant_cycle(80.0, 900.0)] {
-        for soc0 in [30.0, 50.0, 70.0, 90.0, 100.0] {
-            for base in [Scenario::test_cycle(), Scenario::real_drive()] {
-                let scenario = Scenario { initial_soc_pct: soc0, ..base };
-                let r = run_with(&vehicle, &scenario, Mode::Hybrid, &cycle);
-                let what = format!("{} {} SoC0 {soc0}: ends at {}", cycle.name, scenario.name, r.soc_end_pct);
-                if soc0 < 100.0 {
-                    assert!((r.soc_end_pct - soc0).abs() <= 3.0, "{what}");
-                } else {
-                    let ceiling = scenario.hybrid.charge_ceiling_soc_pct;
-                    assert!(r.soc_end_pct >= ceiling - 3.0 && r.soc_end_pct <= 100.0, "{what}");
-                }
-            }
-        }
+    let h = Scenario::test_cycle().hybrid;
+    assert_eq!(h.gain_mps_per_pct, h.hybrid_base_speed_mps / (100.0 - h.charge_ceiling_soc_pct));
+    for cycle in [Cycle::nedc(), city_then_highway_cycle()] {
+        let scenario = Scenario::test_cycle();
+        let soft = run_with(&vehicle, &scenario, Mode::Hybrid, &cycle);
+        let mut stiff_scenario = scenario.clone();
+        stiff_scenario.hybrid.gain_mps_per_pct = 20.0;
+        let stiff = run_with(&vehicle, &stiff_scenario, Mode::Hybrid, &cycle);
+        let what = format!("{}: SoC {} / {}", cycle.name, soft.soc_end_pct, stiff.soc_end_pct);
+        assert!(soft.soc_end_pct >= h.charge_ceiling_soc_pct && soft.soc_end_pct < 100.0, "{what}");
+        let friction = |r: &RunResult| r.energy.friction_brake_kwh / r.energy.wheel_braking_kwh;
+        assert!(friction(&soft) < friction(&stiff), "{what}: {} vs {}", friction(&soft), friction(&stiff));
+        assert!(soft.fuel_l_soc_corrected < stiff.fuel_l_soc_corrected, "{what}");
+        assert!(soft.kwh_per_100km_soc_corrected < stiff.kwh_per_100km_soc_corrected, "{what}");
     }
-    let mut weaker = Scenario { initial_soc_pct: 50.0, ..Scenario::test_cycle() };
-    weaker.hybrid.gain_mps_per_pct = 10.0;
-    assert!(default_gain > 10.0);
-    let r = run_with(&vehicle, &weaker, Mode::Hybrid, &Cycle::nedc());
-    assert!((r.soc_end_pct - 50.0).abs() > 3.0, "gain 10 holds too: {}", r.soc_end_pct);
 }
 
 #[test]
@@ -552,4 +540,87 @@ fn bev_refuses_engine_modes() {
     let err =
         simulate(&leaf(), &Scenario::test_cycle(), Mode::Ice, &Cycle::nedc(), &SimOptions::default()).unwrap_err();
     assert!(err.to_string().contains("electric"));
+}
+
+/// A made-up hybrid fitted the way `vehicles from-epa` fits one (Eq. 9 in ice mode, idle fuel
+/// at its bound 0, 0.4 of the braking energy credited): the X5 with the credit switched on.
+fn ice_mode_hybrid(motor_kw: f64) -> Vehicle {
+    Vehicle { ice_mode_recuperation_share: 0.4, engine_idle_fuel_l_per_h: 0.0, motor_power_kw: motor_kw, ..x5() }
+}
+
+/// Issue 30 item 3: the ice-mode recuperation credit never drives a step's fuel rate below
+/// zero (before the fix US06 braking did: −0.4 b_e P_brake against b_e x 350 W), and the
+/// braking power it is earned on is limited by the machine's power. What is spent over the
+/// run plus what is left at the end (taken off by the SoC correction) is exactly
+/// 0.4 b_e Σ min(P_brake, P_EM) dt.
+#[test]
+fn ice_mode_recuperation_credit_never_makes_fuel_negative_and_is_power_limited() {
+    let cycle = Cycle::built_in("us06").unwrap();
+    let scenario = Scenario::test_cycle();
+    for motor_kw in [83.0, 10.0] {
+        let vehicle = ice_mode_hybrid(motor_kw);
+        let (r, trace) = traced(&vehicle, &scenario, Mode::Ice, &cycle);
+        let worst = trace.fuel_rate_kg_per_s.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.0, "motor {motor_kw} kW: fuel rate down to {worst} kg/s");
+        let dt = 0.1;
+        let be = 200.0 / 3.6e9;
+        let engine_j: f64 = trace.engine_power_w.iter().sum::<f64>() * dt;
+        let braking_j: f64 = trace.wheel_power_w.iter().map(|w| (-w).max(0.0).min(motor_kw * 1e3)).sum::<f64>() * dt;
+        let linear_kg = be * (engine_j - 0.4 * braking_j);
+        let corrected_kg = r.fuel_l_soc_corrected * vehicle.fuel_density_kg_per_l;
+        assert!((corrected_kg / linear_kg - 1.0).abs() < 1e-9, "motor {motor_kw} kW: {corrected_kg} vs {linear_kg}");
+        assert!(r.fuel_kg >= corrected_kg && r.fuel_kg > 0.0, "{} vs {corrected_kg}", r.fuel_kg);
+    }
+    // The limit acts: a 10 kW machine earns less credit on US06 than an 83 kW one.
+    let big = run_with(&ice_mode_hybrid(83.0), &scenario, Mode::Ice, &cycle);
+    let small = run_with(&ice_mode_hybrid(10.0), &scenario, Mode::Ice, &cycle);
+    assert!(small.fuel_l_soc_corrected > 1.05 * big.fuel_l_soc_corrected, "{small:?} {big:?}");
+}
+
+/// The charge-sustaining correction is an energy balance (issue 30 item 2): a run whose
+/// battery ends where it started keeps its fuel, and a run that drew ΔE from the battery gets
+/// exactly ΔE b_e / η_ep of fuel added (X5: 200 g/kWh / 0.85 = 0.318 l/kWh at 0.74 kg/l).
+#[test]
+fn soc_correction_adds_exactly_the_converted_battery_energy() {
+    let vehicle = x5();
+    let per_kwh_l = 0.2 / 0.85 / 0.74;
+    assert!((marginal_fuel_kg_per_battery_j(&vehicle) * 3.6e6 / 0.74 - per_kwh_l).abs() < 1e-12);
+    let scenario = Scenario::test_cycle();
+    // Battery back where it started: nothing changes.
+    let balanced =
+        Totals { distance_m: 10e3, duration_s: 900.0, battery_j: 0.0, fuel_kg: 0.5, soc_end: 1.0, ..Totals::default() };
+    let r = result_from_totals(&vehicle, &scenario, Mode::Hybrid, "t", &balanced);
+    assert_eq!(r.fuel_l_soc_corrected, r.fuel_l);
+    assert_eq!(r.kwh_per_100km_soc_corrected, r.kwh_per_100km);
+    assert_eq!(r.co2_selected_kg_soc_corrected, r.co2_selected_kg);
+    // 1 kWh drawn: 0.318 l more fuel, the battery's kWh become fuel kWh.
+    let drawn = Totals { battery_j: 3.6e6, soc_end: 1.0 - 3.6e6 / (6.8 * 3.6e6), ..balanced };
+    let r = result_from_totals(&vehicle, &scenario, Mode::Hybrid, "t", &drawn);
+    assert!((r.fuel_l_soc_corrected - r.fuel_l - per_kwh_l).abs() < 1e-12, "{r:?}");
+    assert!((r.soc_correction_kwh - 1.0).abs() < 1e-12);
+    let fuel_kwh = r.fuel_l_soc_corrected * 9.2;
+    assert!((r.kwh_per_100km_soc_corrected - fuel_kwh / 10.0 * 100.0).abs() < 1e-9);
+    let co2 = r.fuel_l_soc_corrected * 0.74 * 3.908;
+    assert!((r.co2_selected_kg_soc_corrected - co2).abs() < 1e-12);
+    assert!((r.l_per_100km_soc_corrected - r.fuel_l_soc_corrected * 10.0).abs() < 1e-12);
+    // A plug-in's depletion is external energy: not converted; its net charge is.
+    let r = result_from_totals(&vehicle, &scenario, Mode::Plugin, "t", &drawn);
+    assert_eq!((r.fuel_l_soc_corrected, r.soc_correction_kwh), (r.fuel_l, 0.0));
+    let charged = Totals { battery_j: -3.6e6, ..balanced };
+    let r = result_from_totals(&vehicle, &scenario, Mode::Plugin, "t", &charged);
+    assert!((r.fuel_l - r.fuel_l_soc_corrected - per_kwh_l).abs() < 1e-12);
+    // After the automatic switch, the change since the switch (10 % -> 8 %: 0.136 kWh).
+    let switched = Totals { switched_at_soc: Some(0.10), soc_end: 0.08, battery_j: 6.8 * 3.6e6 * 0.9, ..balanced };
+    let r = result_from_totals(&vehicle, &scenario, Mode::Plugin, "t", &switched);
+    assert!((r.soc_correction_kwh - 0.136).abs() < 1e-12, "{}", r.soc_correction_kwh);
+    // ICE and electric runs: nothing to correct.
+    for mode in [Mode::Ice, Mode::Electric] {
+        let r = result_from_totals(&vehicle, &scenario, mode, "t", &drawn);
+        assert_eq!(r.fuel_l_soc_corrected, r.fuel_l, "{mode}");
+    }
+    // A real hybrid run: corrected − raw = battery kWh x 0.318 l/kWh.
+    let scenario = Scenario { initial_soc_pct: 60.0, ..Scenario::test_cycle() };
+    let r = run_with(&vehicle, &scenario, Mode::Hybrid, &Cycle::nedc());
+    assert!(r.battery_kwh.abs() > 1e-3, "{}", r.battery_kwh);
+    assert!((r.fuel_l_soc_corrected - r.fuel_l - r.battery_kwh * per_kwh_l).abs() < 1e-9, "{r:?}");
 }
