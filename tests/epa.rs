@@ -27,10 +27,9 @@ fn stated(text: &str, cycle: &str) -> (f64, f64) {
 }
 
 /// Writes the vehicle file of `id`, then checks that `simulate --cycle udds|hwfet --mode ice`
-/// reproduces the measured tests within the residuals the file states: the SoC-corrected
-/// figure, as the EPA's charge-sustaining results are (for a hybrid or plug-in the ice-mode
-/// recuperation credit left unspent at the end is stored energy; a conventional car's
-/// corrected figure is its raw one).
+/// reproduces the measured tests within the residuals the file states (the raw figure, as
+/// `validate::epa_vehicle::reproduction` states it); a conventional car's SoC-corrected figure
+/// is its raw one.
 fn reproduces(list: &str, id: &str, config: Option<&str>) -> String {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("car.toml");
@@ -45,9 +44,9 @@ fn reproduces(list: &str, id: &str, config: Option<&str>) -> String {
     for cycle in ["udds", "hwfet"] {
         let (residual, measured) = stated(&text, cycle);
         let json = run_json(&["simulate", "--vehicle", out_s, "--cycle", cycle, "--mode", "ice", "--format", "json"]);
-        let sim = json["l_per_100km_soc_corrected"].as_f64().unwrap();
+        let sim = json["l_per_100km"].as_f64().unwrap();
         if text.contains("powertrain = \"conventional\"") {
-            assert_eq!(json["l_per_100km"].as_f64().unwrap(), sim, "{id} {cycle}");
+            assert_eq!(json["l_per_100km_soc_corrected"].as_f64().unwrap(), sim, "{id} {cycle}");
         }
         let error = (sim / measured - 1.0) * 100.0;
         assert!((error - residual).abs() < 0.01, "{id} {cycle}: {sim} vs {measured}: {error} % stated {residual} %");

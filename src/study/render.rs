@@ -283,6 +283,9 @@ pub fn runs_csv(outcome: &StudyOutcome) -> Result<Vec<u8>> {
             "soc_end_pct",
             "completed",
             "switched_to_hybrid_at_s",
+            "soc_correction_kwh",
+            "fuel_l_soc_corrected",
+            "kwh_per_100km_soc_corrected",
         ])
         .map_err(csv_error)?;
     for (t, table) in outcome.def.tables.iter().enumerate() {
@@ -300,7 +303,7 @@ pub fn runs_csv(outcome: &StudyOutcome) -> Result<Vec<u8>> {
                     Cell::Missing(reason) => {
                         let mut record: Vec<String> = lead.to_vec();
                         record.push(format!("false: {reason}"));
-                        record.resize(26, String::new());
+                        record.resize(29, String::new());
                         writer.write_record(&record).map_err(csv_error)?;
                     }
                     Cell::Runs(runs) => {
@@ -329,6 +332,9 @@ pub fn runs_csv(outcome: &StudyOutcome) -> Result<Vec<u8>> {
                                 x.soc_end_pct.to_string(),
                                 x.completed.to_string(),
                                 x.switched_to_hybrid_at_s.map(|t| t.to_string()).unwrap_or_default(),
+                                x.soc_correction_kwh.to_string(),
+                                x.fuel_l_soc_corrected.to_string(),
+                                x.kwh_per_100km_soc_corrected.to_string(),
                             ]);
                             writer.write_record(&record).map_err(csv_error)?;
                         }
