@@ -492,16 +492,20 @@ fn electrified_modes_need_less_energy_than_ice_on_the_jc08_stand_in() {
     }
 }
 
-/// Section 3.2.4: hybrid mode holds its initial SoC within ±3 points on the drives that allow
-/// it: the timed car drives of the GPX reference corpus (their recorded speed and grade), from
-/// SoC0 30-90 % (the gain's criterion, ARCHITECTURE.md; measured within 0.6 points).
+/// Section 3.2.4 as issue 30 reads it: on the timed car drives of the GPX reference corpus
+/// (their recorded speed and grade), from SoC0 30-90 %, the lift above the start SoC keeps the
+/// hybrid from ending more than 1 point above it (measured +0.55), and the lowering gain lets it
+/// fall at most the base threshold over the gain (10 points: there the engine takes every
+/// traction demand; measured −5.07, sbn-v13 from 90 %); what it drew is put back in fuel at
+/// b_e / η_ep by the SoC-corrected figure.
 #[test]
 #[ignore = "needs ../shared/reference"]
-fn hybrid_holds_the_start_soc_on_the_timed_car_drives() {
+fn hybrid_keeps_its_soc_in_the_band_on_the_timed_car_drives() {
     use routes2report::drive::{self, DriveOptions};
     use routes2report::model::{Mode, SimOptions, avm};
     use routes2report::scenario::Scenario;
     let vehicle = routes2report::vehicle::Vehicle::resolve("x5-40e").unwrap();
+    let per_kwh_l = 0.2 / 0.85 / 0.74;
     for file in [
         "gpxpy__around-visnjan-with-car.gpx",
         "gpsbabel__f90g-sample.gpx",
@@ -514,9 +518,13 @@ fn hybrid_holds_the_start_soc_on_the_timed_car_drives() {
         assert!(cycle.key_data().distance_m > 2000.0, "{file}: a drive");
         for soc0 in [30.0, 50.0, 70.0, 90.0] {
             let scenario = Scenario { initial_soc_pct: soc0, ..Scenario::real_drive() };
+            let band = scenario.hybrid.hybrid_base_speed_mps / scenario.hybrid.gain_mps_per_pct;
             let r = avm::simulate(&vehicle, &scenario, Mode::Hybrid, cycle, &SimOptions::default()).unwrap().0;
             assert!(r.completed, "{file}");
-            assert!((r.soc_end_pct - soc0).abs() <= 1.0, "{file} SoC0 {soc0}: ends at {:.2} %", r.soc_end_pct);
+            let drift = r.soc_end_pct - soc0;
+            assert!(drift <= 1.0 && drift >= -band, "{file} SoC0 {soc0}: ends at {:.2} %", r.soc_end_pct);
+            let added = r.fuel_l_soc_corrected - r.fuel_l;
+            assert!((added - r.battery_kwh * per_kwh_l).abs() < 1e-9, "{file} SoC0 {soc0}: {added} l");
         }
     }
 }
