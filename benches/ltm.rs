@@ -26,7 +26,13 @@ fn avm_nedc_leaf(bencher: Bencher) {
     let prepared = Prepared::new(&vehicle, &scenario);
     let steps = drive.target_mps.len() - 1;
     bencher.counter(ItemsCount::new(steps)).bench(|| {
-        avm::run(black_box(&prepared), &scenario, black_box(Mode::Electric), black_box(&drive), &mut avm::NoRecord)
+        avm::run(
+            black_box(&prepared),
+            &scenario,
+            black_box(Mode::Electric),
+            black_box(&drive),
+            &mut routes2report::model::NoRecord,
+        )
     });
 }
 

@@ -5,7 +5,8 @@
 use divan::{Bencher, black_box, counter::ItemsCount};
 use routes2report::cycle::{Cycle, DriveKind};
 use routes2report::model::Mode;
-use routes2report::model::avm::{NoRecord, Prepared, PreparedDrive, run};
+use routes2report::model::NoRecord;
+use routes2report::model::avm::{Prepared, PreparedDrive, run};
 use routes2report::scenario::Scenario;
 use routes2report::vehicle::Vehicle;
 

@@ -7,7 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use divan::Bencher;
-use routes2report::study::{CliDrives, StudyOptions, defs, render, run_studies};
+use routes2report::commands::study::CliDrives;
+use routes2report::study::{StudyOptions, defs, render, run_studies};
 
 fn main() {
     divan::main();

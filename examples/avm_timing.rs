@@ -12,7 +12,8 @@
 use std::time::Instant;
 
 use routes2report::cycle::Cycle;
-use routes2report::model::avm::{NoRecord, Prepared, PreparedDrive, TraceRecorder, run};
+use routes2report::model::NoRecord;
+use routes2report::model::avm::{Prepared, PreparedDrive, TraceRecorder, run};
 use routes2report::model::{CHART_BUCKETS, ChartRecorder, Mode};
 use routes2report::scenario::Scenario;
 use routes2report::vehicle::Vehicle;

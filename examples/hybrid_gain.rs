@@ -16,7 +16,8 @@ use std::path::Path;
 use routes2report::cycle::{Cycle, DriveKind};
 use routes2report::drive::{self, DriveOptions};
 use routes2report::model::Mode;
-use routes2report::model::avm::{NoRecord, Prepared, PreparedDrive, run};
+use routes2report::model::NoRecord;
+use routes2report::model::avm::{Prepared, PreparedDrive, run};
 use routes2report::scenario::Scenario;
 use routes2report::vehicle::Vehicle;
 

@@ -300,7 +300,7 @@ pub struct ValidateArgs {
     #[arg(long)]
     pub fastsim: Option<PathBuf>,
     /// Simulation step, s.
-    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
+    #[arg(long = "step-s", default_value_t = crate::cycle::DEFAULT_STEP_S)]
     pub step_s: f64,
 }
 
@@ -491,7 +491,7 @@ pub struct RunArgs {
     #[command(flatten)]
     pub flags: RunFlags,
     /// Simulation step, s.
-    #[arg(long = "step-s", default_value_t = crate::model::DEFAULT_STEP_S)]
+    #[arg(long = "step-s", default_value_t = crate::cycle::DEFAULT_STEP_S)]
     pub step_s: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
@@ -654,7 +654,7 @@ pub const ERROR_PREFIX: &str = "error: ";
 /// Prints an error of the tool on stderr in the one format (`error: ` then the message chain).
 pub fn print_error(err: &anyhow::Error) {
     // One line whatever the input quoted: control characters are escaped (error.rs).
-    eprintln!("{ERROR_PREFIX}{}", crate::error::escape_controls(&format!("{err:#}")));
+    eprintln!("{ERROR_PREFIX}{}", crate::text::escape_controls(&format!("{err:#}")));
 }
 
 /// Parses the process arguments. A bare `routes2report` prints the full help (every

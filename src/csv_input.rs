@@ -71,14 +71,6 @@ pub fn read_error<R: std::io::Read>(reader: &csv::Reader<R>, source: &str, err: 
     Error::input(source, format!("line {line}"), format!("a CSV row ({err})"))
 }
 
-/// Opens a CSV file for one streaming pass (exit 2 naming the file when it cannot be read).
-pub fn open_file(path: &std::path::Path) -> Result<std::fs::File> {
-    // Regular files of at most the stated size only (a device or FIFO is never read); the
-    // file is streamed, so the streaming limit applies (the row limit bounds what is kept).
-    crate::input_file::check_regular_file_up_to(path, crate::limits::MAX_STREAMED_FILE_BYTES)?;
-    std::fs::File::open(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))
-}
-
 /// A CSV field as a number: `None` when it is not one (the caller names the line and field).
 /// Parses the bytes in place (no string is built per field): the fast-float parser on the
 /// field with ASCII blanks trimmed, and Rust's own parser (Unicode blanks trimmed) only for

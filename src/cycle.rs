@@ -17,7 +17,6 @@ use crate::units::{kmh_to_mps, mps_to_kmh};
 /// Speed below which a sample counts as standing still, km/h (as in the reference data's key
 /// figures: an interval is idle when both ends are below it).
 pub const IDLE_SPEED_KMH: f64 = 0.1;
-pub use crate::ingest::NEGATIVE_NOISE_KMH;
 
 /// Simulation time step used by the thesis, s (section 3.1): the step cycles and profiles are
 /// resampled to for the models.

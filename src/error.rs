@@ -8,7 +8,7 @@
 //! the vehicle could not finish in a batch) exits 1.
 //!
 //! Messages quote input (paths, cell text, names): every control character in them (newline,
-//! CR, ESC, ...) is escaped when the error is displayed ([`escape_controls`]), so a message is
+//! CR, ESC, ...) is escaped when the error is displayed ([`crate::text::escape_controls`]), so a message is
 //! always one line and never drives the terminal.
 
 use std::path::Path;
@@ -40,7 +40,6 @@ pub enum Error {
     Model(String),
 }
 
-pub use crate::text::escape_controls;
 use crate::text::{bounded, truncate_owned};
 
 /// Longest source name, location and expectation of a message, bytes (together within
@@ -101,6 +100,17 @@ impl Error {
     }
 }
 
+/// Turns a TOML/serde error into a one-line input error with the line number.
+pub fn toml_error(source: &str, text: &str, err: &toml::de::Error) -> Error {
+    let location = match err.span() {
+        Some(span) => format!("line {}", text[..span.start.min(text.len())].matches('\n').count() + 1),
+        None => String::new(),
+    };
+    // The toml crate's message can quote a whole value (a 20 MiB string): bounded here.
+    let message = bounded(err.message().trim(), 400).into_owned();
+    Error::input(source, location, message)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -111,7 +121,7 @@ mod tests {
         let text = err.to_string();
         assert!(!text.chars().any(char::is_control), "{text:?}");
         assert_eq!(text, "a\\nb.csv: line 2: x = \"\\e[31mred\\r\": expected a number");
-        assert!(matches!(escape_controls("plain"), std::borrow::Cow::Borrowed(_)));
+        assert!(matches!(crate::text::escape_controls("plain"), std::borrow::Cow::Borrowed(_)));
         assert_eq!(number_text(f64::NAN), "not a number");
         assert_eq!(number_text(1.5), "1.5");
         assert_eq!(number_text(1e12), "1000000000000");

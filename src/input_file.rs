@@ -45,6 +45,14 @@ pub fn check_regular_file_up_to(path: &Path, limit: u64) -> Result<u64> {
     Ok(meta.len())
 }
 
+/// Opens an input file for one streaming pass (a CSV read row by row, a file hashed): regular
+/// files of at most [`crate::limits::MAX_STREAMED_FILE_BYTES`] only (a device or FIFO is never
+/// read); exit 2 naming the file when it cannot be read.
+pub fn open_streamed(path: &Path) -> Result<std::fs::File> {
+    check_regular_file_up_to(path, crate::limits::MAX_STREAMED_FILE_BYTES)?;
+    std::fs::File::open(path).map_err(|err| Error::input_file(path, "", format!("cannot read file ({err})")))
+}
+
 /// What kind of file system object `meta` describes, in words.
 pub fn file_kind(meta: &std::fs::Metadata) -> &'static str {
     let kind = meta.file_type();

@@ -6,10 +6,12 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
+use crate::cycle::DEFAULT_STEP_S;
 use crate::drive::{self, DriveOptions, LoadedInput};
 use crate::error::{Error, Result};
+use crate::model::{Mode, SimOptions, avm, ltm};
+use crate::output::now_rfc3339;
 use crate::overrides::RunOverrides;
-use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
 use crate::profile::DEFAULT_SEED;
 use crate::report::{self, DriveRuns, ReportInput, Run};
 use crate::scenario::{Grid, Scenario};
@@ -184,7 +186,7 @@ pub fn grid_reason(loaded: &LoadedInput, plan: &Plan) -> String {
 /// run).
 pub fn simulate_all(loaded: &mut LoadedInput, plan: &Plan, scenario: &Scenario) -> Result<Vec<DriveRuns>> {
     let options = SimOptions::for_charts(plan.step_s);
-    let mut drives = crate::report::DriveRuns::take_from(loaded);
+    let mut drives = take_drive_runs(loaded);
     let prepared: Vec<avm::PreparedDrive> = drives
         .iter()
         .map(|drive| {
@@ -275,7 +277,7 @@ pub fn choices(plan: &Plan, scenario: &Scenario) -> Vec<String> {
         "Consumption over constant speed from the AVM's steady state on a flat road; auxiliary levels 350 W (test cycle), \
          the run's {} W and {} W (all Table 2 consumers at their top stage)",
         scenario.aux_total_w(),
-        report::steady::FULL_AUX_W
+        crate::scenario::FULL_AUX_W
     ));
     out.push(format!(
         "Drawing only: each run's signals recorded while it runs as the minimum and maximum of each of {} equal \
@@ -308,7 +310,21 @@ pub fn command_line() -> String {
         .join(" ")
 }
 
-pub use crate::output::now_rfc3339;
+/// Moves the drives of `input` out into empty [`DriveRuns`] (no copy of a long drive's
+/// trace); the input keeps its other fields.
+pub fn take_drive_runs(input: &mut LoadedInput) -> Vec<DriveRuns> {
+    std::mem::take(&mut input.drives)
+        .into_iter()
+        .map(|d| DriveRuns {
+            label: d.label,
+            column: d.column,
+            profile: d.profile,
+            part: d.part,
+            cycle: d.trace.into_cycle(),
+            runs: Vec::new(),
+        })
+        .collect()
+}
 
 /// Reads one input and runs every model on it: everything the report shows, nothing written.
 pub fn build_input(path: &Path, plan: &Plan, folder_name: &str) -> Result<ReportInput> {
@@ -466,7 +482,8 @@ pub fn ltm_comparison(plan: &Plan, scenario: &Scenario, drives: &[DriveRuns]) ->
                 .iter()
                 .enumerate()
                 .map(|(i, &rpm)| {
-                    let inside = torque <= drivetrain.max_torque_nm(rpm * ltm::RAD_PER_S_PER_RPM) + 1e-9;
+                    let inside =
+                        torque <= drivetrain.max_torque_nm(rpm * crate::vehicle::drivetrain::RAD_PER_S_PER_RPM) + 1e-9;
                     if rpm > 0.0 && torque > 0.0 && inside {
                         ltm::efficiency_from_loss(rpm, torque, map.node(i, j))
                     } else {

@@ -186,7 +186,7 @@ fn remove_path(path: &Path) {
         // The new output is in place; a leftover old copy is only clutter, removed next time.
         eprintln!(
             "warning: {}: cannot remove the previous output ({err})",
-            crate::error::escape_controls(&path.display().to_string())
+            crate::text::escape_controls(&path.display().to_string())
         );
     }
 }
@@ -250,7 +250,7 @@ pub fn clean_stale(parent: &Path, name: &str) {
         {
             eprintln!(
                 "warning: {}: restored the previous output left aside by an interrupted run",
-                crate::error::escape_controls(&target.display().to_string())
+                crate::text::escape_controls(&target.display().to_string())
             );
         }
     }

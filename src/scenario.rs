@@ -12,9 +12,8 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, toml_error};
 use crate::input_file::read_input_text;
-use crate::vehicle::toml_error;
 
 /// Electricity generation mix for the CO2 of battery energy: the thesis's named factors
 /// (Table 1, on battery energy), a country of the grid-factor table ([`crate::grid_factors`],

@@ -155,6 +155,23 @@ pub fn truncate_owned(mut text: String, max_bytes: usize) -> String {
     text
 }
 
+/// Lower-case hex of bytes (the SHA-256 digests of inputs, run keys and report folders).
+pub fn hex(bytes: &[u8]) -> String {
+    use std::fmt::Write;
+    let mut out = String::with_capacity(bytes.len() * 2);
+    for b in bytes {
+        let _ = write!(out, "{b:02x}");
+    }
+    out
+}
+
+/// The lines in first-seen order without repeats (warnings raised alike by several profiles
+/// of one route are shown once, on stderr and on the page).
+pub fn unique_lines(lines: &[String]) -> Vec<String> {
+    let mut seen = std::collections::HashSet::new();
+    lines.iter().filter(|l| seen.insert(l.trim().to_string())).cloned().collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

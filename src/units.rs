@@ -8,6 +8,10 @@
 pub const GRAVITY_MPS2: f64 = 9.81;
 /// Air density in kg/m³ (thesis Table 4: 1.225, valid for Vienna and Nagoya).
 pub const AIR_DENSITY_KG_PER_M3: f64 = 1.225;
+/// Mean Earth radius R1 = (2a + b) / 3 of the GRS 80 / WGS 84 ellipsoid, m (IUGG; Moritz,
+/// "Geodetic Reference System 1980", J. Geodesy 74 (2000); the value `geo` uses for its
+/// haversine lengths): the local charts of the route stage and the map.
+pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
 /// Joules per kilowatt-hour.
 pub const J_PER_KWH: f64 = 3.6e6;
 /// Metres per second per km/h.

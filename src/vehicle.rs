@@ -299,7 +299,7 @@ impl Vehicle {
 
     /// Parses and validates vehicle TOML; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Vehicle> {
-        let vehicle: Vehicle = toml::from_str(text).map_err(|err| toml_error(source, text, &err))?;
+        let vehicle: Vehicle = toml::from_str(text).map_err(|err| crate::error::toml_error(source, text, &err))?;
         vehicle.validate(source)?;
         Ok(vehicle)
     }
@@ -429,17 +429,6 @@ impl Vehicle {
 
 fn is_zero(value: &f64) -> bool {
     *value == 0.0
-}
-
-/// Turns a TOML/serde error into a one-line input error with the line number.
-pub fn toml_error(source: &str, text: &str, err: &toml::de::Error) -> Error {
-    let location = match err.span() {
-        Some(span) => format!("line {}", text[..span.start.min(text.len())].matches('\n').count() + 1),
-        None => String::new(),
-    };
-    // The toml crate's message can quote a whole value (a 20 MiB string): bounded here.
-    let message = crate::text::bounded(err.message().trim(), 400).into_owned();
-    Error::input(source, location, message)
 }
 
 #[cfg(test)]

@@ -7,7 +7,9 @@ use std::process::Command;
 
 use routes2report::cycle::{Cycle, KeyData};
 use routes2report::model::{Mode, ModelKind, RunResult, SimOptions, avm};
-use routes2report::report::{self, DriveRuns, ReportInput, RouteView, Run, tables};
+use routes2report::ingest::source::SourceFile;
+use routes2report::report::{self, DriveRuns, ReportInput, Run, tables};
+use routes2report::route::view::{RouteFacts, RouteView};
 use routes2report::scenario::{Grid, Scenario};
 use routes2report::vehicle::Vehicle;
 
@@ -304,7 +306,7 @@ fn key_data_matches_golden_text() {
             },
         ),
     ];
-    let facts = tables::RouteFacts {
+    let facts = RouteFacts {
         length_m: 10_223.0,
         max_height_difference_m: 37.7,
         start_finish_height_m: 0.0,
@@ -341,7 +343,7 @@ fn input_with_route(title: &str) -> ReportInput {
     ReportInput {
         title: title.into(),
         folder_name: "loop".into(),
-        source: Some(report::SourceFile::from_bytes("loop.gpx", b"<gpx/>")),
+        source: Some(SourceFile::from_bytes("loop.gpx", b"<gpx/>")),
         command_line: "routes2report loop.gpx".into(),
         generated_at: "2026-01-01T00:00:00Z".into(),
         route: Some(view),
@@ -870,7 +872,7 @@ fn warnings_are_shown_once_on_stderr_and_once_on_the_page() {
 #[test]
 fn report_results_use_the_one_results_schema_with_units() {
     use polars::prelude::*;
-    use routes2report::portfolio::results::{TEXT_COLUMNS, VALUE_COLUMNS};
+    use routes2report::results::{TEXT_COLUMNS, VALUE_COLUMNS};
     let out = out_dir();
     let output = report_of(&[&nagoya(), "--vehicle", "leaf-ze0"], out.path());
     assert!(output.status.success(), "{}", stderr(&output));

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use routes2report::ingest::{self, GpxReader, Input};
+use routes2report::ingest::{self, Input};
 use routes2report::profile::{self, ProfileSpec};
 use routes2report::route::{ClassSource, Route, RouteOptions};
 
@@ -109,7 +109,11 @@ fn every_valid_corpus_file_loads_and_every_malformed_one_is_refused() {
         let input = result.unwrap_or_else(|err| panic!("{name}: valid file refused: {err}"));
         let Input::Route(gpx) = input else { panic!("{name}: not a route") };
         assert_eq!(gpx.points.len(), points, "{name}: points (track or route, whichever is used)");
-        assert_eq!(gpx.reader, GpxReader::Streaming, "{name}: one pass per file");
+        // One pass per file: over the file read whole when it is small (or UTF-16), else streamed.
+        let head = std::fs::read(path).unwrap();
+        let small = head.len() <= ingest::gpx::READ_WHOLE_MAX_BYTES || head.starts_with(&[0xFF, 0xFE]) || head.starts_with(&[0xFE, 0xFF]);
+        let how = if small { ingest::gpx::READ_WHOLE } else { ingest::gpx::STREAMED };
+        assert_eq!(gpx.reader, how, "{name}: one pass per file");
         let route =
             Route::from_gpx(&gpx, Some(path), &RouteOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(route.length_m() >= 0.0 && route.grade.grade.iter().all(|g| g.is_finite() && g.abs() < 1.0), "{name}");
@@ -401,7 +405,7 @@ fn large_reference_gpx_files_stream_to_the_points_the_in_memory_reader_finds() {
         let path = entry.unwrap().path();
         let bytes = std::fs::read(&path).unwrap();
         let is_gpx = matches!(path.extension().and_then(|e| e.to_str()), Some("gpx" | "xml"));
-        if !is_gpx || bytes.len() <= routes2report::ingest::gpx::CRATE_MAX_BYTES || bytes.starts_with(&[0xFF, 0xFE]) {
+        if !is_gpx || bytes.len() <= routes2report::ingest::gpx::READ_WHOLE_MAX_BYTES || bytes.starts_with(&[0xFF, 0xFE]) {
             continue;
         }
         let stem = path.file_stem().unwrap().to_string_lossy().into_owned();

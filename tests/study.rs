@@ -6,9 +6,10 @@ use routes2report::error::Result;
 use routes2report::model::{Mode, SimOptions, avm};
 use routes2report::scenario::Scenario;
 use routes2report::study::render::{self, NOT_AVAILABLE};
+use routes2report::commands::study::CliDrives;
 use routes2report::study::{
-    Availability, Axis, Cell, Change, CliDrives, DriveId, DriveSource, Metric, Part, RunSpec, StudyDef, StudyOptions,
-    TableDef, VehicleId, defs, run_studies,
+    Availability, Axis, Cell, Change, DriveId, DriveSource, Metric, Part, RunSpec, StudyDef, StudyOptions, TableDef,
+    VehicleId, defs, run_studies,
 };
 use routes2report::vehicle::Vehicle;
 

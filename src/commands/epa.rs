@@ -16,15 +16,10 @@ pub fn from_epa(args: &FromEpaArgs) -> anyhow::Result<ExitCode> {
     let list = EpaList::read(&args.file)?;
     let tv = list.find(&args.vehicle_id, args.config.as_deref())?;
     let electric = args.electric_from.as_deref().map(Vehicle::resolve).transpose()?;
-    let (vehicle, fit) = epa::fitted_vehicle(tv, electric.as_ref(), crate::model::DEFAULT_STEP_S)?;
+    let (vehicle, fit) = epa::fitted_vehicle(tv, electric.as_ref(), crate::cycle::DEFAULT_STEP_S)?;
     let text = epa_vehicle::vehicle_toml(tv, &vehicle, &fit, args.electric_from.as_deref())?;
     if fit.status != "ok" {
-        eprintln!(
-            "warning: {} fit_status {}: {}",
-            vehicle.name,
-            fit.status,
-            crate::error::escape_controls(&fit.reason)
-        );
+        eprintln!("warning: {} fit_status {}: {}", vehicle.name, fit.status, crate::text::escape_controls(&fit.reason));
     }
     match &args.out {
         Some(path) => {
@@ -76,7 +71,7 @@ pub fn search(text: &str, file: &std::path::Path) -> anyhow::Result<ExitCode> {
             tv.powertrain().as_str(),
             tv.fuel().as_str(),
             r.rated_hp,
-            crate::error::escape_controls(&tv.label()),
+            crate::text::escape_controls(&tv.label()),
             tests.join(",")
         )?;
     }

@@ -75,7 +75,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 /// Prints warnings collected while reading inputs, one line each, on stderr; a warning that
 /// several stages or profiles raised alike is printed once.
 pub fn print_warnings(warnings: &[String]) {
-    for warning in crate::report::unique_lines(warnings) {
+    for warning in crate::text::unique_lines(warnings) {
         // Escaped and bounded like every message (a warning may quote input, e.g. a GPX <type>).
         eprintln!("warning: {}", crate::text::bounded(&warning, crate::text::MAX_MESSAGE_BYTES));
     }

@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use crate::cli::{MergeArgs, PortfolioArgs};
 use crate::error::Error;
 use crate::portfolio::cache::{self, META_FILE, Meta};
-use crate::portfolio::results::{Row, Status};
 use crate::portfolio::{Staging, check_baseline, manifest, merge, plan, run as run_stage};
+use crate::results::{Row, Status};
 
 /// Exit status and summary line after a portfolio or merge.
 fn finish_message(out: &Path, rows: &[Row], meta: &Meta, reused: Option<usize>) -> ExitCode {

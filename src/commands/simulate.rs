@@ -37,7 +37,7 @@ pub fn resolve_drive_with_region(args: &RunArgs) -> Result<(Cycle, Option<crate:
             other => other,
         })?;
     // Moved out, not copied (a days-long drive is hundreds of MB).
-    let mut cycle = crate::report::DriveRuns::take_from(&mut loaded).swap_remove(index).cycle;
+    let mut cycle = loaded.drives.swap_remove(index).trace.into_cycle();
     for warning in &loaded.warnings {
         if !cycle.warnings.contains(warning) {
             cycle.warnings.push(warning.clone());

@@ -3,8 +3,9 @@
 use std::process::ExitCode;
 
 use crate::cli::StudyArgs;
+use crate::cycle::{Cycle, DriveKind};
 use crate::error::{Error, Result};
-use crate::study::{self, CliDrives, DriveId, StudyOptions, defs, render};
+use crate::study::{self, Availability, DriveId, DriveSource, StudyOptions, defs, render};
 
 /// Most seeds per synthetic-drive cell.
 pub const MAX_SAMPLES: usize = 10_000;
@@ -84,3 +85,148 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<ExitCode> {
 /// The synthetic Nagoya drive (thesis section 4.3.4): the file when the working folder has it,
 /// else the copy embedded in the binary (`drive::NAGOYA_GPX`).
 pub const DEFAULT_ROUTE: &str = "routes/nagoya.gpx";
+
+/// Relative path of the JC08 stand-in (Argonne's measured JC08 dyno run of a 2013 Leaf), tried
+/// relative to the working directory when neither `--cycle` nor a `jc08` cycle on the search
+/// path is given.
+pub const JC08_STAND_IN: &str = "../shared/reference/measured/anl_d3/2013_nissan_leaf/61403100_jc08_time_speed_kmh.csv";
+
+/// Drives from the command line: `--cycle` (JC08), `--measured` (RWD), `--route` (SDP1-4).
+#[derive(Debug, Clone)]
+pub struct CliDrives {
+    pub jc08: Option<String>,
+    pub measured: Option<std::path::PathBuf>,
+    pub route: String,
+    /// Whether `--route` was given (else a missing `routes/nagoya.gpx` is the embedded copy).
+    pub route_given: bool,
+    /// Column names of `--measured` (the drive flags).
+    pub columns: crate::ingest::DriveColumns,
+}
+
+impl CliDrives {
+    /// The drive-layer options of a study drive (one profile; the column flags).
+    fn drive_options(&self, profile: Option<&str>, seed: Option<u64>) -> crate::drive::DriveOptions {
+        crate::drive::DriveOptions {
+            profiles: match profile {
+                Some(p) => crate::drive::ProfileChoice::Named(vec![p.to_string()]),
+                None => crate::drive::ProfileChoice::Auto,
+            },
+            seed,
+            columns: self.columns.clone(),
+            ..crate::drive::DriveOptions::default()
+        }
+    }
+}
+
+impl DriveSource for CliDrives {
+    fn resolve(&self, drive: DriveId, seed: Option<u64>) -> Result<Availability> {
+        match drive {
+            DriveId::Nedc => Ok(Availability::Available(Cycle::nedc())),
+            DriveId::Jc08 => {
+                if let Some(arg) = &self.jc08 {
+                    return Cycle::resolve(arg).map(Availability::Available);
+                }
+                if let Ok(mut cycle) = Cycle::resolve("jc08") {
+                    cycle.source = format!("jc08 on the cycle search path ({})", cycle.source);
+                    return Ok(Availability::Available(cycle));
+                }
+                if let Some(stand_in) = find_reference(JC08_STAND_IN) {
+                    let mut cycle = Cycle::from_csv_path(&stand_in, DriveKind::StandardCycle)?;
+                    cycle.name = "jc08".into();
+                    cycle.source = format!(
+                        "stand-in: Argonne D3 measured JC08 dyno run of a 2013 Nissan Leaf ({}), not the official schedule",
+                        stand_in.display()
+                    );
+                    return Ok(Availability::Available(cycle));
+                }
+                Ok(Availability::Missing(format!(
+                    "no JC08 trace: the stand-in {JC08_STAND_IN} was not found (working folder, {REFERENCE_ENV}, or \
+                     beside the executable); pass --cycle FILE.csv"
+                )))
+            }
+            DriveId::Rwd => match &self.measured {
+                Some(path) => {
+                    let arg = path.to_string_lossy();
+                    let mut cycle = crate::drive::first_cycle(&arg, &self.drive_options(None, None))?;
+                    if cycle.kind == DriveKind::SyntheticRoute {
+                        return Err(Error::input(
+                            "--measured",
+                            arg,
+                            "a measured drive (CSV or spreadsheet), not a route",
+                        ));
+                    }
+                    cycle.kind = DriveKind::MeasuredDrive;
+                    cycle.source =
+                        format!("measured drive {} (the thesis's Vienna drive is not available)", cycle.source);
+                    Ok(Availability::Available(cycle))
+                }
+                None => Ok(Availability::Missing("the Vienna drive is not available: pass --measured FILE".into())),
+            },
+            DriveId::Sdp(profile) => {
+                // Without --route: the file in the working folder, else the embedded copy.
+                let route = if self.route_given || std::path::Path::new(&self.route).is_file() {
+                    self.route.clone()
+                } else {
+                    "nagoya".to_string()
+                };
+                let preset = format!("p{profile}");
+                let mut cycle = match seed {
+                    None => crate::drive::first_cycle(&route, &self.drive_options(Some(&preset), None))?,
+                    Some(seed) => random_stop_drive(std::path::Path::new(&route), &preset, seed)?,
+                };
+                if cycle.kind != DriveKind::SyntheticRoute {
+                    return Err(Error::input("--route", &self.route, "a GPX route for the synthetic drive"));
+                }
+                cycle.source = match seed {
+                    None => format!("{} with profile {preset} (thesis Table 9, stops at fixed spacing)", cycle.source),
+                    Some(_) => format!(
+                        "{} with profile {preset}, random stops (Poisson spacing with the class means, seeded)",
+                        cycle.source
+                    ),
+                };
+                Ok(Availability::Available(cycle))
+            }
+            DriveId::ConstantKmh(kmh) => Ok(Availability::Available(study::constant_speed_cycle(kmh)?)),
+        }
+    }
+}
+
+/// The synthetic drive of `preset` on `route` with random stops drawn from `seed` (the route
+/// stage's `stops = "random"`: Poisson positions and uniform durations with the preset's
+/// class means).
+pub fn random_stop_drive(route: &std::path::Path, preset: &str, seed: u64) -> Result<Cycle> {
+    let mut spec = crate::profile::ProfileSpec::resolve(preset)?;
+    spec.stops = crate::profile::StopMode::Random;
+    let options = crate::drive::DriveOptions {
+        profiles: crate::drive::ProfileChoice::Named(Vec::new()),
+        ..crate::drive::DriveOptions::default()
+    };
+    let loaded = crate::drive::load(route, &options)?;
+    let route = loaded.routes.first().ok_or_else(|| Error::input_file(route, "", "a GPX route"))?;
+    Ok(crate::profile::build(route, &spec, seed)?.cycle)
+}
+
+/// Environment variable naming the folder of the public reference data (`reference/` of the
+/// shared data: cycles, measured drives), for drives such as the JC08 stand-in.
+pub const REFERENCE_ENV: &str = "ROUTES2REPORT_REFERENCE";
+
+/// Finds a reference file given relative to the repository (`../shared/reference/...`)
+/// independent of the working folder: as given, under `$ROUTES2REPORT_REFERENCE` (the part
+/// after `reference/`), or beside any ancestor folder of the executable (a build in
+/// `target/release/` of a checkout next to `shared/`).
+pub fn find_reference(relative: &str) -> Option<std::path::PathBuf> {
+    let direct = std::path::PathBuf::from(relative);
+    if direct.is_file() {
+        return Some(direct);
+    }
+    let tail = relative.split_once("reference/").map(|(_, t)| t).unwrap_or(relative);
+    if let Some(dir) = std::env::var_os(REFERENCE_ENV) {
+        let candidate = std::path::Path::new(&dir).join(tail);
+        if candidate.is_file() {
+            return Some(candidate);
+        }
+    }
+    let exe = std::env::current_exe().ok()?;
+    let trimmed = relative.trim_start_matches("../");
+    exe.ancestors().skip(1).find_map(|dir| [dir.join(relative), dir.join(trimmed)].into_iter().find(|c| c.is_file()))
+}

@@ -173,11 +173,5 @@ pub(super) fn write_output(out: &Path, files: &[(&str, &[u8])]) -> crate::error:
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {
-    let digest = Sha256::digest(bytes);
-    let mut out = String::with_capacity(64);
-    for byte in digest {
-        use std::fmt::Write as _;
-        let _ = write!(out, "{byte:02x}");
-    }
-    out
+    crate::text::hex(&Sha256::digest(bytes))
 }

@@ -160,6 +160,17 @@ impl Drive {
     }
 }
 
+impl Trace {
+    /// The cycle, moved out (no copy of a long drive; a synthetic profile's per-sample
+    /// distance and class columns are freed).
+    pub fn into_cycle(self) -> Cycle {
+        match self {
+            Trace::Synthetic(built) => built.cycle,
+            Trace::Plain(cycle) => cycle,
+        }
+    }
+}
+
 /// One input turned into drives, before simulation.
 #[derive(Debug, Clone)]
 pub struct LoadedInput {

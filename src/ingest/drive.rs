@@ -243,7 +243,7 @@ impl MapThinner {
 /// Reads a measured drive from CSV in one streaming pass: the file is never held whole and no
 /// record is allocated per row (a days-long 10 Hz drive has tens of millions of rows).
 pub fn load_csv(path: &Path, columns: &DriveColumns) -> Result<MeasuredDrive> {
-    let file = crate::csv_input::open_file(path)?;
+    let file = crate::input_file::open_streamed(path)?;
     let size_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
     let source = path.display().to_string();
     from_csv_reader(file, size_bytes, &stem(path), &source, columns)

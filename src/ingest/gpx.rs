@@ -17,7 +17,6 @@
 //! error (a waypoint list is not a drive).
 
 use std::collections::BTreeMap;
-use std::fmt;
 use std::path::Path;
 
 use quick_xml::events::{BytesStart, Event};
@@ -30,7 +29,7 @@ use crate::error::{Error, Result};
 pub const MAX_DEPTH: usize = 262_144;
 /// Files up to this size are read whole before the pass (UTF-16 files always: they are
 /// transcoded first); larger ones are streamed from disk, never held whole.
-pub const CRATE_MAX_BYTES: usize = 256 * 1024;
+pub const READ_WHOLE_MAX_BYTES: usize = 256 * 1024;
 
 const GPX10_NS: &[u8] = b"http://www.topografix.com/GPX/1/0";
 const GPX11_NS: &[u8] = b"http://www.topografix.com/GPX/1/1";
@@ -72,20 +71,12 @@ pub enum PointsFrom {
     Route,
 }
 
-/// Which reader produced the points: the one streaming pass (issue 20: one parse per file).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum GpxReader {
-    /// The streaming pass validated the file and collected its points.
-    Streaming,
-}
-
-impl fmt::Display for GpxReader {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            GpxReader::Streaming => f.write_str("streaming GPX reader (one validating pass)"),
-        }
-    }
-}
+/// How the points of a file were read ([`GpxRoute::reader`], the page's "GPX reader"
+/// provenance): the one validating pass over a file read whole (at most
+/// [`READ_WHOLE_MAX_BYTES`], or UTF-16) ...
+pub const READ_WHOLE: &str = "one validating quick-xml pass (file read whole)";
+/// ... or over a larger file streamed from disk.
+pub const STREAMED: &str = "one validating quick-xml pass (file streamed from disk)";
 
 /// A GPX file reduced to what the route stage needs.
 #[derive(Debug, Clone, PartialEq)]
@@ -96,7 +87,8 @@ pub struct GpxRoute {
     pub name: String,
     /// "1.0", "1.1" or whatever the file claims.
     pub version: String,
-    pub reader: GpxReader,
+    /// How the file was read: [`READ_WHOLE`] or [`STREAMED`].
+    pub reader: String,
     pub from: PointsFrom,
     /// Points in file order (tracks: all segments joined).
     pub points: Vec<GpxPoint>,
@@ -127,9 +119,9 @@ impl GpxRoute {
     }
 }
 
-/// Reads a GPX file (see the module documentation for the two readers). Files larger than
-/// [`CRATE_MAX_BYTES`] are streamed from disk through the same pass (never held whole:
-/// a 2-million-point track is 130 MB of XML); smaller ones, and UTF-16 files (transcoded
+/// Reads a GPX file with the one validating pass of the module documentation. Files larger
+/// than [`READ_WHOLE_MAX_BYTES`] are streamed from disk through it (never held whole: a
+/// 2-million-point track is 130 MB of XML); smaller ones, and UTF-16 files (transcoded
 /// first), are read whole and parsed by [`parse_gpx`].
 pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
     use std::io::Read as _;
@@ -141,7 +133,7 @@ pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
     let mut head = [0u8; 2];
     let got = file.read(&mut head).map_err(cannot)?;
     let utf16 = got == 2 && (head == [0xFF, 0xFE] || head == [0xFE, 0xFF]);
-    if size as usize <= CRATE_MAX_BYTES || utf16 {
+    if size as usize <= READ_WHOLE_MAX_BYTES || utf16 {
         drop(file);
         let bytes = crate::input_file::read_input_file(path)?;
         return parse_gpx(&bytes, &source, &name);
@@ -163,8 +155,7 @@ pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
         lines
     };
     let scanned = scan(input, &source, &line_at)?;
-    let reader = GpxReader::Streaming;
-    assemble(&source, &name, scanned.version, scanned.has_namespace, reader, scanned.collected, scanned.skipped)
+    assemble(&source, &name, scanned.version, scanned.has_namespace, STREAMED, scanned.collected, scanned.skipped)
 }
 
 /// Parses GPX bytes; `source` names the file in messages, `stem` is the fallback route name.
@@ -176,8 +167,7 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     let transcoded = utf16_to_utf8(bytes).transpose().map_err(|what| Error::input(source, "", what))?;
     let bytes = transcoded.as_deref().unwrap_or(bytes);
     let scanned = scan(bytes, source, &|pos| line_of(bytes, pos))?;
-    let (reader, collected) = (GpxReader::Streaming, scanned.collected);
-    assemble(source, stem, scanned.version, scanned.has_namespace, reader, collected, scanned.skipped)
+    assemble(source, stem, scanned.version, scanned.has_namespace, READ_WHOLE, scanned.collected, scanned.skipped)
 }
 
 /// UTF-16 with a byte-order mark -> UTF-8 bytes; `None` for anything else.
@@ -198,7 +188,7 @@ fn utf16_to_utf8(bytes: &[u8]) -> Option<std::result::Result<Vec<u8>, String>> {
     )
 }
 
-/// Points as collected by either reader, before tracks or routes are chosen.
+/// Points as collected by the pass, before tracks or routes are chosen.
 #[derive(Debug, Default)]
 struct Collected {
     metadata_name: Option<String>,
@@ -244,7 +234,7 @@ fn assemble(
     stem: &str,
     version: String,
     has_namespace: bool,
-    reader: GpxReader,
+    reader: &'static str,
     collected: Collected,
     skipped: BTreeMap<String, usize>,
 ) -> Result<GpxRoute> {
@@ -327,7 +317,7 @@ fn assemble(
         source: source.to_string(),
         name: name.trim().to_string(),
         version,
-        reader,
+        reader: reader.to_string(),
         from,
         points,
         parts: out_parts,

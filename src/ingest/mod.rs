@@ -32,7 +32,7 @@ pub mod timestamp;
 use std::path::Path;
 
 pub use drive::{ColumnsNamedBy, DriveColumns, MeasuredDrive, SpeedUnit, TimeUnit};
-pub use gpx::{GpxPoint, GpxReader, GpxRoute, PointsFrom};
+pub use gpx::{GpxPoint, GpxRoute, PointsFrom};
 
 use crate::error::{Error, Result};
 

@@ -21,7 +21,7 @@ impl SourceFile {
     /// Streams the file through the hash (inputs can be gigabytes: never held whole).
     pub fn read(path: &Path) -> Result<SourceFile> {
         use std::io::Read as _;
-        let mut file = crate::csv_input::open_file(path)?;
+        let mut file = crate::input_file::open_streamed(path)?;
         let mut hasher = Sha256::new();
         let mut buffer = vec![0u8; 1 << 16];
         let mut size_bytes = 0u64;
@@ -35,14 +35,12 @@ impl SourceFile {
             hasher.update(&buffer[..n]);
             size_bytes += n as u64;
         }
-        let sha256 = hasher.finalize().iter().map(|b| format!("{b:02x}")).collect();
+        let sha256 = crate::text::hex(&hasher.finalize());
         Ok(SourceFile { path: path.display().to_string(), sha256, size_bytes })
     }
 
     pub fn from_bytes(path: &str, bytes: &[u8]) -> SourceFile {
-        let digest = Sha256::digest(bytes);
-        let sha256 = digest.iter().map(|b| format!("{b:02x}")).collect();
+        let sha256 = crate::text::hex(&Sha256::digest(bytes));
         SourceFile { path: path.to_string(), sha256, size_bytes: bytes.len() as u64 }
     }
 }
-

@@ -20,7 +20,7 @@ use crate::error::{Error, Result};
 use crate::model::{
     ChartRecorder, Decimator, EnergyBreakdown, Mode, ModelKind, RunResult, SimOptions, StepRecord, Trace,
 };
-pub use crate::model::{NoRecord, Recorder};
+use crate::model::{NoRecord, Recorder};
 use crate::scenario::{DriverGains, HybridStrategy, Scenario};
 use crate::units::{GRAVITY_MPS2, g_per_kwh_to_kg_per_j, j_to_kwh, kwh_to_j, l_per_h_to_kg_per_s};
 use crate::vehicle::Vehicle;

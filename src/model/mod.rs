@@ -15,7 +15,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::scenario::Grid;
 
-pub use crate::cycle::DEFAULT_STEP_S;
+use crate::cycle::DEFAULT_STEP_S;
 
 /// Power-split mode (thesis section 3.2.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, PartialOrd, Ord)]

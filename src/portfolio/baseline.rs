@@ -6,8 +6,8 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use super::results::{CO2_SELECTED_KG, KWH_PER_100KM, Row, read_rows};
 use crate::error::Result;
+use crate::results::{CO2_SELECTED_KG, KWH_PER_100KM, Row, read_rows};
 
 /// One flagged change.
 #[derive(Debug, Clone, PartialEq)]

@@ -14,10 +14,10 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use super::manifest::hex;
-use super::results::{Row, Status, read_rows};
 use crate::error::{Error, Result};
 use crate::model::Mode;
+use crate::results::{Row, Status, read_rows};
+use crate::text::hex;
 
 /// Name of the metadata file in every portfolio output.
 pub const META_FILE: &str = "portfolio.json";

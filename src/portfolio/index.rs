@@ -12,11 +12,11 @@ use serde::Serialize;
 use super::baseline::Comparison;
 use super::cache::Meta;
 use super::plots::{Series, palette_css, strip_chart};
-use super::results::{
-    BATTERY_KWH_PER_100KM, CO2_SELECTED_KG, DISTANCE_KM, KWH_PER_100KM, L_PER_100KM, Row, SOC_END_PCT, Status,
-};
 use crate::error::{Error, Result};
 use crate::report::charts::{Chart, LegendEntry};
+use crate::results::{
+    BATTERY_KWH_PER_100KM, CO2_SELECTED_KG, DISTANCE_KM, KWH_PER_100KM, L_PER_100KM, Row, SOC_END_PCT, Status,
+};
 
 /// The page's template, on the report's stylesheet and macros (registered in
 /// `report::html::TEMPLATES`).

@@ -9,13 +9,12 @@ use std::path::{Component, Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::error::{Error, Result, number_text};
+use crate::error::{Error, Result, number_text, toml_error};
 use crate::ingest::{ColumnsNamedBy, DriveColumns, SpeedUnit, TimeUnit};
 use crate::input_file::read_input_text;
 use crate::model::Mode;
 use crate::scenario::{Grid, Scenario};
 use crate::text::quote;
-use crate::vehicle::toml_error;
 
 /// Default threshold above which a change against the baseline is listed, %.
 pub const DEFAULT_CHANGE_THRESHOLD_PCT: f64 = 1.0;
@@ -496,7 +495,7 @@ impl Parse<'_> {
                 self.err("change_threshold_pct", format!("{}: a number >= 0 (%)", number_text(change_threshold_pct)))
             );
         }
-        let step_s = raw.step_s.unwrap_or(crate::model::DEFAULT_STEP_S);
+        let step_s = raw.step_s.unwrap_or(crate::cycle::DEFAULT_STEP_S);
         if !(step_s.is_finite() && step_s > 0.0 && step_s <= 1.0) {
             return Err(self.err("step_s", format!("{}: a step in (0, 1] s", number_text(step_s))));
         }
@@ -546,7 +545,7 @@ impl Manifest {
         let scenarios = parse.scenarios(&raw)?;
         let (change_threshold_pct, step_s, output) = parse.settings(&raw)?;
         use sha2::Digest;
-        let sha256 = hex(&sha2::Sha256::digest(text.as_bytes()));
+        let sha256 = crate::text::hex(&sha2::Sha256::digest(text.as_bytes()));
         Ok(Manifest {
             path: path.to_path_buf(),
             sha256,
@@ -562,16 +561,6 @@ impl Manifest {
             step_s,
         })
     }
-}
-
-/// Lower-case hex of bytes.
-pub fn hex(bytes: &[u8]) -> String {
-    use std::fmt::Write;
-    let mut out = String::with_capacity(bytes.len() * 2);
-    for b in bytes {
-        let _ = write!(out, "{b:02x}");
-    }
-    out
 }
 
 #[cfg(test)]

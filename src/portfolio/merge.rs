@@ -25,8 +25,8 @@ use super::cache::{Meta, report_key};
 use super::manifest::Manifest;
 use super::pages::{self, CopyError};
 use super::plan::{Plan, RouteUnit, shard_of};
-use super::results::{Row, read_rows};
 use crate::error::{Error, Result};
+use crate::results::{Row, read_rows};
 
 /// The manifest's path relative to the output folder `out` (both made absolute), recorded in a
 /// shard's `portfolio.json` so that `merge` finds the manifest without `--manifest`.

@@ -3,7 +3,7 @@
 //! page, reuse of unchanged runs, a baseline comparison, and shards that merge.
 //!
 //! Stages: [`manifest`] (TOML in) -> [`plan`] (combinations, rules, shard) -> [`run`] (rayon over
-//! routes; [`cache`] for reuse; [`route_report`] per route) -> [`results`] + [`index`] (+
+//! routes; [`cache`] for reuse; [`route_report`] per route) -> [`crate::results`] + [`index`] (+
 //! [`baseline`], [`plots`]) -> an output folder written to a temporary sibling and renamed into
 //! place. [`merge`] combines shard folders through the same last step.
 
@@ -15,15 +15,14 @@ pub mod merge;
 pub mod pages;
 pub mod plan;
 pub mod plots;
-pub use crate::results;
 pub mod route_report;
 pub mod run;
 
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::results::{self, Row};
 use cache::{META_FILE, Meta};
-use results::Row;
 
 /// An output folder being built: a temporary sibling of the target, renamed into place when
 /// everything is written, so a failed run leaves the previous output intact.

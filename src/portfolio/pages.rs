@@ -16,8 +16,8 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
-use super::manifest::hex;
 use crate::error::{Error, Result};
+use crate::text::hex;
 
 /// The record of a route folder's files.
 pub const SUMS_FILE: &str = "SHA256SUMS";

@@ -17,9 +17,10 @@ use std::str::FromStr;
 
 use sha2::{Digest, Sha256};
 
-use super::manifest::{Manifest, RouteEntry, hex};
+use super::manifest::{Manifest, RouteEntry};
 use crate::error::{Error, Result};
 use crate::model::Mode;
+use crate::text::hex;
 use crate::vehicle::Vehicle;
 
 /// Modes run when the manifest lists none, in the order of the thesis's mode tables.

@@ -15,12 +15,12 @@
 
 use std::path::Path;
 
-use super::results::Row;
 use crate::drive::LoadedInput;
 use crate::error::Error;
 use crate::job::{Plan as ReportPlan, choices, command_line};
 use crate::model::{Mode, RunResult, SimOptions, Trace, avm};
 use crate::report::{self, ReportInput, Run, SeedSpread};
+use crate::results::Row;
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 

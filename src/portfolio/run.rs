@@ -13,11 +13,11 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use super::cache::{Cache, RouteMeta, report_key};
 use super::pages::{self, CopyError};
 use super::plan::{Plan, RouteUnit};
-use super::results::Row;
 use super::route_report::{self, ComputedRun, RouteReportInput};
 use crate::drive::LoadedInput;
 use crate::error::Error;
 use crate::model::{SimOptions, avm};
+use crate::results::Row;
 
 /// What came out of one route.
 pub struct UnitOutcome {
@@ -71,7 +71,7 @@ impl Progress {
 
     fn unit_done(&self, unit: &RouteUnit, outcome: &UnitOutcome) {
         let done = self.done_units.fetch_add(1, Ordering::Relaxed) + 1;
-        let failed = outcome.rows.iter().filter(|r| r.status() != super::results::Status::Ok).count();
+        let failed = outcome.rows.iter().filter(|r| r.status() != crate::results::Status::Ok).count();
         match &self.bar {
             Some(bar) => {
                 bar.inc(unit.runs.len() as u64);
@@ -159,7 +159,7 @@ pub fn execute(plan: &Plan, cache: &Cache, out: &Path, force: bool) -> crate::er
     for outcome in outcomes {
         stats.runs += outcome.rows.len();
         stats.reused += outcome.reused;
-        stats.failed += outcome.rows.iter().filter(|r| r.status() != super::results::Status::Ok).count();
+        stats.failed += outcome.rows.iter().filter(|r| r.status() != crate::results::Status::Ok).count();
         if outcome.reused == outcome.rows.len() && !outcome.route.report.is_empty() {
             stats.reports_reused += 1;
         }

@@ -48,9 +48,7 @@ pub const MAX_NODES: usize = 100_000;
 /// 0.1 s and 80 km/h).
 pub const MAX_ROUTE_M: f64 = 5_000_000.0;
 
-/// Street classes are route data (sidecars name them); re-exported here because profiles
-/// are built from them.
-pub use crate::route::StreetClass;
+use crate::route::StreetClass;
 
 /// How stops are placed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -238,7 +236,7 @@ impl ProfileSpec {
 
     /// Parses and validates profile TOML.
     pub fn parse(text: &str, source: &str) -> Result<ProfileSpec> {
-        let spec: ProfileSpec = toml::from_str(text).map_err(|err| crate::vehicle::toml_error(source, text, &err))?;
+        let spec: ProfileSpec = toml::from_str(text).map_err(|err| crate::error::toml_error(source, text, &err))?;
         spec.validate(source)?;
         Ok(spec)
     }

@@ -19,6 +19,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Serialize;
 
+use crate::units::EARTH_RADIUS_M;
+
 /// Default chart size in px (the page scales SVGs down to its width).
 pub const WIDTH_PX: u32 = 900;
 pub const HEIGHT_PX: u32 = 300;
@@ -513,8 +515,6 @@ pub struct TrackPart {
     pub points_m: Vec<(f64, f64)>,
 }
 
-pub use crate::route::view::{EARTH_RADIUS_M, project_m};
-
 /// Keeps points at least `min_step` apart (plus the last), a cheap decimation for polylines
 /// drawn at a known scale.
 pub fn thin_polyline(points: &[(f64, f64)], min_step: f64) -> Vec<(f64, f64)> {
@@ -914,7 +914,7 @@ mod tests {
 
     #[test]
     fn projection_and_helpers() {
-        let (x, y) = project_m(35.0, 137.001, 35.0, 137.0);
+        let (x, y) = crate::route::view::project_m(35.0, 137.001, 35.0, 137.0);
         assert!((x - 91.2).abs() < 0.5 && y.abs() < 1e-9, "{x}");
         assert_eq!(nice_length(3700.0), 2000.0);
         assert_eq!(nice_length(0.6), 0.5);

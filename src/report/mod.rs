@@ -29,13 +29,13 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 
 use crate::cycle::Cycle;
-use crate::drive::{LoadedInput, Trace as DriveTrace};
+use crate::drive::LoadedInput;
 use crate::error::Result;
+use crate::ingest::source::SourceFile;
 use crate::model::{RunResult, Trace};
+use crate::route::view::{RouteFacts, RouteView};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
-pub use crate::ingest::source::SourceFile;
-pub use crate::route::view::{RouteFacts, RouteView, VIEW_POINTS, envelope_indices};
 
 /// One simulated run: vehicle, result and the per-step trace.
 #[derive(Debug, Clone)]
@@ -70,25 +70,6 @@ impl DriveRuns {
                 profile: d.profile.clone(),
                 part: d.part,
                 cycle: d.cycle().clone(),
-                runs: Vec::new(),
-            })
-            .collect()
-    }
-
-    /// Moves the drives out into empty [`DriveRuns`] (no copy of a long drive's
-    /// trace); the input keeps its other fields.
-    pub fn take_from(input: &mut LoadedInput) -> Vec<DriveRuns> {
-        std::mem::take(&mut input.drives)
-            .into_iter()
-            .map(|d| DriveRuns {
-                label: d.label,
-                column: d.column,
-                profile: d.profile,
-                part: d.part,
-                cycle: match d.trace {
-                    DriveTrace::Synthetic(built) => built.cycle,
-                    DriveTrace::Plain(cycle) => cycle,
-                },
                 runs: Vec::new(),
             })
             .collect()
@@ -188,13 +169,6 @@ impl Rendered {
     }
 }
 
-/// The lines in first-seen order without repeats (warnings raised alike by several profiles
-/// of one route are shown once, on stderr and on the page).
-pub fn unique_lines(lines: &[String]) -> Vec<String> {
-    let mut seen = std::collections::HashSet::new();
-    lines.iter().filter(|l| seen.insert(l.trim().to_string())).cloned().collect()
-}
-
 /// Renders the page and the result files.
 pub fn render(input: &ReportInput) -> anyhow::Result<Rendered> {
     let page = page::page(input)?;
@@ -202,4 +176,3 @@ pub fn render(input: &ReportInput) -> anyhow::Result<Rendered> {
     let frame = files::results_frame(input).context("building the results table")?;
     Ok(Rendered { html, results_csv: frame.0, results_parquet: frame.1, run_json: files::run_json(input)? })
 }
-

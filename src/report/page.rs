@@ -6,7 +6,8 @@ use super::sections::{
     ChartBlock, DriveSection, LtmSection, RouteSection, drive_section, ltm_section, route_section, steady_section,
 };
 use super::tables::{self, RunRow, Table, run_label};
-use super::{ReportInput, RouteView, unique_lines};
+use super::{ReportInput, RouteView};
+use crate::text::unique_lines;
 use crate::cycle::KeyData;
 use crate::model::{Mode, RunResult};
 use crate::scenario::{Grid, Scenario};

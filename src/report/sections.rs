@@ -58,7 +58,7 @@ pub(super) fn route_section(view: &RouteView) -> anyhow::Result<RouteSection> {
     let n = view.lat_deg.len();
     let lat0 = view.lat_deg.iter().sum::<f64>() / n as f64;
     let lon0 = view.lon_deg.iter().sum::<f64>() / n as f64;
-    let project = |k: usize| charts::project_m(view.lat_deg[k], view.lon_deg[k], lat0, lon0);
+    let project = |k: usize| crate::route::view::project_m(view.lat_deg[k], view.lon_deg[k], lat0, lon0);
     // Points closer than a 4000th of the track's extent are below a pixel on the map: thin
     // while projecting, so a track of millions of points never exists twice in memory.
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -270,10 +270,10 @@ fn run_section(drive_idx: usize, run_idx: usize, r: &RunResult, t: &Trace, grid:
 pub(super) fn steady_section(input: &ReportInput) -> anyhow::Result<(Vec<ChartBlock>, Table)> {
     let mut levels = vec![350.0];
     let scenario_aux = input.scenario.aux_total_w();
-    if (scenario_aux - 350.0).abs() > 1.0 && (scenario_aux - steady::FULL_AUX_W).abs() > 1.0 {
+    if (scenario_aux - 350.0).abs() > 1.0 && (scenario_aux - crate::scenario::FULL_AUX_W).abs() > 1.0 {
         levels.push(scenario_aux);
     }
-    levels.push(steady::FULL_AUX_W);
+    levels.push(crate::scenario::FULL_AUX_W);
     let mut blocks = Vec::new();
     let mut all_curves = Vec::new();
     for vehicle in &input.vehicles {

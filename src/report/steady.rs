@@ -25,8 +25,6 @@ pub const MIN_SPEED_KMH: f64 = 5.0;
 pub const MAX_SPEED_KMH: f64 = 160.0;
 /// Speed step of the curves, km/h.
 pub const STEP_KMH: f64 = 1.0;
-/// Full auxiliary power of thesis Table 2 (`scenario::FULL_AUX_W`).
-pub use crate::scenario::FULL_AUX_W;
 
 /// Consumption over constant speed for one vehicle, mode and auxiliary power.
 #[derive(Debug, Clone, PartialEq)]
@@ -138,7 +136,7 @@ mod tests {
         let scenario = Scenario::real_drive();
         let x5 = Vehicle::resolve("x5-40e").unwrap();
         let (v_ev_low, _) = steady_curve(&x5, &scenario, Mode::Electric, 350.0).minimum().unwrap();
-        let (v_ev_high, _) = steady_curve(&x5, &scenario, Mode::Electric, FULL_AUX_W).minimum().unwrap();
+        let (v_ev_high, _) = steady_curve(&x5, &scenario, Mode::Electric, crate::scenario::FULL_AUX_W).minimum().unwrap();
         let (v_ice_low, _) = steady_curve(&x5, &scenario, Mode::Ice, 350.0).minimum().unwrap();
         assert!(v_ev_high > v_ev_low, "{v_ev_low} {v_ev_high}");
         // Thesis Figs. 3-4: the EV's minimum is at a lower speed than the ICE's.

@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::cycle::KeyData;
 use crate::model::{Mode, RunResult};
+use crate::route::view::RouteFacts;
 use crate::scenario::Grid;
 
 /// One table, already formatted.
@@ -90,8 +91,6 @@ pub struct RunRow<'a> {
     pub drive: &'a str,
     pub result: &'a RunResult,
 }
-
-pub use crate::route::view::RouteFacts;
 
 /// A run's name on the page: vehicle and mode ("x5-40e plug-in hybrid").
 pub fn run_label(r: &RunResult) -> String {

@@ -9,9 +9,7 @@
 //! acceleration bound [`CurveOptions::lateral_accel_mps2`].
 
 use super::Route;
-
-/// Mean Earth radius for the local chart, m (IUGG).
-const EARTH_RADIUS_M: f64 = 6_371_008.8;
+use crate::units::EARTH_RADIUS_M;
 
 /// Curve speed parameters (stated defaults, ARCHITECTURE.md's readings table).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -27,9 +27,7 @@
 //! Everything here is a deterministic function of the fixes; nothing is read or printed.
 
 use crate::cycle::GradeProfile;
-
-/// Mean Earth radius used for the local chart, m (IUGG).
-const EARTH_RADIUS_M: f64 = 6_371_008.8;
+use crate::units::EARTH_RADIUS_M;
 
 /// One fix of a recording: time, position and what the device measured besides.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -66,7 +66,7 @@ impl Sidecar {
     }
 
     pub fn parse(text: &str, source: &str) -> Result<Sidecar> {
-        let car: Sidecar = toml::from_str(text).map_err(|err| crate::vehicle::toml_error(source, text, &err))?;
+        let car: Sidecar = toml::from_str(text).map_err(|err| crate::error::toml_error(source, text, &err))?;
         for class in &car.classes {
             class.validate(source)?;
         }

@@ -2,6 +2,8 @@
 //! number of points: owned by the route layer, so the drive layer fills it and the report only
 //! draws it.
 
+use crate::units::EARTH_RADIUS_M;
+
 /// Route facts shown under the key data (thesis Table 9's height rows).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RouteFacts {
@@ -109,8 +111,6 @@ impl RouteView {
     }
 }
 
-/// Mean Earth radius of the local projection, m (IUGG).
-pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
 
 /// Local equirectangular projection around (`lat0_deg`, `lon0_deg`): metres east and north.
 /// Adequate for drawing a route and for simplifying it (distortion below 0.1 % over 20 km);

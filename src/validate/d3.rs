@@ -21,7 +21,7 @@
 
 use std::path::Path;
 
-use crate::cycle::NEGATIVE_NOISE_KMH;
+use crate::ingest::NEGATIVE_NOISE_KMH;
 use crate::error::{Error, Result};
 use crate::input_file::read_input_text;
 use crate::text::{bounded, quote};

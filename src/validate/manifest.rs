@@ -98,7 +98,7 @@ pub fn read(path: &Path) -> Result<Vec<Entry>> {
 
 /// Parses TOML manifest text.
 pub fn parse_toml(text: &str, source: &str) -> Result<Vec<Entry>> {
-    let manifest: TomlManifest = toml::from_str(text).map_err(|err| crate::vehicle::toml_error(source, text, &err))?;
+    let manifest: TomlManifest = toml::from_str(text).map_err(|err| crate::error::toml_error(source, text, &err))?;
     manifest
         .tests
         .into_iter()

@@ -1,4 +1,4 @@
-//! Unit tests of the GPX readers, kept beside the module in their own file.
+//! Unit tests of the GPX reader, kept beside the module in their own file.
 
 use super::*;
 
@@ -13,7 +13,7 @@ const TRACK: &str = r#"<?xml version="1.0"?>
 #[test]
 fn reads_a_track_in_one_pass() {
     let route = parse_gpx(TRACK.as_bytes(), "t.gpx", "t").unwrap();
-    assert_eq!(route.reader, GpxReader::Streaming);
+    assert_eq!(route.reader, READ_WHOLE);
     assert_eq!(route.points.len(), 3);
     assert_eq!(route.segment_starts, vec![0, 2]);
     assert_eq!(route.name, "A & B");
@@ -154,12 +154,13 @@ fn large_files_are_streamed_from_disk_with_the_same_points_and_line_numbers() {
         text.push_str("</trkseg></trk>\n");
     }
     text.push_str("</gpx>\n");
-    assert!(text.len() > CRATE_MAX_BYTES, "{} bytes: not a large file", text.len());
+    assert!(text.len() > READ_WHOLE_MAX_BYTES, "{} bytes: not a large file", text.len());
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("big.gpx");
     std::fs::write(&path, &text).unwrap();
     let streamed = load_gpx(&path).unwrap();
     let in_memory = parse_gpx(text.as_bytes(), &path.display().to_string(), "big").unwrap();
+    assert_eq!((streamed.reader.as_str(), in_memory.reader.as_str()), (STREAMED, READ_WHOLE));
     assert_eq!(streamed.points, in_memory.points);
     assert_eq!(streamed.parts, in_memory.parts);
     assert_eq!(streamed.segment_starts, vec![0, 4000]);

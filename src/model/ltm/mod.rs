@@ -41,7 +41,7 @@ use crate::scenario::Scenario;
 use crate::units::{j_to_kwh, kwh_to_j};
 use crate::vehicle::Vehicle;
 
-pub use crate::vehicle::drivetrain::{Drivetrain, InverterLossModel, MapFiles, MotorLossModel, RAD_PER_S_PER_RPM};
+use crate::vehicle::drivetrain::{Drivetrain, RAD_PER_S_PER_RPM};
 use maps::{Axis, EfficiencyMap, Grid2};
 
 /// Speed nodes of the generated motor maps (0 to the maximum speed).

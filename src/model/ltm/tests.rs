@@ -4,6 +4,7 @@
 use super::*;
 use crate::cycle::{DriveKind, GradeProfile};
 use crate::units::kmh_to_mps;
+use crate::vehicle::drivetrain::MapFiles;
 
 fn leaf() -> Vehicle {
     Vehicle::resolve("leaf-ze0").unwrap()
