@@ -9,7 +9,9 @@
 //! use routes2report::{cycle::Cycle, model::{Mode, SimOptions, avm}, scenario::Scenario, vehicle::Vehicle};
 //! let leaf = Vehicle::resolve("leaf-ze0").unwrap();
 //! let (result, _) = avm::simulate(&leaf, &Scenario::test_cycle(), Mode::Electric, &Cycle::nedc(), &SimOptions::default()).unwrap();
-//! assert!(result.kwh_per_100km > 10.0 && result.kwh_per_100km < 20.0);
+//! // What Eqs. 1-10 give for the Leaf on NEDC (13.864 kWh/100 km; the run is deterministic, so
+//! // 1e-6 relative only allows a reordering of floating-point sums).
+//! assert!((result.kwh_per_100km / 13.864_395_947 - 1.0).abs() < 1e-6, "{}", result.kwh_per_100km);
 //! ```
 
 pub mod cli;

@@ -402,23 +402,25 @@ fn a_full_disk_keeps_the_previous_output_and_exits_3() {
     assert_eq!(merge(ws.path(), "merged").status.code(), Some(1), "with room it merges");
 }
 
-/// A tmpfs of `kib` KiB mounted on `dir` (a real full disk: ENOSPC), unmounted on drop; `None`
-/// where mounting is not allowed (no privileges), with a note.
+/// A tmpfs of `kib` KiB mounted on `dir` (a real full disk: ENOSPC), unmounted on drop. Panics
+/// saying why where mounting is not allowed: the test that needs it is `#[ignore = "needs root
+/// ..."]`, so it is counted as ignored where it cannot run and fails, never passes, when it is
+/// run there anyway (`.ci/run` runs it in its ignored pass as root).
 struct Tmpfs(std::path::PathBuf);
 
 impl Tmpfs {
-    fn mount(dir: &Path, kib: u64) -> Option<Tmpfs> {
+    fn mount(dir: &Path, kib: u64) -> Tmpfs {
         std::fs::create_dir_all(dir).unwrap();
         let options = format!("size={kib}k");
-        let ok = Command::new("mount")
-            .args(["-t", "tmpfs", "-o", &options, "tmpfs"])
-            .arg(dir)
-            .output()
-            .is_ok_and(|o| o.status.success());
-        if !ok {
-            eprintln!("note: cannot mount a tmpfs here (no privileges): the ENOSPC part is left out");
+        let output = Command::new("mount").args(["-t", "tmpfs", "-o", &options, "tmpfs"]).arg(dir).output();
+        match output {
+            Ok(o) if o.status.success() => Tmpfs(dir.to_path_buf()),
+            Ok(o) => panic!(
+                "cannot mount a tmpfs here ({}): this test needs root; run it as root or leave it ignored",
+                String::from_utf8_lossy(&o.stderr).trim()
+            ),
+            Err(err) => panic!("cannot run mount ({err}): this test needs root and mount(8)"),
         }
-        ok.then(|| Tmpfs(dir.to_path_buf()))
     }
 }
 
@@ -429,11 +431,12 @@ impl Drop for Tmpfs {
 }
 
 #[test]
+#[ignore = "needs root: mounts a tmpfs (run by .ci/run's ignored pass as root)"]
 fn a_portfolio_on_a_full_or_read_only_tmpfs_keeps_the_previous_output_and_exits_3() {
     let dir = tempfile::tempdir().unwrap();
     let disk = dir.path().join("disk");
     // Room for one night's output (about 1.8 MB: three route pages of about 0.6 MB) and not two.
-    let Some(_mounted) = Tmpfs::mount(&disk, 2600) else { return };
+    let _mounted = Tmpfs::mount(&disk, 2600);
     copy_tree(&root().join("fixtures/portfolio"), &disk.join("nightly"));
     let first = run_in(&disk, &["portfolio", "nightly/portfolio.toml", "--out", "night"]);
     assert_eq!(first.status.code(), Some(1), "{}", stderr(&first));

@@ -21,7 +21,12 @@ fn simulate_ltm_json_has_the_avm_fields_and_the_ltm_details() {
     let km_per_kwh = v["km_per_kwh"].as_f64().unwrap();
     let kwh_per_100km = v["kwh_per_100km"].as_f64().unwrap();
     assert!((km_per_kwh * kwh_per_100km - 100.0).abs() < 1e-9);
-    assert!(kwh_per_100km > 8.0 && kwh_per_100km < 16.0, "{kwh_per_100km}");
+    // What the equations give for the Leaf on NEDC with the generated maps (pinned, not the
+    // thesis's cell): the run is deterministic (fixed 0.1 s step, no randomness, one thread per
+    // run), so only a reordering of floating-point sums may move it, by about 1e-13 over its
+    // 11,800 steps; 1e-6 relative is far above that and far below any change of physics (0.1 %
+    // of the mass moves it by about 1e-4). A deliberate change of the model updates the number.
+    assert!((kwh_per_100km / 12.221_581_808 - 1.0).abs() < 1e-6, "{kwh_per_100km}");
     let ltm = &v["ltm"];
     assert!(ltm["motor_maps"].as_str().unwrap().contains("generated from the loss model"));
     assert!(ltm["inverter_loss_kwh"].as_f64().unwrap() > 0.0);
@@ -200,6 +205,51 @@ fn vehicle_file_maps_are_relative_to_the_file() {
         "json",
     ]);
     assert!(v["ltm"]["motor_maps"].as_str().unwrap().contains("motor.csv"));
-    // A flat 90 % map: the motor losses are 1/0.9 - 1 of the motoring shaft energy (plus generating).
-    assert!(v["ltm"]["motor_loss_kwh"].as_f64().unwrap() > 0.0);
+    // A flat 90 % map (also the generating map, which defaults to the motoring one). The map
+    // becomes a loss table at its four nodes, loss = ω T (1/η - 1) motoring and ω T (1 - η)
+    // generating; ω T is bilinear in (rpm, T), so the table's bilinear interpolation gives
+    // exactly ω_c T_c (1/0.9 - 1) = ω_c T_c / 9 motoring and ω_c |T_c| / 10 generating, with rpm
+    // and |T| clamped to the nodes ([100, 12000] rpm, [10, 300] N m), and nothing at zero torque
+    // (the inverter does not switch). Summed over the run's operating points (dt = 0.1 s), that
+    // is the reported motor loss to round-off.
+    let vehicle = routes2report::vehicle::Vehicle::resolve(vehicle.to_str().unwrap()).unwrap();
+    let mut points = OperatingPoints(Vec::new());
+    let scenario = routes2report::scenario::Scenario::test_cycle();
+    let cycle = routes2report::cycle::Cycle::nedc();
+    let dt_s = routes2report::cycle::DEFAULT_STEP_S;
+    let electric = routes2report::model::Mode::Electric;
+    let result =
+        routes2report::model::ltm::simulate_recorded(&vehicle, &scenario, electric, &cycle, dt_s, &mut points).unwrap();
+    let rad_per_s_per_rpm = 2.0 * std::f64::consts::PI / 60.0;
+    let derived_j: f64 = points
+        .0
+        .iter()
+        .map(|&(rpm, torque_nm)| {
+            let omega = rpm.clamp(100.0, 12000.0) * rad_per_s_per_rpm;
+            let t = torque_nm.abs().clamp(10.0, 300.0);
+            let share = if torque_nm > 0.0 {
+                1.0 / 0.9 - 1.0
+            } else if torque_nm < 0.0 {
+                1.0 - 0.9
+            } else {
+                0.0
+            };
+            omega * t * share * dt_s
+        })
+        .sum();
+    let derived_kwh = derived_j / 3.6e6;
+    let reported = v["ltm"]["motor_loss_kwh"].as_f64().unwrap();
+    assert_eq!(result.ltm.as_ref().unwrap().motor_loss_kwh, reported, "library and command agree");
+    assert!(derived_kwh > 0.1, "{derived_kwh} kWh: the drive uses the motor");
+    let relative = (reported - derived_kwh).abs() / derived_kwh;
+    assert!(relative <= 1e-9, "motor loss {reported} kWh, derived {derived_kwh} kWh");
+}
+
+/// The motor's operating points of every step, in order: (rpm, N m).
+struct OperatingPoints(Vec<(f64, f64)>);
+
+impl routes2report::model::Recorder<routes2report::model::ltm::LtmStep> for OperatingPoints {
+    fn record(&mut self, step: &routes2report::model::ltm::LtmStep) {
+        self.0.push((step.motor_speed_rpm, step.motor_torque_nm));
+    }
 }

@@ -98,7 +98,36 @@ fn main_job_streams_a_long_measured_drive_into_a_small_page() {
     let (page, csv, warnings) = bounded_report(&path);
     assert!(page.contains("RWD"));
     assert!(warnings.contains("bridged at standstill") && warnings.contains("merged"), "{warnings}");
-    assert!(csv.lines().count() >= 6, "{csv}");
+    // One row per vehicle x mode of the default run (the Leaf electric, the X5 in its four modes)
+    // and the LTM comparison pair, in that order, all on the one measured drive.
+    let mut reader = csv::Reader::from_reader(csv.as_bytes());
+    let header = reader.headers().unwrap().clone();
+    let column = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let (drive, scenario, model, vehicle, mode, status) =
+        (column("drive"), column("scenario"), column("model"), column("vehicle"), column("mode"), column("status"));
+    let (distance, duration) = (column("distance_km"), column("duration_s"));
+    let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
+    let got: Vec<[&str; 6]> =
+        rows.iter().map(|r| [&r[drive], &r[scenario], &r[model], &r[vehicle], &r[mode], &r[status]]).collect();
+    assert_eq!(
+        got,
+        [
+            ["RWD", "real-drive", "avm", "leaf-ze0", "electric", "incomplete"],
+            ["RWD", "real-drive", "avm", "x5-40e", "electric", "incomplete"],
+            ["RWD", "real-drive", "avm", "x5-40e", "plugin", "ok"],
+            ["RWD", "real-drive", "avm", "x5-40e", "hybrid", "ok"],
+            ["RWD", "real-drive", "avm", "x5-40e", "ice", "ok"],
+            ["RWD", "real-drive", "ltm", "leaf-ze0", "electric", "incomplete"],
+            ["RWD", "real-drive+ltm-aux-loads", "ltm", "leaf-ze0", "electric", "incomplete"],
+        ],
+        "{csv}"
+    );
+    // The runs that finish drive the whole trace: 100 lobes of 60 km/h x sin over 240 s, each
+    // (60 / 3.6) x (2 / pi) x 240 = 2546.48 m, in 29,999.9 s plus the 20 s standstill gap.
+    for row in rows.iter().filter(|r| &r[status] == "ok") {
+        let (km, s): (f64, f64) = (row[distance].parse().unwrap(), row[duration].parse().unwrap());
+        assert!((km - 254.648).abs() < 0.01 && (s - 30_019.9).abs() < 1e-6, "{km} km, {s} s");
+    }
 }
 
 #[test]

@@ -797,9 +797,34 @@ mod tests {
         assert_eq!(a.stops, b.stops);
         assert_eq!(a.cycle.speed_mps, b.cycle.speed_mps);
         assert_ne!(a.stops, c.stops);
-        // Mean spacing is near the class's: 7000 m / 300 m = 23 expected main stops.
+        // 7000 m of `main` at a mean spacing of 300 m: 23.3 stops expected; seed 42 draws 21
+        // (ChaCha8: the same on every platform). The statistics are checked below.
         let main = a.stops.iter().filter(|s| s.class == "main").count();
-        assert!((8..=45).contains(&main), "{main}");
+        assert_eq!(main, 21, "seed 42");
+    }
+
+    /// Random stops are a Poisson process: the count on 7000 m of `main` at 300 m mean spacing
+    /// is Poisson with λ = 23.33, mean and variance λ. Over S = 400 seeds the mean count has a
+    /// standard deviation of sqrt(λ / S) = 0.24 and the sample variance one of about
+    /// sqrt((λ + 2 λ²) / S) = 1.67 (a Poisson's fourth central moment is λ + 3 λ²); both must be
+    /// within 5 of their standard deviations. Fixed stops (variance 0) or a spacing off by 5 %
+    /// (mean off by 1.2) fail it.
+    #[test]
+    fn random_stop_counts_have_the_poisson_mean_and_variance() {
+        let route = straight_route(&[(0.0, 2000.0, "small"), (2000.0, 9000.0, "main")]);
+        let spec = ProfileSpec::preset("p2-random").unwrap();
+        let (_, ranges) = class_table(&route, &spec).unwrap();
+        let seeds = 400u64;
+        let main_stops =
+            |seed| place_stops(&ranges, StopMode::Random, seed).iter().filter(|s| s.class == "main").count();
+        let counts: Vec<f64> = (0..seeds).map(|seed| main_stops(seed) as f64).collect();
+        let lambda = 7000.0 / 300.0;
+        let n = seeds as f64;
+        let mean = counts.iter().sum::<f64>() / n;
+        let variance = counts.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        assert!((mean - lambda).abs() < 5.0 * (lambda / n).sqrt(), "mean {mean}, λ {lambda}");
+        let variance_sd = ((lambda + 2.0 * lambda * lambda) / n).sqrt();
+        assert!((variance - lambda).abs() < 5.0 * variance_sd, "variance {variance}, λ {lambda}");
     }
 
     #[test]

@@ -47,7 +47,7 @@ pub struct Fix {
 pub struct FilterOptions {
     /// Standard deviation of a fix's horizontal error per axis, m (phones: 3-5 m; larger
     /// than the white part because the error is correlated over tens of seconds). The defaults
-    /// were chosen by the parameter scan `noisy_scan` in `tests/drives.rs`: jerk 0.1-1 x
+    /// were chosen by the parameter scan `examples/noisy_scan.rs`: jerk 0.1-1 x
     /// sigma 3-6 m on eight recordings of WLTC 3b at 1, 3, 5 and 10 s logging; 0.5 and 6 m
     /// kept every energy within 1.9 %, fuel within 3.0 %, distance within 0.9 %.
     pub position_sigma_m: f64,
@@ -67,7 +67,7 @@ pub struct FilterOptions {
     /// Take the smoothed velocity variance off the speed's magnitude (its upward bias). Off by
     /// default: between sparse fixes the variance is the interpolation's uncertainty, not
     /// noise, and taking it off lost 2.5 % of the distance at 10 s logging (the scan in
-    /// `tests/drives.rs`, `noisy_scan`).
+    /// `examples/noisy_scan.rs`).
     pub speed_bias_correction: bool,
     /// Largest acceleration and deceleration of the output speed, m/s² (a passenger car's
     /// full-throttle average is 3-4 m/s²; what needs more is filter noise, not the drive).
@@ -501,7 +501,7 @@ pub struct HeightOptions {
     pub grid_step_m: f64,
     /// Centred moving-average window over distance, m (GPS altitude errors last tens of
     /// seconds, hundreds of metres at road speed: longer than a route's 200 m). Chosen with
-    /// [`HeightOptions::grade_baseline_m`] by the scan `noisy_scan` in `tests/drives.rs` over
+    /// [`HeightOptions::grade_baseline_m`] by the scan `examples/noisy_scan.rs` over
     /// eight recordings (5 m vertical noise correlated over 20 s): 300 m / 400 m kept energy
     /// within 2.0 %, X5 fuel within 2.5 % and the grade 1 point above the road's; 400 / 400
     /// biased fuel low (-2.9 %: hills flattened), 200 / 400 let the grade 1.4 points over,
