@@ -330,6 +330,33 @@ fn architecture_md_lists_the_same_layers() {
     }
 }
 
+/// Issue 28: ARCHITECTURE.md is a map, not a notebook: no line over 200 characters (a reading's
+/// cell is one sentence; measurements go to CHANGELOG.md or an example's output).
+#[test]
+fn architecture_md_has_no_line_over_200_characters() {
+    let text = std::fs::read_to_string(crate::util::root().join("ARCHITECTURE.md")).unwrap();
+    let long = long_lines(&text, 200);
+    assert!(long.is_empty(), "ARCHITECTURE.md lines over 200 characters:\n{}", long.join("\n"));
+}
+
+/// The lines of `text` longer than `max` characters (not bytes), as `line N: M characters`.
+fn long_lines(text: &str, max: usize) -> Vec<String> {
+    text.lines()
+        .enumerate()
+        .map(|(k, line)| (k + 1, line.chars().count()))
+        .filter(|&(_, n)| n > max)
+        .map(|(k, n)| format!("line {k}: {n} characters"))
+        .collect()
+}
+
+#[test]
+fn the_line_check_counts_characters_and_names_the_line() {
+    let ok = format!("{}\n{}\n", "a".repeat(200), "é".repeat(200));
+    assert!(long_lines(&ok, 200).is_empty(), "200 characters (400 bytes of é) pass");
+    let text = format!("short\n{}\n", "x".repeat(201));
+    assert_eq!(long_lines(&text, 200), ["line 2: 201 characters"]);
+}
+
 /// A test of the test: a small tree with an upward import and a circle is refused, with the
 /// file and line named; the same tree without them passes.
 #[test]
