@@ -25,10 +25,49 @@ pub enum Grid {
     Japan,
     /// 0.219 kg CO2-eq/kWh (Table 1, thesis basis).
     Austria,
-    /// A row of the country table (its lower-case ISO code).
-    Country(&'static str),
+    /// A row of the country table: only [`Grid::country`] (and so the parser) makes one, from
+    /// a code the table has, so a grid's factor is never unknown.
+    Country(CountryGrid),
     /// A user's factor, in g CO2-eq per MWh (an integer, so grids stay comparable and hashable).
     Custom { g_per_mwh: u32 },
+}
+
+/// A row of the grid-factor table, as a grid. The field is private: an unknown code is refused
+/// where it is parsed (exit 2 naming it and the known codes), never carried as a missing factor.
+#[derive(Debug, Clone, Copy)]
+pub struct CountryGrid(&'static crate::grid_factors::GridFactor);
+
+impl CountryGrid {
+    /// The table's lower-case ISO code.
+    pub fn code(self) -> &'static str {
+        self.0.code
+    }
+}
+
+impl PartialEq for CountryGrid {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.code == other.0.code
+    }
+}
+
+impl Eq for CountryGrid {}
+
+impl std::hash::Hash for CountryGrid {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        self.0.code.hash(state);
+    }
+}
+
+impl PartialOrd for CountryGrid {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for CountryGrid {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.code.cmp(other.0.code)
+    }
 }
 
 impl Grid {
@@ -49,8 +88,7 @@ impl Grid {
     /// The grid of a country code or name, when the table has it (Ember's row; the thesis's
     /// factors are the named grids `japan` and `austria`).
     pub fn country(code: &str) -> Option<Grid> {
-        let row = crate::grid_factors::by_code(code)?;
-        Some(Grid::Country(row.code))
+        crate::grid_factors::by_code(code).map(|row| Grid::Country(CountryGrid(row)))
     }
 
     /// The factor with its source and year.
@@ -59,14 +97,7 @@ impl Grid {
         match self {
             Grid::Japan => THESIS_JAPAN,
             Grid::Austria => THESIS_AUSTRIA,
-            Grid::Country(code) => crate::grid_factors::by_code(code).copied().unwrap_or(GridFactor {
-                code: "unknown",
-                country: "unknown",
-                kg_per_kwh: f64::NAN,
-                year: 0,
-                source: "none",
-                per_grid_kwh: true,
-            }),
+            Grid::Country(row) => *row.0,
             Grid::Custom { g_per_mwh } => GridFactor {
                 code: "custom",
                 country: "given",

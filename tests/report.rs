@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use routes2report::cycle::{Cycle, KeyData};
-use routes2report::model::{Mode, ModelKind, RunResult, SimOptions, avm};
 use routes2report::ingest::source::SourceFile;
+use routes2report::model::{Mode, ModelKind, RunResult, SimOptions, avm};
 use routes2report::report::{self, DriveRuns, ReportInput, Run, tables};
 use routes2report::route::view::{RouteFacts, RouteView};
 use routes2report::scenario::{Grid, Scenario};
@@ -1019,6 +1019,34 @@ fn grids_lists_the_codes_and_a_bad_grid_names_them() {
     let message = stderr(&bad);
     assert!(
         message.contains("routes2report grids") && message.contains("japan, austria, ") && message.contains(" fr,"),
+        "{message}"
+    );
+}
+
+/// Issue 28: an unknown grid code in a file (a scenario's `grid`, a sidecar's `region`) is refused
+/// where it is read, naming the file, the line, the code and the known codes; no grid of an
+/// unknown code exists to carry a missing factor into a run.
+#[test]
+fn an_unknown_grid_code_in_a_file_is_refused_where_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = stdout(&run(&["scenario", "real-drive"])).replace("grid = \"japan\"", "grid = \"xx\"");
+    let line = scenario.lines().position(|l| l == "grid = \"xx\"").expect("the scenario has a grid line") + 1;
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, scenario).unwrap();
+    let bad = run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--scenario", path.to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
+    let message = stderr(&bad);
+    assert!(message.contains(&format!("bad.toml: line {line}")) && message.contains("xx"), "{message}");
+    assert!(message.contains("japan, austria, ") && message.contains(" fr,"), "{message}");
+    // A route's sidecar with an unknown region.
+    std::fs::copy(root().join("routes/nagoya.gpx"), dir.path().join("r.gpx")).unwrap();
+    std::fs::write(dir.path().join("r.toml"), "region = \"zz\"\n").unwrap();
+    let route = dir.path().join("r.gpx");
+    let bad = run(&["simulate", "--cycle", route.to_str().unwrap(), "--vehicle", "leaf-ze0"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
+    let message = stderr(&bad);
+    assert!(
+        message.contains("r.toml: line 1") && message.contains("zz") && message.contains("japan, austria, "),
         "{message}"
     );
 }

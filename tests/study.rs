@@ -47,7 +47,7 @@ impl DriveSource for TestDrives {
         Ok(match drive {
             DriveId::Nedc => Availability::Available(Cycle::nedc()),
             DriveId::Jc08 => some(&self.jc08),
-            DriveId::Rwd => some(&self.rwd),
+            DriveId::RealWorldDrive => some(&self.rwd),
             DriveId::Sdp(_) => Availability::Missing("no route in this test".into()),
             DriveId::ConstantKmh(v) => Availability::Available(routes2report::study::constant_speed_cycle(v)?),
         })
@@ -175,8 +175,10 @@ fn ec_grid(def: StudyDef, source: &dyn DriveSource) -> Vec<Vec<Option<f64>>> {
 
 /// A one-table study: rows are parameter values (`change(row)`), columns mode x drive.
 fn sweep(values: &[f64], change: impl Fn(f64) -> Vec<Change>) -> StudyDef {
-    let columns: Vec<(Mode, DriveId)> =
-        Mode::ALL.iter().flat_map(|&m| [DriveId::Nedc, DriveId::Jc08, DriveId::Rwd].map(|d| (m, d))).collect();
+    let columns: Vec<(Mode, DriveId)> = Mode::ALL
+        .iter()
+        .flat_map(|&m| [DriveId::Nedc, DriveId::Jc08, DriveId::RealWorldDrive].map(|d| (m, d)))
+        .collect();
     let table = TableDef::grid(
         "sweep",
         "sweep",

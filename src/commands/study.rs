@@ -66,7 +66,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<ExitCode> {
     // stated on the page and is not an error.
     let mut missing: Vec<String> = Vec::new();
     for outcome in &outcomes {
-        for drive in outcome.drives.iter().filter(|d| !d.available && d.id != DriveId::Rwd) {
+        for drive in outcome.drives.iter().filter(|d| !d.available && d.id != DriveId::RealWorldDrive) {
             let line = format!("{}: {}", drive.id.label(), drive.source);
             if !missing.contains(&line) {
                 missing.push(line);
@@ -144,7 +144,7 @@ impl DriveSource for CliDrives {
                      beside the executable); pass --cycle FILE.csv"
                 )))
             }
-            DriveId::Rwd => match &self.measured {
+            DriveId::RealWorldDrive => match &self.measured {
                 Some(path) => {
                     let arg = path.to_string_lossy();
                     let mut cycle = crate::drive::first_cycle(&arg, &self.drive_options(None, None))?;

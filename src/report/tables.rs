@@ -305,7 +305,7 @@ pub fn grid_label(grid: Grid) -> &'static str {
     match grid {
         Grid::Japan => "Japanese",
         Grid::Austria => "Austrian",
-        Grid::Country(code) => crate::grid_factors::by_code(code).map(|f| f.country).unwrap_or("unknown"),
+        Grid::Country(_) => grid.factor().country,
         Grid::Custom { .. } => "custom",
     }
 }

@@ -665,9 +665,9 @@ mod tests {
         assert_eq!(class_for_type("Motorway"), Some("highway"));
         assert_eq!(class_for_type("main_street"), Some("main"));
         assert_eq!(class_for_type("hiking"), None);
-        assert_eq!(region_of(35.157, 136.926), Some(Grid::Country("jp")));
-        assert_eq!(region_of(48.2, 16.37), Some(Grid::Country("at")));
-        assert_eq!(region_of(51.3, 12.4), Some(Grid::Country("de")));
+        assert_eq!(region_of(35.157, 136.926).map(Grid::as_str), Some("jp"));
+        assert_eq!(region_of(48.2, 16.37).map(Grid::as_str), Some("at"));
+        assert_eq!(region_of(51.3, 12.4).map(Grid::as_str), Some("de"));
         assert_eq!(region_of(30.0, -40.0), None);
     }
 }

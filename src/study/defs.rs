@@ -34,7 +34,7 @@ pub fn all() -> Vec<StudyDef> {
 }
 
 /// The drives of Tables 12-14.
-const CYCLE_COLUMNS: [DriveId; 4] = [DriveId::Jc08, DriveId::Nedc, DriveId::Rwd, DriveId::Sdp(1)];
+const CYCLE_COLUMNS: [DriveId; 4] = [DriveId::Jc08, DriveId::Nedc, DriveId::RealWorldDrive, DriveId::Sdp(1)];
 
 /// Recuperation limit standing for "unlimited" (Table 21), kW: far above any braking power.
 pub const UNLIMITED_RECUPERATION_KW: f64 = 1.0e6;
@@ -222,7 +222,7 @@ pub fn efficiency() -> StudyDef {
                 sfcs.iter().map(|&b| Axis::new(format!("{b:.0} g/kWh"), b)).collect(),
                 vec![Part::Value(Metric::EcRate, 2), Part::ChangeVs { metric: Metric::EcRate, row: 1, col: 1 }],
                 |r, c| {
-                    RunSpec::new(VehicleId::X5, mode, DriveId::Rwd)
+                    RunSpec::new(VehicleId::X5, mode, DriveId::RealWorldDrive)
                         .with(Change::ElectricPathEfficiency(etas[r]))
                         .with(Change::SfcGPerKwh(sfcs[c]))
                 },
@@ -245,7 +245,7 @@ pub fn efficiency() -> StudyDef {
                 sfcs.iter().map(|&b| Axis::new(format!("{b:.1} g/kWh"), b)).collect(),
                 vec![Part::Value(Metric::EcRate, 3)],
                 move |r, c| {
-                    RunSpec::new(VehicleId::X5, mode, DriveId::Rwd)
+                    RunSpec::new(VehicleId::X5, mode, DriveId::RealWorldDrive)
                         .with(Change::ElectricPathEfficiency(etas[r]))
                         .with(Change::SfcGPerKwh(sfcs[c]))
                 },
@@ -287,7 +287,7 @@ pub fn efficiency() -> StudyDef {
 /// Table 16 and Fig. 20: X5 mass variation in plug-in mode.
 pub fn mass() -> StudyDef {
     let masses = [2377.0, 2615.0, 2853.0];
-    let drives = [DriveId::Rwd, DriveId::Sdp(2)];
+    let drives = [DriveId::RealWorldDrive, DriveId::Sdp(2)];
     let table = TableDef::grid(
         "table16",
         "Table 16: mass variation, plug-in hybrid mode",
@@ -317,9 +317,9 @@ pub fn mass() -> StudyDef {
 /// Table 17 and Figs. 21-22: auxiliary power variation.
 pub fn aux() -> StudyDef {
     let rows = [
-        (Mode::Electric, DriveId::Rwd),
+        (Mode::Electric, DriveId::RealWorldDrive),
         (Mode::Electric, DriveId::Sdp(3)),
-        (Mode::Hybrid, DriveId::Rwd),
+        (Mode::Hybrid, DriveId::RealWorldDrive),
         (Mode::Hybrid, DriveId::Sdp(3)),
     ];
     let table = TableDef::grid(
@@ -527,7 +527,7 @@ pub fn recuperation() -> StudyDef {
     let limits = [0.0, 20.0, 40.0, 60.0, 80.0];
     let rows: Vec<(Mode, DriveId)> = [Mode::Electric, Mode::Plugin]
         .iter()
-        .flat_map(|&m| [DriveId::Jc08, DriveId::Rwd, DriveId::Sdp(3)].map(|d| (m, d)))
+        .flat_map(|&m| [DriveId::Jc08, DriveId::RealWorldDrive, DriveId::Sdp(3)].map(|d| (m, d)))
         .collect();
     let table = TableDef::grid(
         "table23",

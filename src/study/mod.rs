@@ -46,8 +46,8 @@ pub enum DriveId {
     Jc08,
     /// NEDC (Table 8), built in.
     Nedc,
-    /// Real-world drive (Table 9): `--measured FILE`.
-    Rwd,
+    /// The real-world drive (the thesis's Vienna drive, "RWD" in its tables): `--measured FILE`.
+    RealWorldDrive,
     /// Synthetic Nagoya drive with speed profile 1..4 (Tables 9-10).
     Sdp(u8),
     /// Constant speed, km/h (steady state; the speed study).
@@ -60,7 +60,7 @@ impl DriveId {
         match self {
             DriveId::Jc08 => "JC08".into(),
             DriveId::Nedc => "NEDC".into(),
-            DriveId::Rwd => "RWD".into(),
+            DriveId::RealWorldDrive => "RWD".into(),
             DriveId::Sdp(p) => format!("SDP{p}"),
             DriveId::ConstantKmh(v) => format!("{v} km/h constant"),
         }
@@ -71,7 +71,7 @@ impl DriveId {
     pub fn grid(self) -> Grid {
         match self {
             DriveId::Jc08 | DriveId::Sdp(_) | DriveId::ConstantKmh(_) => Grid::Japan,
-            DriveId::Nedc | DriveId::Rwd => Grid::Austria,
+            DriveId::Nedc | DriveId::RealWorldDrive => Grid::Austria,
         }
     }
 
