@@ -1,6 +1,9 @@
 //! The layers of ARCHITECTURE.md, kept by test (the way rust-analyzer's tidy tests keep its
-//! rules): every `crate::` path in `src/` (outside `#[cfg(test)]` modules and comments) is an
-//! import edge from the file's module to the module it names. An edge may point down a layer or
+//! rules): every `crate::` path in `src/` (outside `#[cfg(test)]` modules), every path through a
+//! renamed crate (`use crate as x`) and every `super::` / `super::super::` path is an import
+//! edge from the file's module to the module it names. The source is read as code by a small
+//! lexer ([`lex`]: comments and the contents of strings, raw strings and chars blanked), so
+//! nothing inside a literal or a comment counts. An edge may point down a layer or
 //! stay inside one; an edge up a layer fails, and so does any circle between modules (checked
 //! on the modules two levels deep, so `ingest::drive <-> ingest::gpx` is a circle too). Each
 //! failure names the file and line.
@@ -46,19 +49,119 @@ fn module_path(relative: &Path) -> Vec<String> {
     parts
 }
 
-/// The source without comments and without the `#[cfg(test)] mod ... { }` block (tests may use
-/// any layer). String contents are kept: a `crate::` inside a string literal is rare enough in
-/// this code base that the test names it if it appears.
+/// `text` read as code (issue 28): every comment (line, block, nested block, doc) and the
+/// contents of every string, byte string, raw string and char literal become spaces, newlines
+/// kept, so lines stay where they were and a `crate::`, `fn` or brace inside a literal or a
+/// comment is not seen. Lifetimes and labels (`'a`) stay.
+fn lex(text: &str) -> String {
+    let chars: Vec<char> = text.chars().collect();
+    let blank = |c: char| if c == '\n' { '\n' } else { ' ' };
+    let is_ident = |c: char| c.is_alphanumeric() || c == '_';
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < chars.len() {
+        let (c, next) = (chars[i], chars.get(i + 1).copied());
+        if c == '/' && next == Some('/') {
+            while i < chars.len() && chars[i] != '\n' {
+                out.push(' ');
+                i += 1;
+            }
+            continue;
+        }
+        if c == '/' && next == Some('*') {
+            let mut depth = 0;
+            while i < chars.len() {
+                let pair = (chars[i], chars.get(i + 1).copied());
+                if pair == ('/', Some('*')) || pair == ('*', Some('/')) {
+                    depth += if pair.0 == '/' { 1 } else { -1 };
+                    out.push_str("  ");
+                    i += 2;
+                    if depth == 0 {
+                        break;
+                    }
+                    continue;
+                }
+                out.push(blank(chars[i]));
+                i += 1;
+            }
+            continue;
+        }
+        // Raw strings: r"...", r#"..."#, br##"..."## (a raw identifier r#type is no string).
+        let after_ident = i > 0 && is_ident(chars[i - 1]);
+        if !after_ident && (c == 'r' || (c == 'b' && next == Some('r'))) {
+            let mut j = if c == 'b' { i + 2 } else { i + 1 };
+            let hashes = chars[j.min(chars.len())..].iter().take_while(|&&h| h == '#').count();
+            j += hashes;
+            if chars.get(j) == Some(&'"') {
+                out.extend(&chars[i..=j]);
+                i = j + 1;
+                while i < chars.len() {
+                    if chars[i] == '"' && (1..=hashes).all(|h| chars.get(i + h) == Some(&'#')) {
+                        out.extend(&chars[i..=i + hashes]);
+                        i += 1 + hashes;
+                        break;
+                    }
+                    out.push(blank(chars[i]));
+                    i += 1;
+                }
+                continue;
+            }
+        }
+        if c == '"' {
+            out.push('"');
+            i += 1;
+            while i < chars.len() {
+                match chars[i] {
+                    '\\' => {
+                        out.push(' ');
+                        if let Some(&escaped) = chars.get(i + 1) {
+                            out.push(blank(escaped));
+                        }
+                        i += 2;
+                    }
+                    '"' => {
+                        out.push('"');
+                        i += 1;
+                        break;
+                    }
+                    other => {
+                        out.push(blank(other));
+                        i += 1;
+                    }
+                }
+            }
+            continue;
+        }
+        if c == '\'' {
+            // A char literal ('{', '\'', '\n', '\u{1b}') becomes quotes around spaces.
+            let end = if next == Some('\\') {
+                (i + 3..chars.len().min(i + 12)).find(|&j| chars[j] == '\'')
+            } else {
+                (chars.get(i + 2) == Some(&'\'') && next != Some('\n')).then_some(i + 2)
+            };
+            if let Some(end) = end {
+                out.push('\'');
+                out.extend(std::iter::repeat_n(' ', end - i - 1));
+                out.push('\'');
+                i = end + 1;
+                continue;
+            }
+        }
+        out.push(c);
+        i += 1;
+    }
+    out
+}
+
+/// The source read as code ([`lex`]) without the `#[cfg(test)] mod ... { }` block (tests may
+/// use any layer).
 fn code_lines(text: &str) -> Vec<String> {
     let mut out = Vec::new();
     let mut in_tests = false;
     let mut pending_cfg_test = false;
     let mut depth: i64 = 0;
-    for raw in text.lines() {
-        let line = match raw.find("//") {
-            Some(i) => &raw[..i],
-            None => raw,
-        };
+    let lexed = lex(text);
+    for line in lexed.lines() {
         let trimmed = line.trim();
         if !in_tests && pending_cfg_test && trimmed.starts_with("mod ") && trimmed.ends_with('{') {
             in_tests = true;
@@ -130,30 +233,58 @@ fn edges(src: &Path) -> Vec<Edge> {
         let text = std::fs::read_to_string(&file).unwrap();
         let lines = code_lines(&text);
         let joined = lines.join("\n");
-        for (offset, _) in joined.match_indices("crate::") {
-            let line = joined[..offset].matches('\n').count() + 1;
-            for to in paths_after(&joined[offset + "crate::".len()..]) {
-                out.push(Edge { from: from.clone(), to, file: format!("src/{}", relative.display()), line });
+        let file = format!("src/{}", relative.display());
+        // `crate::` and every name `crate` is renamed to (`use crate as r2r;`).
+        let mut roots = vec!["crate".to_string()];
+        roots.extend(word_starts(&joined, "crate as ").into_iter().filter_map(|offset| {
+            let alias: String = joined[offset + "crate as ".len()..].chars().take_while(|c| is_ident(*c)).collect();
+            (!alias.is_empty()).then_some(alias)
+        }));
+        for root in &roots {
+            let prefix = format!("{root}::");
+            for offset in word_starts(&joined, &prefix) {
+                let line = joined[..offset].matches('\n').count() + 1;
+                for to in paths_after(&joined[offset + prefix.len()..]) {
+                    out.push(Edge { from: from.clone(), to, file: file.clone(), line });
+                }
             }
         }
-        // `super::x` inside a nested module names a sibling: an edge inside the same top-level
-        // module, kept for the circle check.
-        if from.len() >= 2 {
-            for (offset, _) in joined.match_indices("super::") {
-                if joined[..offset].ends_with("super::") || joined[..offset].ends_with(':') {
-                    continue;
-                }
-                let line = joined[..offset].matches('\n').count() + 1;
-                let parent = &from[..from.len() - 1];
-                for rest in paths_after(&joined[offset + "super::".len()..]) {
-                    let mut to = parent.to_vec();
-                    to.extend(rest);
-                    out.push(Edge { from: from.clone(), to, file: format!("src/{}", relative.display()), line });
-                }
+        // `super::x` names a module relative to this one, `super::super::x` one further up: an
+        // edge like any other (inside the same top-level module it counts for the circle check).
+        for offset in word_starts(&joined, "super::") {
+            if joined[..offset].ends_with(':') {
+                continue;
+            }
+            let mut rest = &joined[offset..];
+            let mut ups = 0;
+            while let Some(tail) = rest.strip_prefix("super::") {
+                ups += 1;
+                rest = tail.trim_start();
+            }
+            if ups > from.len() {
+                continue;
+            }
+            let line = joined[..offset].matches('\n').count() + 1;
+            for tail in paths_after(rest) {
+                let mut to = from[..from.len() - ups].to_vec();
+                to.extend(tail);
+                out.push(Edge { from: from.clone(), to, file: file.clone(), line });
             }
         }
     }
     out
+}
+
+fn is_ident(c: char) -> bool {
+    c.is_alphanumeric() || c == '_'
+}
+
+/// Where `pattern` starts in `text` as a whole word (no identifier character before it).
+fn word_starts(text: &str, pattern: &str) -> Vec<usize> {
+    text.match_indices(pattern)
+        .map(|(offset, _)| offset)
+        .filter(|&offset| !text[..offset].chars().next_back().is_some_and(is_ident))
+        .collect()
 }
 
 fn collect_rs(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -325,7 +456,10 @@ fn architecture_md_lists_the_same_layers() {
                 root.join(format!("{module}.rs")).is_file() || root.join(module).join("mod.rs").is_file(),
                 "LAYERS names `{module}`, which is not a module of src/"
             );
-            assert!(row.contains(&format!("`{module}`")), "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}");
+            assert!(
+                row.contains(&format!("`{module}`")),
+                "ARCHITECTURE.md's `{name}` row does not name `{module}`: {row}"
+            );
         }
     }
 }
@@ -398,40 +532,35 @@ fn the_layer_check_catches_an_upward_import_and_a_circle() {
     assert_eq!(problems.len(), 2, "{problems:?}");
 }
 
-/// A source line without string and char literals and without its `//` comment, for counting
-/// braces (multi-line strings are rare enough here that a stray brace in one would be named).
-fn without_literals(line: &str) -> String {
-    let mut out = String::with_capacity(line.len());
-    let mut chars = line.chars().peekable();
-    let mut in_string = false;
-    while let Some(c) = chars.next() {
-        if in_string {
-            match c {
-                '\\' => {
-                    chars.next();
+/// What precedes `fn` on a line, without attributes (`#[inline]`) and with a visibility's path
+/// (`pub(in crate::model)`) dropped, so `#[inline] pub(in crate::x) fn` reads as `pub fn`.
+fn fn_head(head: &str) -> String {
+    // The length of the bracketed group `s` starts with.
+    let group = |s: &str, open: char, close: char| -> usize {
+        let mut depth = 0;
+        for (k, d) in s.char_indices() {
+            if d == open {
+                depth += 1;
+            } else if d == close {
+                depth -= 1;
+                if depth == 0 {
+                    return k + d.len_utf8();
                 }
-                '"' => in_string = false,
-                _ => {}
             }
-            continue;
         }
-        match c {
-            '"' => in_string = true,
-            '/' if chars.peek() == Some(&'/') => break,
-            '\'' => {
-                // A char literal ('{', '\'', '\n') is skipped; a lifetime ('a) is kept.
-                let rest: String = chars.clone().take(4).collect();
-                if let Some(end) = rest.char_indices().skip(1).find(|(_, c)| *c == '\'').map(|(i, _)| i)
-                    && (end == 1 || rest.starts_with('\\'))
-                {
-                    for _ in 0..=end {
-                        chars.next();
-                    }
-                } else {
-                    out.push(c);
-                }
-            }
-            _ => out.push(c),
+        s.len()
+    };
+    let mut out = String::new();
+    let mut rest = head;
+    while let Some(c) = rest.chars().next() {
+        if rest.starts_with("#[") {
+            rest = &rest[1 + group(&rest[1..], '[', ']')..];
+            out.push(' ');
+        } else if c == '(' && out.ends_with("pub") {
+            rest = &rest[group(rest, '(', ')')..];
+        } else {
+            out.push(c);
+            rest = &rest[c.len_utf8()..];
         }
     }
     out
@@ -439,15 +568,13 @@ fn without_literals(line: &str) -> String {
 
 /// Every `fn` of `text` with its first line (1-based) and its length in lines.
 fn function_lengths(text: &str) -> Vec<(String, usize, usize)> {
-    let lines: Vec<String> = text.lines().map(without_literals).collect();
+    let lines: Vec<String> = lex(text).lines().map(str::to_string).collect();
     let mut out = Vec::new();
     for (start, line) in lines.iter().enumerate() {
         let trimmed = line.trim_start();
-        let Some(pos) = trimmed.find("fn ") else { continue };
-        let head = &trimmed[..pos];
-        let is_fn = head.split_whitespace().all(|w| {
-            ["pub", "pub(crate)", "pub(super)", "const", "async", "unsafe", "extern"].contains(&w) || w.starts_with("pub(")
-        });
+        let Some(pos) = word_starts(trimmed, "fn ").first().copied() else { continue };
+        let head = fn_head(&trimmed[..pos]);
+        let is_fn = head.split_whitespace().all(|w| ["pub", "const", "async", "unsafe", "extern", "\"\""].contains(&w));
         if !is_fn || trimmed.trim_end().ends_with(';') {
             continue;
         }
@@ -492,6 +619,62 @@ fn no_function_over_100_lines_and_no_file_over_1000() {
         }
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// A test of the test (issue 28): the blind spots of a text search are covered by the lexer: an
+/// upward `super::super::` path, a path through `use crate as x`, and no edge from a `crate::`
+/// inside a string, a raw string, a char's neighbourhood or a comment.
+#[test]
+fn the_layer_check_reads_code_not_text() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("src");
+    let write = |rel: &str, text: &str| {
+        let path = src.join(rel);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, text).unwrap();
+    };
+    write("lib.rs", "pub mod units;\npub mod model;\n");
+    write("model/mod.rs", "use crate::units::G;\n");
+    write(
+        "units/mod.rs",
+        concat!(
+            "pub mod inner;\n",
+            "pub const G: f64 = 9.81;\n",
+            "const A: &str = \"crate::model::step\"; // crate::model::step\n",
+            "const B: &str = r#\"a \" crate::model::x\"#;\n",
+            "/* crate::model::y /* nested */ crate::model::z */\n",
+            "const C: char = '\"'; const D: &str = \"\\\" crate::model::w\";\n",
+            "fn f<'a>(x: &'a str) -> &'a str { x }\n",
+        ),
+    );
+    write("units/inner.rs", "pub fn g() -> f64 { super::G }\n");
+    assert_eq!(violations(&src), Vec::<String>::new());
+
+    write("units/inner.rs", "pub fn g() -> f64 { super::G }\nfn h() { super::super::model::step(); }\n");
+    let problems = violations(&src);
+    assert!(
+        problems.iter().any(|p| p.starts_with("src/units/inner.rs:2:") && p.contains("crate::model::step")),
+        "{problems:?}"
+    );
+    write("units/inner.rs", "use crate as r2r;\nfn h() { r2r::model::step(); }\n");
+    let problems = violations(&src);
+    assert!(
+        problems.iter().any(|p| p.starts_with("src/units/inner.rs:2:") && p.contains("up a layer")),
+        "{problems:?}"
+    );
+}
+
+/// A test of the test (issue 28): a one-line `#[inline] fn` and a `pub(in ...) fn` are
+/// functions too, and a `fn` inside a string or comment is none.
+#[test]
+fn the_length_check_sees_attributes_and_restricted_visibility() {
+    let body: String = (0..120).map(|k| format!("    let x{k} = 1;\n")).collect();
+    let text = format!(
+        "#[inline] fn one() {{\n{body}}}\n#[must_use] pub(in crate::model) fn two() -> u8 {{\n{body}    0\n}}\n\
+         const S: &str = \"fn three() {{\";\n// fn four() {{\n"
+    );
+    let found: Vec<(String, usize)> = function_lengths(&text).into_iter().map(|(name, _, n)| (name, n)).collect();
+    assert_eq!(found, [("one".to_string(), 122), ("two".to_string(), 123)]);
 }
 
 #[test]
