@@ -6,8 +6,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use routes2report::cycle::{Cycle, KeyData};
+use routes2report::ingest::source::SourceFile;
 use routes2report::model::{Mode, ModelKind, RunResult, SimOptions, avm};
-use routes2report::report::{self, DriveRuns, ReportInput, RouteView, Run, tables};
+use routes2report::report::{self, DriveRuns, ReportInput, Run, tables};
+use routes2report::route::view::{RouteFacts, RouteView};
 use routes2report::scenario::{Grid, Scenario};
 use routes2report::vehicle::Vehicle;
 
@@ -304,7 +306,7 @@ fn key_data_matches_golden_text() {
             },
         ),
     ];
-    let facts = tables::RouteFacts {
+    let facts = RouteFacts {
         length_m: 10_223.0,
         max_height_difference_m: 37.7,
         start_finish_height_m: 0.0,
@@ -341,7 +343,7 @@ fn input_with_route(title: &str) -> ReportInput {
     ReportInput {
         title: title.into(),
         folder_name: "loop".into(),
-        source: Some(report::SourceFile::from_bytes("loop.gpx", b"<gpx/>")),
+        source: Some(SourceFile::from_bytes("loop.gpx", b"<gpx/>")),
         command_line: "routes2report loop.gpx".into(),
         generated_at: "2026-01-01T00:00:00Z".into(),
         route: Some(view),
@@ -873,7 +875,7 @@ fn warnings_are_shown_once_on_stderr_and_once_on_the_page() {
 #[test]
 fn report_results_use_the_one_results_schema_with_units() {
     use polars::prelude::*;
-    use routes2report::portfolio::results::{TEXT_COLUMNS, VALUE_COLUMNS};
+    use routes2report::results::{TEXT_COLUMNS, VALUE_COLUMNS};
     let out = out_dir();
     let output = report_of(&[&nagoya(), "--vehicle", "leaf-ze0"], out.path());
     assert!(output.status.success(), "{}", stderr(&output));
@@ -1020,6 +1022,34 @@ fn grids_lists_the_codes_and_a_bad_grid_names_them() {
     let message = stderr(&bad);
     assert!(
         message.contains("routes2report grids") && message.contains("japan, austria, ") && message.contains(" fr,"),
+        "{message}"
+    );
+}
+
+/// Issue 28: an unknown grid code in a file (a scenario's `grid`, a sidecar's `region`) is refused
+/// where it is read, naming the file, the line, the code and the known codes; no grid of an
+/// unknown code exists to carry a missing factor into a run.
+#[test]
+fn an_unknown_grid_code_in_a_file_is_refused_where_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = stdout(&run(&["scenario", "real-drive"])).replace("grid = \"japan\"", "grid = \"xx\"");
+    let line = scenario.lines().position(|l| l == "grid = \"xx\"").expect("the scenario has a grid line") + 1;
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, scenario).unwrap();
+    let bad = run(&["simulate", "--cycle", "nedc", "--vehicle", "leaf-ze0", "--scenario", path.to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
+    let message = stderr(&bad);
+    assert!(message.contains(&format!("bad.toml: line {line}")) && message.contains("xx"), "{message}");
+    assert!(message.contains("japan, austria, ") && message.contains(" fr,"), "{message}");
+    // A route's sidecar with an unknown region.
+    std::fs::copy(root().join("routes/nagoya.gpx"), dir.path().join("r.gpx")).unwrap();
+    std::fs::write(dir.path().join("r.toml"), "region = \"zz\"\n").unwrap();
+    let route = dir.path().join("r.gpx");
+    let bad = run(&["simulate", "--cycle", route.to_str().unwrap(), "--vehicle", "leaf-ze0"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
+    let message = stderr(&bad);
+    assert!(
+        message.contains("r.toml: line 1") && message.contains("zz") && message.contains("japan, austria, "),
         "{message}"
     );
 }

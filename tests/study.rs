@@ -6,9 +6,10 @@ use routes2report::error::Result;
 use routes2report::model::{Mode, SimOptions, avm};
 use routes2report::scenario::Scenario;
 use routes2report::study::render::{self, NOT_AVAILABLE};
+use routes2report::commands::study::CliDrives;
 use routes2report::study::{
-    Availability, Axis, Cell, Change, CliDrives, DriveId, DriveSource, Metric, Part, RunSpec, StudyDef, StudyOptions,
-    TableDef, VehicleId, defs, run_studies,
+    Availability, Axis, Cell, Change, DriveId, DriveSource, Metric, Part, RunSpec, StudyDef, StudyOptions, TableDef,
+    VehicleId, defs, run_studies,
 };
 use routes2report::vehicle::Vehicle;
 
@@ -46,7 +47,7 @@ impl DriveSource for TestDrives {
         Ok(match drive {
             DriveId::Nedc => Availability::Available(Cycle::nedc()),
             DriveId::Jc08 => some(&self.jc08),
-            DriveId::Rwd => some(&self.rwd),
+            DriveId::RealWorldDrive => some(&self.rwd),
             DriveId::Sdp(_) => Availability::Missing("no route in this test".into()),
             DriveId::ConstantKmh(v) => Availability::Available(routes2report::study::constant_speed_cycle(v)?),
         })
@@ -174,8 +175,10 @@ fn ec_grid(def: StudyDef, source: &dyn DriveSource) -> Vec<Vec<Option<f64>>> {
 
 /// A one-table study: rows are parameter values (`change(row)`), columns mode x drive.
 fn sweep(values: &[f64], change: impl Fn(f64) -> Vec<Change>) -> StudyDef {
-    let columns: Vec<(Mode, DriveId)> =
-        Mode::ALL.iter().flat_map(|&m| [DriveId::Nedc, DriveId::Jc08, DriveId::Rwd].map(|d| (m, d))).collect();
+    let columns: Vec<(Mode, DriveId)> = Mode::ALL
+        .iter()
+        .flat_map(|&m| [DriveId::Nedc, DriveId::Jc08, DriveId::RealWorldDrive].map(|d| (m, d)))
+        .collect();
     let table = TableDef::grid(
         "sweep",
         "sweep",

@@ -29,11 +29,11 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 
 use crate::cycle::Cycle;
-use crate::drive::{LoadedInput, Trace as DriveTrace};
+use crate::drive::LoadedInput;
 use crate::error::Result;
-pub use crate::ingest::source::SourceFile;
+use crate::ingest::source::SourceFile;
 use crate::model::{RunResult, Trace};
-pub use crate::route::view::{RouteFacts, RouteView, VIEW_POINTS, envelope_indices};
+use crate::route::view::{RouteFacts, RouteView};
 use crate::scenario::Scenario;
 use crate::vehicle::Vehicle;
 
@@ -84,33 +84,6 @@ impl DriveRuns {
                     DriveTrace::Plain(_) => Vec::new(),
                 },
                 speed_note: d.speed_note(),
-            })
-            .collect()
-    }
-
-    /// Moves the drives out into empty [`DriveRuns`] (no copy of a long drive's
-    /// trace); the input keeps its other fields.
-    pub fn take_from(input: &mut LoadedInput) -> Vec<DriveRuns> {
-        std::mem::take(&mut input.drives)
-            .into_iter()
-            .map(|d| {
-                let speed_source = d.speed_source();
-                let speed_note = d.speed_note();
-                let (cycle, speed_limit_kmh) = match d.trace {
-                    DriveTrace::Synthetic(built) => (built.cycle, built.speed_limit_kmh),
-                    DriveTrace::Plain(cycle) => (cycle, Vec::new()),
-                };
-                DriveRuns {
-                    label: d.label,
-                    column: d.column,
-                    profile: d.profile,
-                    part: d.part,
-                    cycle,
-                    runs: Vec::new(),
-                    speed_source,
-                    speed_limit_kmh,
-                    speed_note,
-                }
             })
             .collect()
     }
@@ -207,13 +180,6 @@ impl Rendered {
             ],
         )
     }
-}
-
-/// The lines in first-seen order without repeats (warnings raised alike by several profiles
-/// of one route are shown once, on stderr and on the page).
-pub fn unique_lines(lines: &[String]) -> Vec<String> {
-    let mut seen = std::collections::HashSet::new();
-    lines.iter().filter(|l| seen.insert(l.trim().to_string())).cloned().collect()
 }
 
 /// Renders the page and the result files.

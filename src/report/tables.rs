@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::cycle::KeyData;
 use crate::model::{Mode, RunResult};
+use crate::route::view::RouteFacts;
 use crate::scenario::Grid;
 
 /// One table, already formatted.
@@ -90,8 +91,6 @@ pub struct RunRow<'a> {
     pub drive: &'a str,
     pub result: &'a RunResult,
 }
-
-pub use crate::route::view::RouteFacts;
 
 /// A run's name on the page: vehicle and mode ("x5-40e plug-in hybrid").
 pub fn run_label(r: &RunResult) -> String {
@@ -329,7 +328,7 @@ pub fn grid_label(grid: Grid) -> &'static str {
     match grid {
         Grid::Japan => "Japanese",
         Grid::Austria => "Austrian",
-        Grid::Country(code) => crate::grid_factors::by_code(code).map(|f| f.country).unwrap_or("unknown"),
+        Grid::Country(_) => grid.factor().country,
         Grid::Custom { .. } => "custom",
     }
 }
