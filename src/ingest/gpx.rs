@@ -25,6 +25,9 @@ use quick_xml::name::ResolveResult;
 
 use crate::error::{Error, Result};
 
+pub mod extensions;
+pub use extensions::RouterExtensions;
+
 /// Elements nested deeper than this are refused (well-formed files from devices and apps stay
 /// below 20; the bound keeps the parser's name stack small for adversarial input).
 pub const MAX_DEPTH: usize = 262_144;
@@ -132,6 +135,12 @@ impl GpxRoute {
 /// a 2-million-point track is 130 MB of XML); smaller ones, and UTF-16 files (transcoded
 /// first), are read whole and parsed by [`parse_gpx`].
 pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
+    load_gpx_with_extensions(path).map(|(route, _)| route)
+}
+
+/// [`load_gpx`] that also returns the router data of the file's extensions (GraphHopper
+/// instructions, OsmAnd route segments), collected in the same pass.
+pub fn load_gpx_with_extensions(path: &Path) -> Result<(GpxRoute, RouterExtensions)> {
     use std::io::Read as _;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let source = path.display().to_string();
@@ -144,7 +153,7 @@ pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
     if size as usize <= CRATE_MAX_BYTES || utf16 {
         drop(file);
         let bytes = crate::input_file::read_input_file(path)?;
-        return parse_gpx(&bytes, &source, &name);
+        return parse_gpx_with_extensions(&bytes, &source, &name);
     }
     let file = std::fs::File::open(path).map_err(cannot)?;
     let input = std::io::BufReader::with_capacity(1 << 16, file.take(crate::limits::MAX_INPUT_FILE_BYTES + 1));
@@ -163,12 +172,25 @@ pub fn load_gpx(path: &Path) -> Result<GpxRoute> {
         lines
     };
     let scanned = scan(input, &source, &line_at)?;
-    let reader = GpxReader::Streaming;
-    assemble(&source, &name, scanned.version, scanned.has_namespace, reader, scanned.collected, scanned.skipped)
+    finish_scan(&source, &name, scanned)
+}
+
+/// The route of a finished pass, with its router extensions split off.
+fn finish_scan(source: &str, stem: &str, scanned: Scanned) -> Result<(GpxRoute, RouterExtensions)> {
+    let mut collected = scanned.collected;
+    let router = std::mem::take(&mut collected.router);
+    let (version, reader) = (scanned.version, GpxReader::Streaming);
+    let route = assemble(source, stem, version, scanned.has_namespace, reader, collected, scanned.skipped)?;
+    Ok((route, router))
 }
 
 /// Parses GPX bytes; `source` names the file in messages, `stem` is the fallback route name.
 pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
+    parse_gpx_with_extensions(bytes, source, stem).map(|(route, _)| route)
+}
+
+/// [`parse_gpx`] that also returns the router data of the file's extensions.
+pub fn parse_gpx_with_extensions(bytes: &[u8], source: &str, stem: &str) -> Result<(GpxRoute, RouterExtensions)> {
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(Error::input(source, "", "a GPX document (the file is empty)"));
     }
@@ -176,8 +198,7 @@ pub fn parse_gpx(bytes: &[u8], source: &str, stem: &str) -> Result<GpxRoute> {
     let transcoded = utf16_to_utf8(bytes).transpose().map_err(|what| Error::input(source, "", what))?;
     let bytes = transcoded.as_deref().unwrap_or(bytes);
     let scanned = scan(bytes, source, &|pos| line_of(bytes, pos))?;
-    let (reader, collected) = (GpxReader::Streaming, scanned.collected);
-    assemble(source, stem, scanned.version, scanned.has_namespace, reader, collected, scanned.skipped)
+    finish_scan(source, stem, scanned)
 }
 
 /// UTF-16 with a byte-order mark -> UTF-8 bytes; `None` for anything else.
@@ -205,6 +226,7 @@ struct Collected {
     tracks: PartPoints,
     routes: PartPoints,
     waypoints: usize,
+    router: RouterExtensions,
 }
 
 /// All tracks' (or all routes') points in file order in one vector, as the route stage takes
@@ -361,6 +383,14 @@ enum Tag {
     Ele,
     Time,
     Speed,
+    /// `<extensions>` of a route point (GraphHopper's `gh:distance` / `gh:time`).
+    RteExtensions,
+    GhDistance,
+    GhTime,
+    /// `<extensions>` of a track segment (OsmAnd's `route` and `types`).
+    SegExtensions,
+    OsmandRoute,
+    OsmandTypes,
     /// A known element whose content is not needed (kept for depth bookkeeping).
     Other,
 }
@@ -472,6 +502,8 @@ struct Scanner<'a> {
     empty_ele: usize,
     sentinel_ele: usize,
     lossy_text: usize,
+    /// The current route point's `gh:distance` (m) and `gh:time` (ms).
+    gh: (Option<f64>, Option<f64>),
 }
 
 impl<'a> Scanner<'a> {
@@ -494,6 +526,7 @@ impl<'a> Scanner<'a> {
             empty_ele: 0,
             sentinel_ele: 0,
             lossy_text: 0,
+            gh: (None, None),
         }
     }
 
@@ -532,8 +565,22 @@ impl<'a> Scanner<'a> {
             self.skip_depth += 1;
             return Ok(());
         }
+        let in_extensions = matches!(
+            self.stack.last(),
+            Some(Tag::RteExtensions | Tag::SegExtensions | Tag::OsmandRoute | Tag::OsmandTypes)
+        );
         let tag = if !self.seen_root {
             Some(self.root(reader, start, &ns)?)
+        } else if in_extensions {
+            match self.extension_child(reader, start, &ns)? {
+                Some(tag) => Some(tag),
+                // Inside a route point's extensions nothing is named (as when they were skipped whole).
+                None if self.stack.last() == Some(&Tag::RteExtensions) => {
+                    self.skip_depth = 1;
+                    return Ok(());
+                }
+                None => None,
+            }
         } else if !matches!(ns, Ns::Gpx | Ns::Unbound) {
             None
         } else {
@@ -614,8 +661,15 @@ impl<'a> Scanner<'a> {
                     _ => PointKind::Wpt,
                 };
                 self.point = read_lat_lon(start).map_err(|what| self.err_at(reader, what))?;
+                self.gh = (None, None);
                 Some(Tag::Point)
             }
+            (Some(Tag::Point), b"extensions") if self.point_kind == PointKind::Rte => {
+                // Counted as skipped as before; only GraphHopper's two values are read.
+                *self.skipped.entry("extensions".to_string()).or_insert(0) += 1;
+                Some(Tag::RteExtensions)
+            }
+            (Some(Tag::Trkseg), b"extensions") => Some(Tag::SegExtensions),
             (Some(Tag::Point), b"ele") => Some(Tag::Ele),
             (Some(Tag::Point), b"time") => Some(Tag::Time),
             (Some(Tag::Point), b"speed") => Some(Tag::Speed),
@@ -662,10 +716,29 @@ impl<'a> Scanner<'a> {
                 Some(t) => self.point.unix_time_s = Some(t),
                 None => self.bad_times += 1,
             },
+            Tag::GhDistance | Tag::GhTime => {
+                let (name, unit) = if tag == Tag::GhTime { ("time", "ms") } else { ("distance", "m") };
+                let value = extensions::gh_number(&self.text, name, unit).map_err(|what| self.err_at(reader, what))?;
+                if tag == Tag::GhTime {
+                    self.gh.1 = Some(value);
+                } else {
+                    self.gh.0 = Some(value);
+                }
+            }
             Tag::Point => match self.point_kind {
                 PointKind::Wpt => self.collected.waypoints += 1,
                 PointKind::Trk => self.collected.tracks.push(self.point),
-                PointKind::Rte => self.collected.routes.push(self.point),
+                PointKind::Rte => {
+                    if self.gh != (None, None) {
+                        self.collected.router.instructions.push(extensions::GhInstruction {
+                            lat_deg: self.point.lat_deg,
+                            lon_deg: self.point.lon_deg,
+                            distance_m: self.gh.0,
+                            time_ms: self.gh.1,
+                        });
+                    }
+                    self.collected.routes.push(self.point)
+                }
             },
             _ => {}
         }
@@ -746,7 +819,19 @@ impl<'a> Scanner<'a> {
 }
 
 fn wants_text(tag: Option<&Tag>) -> bool {
-    matches!(tag, Some(Tag::MetadataName | Tag::PartName | Tag::PartType | Tag::Ele | Tag::Time | Tag::Speed))
+    matches!(
+        tag,
+        Some(
+            Tag::MetadataName
+                | Tag::PartName
+                | Tag::PartType
+                | Tag::Ele
+                | Tag::Time
+                | Tag::Speed
+                | Tag::GhDistance
+                | Tag::GhTime
+        )
+    )
 }
 
 fn check_attribute_prefixes<R>(reader: &quick_xml::NsReader<R>, start: &BytesStart) -> std::result::Result<(), String> {

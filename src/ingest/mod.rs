@@ -25,6 +25,7 @@ pub const NEGATIVE_NOISE_KMH: f64 = -1.0;
 
 pub mod drive;
 pub mod gpx;
+pub mod router;
 pub mod sheet;
 pub mod source;
 pub mod timestamp;
