@@ -8,6 +8,7 @@ mod layers;
 mod ltm;
 mod portfolio;
 mod report;
+mod router;
 mod routes;
 mod scale;
 mod simulate;

@@ -75,17 +75,24 @@ fn decode_encoded(
     let field = "paths[0].points";
     let values = polyline::value_count(encoded).map_err(|err| j.err(field, format!("an encoded polyline ({err})")))?;
     let max = crate::limits::MAX_POINTS;
+    let valid = |points: &[PolyPoint]| points.iter().all(|p| in_range(p) && p.ele_m.is_none_or(|e| e.abs() < 20_000.0));
+    let layouts = [(2, None), (3, Some(ELEVATION_FACTOR))];
+    // The usual case decodes once: the intervals' point count fits one layout.
+    if let Some(n) = referenced
+        && let Some(&(_, third)) = layouts.iter().find(|(dims, _)| values % dims == 0 && values / dims == n)
+        && let Ok(points) = polyline::decode(encoded, factor, third, max)
+        && valid(&points)
+    {
+        return Ok(points);
+    }
     let mut readings = Vec::new();
     let mut first_error = None;
-    for third in [None, Some(ELEVATION_FACTOR)] {
-        let dims = if third.is_some() { 3 } else { 2 };
+    for (dims, third) in layouts {
         if values % dims != 0 {
             continue;
         }
         match polyline::decode(encoded, factor, third, max) {
-            Ok(points) if points.iter().all(|p| in_range(p) && p.ele_m.is_none_or(|e| e.abs() < 20_000.0)) => {
-                readings.push(points)
-            }
+            Ok(points) if valid(&points) => readings.push(points),
             Ok(_) => {}
             Err(err) => first_error = first_error.or(Some(err)),
         }

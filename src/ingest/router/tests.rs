@@ -390,3 +390,67 @@ fn files_are_recognised_by_content() {
     assert!(load_router_file(&csv).unwrap().is_none());
     assert!(load_router_file(&dir.path().join("missing.json")).is_err());
 }
+
+/// Google's encoding, for synthetic inputs (the readers only decode).
+fn encode(values: &[i64]) -> String {
+    let mut out = String::new();
+    for &v in values {
+        let mut u = if v < 0 { !((v as u64) << 1) } else { (v as u64) << 1 };
+        while u >= 0x20 {
+            out.push(((0x20 | (u & 0x1f)) as u8 + 63) as char);
+            u >>= 5;
+        }
+        out.push((u as u8 + 63) as char);
+    }
+    out
+}
+
+/// A GraphHopper response of `n` points with elevation, 1 detail interval per 100 points and
+/// one instruction per 200.
+fn synthetic_graphhopper(n: usize) -> String {
+    let mut deltas = Vec::with_capacity(3 * n);
+    for k in 0..n {
+        let (lat, lon, ele) = if k == 0 { (4_830_000, 1_428_000, 26_000) } else { (9, 13, (k % 7) as i64 - 3) };
+        deltas.extend([lat, lon, ele]);
+    }
+    let spans = |step: usize, value: &dyn Fn(usize) -> String| -> String {
+        let items: Vec<String> =
+            (0..n - 1).step_by(step).map(|a| format!("[{a},{},{}]", (a + step).min(n - 1), value(a / step))).collect();
+        items.join(",")
+    };
+    let instructions: Vec<String> = (0..n - 1)
+        .step_by(200)
+        .map(|a| format!(r#"{{"interval":[{a},{}],"distance":{},"time":{}}}"#, (a + 200).min(n - 1), 300.0, 21_600))
+        .collect();
+    format!(
+        r#"{{"paths":[{{"distance":{},"points":"{}","instructions":[{}],"details":{{"road_class":[{}],"max_speed":[{}],"average_speed":[{}]}}}}]}}"#,
+        n as f64 * 1.5,
+        encode(&deltas),
+        instructions.join(","),
+        spans(100, &|k| if k % 2 == 0 { "\"primary\"".into() } else { "\"residential\"".into() }),
+        spans(100, &|k| if k % 3 == 0 { "null".into() } else { format!("{}", 30 + 10 * (k % 4)) }),
+        spans(300, &|k| format!("{}", 25.0 + (k % 5) as f64)),
+    )
+}
+
+#[test]
+fn a_large_graphhopper_response_reads_in_one_go() {
+    let n = 100_000;
+    let text = synthetic_graphhopper(n);
+    // The best of three runs (the machine is shared).
+    let mut elapsed = std::time::Duration::MAX;
+    let mut route = None;
+    for _ in 0..3 {
+        let started = std::time::Instant::now();
+        route = read_router_json(text.as_bytes(), "big.json", "big").unwrap();
+        elapsed = elapsed.min(started.elapsed());
+    }
+    let route = route.unwrap();
+    eprintln!("GraphHopper JSON, {n} points, {} bytes: {:.1} ms", text.len(), elapsed.as_secs_f64() * 1e3);
+    assert_planned(&route, n);
+    assert_eq!(route.gpx.points[0].elevation_m, Some(260.0));
+    // Cuts every 100 points (class and limit change there), none merged across.
+    assert_eq!(route.stretches.len(), (n - 1).div_ceil(100));
+    assert_eq!(route.stretches[0].speed_kmh, Some(25.0));
+    assert!(elapsed.as_secs_f64() < 5.0, "{elapsed:?}");
+}
