@@ -565,17 +565,15 @@ impl<'a> Scanner<'a> {
             self.skip_depth += 1;
             return Ok(());
         }
-        let in_extensions = matches!(
-            self.stack.last(),
-            Some(Tag::RteExtensions | Tag::SegExtensions | Tag::OsmandRoute | Tag::OsmandTypes)
-        );
         let tag = if !self.seen_root {
             Some(self.root(reader, start, &ns)?)
-        } else if in_extensions {
+        } else if let Some(parent @ (Tag::RteExtensions | Tag::SegExtensions | Tag::OsmandRoute | Tag::OsmandTypes)) =
+            self.stack.last().copied()
+        {
             match self.extension_child(reader, start, &ns)? {
                 Some(tag) => Some(tag),
                 // Inside a route point's extensions nothing is named (as when they were skipped whole).
-                None if self.stack.last() == Some(&Tag::RteExtensions) => {
+                None if parent == Tag::RteExtensions => {
                     self.skip_depth = 1;
                     return Ok(());
                 }
@@ -665,9 +663,7 @@ impl<'a> Scanner<'a> {
                 Some(Tag::Point)
             }
             (Some(Tag::Point), b"extensions") if self.point_kind == PointKind::Rte => {
-                // Counted as skipped as before; only GraphHopper's two values are read.
-                *self.skipped.entry("extensions".to_string()).or_insert(0) += 1;
-                Some(Tag::RteExtensions)
+                Some(self.route_point_extensions())
             }
             (Some(Tag::Trkseg), b"extensions") => Some(Tag::SegExtensions),
             (Some(Tag::Point), b"ele") => Some(Tag::Ele),
@@ -716,26 +712,13 @@ impl<'a> Scanner<'a> {
                 Some(t) => self.point.unix_time_s = Some(t),
                 None => self.bad_times += 1,
             },
-            Tag::GhDistance | Tag::GhTime => {
-                let (name, unit) = if tag == Tag::GhTime { ("time", "ms") } else { ("distance", "m") };
-                let value = extensions::gh_number(&self.text, name, unit).map_err(|what| self.err_at(reader, what))?;
-                if tag == Tag::GhTime {
-                    self.gh.1 = Some(value);
-                } else {
-                    self.gh.0 = Some(value);
-                }
-            }
+            Tag::GhDistance | Tag::GhTime => self.gh_value(reader, tag)?,
             Tag::Point => match self.point_kind {
                 PointKind::Wpt => self.collected.waypoints += 1,
                 PointKind::Trk => self.collected.tracks.push(self.point),
                 PointKind::Rte => {
                     if self.gh != (None, None) {
-                        self.collected.router.instructions.push(extensions::GhInstruction {
-                            lat_deg: self.point.lat_deg,
-                            lon_deg: self.point.lon_deg,
-                            distance_m: self.gh.0,
-                            time_ms: self.gh.1,
-                        });
+                        self.push_instruction();
                     }
                     self.collected.routes.push(self.point)
                 }

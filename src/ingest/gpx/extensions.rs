@@ -165,8 +165,42 @@ pub(super) fn osmand_type(start: &BytesStart, trkseg: usize) -> Result<OsmandTyp
     Ok(OsmandType { trkseg, tag, value })
 }
 
+// Kept out of line: the pass over a plain GPX file never calls these.
 impl Scanner<'_> {
+    /// A route point's `<extensions>`: counted as skipped as before (only GraphHopper's two values
+    /// are read from it).
+    #[inline(never)]
+    pub(super) fn route_point_extensions(&mut self) -> Tag {
+        *self.skipped.entry("extensions".to_string()).or_insert(0) += 1;
+        Tag::RteExtensions
+    }
+
+    /// The end of `gh:distance` or `gh:time`.
+    #[inline(never)]
+    pub(super) fn gh_value<R>(&mut self, reader: &quick_xml::NsReader<R>, tag: Tag) -> Result<()> {
+        let (name, unit) = if tag == Tag::GhTime { ("time", "ms") } else { ("distance", "m") };
+        let value = gh_number(&self.text, name, unit).map_err(|what| self.err_at(reader, what))?;
+        if tag == Tag::GhTime {
+            self.gh.1 = Some(value);
+        } else {
+            self.gh.0 = Some(value);
+        }
+        Ok(())
+    }
+
+    /// The end of a route point with GraphHopper values.
+    #[inline(never)]
+    pub(super) fn push_instruction(&mut self) {
+        self.collected.router.instructions.push(GhInstruction {
+            lat_deg: self.point.lat_deg,
+            lon_deg: self.point.lon_deg,
+            distance_m: self.gh.0,
+            time_ms: self.gh.1,
+        });
+    }
+
     /// An element inside router extensions, by its local name and namespace (`None`: skipped).
+    #[inline(never)]
     pub(super) fn extension_child<R>(
         &mut self,
         reader: &quick_xml::NsReader<R>,
