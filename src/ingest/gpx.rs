@@ -567,16 +567,14 @@ impl<'a> Scanner<'a> {
         }
         let tag = if !self.seen_root {
             Some(self.root(reader, start, &ns)?)
-        } else if let Some(parent @ (Tag::RteExtensions | Tag::SegExtensions | Tag::OsmandRoute | Tag::OsmandTypes)) =
-            self.stack.last().copied()
-        {
+        } else if matches!(
+            self.stack.last(),
+            Some(Tag::RteExtensions | Tag::SegExtensions | Tag::OsmandRoute | Tag::OsmandTypes)
+        ) {
             match self.extension_child(reader, start, &ns)? {
                 Some(tag) => Some(tag),
-                // Inside a route point's extensions nothing is named (as when they were skipped whole).
-                None if parent == Tag::RteExtensions => {
-                    self.skip_depth = 1;
-                    return Ok(());
-                }
+                // Skipped without a name (inside a route point's extensions).
+                None if self.skip_depth > 0 => return Ok(()),
                 None => None,
             }
         } else if !matches!(ns, Ns::Gpx | Ns::Unbound) {

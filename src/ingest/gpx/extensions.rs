@@ -199,7 +199,8 @@ impl Scanner<'_> {
         });
     }
 
-    /// An element inside router extensions, by its local name and namespace (`None`: skipped).
+    /// An element inside router extensions, by its local name and namespace (`None`: skipped;
+    /// with `skip_depth` set: skipped without being named).
     #[inline(never)]
     pub(super) fn extension_child<R>(
         &mut self,
@@ -230,6 +231,11 @@ impl Scanner<'_> {
                 let type_ = osmand_type(start, trkseg).map_err(|what| self.err_at(reader, what))?;
                 self.collected.router.osmand_types.push(type_);
                 Some(Tag::Other)
+            }
+            // Inside a route point's extensions nothing is named (as when they were skipped whole).
+            (Some(Tag::RteExtensions), _) => {
+                self.skip_depth = 1;
+                None
             }
             _ => None,
         })
