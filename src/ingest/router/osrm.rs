@@ -129,8 +129,11 @@ struct Segment {
     limit_kmh: Option<f64>,
 }
 
+/// Speed and limit spans (km/h) over the route's points.
+type SpeedsAndLimits = (Vec<Span<f64>>, Vec<Span<f64>>);
+
 /// The annotations of all legs as speed and limit spans over the route's points.
-fn annotations(j: &Json, legs: &[Value], n: usize) -> Result<(Vec<Span<f64>>, Vec<Span<f64>>)> {
+fn annotations(j: &Json, legs: &[Value], n: usize) -> Result<SpeedsAndLimits> {
     let annotated = legs.iter().filter(|l| l.get("annotation").is_some_and(Value::is_object)).count();
     if annotated == 0 {
         return Ok((Vec::new(), Vec::new()));
