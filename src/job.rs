@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::cycle::DEFAULT_STEP_S;
 use crate::drive::{self, DriveOptions, LoadedInput};
 use crate::error::{Error, Result};
-use crate::model::{DEFAULT_STEP_S, Mode, SimOptions, avm, ltm};
+use crate::model::{Mode, SimOptions, avm, ltm};
 use crate::output::now_rfc3339;
 use crate::overrides::RunOverrides;
 use crate::profile::DEFAULT_SEED;

@@ -19,8 +19,6 @@ pub const MPS_PER_KMH: f64 = 1.0 / 3.6;
 /// Metres per second per mile per hour (exact international mile).
 pub const MPS_PER_MPH: f64 = 0.44704;
 
-/// Mean Earth radius, m (IUGG mean radius R1): local metric charts and map matching.
-pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
 /// Kilometres per hour per international mile per hour.
 pub const KMH_PER_MPH: f64 = 1.609_344;
 

@@ -11,6 +11,7 @@ mod noisy_drive;
 mod portfolio;
 mod report;
 mod road_load;
+mod router;
 mod routes;
 mod scale;
 mod simulate;

@@ -80,8 +80,8 @@ impl DriveRuns {
                 runs: Vec::new(),
                 speed_source: d.speed_source(),
                 speed_limit_kmh: match &d.trace {
-                    DriveTrace::Synthetic(built) => built.speed_limit_kmh.clone(),
-                    DriveTrace::Plain(_) => Vec::new(),
+                    crate::drive::Trace::Synthetic(built) => built.speed_limit_kmh.clone(),
+                    crate::drive::Trace::Plain(_) => Vec::new(),
                 },
                 speed_note: d.speed_note(),
             })
