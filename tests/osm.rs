@@ -430,3 +430,53 @@ fn the_profile_as_a_gpx_track_shows_class_and_limit_and_reads_back_to_the_same_d
     assert!((last[0] - t).abs() <= 1.0, "duration {} s against {t} s", last[0]);
     assert!((last[2] / d - 1.0).abs() < 0.02, "distance {} m against {d} m", last[2]);
 }
+
+#[test]
+fn router_files_of_the_five_kinds_drive_their_own_speeds() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["graphhopper.gpx", "graphhopper.json", "osmand.gpx", "osrm.json", "valhalla_route.json", "valhalla_trace_attributes.json"] {
+        let file = crate::util::root().join("fixtures/router").join(name);
+        let out = dir.path().join(format!("{name}.csv"));
+        let o = run(&["profile", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let text = crate::util::stdout(&o);
+        assert!(text.contains("profile: router"), "{name}: the router's speeds by default: {text}");
+        let rows = profile_rows(&out);
+        let max = rows.iter().map(|r| r.1).fold(0.0, f64::max);
+        assert!(max > 15.0 && max < 131.0, "{name}: max {max} km/h");
+        // p1 on the same file keeps the thesis's class speeds (at most 80 km/h, Table 9).
+        let o = run(&["profile", file.to_str().unwrap(), "--profile", "p1", "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+    }
+    let report = dir.path().join("rep");
+    let o = run(&["fixtures/router/osrm.json", "--vehicle", "leaf-ze0", "--out", report.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut csv = csv::Reader::from_path(report.join("osrm/results.csv")).unwrap();
+    let col = csv.headers().unwrap().iter().position(|h| h == "speed_source").unwrap();
+    assert!(csv.records().all(|r| &r.unwrap()[col] == "router"));
+    let junk = dir.path().join("other.json");
+    std::fs::write(&junk, r#"{"type": "FeatureCollection", "features": []}"#).unwrap();
+    let o = run(&["profile", junk.to_str().unwrap(), "--out", dir.path().join("x.csv").to_str().unwrap()]);
+    assert_bad_input(&o, &["other.json", "a router's route response"]);
+}
+
+#[test]
+fn a_portfolio_matches_its_routes_to_the_manifests_map() {
+    let dir = tempfile::tempdir().unwrap();
+    write_map(&dir.path().join("m.osm"), &[("motorway", &[("maxspeed", "100")], line(0.0, 3000.0, 0.0, 100.0))], &[]);
+    write_route(&dir.path().join("r.gpx"), &line(0.0, 3000.0, 4.0, 300.0));
+    std::fs::write(
+        dir.path().join("portfolio.toml"),
+        "routes = [\"r.gpx\"]\nvehicles = [\"leaf-ze0\"]\nprofiles = [\"map\", \"p1\"]\nosm = \"m.osm\"\nreports = false\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run(&["portfolio", dir.path().join("portfolio.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut csv = csv::Reader::from_path(out.join("results.csv")).unwrap();
+    let h = csv.headers().unwrap().clone();
+    let (src, prof) = (h.iter().position(|x| x == "speed_source").unwrap(), h.iter().position(|x| x == "profile").unwrap());
+    let rows: Vec<(String, String)> = csv.records().map(|r| r.unwrap()).map(|r| (r[prof].to_string(), r[src].to_string())).collect();
+    assert!(rows.contains(&("map".into(), "map".into())), "{rows:?}");
+    assert!(rows.contains(&("p1".into(), "thesis classes".into())), "{rows:?}");
+}

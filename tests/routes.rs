@@ -298,7 +298,7 @@ fn profile_command_writes_the_csv_and_prints_key_data() {
     assert!(stdout.contains("duration:") && stdout.contains("idle share:"), "{stdout}");
     let text = std::fs::read_to_string(&out).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("time_s,speed_kmh,distance_m,grade,street_class"));
+    assert_eq!(lines.next(), Some("time_s,speed_kmh,distance_m,grade,street_class,speed_limit_kmh"));
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert!(rows.len() > 10_000);
     assert!(rows.iter().any(|r| r[4] == "highway") && rows.iter().any(|r| r[4] == "small"));

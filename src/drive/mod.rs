@@ -285,9 +285,13 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     }
     if arg.is_file() {
         return match InputKind::of(arg) {
-            Some(InputKind::Gpx) => route_drives::load_file(arg, options),
+            Some(InputKind::Gpx | InputKind::RouterJson) => route_drives::load_file(arg, options),
             Some(InputKind::Csv | InputKind::Spreadsheet) => measured::load(arg, options),
-            None => Err(Error::input_file(arg, "", "a .gpx route or a measured drive (.csv, .xlsx, .xls, .ods)")),
+            None => Err(Error::input_file(
+                arg,
+                "",
+                "a .gpx route, a router's .json route or a measured drive (.csv, .xlsx, .xls, .ods)",
+            )),
         };
     }
     let name = arg.to_string_lossy();

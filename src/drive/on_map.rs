@@ -109,16 +109,20 @@ impl Coverage {
     }
 }
 
-/// The route of one drive on the map: a planned route becomes the matched road path, a
-/// recording keeps its fixes; either way the road's facts are attached.
+/// The route of one drive, on the map when there is one: a planned route becomes the matched
+/// road path, a recording keeps its fixes; either way the road's facts are attached.
 pub fn route_on_map(
     piece: GpxRoute,
     sidecar: Option<(&Sidecar, &str)>,
     options: &RouteOptions,
-    (graph, map): (&RoadGraph<'_>, &RoadMap),
+    on: Option<(&RoadGraph<'_>, &RoadMap)>,
     timed: bool,
     coverage: &mut Coverage,
 ) -> Result<(GpxRoute, Route)> {
+    let Some((graph, map)) = on else {
+        let route = Route::from_gpx_with(&piece, sidecar, options)?;
+        return Ok((piece, route));
+    };
     let matched = map_roads::match_drive(graph, &piece, &MatchOptions::default());
     let piece = if timed { piece } else { map_roads::matched_route(&piece, &matched) };
     let mut route = Route::from_gpx_with(&piece, sidecar, options)?;
@@ -149,4 +153,81 @@ pub fn road_profile(route: &Route) -> Option<&'static str> {
         ClassSource::Router(_) => Some("router"),
         _ => None,
     }
+}
+
+/// A route file (GPX or a router's JSON) with what its router said, when it is a router export
+/// (GraphHopper, OsmAnd, OSRM, Valhalla): the route and the router's stretches as road facts.
+pub fn load_route_file(path: &Path) -> Result<(GpxRoute, Option<crate::route::roads::RoadInfo>)> {
+    use crate::ingest::InputKind;
+    if InputKind::of(path) == Some(InputKind::RouterJson) {
+        return match crate::ingest::router::load_router_file(path)? {
+            Some(r) => {
+                let info = router_road(&r);
+                Ok((r.gpx, Some(info)))
+            }
+            None => Err(crate::ingest::router_json_expected(path)),
+        };
+    }
+    let (gpx, extensions) = crate::ingest::gpx::load_gpx_with_extensions(path)?;
+    match crate::ingest::router::router_gpx(&gpx, &extensions)? {
+        Some(r) => {
+            let info = router_road(&r);
+            Ok((r.gpx, Some(info)))
+        }
+        None => Ok((gpx, None)),
+    }
+}
+
+/// The router's stretches over the route's distance: its speeds, limits and road classes
+/// (mapped to the thesis's classes like OpenStreetMap's `highway` words); what it says nothing
+/// about keeps the default class.
+pub fn router_road(r: &crate::ingest::router::RouterRoute) -> crate::route::roads::RoadInfo {
+    use crate::route::roads::{LimitSource, RoadInfo, RoadSource, RoadStretch, street_class_of_highway};
+    let lat: Vec<f64> = r.gpx.points.iter().map(|p| p.lat_deg).collect();
+    let lon: Vec<f64> = r.gpx.points.iter().map(|p| p.lon_deg).collect();
+    let d = crate::route::cumulative_distance(&lat, &lon);
+    let length = d.last().copied().unwrap_or(0.0);
+    let at = |k: usize| d.get(k).copied().unwrap_or(length);
+    let gap = |start_m: f64, end_m: f64| RoadStretch {
+        start_m,
+        end_m,
+        class: None,
+        road_type: None,
+        limit_kmh: None,
+        limit_source: None,
+        router_speed_kmh: None,
+    };
+    let mut stretches = Vec::new();
+    let mut covered_to = 0.0;
+    let mut unmatched_m = 0.0;
+    for s in &r.stretches {
+        let (start_m, end_m) = (at(s.from_point), at(s.to_point));
+        if start_m > covered_to {
+            stretches.push(gap(covered_to, start_m));
+            unmatched_m += start_m - covered_to;
+        }
+        stretches.push(RoadStretch {
+            start_m: start_m.max(covered_to),
+            end_m,
+            class: s.road_class.as_deref().map(street_class_of_highway),
+            road_type: s.road_class.clone(),
+            limit_kmh: s.speed_limit_kmh,
+            limit_source: s.speed_limit_kmh.map(|_| LimitSource::Router),
+            router_speed_kmh: s.speed_kmh,
+        });
+        covered_to = covered_to.max(end_m);
+    }
+    if covered_to < length {
+        stretches.push(gap(covered_to, length));
+        unmatched_m += length - covered_to;
+    }
+    let mut info = RoadInfo {
+        source: RoadSource::Router(r.format.name().to_string()),
+        stretches,
+        controls: Vec::new(),
+        unmatched_m,
+        country: "router".to_string(),
+    };
+    info.merge_adjacent();
+    info
 }

@@ -25,7 +25,7 @@ pub const MIN_DRIVE_M: f64 = 10.0;
 
 /// A GPX file with its sidecar `<stem>.toml` when there is one.
 pub fn load_file(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
-    let mut gpx = load_gpx(path)?;
+    let (mut gpx, router) = super::on_map::load_route_file(path)?;
     let heights = match &options.dem {
         Some(dir) => Some(terrain_heights(&mut gpx, dir)?),
         None => None,
@@ -37,7 +37,7 @@ pub fn load_file(path: &Path, options: &DriveOptions) -> Result<LoadedInput> {
         None
     };
     let source = SourceFile::read(path)?;
-    let mut loaded = build(gpx, sidecar, Some(source), file_stem(path), options)?;
+    let mut loaded = build(gpx, sidecar, Some(source), file_stem(path), options, router)?;
     if let Some(text) = heights {
         loaded.provenance.push(("Heights".to_string(), text));
     }
@@ -76,7 +76,7 @@ pub fn load_built_in(name: &str, gpx_text: &str, sidecar_text: &str, options: &D
     let gpx = parse_gpx(gpx_text.as_bytes(), &source, "nagoya")?;
     let sidecar = Sidecar::parse(sidecar_text, "built-in routes/nagoya.toml")?;
     let file = SourceFile::from_bytes(&source, gpx_text.as_bytes());
-    build(gpx, Some((sidecar, "built-in routes/nagoya.toml".to_string())), Some(file), "nagoya".into(), options)
+    build(gpx, Some((sidecar, "built-in routes/nagoya.toml".to_string())), Some(file), "nagoya".into(), options, None)
 }
 
 /// How a GPX file is cut into drives (module doc).
@@ -513,6 +513,7 @@ fn build(
     source: Option<SourceFile>,
     stem: String,
     options: &DriveOptions,
+    router: Option<crate::route::roads::RoadInfo>,
 ) -> Result<LoadedInput> {
     let (gpx_source, gpx_name) = (gpx.source.clone(), gpx.name.clone());
     let (gpx_reader, gpx_warnings) = (gpx.reader.to_string(), gpx.warnings.clone());
@@ -547,40 +548,21 @@ fn build(
         documents: Vec::new(),
         warnings: gpx_warnings,
     };
-    out.provenance.push(("Drives in the file".to_string(), split_text(&pieces, &split_options)));
-    if let Some(removed) = pieces.removed_text() {
-        out.warnings.push(format!("{gpx_source}: {removed}"));
-    }
-    if !pieces.bridged_m.is_empty() {
-        out.warnings.push(format!(
-            "{}: {} gap(s) between parts bridged by a straight line (largest {:.0} m, join distance {:.0} m)",
-            gpx_source,
-            pieces.bridged_m.len(),
-            pieces.bridged_m.iter().copied().fold(0.0, f64::max),
-            options.join_distance_m
-        ));
-    }
+    note_pieces(&pieces, &split_options, &gpx_source, options, &mut out);
     let seed = options.seed.unwrap_or(DEFAULT_SEED);
     let route_options = RouteOptions { default_class: default_class(options), ..RouteOptions::default() };
-    let road_map = match &options.osm {
-        Some(path) => Some(super::on_map::read_map_for(path, &pieces.drives)?),
-        None => None,
-    };
+    let road_map = options.osm.as_ref().map(|path| super::on_map::read_map_for(path, &pieces.drives)).transpose()?;
     let graph = road_map.as_ref().map(crate::route::matching::RoadGraph::new);
     let mut on_map = super::on_map::Coverage::default();
     for (index, piece) in pieces.drives.into_iter().enumerate() {
         // The sidecar's distance ranges describe the file's first drive.
         let car = if index == 0 { sidecar.as_ref().map(|(c, s)| (c, s.as_str())) } else { None };
         let timed = recorded::has_recorded_speed(&piece);
-        let (mut piece, route) = match (&graph, &road_map) {
-            (Some(graph), Some(map)) => {
-                super::on_map::route_on_map(piece, car, &route_options, (graph, map), timed, &mut on_map)?
-            }
-            _ => {
-                let route = Route::from_gpx_with(&piece, car, &route_options)?;
-                (piece, route)
-            }
-        };
+        let on = graph.as_ref().zip(road_map.as_ref());
+        let (mut piece, mut route) = super::on_map::route_on_map(piece, car, &route_options, on, timed, &mut on_map)?;
+        if let (0, None, Some(info)) = (index, &road_map, &router) {
+            route.apply_road(info.clone(), &route_options.default_class);
+        }
         let road_profile = super::on_map::road_profile(&route);
         if !options
             .profiles
@@ -621,6 +603,23 @@ fn build(
         on_map.finish(map, &mut out)?;
     }
     Ok(out)
+}
+
+/// What the split did, for the page's provenance and the warnings.
+fn note_pieces(pieces: &Split, split_options: &SplitOptions, gpx_source: &str, options: &DriveOptions, out: &mut LoadedInput) {
+    out.provenance.push(("Drives in the file".to_string(), split_text(pieces, split_options)));
+    if let Some(removed) = pieces.removed_text() {
+        out.warnings.push(format!("{gpx_source}: {removed}"));
+    }
+    if !pieces.bridged_m.is_empty() {
+        out.warnings.push(format!(
+            "{}: {} gap(s) between parts bridged by a straight line (largest {:.0} m, join distance {:.0} m)",
+            gpx_source,
+            pieces.bridged_m.len(),
+            pieces.bridged_m.iter().copied().fold(0.0, f64::max),
+            options.join_distance_m
+        ));
+    }
 }
 
 /// The class of route stretches nothing classifies: `--street-class` (a router's or OSM's

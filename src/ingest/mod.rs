@@ -63,6 +63,8 @@ pub enum InputKind {
     Gpx,
     Csv,
     Spreadsheet,
+    /// A router's JSON response (GraphHopper, OSRM, Valhalla).
+    RouterJson,
 }
 
 impl InputKind {
@@ -75,9 +77,19 @@ impl InputKind {
             // separator is found from the header line.
             "csv" | "txt" | "tsv" => Some(InputKind::Csv),
             "xlsx" | "xlsm" | "xls" | "ods" => Some(InputKind::Spreadsheet),
+            "json" | "geojson" => Some(InputKind::RouterJson),
             _ => None,
         }
     }
+}
+
+/// The refusal of a JSON file that is none of the router layouts.
+pub fn router_json_expected(path: &Path) -> Error {
+    Error::input_file(
+        path,
+        "",
+        "a router's route response: GraphHopper (paths[].points), OSRM (routes[].geometry) or Valhalla (trip.legs[].shape, or shape with edges)",
+    )
 }
 
 /// Loads a GPX route or a measured drive, choosing the reader by extension; measured-drive
@@ -92,6 +104,10 @@ pub fn load_input_with(path: &Path, columns: &DriveColumns) -> Result<Input> {
         Some(InputKind::Gpx) => Ok(Input::Route(gpx::load_gpx(path)?)),
         Some(InputKind::Csv) => Ok(Input::Drive(drive::load_csv(path, columns)?)),
         Some(InputKind::Spreadsheet) => Ok(Input::Drive(drive::load_spreadsheet(path, columns)?)),
+        Some(InputKind::RouterJson) => match router::load_router_file(path)? {
+            Some(r) => Ok(Input::Route(r.gpx)),
+            None => Err(router_json_expected(path)),
+        },
         None => Err(Error::input_file(path, "", "a .gpx route or a measured drive (.csv, .xlsx, .xls, .ods)")),
     }
 }

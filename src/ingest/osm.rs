@@ -14,7 +14,6 @@
 //!
 //! Map data © OpenStreetMap contributors, available under the Open Database License (ODbL).
 
-use std::io::BufRead;
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -530,6 +529,19 @@ fn xml_error(source: &str, position: u64, what: impl std::fmt::Display) -> Error
     Error::input(source, format!("byte {position}"), format!("OpenStreetMap XML ({what})"))
 }
 
+/// The unescaped value of attribute `name`.
+fn xml_attr(e: &quick_xml::events::BytesStart<'_>, name: &[u8]) -> Option<String> {
+    e.attributes().flatten().find(|a| a.key.as_ref() == name).and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
+}
+
+/// A finite number in attribute `name`, else exit 2 naming it.
+fn xml_number(e: &quick_xml::events::BytesStart<'_>, name: &[u8], source: &str, position: u64) -> Result<f64> {
+    xml_attr(e, name)
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| xml_error(source, position, format!("a number in attribute {}", String::from_utf8_lossy(name))))
+}
+
 /// `.osm` XML: `<node id lat lon>` with `<tag k v>`, `<way id>` with `<nd ref>` and `<tag>`.
 fn read_xml(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
     use quick_xml::events::Event;
@@ -552,17 +564,8 @@ fn read_xml(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
                 if depth > 64 {
                     return Err(xml_error(source, position, "elements nested at most 64 deep"));
                 }
-                let attr = |name: &[u8]| -> Option<String> {
-                    e.attributes()
-                        .flatten()
-                        .find(|a| a.key.as_ref() == name)
-                        .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
-                };
-                let number = |name: &[u8]| -> Result<f64> {
-                    attr(name).and_then(|v| v.trim().parse::<f64>().ok()).filter(|v| v.is_finite()).ok_or_else(|| {
-                        xml_error(source, position, format!("a number in attribute {}", String::from_utf8_lossy(name)))
-                    })
-                };
+                let attr = |name: &[u8]| xml_attr(e, name);
+                let number = |name: &[u8]| xml_number(e, name, source, position);
                 match e.name().as_ref() {
                     b"node" => {
                         let id = number(b"id")? as i64;
@@ -635,9 +638,7 @@ fn read_xml(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
         }
         buf.clear();
     }
-    // XML may list ways before nodes: collect everything, then resolve.
-    collector.add_nodes(nodes, false)?;
+    collector.add_nodes(nodes, false)?; // XML may list ways before nodes: all nodes first
     collector.add_ways(ways);
-    let _ = reader.into_inner().fill_buf();
     Ok(collector.finish())
 }

@@ -56,6 +56,13 @@ struct RawManifest {
     /// Simulation step, s (default 0.1, thesis section 3.1).
     #[serde(default)]
     step_s: Option<f64>,
+    /// An OpenStreetMap file (`.osm.pbf`, `.osm`) GPX routes are matched to, relative to the
+    /// manifest (issue 33: classes, limits, signals; profile `map`).
+    #[serde(default)]
+    osm: Option<String>,
+    /// The user's class speeds, km/h (`highway=120,main=60,small=30`, as `--class-speed`).
+    #[serde(default)]
+    class_speed: Option<String>,
 }
 
 /// One `[[route]]` table: `path` (file or glob) and, for measured drives, the columns.
@@ -226,6 +233,10 @@ pub struct Manifest {
     pub reports: bool,
     pub change_threshold_pct: f64,
     pub step_s: f64,
+    /// The map routes are matched to (resolved against the manifest) and its SHA-256 (in the
+    /// run keys: a changed map re-runs the routes).
+    pub osm: Option<(PathBuf, String)>,
+    pub class_speeds: std::collections::BTreeMap<String, f64>,
 }
 
 /// Line number (1-based) of a byte offset.
@@ -544,6 +555,18 @@ impl Manifest {
         }
         let scenarios = parse.scenarios(&raw)?;
         let (change_threshold_pct, step_s, output) = parse.settings(&raw)?;
+        let osm = match &raw.osm {
+            Some(rel) => {
+                let path = parse.base.join(rel);
+                let file = crate::ingest::source::SourceFile::read(&path)?;
+                Some((path, file.sha256))
+            }
+            None => None,
+        };
+        let class_speeds = match &raw.class_speed {
+            Some(text) => crate::drive::parse_class_speeds(text)?,
+            None => Default::default(),
+        };
         use sha2::Digest;
         let sha256 = crate::text::hex(&sha2::Sha256::digest(text.as_bytes()));
         Ok(Manifest {
@@ -559,6 +582,8 @@ impl Manifest {
             reports: raw.reports.unwrap_or(true),
             change_threshold_pct,
             step_s,
+            osm,
+            class_speeds,
         })
     }
 }

@@ -303,6 +303,8 @@ impl Plan {
             }),
             seed,
             columns: unit.route.columns.clone(),
+            osm: self.manifest.osm.as_ref().map(|(path, _)| path.clone()),
+            class_speeds: self.manifest.class_speeds.clone(),
             ..crate::drive::DriveOptions::default()
         }
     }
@@ -313,7 +315,7 @@ impl Plan {
         let options = self.drive_options(unit, None);
         let c = &options.columns;
         format!(
-            "time {:?} {:?} speed {:?} {:?} lat {:?} lon {:?} elevation {:?} max_gap_s {:?} max_moving_gap_s {:?} join_distance_m {:?}",
+            "time {:?} {:?} speed {:?} {:?} lat {:?} lon {:?} elevation {:?} max_gap_s {:?} max_moving_gap_s {:?} join_distance_m {:?} osm {:?} class_speeds {:?}",
             c.time,
             c.time_unit,
             c.speed,
@@ -323,7 +325,9 @@ impl Plan {
             c.elevation,
             c.max_gap_s,
             c.max_moving_gap_s,
-            options.join_distance_m
+            options.join_distance_m,
+            self.manifest.osm.as_ref().map(|(_, sha)| sha),
+            options.class_speeds
         )
     }
 

@@ -254,9 +254,9 @@ pub struct RoadInfo {
 }
 
 impl RoadInfo {
-    /// Length whose class the road gave, m.
+    /// Length the road (or the router) said something about, m.
     pub fn matched_m(&self) -> f64 {
-        self.stretches.iter().filter(|s| s.class.is_some()).map(|s| s.end_m - s.start_m).sum()
+        self.stretches.iter().filter(|s| s.class.is_some() || s.router_speed_kmh.is_some()).map(|s| s.end_m - s.start_m).sum()
     }
 
     /// Length per limit source, m, for the page ("posted 62 %, national default 38 %").
