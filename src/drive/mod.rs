@@ -286,7 +286,16 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     if arg.is_file() {
         return match InputKind::of(arg) {
             Some(InputKind::Gpx | InputKind::RouterJson) => route_drives::load_file(arg, options),
-            Some(InputKind::Csv | InputKind::Spreadsheet) => measured::load(arg, options),
+            Some(InputKind::Csv | InputKind::Spreadsheet) => measured::load(arg, options).map(|mut loaded| {
+                if let Some(map) = &options.osm {
+                    loaded.warnings.push(format!(
+                        "{}: --osm {} is used for GPX routes and router files only: this measured drive keeps its own speed",
+                        arg.display(),
+                        map.display()
+                    ));
+                }
+                loaded
+            }),
             None => Err(Error::input_file(
                 arg,
                 "",

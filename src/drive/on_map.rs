@@ -188,15 +188,7 @@ pub fn router_road(r: &crate::ingest::router::RouterRoute) -> crate::route::road
     let d = crate::route::cumulative_distance(&lat, &lon);
     let length = d.last().copied().unwrap_or(0.0);
     let at = |k: usize| d.get(k).copied().unwrap_or(length);
-    let gap = |start_m: f64, end_m: f64| RoadStretch {
-        start_m,
-        end_m,
-        class: None,
-        road_type: None,
-        limit_kmh: None,
-        limit_source: None,
-        router_speed_kmh: None,
-    };
+    let gap = RoadStretch::unmatched;
     let mut stretches = Vec::new();
     let mut covered_to = 0.0;
     let mut unmatched_m = 0.0;

@@ -456,6 +456,21 @@ fn read_pbf(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
     Ok(collector.finish())
 }
 
+/// A node of a block: widens the block's box, kept (with its control) when inside the area.
+fn keep_node<'a>(
+    out: &mut BlockContent,
+    bounds: &mut GeoBox,
+    area: &GeoBox,
+    (id, lat, lon): (i64, f64, f64),
+    highway: impl FnOnce() -> Option<&'a str>,
+) {
+    bounds.include(lat, lon);
+    if area.contains(lat, lon) {
+        let control = highway().map(NodeControl::from_highway).unwrap_or_default();
+        out.nodes.push((id, lat, lon, control));
+    }
+}
+
 /// Decodes one blob: the header's box, or the block's nodes inside the area and drivable ways.
 fn decode_blob(blob: &osmpbf::Blob, area: &GeoBox, source: &str) -> Result<BlockContent> {
     let mut out =
@@ -484,28 +499,12 @@ fn decode_blob(blob: &osmpbf::Blob, area: &GeoBox, source: &str) -> Result<Block
             let mut bounds = GeoBox::empty();
             block.for_each_element(|element| match element {
                 osmpbf::Element::DenseNode(node) => {
-                    let (lat, lon) = (node.lat(), node.lon());
-                    bounds.include(lat, lon);
-                    if area.contains(lat, lon) {
-                        let control = node
-                            .tags()
-                            .find(|(k, _)| *k == "highway")
-                            .map(|(_, v)| NodeControl::from_highway(v))
-                            .unwrap_or_default();
-                        out.nodes.push((node.id(), lat, lon, control));
-                    }
+                    let highway = || node.tags().find(|(k, _)| *k == "highway").map(|(_, v)| v);
+                    keep_node(&mut out, &mut bounds, area, (node.id(), node.lat(), node.lon()), highway);
                 }
                 osmpbf::Element::Node(node) => {
-                    let (lat, lon) = (node.lat(), node.lon());
-                    bounds.include(lat, lon);
-                    if area.contains(lat, lon) {
-                        let control = node
-                            .tags()
-                            .find(|(k, _)| *k == "highway")
-                            .map(|(_, v)| NodeControl::from_highway(v))
-                            .unwrap_or_default();
-                        out.nodes.push((node.id(), lat, lon, control));
-                    }
+                    let highway = || node.tags().find(|(k, _)| *k == "highway").map(|(_, v)| v);
+                    keep_node(&mut out, &mut bounds, area, (node.id(), node.lat(), node.lon()), highway);
                 }
                 osmpbf::Element::Way(way) => {
                     let mut tags = WayTags::default();

@@ -93,15 +93,7 @@ pub fn road_info(matched: &MapMatch, map: &RoadMap, basis_m: &[f64], country: Op
         let (start_m, end_m) = (basis_m[k - 1], basis_m[k]);
         let Some(w) = path.way[k] else {
             unmatched_m += end_m - start_m;
-            stretches.push(RoadStretch {
-                start_m,
-                end_m,
-                class: None,
-                road_type: None,
-                limit_kmh: None,
-                limit_source: None,
-                router_speed_kmh: None,
-            });
+            stretches.push(RoadStretch::unmatched(start_m, end_m));
             continue;
         };
         let way = &map.ways[w as usize];

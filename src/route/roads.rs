@@ -230,6 +230,13 @@ pub struct RoadStretch {
     pub router_speed_kmh: Option<f64>,
 }
 
+impl RoadStretch {
+    /// A stretch the road (or router) says nothing about.
+    pub fn unmatched(start_m: f64, end_m: f64) -> RoadStretch {
+        RoadStretch { start_m, end_m, class: None, road_type: None, limit_kmh: None, limit_source: None, router_speed_kmh: None }
+    }
+}
+
 /// Where a route's road facts came from.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case")]
