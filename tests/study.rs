@@ -461,6 +461,8 @@ fn nagoya() -> CliDrives {
         route: crate::util::root().join("routes/nagoya.gpx").to_string_lossy().into_owned(),
         route_given: true,
         columns: Default::default(),
+        osm: None,
+        class_speeds: Default::default(),
     }
 }
 

@@ -42,6 +42,11 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<ExitCode> {
         route: args.route.clone().unwrap_or_else(|| DEFAULT_ROUTE.to_string()),
         route_given: args.route.is_some(),
         columns: args.columns.columns()?,
+        osm: args.columns.osm.clone(),
+        class_speeds: match &args.columns.class_speed {
+            Some(text) => crate::drive::parse_class_speeds(text)?,
+            None => Default::default(),
+        },
     };
     let options = StudyOptions { samples: args.samples, seed: args.seed, co2_per_drive: args.co2_per_drive };
     let outcomes = study::run_studies(defs, &drives, &options)?;
@@ -101,6 +106,10 @@ pub struct CliDrives {
     pub route_given: bool,
     /// Column names of `--measured` (the drive flags).
     pub columns: crate::ingest::DriveColumns,
+    /// `--osm`: the map the route's drives are matched to (classes for SDP1-4).
+    pub osm: Option<std::path::PathBuf>,
+    /// `--class-speed`: the user's class speeds on every profile.
+    pub class_speeds: std::collections::BTreeMap<String, f64>,
 }
 
 impl CliDrives {
@@ -113,6 +122,8 @@ impl CliDrives {
             },
             seed,
             columns: self.columns.clone(),
+            osm: self.osm.clone(),
+            class_speeds: self.class_speeds.clone(),
             ..crate::drive::DriveOptions::default()
         }
     }

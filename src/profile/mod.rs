@@ -528,13 +528,12 @@ pub fn speed_note(spec: &ProfileSpec, route: &Route) -> String {
                 road::RoadSpeeds::Map => format!("{:.0} % of the posted limits of the map", rule.limit_share * 100.0),
                 road::RoadSpeeds::Router => "the router's speeds".to_string(),
             };
-            format!(
-                "speeds: {what} on {} of the length ({}), class speeds of profile {} on the unmatched {}{user}",
-                pct(matched),
-                limits.join(", "),
-                spec.name,
-                pct(length - matched)
-            )
+            let rest = if (length - matched) / length > 0.005 {
+                format!(", class speeds of profile {} on the unmatched {}", spec.name, pct(length - matched))
+            } else {
+                String::new()
+            };
+            format!("speeds: {what} on {} of the length (limits: {}){rest}{user}", pct(matched), limits.join(", "))
         }
         _ => {
             let classes: Vec<String> = route.class_lengths().iter().map(|(c, m)| format!("{c} {}", pct(*m))).collect();
