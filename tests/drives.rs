@@ -72,13 +72,19 @@ fn recorded_gpx_speed_is_the_default_and_lasts_the_recording() {
 #[test]
 #[ignore = "needs ../shared/reference"]
 fn every_timed_car_drive_of_the_corpus_has_a_recorded_drive() {
-    for name in ["gpsbabel__f90g-sample.gpx", "gpxpy__around-visnjan-with-car.gpx", "graphhopper__test1.gpx"] {
+    // GraphHopper's export is timed too, but its times are the router's estimate: it drives
+    // the router's own speeds per instruction (issue 33), not a "recorded" speed.
+    for (name, profile) in [
+        ("gpsbabel__f90g-sample.gpx", "profile: recorded"),
+        ("gpxpy__around-visnjan-with-car.gpx", "profile: recorded"),
+        ("graphhopper__test1.gpx", "profile: router"),
+    ] {
         let path = reference(&format!("gpx/{name}"));
         let dir = tempfile::tempdir().unwrap();
         let csv = dir.path().join("p.csv");
         let out = run(&["profile", path.to_str().unwrap(), "--out", csv.to_str().unwrap()]);
         assert!(out.status.success(), "{name}: {}", stderr(&out));
-        assert!(stdout(&out).contains("profile: recorded"), "{name}: {}", stdout(&out));
+        assert!(stdout(&out).contains(profile), "{name}: {}", stdout(&out));
         let text = std::fs::read_to_string(&csv).unwrap();
         let speeds: Vec<f64> = text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
         assert!(speeds.iter().all(|v| (0.0..250.0).contains(v)), "{name}: speeds in range");
