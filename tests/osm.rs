@@ -210,6 +210,15 @@ fn files_that_are_not_maps_are_refused_naming_the_file() {
         dir.path().join("p.csv").to_str().unwrap(),
     ]);
     assert_bad_input(&o, &["junk.osm.pbf", "OpenStreetMap PBF"]);
+    // A blob header claiming a 2 GiB blob in a 130-byte file: refused, nothing allocated for it.
+    let huge = dir.path().join("huge.osm.pbf");
+    let mut bytes = vec![0, 0, 0, 15, 0x0a, 0x07];
+    bytes.extend_from_slice(b"OSMData");
+    bytes.extend_from_slice(&[0x18, 0xff, 0xff, 0xff, 0xff, 0x07]);
+    bytes.extend_from_slice(&[0u8; 110]);
+    std::fs::write(&huge, &bytes).unwrap();
+    let o = run(&["profile", route.to_str().unwrap(), "--osm", huge.to_str().unwrap(), "--out", dir.path().join("p.csv").to_str().unwrap()]);
+    assert_bad_input(&o, &["huge.osm.pbf", "OpenStreetMap PBF"]);
     let xml = dir.path().join("broken.osm");
     std::fs::write(&xml, "<osm><node id='1' lat='x' lon='2'/></osm>").unwrap();
     let o = run(&[
