@@ -19,11 +19,21 @@ pub const MAX_QUOTE_CHARS: usize = 200;
 /// Longest message an error displays, bytes (the three parts of an input error together).
 pub const MAX_MESSAGE_BYTES: usize = 1024;
 
+/// Whether a character is escaped wherever input is quoted: control characters (C0, C1, DEL),
+/// the line and paragraph separators U+2028 and U+2029 (which end a line in some viewers and
+/// in JavaScript), and the bidirectional controls U+202A-U+202E and U+2066-U+2069 (which
+/// reorder the text around them: a right-to-left override makes `exe.txt` read `txt.exe`).
+pub fn needs_escape(c: char) -> bool {
+    c.is_control() || matches!(c, '\u{2028}' | '\u{2029}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
+}
+
 /// `text` with every control character escaped (`\n`, `\r`, `\t`, `\e` for ESC, `\u{..}`
-/// for the rest, C1 controls and DEL included), so that a message quoting input stays on one
-/// line and cannot colour or move the terminal. Text without controls is borrowed unchanged.
+/// for the rest, C1 controls and DEL included), and the separators and bidirectional controls
+/// of [`needs_escape`] as `\u{..}`, so that a message quoting input stays on one line, reads in
+/// its order and cannot colour or move the terminal. Text without them is borrowed unchanged.
+/// Generated CSV cells and TOML comments take text from outside through it too.
 pub fn escape_controls(text: &str) -> Cow<'_, str> {
-    if !text.chars().any(char::is_control) {
+    if !text.chars().any(needs_escape) {
         return Cow::Borrowed(text);
     }
     let mut out = String::with_capacity(text.len() + 8);
@@ -39,16 +49,33 @@ fn push_escaped(out: &mut String, c: char) {
         '\r' => out.push_str("\\r"),
         '\t' => out.push_str("\\t"),
         '\u{1b}' => out.push_str("\\e"),
-        c if c.is_control() => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
+        c if needs_escape(c) => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
         c => out.push(c),
     }
+}
+
+/// `text` for an HTML page (before the template's HTML escaping): as [`escape_controls`], but
+/// line feeds, carriage returns and tabs are kept (they are white space in HTML). No raw ESC,
+/// NUL, separator or bidirectional control reaches a page.
+pub fn escape_for_page(text: &str) -> Cow<'_, str> {
+    if !text.chars().any(|c| needs_escape(c) && !matches!(c, '\n' | '\r' | '\t')) {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        match c {
+            '\n' | '\r' | '\t' => out.push(c),
+            c => push_escaped(&mut out, c),
+        }
+    }
+    Cow::Owned(out)
 }
 
 /// `text` escaped and cut to at most `max_bytes` bytes (whole characters; a cut text ends in
 /// `...` and says how long the whole was). Reads only what it keeps: cost O(max_bytes), plus
 /// one pass to count the characters of a cut text.
 pub fn bounded(text: &str, max_bytes: usize) -> Cow<'_, str> {
-    if text.len() <= max_bytes && !text.chars().any(char::is_control) {
+    if text.len() <= max_bytes && !text.chars().any(needs_escape) {
         return Cow::Borrowed(text);
     }
     let note = format!("... ({} bytes in all)", text.len());
@@ -205,5 +232,14 @@ mod tests {
         let listed = list(&many, ",");
         assert!(listed.len() < MAX_LIST_CHARS + 80 && listed.ends_with("(100000 in all)"), "{listed}");
         assert_eq!(list(&["a", "b"], ", "), "a, b");
+    }
+
+    #[test]
+    fn separators_and_bidirectional_controls_are_escaped() {
+        assert_eq!(quote("a\u{2028}b\u{202e}c\u{2069}"), "\"a\\u{2028}b\\u{202e}c\\u{2069}\"");
+        assert_eq!(escape_controls("x\u{2029}"), "x\\u{2029}");
+        assert_eq!(bounded("\u{202a}", 100), "\\u{202a}");
+        assert_eq!(escape_for_page("a\nb\u{1b}\u{0}\u{202e}"), "a\nb\\e\\u{0}\\u{202e}");
+        assert!(matches!(escape_for_page("plain\ntext"), Cow::Borrowed(_)));
     }
 }

@@ -21,11 +21,31 @@ pub const TEMPLATES: &[(&str, &str)] = &[
 pub fn environment() -> anyhow::Result<Environment<'static>> {
     let mut env = Environment::new();
     env.set_undefined_behavior(UndefinedBehavior::Strict);
+    env.set_formatter(page_formatter);
     env.add_filter("css_string", css_string);
     for (name, source) in TEMPLATES {
         env.add_template(name, source)?;
     }
     Ok(env)
+}
+
+/// The formatter of every page: a string from the context has its control characters (but
+/// line feeds, returns and tabs), line and paragraph separators and bidirectional controls
+/// escaped (`text::escape_for_page`) before minijinja's HTML escaping, so no raw ESC, NUL or
+/// right-to-left override from an input reaches a page. Markup marked safe (the charts' SVG)
+/// is passed through as it is.
+pub fn page_formatter(
+    out: &mut minijinja::Output,
+    state: &minijinja::State,
+    value: &minijinja::Value,
+) -> Result<(), minijinja::Error> {
+    if let Some(text) = value.as_str()
+        && !value.is_safe()
+        && let std::borrow::Cow::Owned(escaped) = crate::text::escape_for_page(text)
+    {
+        return minijinja::escape_formatter(out, state, &minijinja::Value::from(escaped));
+    }
+    minijinja::escape_formatter(out, state, value)
 }
 
 /// A CSS string literal of any text (for `@page` margin boxes, which print the route title

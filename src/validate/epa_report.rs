@@ -42,6 +42,8 @@ fn num(value: f64, decimals: usize) -> String {
 }
 
 /// The CSV: a vehicle that could not be fitted has one row per form and set with its reason.
+/// Every cell goes through the csv crate's writer (quoting) after `text::escape_controls`, so a
+/// make or model from the list with a line feed, ESC or NUL stays one escaped cell.
 pub fn csv(results: &[VehicleResult]) -> Result<Vec<u8>> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     let fail = |e: csv::Error| Error::Model(format!("writing the validation CSV: {e}"));
@@ -70,7 +72,7 @@ pub fn csv(results: &[VehicleResult]) -> Result<Vec<u8>> {
             ];
             if fit.predictions.is_empty() {
                 let row = head.iter().cloned().chain(["", "", "", "", ""].map(String::from)).chain(params.clone());
-                writer.write_record(row.collect::<Vec<_>>()).map_err(fail)?;
+                writer.write_record(row.map(|c| crate::text::escape_controls(&c).into_owned())).map_err(fail)?;
             }
             for p in &fit.predictions {
                 let test = [
@@ -81,7 +83,7 @@ pub fn csv(results: &[VehicleResult]) -> Result<Vec<u8>> {
                     num(p.error_pct, 3),
                 ];
                 let row = head.iter().cloned().chain(test).chain(params.clone());
-                writer.write_record(row.collect::<Vec<_>>()).map_err(fail)?;
+                writer.write_record(row.map(|c| crate::text::escape_controls(&c).into_owned())).map_err(fail)?;
             }
         }
     }
@@ -225,6 +227,7 @@ pub fn html(results: &[VehicleResult], source: &str, tool_version: &str, filter:
         .collect();
     let mut env = minijinja::Environment::new();
     env.set_undefined_behavior(minijinja::UndefinedBehavior::Strict);
+    env.set_formatter(crate::report::html::page_formatter);
     env.add_template("epa_validation.html.j2", TEMPLATE).map_err(|e| Error::Model(format!("template: {e}")))?;
     let template = env.get_template("epa_validation.html.j2").map_err(|e| Error::Model(format!("template: {e}")))?;
     template

@@ -34,8 +34,37 @@ pub fn reproduction(vehicle: &Vehicle, measured: &[Measured]) -> Result<Vec<(&'s
     Ok(out)
 }
 
-/// The TOML text with its header.
+/// Text from the list (or the command line) for a TOML comment line: `text::escape_controls`
+/// escapes line feeds, ESC, NUL and the other characters a TOML comment may not hold, so no
+/// make or model can end the comment and start a key.
+fn comment(text: &str) -> std::borrow::Cow<'_, str> {
+    crate::text::escape_controls(text)
+}
+
+/// The TOML text with its header, read back before it is returned: the text must parse as
+/// exactly `vehicle` (else a model error: the file would not be the vehicle computed).
 pub fn vehicle_toml(tv: &TestVehicle, vehicle: &Vehicle, fit: &Fit, electric_from: Option<&str>) -> Result<String> {
+    let text = vehicle_toml_text(tv, vehicle, fit, electric_from)?;
+    check_read_back(&text, vehicle)?;
+    Ok(text)
+}
+
+/// Parses `text` as a vehicle file and compares it with `vehicle`, field by field.
+fn check_read_back(text: &str, vehicle: &Vehicle) -> Result<()> {
+    let back = Vehicle::from_toml_str(text, "the written vehicle file").map_err(|err| {
+        crate::error::Error::Model(format!("vehicles from-epa: the written file does not load: {err}"))
+    })?;
+    if back != *vehicle {
+        return Err(crate::error::Error::Model(format!(
+            "vehicles from-epa: the written file reads back as another vehicle than {} (a bug)",
+            crate::text::quote(&vehicle.name)
+        )));
+    }
+    Ok(())
+}
+
+/// The TOML text with its header (every text from the list through [`comment`]).
+fn vehicle_toml_text(tv: &TestVehicle, vehicle: &Vehicle, fit: &Fit, electric_from: Option<&str>) -> Result<String> {
     let measured = measured_tests(tv);
     let repro = reproduction(vehicle, &measured)?;
     let r = tv.first();
@@ -47,22 +76,24 @@ pub fn vehicle_toml(tv: &TestVehicle, vehicle: &Vehicle, fit: &Fit, electric_fro
     let _ = writeln!(
         h,
         "# {} ({}), test vehicle {} configuration {}, rows (file line: test number, procedure, fuel):",
-        tv.label(),
-        std::path::Path::new(&r.source).file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-        tv.id,
-        tv.config
+        comment(&tv.label()),
+        comment(
+            &std::path::Path::new(&r.source).file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+        ),
+        comment(&tv.id),
+        comment(&tv.config)
     );
     for row in &tv.rows {
-        let fe = row.fe.map(|v| format!("{v} {}", row.fe_unit)).unwrap_or_else(|| "-".into());
+        let fe = row.fe.map(|v| format!("{v} {}", comment(&row.fe_unit))).unwrap_or_else(|| "-".into());
         let bags: Vec<String> =
             row.bags.iter().map(|b| b.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into())).collect();
         let _ = writeln!(
             h,
             "#   line {}: {} {} ({}), FE {fe}, bags {}",
             row.line,
-            row.test_number,
-            row.procedure_text,
-            row.fuel_text,
+            comment(&row.test_number),
+            comment(&row.procedure_text),
+            comment(&row.fuel_text),
             bags.join(" / ")
         );
     }
@@ -95,7 +126,7 @@ pub fn vehicle_toml(tv: &TestVehicle, vehicle: &Vehicle, fit: &Fit, electric_fro
         fit.sfc_g_per_kwh,
         fit.rise_at_rated_power,
         fit.status,
-        if fit.reason.is_empty() { String::new() } else { format!(" ({})", fit.reason) }
+        if fit.reason.is_empty() { String::new() } else { format!(" ({})", comment(&fit.reason)) }
     );
     let _ = writeln!(
         h,
@@ -129,7 +160,7 @@ fn assumptions(h: &mut String, tv: &TestVehicle, vehicle: &Vehicle, electric_fro
         writeln!(h, "# Assumed: inertia factor 1.03 (as leaf-2013-d3); c_d, A, f_r unused while road_load is given;");
     match (tv.powertrain(), electric_from) {
         (_, Some(from)) => {
-            let _ = writeln!(h, "#   battery, motor and electric-path efficiency from {from}.");
+            let _ = writeln!(h, "#   battery, motor and electric-path efficiency from {}.", comment(from));
         }
         (Powertrain::Conventional, None) => {
             let _ = writeln!(

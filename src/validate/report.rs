@@ -95,7 +95,8 @@ fn figure_cells(figure: &Option<ModelFigure>, absent: &str) -> (String, String, 
     }
 }
 
-/// `validation.csv`: one row per test.
+/// `validation.csv`: one row per test. Every cell goes through `text::escape_controls` and the csv
+/// crate's quoting, so a test id, cycle name or note from input carries no raw control character.
 pub fn csv(validation: &Validation) -> Result<Vec<u8>> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     let csv_error = |err: csv::Error| Error::Model(format!("validation.csv: {err}"));
@@ -142,7 +143,7 @@ pub fn csv(validation: &Validation) -> Result<Vec<u8>> {
             pl.standstill_w.map(|w| fmt(w, 1)).unwrap_or_default(),
             pl.flags.iter().map(|f| format!("{}: {}", f.severity.as_str(), f.text)).collect::<Vec<_>>().join(" | "),
         ];
-        writer.write_record(&row).map_err(csv_error)?;
+        writer.write_record(row.iter().map(|c| crate::text::escape_controls(c).into_owned())).map_err(csv_error)?;
     }
     writer.into_inner().map_err(|err| Error::Model(format!("validation.csv: {err}")))
 }
@@ -525,6 +526,12 @@ fn chart_of(
     charts::line_chart(&spec).map_err(|err| Error::Model(format!("validation chart {}: {err:#}", test.id)))
 }
 
+/// Text from input (vehicle name, test ids, cycles) for a TOML comment line: escaped, so that it
+/// cannot end the comment and start a key.
+fn comment(text: &str) -> std::borrow::Cow<'_, str> {
+    crate::text::escape_controls(text)
+}
+
 /// The calibrated vehicle as TOML with a header that says where it came from.
 pub fn calibrated_vehicle_toml(validation: &Validation) -> Option<String> {
     let cal = validation.calibration.as_ref().ok()?;
@@ -533,9 +540,11 @@ pub fn calibrated_vehicle_toml(validation: &Validation) -> Option<String> {
     let _ = writeln!(
         out,
         "# Written by `routes2report validate`: {} with the electrical path fitted (method {})",
-        validation.vehicle.name, cal.method
+        comment(&validation.vehicle.name),
+        cal.method
     );
-    let _ = writeln!(out, "# on {} (cycles {}).", cal.fit_tests.join(", "), cal.fit_cycles.join(", "));
+    let _ =
+        writeln!(out, "# on {} (cycles {}).", comment(&cal.fit_tests.join(", ")), comment(&cal.fit_cycles.join(", ")));
     let _ = writeln!(out, "# fit_status = {}", cal.status());
     for p in &cal.parameters {
         let _ = writeln!(
@@ -549,8 +558,11 @@ pub fn calibrated_vehicle_toml(validation: &Validation) -> Option<String> {
             match (p.fitted, p.at_bound) {
                 (false, _) => " held".to_string(),
                 (true, None) => String::new(),
-                (true, Some(b)) =>
-                    format!(" AT ITS {} BOUND: {}", b.as_str().to_uppercase(), p.reason.as_deref().unwrap_or("")),
+                (true, Some(b)) => format!(
+                    " AT ITS {} BOUND: {}",
+                    b.as_str().to_uppercase(),
+                    comment(p.reason.as_deref().unwrap_or(""))
+                ),
             }
         );
     }
