@@ -298,6 +298,33 @@ pub const BATTERY_CURRENT_A: Bound = Bound { name: "BATTERY_CURRENT_A", min: -50
 /// (`ingest::MAX_ABS_ELEVATION_M`, the same number).
 pub const ELEVATION_M: Bound = Bound { name: "ELEVATION_M", min: -20_000.0, max: 20_000.0, unit: "m" };
 
+/// PI driver gain P (thesis Eq. 1), share of the maximum drive force per m/s of speed error.
+/// The thesis uses P = 1 and varies it to 1.5 (Table 22). Measured at the default 0.1 s step
+/// (`simulate --cycle udds --vehicle leaf-ze0`): P = 1 and 1.5 give 12.46 and 12.47 kWh/100 km,
+/// P = 2 gives 13.83 (+11 %: the driver starts to oscillate between drive and brake), P = 3
+/// gives 42.2 and P = 10 gives 125 (the X5 on the NEDC: 19.9 at P = 1, 40.5 at P = 3). Beyond 2
+/// the controller, not the vehicle, sets the energy, so 2 is the bound (`--p-gain 1000` gave
+/// 134 instead of 13.9 kWh/100 km on a route).
+pub const DRIVER_P_GAIN: Bound = Bound { name: "DRIVER_P_GAIN", min: 0.0, max: 2.0, unit: "1/(m/s)" };
+
+/// PI driver gain I (thesis Eq. 1), share of the maximum drive force per m of integrated speed
+/// error. The thesis uses 0.097334 and varies it from 0 to 1 (Table 22). Measured as for P:
+/// I = 1, 2 and 5 give 12.49, 12.49 and 12.52 kWh/100 km, I = 10 gives 18.7 (+50 %, the
+/// integrator winds the driver into oscillation); 5 is the bound.
+pub const DRIVER_I_GAIN: Bound = Bound { name: "DRIVER_I_GAIN", min: 0.0, max: 5.0, unit: "1/m" };
+
+/// Rated power of a vehicle in the EPA Test Car List, hp: the public 2013 and 2016 lists hold
+/// 1 to 1,200 hp (1 hp is the lists' placeholder for a missing rating: such a row is read, and
+/// its fit says what it lacks); 3,000 hp is beyond any car certified. A value outside is a broken
+/// row (1e308 hp would make the fuel model's P/P_rated zero), refused naming line and column.
+pub const EPA_RATED_POWER_HP: Bound = Bound { name: "EPA_RATED_POWER_HP", min: 1.0, max: 3_000.0, unit: "hp" };
+
+/// Fuel economy of a test in the EPA Test Car List (the FE and bag columns, in the list's unit,
+/// mpg): the public lists hold 7.3 to 9,999.9999 mpg (the 2016 list's largest, for tests that
+/// burned next to no fuel); 0.5 to 10,000 keeps every published row. 1e-300 mpg would be
+/// 2e301 l/100 km. Zero stays the list's "no value" and is not checked.
+pub const EPA_FUEL_ECONOMY: Bound = Bound { name: "EPA_FUEL_ECONOMY", min: 0.5, max: 10_000.0, unit: "mpg" };
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -337,5 +364,11 @@ mod tests {
         assert!(ROAD_LOAD_F2_N_PER_MPS2.check(-0.1, "v", "f2").is_err());
         assert!((MAX_SPEED_MPS * 3.6 - SPEED_KMH.max).abs() < 1e-9);
         assert_eq!(ELEVATION_M.max, crate::ingest::MAX_ABS_ELEVATION_M);
+        assert!(DRIVER_P_GAIN.check(1.5, "command line", "driver.p").is_ok());
+        assert!(DRIVER_P_GAIN.check(1000.0, "command line", "driver.p").is_err());
+        assert!(DRIVER_I_GAIN.check(1.0, "command line", "driver.i").is_ok());
+        assert!(DRIVER_P_GAIN.check(3.0, "command line", "driver.p").is_err());
+        assert!(EPA_RATED_POWER_HP.check(1e308, "list.csv", "hp").is_err());
+        assert!(EPA_FUEL_ECONOMY.check(1e-300, "list.csv", "fe").is_err());
     }
 }

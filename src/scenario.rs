@@ -523,9 +523,8 @@ impl Scenario {
                 format!("auto_hybrid_below_soc_pct = {pct}: expected 0 to 100"),
             ));
         }
-        if !(self.driver.p.is_finite() && self.driver.p >= 0.0 && self.driver.i.is_finite() && self.driver.i >= 0.0) {
-            return Err(Error::input(source, "driver", "driver gains p and i: expected finite numbers >= 0"));
-        }
+        crate::limits::DRIVER_P_GAIN.check(self.driver.p, source, "driver.p (--p-gain)")?;
+        crate::limits::DRIVER_I_GAIN.check(self.driver.i, source, "driver.i (--i-gain)")?;
         if !(self.air_density_kg_per_m3.is_finite() && self.air_density_kg_per_m3 > 0.0) {
             return Err(Error::input(source, "air_density_kg_per_m3", "expected a number > 0"));
         }

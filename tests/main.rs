@@ -1,5 +1,6 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
+mod bounds;
 mod cli;
 mod drives;
 mod epa;

@@ -286,7 +286,9 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     if arg.is_file() {
         return match InputKind::of(arg) {
             Some(InputKind::Gpx | InputKind::RouterJson) => route_drives::load_file(arg, options),
-            Some(InputKind::Csv | InputKind::Spreadsheet) => measured::load(arg, options),
+            Some(InputKind::Csv | InputKind::Spreadsheet) => {
+                measured::load(arg, options).map(|l| without_dem(l, options))
+            }
             None => Err(Error::input_file(
                 arg,
                 "",
@@ -298,7 +300,19 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     if let Some((gpx, sidecar)) = built_in_route(&name) {
         return route_drives::load_built_in(&name, gpx, sidecar, options);
     }
-    named::load(arg, options)
+    named::load(arg, options).map(|l| without_dem(l, options))
+}
+
+/// A drive without coordinates (a measured CSV/spreadsheet drive, a cycle) cannot use `--dem`:
+/// said as a warning (stderr and the page) instead of ignoring the flag silently.
+fn without_dem(mut loaded: LoadedInput, options: &DriveOptions) -> LoadedInput {
+    if options.dem.is_some() {
+        loaded.warnings.push(
+            "--dem is not used: this input has no coordinates (a measured drive or a cycle); its grade is its own or flat"
+                .to_string(),
+        );
+    }
+    loaded
 }
 
 /// How many drives (GPX part groups, [`LoadedInput::routes`]) an input has, without building

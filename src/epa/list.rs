@@ -258,6 +258,13 @@ fn parse_row(
         return Err(Error::input(source, format!("line {line}, column \"Test Vehicle ID\""), "a test vehicle id"));
     }
     let category = category_idx.map(|i| field(record, i)).unwrap_or_default();
+    let at = |column: &str| format!("line {line}, column \"{column}\"");
+    crate::limits::EPA_RATED_POWER_HP.check(req[1], source, at("Rated Horsepower"))?;
+    for (k, value) in opt.iter().enumerate() {
+        if let Some(v) = value {
+            crate::limits::EPA_FUEL_ECONOMY.check(*v, source, at(OPTIONAL_NUMBERS[k]))?;
+        }
+    }
     Ok(TestRow {
         source: source.to_string(),
         line,

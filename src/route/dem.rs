@@ -7,6 +7,12 @@
 //! SRTM3: n = 1201; any n >= 2 with the right file size is read). -32768 marks a void. Heights
 //! are interpolated bilinearly between the four surrounding samples (voids left out); a point
 //! without a tile, or in a void, keeps what the file says. Tiles are read once per run.
+//!
+//! What the folder cannot give is said, never skipped silently: a tile name that is not a
+//! regular file (a FIFO, a folder, a device) is refused naming it; a tile named in lower case
+//! (`n35e136.hgt`, as some mirrors ship them) is read when the upper-case name is absent; a
+//! sample outside [`crate::limits::ELEVATION_M`] (other than the void marker) refuses the tile
+//! naming the bound, its row and column.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -56,11 +62,35 @@ impl Dem {
     /// none; an error when it has one that is not a tile.
     fn tile(&mut self, lat: i32, lon: i32) -> Result<Option<&Tile>> {
         if !self.tiles.contains_key(&(lat, lon)) {
-            let path = self.dir.join(tile_name(lat, lon));
-            let tile = if path.is_file() { Some(read_tile(&path)?) } else { None };
+            let tile = match self.tile_path(lat, lon)? {
+                Some(path) => Some(read_tile(&path)?),
+                None => None,
+            };
             self.tiles.insert((lat, lon), tile);
         }
         Ok(self.tiles[&(lat, lon)].as_ref())
+    }
+
+    /// The file of the tile (`lat`, `lon`): its upper-case name, else its lower-case name, else
+    /// none; a name that exists but is no regular file is refused.
+    fn tile_path(&self, lat: i32, lon: i32) -> Result<Option<PathBuf>> {
+        let name = tile_name(lat, lon);
+        for candidate in [name.clone(), name.to_lowercase()] {
+            let path = self.dir.join(&candidate);
+            // `metadata` follows links: a link to a tile is a tile.
+            match std::fs::metadata(&path) {
+                Ok(meta) if meta.is_file() => return Ok(Some(path)),
+                Ok(_) => {
+                    return Err(Error::input_file(
+                        &path,
+                        "",
+                        format!("an SRTM tile ({name}) as a regular file (this is a folder, FIFO or device)"),
+                    ));
+                }
+                Err(_) => {}
+            }
+        }
+        Ok(None)
     }
 
     /// The terrain height at a point, m; `None` without a tile or in a void.
@@ -91,6 +121,12 @@ impl Dem {
     }
 }
 
+/// Whether a sample is inside [`crate::limits::ELEVATION_M`].
+fn in_elevation_bound(h: i16) -> bool {
+    let h = h as f64;
+    h >= crate::limits::ELEVATION_M.min && h <= crate::limits::ELEVATION_M.max
+}
+
 /// Reads one tile, checking that its size is a square of 16-bit samples.
 fn read_tile(path: &Path) -> Result<Tile> {
     let bytes = crate::input_file::read_input_file(path)?;
@@ -106,7 +142,14 @@ fn read_tile(path: &Path) -> Result<Tile> {
             ),
         ));
     }
-    let samples = bytes.chunks_exact(2).map(|b| i16::from_be_bytes([b[0], b[1]])).collect();
+    let samples: Vec<i16> = bytes.chunks_exact(2).map(|b| i16::from_be_bytes([b[0], b[1]])).collect();
+    if let Some(k) = samples.iter().position(|&h| h != VOID && !in_elevation_bound(h)) {
+        crate::limits::ELEVATION_M.check(
+            samples[k] as f64,
+            &path.display().to_string(),
+            format!("row {}, column {}", k / n + 1, k % n + 1),
+        )?;
+    }
     Ok(Tile { n, samples })
 }
 
@@ -146,5 +189,15 @@ mod tests {
         assert!(err.contains("N20E020.hgt") && err.contains("SRTM tile"), "{err}");
         let err = Dem::open(&dir.path().join("nope")).err().unwrap().to_string();
         assert!(err.contains("--dem"), "{err}");
+        // A sample beyond the elevation bound refuses the tile naming the bound and the sample.
+        write_tile(dir.path(), "N10E010.hgt", [0, 0, 0, 0, 32767, 0, 0, 0, 0]);
+        let err = dem.height_m(10.5, 10.5).unwrap_err().to_string();
+        assert!(err.contains("ELEVATION_M") && err.contains("row 2, column 2") && err.contains("N10E010.hgt"), "{err}");
+        // A lower-case name is read; a folder under a tile's name is refused naming it.
+        write_tile(dir.path(), "n11e011.hgt", [70; 9]);
+        assert_eq!(dem.height_m(11.5, 11.5).unwrap(), Some(70.0));
+        std::fs::create_dir(dir.path().join("N12E012.hgt")).unwrap();
+        let err = dem.height_m(12.5, 12.5).unwrap_err().to_string();
+        assert!(err.contains("N12E012.hgt") && err.contains("regular file"), "{err}");
     }
 }
