@@ -190,9 +190,9 @@ mod tests {
         let err = Dem::open(&dir.path().join("nope")).err().unwrap().to_string();
         assert!(err.contains("--dem"), "{err}");
         // A sample beyond the elevation bound refuses the tile naming the bound and the sample.
-        write_tile(dir.path(), "N10E010.hgt", [0, 0, 0, 0, 32767, 0, 0, 0, 0]);
-        let err = dem.height_m(10.5, 10.5).unwrap_err().to_string();
-        assert!(err.contains("ELEVATION_M") && err.contains("row 2, column 2") && err.contains("N10E010.hgt"), "{err}");
+        write_tile(dir.path(), "N15E015.hgt", [0, 0, 0, 0, 32767, 0, 0, 0, 0]);
+        let err = dem.height_m(15.5, 15.5).unwrap_err().to_string();
+        assert!(err.contains("ELEVATION_M") && err.contains("row 2, column 2") && err.contains("N15E015.hgt"), "{err}");
         // A lower-case name is read; a folder under a tile's name is refused naming it.
         write_tile(dir.path(), "n11e011.hgt", [70; 9]);
         assert_eq!(dem.height_m(11.5, 11.5).unwrap(), Some(70.0));
