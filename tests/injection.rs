@@ -83,3 +83,18 @@ fn validate_tests_csv_and_page_carry_no_raw_esc() {
     assert!(!has_raw_controls(&csv), "{csv:?}");
     assert!(!page.contains('\u{1b}') && !page.contains('\0') && !page.contains('\u{202e}'), "raw controls on the page");
 }
+
+#[test]
+fn a_route_named_with_esc_leaves_no_raw_controls_in_results_csv_or_page() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = "r\u{1b}[31m\u{202e}.gpx";
+    std::fs::copy(crate::util::root().join("routes/nagoya.gpx"), dir.path().join(name)).unwrap();
+    let output = crate::util::run_in(dir.path(), &[name, "--vehicle", "leaf-ze0", "--out", "o"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let folder = std::fs::read_dir(dir.path().join("o")).unwrap().next().unwrap().unwrap().path();
+    let csv = std::fs::read_to_string(folder.join("results.csv")).unwrap();
+    assert!(!has_raw_controls(&csv), "{csv:?}");
+    assert!(csv.contains("r\\e[31m\\u{202e}.gpx"), "{csv}");
+    let page = std::fs::read_to_string(folder.join("index.html")).unwrap();
+    assert!(!page.contains('\u{1b}') && !page.contains('\u{202e}'), "raw controls on the page");
+}

@@ -397,14 +397,38 @@ pub fn to_frame(rows: &[Row]) -> Result<DataFrame> {
 }
 
 /// `results.csv` bytes: header, one line per row; floats in the shortest form that reads back
-/// to the same f64 (polars' default), empty cells for missing values.
+/// to the same f64 (polars' default), empty cells for missing values. Text cells (route, source
+/// path, drive, vehicle, error, ...) from input go through `text::escape_controls` first, so no
+/// raw control character, line separator or bidirectional control reaches the CSV
+/// (`results.parquet` keeps the text as it is: its strings are length-prefixed, not lines).
 pub fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
+    let fail = |err: PolarsError| Error::Model(format!("results.csv: {err}"));
+    let mut escaped = escaped_text(frame).map_err(fail)?;
     let mut out = Vec::new();
-    CsvWriter::new(&mut out)
-        .include_header(true)
-        .finish(frame)
-        .map_err(|err| Error::Model(format!("results.csv: {err}")))?;
+    CsvWriter::new(&mut out).include_header(true).finish(escaped.as_mut().unwrap_or(frame)).map_err(fail)?;
     Ok(out)
+}
+
+/// A copy of `frame` with every text cell escaped, or `None` when no cell needs it.
+fn escaped_text(frame: &DataFrame) -> PolarsResult<Option<DataFrame>> {
+    let needs =
+        |c: &Column| c.str().is_ok_and(|s| s.into_iter().flatten().any(|v| v.chars().any(crate::text::needs_escape)));
+    if !frame.get_columns().iter().any(needs) {
+        return Ok(None);
+    }
+    let columns = frame
+        .get_columns()
+        .iter()
+        .map(|c| match c.str() {
+            Ok(s) if needs(c) => {
+                let cells: Vec<Option<String>> =
+                    s.into_iter().map(|v| v.map(|v| crate::text::escape_controls(v).into_owned())).collect();
+                Column::new(c.name().clone(), cells)
+            }
+            _ => c.clone(),
+        })
+        .collect();
+    DataFrame::new(columns).map(Some)
 }
 
 /// The key-value metadata of `results.parquet`: `unit:COLUMN` = unit for every number column
