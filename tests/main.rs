@@ -1,13 +1,15 @@
 //! One integration-test binary (ripgrep style): each area is a module.
 
+mod bounds;
 mod cli;
 mod drives;
 mod epa;
 mod hardening;
+mod injection;
 mod layers;
 mod ltm;
-mod osm;
 mod noisy_drive;
+mod osm;
 mod portfolio;
 mod report;
 mod road_load;

@@ -286,16 +286,9 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     if arg.is_file() {
         return match InputKind::of(arg) {
             Some(InputKind::Gpx | InputKind::RouterJson) => route_drives::load_file(arg, options),
-            Some(InputKind::Csv | InputKind::Spreadsheet) => measured::load(arg, options).map(|mut loaded| {
-                if let Some(map) = &options.osm {
-                    loaded.warnings.push(format!(
-                        "{}: --osm {} is used for GPX routes and router files only: this measured drive keeps its own speed",
-                        arg.display(),
-                        map.display()
-                    ));
-                }
-                loaded
-            }),
+            Some(InputKind::Csv | InputKind::Spreadsheet) => {
+                measured::load(arg, options).map(|l| without_dem(l, options))
+            }
             None => Err(Error::input_file(
                 arg,
                 "",
@@ -307,7 +300,26 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     if let Some((gpx, sidecar)) = built_in_route(&name) {
         return route_drives::load_built_in(&name, gpx, sidecar, options);
     }
-    named::load(arg, options)
+    named::load(arg, options).map(|l| without_dem(l, options))
+}
+
+/// A drive without coordinates (a measured CSV/spreadsheet drive, a cycle) cannot use `--dem`:
+/// said as a warning (stderr and the page) instead of ignoring the flag silently.
+/// What a measured drive or a cycle cannot use is said, not ignored: `--dem` and `--osm`.
+fn without_dem(mut loaded: LoadedInput, options: &DriveOptions) -> LoadedInput {
+    if options.dem.is_some() {
+        loaded.warnings.push(
+            "--dem is not used: this input has no coordinates (a measured drive or a cycle); its grade is its own or flat"
+                .to_string(),
+        );
+    }
+    if options.osm.is_some() {
+        loaded.warnings.push(
+            "--osm is not used: it is for GPX routes and router files; this measured drive or cycle keeps its own speed"
+                .to_string(),
+        );
+    }
+    loaded
 }
 
 /// How many drives (GPX part groups, [`LoadedInput::routes`]) an input has, without building
