@@ -18,3 +18,4 @@ mod simulate;
 mod study;
 mod util;
 mod validate;
+mod verdict;

@@ -91,8 +91,41 @@ impl ProfileChoice {
                 out.extend(presets());
                 out
             }
-            ProfileChoice::Named(list) => list.clone(),
+            ProfileChoice::Named(list) => {
+                let mut out: Vec<String> = Vec::new();
+                for name in list {
+                    if !out.iter().any(|o| o.eq_ignore_ascii_case(name)) {
+                        out.push(name.clone());
+                    }
+                }
+                out
+            }
         }
+    }
+
+    /// The names given more than once (case-insensitive), each once: [`Self::resolve_on`]
+    /// folds them into one drive (issue 32: a repeat is the same drive, never summed).
+    pub fn duplicates(&self) -> Vec<String> {
+        let ProfileChoice::Named(list) = self else { return Vec::new() };
+        let mut out: Vec<String> = Vec::new();
+        for (k, name) in list.iter().enumerate() {
+            let repeated = list[..k].iter().any(|o| o.eq_ignore_ascii_case(name));
+            if repeated && !out.iter().any(|o| o.eq_ignore_ascii_case(name)) {
+                out.push(name.clone());
+            }
+        }
+        out
+    }
+
+    /// The page's note on folded repeats, when there are any.
+    pub fn duplicates_note(&self) -> Option<String> {
+        let repeated = self.duplicates();
+        (!repeated.is_empty()).then(|| {
+            format!(
+                "--profile names {} more than once: each profile is driven once (a repeat is the same drive, not another one)",
+                repeated.join(", ")
+            )
+        })
     }
 
     /// Words for the report header.
@@ -285,7 +318,9 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     }
     if arg.is_file() {
         return match InputKind::of(arg) {
-            Some(InputKind::Gpx | InputKind::RouterJson) => route_drives::load_file(arg, options),
+            Some(InputKind::Gpx | InputKind::RouterJson) => {
+                route_drives::load_file(arg, options).map(|loaded| with_duplicates_note(loaded, options))
+            }
             Some(InputKind::Csv | InputKind::Spreadsheet) => measured::load(arg, options),
             None => Err(Error::input_file(
                 arg,
@@ -296,9 +331,18 @@ pub fn load(arg: &Path, options: &DriveOptions) -> Result<LoadedInput> {
     }
     let name = arg.to_string_lossy();
     if let Some((gpx, sidecar)) = built_in_route(&name) {
-        return route_drives::load_built_in(&name, gpx, sidecar, options);
+        return route_drives::load_built_in(&name, gpx, sidecar, options)
+            .map(|loaded| with_duplicates_note(loaded, options));
     }
     named::load(arg, options)
+}
+
+/// Adds the note on `--profile` repeats folded into one drive.
+fn with_duplicates_note(mut loaded: LoadedInput, options: &DriveOptions) -> LoadedInput {
+    if let Some(note) = options.profiles.duplicates_note() {
+        loaded.notes.push(note);
+    }
+    loaded
 }
 
 /// How many drives (GPX part groups, [`LoadedInput::routes`]) an input has, without building
@@ -382,6 +426,10 @@ mod tests {
         assert_eq!(ProfileChoice::parse(Some("all")).resolve(true), vec!["recorded", "p1", "p2", "p3", "p4"]);
         assert_eq!(ProfileChoice::parse(Some("all")).resolve(false).len(), 4);
         assert_eq!(ProfileChoice::parse(Some("p2,recorded")).resolve(false), vec!["p2", "recorded"]);
+        let repeated = ProfileChoice::parse(Some("p1,P1,p2,p1"));
+        assert_eq!(repeated.resolve(false), vec!["p1", "p2"]);
+        assert_eq!(repeated.duplicates(), vec!["P1"]);
+        assert!(ProfileChoice::parse(Some("p1,p2")).duplicates_note().is_none());
         assert_eq!(profile_labels("recorded").1, "REC");
         assert_eq!(profile_labels("p3-random").1, "SDP3r");
     }

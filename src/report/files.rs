@@ -28,34 +28,14 @@ pub(super) fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec
             records.push((drive, with_aux, "auxiliary loads"));
         }
     }
-    let (route, path, sha) = match &input.source {
-        Some(source) => (source.path.as_str(), source.path.as_str(), source.sha256.as_str()),
-        None => (input.title.as_str(), "", ""),
-    };
-    // A file of several drives: the drive is part of the id (unique per row, issue 21), in the
-    // portfolio's form.
-    let drives = input.drives.iter().map(|d| d.part + 1).max().unwrap_or(1);
+    let (route, path, sha) = route_of(input);
     let rows: Vec<Row> = records
         .iter()
         .enumerate()
         .map(|(k, (drive, r, variant))| {
             let profile = drive.profile.as_deref().unwrap_or("");
             let seed = if drive.profile.is_some() { input.seed } else { None };
-            let mut run_id = format!(
-                "{} | {} | {} | {} | {} | {}",
-                crate::results::drive_name(route, drive.part, drives),
-                if profile.is_empty() { "-" } else { profile },
-                seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
-                r.scenario,
-                r.vehicle,
-                r.mode
-            );
-            if r.model != crate::model::ModelKind::Avm {
-                run_id.push_str(&format!(" | {}", r.model.as_str()));
-            }
-            if !variant.is_empty() {
-                run_id.push_str(&format!(", {variant}"));
-            }
+            let run_id = run_id(input, drive, r, variant);
             let mut row =
                 Row::new(k as u32, run_id, route, sha, profile, seed, &r.scenario, &r.vehicle, r.mode.as_str(), "")
                     .with_source_path(path)
@@ -68,6 +48,39 @@ pub(super) fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec
         .collect();
     let mut frame = results::to_frame(&rows)?;
     Ok((results::csv_bytes(&mut frame)?, results::parquet_bytes(&mut frame)?))
+}
+
+/// The route as the results name it: the input as given, its path and SHA-256.
+fn route_of(input: &ReportInput) -> (&str, &str, &str) {
+    match &input.source {
+        Some(source) => (source.path.as_str(), source.path.as_str(), source.sha256.as_str()),
+        None => (input.title.as_str(), "", ""),
+    }
+}
+
+/// The run id of one result row (`results.csv`, and the verdict in `run.json`): a file of
+/// several drives has the drive in the id (unique per row, issue 21), in the portfolio's form.
+pub(super) fn run_id(input: &ReportInput, drive: &DriveRuns, r: &RunResult, variant: &str) -> String {
+    let route = route_of(input).0;
+    let drives = input.drives.iter().map(|d| d.part + 1).max().unwrap_or(1);
+    let profile = drive.profile.as_deref().unwrap_or("");
+    let seed = if drive.profile.is_some() { input.seed } else { None };
+    let mut run_id = format!(
+        "{} | {} | {} | {} | {} | {}",
+        crate::results::drive_name(route, drive.part, drives),
+        if profile.is_empty() { "-" } else { profile },
+        seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+        r.scenario,
+        r.vehicle,
+        r.mode
+    );
+    if r.model != crate::model::ModelKind::Avm {
+        run_id.push_str(&format!(" | {}", r.model.as_str()));
+    }
+    if !variant.is_empty() {
+        run_id.push_str(&format!(", {variant}"));
+    }
+    run_id
 }
 
 #[derive(Serialize)]
@@ -103,6 +116,9 @@ struct RunJson<'a> {
     results: Vec<&'a RunResult>,
     /// Where each result's energy goes (same order as `results`; parts sum to `total_kwh`).
     energy_flows: Vec<crate::results::EnergyFlow>,
+    /// The verdict, machine-readable: per criterion the winning run id, the runs compared and
+    /// the runs left out with their reason (issue 29).
+    verdict: Option<super::verdict::VerdictRecord>,
 }
 
 /// `run.json`: the inputs needed to reproduce the run (full vehicle and scenario parameters,
@@ -157,6 +173,7 @@ pub(super) fn run_json(input: &ReportInput) -> anyhow::Result<Vec<u8>> {
         choices: &input.choices,
         energy_flows: results.iter().map(|r| crate::results::EnergyFlow::of(r)).collect(),
         results,
+        verdict: super::verdict::verdict(input, input.prices).map(|v| v.record),
     };
     let mut bytes = serde_json::to_vec_pretty(&doc)?;
     bytes.push(b'\n');
