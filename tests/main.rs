@@ -2,6 +2,7 @@
 
 mod cli;
 mod drives;
+mod glitches;
 mod epa;
 mod hardening;
 mod layers;

@@ -39,7 +39,8 @@ fn a_leaf_that_runs_empty_on_600_km_is_listed_apart_never_ranked() {
     let co2 = criterion(&json, "Lowest CO2");
     assert!(co2["winner"].as_str().unwrap().starts_with("x5-40e"), "{co2}");
     assert_eq!(co2["unit"], "g/km");
-    let compared: Vec<&str> = co2["compared"].as_array().unwrap().iter().map(|c| c["option"].as_str().unwrap()).collect();
+    let compared: Vec<&str> =
+        co2["compared"].as_array().unwrap().iter().map(|c| c["option"].as_str().unwrap()).collect();
     assert!(!compared.iter().any(|o| o.starts_with("leaf-ze0")), "{compared:?}");
     assert!(co2["winner_run_ids"][0].as_str().unwrap().contains("x5-40e"), "{co2}");
     let left = json["verdict"]["left_out"].as_array().unwrap();

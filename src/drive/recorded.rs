@@ -113,9 +113,51 @@ pub fn has_recorded_speed(gpx: &GpxRoute) -> bool {
     timed >= 2 && timed as f64 >= MIN_TIMED_SHARE * gpx.points.len() as f64
 }
 
-/// The recorded drive of a (timed) GPX drive as a measured-drive cycle with its grade.
+/// A recorded drive that covers less than this is a parked device's wander, not a drive, m
+/// (the split's shortest drive, `route_drives::MIN_DRIVE_M`).
+pub const MIN_RECORDED_M: f64 = 10.0;
+
+/// Largest acceleration a fix may need to be reached and left again, m/s² (3 g: beyond any road
+/// vehicle's braking or cornering, about 1 g; far above a phone's fix noise at 1 Hz, 2 x 5 m
+/// over 1 s² = 10 m/s²). A fix that needs more is an outlier ([`drop_impossible_fixes`]).
+pub const IMPOSSIBLE_ACCEL_MPS2: f64 = 30.0;
+
+/// The recorded drive of a (timed) GPX drive as a measured-drive cycle with its grade. A
+/// recording that covers (almost) nothing is refused naming the way out.
 pub fn recorded_cycle(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Cycle, Cleaning)> {
+    recorded_cycle_if_moving(gpx, options)?.ok_or_else(|| {
+        Error::input(
+            &gpx.source,
+            "speed",
+            format!(
+                "a recorded drive that moves (its timestamps cover less than {MIN_RECORDED_M} m: a parked device); \
+                 --profile p1 (or p2-p4) drives the track's path with a synthetic speed profile instead"
+            ),
+        )
+    })
+}
+
+/// [`recorded_cycle`], or `None` when the recording covers less than [`MIN_RECORDED_M`] (a
+/// piece of a file that is a parked device: the caller skips it with a note).
+pub fn recorded_cycle_if_moving(gpx: &GpxRoute, options: &RecordedOptions) -> Result<Option<(Cycle, Cleaning)>> {
     let (drive, mut cleaning, ele) = recorded_parts(gpx, options)?;
+    let covered: f64 =
+        drive.time_s.windows(2).zip(drive.speed_mps.windows(2)).map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0])).sum();
+    if !(covered >= MIN_RECORDED_M) {
+        return Ok(None);
+    }
+    if let Some(k) = drive.speed_mps.iter().position(|&v| v > crate::limits::MAX_SPEED_MPS) {
+        return Err(Error::input(
+            &gpx.source,
+            format!("recorded speed at {:.0} s", drive.time_s[k]),
+            format!(
+                "{:.1} km/h: a speed in [0, {:.0}] km/h after the outliers are dropped; --profile p1 (or p2-p4) drives \
+                 the track's path with a synthetic speed profile instead",
+                drive.speed_mps[k] * 3.6,
+                crate::limits::MAX_SPEED_MPS * 3.6
+            ),
+        ));
+    }
     let mut cycle =
         Cycle::new(drive.name.clone(), drive.source.clone(), DriveKind::MeasuredDrive, drive.time_s, drive.speed_mps)?;
     crate::limits::check_moves(&cycle.time_s, &cycle.speed_mps, &cycle.source)?;
@@ -141,7 +183,7 @@ pub fn recorded_cycle(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Cycl
     }
     cycle.name = format!("{} (recorded)", gpx.name);
     cycle.source = format!("{} (recorded speed from the GPX timestamps)", gpx.source);
-    Ok((cycle, cleaning))
+    Ok(Some((cycle, cleaning)))
 }
 
 /// The recorded speed trace of a timed GPX drive (see the module doc for the cleaning).
@@ -157,7 +199,8 @@ fn recorded_parts(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Measured
         return Err(Error::input(
             &gpx.source,
             "time",
-            "at least two points with increasing timestamps for the recorded speed",
+            "at least two points with increasing timestamps for the recorded speed; --profile p1 (or p2-p4) drives the \
+             track's path with a synthetic speed profile instead",
         ));
     }
     cleaning.span_s = fixes.last().map(|k| k.t_s).unwrap_or(0.0);
@@ -177,9 +220,10 @@ fn recorded_parts(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Measured
             ),
         ));
     }
+    let fixes = drop_impossible_fixes(fixes, &mut cleaning);
     let smoothed = filter::smooth(&fixes, &options.filter);
     drop(fixes);
-    cleaning.jumps = smoothed.rejected;
+    cleaning.jumps += smoothed.rejected;
     cleaning.limited = smoothed.limited;
     cleaning.speed_source = Some(smoothed.speed_source);
     let mut map = crate::ingest::drive::MapThinner::new();
@@ -195,6 +239,59 @@ fn recorded_parts(gpx: &GpxRoute, options: &RecordedOptions) -> Result<(Measured
         warnings: Vec::new(),
     };
     Ok((drive, cleaning, smoothed.ele_m))
+}
+
+/// Drops (and counts in [`Cleaning::jumps`]) each fix that needs an impossible speed or
+/// acceleration to be reached from the last kept fix and left for the next one, while those two
+/// agree with each other (issue 29: one glitch never loses a file): its offset from the straight
+/// motion between them, d, needs an acceleration of about 2 d / (dt1 dt2) (the second difference
+/// of position); above [`IMPOSSIBLE_ACCEL_MPS2`] it is an outlier, as is a fix reached and left
+/// above the plausible speed ([`crate::limits::MAX_SPEED_MPS`]) between neighbours that are not.
+/// Done before the filter and before any plausibility bound is checked.
+fn drop_impossible_fixes(fixes: Vec<Fix>, cleaning: &mut Cleaning) -> Vec<Fix> {
+    let n = fixes.len();
+    if n < 3 {
+        return fixes;
+    }
+    let planar = |a: &Fix, b: &Fix| -> (f64, f64) {
+        let mid = (0.5 * (a.lat_deg + b.lat_deg)).to_radians().cos();
+        let r = crate::units::EARTH_RADIUS_M;
+        ((b.lon_deg - a.lon_deg).to_radians() * r * mid, (b.lat_deg - a.lat_deg).to_radians() * r)
+    };
+    let max_v = crate::limits::MAX_SPEED_MPS;
+    // The acceleration `here` needs between `prev` and `next`, and whether it is reached and
+    // left faster than plausible while the two agree.
+    let needs = |prev: &Fix, here: &Fix, next: &Fix| -> (f64, bool) {
+        let (dt1, dt2) = (here.t_s - prev.t_s, next.t_s - here.t_s);
+        let (pe, pn) = planar(prev, here);
+        let (ne, nn) = planar(prev, next);
+        let share = dt1 / (dt1 + dt2);
+        let offset = ((pe - share * ne).powi(2) + (pn - share * nn).powi(2)).sqrt();
+        let (v_in, v_skip) = ((pe * pe + pn * pn).sqrt() / dt1, (ne * ne + nn * nn).sqrt() / (dt1 + dt2));
+        let (oe, on) = planar(here, next);
+        let v_out = (oe * oe + on * on).sqrt() / dt2;
+        (2.0 * offset / (dt1 * dt2), v_in > max_v && v_out > max_v && v_skip <= max_v)
+    };
+    let mut kept: Vec<Fix> = Vec::with_capacity(n);
+    kept.push(fixes[0]);
+    for k in 1..n {
+        let here = &fixes[k];
+        let (Some(prev), Some(next)) = (kept.last(), fixes.get(k + 1)) else {
+            kept.push(*here);
+            continue;
+        };
+        let (accel, too_fast) = needs(prev, here, next);
+        // The fix before a jump needs much too: it is the outlier only when the next fix is
+        // possible without it.
+        let next_fine =
+            fixes.get(k + 2).map(|after| needs(prev, next, after).0 <= IMPOSSIBLE_ACCEL_MPS2).unwrap_or(true);
+        if too_fast || (accel > IMPOSSIBLE_ACCEL_MPS2 && next_fine) {
+            cleaning.jumps += 1;
+            continue;
+        }
+        kept.push(*here);
+    }
+    kept
 }
 
 /// The timed points as fixes with strictly increasing times (module doc).
@@ -304,11 +401,81 @@ mod tests {
         }
         let (drive, cleaning) = recorded_drive(&track(&pts), &RecordedOptions::default()).unwrap();
         // The filter's start-up may show a few tenths of a m/s; the standstill adds no distance.
-        let moved: f64 = drive.time_s.windows(2).zip(drive.speed_mps.windows(2)).map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0])).sum();
+        let moved: f64 = drive
+            .time_s
+            .windows(2)
+            .zip(drive.speed_mps.windows(2))
+            .map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0]))
+            .sum();
         assert!(moved < 3.0, "{moved} m: {:?}", drive.speed_mps);
         assert!(drive.speed_mps.iter().skip(70).take(280).all(|&v| v == 0.0), "the pause is standstill");
         assert!((cleaning.longest_pause_s - 301.0).abs() < 1e-9);
         assert!((drive.time_s.last().unwrap() - 419.0).abs() < 1e-9);
+    }
+
+    fn fixes(points: &[(f64, f64, f64)]) -> Vec<Fix> {
+        points
+            .iter()
+            .map(|&(t_s, north_m, east_m)| Fix {
+                t_s,
+                lat_deg: 48.0 + north_m / 111_195.0,
+                lon_deg: 16.0 + east_m / (111_195.0 * 48f64.to_radians().cos()),
+                ele_m: f64::NAN,
+                speed_mps: f64::NAN,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_fix_needing_an_impossible_acceleration_is_dropped_and_counted() {
+        // 14 m/s north at 1 Hz; fix 50 jumped 90 m sideways (2 x 90 m / 1 s² = 180 m/s²).
+        let pts: Vec<_> = (0..100).map(|k| (k as f64, 14.0 * k as f64, if k == 50 { 90.0 } else { 0.0 })).collect();
+        let mut cleaning = Cleaning::default();
+        let kept = drop_impossible_fixes(fixes(&pts), &mut cleaning);
+        assert_eq!((kept.len(), cleaning.jumps), (99, 1));
+        assert!(kept.iter().all(|f| f.t_s != 50.0));
+        // 45 m off 0.1 s after its neighbour (inside the split's 50 m allowance): dropped too.
+        let mut pts: Vec<_> = (0..100).map(|k| (k as f64, 14.0 * k as f64, 0.0)).collect();
+        pts[50] = (49.1, 14.0 * 49.1, 45.0);
+        let mut cleaning = Cleaning::default();
+        assert_eq!(drop_impossible_fixes(fixes(&pts), &mut cleaning).len(), 99);
+        assert_eq!(cleaning.jumps, 1);
+    }
+
+    #[test]
+    fn real_driving_and_standstill_jitter_keep_every_fix() {
+        // Full braking from 30 m/s at 9 m/s², a 90° corner at 15 m/s (radius 25 m: 9 m/s²),
+        // and a phone's 5 m jitter at standstill (1 Hz): nothing is dropped.
+        let mut pts = Vec::new();
+        let (mut t, mut north, mut v) = (0.0, 0.0, 30.0f64);
+        while v > 0.0 {
+            pts.push((t, north, 0.0));
+            north += v - 4.5;
+            v -= 9.0;
+            t += 1.0;
+        }
+        for k in 0..20 {
+            pts.push((t, north + if k % 2 == 0 { 5.0 } else { -5.0 }, 2.5));
+            t += 1.0;
+        }
+        for k in 0..=6 {
+            let a = k as f64 / 6.0 * std::f64::consts::FRAC_PI_2;
+            pts.push((t, north + 25.0 * a.sin(), 25.0 * (1.0 - a.cos())));
+            t += 25.0 * std::f64::consts::FRAC_PI_2 / 6.0 / 15.0;
+        }
+        let mut cleaning = Cleaning::default();
+        let n = pts.len();
+        assert_eq!(drop_impossible_fixes(fixes(&pts), &mut cleaning).len(), n);
+        assert_eq!(cleaning.jumps, 0);
+    }
+
+    #[test]
+    fn a_parked_device_is_no_recorded_drive_and_its_refusal_names_the_way_out() {
+        let pts: Vec<_> = (0..200).map(|k| (48.0 + (k % 3) as f64 * 1e-6, 16.0, Some(k as f64))).collect();
+        let gpx = track(&pts);
+        assert!(recorded_cycle_if_moving(&gpx, &RecordedOptions::default()).unwrap().is_none());
+        let err = recorded_cycle(&gpx, &RecordedOptions::default()).unwrap_err().to_string();
+        assert!(err.contains("parked device") && err.contains("--profile p1"), "{err}");
     }
 
     #[test]

@@ -599,10 +599,24 @@ fn build(
         }
         out.routes.push(route);
     }
+    check_some_drive(&out, &gpx_source)?;
     if let Some(map) = &road_map {
         on_map.finish(map, &mut out)?;
     }
     Ok(out)
+}
+
+/// Refuses a file whose every piece was skipped as a parked device, naming the way out.
+fn check_some_drive(out: &LoadedInput, source: &str) -> Result<()> {
+    if !out.drives.is_empty() {
+        return Ok(());
+    }
+    Err(Error::input(
+        source,
+        "time",
+        "a piece that drives (every piece of the file is a parked device); --profile p1 (or p2-p4) drives the \
+         track's path with a synthetic speed profile instead",
+    ))
 }
 
 /// What the split did, for the page's provenance and the warnings.
@@ -668,7 +682,19 @@ fn piece_drives(
                 ));
             }
             let ropts = RecordedOptions::default();
-            let (cycle, cleaning) = recorded::recorded_cycle(piece, &ropts)?;
+            // A piece of a file of several drives that covers nothing (a parked device) is
+            // skipped with a note; a file that is only that is refused naming the way out.
+            let (cycle, cleaning) = match recorded::recorded_cycle_if_moving(piece, &ropts)? {
+                Some(found) => found,
+                None if !prefix.is_empty() => {
+                    out.notes.push(format!(
+                        "{label}: its timestamps cover less than {} m (a parked device, not a drive): skipped",
+                        recorded::MIN_RECORDED_M
+                    ));
+                    continue;
+                }
+                None => recorded::recorded_cycle(piece, &ropts)?,
+            };
             out.provenance.push((format!("Recorded speed {column}"), cleaning.describe(&ropts)));
             out.provenance.push((format!("Recorded heights {column}"), cleaning.describe_heights(&ropts)));
             note_cleaning(out, &column, &cleaning);

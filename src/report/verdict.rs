@@ -12,8 +12,8 @@
 
 use serde::Serialize;
 
-use super::{DriveRuns, ReportInput};
 use super::tables::{Row, Table, run_label};
+use super::{DriveRuns, ReportInput};
 use crate::scenario::Grid;
 use crate::vehicle::Vehicle;
 
