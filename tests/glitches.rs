@@ -18,7 +18,7 @@ fn page(args: &[&str], out: &Path) -> String {
 #[test]
 fn a_file_whose_one_part_is_a_parked_device_gives_a_page_with_a_note() {
     let out = tempfile::tempdir().unwrap();
-    let gpx = root().join("fixtures/gpx/drive_then_parked_device.gpx");
+    let gpx = root().join("fixtures/gpx/selfmade_drive-then-parked-device.gpx");
     let html = page(&[gpx.to_str().unwrap()], out.path());
     assert!(html.contains("a parked device, not a drive): skipped"), "the note on the page");
     let json: serde_json::Value = serde_json::from_slice(
@@ -33,7 +33,7 @@ fn a_file_whose_one_part_is_a_parked_device_gives_a_page_with_a_note() {
 #[test]
 fn a_file_that_is_only_a_parked_device_is_refused_naming_the_way_out() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(root().join("fixtures/gpx/drive_then_parked_device.gpx")).unwrap();
+    let text = std::fs::read_to_string(root().join("fixtures/gpx/selfmade_drive-then-parked-device.gpx")).unwrap();
     let parked = text.split("</trkseg><trkseg>").nth(1).expect("the parked segment").to_string();
     let gpx = dir.path().join("parked.gpx");
     std::fs::write(
@@ -52,7 +52,7 @@ fn a_file_that_is_only_a_parked_device_is_refused_naming_the_way_out() {
 #[test]
 fn one_fix_jumped_90_m_sideways_is_dropped_and_counted() {
     let out = tempfile::tempdir().unwrap();
-    let gpx = root().join("fixtures/gpx/jump_90m_1hz.gpx");
+    let gpx = root().join("fixtures/gpx/selfmade_jump-90m-1hz.gpx");
     let output = run(&[gpx.to_str().unwrap(), "--out", out.path().to_str().unwrap(), "--vehicle", "leaf-ze0"]);
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(stderr(&output).contains("1 outlier fix(es)"), "{}", stderr(&output));

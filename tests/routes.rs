@@ -161,7 +161,12 @@ fn fixture_expectation(name: &str) -> Result<(), &'static str> {
         | "selfmade_sheet-mps.xlsx"
         // One time/speed reader (issue 20): a moving gap is bridged linearly with a warning,
         // in a measured drive as in a plain trace of breakpoints.
-        | "selfmade_moving-gap.csv" => Ok(()),
+        | "selfmade_moving-gap.csv"
+        // Issue 29: a route longer than a Leaf's range, one fix 90 m off (dropped), a drive
+        // followed by a parked device (skipped with a note).
+        | "selfmade_long-route-600km.gpx"
+        | "selfmade_jump-90m-1hz.gpx"
+        | "selfmade_drive-then-parked-device.gpx" => Ok(()),
         "selfmade_entity-bomb.gpx" => Err("ENTITY"),
         "selfmade_unknown-entity.gpx" => Err("&undefined;"),
         "selfmade_truncated.gpx" => Err("truncated"),

@@ -34,7 +34,7 @@ fn criterion<'a>(json: &'a serde_json::Value, prefix: &str) -> &'a serde_json::V
 #[test]
 fn a_leaf_that_runs_empty_on_600_km_is_listed_apart_never_ranked() {
     let out = tempfile::tempdir().unwrap();
-    let gpx = root().join("fixtures/gpx/long_route_600km.gpx");
+    let gpx = root().join("fixtures/gpx/selfmade_long-route-600km.gpx");
     let (html, json) = report(&[gpx.to_str().unwrap(), "--profile", "p1"], out.path());
     let co2 = criterion(&json, "Lowest CO2");
     assert!(co2["winner"].as_str().unwrap().starts_with("x5-40e"), "{co2}");

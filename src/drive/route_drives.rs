@@ -606,9 +606,12 @@ fn build(
     Ok(out)
 }
 
+/// The end of the note on a piece skipped as a parked device.
+const PARKED_SKIPPED: &str = "(a parked device, not a drive): skipped";
+
 /// Refuses a file whose every piece was skipped as a parked device, naming the way out.
 fn check_some_drive(out: &LoadedInput, source: &str) -> Result<()> {
-    if !out.drives.is_empty() {
+    if !out.drives.is_empty() || !out.notes.iter().any(|n| n.ends_with(PARKED_SKIPPED)) {
         return Ok(());
     }
     Err(Error::input(
@@ -688,7 +691,7 @@ fn piece_drives(
                 Some(found) => found,
                 None if !prefix.is_empty() => {
                     out.notes.push(format!(
-                        "{label}: its timestamps cover less than {} m (a parked device, not a drive): skipped",
+                        "{label}: its timestamps cover less than {} m {PARKED_SKIPPED}",
                         recorded::MIN_RECORDED_M
                     ));
                     continue;

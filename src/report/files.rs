@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 
+use super::tables::{route_of, run_id};
 use super::{DriveRuns, ReportInput, SourceFile};
 use crate::cycle::KeyData;
 use crate::model::{Mode, RunResult};
@@ -48,39 +49,6 @@ pub(super) fn results_frame(input: &ReportInput) -> anyhow::Result<(Vec<u8>, Vec
         .collect();
     let mut frame = results::to_frame(&rows)?;
     Ok((results::csv_bytes(&mut frame)?, results::parquet_bytes(&mut frame)?))
-}
-
-/// The route as the results name it: the input as given, its path and SHA-256.
-fn route_of(input: &ReportInput) -> (&str, &str, &str) {
-    match &input.source {
-        Some(source) => (source.path.as_str(), source.path.as_str(), source.sha256.as_str()),
-        None => (input.title.as_str(), "", ""),
-    }
-}
-
-/// The run id of one result row (`results.csv`, and the verdict in `run.json`): a file of
-/// several drives has the drive in the id (unique per row, issue 21), in the portfolio's form.
-pub(super) fn run_id(input: &ReportInput, drive: &DriveRuns, r: &RunResult, variant: &str) -> String {
-    let route = route_of(input).0;
-    let drives = input.drives.iter().map(|d| d.part + 1).max().unwrap_or(1);
-    let profile = drive.profile.as_deref().unwrap_or("");
-    let seed = if drive.profile.is_some() { input.seed } else { None };
-    let mut run_id = format!(
-        "{} | {} | {} | {} | {} | {}",
-        crate::results::drive_name(route, drive.part, drives),
-        if profile.is_empty() { "-" } else { profile },
-        seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
-        r.scenario,
-        r.vehicle,
-        r.mode
-    );
-    if r.model != crate::model::ModelKind::Avm {
-        run_id.push_str(&format!(" | {}", r.model.as_str()));
-    }
-    if !variant.is_empty() {
-        run_id.push_str(&format!(", {variant}"));
-    }
-    run_id
 }
 
 #[derive(Serialize)]

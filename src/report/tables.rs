@@ -11,6 +11,7 @@
 
 use serde::Serialize;
 
+use super::{DriveRuns, ReportInput};
 use crate::cycle::KeyData;
 use crate::model::{Mode, RunResult};
 use crate::route::view::RouteFacts;
@@ -455,4 +456,37 @@ pub fn steady_minima(curves: &[crate::report::steady::SteadyCurve]) -> Table {
         label_columns: 3,
         notes: Vec::new(),
     }
+}
+
+/// The route as the results name it: the input as given, its path and SHA-256.
+pub(super) fn route_of(input: &ReportInput) -> (&str, &str, &str) {
+    match &input.source {
+        Some(source) => (source.path.as_str(), source.path.as_str(), source.sha256.as_str()),
+        None => (input.title.as_str(), "", ""),
+    }
+}
+
+/// The run id of one result row (`results.csv`, and the verdict in `run.json`): a file of
+/// several drives has the drive in the id (unique per row, issue 21), in the portfolio's form.
+pub(super) fn run_id(input: &ReportInput, drive: &DriveRuns, r: &RunResult, variant: &str) -> String {
+    let route = route_of(input).0;
+    let drives = input.drives.iter().map(|d| d.part + 1).max().unwrap_or(1);
+    let profile = drive.profile.as_deref().unwrap_or("");
+    let seed = if drive.profile.is_some() { input.seed } else { None };
+    let mut run_id = format!(
+        "{} | {} | {} | {} | {} | {}",
+        crate::results::drive_name(route, drive.part, drives),
+        if profile.is_empty() { "-" } else { profile },
+        seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+        r.scenario,
+        r.vehicle,
+        r.mode
+    );
+    if r.model != crate::model::ModelKind::Avm {
+        run_id.push_str(&format!(" | {}", r.model.as_str()));
+    }
+    if !variant.is_empty() {
+        run_id.push_str(&format!(", {variant}"));
+    }
+    run_id
 }

@@ -190,7 +190,7 @@ pub fn option_totals(input: &ReportInput, drives: &[&DriveRuns]) -> Vec<OptionTo
                 o.shortfall = Some(if drives.len() > 1 { format!("{}: {text}", drive.label) } else { text });
             }
             o.completed &= r.completed;
-            o.run_ids.push(super::files::run_id(input, drive, r, ""));
+            o.run_ids.push(super::tables::run_id(input, drive, r, ""));
         }
     }
     out
