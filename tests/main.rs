@@ -3,6 +3,7 @@
 mod bounds;
 mod cli;
 mod drives;
+mod glitches;
 mod epa;
 mod hardening;
 mod injection;
@@ -20,3 +21,4 @@ mod simulate;
 mod study;
 mod util;
 mod validate;
+mod verdict;
