@@ -109,3 +109,16 @@ fn quotes_escape_separators_and_bidirectional_controls() {
     assert!(!err.contains('\u{2028}') && !err.contains('\u{202e}'), "{err:?}");
     assert!(err.contains("\\u{2028}") && err.contains("\\u{202e}"), "{err}");
 }
+
+#[test]
+fn a_zero_grid_factor_gives_no_nan_or_inf_anywhere_and_ties_the_electric_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = crate::util::run(&["routes/nagoya.gpx", "--grid-kg-per-kwh", "0", "--out", dir.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", crate::util::stderr(&o));
+    for file in ["index.html", "run.json", "results.csv"] {
+        let text = std::fs::read_to_string(dir.path().join("nagoya").join(file)).unwrap();
+        assert!(!text.contains("NaN") && !text.contains("inf %") && !text.contains("inf,"), "{file}");
+    }
+    let page = std::fs::read_to_string(dir.path().join("nagoya/index.html")).unwrap();
+    assert!(page.contains("the other criteria decide"), "a tie at zero CO2 is named");
+}

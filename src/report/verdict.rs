@@ -562,13 +562,19 @@ fn criterion(
     if let Some(&(next, next_value)) = ranked.get(1) {
         let gap = next_value - best_value;
         let rel = if next_value.abs() > 1e-12 { gap / next_value.abs() } else { f64::NAN };
-        text.push_str(&format!(
-            " — {} {unit} ({:.0} %) less than the next, {} ({} {unit})",
-            sig3(gap),
-            rel * 100.0,
-            next.label,
-            sig3(next_value)
-        ));
+        if rel.is_finite() {
+            text.push_str(&format!(
+                " — {} {unit} ({:.0} %) less than the next, {} ({} {unit})",
+                sig3(gap),
+                rel * 100.0,
+                next.label,
+                sig3(next_value)
+            ));
+        } else {
+            // Both at zero (a zero grid factor: every electric option emits nothing): a tie, and
+            // the other criteria decide.
+            text.push_str(&format!(" — tied with {} at {} {unit}: the other criteria decide", next.label, sig3(next_value)));
+        }
         if rel.is_finite() && rel < margin {
             text.push_str(&format!(" — within the model's ±{:.0} %: a tie", margin * 100.0));
         }
