@@ -497,11 +497,7 @@ fn the_line_check_counts_characters_and_names_the_line() {
 fn the_layer_check_catches_an_upward_import_and_a_circle() {
     let dir = tempfile::tempdir().unwrap();
     let src = dir.path().join("src");
-    let write = |rel: &str, text: &str| {
-        let path = src.join(rel);
-        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-        std::fs::write(path, text).unwrap();
-    };
+    let write = |rel: &str, text: &str| write_source(&src, rel, text);
     write("lib.rs", "pub mod units;\npub mod model;\npub mod ingest;\n");
     write("units.rs", "pub const G: f64 = 9.81;\n");
     write("model/mod.rs", "use crate::units::G;\n// use crate::report::X; (a comment is no import)\n");
@@ -628,11 +624,7 @@ fn no_function_over_100_lines_and_no_file_over_1000() {
 fn the_layer_check_reads_code_not_text() {
     let dir = tempfile::tempdir().unwrap();
     let src = dir.path().join("src");
-    let write = |rel: &str, text: &str| {
-        let path = src.join(rel);
-        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-        std::fs::write(path, text).unwrap();
-    };
+    let write = |rel: &str, text: &str| write_source(&src, rel, text);
     write("lib.rs", "pub mod units;\npub mod model;\n");
     write("model/mod.rs", "use crate::units::G;\n");
     write(
@@ -683,4 +675,11 @@ fn the_length_check_sees_a_long_function_and_ignores_braces_in_strings() {
     let text = format!("pub fn long() {{\n{body}}}\n\nfn short() -> char {{\n    '{{'\n}}\n");
     let found = function_lengths(&text);
     assert_eq!(found, vec![("long".to_string(), 1, 122), ("short".to_string(), 124, 3)]);
+}
+
+/// Writes `text` to `src/rel` of a test tree, making its folders.
+fn write_source(src: &std::path::Path, rel: &str, text: &str) {
+    let path = src.join(rel);
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    std::fs::write(path, text).unwrap();
 }

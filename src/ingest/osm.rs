@@ -546,98 +546,125 @@ fn read_xml(path: &Path, source: &str, area: &GeoBox) -> Result<RoadMap> {
     use quick_xml::events::Event;
     let file = std::fs::File::open(path).map_err(|e| Error::input(source, "", format!("a readable map file ({e})")))?;
     let mut reader = quick_xml::Reader::from_reader(std::io::BufReader::new(file));
-    let mut collector = Collector::new(source, *area);
+    let mut pass = XmlPass {
+        source,
+        area: *area,
+        collector: Collector::new(source, *area),
+        node: None,
+        way: None,
+        nodes: Vec::new(),
+        ways: Vec::new(),
+    };
     let mut buf = Vec::new();
-    let mut node: Option<(i64, f64, f64, NodeControl)> = None;
-    let mut way: Option<RawWay> = None;
-    let mut nodes = Vec::new();
-    let mut ways = Vec::new();
     let mut depth = 0usize;
     loop {
         let position = reader.buffer_position();
         let event = reader.read_event_into(&mut buf).map_err(|e| xml_error(source, position, e))?;
-        let empty = matches!(event, Event::Empty(_));
         match &event {
             Event::Start(e) | Event::Empty(e) => {
+                let empty = matches!(event, Event::Empty(_));
                 depth += usize::from(!empty);
                 if depth > 64 {
                     return Err(xml_error(source, position, "elements nested at most 64 deep"));
                 }
-                let attr = |name: &[u8]| xml_attr(e, name);
-                let number = |name: &[u8]| xml_number(e, name, source, position);
-                match e.name().as_ref() {
-                    b"node" => {
-                        let id = number(b"id")? as i64;
-                        let (lat, lon) = (number(b"lat")?, number(b"lon")?);
-                        if !((-90.0..=90.0).contains(&lat) && (-180.0..=180.0).contains(&lon)) {
-                            return Err(xml_error(source, position, "lat in [-90, 90] and lon in [-180, 180]"));
-                        }
-                        collector.file_bounds.include(lat, lon);
-                        let n = (id, lat, lon, NodeControl::None);
-                        if empty {
-                            if area.contains(lat, lon) {
-                                nodes.push(n);
-                            }
-                        } else {
-                            node = Some(n);
-                        }
-                    }
-                    b"way" => {
-                        way = Some(RawWay { id: number(b"id")? as i64, tags: WayTags::default(), refs: Vec::new() });
-                    }
-                    b"nd" => {
-                        if let Some(w) = way.as_mut() {
-                            w.refs.push(number(b"ref")? as i64);
-                        }
-                    }
-                    b"tag" => {
-                        let (k, v) = (attr(b"k").unwrap_or_default(), attr(b"v").unwrap_or_default());
-                        if let Some(n) = node.as_mut()
-                            && k == "highway"
-                        {
-                            n.3 = NodeControl::from_highway(&v);
-                        }
-                        if let Some(w) = way.as_mut() {
-                            w.tags.take(&k, &v);
-                        }
-                    }
-                    b"bounds" => {
-                        if let (Ok(a), Ok(b), Ok(c), Ok(d)) =
-                            (number(b"minlat"), number(b"minlon"), number(b"maxlat"), number(b"maxlon"))
-                        {
-                            collector.file_bounds.include(a, b);
-                            collector.file_bounds.include(c, d);
-                        }
-                    }
-                    _ => {}
-                }
+                pass.start(e, empty, position)?;
             }
             Event::End(e) => {
                 depth = depth.saturating_sub(1);
-                match e.name().as_ref() {
-                    b"node" => {
-                        if let Some(n) = node.take()
-                            && area.contains(n.1, n.2)
-                        {
-                            nodes.push(n);
-                        }
-                    }
-                    b"way" => {
-                        if let Some(w) = way.take()
-                            && w.tags.keep()
-                        {
-                            ways.push(w);
-                        }
-                    }
-                    _ => {}
-                }
+                pass.end(e.name().as_ref());
             }
             Event::Eof => break,
             _ => {}
         }
         buf.clear();
     }
+    let XmlPass { mut collector, nodes, ways, .. } = pass;
     collector.add_nodes(nodes, false)?; // XML may list ways before nodes: all nodes first
     collector.add_ways(ways);
     Ok(collector.finish())
+}
+
+/// The state of the `.osm` XML pass: the open node or way and what was collected.
+struct XmlPass<'a> {
+    source: &'a str,
+    area: GeoBox,
+    collector: Collector,
+    node: Option<(i64, f64, f64, NodeControl)>,
+    way: Option<RawWay>,
+    nodes: Vec<(i64, f64, f64, NodeControl)>,
+    ways: Vec<RawWay>,
+}
+
+impl XmlPass<'_> {
+    /// An opening (or self-closing) element: `node`, `way`, `nd`, `tag`, `bounds`.
+    fn start(&mut self, e: &quick_xml::events::BytesStart<'_>, empty: bool, position: u64) -> Result<()> {
+        let number = |name: &[u8]| xml_number(e, name, self.source, position);
+        match e.name().as_ref() {
+            b"node" => {
+                let id = number(b"id")? as i64;
+                let (lat, lon) = (number(b"lat")?, number(b"lon")?);
+                if !((-90.0..=90.0).contains(&lat) && (-180.0..=180.0).contains(&lon)) {
+                    return Err(xml_error(self.source, position, "lat in [-90, 90] and lon in [-180, 180]"));
+                }
+                self.collector.file_bounds.include(lat, lon);
+                let n = (id, lat, lon, NodeControl::None);
+                match empty {
+                    true if self.area.contains(lat, lon) => self.nodes.push(n),
+                    true => {}
+                    false => self.node = Some(n),
+                }
+            }
+            // A self-closing way has no nodes: nothing to keep.
+            b"way" if !empty => {
+                self.way = Some(RawWay { id: number(b"id")? as i64, tags: WayTags::default(), refs: Vec::new() });
+            }
+            b"nd" => {
+                if let Some(w) = self.way.as_mut() {
+                    w.refs.push(number(b"ref")? as i64);
+                }
+            }
+            b"tag" => {
+                let (k, v) = (xml_attr(e, b"k").unwrap_or_default(), xml_attr(e, b"v").unwrap_or_default());
+                if let Some(n) = self.node.as_mut()
+                    && k == "highway"
+                {
+                    n.3 = NodeControl::from_highway(&v);
+                }
+                if let Some(w) = self.way.as_mut() {
+                    w.tags.take(&k, &v);
+                }
+            }
+            b"bounds" => {
+                if let (Ok(a), Ok(b), Ok(c), Ok(d)) =
+                    (number(b"minlat"), number(b"minlon"), number(b"maxlat"), number(b"maxlon"))
+                {
+                    self.collector.file_bounds.include(a, b);
+                    self.collector.file_bounds.include(c, d);
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// A closing element: a finished node inside the area or a drivable way is kept.
+    fn end(&mut self, name: &[u8]) {
+        match name {
+            b"node" => {
+                if let Some(n) = self.node.take()
+                    && self.area.contains(n.1, n.2)
+                {
+                    self.nodes.push(n);
+                }
+            }
+            b"way" => {
+                if let Some(w) = self.way.take()
+                    && w.tags.keep()
+                {
+                    self.ways.push(w);
+                }
+            }
+            _ => {}
+        }
+    }
 }

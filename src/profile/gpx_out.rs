@@ -15,19 +15,6 @@ use super::SyntheticProfile;
 /// 2000-01-01T00:00:00Z, s since the Unix epoch: the track's stated start.
 pub const GPX_START_UNIX_S: i64 = 946_684_800;
 
-/// Position (lat, lon) at distance `s` along the route's points, from segment `hint` on.
-fn position_at(route: &Route, s: f64, hint: &mut usize) -> (f64, f64) {
-    let d = &route.distance_m;
-    let n = d.len();
-    while *hint + 2 < n && d[*hint + 1] < s {
-        *hint += 1;
-    }
-    let (a, b) = (*hint, (*hint + 1).min(n - 1));
-    let span = d[b] - d[a];
-    let w = if span > 0.0 { ((s - d[a]) / span).clamp(0.0, 1.0) } else { 0.0 };
-    (route.lat_deg[a] + w * (route.lat_deg[b] - route.lat_deg[a]), route.lon_deg[a] + w * (route.lon_deg[b] - route.lon_deg[a]))
-}
-
 /// Cleaned height at distance `s` (the route stage's uniform grid).
 fn height_at(route: &Route, s: f64) -> Option<f64> {
     if !route.has_elevation {
@@ -47,7 +34,6 @@ impl SyntheticProfile {
         let start = time::OffsetDateTime::from_unix_timestamp(GPX_START_UNIX_S)
             .map_err(|e| Error::output(std::path::Path::new(&route.source), e))?;
         let mut segment = gpx::TrackSegment::new();
-        let mut hint = 0usize;
         let mut next_second = 0.0f64;
         for k in 0..self.cycle.time_s.len() {
             let t = self.cycle.time_s[k];
@@ -56,7 +42,8 @@ impl SyntheticProfile {
                 continue;
             }
             next_second = t.floor() + 1.0;
-            let (lat, lon) = position_at(route, self.distance_m[k], &mut hint);
+            let (lat, lon) =
+                crate::route::position_at(&route.distance_m, &route.lat_deg, &route.lon_deg, self.distance_m[k]);
             let mut point = gpx::Waypoint::new(geo::Point::new(lon, lat));
             point.elevation = height_at(route, self.distance_m[k]);
             point.time = Some((start + time::Duration::seconds_f64(t)).into());

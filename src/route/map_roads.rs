@@ -184,12 +184,7 @@ pub fn test_drive(map: &RoadMap, a: (f64, f64), b: (f64, f64), spacing_m: f64, s
             None => class_lengths_m.push((class.to_string(), len)),
         }
     }
-    let at = |s: f64| -> (f64, f64) {
-        let k = along.partition_point(|&d| d < s).clamp(1, along.len() - 1);
-        let span = along[k] - along[k - 1];
-        let w = if span > 0.0 { ((s - along[k - 1]) / span).clamp(0.0, 1.0) } else { 0.0 };
-        (lat[k - 1] + w * (lat[k] - lat[k - 1]), lon[k - 1] + w * (lon[k] - lon[k - 1]))
-    };
+    let at = |s: f64| super::position_at(&along, &lat, &lon, s);
     let mut planned = String::from(
         "<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"routes2report test_drive\" xmlns=\"http://www.topografix.com/GPX/1/1\"><rte><name>map test drive</name>\n",
     );

@@ -308,6 +308,19 @@ pub fn geodesic_m(lat1_deg: f64, lon1_deg: f64, lat2_deg: f64, lon2_deg: f64) ->
     Geodesic.distance(Point::new(lon1_deg, lat1_deg), Point::new(lon2_deg, lat2_deg))
 }
 
+/// The position at distance `s` along a polyline with cumulative distances `distance_m`
+/// (linear between its points; clamped to the ends), degrees.
+pub fn position_at(distance_m: &[f64], lat_deg: &[f64], lon_deg: &[f64], s: f64) -> (f64, f64) {
+    let n = distance_m.len().min(lat_deg.len()).min(lon_deg.len());
+    if n < 2 {
+        return (lat_deg.first().copied().unwrap_or(0.0), lon_deg.first().copied().unwrap_or(0.0));
+    }
+    let k = distance_m[..n].partition_point(|&d| d < s).clamp(1, n - 1);
+    let span = distance_m[k] - distance_m[k - 1];
+    let w = if span > 0.0 { ((s - distance_m[k - 1]) / span).clamp(0.0, 1.0) } else { 0.0 };
+    (lat_deg[k - 1] + w * (lat_deg[k] - lat_deg[k - 1]), lon_deg[k - 1] + w * (lon_deg[k] - lon_deg[k - 1]))
+}
+
 /// Cumulative geodesic distance along the points, m (first = 0).
 pub fn cumulative_distance(lat_deg: &[f64], lon_deg: &[f64]) -> Vec<f64> {
     let mut out = Vec::with_capacity(lat_deg.len());
